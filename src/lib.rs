@@ -1,0 +1,9 @@
+//! cmdshape: a workbench for command shaping.
+//!
+//! - [`shaping`]: bases, spectra, the design methods and comparators (SPEC §1–3, §5).
+//! - [`robot`]: the flexible-joint robot, its controller and the vibration metrics (SPEC §4).
+//! - [`server`]: the REST API and the browser page over the two.
+
+pub mod robot;
+pub mod server;
+pub mod shaping;

@@ -1,0 +1,1 @@
+//! The two-link flexible-joint robot (SPEC §4).

@@ -1,0 +1,1 @@
+//! The axum server over the library core.

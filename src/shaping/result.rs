@@ -1,0 +1,89 @@
+//! The design result: what every design and comparator reports (SPEC §2, §3).
+
+use serde::{Deserialize, Serialize};
+
+use super::request::{Basis, Method};
+use super::trajectory::MotorTrajectory;
+
+/// What the QP solver did. For `closed_form` and the comparators no QP is solved:
+/// `status` is `"closed_form"` and `iterations` 0.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SolverReport {
+    /// `"solved"`, `"almost_solved"` (accepted, flagged), `"closed_form"`, or
+    /// `"unconstrained_optimum"` (constrained_l2 whose box is inactive: the closed-form
+    /// optimum is feasible, so it is the QP's optimum).
+    pub status: String,
+    /// Interior-point iterations, summed over the cutting-plane rounds.
+    pub iterations: u32,
+    /// Cutting-plane rounds (QP solves).
+    pub rounds: u32,
+    /// Box rows in the last QP.
+    pub active_rows: usize,
+    /// Wall time of the design (ms).
+    pub time_ms: f64,
+}
+
+/// One penalised window: mode n of segment s, [(1 − w) ω_n, (1 + w) ω_n].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Window {
+    pub segment: usize,
+    /// Mode frequency ω_n (rad/s).
+    pub mode: f64,
+    /// Window edges (rad/s).
+    pub low: f64,
+    pub high: f64,
+    /// Mean |F*(ω_i T)| over the window (dimensionless, normalised shape).
+    pub magnitude: f64,
+    /// Mean |A(ω_i)| over the window of the unit-move command ((rad/s²)·s per rad).
+    pub residual_magnitude: f64,
+}
+
+/// The normalised profile f*(t) sampled at the request's `sample_rate`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Profile {
+    /// Time (s).
+    pub t: Vec<f64>,
+    /// f*(t/T), dimensionless, |f*| ≤ 1 for the constrained designs.
+    pub f: Vec<f64>,
+}
+
+/// Everything a design or comparator reports.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DesignResult {
+    pub basis: Basis,
+    pub method: Method,
+    /// B* (one list per versine segment; one list for RS; empty for the comparators).
+    pub coefficients: Vec<Vec<f64>>,
+    /// α_l of the ramped sinusoid (empty for the versine and the comparators).
+    pub alphas: Vec<f64>,
+    /// Γ: Γ_RS, or for the versine the largest segment Γ_V,s.
+    pub gamma: f64,
+    /// Γ_V,s per versine segment (empty otherwise).
+    pub segment_gamma: Vec<f64>,
+    /// G: peak acceleration / bang-bang acceleration (Γ² for RS, Γ_V for the versine).
+    pub scale: f64,
+    /// Peak motor acceleration per motor (rad/s²).
+    pub peak_acceleration: Vec<f64>,
+    /// Bang-bang motor acceleration per motor, 4 D_m / T² (rad/s²).
+    pub bang_bang_acceleration: Vec<f64>,
+    /// ∫₀¹ (u − f*)² dτ.
+    pub fit_error_l2: f64,
+    /// (1/N) Σ_j |u_j − f*(τ_j)|.
+    pub fit_error_l1: f64,
+    /// The objective the method minimised, at the solver's solution before rescaling.
+    pub objective: f64,
+    /// max |f*| on a grid 4× finer than the design grid.
+    pub max_abs_profile: f64,
+    /// Mean |F*| of each window, in the order of `windows`.
+    pub window_magnitude: Vec<f64>,
+    pub windows: Vec<Window>,
+    /// 20 log10 Σ_n ω_n mean|F*(ω_i T)| (thesis eq. 3.33–3.34), dB.
+    pub scaled_magnitude_db: f64,
+    /// 20 log10 Σ_n ω_n mean|A(ω_i)| of the unit-move command, dB.
+    pub residual_magnitude_db: f64,
+    pub solver: SolverReport,
+    pub move_time: f64,
+    pub profile: Profile,
+    /// Desired motor trajectories at `sample_rate`.
+    pub trajectory: MotorTrajectory,
+}
