@@ -5,6 +5,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod design;
+mod serve;
 
 #[derive(Parser)]
 #[command(name = "cmdshape", version, about = "Command shaping workbench")]
@@ -15,6 +16,8 @@ pub struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Serve the REST API and the browser page (the default with no subcommand).
+    Serve(serve::Args),
     /// Design a shaped command and print it as JSON or CSV.
     Design(design::Args),
 }
@@ -23,10 +26,8 @@ impl Cli {
     pub fn run(self) -> ExitCode {
         match self.command {
             Some(Command::Design(args)) => design::run(args),
-            None => {
-                eprintln!("the server is not built yet: use `cmdshape design`");
-                ExitCode::FAILURE
-            }
+            Some(Command::Serve(args)) => serve::run(args),
+            None => serve::run(serve::Args::default()),
         }
     }
 }

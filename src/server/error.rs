@@ -1,0 +1,199 @@
+//! The one error type of the server and its JSON envelope
+//! `{"error": {"code", "message", "field"}}`.
+//!
+//! Every failure a client can see goes through [`AppError`]: request validation (422 with the
+//! field at fault), malformed bodies (400), unknown or evicted jobs (404), a full job queue
+//! (429 with `Retry-After`), and internal failures (500). Internal details never reach the
+//! client: they ride along in a response extension and are logged once, by
+//! [`log_internal_errors`].
+
+use axum::Json;
+use axum::extract::Request;
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::middleware::Next;
+use axum::response::{IntoResponse, Response};
+use serde::Serialize;
+
+use crate::shaping::ShapingError;
+
+/// The body of an error: a stable machine-readable `code`, a human-readable `message`, and
+/// the request field at fault (a path such as `design.modes[1]`), or `null`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ErrorBody {
+    pub code: &'static str,
+    pub message: String,
+    pub field: Option<String>,
+}
+
+/// An error response. Build it with the constructors; it renders as the envelope.
+#[derive(Debug, Clone)]
+pub struct AppError {
+    pub status: StatusCode,
+    pub body: ErrorBody,
+    /// Seconds for `Retry-After` (429 only).
+    pub retry_after: Option<u64>,
+    /// What went wrong inside (500 only): logged, never sent.
+    pub internal: Option<String>,
+}
+
+/// The detail of an internal error, carried from the handler to the logging middleware.
+#[derive(Debug, Clone)]
+pub struct InternalDetail(pub String);
+
+impl AppError {
+    pub fn new(status: StatusCode, code: &'static str, message: impl Into<String>) -> Self {
+        AppError {
+            status,
+            body: ErrorBody {
+                code,
+                message: message.into(),
+                field: None,
+            },
+            retry_after: None,
+            internal: None,
+        }
+    }
+
+    /// Attach the request field at fault.
+    pub fn with_field(mut self, field: impl Into<String>) -> Self {
+        self.body.field = Some(field.into());
+        self
+    }
+
+    /// Prefix the field at fault with the enclosing field (`rho` → `design.rho`).
+    pub fn within(mut self, parent: &str) -> Self {
+        if let Some(f) = self.body.field.take() {
+            self.body.field = Some(join_field(parent, &f));
+        }
+        self
+    }
+
+    /// 400: the body is not JSON, or not the JSON shape expected.
+    pub fn malformed(message: impl Into<String>) -> Self {
+        AppError::new(StatusCode::BAD_REQUEST, "malformed_json", message)
+    }
+
+    /// 422: a field is out of range, of the wrong type, unknown or missing.
+    pub fn invalid(
+        code: &'static str,
+        field: impl Into<String>,
+        message: impl Into<String>,
+    ) -> Self {
+        AppError::new(StatusCode::UNPROCESSABLE_ENTITY, code, message).with_field(field)
+    }
+
+    pub fn not_found(code: &'static str, message: impl Into<String>) -> Self {
+        AppError::new(StatusCode::NOT_FOUND, code, message)
+    }
+
+    /// 429 with `Retry-After`.
+    pub fn queue_full(message: impl Into<String>, retry_after_s: u64) -> Self {
+        let mut e = AppError::new(StatusCode::TOO_MANY_REQUESTS, "queue_full", message);
+        e.retry_after = Some(retry_after_s);
+        e
+    }
+
+    /// 500: a generic message for the client, the detail for the log.
+    pub fn internal(detail: impl Into<String>) -> Self {
+        let mut e = AppError::new(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            "internal",
+            "internal server error (logged on the server)",
+        );
+        e.internal = Some(detail.into());
+        e
+    }
+}
+
+/// `parent.child`, or `parent[0]` when the child is an index.
+pub fn join_field(parent: &str, child: &str) -> String {
+    if parent.is_empty() || parent == "." {
+        child.to_string()
+    } else if child.is_empty() || child == "." {
+        parent.to_string()
+    } else if child.starts_with('[') {
+        format!("{parent}{child}")
+    } else {
+        format!("{parent}.{child}")
+    }
+}
+
+impl std::fmt::Display for AppError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} {}: {}",
+            self.status.as_u16(),
+            self.body.code,
+            self.body.message
+        )
+    }
+}
+
+#[derive(Serialize)]
+struct Envelope<'a> {
+    error: &'a ErrorBody,
+}
+
+impl IntoResponse for AppError {
+    fn into_response(self) -> Response {
+        let mut res = (self.status, Json(Envelope { error: &self.body })).into_response();
+        if let Some(s) = self.retry_after {
+            res.headers_mut()
+                .insert(header::RETRY_AFTER, HeaderValue::from(s));
+        }
+        if let Some(detail) = self.internal {
+            res.extensions_mut().insert(InternalDetail(detail));
+        }
+        res
+    }
+}
+
+impl From<ShapingError> for AppError {
+    fn from(e: ShapingError) -> Self {
+        let message = e.to_string();
+        match e {
+            ShapingError::InvalidParameter { field, .. } => {
+                AppError::invalid("invalid_parameter", field, message)
+            }
+            ShapingError::Infeasible { .. } => {
+                AppError::new(StatusCode::UNPROCESSABLE_ENTITY, "infeasible", message)
+            }
+            ShapingError::SolverFailed { .. } => {
+                AppError::new(StatusCode::UNPROCESSABLE_ENTITY, "solver_failed", message)
+            }
+            ShapingError::Unusable { .. } => {
+                AppError::new(StatusCode::UNPROCESSABLE_ENTITY, "unusable_design", message)
+            }
+        }
+    }
+}
+
+/// Middleware: log the detail of every internal error once, then drop it.
+pub async fn log_internal_errors(req: Request, next: Next) -> Response {
+    let method = req.method().clone();
+    let uri = req.uri().clone();
+    let mut res = next.run(req).await;
+    if let Some(InternalDetail(detail)) = res.extensions_mut().remove::<InternalDetail>() {
+        tracing::error!(%method, %uri, status = res.status().as_u16(), "internal error: {detail}");
+    }
+    res
+}
+
+/// The response of tower-http's `CatchPanic`: a 500 envelope; the panic message is logged.
+pub fn panic_response(err: Box<dyn std::any::Any + Send + 'static>) -> Response {
+    let detail = if let Some(s) = err.downcast_ref::<String>() {
+        s.clone()
+    } else if let Some(s) = err.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else {
+        "a panic with a non-string payload".to_string()
+    };
+    let mut e = AppError::new(
+        StatusCode::INTERNAL_SERVER_ERROR,
+        "panic",
+        "the request handler panicked; the server is still running (logged on the server)",
+    );
+    e.internal = Some(format!("handler panicked: {detail}"));
+    e.into_response()
+}

@@ -1,0 +1,175 @@
+//! Extractors that turn every rejection into the error envelope.
+//!
+//! [`ApiJson`] replaces axum's `Json`: it checks the content type, reads the body under the
+//! body limit (413 past it), and deserialises with `serde_path_to_error` so the field at fault
+//! is known exactly (`design.modes[1]`), not guessed from a message. [`ApiQuery`] does the
+//! same for query strings.
+
+use axum::body::Bytes;
+use axum::extract::{FromRequest, FromRequestParts, Request};
+use axum::http::request::Parts;
+use axum::http::{StatusCode, header};
+use serde::de::DeserializeOwned;
+
+use super::error::{AppError, join_field};
+
+/// A JSON request body; rejections are [`AppError`]s.
+#[derive(Debug, Clone)]
+pub struct ApiJson<T>(pub T);
+
+impl<S, T> FromRequest<S> for ApiJson<T>
+where
+    S: Send + Sync,
+    T: DeserializeOwned,
+{
+    type Rejection = AppError;
+
+    async fn from_request(req: Request, state: &S) -> Result<Self, Self::Rejection> {
+        check_json_content_type(req.headers())?;
+        let bytes = Bytes::from_request(req, state).await.map_err(|rej| {
+            if rej.status() == StatusCode::PAYLOAD_TOO_LARGE {
+                AppError::new(
+                    StatusCode::PAYLOAD_TOO_LARGE,
+                    "payload_too_large",
+                    format!(
+                        "the request body is larger than the limit of {} bytes",
+                        super::BODY_LIMIT_BYTES
+                    ),
+                )
+            } else {
+                AppError::new(
+                    StatusCode::BAD_REQUEST,
+                    "body_read_failed",
+                    format!("the request body could not be read: {rej}"),
+                )
+            }
+        })?;
+        parse_json(&bytes).map(ApiJson)
+    }
+}
+
+fn check_json_content_type(headers: &axum::http::HeaderMap) -> Result<(), AppError> {
+    let Some(ct) = headers.get(header::CONTENT_TYPE) else {
+        // A body without a content type is taken as JSON: scripts often forget the header.
+        return Ok(());
+    };
+    let ok = ct
+        .to_str()
+        .ok()
+        .and_then(|s| s.split(';').next())
+        .map(|m| {
+            let m = m.trim().to_ascii_lowercase();
+            m == "application/json" || (m.starts_with("application/") && m.ends_with("+json"))
+        })
+        .unwrap_or(false);
+    if ok {
+        Ok(())
+    } else {
+        Err(AppError::new(
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            "unsupported_media_type",
+            format!(
+                "expected Content-Type: application/json, got {}",
+                ct.to_str().unwrap_or("a non-text header")
+            ),
+        ))
+    }
+}
+
+/// Deserialise a JSON document, mapping serde's errors onto the envelope: 400 for bytes that
+/// are not JSON (or not an object at the top), 422 with the field for everything else.
+pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, AppError> {
+    let mut de = serde_json::Deserializer::from_slice(bytes);
+    let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let path = e.path().to_string();
+        json_error(&path, e.into_inner())
+    })?;
+    de.end().map_err(|e| json_error(".", e))?;
+    Ok(value)
+}
+
+fn json_error(path: &str, e: serde_json::Error) -> AppError {
+    use serde_json::error::Category;
+    match e.classify() {
+        Category::Syntax | Category::Eof | Category::Io => {
+            AppError::malformed(format!("the body is not valid JSON: {e}"))
+        }
+        Category::Data => data_error(path, &e.to_string()),
+    }
+}
+
+/// Map a serde data error (message and path) onto a code and a field.
+fn data_error(path: &str, message: &str) -> AppError {
+    let message = strip_position(message);
+    let root = path.is_empty() || path == ".";
+    if let Some(name) = backticked(message, "unknown field `") {
+        // serde_path_to_error's path already ends at the unknown key.
+        let field = if path.ends_with(name) {
+            path.to_string()
+        } else {
+            join_field(path, name)
+        };
+        return AppError::invalid("unknown_field", field, message);
+    }
+    if let Some(name) = backticked(message, "missing field `") {
+        return AppError::invalid("missing_field", join_field(path, name), message);
+    }
+    if root {
+        return AppError::malformed(format!(
+            "the body does not have the expected shape: {message}"
+        ));
+    }
+    let code = if message.starts_with("invalid type") {
+        "invalid_type"
+    } else if message.starts_with("unknown variant") {
+        "unknown_variant"
+    } else {
+        "invalid_value"
+    };
+    AppError::invalid(code, path, message)
+}
+
+/// serde_json appends " at line L column C"; useful for syntax errors, noise for data errors.
+fn strip_position(message: &str) -> &str {
+    match message.rfind(" at line ") {
+        Some(i) => &message[..i],
+        None => message,
+    }
+}
+
+fn backticked<'a>(message: &'a str, prefix: &str) -> Option<&'a str> {
+    let rest = message.strip_prefix(prefix)?;
+    rest.find('`').map(|end| &rest[..end])
+}
+
+/// A query string; rejections are [`AppError`]s with the parameter at fault.
+#[derive(Debug, Clone)]
+pub struct ApiQuery<T>(pub T);
+
+impl<S, T> FromRequestParts<S> for ApiQuery<T>
+where
+    S: Send + Sync,
+    T: DeserializeOwned,
+{
+    type Rejection = AppError;
+
+    async fn from_request_parts(parts: &mut Parts, _state: &S) -> Result<Self, Self::Rejection> {
+        let query = parts.uri.query().unwrap_or("");
+        let de = serde_urlencoded::Deserializer::new(form_urlencoded::parse(query.as_bytes()));
+        serde_path_to_error::deserialize(de)
+            .map(ApiQuery)
+            .map_err(|e| {
+                let path = e.path().to_string();
+                let message = e.into_inner().to_string();
+                if let Some(name) = backticked(&message, "unknown field `") {
+                    let name = name.to_string();
+                    return AppError::invalid("unknown_parameter", name, message);
+                }
+                if let Some(name) = backticked(&message, "missing field `") {
+                    let name = name.to_string();
+                    return AppError::invalid("missing_parameter", name, message);
+                }
+                AppError::invalid("invalid_parameter", path, message)
+            })
+    }
+}

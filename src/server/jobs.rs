@@ -1,0 +1,702 @@
+//! Background jobs: simulations and sweeps run off the request path.
+//!
+//! [`Jobs`] is a bounded queue. At most [`JobLimits::max_pending`] jobs may be queued or
+//! running (a submit past that is a 429 with `Retry-After`), and at most
+//! [`JobLimits::max_running`] run at once, each on tokio's blocking pool (the work may use
+//! rayon inside). A job's work gets a [`JobControl`]: it reports progress there and checks
+//! the cancel flag between steps, so a `DELETE` stops it promptly. A panic in the work ends
+//! the job as `failed`, never the server. Finished jobs (done, failed, cancelled) are kept
+//! for [`JobLimits::finished_ttl`] and at most [`JobLimits::max_finished`] of them, the
+//! oldest evicted first; a request for an evicted job is a 404 with code `job_evicted`.
+//!
+//! Routes: `GET /api/jobs/{id}`, `DELETE /api/jobs/{id}`, `GET /api/jobs/{id}/events`
+//! (server-sent events), `GET /api/jobs/{id}/result`.
+
+use std::collections::{HashMap, VecDeque};
+use std::convert::Infallible;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use axum::Router;
+use axum::extract::{Path, State};
+use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
+use axum::response::sse::{Event, KeepAlive, Sse};
+use axum::response::{IntoResponse, Response};
+use axum::routing::get;
+use futures_util::stream;
+use serde::Serialize;
+use serde_json::value::RawValue;
+use tokio::sync::Semaphore;
+
+use super::AppState;
+use super::download::{Downloadable, FormatQuery, json_bytes, negotiate, raw_response};
+use super::error::{AppError, ErrorBody};
+use super::extract::ApiQuery;
+
+/// The limits of the job system. Every one is documented in `docs/api.md` and returned by
+/// `GET /api/defaults`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct JobLimits {
+    /// Jobs queued or running at once; one more is refused with 429.
+    pub max_pending: usize,
+    /// Jobs running at once (the rest wait in the queue).
+    pub max_running: usize,
+    /// Finished jobs kept; past this the oldest is evicted.
+    pub max_finished: usize,
+    /// How long a finished job is kept (s).
+    #[serde(rename = "finished_ttl_s", serialize_with = "secs")]
+    pub finished_ttl: Duration,
+    /// The `Retry-After` of a 429 (s).
+    pub retry_after_s: u64,
+}
+
+fn secs<S: serde::Serializer>(d: &Duration, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_f64(d.as_secs_f64())
+}
+
+impl Default for JobLimits {
+    fn default() -> Self {
+        JobLimits {
+            max_pending: 16,
+            max_running: 2,
+            max_finished: 64,
+            finished_ttl: Duration::from_secs(15 * 60),
+            retry_after_s: 2,
+        }
+    }
+}
+
+/// What a job is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JobKind {
+    Simulate,
+    Sweep,
+}
+
+impl JobKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            JobKind::Simulate => "simulate",
+            JobKind::Sweep => "sweep",
+        }
+    }
+}
+
+/// Where a job is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JobStatus {
+    Queued,
+    Running,
+    Done,
+    Failed,
+    Cancelled,
+}
+
+impl JobStatus {
+    pub fn is_finished(self) -> bool {
+        matches!(
+            self,
+            JobStatus::Done | JobStatus::Failed | JobStatus::Cancelled
+        )
+    }
+}
+
+/// The work's side of a job: progress out, cancellation in.
+#[derive(Debug, Default)]
+pub struct JobControl {
+    cancel: AtomicBool,
+    progress: AtomicU64,
+}
+
+impl JobControl {
+    /// True once the job was cancelled: the work should return soon (its result is dropped).
+    pub fn is_cancelled(&self) -> bool {
+        self.cancel.load(Ordering::Relaxed)
+    }
+
+    /// Report progress in 0..=1 (clamped; never goes backwards).
+    pub fn set_progress(&self, p: f64) {
+        let p = if p.is_finite() {
+            p.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let mut cur = self.progress.load(Ordering::Relaxed);
+        while f64::from_bits(cur) < p {
+            match self.progress.compare_exchange_weak(
+                cur,
+                p.to_bits(),
+                Ordering::Relaxed,
+                Ordering::Relaxed,
+            ) {
+                Ok(_) => break,
+                Err(now) => cur = now,
+            }
+        }
+    }
+
+    pub fn progress(&self) -> f64 {
+        f64::from_bits(self.progress.load(Ordering::Relaxed))
+    }
+
+    pub fn cancel(&self) {
+        self.cancel.store(true, Ordering::Relaxed);
+    }
+}
+
+/// A finished job's result: its JSON (checked finite, serialised once) and its CSV, made on
+/// demand from the typed value.
+struct Output {
+    json: Box<RawValue>,
+    csv: Box<dyn Fn() -> Result<Vec<u8>, AppError> + Send + Sync>,
+    name: &'static str,
+}
+
+struct Entry {
+    kind: JobKind,
+    status: JobStatus,
+    created: Instant,
+    started: Option<Instant>,
+    finished: Option<Instant>,
+    control: Arc<JobControl>,
+    output: Option<Arc<Output>>,
+    error: Option<ErrorBody>,
+}
+
+struct Inner {
+    entries: HashMap<u64, Entry>,
+    /// Finished job numbers, oldest first.
+    finished: VecDeque<u64>,
+    next: u64,
+}
+
+/// The job store and its runner. Cheap to clone (an `Arc`).
+#[derive(Clone)]
+pub struct Jobs {
+    limits: JobLimits,
+    /// A per-process tag in every id, so an id from an earlier run is "not found", not
+    /// "evicted".
+    tag: String,
+    inner: Arc<Mutex<Inner>>,
+    running: Arc<Semaphore>,
+}
+
+/// What `GET /api/jobs/{id}` returns (the result only when done).
+#[derive(Debug, Serialize)]
+pub struct JobView<'a> {
+    pub id: String,
+    pub kind: JobKind,
+    pub status: JobStatus,
+    pub progress: f64,
+    /// Seconds since it was submitted, since it started running, and how long it ran.
+    pub age_s: f64,
+    pub run_time_s: Option<f64>,
+    pub url: String,
+    pub events_url: String,
+    pub result_url: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub result: Option<&'a RawValue>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<ErrorBody>,
+}
+
+/// A snapshot of a job, for the SSE stream and for views.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Snapshot {
+    status: JobStatus,
+    progress: f64,
+}
+
+impl Jobs {
+    pub fn new(limits: JobLimits) -> Self {
+        use std::hash::{BuildHasher, Hasher};
+        let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+        h.write_u128(
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map(|d| d.as_nanos())
+                .unwrap_or(0),
+        );
+        let tag = format!("{:08x}", h.finish() as u32);
+        Jobs {
+            limits,
+            tag,
+            inner: Arc::new(Mutex::new(Inner {
+                entries: HashMap::new(),
+                finished: VecDeque::new(),
+                next: 1,
+            })),
+            running: Arc::new(Semaphore::new(limits.max_running.max(1))),
+        }
+    }
+
+    pub fn limits(&self) -> JobLimits {
+        self.limits
+    }
+
+    fn id_of(&self, n: u64) -> String {
+        format!("{}-{n}", self.tag)
+    }
+
+    /// The job number of an id of this process, or a 404.
+    fn parse_id(&self, id: &str, inner: &Inner) -> Result<u64, AppError> {
+        let not_found = || AppError::not_found("job_not_found", format!("no job with id `{id}`"));
+        let (tag, n) = id.split_once('-').ok_or_else(not_found)?;
+        let n: u64 = n.parse().map_err(|_| not_found())?;
+        if tag != self.tag || n == 0 || n >= inner.next {
+            return Err(not_found());
+        }
+        if inner.entries.contains_key(&n) {
+            Ok(n)
+        } else {
+            Err(AppError::not_found(
+                "job_evicted",
+                format!(
+                    "job `{id}` has finished and was evicted: results are kept for {} s and at most {} of them",
+                    self.limits.finished_ttl.as_secs_f64(),
+                    self.limits.max_finished
+                ),
+            ))
+        }
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, Inner> {
+        // A panic while holding the lock cannot leave the map inconsistent (every update is
+        // a single insert or field write), so a poisoned lock is still usable.
+        self.inner.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Evict finished jobs past their time or past the count. Called on every access.
+    fn evict(&self, inner: &mut Inner, now: Instant) {
+        while let Some(&n) = inner.finished.front() {
+            let expired = inner
+                .entries
+                .get(&n)
+                .and_then(|e| e.finished)
+                .is_none_or(|t| now.duration_since(t) >= self.limits.finished_ttl);
+            if expired || inner.finished.len() > self.limits.max_finished {
+                inner.finished.pop_front();
+                inner.entries.remove(&n);
+            } else {
+                break;
+            }
+        }
+    }
+
+    fn pending(inner: &Inner) -> usize {
+        inner
+            .entries
+            .values()
+            .filter(|e| !e.status.is_finished())
+            .count()
+    }
+
+    /// Queue a job. `work` runs on the blocking pool when a run slot is free; it returns the
+    /// result or an error (the job's `error`). Returns the job's id.
+    pub fn submit<T, F>(&self, kind: JobKind, work: F) -> Result<String, AppError>
+    where
+        T: Downloadable + Send + Sync + 'static,
+        F: FnOnce(&JobControl) -> Result<T, AppError> + Send + 'static,
+    {
+        let control = Arc::new(JobControl::default());
+        let n = {
+            let mut inner = self.lock();
+            let now = Instant::now();
+            self.evict(&mut inner, now);
+            if Self::pending(&inner) >= self.limits.max_pending {
+                return Err(AppError::queue_full(
+                    format!(
+                        "the job queue is full ({} jobs queued or running); retry later",
+                        self.limits.max_pending
+                    ),
+                    self.limits.retry_after_s,
+                ));
+            }
+            let n = inner.next;
+            inner.next += 1;
+            inner.entries.insert(
+                n,
+                Entry {
+                    kind,
+                    status: JobStatus::Queued,
+                    created: now,
+                    started: None,
+                    finished: None,
+                    control: control.clone(),
+                    output: None,
+                    error: None,
+                },
+            );
+            n
+        };
+        let jobs = self.clone();
+        tokio::spawn(async move {
+            let Ok(permit) = jobs.running.clone().acquire_owned().await else {
+                return;
+            };
+            if !jobs.start(n) {
+                return; // cancelled (or evicted) while queued
+            }
+            let ctl = control.clone();
+            let joined = tokio::task::spawn_blocking(move || {
+                let value = work(&ctl)?;
+                if ctl.is_cancelled() {
+                    return Err(AppError::new(StatusCode::OK, "cancelled", "cancelled"));
+                }
+                let json = json_bytes(&value)?;
+                let json =
+                    RawValue::from_string(String::from_utf8(json).map_err(|e| {
+                        AppError::internal(format!("result JSON is not UTF-8: {e}"))
+                    })?)
+                    .map_err(|e| AppError::internal(format!("result JSON: {e}")))?;
+                let name = value.name();
+                let value = Arc::new(value);
+                let csv: Box<dyn Fn() -> Result<Vec<u8>, AppError> + Send + Sync> =
+                    Box::new(move || value.csv()?.into_bytes());
+                Ok(Output { json, csv, name })
+            })
+            .await;
+            drop(permit);
+            let outcome = match joined {
+                Ok(r) => r,
+                Err(e) => {
+                    let detail = if e.is_panic() {
+                        let p = e.into_panic();
+                        p.downcast_ref::<String>()
+                            .cloned()
+                            .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                            .unwrap_or_else(|| "non-string panic".into())
+                    } else {
+                        e.to_string()
+                    };
+                    tracing::error!(job = n, "job panicked: {detail}");
+                    Err(AppError::new(
+                        StatusCode::INTERNAL_SERVER_ERROR,
+                        "job_panicked",
+                        "the job's computation panicked (logged on the server); the server is still running",
+                    ))
+                }
+            };
+            jobs.finish(n, outcome);
+        });
+        Ok(self.id_of(n))
+    }
+
+    /// Mark a queued job running; false if it was cancelled meanwhile.
+    fn start(&self, n: u64) -> bool {
+        let mut inner = self.lock();
+        match inner.entries.get_mut(&n) {
+            Some(e) if e.status == JobStatus::Queued => {
+                e.status = JobStatus::Running;
+                e.started = Some(Instant::now());
+                true
+            }
+            _ => false,
+        }
+    }
+
+    fn finish(&self, n: u64, outcome: Result<Output, AppError>) {
+        let mut inner = self.lock();
+        let now = Instant::now();
+        let Some(e) = inner.entries.get_mut(&n) else {
+            return;
+        };
+        if e.status == JobStatus::Cancelled {
+            return; // already counted as finished when it was cancelled
+        }
+        e.finished = Some(now);
+        match outcome {
+            Ok(out) => {
+                e.status = JobStatus::Done;
+                e.control.set_progress(1.0);
+                e.output = Some(Arc::new(out));
+            }
+            Err(err) => {
+                if let Some(detail) = &err.internal {
+                    tracing::error!(job = n, "job failed: {detail}");
+                }
+                e.status = JobStatus::Failed;
+                e.error = Some(err.body);
+            }
+        }
+        inner.finished.push_back(n);
+        self.evict(&mut inner, now);
+    }
+
+    /// Cancel a queued or running job (a finished one is left as it is). Returns its view.
+    pub fn cancel(&self, id: &str) -> Result<Vec<u8>, AppError> {
+        let mut inner = self.lock();
+        let now = Instant::now();
+        self.evict(&mut inner, now);
+        let n = self.parse_id(id, &inner)?;
+        let mut newly = false;
+        if let Some(e) = inner.entries.get_mut(&n) {
+            if !e.status.is_finished() {
+                e.control.cancel();
+                e.status = JobStatus::Cancelled;
+                e.finished = Some(now);
+                newly = true;
+            }
+        }
+        if newly {
+            inner.finished.push_back(n);
+        }
+        self.view_json(&inner, n, false)
+    }
+
+    /// Cancel every queued or running job (on shutdown).
+    pub fn cancel_all(&self) {
+        let mut inner = self.lock();
+        let now = Instant::now();
+        let mut newly = Vec::new();
+        for (&n, e) in inner.entries.iter_mut() {
+            if !e.status.is_finished() {
+                e.control.cancel();
+                e.status = JobStatus::Cancelled;
+                e.finished = Some(now);
+                newly.push(n);
+            }
+        }
+        newly.sort_unstable();
+        inner.finished.extend(newly);
+    }
+
+    /// Jobs queued or running now.
+    pub fn pending_count(&self) -> usize {
+        Self::pending(&self.lock())
+    }
+
+    fn view<'a>(&self, inner: &'a Inner, n: u64, with_result: bool) -> JobView<'a> {
+        let e = &inner.entries[&n];
+        let id = self.id_of(n);
+        let now = Instant::now();
+        JobView {
+            url: format!("/api/jobs/{id}"),
+            events_url: format!("/api/jobs/{id}/events"),
+            result_url: format!("/api/jobs/{id}/result"),
+            id,
+            kind: e.kind,
+            status: e.status,
+            progress: e.control.progress(),
+            age_s: now.duration_since(e.created).as_secs_f64(),
+            run_time_s: e.started.map(|s| {
+                e.finished
+                    .unwrap_or(now)
+                    .saturating_duration_since(s)
+                    .as_secs_f64()
+            }),
+            result: if with_result {
+                e.output.as_deref().map(|o| &*o.json)
+            } else {
+                None
+            },
+            error: e.error.clone(),
+        }
+    }
+
+    fn view_json(&self, inner: &Inner, n: u64, with_result: bool) -> Result<Vec<u8>, AppError> {
+        json_bytes(&self.view(inner, n, with_result))
+    }
+
+    /// The job's view as JSON (with its result when done).
+    pub fn get(&self, id: &str) -> Result<Vec<u8>, AppError> {
+        let mut inner = self.lock();
+        self.evict(&mut inner, Instant::now());
+        let n = self.parse_id(id, &inner)?;
+        self.view_json(&inner, n, true)
+    }
+
+    /// The view of a job that was just submitted (for the 202 response).
+    pub fn submitted_view(&self, id: &str) -> Result<Vec<u8>, AppError> {
+        let inner = self.lock();
+        let n = self.parse_id(id, &inner)?;
+        self.view_json(&inner, n, false)
+    }
+
+    fn snapshot(&self, id: &str) -> Result<(Snapshot, Vec<u8>), AppError> {
+        let mut inner = self.lock();
+        self.evict(&mut inner, Instant::now());
+        let n = self.parse_id(id, &inner)?;
+        let e = &inner.entries[&n];
+        let snap = Snapshot {
+            status: e.status,
+            progress: e.control.progress(),
+        };
+        Ok((snap, self.view_json(&inner, n, false)?))
+    }
+
+    fn output(&self, id: &str) -> Result<Arc<Output>, AppError> {
+        let mut inner = self.lock();
+        self.evict(&mut inner, Instant::now());
+        let n = self.parse_id(id, &inner)?;
+        let e = &inner.entries[&n];
+        match e.status {
+            JobStatus::Done => e
+                .output
+                .clone()
+                .ok_or_else(|| AppError::internal("done job without output")),
+            JobStatus::Queued | JobStatus::Running => Err(AppError::new(
+                StatusCode::CONFLICT,
+                "job_not_finished",
+                format!(
+                    "job `{id}` is {}: its result is not ready",
+                    status_word(e.status)
+                ),
+            )),
+            JobStatus::Failed => Err(AppError::new(
+                StatusCode::CONFLICT,
+                "job_failed",
+                format!(
+                    "job `{id}` failed: {}",
+                    e.error.as_ref().map(|b| b.message.as_str()).unwrap_or("")
+                ),
+            )),
+            JobStatus::Cancelled => Err(AppError::new(
+                StatusCode::CONFLICT,
+                "job_cancelled",
+                format!("job `{id}` was cancelled: it has no result"),
+            )),
+        }
+    }
+}
+
+fn status_word(s: JobStatus) -> &'static str {
+    match s {
+        JobStatus::Queued => "queued",
+        JobStatus::Running => "running",
+        JobStatus::Done => "done",
+        JobStatus::Failed => "failed",
+        JobStatus::Cancelled => "cancelled",
+    }
+}
+
+/// The 202 response of a submit: the job's view, with `Location`.
+pub fn accepted(jobs: &Jobs, id: &str) -> Result<Response, AppError> {
+    let body = jobs.submitted_view(id)?;
+    let mut res = raw_response(StatusCode::ACCEPTED, "application/json", body, None);
+    if let Ok(v) = HeaderValue::from_str(&format!("/api/jobs/{id}")) {
+        res.headers_mut().insert(header::LOCATION, v);
+    }
+    Ok(res)
+}
+
+pub fn routes() -> Router<AppState> {
+    Router::new()
+        .route("/api/jobs/{id}", get(get_job).delete(delete_job))
+        .route("/api/jobs/{id}/events", get(job_events))
+        .route("/api/jobs/{id}/result", get(job_result))
+}
+
+async fn get_job(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Response, AppError> {
+    let body = state.jobs.get(&id)?;
+    Ok(raw_response(StatusCode::OK, "application/json", body, None))
+}
+
+async fn delete_job(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Response, AppError> {
+    let body = state.jobs.cancel(&id)?;
+    Ok(raw_response(StatusCode::OK, "application/json", body, None))
+}
+
+async fn job_result(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiQuery(query): ApiQuery<FormatQuery>,
+    headers: HeaderMap,
+) -> Result<Response, AppError> {
+    let out = state.jobs.output(&id)?;
+    let how = negotiate(&query, &headers);
+    match how.format {
+        super::download::Format::Json => Ok(raw_response(
+            StatusCode::OK,
+            "application/json",
+            out.json.get().as_bytes().to_vec(),
+            Some(&format!("cmdshape-{}.json", out.name)),
+        )),
+        super::download::Format::Csv => {
+            let out2 = out.clone();
+            let body = tokio::task::spawn_blocking(move || (out2.csv)())
+                .await
+                .map_err(|e| AppError::internal(format!("CSV task: {e}")))??;
+            Ok(raw_response(
+                StatusCode::OK,
+                "text/csv; charset=utf-8",
+                body,
+                Some(&format!("cmdshape-{}.csv", out.name)),
+            ))
+        }
+    }
+}
+
+/// How often the SSE stream looks at the job.
+const EVENT_POLL: Duration = Duration::from_millis(100);
+
+/// `GET /api/jobs/{id}/events`: one `message` event (data: the job's view without result)
+/// whenever its status or progress changes, polled every 100 ms; the stream ends after the
+/// event with a finished status. A client's `EventSource` should close on that event, or it
+/// will reconnect and get the final event again.
+async fn job_events(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<impl IntoResponse, AppError> {
+    // Fail with a plain 404 before the stream starts if the job is unknown.
+    state.jobs.snapshot(&id)?;
+    struct S {
+        jobs: Jobs,
+        id: String,
+        last: Option<Snapshot>,
+        seq: u64,
+        done: bool,
+    }
+    let init = S {
+        jobs: state.jobs.clone(),
+        id,
+        last: None,
+        seq: 0,
+        done: false,
+    };
+    let events = stream::unfold(init, |mut s| async move {
+        if s.done {
+            return None;
+        }
+        loop {
+            match s.jobs.snapshot(&s.id) {
+                Err(e) => {
+                    s.done = true;
+                    let body = serde_json::json!({ "error": e.body });
+                    let ev = Event::default().event("error").data(body.to_string());
+                    return Some((Ok::<Event, Infallible>(ev), s));
+                }
+                Ok((snap, view)) => {
+                    if s.last != Some(snap) {
+                        s.last = Some(snap);
+                        s.seq += 1;
+                        s.done = snap.status.is_finished();
+                        let ev = Event::default()
+                            .id(s.seq.to_string())
+                            .data(String::from_utf8(view).unwrap_or_default());
+                        return Some((Ok(ev), s));
+                    }
+                }
+            }
+            tokio::time::sleep(EVENT_POLL).await;
+        }
+    });
+    Ok(Sse::new(events).keep_alive(KeepAlive::new().interval(Duration::from_secs(15))))
+}
+
+impl std::fmt::Debug for Jobs {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Jobs")
+            .field("limits", &self.limits)
+            .finish()
+    }
+}
