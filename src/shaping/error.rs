@@ -18,6 +18,9 @@ pub enum ShapingError {
     /// Clarabel stopped without an optimum.
     #[error("the solver stopped with status {status}: {reason}")]
     SolverFailed { status: String, reason: String },
+    /// The caller cancelled the work.
+    #[error("cancelled")]
+    Cancelled,
     /// The solution exists but is not a usable command (for instance it moves backwards).
     #[error("the design is unusable: {reason}")]
     Unusable { reason: String },

@@ -1,12 +1,24 @@
 //! The shaping core: bases, spectra, the design methods and the comparators (SPEC §1–3, §5).
 //! Pure and synchronous; it knows nothing of HTTP.
+//!
+//! Start at [`design`]: a [`DesignRequest`] in, a [`DesignResult`] out.
 
+pub mod basis;
+mod command;
+mod design;
 mod error;
+mod grid;
+mod qp;
+mod quadrature;
+mod report;
 mod request;
 mod result;
+mod sweep;
 mod trajectory;
 
 pub use error::ShapingError;
+pub use report::{DB_FLOOR, db, design, motor_trajectory};
 pub use request::{Basis, DesignRequest, Method, Modes, defaults, limits};
 pub use result::{DesignResult, Profile, SolverReport, Window};
+pub use sweep::{SweepMetrics, SweepPoint, SweepProgress, log_space, sweep};
 pub use trajectory::MotorTrajectory;

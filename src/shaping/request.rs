@@ -106,6 +106,10 @@ pub struct DesignRequest {
     /// Vibration tolerance V of the EI shaper, (0, 0.25].
     #[serde(default = "defaults::ei_tolerance")]
     pub ei_tolerance: f64,
+    /// Solve the constrained QPs by cutting planes (default). `false` puts every box row of
+    /// the grid into one QP: slower, the same optimum; kept to verify and benchmark the former.
+    #[serde(default = "defaults::cutting_planes")]
+    pub cutting_planes: bool,
 }
 
 /// The benchmark defaults (thesis ch. 3–4; SPEC §3.1, §4.3).
@@ -147,6 +151,9 @@ pub mod defaults {
     pub fn ei_tolerance() -> f64 {
         0.05
     }
+    pub fn cutting_planes() -> bool {
+        true
+    }
 }
 
 impl DesignRequest {
@@ -170,6 +177,7 @@ impl DesignRequest {
             sample_rate: defaults::sample_rate(),
             damping: 0.0,
             ei_tolerance: defaults::ei_tolerance(),
+            cutting_planes: true,
         }
     }
 }

@@ -70,9 +70,11 @@ pub struct DesignResult {
     pub fit_error_l2: f64,
     /// (1/N) Σ_j |u_j − f*(τ_j)|.
     pub fit_error_l1: f64,
-    /// The objective the method minimised, at the solver's solution before rescaling.
-    pub objective: f64,
-    /// max |f*| on a grid 4× finer than the design grid.
+    /// The objective the method minimised (fit + ρ E_ω), at the solver's solution before
+    /// any rescaling; mean over distinct versine segments; null for the comparators.
+    pub objective: Option<f64>,
+    /// max |f*| over the move: the continuous peak, located on the grid and refined by
+    /// Newton (at least the maximum on any finer grid).
     pub max_abs_profile: f64,
     /// Mean |F*| of each window, in the order of `windows`.
     pub window_magnitude: Vec<f64>,

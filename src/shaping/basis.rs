@@ -1,0 +1,136 @@
+//! The two bases of SPEC §1: the ramped sinusoid Φ_l and the versine harmonic 1 − cos 2πlτ,
+//! their exact integrals (for trajectories) and their closed-form transforms.
+
+use std::f64::consts::{PI, TAU};
+
+use nalgebra::Complex;
+
+type C64 = Complex<f64>;
+
+/// α_l, l = 1..=count: the positive roots of α sin α + 2 cos α − 2 = 0 that are not
+/// multiples of 2π (SPEC §1.1). Since α sin α + 2 cos α − 2 = 2 sin(α/2)(α cos(α/2) −
+/// 2 sin(α/2)), they are α = 2x with tan x = x, x_l in (lπ, lπ + π/2): bracketed, then
+/// Newton to machine precision.
+pub fn ramped_sinusoid_alphas(count: usize) -> Vec<f64> {
+    (1..=count)
+        .map(|l| {
+            // g(x) = sin x − x cos x has one root in (lπ, lπ + π/2); g'(x) = x sin x.
+            let (mut lo, mut hi) = (l as f64 * PI, l as f64 * PI + PI / 2.0 - 1e-12);
+            let g = |x: f64| x.sin() - x * x.cos();
+            let sign_lo = g(lo).signum();
+            let mut x = hi - 1.0 / hi; // asymptotic start: x ≈ (l + ½)π − 1/((l + ½)π)
+            for _ in 0..100 {
+                let gx = g(x);
+                if gx.signum() == sign_lo {
+                    lo = x;
+                } else {
+                    hi = x;
+                }
+                let mut next = x - gx / (x * x.sin());
+                if !(next > lo && next < hi) {
+                    next = 0.5 * (lo + hi);
+                }
+                if (next - x).abs() <= 1e-15 * x {
+                    x = next;
+                    break;
+                }
+                x = next;
+            }
+            2.0 * x
+        })
+        .collect()
+}
+
+/// Φ_l(τ) of the ramped sinusoid (SPEC §1.1).
+pub fn rs_phi(alpha: f64, tau: f64) -> f64 {
+    let (s, c) = (alpha * tau).sin_cos();
+    (0.5 - tau) / alpha + s / (alpha * alpha) - c / (2.0 * alpha)
+}
+
+/// dΦ_l/dτ and d²Φ_l/dτ².
+pub fn rs_phi_derivatives(alpha: f64, tau: f64) -> (f64, f64) {
+    let (s, c) = (alpha * tau).sin_cos();
+    ((c - 1.0) / alpha + 0.5 * s, -s + 0.5 * alpha * c)
+}
+
+/// ∫₀^τ Φ_l and ∫₀^τ ∫₀^σ Φ_l (exact; both vanish resp. equal 1/(12 α_l) at τ = 1).
+pub fn rs_phi_integrals(alpha: f64, tau: f64) -> (f64, f64) {
+    let (s, c) = (alpha * tau).sin_cos();
+    let a2 = alpha * alpha;
+    let a3 = a2 * alpha;
+    let once = (0.5 * tau - 0.5 * tau * tau) / alpha + (1.0 - c) / a3 - s / (2.0 * a2);
+    let twice = (tau * tau / 4.0 - tau * tau * tau / 6.0) / alpha + (tau - s / alpha) / a3
+        - (1.0 - c) / (2.0 * a3);
+    (once, twice)
+}
+
+/// The real gain h_l(W) with ∫₀¹ Φ_l e^{−iWτ} dτ = −i e^{−iW/2} h_l(W) (SPEC §1.1):
+/// h_l(W) = (2 sin(W/2) − W cos(W/2))/W² · α_l/(α_l² − W²), valid for complex W too.
+/// The removable singularities at W = 0 and W = α_l are evaluated by their Taylor series.
+pub fn rs_gain(alpha: f64, w: C64) -> C64 {
+    // N(W) = 2 sin(W/2) − W cos(W/2) vanishes at 0 (like W³/12) and at α_l.
+    let d = w - alpha;
+    let nw_over = if d.norm() < 1e-2 {
+        // N(W)/(W − α) by Taylor about α, N'(α) = (α/2) sin(α/2), ...
+        let (s, c) = ((alpha / 2.0).sin(), (alpha / 2.0).cos());
+        let n1 = 0.5 * alpha * s;
+        let n2 = 0.5 * s + 0.25 * alpha * c;
+        let n3 = 0.5 * c - alpha / 8.0 * s;
+        let n4 = -0.375 * s - alpha / 16.0 * c;
+        let n5 = -0.25 * c + alpha / 32.0 * s;
+        return -(C64::from(n1)
+            + d * (n2 / 2.0 + d * (n3 / 6.0 + d * (n4 / 24.0 + d * n5 / 120.0))))
+            / (w * w)
+            * (alpha / (alpha + w));
+    } else if w.norm() < 0.05 {
+        // N(W)/W² = W/12 − W³/480 + W⁵/53760 − …
+        let w2 = w * w;
+        w * (1.0 / 12.0 - w2 * (1.0 / 480.0 - w2 / 53760.0))
+    } else {
+        let half = w / 2.0;
+        (half.sin() * 2.0 - w * half.cos()) / (w * w)
+    };
+    nw_over * alpha / (alpha * alpha - w * w)
+}
+
+/// The versine harmonic 1 − cos(2πlτ).
+pub fn versine_phi(l: usize, tau: f64) -> f64 {
+    1.0 - (TAU * l as f64 * tau).cos()
+}
+
+/// First and second τ-derivatives of the versine harmonic.
+pub fn versine_phi_derivatives(l: usize, tau: f64) -> (f64, f64) {
+    let a = TAU * l as f64;
+    let (s, c) = (a * tau).sin_cos();
+    (a * s, a * a * c)
+}
+
+/// ∫₀^τ (1 − cos 2πlσ) dσ and its integral.
+pub fn versine_phi_integrals(l: usize, tau: f64) -> (f64, f64) {
+    let a = TAU * l as f64;
+    let (s, c) = (a * tau).sin_cos();
+    (tau - s / a, tau * tau / 2.0 - (1.0 - c) / (a * a))
+}
+
+/// sin(z)/z, with its series near 0.
+fn sinc(z: C64) -> C64 {
+    if z.norm() < 1e-3 {
+        let z2 = z * z;
+        C64::from(1.0) - z2 / 6.0 + z2 * z2 / 120.0
+    } else {
+        z.sin() / z
+    }
+}
+
+/// The real gain r_l(W) with ∫₀¹ (1 − cos 2πlτ) e^{−iWτ} dτ = e^{−iW/2} r_l(W) (SPEC §1.2):
+/// r_l(W) = 2 sin(W/2)/W · a²/(a² − W²), a = 2πl. Near W = a, sin(W/2) = (−1)^l sin((W−a)/2)
+/// turns the removable singularity into a sinc.
+pub fn versine_gain(l: usize, w: C64) -> C64 {
+    let a = TAU * l as f64;
+    if (w - a).norm() < 0.5 * a {
+        let sign = if l % 2 == 0 { -1.0 } else { 1.0 };
+        sinc((w - a) / 2.0) * (sign * a * a) / (w * (w + a))
+    } else {
+        sinc(w / 2.0) * (a * a) / ((a - w) * (a + w))
+    }
+}

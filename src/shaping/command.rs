@@ -1,0 +1,294 @@
+//! A designed command as a function of dimensionless time τ = t/T: its unit-move acceleration
+//! g(τ) (in units of the bang-bang acceleration θ̈_BB = 4D/T², SPEC §1), the normalised shape
+//! f*(τ), their exact integrals and their transforms. Every design and comparator is one.
+
+use nalgebra::Complex;
+
+use super::basis;
+
+type C64 = Complex<f64>;
+
+/// One versine segment: its coefficients B*_{s,·}, its scale Γ_V,s and its sign.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct VersineSegment {
+    pub coefficients: Vec<f64>,
+    pub gamma: f64,
+    pub sign: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum Shape {
+    /// f* = Σ B*_l Φ_l, g = G f* with G = Γ².
+    RampedSinusoid {
+        coefficients: Vec<f64>,
+        alphas: Vec<f64>,
+        scale: f64,
+    },
+    /// Segment s covers τ ∈ [s/n, (s+1)/n]: g = sign_s Γ_s Σ B_{s,l}(1 − cos 2πlσ).
+    Versine { segments: Vec<VersineSegment> },
+    /// Σ_k A_k · (a bang-bang of duration βT starting at τ_k), scaled to the same distance:
+    /// the bang-bang itself (one unit impulse, β = 1) and the input shapers (SPEC §5).
+    Impulses {
+        impulses: Vec<(f64, f64)>,
+        beta: f64,
+    },
+    /// The quintic rest-to-rest polynomial x = 10τ³ − 15τ⁴ + 6τ⁵: g = 15τ − 45τ² + 30τ³.
+    Polynomial,
+}
+
+/// Peak |g| of the quintic, 10/(4√3), at τ = (3 − √3)/6.
+pub(crate) const POLYNOMIAL_PEAK: f64 = 2.5 / 1.732_050_807_568_877_2;
+
+/// The bang-bang reference pattern u(s) on [0, 1) of a pulse pair, and its integrals.
+fn pulse_pair(s: f64) -> (f64, f64, f64) {
+    if s < 0.0 {
+        (0.0, 0.0, 0.0)
+    } else if s < 0.5 {
+        (1.0, s, 0.5 * s * s)
+    } else if s < 1.0 {
+        (-1.0, 1.0 - s, 0.25 - 0.5 * (1.0 - s) * (1.0 - s))
+    } else {
+        (0.0, 0.0, 0.25)
+    }
+}
+
+/// ∫₀¹ u(τ) e^{−iWτ} dτ of the bang-bang: 4i sin²(W/4) e^{−iW/2} / W.
+fn bang_bang_transform(w: C64) -> C64 {
+    let q = w / 4.0;
+    let sinc = if q.norm() < 1e-4 {
+        C64::from(1.0) - q * q / 6.0
+    } else {
+        q.sin() / q
+    };
+    C64::i() * sinc * sinc * q * (-C64::i() * w / 2.0).exp()
+}
+
+impl Shape {
+    pub fn bang_bang() -> Self {
+        Shape::Impulses {
+            impulses: vec![(0.0, 1.0)],
+            beta: 1.0,
+        }
+    }
+
+    fn segment_of(n: usize, tau: f64) -> (usize, f64) {
+        let x = (tau * n as f64).clamp(0.0, n as f64);
+        let s = (x.floor() as usize).min(n - 1);
+        (s, x - s as f64)
+    }
+
+    /// g(τ), the unit-move acceleration in units of θ̈_BB, and its two exact integrals
+    /// ∫₀^τ g and ∫₀^τ∫ g (which reach 0 and 1/4 at τ = 1 for a rest-to-rest move).
+    pub fn unit_motion(&self, tau: f64) -> (f64, f64, f64) {
+        match self {
+            Shape::RampedSinusoid {
+                coefficients,
+                alphas,
+                scale,
+            } => {
+                let (mut a, mut v, mut x) = (0.0, 0.0, 0.0);
+                for (&b, &al) in coefficients.iter().zip(alphas) {
+                    let (i1, i2) = basis::rs_phi_integrals(al, tau);
+                    a += b * basis::rs_phi(al, tau);
+                    v += b * i1;
+                    x += b * i2;
+                }
+                (scale * a, scale * v, scale * x)
+            }
+            Shape::Versine { segments } => {
+                let n = segments.len();
+                let h = 1.0 / n as f64;
+                let (s, sigma) = Self::segment_of(n, tau);
+                let (mut v0, mut x0) = (0.0, 0.0);
+                for seg in &segments[..s] {
+                    x0 += v0 * h + seg.sign * h * h / 2.0;
+                    v0 += seg.sign * h;
+                }
+                let seg = &segments[s];
+                let k = seg.sign * seg.gamma;
+                let (mut a, mut v, mut x) = (0.0, 0.0, 0.0);
+                for (l, &b) in seg.coefficients.iter().enumerate() {
+                    let (i1, i2) = basis::versine_phi_integrals(l + 1, sigma);
+                    a += b * basis::versine_phi(l + 1, sigma);
+                    v += b * i1;
+                    x += b * i2;
+                }
+                (k * a, v0 + k * h * v, x0 + v0 * h * sigma + k * h * h * x)
+            }
+            Shape::Impulses { impulses, beta } => {
+                let mut out = (0.0, 0.0, 0.0);
+                for &(t0, amp) in impulses {
+                    let (u, u1, u2) = pulse_pair((tau - t0) / beta);
+                    out.0 += amp * u / (beta * beta);
+                    out.1 += amp * u1 / beta;
+                    out.2 += amp * u2;
+                }
+                out
+            }
+            Shape::Polynomial => {
+                let t = tau.clamp(0.0, 1.0);
+                (
+                    15.0 * t - 45.0 * t * t + 30.0 * t * t * t,
+                    7.5 * t * t - 15.0 * t.powi(3) + 7.5 * t.powi(4),
+                    2.5 * t.powi(3) - 3.75 * t.powi(4) + 1.5 * t.powi(5),
+                )
+            }
+        }
+    }
+
+    /// The normalised shape f*(τ) the design fitted (for the versine, sign_s f_s; for the
+    /// comparators g / max|g|).
+    pub fn profile(&self, tau: f64) -> f64 {
+        match self {
+            Shape::RampedSinusoid {
+                coefficients,
+                alphas,
+                ..
+            } => coefficients
+                .iter()
+                .zip(alphas)
+                .map(|(&b, &a)| b * basis::rs_phi(a, tau))
+                .sum(),
+            Shape::Versine { segments } => {
+                let (s, sigma) = Self::segment_of(segments.len(), tau);
+                let seg = &segments[s];
+                seg.sign
+                    * seg
+                        .coefficients
+                        .iter()
+                        .enumerate()
+                        .map(|(l, &b)| b * basis::versine_phi(l + 1, sigma))
+                        .sum::<f64>()
+            }
+            Shape::Impulses { .. } | Shape::Polynomial => self.unit_motion(tau).0 / self.peak(),
+        }
+    }
+
+    /// max |g| for the comparators (exact: piecewise constant or the quintic's peak); for the
+    /// fitted bases the nominal G (the design computes the true peak from f*'s peak).
+    pub fn peak(&self) -> f64 {
+        match self {
+            Shape::Impulses { .. } => {
+                let b = self.breaks();
+                b.windows(2)
+                    .map(|w| self.unit_motion(0.5 * (w[0] + w[1])).0.abs())
+                    .fold(0.0, f64::max)
+            }
+            Shape::Polynomial => POLYNOMIAL_PEAK,
+            Shape::RampedSinusoid { scale, .. } => *scale,
+            Shape::Versine { segments } => segments.iter().map(|s| s.gamma).fold(0.0, f64::max),
+        }
+    }
+
+    /// Γ and G (SPEC §1): Γ_RS and Γ² for the ramped sinusoid, max_s Γ_V,s (twice) for the
+    /// versine, and for the comparators G = max|g| reported as both.
+    pub fn gamma_and_scale(&self) -> (f64, f64) {
+        match self {
+            Shape::RampedSinusoid { scale, .. } => (scale.sqrt(), *scale),
+            other => (other.peak(), other.peak()),
+        }
+    }
+
+    /// Points in [0, 1] where g may jump (panel breaks for quadrature), with 0 and 1.
+    pub fn breaks(&self) -> Vec<f64> {
+        let mut b = vec![0.0, 1.0];
+        match self {
+            Shape::Impulses { impulses, beta } => {
+                for &(t0, _) in impulses {
+                    b.extend([t0, t0 + beta / 2.0, t0 + beta]);
+                }
+            }
+            Shape::Versine { segments } => {
+                let n = segments.len();
+                b.extend((1..n).map(|s| s as f64 / n as f64));
+            }
+            _ => {}
+        }
+        b.retain(|x| (0.0..=1.0).contains(x));
+        b.sort_by(f64::total_cmp);
+        b.dedup_by(|a, b| (*a - *b).abs() < 1e-14);
+        b
+    }
+
+    /// ∫₀¹ g(τ) e^{−iWτ} dτ in closed form (SPEC §1.1, §1.2, §5); W may be complex.
+    /// The unit-move acceleration's transform is A(ω) = (4/T) · this at W = ωT.
+    pub fn transform(&self, w: C64) -> C64 {
+        let i = C64::i();
+        match self {
+            Shape::RampedSinusoid {
+                coefficients,
+                alphas,
+                scale,
+            } => {
+                let sum: C64 = coefficients
+                    .iter()
+                    .zip(alphas)
+                    .map(|(&b, &a)| basis::rs_gain(a, w) * b)
+                    .sum();
+                -i * (-i * w / 2.0).exp() * sum * *scale
+            }
+            Shape::Versine { segments } => {
+                let n = segments.len() as f64;
+                let wv = w / n;
+                segments
+                    .iter()
+                    .enumerate()
+                    .map(|(s, seg)| {
+                        let r: C64 = seg
+                            .coefficients
+                            .iter()
+                            .enumerate()
+                            .map(|(l, &b)| basis::versine_gain(l + 1, wv) * b)
+                            .sum();
+                        (-i * w * (s as f64 / n) - i * wv / 2.0).exp()
+                            * r
+                            * (seg.sign * seg.gamma / n)
+                    })
+                    .sum()
+            }
+            Shape::Impulses { impulses, beta } => {
+                let train: C64 = impulses
+                    .iter()
+                    .map(|&(t0, amp)| (-i * w * t0).exp() * amp)
+                    .sum();
+                bang_bang_transform(w * *beta) * train / *beta
+            }
+            Shape::Polynomial => {
+                if w.norm() < 1.0 {
+                    super::quadrature::transform(|t| self.unit_motion(t).0, &[], w)
+                } else {
+                    // Σ_k [p⁽ᵏ⁾(0) − p⁽ᵏ⁾(1) e^{−iW}] / (iW)^{k+1}
+                    let e = (-i * w).exp();
+                    let iw = i * w;
+                    let d = [(0.0, 0.0), (15.0, 15.0), (-90.0, 90.0), (180.0, 180.0)];
+                    let mut pow = iw;
+                    let mut sum = C64::from(0.0);
+                    for (p0, p1) in d {
+                        sum += (C64::from(p0) - e * p1) / pow;
+                        pow *= iw;
+                    }
+                    sum
+                }
+            }
+        }
+    }
+
+    /// The transform of the normalised shape F*(W) used by the thesis' scaled magnitude:
+    /// for segment `segment` of a versine, the segment's own ∫₀¹ f_s e^{−iWσ} dσ; otherwise
+    /// the transform of f* = g / G.
+    pub fn shape_transform(&self, segment: usize, w: C64) -> C64 {
+        match self {
+            Shape::Versine { segments } => {
+                let seg = &segments[segment];
+                let r: C64 = seg
+                    .coefficients
+                    .iter()
+                    .enumerate()
+                    .map(|(l, &b)| basis::versine_gain(l + 1, w) * b)
+                    .sum();
+                (-C64::i() * w / 2.0).exp() * r
+            }
+            _ => self.transform(w) / self.peak(),
+        }
+    }
+}

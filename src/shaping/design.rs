@@ -1,0 +1,440 @@
+//! The design methods of SPEC §2 and the comparators of SPEC §5, and what every design
+//! reports (SPEC §2, §3): `design` is the entry point.
+
+use std::f64::consts::PI;
+use std::time::Instant;
+
+use nalgebra::{DMatrix, DVector};
+
+use super::command::{Shape, VersineSegment};
+use super::grid::{Grid, grid};
+use super::qp::{BoxRow, Fit, Qp};
+use super::{Basis, DesignRequest, Method, ShapingError, SolverReport};
+
+type C64 = nalgebra::Complex<f64>;
+
+/// Penalised frequencies of one mode list: `k` points in [(1 − w) ω_n, (1 + w) ω_n] (SPEC §2).
+pub(crate) fn window_frequencies(modes: &[f64], window: f64, k: usize) -> Vec<Vec<f64>> {
+    modes
+        .iter()
+        .map(|&w| {
+            if k == 1 {
+                vec![w]
+            } else {
+                (0..k)
+                    .map(|i| w * (1.0 - window + 2.0 * window * i as f64 / (k - 1) as f64))
+                    .collect()
+            }
+        })
+        .collect()
+}
+
+/// h_l(W_i) (real, common phase removed) and W_i h_l(W_i) for the penalised W_i = ω_i T_seg.
+fn gains(g: &Grid, omegas: &[f64], seg_time: f64) -> (DMatrix<f64>, DMatrix<f64>) {
+    let h = DMatrix::from_fn(omegas.len(), g.harmonics, |i, l| {
+        let w = C64::from(omegas[i] * seg_time);
+        match g.basis {
+            Basis::RampedSinusoid => super::basis::rs_gain(g.alphas[l], w).re,
+            Basis::Versine => super::basis::versine_gain(l + 1, w).re,
+        }
+    });
+    let hw = DMatrix::from_fn(omegas.len(), g.harmonics, |i, l| {
+        omegas[i] * seg_time * h[(i, l)]
+    });
+    (h, hw)
+}
+
+/// One fitted segment (RS: the whole move).
+pub(crate) struct FittedSegment {
+    pub coefficients: Vec<f64>,
+    pub objective: f64,
+    pub peak: f64,
+    pub fit_l2: f64,
+    pub fit_l1: f64,
+    pub report: SolverReport,
+    pub rows: Vec<BoxRow>,
+}
+
+/// ∫(u − f)² = BᵀQB − 2bᵀB + 1 (exact).
+fn fit_l2(g: &Grid, b: &[f64]) -> f64 {
+    let v = DVector::from_column_slice(b);
+    ((v.transpose() * &g.gram * &v)[0] - 2.0 * g.rhs.dot(&v) + 1.0).max(0.0)
+}
+
+/// (1/N) Σ_j |u_j − f_j| over the full grid (u = +1 on the half grid).
+fn fit_l1(g: &Grid, b: &[f64]) -> f64 {
+    let f = g.values(b);
+    f.iter()
+        .zip(&g.weight)
+        .map(|(v, w)| w * (1.0 - v).abs())
+        .sum::<f64>()
+        / g.points as f64
+}
+
+/// Fit one segment by `method` (SPEC §2), starting the cutting planes from `seed`.
+pub(crate) fn fit_segment(
+    req: &DesignRequest,
+    g: &Grid,
+    modes: &[f64],
+    seg_time: f64,
+    seed: &[BoxRow],
+) -> Result<FittedSegment, ShapingError> {
+    let start = Instant::now();
+    let omegas: Vec<f64> = window_frequencies(modes, req.window, req.window_points).concat();
+    let (h, hw) = gains(g, &omegas, seg_time);
+    let penalty = |b: &[f64]| {
+        let v = &hw * DVector::from_column_slice(b);
+        req.rho * v.norm_squared()
+    };
+    let closed_form = || -> Result<Vec<f64>, ShapingError> {
+        let a = &g.gram + (hw.transpose() * &hw) * req.rho;
+        let chol = a.cholesky().ok_or_else(|| ShapingError::SolverFailed {
+            status: "cholesky".into(),
+            reason: "the normal equations are not positive definite".into(),
+        })?;
+        Ok(chol.solve(&g.rhs).as_slice().to_vec())
+    };
+    let closed_report = |status: &str| SolverReport {
+        status: status.into(),
+        iterations: 0,
+        rounds: 0,
+        active_rows: 0,
+        time_ms: start.elapsed().as_secs_f64() * 1e3,
+    };
+    // closed_form divides by the continuous peak (SPEC §2, thesis eq. 3.8); the constrained
+    // methods, whose box lives on the grid, by the grid peak, so the box just binds there.
+    let normalise = |b: Vec<f64>| -> Vec<f64> {
+        let sf = g.continuous_peak(&b);
+        b.iter().map(|x| x / sf).collect()
+    };
+    let grid_peak = |b: &[f64]| g.values(b).iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    let normalise_on_grid = |b: Vec<f64>| -> Vec<f64> {
+        let sf = grid_peak(&b);
+        b.iter().map(|x| x / sf).collect()
+    };
+    let scale_cap = req.max_scale.map(|gmax| match g.basis {
+        Basis::RampedSinusoid => (g.alphas.iter().map(|a| 1.0 / a).collect(), 3.0 / gmax),
+        Basis::Versine => (vec![1.0; g.harmonics], 1.0 / gmax),
+    });
+
+    let (coefficients, objective, report, rows) = match req.method {
+        Method::ClosedForm => {
+            let b = closed_form()?;
+            let objective = fit_l2(g, &b) + penalty(&b);
+            (
+                normalise(b),
+                objective,
+                closed_report("closed_form"),
+                Vec::new(),
+            )
+        }
+        Method::ConstrainedL2 | Method::L1 => {
+            let fit = if req.method == Method::L1 {
+                Fit::L1
+            } else {
+                Fit::L2
+            };
+            // constrained_l2 whose unconstrained optimum is feasible: that optimum is the
+            // QP's (convexity), so it returns exactly the closed-form design (SPEC §2).
+            if fit == Fit::L2 && req.max_scale.is_none() && req.max_window_magnitude.is_none() {
+                let b = closed_form()?;
+                if grid_peak(&b) <= 1.0 {
+                    let objective = fit_l2(g, &b) + penalty(&b);
+                    let report = closed_report("unconstrained_optimum");
+                    return finish(g, normalise_on_grid(b), objective, report, Vec::new());
+                }
+            }
+            let qp = Qp {
+                grid: g,
+                fit,
+                rho: req.rho,
+                hw: &hw,
+                h: &h,
+                scale_cap,
+                window_cap: req.max_window_magnitude,
+            };
+            let sol = if req.cutting_planes {
+                qp.solve(seed)?
+            } else {
+                qp.solve_full()?
+            };
+            let report = SolverReport {
+                status: sol.status.into(),
+                iterations: sol.iterations,
+                rounds: sol.rounds,
+                active_rows: sol.rows.len(),
+                time_ms: start.elapsed().as_secs_f64() * 1e3,
+            };
+            // A box that does not bind leaves headroom: use it, as every Γ assumes
+            // max |f*| = 1 — unless a window cap forbids growing the profile.
+            let b = if grid_peak(&sol.b) < 1.0 - 1e-6 && req.max_window_magnitude.is_none() {
+                normalise_on_grid(sol.b)
+            } else {
+                sol.b
+            };
+            (b, sol.objective, report, sol.rows)
+        }
+        other => unreachable!("{other:?} is not a fitted method"),
+    };
+    finish(g, coefficients, objective, report, rows)
+}
+
+fn finish(
+    g: &Grid,
+    coefficients: Vec<f64>,
+    objective: f64,
+    report: SolverReport,
+    rows: Vec<BoxRow>,
+) -> Result<FittedSegment, ShapingError> {
+    Ok(FittedSegment {
+        peak: g.continuous_peak(&coefficients),
+        fit_l2: fit_l2(g, &coefficients),
+        fit_l1: fit_l1(g, &coefficients),
+        coefficients,
+        objective,
+        report,
+        rows,
+    })
+}
+
+/// A solved design: the command and the numbers only a fit knows.
+pub(crate) struct Solved {
+    pub shape: Shape,
+    /// max |g| (units of θ̈_BB): the true peak acceleration factor.
+    pub peak: f64,
+    pub max_abs_profile: f64,
+    pub fit_l2: f64,
+    pub fit_l1: f64,
+    pub objective: Option<f64>,
+    pub report: SolverReport,
+    /// Box rows active in each distinct segment problem (to seed a neighbouring ρ).
+    pub rows: Vec<Vec<BoxRow>>,
+}
+
+/// Solve a validated request (SPEC §2, §5), seeding cutting planes from `seed`.
+pub(crate) fn solve(req: &DesignRequest, seed: &[Vec<BoxRow>]) -> Result<Solved, ShapingError> {
+    let start = Instant::now();
+    if !req.method.is_fit() {
+        return comparator(req, start);
+    }
+    let g = grid(req.basis, req.harmonics, req.grid_points);
+    match req.basis {
+        Basis::RampedSinusoid => {
+            let modes = req.segment_modes(0);
+            let fit = fit_segment(
+                req,
+                &g,
+                modes,
+                req.move_time,
+                seed.first().map_or(&[], |v| v),
+            )?;
+            let sum: f64 = fit
+                .coefficients
+                .iter()
+                .zip(&g.alphas)
+                .map(|(b, a)| b / a)
+                .sum();
+            if sum <= 0.0 || !sum.is_finite() {
+                return Err(ShapingError::Unusable {
+                    reason: format!(
+                        "Σ B*/α = {sum:.3e} ≤ 0: the profile moves backwards (SPEC §1.1); lower rho"
+                    ),
+                });
+            }
+            let scale = 3.0 / sum; // G = Γ²
+            Ok(Solved {
+                peak: scale * fit.peak,
+                max_abs_profile: fit.peak,
+                fit_l2: fit.fit_l2,
+                fit_l1: fit.fit_l1,
+                objective: Some(fit.objective),
+                report: fit.report,
+                rows: vec![fit.rows],
+                shape: Shape::RampedSinusoid {
+                    coefficients: fit.coefficients,
+                    alphas: g.alphas.clone(),
+                    scale,
+                },
+            })
+        }
+        Basis::Versine => {
+            let n = req.segments;
+            let seg_time = req.move_time / n as f64;
+            // Segments with the same mode list share one design.
+            let mut distinct: Vec<(&[f64], FittedSegment)> = Vec::new();
+            let mut index = Vec::with_capacity(n);
+            for s in 0..n {
+                let modes = req.segment_modes(s);
+                if let Some(k) = distinct.iter().position(|(m, _)| *m == modes) {
+                    index.push(k);
+                } else {
+                    let k = distinct.len();
+                    let fit =
+                        fit_segment(req, &g, modes, seg_time, seed.get(k).map_or(&[], |v| v))?;
+                    distinct.push((modes, fit));
+                    index.push(k);
+                }
+            }
+            let mut segments = Vec::with_capacity(n);
+            for (s, &k) in index.iter().enumerate() {
+                let fit = &distinct[k].1;
+                let sum: f64 = fit.coefficients.iter().sum();
+                if sum <= 0.0 || !sum.is_finite() {
+                    return Err(ShapingError::Unusable {
+                        reason: format!(
+                            "segment {s}: Σ B* = {sum:.3e} ≤ 0, the pulse delivers no velocity (SPEC §1.2); lower rho"
+                        ),
+                    });
+                }
+                segments.push(VersineSegment {
+                    coefficients: fit.coefficients.clone(),
+                    gamma: 1.0 / sum,
+                    sign: if s < n / 2 { 1.0 } else { -1.0 },
+                });
+            }
+            let per_segment = |f: &dyn Fn(&FittedSegment) -> f64| {
+                index.iter().map(|&k| f(&distinct[k].1)).sum::<f64>() / n as f64
+            };
+            let peak = segments
+                .iter()
+                .zip(&index)
+                .map(|(s, &k)| s.gamma * distinct[k].1.peak)
+                .fold(0.0, f64::max);
+            let max_abs_profile = distinct.iter().map(|(_, f)| f.peak).fold(0.0, f64::max);
+            let report = SolverReport {
+                status: distinct
+                    .iter()
+                    .map(|(_, f)| f.report.status.as_str())
+                    .find(|s| *s == "almost_solved")
+                    .unwrap_or(distinct[0].1.report.status.as_str())
+                    .to_string(),
+                iterations: distinct.iter().map(|(_, f)| f.report.iterations).sum(),
+                rounds: distinct.iter().map(|(_, f)| f.report.rounds).sum(),
+                active_rows: distinct.iter().map(|(_, f)| f.report.active_rows).sum(),
+                time_ms: start.elapsed().as_secs_f64() * 1e3,
+            };
+            Ok(Solved {
+                peak,
+                max_abs_profile,
+                fit_l2: per_segment(&|f| f.fit_l2),
+                fit_l1: per_segment(&|f| f.fit_l1),
+                objective: Some(
+                    distinct.iter().map(|(_, f)| f.objective).sum::<f64>() / distinct.len() as f64,
+                ),
+                report,
+                rows: distinct.into_iter().map(|(_, f)| f.rows).collect(),
+                shape: Shape::Versine { segments },
+            })
+        }
+    }
+}
+
+/// The impulse sequence of one shaper for mode ω (SPEC §5): (time s, amplitude).
+fn shaper(method: Method, omega: f64, zeta: f64, v: f64) -> Vec<(f64, f64)> {
+    let root = (1.0 - zeta * zeta).sqrt();
+    let k = (-zeta * PI / root).exp();
+    let td = 2.0 * PI / (omega * root);
+    match method {
+        Method::Zv => vec![(0.0, 1.0 / (1.0 + k)), (td / 2.0, k / (1.0 + k))],
+        Method::Zvd => {
+            let d = (1.0 + k) * (1.0 + k);
+            vec![(0.0, 1.0 / d), (td / 2.0, 2.0 * k / d), (td, k * k / d)]
+        }
+        Method::Ei => {
+            let (z, z2, z3) = (zeta, zeta * zeta, zeta * zeta * zeta);
+            let a1 =
+                0.24968 + 0.24961 * v + (0.80008 + 1.23328 * v) * z + (0.49599 + 3.17316 * v) * z2;
+            let a3 =
+                0.25149 + 0.21474 * v + (-0.83249 + 1.41498 * v) * z + (0.85181 - 4.90094 * v) * z2;
+            let t2 = td
+                * (0.4999
+                    + (0.46159 * v + 8.57843 * v * v) * z
+                    + (4.26169 * v - 108.644 * v * v) * z2
+                    + (1.75601 * v + 336.989 * v * v) * z3);
+            if zeta == 0.0 {
+                vec![
+                    (0.0, (1.0 + v) / 4.0),
+                    (td / 2.0, (1.0 - v) / 2.0),
+                    (td, (1.0 + v) / 4.0),
+                ]
+            } else {
+                vec![(0.0, a1), (t2, 1.0 - a1 - a3), (td, a3)]
+            }
+        }
+        _ => unreachable!("not a shaper"),
+    }
+}
+
+fn comparator(req: &DesignRequest, start: Instant) -> Result<Solved, ShapingError> {
+    let shape = match req.method {
+        Method::BangBang => Shape::bang_bang(),
+        Method::Polynomial => Shape::Polynomial,
+        Method::Zv | Method::Zvd | Method::Ei => {
+            // Convolve one shaper per mode: times add, amplitudes multiply.
+            let mut train = vec![(0.0, 1.0)];
+            for w in req.all_modes() {
+                let s = shaper(req.method, w, req.damping, req.ei_tolerance);
+                train = train
+                    .iter()
+                    .flat_map(|&(t1, a1)| s.iter().map(move |&(t2, a2)| (t1 + t2, a1 * a2)))
+                    .collect();
+            }
+            let duration = train.iter().map(|x| x.0).fold(0.0, f64::max);
+            if duration >= req.move_time {
+                return Err(ShapingError::invalid(
+                    "move_time",
+                    req.move_time,
+                    format!(
+                        "more than the {:?} shaper's duration {duration:.4} s for modes {:?} (its bang-bang would have no time left)",
+                        req.method,
+                        req.all_modes()
+                    ),
+                ));
+            }
+            Shape::Impulses {
+                impulses: train
+                    .into_iter()
+                    .map(|(t, a)| (t / req.move_time, a))
+                    .collect(),
+                beta: 1.0 - duration / req.move_time,
+            }
+        }
+        _ => unreachable!("fitted methods are solved elsewhere"),
+    };
+    // Fit errors against the bang-bang reference u, like the fitted designs.
+    let n = req.grid_points;
+    let fit_l1 = (0..n)
+        .map(|j| {
+            let t = (j as f64 + 0.5) / n as f64;
+            let u = if t < 0.5 { 1.0 } else { -1.0 };
+            (u - shape.profile(t)).abs()
+        })
+        .sum::<f64>()
+        / n as f64;
+    let mut breaks = shape.breaks();
+    breaks.push(0.5);
+    let fit_l2 = super::quadrature::nodes_with_breaks(&breaks, 8)
+        .into_iter()
+        .map(|(t, w)| {
+            let u = if t < 0.5 { 1.0 } else { -1.0 };
+            w * (u - shape.profile(t)).powi(2)
+        })
+        .sum();
+    let peak = shape.peak();
+    Ok(Solved {
+        peak,
+        max_abs_profile: 1.0,
+        fit_l2,
+        fit_l1,
+        objective: None,
+        report: SolverReport {
+            status: "closed_form".into(),
+            iterations: 0,
+            rounds: 0,
+            active_rows: 0,
+            time_ms: start.elapsed().as_secs_f64() * 1e3,
+        },
+        rows: Vec::new(),
+        shape,
+    })
+}

@@ -1,0 +1,214 @@
+//! The fit data of one basis on one grid, cached because a slider redesigns the same
+//! (basis, L, N) many times a second: the basis on the midpoint grid τ_j = (j + ½)/N
+//! (first half only — both bases are symmetric about ½, SPEC §1), the Gram matrix
+//! ∫ Φ_l Φ_m and the vector ∫ u Φ_l of the exact L2 fit, and the linear term of the L1 fit.
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
+
+use nalgebra::{DMatrix, DVector};
+
+use super::Basis;
+use super::basis;
+use super::quadrature;
+
+/// The data of the fit of `harmonics` harmonics to the reference u on an N-point grid.
+/// On the half grid the reference is u = +1 for both bases (RS: τ < ½; versine: everywhere).
+#[derive(Debug)]
+pub(crate) struct Grid {
+    pub basis: Basis,
+    pub harmonics: usize,
+    pub points: usize,
+    pub alphas: Vec<f64>,
+    /// τ_j, j < ⌈N/2⌉.
+    pub tau: Vec<f64>,
+    /// Multiplicity of τ_j in the full grid: 2, or 1 for τ = ½ when N is odd.
+    pub weight: Vec<f64>,
+    /// Φ_l(τ_j), row-major: `phi[j * L + l]`.
+    pub phi: Vec<f64>,
+    /// ∫₀¹ Φ_l Φ_m dτ.
+    pub gram: DMatrix<f64>,
+    /// ∫₀¹ u Φ_l dτ.
+    pub rhs: DVector<f64>,
+    /// (1/N) Σ_j u_j Φ_l(τ_j) over the full grid: the L1 fit is 1 − this · B inside the box.
+    pub l1_gain: DVector<f64>,
+}
+
+impl Grid {
+    /// Basis function `l` (0-based) at τ.
+    pub fn phi_at(&self, l: usize, tau: f64) -> f64 {
+        match self.basis {
+            Basis::RampedSinusoid => basis::rs_phi(self.alphas[l], tau),
+            Basis::Versine => basis::versine_phi(l + 1, tau),
+        }
+    }
+
+    /// (f, f', f'') of Σ B_l Φ_l at τ.
+    pub fn eval_with_derivatives(&self, b: &[f64], tau: f64) -> (f64, f64, f64) {
+        let (mut f, mut d1, mut d2) = (0.0, 0.0, 0.0);
+        for (l, &bl) in b.iter().enumerate() {
+            let (p, (q1, q2)) = match self.basis {
+                Basis::RampedSinusoid => {
+                    let a = self.alphas[l];
+                    (basis::rs_phi(a, tau), basis::rs_phi_derivatives(a, tau))
+                }
+                Basis::Versine => (
+                    basis::versine_phi(l + 1, tau),
+                    basis::versine_phi_derivatives(l + 1, tau),
+                ),
+            };
+            f += bl * p;
+            d1 += bl * q1;
+            d2 += bl * q2;
+        }
+        (f, d1, d2)
+    }
+
+    /// f(τ_j) = Σ_l B_l Φ_l(τ_j) on the half grid.
+    pub fn values(&self, b: &[f64]) -> Vec<f64> {
+        let l = self.harmonics;
+        self.phi
+            .chunks_exact(l)
+            .map(|row| row.iter().zip(b).map(|(p, c)| p * c).sum())
+            .collect()
+    }
+
+    /// max over τ ∈ [0, 1] of |Σ B_l Φ_l(τ)|: the grid's local maxima of |f|, each refined by
+    /// bracketed Newton on f' (SPEC §2, "the continuous peak"). Symmetry makes the half enough.
+    pub fn continuous_peak(&self, b: &[f64]) -> f64 {
+        let f = self.values(b);
+        let n = f.len();
+        let mut best = f.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        let mut candidates: Vec<usize> = (0..n)
+            .filter(|&j| {
+                let v = f[j].abs();
+                (j == 0 || v >= f[j - 1].abs()) && (j + 1 == n || v >= f[j + 1].abs())
+            })
+            .collect();
+        candidates.sort_by(|&a, &c| f[c].abs().total_cmp(&f[a].abs()));
+        candidates.truncate(6);
+        let h = 1.0 / self.points as f64;
+        for j in candidates {
+            let lo0 = (self.tau[j] - h).max(0.0);
+            let hi0 = (self.tau[j] + h).min(0.5);
+            let sign = f[j].signum();
+            // Maximise sign·f on [lo0, hi0]: find the zero of sign·f' by safeguarded Newton.
+            let (mut lo, mut hi) = (lo0, hi0);
+            let mut t = self.tau[j];
+            for _ in 0..40 {
+                let (_, d1, d2) = self.eval_with_derivatives(b, t);
+                let (g, dg) = (sign * d1, sign * d2);
+                if g > 0.0 {
+                    lo = t;
+                } else {
+                    hi = t;
+                }
+                let mut next = if dg < 0.0 { t - g / dg } else { f64::NAN };
+                if !(next > lo && next < hi) {
+                    next = 0.5 * (lo + hi);
+                }
+                if (next - t).abs() < 1e-14 {
+                    t = next;
+                    break;
+                }
+                t = next;
+            }
+            for tt in [t, lo0, hi0] {
+                best = best.max(self.eval_with_derivatives(b, tt).0.abs());
+            }
+        }
+        best
+    }
+
+    fn build(basis_kind: Basis, harmonics: usize, points: usize) -> Grid {
+        let alphas = match basis_kind {
+            Basis::RampedSinusoid => basis::ramped_sinusoid_alphas(harmonics),
+            Basis::Versine => Vec::new(),
+        };
+        let half = points.div_ceil(2);
+        let tau: Vec<f64> = (0..half)
+            .map(|j| (j as f64 + 0.5) / points as f64)
+            .collect();
+        let weight: Vec<f64> = (0..half)
+            .map(|j| if 2 * j + 1 == points { 1.0 } else { 2.0 })
+            .collect();
+        let mut grid = Grid {
+            basis: basis_kind,
+            harmonics,
+            points,
+            alphas,
+            tau,
+            weight,
+            phi: Vec::new(),
+            gram: DMatrix::zeros(harmonics, harmonics),
+            rhs: DVector::zeros(harmonics),
+            l1_gain: DVector::zeros(harmonics),
+        };
+        let mut phi = Vec::with_capacity(half * harmonics);
+        for &t in &grid.tau {
+            for l in 0..harmonics {
+                phi.push(grid.phi_at(l, t));
+            }
+        }
+        grid.phi = phi;
+        for (j, row) in grid.phi.chunks_exact(harmonics).enumerate() {
+            for (gain, p) in grid.l1_gain.iter_mut().zip(row) {
+                *gain += grid.weight[j] * p;
+            }
+        }
+        grid.l1_gain /= points as f64;
+        match basis_kind {
+            Basis::Versine => {
+                // ∫(1 − cos 2πlτ)(1 − cos 2πmτ) = 1 + δ_lm / 2, ∫ (1 − cos 2πlτ) = 1.
+                grid.gram =
+                    DMatrix::from_fn(harmonics, harmonics, |l, m| if l == m { 1.5 } else { 1.0 });
+                grid.rhs = DVector::from_element(harmonics, 1.0);
+            }
+            Basis::RampedSinusoid => {
+                // Φ antisymmetric, u = ±1: both integrals are twice those over [0, ½],
+                // where everything is smooth: Gauss–Legendre panels (exact to rounding).
+                let nodes = quadrature::panel_nodes(0.0, 0.5, harmonics.max(8));
+                let mut vals = vec![0.0; harmonics];
+                for (t, w) in nodes {
+                    for (l, v) in vals.iter_mut().enumerate() {
+                        *v = grid.phi_at(l, t);
+                    }
+                    for l in 0..harmonics {
+                        grid.rhs[l] += 2.0 * w * vals[l];
+                        for m in 0..=l {
+                            grid.gram[(l, m)] += 2.0 * w * vals[l] * vals[m];
+                        }
+                    }
+                }
+                for l in 0..harmonics {
+                    for m in 0..l {
+                        grid.gram[(m, l)] = grid.gram[(l, m)];
+                    }
+                }
+            }
+        }
+        grid
+    }
+}
+
+/// The cached grid for (basis, L, N); the cache is bounded by the memory its grids hold.
+pub(crate) fn grid(basis: Basis, harmonics: usize, points: usize) -> Arc<Grid> {
+    const MAX_CACHED_VALUES: usize = 16_000_000; // 128 MB of f64
+    type Cache = Mutex<(HashMap<(Basis, usize, usize), Arc<Grid>>, usize)>;
+    static CACHE: OnceLock<Cache> = OnceLock::new();
+    let cache = CACHE.get_or_init(|| Mutex::new((HashMap::new(), 0)));
+    let key = (basis, harmonics, points);
+    if let Some(g) = cache.lock().unwrap_or_else(|e| e.into_inner()).0.get(&key) {
+        return Arc::clone(g);
+    }
+    let g = Arc::new(Grid::build(basis, harmonics, points));
+    let mut guard = cache.lock().unwrap_or_else(|e| e.into_inner());
+    let size = g.phi.len();
+    if guard.1 + size > MAX_CACHED_VALUES {
+        guard.0.clear();
+        guard.1 = 0;
+    }
+    guard.1 += size;
+    guard.0.insert(key, Arc::clone(&g));
+    g
+}

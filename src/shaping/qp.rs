@@ -1,0 +1,318 @@
+//! The constrained fits of SPEC §2 as convex QPs, solved with clarabel by cutting planes:
+//! only box rows that bind are kept. Start from a coarse one-sided set (or the rows active at
+//! a neighbouring ρ), solve, add the fine-grid points that violate the box (the local maxima
+//! of each violated run, on the violated side), repeat until the whole grid is feasible.
+//! A feasible optimum of the relaxed problem is optimal for the full one.
+#![allow(non_snake_case)]
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
+    SupportedConeT, ZeroConeT,
+};
+use nalgebra::DMatrix;
+
+use super::ShapingError;
+use super::grid::Grid;
+
+/// A box row: f(τ_j) ≤ 1 (`upper`) or −f(τ_j) ≤ 1.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub(crate) struct BoxRow {
+    pub j: usize,
+    pub upper: bool,
+}
+
+/// The fit term of the objective.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Fit {
+    /// ∫ (u − f)² dτ = BᵀQB − 2bᵀB + 1.
+    L2,
+    /// (1/N) Σ |u_j − f_j| = 1 − gᵀB inside the box.
+    L1,
+}
+
+/// One QP: fit + ρ ‖Hw B‖², the box on the grid, and the optional caps.
+pub(crate) struct Qp<'a> {
+    pub grid: &'a Grid,
+    pub fit: Fit,
+    pub rho: f64,
+    /// W_i h_l(W_i): E_ω(B) = ‖Hw B‖² (SPEC §2).
+    pub hw: &'a DMatrix<f64>,
+    /// h_l(W_i): |F*(W_i)| = |h_i · B|, for the window cap.
+    pub h: &'a DMatrix<f64>,
+    /// Linear cap c · B ≥ lower (peak-acceleration cap: Σ B/α ≥ 3/G_max, or Σ B ≥ 1/G_max).
+    pub scale_cap: Option<(Vec<f64>, f64)>,
+    pub window_cap: Option<f64>,
+}
+
+pub(crate) struct QpSolution {
+    pub b: Vec<f64>,
+    /// The objective with its constant: the fit plus ρ E_ω.
+    pub objective: f64,
+    pub status: &'static str,
+    pub iterations: u32,
+    pub rounds: u32,
+    pub rows: Vec<BoxRow>,
+}
+
+const VIOLATION_TOL: f64 = 1e-9;
+const MAX_ROUNDS: u32 = 40;
+
+/// Dense column-major builder of a CSC matrix.
+struct Csc {
+    colptr: Vec<usize>,
+    rowval: Vec<usize>,
+    nzval: Vec<f64>,
+    m: usize,
+}
+
+impl Csc {
+    fn new(m: usize) -> Self {
+        Csc {
+            colptr: vec![0],
+            rowval: Vec::new(),
+            nzval: Vec::new(),
+            m,
+        }
+    }
+    fn push(&mut self, row: usize, v: f64) {
+        if v != 0.0 {
+            self.rowval.push(row);
+            self.nzval.push(v);
+        }
+    }
+    fn end_column(&mut self) {
+        self.colptr.push(self.rowval.len());
+    }
+    fn finish(self) -> CscMatrix<f64> {
+        let n = self.colptr.len() - 1;
+        CscMatrix::new(self.m, n, self.colptr, self.rowval, self.nzval)
+    }
+}
+
+impl Qp<'_> {
+    fn harmonics(&self) -> usize {
+        self.grid.harmonics
+    }
+
+    /// Penalty variables v = Hw B (only when ρ > 0): lets clarabel converge to 1e-10 where
+    /// the dense Bᵀ P B form stalls (SPEC §2).
+    fn penalty_vars(&self) -> usize {
+        if self.rho > 0.0 { self.hw.nrows() } else { 0 }
+    }
+
+    fn solve_once(
+        &self,
+        rows: &[BoxRow],
+    ) -> Result<(Vec<f64>, f64, SolverStatus, u32), ShapingError> {
+        let L = self.harmonics();
+        let M = self.penalty_vars();
+        let n = L + M;
+        // P (upper triangle), q.
+        let mut P = Csc::new(n);
+        for c in 0..L {
+            if self.fit == Fit::L2 {
+                for r in 0..=c {
+                    P.push(r, 2.0 * self.grid.gram[(r, c)]);
+                }
+            }
+            P.end_column();
+        }
+        for c in 0..M {
+            P.push(L + c, 2.0 * self.rho);
+            P.end_column();
+        }
+        let mut q = vec![0.0; n];
+        for (l, ql) in q.iter_mut().take(L).enumerate() {
+            *ql = match self.fit {
+                Fit::L2 => -2.0 * self.grid.rhs[l],
+                Fit::L1 => -self.grid.l1_gain[l],
+            };
+        }
+        // Rows: [zero: Hw B − v = 0] [nonneg: box rows, scale cap, window cap].
+        let window_rows = if self.window_cap.is_some() {
+            2 * self.h.nrows()
+        } else {
+            0
+        };
+        let cap_rows = usize::from(self.scale_cap.is_some());
+        let m = M + rows.len() + cap_rows + window_rows;
+        let mut A = Csc::new(m);
+        let mut b = vec![0.0; m];
+        let box0 = M;
+        let cap0 = box0 + rows.len();
+        let win0 = cap0 + cap_rows;
+        b[box0..cap0].fill(1.0);
+        if let Some((_, lower)) = &self.scale_cap {
+            b[cap0] = -lower;
+        }
+        if let Some(eps) = self.window_cap {
+            b[win0..].fill(eps);
+        }
+        for l in 0..L {
+            for i in 0..M {
+                A.push(i, self.hw[(i, l)]);
+            }
+            for (k, r) in rows.iter().enumerate() {
+                let p = self.grid.phi[r.j * L + l];
+                A.push(box0 + k, if r.upper { p } else { -p });
+            }
+            if let Some((c, _)) = &self.scale_cap {
+                A.push(cap0, -c[l]);
+            }
+            if self.window_cap.is_some() {
+                for i in 0..self.h.nrows() {
+                    A.push(win0 + 2 * i, self.h[(i, l)]);
+                    A.push(win0 + 2 * i + 1, -self.h[(i, l)]);
+                }
+            }
+            A.end_column();
+        }
+        for i in 0..M {
+            A.push(i, -1.0);
+            A.end_column();
+        }
+        let mut cones: Vec<SupportedConeT<f64>> = Vec::new();
+        if M > 0 {
+            cones.push(ZeroConeT(M));
+        }
+        if m > M {
+            cones.push(NonnegativeConeT(m - M));
+        }
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .tol_gap_abs(1e-10)
+            .tol_gap_rel(1e-10)
+            .tol_feas(1e-10)
+            .max_iter(200)
+            .build()
+            .expect("valid clarabel settings");
+        let (P, A) = (P.finish(), A.finish());
+        let mut solver = DefaultSolver::new(&P, &q, &A, &b, &cones, settings).map_err(|e| {
+            ShapingError::SolverFailed {
+                status: "setup".into(),
+                reason: e.to_string(),
+            }
+        })?;
+        solver.solve();
+        let s = &solver.solution;
+        Ok((s.x[..L].to_vec(), s.obj_val + 1.0, s.status, s.iterations))
+    }
+
+    /// Coarse one-sided start: every k-th half-grid point, upper side (the fit pushes f to +1).
+    pub fn coarse_rows(&self) -> Vec<BoxRow> {
+        let n = self.grid.tau.len();
+        let target = 2 * self.harmonics() + 16;
+        let stride = (n / target).max(1);
+        (0..n)
+            .step_by(stride)
+            .map(|j| BoxRow { j, upper: true })
+            .collect()
+    }
+
+    /// Grid points that violate the box, one row per local maximum of each violated run.
+    fn violations(&self, b: &[f64], rows: &[BoxRow]) -> Vec<BoxRow> {
+        let f = self.grid.values(b);
+        let mut out = Vec::new();
+        for upper in [true, false] {
+            let excess = |j: usize| if upper { f[j] - 1.0 } else { -f[j] - 1.0 };
+            for j in 0..f.len() {
+                let e = excess(j);
+                if e > VIOLATION_TOL
+                    && (j == 0 || e >= excess(j - 1))
+                    && (j + 1 == f.len() || e >= excess(j + 1))
+                {
+                    let row = BoxRow { j, upper };
+                    if !rows.contains(&row) {
+                        out.push(row);
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// Solve by cutting planes from `seed` rows (empty: the coarse start).
+    pub fn solve(&self, seed: &[BoxRow]) -> Result<QpSolution, ShapingError> {
+        let mut rows: Vec<BoxRow> = if seed.is_empty() {
+            self.coarse_rows()
+        } else {
+            seed.to_vec()
+        };
+        let mut iterations = 0;
+        for round in 1..=MAX_ROUNDS {
+            let (b, objective, status, it) = self.solve_once(&rows)?;
+            iterations += it;
+            let status = match status {
+                SolverStatus::Solved => "solved",
+                SolverStatus::AlmostSolved => "almost_solved",
+                SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                    return Err(ShapingError::Infeasible {
+                        reason: "the box |f*| ≤ 1 and the caps (max_scale, max_window_magnitude) cannot all hold; loosen a cap".into(),
+                    });
+                }
+                SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
+                    // The coarse relaxation is unbounded: enforce both sides everywhere coarse.
+                    let dense: Vec<BoxRow> = (0..self.grid.tau.len())
+                        .step_by(2)
+                        .flat_map(|j| [BoxRow { j, upper: true }, BoxRow { j, upper: false }])
+                        .collect();
+                    if rows.len() >= dense.len() {
+                        return Err(ShapingError::SolverFailed {
+                            status: format!("{status:?}"),
+                            reason: "the problem is unbounded".into(),
+                        });
+                    }
+                    rows = dense;
+                    continue;
+                }
+                other => {
+                    return Err(ShapingError::SolverFailed {
+                        status: format!("{other:?}"),
+                        reason: "clarabel stopped before reaching its tolerance".into(),
+                    });
+                }
+            };
+            let cuts = self.violations(&b, &rows);
+            if cuts.is_empty() {
+                rows.sort();
+                return Ok(QpSolution {
+                    b,
+                    objective,
+                    status,
+                    iterations,
+                    rounds: round,
+                    rows,
+                });
+            }
+            rows.extend(cuts);
+        }
+        Err(ShapingError::SolverFailed {
+            status: "cutting_planes".into(),
+            reason: format!("the box was still violated after {MAX_ROUNDS} rounds of cuts"),
+        })
+    }
+
+    /// The same QP with every box row on the whole half grid, both sides, in one solve: the
+    /// plain formulation the cutting planes are checked and benchmarked against.
+    pub fn solve_full(&self) -> Result<QpSolution, ShapingError> {
+        let rows: Vec<BoxRow> = (0..self.grid.tau.len())
+            .flat_map(|j| [BoxRow { j, upper: true }, BoxRow { j, upper: false }])
+            .collect();
+        let (b, objective, status, iterations) = self.solve_once(&rows)?;
+        if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+            return Err(ShapingError::SolverFailed {
+                status: format!("{status:?}"),
+                reason: "full QP".into(),
+            });
+        }
+        Ok(QpSolution {
+            b,
+            objective,
+            status: "solved",
+            iterations,
+            rounds: 1,
+            rows,
+        })
+    }
+}

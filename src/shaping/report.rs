@@ -1,0 +1,197 @@
+//! From a solved design to its report (SPEC §2, §3): windows, the two attenuations, the
+//! sampled profile and the motor trajectories of the move.
+
+use super::command::Shape;
+use super::design::{Solved, solve, window_frequencies};
+use super::{Basis, DesignRequest, DesignResult, MotorTrajectory, Profile, ShapingError, Window};
+
+type C64 = nalgebra::Complex<f64>;
+
+/// Lowest dB reported: a magnitude of exactly zero would be −∞, which JSON cannot carry.
+pub const DB_FLOOR: f64 = -400.0;
+
+/// 20 log10 x, floored at `DB_FLOOR`.
+pub fn db(x: f64) -> f64 {
+    (20.0 * x.log10()).max(DB_FLOOR)
+}
+
+/// The penalised windows of a design and its two attenuations (SPEC §3).
+pub(crate) struct Attenuation {
+    pub windows: Vec<Window>,
+    pub scaled_magnitude_db: f64,
+    pub residual_magnitude_db: f64,
+}
+
+/// The segments whose mode list differs from every earlier one (RS: segment 0 only).
+fn distinct_segments(req: &DesignRequest, shape: &Shape) -> Vec<usize> {
+    let n = match shape {
+        Shape::Versine { segments } => segments.len(),
+        _ => 1,
+    };
+    (0..n)
+        .filter(|&s| (0..s).all(|p| req.segment_modes(p) != req.segment_modes(s)))
+        .collect()
+}
+
+pub(crate) fn attenuation(req: &DesignRequest, shape: &Shape) -> Attenuation {
+    let t = req.move_time;
+    let seg_time = match shape {
+        Shape::Versine { segments } => t / segments.len() as f64,
+        _ => t,
+    };
+    let residual = |w: f64| 4.0 / t * shape.transform(C64::from(w * t)).norm();
+    let mut windows = Vec::new();
+    let mut scaled = 0.0_f64;
+    for s in distinct_segments(req, shape) {
+        let modes = req.segment_modes(s);
+        let mut sum = 0.0;
+        for (&mode, omegas) in
+            modes
+                .iter()
+                .zip(window_frequencies(modes, req.window, req.window_points))
+        {
+            let k = omegas.len() as f64;
+            let magnitude = omegas
+                .iter()
+                .map(|&w| shape.shape_transform(s, C64::from(w * seg_time)).norm())
+                .sum::<f64>()
+                / k;
+            let residual_magnitude = omegas.iter().map(|&w| residual(w)).sum::<f64>() / k;
+            sum += mode * magnitude;
+            windows.push(Window {
+                segment: s,
+                mode,
+                low: omegas[0],
+                high: omegas[omegas.len() - 1],
+                magnitude,
+                residual_magnitude,
+            });
+        }
+        scaled = scaled.max(sum);
+    }
+    let modes = req.all_modes();
+    let residual_sum: f64 = modes
+        .iter()
+        .zip(window_frequencies(&modes, req.window, req.window_points))
+        .map(|(&mode, omegas)| {
+            mode * omegas.iter().map(|&w| residual(w)).sum::<f64>() / omegas.len() as f64
+        })
+        .sum();
+    Attenuation {
+        windows,
+        scaled_magnitude_db: db(scaled),
+        residual_magnitude_db: db(residual_sum),
+    }
+}
+
+/// Sample times 0, 1/rate, …, ending exactly at `end`.
+pub(crate) fn sample_times(end: f64, rate: f64) -> Vec<f64> {
+    let n = (end * rate - 1e-9).ceil().max(1.0) as usize;
+    (0..=n).map(|k| (k as f64 / rate).min(end)).collect()
+}
+
+/// Bang-bang motor acceleration 4 r D_m / T² per motor (rad/s²).
+pub(crate) fn bang_bang_acceleration(req: &DesignRequest) -> Vec<f64> {
+    req.displacement
+        .iter()
+        .map(|d| 4.0 * req.gear_ratio * d / (req.move_time * req.move_time))
+        .collect()
+}
+
+/// Desired motor trajectories: a_m = θ̈_BB,m g(t/T), v_m = θ̈_BB,m T ∫g, x_m = θ̈_BB,m T² ∫∫g,
+/// each exact at the samples (SPEC §1).
+pub(crate) fn trajectory(req: &DesignRequest, shape: &Shape) -> (Profile, MotorTrajectory) {
+    let t = sample_times(req.move_time, req.sample_rate);
+    let tt = req.move_time;
+    let acc = bang_bang_acceleration(req);
+    let motion: Vec<(f64, f64, f64)> = t.iter().map(|&x| shape.unit_motion(x / tt)).collect();
+    let f = t.iter().map(|&x| shape.profile(x / tt)).collect();
+    let column = |k: usize| -> Vec<Vec<f64>> {
+        acc.iter()
+            .map(|&a| {
+                motion
+                    .iter()
+                    .map(|m| match k {
+                        0 => a * m.0,
+                        1 => a * tt * m.1,
+                        _ => a * tt * tt * m.2,
+                    })
+                    .collect()
+            })
+            .collect()
+    };
+    let traj = MotorTrajectory {
+        acceleration: column(0),
+        velocity: column(1),
+        position: column(2),
+        t: t.clone(),
+    };
+    (Profile { t, f }, traj)
+}
+
+/// Design a command and report everything SPEC §2 lists: the entry point of the core.
+pub fn design(req: &DesignRequest) -> Result<DesignResult, ShapingError> {
+    req.validate()?;
+    let solved = solve(req, &[])?;
+    Ok(result(req, solved))
+}
+
+/// The desired motor trajectories of the move the request designs.
+pub fn motor_trajectory(req: &DesignRequest) -> Result<MotorTrajectory, ShapingError> {
+    req.validate()?;
+    let solved = solve(req, &[])?;
+    Ok(trajectory(req, &solved.shape).1)
+}
+
+pub(crate) fn result(req: &DesignRequest, solved: Solved) -> DesignResult {
+    let att = attenuation(req, &solved.shape);
+    let (profile, traj) = trajectory(req, &solved.shape);
+    let bb = bang_bang_acceleration(req);
+    let (gamma, scale) = solved.shape.gamma_and_scale();
+    let (coefficients, alphas, segment_gamma) = match &solved.shape {
+        Shape::RampedSinusoid {
+            coefficients,
+            alphas,
+            ..
+        } => (vec![coefficients.clone()], alphas.clone(), Vec::new()),
+        Shape::Versine { segments } => (
+            segments.iter().map(|s| s.coefficients.clone()).collect(),
+            Vec::new(),
+            segments.iter().map(|s| s.gamma).collect(),
+        ),
+        _ => (Vec::new(), Vec::new(), Vec::new()),
+    };
+    DesignResult {
+        basis: req.basis,
+        method: req.method,
+        coefficients,
+        alphas,
+        gamma,
+        segment_gamma,
+        scale,
+        peak_acceleration: bb.iter().map(|a| a.abs() * solved.peak).collect(),
+        bang_bang_acceleration: bb,
+        fit_error_l2: solved.fit_l2,
+        fit_error_l1: solved.fit_l1,
+        objective: solved.objective,
+        max_abs_profile: solved.max_abs_profile,
+        window_magnitude: att.windows.iter().map(|w| w.magnitude).collect(),
+        windows: att.windows,
+        scaled_magnitude_db: att.scaled_magnitude_db,
+        residual_magnitude_db: att.residual_magnitude_db,
+        solver: solved.report,
+        move_time: req.move_time,
+        profile,
+        trajectory: traj,
+    }
+}
+
+impl Basis {
+    /// The API name of the basis.
+    pub fn name(self) -> &'static str {
+        match self {
+            Basis::RampedSinusoid => "ramped_sinusoid",
+            Basis::Versine => "versine",
+        }
+    }
+}

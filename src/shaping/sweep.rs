@@ -1,0 +1,124 @@
+//! ρ sweeps of one design method (thesis Fig. 3.9–3.10): the numbers of each design, without
+//! its sampled profile. Points run in contiguous blocks over the cores; inside a block each
+//! ρ starts its cutting planes from the rows active at its neighbour.
+
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::design::solve;
+use super::report::{attenuation, bang_bang_acceleration};
+use super::{DesignRequest, ShapingError, SolverReport};
+
+/// Shared with the caller while a sweep runs: points done so far, and a cancel flag that
+/// stops the sweep at the next point.
+#[derive(Debug, Default)]
+pub struct SweepProgress {
+    pub done: AtomicUsize,
+    pub cancel: AtomicBool,
+}
+
+/// The numbers of one design of a sweep.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SweepMetrics {
+    pub gamma: f64,
+    pub scale: f64,
+    pub peak_acceleration: Vec<f64>,
+    pub scaled_magnitude_db: f64,
+    pub residual_magnitude_db: f64,
+    pub fit_error_l2: f64,
+    pub fit_error_l1: f64,
+    pub max_abs_profile: f64,
+    pub objective: Option<f64>,
+    pub solver: SolverReport,
+}
+
+/// One ρ of a sweep: its metrics, or why that design failed (the others still count).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SweepPoint {
+    pub rho: f64,
+    pub metrics: Option<SweepMetrics>,
+    pub error: Option<String>,
+}
+
+/// `count` log-spaced values from `lo` to `hi` (both > 0).
+pub fn log_space(lo: f64, hi: f64, count: usize) -> Vec<f64> {
+    if count == 1 {
+        return vec![lo];
+    }
+    let (a, b) = (lo.ln(), hi.ln());
+    (0..count)
+        .map(|i| (a + (b - a) * i as f64 / (count - 1) as f64).exp())
+        .collect()
+}
+
+/// Design `base` at every ρ of `rhos` (SPEC §2), in parallel, reporting into `progress`.
+pub fn sweep(
+    base: &DesignRequest,
+    rhos: &[f64],
+    progress: &SweepProgress,
+) -> Result<Vec<SweepPoint>, ShapingError> {
+    base.validate()?;
+    for (i, &rho) in rhos.iter().enumerate() {
+        if !(rho.is_finite() && (0.0..=super::limits::RHO_MAX).contains(&rho)) {
+            return Err(ShapingError::invalid(
+                format!("rho[{i}]"),
+                rho,
+                format!("a number in [0, {}]", super::limits::RHO_MAX),
+            ));
+        }
+    }
+    let blocks = rayon::current_num_threads().clamp(1, rhos.len().max(1));
+    let size = rhos.len().div_ceil(blocks).max(1);
+    let bb = bang_bang_acceleration(base);
+    let points: Vec<Vec<SweepPoint>> = rhos
+        .par_chunks(size)
+        .map(|chunk| {
+            let mut seed = Vec::new();
+            let mut out = Vec::with_capacity(chunk.len());
+            for &rho in chunk {
+                if progress.cancel.load(Ordering::Relaxed) {
+                    break;
+                }
+                let mut req = base.clone();
+                req.rho = rho;
+                let point = match solve(&req, &seed) {
+                    Ok(s) => {
+                        let att = attenuation(&req, &s.shape);
+                        let (gamma, scale) = s.shape.gamma_and_scale();
+                        seed = s.rows;
+                        SweepPoint {
+                            rho,
+                            metrics: Some(SweepMetrics {
+                                gamma,
+                                scale,
+                                peak_acceleration: bb.iter().map(|a| a.abs() * s.peak).collect(),
+                                scaled_magnitude_db: att.scaled_magnitude_db,
+                                residual_magnitude_db: att.residual_magnitude_db,
+                                fit_error_l2: s.fit_l2,
+                                fit_error_l1: s.fit_l1,
+                                max_abs_profile: s.max_abs_profile,
+                                objective: s.objective,
+                                solver: s.report,
+                            }),
+                            error: None,
+                        }
+                    }
+                    Err(e) => SweepPoint {
+                        rho,
+                        metrics: None,
+                        error: Some(e.to_string()),
+                    },
+                };
+                out.push(point);
+                progress.done.fetch_add(1, Ordering::Relaxed);
+            }
+            out
+        })
+        .collect();
+    if progress.cancel.load(Ordering::Relaxed) {
+        return Err(ShapingError::Cancelled);
+    }
+    Ok(points.into_iter().flatten().collect())
+}
