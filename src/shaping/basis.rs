@@ -64,7 +64,7 @@ pub fn rs_phi_integrals(alpha: f64, tau: f64) -> (f64, f64) {
     (once, twice)
 }
 
-/// The real gain h_l(W) with ∫₀¹ Φ_l e^{−iWτ} dτ = −i e^{−iW/2} h_l(W) (SPEC §1.1):
+/// The real gain h_l(W) with ∫₀¹ Φ_l e^{−iWτ} dτ = i e^{−iW/2} h_l(W) (SPEC §1.1):
 /// h_l(W) = (2 sin(W/2) − W cos(W/2))/W² · α_l/(α_l² − W²), valid for complex W too.
 /// The removable singularities at W = 0 and W = α_l are evaluated by their Taylor series.
 pub fn rs_gain(alpha: f64, w: C64) -> C64 {

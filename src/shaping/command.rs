@@ -225,7 +225,7 @@ impl Shape {
                     .zip(alphas)
                     .map(|(&b, &a)| basis::rs_gain(a, w) * b)
                     .sum();
-                -i * (-i * w / 2.0).exp() * sum * *scale
+                i * (-i * w / 2.0).exp() * sum * *scale
             }
             Shape::Versine { segments } => {
                 let n = segments.len() as f64;

@@ -13,6 +13,8 @@ mod quadrature;
 mod report;
 mod request;
 mod result;
+mod sensitivity;
+mod spectrum;
 mod sweep;
 mod trajectory;
 
@@ -20,5 +22,14 @@ pub use error::ShapingError;
 pub use report::{DB_FLOOR, db, design, motor_trajectory};
 pub use request::{Basis, DesignRequest, Method, Modes, defaults, limits};
 pub use result::{DesignResult, Profile, SolverReport, Window};
+pub use sensitivity::{
+    Band, MAX_DECAY_EXPONENT, Sensitivity, SensitivityCurve, SensitivityRequest, sensitivity,
+};
+pub use spectrum::{
+    SampledProfile, Spectrum, SpectrumRequest, SpectrumWindow, sampled_transform, spectrum,
+};
 pub use sweep::{SweepMetrics, SweepPoint, SweepProgress, log_space, sweep};
 pub use trajectory::MotorTrajectory;
+
+#[cfg(test)]
+mod tests;

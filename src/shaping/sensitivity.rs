@@ -1,0 +1,217 @@
+//! Robustness (SPEC §5): the residual vibration a command leaves in a single mode of
+//! frequency ω and damping ζ, after the command ends, against ω / ω_design — the
+//! input-shaping community's sensitivity curve — and the band where it stays under a tolerance.
+
+use serde::{Deserialize, Serialize};
+
+use super::design::solve;
+use super::{DesignRequest, ShapingError};
+
+type C64 = nalgebra::Complex<f64>;
+
+/// A sensitivity request: the command, the frequency-ratio range, the dampings, the tolerance.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensitivityRequest {
+    pub design: DesignRequest,
+    /// Range of ω / ω_design, 0 < ratio_min < ratio_max ≤ 10.
+    #[serde(default = "default_ratio_min")]
+    pub ratio_min: f64,
+    #[serde(default = "default_ratio_max")]
+    pub ratio_max: f64,
+    /// Ratios in the range, 2..=2001.
+    #[serde(default = "default_points")]
+    pub points: usize,
+    /// Damping ratios of the mode, each in [0, 0.9], 1..=8 of them.
+    #[serde(default = "default_damping")]
+    pub damping: Vec<f64>,
+    /// Residual amplitude tolerated (rad of mode displacement per rad moved), > 0.
+    #[serde(default = "default_tolerance")]
+    pub tolerance: f64,
+}
+
+fn default_ratio_min() -> f64 {
+    0.5
+}
+fn default_ratio_max() -> f64 {
+    1.5
+}
+fn default_points() -> usize {
+    201
+}
+fn default_damping() -> Vec<f64> {
+    vec![0.0, 0.05, 0.1]
+}
+fn default_tolerance() -> f64 {
+    0.01
+}
+
+/// Where a curve stays at or under the tolerance, around ratio 1 (None if it does not at 1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Band {
+    pub low: f64,
+    pub high: f64,
+    pub width: f64,
+    /// True if the band reaches an end of the ratio range (so it may be wider).
+    pub clipped: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SensitivityCurve {
+    /// ω_design (rad/s): one of the design's modes.
+    pub mode: f64,
+    pub damping: f64,
+    pub ratio: Vec<f64>,
+    /// Residual amplitude (rad per rad moved).
+    pub amplitude: Vec<f64>,
+    pub band: Option<Band>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Sensitivity {
+    pub tolerance: f64,
+    pub curves: Vec<SensitivityCurve>,
+}
+
+/// Largest ζ ω T the closed form evaluates: its intermediate exponentials reach e^{ζωT/2}.
+pub const MAX_DECAY_EXPONENT: f64 = 1200.0;
+
+/// Residual amplitude of x'' + 2ζωx' + ω²x = −a(t) after a unit move of duration T:
+/// (1/ω_d)|∫₀ᵀ a(t) e^{−ζω(T−t)} e^{iω_d t} dt| = (4/(T ω_d)) e^{−ζωT} |Ĝ((−ω_d + iζω)T)|,
+/// the command's transform at a complex frequency (SPEC §5).
+pub(crate) fn residual_amplitude(
+    shape: &super::command::Shape,
+    move_time: f64,
+    omega: f64,
+    zeta: f64,
+) -> f64 {
+    let wd = omega * (1.0 - zeta * zeta).sqrt();
+    let w = C64::new(-wd, zeta * omega) * move_time;
+    4.0 / (move_time * wd) * (-zeta * omega * move_time).exp() * shape.transform(w).norm()
+}
+
+fn band(ratio: &[f64], amp: &[f64], tol: f64) -> Option<Band> {
+    let centre = ratio
+        .iter()
+        .enumerate()
+        .min_by(|a, b| (a.1 - 1.0).abs().total_cmp(&(b.1 - 1.0).abs()))?
+        .0;
+    if amp[centre] > tol {
+        return None;
+    }
+    let cross = |i: usize, j: usize| {
+        // Linear interpolation of the crossing between ratio[i] (≤ tol) and ratio[j] (> tol).
+        ratio[i] + (ratio[j] - ratio[i]) * (tol - amp[i]) / (amp[j] - amp[i])
+    };
+    let mut lo = centre;
+    while lo > 0 && amp[lo - 1] <= tol {
+        lo -= 1;
+    }
+    let mut hi = centre;
+    while hi + 1 < amp.len() && amp[hi + 1] <= tol {
+        hi += 1;
+    }
+    let low = if lo == 0 { ratio[0] } else { cross(lo, lo - 1) };
+    let high = if hi + 1 == amp.len() {
+        ratio[hi]
+    } else {
+        cross(hi, hi + 1)
+    };
+    Some(Band {
+        low,
+        high,
+        width: high - low,
+        clipped: lo == 0 || hi + 1 == amp.len(),
+    })
+}
+
+/// The sensitivity curves of a design or comparator, one per (mode, damping).
+pub fn sensitivity(req: &SensitivityRequest) -> Result<Sensitivity, ShapingError> {
+    let d = &req.design;
+    d.validate()?;
+    let ok = req.ratio_min.is_finite()
+        && req.ratio_max.is_finite()
+        && req.ratio_min > 0.0
+        && req.ratio_min < req.ratio_max
+        && req.ratio_max <= 10.0;
+    if !ok {
+        let field = if req.ratio_min > 0.0 && req.ratio_min.is_finite() {
+            "ratio_max"
+        } else {
+            "ratio_min"
+        };
+        return Err(ShapingError::invalid(
+            field,
+            format!("[{}, {}]", req.ratio_min, req.ratio_max),
+            "0 < ratio_min < ratio_max ≤ 10",
+        ));
+    }
+    if !(2..=2001).contains(&req.points) {
+        return Err(ShapingError::invalid(
+            "points",
+            req.points,
+            "an integer in 2..=2001",
+        ));
+    }
+    if req.damping.is_empty() || req.damping.len() > 8 {
+        return Err(ShapingError::invalid(
+            "damping",
+            format!("{} values", req.damping.len()),
+            "1..=8 damping ratios",
+        ));
+    }
+    let modes = d.all_modes();
+    let top = modes.iter().copied().fold(0.0, f64::max) * req.ratio_max;
+    for (i, &z) in req.damping.iter().enumerate() {
+        if !(z.is_finite() && (0.0..=0.9).contains(&z)) {
+            return Err(ShapingError::invalid(
+                format!("damping[{i}]"),
+                z,
+                "a number in [0, 0.9]",
+            ));
+        }
+        if z * top * d.move_time > MAX_DECAY_EXPONENT {
+            return Err(ShapingError::invalid(
+                format!("damping[{i}]"),
+                z,
+                format!(
+                    "ζ·ω·T ≤ {MAX_DECAY_EXPONENT} (here ω·T reaches {:.0})",
+                    top * d.move_time
+                ),
+            ));
+        }
+    }
+    if !(req.tolerance.is_finite() && req.tolerance > 0.0) {
+        return Err(ShapingError::invalid(
+            "tolerance",
+            req.tolerance,
+            "a number > 0",
+        ));
+    }
+    let shape = solve(d, &[])?.shape;
+    let ratio: Vec<f64> = (0..req.points)
+        .map(|k| {
+            req.ratio_min + (req.ratio_max - req.ratio_min) * k as f64 / (req.points - 1) as f64
+        })
+        .collect();
+    let mut curves = Vec::new();
+    for &mode in &modes {
+        for &zeta in &req.damping {
+            let amplitude: Vec<f64> = ratio
+                .iter()
+                .map(|r| residual_amplitude(&shape, d.move_time, r * mode, zeta))
+                .collect();
+            curves.push(SensitivityCurve {
+                mode,
+                damping: zeta,
+                band: band(&ratio, &amplitude, req.tolerance),
+                ratio: ratio.clone(),
+                amplitude,
+            });
+        }
+    }
+    Ok(Sensitivity {
+        tolerance: req.tolerance,
+        curves,
+    })
+}

@@ -1,0 +1,297 @@
+//! Spectra (SPEC §3): |A(ω)| of a design's unit-move acceleration command, or of any sampled
+//! acceleration profile (exact transform of its piecewise-linear interpolant), with the
+//! penalised windows and the depth of the trough in each.
+
+use serde::{Deserialize, Serialize};
+
+use super::command::Shape;
+use super::design::{solve, window_frequencies};
+use super::report::db;
+use super::{DesignRequest, ShapingError, defaults};
+
+type C64 = nalgebra::Complex<f64>;
+
+/// A sampled acceleration profile: times (s, strictly increasing) and accelerations.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SampledProfile {
+    pub t: Vec<f64>,
+    pub a: Vec<f64>,
+}
+
+/// A spectrum request: a design (`design`) or a sampled profile (`profile`), not both.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpectrumRequest {
+    #[serde(default)]
+    pub design: Option<DesignRequest>,
+    #[serde(default)]
+    pub profile: Option<SampledProfile>,
+    /// Highest frequency (rad/s), (0, 10000].
+    #[serde(default = "default_omega_max")]
+    pub omega_max: f64,
+    /// Frequencies from 0 to `omega_max`, 16..=20001.
+    #[serde(default = "default_points")]
+    pub points: usize,
+    /// Windows for a sampled profile (rad/s; a design uses its own): default the benchmark's.
+    #[serde(default)]
+    pub modes: Option<Vec<f64>>,
+    /// Window half-width for a sampled profile, (0, 0.5].
+    #[serde(default)]
+    pub window: Option<f64>,
+}
+
+fn default_omega_max() -> f64 {
+    60.0
+}
+fn default_points() -> usize {
+    1201
+}
+
+/// One window of a spectrum and its trough.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SpectrumWindow {
+    pub mode: f64,
+    pub low: f64,
+    pub high: f64,
+    /// Mean |A| over the window's penalised frequencies.
+    pub mean_magnitude: f64,
+    /// Smallest |A| in the window (on a 201-point scan) and where it is.
+    pub trough_magnitude: f64,
+    pub trough_omega: f64,
+    /// 20 log10 (mean |A| / mean |A_bang-bang|) over the window: the attenuation bought.
+    pub depth_db: f64,
+}
+
+/// |A(ω)| of the unit-move command (or of the posted profile) on 0..omega_max.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Spectrum {
+    /// rad/s.
+    pub omega: Vec<f64>,
+    /// |A(ω)| ((rad/s²)·s per rad moved, or the posted profile's units × s).
+    pub magnitude: Vec<f64>,
+    pub magnitude_db: Vec<f64>,
+    /// The bang-bang of the same move time and displacement, for reference.
+    pub bang_bang_magnitude: Vec<f64>,
+    pub bang_bang_db: Vec<f64>,
+    pub windows: Vec<SpectrumWindow>,
+    pub move_time: f64,
+}
+
+/// ∫ of the piecewise-linear interpolant of (t, a) times e^{−iωt}, exact.
+pub fn sampled_transform(t: &[f64], a: &[f64], omega: f64) -> C64 {
+    let i = C64::i();
+    let mut sum = C64::from(0.0);
+    for k in 0..t.len().saturating_sub(1) {
+        let h = t[k + 1] - t[k];
+        let m = (a[k + 1] - a[k]) / h;
+        let x = omega * h;
+        // I0 = ∫₀^h e^{−iωs} ds, I1 = ∫₀^h s e^{−iωs} ds.
+        let (i0, i1) = if x.abs() < 1e-2 {
+            let mut i0 = C64::from(0.0);
+            let mut i1 = C64::from(0.0);
+            let mut term = C64::from(1.0); // (−ix)^n / n!
+            for n in 0..8 {
+                i0 += term / (n as f64 + 1.0);
+                i1 += term / (n as f64 + 2.0);
+                term *= -i * x / (n as f64 + 1.0);
+            }
+            (i0 * h, i1 * h * h)
+        } else {
+            let e = (-i * x).exp();
+            let iw = -i * omega;
+            ((e - 1.0) / iw, e * h / iw - (e - 1.0) / (iw * iw))
+        };
+        sum += (-i * omega * t[k]).exp() * (i0 * a[k] + i1 * m);
+    }
+    sum
+}
+
+/// A posted profile must have matching, finite columns and strictly increasing times.
+fn check_profile(p: &SampledProfile) -> Result<(), ShapingError> {
+    if p.t.len() != p.a.len() {
+        return Err(ShapingError::invalid(
+            "profile.a",
+            format!("{} samples", p.a.len()),
+            format!("as many samples as profile.t ({})", p.t.len()),
+        ));
+    }
+    if p.t.len() < 2 || p.t.len() > 2_000_000 {
+        return Err(ShapingError::invalid(
+            "profile.t",
+            format!("{} samples", p.t.len()),
+            "2..=2000000 samples",
+        ));
+    }
+    for (k, (&t, &a)) in p.t.iter().zip(&p.a).enumerate() {
+        if !t.is_finite() || (k > 0 && t <= p.t[k - 1]) {
+            return Err(ShapingError::invalid(
+                format!("profile.t[{k}]"),
+                t,
+                "finite, strictly increasing times",
+            ));
+        }
+        if !a.is_finite() {
+            return Err(ShapingError::invalid(
+                format!("profile.a[{k}]"),
+                a,
+                "a finite number",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The spectrum of a design or of a sampled profile (SPEC §3).
+pub fn spectrum(req: &SpectrumRequest) -> Result<Spectrum, ShapingError> {
+    if !(req.omega_max.is_finite() && req.omega_max > 0.0 && req.omega_max <= 10_000.0) {
+        return Err(ShapingError::invalid(
+            "omega_max",
+            req.omega_max,
+            "a number in (0, 10000] rad/s",
+        ));
+    }
+    if !(16..=20_001).contains(&req.points) {
+        return Err(ShapingError::invalid(
+            "points",
+            req.points,
+            "an integer in 16..=20001",
+        ));
+    }
+    let omega: Vec<f64> = (0..req.points)
+        .map(|k| req.omega_max * k as f64 / (req.points - 1) as f64)
+        .collect();
+    type Magnitude = Box<dyn Fn(f64) -> f64>;
+    let (magnitude_of, bang_bang_of, modes, window, k, move_time): (
+        Magnitude,
+        Magnitude,
+        Vec<f64>,
+        f64,
+        usize,
+        f64,
+    ) = match (&req.design, &req.profile) {
+        (Some(d), None) => {
+            if req.modes.is_some() || req.window.is_some() {
+                let field = if req.modes.is_some() {
+                    "modes"
+                } else {
+                    "window"
+                };
+                return Err(ShapingError::invalid(
+                    field,
+                    "set",
+                    "no value with a design (it uses design.modes and design.window)",
+                ));
+            }
+            d.validate()?;
+            let shape = solve(d, &[])?.shape;
+            let t = d.move_time;
+            let bb = Shape::bang_bang();
+            (
+                Box::new(move |w| 4.0 / t * shape.transform(C64::from(w * t)).norm()),
+                Box::new(move |w| 4.0 / t * bb.transform(C64::from(w * t)).norm()),
+                d.all_modes(),
+                d.window,
+                d.window_points,
+                t,
+            )
+        }
+        (None, Some(p)) => {
+            check_profile(p)?;
+            let modes = req
+                .modes
+                .clone()
+                .unwrap_or_else(|| match defaults::modes() {
+                    super::Modes::Shared(m) => m,
+                    super::Modes::PerSegment(_) => unreachable!("the default is one list"),
+                });
+            for (n, &m) in modes.iter().enumerate() {
+                if !(m.is_finite() && m > 0.0) || modes.len() > 8 {
+                    return Err(ShapingError::invalid(
+                        format!("modes[{n}]"),
+                        m,
+                        "1..=8 finite frequencies > 0 rad/s",
+                    ));
+                }
+            }
+            let window = req.window.unwrap_or(defaults::window());
+            if !(window.is_finite() && window > 0.0 && window <= 0.5) {
+                return Err(ShapingError::invalid(
+                    "window",
+                    window,
+                    "a number in (0, 0.5]",
+                ));
+            }
+            // The reference bang-bang moves as far, in the same time.
+            let t0 = p.t[0];
+            let duration = p.t[p.t.len() - 1] - t0;
+            let (mut v, mut x) = (0.0, 0.0);
+            for k in 0..p.t.len() - 1 {
+                let h = p.t[k + 1] - p.t[k];
+                x += v * h + h * h * (2.0 * p.a[k] + p.a[k + 1]) / 6.0;
+                v += h * (p.a[k] + p.a[k + 1]) / 2.0;
+            }
+            let accel = 4.0 * x / (duration * duration);
+            let bb = Shape::bang_bang();
+            let (tt, aa) = (p.t.clone(), p.a.clone());
+            (
+                Box::new(move |w| sampled_transform(&tt, &aa, w).norm()),
+                Box::new(move |w| {
+                    accel.abs() * duration * bb.transform(C64::from(w * duration)).norm()
+                }),
+                modes,
+                window,
+                defaults::window_points(),
+                duration,
+            )
+        }
+        _ => {
+            return Err(ShapingError::invalid(
+                "design",
+                "both or neither of design and profile",
+                "exactly one of design or profile",
+            ));
+        }
+    };
+    let magnitude: Vec<f64> = omega.iter().map(|&w| magnitude_of(w)).collect();
+    let bang_bang_magnitude: Vec<f64> = omega.iter().map(|&w| bang_bang_of(w)).collect();
+    let windows = modes
+        .iter()
+        .zip(window_frequencies(&modes, window, k))
+        .map(|(&mode, omegas)| {
+            let mean = |f: &dyn Fn(f64) -> f64| {
+                omegas.iter().map(|&w| f(w)).sum::<f64>() / omegas.len() as f64
+            };
+            let mean_magnitude = mean(&*magnitude_of);
+            let bb_mean = mean(&*bang_bang_of);
+            let (lo, hi) = (mode * (1.0 - window), mode * (1.0 + window));
+            let (trough_omega, trough_magnitude) = (0..=200)
+                .map(|i| {
+                    let w = lo + (hi - lo) * i as f64 / 200.0;
+                    (w, magnitude_of(w))
+                })
+                .fold(
+                    (lo, f64::INFINITY),
+                    |best, p| if p.1 < best.1 { p } else { best },
+                );
+            SpectrumWindow {
+                mode,
+                low: lo,
+                high: hi,
+                mean_magnitude,
+                trough_magnitude,
+                trough_omega,
+                depth_db: db(mean_magnitude) - db(bb_mean),
+            }
+        })
+        .collect();
+    Ok(Spectrum {
+        magnitude_db: magnitude.iter().map(|&m| db(m)).collect(),
+        bang_bang_db: bang_bang_magnitude.iter().map(|&m| db(m)).collect(),
+        omega,
+        magnitude,
+        bang_bang_magnitude,
+        windows,
+        move_time,
+    })
+}
