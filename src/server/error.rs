@@ -162,6 +162,7 @@ impl From<ShapingError> for AppError {
             ShapingError::SolverFailed { .. } => {
                 AppError::new(StatusCode::UNPROCESSABLE_ENTITY, "solver_failed", message)
             }
+            ShapingError::Cancelled => AppError::new(StatusCode::CONFLICT, "cancelled", message),
             ShapingError::Unusable { .. } => {
                 AppError::new(StatusCode::UNPROCESSABLE_ENTITY, "unusable_design", message)
             }

@@ -30,6 +30,7 @@ use tower_http::catch_panic::CatchPanicLayer;
 use tower_http::trace::{DefaultMakeSpan, DefaultOnFailure, DefaultOnResponse, TraceLayer};
 use tracing::Level;
 
+mod design;
 pub mod download;
 pub mod error;
 pub mod extract;
@@ -37,6 +38,7 @@ pub mod finite;
 pub mod jobs;
 pub mod openapi;
 mod pages;
+mod sweep;
 
 pub use error::{AppError, ErrorBody};
 pub use jobs::{JobControl, JobKind, JobLimits, JobStatus, Jobs};
@@ -141,7 +143,9 @@ impl Default for AppState {
 /// The whole application.
 pub fn router(state: AppState) -> Router {
     let routes = Router::new()
+        .merge(design::routes())
         .merge(jobs::routes())
+        .merge(sweep::routes())
         .merge(openapi::routes())
         .merge(pages::routes(state.config.static_dir.clone()));
     with_layers(routes).with_state(state)

@@ -1,0 +1,482 @@
+//! ρ sweeps over several methods, optionally simulating the robot at every point, and the ρ
+//! that best meets a target (thesis Fig. 3.9–3.10 and its future work).
+//!
+//! A [`SweepRequest`] names a base design, a log-spaced ρ range and the methods to compare;
+//! [`run`] designs every (method, ρ) — the fitted methods through [`shaping::sweep`] (parallel
+//! over the cores, warm-started from each neighbour), the comparators once since ρ does not
+//! enter them — and returns a [`SweepResult`], columnar per method so a chart takes its
+//! series as they are. With a [`Target`] it also reports the best point. No HTTP here: the
+//! server runs this as a job, the CLI or a script can call it directly.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::shaping::{self, DesignRequest, Method, ShapingError, SweepPoint, SweepProgress};
+
+/// The largest number of ρ values in one sweep.
+pub const MAX_POINTS: usize = 500;
+/// The largest number of methods in one sweep.
+pub const MAX_METHODS: usize = 8;
+
+/// What the best ρ must achieve. Peak acceleration is the largest motor's (rad/s²).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Target {
+    /// Peak acceleration at most `value` (rad/s²): the point with the lowest
+    /// `residual_magnitude_db` under that cap.
+    MaxPeakAcceleration { value: f64 },
+    /// Γ at most `value`: the point with the lowest `residual_magnitude_db` under that cap.
+    MaxGamma { value: f64 },
+    /// `scaled_magnitude_db` at most `value` (dB): the point with the lowest peak
+    /// acceleration that attenuates that much.
+    MaxScaledMagnitudeDb { value: f64 },
+    /// `residual_magnitude_db` at most `value` (dB): the point with the lowest peak
+    /// acceleration that attenuates that much.
+    MaxResidualMagnitudeDb { value: f64 },
+    /// The least simulated residual vibration `a_rv` (needs `simulate: true`).
+    LeastResidualVibration,
+}
+
+/// A sweep request. Every field but `design` has a default.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepRequest {
+    /// The base design; its `rho` is replaced by each swept value.
+    pub design: DesignRequest,
+    /// Smallest ρ, (0, 1e9].
+    #[serde(default = "defaults::rho_min")]
+    pub rho_min: f64,
+    /// Largest ρ, [rho_min, 1e9].
+    #[serde(default = "defaults::rho_max")]
+    pub rho_max: f64,
+    /// Log-spaced ρ values from rho_min to rho_max, 1..=500 (1: rho_min alone).
+    #[serde(default = "defaults::points")]
+    pub points: usize,
+    /// Methods to sweep, 1..=8 distinct (default: the design's own).
+    #[serde(default)]
+    pub methods: Option<Vec<Method>>,
+    /// Simulate the robot at every point too (slower: one simulation per point).
+    #[serde(default)]
+    pub simulate: bool,
+    /// What the best ρ must achieve (none: no best is chosen).
+    #[serde(default)]
+    pub target: Option<Target>,
+}
+
+/// The defaults of a sweep: the lead's benchmark range (thesis Fig. 3.9).
+pub mod defaults {
+    pub fn rho_min() -> f64 {
+        1e-5
+    }
+    pub fn rho_max() -> f64 {
+        1e2
+    }
+    pub fn points() -> usize {
+        50
+    }
+}
+
+/// Progress shared with the caller: work units done and in all (a unit is one design, plus
+/// its simulation when simulating), and the cancel flag (in `shaping`'s own type, so the
+/// core's sweep reads it directly).
+#[derive(Debug, Default)]
+pub struct Progress {
+    pub inner: SweepProgress,
+    pub total: AtomicUsize,
+}
+
+impl Progress {
+    /// Done / total, in 0..=1.
+    pub fn fraction(&self) -> f64 {
+        let total = self.total.load(Ordering::Relaxed);
+        if total == 0 {
+            return 0.0;
+        }
+        (self.inner.done.load(Ordering::Relaxed) as f64 / total as f64).min(1.0)
+    }
+
+    pub fn is_cancelled(&self) -> bool {
+        self.inner.cancel.load(Ordering::Relaxed)
+    }
+
+    pub fn cancel(&self) {
+        self.inner.cancel.store(true, Ordering::Relaxed);
+    }
+}
+
+/// Everything that stops a sweep.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SweepError {
+    /// A request field out of range (`field` is a path such as `design.rho` or `points`).
+    #[error("{field} = {value} is out of range: expected {expected}")]
+    InvalidParameter {
+        field: String,
+        value: String,
+        expected: String,
+    },
+    /// The caller cancelled the sweep.
+    #[error("cancelled")]
+    Cancelled,
+    /// The shaping core failed for the whole sweep (not one point).
+    #[error(transparent)]
+    Shaping(ShapingError),
+}
+
+impl SweepError {
+    pub fn field(&self) -> Option<&str> {
+        match self {
+            SweepError::InvalidParameter { field, .. } => Some(field),
+            SweepError::Shaping(e) => e.field(),
+            SweepError::Cancelled => None,
+        }
+    }
+
+    fn invalid(field: &str, value: impl std::fmt::Display, expected: impl Into<String>) -> Self {
+        SweepError::InvalidParameter {
+            field: field.into(),
+            value: value.to_string(),
+            expected: expected.into(),
+        }
+    }
+}
+
+/// The swept numbers of one method, columnar: element k of each column is at `rho[k]` of the
+/// result. A point whose design failed has `null` in its number columns and its reason in
+/// `error`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MethodSweep {
+    pub method: Method,
+    /// True for the comparators: ρ does not enter them, so every point is the same design.
+    pub rho_independent: bool,
+    pub gamma: Vec<Option<f64>>,
+    pub scale: Vec<Option<f64>>,
+    /// The largest motor's peak acceleration (rad/s²).
+    pub peak_acceleration: Vec<Option<f64>>,
+    pub scaled_magnitude_db: Vec<Option<f64>>,
+    pub residual_magnitude_db: Vec<Option<f64>>,
+    pub fit_error_l2: Vec<Option<f64>>,
+    pub fit_error_l1: Vec<Option<f64>>,
+    pub max_abs_profile: Vec<Option<f64>>,
+    /// The solver's status per point (`solved`, `closed_form`, …; `error` if it failed).
+    pub solver_status: Vec<String>,
+    /// Design time per point (ms).
+    pub solver_time_ms: Vec<Option<f64>>,
+    pub error: Vec<Option<String>>,
+    /// Simulated metrics per point, when the request asked for them.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub simulated: Option<SimulatedColumns>,
+    /// The index of this method's best point for the target, if any point meets it.
+    pub best: Option<usize>,
+}
+
+/// Simulated metrics per point (see `robot::Metrics` for their definitions).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct SimulatedColumns {
+    /// Residual vibration a_rv (m/s²).
+    pub a_rv: Vec<Option<f64>>,
+    /// Residual end-effector excursion Δxy (m).
+    pub delta_xy: Vec<Option<f64>>,
+    /// Residual link-angle excursion (rad).
+    pub link_deviation: Vec<Option<f64>>,
+    /// Settling time t_s (s).
+    pub settling_time: Vec<Option<f64>>,
+    pub error: Vec<Option<String>>,
+}
+
+/// The best point for the target over every method.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Best {
+    pub method: Method,
+    pub index: usize,
+    pub rho: f64,
+    /// What was minimised at that point (dB, rad/s² or m/s², per the target).
+    pub value: f64,
+    /// What was minimised, in words.
+    pub criterion: String,
+}
+
+/// A sweep's result.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SweepResult {
+    /// The swept ρ values, shared by every method.
+    pub rho: Vec<f64>,
+    pub methods: Vec<MethodSweep>,
+    pub simulated: bool,
+    pub target: Option<Target>,
+    /// The best point over every method; null without a target or if no point meets it.
+    pub best: Option<Best>,
+    /// Why there is no best, when a target was given but none is.
+    pub best_reason: Option<String>,
+}
+
+fn check_number(field: &str, v: f64, ok: bool, expected: &str) -> Result<(), SweepError> {
+    if v.is_finite() && ok {
+        Ok(())
+    } else {
+        Err(SweepError::invalid(field, v, expected))
+    }
+}
+
+impl SweepRequest {
+    /// The methods swept: the request's, or the design's own.
+    pub fn methods(&self) -> Vec<Method> {
+        self.methods
+            .clone()
+            .unwrap_or_else(|| vec![self.design.method])
+    }
+
+    /// Check every field (the design once per method, since the caps depend on the method).
+    pub fn validate(&self) -> Result<(), SweepError> {
+        let rmax = shaping::limits::RHO_MAX;
+        check_number(
+            "rho_min",
+            self.rho_min,
+            self.rho_min > 0.0 && self.rho_min <= rmax,
+            &format!("a number in (0, {rmax:e}] (ρ is log-spaced)"),
+        )?;
+        check_number(
+            "rho_max",
+            self.rho_max,
+            self.rho_max >= self.rho_min && self.rho_max <= rmax,
+            &format!("a number in [rho_min, {rmax:e}]"),
+        )?;
+        if !(1..=MAX_POINTS).contains(&self.points) {
+            return Err(SweepError::invalid(
+                "points",
+                self.points,
+                format!("an integer in 1..={MAX_POINTS}"),
+            ));
+        }
+        let methods = self.methods();
+        if methods.is_empty() || methods.len() > MAX_METHODS {
+            return Err(SweepError::invalid(
+                "methods",
+                format!("{} methods", methods.len()),
+                format!("1..={MAX_METHODS} methods"),
+            ));
+        }
+        for (i, m) in methods.iter().enumerate() {
+            if methods[..i].contains(m) {
+                return Err(SweepError::invalid(
+                    &format!("methods[{i}]"),
+                    method_name(*m),
+                    "distinct methods",
+                ));
+            }
+            let mut d = self.design.clone();
+            d.method = *m;
+            d.validate().map_err(|e| match e {
+                ShapingError::InvalidParameter {
+                    field,
+                    value,
+                    expected,
+                } => SweepError::InvalidParameter {
+                    field: format!("design.{field}"),
+                    value,
+                    expected: if *m == self.design.method {
+                        expected
+                    } else {
+                        format!("{expected} (for method {})", method_name(*m))
+                    },
+                },
+                other => SweepError::Shaping(other),
+            })?;
+        }
+        match self.target {
+            Some(Target::MaxPeakAcceleration { value }) => check_number(
+                "target.value",
+                value,
+                value > 0.0,
+                "a peak acceleration > 0 rad/s²",
+            )?,
+            Some(Target::MaxGamma { value }) => {
+                check_number("target.value", value, value > 0.0, "a Γ > 0")?
+            }
+            Some(Target::MaxScaledMagnitudeDb { value })
+            | Some(Target::MaxResidualMagnitudeDb { value }) => {
+                check_number("target.value", value, true, "a finite level in dB")?
+            }
+            Some(Target::LeastResidualVibration) if !self.simulate => {
+                return Err(SweepError::invalid(
+                    "target",
+                    "least_residual_vibration",
+                    "a design target, or simulate: true (a_rv is simulated)",
+                ));
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// The swept ρ values.
+    pub fn rhos(&self) -> Vec<f64> {
+        if self.points == 1 {
+            vec![self.rho_min]
+        } else {
+            shaping::log_space(self.rho_min, self.rho_max, self.points)
+        }
+    }
+}
+
+/// The API name of a method (`"l1"`, `"closed_form"`, …).
+pub fn method_name(m: Method) -> String {
+    serde_json::to_value(m)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_else(|| format!("{m:?}"))
+}
+
+/// Run a sweep, reporting into `progress` and stopping soon after `progress.cancel()`.
+pub fn run(req: &SweepRequest, progress: &Progress) -> Result<SweepResult, SweepError> {
+    req.validate()?;
+    if req.simulate {
+        return Err(SweepError::invalid(
+            "simulate",
+            true,
+            "false: simulation in sweeps needs the robot module, not merged yet",
+        ));
+    }
+    let rhos = req.rhos();
+    let methods = req.methods();
+    let units: usize = methods
+        .iter()
+        .map(|m| if m.is_fit() { rhos.len() } else { 1 })
+        .sum();
+    progress.total.store(units, Ordering::Relaxed);
+    let mut out = Vec::with_capacity(methods.len());
+    for &m in &methods {
+        if progress.is_cancelled() {
+            return Err(SweepError::Cancelled);
+        }
+        let mut base = req.design.clone();
+        base.method = m;
+        let points = if m.is_fit() {
+            shaping::sweep(&base, &rhos, &progress.inner).map_err(|e| match e {
+                ShapingError::Cancelled => SweepError::Cancelled,
+                e => SweepError::Shaping(e),
+            })?
+        } else {
+            // ρ does not enter a comparator: design it once, repeat it at every ρ.
+            let one = shaping::sweep(&base, &rhos[..1], &progress.inner).map_err(|e| match e {
+                ShapingError::Cancelled => SweepError::Cancelled,
+                e => SweepError::Shaping(e),
+            })?;
+            rhos.iter()
+                .map(|&rho| SweepPoint {
+                    rho,
+                    ..one[0].clone()
+                })
+                .collect()
+        };
+        out.push(columns(m, &points));
+    }
+    if progress.is_cancelled() {
+        return Err(SweepError::Cancelled);
+    }
+    let mut result = SweepResult {
+        rho: rhos,
+        methods: out,
+        simulated: req.simulate,
+        target: req.target,
+        best: None,
+        best_reason: None,
+    };
+    choose_best(&mut result);
+    Ok(result)
+}
+
+fn columns(method: Method, points: &[SweepPoint]) -> MethodSweep {
+    let col = |f: &dyn Fn(&shaping::SweepMetrics) -> f64| -> Vec<Option<f64>> {
+        points.iter().map(|p| p.metrics.as_ref().map(f)).collect()
+    };
+    MethodSweep {
+        method,
+        rho_independent: !method.is_fit(),
+        gamma: col(&|m| m.gamma),
+        scale: col(&|m| m.scale),
+        peak_acceleration: col(&|m| m.peak_acceleration.iter().copied().fold(0.0, f64::max)),
+        scaled_magnitude_db: col(&|m| m.scaled_magnitude_db),
+        residual_magnitude_db: col(&|m| m.residual_magnitude_db),
+        fit_error_l2: col(&|m| m.fit_error_l2),
+        fit_error_l1: col(&|m| m.fit_error_l1),
+        max_abs_profile: col(&|m| m.max_abs_profile),
+        solver_status: points
+            .iter()
+            .map(|p| {
+                p.metrics
+                    .as_ref()
+                    .map_or_else(|| "error".to_string(), |m| m.solver.status.clone())
+            })
+            .collect(),
+        solver_time_ms: col(&|m| m.solver.time_ms),
+        error: points.iter().map(|p| p.error.clone()).collect(),
+        simulated: None,
+        best: None,
+    }
+}
+
+/// For each method, and over all of them, the point that best meets the target.
+fn choose_best(r: &mut SweepResult) {
+    let Some(target) = r.target else {
+        return;
+    };
+    // (feasible?, value to minimise) per point.
+    let score = |m: &MethodSweep, k: usize| -> Option<f64> {
+        let peak = m.peak_acceleration[k]?;
+        match target {
+            Target::MaxPeakAcceleration { value } => {
+                (peak <= value).then_some(m.residual_magnitude_db[k]?)
+            }
+            Target::MaxGamma { value } => {
+                (m.gamma[k]? <= value).then_some(m.residual_magnitude_db[k]?)
+            }
+            Target::MaxScaledMagnitudeDb { value } => {
+                (m.scaled_magnitude_db[k]? <= value).then_some(peak)
+            }
+            Target::MaxResidualMagnitudeDb { value } => {
+                (m.residual_magnitude_db[k]? <= value).then_some(peak)
+            }
+            Target::LeastResidualVibration => m.simulated.as_ref()?.a_rv[k],
+        }
+    };
+    let criterion = match target {
+        Target::MaxPeakAcceleration { .. } | Target::MaxGamma { .. } => {
+            "lowest residual_magnitude_db (dB) under the cap"
+        }
+        Target::MaxScaledMagnitudeDb { .. } | Target::MaxResidualMagnitudeDb { .. } => {
+            "lowest peak acceleration (rad/s²) that meets the attenuation"
+        }
+        Target::LeastResidualVibration => "lowest simulated a_rv (m/s²)",
+    };
+    let mut overall: Option<(usize, usize, f64)> = None;
+    for (mi, m) in r.methods.iter_mut().enumerate() {
+        let mut best: Option<(usize, f64)> = None;
+        for k in 0..r.rho.len() {
+            if let Some(v) = score(m, k) {
+                if best.is_none_or(|(_, b)| v < b) {
+                    best = Some((k, v));
+                }
+            }
+        }
+        m.best = best.map(|(k, _)| k);
+        if let Some((k, v)) = best {
+            if overall.is_none_or(|(_, _, b)| v < b) {
+                overall = Some((mi, k, v));
+            }
+        }
+    }
+    match overall {
+        Some((mi, k, v)) => {
+            r.best = Some(Best {
+                method: r.methods[mi].method,
+                index: k,
+                rho: r.rho[k],
+                value: v,
+                criterion: criterion.to_string(),
+            })
+        }
+        None => r.best_reason = Some("no swept point meets the target".to_string()),
+    }
+}

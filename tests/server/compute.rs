@@ -1,0 +1,268 @@
+//! The synchronous endpoints: design (all methods), spectrum, sensitivity, and their CSV.
+
+use axum::http::{StatusCode, header};
+use serde_json::{Value, json};
+
+use crate::common::*;
+
+const METHODS: [&str; 8] = [
+    "closed_form",
+    "constrained_l2",
+    "l1",
+    "bang_bang",
+    "polynomial",
+    "zv",
+    "zvd",
+    "ei",
+];
+
+/// The benchmark with a 3 s move: ZVD and EI last one period of the 3.79 rad/s mode
+/// (1.66 s) plus the 15.3 rad/s one's, 2.07 s, longer than the benchmark's 2 s move (the
+/// core refuses that with a 422 on move_time).
+fn shaper_design(method: &str) -> Value {
+    let mut d = design(method);
+    d["move_time"] = json!(3.0);
+    d
+}
+
+#[tokio::test]
+async fn design_at_two_seconds_is_too_short_for_zvd() {
+    let (app, _) = app();
+    let r = post(&app, "/api/design", &design("zvd")).await;
+    assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(
+        r.error(),
+        ("invalid_parameter".into(), Some("move_time".into()))
+    );
+}
+
+#[tokio::test]
+async fn design_returns_the_core_result_for_every_method() {
+    let (app, _) = app();
+    for method in METHODS {
+        let r = post(&app, "/api/design", &shaper_design(method)).await;
+        assert_eq!(r.status, StatusCode::OK, "{method}: {}", r.text());
+        assert_eq!(r.header(header::CONTENT_TYPE), Some("application/json"));
+        assert!(r.header(header::CONTENT_DISPOSITION).is_none());
+        let v = r.json();
+        assert_eq!(v["method"], method);
+        for key in [
+            "coefficients",
+            "alphas",
+            "gamma",
+            "scale",
+            "peak_acceleration",
+            "fit_error_l2",
+            "fit_error_l1",
+            "objective",
+            "max_abs_profile",
+            "window_magnitude",
+            "scaled_magnitude_db",
+            "residual_magnitude_db",
+            "solver",
+            "profile",
+            "trajectory",
+        ] {
+            assert!(v.get(key).is_some(), "{method}: no {key}");
+        }
+        // 3 s at 2 kHz, both ends included.
+        assert_eq!(v["trajectory"]["t"].as_array().unwrap().len(), 6001);
+        assert_eq!(v["profile"]["f"].as_array().unwrap().len(), 6001);
+    }
+}
+
+#[tokio::test]
+async fn design_agrees_with_the_library() {
+    let (app, _) = app();
+    let r = post(&app, "/api/design", &design("l1")).await;
+    assert_eq!(r.status, StatusCode::OK);
+    let req: cmdshape::shaping::DesignRequest =
+        serde_json::from_value(design("l1")).expect("request");
+    let lib = serde_json::to_value(cmdshape::shaping::design(&req).unwrap()).unwrap();
+    assert_eq!(without_timing(r.json()), without_timing(lib));
+}
+
+#[tokio::test]
+async fn design_csv_round_trips_to_the_json_numbers() {
+    let (app, _) = app();
+    let body = design("l1");
+    let json = post(&app, "/api/design", &body).await.json();
+    for r in [
+        post(&app, "/api/design?format=csv", &body).await,
+        send(
+            &app,
+            axum::http::Request::post("/api/design")
+                .header(header::CONTENT_TYPE, "application/json")
+                .header(header::ACCEPT, "text/csv")
+                .body(axum::body::Body::from(body.to_string()))
+                .unwrap(),
+        )
+        .await,
+    ] {
+        assert_eq!(r.status, StatusCode::OK);
+        assert_eq!(
+            r.header(header::CONTENT_TYPE),
+            Some("text/csv; charset=utf-8")
+        );
+        assert_eq!(
+            r.header(header::CONTENT_DISPOSITION),
+            Some("attachment; filename=\"cmdshape-design.csv\"")
+        );
+        let (head, rows) = parse_csv(&r.text());
+        assert_eq!(
+            head,
+            [
+                "t_s",
+                "f",
+                "motor1_acceleration_rad_s2",
+                "motor1_velocity_rad_s",
+                "motor1_position_rad",
+                "motor2_acceleration_rad_s2",
+                "motor2_velocity_rad_s",
+                "motor2_position_rad",
+            ]
+        );
+        assert_eq!(rows.len(), 4001);
+        let tr = &json["trajectory"];
+        let cols: Vec<&Value> = vec![
+            &tr["t"],
+            &json["profile"]["f"],
+            &tr["acceleration"][0],
+            &tr["velocity"][0],
+            &tr["position"][0],
+            &tr["acceleration"][1],
+            &tr["velocity"][1],
+            &tr["position"][1],
+        ];
+        for (k, row) in rows.iter().enumerate() {
+            for (c, cell) in row.iter().enumerate() {
+                let x: f64 = cell.parse().unwrap();
+                // Exactly the same f64: the CSV writes the shortest round-trip form.
+                assert_eq!(
+                    x,
+                    cols[c][k].as_f64().unwrap(),
+                    "row {k} column {}",
+                    head[c]
+                );
+            }
+        }
+    }
+    // `?format=json` is a download too.
+    let r = post(&app, "/api/design?format=json", &body).await;
+    assert_eq!(
+        r.header(header::CONTENT_DISPOSITION),
+        Some("attachment; filename=\"cmdshape-design.json\"")
+    );
+    assert_eq!(without_timing(r.json()), without_timing(json));
+}
+
+#[tokio::test]
+async fn fifty_concurrent_designs_all_succeed_identically() {
+    let (app, _) = app();
+    let mut tasks = Vec::new();
+    for i in 0..50 {
+        let app = app.clone();
+        let method = if i % 2 == 0 { "l1" } else { "closed_form" };
+        tasks.push(tokio::spawn(async move {
+            let r = post(&app, "/api/design", &design(method)).await;
+            (method, r.status, without_timing(r.json()))
+        }));
+    }
+    let mut first: std::collections::HashMap<&str, Value> = Default::default();
+    for t in tasks {
+        let (method, status, v) = t.await.unwrap();
+        assert_eq!(status, StatusCode::OK);
+        let f = first.entry(method).or_insert_with(|| v.clone());
+        assert!(
+            *f == v,
+            "{method}: results differ between identical requests"
+        );
+    }
+    assert_eq!(first.len(), 2);
+}
+
+#[tokio::test]
+async fn spectrum_of_a_design_and_of_a_profile() {
+    let (app, _) = app();
+    let r = post(&app, "/api/spectrum", &json!({ "design": design("l1") })).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+    let v = r.json();
+    let n = v["omega"].as_array().unwrap().len();
+    assert_eq!(v["magnitude_db"].as_array().unwrap().len(), n);
+    assert_eq!(v["windows"].as_array().unwrap().len(), 2);
+
+    let t: Vec<f64> = (0..=200).map(|k| k as f64 / 100.0).collect();
+    let a: Vec<f64> = t
+        .iter()
+        .map(|&x| if x < 1.0 { 1.0 } else { -1.0 })
+        .collect();
+    let r = post(
+        &app,
+        "/api/spectrum?format=csv",
+        &json!({ "profile": { "t": t, "a": a }, "points": 101 }),
+    )
+    .await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+    assert_eq!(
+        r.header(header::CONTENT_DISPOSITION),
+        Some("attachment; filename=\"cmdshape-spectrum.csv\"")
+    );
+    let (head, rows) = parse_csv(&r.text());
+    assert_eq!(
+        head,
+        [
+            "omega_rad_s",
+            "magnitude",
+            "magnitude_db",
+            "bang_bang_magnitude",
+            "bang_bang_db"
+        ]
+    );
+    assert_eq!(rows.len(), 101);
+}
+
+#[tokio::test]
+async fn sensitivity_curves_with_their_band() {
+    let (app, _) = app();
+    for method in ["l1", "zv", "zvd", "ei"] {
+        let body = json!({ "design": shaper_design(method) });
+        let r = post(&app, "/api/sensitivity", &body).await;
+        assert_eq!(r.status, StatusCode::OK, "{method}: {}", r.text());
+        let v = r.json();
+        // Two modes × three default dampings.
+        assert_eq!(v["curves"].as_array().unwrap().len(), 6, "{method}");
+    }
+    let r = post(
+        &app,
+        "/api/sensitivity?format=csv",
+        &json!({ "design": design("zv"), "points": 11, "damping": [0.0] }),
+    )
+    .await;
+    let json = post(
+        &app,
+        "/api/sensitivity",
+        &json!({ "design": design("zv"), "points": 11, "damping": [0.0] }),
+    )
+    .await
+    .json();
+    let (head, rows) = parse_csv(&r.text());
+    assert_eq!(
+        head,
+        [
+            "mode_rad_s",
+            "damping_ratio",
+            "frequency_ratio",
+            "amplitude_rad_per_rad"
+        ]
+    );
+    assert_eq!(rows.len(), 22);
+    let amps: Vec<f64> = json["curves"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|c| c["amplitude"].as_array().unwrap().clone())
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let csv_amps: Vec<f64> = rows.iter().map(|r| r[3].parse().unwrap()).collect();
+    assert_eq!(amps, csv_amps);
+}

@@ -1,0 +1,11 @@
+//! The server's integration tests: every endpoint through the router (`oneshot`), the bad
+//! inputs of each with their exact status and field, the job system, downloads, the
+//! OpenAPI document against real responses, and a real process over TCP.
+//!
+//! Run with `cargo test --test server`.
+
+mod common;
+
+mod compute;
+mod errors;
+mod jobs;
