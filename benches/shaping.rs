@@ -1,1 +1,96 @@
-fn main() {}
+//! Design speed on the benchmark problem (RS, L = 20, N = 2000): each method at ρ = 0.01,
+//! the plain all-rows QP as the baseline, and a 100-point ρ sweep of `l1`.
+//! Run: `cargo bench --bench shaping`. Reports medians over repeated runs.
+
+use std::time::Instant;
+
+use cmdshape::shaping::{Basis, DesignRequest, Method, SweepProgress, design, log_space, sweep};
+
+fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
+    f(); // warm the grid cache and the allocator
+    let mut t: Vec<f64> = (0..runs)
+        .map(|_| {
+            let s = Instant::now();
+            f();
+            s.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    t.sort_by(f64::total_cmp);
+    t[t.len() / 2]
+}
+
+fn main() {
+    let base = |basis, method| {
+        let mut r = DesignRequest::benchmark(basis, method);
+        r.rho = 0.01;
+        r
+    };
+    println!(
+        "cmdshape shaping benchmark: RS, L = 20, N = 2000, rho = 0.01 (median of repeated runs)"
+    );
+    let mut rows = Vec::new();
+    for (name, basis, method, runs) in [
+        (
+            "closed_form",
+            Basis::RampedSinusoid,
+            Method::ClosedForm,
+            200,
+        ),
+        (
+            "constrained_l2",
+            Basis::RampedSinusoid,
+            Method::ConstrainedL2,
+            50,
+        ),
+        ("l1", Basis::RampedSinusoid, Method::L1, 50),
+        ("l1 versine", Basis::Versine, Method::L1, 50),
+    ] {
+        let req = base(basis, method);
+        let ms = median_ms(runs, || {
+            design(&req).unwrap();
+        });
+        rows.push((name, ms));
+    }
+    let mut full = base(Basis::RampedSinusoid, Method::L1);
+    full.cutting_planes = false;
+    let baseline = median_ms(5, || {
+        design(&full).unwrap();
+    });
+    for (name, ms) in &rows {
+        println!(
+            "  {name:<16} {ms:>9.3} ms   ({:.1}x faster than the all-rows l1 QP)",
+            baseline / ms
+        );
+    }
+    println!(
+        "  {:<16} {baseline:>9.3} ms   (baseline: every box row in one clarabel QP)",
+        "l1 all rows"
+    );
+    // The result alone, without sampling the 2 kHz trajectories: what a sweep point costs.
+    let rhos = log_space(1e-5, 1e2, 100);
+    let req = base(Basis::RampedSinusoid, Method::L1);
+    let total = median_ms(5, || {
+        let p = SweepProgress::default();
+        let pts = sweep(&req, &rhos, &p).unwrap();
+        assert!(pts.iter().all(|p| p.metrics.is_some()));
+    });
+    println!(
+        "  l1 sweep, 100 rho in 1e-5..1e2: {total:.1} ms total, {:.2} ms per rho, on {} threads",
+        total / 100.0,
+        rayon::current_num_threads()
+    );
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let serial = one.install(|| {
+        median_ms(3, || {
+            let p = SweepProgress::default();
+            sweep(&req, &rhos, &p).unwrap();
+        })
+    });
+    println!(
+        "  same sweep on 1 thread: {serial:.1} ms ({:.2} ms per rho)",
+        serial / 100.0
+    );
+}

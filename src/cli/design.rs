@@ -1,10 +1,198 @@
-//! `cmdshape design`.
+//! `cmdshape design`: one design, printed as JSON or as CSV samples.
 
+use std::io::Read;
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-#[derive(clap::Args)]
-pub struct Args {}
+use clap::ValueEnum;
+use cmdshape::shaping::{Basis, DesignRequest, DesignResult, Method, Modes, defaults, design};
 
-pub fn run(_args: Args) -> ExitCode {
-    ExitCode::FAILURE
+#[derive(Clone, Copy, ValueEnum)]
+pub enum Format {
+    Json,
+    Csv,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum BasisArg {
+    RampedSinusoid,
+    Versine,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum MethodArg {
+    ClosedForm,
+    ConstrainedL2,
+    L1,
+    BangBang,
+    Polynomial,
+    Zv,
+    Zvd,
+    Ei,
+}
+
+/// The design parameters as flags; defaults are the thesis' benchmark (RS, L = 20, T = 2 s,
+/// modes 3.79 and 15.3 rad/s, 1.2 rad per joint).
+#[derive(clap::Args, Clone)]
+pub struct DesignFlags {
+    /// JSON design request file (`-` for standard input); replaces the flags below.
+    #[arg(long, value_name = "FILE")]
+    pub request: Option<PathBuf>,
+    /// Basis of the shaped command.
+    #[arg(long, value_enum, default_value = "ramped-sinusoid")]
+    pub basis: BasisArg,
+    /// Design method, or a comparator.
+    #[arg(long, value_enum, default_value = "l1")]
+    pub method: MethodArg,
+    /// Harmonics L, 1..=60.
+    #[arg(long, default_value_t = defaults::harmonics())]
+    pub harmonics: usize,
+    /// Weighting factor ρ of the frequency penalty, 0..=1e9.
+    #[arg(long, default_value_t = defaults::rho(), allow_negative_numbers = true)]
+    pub rho: f64,
+    /// Move time T (s), (0, 600].
+    #[arg(long, default_value_t = defaults::move_time(), allow_negative_numbers = true)]
+    pub move_time: f64,
+    /// Mode frequencies to suppress (rad/s, comma-separated, 1..=8, each > 0).
+    #[arg(long, value_delimiter = ',', default_values_t = [3.79, 15.3], allow_negative_numbers = true)]
+    pub modes: Vec<f64>,
+    /// Window half-width as a fraction of each mode, (0, 0.5].
+    #[arg(long, default_value_t = defaults::window(), allow_negative_numbers = true)]
+    pub window: f64,
+    /// Penalised frequencies per window, 1..=101.
+    #[arg(long, default_value_t = defaults::window_points())]
+    pub window_points: usize,
+    /// Grid points N (per versine segment), 8L..=20000.
+    #[arg(long, default_value_t = defaults::grid_points())]
+    pub grid_points: usize,
+    /// Versine segments, even, 2..=16.
+    #[arg(long, default_value_t = defaults::segments())]
+    pub segments: usize,
+    /// Link displacement per joint (rad, comma-separated, |D| ≤ 100).
+    #[arg(long, value_delimiter = ',', default_values_t = [1.2, 1.2], allow_negative_numbers = true)]
+    pub displacement: Vec<f64>,
+    /// Belt ratio motor : link, (0, 1000].
+    #[arg(long, default_value_t = defaults::gear_ratio(), allow_negative_numbers = true)]
+    pub gear_ratio: f64,
+    /// Cap on G, the peak acceleration over the bang-bang's (≥ 1; constrained_l2 and l1).
+    #[arg(long, allow_negative_numbers = true)]
+    pub max_scale: Option<f64>,
+    /// Cap on |F*| at every penalised frequency (> 0; constrained_l2 and l1).
+    #[arg(long, allow_negative_numbers = true)]
+    pub max_window_magnitude: Option<f64>,
+    /// Sample rate of the profile and trajectories (Hz), 10..=100000.
+    #[arg(long, default_value_t = defaults::sample_rate(), allow_negative_numbers = true)]
+    pub sample_rate: f64,
+    /// Damping ratio the input shapers are designed for, [0, 0.9].
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub damping: f64,
+    /// Vibration tolerance V of the EI shaper, (0, 0.25].
+    #[arg(long, default_value_t = defaults::ei_tolerance(), allow_negative_numbers = true)]
+    pub ei_tolerance: f64,
+}
+
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    pub design: DesignFlags,
+    /// Output: the whole result as JSON, or one CSV row per sample (t, f*, and each motor's
+    /// acceleration, velocity and position).
+    #[arg(long, value_enum, default_value = "json")]
+    pub format: Format,
+}
+
+impl DesignFlags {
+    /// The design request: read from `--request`, or built from the flags.
+    pub fn request(&self) -> Result<DesignRequest, String> {
+        if let Some(path) = &self.request {
+            let mut text = String::new();
+            if path.as_os_str() == "-" {
+                std::io::stdin()
+                    .read_to_string(&mut text)
+                    .map_err(|e| format!("reading standard input: {e}"))?;
+            } else {
+                text = std::fs::read_to_string(path)
+                    .map_err(|e| format!("reading {}: {e}", path.display()))?;
+            }
+            return serde_json::from_str(&text).map_err(|e| format!("design request: {e}"));
+        }
+        Ok(DesignRequest {
+            basis: match self.basis {
+                BasisArg::RampedSinusoid => Basis::RampedSinusoid,
+                BasisArg::Versine => Basis::Versine,
+            },
+            method: match self.method {
+                MethodArg::ClosedForm => Method::ClosedForm,
+                MethodArg::ConstrainedL2 => Method::ConstrainedL2,
+                MethodArg::L1 => Method::L1,
+                MethodArg::BangBang => Method::BangBang,
+                MethodArg::Polynomial => Method::Polynomial,
+                MethodArg::Zv => Method::Zv,
+                MethodArg::Zvd => Method::Zvd,
+                MethodArg::Ei => Method::Ei,
+            },
+            harmonics: self.harmonics,
+            rho: self.rho,
+            move_time: self.move_time,
+            modes: Modes::Shared(self.modes.clone()),
+            window: self.window,
+            window_points: self.window_points,
+            grid_points: self.grid_points,
+            segments: self.segments,
+            displacement: self.displacement.clone(),
+            gear_ratio: self.gear_ratio,
+            max_scale: self.max_scale,
+            max_window_magnitude: self.max_window_magnitude,
+            sample_rate: self.sample_rate,
+            damping: self.damping,
+            ei_tolerance: self.ei_tolerance,
+            cutting_planes: true,
+        })
+    }
+}
+
+/// One row per sample: t, f*, then acceleration, velocity, position of each motor.
+pub fn csv(result: &DesignResult) -> String {
+    let traj = &result.trajectory;
+    let mut out = String::from("t_s,f");
+    for m in 1..=traj.acceleration.len() {
+        out.push_str(&format!(
+            ",motor{m}_acceleration_rad_s2,motor{m}_velocity_rad_s,motor{m}_position_rad"
+        ));
+    }
+    out.push('\n');
+    for (k, t) in traj.t.iter().enumerate() {
+        out.push_str(&format!("{t},{}", result.profile.f[k]));
+        for m in 0..traj.acceleration.len() {
+            out.push_str(&format!(
+                ",{},{},{}",
+                traj.acceleration[m][k], traj.velocity[m][k], traj.position[m][k]
+            ));
+        }
+        out.push('\n');
+    }
+    out
+}
+
+pub fn run(args: Args) -> ExitCode {
+    let result = args
+        .design
+        .request()
+        .and_then(|req| design(&req).map_err(|e| e.to_string()));
+    match result {
+        Ok(result) => {
+            let text = match args.format {
+                Format::Json => {
+                    serde_json::to_string_pretty(&result).expect("a design result serialises")
+                        + "\n"
+                }
+                Format::Csv => csv(&result),
+            };
+            super::print(&text)
+        }
+        Err(e) => {
+            eprintln!("cmdshape design: {e}");
+            ExitCode::from(2)
+        }
+    }
 }

@@ -19,6 +19,19 @@ enum Command {
     Design(design::Args),
 }
 
+/// Write to standard output; a closed pipe (`| head`) ends quietly, not with a panic.
+pub fn print(text: &str) -> ExitCode {
+    use std::io::Write;
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("cmdshape: writing the output: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
 impl Cli {
     pub fn run(self) -> ExitCode {
         match self.command {

@@ -136,6 +136,57 @@ impl Shape {
         }
     }
 
+    /// f*(τ_k) and (g, ∫g, ∫∫g)(τ_k) at sorted sample points. For the ramped sinusoid, whose
+    /// samples cost one sin/cos per harmonic each, sin/cos(α_l τ_k) advance by rotation over
+    /// equal steps (re-evaluated exactly every 64 samples and wherever the step changes).
+    pub fn sample(&self, taus: &[f64]) -> (Vec<f64>, Vec<(f64, f64, f64)>) {
+        let Shape::RampedSinusoid {
+            coefficients,
+            alphas,
+            scale,
+        } = self
+        else {
+            return (
+                taus.iter().map(|&t| self.profile(t)).collect(),
+                taus.iter().map(|&t| self.unit_motion(t)).collect(),
+            );
+        };
+        let n = taus.len();
+        let mut f = vec![0.0; n];
+        let mut motion = vec![(0.0, 0.0, 0.0); n];
+        for (&b, &a) in coefficients.iter().zip(alphas) {
+            let (a2, a3) = (a * a, a * a * a);
+            let mut z = C64::from(0.0);
+            let mut step = C64::from(1.0);
+            let mut h = f64::NAN;
+            for k in 0..n {
+                let t = taus[k];
+                let dt = if k > 0 { t - taus[k - 1] } else { f64::NAN };
+                if k % 64 == 0 || (dt - h).abs() > 1e-15 {
+                    let (sn, cs) = (a * t).sin_cos();
+                    z = C64::new(cs, sn);
+                    if k + 1 < n {
+                        h = taus[k + 1] - t;
+                        let (sh, ch) = (a * h).sin_cos();
+                        step = C64::new(ch, sh);
+                    }
+                } else {
+                    z *= step;
+                }
+                let (sn, cs) = (z.im, z.re);
+                let phi = (0.5 - t) / a + sn / a2 - cs / (2.0 * a);
+                let once = (0.5 * t - 0.5 * t * t) / a + (1.0 - cs) / a3 - sn / (2.0 * a2);
+                let twice = (t * t / 4.0 - t * t * t / 6.0) / a + (t - sn / a) / a3
+                    - (1.0 - cs) / (2.0 * a3);
+                f[k] += b * phi;
+                motion[k].0 += scale * b * phi;
+                motion[k].1 += scale * b * once;
+                motion[k].2 += scale * b * twice;
+            }
+        }
+        (f, motion)
+    }
+
     /// The normalised shape f*(τ) the design fitted (for the versine, sign_s f_s; for the
     /// comparators g / max|g|).
     pub fn profile(&self, tau: f64) -> f64 {

@@ -47,6 +47,9 @@ fn gains(g: &Grid, omegas: &[f64], seg_time: f64) -> (DMatrix<f64>, DMatrix<f64>
 /// One fitted segment (RS: the whole move).
 pub(crate) struct FittedSegment {
     pub coefficients: Vec<f64>,
+    /// What the solution was divided by: SF of thesis eq. 3.8 (closed_form), the grid peak
+    /// of a constrained fit whose box was slack, else 1.
+    pub normalisation: f64,
     pub objective: f64,
     pub peak: f64,
     pub fit_l2: f64,
@@ -103,14 +106,14 @@ pub(crate) fn fit_segment(
     };
     // closed_form divides by the continuous peak (SPEC §2, thesis eq. 3.8); the constrained
     // methods, whose box lives on the grid, by the grid peak, so the box just binds there.
-    let normalise = |b: Vec<f64>| -> Vec<f64> {
+    let normalise = |b: Vec<f64>| -> (Vec<f64>, f64) {
         let sf = g.continuous_peak(&b);
-        b.iter().map(|x| x / sf).collect()
+        (b.iter().map(|x| x / sf).collect(), sf)
     };
     let grid_peak = |b: &[f64]| g.values(b).iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-    let normalise_on_grid = |b: Vec<f64>| -> Vec<f64> {
+    let normalise_on_grid = |b: Vec<f64>| -> (Vec<f64>, f64) {
         let sf = grid_peak(&b);
-        b.iter().map(|x| x / sf).collect()
+        (b.iter().map(|x| x / sf).collect(), sf)
     };
     let scale_cap = req.max_scale.map(|gmax| match g.basis {
         Basis::RampedSinusoid => (g.alphas.iter().map(|a| 1.0 / a).collect(), 3.0 / gmax),
@@ -170,7 +173,7 @@ pub(crate) fn fit_segment(
             let b = if grid_peak(&sol.b) < 1.0 - 1e-6 && req.max_window_magnitude.is_none() {
                 normalise_on_grid(sol.b)
             } else {
-                sol.b
+                (sol.b, 1.0)
             };
             (b, sol.objective, report, sol.rows)
         }
@@ -181,12 +184,13 @@ pub(crate) fn fit_segment(
 
 fn finish(
     g: &Grid,
-    coefficients: Vec<f64>,
+    (coefficients, normalisation): (Vec<f64>, f64),
     objective: f64,
     report: SolverReport,
     rows: Vec<BoxRow>,
 ) -> Result<FittedSegment, ShapingError> {
     Ok(FittedSegment {
+        normalisation,
         peak: g.continuous_peak(&coefficients),
         fit_l2: fit_l2(g, &coefficients),
         fit_l1: fit_l1(g, &coefficients),
@@ -200,6 +204,7 @@ fn finish(
 /// A solved design: the command and the numbers only a fit knows.
 pub(crate) struct Solved {
     pub shape: Shape,
+    pub normalisation: f64,
     /// max |g| (units of θ̈_BB): the true peak acceleration factor.
     pub peak: f64,
     pub max_abs_profile: f64,
@@ -243,6 +248,7 @@ pub(crate) fn solve(req: &DesignRequest, seed: &[Vec<BoxRow>]) -> Result<Solved,
             }
             let scale = 3.0 / sum; // G = Γ²
             Ok(Solved {
+                normalisation: fit.normalisation,
                 peak: scale * fit.peak,
                 max_abs_profile: fit.peak,
                 fit_l2: fit.fit_l2,
@@ -314,6 +320,10 @@ pub(crate) fn solve(req: &DesignRequest, seed: &[Vec<BoxRow>]) -> Result<Solved,
                 time_ms: start.elapsed().as_secs_f64() * 1e3,
             };
             Ok(Solved {
+                normalisation: distinct
+                    .iter()
+                    .map(|(_, f)| f.normalisation)
+                    .fold(0.0, f64::max),
                 peak,
                 max_abs_profile,
                 fit_l2: per_segment(&|f| f.fit_l2),
@@ -422,6 +432,7 @@ fn comparator(req: &DesignRequest, start: Instant) -> Result<Solved, ShapingErro
         .sum();
     let peak = shape.peak();
     Ok(Solved {
+        normalisation: 1.0,
         peak,
         max_abs_profile: 1.0,
         fit_l2,

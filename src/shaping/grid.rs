@@ -85,8 +85,9 @@ impl Grid {
                 (j == 0 || v >= f[j - 1].abs()) && (j + 1 == n || v >= f[j + 1].abs())
             })
             .collect();
-        candidates.sort_by(|&a, &c| f[c].abs().total_cmp(&f[a].abs()));
-        candidates.truncate(6);
+        // Between grid points |f| exceeds its grid value by at most h²/8 · max|f''|, tiny
+        // next to the spread of the local maxima: refine every one within 1 % of the top.
+        candidates.retain(|&j| f[j].abs() >= 0.99 * best);
         let h = 1.0 / self.points as f64;
         for j in candidates {
             let lo0 = (self.tau[j] - h).max(0.0);

@@ -1,9 +1,12 @@
 //! The constrained fits of SPEC §2 as convex QPs, solved with clarabel by cutting planes:
 //! only box rows that bind are kept. Start from a coarse one-sided set (or the rows active at
-//! a neighbouring ρ), solve, add the fine-grid points that violate the box (the local maxima
-//! of each violated run, on the violated side), repeat until the whole grid is feasible.
-//! A feasible optimum of the relaxed problem is optimal for the full one.
+//! a neighbouring ρ), solve, drop the rows that do not bind, add the grid points that violate
+//! the box (the local maxima of each violated run, on the violated side), repeat until the
+//! whole grid is feasible. An optimum of the relaxed problem that is feasible for the full
+//! one is optimal for it (the relaxation's feasible set contains the full one's).
 #![allow(non_snake_case)]
+
+use std::collections::HashSet;
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -56,6 +59,8 @@ pub(crate) struct QpSolution {
 }
 
 const VIOLATION_TOL: f64 = 1e-9;
+/// A row whose multiplier is below this fraction of the largest one does not bind.
+const DROP_TOL: f64 = 1e-6;
 const MAX_ROUNDS: u32 = 40;
 
 /// Dense column-major builder of a CSC matrix.
@@ -101,10 +106,11 @@ impl Qp<'_> {
         if self.rho > 0.0 { self.hw.nrows() } else { 0 }
     }
 
+    #[allow(clippy::type_complexity)]
     fn solve_once(
         &self,
         rows: &[BoxRow],
-    ) -> Result<(Vec<f64>, f64, SolverStatus, u32), ShapingError> {
+    ) -> Result<(Vec<f64>, f64, SolverStatus, u32, Vec<f64>), ShapingError> {
         let L = self.harmonics();
         let M = self.penalty_vars();
         let n = L + M;
@@ -196,13 +202,19 @@ impl Qp<'_> {
         })?;
         solver.solve();
         let s = &solver.solution;
-        Ok((s.x[..L].to_vec(), s.obj_val + 1.0, s.status, s.iterations))
+        Ok((
+            s.x[..L].to_vec(),
+            s.obj_val + 1.0,
+            s.status,
+            s.iterations,
+            s.z[M..M + rows.len()].to_vec(),
+        ))
     }
 
-    /// Coarse one-sided start: every k-th half-grid point, upper side (the fit pushes f to +1).
+    /// Coarse one-sided start: about 2L half-grid points, upper side (the fit pushes f to +1).
     pub fn coarse_rows(&self) -> Vec<BoxRow> {
         let n = self.grid.tau.len();
-        let target = 2 * self.harmonics() + 16;
+        let target = 2 * self.harmonics();
         let stride = (n / target).max(1);
         (0..n)
             .step_by(stride)
@@ -240,8 +252,10 @@ impl Qp<'_> {
             seed.to_vec()
         };
         let mut iterations = 0;
+        let mut dropped = HashSet::new();
+        let mut sticky = HashSet::new();
         for round in 1..=MAX_ROUNDS {
-            let (b, objective, status, it) = self.solve_once(&rows)?;
+            let (b, objective, status, it, duals) = self.solve_once(&rows)?;
             iterations += it;
             let status = match status {
                 SolverStatus::Solved => "solved",
@@ -285,7 +299,24 @@ impl Qp<'_> {
                     rows,
                 });
             }
-            rows.extend(cuts);
+            // Drop the rows that do not bind (zero multiplier): the QP stays about L rows
+            // small. A row dropped once and violated again is kept for good, so no cycle.
+            let zmax = duals.iter().fold(0.0_f64, |m, z| m.max(*z));
+            let mut kept = Vec::with_capacity(rows.len() + cuts.len());
+            for (r, z) in rows.iter().zip(&duals) {
+                if *z > DROP_TOL * zmax || sticky.contains(r) {
+                    kept.push(*r);
+                } else {
+                    dropped.insert(*r);
+                }
+            }
+            for c in cuts {
+                if dropped.contains(&c) {
+                    sticky.insert(c);
+                }
+                kept.push(c);
+            }
+            rows = kept;
         }
         Err(ShapingError::SolverFailed {
             status: "cutting_planes".into(),
@@ -299,7 +330,7 @@ impl Qp<'_> {
         let rows: Vec<BoxRow> = (0..self.grid.tau.len())
             .flat_map(|j| [BoxRow { j, upper: true }, BoxRow { j, upper: false }])
             .collect();
-        let (b, objective, status, iterations) = self.solve_once(&rows)?;
+        let (b, objective, status, iterations, _) = self.solve_once(&rows)?;
         if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
             return Err(ShapingError::SolverFailed {
                 status: format!("{status:?}"),

@@ -104,8 +104,8 @@ pub(crate) fn trajectory(req: &DesignRequest, shape: &Shape) -> (Profile, MotorT
     let t = sample_times(req.move_time, req.sample_rate);
     let tt = req.move_time;
     let acc = bang_bang_acceleration(req);
-    let motion: Vec<(f64, f64, f64)> = t.iter().map(|&x| shape.unit_motion(x / tt)).collect();
-    let f = t.iter().map(|&x| shape.profile(x / tt)).collect();
+    let taus: Vec<f64> = t.iter().map(|&x| x / tt).collect();
+    let (f, motion) = shape.sample(&taus);
     let column = |k: usize| -> Vec<Vec<f64>> {
         acc.iter()
             .map(|&a| {
@@ -175,6 +175,7 @@ pub(crate) fn result(req: &DesignRequest, solved: Solved) -> DesignResult {
         fit_error_l1: solved.fit_l1,
         objective: solved.objective,
         max_abs_profile: solved.max_abs_profile,
+        normalisation: solved.normalisation,
         window_magnitude: att.windows.iter().map(|w| w.magnitude).collect(),
         windows: att.windows,
         scaled_magnitude_db: att.scaled_magnitude_db,

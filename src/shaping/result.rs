@@ -73,6 +73,10 @@ pub struct DesignResult {
     /// The objective the method minimised (fit + ρ E_ω), at the solver's solution before
     /// any rescaling; mean over distinct versine segments; null for the comparators.
     pub objective: Option<f64>,
+    /// What the fitted solution was divided by to give B*: SF = max|f_B| for closed_form
+    /// (thesis eq. 3.8; at ρ = 0 it shows the Gibbs overshoot), the grid peak for a
+    /// constrained fit whose box did not bind, else 1 (versine: the largest over segments).
+    pub normalisation: f64,
     /// max |f*| over the move: the continuous peak, located on the grid and refined by
     /// Newton (at least the maximum on any finer grid).
     pub max_abs_profile: f64,

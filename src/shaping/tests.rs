@@ -251,3 +251,21 @@ fn sampled_transform_is_exact_for_piecewise_linear_profiles() {
         assert!(close(exact, num, 1e-10), "ω={omega}: {exact} vs {num}");
     }
 }
+
+#[test]
+fn fast_sampling_matches_direct_evaluation() {
+    for (name, shape) in shapes() {
+        let mut taus: Vec<f64> = (0..=4000).map(|k| k as f64 / 4000.0).collect();
+        taus.push(1.0); // a repeated final sample, as when T·rate is not an integer
+        let (f, motion) = shape.sample(&taus);
+        for (k, &t) in taus.iter().enumerate() {
+            let (a, v, x) = shape.unit_motion(t);
+            assert!((f[k] - shape.profile(t)).abs() < 1e-12, "{name} f at {t}");
+            let m = motion[k];
+            assert!(
+                (m.0 - a).abs() < 1e-11 && (m.1 - v).abs() < 1e-12 && (m.2 - x).abs() < 1e-12,
+                "{name} at {t}"
+            );
+        }
+    }
+}
