@@ -1,1 +1,40 @@
-//! The two-link flexible-joint robot (SPEC §4).
+//! The two-link flexible-joint robot (SPEC §4; thesis ch. 2 and 4): its equations of motion,
+//! the computed-torque controller at 2 kHz with its sensors, the configuration-dependent
+//! natural frequencies, and a simulation that scores a command by its residual vibration.
+//!
+//! Start at [`simulate`] (one [`SimulationRequest`], one [`SimulationResult`]) and
+//! [`link_modes`] / [`mode_table`]. The parameters are [`RobotParams`],
+//! [`ControllerParams`] and [`SimulationParams`]; [`chosen_defaults`] lists the values the
+//! thesis does not give, with their reasons.
+//!
+//! - `params`: the three parameter sections and their checks.
+//! - `model`: M(θ) θ̈ + V + C θ̇ + K θ + D = T, full or reduced, and one RK4 step.
+//! - `sensors`, `controller`: encoders, velocity filter, computed torque, saturation, DAC.
+//! - `modes`: the linearised closed loop and its link modes.
+//! - `metrics`: kinematics, a_rv, Δxy, t_s and the rest.
+//! - `simulate`: the loop that ties them together.
+
+mod controller;
+mod error;
+mod metrics;
+mod model;
+mod modes;
+mod params;
+mod sensors;
+mod simulate;
+mod trajectory;
+
+pub use error::RobotError;
+pub use metrics::{Metrics, end_effector_acceleration, end_effector_position};
+pub use model::{Plant, State};
+pub use modes::{
+    LinkModes, MoveModes, link_modes, mode_table, move_modes, segment_mid_times, state_matrix,
+};
+pub use params::{
+    ChosenDefault, ControllerModel, ControllerParams, PlantModel, RobotParams, SimulationParams,
+    VelocityEstimate, chosen_defaults, defaults,
+};
+pub use simulate::{
+    IntegratorReport, SimulationRequest, SimulationResult, TimeSeries, simulate,
+    simulate_trajectory,
+};

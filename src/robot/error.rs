@@ -1,0 +1,86 @@
+//! The one error type of the robot layer.
+
+use thiserror::Error;
+
+use crate::shaping::ShapingError;
+
+/// Everything that can go wrong in a simulation or a mode computation.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum RobotError {
+    /// A request field outside its documented range; `field` is its path in the request
+    /// (`robot.p1`, `simulation.duration`, `trajectory.position[1]`, `design.rho`).
+    #[error("{field} = {value} is out of range: expected {expected}")]
+    InvalidParameter {
+        field: String,
+        value: String,
+        expected: String,
+    },
+    /// The integration left the physical range (a state that is not finite or absurdly
+    /// large). Never returned as NaN in a result: the simulation stops and says so.
+    #[error("the simulation diverged at t = {time_s} s: {reason}")]
+    Diverged { time_s: f64, reason: String },
+    /// The linearised closed loop at `theta2` has no two link modes: the eigenvalue
+    /// iteration did not converge, or fewer than two oscillatory pairs exist.
+    #[error("no link modes at theta2 = {theta2}: {reason}")]
+    ModesFailed { theta2: f64, reason: String },
+    /// The shaping core could not produce the move to simulate.
+    #[error(transparent)]
+    Shaping(#[from] ShapingError),
+}
+
+impl RobotError {
+    /// The request field at fault, if the error is about one.
+    pub fn field(&self) -> Option<&str> {
+        match self {
+            RobotError::InvalidParameter { field, .. } => Some(field),
+            RobotError::Shaping(e) => e.field(),
+            _ => None,
+        }
+    }
+
+    pub(crate) fn invalid(
+        field: impl Into<String>,
+        value: impl std::fmt::Display,
+        expected: impl Into<String>,
+    ) -> Self {
+        RobotError::InvalidParameter {
+            field: field.into(),
+            value: value.to_string(),
+            expected: expected.into(),
+        }
+    }
+}
+
+/// `v` must be finite and in `[lo, hi]` (or `(lo, hi]` when `open_lo`).
+pub(crate) fn check_range(
+    field: &str,
+    v: f64,
+    lo: f64,
+    hi: f64,
+    open_lo: bool,
+) -> Result<(), RobotError> {
+    let ok_lo = if open_lo { v > lo } else { v >= lo };
+    if v.is_finite() && ok_lo && v <= hi {
+        Ok(())
+    } else {
+        let bracket = if open_lo { "(" } else { "[" };
+        Err(RobotError::invalid(
+            field,
+            v,
+            format!("a finite number in {bracket}{lo}, {hi}]"),
+        ))
+    }
+}
+
+/// `v` must be an integer in `lo..=hi`.
+pub(crate) fn check_count(field: &str, v: u32, lo: u32, hi: u32) -> Result<(), RobotError> {
+    if (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(RobotError::invalid(
+            field,
+            v,
+            format!("an integer in {lo}..={hi}"),
+        ))
+    }
+}

@@ -1,0 +1,300 @@
+//! The equations of motion of the plant (thesis eq. 2.1–2.16, corrected by SPEC §4):
+//!
+//! M(θ) θ̈ + V(θ, θ̇) + C θ̇ + K θ + D(θ̇) = [0, 0, T1, T2]ᵀ
+//!
+//! with θ = [θ1, θ2, θ3, θ4] (link 1, link 2 relative to link 1, motor 1, motor 2 relative
+//! to link 1), its energy, and one RK4 step at constant torque. [`Plant`] evaluates all of
+//! this on stack values only, for the simulation's inner loop.
+
+use nalgebra::{Matrix4, Vector4};
+
+use super::params::RobotParams;
+
+/// The state [θ1..θ4, θ̇1..θ̇4] (rad, rad/s).
+pub type State = [f64; 8];
+
+/// The smoothed sign v / √(v² + v_s²) of the Coulomb terms (C∞, slope 1/v_s at 0); see
+/// [`super::params::defaults::COULOMB_VELOCITY_SCALE`] for why an explicit integrator needs it.
+#[inline]
+pub(crate) fn smooth_sign(v: f64, scale: f64) -> f64 {
+    v / (v * v + scale * scale).sqrt()
+}
+
+/// The plant of one robot, with its constant coefficients precomputed.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    p1: f64,
+    p2: f64,
+    p3: f64,
+    m14: f64,
+    m33: f64,
+    m44: f64,
+    c1: f64,
+    c2: f64,
+    c3: f64,
+    c4: f64,
+    c5: f64,
+    c6: f64,
+    k5: f64,
+    k6: f64,
+    d: [f64; 4],
+    r: f64,
+    v_s: f64,
+}
+
+impl Plant {
+    /// The plant of `robot` (full or reduced per `robot.model`: the reduced model drops
+    /// m14, c5 and c6, thesis §2.2.2).
+    pub fn new(robot: &RobotParams) -> Self {
+        let (c5, c6) = match robot.model {
+            super::params::PlantModel::Full => (robot.c5, robot.c6),
+            super::params::PlantModel::Reduced => (0.0, 0.0),
+        };
+        Plant {
+            p1: robot.p1,
+            p2: robot.p2,
+            p3: robot.p3,
+            m14: robot.m14(),
+            m33: robot.m33(),
+            m44: robot.m44(),
+            c1: robot.c1,
+            c2: robot.c2,
+            c3: robot.c3,
+            c4: robot.c4,
+            c5,
+            c6,
+            k5: robot.k5,
+            k6: robot.k6,
+            d: [robot.d1, robot.d2, robot.d3, robot.d4],
+            r: robot.gear_ratio,
+            v_s: robot.coulomb_velocity_scale,
+        }
+    }
+
+    /// M(θ2), SPEC §4 (thesis eq. 2.2–2.11).
+    pub fn mass_matrix(&self, theta2: f64) -> Matrix4<f64> {
+        let c = theta2.cos();
+        let m11 = self.p1 + self.p2 + 2.0 * self.p3 * c;
+        let m12 = self.p2 + self.p3 * c;
+        Matrix4::new(
+            m11, m12, 0.0, self.m14, //
+            m12, self.p2, 0.0, 0.0, //
+            0.0, 0.0, self.m33, 0.0, //
+            self.m14, 0.0, 0.0, self.m44,
+        )
+    }
+
+    /// Viscous damping C (SPEC §4, C(3,3) sign corrected).
+    pub fn damping_matrix(&self) -> Matrix4<f64> {
+        let r = self.r;
+        Matrix4::new(
+            self.c1 + self.c5,
+            0.0,
+            -self.c5 / r,
+            0.0,
+            0.0,
+            self.c2 + self.c6,
+            0.0,
+            -self.c6 / r,
+            -self.c5 / r,
+            0.0,
+            self.c3 + self.c5 / (r * r),
+            0.0,
+            0.0,
+            -self.c6 / r,
+            0.0,
+            self.c4 + self.c6 / (r * r),
+        )
+    }
+
+    /// Stiffness K (SPEC §4, K(3,3) sign corrected).
+    pub fn stiffness_matrix(&self) -> Matrix4<f64> {
+        let r = self.r;
+        Matrix4::new(
+            self.k5,
+            0.0,
+            -self.k5 / r,
+            0.0,
+            0.0,
+            self.k6,
+            0.0,
+            -self.k6 / r,
+            -self.k5 / r,
+            0.0,
+            self.k5 / (r * r),
+            0.0,
+            0.0,
+            -self.k6 / r,
+            0.0,
+            self.k6 / (r * r),
+        )
+    }
+
+    /// The spring torques on the motors, K_S (θ_M / r² − θ_L / r) (rows 3–4 of K θ).
+    #[inline]
+    pub(crate) fn motor_spring_torque(&self, q: &[f64; 4]) -> [f64; 2] {
+        let r = self.r;
+        [
+            self.k5 / r * (q[2] / r - q[0]),
+            self.k6 / r * (q[3] / r - q[1]),
+        ]
+    }
+
+    /// θ̈ for the state `x` under motor torques `torque` (N m): M⁻¹ (T − V − C θ̇ − K θ − D).
+    ///
+    /// M has the sparsity of SPEC §4 (θ3 decoupled, θ2 and θ4 coupled to θ1 only), so the
+    /// solve is exact elimination on θ1 through its Schur complement; no heap, no pivoting.
+    #[inline]
+    pub fn acceleration(&self, x: &State, torque: [f64; 2]) -> [f64; 4] {
+        let [q1, q2, q3, q4, w1, w2, w3, w4] = *x;
+        let r = self.r;
+        let (s, c) = q2.sin_cos();
+        let m11 = self.p1 + self.p2 + 2.0 * self.p3 * c;
+        let m12 = self.p2 + self.p3 * c;
+        // V (thesis eq. 2.12).
+        let v1 = -self.p3 * (2.0 * w1 * w2 + w2 * w2) * s;
+        let v2 = self.p3 * w1 * w1 * s;
+        // C θ̇ + K θ + D, row by row (SPEC §4).
+        let vs = self.v_s;
+        let spring1 = self.k5 * (q1 - q3 / r);
+        let spring2 = self.k6 * (q2 - q4 / r);
+        let f1 = -v1
+            - (self.c1 + self.c5) * w1
+            - (-self.c5 / r) * w3
+            - spring1
+            - self.d[0] * smooth_sign(w1, vs);
+        let f2 = -v2
+            - (self.c2 + self.c6) * w2
+            - (-self.c6 / r) * w4
+            - spring2
+            - self.d[1] * smooth_sign(w2, vs);
+        let f3 = torque[0] - (-self.c5 / r) * w1 - (self.c3 + self.c5 / (r * r)) * w3 + spring1 / r
+            - self.d[2] * smooth_sign(w3, vs);
+        let f4 = torque[1] - (-self.c6 / r) * w2 - (self.c4 + self.c6 / (r * r)) * w4 + spring2 / r
+            - self.d[3] * smooth_sign(w4, vs);
+        // Eliminate θ̈2 and θ̈4 from row 1.
+        let a1 = (f1 - m12 * f2 / self.p2 - self.m14 * f4 / self.m44)
+            / (m11 - m12 * m12 / self.p2 - self.m14 * self.m14 / self.m44);
+        [
+            a1,
+            (f2 - m12 * a1) / self.p2,
+            f3 / self.m33,
+            (f4 - self.m14 * a1) / self.m44,
+        ]
+    }
+
+    /// ẋ = [θ̇, θ̈].
+    #[inline]
+    fn derivative(&self, x: &State, torque: [f64; 2]) -> State {
+        let a = self.acceleration(x, torque);
+        [x[4], x[5], x[6], x[7], a[0], a[1], a[2], a[3]]
+    }
+
+    /// One classical RK4 step of length `h` at constant (zero-order-held) torque.
+    #[inline]
+    pub fn rk4_step(&self, x: &mut State, torque: [f64; 2], h: f64) {
+        let add = |x: &State, k: &State, f: f64| -> State {
+            let mut y = *x;
+            for i in 0..8 {
+                y[i] += f * k[i];
+            }
+            y
+        };
+        let k1 = self.derivative(x, torque);
+        let k2 = self.derivative(&add(x, &k1, 0.5 * h), torque);
+        let k3 = self.derivative(&add(x, &k2, 0.5 * h), torque);
+        let k4 = self.derivative(&add(x, &k3, h), torque);
+        for i in 0..8 {
+            x[i] += h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+        }
+    }
+
+    /// Kinetic plus spring energy ½ θ̇ᵀ M θ̇ + ½ θᵀ K θ (J): conserved without friction,
+    /// damping and torque, non-increasing with friction and damping.
+    pub fn energy(&self, x: &State) -> f64 {
+        let q = Vector4::new(x[0], x[1], x[2], x[3]);
+        let w = Vector4::new(x[4], x[5], x[6], x[7]);
+        0.5 * w.dot(&(self.mass_matrix(x[1]) * w)) + 0.5 * q.dot(&(self.stiffness_matrix() * q))
+    }
+
+    /// The belt ratio r.
+    pub fn gear_ratio(&self) -> f64 {
+        self.r
+    }
+
+    /// Rows 3–4 of C times θ̇: the motors' viscous torques (C_H θ̇ of thesis eq. 2.31).
+    #[inline]
+    pub(crate) fn motor_viscous_torque(&self, w: &[f64; 4]) -> [f64; 2] {
+        let r = self.r;
+        [
+            -self.c5 / r * w[0] + (self.c3 + self.c5 / (r * r)) * w[2],
+            -self.c6 / r * w[1] + (self.c4 + self.c6 / (r * r)) * w[3],
+        ]
+    }
+
+    /// The motors' Coulomb torques D_M = [d3 sgn θ̇3, d4 sgn θ̇4] (smoothed sign).
+    #[inline]
+    pub(crate) fn motor_coulomb_torque(&self, w: &[f64; 4]) -> [f64; 2] {
+        [
+            self.d[2] * smooth_sign(w[2], self.v_s),
+            self.d[3] * smooth_sign(w[3], self.v_s),
+        ]
+    }
+
+    /// M3 = diag(m33, m44).
+    pub(crate) fn motor_inertia(&self) -> [f64; 2] {
+        [self.m33, self.m44]
+    }
+
+    /// The largest local damping rate d_i (M⁻¹)_ii / v_s of the smoothed Coulomb terms
+    /// (1/s) over θ2: the stiffest term an explicit step has to resolve.
+    pub(crate) fn coulomb_stiffness(&self) -> f64 {
+        let mut worst: f64 = 0.0;
+        for j in 0..=32 {
+            let theta2 = std::f64::consts::PI * j as f64 / 32.0;
+            if let Some(inv) = self.mass_matrix(theta2).try_inverse() {
+                for i in 0..4 {
+                    worst = worst.max(self.d[i] * inv[(i, i)] / self.v_s);
+                }
+            }
+        }
+        worst
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::params::PlantModel;
+
+    /// The structured solve equals a general LU solve of the full 4×4 system.
+    #[test]
+    fn structured_solve_matches_lu() {
+        for model in [PlantModel::Full, PlantModel::Reduced] {
+            let robot = RobotParams {
+                model,
+                ..RobotParams::default()
+            };
+            let plant = Plant::new(&robot);
+            let x: State = [0.3, 1.1, 1.7, 5.2, 0.8, -1.3, 4.0, -6.0];
+            let torque = [0.7, -0.4];
+            let a = plant.acceleration(&x, torque);
+            let (s, _) = x[1].sin_cos();
+            let q = Vector4::new(x[0], x[1], x[2], x[3]);
+            let w = Vector4::new(x[4], x[5], x[6], x[7]);
+            let v = Vector4::new(
+                -robot.p3 * (2.0 * x[4] * x[5] + x[5] * x[5]) * s,
+                robot.p3 * x[4] * x[4] * s,
+                0.0,
+                0.0,
+            );
+            let d = Vector4::from_fn(|i, _| plant.d[i] * smooth_sign(w[i], plant.v_s));
+            let t = Vector4::new(0.0, 0.0, torque[0], torque[1]);
+            let rhs = t - v - plant.damping_matrix() * w - plant.stiffness_matrix() * q - d;
+            let expected = plant.mass_matrix(x[1]).lu().solve(&rhs).unwrap();
+            for i in 0..4 {
+                assert!((a[i] - expected[i]).abs() < 1e-10 * (1.0 + expected[i].abs()));
+            }
+        }
+    }
+}

@@ -1,0 +1,493 @@
+//! The three parameter sections of a simulation: the robot (thesis Table 2.1; SPEC §4), its
+//! controller and sensors (SPEC §4.1), and the numerical settings. Every value has a
+//! serde default, so a request names only what it changes; [`chosen_defaults`] lists the
+//! values the thesis does not give, with the reason for each.
+
+use serde::{Deserialize, Serialize};
+
+use super::error::{RobotError, check_count, check_range};
+
+/// Which equations of motion the plant integrates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlantModel {
+    /// The full Lagrangian model, thesis eq. 2.1–2.16 as corrected by SPEC §4.
+    Full,
+    /// Spong's reduced model (thesis eq. 2.22–2.25): m14, c5 and c6 dropped.
+    Reduced,
+}
+
+/// The model the computed-torque controller believes in (thesis Fig. 4.3; SPEC §4.1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerModel {
+    /// The plant's own damping and Coulomb friction.
+    Exact,
+    /// Coulomb friction left out of the model-based part (D_M = 0), thesis Fig. 4.3(a).
+    NoCoulomb,
+    /// Viscous terms × 1.5 and Coulomb friction × 0.2, plant unchanged, thesis Fig. 4.3(b).
+    Mismatch,
+}
+
+impl ControllerModel {
+    /// Factors on the viscous terms (rows 3–4 of C) and on the Coulomb terms (thesis §4.3).
+    pub(crate) fn factors(self) -> (f64, f64) {
+        match self {
+            ControllerModel::Exact => (1.0, 1.0),
+            ControllerModel::NoCoulomb => (1.0, 0.0),
+            ControllerModel::Mismatch => (1.5, 0.2),
+        }
+    }
+}
+
+/// How the controller obtains the velocities it feeds back.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VelocityEstimate {
+    /// Backward difference of the measured angles through the Butterworth low-pass
+    /// (thesis §4.1, §4.3): the hardware.
+    Filtered,
+    /// Backward difference alone.
+    Difference,
+    /// The true velocities, sampled (an ideal tachometer).
+    Exact,
+}
+
+/// The robot: thesis Table 2.1 (kg m², N m s/rad, N m/rad, N m), r = 5, the motor torque
+/// limits of thesis §4.1, and the link lengths to the accelerometers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RobotParams {
+    /// Plant equations: `full` (default) or `reduced`.
+    pub model: PlantModel,
+    /// p1 = m1 a1² + m2 l1² + m4 b1² + m6 l1² + J1 + J4 + J6, thesis eq. 2.28 (kg m²).
+    pub p1: f64,
+    /// p2 = m2 a2² + J2, thesis eq. 2.29 (kg m²).
+    pub p2: f64,
+    /// p3 = l1 m2 a2, thesis eq. 2.30 (kg m²).
+    pub p3: f64,
+    /// Rotor inertia of motor 1 (kg m²).
+    pub j3: f64,
+    /// Inertia of motor 2 about joint 1 (kg m²).
+    pub j4: f64,
+    /// Sprocket inertia of drive 1 (kg m²).
+    pub j5: f64,
+    /// Sprocket inertia of drive 2 (kg m²).
+    pub j6: f64,
+    /// Viscous friction of link 1, link 2, motor 1, motor 2; damping of spring 1 and 2
+    /// (N m s/rad).
+    pub c1: f64,
+    pub c2: f64,
+    pub c3: f64,
+    pub c4: f64,
+    pub c5: f64,
+    pub c6: f64,
+    /// Torsional spring stiffness of joints 1 and 2 (N m/rad).
+    pub k5: f64,
+    pub k6: f64,
+    /// Coulomb friction of link 1, link 2, motor 1, motor 2 (N m).
+    pub d1: f64,
+    pub d2: f64,
+    pub d3: f64,
+    pub d4: f64,
+    /// Belt ratio r; at rest θ_link = θ_motor / r.
+    pub gear_ratio: f64,
+    /// Peak torque of motor 1 and motor 2 (N m), thesis §4.1; saturation and DAC full scale.
+    pub torque_limit: [f64; 2],
+    /// R1, R2: distance from each joint to its link's accelerometer (m), SPEC §4.3.
+    pub link_length: [f64; 2],
+    /// Velocity scale v_s of the smoothed Coulomb sign v / √(v² + v_s²) (rad/s); see
+    /// [`defaults::COULOMB_VELOCITY_SCALE`].
+    pub coulomb_velocity_scale: f64,
+}
+
+/// The computed-torque controller (thesis eq. 2.31–2.33) and its sensors (thesis §4.1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerParams {
+    /// Control rate (Hz); measurements are sampled and torques held at this rate.
+    pub sample_rate: f64,
+    /// Proportional gain Kp of each motor (s⁻²).
+    pub kp: [f64; 2],
+    /// Derivative gain Kv of each motor (s⁻¹).
+    pub kv: [f64; 2],
+    /// What the model-based part believes: `exact`, `no_coulomb` or `mismatch`.
+    pub model: ControllerModel,
+    /// Quantize the four encoder readings to `encoder_counts` per revolution.
+    pub quantization: bool,
+    /// Encoder resolution (counts per revolution).
+    pub encoder_counts: u32,
+    /// Velocity feedback: `filtered` (hardware), `difference` or `exact`.
+    pub velocity: VelocityEstimate,
+    /// Cut-off of the 4th-order Butterworth velocity filter (Hz).
+    pub filter_cutoff_hz: f64,
+    /// Quantize the torque command with a `dac_bits` DAC whose full scale is each motor's
+    /// torque limit.
+    pub dac: bool,
+    /// DAC resolution (bits).
+    pub dac_bits: u32,
+    /// Clip the torque command at the motor limits.
+    pub saturation: bool,
+}
+
+/// Numerical settings of a simulation and of its metrics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimulationParams {
+    /// Simulated time from the start of the command (s); after the trajectory's last sample
+    /// the desired motion rests at its final position.
+    pub duration: f64,
+    /// Keep every `decimation`-th control sample in the time series (the metrics use all).
+    pub decimation: u32,
+    /// Largest RK4 step (s); each control period is split into ⌈period / step⌉ equal steps.
+    pub step: f64,
+    /// |a| (m/s²) below which the end effector counts as settled (SPEC §4.3).
+    pub settling_tolerance: f64,
+    /// Motor angles (rad) at which the robot starts, at rest with its springs relaxed;
+    /// `null` (default) starts it on the trajectory's first sample.
+    pub initial_motor_position: Option<[f64; 2]>,
+}
+
+/// The values cmdshape chooses (SPEC §4 leaves them open) and the caps of a request.
+pub mod defaults {
+    /// Kp (s⁻²): SPEC §4's suggestion; with Kv it places the motor error poles at −50 s⁻¹
+    /// (critically damped), about 3× above the fastest link mode.
+    pub const KP: f64 = 2500.0;
+    /// Kv (s⁻¹): SPEC §4's suggestion, Kv² = 4 Kp (critical damping of eq. 2.34).
+    pub const KV: f64 = 100.0;
+    /// R1 = R2 (m): SPEC §4's suggestion, the accelerometers near the link tips.
+    pub const LINK_LENGTH: f64 = 0.3;
+    /// v_s (rad/s) of the smoothed Coulomb sign v / √(v² + v_s²). The true sign makes the
+    /// right-hand side discontinuous, so RK4 loses its order at every velocity reversal and
+    /// chatters at rest; the smoothed sign is C∞ with slope 1/v_s, a local damping of
+    /// d/(v_s m) ≈ 1.7e3 s⁻¹ on motor 2, which the default step resolves
+    /// (h λ ≈ 0.43, RK4's stability limit is 2.79). At 0.01 rad/s it is 600× below the
+    /// benchmark's peak motor speed, so only the near-stop is softened.
+    pub const COULOMB_VELOCITY_SCALE: f64 = 0.01;
+    /// Settling tolerance (m/s²): 0.02 m/s² ≈ 2 mg, the noise floor of a ±2 g capacitive
+    /// accelerometer, and about 1 % of the bang-bang's residual a_rv on the benchmark.
+    pub const SETTLING_TOLERANCE: f64 = 0.02;
+    /// RK4 step (s): 4 steps per 2 kHz control period; h·ω stays ≤ 0.5 for every stiff
+    /// term (see COULOMB_VELOCITY_SCALE), the energy error is below 1e-9 over 5 s.
+    pub const STEP: f64 = 1.25e-4;
+    /// Decimation: 200 Hz output from the 2 kHz controller, 1201 points over 6 s.
+    pub const DECIMATION: u32 = 10;
+    /// The benchmark's simulated time (SPEC §4.3).
+    pub const DURATION: f64 = 6.0;
+    /// Longest simulation (s): 20× the benchmark, about 0.1 s of CPU at the defaults.
+    pub const DURATION_MAX: f64 = 120.0;
+    /// Most RK4 steps in one simulation (≈ 1 s of CPU).
+    pub const STEPS_MAX: f64 = 1.0e7;
+    /// Most points in the output time series (≈ 15 MB of JSON).
+    pub const OUTPUT_POINTS_MAX: f64 = 100_000.0;
+    /// Most samples in a user-supplied trajectory.
+    pub const TRAJECTORY_SAMPLES_MAX: usize = 2_000_001;
+}
+
+impl Default for RobotParams {
+    fn default() -> Self {
+        RobotParams {
+            model: PlantModel::Full,
+            p1: 0.140,
+            p2: 0.0196,
+            p3: 0.0234,
+            j3: 4.157e-5,
+            j4: 7.543e-4,
+            j5: 0.025,
+            j6: 0.025,
+            c1: 0.04,
+            c2: 0.0214,
+            c3: 1.894e-4,
+            c4: 1.497e-3,
+            c5: 0.005,
+            c6: 8.128e-5,
+            k5: 2.848,
+            k6: 2.848,
+            d1: 0.0199,
+            d2: 0.0323,
+            d3: 0.0053,
+            d4: 0.0271,
+            gear_ratio: 5.0,
+            torque_limit: [2.47, 1.35],
+            link_length: [defaults::LINK_LENGTH; 2],
+            coulomb_velocity_scale: defaults::COULOMB_VELOCITY_SCALE,
+        }
+    }
+}
+
+impl Default for ControllerParams {
+    fn default() -> Self {
+        ControllerParams {
+            sample_rate: 2000.0,
+            kp: [defaults::KP; 2],
+            kv: [defaults::KV; 2],
+            model: ControllerModel::Exact,
+            quantization: true,
+            encoder_counts: 4000,
+            velocity: VelocityEstimate::Filtered,
+            filter_cutoff_hz: 60.0,
+            dac: true,
+            dac_bits: 16,
+            saturation: true,
+        }
+    }
+}
+
+impl Default for SimulationParams {
+    fn default() -> Self {
+        SimulationParams {
+            duration: defaults::DURATION,
+            decimation: defaults::DECIMATION,
+            step: defaults::STEP,
+            settling_tolerance: defaults::SETTLING_TOLERANCE,
+            initial_motor_position: None,
+        }
+    }
+}
+
+impl ControllerParams {
+    /// Every sensor and actuator effect off: exact sampled angles and velocities, no DAC, no
+    /// saturation. The 2 kHz sampling and zero-order hold remain.
+    pub fn ideal() -> Self {
+        ControllerParams {
+            quantization: false,
+            velocity: VelocityEstimate::Exact,
+            dac: false,
+            saturation: false,
+            ..ControllerParams::default()
+        }
+    }
+}
+
+/// One value cmdshape chose where the thesis is silent.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ChosenDefault {
+    /// Field path in a simulation request.
+    pub name: String,
+    pub value: serde_json::Value,
+    pub unit: String,
+    pub reason: String,
+}
+
+/// The defaults cmdshape chose (SPEC §4 leaves them open), with their reasons, read from
+/// the `Default` impls so the list cannot drift from them.
+pub fn chosen_defaults() -> Vec<ChosenDefault> {
+    let robot = RobotParams::default();
+    let controller = ControllerParams::default();
+    let simulation = SimulationParams::default();
+    let item = |name: &str, value: serde_json::Value, unit: &str, reason: &str| ChosenDefault {
+        name: name.into(),
+        value,
+        unit: unit.into(),
+        reason: reason.into(),
+    };
+    vec![
+        item(
+            "controller.kp",
+            serde_json::json!(controller.kp),
+            "1/s^2",
+            "SPEC 4's suggestion; with Kv the motor error poles of eq. 2.34 sit at -50 1/s \
+             (critically damped), about 3x the fastest link mode",
+        ),
+        item(
+            "controller.kv",
+            serde_json::json!(controller.kv),
+            "1/s",
+            "SPEC 4's suggestion; Kv^2 = 4 Kp, critical damping of eq. 2.34",
+        ),
+        item(
+            "robot.link_length",
+            serde_json::json!(robot.link_length),
+            "m",
+            "SPEC 4's suggestion for R1 and R2, the accelerometers near the link tips",
+        ),
+        item(
+            "robot.coulomb_velocity_scale",
+            serde_json::json!(robot.coulomb_velocity_scale),
+            "rad/s",
+            "Coulomb friction uses the smooth sign v/sqrt(v^2+vs^2): RK4 keeps its order \
+             (a true sign is discontinuous at every reversal); the slope d/(vs m) ~ 1.7e3 1/s \
+             is resolved by the default step; 600x below the benchmark's peak motor speed",
+        ),
+        item(
+            "simulation.settling_tolerance",
+            serde_json::json!(simulation.settling_tolerance),
+            "m/s^2",
+            "about 2 mg, the noise floor of a +-2 g accelerometer, ~1 % of the bang-bang's \
+             residual a_rv on the benchmark",
+        ),
+        item(
+            "simulation.step",
+            serde_json::json!(simulation.step),
+            "s",
+            "4 RK4 steps per 2 kHz control period: h*lambda <= 0.5 for the stiffest term, \
+             energy error below 1e-9 over 5 s",
+        ),
+        item(
+            "simulation.decimation",
+            serde_json::json!(simulation.decimation),
+            "samples",
+            "200 Hz output from the 2 kHz controller (1201 points over 6 s); metrics use \
+             every control sample",
+        ),
+    ]
+}
+
+impl RobotParams {
+    /// m33 = J3 + J5/r², thesis eq. 2.10.
+    pub fn m33(&self) -> f64 {
+        self.j3 + self.j5 / (self.gear_ratio * self.gear_ratio)
+    }
+
+    /// m44 = J4 + J6/r², thesis eq. 2.11.
+    pub fn m44(&self) -> f64 {
+        self.j4 + self.j6 / (self.gear_ratio * self.gear_ratio)
+    }
+
+    /// m14 = J4 + J6/r, thesis eq. 2.8; zero in the reduced model.
+    pub fn m14(&self) -> f64 {
+        match self.model {
+            PlantModel::Full => self.j4 + self.j6 / self.gear_ratio,
+            PlantModel::Reduced => 0.0,
+        }
+    }
+
+    /// Check every field: finite, inside its range, and an inertia matrix that is positive
+    /// definite at every θ2.
+    pub fn validate(&self) -> Result<(), RobotError> {
+        let f = |name: &str| format!("robot.{name}");
+        for (name, v) in [
+            ("p1", self.p1),
+            ("p2", self.p2),
+            ("j3", self.j3),
+            ("j4", self.j4),
+            ("j5", self.j5),
+            ("j6", self.j6),
+        ] {
+            check_range(&f(name), v, 0.0, 100.0, true)?;
+        }
+        check_range(&f("p3"), self.p3, 0.0, 100.0, false)?;
+        for (name, v) in [
+            ("c1", self.c1),
+            ("c2", self.c2),
+            ("c3", self.c3),
+            ("c4", self.c4),
+            ("c5", self.c5),
+            ("c6", self.c6),
+            ("d1", self.d1),
+            ("d2", self.d2),
+            ("d3", self.d3),
+            ("d4", self.d4),
+        ] {
+            check_range(&f(name), v, 0.0, 100.0, false)?;
+        }
+        check_range(&f("k5"), self.k5, 0.0, 1e6, true)?;
+        check_range(&f("k6"), self.k6, 0.0, 1e6, true)?;
+        check_range(&f("gear_ratio"), self.gear_ratio, 0.0, 1000.0, true)?;
+        for m in 0..2 {
+            check_range(
+                &format!("robot.torque_limit[{m}]"),
+                self.torque_limit[m],
+                0.0,
+                1e4,
+                true,
+            )?;
+            check_range(
+                &format!("robot.link_length[{m}]"),
+                self.link_length[m],
+                0.0,
+                10.0,
+                true,
+            )?;
+        }
+        check_range(
+            &f("coulomb_velocity_scale"),
+            self.coulomb_velocity_scale,
+            1e-6,
+            10.0,
+            false,
+        )?;
+        // Schur complement of M on θ1, minimised over θ2 (cos² θ2 = 1): it must stay positive.
+        let m14 = self.m14();
+        let link1 = (self.p1 * self.p2 - self.p3 * self.p3) / self.p2 - m14 * m14 / self.m44();
+        if link1 <= 0.0 {
+            return Err(RobotError::invalid(
+                f("p3"),
+                self.p3,
+                "p1 p2 - p3^2 > p2 m14^2 / m44, an inertia matrix positive definite at every theta2",
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl ControllerParams {
+    /// Check every field against its range.
+    pub fn validate(&self) -> Result<(), RobotError> {
+        check_range(
+            "controller.sample_rate",
+            self.sample_rate,
+            10.0,
+            100_000.0,
+            false,
+        )?;
+        for m in 0..2 {
+            check_range(&format!("controller.kp[{m}]"), self.kp[m], 0.0, 1e8, true)?;
+            check_range(&format!("controller.kv[{m}]"), self.kv[m], 0.0, 1e5, false)?;
+        }
+        check_count("controller.encoder_counts", self.encoder_counts, 4, 1 << 24)?;
+        check_range(
+            "controller.filter_cutoff_hz",
+            self.filter_cutoff_hz,
+            0.0,
+            0.45 * self.sample_rate,
+            true,
+        )
+        .map_err(|_| {
+            RobotError::invalid(
+                "controller.filter_cutoff_hz",
+                self.filter_cutoff_hz,
+                format!(
+                    "a frequency in (0, {}] Hz (0.45 x sample_rate, below Nyquist)",
+                    0.45 * self.sample_rate
+                ),
+            )
+        })?;
+        check_count("controller.dac_bits", self.dac_bits, 2, 32)?;
+        Ok(())
+    }
+}
+
+impl SimulationParams {
+    /// Check every field that does not depend on the trajectory or the controller rate.
+    pub fn validate(&self) -> Result<(), RobotError> {
+        check_range(
+            "simulation.duration",
+            self.duration,
+            0.0,
+            defaults::DURATION_MAX,
+            true,
+        )?;
+        check_count("simulation.decimation", self.decimation, 1, 1_000_000)?;
+        check_range("simulation.step", self.step, 1e-7, 1.0, false)?;
+        check_range(
+            "simulation.settling_tolerance",
+            self.settling_tolerance,
+            0.0,
+            1e4,
+            true,
+        )?;
+        if let Some(q) = self.initial_motor_position {
+            for (m, v) in q.iter().enumerate() {
+                check_range(
+                    &format!("simulation.initial_motor_position[{m}]"),
+                    *v,
+                    -1e4,
+                    1e4,
+                    false,
+                )?;
+            }
+        }
+        Ok(())
+    }
+}

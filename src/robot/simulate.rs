@@ -1,0 +1,319 @@
+//! The simulation of a move (thesis §4.3; SPEC §4.3): the plant integrated by RK4 between
+//! 2 kHz control instants, the computed-torque controller on sampled, quantized, filtered
+//! measurements, its torque held for one period; the metrics and a decimated time series.
+
+use std::borrow::Cow;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::shaping::MotorTrajectory;
+
+use super::controller::{Controller, Desired};
+use super::error::RobotError;
+use super::metrics::{self, Accumulator, Metrics, Sample};
+use super::model::{Plant, State};
+use super::params::{ControllerParams, RobotParams, SimulationParams, defaults};
+use super::sensors::Sensors;
+use super::trajectory;
+
+/// A simulation request, shared by the CLI and the API: the move to simulate (exactly one
+/// of `design` and `trajectory`) and three optional, defaulted sections.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationRequest {
+    /// A sampled desired motor trajectory (motor side; two motors).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trajectory: Option<MotorTrajectory>,
+    #[serde(default)]
+    pub robot: RobotParams,
+    #[serde(default)]
+    pub controller: ControllerParams,
+    #[serde(default)]
+    pub simulation: SimulationParams,
+}
+
+/// The time series of a simulation, columnar, at every `decimation`-th control sample.
+/// Motor and link columns are `[motor or link][sample]`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TimeSeries {
+    /// Time (s).
+    pub t: Vec<f64>,
+    /// Desired motor angles θ3,d, θ4,d (rad).
+    pub motor_desired: Vec<Vec<f64>>,
+    /// Actual motor angles θ3, θ4 (rad).
+    pub motor_actual: Vec<Vec<f64>>,
+    /// Torques applied to the motors T1, T2 (N m), held from each sample.
+    pub motor_torque: Vec<Vec<f64>>,
+    /// Link angles θ1, θ2 (rad).
+    pub link_angle: Vec<Vec<f64>>,
+    /// Link accelerations θ̈1, θ̈2 (rad/s²).
+    pub link_acceleration: Vec<Vec<f64>>,
+    /// |p̈| of the end point (m/s²).
+    pub end_effector_acceleration: Vec<f64>,
+}
+
+/// How the integration ran.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IntegratorReport {
+    /// RK4 step actually used (s): the control period split into `substeps` equal steps.
+    pub step: f64,
+    /// RK4 steps per control period.
+    pub substeps: u32,
+    /// Control periods simulated.
+    pub periods: u64,
+    /// Wall time of the simulation (ms).
+    pub time_ms: f64,
+}
+
+/// What a simulation returns. Every number is finite: a diverging integration is an error.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SimulationResult {
+    pub metrics: Metrics,
+    /// End of the command: the trajectory's last sample time (s).
+    pub command_end: f64,
+    /// Target link angles (rad): the final desired motor angles / r.
+    pub target_link_angle: [f64; 2],
+    pub integrator: IntegratorReport,
+    pub series: TimeSeries,
+}
+
+/// Largest |angle| (rad) and |velocity| (rad/s) before the integration counts as diverged.
+const ANGLE_MAX: f64 = 1e4;
+const VELOCITY_MAX: f64 = 1e5;
+/// RK4's real-axis stability limit is 2.785; keep a margin.
+const RK4_STABLE_H_LAMBDA: f64 = 2.5;
+
+impl SimulationRequest {
+    /// A request for `trajectory` with every section at its default.
+    pub fn from_trajectory(trajectory: MotorTrajectory) -> Self {
+        SimulationRequest {
+            trajectory: Some(trajectory),
+            ..SimulationRequest::default()
+        }
+    }
+
+    /// The move to simulate: the request's trajectory.
+    pub fn motor_trajectory(&self) -> Result<Cow<'_, MotorTrajectory>, RobotError> {
+        match &self.trajectory {
+            Some(t) => Ok(Cow::Borrowed(t)),
+            None => Err(RobotError::invalid(
+                "trajectory",
+                "missing",
+                "a sampled motor trajectory",
+            )),
+        }
+    }
+}
+
+/// Simulate a request (validates every field first).
+pub fn simulate(request: &SimulationRequest) -> Result<SimulationResult, RobotError> {
+    request.robot.validate()?;
+    request.controller.validate()?;
+    request.simulation.validate()?;
+    let trajectory = request.motor_trajectory()?;
+    simulate_trajectory(
+        &trajectory,
+        &request.robot,
+        &request.controller,
+        &request.simulation,
+    )
+}
+
+/// Simulate `trajectory` on `robot` under `controller` (validates every argument).
+pub fn simulate_trajectory(
+    trajectory: &MotorTrajectory,
+    robot: &RobotParams,
+    controller: &ControllerParams,
+    simulation: &SimulationParams,
+) -> Result<SimulationResult, RobotError> {
+    let start = Instant::now();
+    robot.validate()?;
+    controller.validate()?;
+    simulation.validate()?;
+    trajectory::validate(trajectory, "trajectory")?;
+    let period = 1.0 / controller.sample_rate;
+    let command_end = *trajectory.t.last().unwrap_or(&0.0);
+    if simulation.duration <= command_end {
+        return Err(RobotError::invalid(
+            "simulation.duration",
+            simulation.duration,
+            format!(
+                "more than the trajectory's end ({command_end} s) and at most {} s",
+                defaults::DURATION_MAX
+            ),
+        ));
+    }
+    if simulation.step > period {
+        return Err(RobotError::invalid(
+            "simulation.step",
+            simulation.step,
+            format!("at most the control period 1/sample_rate = {period} s"),
+        ));
+    }
+    let periods = (simulation.duration * controller.sample_rate).round() as u64;
+    let substeps = (period / simulation.step - 1e-9).ceil().max(1.0) as u32;
+    let h = period / f64::from(substeps);
+    let steps = periods as f64 * f64::from(substeps);
+    if steps > defaults::STEPS_MAX {
+        return Err(RobotError::invalid(
+            "simulation.step",
+            simulation.step,
+            format!(
+                "at least duration / {:e} = {} s (at most {:e} RK4 steps)",
+                defaults::STEPS_MAX,
+                simulation.duration / defaults::STEPS_MAX,
+                defaults::STEPS_MAX
+            ),
+        ));
+    }
+    let points = periods as f64 / f64::from(simulation.decimation) + 1.0;
+    if points > defaults::OUTPUT_POINTS_MAX {
+        return Err(RobotError::invalid(
+            "simulation.decimation",
+            simulation.decimation,
+            format!(
+                "at least {} (at most {:e} output points)",
+                (periods as f64 / (defaults::OUTPUT_POINTS_MAX - 1.0)).ceil(),
+                defaults::OUTPUT_POINTS_MAX
+            ),
+        ));
+    }
+    let plant = Plant::new(robot);
+    let stiffness = plant.coulomb_stiffness();
+    if h * stiffness > RK4_STABLE_H_LAMBDA {
+        return Err(RobotError::invalid(
+            "simulation.step",
+            simulation.step,
+            format!(
+                "at most {:.3e} s: the smoothed Coulomb friction (robot.coulomb_velocity_scale \
+                 = {}) has a rate of {stiffness:.0} 1/s that RK4 must resolve",
+                RK4_STABLE_H_LAMBDA / stiffness,
+                robot.coulomb_velocity_scale
+            ),
+        ));
+    }
+
+    let r = robot.gear_ratio;
+    let initial_motor = simulation
+        .initial_motor_position
+        .unwrap_or([trajectory.position[0][0], trajectory.position[1][0]]);
+    let mut x: State = [
+        initial_motor[0] / r,
+        initial_motor[1] / r,
+        initial_motor[0],
+        initial_motor[1],
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+    ];
+    let last = trajectory.t.len() - 1;
+    let target_link = [
+        trajectory.position[0][last] / r,
+        trajectory.position[1][last] / r,
+    ];
+    let mut sensors = Sensors::new(controller, &x);
+    let control = Controller::new(robot, controller);
+    let mut accumulator = Accumulator::new(
+        command_end,
+        period,
+        simulation.settling_tolerance,
+        target_link,
+        robot.link_length,
+    );
+    let mut series = TimeSeries::with_capacity(points as usize);
+    let decimation = u64::from(simulation.decimation);
+
+    for k in 0..=periods {
+        let t = k as f64 * period;
+        let desired = trajectory::desired_at(trajectory, t);
+        let (q, w) = sensors.measure(&x);
+        let command = control.command(&q, &w, &desired);
+        let a = plant.acceleration(&x, command.applied);
+        let link_angle = [x[0], x[1]];
+        let p_ddot = metrics::end_effector_acceleration(
+            robot.link_length,
+            link_angle,
+            [x[4], x[5]],
+            [a[0], a[1]],
+        );
+        let sample = Sample {
+            t,
+            link_angle,
+            end_effector: metrics::end_effector_position(robot.link_length, link_angle),
+            acceleration: p_ddot[0].hypot(p_ddot[1]),
+            tracking_error: [desired.position[0] - x[2], desired.position[1] - x[3]],
+            torque: command.applied,
+            over_limit: command.over_limit,
+        };
+        accumulator.push(&sample);
+        if k % decimation == 0 {
+            series.push(&sample, &desired, &x, &a);
+        }
+        if k == periods {
+            break;
+        }
+        for _ in 0..substeps {
+            plant.rk4_step(&mut x, command.applied, h);
+        }
+        check_state(&x, t + period)?;
+    }
+
+    Ok(SimulationResult {
+        metrics: accumulator.finish(),
+        command_end,
+        target_link_angle: target_link,
+        integrator: IntegratorReport {
+            step: h,
+            substeps,
+            periods,
+            time_ms: start.elapsed().as_secs_f64() * 1e3,
+        },
+        series,
+    })
+}
+
+/// Stop with an error, never a NaN, when the state leaves the physical range.
+fn check_state(x: &State, t: f64) -> Result<(), RobotError> {
+    let angles_ok = x[..4].iter().all(|v| v.abs() <= ANGLE_MAX);
+    let velocities_ok = x[4..].iter().all(|v| v.abs() <= VELOCITY_MAX);
+    if angles_ok && velocities_ok {
+        Ok(())
+    } else {
+        Err(RobotError::Diverged {
+            time_s: t,
+            reason: format!(
+                "the state left |angle| <= {ANGLE_MAX:e} rad, |velocity| <= {VELOCITY_MAX:e} \
+                 rad/s (unstable gains for the sample rate, or a step too large?)"
+            ),
+        })
+    }
+}
+
+impl TimeSeries {
+    fn with_capacity(n: usize) -> Self {
+        let two = || vec![Vec::with_capacity(n), Vec::with_capacity(n)];
+        TimeSeries {
+            t: Vec::with_capacity(n),
+            motor_desired: two(),
+            motor_actual: two(),
+            motor_torque: two(),
+            link_angle: two(),
+            link_acceleration: two(),
+            end_effector_acceleration: Vec::with_capacity(n),
+        }
+    }
+
+    fn push(&mut self, s: &Sample, desired: &Desired, x: &State, a: &[f64; 4]) {
+        self.t.push(s.t);
+        for i in 0..2 {
+            self.motor_desired[i].push(desired.position[i]);
+            self.motor_actual[i].push(x[2 + i]);
+            self.motor_torque[i].push(s.torque[i]);
+            self.link_angle[i].push(x[i]);
+            self.link_acceleration[i].push(a[i]);
+        }
+        self.end_effector_acceleration.push(s.acceleration);
+    }
+}
