@@ -143,6 +143,10 @@ pub struct SimulationParams {
     pub step: f64,
     /// |a| (m/s²) below which the end effector counts as settled (SPEC §4.3).
     pub settling_tolerance: f64,
+    /// Bandwidth of the end-point accelerometers (Hz): p̈ passes a 4th-order Butterworth
+    /// low-pass at this cut-off before |a| and its metrics; `null` uses the exact p̈.
+    /// See [`defaults::ACCELEROMETER_BANDWIDTH_HZ`].
+    pub accelerometer_bandwidth_hz: Option<f64>,
     /// Motor angles (rad) at which the robot starts, at rest with its springs relaxed;
     /// `null` (default) starts it on the trajectory's first sample.
     pub initial_motor_position: Option<[f64; 2]>,
@@ -164,9 +168,16 @@ pub mod defaults {
     /// (h λ ≈ 0.43, RK4's stability limit is 2.79). At 0.01 rad/s it is 600× below the
     /// benchmark's peak motor speed, so only the near-stop is softened.
     pub const COULOMB_VELOCITY_SCALE: f64 = 0.01;
-    /// Settling tolerance (m/s²): 0.02 m/s² ≈ 2 mg, the noise floor of a ±2 g capacitive
-    /// accelerometer, and about 1 % of the bang-bang's residual a_rv on the benchmark.
-    pub const SETTLING_TOLERANCE: f64 = 0.02;
+    /// Settling tolerance (m/s²): 0.05 m/s² ≈ 5 mg, 10× the simulated floor of |a| at rest
+    /// with every realism effect on (≈ 0.006 m/s² through the 20 Hz accelerometers) and 2 %
+    /// of the bang-bang's residual a_rv on the benchmark.
+    pub const SETTLING_TOLERANCE: f64 = 0.05;
+    /// Accelerometer bandwidth (Hz). The thesis scores commands by measured accelerations;
+    /// a capacitive accelerometer's output is band-limited. Without it, the torque chatter of
+    /// the 2 kHz loop on quantized encoders (reaching link 1 through m14 as motor-2
+    /// reaction) puts spikes of ~0.2 m/s² into |a| at rest; 20 Hz passes the link modes
+    /// (0.6–2.7 Hz) with a gain error below 1e-7 and a delay of ≈ 21 ms (2.613 / (2π f_c)).
+    pub const ACCELEROMETER_BANDWIDTH_HZ: f64 = 20.0;
     /// RK4 step (s): 4 steps per 2 kHz control period; h·ω stays ≤ 0.5 for every stiff
     /// term (see COULOMB_VELOCITY_SCALE), the energy error is below 1e-9 over 5 s.
     pub const STEP: f64 = 1.25e-4;
@@ -240,6 +251,7 @@ impl Default for SimulationParams {
             decimation: defaults::DECIMATION,
             step: defaults::STEP,
             settling_tolerance: defaults::SETTLING_TOLERANCE,
+            accelerometer_bandwidth_hz: Some(defaults::ACCELEROMETER_BANDWIDTH_HZ),
             initial_motor_position: None,
         }
     }
@@ -313,8 +325,16 @@ pub fn chosen_defaults() -> Vec<ChosenDefault> {
             "simulation.settling_tolerance",
             serde_json::json!(simulation.settling_tolerance),
             "m/s^2",
-            "about 2 mg, the noise floor of a +-2 g accelerometer, ~1 % of the bang-bang's \
-             residual a_rv on the benchmark",
+            "about 5 mg: 10x the simulated floor of |a| at rest with every realism effect \
+             on, 2 % of the bang-bang's residual a_rv on the benchmark",
+        ),
+        item(
+            "simulation.accelerometer_bandwidth_hz",
+            serde_json::json!(simulation.accelerometer_bandwidth_hz),
+            "Hz",
+            "the thesis scores measured accelerations; a band-limited accelerometer hides the \
+             2 kHz torque chatter (spikes of ~0.2 m/s^2 at rest) and passes the link modes \
+             (0.6-2.7 Hz) within 1 %",
         ),
         item(
             "simulation.step",

@@ -7,14 +7,14 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use crate::shaping::MotorTrajectory;
+use crate::shaping::{self, DesignRequest, MotorTrajectory, ShapingError};
 
 use super::controller::{Controller, Desired};
-use super::error::RobotError;
+use super::error::{RobotError, check_range};
 use super::metrics::{self, Accumulator, Metrics, Sample};
 use super::model::{Plant, State};
 use super::params::{ControllerParams, RobotParams, SimulationParams, defaults};
-use super::sensors::Sensors;
+use super::sensors::{Butterworth4, Sensors};
 use super::trajectory;
 
 /// A simulation request, shared by the CLI and the API: the move to simulate (exactly one
@@ -22,6 +22,9 @@ use super::trajectory;
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SimulationRequest {
+    /// A design request: the shaping core's desired motor trajectories of that move.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub design: Option<DesignRequest>,
     /// A sampled desired motor trajectory (motor side; two motors).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub trajectory: Option<MotorTrajectory>,
@@ -93,16 +96,68 @@ impl SimulationRequest {
         }
     }
 
-    /// The move to simulate: the request's trajectory.
-    pub fn motor_trajectory(&self) -> Result<Cow<'_, MotorTrajectory>, RobotError> {
-        match &self.trajectory {
-            Some(t) => Ok(Cow::Borrowed(t)),
-            None => Err(RobotError::invalid(
-                "trajectory",
-                "missing",
-                "a sampled motor trajectory",
-            )),
+    /// A request for the move `design` designs, with every section at its default.
+    pub fn from_design(design: DesignRequest) -> Self {
+        SimulationRequest {
+            design: Some(design),
+            ..SimulationRequest::default()
         }
+    }
+
+    /// The move to simulate: the trajectory given, or the one the design produces
+    /// ([`shaping::motor_trajectory`]). A design must drive both joints through the robot's
+    /// own belt ratio.
+    pub fn motor_trajectory(&self) -> Result<Cow<'_, MotorTrajectory>, RobotError> {
+        match (&self.design, &self.trajectory) {
+            (Some(_), Some(_)) | (None, None) => Err(RobotError::invalid(
+                "design",
+                if self.design.is_some() {
+                    "both design and trajectory"
+                } else {
+                    "neither design nor trajectory"
+                },
+                "exactly one of design (a design request) and trajectory (sampled motor \
+                 trajectories)",
+            )),
+            (None, Some(t)) => Ok(Cow::Borrowed(t)),
+            (Some(design), None) => {
+                design.validate().map_err(prefixed)?;
+                if design.displacement.len() != 2 {
+                    return Err(RobotError::invalid(
+                        "design.displacement",
+                        format!("{} joints", design.displacement.len()),
+                        "2 link displacements, one per joint of the robot",
+                    ));
+                }
+                if design.gear_ratio != self.robot.gear_ratio {
+                    return Err(RobotError::invalid(
+                        "design.gear_ratio",
+                        design.gear_ratio,
+                        format!(
+                            "the robot's belt ratio robot.gear_ratio = {}",
+                            self.robot.gear_ratio
+                        ),
+                    ));
+                }
+                Ok(Cow::Owned(shaping::motor_trajectory(design)?))
+            }
+        }
+    }
+}
+
+/// A design request's field error, with its path in the simulation request.
+fn prefixed(e: ShapingError) -> RobotError {
+    match e {
+        ShapingError::InvalidParameter {
+            field,
+            value,
+            expected,
+        } => RobotError::InvalidParameter {
+            field: format!("design.{field}"),
+            value,
+            expected,
+        },
+        other => other.into(),
     }
 }
 
@@ -150,6 +205,15 @@ pub fn simulate_trajectory(
             simulation.step,
             format!("at most the control period 1/sample_rate = {period} s"),
         ));
+    }
+    if let Some(f) = simulation.accelerometer_bandwidth_hz {
+        check_range(
+            "simulation.accelerometer_bandwidth_hz",
+            f,
+            0.0,
+            0.45 * controller.sample_rate,
+            true,
+        )?;
     }
     let periods = (simulation.duration * controller.sample_rate).round() as u64;
     let substeps = (period / simulation.step - 1e-9).ceil().max(1.0) as u32;
@@ -222,6 +286,9 @@ pub fn simulate_trajectory(
         target_link,
         robot.link_length,
     );
+    let mut accelerometers = simulation
+        .accelerometer_bandwidth_hz
+        .map(|f| [Butterworth4::new(f, controller.sample_rate); 2]);
     let mut series = TimeSeries::with_capacity(points as usize);
     let decimation = u64::from(simulation.decimation);
 
@@ -232,12 +299,15 @@ pub fn simulate_trajectory(
         let command = control.command(&q, &w, &desired);
         let a = plant.acceleration(&x, command.applied);
         let link_angle = [x[0], x[1]];
-        let p_ddot = metrics::end_effector_acceleration(
+        let mut p_ddot = metrics::end_effector_acceleration(
             robot.link_length,
             link_angle,
             [x[4], x[5]],
             [a[0], a[1]],
         );
+        if let Some(filters) = accelerometers.as_mut() {
+            p_ddot = [filters[0].process(p_ddot[0]), filters[1].process(p_ddot[1])];
+        }
         let sample = Sample {
             t,
             link_angle,

@@ -1,0 +1,582 @@
+//! The robot (SPEC §4): energy, modes against the independent reference, the closed loop's
+//! free oscillation, tracking (eq. 2.34), the benchmark move, and bad parameters.
+
+use cmdshape::robot::{
+    ControllerParams, Plant, PlantModel, RobotError, RobotParams, SimulationParams,
+    SimulationRequest, SimulationResult, State, link_modes, mode_table, move_modes,
+    segment_mid_times, simulate,
+};
+use cmdshape::shaping::{Basis, DesignRequest, Method, MotorTrajectory};
+
+/// The benchmark bang-bang by hand (SPEC §4.3): both motors 0 → `d` rad in `t_move` s,
+/// sampled at `rate` Hz, exact at the samples.
+fn bang_bang(d: f64, t_move: f64, rate: f64) -> MotorTrajectory {
+    let n = (t_move * rate).round() as usize;
+    let a = 4.0 * d / (t_move * t_move);
+    let mut traj = MotorTrajectory {
+        t: Vec::new(),
+        acceleration: vec![Vec::new(), Vec::new()],
+        velocity: vec![Vec::new(), Vec::new()],
+        position: vec![Vec::new(), Vec::new()],
+    };
+    for k in 0..=n {
+        let t = k as f64 / rate;
+        let (acc, vel, pos) = if t < t_move / 2.0 {
+            (a, a * t, 0.5 * a * t * t)
+        } else {
+            let s = t_move - t;
+            (-a, a * s, d - 0.5 * a * s * s)
+        };
+        traj.t.push(t);
+        for m in 0..2 {
+            traj.acceleration[m].push(acc);
+            traj.velocity[m].push(vel);
+            traj.position[m].push(pos);
+        }
+    }
+    traj
+}
+
+/// A trajectory that rests at `position` (motor rad) from t = 0 to `end`.
+fn hold(position: [f64; 2], end: f64) -> MotorTrajectory {
+    MotorTrajectory {
+        t: vec![0.0, end],
+        acceleration: vec![vec![0.0; 2]; 2],
+        velocity: vec![vec![0.0; 2]; 2],
+        position: position.iter().map(|&p| vec![p; 2]).collect(),
+    }
+}
+
+fn frictionless(damped: bool) -> RobotParams {
+    let mut robot = RobotParams::default();
+    if !damped {
+        robot.c1 = 0.0;
+        robot.c2 = 0.0;
+        robot.c3 = 0.0;
+        robot.c4 = 0.0;
+        robot.c5 = 0.0;
+        robot.c6 = 0.0;
+        robot.d1 = 0.0;
+        robot.d2 = 0.0;
+        robot.d3 = 0.0;
+        robot.d4 = 0.0;
+    }
+    robot
+}
+
+/// A large, fast, coupled motion: Coriolis terms and both springs at work.
+const MOVING: State = [0.2, 0.5, 1.0, 2.5, 1.5, -2.0, 8.0, -10.0];
+
+/// Largest |E(t) − E(0)| / E(0) over 5 s of free motion at step `h`.
+fn energy_drift(plant: &Plant, h: f64) -> f64 {
+    let mut x = MOVING;
+    let e0 = plant.energy(&x);
+    let steps = (5.0 / h).round() as usize;
+    let mut worst: f64 = 0.0;
+    for _ in 0..steps {
+        plant.rk4_step(&mut x, [0.0, 0.0], h);
+        worst = worst.max((plant.energy(&x) - e0).abs() / e0);
+    }
+    worst
+}
+
+/// RK4 has global error O(h⁴); on an oscillation its energy error per step is (hω)⁶/72, so
+/// the drift over a fixed time scales as h⁵: halving the step must cut it 16× to 64× (checked
+/// at 10 and 5 ms, where the drift, ~1e-9..1e-8, is far above roundoff; measured 32×). At the
+/// default step (1.25e-4 s, 40× finer: ≥ 40⁴ ≈ 2.6e6× less) only roundoff is left: below
+/// 1e-10 of the energy over 5 s (measured 3e-13).
+#[test]
+fn energy_is_conserved_without_friction_damping_and_torque() {
+    for model in [PlantModel::Full, PlantModel::Reduced] {
+        let robot = RobotParams {
+            model,
+            ..frictionless(false)
+        };
+        let plant = Plant::new(&robot);
+        let coarse = energy_drift(&plant, 1e-2);
+        let fine = energy_drift(&plant, 5e-3);
+        let ratio = coarse / fine;
+        assert!(
+            (16.0..64.0).contains(&ratio),
+            "{model:?}: drift {coarse:e} at 10 ms, {fine:e} at 5 ms: ratio {ratio}, not 2^4..2^6"
+        );
+        assert!(
+            fine > 1e-11,
+            "{model:?}: drift {fine:e} at 5 ms is roundoff, no test"
+        );
+        let default = energy_drift(&plant, SimulationParams::default().step);
+        assert!(
+            default < 1e-10,
+            "{model:?}: drift {default:e} at the default step"
+        );
+    }
+}
+
+/// Viscous damping and (smoothed) Coulomb friction only take energy out: at every step,
+/// E never rises by more than roundoff, and 5 s remove a good part of it.
+#[test]
+fn energy_never_increases_with_damping_and_friction() {
+    let plant = Plant::new(&frictionless(true));
+    let h = SimulationParams::default().step;
+    let mut x = MOVING;
+    let e0 = plant.energy(&x);
+    let mut previous = e0;
+    for k in 0..(5.0 / h) as usize {
+        plant.rk4_step(&mut x, [0.0, 0.0], h);
+        let e = plant.energy(&x);
+        assert!(
+            e <= previous + 1e-12 * e0,
+            "energy rose from {previous} to {e} at step {k}"
+        );
+        previous = e;
+    }
+    assert!(previous < 0.5 * e0, "only {previous} of {e0} J dissipated");
+}
+
+fn reference() -> serde_json::Value {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/reference_values.json"
+    );
+    serde_json::from_str(&std::fs::read_to_string(path).expect("reference values")).unwrap()
+}
+
+/// The link modes against the independent implementation (Kp = 2500, Kv = 100).
+#[test]
+fn mode_table_matches_reference_values() {
+    let reference = reference();
+    let table = reference["natural_frequencies"]["table"]
+        .as_array()
+        .unwrap();
+    let controller = ControllerParams::default();
+    assert_eq!(reference["natural_frequencies"]["Kp"], controller.kp[0]);
+    assert_eq!(reference["natural_frequencies"]["Kv"], controller.kv[0]);
+    for row in table {
+        let theta2 = row["theta2"].as_f64().unwrap();
+        let modes = link_modes(&RobotParams::default(), &controller, theta2).unwrap();
+        let want = |key: &str| row[key].as_f64().unwrap();
+        for (got, key) in [
+            (modes.damped[0], "w1"),
+            (modes.damped[1], "w2"),
+            (modes.undamped[0], "w1_abs"),
+            (modes.undamped[1], "w2_abs"),
+            (modes.damping_ratio[0], "zeta1"),
+            (modes.damping_ratio[1], "zeta2"),
+        ] {
+            let rel = (got - want(key)).abs() / want(key);
+            assert!(
+                rel < 1e-6,
+                "{key} at theta2 = {theta2}: {got} vs {}",
+                want(key)
+            );
+        }
+    }
+}
+
+/// Thesis Fig. 2.4 and SPEC §4.2: ω1 rises from 3.63 to 5.01 rad/s over [0, π]; ω2 falls
+/// from 16.73 to its minimum near θ2 ≈ 2.6, then rises a little to 12.08 at π.
+#[test]
+fn mode_table_has_the_shape_of_fig_2_4() {
+    let theta2: Vec<f64> = (0..=180)
+        .map(|i| std::f64::consts::PI * i as f64 / 180.0)
+        .collect();
+    let table = mode_table(
+        &RobotParams::default(),
+        &ControllerParams::default(),
+        &theta2,
+    )
+    .unwrap();
+    let w1: Vec<f64> = table.iter().map(|m| m.damped[0]).collect();
+    let w2: Vec<f64> = table.iter().map(|m| m.damped[1]).collect();
+    assert!(w1.windows(2).all(|w| w[1] >= w[0]), "omega1 not rising");
+    assert!((w1[0] - 3.629).abs() < 1e-3 && (w1[180] - 5.014).abs() < 1e-3);
+    assert!((w2[0] - 16.726).abs() < 1e-3 && (w2[180] - 12.081).abs() < 1e-3);
+    let (i_min, w2_min) =
+        w2.iter().enumerate().fold(
+            (0, f64::INFINITY),
+            |b, (i, &w)| if w < b.1 { (i, w) } else { b },
+        );
+    assert!(
+        (2.4..2.8).contains(&theta2[i_min]),
+        "omega2 is lowest at {}",
+        theta2[i_min]
+    );
+    assert!(w2_min < w2[180] && w2[180] - w2_min < 0.1);
+    // SPEC §4.2's spot values.
+    for (q, a, b) in [(0.6, 3.712, 15.750), (1.2, 3.958, 13.918)] {
+        let m = link_modes(&RobotParams::default(), &ControllerParams::default(), q).unwrap();
+        assert!((m.damped[0] - a).abs() < 2e-3 && (m.damped[1] - b).abs() < 2e-3);
+    }
+}
+
+/// The modes of a planned move follow its configuration: on the benchmark move θ2 goes
+/// 0 → 1.2, so ω1 rises and ω2 falls from one segment mid-time to the next.
+#[test]
+fn move_modes_follow_the_configuration() {
+    let traj = bang_bang(6.0, 2.0, 2000.0);
+    let times = segment_mid_times(2.0, 4);
+    assert_eq!(times, vec![0.25, 0.75, 1.25, 1.75]);
+    let modes = move_modes(
+        &RobotParams::default(),
+        &ControllerParams::default(),
+        &traj,
+        &times,
+    )
+    .unwrap();
+    for (m, &t) in modes.iter().zip(&times) {
+        let direct = link_modes(
+            &RobotParams::default(),
+            &ControllerParams::default(),
+            m.modes.theta2,
+        )
+        .unwrap();
+        assert_eq!(m.time, t);
+        assert_eq!(m.modes, direct);
+    }
+    // θ2 at 0.25 s: (½ · 6 · 0.25²) / 5.
+    assert!((modes[0].modes.theta2 - 0.0375).abs() < 1e-12);
+    assert!(modes.windows(2).all(|w| {
+        w[1].modes.damped[0] > w[0].modes.damped[0] && w[1].modes.damped[1] < w[0].modes.damped[1]
+    }));
+}
+
+/// The DTFT magnitude of `x` (sampled every `dt`) at angular frequency `w`.
+fn dtft(x: &[f64], dt: f64, w: f64) -> f64 {
+    let (mut re, mut im) = (0.0, 0.0);
+    for (k, v) in x.iter().enumerate() {
+        let (s, c) = (w * k as f64 * dt).sin_cos();
+        re += v * c;
+        im -= v * s;
+    }
+    re.hypot(im)
+}
+
+/// The frequency of the largest spectral peak of `x` in [lo, hi] rad/s: a scan on a grid,
+/// then golden-section refinement of the peak.
+fn spectral_peak(x: &[f64], dt: f64, lo: f64, hi: f64) -> f64 {
+    let n = 400;
+    let grid: Vec<f64> = (0..=n)
+        .map(|i| lo + (hi - lo) * i as f64 / n as f64)
+        .collect();
+    let best = (0..=n)
+        .max_by(|&a, &b| dtft(x, dt, grid[a]).total_cmp(&dtft(x, dt, grid[b])))
+        .unwrap();
+    let (mut a, mut b) = (grid[best.saturating_sub(1)], grid[(best + 1).min(n)]);
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    while b - a > 1e-7 {
+        let (c, d) = (b - g * (b - a), a + g * (b - a));
+        if dtft(x, dt, c) > dtft(x, dt, d) {
+            b = d;
+        } else {
+            a = c;
+        }
+    }
+    0.5 * (a + b)
+}
+
+/// The closed loop's free oscillation: the robot (Coulomb friction off, as the
+/// linearisation drops it) holds θ2 = 1.2 under the sampled controller with ideal sensors;
+/// starting with the motors 0.05 rad off their set points kicks both link modes. The
+/// spectral peaks of the link angles after the motor transient lie within 1 % of the
+/// eigenvalues' damped frequencies (the peak of a damped mode sits at √(ω_d² − σ²), 0.15 %
+/// below ω_d for mode 2).
+#[test]
+fn free_oscillation_matches_eigenvalue_frequencies() {
+    let robot = RobotParams {
+        d1: 0.0,
+        d2: 0.0,
+        d3: 0.0,
+        d4: 0.0,
+        ..RobotParams::default()
+    };
+    let controller = ControllerParams::ideal();
+    let request = SimulationRequest {
+        trajectory: Some(hold([6.0, 6.0], 0.5)),
+        robot: robot.clone(),
+        controller: controller.clone(),
+        simulation: SimulationParams {
+            duration: 40.0,
+            initial_motor_position: Some([6.05, 5.95]),
+            ..SimulationParams::default()
+        },
+        ..SimulationRequest::default()
+    };
+    let result = simulate(&request).unwrap();
+    let s = &result.series;
+    let dt = s.t[1] - s.t[0];
+    let start = s.t.iter().position(|&t| t >= 1.0).unwrap();
+    let detrend = |x: &[f64]| -> Vec<f64> {
+        let mean = x.iter().sum::<f64>() / x.len() as f64;
+        x.iter().map(|v| v - mean).collect()
+    };
+    let link1 = detrend(&s.link_angle[0][start..]);
+    let link2 = detrend(&s.link_angle[1][start..]);
+    let modes = link_modes(&robot, &controller, 1.2).unwrap();
+    let found = [
+        spectral_peak(&link1, dt, 1.0, 8.0),
+        spectral_peak(&link2, dt, 8.0, 30.0),
+    ];
+    for (i, (found, expected)) in found.iter().zip(modes.damped).enumerate() {
+        let rel = (found - expected).abs() / expected;
+        assert!(
+            rel < 0.01,
+            "mode {}: spectrum {found} rad/s, eigenvalue {expected} rad/s ({:.3} %)",
+            i + 1,
+            rel * 100.0
+        );
+    }
+}
+
+fn ideal_reduced(trajectory: MotorTrajectory, simulation: SimulationParams) -> SimulationResult {
+    simulate(&SimulationRequest {
+        trajectory: Some(trajectory),
+        robot: RobotParams {
+            model: PlantModel::Reduced,
+            ..RobotParams::default()
+        },
+        controller: ControllerParams::ideal(),
+        simulation,
+        ..SimulationRequest::default()
+    })
+    .unwrap()
+}
+
+/// Eq. 2.34 from an initial error: with ideal sensors and the model exact (the reduced plant,
+/// whose M3 the controller cancels exactly), e = θ_d − θ_M obeys ë + Kv ė + Kp e = 0:
+/// with Kv² = 4 Kp, e(t) = e0 (1 + 50 t) e^(−50 t). The 2 kHz zero-order hold is the only
+/// departure: within 1 % of e0 over the transient.
+#[test]
+fn tracking_error_obeys_eq_2_34() {
+    let e0 = [-0.02, 0.03];
+    let result = ideal_reduced(
+        hold([0.0, 0.0], 0.5),
+        SimulationParams {
+            duration: 0.6,
+            decimation: 1,
+            initial_motor_position: Some([-e0[0], -e0[1]]),
+            ..SimulationParams::default()
+        },
+    );
+    let s = &result.series;
+    let mut worst: f64 = 0.0;
+    for (k, &t) in s.t.iter().enumerate() {
+        for (m, e0) in e0.iter().enumerate() {
+            let e = s.motor_desired[m][k] - s.motor_actual[m][k];
+            let expected = e0 * (1.0 + 50.0 * t) * (-50.0 * t).exp();
+            worst = worst.max((e - expected).abs() / e0.abs());
+        }
+    }
+    assert!(worst < 0.01, "eq. 2.34 off by {:.3} % of e0", worst * 100.0);
+}
+
+/// Starting on the trajectory, the error stays ≈ 0 all along the benchmark bang-bang
+/// (ideal sensors, exact model): below 1e-4 rad on a 6 rad move, the hold's lag.
+#[test]
+fn tracking_error_stays_near_zero_on_the_benchmark() {
+    let result = ideal_reduced(bang_bang(6.0, 2.0, 2000.0), SimulationParams::default());
+    let m = &result.metrics;
+    for motor in 0..2 {
+        assert!(
+            m.tracking_error_max[motor] < 1e-4,
+            "motor {motor}: {}",
+            m.tracking_error_max[motor]
+        );
+    }
+    // With every realism effect on (and the full plant) tracking is within 0.02 rad.
+    let realistic = simulate(&SimulationRequest::from_trajectory(bang_bang(
+        6.0, 2.0, 2000.0,
+    )))
+    .unwrap();
+    for motor in 0..2 {
+        let e = realistic.metrics.tracking_error_max[motor];
+        assert!(
+            e < 0.02 && e > m.tracking_error_max[motor],
+            "motor {motor}: {e}"
+        );
+    }
+}
+
+fn design(method: Method, rho: f64) -> SimulationResult {
+    let mut request = DesignRequest::benchmark(Basis::RampedSinusoid, method);
+    request.rho = rho;
+    let result = simulate(&SimulationRequest::from_design(request)).unwrap();
+    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    let s = &result.series;
+    assert!(finite(&s.t) && finite(&s.end_effector_acceleration));
+    for m in 0..2 {
+        assert!(finite(&s.motor_actual[m]) && finite(&s.motor_torque[m]));
+        assert!(finite(&s.link_angle[m]) && finite(&s.link_acceleration[m]));
+    }
+    assert_eq!(s.t.len(), 1201);
+    result
+}
+
+/// The thesis' qualitative result on the benchmark move (θ1, θ2: 0 → 1.2 rad in 2 s,
+/// simulated to 6 s, every realism effect on): the unshaped bang-bang leaves several times
+/// the residual a_rv and Δ of the l1 ramped sinusoid at ρ = 0.3, and settles later. Measured:
+/// a_rv 2.53 vs 0.175 m/s² (14×), Δxy 0.179 vs 0.0091 m (20×), link 1 deviation 0.335 vs
+/// 0.022 rad; t_s ≥ 4 s (not settled in the run) vs 0.70 s.
+#[test]
+fn shaped_l1_beats_the_bang_bang_on_the_benchmark() {
+    let bb = design(Method::BangBang, 0.0).metrics;
+    let l1 = design(Method::L1, 0.3).metrics;
+    let a_rv = bb.a_rv / l1.a_rv;
+    let delta = bb.delta_xy / l1.delta_xy;
+    let link = bb.link_deviation[0] / l1.link_deviation[0];
+    assert!(a_rv > 8.0, "a_rv {} vs {}: {a_rv}x", bb.a_rv, l1.a_rv);
+    assert!(
+        delta > 10.0,
+        "delta {} vs {}: {delta}x",
+        bb.delta_xy,
+        l1.delta_xy
+    );
+    assert!(link > 10.0, "link deviation {link}x");
+    assert!(
+        !bb.settled || bb.settling_time > 3.9,
+        "bang-bang settled at {}",
+        bb.settling_time
+    );
+    assert!(
+        l1.settled && l1.settling_time < 1.0,
+        "l1 settled at {}",
+        l1.settling_time
+    );
+    assert_eq!(l1.saturated_time, [0.0, 0.0]);
+}
+
+/// A request mutated by `change` must fail on `field`.
+fn rejects(change: impl Fn(&mut SimulationRequest), field: &str) {
+    let mut request = SimulationRequest::from_trajectory(bang_bang(6.0, 2.0, 2000.0));
+    change(&mut request);
+    match simulate(&request) {
+        Err(e) => assert_eq!(e.field(), Some(field), "{e}"),
+        Ok(_) => panic!("accepted a bad {field}"),
+    }
+}
+
+#[test]
+fn bad_parameters_are_clear_errors() {
+    type Change = fn(&mut SimulationRequest);
+    let cases: Vec<(Change, &str)> = vec![
+        (|r| r.robot.p1 = -0.1, "robot.p1"),
+        (|r| r.robot.j3 = f64::NAN, "robot.j3"),
+        (|r| r.robot.j6 = 0.0, "robot.j6"),
+        (|r| r.robot.c2 = f64::INFINITY, "robot.c2"),
+        (|r| r.robot.d4 = -0.01, "robot.d4"),
+        (|r| r.robot.p3 = 0.06, "robot.p3"),
+        (|r| r.robot.torque_limit[1] = 0.0, "robot.torque_limit[1]"),
+        (|r| r.robot.coulomb_velocity_scale = 1e-5, "simulation.step"),
+        (|r| r.controller.sample_rate = 0.0, "controller.sample_rate"),
+        (|r| r.controller.sample_rate = 1e9, "controller.sample_rate"),
+        (|r| r.controller.kp[0] = -1.0, "controller.kp[0]"),
+        (
+            |r| r.controller.filter_cutoff_hz = 1500.0,
+            "controller.filter_cutoff_hz",
+        ),
+        (
+            |r| r.controller.encoder_counts = 0,
+            "controller.encoder_counts",
+        ),
+        (|r| r.simulation.duration = 1000.0, "simulation.duration"),
+        (|r| r.simulation.duration = 1.5, "simulation.duration"),
+        (|r| r.simulation.duration = f64::NAN, "simulation.duration"),
+        (|r| r.simulation.step = 0.01, "simulation.step"),
+        (|r| r.simulation.decimation = 0, "simulation.decimation"),
+        (
+            |r| r.simulation.settling_tolerance = 0.0,
+            "simulation.settling_tolerance",
+        ),
+        (
+            |r| r.simulation.accelerometer_bandwidth_hz = Some(5000.0),
+            "simulation.accelerometer_bandwidth_hz",
+        ),
+        (
+            |r| {
+                r.trajectory.as_mut().unwrap().velocity[1]
+                    .pop()
+                    .map(drop)
+                    .unwrap()
+            },
+            "trajectory.velocity[1]",
+        ),
+        (
+            |r| r.trajectory.as_mut().unwrap().position.truncate(1),
+            "trajectory.position",
+        ),
+        (
+            |r| r.trajectory.as_mut().unwrap().t[7] = 0.0,
+            "trajectory.t[7]",
+        ),
+        (
+            |r| r.trajectory.as_mut().unwrap().acceleration[0][9] = f64::NAN,
+            "trajectory.acceleration[0][9]",
+        ),
+        (|r| r.trajectory = None, "design"),
+        (
+            |r| r.design = Some(DesignRequest::benchmark(Basis::RampedSinusoid, Method::L1)),
+            "design",
+        ),
+        (
+            |r| {
+                r.trajectory = None;
+                let mut d = DesignRequest::benchmark(Basis::RampedSinusoid, Method::L1);
+                d.rho = -1.0;
+                r.design = Some(d);
+            },
+            "design.rho",
+        ),
+        (
+            |r| {
+                r.trajectory = None;
+                let mut d = DesignRequest::benchmark(Basis::RampedSinusoid, Method::L1);
+                d.gear_ratio = 4.0;
+                r.design = Some(d);
+            },
+            "design.gear_ratio",
+        ),
+    ];
+    for (change, field) in cases {
+        rejects(change, field);
+    }
+    let e = link_modes(
+        &RobotParams::default(),
+        &ControllerParams::default(),
+        f64::NAN,
+    )
+    .unwrap_err();
+    assert_eq!(e.field(), Some("theta2"));
+}
+
+/// Unknown fields and wrong types are serde errors that name them.
+#[test]
+fn request_json_is_strict_and_defaulted() {
+    let parsed: SimulationRequest = serde_json::from_str(
+        r#"{"trajectory": {"t": [0, 1], "acceleration": [[0, 0], [0, 0]],
+            "velocity": [[0, 0], [0, 0]], "position": [[0, 0], [0, 0]]},
+            "controller": {"model": "mismatch"}, "simulation": {"duration": 2}}"#,
+    )
+    .unwrap();
+    assert_eq!(parsed.robot, RobotParams::default());
+    assert_eq!(parsed.simulation.step, SimulationParams::default().step);
+    let e = serde_json::from_str::<SimulationRequest>(r#"{"robot": {"p7": 1}}"#).unwrap_err();
+    assert!(e.to_string().contains("p7"), "{e}");
+    let e = serde_json::from_str::<SimulationRequest>(r#"{"controller": {"model": "perfect"}}"#)
+        .unwrap_err();
+    assert!(e.to_string().contains("perfect"), "{e}");
+}
+
+/// Gains the 2 kHz loop cannot hold make the integration leave the physical range: an
+/// error that says so, never a NaN in a result.
+#[test]
+fn divergence_is_an_error() {
+    let mut request = SimulationRequest::from_trajectory(bang_bang(6.0, 2.0, 2000.0));
+    request.controller = ControllerParams {
+        kp: [1e8, 1e8],
+        kv: [1e4, 1e4],
+        ..ControllerParams::ideal()
+    };
+    match simulate(&request) {
+        Err(RobotError::Diverged { time_s, .. }) => assert!(time_s > 0.0 && time_s < 6.0),
+        other => panic!("expected a divergence error, got {other:?}"),
+    }
+}
