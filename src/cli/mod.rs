@@ -5,6 +5,8 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod design;
+mod modes;
+mod simulate;
 
 #[derive(Parser)]
 #[command(name = "cmdshape", version, about = "Command shaping workbench")]
@@ -17,12 +19,18 @@ pub struct Cli {
 enum Command {
     /// Design a shaped command and print it as JSON or CSV.
     Design(design::Args),
+    /// Simulate a move on the robot under its controller; print metrics and time series.
+    Simulate(simulate::Args),
+    /// Print the robot's link modes (natural frequencies) over the link-2 angle.
+    Modes(modes::Args),
 }
 
 impl Cli {
     pub fn run(self) -> ExitCode {
         match self.command {
             Some(Command::Design(args)) => design::run(args),
+            Some(Command::Simulate(args)) => simulate::run(args),
+            Some(Command::Modes(args)) => modes::run(args),
             None => {
                 eprintln!("the server is not built yet: use `cmdshape design`");
                 ExitCode::FAILURE
