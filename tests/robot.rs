@@ -83,8 +83,8 @@ fn energy_drift(plant: &Plant, h: f64) -> f64 {
 /// RK4 has global error O(h⁴); on an oscillation its energy error per step is (hω)⁶/72, so
 /// the drift over a fixed time scales as h⁵: halving the step must cut it 16× to 64× (checked
 /// at 10 and 5 ms, where the drift, ~1e-9..1e-8, is far above roundoff; measured 32×). At the
-/// default step (1.25e-4 s, 40× finer: ≥ 40⁴ ≈ 2.6e6× less) only roundoff is left: below
-/// 1e-10 of the energy over 5 s (measured 3e-13).
+/// default step (2.5e-4 s, 20× finer: ≥ 20⁴ = 1.6e5× less) only roundoff is left: below
+/// 1e-10 of the energy over 5 s (measured ~1e-13).
 #[test]
 fn energy_is_conserved_without_friction_damping_and_torque() {
     for model in [PlantModel::Full, PlantModel::Reduced] {

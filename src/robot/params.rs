@@ -164,8 +164,9 @@ pub mod defaults {
     /// v_s (rad/s) of the smoothed Coulomb sign v / √(v² + v_s²). The true sign makes the
     /// right-hand side discontinuous, so RK4 loses its order at every velocity reversal and
     /// chatters at rest; the smoothed sign is C∞ with slope 1/v_s, a local damping of
-    /// d/(v_s m) ≈ 1.7e3 s⁻¹ on motor 2, which the default step resolves
-    /// (h λ ≈ 0.43, RK4's stability limit is 2.79). At 0.01 rad/s it is 600× below the
+    /// d (M⁻¹)_ii / v_s ≈ 1.9e3 s⁻¹ on motor 2, which the default step resolves
+    /// (h λ ≈ 0.46; RK4's real-axis stability limit is 2.79, and a simulation whose step
+    /// exceeds 2.5 / λ is refused). At 0.01 rad/s it is 600× below the
     /// benchmark's peak motor speed, so only the near-stop is softened.
     pub const COULOMB_VELOCITY_SCALE: f64 = 0.01;
     /// Settling tolerance (m/s²): 0.05 m/s² ≈ 5 mg, 10× the simulated floor of |a| at rest
@@ -178,17 +179,19 @@ pub mod defaults {
     /// reaction) puts spikes of ~0.2 m/s² into |a| at rest; 20 Hz passes the link modes
     /// (0.6–2.7 Hz) with a gain error below 1e-7 and a delay of ≈ 21 ms (2.613 / (2π f_c)).
     pub const ACCELEROMETER_BANDWIDTH_HZ: f64 = 20.0;
-    /// RK4 step (s): 4 steps per 2 kHz control period; h·ω stays ≤ 0.5 for every stiff
-    /// term (see COULOMB_VELOCITY_SCALE), the energy error is below 1e-9 over 5 s.
-    pub const STEP: f64 = 1.25e-4;
+    /// RK4 step (s): 2 steps per 2 kHz control period. h λ ≈ 0.46 for the stiffest term
+    /// (see COULOMB_VELOCITY_SCALE); on the benchmark, a_rv with ideal sensors moves by
+    /// 2.5e-7 relative to a 16× finer step (`cargo bench --bench simulate`), and the energy
+    /// drift of free motion over 5 s is at roundoff (1e-13).
+    pub const STEP: f64 = 2.5e-4;
     /// Decimation: 200 Hz output from the 2 kHz controller, 1201 points over 6 s.
     pub const DECIMATION: u32 = 10;
     /// The benchmark's simulated time (SPEC §4.3).
     pub const DURATION: f64 = 6.0;
     /// Longest simulation (s): 20× the benchmark, about 0.1 s of CPU at the defaults.
     pub const DURATION_MAX: f64 = 120.0;
-    /// Most RK4 steps in one simulation (≈ 1 s of CPU).
-    pub const STEPS_MAX: f64 = 1.0e7;
+    /// Most RK4 steps in one simulation (≈ 1 s of CPU at ~0.2 µs a step).
+    pub const STEPS_MAX: f64 = 5.0e6;
     /// Most points in the output time series (≈ 15 MB of JSON).
     pub const OUTPUT_POINTS_MAX: f64 = 100_000.0;
     /// Most samples in a user-supplied trajectory.
@@ -318,7 +321,7 @@ pub fn chosen_defaults() -> Vec<ChosenDefault> {
             serde_json::json!(robot.coulomb_velocity_scale),
             "rad/s",
             "Coulomb friction uses the smooth sign v/sqrt(v^2+vs^2): RK4 keeps its order \
-             (a true sign is discontinuous at every reversal); the slope d/(vs m) ~ 1.7e3 1/s \
+             (a true sign is discontinuous at every reversal); the slope d/(vs m) ~ 1.9e3 1/s \
              is resolved by the default step; 600x below the benchmark's peak motor speed",
         ),
         item(
@@ -334,14 +337,14 @@ pub fn chosen_defaults() -> Vec<ChosenDefault> {
             "Hz",
             "the thesis scores measured accelerations; a band-limited accelerometer hides the \
              2 kHz torque chatter (spikes of ~0.2 m/s^2 at rest) and passes the link modes \
-             (0.6-2.7 Hz) within 1 %",
+             (0.6-2.7 Hz) unchanged, ~21 ms late",
         ),
         item(
             "simulation.step",
             serde_json::json!(simulation.step),
             "s",
-            "4 RK4 steps per 2 kHz control period: h*lambda <= 0.5 for the stiffest term, \
-             energy error below 1e-9 over 5 s",
+            "2 RK4 steps per 2 kHz control period: h*lambda ~ 0.46 for the stiffest term; \
+             a_rv within 2.5e-7 of a 16x finer step; energy drift at roundoff over 5 s",
         ),
         item(
             "simulation.decimation",

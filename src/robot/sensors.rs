@@ -7,6 +7,9 @@ use std::f64::consts::PI;
 use super::model::State;
 use super::params::{ControllerParams, VelocityEstimate};
 
+/// Below this a filter state is zero (see [`Biquad::process`]).
+const TINY: f64 = 1e-100;
+
 /// One biquad section, transposed direct form II.
 #[derive(Debug, Clone, Copy)]
 struct Biquad {
@@ -37,11 +40,19 @@ impl Biquad {
         }
     }
 
+    /// One sample through the section. A state that has decayed below 1e-100 is flushed to
+    /// zero: a filter at rest (a still encoder gives exact zeros) would otherwise decay into
+    /// subnormal numbers, whose arithmetic is ~100× slower.
     #[inline]
     fn process(&mut self, x: f64) -> f64 {
         let y = self.b0 * x + self.z1;
         self.z1 = self.b1 * x - self.a1 * y + self.z2;
         self.z2 = self.b2 * x - self.a2 * y;
+        for z in [&mut self.z1, &mut self.z2] {
+            if z.abs() < TINY {
+                *z = 0.0;
+            }
+        }
         y
     }
 }
