@@ -2,9 +2,9 @@
 //! free oscillation, tracking (eq. 2.34), the benchmark move, and bad parameters.
 
 use cmdshape::robot::{
-    ControllerParams, Plant, PlantModel, RobotError, RobotParams, SimulationParams,
-    SimulationRequest, SimulationResult, State, link_modes, mode_table, move_modes,
-    segment_mid_times, simulate,
+    ControllerModel, ControllerParams, Plant, PlantModel, RobotError, RobotParams,
+    SimulationParams, SimulationRequest, SimulationResult, State, VelocityEstimate, link_modes,
+    mode_table, move_modes, segment_mid_times, simulate,
 };
 use cmdshape::shaping::{Basis, DesignRequest, Method, MotorTrajectory};
 
@@ -442,6 +442,56 @@ fn shaped_l1_beats_the_bang_bang_on_the_benchmark() {
         l1.settling_time
     );
     assert_eq!(l1.saturated_time, [0.0, 0.0]);
+}
+
+/// Every realism effect and controller variant can be switched, and each one shows: the
+/// benchmark result differs from the all-on run whichever is changed; saturation clips a
+/// robot with weak motors; and with ideal sensors the residual |a| at rest after the l1 move
+/// (last second) falls far below its floor with quantized encoders (~0.006 m/s²).
+#[test]
+fn each_realism_effect_is_switchable() {
+    let mut l1 = DesignRequest::benchmark(Basis::RampedSinusoid, Method::L1);
+    l1.rho = 0.3;
+    let run = |change: fn(&mut SimulationRequest)| {
+        let mut request = SimulationRequest::from_design(l1.clone());
+        change(&mut request);
+        simulate(&request).unwrap()
+    };
+    let all_on = run(|_| {});
+    let changes: [fn(&mut SimulationRequest); 6] = [
+        |r| r.controller.quantization = false,
+        |r| r.controller.velocity = VelocityEstimate::Difference,
+        |r| r.controller.velocity = VelocityEstimate::Exact,
+        |r| r.controller.dac = false,
+        |r| r.controller.model = ControllerModel::NoCoulomb,
+        |r| r.controller.model = ControllerModel::Mismatch,
+    ];
+    for (i, change) in changes.into_iter().enumerate() {
+        assert_ne!(
+            run(change).metrics,
+            all_on.metrics,
+            "change {i} made no difference"
+        );
+    }
+    let weak = run(|r| r.robot.torque_limit = [0.1, 0.1]);
+    let unclipped = run(|r| {
+        r.robot.torque_limit = [0.1, 0.1];
+        r.controller.saturation = false;
+    });
+    assert!(weak.metrics.peak_torque.iter().all(|&t| t <= 0.1));
+    assert!(weak.metrics.saturated_time.iter().all(|&t| t > 0.0));
+    assert!(unclipped.metrics.peak_torque.iter().all(|&t| t > 0.1));
+    let floor = |r: &SimulationResult| {
+        let a = &r.series.end_effector_acceleration;
+        a[a.len() - 200..].iter().copied().fold(0.0, f64::max)
+    };
+    let ideal = run(|r| r.controller = ControllerParams::ideal());
+    assert!(
+        floor(&ideal) < 0.1 * floor(&all_on),
+        "{} vs {}",
+        floor(&ideal),
+        floor(&all_on)
+    );
 }
 
 /// A request mutated by `change` must fail on `field`.

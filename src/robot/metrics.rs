@@ -38,7 +38,7 @@ pub fn end_effector_acceleration(
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
     /// Peak-to-peak |p̈| over the residual window, command end to simulation end (m/s²),
-    /// thesis eq. 4.9–4.10.
+    /// thesis eq. 4.9–4.10; |p̈| as measured, through the accelerometer bandwidth.
     pub a_rv: f64,
     /// Largest end-point distance from the target end point over the residual window (m),
     /// thesis eq. 4.11.

@@ -217,11 +217,6 @@ impl Plant {
         0.5 * w.dot(&(self.mass_matrix(x[1]) * w)) + 0.5 * q.dot(&(self.stiffness_matrix() * q))
     }
 
-    /// The belt ratio r.
-    pub fn gear_ratio(&self) -> f64 {
-        self.r
-    }
-
     /// Rows 3–4 of C times θ̇: the motors' viscous torques (C_H θ̇ of thesis eq. 2.31).
     #[inline]
     pub(crate) fn motor_viscous_torque(&self, w: &[f64; 4]) -> [f64; 2] {

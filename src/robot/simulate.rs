@@ -52,7 +52,8 @@ pub struct TimeSeries {
     pub link_angle: Vec<Vec<f64>>,
     /// Link accelerations θ̈1, θ̈2 (rad/s²).
     pub link_acceleration: Vec<Vec<f64>>,
-    /// |p̈| of the end point (m/s²).
+    /// |p̈| of the end point (m/s²) as the metrics see it: exact kinematics through the
+    /// accelerometer bandwidth (`simulation.accelerometer_bandwidth_hz`, if set).
     pub end_effector_acceleration: Vec<f64>,
 }
 
