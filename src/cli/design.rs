@@ -35,9 +35,6 @@ pub enum MethodArg {
 /// modes 3.79 and 15.3 rad/s, 1.2 rad per joint).
 #[derive(clap::Args, Clone)]
 pub struct DesignFlags {
-    /// JSON design request file (`-` for standard input); replaces the flags below.
-    #[arg(long, value_name = "FILE")]
-    pub request: Option<PathBuf>,
     /// Basis of the shaped command.
     #[arg(long, value_enum, default_value = "ramped-sinusoid")]
     pub basis: BasisArg,
@@ -93,6 +90,9 @@ pub struct DesignFlags {
 
 #[derive(clap::Args)]
 pub struct Args {
+    /// JSON design request file (`-` for standard input); replaces the design flags.
+    #[arg(long, value_name = "FILE")]
+    pub request: Option<PathBuf>,
     #[command(flatten)]
     pub design: DesignFlags,
     /// Output: the whole result as JSON, or one CSV row per sample (t, f*, and each motor's
@@ -101,22 +101,24 @@ pub struct Args {
     pub format: Format,
 }
 
+/// A file's text, or standard input's for `-`.
+pub fn read_input(path: &std::path::Path) -> Result<String, String> {
+    let mut text = String::new();
+    if path.as_os_str() == "-" {
+        std::io::stdin()
+            .read_to_string(&mut text)
+            .map_err(|e| format!("reading standard input: {e}"))?;
+    } else {
+        text = std::fs::read_to_string(path)
+            .map_err(|e| format!("reading {}: {e}", path.display()))?;
+    }
+    Ok(text)
+}
+
 impl DesignFlags {
-    /// The design request: read from `--request`, or built from the flags.
-    pub fn request(&self) -> Result<DesignRequest, String> {
-        if let Some(path) = &self.request {
-            let mut text = String::new();
-            if path.as_os_str() == "-" {
-                std::io::stdin()
-                    .read_to_string(&mut text)
-                    .map_err(|e| format!("reading standard input: {e}"))?;
-            } else {
-                text = std::fs::read_to_string(path)
-                    .map_err(|e| format!("reading {}: {e}", path.display()))?;
-            }
-            return serde_json::from_str(&text).map_err(|e| format!("design request: {e}"));
-        }
-        Ok(DesignRequest {
+    /// The design request the flags describe.
+    pub fn request(&self) -> DesignRequest {
+        DesignRequest {
             basis: match self.basis {
                 BasisArg::RampedSinusoid => Basis::RampedSinusoid,
                 BasisArg::Versine => Basis::Versine,
@@ -147,7 +149,7 @@ impl DesignFlags {
             damping: self.damping,
             ei_tolerance: self.ei_tolerance,
             cutting_planes: true,
-        })
+        }
     }
 }
 
@@ -175,10 +177,13 @@ pub fn csv(result: &DesignResult) -> String {
 }
 
 pub fn run(args: Args) -> ExitCode {
-    let result = args
-        .design
-        .request()
-        .and_then(|req| design(&req).map_err(|e| e.to_string()));
+    let request = match &args.request {
+        Some(path) => read_input(path).and_then(|text| {
+            serde_json::from_str(&text).map_err(|e| format!("design request: {e}"))
+        }),
+        None => Ok(args.design.request()),
+    };
+    let result = request.and_then(|req| design(&req).map_err(|e| e.to_string()));
     match result {
         Ok(result) => {
             let text = match args.format {

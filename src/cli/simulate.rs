@@ -1,10 +1,12 @@
 //! `cmdshape simulate`: run a simulation request (or a bare trajectory) and print the result.
 
-use std::io::{Read, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use cmdshape::robot::{SimulationRequest, SimulationResult, simulate};
+
+use super::design::read_input;
 use cmdshape::shaping::MotorTrajectory;
 
 /// What to print.
@@ -16,8 +18,10 @@ pub enum Format {
     Csv,
 }
 
+/// Without `--request` or `--trajectory`, simulates the design the design flags describe
+/// (default: the benchmark `l1` ramped sinusoid).
 #[derive(clap::Args)]
-#[command(group(clap::ArgGroup::new("input").required(true).args(["request", "trajectory"])))]
+#[command(group(clap::ArgGroup::new("input").args(["request", "trajectory"])))]
 pub struct Args {
     /// A simulation request, JSON ("-" reads stdin): {"design": {...}} or
     /// {"trajectory": {...}}, with optional "robot", "controller", "simulation" sections.
@@ -31,6 +35,8 @@ pub struct Args {
     /// Output format: json (metrics and time series) or csv (time series).
     #[arg(long, value_enum, default_value_t = Format::Json)]
     format: Format,
+    #[command(flatten)]
+    design: super::design::DesignFlags,
 }
 
 pub fn run(args: Args) -> ExitCode {
@@ -45,10 +51,10 @@ pub fn run(args: Args) -> ExitCode {
 
 fn execute(args: &Args) -> Result<(), String> {
     let request = match (&args.request, &args.trajectory) {
-        (Some(path), _) => serde_json::from_str::<SimulationRequest>(&read(path)?)
+        (Some(path), _) => serde_json::from_str::<SimulationRequest>(&read_input(path)?)
             .map_err(|e| format!("{}: {e}", path.display()))?,
         (None, Some(path)) => SimulationRequest::from_trajectory(parse_trajectory(path)?),
-        (None, None) => return Err("give --request FILE or --trajectory FILE".into()),
+        (None, None) => SimulationRequest::from_design(args.design.request()),
     };
     let result = simulate(&request).map_err(|e| e.to_string())?;
     let mut out = std::io::stdout().lock();
@@ -65,19 +71,6 @@ fn execute(args: &Args) -> Result<(), String> {
     writeln!(out).map_err(|e| e.to_string())
 }
 
-/// A file's text, or stdin's for "-".
-fn read(path: &Path) -> Result<String, String> {
-    let mut text = String::new();
-    if path == Path::new("-") {
-        std::io::stdin()
-            .read_to_string(&mut text)
-            .map_err(|e| format!("stdin: {e}"))?;
-    } else {
-        text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    }
-    Ok(text)
-}
-
 const TRAJECTORY_COLUMNS: [&str; 7] = [
     "t",
     "acceleration_1",
@@ -90,7 +83,7 @@ const TRAJECTORY_COLUMNS: [&str; 7] = [
 
 /// A trajectory from JSON (text starting with `{`) or from CSV with named columns.
 fn parse_trajectory(path: &Path) -> Result<MotorTrajectory, String> {
-    let text = read(path)?;
+    let text = read_input(path)?;
     let at = |line: usize, e: String| format!("{}:{line}: {e}", path.display());
     if text.trim_start().starts_with('{') {
         return serde_json::from_str(&text).map_err(|e| at(e.line(), e.to_string()));
