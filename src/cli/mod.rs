@@ -5,7 +5,9 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod design;
+mod modes;
 mod serve;
+mod simulate;
 
 #[derive(Parser)]
 #[command(name = "cmdshape", version, about = "Command shaping workbench")]
@@ -20,12 +22,31 @@ enum Command {
     Serve(serve::Args),
     /// Design a shaped command and print it as JSON or CSV.
     Design(design::Args),
+    /// Simulate a move on the robot under its controller; print metrics and time series.
+    Simulate(simulate::Args),
+    /// Print the robot's link modes (natural frequencies) over the link-2 angle.
+    Modes(modes::Args),
+}
+
+/// Write to standard output; a closed pipe (`| head`) ends quietly, not with a panic.
+pub fn print(text: &str) -> ExitCode {
+    use std::io::Write;
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("cmdshape: writing the output: {e}");
+            ExitCode::FAILURE
+        }
+    }
 }
 
 impl Cli {
     pub fn run(self) -> ExitCode {
         match self.command {
             Some(Command::Design(args)) => design::run(args),
+            Some(Command::Simulate(args)) => simulate::run(args),
+            Some(Command::Modes(args)) => modes::run(args),
             Some(Command::Serve(args)) => serve::run(args),
             None => serve::run(serve::Args::default()),
         }
