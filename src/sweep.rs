@@ -13,6 +13,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use rayon::prelude::*;
+
+use crate::robot::{self, ControllerParams, RobotError, RobotParams, SimulationParams};
 use crate::shaping::{self, DesignRequest, Method, ShapingError, SweepPoint, SweepProgress};
 
 /// The largest number of ρ values in one sweep.
@@ -60,6 +63,14 @@ pub struct SweepRequest {
     /// Simulate the robot at every point too (slower: one simulation per point).
     #[serde(default)]
     pub simulate: bool,
+    /// The robot, controller and simulation settings of those simulations (defaults: the
+    /// robot module's, as in a simulation request).
+    #[serde(default)]
+    pub robot: RobotParams,
+    #[serde(default)]
+    pub controller: ControllerParams,
+    #[serde(default)]
+    pub simulation: SimulationParams,
     /// What the best ρ must achieve (none: no best is chosen).
     #[serde(default)]
     pub target: Option<Target>,
@@ -122,6 +133,9 @@ pub enum SweepError {
     /// The shaping core failed for the whole sweep (not one point).
     #[error(transparent)]
     Shaping(ShapingError),
+    /// The robot's settings are invalid (`field` is a path such as `robot.p1`).
+    #[error(transparent)]
+    Robot(RobotError),
 }
 
 impl SweepError {
@@ -129,6 +143,7 @@ impl SweepError {
         match self {
             SweepError::InvalidParameter { field, .. } => Some(field),
             SweepError::Shaping(e) => e.field(),
+            SweepError::Robot(e) => e.field(),
             SweepError::Cancelled => None,
         }
     }
@@ -174,14 +189,18 @@ pub struct MethodSweep {
 /// Simulated metrics per point (see `robot::Metrics` for their definitions).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct SimulatedColumns {
-    /// Residual vibration a_rv (m/s²).
+    /// Residual vibration a_rv (m/s², peak-to-peak end-point acceleration after the move).
     pub a_rv: Vec<Option<f64>>,
-    /// Residual end-effector excursion Δxy (m).
+    /// Residual end-point excursion Δxy (m).
     pub delta_xy: Vec<Option<f64>>,
-    /// Residual link-angle excursion (rad).
+    /// Residual link-angle excursion, the larger link's (rad).
     pub link_deviation: Vec<Option<f64>>,
-    /// Settling time t_s (s).
+    /// Settling time t_s after the move (s); a lower bound where `settled` is false.
     pub settling_time: Vec<Option<f64>>,
+    pub settled: Vec<Option<bool>>,
+    /// Largest motor torque, the larger motor's (N m).
+    pub peak_torque: Vec<Option<f64>>,
+    /// Why the simulation of a point failed.
     pub error: Vec<Option<String>>,
 }
 
@@ -331,19 +350,14 @@ pub fn method_name(m: Method) -> String {
 /// Run a sweep, reporting into `progress` and stopping soon after `progress.cancel()`.
 pub fn run(req: &SweepRequest, progress: &Progress) -> Result<SweepResult, SweepError> {
     req.validate()?;
-    if req.simulate {
-        return Err(SweepError::invalid(
-            "simulate",
-            true,
-            "false: simulation in sweeps needs the robot module, not merged yet",
-        ));
-    }
     let rhos = req.rhos();
     let methods = req.methods();
-    let units: usize = methods
+    let designs: usize = methods
         .iter()
         .map(|m| if m.is_fit() { rhos.len() } else { 1 })
         .sum();
+    // A unit is a design, and a simulation when simulating.
+    let units = if req.simulate { 2 * designs } else { designs };
     progress.total.store(units, Ordering::Relaxed);
     let mut out = Vec::with_capacity(methods.len());
     for &m in &methods {
@@ -370,7 +384,11 @@ pub fn run(req: &SweepRequest, progress: &Progress) -> Result<SweepResult, Sweep
                 })
                 .collect()
         };
-        out.push(columns(m, &points));
+        let mut col = columns(m, &points);
+        if req.simulate {
+            col.simulated = Some(simulate_points(req, &base, &points, progress)?);
+        }
+        out.push(col);
     }
     if progress.is_cancelled() {
         return Err(SweepError::Cancelled);
@@ -385,6 +403,66 @@ pub fn run(req: &SweepRequest, progress: &Progress) -> Result<SweepResult, Sweep
     };
     choose_best(&mut result);
     Ok(result)
+}
+
+/// Simulate the design at each point (in parallel; a comparator once). A point whose design
+/// failed has no simulation; one whose simulation failed has its reason in `error`.
+fn simulate_points(
+    req: &SweepRequest,
+    base: &DesignRequest,
+    points: &[SweepPoint],
+    progress: &Progress,
+) -> Result<SimulatedColumns, SweepError> {
+    let one = |p: &SweepPoint| -> Option<Result<robot::Metrics, String>> {
+        if progress.is_cancelled() {
+            return None;
+        }
+        if p.metrics.is_none() {
+            progress.inner.done.fetch_add(1, Ordering::Relaxed);
+            return None;
+        }
+        let mut design = base.clone();
+        design.rho = p.rho;
+        let sim = robot::SimulationRequest {
+            design: Some(design),
+            trajectory: None,
+            robot: req.robot.clone(),
+            controller: req.controller.clone(),
+            simulation: req.simulation.clone(),
+        };
+        let r = robot::simulate(&sim)
+            .map(|r| r.metrics)
+            .map_err(|e| e.to_string());
+        progress.inner.done.fetch_add(1, Ordering::Relaxed);
+        Some(r)
+    };
+    let sims: Vec<Option<Result<robot::Metrics, String>>> = if base.method.is_fit() {
+        points.par_iter().map(one).collect()
+    } else {
+        let first = one(&points[0]);
+        vec![first; points.len()]
+    };
+    if progress.is_cancelled() {
+        return Err(SweepError::Cancelled);
+    }
+    let mut c = SimulatedColumns::default();
+    for s in sims {
+        let m = s.as_ref().and_then(|r| r.as_ref().ok());
+        c.a_rv.push(m.map(|m| m.a_rv));
+        c.delta_xy.push(m.map(|m| m.delta_xy));
+        c.link_deviation
+            .push(m.map(|m| m.link_deviation[0].max(m.link_deviation[1])));
+        c.settling_time.push(m.map(|m| m.settling_time));
+        c.settled.push(m.map(|m| m.settled));
+        c.peak_torque
+            .push(m.map(|m| m.peak_torque[0].max(m.peak_torque[1])));
+        c.error.push(match s {
+            Some(Err(e)) => Some(e),
+            Some(Ok(_)) => None,
+            None => Some("no design at this point".to_string()),
+        });
+    }
+    Ok(c)
 }
 
 fn columns(method: Method, points: &[SweepPoint]) -> MethodSweep {

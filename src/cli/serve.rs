@@ -55,13 +55,16 @@ pub fn run(args: Args) -> ExitCode {
     }
 }
 
-/// Logs to stderr; `RUST_LOG` overrides the default (`info` for cmdshape and requests).
+/// Logs to stderr (coloured only on a terminal); `RUST_LOG` overrides the default (`info`
+/// for cmdshape and requests).
 fn init_tracing() {
     use tracing_subscriber::EnvFilter;
     let filter = EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| EnvFilter::new("cmdshape=info,tower_http=info,warn"));
+    use std::io::IsTerminal;
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
+        .with_ansi(std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none())
         .with_writer(std::io::stderr)
         .try_init();
 }

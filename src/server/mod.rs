@@ -38,6 +38,8 @@ pub mod finite;
 pub mod jobs;
 pub mod openapi;
 mod pages;
+mod reference;
+mod simulate;
 mod sweep;
 
 pub use error::{AppError, ErrorBody};
@@ -145,8 +147,10 @@ pub fn router(state: AppState) -> Router {
     let routes = Router::new()
         .merge(design::routes())
         .merge(jobs::routes())
+        .merge(simulate::routes())
         .merge(sweep::routes())
         .merge(openapi::routes())
+        .merge(reference::routes())
         .merge(pages::routes(state.config.static_dir.clone()));
     with_layers(routes).with_state(state)
 }

@@ -1,11 +1,13 @@
 //! The OpenAPI 3.1 document of the API, `GET /api/openapi.json`, written by hand so the
-//! core types need no derives. Its schemas are JSON Schema 2020-12; the tests validate real
-//! responses against them.
+//! core types need no derives. Its schemas are JSON Schema 2020-12: request schemas are
+//! closed (`additionalProperties: false`, as the types deny unknown fields), response
+//! schemas list their required fields. The tests validate real responses against them and
+//! check that every route is documented.
 
 use axum::Router;
 use axum::response::Response;
 use axum::routing::get;
-use serde_json::{Value, json};
+use serde_json::{Map, Value, json};
 
 use super::AppState;
 use super::download::json_response;
@@ -19,15 +21,785 @@ async fn openapi() -> Result<Response, AppError> {
     json_response(axum::http::StatusCode::OK, &document())
 }
 
+fn r(name: &str) -> Value {
+    json!({ "$ref": format!("#/components/schemas/{name}") })
+}
+fn num(description: &str) -> Value {
+    json!({ "type": "number", "description": description })
+}
+fn int(description: &str) -> Value {
+    json!({ "type": "integer", "minimum": 0, "description": description })
+}
+fn string(description: &str) -> Value {
+    json!({ "type": "string", "description": description })
+}
+fn boolean(description: &str) -> Value {
+    json!({ "type": "boolean", "description": description })
+}
+fn arr(items: Value) -> Value {
+    json!({ "type": "array", "items": items })
+}
+fn pair(items: Value) -> Value {
+    json!({ "type": "array", "items": items, "minItems": 2, "maxItems": 2 })
+}
+fn nums() -> Value {
+    arr(json!({ "type": "number" }))
+}
+fn nullable(s: Value) -> Value {
+    json!({ "anyOf": [s, { "type": "null" }] })
+}
+fn one_of(names: &[&str]) -> Value {
+    json!({ "type": "string", "enum": names })
+}
+
+/// An object whose `required` fields must be present; further fields are allowed.
+fn object(required: &[&str], props: Value) -> Value {
+    json!({ "type": "object", "required": required, "properties": props })
+}
+
+/// A request object: no fields beyond `props`.
+fn closed(required: &[&str], props: Value) -> Value {
+    let mut o = object(required, props);
+    o["additionalProperties"] = json!(false);
+    o
+}
+
+const METHODS: [&str; 8] = [
+    "closed_form",
+    "constrained_l2",
+    "l1",
+    "bang_bang",
+    "polynomial",
+    "zv",
+    "zvd",
+    "ei",
+];
+
+fn schemas() -> Value {
+    let solver = object(
+        &["status", "iterations", "rounds", "active_rows", "time_ms"],
+        json!({
+            "status": string("solved | almost_solved | closed_form | unconstrained_optimum"),
+            "iterations": int("interior-point iterations over every cutting-plane round"),
+            "rounds": int("QP solves"),
+            "active_rows": int("box rows in the last QP"),
+            "time_ms": num("wall time of the design (ms)"),
+        }),
+    );
+    let error = object(
+        &["error"],
+        json!({
+            "error": object(&["code", "message", "field"], json!({
+                "code": string("stable machine-readable code, e.g. invalid_parameter, unknown_field, missing_field, invalid_type, unknown_variant, malformed_json, payload_too_large, unsupported_media_type, not_found, job_not_found, job_evicted, job_not_finished, job_failed, job_cancelled, queue_full, infeasible, solver_failed, diverged, panic, internal"),
+                "message": string("what was wrong and what is accepted"),
+                "field": nullable(string("the request field at fault, as a path (design.modes[1])")),
+            })),
+        }),
+    );
+    let design_request = closed(
+        &["basis", "method"],
+        json!({
+            "basis": one_of(&["ramped_sinusoid", "versine"]),
+            "method": one_of(&METHODS),
+            "harmonics": { "type": "integer", "minimum": 1, "maximum": 60, "description": "L, default 20" },
+            "rho": { "type": "number", "minimum": 0, "maximum": 1e9, "description": "weighting factor ρ, default 0.01" },
+            "move_time": { "type": "number", "exclusiveMinimum": 0, "maximum": 600, "description": "T (s), default 2" },
+            "modes": {
+                "description": "mode frequencies (rad/s), 1..=8 each > 0; for the versine optionally one list per segment; default [3.79, 15.3]",
+                "oneOf": [nums(), arr(nums())]
+            },
+            "window": { "type": "number", "exclusiveMinimum": 0, "maximum": 0.5, "description": "half-width of each window as a fraction of its mode, default 0.1" },
+            "window_points": { "type": "integer", "minimum": 1, "maximum": 101, "description": "default 11" },
+            "grid_points": { "type": "integer", "maximum": 20000, "description": "N per segment, 8L..=20000, default 2000" },
+            "segments": { "type": "integer", "minimum": 2, "maximum": 16, "description": "versine segments, even, default 2" },
+            "displacement": { "type": "array", "items": { "type": "number" }, "minItems": 1, "maxItems": 8, "description": "link rad per joint, |d| ≤ 100, default [1.2, 1.2]" },
+            "gear_ratio": { "type": "number", "exclusiveMinimum": 0, "maximum": 1000, "description": "belt ratio r, default 5" },
+            "max_scale": nullable(json!({ "type": "number", "minimum": 1, "description": "hard cap on G (constrained_l2, l1)" })),
+            "max_window_magnitude": nullable(json!({ "type": "number", "exclusiveMinimum": 0, "description": "hard cap on |F*(W_i)| (constrained_l2, l1)" })),
+            "sample_rate": { "type": "number", "minimum": 10, "maximum": 100000, "description": "Hz of the profile and trajectories, default 2000" },
+            "damping": { "type": "number", "minimum": 0, "maximum": 0.9, "description": "design ζ of the input shapers, default 0" },
+            "ei_tolerance": { "type": "number", "exclusiveMinimum": 0, "maximum": 0.25, "description": "EI vibration tolerance, default 0.05" },
+            "cutting_planes": boolean("solve the constrained QPs by cutting planes (default true)"),
+        }),
+    );
+    let trajectory = object(
+        &["t", "acceleration", "velocity", "position"],
+        json!({
+            "t": nums(),
+            "acceleration": arr(nums()),
+            "velocity": arr(nums()),
+            "position": arr(nums()),
+        }),
+    );
+    let trajectory_request = closed(
+        &["t", "acceleration", "velocity", "position"],
+        json!({
+            "t": nums(),
+            "acceleration": arr(nums()),
+            "velocity": arr(nums()),
+            "position": arr(nums()),
+        }),
+    );
+    let window = object(
+        &[
+            "segment",
+            "mode",
+            "low",
+            "high",
+            "magnitude",
+            "residual_magnitude",
+        ],
+        json!({
+            "segment": int("segment index"),
+            "mode": num("ω_n (rad/s)"),
+            "low": num("rad/s"),
+            "high": num("rad/s"),
+            "magnitude": num("mean |F*| over the window"),
+            "residual_magnitude": num("mean |A| of the unit-move command over the window"),
+        }),
+    );
+    let design_result = object(
+        &[
+            "basis",
+            "method",
+            "coefficients",
+            "alphas",
+            "gamma",
+            "segment_gamma",
+            "scale",
+            "peak_acceleration",
+            "bang_bang_acceleration",
+            "fit_error_l2",
+            "fit_error_l1",
+            "objective",
+            "max_abs_profile",
+            "window_magnitude",
+            "windows",
+            "scaled_magnitude_db",
+            "residual_magnitude_db",
+            "solver",
+            "move_time",
+            "profile",
+            "trajectory",
+        ],
+        json!({
+            "basis": one_of(&["ramped_sinusoid", "versine"]),
+            "method": one_of(&METHODS),
+            "coefficients": arr(nums()),
+            "alphas": nums(),
+            "gamma": num("Γ"),
+            "segment_gamma": nums(),
+            "scale": num("G = peak / bang-bang acceleration"),
+            "peak_acceleration": nums(),
+            "bang_bang_acceleration": nums(),
+            "fit_error_l2": num("mean square fit error"),
+            "fit_error_l1": num("mean absolute fit error"),
+            "objective": nullable(json!({ "type": "number" })),
+            "max_abs_profile": num("max |f*|"),
+            "window_magnitude": nums(),
+            "windows": arr(r("Window")),
+            "scaled_magnitude_db": num("dB"),
+            "residual_magnitude_db": num("dB"),
+            "solver": r("SolverReport"),
+            "move_time": num("s"),
+            "profile": object(&["t", "f"], json!({ "t": nums(), "f": nums() })),
+            "trajectory": r("MotorTrajectory"),
+        }),
+    );
+    let spectrum_request = closed(
+        &[],
+        json!({
+            "design": r("DesignRequest"),
+            "profile": closed(&["t", "a"], json!({ "t": nums(), "a": nums() })),
+            "omega_max": num("highest frequency (rad/s), (0, 10000], default 60"),
+            "points": { "type": "integer", "minimum": 16, "maximum": 20001, "description": "default 1201" },
+            "modes": nullable(nums()),
+            "window": nullable(json!({ "type": "number" })),
+        }),
+    );
+    let spectrum = object(
+        &[
+            "omega",
+            "magnitude",
+            "magnitude_db",
+            "bang_bang_magnitude",
+            "bang_bang_db",
+            "windows",
+            "move_time",
+        ],
+        json!({
+            "omega": nums(),
+            "magnitude": nums(),
+            "magnitude_db": nums(),
+            "bang_bang_magnitude": nums(),
+            "bang_bang_db": nums(),
+            "windows": arr(object(
+                &["mode", "low", "high", "mean_magnitude", "trough_magnitude", "trough_omega", "depth_db"],
+                json!({
+                    "mode": num("rad/s"), "low": num("rad/s"), "high": num("rad/s"),
+                    "mean_magnitude": num(""), "trough_magnitude": num(""),
+                    "trough_omega": num("rad/s"), "depth_db": num("dB below the bang-bang"),
+                }),
+            )),
+            "move_time": num("s"),
+        }),
+    );
+    let sensitivity_request = closed(
+        &["design"],
+        json!({
+            "design": r("DesignRequest"),
+            "ratio_min": num("ω/ω_design, default 0.5"),
+            "ratio_max": num("default 1.5, ≤ 10"),
+            "points": { "type": "integer", "minimum": 2, "maximum": 2001, "description": "default 201" },
+            "damping": arr(json!({ "type": "number", "minimum": 0, "maximum": 0.9 })),
+            "tolerance": num("residual amplitude tolerated (rad per rad moved), default 0.01"),
+        }),
+    );
+    let sensitivity = object(
+        &["tolerance", "curves"],
+        json!({
+            "tolerance": num(""),
+            "curves": arr(object(
+                &["mode", "damping", "ratio", "amplitude", "band"],
+                json!({
+                    "mode": num("rad/s"),
+                    "damping": num("ζ"),
+                    "ratio": nums(),
+                    "amplitude": nums(),
+                    "band": nullable(object(&["low", "high", "width", "clipped"], json!({
+                        "low": num(""), "high": num(""), "width": num(""), "clipped": boolean(""),
+                    }))),
+                }),
+            )),
+        }),
+    );
+    let robot = closed(
+        &[],
+        json!({
+            "model": one_of(&["full", "reduced"]),
+            "p1": num("kg m²"), "p2": num("kg m²"), "p3": num("kg m²"),
+            "j3": num("kg m²"), "j4": num("kg m²"), "j5": num("kg m²"), "j6": num("kg m²"),
+            "c1": num("N m s/rad"), "c2": num("N m s/rad"), "c3": num("N m s/rad"),
+            "c4": num("N m s/rad"), "c5": num("N m s/rad"), "c6": num("N m s/rad"),
+            "k5": num("N m/rad"), "k6": num("N m/rad"),
+            "d1": num("N m"), "d2": num("N m"), "d3": num("N m"), "d4": num("N m"),
+            "gear_ratio": num("r"),
+            "torque_limit": pair(json!({ "type": "number" })),
+            "link_length": pair(json!({ "type": "number" })),
+            "coulomb_velocity_scale": num("rad/s"),
+        }),
+    );
+    let controller = closed(
+        &[],
+        json!({
+            "sample_rate": num("Hz"),
+            "kp": pair(json!({ "type": "number" })),
+            "kv": pair(json!({ "type": "number" })),
+            "model": one_of(&["exact", "no_coulomb", "mismatch"]),
+            "quantization": boolean(""),
+            "encoder_counts": int("counts per revolution"),
+            "velocity": one_of(&["filtered", "difference", "exact"]),
+            "filter_cutoff_hz": num("Hz"),
+            "dac": boolean(""),
+            "dac_bits": int("bits"),
+            "saturation": boolean(""),
+        }),
+    );
+    let simulation = closed(
+        &[],
+        json!({
+            "duration": num("s, ≤ 120"),
+            "decimation": int("keep every n-th control sample"),
+            "step": num("largest RK4 step (s)"),
+            "settling_tolerance": num("m/s²"),
+            "accelerometer_bandwidth_hz": nullable(json!({ "type": "number" })),
+            "initial_motor_position": nullable(pair(json!({ "type": "number" }))),
+        }),
+    );
+    let simulation_request = closed(
+        &[],
+        json!({
+            "design": r("DesignRequest"),
+            "trajectory": r("MotorTrajectoryRequest"),
+            "robot": r("RobotParams"),
+            "controller": r("ControllerParams"),
+            "simulation": r("SimulationParams"),
+        }),
+    );
+    let pair_nums = pair(json!({ "type": "number" }));
+    let metrics = object(
+        &[
+            "a_rv",
+            "delta_xy",
+            "link_deviation",
+            "settling_time",
+            "settling_tolerance",
+            "settled",
+            "peak_torque",
+            "saturated_time",
+            "tracking_error_max",
+            "tracking_error_rms",
+            "final_tracking_error",
+            "peak_end_effector_acceleration",
+        ],
+        json!({
+            "a_rv": num("residual vibration, peak-to-peak |p̈| after the move (m/s²)"),
+            "delta_xy": num("largest end-point distance from target after the move (m)"),
+            "link_deviation": pair_nums.clone(),
+            "settling_time": num("s after the move"),
+            "settling_tolerance": num("m/s²"),
+            "settled": boolean(""),
+            "peak_torque": pair_nums.clone(),
+            "saturated_time": pair_nums.clone(),
+            "tracking_error_max": pair_nums.clone(),
+            "tracking_error_rms": pair_nums.clone(),
+            "final_tracking_error": pair_nums.clone(),
+            "peak_end_effector_acceleration": num("m/s²"),
+        }),
+    );
+    let simulation_result = object(
+        &[
+            "metrics",
+            "command_end",
+            "target_link_angle",
+            "integrator",
+            "series",
+        ],
+        json!({
+            "metrics": r("Metrics"),
+            "command_end": num("s"),
+            "target_link_angle": pair_nums.clone(),
+            "integrator": object(&["step", "substeps", "periods", "time_ms"], json!({
+                "step": num("s"), "substeps": int(""), "periods": int(""), "time_ms": num("ms"),
+            })),
+            "series": object(
+                &["t", "motor_desired", "motor_actual", "motor_torque", "link_angle", "link_acceleration", "end_effector_acceleration"],
+                json!({
+                    "t": nums(),
+                    "motor_desired": arr(nums()),
+                    "motor_actual": arr(nums()),
+                    "motor_torque": arr(nums()),
+                    "link_angle": arr(nums()),
+                    "link_acceleration": arr(nums()),
+                    "end_effector_acceleration": nums(),
+                }),
+            ),
+        }),
+    );
+    let target = json!({
+        "oneOf": [
+            closed(&["kind", "value"], json!({ "kind": { "const": "max_peak_acceleration" }, "value": num("rad/s²") })),
+            closed(&["kind", "value"], json!({ "kind": { "const": "max_gamma" }, "value": num("Γ") })),
+            closed(&["kind", "value"], json!({ "kind": { "const": "max_scaled_magnitude_db" }, "value": num("dB") })),
+            closed(&["kind", "value"], json!({ "kind": { "const": "max_residual_magnitude_db" }, "value": num("dB") })),
+            closed(&["kind"], json!({ "kind": { "const": "least_residual_vibration" } })),
+        ]
+    });
+    let sweep_request = closed(
+        &["design"],
+        json!({
+            "design": r("DesignRequest"),
+            "rho_min": num("(0, 1e9], default 1e-5"),
+            "rho_max": num("[rho_min, 1e9], default 100"),
+            "points": { "type": "integer", "minimum": 1, "maximum": 500, "description": "log-spaced, default 50" },
+            "methods": nullable(json!({ "type": "array", "items": one_of(&METHODS), "minItems": 1, "maxItems": 8 })),
+            "simulate": boolean("simulate the robot at every point (default false)"),
+            "robot": r("RobotParams"),
+            "controller": r("ControllerParams"),
+            "simulation": r("SimulationParams"),
+            "target": nullable(r("Target")),
+        }),
+    );
+    let opt_nums = arr(json!({ "type": ["number", "null"] }));
+    let method_sweep = object(
+        &[
+            "method",
+            "rho_independent",
+            "gamma",
+            "scale",
+            "peak_acceleration",
+            "scaled_magnitude_db",
+            "residual_magnitude_db",
+            "fit_error_l2",
+            "fit_error_l1",
+            "max_abs_profile",
+            "solver_status",
+            "solver_time_ms",
+            "error",
+            "best",
+        ],
+        json!({
+            "method": one_of(&METHODS),
+            "rho_independent": boolean("a comparator: the same design at every ρ"),
+            "gamma": opt_nums.clone(),
+            "scale": opt_nums.clone(),
+            "peak_acceleration": opt_nums.clone(),
+            "scaled_magnitude_db": opt_nums.clone(),
+            "residual_magnitude_db": opt_nums.clone(),
+            "fit_error_l2": opt_nums.clone(),
+            "fit_error_l1": opt_nums.clone(),
+            "max_abs_profile": opt_nums.clone(),
+            "solver_status": arr(json!({ "type": "string" })),
+            "solver_time_ms": opt_nums.clone(),
+            "error": arr(json!({ "type": ["string", "null"] })),
+            "simulated": object(
+                &["a_rv", "delta_xy", "link_deviation", "settling_time", "settled", "peak_torque", "error"],
+                json!({
+                    "a_rv": opt_nums.clone(),
+                    "delta_xy": opt_nums.clone(),
+                    "link_deviation": opt_nums.clone(),
+                    "settling_time": opt_nums.clone(),
+                    "settled": arr(json!({ "type": ["boolean", "null"] })),
+                    "peak_torque": opt_nums.clone(),
+                    "error": arr(json!({ "type": ["string", "null"] })),
+                }),
+            ),
+            "best": nullable(int("index of this method's best point")),
+        }),
+    );
+    let sweep_result = object(
+        &[
+            "rho",
+            "methods",
+            "simulated",
+            "target",
+            "best",
+            "best_reason",
+        ],
+        json!({
+            "rho": nums(),
+            "methods": arr(r("MethodSweep")),
+            "simulated": boolean(""),
+            "target": nullable(r("Target")),
+            "best": nullable(object(&["method", "index", "rho", "value", "criterion"], json!({
+                "method": one_of(&METHODS),
+                "index": int(""),
+                "rho": num(""),
+                "value": num("what was minimised"),
+                "criterion": string(""),
+            }))),
+            "best_reason": nullable(string("")),
+        }),
+    );
+    let job = object(
+        &[
+            "id",
+            "kind",
+            "status",
+            "progress",
+            "age_s",
+            "run_time_s",
+            "url",
+            "events_url",
+            "result_url",
+        ],
+        json!({
+            "id": string("job id"),
+            "kind": one_of(&["simulate", "sweep"]),
+            "status": one_of(&["queued", "running", "done", "failed", "cancelled"]),
+            "progress": { "type": "number", "minimum": 0, "maximum": 1 },
+            "age_s": num("since submitted (s)"),
+            "run_time_s": nullable(json!({ "type": "number" })),
+            "url": string(""),
+            "events_url": string(""),
+            "result_url": string(""),
+            "result": { "oneOf": [r("SimulationResult"), r("SweepResult")], "description": "when done" },
+            "error": r("ErrorBody"),
+        }),
+    );
+    let error_body = object(
+        &["code", "message", "field"],
+        json!({ "code": string(""), "message": string(""), "field": nullable(string("")) }),
+    );
+    let link_modes = object(
+        &["theta2", "damped", "undamped", "damping_ratio"],
+        json!({
+            "theta2": num("rad"),
+            "damped": pair(json!({ "type": "number" })),
+            "undamped": pair(json!({ "type": "number" })),
+            "damping_ratio": pair(json!({ "type": "number" })),
+        }),
+    );
+    let mode_table = object(
+        &["theta2", "damped", "undamped", "damping_ratio"],
+        json!({
+            "theta2": nums(),
+            "damped": pair(nums()),
+            "undamped": pair(nums()),
+            "damping_ratio": pair(nums()),
+        }),
+    );
+    let defaults = object(
+        &[
+            "design",
+            "design_limits",
+            "robot",
+            "controller",
+            "simulation",
+            "chosen_defaults",
+            "simulation_limits",
+            "sweep",
+            "modes",
+            "server",
+        ],
+        json!({
+            "design": r("DesignRequest"),
+            "design_limits": { "type": "object" },
+            "robot": r("RobotParams"),
+            "controller": r("ControllerParams"),
+            "simulation": r("SimulationParams"),
+            "chosen_defaults": arr(object(&["name", "value", "unit", "reason"], json!({
+                "name": string("field path in a simulation request"),
+                "value": {},
+                "unit": string(""),
+                "reason": string(""),
+            }))),
+            "simulation_limits": { "type": "object" },
+            "sweep": { "type": "object" },
+            "modes": { "type": "object" },
+            "server": object(&["body_limit_bytes", "max_concurrent_compute", "jobs"], json!({
+                "body_limit_bytes": int(""),
+                "max_concurrent_compute": int(""),
+                "jobs": object(&["max_pending", "max_running", "max_finished", "finished_ttl_s", "retry_after_s"], json!({
+                    "max_pending": int(""), "max_running": int(""), "max_finished": int(""),
+                    "finished_ttl_s": num(""), "retry_after_s": int(""),
+                })),
+            })),
+        }),
+    );
+    let health = object(
+        &["status", "version"],
+        json!({ "status": { "const": "ok" }, "version": string("") }),
+    );
+    json!({
+        "Error": error,
+        "ErrorBody": error_body,
+        "DesignRequest": design_request,
+        "SolverReport": solver,
+        "Window": window,
+        "MotorTrajectory": trajectory,
+        "MotorTrajectoryRequest": trajectory_request,
+        "DesignResult": design_result,
+        "SpectrumRequest": spectrum_request,
+        "Spectrum": spectrum,
+        "SensitivityRequest": sensitivity_request,
+        "Sensitivity": sensitivity,
+        "RobotParams": robot,
+        "ControllerParams": controller,
+        "SimulationParams": simulation,
+        "SimulationRequest": simulation_request,
+        "Metrics": metrics,
+        "SimulationResult": simulation_result,
+        "Target": target,
+        "SweepRequest": sweep_request,
+        "MethodSweep": method_sweep,
+        "SweepResult": sweep_result,
+        "Job": job,
+        "LinkModes": link_modes,
+        "ModeTable": mode_table,
+        "Defaults": defaults,
+        "Health": health,
+    })
+}
+
+fn json_content(schema: Value) -> Value {
+    json!({ "application/json": { "schema": schema } })
+}
+
+fn errors(codes: &[u16]) -> Map<String, Value> {
+    let mut m = Map::new();
+    for &c in codes {
+        let description = match c {
+            400 => "malformed JSON, or not the expected shape",
+            404 => "no such job (job_not_found), or evicted (job_evicted)",
+            409 => "the job has no result (job_not_finished, job_failed, job_cancelled)",
+            413 => "body over 1 MiB",
+            415 => "not application/json",
+            422 => "a field out of range, unknown, missing or of the wrong type (field names it)",
+            429 => "the job queue is full; see Retry-After",
+            500 => "internal error or panic (logged on the server)",
+            _ => "error",
+        };
+        m.insert(
+            c.to_string(),
+            json!({ "description": description, "content": json_content(r("Error")) }),
+        );
+    }
+    m
+}
+
+fn format_param() -> Value {
+    json!({
+        "name": "format", "in": "query", "required": false,
+        "description": "json (default) or csv; also Accept: text/csv. Either makes the response a download (Content-Disposition).",
+        "schema": { "type": "string", "enum": ["json", "csv"] }
+    })
+}
+
+fn id_param() -> Value {
+    json!({ "name": "id", "in": "path", "required": true, "schema": { "type": "string" } })
+}
+
+/// A synchronous POST: request schema, result schema, JSON or CSV.
+fn compute_op(summary: &str, request: &str, result: &str, csv: &str) -> Value {
+    let mut responses = errors(&[400, 413, 415, 422, 500]);
+    responses.insert(
+        "200".into(),
+        json!({
+            "description": "the result",
+            "content": {
+                "application/json": { "schema": r(result) },
+                "text/csv": { "schema": { "type": "string" }, "description": csv }
+            }
+        }),
+    );
+    json!({ "post": {
+        "summary": summary,
+        "parameters": [format_param()],
+        "requestBody": { "required": true, "content": json_content(r(request)) },
+        "responses": responses,
+    }})
+}
+
+fn job_op(summary: &str, request: &str) -> Value {
+    let mut responses = errors(&[400, 413, 415, 422, 429, 500]);
+    responses.insert(
+        "202".into(),
+        json!({
+            "description": "queued: the job (Location: its URL)",
+            "headers": { "Location": { "schema": { "type": "string" } } },
+            "content": json_content(r("Job")),
+        }),
+    );
+    json!({ "post": {
+        "summary": summary,
+        "requestBody": { "required": true, "content": json_content(r(request)) },
+        "responses": responses,
+    }})
+}
+
+/// The paths: every route of [`super::router`].
+fn paths() -> Value {
+    let mut job = errors(&[404]);
+    job.insert(
+        "200".into(),
+        json!({ "description": "the job, with its result when done", "content": json_content(r("Job")) }),
+    );
+    let mut cancel = errors(&[404]);
+    cancel.insert(
+        "200".into(),
+        json!({ "description": "the job after cancelling (a finished job is left as it was)", "content": json_content(r("Job")) }),
+    );
+    let mut events = errors(&[404]);
+    events.insert(
+        "200".into(),
+        json!({
+            "description": "server-sent events: one unnamed event per change of status or progress (data: the Job without result), polled every 100 ms; the stream ends after a finished status",
+            "content": { "text/event-stream": { "schema": { "type": "string" } } }
+        }),
+    );
+    let mut result = errors(&[404, 409]);
+    result.insert(
+        "200".into(),
+        json!({
+            "description": "the result alone, as a download (cmdshape-sweep.json, cmdshape-simulation.csv, …)",
+            "content": {
+                "application/json": { "schema": { "oneOf": [r("SimulationResult"), r("SweepResult")] } },
+                "text/csv": { "schema": { "type": "string" }, "description": "sweep: one row per (method, ρ): method,rho,gamma,scale,peak_acceleration_rad_s2,scaled_magnitude_db,residual_magnitude_db,fit_error_l2,fit_error_l1,max_abs_profile,solver_time_ms[,a_rv_m_s2,delta_xy_m,link_deviation_rad,settling_time_s],solver_status,error; simulation: the time series t_s,motor1_desired_rad,…,end_effector_acceleration_m_s2" }
+            }
+        }),
+    );
+    let mut modes = errors(&[422]);
+    modes.insert(
+        "200".into(),
+        json!({
+            "description": "one θ2: its LinkModes; a list or a range: a ModeTable (columnar)",
+            "content": {
+                "application/json": { "schema": { "oneOf": [r("LinkModes"), r("ModeTable")] } },
+                "text/csv": { "schema": { "type": "string" }, "description": "theta2_rad,damped_1_rad_s,damped_2_rad_s,undamped_1_rad_s,undamped_2_rad_s,damping_ratio_1,damping_ratio_2" }
+            }
+        }),
+    );
+    let q = |name: &str, ty: &str, description: &str| json!({ "name": name, "in": "query", "required": false, "description": description, "schema": { "type": ty } });
+    json!({
+        "/api/design": compute_op(
+            "Design a command (any method, comparators included)",
+            "DesignRequest", "DesignResult",
+            "one row per sample at sample_rate: t_s,f,motor1_acceleration_rad_s2,motor1_velocity_rad_s,motor1_position_rad,motor2_…"),
+        "/api/spectrum": compute_op(
+            "|A(ω)| of a design or a sampled profile, with its windows and troughs",
+            "SpectrumRequest", "Spectrum",
+            "omega_rad_s,magnitude,magnitude_db,bang_bang_magnitude,bang_bang_db"),
+        "/api/sensitivity": compute_op(
+            "Residual vibration against ω/ω_design, with the tolerance band",
+            "SensitivityRequest", "Sensitivity",
+            "one row per (curve, ratio): mode_rad_s,damping_ratio,frequency_ratio,amplitude_rad_per_rad"),
+        "/api/simulate": job_op("Start a robot simulation job", "SimulationRequest"),
+        "/api/sweep": job_op("Start a ρ-sweep job", "SweepRequest"),
+        "/api/jobs/{id}": {
+            "parameters": [id_param()],
+            "get": { "summary": "A job's status, progress, and result when done", "responses": job },
+            "delete": { "summary": "Cancel a job", "responses": cancel },
+        },
+        "/api/jobs/{id}/events": {
+            "parameters": [id_param()],
+            "get": { "summary": "Progress as server-sent events", "responses": events },
+        },
+        "/api/jobs/{id}/result": {
+            "parameters": [id_param()],
+            "get": { "summary": "A finished job's result alone, JSON or CSV", "parameters": [format_param()], "responses": result },
+        },
+        "/api/modes": {
+            "get": {
+                "summary": "The robot's link modes at θ2, or a table over θ2 (thesis Fig. 2.4)",
+                "parameters": [
+                    q("theta2", "string", "one angle (rad), or a comma-separated list"),
+                    q("from", "number", "table start (rad), default 0"),
+                    q("to", "number", "table end (rad), default π"),
+                    q("points", "integer", "table rows, 2..=1000, default 33"),
+                    q("kp", "number", "Kp of both motors (1/s²)"),
+                    q("kv", "number", "Kv of both motors (1/s)"),
+                    format_param(),
+                ],
+                "responses": modes,
+            }
+        },
+        "/api/defaults": {
+            "get": {
+                "summary": "The benchmark design request, the default robot with the reasons for its chosen values, and every limit",
+                "responses": { "200": { "description": "defaults", "content": json_content(r("Defaults")) } }
+            }
+        },
+        "/api/openapi.json": {
+            "get": { "summary": "This document", "responses": { "200": { "description": "OpenAPI 3.1", "content": json_content(json!({ "type": "object" })) } } }
+        },
+        "/healthz": {
+            "get": { "summary": "Liveness", "responses": { "200": { "description": "ok", "content": json_content(r("Health")) } } }
+        },
+        "/": {
+            "get": { "summary": "The browser workbench", "responses": { "200": { "description": "HTML", "content": { "text/html": { "schema": { "type": "string" } } } } } }
+        },
+        "/static/{path}": {
+            "get": {
+                "summary": "The page's static files (JS modules, CSS, vendored uPlot)",
+                "parameters": [{ "name": "path", "in": "path", "required": true, "schema": { "type": "string" } }],
+                "responses": { "200": { "description": "the file" }, "404": { "description": "no such file" } }
+            }
+        },
+    })
+}
+
 /// The whole document.
 pub fn document() -> Value {
     json!({
         "openapi": "3.1.0",
+        "jsonSchemaDialect": "https://json-schema.org/draft/2020-12/schema",
         "info": {
             "title": "cmdshape",
             "version": super::VERSION,
+            "description": "Command shaping workbench: design shaped acceleration commands, their spectra and sensitivity, simulate the flexible-joint robot, sweep ρ. Errors are {\"error\": {\"code\", \"message\", \"field\"}}; simulations and sweeps are background jobs."
         },
-        "paths": {},
-        "components": { "schemas": {} }
+        "paths": paths(),
+        "components": { "schemas": schemas() }
     })
 }

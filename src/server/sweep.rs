@@ -28,6 +28,7 @@ impl From<SweepError> for AppError {
             }
             SweepError::Cancelled => AppError::new(StatusCode::CONFLICT, "cancelled", "cancelled"),
             SweepError::Shaping(s) => AppError::from(s).within("design"),
+            SweepError::Robot(r) => AppError::from(r),
         }
     }
 }

@@ -9,3 +9,7 @@ mod common;
 mod compute;
 mod errors;
 mod jobs;
+mod openapi;
+mod pages;
+mod robot;
+mod tcp;

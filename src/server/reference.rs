@@ -1,0 +1,262 @@
+//! `GET /api/modes` (the robot's link modes over θ2, thesis Fig. 2.4) and `GET /api/defaults`
+//! (the benchmark problem, the default robot with the reason for each value the thesis does
+//! not give, and every documented limit).
+
+use axum::Router;
+use axum::extract::State;
+use axum::http::{HeaderMap, StatusCode};
+use axum::response::Response;
+use axum::routing::get;
+use serde::{Deserialize, Serialize};
+use serde_json::json;
+
+use super::AppState;
+use super::download::{Csv, Downloadable, Format, FormatQuery, json_response, negotiate, respond};
+use super::error::AppError;
+use super::extract::ApiQuery;
+use crate::robot::{self, ControllerParams, LinkModes, RobotParams, SimulationParams};
+use crate::shaping::{Basis, DesignRequest, Method, limits};
+
+pub fn routes() -> Router<AppState> {
+    Router::new()
+        .route("/api/modes", get(modes))
+        .route("/api/defaults", get(defaults))
+}
+
+/// Most rows of a mode table.
+pub const MODE_TABLE_MAX: usize = 1000;
+
+/// `?theta2=1.2` (one configuration), `?theta2=0,0.5,1` (a table at those angles), or
+/// `?from=0&to=3.14159&points=33` (a table over a range; the default with no parameter),
+/// with optional gains `kp`, `kv` (both motors) and `format`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ModesQuery {
+    theta2: Option<String>,
+    from: Option<f64>,
+    to: Option<f64>,
+    points: Option<usize>,
+    kp: Option<f64>,
+    kv: Option<f64>,
+    format: Option<Format>,
+}
+
+/// The link modes at each θ2, columnar: `damped[i][k]` is mode i + 1 at `theta2[k]`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModeTable {
+    /// Link 2 angle (rad).
+    pub theta2: Vec<f64>,
+    /// Damped frequencies (rad/s), mode 1 then mode 2.
+    pub damped: [Vec<f64>; 2],
+    /// Undamped frequencies (rad/s).
+    pub undamped: [Vec<f64>; 2],
+    pub damping_ratio: [Vec<f64>; 2],
+}
+
+impl ModeTable {
+    fn from_rows(rows: &[LinkModes]) -> Self {
+        let col = |f: &dyn Fn(&LinkModes) -> [f64; 2]| -> [Vec<f64>; 2] {
+            [
+                rows.iter().map(|m| f(m)[0]).collect(),
+                rows.iter().map(|m| f(m)[1]).collect(),
+            ]
+        };
+        ModeTable {
+            theta2: rows.iter().map(|m| m.theta2).collect(),
+            damped: col(&|m| m.damped),
+            undamped: col(&|m| m.undamped),
+            damping_ratio: col(&|m| m.damping_ratio),
+        }
+    }
+}
+
+impl Downloadable for ModeTable {
+    fn name(&self) -> &'static str {
+        "modes"
+    }
+    fn csv(&self) -> Result<Csv, AppError> {
+        Ok(Csv::new()
+            .num("theta2_rad", self.theta2.clone())
+            .num("damped_1_rad_s", self.damped[0].clone())
+            .num("damped_2_rad_s", self.damped[1].clone())
+            .num("undamped_1_rad_s", self.undamped[0].clone())
+            .num("undamped_2_rad_s", self.undamped[1].clone())
+            .num("damping_ratio_1", self.damping_ratio[0].clone())
+            .num("damping_ratio_2", self.damping_ratio[1].clone()))
+    }
+}
+
+impl Downloadable for LinkModes {
+    fn name(&self) -> &'static str {
+        "modes"
+    }
+    fn csv(&self) -> Result<Csv, AppError> {
+        ModeTable::from_rows(std::slice::from_ref(self)).csv()
+    }
+}
+
+fn finite(field: &str, v: f64, lo: f64, hi: f64) -> Result<f64, AppError> {
+    if v.is_finite() && (lo..=hi).contains(&v) {
+        Ok(v)
+    } else {
+        Err(AppError::invalid(
+            "invalid_parameter",
+            field,
+            format!("{field} = {v} is out of range: expected a number in [{lo}, {hi}]"),
+        ))
+    }
+}
+
+async fn modes(
+    State(state): State<AppState>,
+    ApiQuery(q): ApiQuery<ModesQuery>,
+    headers: HeaderMap,
+) -> Result<Response, AppError> {
+    let how = negotiate(&FormatQuery { format: q.format }, &headers);
+    let mut controller = ControllerParams::default();
+    if let Some(kp) = q.kp {
+        controller.kp = [kp; 2];
+    }
+    if let Some(kv) = q.kv {
+        controller.kv = [kv; 2];
+    }
+    let range = q.from.is_some() || q.to.is_some() || q.points.is_some();
+    enum Ask {
+        One(f64),
+        Table(Vec<f64>),
+    }
+    let ask = match (&q.theta2, range) {
+        (Some(_), true) => {
+            return Err(AppError::invalid(
+                "invalid_parameter",
+                "theta2",
+                "give either theta2 (one angle or a comma-separated list) or from/to/points, not both",
+            ));
+        }
+        (Some(list), false) => {
+            let parts: Vec<&str> = list.split(',').map(str::trim).collect();
+            if parts.len() > MODE_TABLE_MAX {
+                return Err(AppError::invalid(
+                    "invalid_parameter",
+                    "theta2",
+                    format!("at most {MODE_TABLE_MAX} angles"),
+                ));
+            }
+            let mut values = Vec::with_capacity(parts.len());
+            for (i, p) in parts.iter().enumerate() {
+                let field = if parts.len() == 1 {
+                    "theta2".to_string()
+                } else {
+                    format!("theta2[{i}]")
+                };
+                let v: f64 = p.parse().map_err(|_| {
+                    AppError::invalid(
+                        "invalid_parameter",
+                        field.clone(),
+                        format!("`{p}` is not a number (rad)"),
+                    )
+                })?;
+                values.push(finite(&field, v, -1e3, 1e3)?);
+            }
+            if values.len() == 1 {
+                Ask::One(values[0])
+            } else {
+                Ask::Table(values)
+            }
+        }
+        (None, _) => {
+            let from = finite("from", q.from.unwrap_or(0.0), -1e3, 1e3)?;
+            let to = finite("to", q.to.unwrap_or(std::f64::consts::PI), -1e3, 1e3)?;
+            let points = q.points.unwrap_or(33);
+            if !(2..=MODE_TABLE_MAX).contains(&points) {
+                return Err(AppError::invalid(
+                    "invalid_parameter",
+                    "points",
+                    format!("points = {points} is out of range: expected 2..={MODE_TABLE_MAX}"),
+                ));
+            }
+            Ask::Table(
+                (0..points)
+                    .map(|k| from + (to - from) * k as f64 / (points - 1) as f64)
+                    .collect(),
+            )
+        }
+    };
+    state
+        .compute(move || {
+            let robot = RobotParams::default();
+            // The gains come from the query: name the parameter, not the controller field.
+            let rename = |e: robot::RobotError| {
+                let mut e = AppError::from(e);
+                let renamed = e.body.field.as_deref().and_then(|f| {
+                    ["kp", "kv"]
+                        .into_iter()
+                        .find(|p| f.starts_with(&format!("controller.{p}")))
+                });
+                if let Some(p) = renamed {
+                    e.body.field = Some(p.to_string());
+                }
+                e
+            };
+            match ask {
+                Ask::One(theta2) => {
+                    let m = robot::link_modes(&robot, &controller, theta2).map_err(rename)?;
+                    respond(&m, how)
+                }
+                Ask::Table(theta2) => {
+                    let rows = robot::mode_table(&robot, &controller, &theta2).map_err(rename)?;
+                    respond(&ModeTable::from_rows(&rows), how)
+                }
+            }
+        })
+        .await
+}
+
+async fn defaults(State(state): State<AppState>) -> Result<Response, AppError> {
+    let c = &state.config;
+    let body = json!({
+        "design": DesignRequest::benchmark(Basis::RampedSinusoid, Method::L1),
+        "design_limits": {
+            "harmonics": limits::HARMONICS,
+            "rho": [0.0, limits::RHO_MAX],
+            "move_time_s": [0.0, limits::MOVE_TIME_MAX],
+            "modes_per_list": limits::MODES,
+            "window": [0.0, limits::WINDOW_MAX],
+            "window_points": limits::WINDOW_POINTS,
+            "grid_points_per_harmonic_min": limits::GRID_POINTS_PER_HARMONIC,
+            "grid_points_max": limits::GRID_POINTS_MAX,
+            "segments": limits::SEGMENTS,
+            "joints": limits::JOINTS,
+            "displacement_max_rad": limits::DISPLACEMENT_MAX,
+            "gear_ratio_max": limits::GEAR_RATIO_MAX,
+            "sample_rate_hz": limits::SAMPLE_RATE,
+            "samples_max": limits::SAMPLES_MAX,
+            "damping_max": limits::DAMPING_MAX,
+            "ei_tolerance_max": limits::EI_TOLERANCE_MAX,
+        },
+        "robot": RobotParams::default(),
+        "controller": ControllerParams::default(),
+        "simulation": SimulationParams::default(),
+        "chosen_defaults": robot::chosen_defaults(),
+        "simulation_limits": {
+            "duration_max_s": robot::defaults::DURATION_MAX,
+            "steps_max": robot::defaults::STEPS_MAX,
+            "output_points_max": robot::defaults::OUTPUT_POINTS_MAX,
+            "trajectory_samples_max": robot::defaults::TRAJECTORY_SAMPLES_MAX,
+        },
+        "sweep": {
+            "rho_min": crate::sweep::defaults::rho_min(),
+            "rho_max": crate::sweep::defaults::rho_max(),
+            "points": crate::sweep::defaults::points(),
+            "points_max": crate::sweep::MAX_POINTS,
+            "methods_max": crate::sweep::MAX_METHODS,
+        },
+        "modes": { "table_rows_max": MODE_TABLE_MAX },
+        "server": {
+            "body_limit_bytes": super::BODY_LIMIT_BYTES,
+            "max_concurrent_compute": c.max_concurrent_compute,
+            "jobs": c.jobs,
+        },
+    });
+    json_response(StatusCode::OK, &body)
+}

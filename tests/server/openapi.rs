@@ -1,0 +1,240 @@
+//! The OpenAPI document lists every route, and its schemas validate real responses.
+
+use std::collections::BTreeSet;
+use std::time::Duration;
+
+use axum::http::StatusCode;
+use serde_json::{Value, json};
+
+use crate::common::*;
+
+/// Every route of the router, as (method, OpenAPI path).
+const ROUTES: [(&str, &str); 15] = [
+    ("post", "/api/design"),
+    ("post", "/api/spectrum"),
+    ("post", "/api/sensitivity"),
+    ("post", "/api/simulate"),
+    ("post", "/api/sweep"),
+    ("get", "/api/jobs/{id}"),
+    ("delete", "/api/jobs/{id}"),
+    ("get", "/api/jobs/{id}/events"),
+    ("get", "/api/jobs/{id}/result"),
+    ("get", "/api/modes"),
+    ("get", "/api/defaults"),
+    ("get", "/api/openapi.json"),
+    ("get", "/healthz"),
+    ("get", "/"),
+    ("get", "/static/{path}"),
+];
+
+struct Schemas {
+    doc: Value,
+}
+
+impl Schemas {
+    async fn load(app: &axum::Router) -> Self {
+        let r = get(app, "/api/openapi.json").await;
+        assert_eq!(r.status, StatusCode::OK);
+        Schemas { doc: r.json() }
+    }
+
+    /// Validate `instance` against components.schemas.`name`.
+    fn check(&self, name: &str, instance: &Value) {
+        assert!(
+            self.doc["components"]["schemas"].get(name).is_some(),
+            "no schema {name}"
+        );
+        let schema = json!({
+            "$schema": "https://json-schema.org/draft/2020-12/schema",
+            "$ref": format!("#/components/schemas/{name}"),
+            "components": self.doc["components"],
+        });
+        let v = jsonschema::validator_for(&schema).unwrap_or_else(|e| panic!("schema {name}: {e}"));
+        let errors: Vec<String> = v
+            .iter_errors(instance)
+            .take(5)
+            .map(|e| format!("{} at {}", e, e.instance_path()))
+            .collect();
+        assert!(errors.is_empty(), "{name}: {}", errors.join("; "));
+    }
+
+    fn rejects(&self, name: &str, instance: &Value) {
+        let schema = json!({
+            "$ref": format!("#/components/schemas/{name}"),
+            "components": self.doc["components"],
+        });
+        let v = jsonschema::validator_for(&schema).unwrap();
+        assert!(!v.is_valid(instance), "{name} accepted {instance}");
+    }
+}
+
+#[tokio::test]
+async fn the_document_lists_every_route_and_nothing_else() {
+    let (app, _) = app();
+    let doc = Schemas::load(&app).await.doc;
+    assert_eq!(doc["openapi"], "3.1.0");
+    let paths = doc["paths"].as_object().unwrap();
+    let want: BTreeSet<&str> = ROUTES.iter().map(|r| r.1).collect();
+    let have: BTreeSet<&str> = paths.keys().map(String::as_str).collect();
+    assert_eq!(want, have);
+    for (method, path) in ROUTES {
+        assert!(
+            paths[path].get(method).is_some(),
+            "{method} {path} undocumented"
+        );
+        // And the router really serves it (neither "no route" nor "method not allowed").
+        let uri = path
+            .replace("{id}", "00000000-1")
+            .replace("{path}", "none.js");
+        let req = axum::http::Request::builder()
+            .method(method.to_uppercase().as_str())
+            .uri(&uri)
+            .header("content-type", "application/json")
+            .body(axum::body::Body::from(if method == "post" {
+                "{}"
+            } else {
+                ""
+            }))
+            .unwrap();
+        let r = send(&app, req).await;
+        let code = serde_json::from_slice::<Value>(&r.body)
+            .ok()
+            .and_then(|v| v["error"]["code"].as_str().map(str::to_string));
+        assert!(
+            !matches!(code.as_deref(), Some("not_found" | "method_not_allowed")),
+            "{method} {uri}: {}",
+            r.status
+        );
+    }
+    // Every $ref resolves.
+    let text = doc.to_string();
+    for part in text.split("\"#/components/schemas/").skip(1) {
+        let name = &part[..part.find('"').unwrap()];
+        assert!(
+            doc["components"]["schemas"].get(name).is_some(),
+            "dangling $ref {name}"
+        );
+    }
+    // Every operation documents its responses.
+    for (path, item) in paths {
+        for (method, op) in item.as_object().unwrap() {
+            if method != "parameters" {
+                assert!(
+                    op["responses"].as_object().is_some_and(|r| !r.is_empty()),
+                    "{method} {path}"
+                );
+            }
+        }
+    }
+}
+
+#[tokio::test]
+async fn the_schemas_validate_real_responses() {
+    let (app, _) = app();
+    let s = Schemas::load(&app).await;
+
+    // Requests: the benchmark and a full request validate; unknown fields do not.
+    let defaults = get(&app, "/api/defaults").await.json();
+    s.check("Defaults", &defaults);
+    s.check("DesignRequest", &defaults["design"]);
+    s.check("RobotParams", &defaults["robot"]);
+    s.check("ControllerParams", &defaults["controller"]);
+    s.check("SimulationParams", &defaults["simulation"]);
+    s.rejects(
+        "DesignRequest",
+        &json!({ "basis": "versine", "method": "l1", "colour": 1 }),
+    );
+    s.rejects("DesignRequest", &json!({ "method": "l1" }));
+    s.check(
+        "SweepRequest",
+        &json!({ "design": design("l1"), "points": 10, "target": { "kind": "max_gamma", "value": 2.0 } }),
+    );
+    s.rejects(
+        "SweepRequest",
+        &json!({ "design": design("l1"), "points": 501 }),
+    );
+
+    // Synchronous results.
+    for body in [
+        design("l1"),
+        design("closed_form"),
+        json!({ "basis": "versine", "method": "l1", "segments": 4 }),
+        json!({ "basis": "ramped_sinusoid", "method": "zv", "move_time": 3.0 }),
+        design("bang_bang"),
+    ] {
+        let r = post(&app, "/api/design", &body).await;
+        assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+        s.check("DesignResult", &r.json());
+    }
+    let r = post(&app, "/api/spectrum", &json!({ "design": design("l1") })).await;
+    s.check("Spectrum", &r.json());
+    let r = post(&app, "/api/sensitivity", &json!({ "design": design("l1") })).await;
+    s.check("Sensitivity", &r.json());
+    s.check("LinkModes", &get(&app, "/api/modes?theta2=1").await.json());
+    s.check("ModeTable", &get(&app, "/api/modes").await.json());
+    s.check("Health", &get(&app, "/healthz").await.json());
+
+    // Errors.
+    for r in [
+        post_raw(&app, "/api/design", "{").await,
+        post(&app, "/api/design", &json!({ "basis": "versine" })).await,
+        post(
+            &app,
+            "/api/design",
+            &json!({ "basis": "versine", "method": "l1", "rho": -1 }),
+        )
+        .await,
+        get(&app, "/api/jobs/nope").await,
+        get(&app, "/api/nothing").await,
+    ] {
+        s.check("Error", &r.json());
+    }
+
+    // Jobs: the 202, a finished sweep and simulation with their results.
+    let r = post(
+        &app,
+        "/api/sweep",
+        &json!({
+            "design": { "basis": "ramped_sinusoid", "method": "l1", "move_time": 3.0 },
+            "points": 4, "methods": ["l1", "zv"], "simulate": true,
+            "target": { "kind": "least_residual_vibration" }
+        }),
+    )
+    .await;
+    assert_eq!(r.status, StatusCode::ACCEPTED, "{}", r.text());
+    s.check("Job", &r.json());
+    let id = r.json()["id"].as_str().unwrap().to_string();
+    let done = wait_job(&app, &id, Duration::from_secs(120))
+        .await
+        .pop()
+        .unwrap();
+    assert_eq!(done["status"], "done", "{done}");
+    s.check("Job", &done);
+    s.check("SweepResult", &done["result"]);
+    s.check(
+        "SweepResult",
+        &get(&app, &format!("/api/jobs/{id}/result")).await.json(),
+    );
+
+    let id = start_job(&app, "/api/simulate", &json!({ "design": design("l1") })).await;
+    let done = wait_job(&app, &id, Duration::from_secs(60))
+        .await
+        .pop()
+        .unwrap();
+    s.check("Job", &done);
+    s.check("SimulationResult", &done["result"]);
+    s.rejects("SweepResult", &done["result"]);
+
+    let id = start_job(
+        &app,
+        "/api/simulate",
+        &json!({ "design": design("l1"), "simulation": { "duration": 1.0 } }),
+    )
+    .await;
+    let failed = wait_job(&app, &id, Duration::from_secs(60))
+        .await
+        .pop()
+        .unwrap();
+    assert_eq!(failed["status"], "failed");
+    s.check("Job", &failed);
+}

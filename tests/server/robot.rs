@@ -1,0 +1,309 @@
+//! The robot endpoints: simulation jobs, simulating sweeps, modes, defaults.
+
+use std::time::Duration;
+
+use axum::http::{StatusCode, header};
+use serde_json::{Value, json};
+
+use crate::common::*;
+
+#[tokio::test]
+async fn a_simulation_job_of_a_design() {
+    let (app, _) = app();
+    let id = start_job(&app, "/api/simulate", &json!({ "design": design("l1") })).await;
+    let seen = wait_job(&app, &id, Duration::from_secs(60)).await;
+    let last = seen.last().unwrap();
+    assert_eq!(last["status"], "done", "{last}");
+    assert_eq!(last["kind"], "simulate");
+    assert_eq!(last["progress"], 1.0);
+    let result = &last["result"];
+    for key in [
+        "a_rv",
+        "delta_xy",
+        "link_deviation",
+        "settling_time",
+        "peak_torque",
+        "saturated_time",
+    ] {
+        assert!(!result["metrics"][key].is_null(), "no metrics.{key}");
+    }
+    // 6 s at 200 Hz.
+    let n = result["series"]["t"].as_array().unwrap().len();
+    assert_eq!(n, 1201);
+
+    let r = get(&app, &format!("/api/jobs/{id}/result?format=csv")).await;
+    assert_eq!(r.status, StatusCode::OK);
+    assert_eq!(
+        r.header(header::CONTENT_DISPOSITION),
+        Some("attachment; filename=\"cmdshape-simulation.csv\"")
+    );
+    let (head, rows) = parse_csv(&r.text());
+    assert_eq!(
+        head,
+        [
+            "t_s",
+            "motor1_desired_rad",
+            "motor2_desired_rad",
+            "motor1_actual_rad",
+            "motor2_actual_rad",
+            "motor1_torque_nm",
+            "motor2_torque_nm",
+            "link1_angle_rad",
+            "link2_angle_rad",
+            "link1_acceleration_rad_s2",
+            "link2_acceleration_rad_s2",
+            "end_effector_acceleration_m_s2",
+        ]
+    );
+    assert_eq!(rows.len(), n);
+    let s = &result["series"];
+    let cols: [&Value; 12] = [
+        &s["t"],
+        &s["motor_desired"][0],
+        &s["motor_desired"][1],
+        &s["motor_actual"][0],
+        &s["motor_actual"][1],
+        &s["motor_torque"][0],
+        &s["motor_torque"][1],
+        &s["link_angle"][0],
+        &s["link_angle"][1],
+        &s["link_acceleration"][0],
+        &s["link_acceleration"][1],
+        &s["end_effector_acceleration"],
+    ];
+    for (k, row) in rows.iter().enumerate() {
+        for (c, cell) in row.iter().enumerate() {
+            assert_eq!(cell.parse::<f64>().unwrap(), cols[c][k].as_f64().unwrap());
+        }
+    }
+}
+
+#[tokio::test]
+async fn a_simulation_job_of_a_posted_trajectory() {
+    let (app, _) = app();
+    // A design's own trajectory at 200 Hz keeps the body small.
+    let mut d = design("l1");
+    d["sample_rate"] = json!(200.0);
+    let traj = post(&app, "/api/design", &d).await.json()["trajectory"].clone();
+    let id = start_job(&app, "/api/simulate", &json!({ "trajectory": traj })).await;
+    let last = wait_job(&app, &id, Duration::from_secs(60))
+        .await
+        .pop()
+        .unwrap();
+    assert_eq!(last["status"], "done", "{last}");
+    assert!(last["result"]["metrics"]["a_rv"].as_f64().unwrap() >= 0.0);
+}
+
+#[tokio::test]
+async fn bad_simulation_requests() {
+    let (app, _) = app();
+    let d = design("l1");
+    let cases: Vec<(Value, u16, &str, Option<&str>)> = vec![
+        (json!({}), 422, "invalid_parameter", Some("design")),
+        (
+            json!({ "design": d, "trajectory": { "t": [0.0], "acceleration": [], "velocity": [], "position": [] } }),
+            422,
+            "invalid_parameter",
+            Some("design"),
+        ),
+        (
+            json!({ "design": d, "robot": { "p1": -1.0 } }),
+            422,
+            "invalid_parameter",
+            Some("robot.p1"),
+        ),
+        (
+            json!({ "design": d, "robot": { "zz": 1.0 } }),
+            422,
+            "unknown_field",
+            Some("robot.zz"),
+        ),
+        (
+            json!({ "design": d, "controller": { "kp": [0.0, 1.0] } }),
+            422,
+            "invalid_parameter",
+            Some("controller.kp[0]"),
+        ),
+        (
+            json!({ "design": d, "controller": { "velocity": "psychic" } }),
+            422,
+            "unknown_variant",
+            Some("controller.velocity"),
+        ),
+        (
+            json!({ "design": d, "simulation": { "duration": 500.0 } }),
+            422,
+            "invalid_parameter",
+            Some("simulation.duration"),
+        ),
+        (
+            json!({ "design": d, "simulation": { "decimation": "often" } }),
+            422,
+            "invalid_type",
+            Some("simulation.decimation"),
+        ),
+        (
+            json!({ "design": { "basis": "ramped_sinusoid", "method": "l1", "rho": -1.0 } }),
+            422,
+            "invalid_parameter",
+            Some("design.rho"),
+        ),
+        (
+            json!({ "design": { "basis": "ramped_sinusoid", "method": "l1", "displacement": [1.0] } }),
+            422,
+            "invalid_parameter",
+            Some("design.displacement"),
+        ),
+        (
+            json!({ "design": { "basis": "ramped_sinusoid", "method": "l1", "gear_ratio": 4.0 } }),
+            422,
+            "invalid_parameter",
+            Some("design.gear_ratio"),
+        ),
+        (
+            json!({ "trajectory": { "t": [0.0, 1.0], "acceleration": [[0.0, 0.0]] } }),
+            422,
+            "missing_field",
+            Some("trajectory.velocity"),
+        ),
+    ];
+    for (body, status, code, field) in cases {
+        let r = post(&app, "/api/simulate", &body).await;
+        let (c, f) = r.error();
+        assert_eq!(
+            (r.status.as_u16(), c.as_str(), f.as_deref()),
+            (status, code, field),
+            "{body}"
+        );
+    }
+    // What needs the trajectory and the controller together fails the job, with its field.
+    let id = start_job(
+        &app,
+        "/api/simulate",
+        &json!({ "design": d, "simulation": { "duration": 1.0 } }),
+    )
+    .await;
+    let last = wait_job(&app, &id, Duration::from_secs(30))
+        .await
+        .pop()
+        .unwrap();
+    assert_eq!(last["status"], "failed");
+    assert_eq!(last["error"]["code"], "invalid_parameter");
+    assert_eq!(last["error"]["field"], "simulation.duration");
+}
+
+#[tokio::test]
+async fn a_simulating_sweep_finds_the_least_residual_vibration() {
+    let (app, _) = app();
+    let body = json!({
+        "design": design("l1"),
+        "rho_min": 1e-2, "rho_max": 10.0, "points": 3,
+        "methods": ["l1", "bang_bang"],
+        "simulate": true,
+        "target": { "kind": "least_residual_vibration" }
+    });
+    let id = start_job(&app, "/api/sweep", &body).await;
+    let last = wait_job(&app, &id, Duration::from_secs(120))
+        .await
+        .pop()
+        .unwrap();
+    assert_eq!(last["status"], "done", "{last}");
+    let result = &last["result"];
+    assert_eq!(result["simulated"], true);
+    let methods = result["methods"].as_array().unwrap();
+    for m in methods {
+        let sim = &m["simulated"];
+        assert_eq!(sim["a_rv"].as_array().unwrap().len(), 3);
+        assert!(
+            sim["error"].as_array().unwrap().iter().all(Value::is_null),
+            "{sim}"
+        );
+    }
+    // The thesis' result: shaping leaves less residual vibration than the bang-bang.
+    let best = &result["best"];
+    assert_eq!(best["method"], "l1", "{result}");
+    let bang = methods[1]["simulated"]["a_rv"][0].as_f64().unwrap();
+    assert!(
+        best["value"].as_f64().unwrap() < bang / 2.0,
+        "{best} vs bang-bang {bang}"
+    );
+    let r = get(&app, &format!("/api/jobs/{id}/result?format=csv")).await;
+    let (head, rows) = parse_csv(&r.text());
+    assert!(head.contains(&"a_rv_m_s2".to_string()), "{head:?}");
+    assert_eq!(rows.len(), 6);
+}
+
+#[tokio::test]
+async fn modes_at_one_angle_and_as_a_table() {
+    let (app, _) = app();
+    let r = get(&app, "/api/modes?theta2=0").await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+    let v = r.json();
+    let w1 = v["undamped"][0].as_f64().unwrap();
+    let w2 = v["undamped"][1].as_f64().unwrap();
+    // SPEC reference values at θ2 = 0: 3.63 and 16.73 rad/s.
+    assert!((w1 - 3.63).abs() < 0.05 && (w2 - 16.73).abs() < 0.1, "{v}");
+
+    let r = get(&app, "/api/modes?from=0&to=3.141592653589793&points=5").await;
+    let v = r.json();
+    assert_eq!(v["theta2"].as_array().unwrap().len(), 5);
+    assert_eq!(v["damped"][1].as_array().unwrap().len(), 5);
+    let r = get(&app, "/api/modes?theta2=0,1,2").await;
+    assert_eq!(r.json()["theta2"], json!([0.0, 1.0, 2.0]));
+    let r = get(&app, "/api/modes").await;
+    assert_eq!(r.json()["theta2"].as_array().unwrap().len(), 33);
+
+    let r = get(&app, "/api/modes?theta2=0,1,2&format=csv").await;
+    assert_eq!(
+        r.header(header::CONTENT_DISPOSITION),
+        Some("attachment; filename=\"cmdshape-modes.csv\"")
+    );
+    let (head, rows) = parse_csv(&r.text());
+    assert_eq!(head[0], "theta2_rad");
+    assert_eq!(head.len(), 7);
+    assert_eq!(rows.len(), 3);
+
+    for (q, code, field) in [
+        ("theta2=abc", "invalid_parameter", "theta2"),
+        ("theta2=0,x", "invalid_parameter", "theta2[1]"),
+        ("theta2=1e9", "invalid_parameter", "theta2"),
+        ("points=1", "invalid_parameter", "points"),
+        ("points=-3", "invalid_parameter", "points"),
+        ("from=zero", "invalid_parameter", "from"),
+        ("theta2=1&from=0", "invalid_parameter", "theta2"),
+        ("kp=-5", "invalid_parameter", "kp"),
+        ("omega=1", "unknown_parameter", "omega"),
+    ] {
+        let r = get(&app, &format!("/api/modes?{q}")).await;
+        assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY, "{q}");
+        assert_eq!(
+            r.error(),
+            (code.to_string(), Some(field.to_string())),
+            "{q}"
+        );
+    }
+}
+
+#[tokio::test]
+async fn defaults_give_the_benchmark_the_robot_and_the_limits() {
+    let (app, _) = app();
+    let v = get(&app, "/api/defaults").await.json();
+    assert_eq!(v["design"]["basis"], "ramped_sinusoid");
+    assert_eq!(v["design"]["method"], "l1");
+    assert_eq!(v["design"]["harmonics"], 20);
+    assert_eq!(v["design"]["grid_points"], 2000);
+    assert_eq!(v["robot"]["gear_ratio"], 5.0);
+    let chosen = v["chosen_defaults"].as_array().unwrap();
+    assert!(!chosen.is_empty());
+    assert!(
+        chosen
+            .iter()
+            .all(|c| c["reason"].as_str().is_some_and(|r| r.len() > 10))
+    );
+    assert_eq!(v["server"]["body_limit_bytes"], 1 << 20);
+    assert_eq!(v["server"]["jobs"]["max_pending"], 16);
+    assert_eq!(v["sweep"]["points_max"], 500);
+    // The benchmark design request is accepted as it is.
+    let r = post(&app, "/api/design", &v["design"]).await;
+    assert_eq!(r.status, StatusCode::OK);
+}

@@ -1,0 +1,258 @@
+//! The real thing over TCP: the binary started as a user starts it, its one stdout line, its
+//! request log, the body limit on a socket, the Python script of docs/api.md, and a
+//! graceful exit on SIGTERM.
+
+use std::io::{BufRead, BufReader, Read};
+use std::net::SocketAddr;
+use std::process::{Child, Command, Stdio};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use axum::body::Bytes;
+use axum::http::{HeaderMap, Request, StatusCode, header};
+use http_body_util::{BodyExt, Full};
+use hyper_util::rt::TokioIo;
+use serde_json::{Value, json};
+
+struct Server {
+    child: Child,
+    addr: SocketAddr,
+    base: String,
+    stderr: Arc<Mutex<String>>,
+}
+
+impl Server {
+    /// Start `cmdshape ARGS` with `ENV`, and wait for its "open" line.
+    fn start(args: &[&str], env: &[(&str, &str)]) -> Server {
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_cmdshape"));
+        cmd.args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .env_remove("CMDSHAPE_ADDR")
+            .env_remove("CMDSHAPE_PORT")
+            .env("RUST_LOG", "info");
+        for (k, v) in env {
+            cmd.env(k, v);
+        }
+        let mut child = cmd.spawn().expect("start cmdshape");
+        let stdout = child.stdout.take().unwrap();
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let mut lines = BufReader::new(stdout).lines();
+            if let Some(Ok(line)) = lines.next() {
+                let _ = tx.send(line);
+            }
+            // Anything more on stdout is a bug: collect it so the test can say so.
+            for line in lines.map_while(Result::ok) {
+                eprintln!("unexpected stdout: {line}");
+            }
+        });
+        let stderr = Arc::new(Mutex::new(String::new()));
+        let sink = stderr.clone();
+        let mut err = child.stderr.take().unwrap();
+        std::thread::spawn(move || {
+            let mut buf = [0u8; 4096];
+            while let Ok(n) = err.read(&mut buf) {
+                if n == 0 {
+                    break;
+                }
+                sink.lock()
+                    .unwrap()
+                    .push_str(&String::from_utf8_lossy(&buf[..n]));
+            }
+        });
+        let line = rx
+            .recv_timeout(Duration::from_secs(60))
+            .expect("the server prints its URL");
+        let url = line
+            .strip_prefix("cmdshape: open ")
+            .unwrap_or_else(|| panic!("unexpected first line: {line}"));
+        let host = url
+            .strip_prefix("http://")
+            .and_then(|u| u.strip_suffix('/'))
+            .unwrap_or_else(|| panic!("unexpected URL: {url}"));
+        let addr: SocketAddr = host.parse().expect("ADDR:PORT");
+        assert_ne!(addr.port(), 0, "the real port, not 0");
+        Server {
+            child,
+            addr,
+            base: url.trim_end_matches('/').to_string(),
+            stderr,
+        }
+    }
+
+    /// SIGTERM, then the exit status (within `limit`).
+    fn terminate(mut self, limit: Duration) -> std::process::ExitStatus {
+        let ok = Command::new("kill")
+            .args(["-TERM", &self.child.id().to_string()])
+            .status()
+            .expect("kill");
+        assert!(ok.success());
+        let start = Instant::now();
+        loop {
+            if let Some(status) = self.child.try_wait().unwrap() {
+                return status;
+            }
+            if start.elapsed() > limit {
+                let _ = self.child.kill();
+                panic!("the server did not stop within {limit:?} of SIGTERM");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    fn log(&self) -> String {
+        self.stderr.lock().unwrap().clone()
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// One HTTP/1.1 request on a fresh connection.
+async fn http(
+    addr: SocketAddr,
+    method: &str,
+    path: &str,
+    body: Vec<u8>,
+) -> Result<(StatusCode, HeaderMap, Bytes), hyper::Error> {
+    let stream = tokio::net::TcpStream::connect(addr).await.expect("connect");
+    let (mut sender, conn) = hyper::client::conn::http1::handshake(TokioIo::new(stream)).await?;
+    tokio::spawn(conn);
+    let req = Request::builder()
+        .method(method)
+        .uri(path)
+        .header(header::HOST, addr.to_string())
+        .header(header::CONTENT_TYPE, "application/json")
+        .body(Full::new(Bytes::from(body)))
+        .unwrap();
+    let res = sender.send_request(req).await?;
+    let status = res.status();
+    let headers = res.headers().clone();
+    let body = res.into_body().collect().await?.to_bytes();
+    Ok((status, headers, body))
+}
+
+#[tokio::test]
+async fn the_binary_serves_over_tcp_and_stops_on_sigterm() {
+    // No subcommand: `cmdshape` is `cmdshape serve`, its address and port from the
+    // environment.
+    let server = Server::start(
+        &[],
+        &[("CMDSHAPE_ADDR", "127.0.0.1"), ("CMDSHAPE_PORT", "0")],
+    );
+    assert_eq!(server.addr.ip().to_string(), "127.0.0.1");
+
+    let (status, _, body) = http(server.addr, "GET", "/healthz", vec![]).await.unwrap();
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(
+        serde_json::from_slice::<Value>(&body).unwrap()["status"],
+        "ok"
+    );
+
+    let design = json!({ "basis": "ramped_sinusoid", "method": "l1" }).to_string();
+    let (status, headers, body) = http(
+        server.addr,
+        "POST",
+        "/api/design?format=csv",
+        design.into_bytes(),
+    )
+    .await
+    .unwrap();
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(headers[header::CONTENT_TYPE], "text/csv; charset=utf-8");
+    assert_eq!(String::from_utf8_lossy(&body).lines().count(), 4002);
+
+    // Over the limit on a real socket: a 413 envelope (the server may close the connection
+    // after answering, before the client has sent everything).
+    let big = format!("{{\"design\": \"{}\"}}", "x".repeat(2 << 20));
+    match http(server.addr, "POST", "/api/design", big.into_bytes()).await {
+        Ok((status, _, body)) => {
+            assert_eq!(status, StatusCode::PAYLOAD_TOO_LARGE);
+            let v: Value = serde_json::from_slice(&body).unwrap();
+            assert_eq!(v["error"]["code"], "payload_too_large");
+        }
+        Err(e) => panic!("no 413 response: {e}"),
+    }
+    // The server is still there.
+    let (status, _, _) = http(server.addr, "GET", "/healthz", vec![]).await.unwrap();
+    assert_eq!(status, StatusCode::OK);
+
+    // A running job does not hold up the shutdown: it is cancelled.
+    let sweep = json!({
+        "design": { "basis": "ramped_sinusoid", "method": "l1" },
+        "points": 500, "methods": ["l1", "constrained_l2", "closed_form"]
+    });
+    let (status, _, _) = http(
+        server.addr,
+        "POST",
+        "/api/sweep",
+        sweep.to_string().into_bytes(),
+    )
+    .await
+    .unwrap();
+    assert_eq!(status, StatusCode::ACCEPTED);
+
+    let log_before = server.log();
+    let status = server.terminate(Duration::from_secs(10));
+    assert!(status.success(), "exit status {status}");
+    // One log line per request, with its status and latency.
+    assert!(
+        log_before.contains("finished processing request")
+            && log_before.contains("status=200")
+            && log_before.contains("status=413")
+            && log_before.contains("latency="),
+        "{log_before}"
+    );
+}
+
+#[tokio::test]
+async fn serve_flags_choose_the_address_and_port() {
+    let server = Server::start(&["serve", "--addr", "127.0.0.1", "--port", "0"], &[]);
+    let (status, _, body) = http(server.addr, "GET", "/", vec![]).await.unwrap();
+    assert_eq!(status, StatusCode::OK);
+    assert!(String::from_utf8_lossy(&body).contains("cmdshape"));
+    assert!(server.terminate(Duration::from_secs(10)).success());
+}
+
+#[tokio::test]
+async fn the_python_script_of_the_docs_runs_against_a_live_server() {
+    let docs = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/api.md"))
+        .expect("docs/api.md");
+    let start = docs.find("```python\n").expect("a python block") + "```python\n".len();
+    let script = &docs[start..start + docs[start..].find("\n```").unwrap()];
+    let server = Server::start(&["serve", "--port", "0"], &[]);
+    let base = server.base.clone();
+    let script = script.to_string();
+    let out = tokio::task::spawn_blocking(move || {
+        let mut child = Command::new("python3")
+            .args(["-", &base])
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("python3");
+        use std::io::Write;
+        child
+            .stdin
+            .take()
+            .unwrap()
+            .write_all(script.as_bytes())
+            .unwrap();
+        child.wait_with_output().unwrap()
+    })
+    .await
+    .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "python failed:\n{stdout}\n{stderr}");
+    assert!(stdout.contains("design: gamma"), "{stdout}");
+    assert!(stdout.contains("best under 150 rad/s^2: "), "{stdout}");
+    assert!(stdout.contains("sweep CSV: 60 rows"), "{stdout}");
+    assert!(server.terminate(Duration::from_secs(10)).success());
+}
