@@ -4,7 +4,9 @@
 
 use std::time::Instant;
 
-use cmdshape::shaping::{Basis, DesignRequest, Method, SweepProgress, design, log_space, sweep};
+use cmdshape::shaping::{
+    Basis, DesignRequest, Method, SweepProgress, design, log_space, summarize, sweep,
+};
 
 fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
     f(); // warm the grid cache and the allocator
@@ -19,63 +21,62 @@ fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
     t[t.len() / 2]
 }
 
+fn base(basis: Basis, method: Method) -> DesignRequest {
+    let mut r = DesignRequest::benchmark(basis, method);
+    r.rho = 0.01;
+    r
+}
+
 fn main() {
-    let base = |basis, method| {
-        let mut r = DesignRequest::benchmark(basis, method);
-        r.rho = 0.01;
-        r
-    };
-    println!(
-        "cmdshape shaping benchmark: RS, L = 20, N = 2000, rho = 0.01 (median of repeated runs)"
-    );
-    let mut rows = Vec::new();
+    println!("cmdshape shaping benchmark: L = 20, N = 2000, rho = 0.01 (medians of repeated runs)");
+    let mut full = base(Basis::RampedSinusoid, Method::L1);
+    full.cutting_planes = false;
+    let baseline = median_ms(5, || {
+        summarize(&full).unwrap();
+    });
+    println!("  method            design only   with 2 kHz trajectory");
     for (name, basis, method, runs) in [
         (
-            "closed_form",
+            "RS closed_form",
             Basis::RampedSinusoid,
             Method::ClosedForm,
             200,
         ),
         (
-            "constrained_l2",
+            "RS constrained_l2",
             Basis::RampedSinusoid,
             Method::ConstrainedL2,
             50,
         ),
-        ("l1", Basis::RampedSinusoid, Method::L1, 50),
-        ("l1 versine", Basis::Versine, Method::L1, 50),
+        ("RS l1", Basis::RampedSinusoid, Method::L1, 50),
+        ("versine l1", Basis::Versine, Method::L1, 50),
     ] {
         let req = base(basis, method);
         let ms = median_ms(runs, || {
+            summarize(&req).unwrap();
+        });
+        let with_trajectory = median_ms(runs, || {
             design(&req).unwrap();
         });
-        rows.push((name, ms));
-    }
-    let mut full = base(Basis::RampedSinusoid, Method::L1);
-    full.cutting_planes = false;
-    let baseline = median_ms(5, || {
-        design(&full).unwrap();
-    });
-    for (name, ms) in &rows {
         println!(
-            "  {name:<16} {ms:>9.3} ms   ({:.1}x faster than the all-rows l1 QP)",
+            "  {name:<17} {ms:>8.3} ms   {with_trajectory:>8.3} ms   ({:.1}x faster than the all-rows l1 QP)",
             baseline / ms
         );
     }
     println!(
-        "  {:<16} {baseline:>9.3} ms   (baseline: every box row in one clarabel QP)",
-        "l1 all rows"
+        "  {:<17} {baseline:>8.3} ms   (baseline: every box row in one clarabel QP)",
+        "RS l1 all rows"
     );
-    // The result alone, without sampling the 2 kHz trajectories: what a sweep point costs.
     let rhos = log_space(1e-5, 1e2, 100);
     let req = base(Basis::RampedSinusoid, Method::L1);
-    let total = median_ms(5, || {
+    let run_sweep = || {
         let p = SweepProgress::default();
         let pts = sweep(&req, &rhos, &p).unwrap();
         assert!(pts.iter().all(|p| p.metrics.is_some()));
-    });
+    };
+    let total = median_ms(5, run_sweep);
     println!(
-        "  l1 sweep, 100 rho in 1e-5..1e2: {total:.1} ms total, {:.2} ms per rho, on {} threads",
+        "  RS l1 sweep, 100 rho in 1e-5..1e2: {total:.1} ms, {:.2} ms per rho, on {} threads",
         total / 100.0,
         rayon::current_num_threads()
     );
@@ -83,14 +84,9 @@ fn main() {
         .num_threads(1)
         .build()
         .unwrap();
-    let serial = one.install(|| {
-        median_ms(3, || {
-            let p = SweepProgress::default();
-            sweep(&req, &rhos, &p).unwrap();
-        })
-    });
+    let serial = one.install(|| median_ms(3, run_sweep));
     println!(
-        "  same sweep on 1 thread: {serial:.1} ms ({:.2} ms per rho)",
+        "  the same sweep on 1 thread: {serial:.1} ms ({:.2} ms per rho)",
         serial / 100.0
     );
 }

@@ -343,7 +343,7 @@ fn trajectories_start_and_end_at_rest_on_target() {
                 (x_end - target).abs() < 1e-9 * target.abs(),
                 "{ctx}: x(T) = {x_end}"
             );
-            assert!(tr.position[m][0] == 0.0 && tr.velocity[m][0] == 0.0);
+            assert!(tr.position[m][0].abs() < 1e-12 && tr.velocity[m][0].abs() < 1e-12);
             // Exact at the samples: the trapezoid rule of a and v agrees to O(h²).
             let h = 1.0 / r.sample_rate;
             let mut v = 0.0;

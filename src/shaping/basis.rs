@@ -68,6 +68,9 @@ pub fn rs_phi_integrals(alpha: f64, tau: f64) -> (f64, f64) {
 /// h_l(W) = (2 sin(W/2) − W cos(W/2))/W² · α_l/(α_l² − W²), valid for complex W too.
 /// The removable singularities at W = 0 and W = α_l are evaluated by their Taylor series.
 pub fn rs_gain(alpha: f64, w: C64) -> C64 {
+    if w.im == 0.0 {
+        return C64::from(rs_gain_real(alpha, w.re));
+    }
     // N(W) = 2 sin(W/2) − W cos(W/2) vanishes at 0 (like W³/12) and at α_l.
     let d = w - alpha;
     let nw_over = if d.norm() < 1e-2 {
@@ -89,6 +92,36 @@ pub fn rs_gain(alpha: f64, w: C64) -> C64 {
     } else {
         let half = w / 2.0;
         (half.sin() * 2.0 - w * half.cos()) / (w * w)
+    };
+    nw_over * alpha / (alpha * alpha - w * w)
+}
+
+/// Taylor coefficients N⁽ᵏ⁾(α)/k!, k = 1..=5, of N(W) = 2 sin(W/2) − W cos(W/2) about a
+/// root α (N(α) = 0): N(W)/(W − α) = Σ_k c_k (W − α)^(k−1), to ~1e-11 for |W − α| < 1e-2.
+fn near_alpha(alpha: f64) -> [f64; 5] {
+    let (s, c) = (alpha / 2.0).sin_cos();
+    [
+        0.5 * alpha * s,
+        (0.5 * s + 0.25 * alpha * c) / 2.0,
+        (0.5 * c - alpha / 8.0 * s) / 6.0,
+        (-0.375 * s - alpha / 16.0 * c) / 24.0,
+        (-0.25 * c + alpha / 32.0 * s) / 120.0,
+    ]
+}
+
+/// `rs_gain` for real W, in real arithmetic (the spectra and the QPs' gains).
+fn rs_gain_real(alpha: f64, w: f64) -> f64 {
+    let d = w - alpha;
+    let nw_over = if d.abs() < 1e-2 {
+        let n = near_alpha(alpha);
+        return -(d * (d * (d * (d * n[4] + n[3]) + n[2]) + n[1]) + n[0]) / (w * w)
+            * (alpha / (alpha + w));
+    } else if w.abs() < 0.05 {
+        let w2 = w * w;
+        w * (1.0 / 12.0 - w2 * (1.0 / 480.0 - w2 / 53760.0))
+    } else {
+        let (s, c) = (w / 2.0).sin_cos();
+        (2.0 * s - w * c) / (w * w)
     };
     nw_over * alpha / (alpha * alpha - w * w)
 }
@@ -127,6 +160,22 @@ fn sinc(z: C64) -> C64 {
 /// turns the removable singularity into a sinc.
 pub fn versine_gain(l: usize, w: C64) -> C64 {
     let a = TAU * l as f64;
+    if w.im == 0.0 {
+        let w = w.re;
+        let sinc = |z: f64| {
+            if z.abs() < 1e-3 {
+                1.0 - z * z / 6.0
+            } else {
+                z.sin() / z
+            }
+        };
+        return C64::from(if (w - a).abs() < 0.5 * a {
+            let sign = if l % 2 == 0 { -1.0 } else { 1.0 };
+            sinc((w - a) / 2.0) * (sign * a * a) / (w * (w + a))
+        } else {
+            sinc(w / 2.0) * (a * a) / ((a - w) * (a + w))
+        });
+    }
     if (w - a).norm() < 0.5 * a {
         let sign = if l % 2 == 0 { -1.0 } else { 1.0 };
         sinc((w - a) / 2.0) * (sign * a * a) / (w * (w + a))

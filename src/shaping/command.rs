@@ -151,11 +151,29 @@ impl Shape {
                 taus.iter().map(|&t| self.unit_motion(t)).collect(),
             );
         };
+        // Per harmonic, with s = sin α τ and c = cos α τ (SPEC §1.1 and its integrals):
+        //   Φ = (½ − τ)/α + s/α² − c/(2α)
+        //   ∫Φ = (τ − τ²)/(2α) + 1/α³ − c/α³ − s/(2α²)
+        //   ∫∫Φ = (τ²/4 − τ³/6)/α + τ/α³ − s/α⁴ − 1/(2α³) + c/(2α³)
+        // so the polynomial parts sum once over l (k1 = Σ B/α, k3 = Σ B/α³) and each
+        // harmonic adds only its s and c terms.
+        let k1: f64 = coefficients.iter().zip(alphas).map(|(b, a)| b / a).sum();
+        let k3: f64 = coefficients
+            .iter()
+            .zip(alphas)
+            .map(|(b, a)| b / a.powi(3))
+            .sum();
         let n = taus.len();
-        let mut f = vec![0.0; n];
-        let mut motion = vec![(0.0, 0.0, 0.0); n];
+        let mut f: Vec<f64> = taus.iter().map(|t| (0.5 - t) * k1).collect();
+        let mut once: Vec<f64> = taus.iter().map(|t| 0.5 * (t - t * t) * k1 + k3).collect();
+        let mut twice: Vec<f64> = taus
+            .iter()
+            .map(|t| (t * t / 4.0 - t * t * t / 6.0) * k1 + (t - 0.5) * k3)
+            .collect();
         for (&b, &a) in coefficients.iter().zip(alphas) {
-            let (a2, a3) = (a * a, a * a * a);
+            let (fs, fc) = (b / (a * a), -b / (2.0 * a));
+            let (os, oc) = (-b / (2.0 * a * a), -b / a.powi(3));
+            let (ts, tc) = (-b / a.powi(4), b / (2.0 * a.powi(3)));
             let mut z = C64::from(0.0);
             let mut step = C64::from(1.0);
             let mut h = f64::NAN;
@@ -174,16 +192,14 @@ impl Shape {
                     z *= step;
                 }
                 let (sn, cs) = (z.im, z.re);
-                let phi = (0.5 - t) / a + sn / a2 - cs / (2.0 * a);
-                let once = (0.5 * t - 0.5 * t * t) / a + (1.0 - cs) / a3 - sn / (2.0 * a2);
-                let twice = (t * t / 4.0 - t * t * t / 6.0) / a + (t - sn / a) / a3
-                    - (1.0 - cs) / (2.0 * a3);
-                f[k] += b * phi;
-                motion[k].0 += scale * b * phi;
-                motion[k].1 += scale * b * once;
-                motion[k].2 += scale * b * twice;
+                f[k] += fs * sn + fc * cs;
+                once[k] += os * sn + oc * cs;
+                twice[k] += ts * sn + tc * cs;
             }
         }
+        let motion = (0..n)
+            .map(|k| (scale * f[k], scale * once[k], scale * twice[k]))
+            .collect();
         (f, motion)
     }
 

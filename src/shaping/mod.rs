@@ -28,7 +28,7 @@ pub use sensitivity::{
 pub use spectrum::{
     SampledProfile, Spectrum, SpectrumRequest, SpectrumWindow, sampled_transform, spectrum,
 };
-pub use sweep::{SweepMetrics, SweepPoint, SweepProgress, log_space, sweep};
+pub use sweep::{SweepMetrics, SweepPoint, SweepProgress, log_space, summarize, sweep};
 pub use trajectory::MotorTrajectory;
 
 #[cfg(test)]

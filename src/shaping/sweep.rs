@@ -42,6 +42,37 @@ pub struct SweepPoint {
     pub error: Option<String>,
 }
 
+/// The numbers of one design without its sampled profile and trajectories: what a sweep
+/// reports per point, and the cheapest way to evaluate a design.
+pub fn summarize(req: &DesignRequest) -> Result<SweepMetrics, ShapingError> {
+    req.validate()?;
+    Ok(metrics(req, solve(req, &[])?).0)
+}
+
+fn metrics(
+    req: &DesignRequest,
+    s: super::design::Solved,
+) -> (SweepMetrics, Vec<Vec<super::qp::BoxRow>>) {
+    let att = attenuation(req, &s.shape);
+    let (gamma, scale) = s.shape.gamma_and_scale();
+    let bb = bang_bang_acceleration(req);
+    (
+        SweepMetrics {
+            gamma,
+            scale,
+            peak_acceleration: bb.iter().map(|a| a.abs() * s.peak).collect(),
+            scaled_magnitude_db: att.scaled_magnitude_db,
+            residual_magnitude_db: att.residual_magnitude_db,
+            fit_error_l2: s.fit_l2,
+            fit_error_l1: s.fit_l1,
+            max_abs_profile: s.max_abs_profile,
+            objective: s.objective,
+            solver: s.report,
+        },
+        s.rows,
+    )
+}
+
 /// `count` log-spaced values from `lo` to `hi` (both > 0).
 pub fn log_space(lo: f64, hi: f64, count: usize) -> Vec<f64> {
     if count == 1 {
@@ -71,7 +102,6 @@ pub fn sweep(
     }
     let blocks = rayon::current_num_threads().clamp(1, rhos.len().max(1));
     let size = rhos.len().div_ceil(blocks).max(1);
-    let bb = bang_bang_acceleration(base);
     let points: Vec<Vec<SweepPoint>> = rhos
         .par_chunks(size)
         .map(|chunk| {
@@ -85,23 +115,11 @@ pub fn sweep(
                 req.rho = rho;
                 let point = match solve(&req, &seed) {
                     Ok(s) => {
-                        let att = attenuation(&req, &s.shape);
-                        let (gamma, scale) = s.shape.gamma_and_scale();
-                        seed = s.rows;
+                        let (m, rows) = metrics(&req, s);
+                        seed = rows;
                         SweepPoint {
                             rho,
-                            metrics: Some(SweepMetrics {
-                                gamma,
-                                scale,
-                                peak_acceleration: bb.iter().map(|a| a.abs() * s.peak).collect(),
-                                scaled_magnitude_db: att.scaled_magnitude_db,
-                                residual_magnitude_db: att.residual_magnitude_db,
-                                fit_error_l2: s.fit_l2,
-                                fit_error_l1: s.fit_l1,
-                                max_abs_profile: s.max_abs_profile,
-                                objective: s.objective,
-                                solver: s.report,
-                            }),
+                            metrics: Some(m),
                             error: None,
                         }
                     }
