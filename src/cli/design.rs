@@ -13,34 +13,23 @@ pub enum Format {
     Csv,
 }
 
-#[derive(Clone, Copy, ValueEnum)]
-pub enum BasisArg {
-    RampedSinusoid,
-    Versine,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-pub enum MethodArg {
-    ClosedForm,
-    ConstrainedL2,
-    L1,
-    BangBang,
-    Polynomial,
-    Zv,
-    Zvd,
-    Ei,
+/// A basis or method named as in the API (`ramped_sinusoid`, `l1`, …), read through serde
+/// so the CLI accepts exactly the API's names.
+fn api_name<T: serde::de::DeserializeOwned>(s: &str) -> Result<T, String> {
+    serde_json::from_value(serde_json::Value::String(s.to_owned())).map_err(|e| e.to_string())
 }
 
 /// The design parameters as flags; defaults are the thesis' benchmark (RS, L = 20, T = 2 s,
 /// modes 3.79 and 15.3 rad/s, 1.2 rad per joint).
 #[derive(clap::Args, Clone)]
 pub struct DesignFlags {
-    /// Basis of the shaped command.
-    #[arg(long, value_enum, default_value = "ramped-sinusoid")]
-    pub basis: BasisArg,
-    /// Design method, or a comparator.
-    #[arg(long, value_enum, default_value = "l1")]
-    pub method: MethodArg,
+    /// Basis of the shaped command: ramped_sinusoid or versine.
+    #[arg(long, value_parser = api_name::<Basis>, default_value = "ramped_sinusoid")]
+    pub basis: Basis,
+    /// Design method (closed_form, constrained_l2, l1) or comparator (bang_bang,
+    /// polynomial, zv, zvd, ei).
+    #[arg(long, value_parser = api_name::<Method>, default_value = "l1")]
+    pub method: Method,
     /// Harmonics L, 1..=60.
     #[arg(long, default_value_t = defaults::harmonics())]
     pub harmonics: usize,
@@ -119,20 +108,8 @@ impl DesignFlags {
     /// The design request the flags describe.
     pub fn request(&self) -> DesignRequest {
         DesignRequest {
-            basis: match self.basis {
-                BasisArg::RampedSinusoid => Basis::RampedSinusoid,
-                BasisArg::Versine => Basis::Versine,
-            },
-            method: match self.method {
-                MethodArg::ClosedForm => Method::ClosedForm,
-                MethodArg::ConstrainedL2 => Method::ConstrainedL2,
-                MethodArg::L1 => Method::L1,
-                MethodArg::BangBang => Method::BangBang,
-                MethodArg::Polynomial => Method::Polynomial,
-                MethodArg::Zv => Method::Zv,
-                MethodArg::Zvd => Method::Zvd,
-                MethodArg::Ei => Method::Ei,
-            },
+            basis: self.basis,
+            method: self.method,
             harmonics: self.harmonics,
             rho: self.rho,
             move_time: self.move_time,
