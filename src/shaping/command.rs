@@ -2,6 +2,8 @@
 //! g(τ) (in units of the bang-bang acceleration θ̈_BB = 4D/T², SPEC §1), the normalised shape
 //! f*(τ), their exact integrals and their transforms. Every design and comparator is one.
 
+use std::f64::consts::TAU;
+
 use nalgebra::Complex;
 
 use super::basis;
@@ -140,16 +142,19 @@ impl Shape {
     /// samples cost one sin/cos per harmonic each, sin/cos(α_l τ_k) advance by rotation over
     /// equal steps (re-evaluated exactly every 64 samples and wherever the step changes).
     pub fn sample(&self, taus: &[f64]) -> (Vec<f64>, Vec<(f64, f64, f64)>) {
-        let Shape::RampedSinusoid {
-            coefficients,
-            alphas,
-            scale,
-        } = self
-        else {
-            return (
-                taus.iter().map(|&t| self.profile(t)).collect(),
-                taus.iter().map(|&t| self.unit_motion(t)).collect(),
-            );
+        let (coefficients, alphas, scale) = match self {
+            Shape::RampedSinusoid {
+                coefficients,
+                alphas,
+                scale,
+            } => (coefficients, alphas, scale),
+            Shape::Versine { segments } => return Self::sample_versine(segments, taus),
+            _ => {
+                return (
+                    taus.iter().map(|&t| self.profile(t)).collect(),
+                    taus.iter().map(|&t| self.unit_motion(t)).collect(),
+                );
+            }
         };
         // Per harmonic, with s = sin α τ and c = cos α τ (SPEC §1.1 and its integrals):
         //   Φ = (½ − τ)/α + s/α² − c/(2α)
@@ -200,6 +205,80 @@ impl Shape {
         let motion = (0..n)
             .map(|k| (scale * f[k], scale * once[k], scale * twice[k]))
             .collect();
+        (f, motion)
+    }
+
+    /// `sample` for the versine: in segment s at local time σ, with c_l = cos 2πlσ,
+    /// s_l = sin 2πlσ, a_l = 2πl, k = sign_s Γ_s and h = 1/n,
+    ///   g = k Σ B_l (1 − c_l),  v = v_s + k h (σ Σ B − Σ B s_l / a_l),
+    ///   x = x_s + v_s h σ + k h² (σ² Σ B / 2 − Σ B / a_l² + Σ B c_l / a_l²),
+    /// with (c_l, s_l) advanced by rotation while the step stays the same.
+    fn sample_versine(
+        segments: &[VersineSegment],
+        taus: &[f64],
+    ) -> (Vec<f64>, Vec<(f64, f64, f64)>) {
+        let n = segments.len();
+        let h = 1.0 / n as f64;
+        // Velocity and position at each segment's start.
+        let mut starts = Vec::with_capacity(n);
+        let (mut v0, mut x0) = (0.0, 0.0);
+        for seg in segments {
+            starts.push((v0, x0));
+            x0 += v0 * h + seg.sign * h * h / 2.0;
+            v0 += seg.sign * h;
+        }
+        let harmonics = segments[0].coefficients.len();
+        let mut z = vec![C64::from(1.0); harmonics];
+        let mut step = vec![C64::from(1.0); harmonics];
+        let mut last: Option<(usize, f64)> = None;
+        let mut step_sigma = f64::NAN;
+        let mut since_exact = 0;
+        let mut f = Vec::with_capacity(taus.len());
+        let mut motion = Vec::with_capacity(taus.len());
+        for (k, &t) in taus.iter().enumerate() {
+            let (s, sigma) = Self::segment_of(n, t);
+            let rotate = since_exact < 64
+                && matches!(last, Some((ls, lsig)) if ls == s && (sigma - lsig - step_sigma).abs() < 1e-13);
+            if rotate {
+                since_exact += 1;
+                for (zl, st) in z.iter_mut().zip(&step) {
+                    *zl *= st;
+                }
+            } else {
+                since_exact = 0;
+                step_sigma = taus
+                    .get(k + 1)
+                    .map_or(f64::NAN, |&tn| Self::segment_of(n, tn).1 - sigma);
+                for l in 0..harmonics {
+                    let a = TAU * (l + 1) as f64;
+                    let (sn, cs) = (a * sigma).sin_cos();
+                    z[l] = C64::new(cs, sn);
+                    let (sh, ch) = (a * step_sigma).sin_cos();
+                    step[l] = C64::new(ch, sh);
+                }
+            }
+            last = Some((s, sigma));
+            let seg = &segments[s];
+            let (vs, xs) = starts[s];
+            let kk = seg.sign * seg.gamma;
+            let (mut sum_b, mut sum_c, mut sum_s, mut sum_b2, mut sum_c2) =
+                (0.0, 0.0, 0.0, 0.0, 0.0);
+            for (l, (&b, zl)) in seg.coefficients.iter().zip(&z).enumerate() {
+                let a = TAU * (l + 1) as f64;
+                sum_b += b;
+                sum_c += b * zl.re;
+                sum_s += b * zl.im / a;
+                sum_b2 += b / (a * a);
+                sum_c2 += b * zl.re / (a * a);
+            }
+            let shape = sum_b - sum_c;
+            f.push(seg.sign * shape);
+            motion.push((
+                kk * shape,
+                vs + kk * h * (sigma * sum_b - sum_s),
+                xs + vs * h * sigma + kk * h * h * (sigma * sigma * sum_b / 2.0 - sum_b2 + sum_c2),
+            ));
+        }
         (f, motion)
     }
 
