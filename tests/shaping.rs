@@ -194,7 +194,7 @@ fn constrained_fits_are_feasible_on_fine_grids() {
 }
 
 #[test]
-fn l1_optimum_cannot_be_improved_by_feasible_perturbations() {
+fn qp_optima_cannot_be_improved_by_feasible_perturbations() {
     let mut seed = 12345_u64;
     let mut rand = move || {
         seed = seed
