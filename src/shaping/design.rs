@@ -144,7 +144,13 @@ pub(crate) fn fit_segment(
                 if grid_peak(&b) <= 1.0 {
                     let objective = fit_l2(g, &b) + penalty(&b);
                     let report = closed_report("unconstrained_optimum");
-                    return finish(g, normalise_on_grid(b), objective, report, Vec::new());
+                    return Ok(finish(
+                        g,
+                        normalise_on_grid(b),
+                        objective,
+                        report,
+                        Vec::new(),
+                    ));
                 }
             }
             let qp = Qp {
@@ -179,7 +185,7 @@ pub(crate) fn fit_segment(
         }
         other => unreachable!("{other:?} is not a fitted method"),
     };
-    finish(g, coefficients, objective, report, rows)
+    Ok(finish(g, coefficients, objective, report, rows))
 }
 
 fn finish(
@@ -188,8 +194,8 @@ fn finish(
     objective: f64,
     report: SolverReport,
     rows: Vec<BoxRow>,
-) -> Result<FittedSegment, ShapingError> {
-    Ok(FittedSegment {
+) -> FittedSegment {
+    FittedSegment {
         normalisation,
         peak: g.continuous_peak(&coefficients),
         fit_l2: fit_l2(g, &coefficients),
@@ -198,7 +204,7 @@ fn finish(
         objective,
         report,
         rows,
-    })
+    }
 }
 
 /// A solved design: the command and the numbers only a fit knows.
