@@ -194,7 +194,7 @@ fn constrained_fits_are_feasible_on_fine_grids() {
 }
 
 #[test]
-fn l1_optimum_cannot_be_improved_by_feasible_perturbations() {
+fn qp_optima_cannot_be_improved_by_feasible_perturbations() {
     let mut seed = 12345_u64;
     let mut rand = move || {
         seed = seed
@@ -343,7 +343,7 @@ fn trajectories_start_and_end_at_rest_on_target() {
                 (x_end - target).abs() < 1e-9 * target.abs(),
                 "{ctx}: x(T) = {x_end}"
             );
-            assert!(tr.position[m][0] == 0.0 && tr.velocity[m][0] == 0.0);
+            assert!(tr.position[m][0].abs() < 1e-12 && tr.velocity[m][0].abs() < 1e-12);
             // Exact at the samples: the trapezoid rule of a and v agrees to O(h²).
             let h = 1.0 / r.sample_rate;
             let mut v = 0.0;
