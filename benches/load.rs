@@ -141,8 +141,9 @@ fn main() {
     };
 
     let body = Bytes::from(body);
+    let pid = child.as_ref().map(|c| c.id());
     for clients in client_counts {
-        run(&rt, addr, body.clone(), clients, seconds, inprocess);
+        run(&rt, addr, body.clone(), clients, seconds, inprocess, pid);
     }
     if let Some(mut c) = child {
         let _ = Command::new("kill")
@@ -159,20 +160,28 @@ fn run(
     clients: usize,
     seconds: f64,
     inprocess: bool,
+    server_pid: Option<u32>,
 ) {
     let start = Instant::now();
+    let mut cpu_at_warmup = None;
     let warmup = start + Duration::from_secs(1);
     let until = warmup + Duration::from_secs_f64(seconds);
     let stats: Vec<Stats> = rt.block_on(async {
         let tasks: Vec<_> = (0..clients)
             .map(|_| tokio::spawn(client(addr, body.clone(), until, warmup)))
             .collect();
+        tokio::time::sleep_until(warmup.into()).await;
+        cpu_at_warmup = server_pid.and_then(cpu_seconds);
         let mut out = Vec::new();
         for t in tasks {
             out.push(t.await.unwrap());
         }
         out
     });
+    let cpu = match (cpu_at_warmup, server_pid.and_then(cpu_seconds)) {
+        (Some(a), Some(b)) => Some(b - a),
+        _ => None,
+    };
     let elapsed = (Instant::now().min(until) - warmup).as_secs_f64();
     let mut lat: Vec<Duration> = stats.iter().flat_map(|s| s.latencies.clone()).collect();
     lat.sort();
@@ -201,4 +210,31 @@ fn run(
         percentile(&lat, 0.99),
         percentile(&lat, 1.0)
     );
+    if let Some(cpu) = cpu {
+        // The server's own CPU time per request (user + system, every thread): a figure that
+        // other load on the machine does not move much; 2 idle cores serve at most
+        // 2 / cpu requests per second.
+        println!(
+            "  server CPU {:.2} ms per request (so at most {:.0} req/s on 2 idle cores)",
+            cpu * 1e3 / n.max(1) as f64,
+            2.0 * n.max(1) as f64 / cpu
+        );
+    }
+}
+
+/// User + system CPU seconds of a process so far (Linux /proc).
+fn cpu_seconds(pid: u32) -> Option<f64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // Fields after the parenthesised command name; utime and stime are the 14th and 15th.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+    let hz = Command::new("getconf")
+        .arg("CLK_TCK")
+        .output()
+        .ok()
+        .and_then(|o| String::from_utf8(o.stdout).ok())
+        .and_then(|s| s.trim().parse::<f64>().ok())
+        .unwrap_or(100.0);
+    Some(ticks / hz)
 }

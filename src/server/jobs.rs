@@ -344,7 +344,12 @@ impl Jobs {
             let joined = tokio::task::spawn_blocking(move || {
                 let value = work(&ctl)?;
                 if ctl.is_cancelled() {
-                    return Err(AppError::new(StatusCode::OK, "cancelled", "cancelled"));
+                    // Dropped by `finish`: a cancelled job keeps its `cancelled` status.
+                    return Err(AppError::new(
+                        StatusCode::CONFLICT,
+                        "cancelled",
+                        "cancelled",
+                    ));
                 }
                 let json = json_bytes(&value)?;
                 let json =
