@@ -6,8 +6,8 @@
 //! rayon inside). A job's work gets a [`JobControl`]: it reports progress there and checks
 //! the cancel flag between steps, so a `DELETE` stops it promptly. A panic in the work ends
 //! the job as `failed`, never the server. Finished jobs (done, failed, cancelled) are kept
-//! for [`JobLimits::finished_ttl`] and at most [`JobLimits::max_finished`] of them, the
-//! oldest evicted first; a request for an evicted job is a 404 with code `job_evicted`.
+//! for [`JobLimits::finished_ttl`], at most [`JobLimits::max_finished`] of them and at most
+//! [`JobLimits::max_finished_bytes`] of results, the oldest evicted first; a request for an evicted job is a 404 with code `job_evicted`.
 //!
 //! Routes: `GET /api/jobs/{id}`, `DELETE /api/jobs/{id}`, `GET /api/jobs/{id}/events`
 //! (server-sent events), `GET /api/jobs/{id}/result`.
@@ -44,6 +44,9 @@ pub struct JobLimits {
     pub max_running: usize,
     /// Finished jobs kept; past this the oldest is evicted.
     pub max_finished: usize,
+    /// Bytes of finished results kept (their JSON); past this the oldest is evicted. A
+    /// single result larger than this is still kept until the next one finishes.
+    pub max_finished_bytes: usize,
     /// How long a finished job is kept (s).
     #[serde(rename = "finished_ttl_s", serialize_with = "secs")]
     pub finished_ttl: Duration,
@@ -61,6 +64,7 @@ impl Default for JobLimits {
             max_pending: 16,
             max_running: 2,
             max_finished: 64,
+            max_finished_bytes: 256 << 20,
             finished_ttl: Duration::from_secs(15 * 60),
             retry_after_s: 2,
         }
@@ -170,6 +174,8 @@ struct Inner {
     entries: HashMap<u64, Entry>,
     /// Finished job numbers, oldest first.
     finished: VecDeque<u64>,
+    /// JSON bytes of the finished results kept.
+    finished_bytes: usize,
     next: u64,
 }
 
@@ -227,6 +233,7 @@ impl Jobs {
             inner: Arc::new(Mutex::new(Inner {
                 entries: HashMap::new(),
                 finished: VecDeque::new(),
+                finished_bytes: 0,
                 next: 1,
             })),
             running: Arc::new(Semaphore::new(limits.max_running.max(1))),
@@ -255,9 +262,10 @@ impl Jobs {
             Err(AppError::not_found(
                 "job_evicted",
                 format!(
-                    "job `{id}` has finished and was evicted: results are kept for {} s and at most {} of them",
+                    "job `{id}` has finished and was evicted: results are kept for {} s, at most {} of them and {} MiB",
                     self.limits.finished_ttl.as_secs_f64(),
-                    self.limits.max_finished
+                    self.limits.max_finished,
+                    self.limits.max_finished_bytes >> 20
                 ),
             ))
         }
@@ -277,9 +285,13 @@ impl Jobs {
                 .get(&n)
                 .and_then(|e| e.finished)
                 .is_none_or(|t| now.duration_since(t) >= self.limits.finished_ttl);
-            if expired || inner.finished.len() > self.limits.max_finished {
+            let over_bytes =
+                inner.finished.len() > 1 && inner.finished_bytes > self.limits.max_finished_bytes;
+            if expired || inner.finished.len() > self.limits.max_finished || over_bytes {
                 inner.finished.pop_front();
-                inner.entries.remove(&n);
+                if let Some(e) = inner.entries.remove(&n) {
+                    inner.finished_bytes -= e.output.map_or(0, |o| o.json.get().len());
+                }
             } else {
                 break;
             }
@@ -417,7 +429,9 @@ impl Jobs {
             Ok(out) => {
                 e.status = JobStatus::Done;
                 e.control.set_progress(1.0);
+                let bytes = out.json.get().len();
                 e.output = Some(Arc::new(out));
+                inner.finished_bytes += bytes;
             }
             Err(err) => {
                 if let Some(detail) = &err.internal {

@@ -560,8 +560,9 @@ fn schemas() -> Value {
             "server": object(&["body_limit_bytes", "max_concurrent_compute", "jobs"], json!({
                 "body_limit_bytes": int(""),
                 "max_concurrent_compute": int(""),
-                "jobs": object(&["max_pending", "max_running", "max_finished", "finished_ttl_s", "retry_after_s"], json!({
+                "jobs": object(&["max_pending", "max_running", "max_finished", "max_finished_bytes", "finished_ttl_s", "retry_after_s"], json!({
                     "max_pending": int(""), "max_running": int(""), "max_finished": int(""),
+                    "max_finished_bytes": int(""),
                     "finished_ttl_s": num(""), "retry_after_s": int(""),
                 })),
             })),

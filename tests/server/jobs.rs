@@ -158,6 +158,7 @@ async fn cancel_stops_a_running_job_promptly() {
     let seen = wait_job(&app, &next, Duration::from_secs(30)).await;
     assert_eq!(seen.last().unwrap()["status"], "done");
     let stopped_in = t1.elapsed();
+    eprintln!("the cancelled job released its run slot within {stopped_in:?}");
     assert!(
         stopped_in < Duration::from_secs(2),
         "the cancelled job held its slot for {stopped_in:?}"
@@ -229,6 +230,32 @@ async fn finished_jobs_are_evicted_by_count_and_by_age() {
     let r = get(&app, &format!("/api/jobs/{second}")).await;
     assert_eq!(r.status, StatusCode::NOT_FOUND);
     assert_eq!(r.error().0, "job_evicted");
+}
+
+#[tokio::test]
+async fn finished_jobs_are_evicted_by_size() {
+    let (app, _) = app_with_jobs(JobLimits {
+        max_finished_bytes: 1,
+        ..JobLimits::default()
+    });
+    let first = start_job(&app, "/api/sweep", &quick_sweep()).await;
+    wait_job(&app, &first, Duration::from_secs(30)).await;
+    // The newest result is kept even if it alone is over the budget …
+    assert_eq!(
+        get(&app, &format!("/api/jobs/{first}/result")).await.status,
+        StatusCode::OK
+    );
+    let second = start_job(&app, "/api/sweep", &quick_sweep()).await;
+    wait_job(&app, &second, Duration::from_secs(30)).await;
+    // … until another one finishes.
+    assert_eq!(
+        get(&app, &format!("/api/jobs/{first}")).await.error().0,
+        "job_evicted"
+    );
+    assert_eq!(
+        get(&app, &format!("/api/jobs/{second}")).await.status,
+        StatusCode::OK
+    );
 }
 
 #[tokio::test]
