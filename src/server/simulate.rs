@@ -54,6 +54,10 @@ async fn start_simulation(
     let req = state
         .compute(move || {
             let trajectory = req.motor_trajectory()?.into_owned();
+            // The robot module's trajectory checks (lengths, finiteness, increasing times),
+            // reached through `move_modes` with no times: a posted trajectory that fails
+            // them is a 422 now, not a failed job.
+            robot::move_modes(&req.robot, &req.controller, &trajectory, &[])?;
             req.design = None;
             req.trajectory = Some(trajectory);
             Ok(req)

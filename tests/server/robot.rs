@@ -166,6 +166,17 @@ async fn bad_simulation_requests() {
             "missing_field",
             Some("trajectory.velocity"),
         ),
+        (
+            json!({ "trajectory": {
+                "t": [0.0, 1.0, 2.0],
+                "acceleration": [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
+                "velocity": [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
+                "position": [[0.0, 0.0, 0.0], [0.0, 0.0]]
+            } }),
+            422,
+            "invalid_parameter",
+            Some("trajectory.position[1]"),
+        ),
     ];
     for (body, status, code, field) in cases {
         let r = post(&app, "/api/simulate", &body).await;
