@@ -8,12 +8,13 @@ use cmdshape::shaping::{
     Basis, DesignRequest, Method, SweepProgress, design, log_space, summarize, sweep,
 };
 
-fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
-    f(); // warm the grid cache and the allocator
+/// Median of `runs` timed calls of `f(k)`, after one warm-up call (grid cache, allocator).
+fn median_ms(runs: usize, mut f: impl FnMut(usize)) -> f64 {
+    f(runs);
     let mut t: Vec<f64> = (0..runs)
-        .map(|_| {
+        .map(|k| {
             let s = Instant::now();
-            f();
+            f(k);
             s.elapsed().as_secs_f64() * 1e3
         })
         .collect();
@@ -27,12 +28,20 @@ fn base(basis: Basis, method: Method) -> DesignRequest {
     r
 }
 
+/// The request of run k: ρ moved in its 12th digit, so the design cache cannot answer and
+/// every run solves.
+fn fresh(req: &DesignRequest, k: usize) -> DesignRequest {
+    let mut r = req.clone();
+    r.rho *= 1.0 + 1e-12 * (k + 1) as f64;
+    r
+}
+
 fn main() {
     println!("cmdshape shaping benchmark: L = 20, N = 2000, rho = 0.01 (medians of repeated runs)");
     let mut full = base(Basis::RampedSinusoid, Method::L1);
     full.cutting_planes = false;
-    let baseline = median_ms(5, || {
-        summarize(&full).unwrap();
+    let baseline = median_ms(5, |k| {
+        summarize(&fresh(&full, k)).unwrap();
     });
     println!("  method            design only   with 2 kHz trajectory");
     for (name, basis, method, runs) in [
@@ -52,11 +61,11 @@ fn main() {
         ("versine l1", Basis::Versine, Method::L1, 50),
     ] {
         let req = base(basis, method);
-        let ms = median_ms(runs, || {
-            summarize(&req).unwrap();
+        let ms = median_ms(runs, |k| {
+            summarize(&fresh(&req, k)).unwrap();
         });
-        let with_trajectory = median_ms(runs, || {
-            design(&req).unwrap();
+        let with_trajectory = median_ms(runs, |k| {
+            design(&fresh(&req, k + runs + 1)).unwrap();
         });
         println!(
             "  {name:<17} {ms:>8.3} ms   {with_trajectory:>8.3} ms   ({:.1}x faster than the all-rows l1 QP)",
@@ -67,9 +76,14 @@ fn main() {
         "  {:<17} {baseline:>8.3} ms   (baseline: every box row in one clarabel QP)",
         "RS l1 all rows"
     );
+    let req = base(Basis::RampedSinusoid, Method::L1);
+    let cached = median_ms(50, |_| {
+        design(&req).unwrap();
+    });
+    println!("  RS l1, a repeated request (the design cache answers): {cached:.3} ms");
     let rhos = log_space(1e-5, 1e2, 100);
     let req = base(Basis::RampedSinusoid, Method::L1);
-    let run_sweep = || {
+    let run_sweep = |_| {
         let p = SweepProgress::default();
         let pts = sweep(&req, &rhos, &p).unwrap();
         assert!(pts.iter().all(|p| p.metrics.is_some()));

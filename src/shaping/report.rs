@@ -2,7 +2,7 @@
 //! sampled profile and the motor trajectories of the move.
 
 use super::command::Shape;
-use super::design::{Solved, solve, window_frequencies};
+use super::design::{Solved, solve_cached, window_frequencies};
 use super::{Basis, DesignRequest, DesignResult, MotorTrajectory, Profile, ShapingError, Window};
 
 type C64 = nalgebra::Complex<f64>;
@@ -132,14 +132,14 @@ pub(crate) fn trajectory(req: &DesignRequest, shape: &Shape) -> (Profile, MotorT
 /// Design a command and report everything SPEC §2 lists: the entry point of the core.
 pub fn design(req: &DesignRequest) -> Result<DesignResult, ShapingError> {
     req.validate()?;
-    let solved = solve(req, &[])?;
+    let solved = solve_cached(req)?;
     Ok(result(req, solved))
 }
 
 /// The desired motor trajectories of the move the request designs.
 pub fn motor_trajectory(req: &DesignRequest) -> Result<MotorTrajectory, ShapingError> {
     req.validate()?;
-    let solved = solve(req, &[])?;
+    let solved = solve_cached(req)?;
     Ok(trajectory(req, &solved.shape).1)
 }
 

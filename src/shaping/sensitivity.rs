@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::design::solve;
+use super::design::solve_cached;
 use super::{DesignRequest, ShapingError};
 
 type C64 = nalgebra::Complex<f64>;
@@ -188,7 +188,7 @@ pub fn sensitivity(req: &SensitivityRequest) -> Result<Sensitivity, ShapingError
             "a number > 0",
         ));
     }
-    let shape = solve(d, &[])?.shape;
+    let shape = solve_cached(d)?.shape;
     let ratio: Vec<f64> = (0..req.points)
         .map(|k| {
             req.ratio_min + (req.ratio_max - req.ratio_min) * k as f64 / (req.points - 1) as f64

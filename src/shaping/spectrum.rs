@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::command::Shape;
-use super::design::{solve, window_frequencies};
+use super::design::{solve_cached, window_frequencies};
 use super::report::db;
 use super::{DesignRequest, ShapingError, defaults};
 
@@ -184,7 +184,7 @@ pub fn spectrum(req: &SpectrumRequest) -> Result<Spectrum, ShapingError> {
                 ));
             }
             d.validate()?;
-            let shape = solve(d, &[])?.shape;
+            let shape = solve_cached(d)?.shape;
             let t = d.move_time;
             let bb = Shape::bang_bang();
             (

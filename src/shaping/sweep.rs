@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::design::solve;
+use super::design::{solve, solve_cached};
 use super::report::{attenuation, bang_bang_acceleration};
 use super::{DesignRequest, ShapingError, SolverReport};
 
@@ -46,7 +46,7 @@ pub struct SweepPoint {
 /// reports per point, and the cheapest way to evaluate a design.
 pub fn summarize(req: &DesignRequest) -> Result<SweepMetrics, ShapingError> {
     req.validate()?;
-    Ok(metrics(req, solve(req, &[])?).0)
+    Ok(metrics(req, solve_cached(req)?).0)
 }
 
 fn metrics(
