@@ -1,0 +1,104 @@
+// The REST API of cmdshape's server, as the page uses it: a fetch wrapper that turns the
+// error envelope {"error": {"code", "message", "field"}} into an ApiError, one function per
+// endpoint, and downloads. Nothing here knows about the page's controls.
+
+/** An error the server (or the network) reported, with the request field at fault. */
+export class ApiError extends Error {
+  constructor(status, code, message, field = null, retryAfter = null) {
+    super(message);
+    this.name = "ApiError";
+    this.status = status;
+    this.code = code;
+    this.field = field;
+    this.retryAfter = retryAfter;
+  }
+}
+
+async function send(path, { method = "GET", body, signal, accept } = {}) {
+  const headers = {};
+  if (body !== undefined) headers["content-type"] = "application/json";
+  if (accept) headers.accept = accept;
+  let res;
+  try {
+    res = await fetch(path, {
+      method,
+      headers,
+      body: body === undefined ? undefined : JSON.stringify(body),
+      signal,
+    });
+  } catch (e) {
+    if (e.name === "AbortError") throw e;
+    throw new ApiError(0, "network", `cannot reach the server (${e.message})`);
+  }
+  if (!res.ok) {
+    let envelope = null;
+    try {
+      envelope = await res.json();
+    } catch {
+      // not JSON: fall back to the status line
+    }
+    const err = envelope && envelope.error ? envelope.error : {};
+    throw new ApiError(
+      res.status,
+      err.code || `http_${res.status}`,
+      err.message || `${res.status} ${res.statusText}`,
+      err.field || null,
+      res.headers.get("retry-after"),
+    );
+  }
+  return res;
+}
+
+/** JSON in, JSON out; throws ApiError (or AbortError when `signal` aborts). */
+export async function api(path, opts = {}) {
+  const res = await send(path, opts);
+  if (res.status === 204) return null;
+  const text = await res.text();
+  return text ? JSON.parse(text) : null;
+}
+
+export const defaults = (signal) => api("/api/defaults", { signal });
+export const design = (request, signal) =>
+  api("/api/design", { method: "POST", body: request, signal });
+export const spectrum = (body, signal) =>
+  api("/api/spectrum", { method: "POST", body, signal });
+export const sensitivity = (body, signal) =>
+  api("/api/sensitivity", { method: "POST", body, signal });
+export const modes = (theta2List, signal) =>
+  api(`/api/modes?theta2=${theta2List.map((v) => +v.toFixed(4)).join(",")}`, {
+    signal,
+  });
+export const startSimulation = (body) =>
+  api("/api/simulate", { method: "POST", body });
+export const startSweep = (body) => api("/api/sweep", { method: "POST", body });
+export const job = (id, signal) =>
+  api(`/api/jobs/${encodeURIComponent(id)}`, { signal });
+export const cancelJob = (id) =>
+  api(`/api/jobs/${encodeURIComponent(id)}`, { method: "DELETE" });
+export const jobResultUrl = (id, format) =>
+  `/api/jobs/${encodeURIComponent(id)}/result${format ? `?format=${format}` : ""}`;
+
+function filenameFrom(res, fallback) {
+  const cd = res.headers.get("content-disposition") || "";
+  const m = /filename\*?=(?:UTF-8'')?"?([^";]+)"?/i.exec(cd);
+  return m ? decodeURIComponent(m[1]) : fallback;
+}
+
+/**
+ * Fetches `path` and saves the body as a file, one click for the user. The server's
+ * Content-Disposition filename wins over `fallback`.
+ */
+export async function download(path, fallback, { method = "GET", body } = {}) {
+  const res = await send(path, { method, body });
+  const blob = await res.blob();
+  const name = filenameFrom(res, fallback);
+  const url = URL.createObjectURL(blob);
+  const a = document.createElement("a");
+  a.href = url;
+  a.download = name;
+  document.body.append(a);
+  a.click();
+  a.remove();
+  setTimeout(() => URL.revokeObjectURL(url), 10_000);
+  return name;
+}

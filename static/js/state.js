@@ -1,0 +1,166 @@
+// The page's state: one flat object of named fields, its defaults, its serialisation to and
+// from the URL's query string (so a design can be bookmarked, shared and reloaded), the
+// checks the page makes before it asks the server, and the requests built from it.
+
+export const FIT_METHODS = ["closed_form", "constrained_l2", "l1"];
+export const METHODS = [...FIT_METHODS, "bang_bang", "polynomial", "zv", "zvd", "ei"];
+export const BASES = ["ramped_sinusoid", "versine"];
+
+const num = (s) => {
+  if (typeof s === "number") return s;
+  const t = String(s).trim();
+  return t === "" ? NaN : Number(t);
+};
+const list = (s) =>
+  Array.isArray(s)
+    ? s.map(Number)
+    : String(s)
+        .split(/[,;\s]+/)
+        .filter((x) => x !== "")
+        .map(Number);
+
+/**
+ * Every field: its default, how to parse it from text, how to write it to the URL, and a
+ * check returning an error message or null. `design` fields go into the design request.
+ */
+export const FIELDS = {
+  basis: { def: "ramped_sinusoid", parse: String, design: true, check: (v) => (BASES.includes(v) ? null : "ramped_sinusoid or versine") },
+  method: { def: "l1", parse: String, design: true, check: (v) => (METHODS.includes(v) ? null : "an unknown method") },
+  harmonics: { def: 20, parse: num, design: true, check: (v) => (Number.isInteger(v) && v >= 1 && v <= 60 ? null : "an integer in 1–60") },
+  rho: { def: 0.01, parse: num, design: true, check: (v) => (Number.isFinite(v) && v >= 0 && v <= 1e9 ? null : "a number in 0–1e9") },
+  move_time: { def: 2, parse: num, design: true, check: (v) => (Number.isFinite(v) && v > 0 && v <= 600 ? null : "a number of seconds in (0, 600]") },
+  modes: {
+    def: [3.79, 15.3],
+    parse: list,
+    fmt: (v) => v.join(","),
+    design: true,
+    check: (v) =>
+      v.length < 1 || v.length > 8
+        ? "1–8 mode frequencies, comma-separated"
+        : v.every((w) => Number.isFinite(w) && w > 0)
+          ? null
+          : "positive frequencies in rad/s, comma-separated",
+  },
+  window: { def: 0.1, parse: num, design: true, check: (v) => (Number.isFinite(v) && v > 0 && v <= 0.5 ? null : "a fraction in (0, 0.5]") },
+  segments: { def: 2, parse: num, design: true, check: (v) => (Number.isInteger(v) && v >= 2 && v <= 16 && v % 2 === 0 ? null : "an even integer in 2–16") },
+  displacement: {
+    def: [1.2, 1.2],
+    parse: list,
+    fmt: (v) => v.join(","),
+    design: true,
+    check: (v) =>
+      v.length >= 1 && v.length <= 8 && v.every((d) => Number.isFinite(d) && Math.abs(d) <= 100)
+        ? null
+        : "1–8 link displacements in rad, each within ±100",
+  },
+  damping: { def: 0, parse: num, design: true, check: (v) => (Number.isFinite(v) && v >= 0 && v <= 0.9 ? null : "a damping ratio in [0, 0.9]") },
+  ei_tolerance: { def: 0.05, parse: num, design: true, check: (v) => (Number.isFinite(v) && v > 0 && v <= 0.25 ? null : "a tolerance in (0, 0.25]") },
+  // Peak motor acceleration cap (rad/s²): becomes max_scale = cap / bang-bang acceleration.
+  max_accel: {
+    def: null,
+    parse: (s) => (s === null || String(s).trim() === "" ? null : num(s)),
+    fmt: (v) => (v === null ? "" : String(v)),
+    check: (v) => (v === null || (Number.isFinite(v) && v > 0) ? null : "a positive acceleration in rad/s², or empty"),
+  },
+  theta2: { def: 0.85, parse: num, check: (v) => (Number.isFinite(v) && v >= 0 && v <= 3.1416 ? null : "an angle in [0, π] rad") },
+  overlays: { def: [], parse: (s) => String(s).split(",").filter((m) => FIT_METHODS.includes(m)), fmt: (v) => v.join(",") },
+  yaxis: { def: "f", parse: (s) => (s === "a" ? "a" : "f") },
+  sweep_min: { def: 1e-4, parse: num, check: (v) => (Number.isFinite(v) && v >= 0 && v <= 1e9 ? null : "ρ min in 0–1e9") },
+  sweep_max: { def: 100, parse: num, check: (v) => (Number.isFinite(v) && v > 0 && v <= 1e9 ? null : "ρ max in (0, 1e9]") },
+  sweep_points: { def: 40, parse: num, check: (v) => (Number.isInteger(v) && v >= 2 && v <= 500 ? null : "an integer in 2–500") },
+  sweep_simulate: { def: false, parse: (s) => s === true || s === "1" || s === "true", fmt: (v) => (v ? "1" : "0") },
+  sweep_y: { def: "gamma", parse: (s) => (s === "peak" ? "peak" : "gamma") },
+  sens_mode: { def: 0, parse: (s) => Math.max(0, Math.floor(num(s)) || 0) },
+  sens_zeta: { def: 0, parse: (s) => Math.max(0, Math.floor(num(s)) || 0) },
+};
+
+export function defaultState(serverDefaults) {
+  const s = {};
+  for (const [k, f] of Object.entries(FIELDS)) s[k] = structuredClone(f.def);
+  const req = serverDefaults && (serverDefaults.design || serverDefaults.request || serverDefaults.benchmark);
+  if (req && typeof req === "object") {
+    for (const k of Object.keys(FIELDS)) {
+      if (!FIELDS[k].design || !(k in req) || k === "method" || k === "basis") continue;
+      const v = req[k];
+      if (k === "modes" && Array.isArray(v) && v.every((x) => typeof x === "number")) s.modes = v;
+      else if (k !== "modes" && v !== null && v !== undefined) s[k] = v;
+    }
+  }
+  return s;
+}
+
+/** Reads the fields present in the URL's query over `base`; unknown or bad values are ignored. */
+export function fromUrl(base, search = location.search) {
+  const s = structuredClone(base);
+  const q = new URLSearchParams(search);
+  for (const [k, f] of Object.entries(FIELDS)) {
+    if (!q.has(k)) continue;
+    const v = f.parse(q.get(k));
+    if (!f.check || f.check(v) === null) s[k] = v;
+  }
+  return s;
+}
+
+export function toQuery(s) {
+  const q = new URLSearchParams();
+  for (const [k, f] of Object.entries(FIELDS)) {
+    const v = s[k];
+    const text = f.fmt ? f.fmt(v) : String(v);
+    const def = f.fmt ? f.fmt(f.def) : String(f.def);
+    // Design fields always (a bookmark must not depend on the next version's defaults).
+    if (f.design || text !== def) q.set(k, text);
+  }
+  return q.toString();
+}
+
+/** Field name → message for every field whose value fails its check. */
+export function check(s) {
+  const errs = {};
+  for (const [k, f] of Object.entries(FIELDS)) {
+    if (!f.check) continue;
+    const m = f.check(s[k]);
+    if (m) errs[k] = m;
+  }
+  if (!errs.sweep_min && !errs.sweep_max && !(s.sweep_max > s.sweep_min)) errs.sweep_max = "ρ max must exceed ρ min";
+  return errs;
+}
+
+/** 4 r D / T²: the bang-bang motor acceleration of the largest joint move (rad/s²). */
+export function bangBangAcceleration(s, gearRatio = 5) {
+  const d = Math.max(...s.displacement.map(Math.abs));
+  return (4 * gearRatio * d) / (s.move_time * s.move_time);
+}
+
+/**
+ * The design request of the state (SPEC §2 field names). Options: `method` to override it,
+ * `sampleRate` (Hz; omitted = the server's 2 kHz default), `noRho` to leave ρ to the
+ * server (comparators ignore it, so their requests — and caches — do not change with ρ).
+ */
+export function designRequest(s, { method, sampleRate, noRho = false, gearRatio = 5 } = {}) {
+  const m = method ?? s.method;
+  const req = {
+    basis: s.basis,
+    method: m,
+    harmonics: s.harmonics,
+    move_time: s.move_time,
+    modes: s.modes,
+    window: s.window,
+    segments: s.segments,
+    displacement: s.displacement,
+  };
+  if (!noRho) req.rho = s.rho;
+  if (["zv", "zvd", "ei"].includes(m)) {
+    req.damping = s.damping;
+    req.ei_tolerance = s.ei_tolerance;
+  }
+  if (s.max_accel !== null && (m === "constrained_l2" || m === "l1")) {
+    req.max_scale = Math.max(1, s.max_accel / bangBangAcceleration(s, gearRatio));
+  }
+  if (sampleRate) req.sample_rate = sampleRate;
+  return req;
+}
+
+/** A rate that keeps a live chart near 500–2000 samples whatever the move time. */
+export function liveSampleRate(moveTime) {
+  return Math.min(250, Math.max(10, Math.round(2000 / moveTime)));
+}
