@@ -1,0 +1,682 @@
+//! The browser workbench, end to end: real headless Chromium (Debian's `chromium`, driven
+//! over WebDriver by `chromedriver`) against the real server binary. Each step saves a
+//! screenshot under `target/browser/` for a person to look at, and the test prints the two
+//! speed figures of issue 5: slider change → redrawn chart (median of 20) and page load.
+//!
+//! Without Chromium the test fails, so CI (`scripts/test`, which installs it) cannot pass
+//! silently; set `CMDSHAPE_SKIP_BROWSER=1` to skip it on a machine without a browser.
+//! `CMDSHAPE_TEST_URL=http://…/` runs it against a server already running.
+//!
+//! Also here: the vendored uPlot matches the version pinned in package.json.
+
+mod browser {
+    pub mod server;
+    pub mod webdriver;
+}
+
+use std::collections::BTreeSet;
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::thread::sleep;
+use std::time::{Duration, Instant};
+
+use serde_json::{Value, json};
+use sha2::{Digest, Sha256};
+
+use browser::server::Server;
+use browser::webdriver::{Driver, Options};
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+const SECS: fn(u64) -> Duration = Duration::from_secs;
+
+fn out_dir() -> PathBuf {
+    let target = std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(ROOT).join("target"));
+    let dir = if target.is_absolute() {
+        target
+    } else {
+        Path::new(ROOT).join(target)
+    }
+    .join("browser");
+    fs::create_dir_all(&dir).expect("target/browser");
+    dir
+}
+
+/// `name` from the environment variable `var`, else the first of `candidates` on PATH.
+fn find_program(var: &str, candidates: &[&str]) -> Option<PathBuf> {
+    if let Some(p) = std::env::var_os(var) {
+        return Some(PathBuf::from(p));
+    }
+    let path = std::env::var_os("PATH")?;
+    for dir in std::env::split_paths(&path) {
+        for c in candidates {
+            let p = dir.join(c);
+            if p.is_file() {
+                return Some(p);
+            }
+        }
+    }
+    None
+}
+
+fn median(xs: &mut [f64]) -> f64 {
+    xs.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let n = xs.len();
+    if n % 2 == 1 {
+        xs[n / 2]
+    } else {
+        0.5 * (xs[n / 2 - 1] + xs[n / 2])
+    }
+}
+
+struct Run {
+    d: Driver,
+    dir: PathBuf,
+    shot: usize,
+    http: ureq::Agent,
+    base: String,
+}
+
+impl Run {
+    fn screenshot(&mut self, name: &str) {
+        self.shot += 1;
+        let p = self.dir.join(format!("{:02}-{name}.png", self.shot));
+        self.d.screenshot(&p).expect("screenshot");
+        println!("screenshot: {}", p.display());
+    }
+
+    fn js(&self, script: &str) -> Value {
+        self.d
+            .exec(script, json!([]))
+            .unwrap_or_else(|e| panic!("script failed: {e}\n{script}"))
+    }
+
+    fn text(&self, css: &str) -> String {
+        let e = self.d.find(css).unwrap_or_else(|e| panic!("{e}"));
+        self.d.text(&e).expect("element text")
+    }
+
+    fn click(&self, css: &str) {
+        let e = self.d.find(css).unwrap_or_else(|e| panic!("{e}"));
+        self.d
+            .click(&e)
+            .unwrap_or_else(|e| panic!("click {css}: {e}"));
+    }
+
+    fn wait(&self, what: &str, script: &str, secs: u64) -> Value {
+        self.d
+            .wait_for(what, script, SECS(secs))
+            .unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    fn draws(&self, chart: &str) -> u64 {
+        self.js(&format!(
+            "return (window.cmdshape && window.cmdshape.draws && window.cmdshape.draws['{chart}'] || {{}}).count || 0"
+        ))
+        .as_u64()
+        .unwrap_or(0)
+    }
+
+    fn wait_redraw(&self, chart: &str, before: u64) {
+        self.wait(
+            &format!("chart {chart} to redraw"),
+            &format!(
+                "const d = window.cmdshape.draws['{chart}']; return !!d && d.count > {before}"
+            ),
+            30,
+        );
+    }
+
+    /// A checksum of the pixels of the first canvas in `#id` (of its PNG data URL).
+    fn canvas_hash(&self, id: &str) -> u64 {
+        self.js(&format!(
+            "const c = document.querySelector('#{id} canvas'); if (!c) return 0;
+             const d = c.toDataURL();
+             let h = 2166136261;
+             for (let i = 0; i < d.length; i++) h = Math.imul(h ^ d.charCodeAt(i), 16777619) >>> 0;
+             return h;"
+        ))
+        .as_u64()
+        .unwrap_or(0)
+    }
+
+    fn select(&self, id: &str, value: &str) {
+        self.click(&format!("#{id}"));
+        self.click(&format!("#{id} option[value='{value}']"));
+        let got = self.js(&format!("return document.getElementById('{id}').value"));
+        assert_eq!(got, json!(value), "select #{id}");
+    }
+
+    fn type_into(&self, id: &str, text: &str) {
+        let e = self.d.find(&format!("#{id}")).unwrap();
+        self.d.clear(&e).unwrap();
+        self.d.send_keys(&e, text).unwrap();
+    }
+
+    fn jobs(&self) -> Value {
+        self.js(
+            "return [...document.querySelectorAll('#jobs li.job')].map(li => ({
+                label: li.querySelector('.jlabel').textContent,
+                status: li.dataset.status || 'running',
+                text: li.querySelector('.jstatus').textContent,
+                id: li.dataset.jobId || null,
+                progress: +li.querySelector('progress').value }))",
+        )
+    }
+
+    fn api_get(&self, path: &str) -> Value {
+        let mut r = self
+            .http
+            .get(format!("{}{}", self.base, path.trim_start_matches('/')))
+            .call()
+            .expect("GET");
+        serde_json::from_str(&r.body_mut().read_to_string().unwrap()).expect("JSON")
+    }
+
+    /// Clicks `button` and waits for a new finished download with extension `ext` (a new
+    /// file, or one rewritten since the click); returns its path.
+    fn download(&self, button: &str, ext: &str) -> PathBuf {
+        let listing = || -> Vec<(PathBuf, std::time::SystemTime)> {
+            fs::read_dir(&self.d.download_dir)
+                .unwrap()
+                .flatten()
+                .filter_map(|e| Some((e.path(), e.metadata().ok()?.modified().ok()?)))
+                .collect()
+        };
+        let before = listing();
+        self.click(button);
+        let t0 = Instant::now();
+        loop {
+            let now = listing();
+            let partial = now
+                .iter()
+                .any(|(p, _)| p.extension().and_then(|x| x.to_str()) == Some("crdownload"));
+            let fresh = now.into_iter().find(|(p, m)| {
+                p.extension().and_then(|x| x.to_str()) == Some(ext)
+                    && !before.iter().any(|(q, n)| q == p && n == m)
+            });
+            if let (Some((p, _)), false) = (fresh, partial) {
+                sleep(Duration::from_millis(100));
+                return p;
+            }
+            assert!(
+                t0.elapsed() < SECS(30),
+                "no .{ext} download from {button} within 30 s"
+            );
+            sleep(Duration::from_millis(50));
+        }
+    }
+}
+
+/// Rows of a CSV text: (header, data rows).
+fn csv(text: &str) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut lines = text.lines().filter(|l| !l.trim().is_empty());
+    let header = lines
+        .next()
+        .expect("a header row")
+        .split(',')
+        .map(|s| s.trim().to_string())
+        .collect();
+    let rows = lines
+        .map(|l| l.split(',').map(|s| s.trim().to_string()).collect())
+        .collect();
+    (header, rows)
+}
+
+fn check_csv(path: &Path, expect_rows: Option<usize>) -> (Vec<String>, usize) {
+    let text = fs::read_to_string(path).expect("read the CSV");
+    let (header, rows) = csv(&text);
+    assert!(
+        header
+            .iter()
+            .all(|h| h.parse::<f64>().is_err() && !h.is_empty()),
+        "{}: the first row is a header of names: {header:?}",
+        path.display()
+    );
+    assert!(!rows.is_empty(), "{}: no data rows", path.display());
+    for (i, r) in rows.iter().enumerate() {
+        assert_eq!(
+            r.len(),
+            header.len(),
+            "{}: row {i} has {} fields, the header {}",
+            path.display(),
+            r.len(),
+            header.len()
+        );
+    }
+    if let Some(n) = expect_rows {
+        assert_eq!(rows.len(), n, "{}: data rows", path.display());
+    }
+    (header, rows.len())
+}
+
+#[test]
+fn workbench_end_to_end_in_headless_chromium() {
+    let chromium = find_program("CHROMIUM", &["chromium", "chromium-browser"]);
+    let chromedriver = find_program("CHROMEDRIVER", &["chromedriver"]);
+    let (chromium, chromedriver) = match (chromium, chromedriver) {
+        (Some(c), Some(d)) => (c, d),
+        _ => {
+            if std::env::var("CMDSHAPE_SKIP_BROWSER").as_deref() == Ok("1") {
+                eprintln!(
+                    "\n*** SKIPPING the browser test: chromium or chromedriver is missing and \
+                     CMDSHAPE_SKIP_BROWSER=1. scripts/test installs them (apt: chromium \
+                     chromium-driver). ***\n"
+                );
+                return;
+            }
+            panic!(
+                "chromium and chromedriver are needed for the browser test (Debian packages \
+                 chromium and chromium-driver; scripts/test installs them). Set \
+                 CMDSHAPE_SKIP_BROWSER=1 to skip it deliberately."
+            );
+        }
+    };
+
+    let dir = out_dir();
+    for e in fs::read_dir(&dir).unwrap().flatten() {
+        if e.path().extension().and_then(|x| x.to_str()) == Some("png") {
+            let _ = fs::remove_file(e.path());
+        }
+    }
+    let downloads = dir.join("downloads");
+    let profile = dir.join("chromium-profile");
+    let _ = fs::remove_dir_all(&downloads);
+    let _ = fs::remove_dir_all(&profile);
+    fs::create_dir_all(&downloads).unwrap();
+
+    let server = Server::start(&dir.join("server.log"));
+    let d = Driver::start(Options {
+        chromium: &chromium,
+        chromedriver: &chromedriver,
+        user_data_dir: &profile,
+        download_dir: &downloads,
+        width: 1280,
+        height: 2400,
+    })
+    .expect("start chromedriver and a Chromium session");
+    let http: ureq::Agent = ureq::Agent::config_builder()
+        .timeout_global(Some(SECS(60)))
+        .build()
+        .into();
+    let mut run = Run {
+        d,
+        dir: dir.clone(),
+        shot: 0,
+        http,
+        base: server.url.clone(),
+    };
+    let all_drawn = "const d = window.cmdshape && window.cmdshape.draws;
+        return !!(d && d.profile && d.spectrum && d.sens && d.modes)";
+
+    // ---- load the page
+    let t0 = Instant::now();
+    run.d.goto(&server.url).expect("open the page");
+    run.wait("the first charts", all_drawn, 60);
+    let wall_load = t0.elapsed().as_secs_f64() * 1e3;
+    let nav = run.js(
+        "const n = performance.getEntriesByType('navigation')[0]; const d = window.cmdshape.draws;
+         return { dcl: n.domContentLoadedEventEnd, load: n.loadEventEnd,
+                  charts: Math.max(d.profile.at, d.spectrum.at, d.sens.at, d.modes.at),
+                  profile: d.profile.at }",
+    );
+    run.screenshot("loaded");
+    let gamma0 = run.text("#n-gamma");
+    assert!(
+        gamma0.parse::<f64>().is_ok(),
+        "Γ shows a number: {gamma0:?}"
+    );
+    assert_eq!(
+        run.js("return document.getElementById('method').value"),
+        json!("l1")
+    );
+
+    // ---- move the ρ slider with the keyboard: Γ and the profile chart change
+    let hash0 = run.canvas_hash("plot-profile");
+    let before = run.draws("profile");
+    let slider = run.d.find("#rho-slider").unwrap();
+    run.d.click(&slider).unwrap(); // focus (a click also moves it to the middle: 1e-1)
+    run.d.send_keys(&slider, &"\u{E015}".repeat(3)).unwrap(); // ArrowUp ×3 → more ρ
+    run.wait_redraw("profile", before);
+    run.wait(
+        "Γ to change",
+        &format!("return document.getElementById('n-gamma').textContent !== '{gamma0}'"),
+        30,
+    );
+    let rho_now = run.js("return Number(document.getElementById('rho').value)");
+    sleep(Duration::from_millis(300));
+    let hash1 = run.canvas_hash("plot-profile");
+    assert_ne!(
+        hash0, hash1,
+        "the profile chart was redrawn with other pixels"
+    );
+    let gamma1 = run.text("#n-gamma");
+    assert_ne!(gamma0, gamma1, "Γ changed with ρ");
+    println!("rho slider: Γ {gamma0} → {gamma1} at ρ = {rho_now}");
+    run.screenshot("rho-moved");
+
+    // ---- slider change → redrawn chart, median of 20
+    let mut times = Vec::new();
+    let mut frames = Vec::new();
+    for i in 0..20 {
+        let v = -3.0 + 0.25 * i as f64;
+        let r = run
+            .d
+            .exec_async(
+                "const v = arguments[0], done = arguments[arguments.length - 1];
+                 const s = document.getElementById('rho-slider');
+                 const want = +(10 ** Number(String(v))).toPrecision(3);
+                 let t0, fin = false;
+                 const on = (e) => {
+                   if (e.detail.name !== 'profile' || e.detail.rho !== want || fin) return;
+                   fin = true;
+                   window.removeEventListener('cmdshape:draw', on);
+                   const drawn = e.detail.at - t0;
+                   requestAnimationFrame(() => done({ drawn, frame: performance.now() - t0 }));
+                 };
+                 window.addEventListener('cmdshape:draw', on);
+                 s.value = String(v);
+                 t0 = performance.now();
+                 s.dispatchEvent(new Event('input', { bubbles: true }));
+                 setTimeout(() => { if (!fin) { fin = true; done({ timeout: true }); } }, 15000);",
+                json!([v]),
+            )
+            .expect("slider timing script");
+        assert!(
+            r.get("timeout").is_none(),
+            "no redraw after slider change {i}"
+        );
+        times.push(r["drawn"].as_f64().unwrap());
+        frames.push(r["frame"].as_f64().unwrap());
+    }
+    let (mut t_sorted, mut f_sorted) = (times.clone(), frames.clone());
+    let slider_median = median(&mut t_sorted);
+    let frame_median = median(&mut f_sorted);
+    let slider_max = t_sorted.last().copied().unwrap();
+
+    // ---- switch method and basis
+    let gamma_l1 = run.text("#n-gamma");
+    let before = run.draws("profile");
+    run.select("method", "closed_form");
+    run.wait_redraw("profile", before);
+    run.wait(
+        "the table to show closed-form as current",
+        "const r = document.querySelector('#compare tr.current td'); return !!r && r.textContent.includes('closed-form')",
+        30,
+    );
+    let gamma_cf = run.text("#n-gamma");
+    assert_ne!(gamma_l1, gamma_cf, "closed-form and L1 differ in Γ");
+    assert!(
+        run.text("#n-solver").contains("closed_form"),
+        "solver status of a closed-form design"
+    );
+    run.screenshot("method-closed-form");
+
+    let before = run.draws("profile");
+    assert_eq!(
+        run.js("return document.getElementById('segments').disabled"),
+        json!(true)
+    );
+    run.select("basis", "versine");
+    run.wait_redraw("profile", before);
+    assert_eq!(
+        run.js("return document.getElementById('segments').disabled"),
+        json!(false),
+        "segments is enabled for the versine"
+    );
+    let gamma_v = run.text("#n-gamma");
+    assert_ne!(gamma_cf, gamma_v, "the versine has another Γ");
+    run.screenshot("basis-versine");
+
+    let before = run.draws("profile");
+    run.select("basis", "ramped_sinusoid");
+    run.wait_redraw("profile", before);
+    let before = run.draws("profile");
+    run.select("method", "l1");
+    run.wait_redraw("profile", before);
+
+    // ---- simulate: progress, then the result charts
+    let before_ee = run.draws("simEe");
+    run.click("#run-sim");
+    let mut seen_states = BTreeSet::new();
+    let t0 = Instant::now();
+    loop {
+        for j in run.jobs().as_array().unwrap() {
+            if j["label"].as_str().unwrap_or("").starts_with("simulate") {
+                seen_states.insert(format!(
+                    "{} {} {:.2}",
+                    j["label"].as_str().unwrap(),
+                    j["status"].as_str().unwrap(),
+                    j["progress"].as_f64().unwrap()
+                ));
+            }
+        }
+        if run.draws("simEe") > before_ee {
+            break;
+        }
+        assert!(
+            t0.elapsed() < SECS(120),
+            "simulation did not finish in 120 s"
+        );
+        sleep(Duration::from_millis(20));
+    }
+    let jobs = run.jobs();
+    let sims: Vec<&Value> = jobs
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|j| j["label"].as_str().unwrap().starts_with("simulate"))
+        .collect();
+    assert!(sims.len() >= 2, "current and bang-bang simulated: {jobs}");
+    run.wait(
+        "both simulations done",
+        "return [...document.querySelectorAll('#jobs li.job')].filter(li => li.querySelector('.jlabel').textContent.startsWith('simulate')).every(li => li.dataset.status === 'done')",
+        120,
+    );
+    let arv = run.text("#n-arv");
+    assert!(
+        arv.split_whitespace()
+            .next()
+            .is_some_and(|x| x.parse::<f64>().is_ok()),
+        "a_rv shown after the simulation: {arv:?}"
+    );
+    println!("simulation job states seen: {seen_states:?}");
+    println!("a_rv (bang-bang): {arv}");
+    run.screenshot("simulated");
+
+    // ---- a long sweep, cancelled
+    run.type_into("sweep_points", "500");
+    if run.js("return document.getElementById('sweep_simulate').checked") != json!(true) {
+        run.click("#sweep_simulate");
+    }
+    run.click("#run-sweep");
+    let job = run.wait(
+        "the sweep to be running",
+        "const li = [...document.querySelectorAll('#jobs li.job')].find(li => li.querySelector('.jlabel').textContent.startsWith('ρ sweep'));
+         return li && li.dataset.jobId && !li.dataset.status ? { id: li.dataset.jobId, progress: +li.querySelector('progress').value } : null",
+        30,
+    );
+    let sweep_id = job["id"].as_str().unwrap().to_string();
+    // let it make some progress, so a person sees the bar move, then cancel
+    let progressed = run.d.wait_for(
+        "sweep progress",
+        &format!("const li = document.querySelector('#jobs li.job[data-job-id=\"{sweep_id}\"]'); return li && +li.querySelector('progress').value > 0"),
+        SECS(20),
+    );
+    run.screenshot("sweep-running");
+    run.click(&format!(
+        "#jobs li.job[data-job-id=\"{sweep_id}\"] button.cancel"
+    ));
+    run.wait(
+        "the sweep to be cancelled",
+        &format!("const li = document.querySelector('#jobs li.job[data-job-id=\"{sweep_id}\"]'); return li && li.dataset.status === 'cancelled'"),
+        30,
+    );
+    let st = run.api_get(&format!("/api/jobs/{sweep_id}"));
+    assert_eq!(
+        st["status"],
+        json!("cancelled"),
+        "the server says cancelled: {st}"
+    );
+    println!(
+        "sweep {sweep_id}: progress seen before cancel: {}",
+        progressed.is_ok()
+    );
+    run.screenshot("sweep-cancelled");
+
+    // ---- a short sweep to completion; click the chart to jump to a ρ
+    run.type_into("sweep_points", "30");
+    run.click("#sweep_simulate");
+    let before = run.draws("sweep");
+    run.click("#run-sweep");
+    run.wait_redraw("sweep", before);
+    let rho_before = run.js("return document.getElementById('rho').value");
+    let before = run.draws("profile");
+    let over = run.d.find("#plot-sweep .u-over").unwrap();
+    run.d.click_at(&over, -60, 0).unwrap();
+    run.wait_redraw("profile", before);
+    let rho_after = run.js("return document.getElementById('rho').value");
+    assert_ne!(rho_before, rho_after, "clicking the sweep chart set ρ");
+    println!("sweep click: ρ {rho_before} → {rho_after}");
+    run.screenshot("sweep-done");
+
+    // ---- downloads: profile JSON + CSV agree; sweep and simulation CSV
+    let json_path = run.download("#dl-profile-json", "json");
+    let prof: Value = serde_json::from_str(&fs::read_to_string(&json_path).unwrap()).unwrap();
+    let samples = prof["trajectory"]["t"]
+        .as_array()
+        .expect("trajectory.t")
+        .len();
+    let csv_path = run.download("#dl-profile-csv", "csv");
+    let (header, rows) = check_csv(&csv_path, Some(samples));
+    let mt = prof["move_time"].as_f64().unwrap_or(2.0);
+    assert!(
+        (samples as f64 - mt * 2000.0).abs() <= 1.0,
+        "profile download at the 2 kHz controller rate: {samples} samples for T = {mt} s"
+    );
+    println!(
+        "profile CSV {}: {rows} rows, header {header:?}",
+        csv_path.display()
+    );
+    let sweep_csv = run.download("#dl-sweep-csv", "csv");
+    let (sh, sr) = check_csv(&sweep_csv, None);
+    assert!(
+        sr == 30 || sr == 60,
+        "sweep CSV rows: 30 points × 1–2 methods, got {sr}"
+    );
+    println!("sweep CSV: {sr} rows, header {sh:?}");
+    let sim_csv = run.download("#dl-sim-csv", "csv");
+    let (mh, mr) = check_csv(&sim_csv, None);
+    println!("simulation CSV: {mr} rows, header {mh:?}");
+
+    // ---- reload from the URL: the same design
+    let url = run.d.url().unwrap();
+    assert!(url.contains("rho="), "the state is in the URL: {url}");
+    let state_before = run.js("return window.cmdshape.state()");
+    let numbers_before = run.js(
+        "return ['n-gamma','n-scale','n-peak','n-sdb','n-rdb','n-fit','n-max'].map(id => document.getElementById(id).textContent)",
+    );
+    run.d.goto("about:blank").unwrap();
+    run.d.goto(&url).unwrap();
+    run.wait("the reloaded page", all_drawn, 60);
+    let state_after = run.js("return window.cmdshape.state()");
+    let numbers_after = run.js(
+        "return ['n-gamma','n-scale','n-peak','n-sdb','n-rdb','n-fit','n-max'].map(id => document.getElementById(id).textContent)",
+    );
+    assert_eq!(state_before, state_after, "state restored from {url}");
+    assert_eq!(
+        numbers_before, numbers_after,
+        "same design after the reload"
+    );
+    run.screenshot("reloaded");
+
+    // ---- no errors in the browser console
+    let log = run.d.browser_log().expect("browser log");
+    let errors: Vec<&Value> = log
+        .iter()
+        .filter(|e| e["level"].as_str() == Some("SEVERE"))
+        .collect();
+    for e in &log {
+        println!("console {}: {}", e["level"], e["message"]);
+    }
+    assert!(errors.is_empty(), "console errors: {errors:#?}");
+
+    println!(
+        "\nPAGE LOAD: {:.0} ms until every first chart was drawn (browser clock; DOMContentLoaded {:.0} ms, load event {:.0} ms, first profile {:.0} ms; wall clock incl. WebDriver {:.0} ms)",
+        nav["charts"].as_f64().unwrap(),
+        nav["dcl"].as_f64().unwrap(),
+        nav["load"].as_f64().unwrap(),
+        nav["profile"].as_f64().unwrap(),
+        wall_load
+    );
+    println!(
+        "SLIDER → REDRAW: median {slider_median:.1} ms over 20 changes (max {slider_max:.1} ms; to the next frame: median {frame_median:.1} ms); all: {:?}",
+        times
+            .iter()
+            .map(|t| (t * 10.0).round() / 10.0)
+            .collect::<Vec<_>>()
+    );
+    println!("screenshots: {}", dir.display());
+}
+
+/// The copy under static/vendor/uplot is the version package.json pins, byte for byte as
+/// scripts/vendor-uplot recorded it (and as node_modules holds it, where installed).
+#[test]
+fn vendored_uplot_matches_package_json() {
+    let root = Path::new(ROOT);
+    let pkg: Value =
+        serde_json::from_str(&fs::read_to_string(root.join("package.json")).unwrap()).unwrap();
+    let pinned = pkg["dependencies"]["uplot"].as_str().expect("uplot pinned");
+    assert!(
+        pinned.chars().all(|c| c.is_ascii_digit() || c == '.'),
+        "package.json pins an exact uPlot version, not a range: {pinned}"
+    );
+    let lock: Value =
+        serde_json::from_str(&fs::read_to_string(root.join("package-lock.json")).unwrap()).unwrap();
+    assert_eq!(
+        lock["packages"]["node_modules/uplot"]["version"].as_str(),
+        Some(pinned),
+        "package-lock.json locks the pinned version"
+    );
+    let vendor = root.join("static/vendor/uplot");
+    let recorded = fs::read_to_string(vendor.join("VERSION")).unwrap();
+    assert_eq!(recorded.trim(), pinned, "static/vendor/uplot/VERSION");
+    let esm = fs::read_to_string(vendor.join("uPlot.esm.js")).unwrap();
+    assert!(
+        esm[..esm.len().min(600)].contains(&format!("(v{pinned})")),
+        "uPlot.esm.js names version {pinned} in its header"
+    );
+    assert!(
+        vendor.join("LICENSE").is_file(),
+        "uPlot's licence is vendored"
+    );
+    let sums = fs::read_to_string(vendor.join("SHA256SUMS")).unwrap();
+    let mut files = 0;
+    for line in sums.lines().filter(|l| !l.trim().is_empty()) {
+        let (hex, name) = line.split_once("  ").expect("sha256sum format");
+        let bytes = fs::read(vendor.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let got: String = Sha256::digest(&bytes)
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect();
+        assert_eq!(got, hex, "checksum of static/vendor/uplot/{name}");
+        let installed = root.join("node_modules/uplot").join(if name == "LICENSE" {
+            "LICENSE".to_string()
+        } else {
+            format!("dist/{name}")
+        });
+        if installed.is_file() {
+            assert_eq!(
+                fs::read(&installed).unwrap(),
+                bytes,
+                "static/vendor/uplot/{name} differs from node_modules: run scripts/vendor-uplot"
+            );
+        }
+        files += 1;
+    }
+    assert!(
+        files >= 3,
+        "SHA256SUMS lists the licence and the dist files"
+    );
+}
