@@ -7,17 +7,24 @@ const first = (obj, ...names) => {
   return undefined;
 };
 
-/** {omega, db, windows, troughs} from a POST /api/spectrum result. */
+/**
+ * {omega, db, bangBangDb, windows, troughs} from a POST /api/spectrum result: |A(ω)| of the
+ * unit-move command in dB, the bang-bang's for reference, the windows and each trough.
+ */
 export function spectrum(r) {
-  const omega = first(r, "omega", "frequencies", "frequency", "w");
-  let db = first(r, "magnitude_db", "db");
-  const mag = first(r, "magnitude", "abs");
-  if (!db && mag) db = mag.map((m) => 20 * Math.log10(Math.max(m, 1e-300)));
+  const omega = first(r, "omega", "frequencies");
+  const toDb = (m) => m && m.map((x) => 20 * Math.log10(Math.max(x, 1e-300)));
+  const windows = first(r, "windows") ?? [];
   return {
     omega,
-    db,
-    windows: (first(r, "windows") ?? []).map((w) => ({ mode: w.mode, low: w.low, high: w.high })),
-    troughs: first(r, "troughs") ?? [],
+    db: first(r, "magnitude_db") ?? toDb(first(r, "magnitude")),
+    bangBangDb: first(r, "bang_bang_db") ?? toDb(first(r, "bang_bang_magnitude")),
+    windows: windows.map((w) => ({ mode: w.mode, low: w.low, high: w.high })),
+    troughs: windows.map((w) => ({
+      mode: w.mode,
+      omega: first(w, "trough_omega", "mode"),
+      depth_db: first(w, "depth_db"),
+    })),
   };
 }
 
@@ -32,8 +39,8 @@ export function sensitivity(r) {
       damping: first(c, "damping", "zeta"),
       ratio: first(c, "ratio", "frequency_ratio", "omega_ratio", "x"),
       value: first(c, "amplitude", "residual", "value", "vibration", "y"),
-      width: first(c, "band_width", "width", "insensitivity"),
       band: first(c, "band"),
+      width: c.band ? c.band.width : first(c, "band_width", "width"),
     })),
   };
 }
@@ -68,16 +75,18 @@ export function simulation(r) {
   if (Array.isArray(ee?.[0])) eeAbs = ee[0].map((_, k) => Math.hypot(ee[0][k], ee[1][k]));
   const m = first(r, "metrics") ?? {};
   return {
+    commandEnd: first(r, "command_end"),
     t,
     desired: column(s, "motor_desired", "desired_motor_angle", "desired"),
     actual: column(s, "motor_actual", "motor_angle", "actual"),
-    torque: column(s, "torque", "motor_torque"),
+    torque: column(s, "motor_torque", "torque"),
     linkAcc: column(s, "link_acceleration", "link_accel"),
     ee: eeAbs,
     metrics: {
       a_rv: first(m, "a_rv"),
       delta_xy: first(m, "delta_xy"),
       settling_time: first(m, "settling_time"),
+      settled: first(m, "settled"),
       tolerance: first(m, "settling_tolerance", "tolerance"),
       peak_torque: first(m, "peak_torque"),
       link_deviation: first(m, "link_deviation"),
@@ -85,25 +94,21 @@ export function simulation(r) {
   };
 }
 
-/** {rho: [...], methods: [{method, gamma, peak, db}]} from a sweep result. */
+/**
+ * {rho: [...], methods: [{method, gamma, peak, db}], best} from a sweep result, which is
+ * columnar: {rho: [...], methods: [{method, gamma: [...], peak_acceleration: [...], ...}]}
+ * with null where a point failed.
+ */
 export function sweep(r) {
-  const pts = first(r, "points", "results") ?? [];
-  const byMethod = new Map();
-  for (const p of pts) {
-    const m = p.method;
-    if (!byMethod.has(m)) byMethod.set(m, []);
-    byMethod.get(m).push(p);
-  }
-  const rhoSet = [...new Set(pts.map((p) => p.rho))].sort((a, b) => a - b);
-  const methods = [...byMethod.entries()].map(([method, list]) => {
-    const at = new Map(list.map((p) => [p.rho, p]));
-    const col = (f) => rhoSet.map((x) => (at.has(x) ? f(at.get(x)) : null));
-    return {
-      method,
-      gamma: col((p) => p.gamma ?? null),
-      peak: col((p) => (Array.isArray(p.peak_acceleration) ? Math.max(...p.peak_acceleration) : p.peak_acceleration ?? null)),
-      db: col((p) => p.scaled_magnitude_db ?? null),
-    };
-  });
-  return { rho: rhoSet, methods, best: first(r, "best") };
+  const peak = (v) => (Array.isArray(v) ? Math.max(...v) : v ?? null);
+  return {
+    rho: r.rho,
+    methods: (r.methods ?? []).map((m) => ({
+      method: m.method,
+      gamma: m.gamma,
+      peak: (m.peak_acceleration ?? []).map(peak),
+      db: m.scaled_magnitude_db,
+    })),
+    best: r.best ?? null,
+  };
 }

@@ -221,17 +221,11 @@ const designChannel = channel(
 );
 
 const spectrumChannel = channel(
-  async (s, signal) => {
-    const [cur, bb] = await Promise.all([
-      spectrumCached(liveReq(s, s.method), signal),
-      spectrumCached(comparatorReq(s, "bang_bang")).catch(() => null),
-    ]);
-    return { cur: adapt.spectrum(cur), bb: bb && adapt.spectrum(bb) };
-  },
-  ({ cur, bb }, s, { seq }) => {
+  async (s, signal) => adapt.spectrum(await spectrumCached(liveReq(s, s.method), signal)),
+  (sp, s, { seq }) => {
     clearErrors("spectrum");
-    plots.spectrum.draw({ current: cur, bangBang: bb, windows: cur.windows, seq, rho: s.rho });
-    showTroughs(cur);
+    plots.spectrum.draw({ current: sp, windows: sp.windows, seq, rho: s.rho });
+    showTroughs(sp);
   },
   (e) => showError("spectrum", e, "method"),
 );
@@ -263,7 +257,7 @@ function drawSensitivity(results, s) {
     }
     sel.value = String(Math.min(value, vals.length - 1));
   };
-  fill(modeSel, modeVals, (v, i) => `${i + 1}: ${fmt(v)} rad/s`, s.sens_mode);
+  fill(modeSel, modeVals, (v, i) => `ω${i + 1} = ${fmt(v)}`, s.sens_mode);
   fill(zetaSel, zetaVals, (v) => fmt(v), s.sens_zeta);
   const mode = modeVals[Number(modeSel.value)];
   const zeta = zetaVals[Number(zetaSel.value)];
@@ -327,12 +321,11 @@ function showTroughs(sp) {
     return;
   }
   el.textContent =
-    "troughs: " +
+    "window attenuation vs bang-bang: " +
     tr
       .map((t) => {
-        const w = t.frequency ?? t.omega ?? t.mode;
-        const db = t.depth_db ?? t.magnitude_db ?? t.db;
-        return `${fmt(w)} rad/s (${hz(w)} Hz) ${fmt(db, 3)} dB`;
+        const w = t.omega ?? t.mode;
+        return `${fmt(w)} rad/s (${hz(w)} Hz) ${fmt(t.depth_db, 3)} dB`;
       })
       .join(" · ");
 }
@@ -473,7 +466,7 @@ function afterSim() {
       bangBang: bb && bb !== cur ? bb : null,
       torqueLimits: server.torqueLimits,
       tolerance: cur.metrics.tolerance ?? server.tolerance,
-      moveTime: state.move_time,
+      moveTime: cur.commandEnd ?? state.move_time,
       settlingTime: cur.metrics.settling_time,
       bbSettlingTime: bb?.metrics.settling_time,
     });

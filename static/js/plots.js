@@ -189,6 +189,22 @@ function vline(u, v, color, width = 1.5, dash = []) {
   ctx.restore();
 }
 
+/** Horizontal line at y value `v` on `scale`. */
+function hline(u, scale, v, color, width = 1, dash = []) {
+  const y = u.valToPos(v, scale, true);
+  if (y < u.bbox.top || y > u.bbox.top + u.bbox.height) return;
+  const ctx = u.ctx;
+  ctx.save();
+  ctx.strokeStyle = color;
+  ctx.lineWidth = width * devicePixelRatio;
+  ctx.setLineDash(dash.map((d) => d * devicePixelRatio));
+  ctx.beginPath();
+  ctx.moveTo(u.bbox.left, y);
+  ctx.lineTo(u.bbox.left + u.bbox.width, y);
+  ctx.stroke();
+  ctx.restore();
+}
+
 function vband(u, lo, hi, color) {
   const x0 = u.valToPos(lo, "x", true);
   const x1 = u.valToPos(hi, "x", true);
@@ -271,7 +287,7 @@ export function createPlots(el, callbacks) {
 
   // (2) the spectrum |A(ω)| in dB with the ±w windows shaded.
   const spectrum = mk("spectrum", 250);
-  spectrum.draw = ({ current, bangBang, windows, seq, rho }) => {
+  spectrum.draw = ({ current, windows, seq, rho }) => {
     spectrum.extra.windows = windows;
     const x = current.omega;
     const series = [
@@ -279,7 +295,7 @@ export function createPlots(el, callbacks) {
       line("current", COLORS.current, { width: 2 }),
       line("bang-bang", COLORS.bang_bang, { dash: dashed, width: 1 }),
     ];
-    const data = [x, current.db, bangBang ? resample(bangBang.omega, bangBang.db, x) : x.map(() => null)];
+    const data = [x, current.db, current.bangBangDb ?? x.map(() => null)];
     spectrum.render(
       "s",
       () =>
@@ -389,15 +405,43 @@ export function createPlots(el, callbacks) {
         [t, s.desired[0], s.actual[0], s.desired[1], s.actual[1]],
       );
       const lim = torqueLimits ?? [];
-      const tSeries = [{ label: "t (s)" }, line("T1", MOTOR[0]), line("T2", MOTOR[1])];
-      const tData = [t, s.torque[0], s.torque[1]];
-      lim.forEach((L, m) => {
-        tSeries.push(line(`±limit ${m + 1}`, MOTOR_LIGHT[m], { dash: dotted, width: 1 }));
-        tData.push(t.map(() => L));
-        tSeries.push(line(`−limit ${m + 1}`, MOTOR_LIGHT[m], { dash: dotted, width: 1, legend: false }));
-        tData.push(t.map(() => -L));
+      simTorque.extra.limits = lim;
+      const tSeries = [{ label: "t (s)" }];
+      const tData = [t];
+      s.torque.forEach((col, m) => {
+        const L = lim[m];
+        tSeries.push(line(`T${m + 1}${L ? ` (limit ±${L})` : ""}`, MOTOR[m % 2]));
+        tData.push(col);
       });
-      simTorque.render(`t|${lim.length}`, () => baseOpts("t (s)", "motor torque (N·m)", { cursor: simCursor, series: tSeries }), tData);
+      simTorque.render(
+        `t|${s.torque.length}`,
+        () =>
+          baseOpts("t (s)", "motor torque (N·m)", {
+            cursor: simCursor,
+            series: tSeries,
+            scales: {
+              x: { time: false },
+              y: {
+                range: (u, min, max) => {
+                  const L = Math.max(0, ...(simTorque.extra.limits ?? []));
+                  const lo = Math.min(min, -1.1 * L);
+                  const hi = Math.max(max, 1.1 * L);
+                  return [lo, hi];
+                },
+              },
+            },
+            hooks: {
+              draw: [
+                (u) => {
+                  (simTorque.extra.limits ?? []).forEach((L, m) => {
+                    for (const v of [L, -L]) hline(u, "y", v, MOTOR_LIGHT[m % 2], 1.25, dashed);
+                  });
+                },
+              ],
+            },
+          }),
+        tData,
+      );
       simLink.render(
         "l",
         () =>
@@ -425,6 +469,12 @@ export function createPlots(el, callbacks) {
                 (u) => {
                   const x = simEe.extra;
                   if (x.tolerance > 0) hband(u, "y", 0, x.tolerance, "rgba(46, 125, 50, 0.16)");
+                },
+              ],
+              drawAxes: [
+                (u) => {
+                  const x = simEe.extra;
+                  if (x.tolerance > 0) hline(u, "y", x.tolerance, "rgba(46, 125, 50, 0.8)", 1, dotted);
                 },
               ],
               draw: [
