@@ -141,8 +141,9 @@ impl Run {
         .unwrap_or(0)
     }
 
+    /// Chooses an option of a `<select>` by clicking it, as chromedriver does for a user
+    /// (without leaving the drop-down open in the screenshots).
     fn select(&self, id: &str, value: &str) {
-        self.click(&format!("#{id}"));
         self.click(&format!("#{id} option[value='{value}']"));
         let got = self.js(&format!("return document.getElementById('{id}').value"));
         assert_eq!(got, json!(value), "select #{id}");

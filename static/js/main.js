@@ -12,6 +12,7 @@ import {
   FIT_METHODS,
   bangBangAcceleration,
   check,
+  comparatorUnavailable,
   defaultState,
   designRequest,
   fromUrl,
@@ -232,9 +233,15 @@ const spectrumChannel = channel(
 
 const sensChannel = channel(
   async (s, signal) => {
-    const reqs = [liveReq(s, s.method), ...SHAPERS.map((m) => comparatorReq(s, m))];
-    const out = await Promise.all(reqs.map((r, i) => sensitivityCached(r, i === 0 ? signal : undefined)));
-    return out.map(adapt.sensitivity);
+    const methods = [s.method, ...SHAPERS];
+    const out = await Promise.all(
+      methods.map((m, i) =>
+        i > 0 && comparatorUnavailable(s, m)
+          ? null
+          : sensitivityCached(i === 0 ? liveReq(s, m) : comparatorReq(s, m), i === 0 ? signal : undefined),
+      ),
+    );
+    return out.map((r) => r && adapt.sensitivity(r));
   },
   (results, s) => {
     clearErrors("sensitivity");
@@ -267,8 +274,13 @@ function drawSensitivity(results, s) {
     r.curves[0];
   const labels = [`${METHOD_LABELS[s.method]} (current)`, "ZV", "ZVD", "EI"];
   const colors = [COLORS.current, COLORS.zv, COLORS.zvd, COLORS.ei];
+  const missing = results.map((r, i) => (r ? null : labels[i])).filter(Boolean);
+  $("sens-note").textContent = missing.length
+    ? `${missing.join(", ")}: longer than the move, not shown`
+    : "shaded: under the tolerance";
   const curves = results
     .map((r, i) => {
+      if (!r) return null;
       const c = pick(r);
       if (!c || !c.ratio) return null;
       return { label: labels[i], color: colors[i], current: i === 0, ratio: c.ratio, value: c.value, width: c.width };
@@ -310,7 +322,8 @@ function showSimNumbers() {
   };
   $("n-arv").innerHTML = pair((r) => r.metrics.a_rv);
   $("n-delta").innerHTML = pair((r) => r.metrics.delta_xy, 1000);
-  $("n-ts").innerHTML = pair((r) => r.metrics.settling_time);
+  const ts = (r) => `${r.metrics.settled === false ? "≥ " : ""}${fmt(r.metrics.settling_time, 3)}`;
+  $("n-ts").innerHTML = `${cur ? ts(cur) : "–"} <span class="ref">(${bb ? ts(bb) : "–"})</span>`;
 }
 
 function showTroughs(sp) {
@@ -350,7 +363,8 @@ function renderCompare() {
   for (const m of order) {
     const row = rowFor(m);
     tbody.append(row.tr);
-    const r = row.result;
+    const r = row.result && !row.result.unavailable ? row.result : null;
+    const why = row.result?.unavailable;
     const sim = sims.get(keyOf(fullReq(state, m)));
     row.tr.className = m === state.method ? "current" : "";
     const name = `<span class="swatch" style="background:${m === state.method ? COLORS.current : COLORS[m]}"></span>${METHOD_LABELS[m]}${m === state.method ? " (current)" : ""}`;
@@ -360,8 +374,12 @@ function renderCompare() {
       r ? fmt(r.residual_magnitude_db, 4) : "…",
       sim ? fmt(sim.metrics.a_rv, 3) : "–",
       sim ? fmt(sim.metrics.delta_xy * 1000, 3) : "–",
-      sim ? fmt(sim.metrics.settling_time, 3) : "–",
+      sim ? `${sim.metrics.settled === false ? "≥ " : ""}${fmt(sim.metrics.settling_time, 3)}` : "–",
     ];
+    if (why) {
+      row.tr.innerHTML = `<td>${name}</td><td colspan="6" class="na" title="${why}">n/a: longer than the move</td>`;
+      continue;
+    }
     row.tr.innerHTML = `<td>${name}</td>${cells.map((c) => `<td>${c}</td>`).join("")}`;
   }
 }
@@ -374,6 +392,11 @@ function updateCompareCurrent(d, s) {
 async function refreshComparators(s) {
   await Promise.all(
     COMPARATORS.filter((m) => m !== s.method).map(async (m) => {
+      const why = comparatorUnavailable(s, m);
+      if (why) {
+        rowFor(m).result = { unavailable: why };
+        return;
+      }
       try {
         rowFor(m).result = await designCached(comparatorReq(s, m));
       } catch (e) {
@@ -432,7 +455,7 @@ async function useRobotModes() {
 
 function simulate(methods) {
   const s = state;
-  const todo = methods.filter((m) => !sims.has(keyOf(fullReq(s, m))));
+  const todo = methods.filter((m) => !comparatorUnavailable(s, m) && !sims.has(keyOf(fullReq(s, m))));
   clearErrors("simulate");
   const handles = todo.map((m) => {
     const req = fullReq(s, m);

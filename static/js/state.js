@@ -164,3 +164,27 @@ export function designRequest(s, { method, sampleRate, noRho = false, gearRatio 
 export function liveSampleRate(moveTime) {
   return Math.min(250, Math.max(10, Math.round(2000 / moveTime)));
 }
+
+/**
+ * How long the input shaper `method` lasts for the state's modes (s; SPEC §5: ZV spans half
+ * a damped period per mode, ZVD and EI a whole one; convolved shapers add up), or 0 for any
+ * other method. A shaper at least as long as the move leaves its bang-bang no time, and the
+ * server refuses it; the page says so instead of asking.
+ */
+export function shaperDuration(s, method) {
+  const z = s.damping;
+  const per = { zv: 0.5, zvd: 1, ei: 1 }[method];
+  if (!per) return 0;
+  return s.modes.reduce((sum, w) => sum + (per * TAU) / (w * Math.sqrt(1 - z * z)), 0);
+}
+
+const TAU = 2 * Math.PI;
+
+/** Null if comparator `method` can run on the state's move, else the reason it cannot. */
+export function comparatorUnavailable(s, method) {
+  const d = shaperDuration(s, method);
+  if (d > 0 && d >= s.move_time) {
+    return `the ${method.toUpperCase()} shaper lasts ${d.toFixed(3)} s for these modes, longer than the move (T = ${s.move_time} s)`;
+  }
+  return null;
+}
