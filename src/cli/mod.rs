@@ -6,6 +6,7 @@ use clap::{Parser, Subcommand};
 
 mod design;
 mod modes;
+mod serve;
 mod simulate;
 
 #[derive(Parser)]
@@ -17,6 +18,8 @@ pub struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Serve the REST API and the browser page (the default with no subcommand).
+    Serve(serve::Args),
     /// Design a shaped command and print it as JSON or CSV.
     Design(design::Args),
     /// Simulate a move on the robot under its controller; print metrics and time series.
@@ -44,10 +47,8 @@ impl Cli {
             Some(Command::Design(args)) => design::run(args),
             Some(Command::Simulate(args)) => simulate::run(args),
             Some(Command::Modes(args)) => modes::run(args),
-            None => {
-                eprintln!("the server is not built yet: use `cmdshape design`");
-                ExitCode::FAILURE
-            }
+            Some(Command::Serve(args)) => serve::run(args),
+            None => serve::run(serve::Args::default()),
         }
     }
 }
