@@ -47,6 +47,8 @@ export function sensitivity(r) {
 
 /** {theta2: [...], modes: [[ω1...], [ω2...]]} (damped, rad/s) from GET /api/modes. */
 export function modesTable(r) {
+  // one configuration: {theta2: 1.2, damped: [ω1, ω2], ...}
+  if (r && typeof r.theta2 === "number") return { theta2: [r.theta2], modes: r.damped.map((w) => [w]) };
   const rows = Array.isArray(r) ? r : first(r, "table", "rows", "modes");
   if (Array.isArray(rows) && rows.length && typeof rows[0] === "object") {
     const theta2 = rows.map((row) => row.theta2);

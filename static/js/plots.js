@@ -296,11 +296,28 @@ export function createPlots(el, callbacks) {
       line("bang-bang", COLORS.bang_bang, { dash: dashed, width: 1 }),
     ];
     const data = [x, current.db, current.bangBangDb ?? x.map(() => null)];
+    // |A(0)| = 0 for a rest-to-rest move: keep −∞ dB near ω = 0 from flattening the troughs.
+    let lo = Infinity;
+    let hi = -Infinity;
+    for (let i = 0; i < x.length; i++) {
+      if (x[i] < 0.5) continue;
+      for (const col of [data[1], data[2]]) {
+        const v = col[i];
+        if (v === null || !Number.isFinite(v)) continue;
+        lo = Math.min(lo, v);
+        hi = Math.max(hi, v);
+      }
+    }
+    spectrum.extra.yrange = Number.isFinite(lo) ? [Math.max(lo, hi - 120) - 5, hi + 5] : null;
     spectrum.render(
       "s",
       () =>
         baseOpts("ω (rad/s)", "|A(ω)| (dB re 1 rad/s² · s per rad)", {
           series,
+          scales: {
+            x: { time: false },
+            y: { range: (u, min, max) => spectrum.extra.yrange ?? [min, max] },
+          },
           axes: [axis("ω (rad/s)"), axis("|A(ω)| (dB)"), hzAxis("x", 0)],
           hooks: {
             drawClear: [
