@@ -511,7 +511,8 @@ function runSweep() {
     ? [...new Set([s.method, "closed_form", "l1"])]
     : ["closed_form", "l1"];
   const body = {
-    design: liveReq(s, FIT_METHODS.includes(s.method) ? s.method : "l1"),
+    // a simulated sweep needs the trajectory at the controller rate; a plain one no samples
+    design: (s.sweep_simulate ? fullReq : liveReq)(s, FIT_METHODS.includes(s.method) ? s.method : "l1"),
     rho_min: Math.max(s.sweep_min, 1e-12),
     rho_max: s.sweep_max,
     points: s.sweep_points,
