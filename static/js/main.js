@@ -465,8 +465,8 @@ function simulate(methods) {
       (r) => {
         const a = adapt.simulation(r);
         a.id = h.id;
+        a.what = `${METHOD_LABELS[m]}${FIT_METHODS.includes(m) ? ` at ρ = ${fmt(s.rho)}` : ""}, T = ${s.move_time} s`;
         sims.set(keyOf(req), a);
-        if (m === s.method && s === state) lastSim = { id: h.id };
         afterSim();
       },
       (e) => {
@@ -479,11 +479,13 @@ function simulate(methods) {
   return handles;
 }
 
+let simShown = null; // the simulation the charts show
+
 function afterSim() {
   const cur = sims.get(keyOf(fullReq(state)));
   const bb = sims.get(keyOf(fullReq(state, "bang_bang")));
-  if (cur) {
-    lastSim = { id: cur.id };
+  const note = $("sim-note");
+  if (cur && (cur !== simShown?.sim || bb !== simShown?.bb)) {
     plots.sim.draw({
       sim: cur,
       bangBang: bb && bb !== cur ? bb : null,
@@ -493,9 +495,17 @@ function afterSim() {
       settlingTime: cur.metrics.settling_time,
       bbSettlingTime: bb?.metrics.settling_time,
     });
-    $("sim-note").textContent = `${METHOD_LABELS[state.method]}${bb ? " vs bang-bang (grey)" : ""}; shaded: settling tolerance; dashed: command end + t_s`;
-    $("dl-sim-csv").disabled = !cur.id;
+    simShown = { sim: cur, bb };
   }
+  if (cur) {
+    lastSim = { id: cur.id };
+    note.textContent = `${cur.what}${bb && bb !== cur ? " vs bang-bang (grey)" : ""}; shaded: settling tolerance; dashed: command end + t_s`;
+    note.classList.remove("stale");
+  } else if (simShown) {
+    note.textContent = `showing ${simShown.sim.what}; press Simulate for the current design`;
+    note.classList.add("stale");
+  }
+  $("dl-sim-csv").disabled = !lastSim;
   showSimNumbers();
   renderCompare();
 }
@@ -589,11 +599,7 @@ function set(patch, { live = false } = {}) {
   if (changed.includes("modes")) drawModes();
   if (changed.includes("sweep_y")) drawSweep();
   if (changed.includes("sens_mode") || changed.includes("sens_zeta")) sensNow();
-  if (changed.includes("move_time") || changed.includes("modes") || changed.includes("basis") || changed.includes("method")) {
-    if (!sims.has(keyOf(fullReq(state)))) plots.sim.clear("Press Simulate for this design.");
-    else afterSim();
-    showSimNumbers();
-  }
+  if (designChanged) afterSim();
   updateEnabled();
 }
 
