@@ -571,7 +571,55 @@ fn workbench_end_to_end_in_headless_chromium() {
     let (mh, mr) = check_csv(&sim_csv, None);
     println!("simulation CSV: {mr} rows, header {mh:?}");
 
+    // ---- a bad value is reported beside its control, without a request
+    run.type_into("harmonics", "99");
+    let msg = run.wait(
+        "the harmonics error",
+        "return document.getElementById('err-harmonics').textContent",
+        10,
+    );
+    assert_eq!(
+        run.js("return document.getElementById('harmonics').getAttribute('aria-invalid')"),
+        json!("true")
+    );
+    println!("harmonics = 99: {msg}");
+    run.screenshot("bad-input");
+    run.type_into("harmonics", "20");
+    run.wait(
+        "the harmonics error to clear",
+        "return document.getElementById('err-harmonics').textContent === ''",
+        10,
+    );
+    // (no 422 was asked for: the console check at the end would see it)
+
+    // ---- modes taken from the robot at a chosen θ2 (SPEC 4.2: 3.958 / 13.918 rad/s at 1.2)
+    let before = run.draws("profile");
+    run.type_into("theta2", "1.2");
+    run.click("#use-robot-modes");
+    let modes = run.wait(
+        "modes from the robot",
+        "const v = document.getElementById('modes').value; return v.startsWith('3.79,') ? null : v",
+        30,
+    );
+    let modes: Vec<f64> = modes
+        .as_str()
+        .unwrap()
+        .split(',')
+        .map(|x| x.trim().parse().unwrap())
+        .collect();
+    assert!(
+        (modes[0] - 3.958).abs() < 0.01 && (modes[1] - 13.918).abs() < 0.01,
+        "robot modes at θ2 = 1.2: {modes:?}"
+    );
+    run.wait_redraw("profile", before);
+    println!("robot modes at θ2 = 1.2: {modes:?}");
+
     // ---- reload from the URL: the same design
+    run.wait(
+        "the URL to hold the robot's modes",
+        "return decodeURIComponent(location.search).includes('modes=3.958,13.918')",
+        10,
+    );
     let url = run.d.url().unwrap();
     assert!(url.contains("rho="), "the state is in the URL: {url}");
     let state_before = run.js("return window.cmdshape.state()");

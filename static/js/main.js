@@ -213,7 +213,7 @@ const designChannel = channel(
     plots.profile.draw({ current: cur, overlays: ov, yaxis: s.yaxis, moveTime: s.move_time, seq, rho: s.rho });
     showNumbers(cur, ms);
     updateCompareCurrent(cur, s);
-    setStatus(`design ${fmt(cur.solver?.time_ms, 3)} ms · round trip ${fmt(ms, 3)} ms`);
+    if (designValid(state)) setStatus(`design ${fmt(cur.solver?.time_ms, 3)} ms · round trip ${fmt(ms, 3)} ms`);
   },
   (e) => {
     showError("design", e, "method");
@@ -532,7 +532,12 @@ function runSweep() {
   const h = jobs.run(`ρ sweep ${methods.map((m) => METHOD_LABELS[m]).join(", ")}`, () => api.startSweep(body));
   h.promise.then(
     (r) => {
-      lastSweep = { curves: adapt.sweep(r), id: h.id };
+      lastSweep = {
+        curves: adapt.sweep(r),
+        id: h.id,
+        key: sweepKey(s),
+        what: `${methods.map((m) => METHOD_LABELS[m]).join(", ")} · ${s.basis === "versine" ? "V" : "RS"}, L = ${s.harmonics}, T = ${s.move_time} s, ${r.rho.length} points`,
+      };
       drawSweep();
       $("dl-sweep-csv").disabled = false;
     },
@@ -543,9 +548,21 @@ function runSweep() {
   return h;
 }
 
+/** What a sweep depends on: the design without ρ (and without the method's own choice). */
+const sweepKey = (s) => keyOf({ ...designRequest(s, { noRho: true }), method: null });
+
 function drawSweep() {
   if (!lastSweep) return;
   plots.sweep.draw({ curves: lastSweep.curves, y: state.sweep_y, rho: state.rho });
+  sweepNote();
+}
+
+function sweepNote() {
+  if (!lastSweep) return;
+  const el = $("sweep-note");
+  const stale = lastSweep.key !== sweepKey(state);
+  el.textContent = stale ? `of another design (${lastSweep.what}): run it again` : lastSweep.what;
+  el.classList.toggle("stale", stale);
 }
 
 // ---------------------------------------------------------------- downloads
@@ -599,7 +616,10 @@ function set(patch, { live = false } = {}) {
   if (changed.includes("modes")) drawModes();
   if (changed.includes("sweep_y")) drawSweep();
   if (changed.includes("sens_mode") || changed.includes("sens_zeta")) sensNow();
-  if (designChanged) afterSim();
+  if (designChanged) {
+    afterSim();
+    sweepNote();
+  }
   updateEnabled();
 }
 
@@ -615,8 +635,15 @@ function clearInputErrors(errs) {
 
 let sensTimer = null;
 let compTimer = null;
+
+/** True if no design field fails its check (a timer may fire after the user typed more). */
+function designValid(s) {
+  const errs = check(s);
+  return !DESIGN_KEYS.concat("max_accel").some((k) => errs[k]);
+}
+
 function sensNow() {
-  sensChannel.push(state);
+  if (designValid(state)) sensChannel.push(state);
 }
 
 function redrawDesign({ live, onlyRho }) {
@@ -627,7 +654,7 @@ function redrawDesign({ live, onlyRho }) {
   sensTimer = setTimeout(sensNow, onlyRho ? 150 : 0);
   if (!onlyRho) {
     clearTimeout(compTimer);
-    compTimer = setTimeout(() => refreshComparators(state), 60);
+    compTimer = setTimeout(() => designValid(state) && refreshComparators(state), 60);
   }
 }
 
