@@ -667,6 +667,19 @@ fn workbench_end_to_end_in_headless_chromium() {
             .collect::<Vec<_>>()
     );
     println!("screenshots: {}", dir.display());
+    let figures = json!({
+        "slider_to_redraw_ms": { "median": slider_median, "max": slider_max,
+                                 "median_to_next_frame": frame_median, "all": times },
+        "page_load_ms": { "all_first_charts": nav["charts"], "dom_content_loaded": nav["dcl"],
+                          "load_event": nav["load"], "first_profile": nav["profile"],
+                          "wall_clock_with_webdriver": wall_load },
+        "profile": if cfg!(debug_assertions) { "debug" } else { "release" },
+    });
+    fs::write(
+        dir.join("timings.json"),
+        serde_json::to_string_pretty(&figures).unwrap(),
+    )
+    .unwrap();
 }
 
 /// The copy under static/vendor/uplot is the version package.json pins, byte for byte as
