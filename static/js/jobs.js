@@ -2,6 +2,11 @@
 // result. A small client-side queue keeps at most MAX_RUNNING jobs on the server at once and
 // waits out a 429 (Retry-After) instead of failing. Each job shows as a row in the Jobs list
 // with a progress bar and a cancel button.
+//
+// Progress is polled (GET /api/jobs/{id}) rather than streamed from /events: an SSE stream
+// holds one of the browser's six HTTP/1.1 connections to the server for the whole job, and
+// two running jobs plus the live design, spectrum and sensitivity requests of a slider drag
+// would then queue behind each other.
 
 import * as api from "./api.js";
 
