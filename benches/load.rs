@@ -1,11 +1,15 @@
 //! Load benchmark of the server: `POST /api/design` with the default request (RS, L = 20,
 //! N = 2000, `l1`, ρ = 0.01) from a few concurrent keep-alive HTTP/1.1 clients, against the
 //! release binary (`cargo bench --bench load` builds it) on a loopback port. Prints p50,
-//! p90, p99 and max latency and requests per second.
+//! p90, p99 and max latency, requests per second, and the server's CPU per request.
+//!
+//! The core keeps recently solved designs, so the same request twice is solved once. Each
+//! request therefore moves ρ in its 12th significant digit (a new solve every time, as a
+//! slider drag asks for), unless `LOAD_SAME=1` (every request identical: the cache's speed).
 //!
 //! Environment: `LOAD_CLIENTS` (a comma-separated list of client counts, each run in turn;
 //! default `1,2,4`), `LOAD_SECONDS` (per run, default 10, at most 120),
-//! `LOAD_BODY` (a JSON request file instead of the default), `LOAD_INPROCESS=1` (serve the
+//! `LOAD_BODY` (a JSON request file, sent as it is), `LOAD_SAME=1`, `LOAD_INPROCESS=1` (serve the
 //! router in this process instead of the binary). The loop is bounded in time and count and
 //! sends traffic to 127.0.0.1 only.
 
@@ -37,7 +41,27 @@ struct Stats {
     bytes: usize,
 }
 
-async fn client(addr: SocketAddr, body: Bytes, until: Instant, warmup: Instant) -> Stats {
+/// The body of request `k` of client `c`: the fixed body, or the default request with ρ moved
+/// in its 12th digit so that no two requests are the same.
+fn body_for(fixed: &Option<Bytes>, c: usize, k: usize) -> Bytes {
+    match fixed {
+        Some(b) => b.clone(),
+        None => {
+            let rho = 0.01 * (1.0 + ((c * MAX_REQUESTS + k) as f64) * 1e-12);
+            Bytes::from(format!(
+                r#"{{"basis": "ramped_sinusoid", "method": "l1", "harmonics": 20, "grid_points": 2000, "rho": {rho:e}}}"#
+            ))
+        }
+    }
+}
+
+async fn client(
+    addr: SocketAddr,
+    fixed: Option<Bytes>,
+    c: usize,
+    until: Instant,
+    warmup: Instant,
+) -> Stats {
     let stream = tokio::net::TcpStream::connect(addr).await.expect("connect");
     stream.set_nodelay(true).ok();
     let (mut sender, conn) = hyper::client::conn::http1::handshake(TokioIo::new(stream))
@@ -53,7 +77,11 @@ async fn client(addr: SocketAddr, body: Bytes, until: Instant, warmup: Instant) 
         let req = Request::post("/api/design")
             .header(header::HOST, "127.0.0.1")
             .header(header::CONTENT_TYPE, "application/json")
-            .body(Full::new(body.clone()))
+            .body(Full::new(body_for(
+                &fixed,
+                c,
+                stats.latencies.len() + stats.errors,
+            )))
             .unwrap();
         let t0 = Instant::now();
         let res = match sender.send_request(req).await {
@@ -98,9 +126,18 @@ fn main() {
         .filter(|&c| (1..=64).contains(&c))
         .collect();
     let seconds = env_num("LOAD_SECONDS", 10.0, 120.0);
-    let body = match std::env::var("LOAD_BODY") {
-        Ok(path) => std::fs::read(&path).unwrap_or_else(|e| panic!("{path}: {e}")),
-        Err(_) => br#"{"basis": "ramped_sinusoid", "method": "l1", "harmonics": 20, "grid_points": 2000, "rho": 0.01}"#.to_vec(),
+    let same = std::env::var("LOAD_SAME").is_ok_and(|v| v == "1");
+    let body: Option<Bytes> = match std::env::var("LOAD_BODY") {
+        Ok(path) => Some(Bytes::from(
+            std::fs::read(&path).unwrap_or_else(|e| panic!("{path}: {e}")),
+        )),
+        Err(_) if same => Some(body_for(&None, 0, 0)),
+        Err(_) => None,
+    };
+    let what = match (&body, same) {
+        (None, _) => "default l1 request, a new rho each time",
+        (Some(_), true) => "default l1 request, identical each time",
+        (Some(_), false) => "LOAD_BODY",
     };
     let inprocess = std::env::var("LOAD_INPROCESS").is_ok_and(|v| v == "1");
     let rt = tokio::runtime::Builder::new_multi_thread()
@@ -140,10 +177,15 @@ fn main() {
         host.parse().unwrap()
     };
 
-    let body = Bytes::from(body);
-    let pid = child.as_ref().map(|c| c.id());
+    let setup = Setup {
+        addr,
+        body,
+        what,
+        inprocess,
+        server_pid: child.as_ref().map(|c| c.id()),
+    };
     for clients in client_counts {
-        run(&rt, addr, body.clone(), clients, seconds, inprocess, pid);
+        run(&rt, &setup, clients, seconds);
     }
     if let Some(mut c) = child {
         let _ = Command::new("kill")
@@ -153,22 +195,30 @@ fn main() {
     }
 }
 
-fn run(
-    rt: &tokio::runtime::Runtime,
+/// What is being loaded.
+struct Setup<'a> {
     addr: SocketAddr,
-    body: Bytes,
-    clients: usize,
-    seconds: f64,
+    body: Option<Bytes>,
+    what: &'a str,
     inprocess: bool,
     server_pid: Option<u32>,
-) {
+}
+
+fn run(rt: &tokio::runtime::Runtime, setup: &Setup, clients: usize, seconds: f64) {
+    let Setup {
+        addr,
+        ref body,
+        what,
+        inprocess,
+        server_pid,
+    } = *setup;
     let start = Instant::now();
     let mut cpu_at_warmup = None;
     let warmup = start + Duration::from_secs(1);
     let until = warmup + Duration::from_secs_f64(seconds);
     let stats: Vec<Stats> = rt.block_on(async {
         let tasks: Vec<_> = (0..clients)
-            .map(|_| tokio::spawn(client(addr, body.clone(), until, warmup)))
+            .map(|c| tokio::spawn(client(addr, body.clone(), c, until, warmup)))
             .collect();
         tokio::time::sleep_until(warmup.into()).await;
         cpu_at_warmup = server_pid.and_then(cpu_seconds);
@@ -189,7 +239,7 @@ fn run(
     let bytes: usize = stats.iter().map(|s| s.bytes).sum();
     let n = lat.len();
     println!(
-        "load: POST /api/design (default l1 request), {} clients, {:.1} s after 1 s warm-up, {}",
+        "load: POST /api/design ({what}), {} clients, {:.1} s after 1 s warm-up, {}",
         clients,
         elapsed,
         if inprocess {
