@@ -165,9 +165,14 @@ fn constrained_l2_equals_closed_form_once_its_box_is_inactive() {
 
 #[test]
 fn constrained_fits_are_feasible_on_fine_grids() {
-    for method in [Method::L1, Method::ConstrainedL2] {
+    for (basis, method) in [
+        (Basis::RampedSinusoid, Method::L1),
+        (Basis::RampedSinusoid, Method::ConstrainedL2),
+        (Basis::Versine, Method::L1),
+        (Basis::Versine, Method::ConstrainedL2),
+    ] {
         for rho in [0.0, 1e-3, 0.01, 1.0] {
-            let r = rs(method, rho);
+            let r = req(basis, method, rho);
             let d = design(&r).unwrap();
             let n = r.grid_points;
             let on_grid = grid_peak(&d, n);
@@ -474,6 +479,62 @@ fn undamped_sensitivity_is_the_spectrum_over_omega() {
 }
 
 #[test]
+fn sensitivity_is_finite_at_singular_modes_and_long_moves() {
+    let alpha1 = basis::ramped_sinusoid_alphas(1)[0];
+    let mut cases = Vec::new();
+    // A mode whose W = ωT sits on a removable singularity of the transform, at ratio 1.
+    let mut r = rs(Method::L1, 0.01);
+    r.modes = Modes::Shared(vec![alpha1 / 2.0]);
+    cases.push(r);
+    let mut v = req(Basis::Versine, Method::L1, 0.01);
+    v.move_time = 1.0;
+    v.modes = Modes::Shared(vec![4.0 * std::f64::consts::PI]);
+    cases.push(v);
+    // Long moves with damping: e^{ζωT} alone would overflow past ζωT ≈ 709.
+    for method in [Method::L1, Method::Polynomial] {
+        let mut long = rs(method, 0.01);
+        long.move_time = 330.0;
+        cases.push(long);
+    }
+    for d in cases {
+        let s = sensitivity(&SensitivityRequest {
+            design: d.clone(),
+            ratio_min: 0.5,
+            ratio_max: 1.5,
+            points: 21,
+            // ζ ω T up to 0.07 · 1.5 · 15.3 · 330 = 530, near the 600 the closed form allows.
+            damping: vec![0.0, 0.07],
+            tolerance: 0.01,
+        })
+        .unwrap();
+        for c in &s.curves {
+            assert!(
+                c.amplitude.iter().all(|a| a.is_finite() && *a >= 0.0),
+                "{:?} T={} mode {} ζ={}: {:?}",
+                d.method,
+                d.move_time,
+                c.mode,
+                c.damping,
+                c.amplitude
+            );
+        }
+    }
+    // Beyond the exponent the closed form can carry, a clear error names the damping.
+    let mut long = rs(Method::L1, 0.01);
+    long.move_time = 400.0;
+    let e = sensitivity(&SensitivityRequest {
+        design: long,
+        ratio_min: 0.5,
+        ratio_max: 1.5,
+        points: 21,
+        damping: vec![0.0, 0.1],
+        tolerance: 0.01,
+    })
+    .unwrap_err();
+    assert_eq!(e.field(), Some("damping[1]"));
+}
+
+#[test]
 fn sampled_spectrum_agrees_with_the_closed_form() {
     let mut d = rs(Method::L1, 0.01);
     d.sample_rate = 2000.0;
@@ -766,6 +827,40 @@ fn bad_inputs_name_the_field() {
         })
         .as_deref(),
         Some("profile.a")
+    );
+    assert_eq!(
+        sp(&|s| {
+            s.design = None;
+            s.profile = Some(SampledProfile {
+                t: vec![0.0, 1e160],
+                a: vec![1.0; 2],
+            });
+        })
+        .as_deref(),
+        Some("profile.t[1]")
+    );
+    assert_eq!(
+        sp(&|s| {
+            s.design = None;
+            s.profile = Some(SampledProfile {
+                t: vec![0.0, 1.0],
+                a: vec![1.0; 2],
+            });
+            s.modes = Some(vec![]);
+        })
+        .as_deref(),
+        Some("modes")
+    );
+    // Comparator trains grow as 2ⁿ or 3ⁿ impulses with n modes: capped, and named.
+    let mut zvd = rs(Method::Zvd, 0.0);
+    zvd.modes = Modes::Shared((0..7).map(|k| 100.0 + k as f64).collect());
+    assert_eq!(design(&zvd).unwrap_err().field(), Some("modes"));
+    zvd.modes = Modes::Shared((0..6).map(|k| 100.0 + k as f64).collect());
+    let d = design(&zvd).unwrap();
+    assert!(
+        d.peak_acceleration
+            .iter()
+            .all(|p| p.is_finite() && *p > 6.0)
     );
     let mut s = SensitivityRequest {
         design: base.clone(),

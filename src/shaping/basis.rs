@@ -3,7 +3,7 @@
 
 use std::f64::consts::{PI, TAU};
 
-use nalgebra::Complex;
+use nalgebra::{Complex, ComplexField};
 
 type C64 = Complex<f64>;
 
@@ -66,34 +66,36 @@ pub fn rs_phi_integrals(alpha: f64, tau: f64) -> (f64, f64) {
 
 /// The real gain h_l(W) with ∫₀¹ Φ_l e^{−iWτ} dτ = i e^{−iW/2} h_l(W) (SPEC §1.1):
 /// h_l(W) = (2 sin(W/2) − W cos(W/2))/W² · α_l/(α_l² − W²), valid for complex W too.
-/// The removable singularities at W = 0 and W = α_l are evaluated by their Taylor series.
+/// The removable singularities at W = 0 and W = ±α_l are evaluated by their Taylor series.
 pub fn rs_gain(alpha: f64, w: C64) -> C64 {
     if w.im == 0.0 {
-        return C64::from(rs_gain_real(alpha, w.re));
+        C64::from(rs_gain_of(alpha, w.re))
+    } else {
+        rs_gain_of(alpha, w)
     }
+}
+
+/// `rs_gain` in the arithmetic of W: real W (the spectra, the QPs' gains) stays real.
+fn rs_gain_of<T: ComplexField<RealField = f64> + Copy>(alpha: f64, w: T) -> T {
+    if w.real() < 0.0 {
+        return -rs_gain_of(alpha, -w); // h_l is odd
+    }
+    let r = T::from_real;
     // N(W) = 2 sin(W/2) − W cos(W/2) vanishes at 0 (like W³/12) and at α_l.
-    let d = w - alpha;
-    let nw_over = if d.norm() < 1e-2 {
-        // N(W)/(W − α) by Taylor about α, N'(α) = (α/2) sin(α/2), ...
-        let (s, c) = ((alpha / 2.0).sin(), (alpha / 2.0).cos());
-        let n1 = 0.5 * alpha * s;
-        let n2 = 0.5 * s + 0.25 * alpha * c;
-        let n3 = 0.5 * c - alpha / 8.0 * s;
-        let n4 = -0.375 * s - alpha / 16.0 * c;
-        let n5 = -0.25 * c + alpha / 32.0 * s;
-        return -(C64::from(n1)
-            + d * (n2 / 2.0 + d * (n3 / 6.0 + d * (n4 / 24.0 + d * n5 / 120.0))))
-            / (w * w)
-            * (alpha / (alpha + w));
-    } else if w.norm() < 0.05 {
+    let d = w - r(alpha);
+    let nw_over = if d.modulus() < 1e-2 {
+        let n = near_alpha(alpha);
+        let ratio = (((d * r(n[4]) + r(n[3])) * d + r(n[2])) * d + r(n[1])) * d + r(n[0]);
+        return -ratio / (w * w) * (r(alpha) / (r(alpha) + w));
+    } else if w.modulus() < 0.05 {
         // N(W)/W² = W/12 − W³/480 + W⁵/53760 − …
         let w2 = w * w;
-        w * (1.0 / 12.0 - w2 * (1.0 / 480.0 - w2 / 53760.0))
+        w * (r(1.0 / 12.0) - w2 * (r(1.0 / 480.0) - w2 / r(53760.0)))
     } else {
-        let half = w / 2.0;
-        (half.sin() * 2.0 - w * half.cos()) / (w * w)
+        let half = w / r(2.0);
+        (half.sin() * r(2.0) - w * half.cos()) / (w * w)
     };
-    nw_over * alpha / (alpha * alpha - w * w)
+    nw_over * r(alpha) / (r(alpha * alpha) - w * w)
 }
 
 /// Taylor coefficients N⁽ᵏ⁾(α)/k!, k = 1..=5, of N(W) = 2 sin(W/2) − W cos(W/2) about a
@@ -107,23 +109,6 @@ fn near_alpha(alpha: f64) -> [f64; 5] {
         (-0.375 * s - alpha / 16.0 * c) / 24.0,
         (-0.25 * c + alpha / 32.0 * s) / 120.0,
     ]
-}
-
-/// `rs_gain` for real W, in real arithmetic (the spectra and the QPs' gains).
-fn rs_gain_real(alpha: f64, w: f64) -> f64 {
-    let d = w - alpha;
-    let nw_over = if d.abs() < 1e-2 {
-        let n = near_alpha(alpha);
-        return -(d * (d * (d * (d * n[4] + n[3]) + n[2]) + n[1]) + n[0]) / (w * w)
-            * (alpha / (alpha + w));
-    } else if w.abs() < 0.05 {
-        let w2 = w * w;
-        w * (1.0 / 12.0 - w2 * (1.0 / 480.0 - w2 / 53760.0))
-    } else {
-        let (s, c) = (w / 2.0).sin_cos();
-        (2.0 * s - w * c) / (w * w)
-    };
-    nw_over * alpha / (alpha * alpha - w * w)
 }
 
 /// The versine harmonic 1 − cos(2πlτ).
@@ -146,10 +131,10 @@ pub fn versine_phi_integrals(l: usize, tau: f64) -> (f64, f64) {
 }
 
 /// sin(z)/z, with its series near 0.
-fn sinc(z: C64) -> C64 {
-    if z.norm() < 1e-3 {
+fn sinc<T: ComplexField<RealField = f64> + Copy>(z: T) -> T {
+    if z.modulus() < 1e-3 {
         let z2 = z * z;
-        C64::from(1.0) - z2 / 6.0 + z2 * z2 / 120.0
+        T::from_real(1.0) - z2 / T::from_real(6.0) + z2 * z2 / T::from_real(120.0)
     } else {
         z.sin() / z
     }
@@ -159,27 +144,23 @@ fn sinc(z: C64) -> C64 {
 /// r_l(W) = 2 sin(W/2)/W · a²/(a² − W²), a = 2πl. Near W = a, sin(W/2) = (−1)^l sin((W−a)/2)
 /// turns the removable singularity into a sinc.
 pub fn versine_gain(l: usize, w: C64) -> C64 {
-    let a = TAU * l as f64;
     if w.im == 0.0 {
-        let w = w.re;
-        let sinc = |z: f64| {
-            if z.abs() < 1e-3 {
-                1.0 - z * z / 6.0
-            } else {
-                z.sin() / z
-            }
-        };
-        return C64::from(if (w - a).abs() < 0.5 * a {
-            let sign = if l % 2 == 0 { -1.0 } else { 1.0 };
-            sinc((w - a) / 2.0) * (sign * a * a) / (w * (w + a))
-        } else {
-            sinc(w / 2.0) * (a * a) / ((a - w) * (a + w))
-        });
-    }
-    if (w - a).norm() < 0.5 * a {
-        let sign = if l % 2 == 0 { -1.0 } else { 1.0 };
-        sinc((w - a) / 2.0) * (sign * a * a) / (w * (w + a))
+        C64::from(versine_gain_of(l, w.re))
     } else {
-        sinc(w / 2.0) * (a * a) / ((a - w) * (a + w))
+        versine_gain_of(l, w)
+    }
+}
+
+fn versine_gain_of<T: ComplexField<RealField = f64> + Copy>(l: usize, w: T) -> T {
+    if w.real() < 0.0 {
+        return versine_gain_of(l, -w); // r_l is even
+    }
+    let r = T::from_real;
+    let a = TAU * l as f64;
+    if (w - r(a)).modulus() < 0.5 * a {
+        let sign = if l % 2 == 0 { -1.0 } else { 1.0 };
+        sinc((w - r(a)) / r(2.0)) * r(sign * a * a) / (w * (w + r(a)))
+    } else {
+        sinc(w / r(2.0)) * r(a * a) / ((r(a) - w) * (r(a) + w))
     }
 }

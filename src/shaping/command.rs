@@ -30,9 +30,11 @@ pub(crate) enum Shape {
     Versine { segments: Vec<VersineSegment> },
     /// Σ_k A_k · (a bang-bang of duration βT starting at τ_k), scaled to the same distance:
     /// the bang-bang itself (one unit impulse, β = 1) and the input shapers (SPEC §5).
+    /// `peak` is max|g|, kept because a convolved train can hold hundreds of impulses.
     Impulses {
         impulses: Vec<(f64, f64)>,
         beta: f64,
+        peak: f64,
     },
     /// The quintic rest-to-rest polynomial x = 10τ³ − 15τ⁴ + 6τ⁵: g = 15τ − 45τ² + 30τ³.
     Polynomial,
@@ -67,9 +69,40 @@ fn bang_bang_transform(w: C64) -> C64 {
 
 impl Shape {
     pub fn bang_bang() -> Self {
+        Shape::impulses(vec![(0.0, 1.0)], 1.0)
+    }
+
+    /// Σ_k A_k · (a bang-bang of duration βT starting at τ_k) — impulses at equal times merged
+    /// — with its peak max|g|, by one sweep over the pulses' switching times: g is piecewise
+    /// constant, +A/β² from τ_k, −A/β² from τ_k + β/2, 0 from τ_k + β.
+    pub fn impulses(mut impulses: Vec<(f64, f64)>, beta: f64) -> Self {
+        impulses.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut merged: Vec<(f64, f64)> = Vec::with_capacity(impulses.len());
+        for (t, a) in impulses {
+            match merged.last_mut() {
+                Some(last) if (t - last.0).abs() < 1e-12 => last.1 += a,
+                _ => merged.push((t, a)),
+            }
+        }
+        let mut events: Vec<(f64, f64)> = merged
+            .iter()
+            .flat_map(|&(t, a)| {
+                let h = a / (beta * beta);
+                [(t, h), (t + beta / 2.0, -2.0 * h), (t + beta, h)]
+            })
+            .collect();
+        events.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let (mut level, mut peak) = (0.0_f64, 0.0_f64);
+        for (k, &(t, dh)) in events.iter().enumerate() {
+            level += dh;
+            if events.get(k + 1).is_none_or(|next| next.0 - t > 1e-12) {
+                peak = peak.max(level.abs());
+            }
+        }
         Shape::Impulses {
-            impulses: vec![(0.0, 1.0)],
-            beta: 1.0,
+            impulses: merged,
+            beta,
+            peak,
         }
     }
 
@@ -117,7 +150,7 @@ impl Shape {
                 }
                 (k * a, v0 + k * h * v, x0 + v0 * h * sigma + k * h * h * x)
             }
-            Shape::Impulses { impulses, beta } => {
+            Shape::Impulses { impulses, beta, .. } => {
                 let mut out = (0.0, 0.0, 0.0);
                 for &(t0, amp) in impulses {
                     let (u, u1, u2) = pulse_pair((tau - t0) / beta);
@@ -314,12 +347,7 @@ impl Shape {
     /// fitted bases the nominal G (the design computes the true peak from f*'s peak).
     pub fn peak(&self) -> f64 {
         match self {
-            Shape::Impulses { .. } => {
-                let b = self.breaks();
-                b.windows(2)
-                    .map(|w| self.unit_motion(0.5 * (w[0] + w[1])).0.abs())
-                    .fold(0.0, f64::max)
-            }
+            Shape::Impulses { peak, .. } => *peak,
             Shape::Polynomial => POLYNOMIAL_PEAK,
             Shape::RampedSinusoid { scale, .. } => *scale,
             Shape::Versine { segments } => segments.iter().map(|s| s.gamma).fold(0.0, f64::max),
@@ -339,7 +367,7 @@ impl Shape {
     pub fn breaks(&self) -> Vec<f64> {
         let mut b = vec![0.0, 1.0];
         match self {
-            Shape::Impulses { impulses, beta } => {
+            Shape::Impulses { impulses, beta, .. } => {
                 for &(t0, _) in impulses {
                     b.extend([t0, t0 + beta / 2.0, t0 + beta]);
                 }
@@ -392,7 +420,7 @@ impl Shape {
                     })
                     .sum()
             }
-            Shape::Impulses { impulses, beta } => {
+            Shape::Impulses { impulses, beta, .. } => {
                 let train: C64 = impulses
                     .iter()
                     .map(|&(t0, amp)| (-i * w * t0).exp() * amp)

@@ -345,10 +345,10 @@ pub(crate) fn solve(req: &DesignRequest, seed: &[Vec<BoxRow>]) -> Result<Solved,
                 .fold(0.0, f64::max);
             let max_abs_profile = distinct.iter().map(|(_, f)| f.peak).fold(0.0, f64::max);
             let report = SolverReport {
-                status: distinct
-                    .iter()
-                    .map(|(_, f)| f.report.status.as_str())
-                    .find(|s| *s == "almost_solved")
+                // The weakest status of the segments: almost_solved, then a real QP solve.
+                status: ["almost_solved", "solved"]
+                    .into_iter()
+                    .find(|want| distinct.iter().any(|(_, f)| f.report.status == *want))
                     .unwrap_or(distinct[0].1.report.status.as_str())
                     .to_string(),
                 iterations: distinct.iter().map(|(_, f)| f.report.iterations).sum(),
@@ -365,9 +365,7 @@ pub(crate) fn solve(req: &DesignRequest, seed: &[Vec<BoxRow>]) -> Result<Solved,
                 max_abs_profile,
                 fit_l2: per_segment(&|f| f.fit_l2),
                 fit_l1: per_segment(&|f| f.fit_l1),
-                objective: Some(
-                    distinct.iter().map(|(_, f)| f.objective).sum::<f64>() / distinct.len() as f64,
-                ),
+                objective: Some(per_segment(&|f| f.objective)),
                 report,
                 rows: distinct.into_iter().map(|(_, f)| f.rows).collect(),
                 shape: Shape::Versine { segments },
@@ -412,14 +410,31 @@ fn shaper(method: Method, omega: f64, zeta: f64, v: f64) -> Vec<(f64, f64)> {
     }
 }
 
+/// Largest impulse train of a convolved shaper (ZV: 2ⁿ, ZVD and EI: 3ⁿ impulses for n
+/// modes): every sample of the command sums over it.
+pub const MAX_IMPULSES: usize = 729;
+
 fn comparator(req: &DesignRequest, start: Instant) -> Result<Solved, ShapingError> {
     let shape = match req.method {
         Method::BangBang => Shape::bang_bang(),
         Method::Polynomial => Shape::Polynomial,
         Method::Zv | Method::Zvd | Method::Ei => {
             // Convolve one shaper per mode: times add, amplitudes multiply.
+            let modes = req.all_modes();
+            let per_mode = if req.method == Method::Zv { 2_usize } else { 3 };
+            let count = per_mode.saturating_pow(modes.len() as u32);
+            if count > MAX_IMPULSES {
+                return Err(ShapingError::invalid(
+                    "modes",
+                    format!("{} modes", modes.len()),
+                    format!(
+                        "at most {MAX_IMPULSES} impulses in the convolved {:?} shaper ({per_mode}^modes = {count})",
+                        req.method
+                    ),
+                ));
+            }
             let mut train = vec![(0.0, 1.0)];
-            for w in req.all_modes() {
+            for w in modes {
                 let s = shaper(req.method, w, req.damping, req.ei_tolerance);
                 train = train
                     .iter()
@@ -438,13 +453,13 @@ fn comparator(req: &DesignRequest, start: Instant) -> Result<Solved, ShapingErro
                     ),
                 ));
             }
-            Shape::Impulses {
-                impulses: train
+            Shape::impulses(
+                train
                     .into_iter()
                     .map(|(t, a)| (t / req.move_time, a))
                     .collect(),
-                beta: 1.0 - duration / req.move_time,
-            }
+                1.0 - duration / req.move_time,
+            )
         }
         _ => unreachable!("fitted methods are solved elsewhere"),
     };
@@ -460,7 +475,13 @@ fn comparator(req: &DesignRequest, start: Instant) -> Result<Solved, ShapingErro
         / n as f64;
     let mut breaks = shape.breaks();
     breaks.push(0.5);
-    let fit_l2 = super::quadrature::nodes_with_breaks(&breaks, 8)
+    // An impulse-train command is constant between its breaks: one node per piece is exact.
+    let panels = if matches!(shape, Shape::Polynomial) {
+        8
+    } else {
+        1
+    };
+    let fit_l2 = super::quadrature::nodes_with_breaks(&breaks, panels)
         .into_iter()
         .map(|(t, w)| {
             let u = if t < 0.5 { 1.0 } else { -1.0 };

@@ -63,6 +63,30 @@ const VIOLATION_TOL: f64 = 1e-9;
 const DROP_TOL: f64 = 1e-6;
 const MAX_ROUNDS: u32 = 40;
 
+/// Every clarabel status, explicitly: solved (or almost, accepted and flagged), infeasible
+/// caps, or a failure that names the status.
+fn outcome(status: SolverStatus) -> Result<&'static str, ShapingError> {
+    match status {
+        SolverStatus::Solved => Ok("solved"),
+        SolverStatus::AlmostSolved => Ok("almost_solved"),
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+            Err(ShapingError::Infeasible {
+                reason: "the box |f*| ≤ 1 and the caps (max_scale, max_window_magnitude) cannot all hold; loosen a cap".into(),
+            })
+        }
+        SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
+            Err(ShapingError::SolverFailed {
+                status: format!("{status:?}"),
+                reason: "the problem is unbounded".into(),
+            })
+        }
+        other => Err(ShapingError::SolverFailed {
+            status: format!("{other:?}"),
+            reason: "clarabel stopped before reaching its tolerance".into(),
+        }),
+    }
+}
+
 /// Dense column-major builder of a CSC matrix.
 struct Csc {
     colptr: Vec<usize>,
@@ -258,13 +282,6 @@ impl Qp<'_> {
             let (b, objective, status, it, duals) = self.solve_once(&rows)?;
             iterations += it;
             let status = match status {
-                SolverStatus::Solved => "solved",
-                SolverStatus::AlmostSolved => "almost_solved",
-                SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                    return Err(ShapingError::Infeasible {
-                        reason: "the box |f*| ≤ 1 and the caps (max_scale, max_window_magnitude) cannot all hold; loosen a cap".into(),
-                    });
-                }
                 SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
                     // The coarse relaxation is unbounded: enforce both sides everywhere coarse.
                     let dense: Vec<BoxRow> = (0..self.grid.tau.len())
@@ -280,12 +297,7 @@ impl Qp<'_> {
                     rows = dense;
                     continue;
                 }
-                other => {
-                    return Err(ShapingError::SolverFailed {
-                        status: format!("{other:?}"),
-                        reason: "clarabel stopped before reaching its tolerance".into(),
-                    });
-                }
+                other => outcome(other)?,
             };
             let cuts = self.violations(&b, &rows);
             if cuts.is_empty() {
@@ -331,16 +343,10 @@ impl Qp<'_> {
             .flat_map(|j| [BoxRow { j, upper: true }, BoxRow { j, upper: false }])
             .collect();
         let (b, objective, status, iterations, _) = self.solve_once(&rows)?;
-        if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
-            return Err(ShapingError::SolverFailed {
-                status: format!("{status:?}"),
-                reason: "full QP".into(),
-            });
-        }
         Ok(QpSolution {
             b,
             objective,
-            status: "solved",
+            status: outcome(status)?,
             iterations,
             rounds: 1,
             rows,

@@ -197,7 +197,8 @@ pub mod limits {
     pub const DISPLACEMENT_MAX: f64 = 100.0;
     pub const GEAR_RATIO_MAX: f64 = 1000.0;
     pub const SAMPLE_RATE: (f64, f64) = (10.0, 100_000.0);
-    pub const SAMPLES_MAX: f64 = 2_000_000.0;
+    /// 600 s at 2 kHz: the longest move at the controller rate.
+    pub const SAMPLES_MAX: f64 = 1_200_000.0;
     pub const DAMPING_MAX: f64 = 0.9;
     pub const EI_TOLERANCE_MAX: f64 = 0.25;
 }

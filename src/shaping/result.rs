@@ -9,9 +9,9 @@ use super::trajectory::MotorTrajectory;
 /// `status` is `"closed_form"` and `iterations` 0.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SolverReport {
-    /// `"solved"`, `"almost_solved"` (accepted, flagged), `"closed_form"`, or
-    /// `"unconstrained_optimum"` (constrained_l2 whose box is inactive: the closed-form
-    /// optimum is feasible, so it is the QP's optimum).
+    /// `"solved"`, `"almost_solved"` (accepted, flagged), `"closed_form"` (closed_form and
+    /// the comparators, which need no solver), or `"unconstrained_optimum"` (constrained_l2
+    /// whose box is inactive: the closed-form optimum is feasible, so it is the QP's).
     pub status: String,
     /// Interior-point iterations, summed over the cutting-plane rounds.
     pub iterations: u32,

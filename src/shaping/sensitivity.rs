@@ -73,12 +73,14 @@ pub struct Sensitivity {
     pub curves: Vec<SensitivityCurve>,
 }
 
-/// Largest ζ ω T the closed form evaluates: its intermediate exponentials reach e^{ζωT/2}.
-pub const MAX_DECAY_EXPONENT: f64 = 1200.0;
+/// Largest ζ ω T the closed form evaluates: the transform at W = (ω_d + iζω)T grows like
+/// e^{ζωT} before the factor e^{−ζωT} brings it back, and e^{709} is f64's limit.
+pub const MAX_DECAY_EXPONENT: f64 = 600.0;
 
 /// Residual amplitude of x'' + 2ζωx' + ω²x = −a(t) after a unit move of duration T:
-/// (1/ω_d)|∫₀ᵀ a(t) e^{−ζω(T−t)} e^{iω_d t} dt| = (4/(T ω_d)) e^{−ζωT} |Ĝ((−ω_d + iζω)T)|,
-/// the command's transform at a complex frequency (SPEC §5).
+/// (1/ω_d)|∫₀ᵀ a(t) e^{−ζω(T−t)} e^{iω_d t} dt| = (4/(T ω_d)) e^{−ζωT} |Ĝ((ω_d + iζω)T)|,
+/// the command's transform at a complex frequency (SPEC §5; a is real, so the conjugate
+/// frequency gives the same modulus, on the side where the closed forms are regularised).
 pub(crate) fn residual_amplitude(
     shape: &super::command::Shape,
     move_time: f64,
@@ -86,7 +88,7 @@ pub(crate) fn residual_amplitude(
     zeta: f64,
 ) -> f64 {
     let wd = omega * (1.0 - zeta * zeta).sqrt();
-    let w = C64::new(-wd, zeta * omega) * move_time;
+    let w = C64::new(wd, zeta * omega) * move_time;
     4.0 / (move_time * wd) * (-zeta * omega * move_time).exp() * shape.transform(w).norm()
 }
 

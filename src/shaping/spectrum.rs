@@ -107,6 +107,11 @@ pub fn sampled_transform(t: &[f64], a: &[f64], omega: f64) -> C64 {
     sum
 }
 
+/// Bounds of a posted profile's times (s) and accelerations: far beyond any machine, and
+/// small enough that its double integral stays finite.
+pub const PROFILE_TIME_MAX: f64 = 1e6;
+pub const PROFILE_ACCELERATION_MAX: f64 = 1e9;
+
 /// A posted profile must have matching, finite columns and strictly increasing times.
 fn check_profile(p: &SampledProfile) -> Result<(), ShapingError> {
     if p.t.len() != p.a.len() {
@@ -124,18 +129,18 @@ fn check_profile(p: &SampledProfile) -> Result<(), ShapingError> {
         ));
     }
     for (k, (&t, &a)) in p.t.iter().zip(&p.a).enumerate() {
-        if !t.is_finite() || (k > 0 && t <= p.t[k - 1]) {
+        if !(t.is_finite() && t.abs() <= PROFILE_TIME_MAX) || (k > 0 && t <= p.t[k - 1]) {
             return Err(ShapingError::invalid(
                 format!("profile.t[{k}]"),
                 t,
-                "finite, strictly increasing times",
+                format!("strictly increasing times within ±{PROFILE_TIME_MAX} s"),
             ));
         }
-        if !a.is_finite() {
+        if !(a.is_finite() && a.abs() <= PROFILE_ACCELERATION_MAX) {
             return Err(ShapingError::invalid(
                 format!("profile.a[{k}]"),
                 a,
-                "a finite number",
+                format!("a number within ±{PROFILE_ACCELERATION_MAX}"),
             ));
         }
     }
@@ -205,12 +210,19 @@ pub fn spectrum(req: &SpectrumRequest) -> Result<Spectrum, ShapingError> {
                     super::Modes::Shared(m) => m,
                     super::Modes::PerSegment(_) => unreachable!("the default is one list"),
                 });
+            if modes.is_empty() || modes.len() > 8 {
+                return Err(ShapingError::invalid(
+                    "modes",
+                    format!("{} modes", modes.len()),
+                    "1..=8 mode frequencies",
+                ));
+            }
             for (n, &m) in modes.iter().enumerate() {
-                if !(m.is_finite() && m > 0.0) || modes.len() > 8 {
+                if !(m.is_finite() && m > 0.0 && m <= 1e6) {
                     return Err(ShapingError::invalid(
                         format!("modes[{n}]"),
                         m,
-                        "1..=8 finite frequencies > 0 rad/s",
+                        "a frequency in (0, 1e6] rad/s",
                     ));
                 }
             }

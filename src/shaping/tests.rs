@@ -164,10 +164,7 @@ fn shapes() -> Vec<(&'static str, Shape)> {
         ("bang_bang", Shape::bang_bang()),
         (
             "zvd",
-            Shape::Impulses {
-                impulses: vec![(0.0, 0.25), (0.2, 0.5), (0.4, 0.25)],
-                beta: 0.6,
-            },
+            Shape::impulses(vec![(0.0, 0.25), (0.2, 0.5), (0.4, 0.25)], 0.6),
         ),
         ("polynomial", Shape::Polynomial),
     ]
@@ -250,6 +247,19 @@ fn sampled_transform_is_exact_for_piecewise_linear_profiles() {
         ) * 2.0;
         assert!(close(exact, num, 1e-10), "ω={omega}: {exact} vs {num}");
     }
+}
+
+#[test]
+fn impulse_peak_is_the_largest_level_of_the_train() {
+    let shape = Shape::impulses(vec![(0.2, 0.5), (0.0, 0.25), (0.4, 0.25), (0.4, 0.0)], 0.6);
+    let Shape::Impulses { impulses, peak, .. } = &shape else {
+        unreachable!()
+    };
+    assert_eq!(impulses.len(), 3, "equal times merged");
+    let dense = (0..100_000)
+        .map(|k| shape.unit_motion((k as f64 + 0.5) / 100_000.0).0.abs())
+        .fold(0.0, f64::max);
+    assert!((peak - dense).abs() < 1e-12, "{peak} vs {dense}");
 }
 
 #[test]
