@@ -185,12 +185,6 @@ impl Csv {
         self
     }
 
-    pub fn opt(mut self, name: impl Into<String>, values: Vec<Option<f64>>) -> Self {
-        self.header.push(name.into());
-        self.columns.push(Column::OptNum(values));
-        self
-    }
-
     pub fn text(mut self, name: impl Into<String>, values: Vec<String>) -> Self {
         self.header.push(name.into());
         self.columns.push(Column::Text(values));

@@ -181,15 +181,20 @@ pub async fn log_internal_errors(req: Request, next: Next) -> Response {
     res
 }
 
-/// The response of tower-http's `CatchPanic`: a 500 envelope; the panic message is logged.
-pub fn panic_response(err: Box<dyn std::any::Any + Send + 'static>) -> Response {
-    let detail = if let Some(s) = err.downcast_ref::<String>() {
+/// The message a panic carried (for the log; never sent to a client).
+pub(crate) fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = payload.downcast_ref::<String>() {
         s.clone()
-    } else if let Some(s) = err.downcast_ref::<&str>() {
+    } else if let Some(s) = payload.downcast_ref::<&str>() {
         (*s).to_string()
     } else {
         "a panic with a non-string payload".to_string()
-    };
+    }
+}
+
+/// The response of tower-http's `CatchPanic`: a 500 envelope; the panic message is logged.
+pub fn panic_response(err: Box<dyn std::any::Any + Send + 'static>) -> Response {
+    let detail = panic_message(&*err);
     let mut e = AppError::new(
         StatusCode::INTERNAL_SERVER_ERROR,
         "panic",

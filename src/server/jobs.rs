@@ -79,15 +79,6 @@ pub enum JobKind {
     Sweep,
 }
 
-impl JobKind {
-    pub fn name(self) -> &'static str {
-        match self {
-            JobKind::Simulate => "simulate",
-            JobKind::Sweep => "sweep",
-        }
-    }
-}
-
 /// Where a job is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -381,11 +372,7 @@ impl Jobs {
                 Ok(r) => r,
                 Err(e) => {
                     let detail = if e.is_panic() {
-                        let p = e.into_panic();
-                        p.downcast_ref::<String>()
-                            .cloned()
-                            .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
-                            .unwrap_or_else(|| "non-string panic".into())
+                        super::error::panic_message(&*e.into_panic())
                     } else {
                         e.to_string()
                     };
@@ -481,11 +468,6 @@ impl Jobs {
         }
         newly.sort_unstable();
         inner.finished.extend(newly);
-    }
-
-    /// Jobs queued or running now.
-    pub fn pending_count(&self) -> usize {
-        Self::pending(&self.lock())
     }
 
     fn view<'a>(&self, inner: &'a Inner, n: u64, with_result: bool) -> JobView<'a> {

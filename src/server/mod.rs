@@ -97,20 +97,20 @@ impl AppState {
         T: Send + 'static,
         F: FnOnce() -> Result<T, AppError> + Send + 'static,
     {
-        let _permit = self
-            .compute
-            .acquire()
+        // The permit moves into the blocking task: if the client goes away the handler's
+        // future is dropped, but the work runs on, and must keep its slot until it ends.
+        let permit = Arc::clone(&self.compute)
+            .acquire_owned()
             .await
             .map_err(|_| AppError::internal("compute semaphore closed"))?;
-        match tokio::task::spawn_blocking(work).await {
+        let task = tokio::task::spawn_blocking(move || {
+            let _permit = permit;
+            work()
+        });
+        match task.await {
             Ok(r) => r,
             Err(e) if e.is_panic() => {
-                let p = e.into_panic();
-                let detail = p
-                    .downcast_ref::<String>()
-                    .cloned()
-                    .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
-                    .unwrap_or_else(|| "non-string panic".into());
+                let detail = error::panic_message(&*e.into_panic());
                 let mut err = AppError::new(
                     StatusCode::INTERNAL_SERVER_ERROR,
                     "panic",

@@ -51,6 +51,14 @@ pub fn run_linked<T>(
     ctl: &JobControl,
     work: impl FnOnce(&sweep::Progress) -> Result<T, SweepError>,
 ) -> Result<T, AppError> {
+    /// Sets the flag when dropped: also when `work` panics, so the watcher thread ends and
+    /// the scope can hand the panic on (to become a failed job) instead of waiting forever.
+    struct Finished<'a>(&'a AtomicBool);
+    impl Drop for Finished<'_> {
+        fn drop(&mut self) {
+            self.0.store(true, Ordering::Relaxed);
+        }
+    }
     let progress = sweep::Progress::default();
     let finished = AtomicBool::new(false);
     std::thread::scope(|s| {
@@ -63,9 +71,8 @@ pub fn run_linked<T>(
                 std::thread::sleep(Duration::from_millis(20));
             }
         });
-        let r = work(&progress);
-        finished.store(true, Ordering::Relaxed);
-        r
+        let _finished = Finished(&finished);
+        work(&progress)
     })
     .map_err(AppError::from)
 }

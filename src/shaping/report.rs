@@ -3,7 +3,7 @@
 
 use super::command::Shape;
 use super::design::{Solved, solve_cached, window_frequencies};
-use super::{Basis, DesignRequest, DesignResult, MotorTrajectory, Profile, ShapingError, Window};
+use super::{DesignRequest, DesignResult, MotorTrajectory, Profile, ShapingError, Window};
 
 type C64 = nalgebra::Complex<f64>;
 
@@ -184,15 +184,5 @@ pub(crate) fn result(req: &DesignRequest, solved: Solved) -> DesignResult {
         move_time: req.move_time,
         profile,
         trajectory: traj,
-    }
-}
-
-impl Basis {
-    /// The API name of the basis.
-    pub fn name(self) -> &'static str {
-        match self {
-            Basis::RampedSinusoid => "ramped_sinusoid",
-            Basis::Versine => "versine",
-        }
     }
 }

@@ -158,27 +158,32 @@ async fn design_csv_round_trips_to_the_json_numbers() {
 
 #[tokio::test]
 async fn fifty_concurrent_designs_all_succeed_identically() {
+    // 25 distinct requests, each sent twice at once, with a ρ no other test uses: the core's
+    // design cache has not seen them, so the pairs are solved concurrently, and must agree.
     let (app, _) = app();
     let mut tasks = Vec::new();
     for i in 0..50 {
         let app = app.clone();
-        let method = if i % 2 == 0 { "l1" } else { "closed_form" };
+        let k = i / 2;
+        let method = if k % 2 == 0 { "l1" } else { "closed_form" };
+        let mut body = design(method);
+        body["rho"] = json!(0.0123 * (1.0 + 1e-3 * k as f64));
         tasks.push(tokio::spawn(async move {
-            let r = post(&app, "/api/design", &design(method)).await;
-            (method, r.status, without_timing(r.json()))
+            let r = post(&app, "/api/design", &body).await;
+            (k, r.status, without_timing(r.json()))
         }));
     }
-    let mut first: std::collections::HashMap<&str, Value> = Default::default();
+    let mut first: std::collections::HashMap<usize, Value> = Default::default();
     for t in tasks {
-        let (method, status, v) = t.await.unwrap();
+        let (k, status, v) = t.await.unwrap();
         assert_eq!(status, StatusCode::OK);
-        let f = first.entry(method).or_insert_with(|| v.clone());
+        let f = first.entry(k).or_insert_with(|| v.clone());
         assert!(
             *f == v,
-            "{method}: results differ between identical requests"
+            "request {k}: results differ between identical requests"
         );
     }
-    assert_eq!(first.len(), 2);
+    assert_eq!(first.len(), 25);
 }
 
 #[tokio::test]
