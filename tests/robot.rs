@@ -4,7 +4,7 @@
 use cmdshape::robot::{
     ControllerModel, ControllerParams, Plant, PlantModel, RobotError, RobotParams,
     SimulationParams, SimulationRequest, SimulationResult, State, VelocityEstimate, link_modes,
-    mode_table, move_modes, segment_mid_times, simulate,
+    mode_table, move_modes, segment_mid_times, simulate, simulate_trajectory_with, simulate_with,
 };
 use cmdshape::shaping::{Basis, DesignRequest, Method, MotorTrajectory};
 
@@ -494,12 +494,16 @@ fn each_realism_effect_is_switchable() {
     );
 }
 
-/// A request mutated by `change` must fail on `field`.
-fn rejects(change: impl Fn(&mut SimulationRequest), field: &str) {
-    let mut request = SimulationRequest::from_trajectory(bang_bang(6.0, 2.0, 2000.0));
+/// A request mutated by `change` must fail on `field`, and `check` must refuse it with the
+/// very error `simulate` gives.
+fn rejects(base: &SimulationRequest, change: impl Fn(&mut SimulationRequest), field: &str) {
+    let mut request = base.clone();
     change(&mut request);
     match simulate(&request) {
-        Err(e) => assert_eq!(e.field(), Some(field), "{e}"),
+        Err(e) => {
+            assert_eq!(e.field(), Some(field), "{e}");
+            assert_eq!(request.check(), Err(e), "check() and simulate() disagree");
+        }
         Ok(_) => panic!("accepted a bad {field}"),
     }
 }
@@ -585,8 +589,9 @@ fn bad_parameters_are_clear_errors() {
             "design.gear_ratio",
         ),
     ];
+    let base = SimulationRequest::from_trajectory(bang_bang(6.0, 2.0, 2000.0));
     for (change, field) in cases {
-        rejects(change, field);
+        rejects(&base, change, field);
     }
     let e = link_modes(
         &RobotParams::default(),
@@ -595,6 +600,122 @@ fn bad_parameters_are_clear_errors() {
     )
     .unwrap_err();
     assert_eq!(e.field(), Some("theta2"));
+}
+
+/// `check` refuses exactly what `simulate` refuses, before designing: on a design request,
+/// the checks that need the move and the controller together (the move ends at
+/// `move_time`), and it accepts what `simulate` accepts.
+#[test]
+fn check_rejects_what_simulate_rejects_for_a_design() {
+    type Change = fn(&mut SimulationRequest);
+    let cases: Vec<(Change, &str)> = vec![
+        // The benchmark move lasts 2 s.
+        (|r| r.simulation.duration = 2.0, "simulation.duration"),
+        (|r| r.simulation.duration = 1.0, "simulation.duration"),
+        (
+            |r| r.design.as_mut().unwrap().move_time = 7.0,
+            "simulation.duration",
+        ),
+        (|r| r.simulation.step = 1e-3, "simulation.step"),
+        (
+            |r| {
+                r.simulation.duration = 120.0;
+                r.simulation.step = 1e-6;
+            },
+            "simulation.step",
+        ),
+        (|r| r.robot.coulomb_velocity_scale = 1e-5, "simulation.step"),
+        (
+            |r| {
+                r.simulation.duration = 120.0;
+                r.simulation.decimation = 1;
+            },
+            "simulation.decimation",
+        ),
+        (
+            |r| r.simulation.accelerometer_bandwidth_hz = Some(1000.0),
+            "simulation.accelerometer_bandwidth_hz",
+        ),
+        (|r| r.robot.p1 = -0.1, "robot.p1"),
+        (|r| r.controller.kp[1] = f64::NAN, "controller.kp[1]"),
+        (
+            |r| r.design.as_mut().unwrap().displacement = vec![1.2],
+            "design.displacement",
+        ),
+        (
+            |r| r.design.as_mut().unwrap().gear_ratio = 4.0,
+            "design.gear_ratio",
+        ),
+        (
+            |r| r.design.as_mut().unwrap().harmonics = 0,
+            "design.harmonics",
+        ),
+    ];
+    let base =
+        SimulationRequest::from_design(DesignRequest::benchmark(Basis::RampedSinusoid, Method::L1));
+    for (change, field) in cases {
+        rejects(&base, change, field);
+    }
+    // What it accepts, simulate runs; a move that ends just before the simulated time too.
+    assert_eq!(base.check(), Ok(()));
+    assert!(simulate(&base).is_ok());
+    let mut just = base.clone();
+    just.simulation.duration = 2.0 + 1e-3;
+    assert_eq!(just.check(), Ok(()));
+    assert!(simulate(&just).is_ok());
+    let posted = SimulationRequest::from_trajectory(bang_bang(6.0, 2.0, 2000.0));
+    assert_eq!(posted.check(), Ok(()));
+}
+
+/// The progress hook sees the simulated fraction rise strictly to 1, and the result is the
+/// one `simulate` gives.
+#[test]
+fn progress_rises_to_one() {
+    let request = SimulationRequest::from_trajectory(bang_bang(6.0, 2.0, 2000.0));
+    let mut seen = Vec::new();
+    let result = simulate_with(&request, &mut |f| {
+        seen.push(f);
+        true
+    })
+    .unwrap();
+    assert!(seen.len() >= 5, "{seen:?}");
+    assert!(seen.windows(2).all(|w| w[0] < w[1]), "{seen:?}");
+    assert_eq!(*seen.last().unwrap(), 1.0);
+    assert!(seen[..seen.len() - 1].iter().all(|&f| f > 0.0 && f < 1.0));
+    let plain = simulate(&request).unwrap();
+    assert_eq!(result.metrics, plain.metrics);
+    assert_eq!(result.series, plain.series);
+}
+
+/// A hook that answers `false` stops a long simulation where it is: a `Cancelled` error at
+/// the simulated time reached, no result, and no further calls.
+#[test]
+fn a_cancel_stops_a_long_simulation_early() {
+    let simulation = SimulationParams {
+        duration: 120.0,
+        ..SimulationParams::default()
+    };
+    let mut seen = Vec::new();
+    let r = simulate_trajectory_with(
+        &hold([0.5, -0.5], 1.0),
+        &RobotParams::default(),
+        &ControllerParams::default(),
+        &simulation,
+        &mut |f| {
+            seen.push(f);
+            f < 0.1
+        },
+    );
+    let last = *seen.last().unwrap();
+    assert!((0.1..0.11).contains(&last), "{seen:?}");
+    assert!(seen[..seen.len() - 1].iter().all(|&f| f < 0.1));
+    match r {
+        Err(RobotError::Cancelled { time_s }) => {
+            assert!((time_s - last * 120.0).abs() < 1e-9, "{time_s} vs {last}");
+            assert!(time_s < 13.0, "{time_s}");
+        }
+        other => panic!("expected a cancellation, got {other:?}"),
+    }
 }
 
 /// Unknown fields and wrong types are serde errors that name them.

@@ -19,6 +19,10 @@ pub enum RobotError {
     /// large). Never returned as NaN in a result: the simulation stops and says so.
     #[error("the simulation diverged at t = {time_s} s: {reason}")]
     Diverged { time_s: f64, reason: String },
+    /// The caller's progress hook asked the simulation to stop ([`crate::robot::simulate_with`]);
+    /// `time_s` is the simulated time reached. No partial result is returned.
+    #[error("the simulation was cancelled at t = {time_s} s")]
+    Cancelled { time_s: f64 },
     /// The linearised closed loop at `theta2` has no two link modes: the eigenvalue
     /// iteration did not converge, or fewer than two oscillatory pairs exist.
     #[error("no link modes at theta2 = {theta2}: {reason}")]

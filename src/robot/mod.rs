@@ -2,8 +2,9 @@
 //! the computed-torque controller at 2 kHz with its sensors, the configuration-dependent
 //! natural frequencies, and a simulation that scores a command by its residual vibration.
 //!
-//! Start at [`simulate`] (one [`SimulationRequest`], one [`SimulationResult`]) and
-//! [`link_modes`] / [`mode_table`]. The parameters are [`RobotParams`],
+//! Start at [`simulate`] (one [`SimulationRequest`], one [`SimulationResult`]; its checks
+//! alone are [`SimulationRequest::check`], and [`simulate_with`] adds a progress and cancel
+//! hook) and [`link_modes`] / [`mode_table`]. The parameters are [`RobotParams`],
 //! [`ControllerParams`] and [`SimulationParams`]; [`chosen_defaults`] lists the values the
 //! thesis does not give, with their reasons.
 //!
@@ -36,5 +37,5 @@ pub use params::{
 };
 pub use simulate::{
     IntegratorReport, SimulationRequest, SimulationResult, TimeSeries, simulate,
-    simulate_trajectory,
+    simulate_trajectory, simulate_trajectory_with, simulate_with,
 };

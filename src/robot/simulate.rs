@@ -88,6 +88,10 @@ const VELOCITY_MAX: f64 = 1e5;
 /// RK4's real-axis stability limit is 2.785; keep a margin.
 const RK4_STABLE_H_LAMBDA: f64 = 2.5;
 
+/// RK4 steps between two calls of the progress hook (≈ 0.4 ms of CPU): often enough that a
+/// cancel is prompt, rarely enough to cost nothing (12 calls in the 6 s benchmark).
+const HOOK_STEPS: u32 = 2048;
+
 impl SimulationRequest {
     /// A request for `trajectory` with every section at its default.
     pub fn from_trajectory(trajectory: MotorTrajectory) -> Self {
@@ -105,11 +109,37 @@ impl SimulationRequest {
         }
     }
 
-    /// The move to simulate: the trajectory given, or the one the design produces
-    /// ([`shaping::motor_trajectory`]). A design must drive both joints through the robot's
-    /// own belt ratio.
-    pub fn motor_trajectory(&self) -> Result<Cow<'_, MotorTrajectory>, RobotError> {
+    /// Every check [`simulate`] makes before it simulates, and nothing more: the three
+    /// sections, the move (a posted trajectory's samples, or the design request's fields, two
+    /// joints and the robot's belt ratio), and what needs the move and the controller
+    /// together (`simulation.duration` past the move's end, the RK4 step against the control
+    /// period, the step count, the decimation, RK4 stability, the accelerometer bandwidth).
+    /// It does not design: a design is checked field by field, and its move's end is known
+    /// from `move_time` and `sample_rate`; only a failure of the design itself (e.g.
+    /// constraints that cannot all hold) is left to [`simulate`]. Cheap (microseconds, or a
+    /// scan of a posted trajectory).
+    pub fn check(&self) -> Result<(), RobotError> {
+        self.plan().map(drop)
+    }
+
+    /// The checks of [`SimulationRequest::check`], and the timing they fix.
+    fn plan(&self) -> Result<Plan, RobotError> {
+        check_sections(&self.robot, &self.controller, &self.simulation)?;
+        let command_end = match self.chosen_move()? {
+            Move::Trajectory(t) => check_trajectory(t)?,
+            Move::Design(d) => {
+                self.check_design(d)?;
+                shaping::trajectory_end(d)
+            }
+        };
+        Plan::new(command_end, &self.robot, &self.controller, &self.simulation)
+    }
+
+    /// Exactly one of `design` and `trajectory`.
+    fn chosen_move(&self) -> Result<Move<'_>, RobotError> {
         match (&self.design, &self.trajectory) {
+            (None, Some(t)) => Ok(Move::Trajectory(t)),
+            (Some(d), None) => Ok(Move::Design(d)),
             (Some(_), Some(_)) | (None, None) => Err(RobotError::invalid(
                 "design",
                 if self.design.is_some() {
@@ -120,30 +150,50 @@ impl SimulationRequest {
                 "exactly one of design (a design request) and trajectory (sampled motor \
                  trajectories)",
             )),
-            (None, Some(t)) => Ok(Cow::Borrowed(t)),
-            (Some(design), None) => {
-                design.validate().map_err(prefixed)?;
-                if design.displacement.len() != 2 {
-                    return Err(RobotError::invalid(
-                        "design.displacement",
-                        format!("{} joints", design.displacement.len()),
-                        "2 link displacements, one per joint of the robot",
-                    ));
-                }
-                if design.gear_ratio != self.robot.gear_ratio {
-                    return Err(RobotError::invalid(
-                        "design.gear_ratio",
-                        design.gear_ratio,
-                        format!(
-                            "the robot's belt ratio robot.gear_ratio = {}",
-                            self.robot.gear_ratio
-                        ),
-                    ));
-                }
+        }
+    }
+
+    /// A design must be valid and drive both joints through the robot's own belt ratio.
+    fn check_design(&self, design: &DesignRequest) -> Result<(), RobotError> {
+        design.validate().map_err(prefixed)?;
+        if design.displacement.len() != 2 {
+            return Err(RobotError::invalid(
+                "design.displacement",
+                format!("{} joints", design.displacement.len()),
+                "2 link displacements, one per joint of the robot",
+            ));
+        }
+        if design.gear_ratio != self.robot.gear_ratio {
+            return Err(RobotError::invalid(
+                "design.gear_ratio",
+                design.gear_ratio,
+                format!(
+                    "the robot's belt ratio robot.gear_ratio = {}",
+                    self.robot.gear_ratio
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The move to simulate: the trajectory given, or the one the design produces
+    /// ([`shaping::motor_trajectory`]). A design must drive both joints through the robot's
+    /// own belt ratio.
+    pub fn motor_trajectory(&self) -> Result<Cow<'_, MotorTrajectory>, RobotError> {
+        match self.chosen_move()? {
+            Move::Trajectory(t) => Ok(Cow::Borrowed(t)),
+            Move::Design(design) => {
+                self.check_design(design)?;
                 Ok(Cow::Owned(shaping::motor_trajectory(design)?))
             }
         }
     }
+}
+
+/// The move of a request.
+enum Move<'a> {
+    Trajectory(&'a MotorTrajectory),
+    Design(&'a DesignRequest),
 }
 
 /// A design request's field error, with its path in the simulation request.
@@ -162,17 +212,31 @@ fn prefixed(e: ShapingError) -> RobotError {
     }
 }
 
-/// Simulate a request (validates every field first).
+/// Simulate a request (validates every field first, as [`SimulationRequest::check`]).
 pub fn simulate(request: &SimulationRequest) -> Result<SimulationResult, RobotError> {
-    request.robot.validate()?;
-    request.controller.validate()?;
-    request.simulation.validate()?;
+    simulate_with(request, &mut |_| true)
+}
+
+/// [`simulate`] with a progress hook: `on_progress(fraction)` is called every few thousand
+/// RK4 steps with the fraction of the simulated time done (rising, in (0, 1)), and once with
+/// 1 at the end. Returning `false` stops the simulation: the result is then
+/// [`RobotError::Cancelled`], never a partial result (the final call's answer is ignored,
+/// the result being whole by then).
+pub fn simulate_with(
+    request: &SimulationRequest,
+    on_progress: &mut dyn FnMut(f64) -> bool,
+) -> Result<SimulationResult, RobotError> {
+    let start = Instant::now();
+    let plan = request.plan()?;
     let trajectory = request.motor_trajectory()?;
-    simulate_trajectory(
+    run(
         &trajectory,
         &request.robot,
         &request.controller,
         &request.simulation,
+        &plan,
+        on_progress,
+        start,
     )
 }
 
@@ -183,82 +247,171 @@ pub fn simulate_trajectory(
     controller: &ControllerParams,
     simulation: &SimulationParams,
 ) -> Result<SimulationResult, RobotError> {
+    simulate_trajectory_with(trajectory, robot, controller, simulation, &mut |_| true)
+}
+
+/// [`simulate_trajectory`] with a progress hook, as [`simulate_with`].
+pub fn simulate_trajectory_with(
+    trajectory: &MotorTrajectory,
+    robot: &RobotParams,
+    controller: &ControllerParams,
+    simulation: &SimulationParams,
+    on_progress: &mut dyn FnMut(f64) -> bool,
+) -> Result<SimulationResult, RobotError> {
     let start = Instant::now();
+    check_sections(robot, controller, simulation)?;
+    let command_end = check_trajectory(trajectory)?;
+    let plan = Plan::new(command_end, robot, controller, simulation)?;
+    run(
+        trajectory,
+        robot,
+        controller,
+        simulation,
+        &plan,
+        on_progress,
+        start,
+    )
+}
+
+fn check_sections(
+    robot: &RobotParams,
+    controller: &ControllerParams,
+    simulation: &SimulationParams,
+) -> Result<(), RobotError> {
     robot.validate()?;
     controller.validate()?;
-    simulation.validate()?;
-    trajectory::validate(trajectory, "trajectory")?;
-    let period = 1.0 / controller.sample_rate;
-    let command_end = *trajectory.t.last().unwrap_or(&0.0);
-    if simulation.duration <= command_end {
-        return Err(RobotError::invalid(
-            "simulation.duration",
-            simulation.duration,
-            format!(
-                "more than the trajectory's end ({command_end} s) and at most {} s",
-                defaults::DURATION_MAX
-            ),
-        ));
-    }
-    if simulation.step > period {
-        return Err(RobotError::invalid(
-            "simulation.step",
-            simulation.step,
-            format!("at most the control period 1/sample_rate = {period} s"),
-        ));
-    }
-    if let Some(f) = simulation.accelerometer_bandwidth_hz {
-        check_range(
-            "simulation.accelerometer_bandwidth_hz",
-            f,
-            0.0,
-            0.45 * controller.sample_rate,
-            true,
-        )?;
-    }
-    let periods = (simulation.duration * controller.sample_rate).round() as u64;
-    let substeps = (period / simulation.step - 1e-9).ceil().max(1.0) as u32;
-    let h = period / f64::from(substeps);
-    let steps = periods as f64 * f64::from(substeps);
-    if steps > defaults::STEPS_MAX {
-        return Err(RobotError::invalid(
-            "simulation.step",
-            simulation.step,
-            format!(
-                "at least duration / {:e} = {} s (at most {:e} RK4 steps)",
-                defaults::STEPS_MAX,
-                simulation.duration / defaults::STEPS_MAX,
-                defaults::STEPS_MAX
-            ),
-        ));
-    }
-    let points = periods as f64 / f64::from(simulation.decimation) + 1.0;
-    if points > defaults::OUTPUT_POINTS_MAX {
-        return Err(RobotError::invalid(
-            "simulation.decimation",
-            simulation.decimation,
-            format!(
-                "at least {} (at most {:e} output points)",
-                (periods as f64 / (defaults::OUTPUT_POINTS_MAX - 1.0)).ceil(),
-                defaults::OUTPUT_POINTS_MAX
-            ),
-        ));
-    }
-    let plant = Plant::new(robot);
-    let stiffness = plant.coulomb_stiffness();
-    if h * stiffness > RK4_STABLE_H_LAMBDA {
-        return Err(RobotError::invalid(
-            "simulation.step",
-            simulation.step,
-            format!(
-                "at most {:.3e} s: the smoothed Coulomb friction (robot.coulomb_velocity_scale \
-                 = {}) has a rate of {stiffness:.0} 1/s that RK4 must resolve",
-                RK4_STABLE_H_LAMBDA / stiffness,
-                robot.coulomb_velocity_scale
-            ),
-        ));
-    }
+    simulation.validate()
+}
 
+/// A posted trajectory's checks; its end time.
+fn check_trajectory(trajectory: &MotorTrajectory) -> Result<f64, RobotError> {
+    trajectory::validate(trajectory, "trajectory")?;
+    Ok(*trajectory.t.last().unwrap_or(&0.0))
+}
+
+/// The timing of a simulation, fixed by the checks that need the move's end and the
+/// controller together.
+struct Plan {
+    period: f64,
+    command_end: f64,
+    /// Control periods simulated.
+    periods: u64,
+    /// RK4 steps per control period, and their step (s).
+    substeps: u32,
+    h: f64,
+    /// Output points.
+    points: usize,
+}
+
+impl Plan {
+    /// The checks that need the move's end (`command_end`) and the controller together; the
+    /// sections are already valid.
+    fn new(
+        command_end: f64,
+        robot: &RobotParams,
+        controller: &ControllerParams,
+        simulation: &SimulationParams,
+    ) -> Result<Plan, RobotError> {
+        let period = 1.0 / controller.sample_rate;
+        if simulation.duration <= command_end {
+            return Err(RobotError::invalid(
+                "simulation.duration",
+                simulation.duration,
+                format!(
+                    "more than the trajectory's end ({command_end} s) and at most {} s",
+                    defaults::DURATION_MAX
+                ),
+            ));
+        }
+        if simulation.step > period {
+            return Err(RobotError::invalid(
+                "simulation.step",
+                simulation.step,
+                format!("at most the control period 1/sample_rate = {period} s"),
+            ));
+        }
+        if let Some(f) = simulation.accelerometer_bandwidth_hz {
+            check_range(
+                "simulation.accelerometer_bandwidth_hz",
+                f,
+                0.0,
+                0.45 * controller.sample_rate,
+                true,
+            )?;
+        }
+        let periods = (simulation.duration * controller.sample_rate).round() as u64;
+        let substeps = (period / simulation.step - 1e-9).ceil().max(1.0) as u32;
+        let h = period / f64::from(substeps);
+        let steps = periods as f64 * f64::from(substeps);
+        if steps > defaults::STEPS_MAX {
+            return Err(RobotError::invalid(
+                "simulation.step",
+                simulation.step,
+                format!(
+                    "at least duration / {:e} = {} s (at most {:e} RK4 steps)",
+                    defaults::STEPS_MAX,
+                    simulation.duration / defaults::STEPS_MAX,
+                    defaults::STEPS_MAX
+                ),
+            ));
+        }
+        let points = periods as f64 / f64::from(simulation.decimation) + 1.0;
+        if points > defaults::OUTPUT_POINTS_MAX {
+            return Err(RobotError::invalid(
+                "simulation.decimation",
+                simulation.decimation,
+                format!(
+                    "at least {} (at most {:e} output points)",
+                    (periods as f64 / (defaults::OUTPUT_POINTS_MAX - 1.0)).ceil(),
+                    defaults::OUTPUT_POINTS_MAX
+                ),
+            ));
+        }
+        let stiffness = Plant::new(robot).coulomb_stiffness();
+        if h * stiffness > RK4_STABLE_H_LAMBDA {
+            return Err(RobotError::invalid(
+                "simulation.step",
+                simulation.step,
+                format!(
+                    "at most {:.3e} s: the smoothed Coulomb friction \
+                     (robot.coulomb_velocity_scale = {}) has a rate of {stiffness:.0} 1/s \
+                     that RK4 must resolve",
+                    RK4_STABLE_H_LAMBDA / stiffness,
+                    robot.coulomb_velocity_scale
+                ),
+            ));
+        }
+        Ok(Plan {
+            period,
+            command_end,
+            periods,
+            substeps,
+            h,
+            points: points as usize,
+        })
+    }
+}
+
+/// The simulation loop, on checked arguments and their plan.
+fn run(
+    trajectory: &MotorTrajectory,
+    robot: &RobotParams,
+    controller: &ControllerParams,
+    simulation: &SimulationParams,
+    plan: &Plan,
+    on_progress: &mut dyn FnMut(f64) -> bool,
+    start: Instant,
+) -> Result<SimulationResult, RobotError> {
+    let &Plan {
+        period,
+        command_end,
+        periods,
+        substeps,
+        h,
+        points,
+    } = plan;
+    let plant = Plant::new(robot);
+    let hook_every = u64::from((HOOK_STEPS / substeps).max(1));
     let r = robot.gear_ratio;
     let initial_motor = simulation
         .initial_motor_position
@@ -290,7 +443,7 @@ pub fn simulate_trajectory(
     let mut accelerometers = simulation
         .accelerometer_bandwidth_hz
         .map(|f| [Butterworth4::new(f, controller.sample_rate); 2]);
-    let mut series = TimeSeries::with_capacity(points as usize);
+    let mut series = TimeSeries::with_capacity(points);
     let decimation = u64::from(simulation.decimation);
 
     for k in 0..=periods {
@@ -329,7 +482,14 @@ pub fn simulate_trajectory(
             plant.rk4_step(&mut x, command.applied, h);
         }
         check_state(&x, t + period)?;
+        let done = k + 1;
+        if done % hook_every == 0 && done < periods && !on_progress(done as f64 / periods as f64) {
+            return Err(RobotError::Cancelled {
+                time_s: done as f64 * period,
+            });
+        }
     }
+    on_progress(1.0);
 
     Ok(SimulationResult {
         metrics: accumulator.finish(),

@@ -35,6 +35,10 @@ impl From<RobotError> for AppError {
             RobotError::ModesFailed { .. } => {
                 AppError::new(StatusCode::UNPROCESSABLE_ENTITY, "modes_failed", message)
             }
+            // Only a job is cancelled; its `cancelled` status stands, this body is dropped.
+            RobotError::Cancelled { .. } => {
+                AppError::new(StatusCode::CONFLICT, "cancelled", message)
+            }
             // The shaping core's field errors arrive already prefixed (`design.rho`) when
             // they come through the request's own checks; others have no field.
             RobotError::Shaping(s) => AppError::from(s),

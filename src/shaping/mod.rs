@@ -19,6 +19,7 @@ mod sweep;
 mod trajectory;
 
 pub use error::ShapingError;
+pub(crate) use report::trajectory_end;
 pub use report::{DB_FLOOR, db, design, motor_trajectory};
 pub use request::{Basis, DesignRequest, Method, Modes, defaults, limits};
 pub use result::{DesignResult, Profile, SolverReport, Window};

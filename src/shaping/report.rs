@@ -86,8 +86,23 @@ pub(crate) fn attenuation(req: &DesignRequest, shape: &Shape) -> Attenuation {
 
 /// Sample times 0, 1/rate, …, ending exactly at `end`.
 pub(crate) fn sample_times(end: f64, rate: f64) -> Vec<f64> {
-    let n = (end * rate - 1e-9).ceil().max(1.0) as usize;
-    (0..=n).map(|k| (k as f64 / rate).min(end)).collect()
+    let n = sample_intervals(end, rate);
+    (0..=n).map(|k| sample_time(k, end, rate)).collect()
+}
+
+fn sample_intervals(end: f64, rate: f64) -> usize {
+    (end * rate - 1e-9).ceil().max(1.0) as usize
+}
+
+fn sample_time(k: usize, end: f64, rate: f64) -> f64 {
+    (k as f64 / rate).min(end)
+}
+
+/// The last sample time of the trajectory [`motor_trajectory`] gives for `req`, without
+/// designing it: what a simulation's checks need of a designed move.
+pub(crate) fn trajectory_end(req: &DesignRequest) -> f64 {
+    let n = sample_intervals(req.move_time, req.sample_rate);
+    sample_time(n, req.move_time, req.sample_rate)
 }
 
 /// Bang-bang motor acceleration 4 r D_m / T² per motor (rad/s²).
