@@ -1,9 +1,10 @@
-//! `POST /api/simulate`: a robot simulation ([`crate::robot::simulate`]) as a background job;
-//! 202 with the job. The move (a design's motor trajectories, or the one posted) and the
-//! three parameter sections are checked before the job is queued, so bad input is a 422 at
-//! once; the checks that need the trajectory and the controller rate together (the
-//! simulated time must outlast the move, the RK4 step must be stable, …) run in the job,
-//! and fail it with the same error body.
+//! `POST /api/simulate`: a robot simulation ([`crate::robot::simulate_with`]) as a
+//! background job; 202 with the job. Every check of the simulation
+//! ([`SimulationRequest::check`]: the sections, the move, and what needs the move and the
+//! controller together, such as `simulation.duration` past the move or a stable RK4 step)
+//! runs before the job is queued, and the move is designed then too, so bad input is a 422
+//! at once and the job only simulates. The job reports the fraction of simulated time done
+//! as its progress and stops within a fraction of a millisecond of CPU when cancelled.
 
 use axum::Router;
 use axum::extract::State;
@@ -50,30 +51,26 @@ async fn start_simulation(
     State(state): State<AppState>,
     ApiJson(mut req): ApiJson<SimulationRequest>,
 ) -> Result<Response, AppError> {
-    req.robot.validate()?;
-    req.controller.validate()?;
-    req.simulation.validate()?;
-    // Design the move now (milliseconds): every design error is a 422 before any job exists,
-    // and the job only simulates.
-    let req = state
-        .compute(move || {
-            let trajectory = req.motor_trajectory()?.into_owned();
-            // The robot module's trajectory checks (lengths, finiteness, increasing times),
-            // reached through `move_modes` with no times: a posted trajectory that fails
-            // them is a 422 now, not a failed job.
-            robot::move_modes(&req.robot, &req.controller, &trajectory, &[])?;
-            req.design = None;
-            req.trajectory = Some(trajectory);
-            Ok(req)
-        })
-        .await?;
+    // Every check the simulation makes, without designing (microseconds, or a scan of a
+    // posted trajectory): a 422 with its field now, not a failed job.
+    req.check()?;
+    // Design the move now (milliseconds): a design that fails is a 422 too, before any job
+    // exists, and the job only simulates.
+    if req.design.is_some() {
+        req = state
+            .compute(move || {
+                let trajectory = req.motor_trajectory()?.into_owned();
+                req.design = None;
+                req.trajectory = Some(trajectory);
+                Ok(req)
+            })
+            .await?;
+    }
     let id = state.jobs.submit(JobKind::Simulate, move |ctl| {
-        // The core's simulation has no progress or cancel hook: it runs to its end (at most
-        // about 1 s of CPU, the core's STEPS_MAX), then the job reports 1.
-        let trajectory = req.trajectory.as_ref().expect("set above");
-        let result =
-            robot::simulate_trajectory(trajectory, &req.robot, &req.controller, &req.simulation)?;
-        ctl.set_progress(1.0);
+        let result = robot::simulate_with(&req, &mut |done| {
+            ctl.set_progress(done);
+            !ctl.is_cancelled()
+        })?;
         Ok(result)
     })?;
     accepted(&state.jobs, &id)

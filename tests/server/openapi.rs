@@ -225,16 +225,22 @@ async fn the_schemas_validate_real_responses() {
     s.check("SimulationResult", &done["result"]);
     s.rejects("SweepResult", &done["result"]);
 
+    // Bad input is a 422 at submit; what fails a job is the simulation itself, here gains
+    // the 2 kHz loop cannot hold.
     let id = start_job(
         &app,
         "/api/simulate",
-        &json!({ "design": design("l1"), "simulation": { "duration": 1.0 } }),
+        &json!({ "design": design("l1"), "controller": {
+            "kp": [1e8, 1e8], "kv": [1e4, 1e4],
+            "quantization": false, "velocity": "exact", "dac": false, "saturation": false
+        } }),
     )
     .await;
     let failed = wait_job(&app, &id, Duration::from_secs(60))
         .await
         .pop()
         .unwrap();
-    assert_eq!(failed["status"], "failed");
+    assert_eq!(failed["status"], "failed", "{failed}");
+    assert_eq!(failed["error"]["code"], "diverged", "{failed}");
     s.check("Job", &failed);
 }

@@ -5,6 +5,8 @@ use std::time::Duration;
 use axum::http::{StatusCode, header};
 use serde_json::{Value, json};
 
+use cmdshape::server::JobLimits;
+
 use crate::common::*;
 
 #[tokio::test]
@@ -187,20 +189,137 @@ async fn bad_simulation_requests() {
             "{body}"
         );
     }
-    // What needs the trajectory and the controller together fails the job, with its field.
-    let id = start_job(
-        &app,
-        "/api/simulate",
-        &json!({ "design": d, "simulation": { "duration": 1.0 } }),
-    )
-    .await;
-    let last = wait_job(&app, &id, Duration::from_secs(30))
-        .await
-        .pop()
-        .unwrap();
-    assert_eq!(last["status"], "failed");
-    assert_eq!(last["error"]["code"], "invalid_parameter");
-    assert_eq!(last["error"]["field"], "simulation.duration");
+}
+
+/// What needs the move and the controller together is a 422 at submit too, with its field,
+/// for a design and for a posted trajectory alike: no job is created.
+#[tokio::test]
+async fn bad_combined_simulation_requests_are_refused_at_submit() {
+    let (app, state) = app();
+    let d = design("l1");
+    let hold = json!({
+        "t": [0.0, 3.0],
+        "acceleration": [[0.0, 0.0], [0.0, 0.0]],
+        "velocity": [[0.0, 0.0], [0.0, 0.0]],
+        "position": [[0.0, 0.0], [0.0, 0.0]]
+    });
+    let cases: Vec<(Value, &str)> = vec![
+        // The benchmark move lasts 2 s.
+        (
+            json!({ "design": d, "simulation": { "duration": 1.0 } }),
+            "simulation.duration",
+        ),
+        (
+            json!({ "design": d, "simulation": { "duration": 2.0 } }),
+            "simulation.duration",
+        ),
+        (
+            json!({ "trajectory": hold, "simulation": { "duration": 3.0 } }),
+            "simulation.duration",
+        ),
+        (
+            json!({ "design": d, "simulation": { "step": 1e-3 } }),
+            "simulation.step",
+        ),
+        (
+            json!({ "design": d, "simulation": { "duration": 120.0, "step": 1e-6 } }),
+            "simulation.step",
+        ),
+        (
+            json!({ "design": d, "robot": { "coulomb_velocity_scale": 1e-5 } }),
+            "simulation.step",
+        ),
+        (
+            json!({ "trajectory": hold, "simulation": { "duration": 120.0, "decimation": 1 } }),
+            "simulation.decimation",
+        ),
+        (
+            json!({ "design": d, "simulation": { "accelerometer_bandwidth_hz": 1000.0 } }),
+            "simulation.accelerometer_bandwidth_hz",
+        ),
+    ];
+    for (body, field) in cases {
+        let r = post(&app, "/api/simulate", &body).await;
+        let (code, f) = r.error();
+        assert_eq!(
+            (r.status.as_u16(), code.as_str(), f.as_deref()),
+            (422, "invalid_parameter", Some(field)),
+            "{body}"
+        );
+    }
+    assert_eq!(state.jobs.pending_count(), 0);
+}
+
+/// A simulation of about 1 s of CPU: 120 s simulated, 20 RK4 steps per control period
+/// (4.8e6 steps, just under the core's limit).
+fn long_simulation() -> Value {
+    json!({
+        "design": design("l1"),
+        "simulation": { "duration": 120.0, "step": 2.5e-5, "decimation": 100 }
+    })
+}
+
+#[tokio::test]
+async fn a_simulation_jobs_progress_rises_to_one() {
+    let (app, _) = app();
+    let id = start_job(&app, "/api/simulate", &long_simulation()).await;
+    let seen = wait_job(&app, &id, Duration::from_secs(120)).await;
+    let last = seen.last().unwrap();
+    assert_eq!(last["status"], "done", "{last}");
+    let progress: Vec<f64> = seen
+        .iter()
+        .map(|v| v["progress"].as_f64().unwrap())
+        .collect();
+    assert!(progress.windows(2).all(|w| w[0] <= w[1]), "{progress:?}");
+    assert_eq!(*progress.last().unwrap(), 1.0);
+    assert!(
+        progress.iter().any(|&p| p > 0.0 && p < 1.0),
+        "no progress between 0 and 1 seen: {progress:?}"
+    );
+    assert_eq!(
+        last["result"]["series"]["t"].as_array().unwrap().len(),
+        2401
+    );
+}
+
+#[tokio::test]
+async fn cancel_stops_a_running_simulation() {
+    let (app, _) = app_with_jobs(JobLimits {
+        max_running: 1,
+        ..JobLimits::default()
+    });
+    let id = start_job(&app, "/api/simulate", &long_simulation()).await;
+    let url = format!("/api/jobs/{id}");
+    // Wait until it has simulated some of its time.
+    loop {
+        let v = get(&app, &url).await.json();
+        assert_ne!(v["status"], "done", "finished before the cancel: {v}");
+        if v["progress"].as_f64().unwrap() > 0.0 {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+    let r = delete(&app, &url).await;
+    assert_eq!(r.status, StatusCode::OK);
+    assert_eq!(r.json()["status"], "cancelled");
+    let at_cancel = r.json()["progress"].as_f64().unwrap();
+    assert!(at_cancel < 1.0, "{at_cancel}");
+    // With one run slot, the next job runs only once the cancelled work has returned.
+    let next = start_job(&app, "/api/simulate", &json!({ "design": design("l1") })).await;
+    let done = wait_job(&app, &next, Duration::from_secs(60)).await;
+    assert_eq!(done.last().unwrap()["status"], "done");
+    // It stopped at the next look at its hook: at most 2048 RK4 steps (4e-4 of this run)
+    // past the progress it had when cancelled, and it stays there.
+    let v = get(&app, &url).await.json();
+    assert_eq!(v["status"], "cancelled");
+    assert!(v["result"].is_null() && v["error"].is_null(), "{v}");
+    let stopped = v["progress"].as_f64().unwrap();
+    assert!(
+        stopped >= at_cancel && stopped <= at_cancel + 1e-3,
+        "progress {at_cancel} at the cancel, {stopped} after"
+    );
+    let r = get(&app, &format!("{url}/result")).await;
+    assert_eq!(r.error().0, "job_cancelled");
 }
 
 #[tokio::test]
