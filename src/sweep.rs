@@ -133,7 +133,9 @@ pub enum SweepError {
     /// The shaping core failed for the whole sweep (not one point).
     #[error(transparent)]
     Shaping(ShapingError),
-    /// The robot's settings are invalid (`field` is a path such as `robot.p1`).
+    /// The robot, controller or simulation settings cannot be simulated with this design
+    /// ([`robot::SimulationRequest::check`]; `field` is a path such as `robot.p1`,
+    /// `simulation.duration` or `design.gear_ratio`).
     #[error(transparent)]
     Robot(RobotError),
 }
@@ -303,6 +305,18 @@ impl SweepRequest {
                 other => SweepError::Shaping(other),
             })?;
         }
+        if self.simulate {
+            // Every check the simulations will make (the robot, controller and simulation
+            // sections, two joints, the belt ratio, duration past the move, a stable RK4
+            // step, …), once per method, before anything is designed. ρ enters none of them.
+            for m in &methods {
+                let mut d = self.design.clone();
+                d.method = *m;
+                self.simulation_request(d)
+                    .check()
+                    .map_err(SweepError::Robot)?;
+            }
+        }
         match self.target {
             Some(Target::MaxPeakAcceleration { value }) => check_number(
                 "target.value",
@@ -327,6 +341,18 @@ impl SweepRequest {
             _ => {}
         }
         Ok(())
+    }
+
+    /// The simulation request of one point: `design` on the sweep's robot, controller and
+    /// simulation settings.
+    fn simulation_request(&self, design: DesignRequest) -> robot::SimulationRequest {
+        robot::SimulationRequest {
+            design: Some(design),
+            trajectory: None,
+            robot: self.robot.clone(),
+            controller: self.controller.clone(),
+            simulation: self.simulation.clone(),
+        }
     }
 
     /// The swept ρ values.
@@ -423,16 +449,12 @@ fn simulate_points(
         }
         let mut design = base.clone();
         design.rho = p.rho;
-        let sim = robot::SimulationRequest {
-            design: Some(design),
-            trajectory: None,
-            robot: req.robot.clone(),
-            controller: req.controller.clone(),
-            simulation: req.simulation.clone(),
+        let sim = req.simulation_request(design);
+        // A cancel stops the simulations in flight too, within a fraction of a millisecond.
+        let r = match robot::simulate_with(&sim, &mut |_| !progress.is_cancelled()) {
+            Err(RobotError::Cancelled { .. }) => return None,
+            r => r.map(|r| r.metrics).map_err(|e| e.to_string()),
         };
-        let r = robot::simulate(&sim)
-            .map(|r| r.metrics)
-            .map_err(|e| e.to_string());
         progress.inner.done.fetch_add(1, Ordering::Relaxed);
         Some(r)
     };

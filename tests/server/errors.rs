@@ -394,6 +394,35 @@ fn bad_inputs() -> Vec<Case> {
             "invalid_parameter",
             Some("target"),
         ),
+        // A simulated sweep: what its simulations would refuse, before anything is designed.
+        case(
+            "/api/sweep",
+            json!({"design": design("l1"), "simulate": true, "robot": {"p1": -1.0}}),
+            422,
+            "invalid_parameter",
+            Some("robot.p1"),
+        ),
+        case(
+            "/api/sweep",
+            json!({"design": design("l1"), "simulate": true, "simulation": {"duration": 1.0}}),
+            422,
+            "invalid_parameter",
+            Some("simulation.duration"),
+        ),
+        case(
+            "/api/sweep",
+            json!({"design": d(json!({"gear_ratio": 4.0})), "simulate": true}),
+            422,
+            "invalid_parameter",
+            Some("design.gear_ratio"),
+        ),
+        case(
+            "/api/sweep",
+            json!({"design": d(json!({"displacement": [1.2]})), "simulate": true}),
+            422,
+            "invalid_parameter",
+            Some("design.displacement"),
+        ),
         case(
             "/api/sweep",
             json!({"design": design("l1"), "extra": true}),
