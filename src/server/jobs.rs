@@ -289,6 +289,11 @@ impl Jobs {
         }
     }
 
+    /// Jobs queued or running now.
+    pub fn pending_count(&self) -> usize {
+        Self::pending(&self.lock())
+    }
+
     fn pending(inner: &Inner) -> usize {
         inner
             .entries
