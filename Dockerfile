@@ -29,9 +29,8 @@ RUN apt-get update \
     && useradd --system --uid 10001 --home-dir /app cmdshape
 WORKDIR /app
 COPY --from=builder /app/target/release/cmdshape /usr/local/bin/cmdshape
-# askama compiles templates/ into the binary; they are copied for reference and for a
-# rebuild inside the image. static/ is served at run time.
-COPY templates ./templates
+# askama compiles templates/ into the binary, so the runtime image needs only static/,
+# which the server reads at run time.
 COPY static ./static
 USER cmdshape
 # Inside the container only: listen on every interface of the container's own network.

@@ -90,7 +90,7 @@ fn schemas() -> Value {
         &["error"],
         json!({
             "error": object(&["code", "message", "field"], json!({
-                "code": string("stable machine-readable code, e.g. invalid_parameter, unknown_field, missing_field, invalid_type, unknown_variant, malformed_json, payload_too_large, unsupported_media_type, not_found, job_not_found, job_evicted, job_not_finished, job_failed, job_cancelled, queue_full, infeasible, solver_failed, diverged, panic, internal"),
+                "code": string("stable machine-readable code, one of malformed_json, body_read_failed, payload_too_large, unsupported_media_type, unknown_field, missing_field, invalid_type, unknown_variant, invalid_value, invalid_parameter, unknown_parameter, missing_parameter, infeasible, solver_failed, unusable_design, diverged, modes_failed, cancelled, not_found, job_not_found, job_evicted, method_not_allowed, job_not_finished, job_failed, job_cancelled, job_panicked, queue_full, panic, internal, non_finite_result"),
                 "message": string("what was wrong and what is accepted"),
                 "field": nullable(string("the request field at fault, as a path (design.modes[1])")),
             })),
