@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::ValueEnum;
-use cmdshape::shaping::{Basis, DesignRequest, DesignResult, Method, Modes, defaults, design};
+use cmdshape::shaping::{Basis, DesignRequest, Method, Modes, defaults, design};
 
 #[derive(Clone, Copy, ValueEnum)]
 pub enum Format {
@@ -130,29 +130,6 @@ impl DesignFlags {
     }
 }
 
-/// One row per sample: t, f*, then acceleration, velocity, position of each motor.
-pub fn csv(result: &DesignResult) -> String {
-    let traj = &result.trajectory;
-    let mut out = String::from("t_s,f");
-    for m in 1..=traj.acceleration.len() {
-        out.push_str(&format!(
-            ",motor{m}_acceleration_rad_s2,motor{m}_velocity_rad_s,motor{m}_position_rad"
-        ));
-    }
-    out.push('\n');
-    for (k, t) in traj.t.iter().enumerate() {
-        out.push_str(&format!("{t},{}", result.profile.f[k]));
-        for m in 0..traj.acceleration.len() {
-            out.push_str(&format!(
-                ",{},{},{}",
-                traj.acceleration[m][k], traj.velocity[m][k], traj.position[m][k]
-            ));
-        }
-        out.push('\n');
-    }
-    out
-}
-
 pub fn run(args: Args) -> ExitCode {
     let request = match &args.request {
         Some(path) => read_input(path).and_then(|text| {
@@ -168,7 +145,13 @@ pub fn run(args: Args) -> ExitCode {
                     serde_json::to_string_pretty(&result).expect("a design result serialises")
                         + "\n"
                 }
-                Format::Csv => csv(&result),
+                Format::Csv => match super::csv_text(&result) {
+                    Ok(text) => text,
+                    Err(e) => {
+                        eprintln!("cmdshape design: {e}");
+                        return ExitCode::FAILURE;
+                    }
+                },
             };
             super::print(&text)
         }

@@ -28,6 +28,15 @@ enum Command {
     Modes(modes::Args),
 }
 
+/// A result as the API's CSV download (the same writer, so the columns cannot drift).
+pub fn csv_text(result: &impl cmdshape::server::download::Downloadable) -> Result<String, String> {
+    let bytes = result
+        .csv()
+        .and_then(|c| c.into_bytes())
+        .map_err(|e| e.to_string())?;
+    String::from_utf8(bytes).map_err(|e| e.to_string())
+}
+
 /// Write to standard output; a closed pipe (`| head`) ends quietly, not with a panic.
 pub fn print(text: &str) -> ExitCode {
     use std::io::Write;

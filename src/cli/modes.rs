@@ -53,27 +53,14 @@ pub fn run(args: Args) -> ExitCode {
 fn print(table: &[LinkModes], format: Format) -> Result<(), Box<dyn std::error::Error>> {
     let mut out = std::io::stdout().lock();
     match format {
-        Format::Json => serde_json::to_writer(&mut out, table)?,
+        Format::Json => {
+            serde_json::to_writer(&mut out, table)?;
+            writeln!(out)?;
+        }
         Format::Csv => {
-            write!(
-                out,
-                "theta2,damped_1,damped_2,undamped_1,undamped_2,damping_ratio_1,damping_ratio_2"
-            )?;
-            for m in table {
-                write!(
-                    out,
-                    "\n{},{},{},{},{},{},{}",
-                    m.theta2,
-                    m.damped[0],
-                    m.damped[1],
-                    m.undamped[0],
-                    m.undamped[1],
-                    m.damping_ratio[0],
-                    m.damping_ratio[1]
-                )?;
-            }
+            let table = cmdshape::server::reference::ModeTable::from_rows(table);
+            out.write_all(super::csv_text(&table)?.as_bytes())?
         }
     }
-    writeln!(out)?;
     Ok(())
 }

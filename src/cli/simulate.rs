@@ -4,7 +4,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use cmdshape::robot::{SimulationRequest, SimulationResult, simulate};
+use cmdshape::robot::{SimulationRequest, simulate};
 
 use super::design::read_input;
 use cmdshape::shaping::MotorTrajectory;
@@ -65,7 +65,8 @@ fn execute(args: &Args) -> Result<(), String> {
                 "{}",
                 serde_json::to_string(&result.metrics).map_err(|e| e.to_string())?
             );
-            write_csv(&mut out, &result).map_err(|e| e.to_string())?;
+            out.write_all(super::csv_text(&result)?.as_bytes())
+                .map_err(|e| e.to_string())?;
         }
     }
     writeln!(out).map_err(|e| e.to_string())
@@ -135,28 +136,4 @@ fn parse_trajectory(path: &Path) -> Result<MotorTrajectory, String> {
         velocity: vec![v1, v2],
         position: vec![p1, p2],
     })
-}
-
-fn write_csv(out: &mut impl Write, result: &SimulationResult) -> std::io::Result<()> {
-    let s = &result.series;
-    writeln!(
-        out,
-        "t,motor_desired_1,motor_desired_2,motor_actual_1,motor_actual_2,motor_torque_1,\
-         motor_torque_2,link_angle_1,link_angle_2,link_acceleration_1,link_acceleration_2,\
-         end_effector_acceleration"
-    )?;
-    for k in 0..s.t.len() {
-        write!(out, "{}", s.t[k])?;
-        for column in [
-            &s.motor_desired,
-            &s.motor_actual,
-            &s.motor_torque,
-            &s.link_angle,
-            &s.link_acceleration,
-        ] {
-            write!(out, ",{},{}", column[0][k], column[1][k])?;
-        }
-        writeln!(out, ",{}", s.end_effector_acceleration[k])?;
-    }
-    Ok(())
 }

@@ -38,7 +38,7 @@ pub mod finite;
 pub mod jobs;
 pub mod openapi;
 mod pages;
-mod reference;
+pub mod reference;
 mod simulate;
 mod sweep;
 

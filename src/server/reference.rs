@@ -54,7 +54,7 @@ pub struct ModeTable {
 }
 
 impl ModeTable {
-    fn from_rows(rows: &[LinkModes]) -> Self {
+    pub fn from_rows(rows: &[LinkModes]) -> Self {
         let col = |f: &dyn Fn(&LinkModes) -> [f64; 2]| -> [Vec<f64>; 2] {
             [
                 rows.iter().map(|m| f(m)[0]).collect(),
