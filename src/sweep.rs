@@ -316,6 +316,11 @@ impl SweepRequest {
                     .check()
                     .map_err(SweepError::Robot)?;
             }
+        } else {
+            // Unused without simulation, but a bad value is still a bad request.
+            self.robot.validate().map_err(SweepError::Robot)?;
+            self.controller.validate().map_err(SweepError::Robot)?;
+            self.simulation.validate().map_err(SweepError::Robot)?;
         }
         match self.target {
             Some(Target::MaxPeakAcceleration { value }) => check_number(

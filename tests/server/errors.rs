@@ -394,6 +394,14 @@ fn bad_inputs() -> Vec<Case> {
             "invalid_parameter",
             Some("target"),
         ),
+        // Sections a sweep without simulation does not use are still checked.
+        case(
+            "/api/sweep",
+            json!({"design": design("l1"), "controller": {"sample_rate": 0.0}}),
+            422,
+            "invalid_parameter",
+            Some("controller.sample_rate"),
+        ),
         // A simulated sweep: what its simulations would refuse, before anything is designed.
         case(
             "/api/sweep",
