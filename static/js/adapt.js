@@ -1,116 +1,94 @@
 // Turns API results into the columns the charts draw. The server sends series already
-// columnar ({"t": [...], "f": [...]}); these functions only pick the columns out, so a
-// change in the API's shape is fixed here and nowhere else.
-
-const first = (obj, ...names) => {
-  for (const n of names) if (obj && obj[n] !== undefined && obj[n] !== null) return obj[n];
-  return undefined;
-};
+// columnar ({"t": [...], "f": [...]}); these functions only pick the columns out, under the
+// names the server's types give them (named beside each function), so a change in the API's
+// shape is fixed here and nowhere else.
 
 /**
- * {omega, db, bangBangDb, windows, troughs} from a POST /api/spectrum result: |A(ω)| of the
- * unit-move command in dB, the bang-bang's for reference, the windows and each trough.
+ * {omega, db, bangBangDb, windows, troughs} from a POST /api/spectrum result
+ * (src/shaping/spectrum.rs `Spectrum`): |A(ω)| of the unit-move command in dB, the
+ * bang-bang's for reference, the windows and each trough (`SpectrumWindow`).
  */
 export function spectrum(r) {
-  const omega = first(r, "omega", "frequencies");
-  const toDb = (m) => m && m.map((x) => 20 * Math.log10(Math.max(x, 1e-300)));
-  const windows = first(r, "windows") ?? [];
   return {
-    omega,
-    db: first(r, "magnitude_db") ?? toDb(first(r, "magnitude")),
-    bangBangDb: first(r, "bang_bang_db") ?? toDb(first(r, "bang_bang_magnitude")),
-    windows: windows.map((w) => ({ mode: w.mode, low: w.low, high: w.high })),
-    troughs: windows.map((w) => ({
-      mode: w.mode,
-      omega: first(w, "trough_omega", "mode"),
-      depth_db: first(w, "depth_db"),
-    })),
+    omega: r.omega,
+    db: r.magnitude_db,
+    bangBangDb: r.bang_bang_db,
+    windows: r.windows.map((w) => ({ mode: w.mode, low: w.low, high: w.high })),
+    troughs: r.windows.map((w) => ({ mode: w.mode, omega: w.trough_omega, depth_db: w.depth_db })),
   };
 }
 
-/** One curve per (mode, damping): {mode, damping, ratio, value, width, tolerance}. */
+/**
+ * One curve per (mode, damping) from a POST /api/sensitivity result
+ * (src/shaping/sensitivity.rs `Sensitivity`, `SensitivityCurve`):
+ * {mode, damping, ratio, value, width}, width null where the curve has no band.
+ */
 export function sensitivity(r) {
-  const curves = first(r, "curves") ?? [];
-  const tol = first(r, "tolerance");
   return {
-    tolerance: tol,
-    curves: curves.map((c) => ({
-      mode: first(c, "mode", "omega_design", "design_frequency"),
-      damping: first(c, "damping", "zeta"),
-      ratio: first(c, "ratio", "frequency_ratio", "omega_ratio", "x"),
-      value: first(c, "amplitude", "residual", "value", "vibration", "y"),
-      band: first(c, "band"),
-      width: c.band ? c.band.width : first(c, "band_width", "width"),
+    tolerance: r.tolerance,
+    curves: r.curves.map((c) => ({
+      mode: c.mode,
+      damping: c.damping,
+      ratio: c.ratio,
+      value: c.amplitude,
+      width: c.band ? c.band.width : null,
     })),
   };
 }
 
-/** {theta2: [...], modes: [[ω1...], [ω2...]]} (damped, rad/s) from GET /api/modes. */
+/**
+ * {theta2: [...], modes: [[ω1...], [ω2...]]} (damped, rad/s) from GET /api/modes: one angle
+ * gives src/robot/modes.rs `LinkModes` ({theta2: 1.2, damped: [ω1, ω2], ...}), a list the
+ * columnar src/server/reference.rs `ModeTable` ({theta2: [...], damped: [[...], [...]]}).
+ */
 export function modesTable(r) {
-  // one configuration: {theta2: 1.2, damped: [ω1, ω2], ...}
-  if (r && typeof r.theta2 === "number") return { theta2: [r.theta2], modes: r.damped.map((w) => [w]) };
-  const rows = Array.isArray(r) ? r : first(r, "table", "rows", "modes");
-  if (Array.isArray(rows) && rows.length && typeof rows[0] === "object") {
-    const theta2 = rows.map((row) => row.theta2);
-    const n = Math.max(...rows.map((row) => (Array.isArray(row.damped) ? row.damped.length : 1)));
-    const modes = [];
-    for (let i = 0; i < n; i++) modes.push(rows.map((row) => (Array.isArray(row.damped) ? row.damped[i] : row.damped)));
-    return { theta2, modes };
-  }
-  // columnar {theta2: [...], damped: [[...], [...]]}
-  const theta2 = first(r, "theta2");
-  const damped = first(r, "damped");
-  return { theta2, modes: Array.isArray(damped?.[0]) ? damped : [damped] };
+  if (typeof r.theta2 === "number") return { theta2: [r.theta2], modes: r.damped.map((w) => [w]) };
+  return { theta2: r.theta2, modes: r.damped };
 }
 
-function column(obj, ...names) {
-  const v = first(obj, ...names);
-  return v;
-}
-
-/** The simulation's time series and metrics, as the charts use them. */
+/**
+ * The simulation's time series and metrics, as the charts use them, from a simulation job's
+ * result (src/robot/simulate.rs `SimulationResult`, its `TimeSeries` and
+ * src/robot/metrics.rs `Metrics`). Motor and link columns are [motor or link][sample];
+ * `ee` is |p̈| of the end point, one column.
+ */
 export function simulation(r) {
-  const s = first(r, "series", "time_series", "samples") ?? r;
-  const t = column(s, "t", "time");
-  const ee = column(s, "end_effector_acceleration", "ee_acceleration", "a_ee");
-  let eeAbs = ee;
-  if (Array.isArray(ee?.[0])) eeAbs = ee[0].map((_, k) => Math.hypot(ee[0][k], ee[1][k]));
-  const m = first(r, "metrics") ?? {};
+  const s = r.series;
+  const m = r.metrics;
   return {
-    commandEnd: first(r, "command_end"),
-    t,
-    desired: column(s, "motor_desired", "desired_motor_angle", "desired"),
-    actual: column(s, "motor_actual", "motor_angle", "actual"),
-    torque: column(s, "motor_torque", "torque"),
-    linkAcc: column(s, "link_acceleration", "link_accel"),
-    ee: eeAbs,
+    commandEnd: r.command_end,
+    t: s.t,
+    desired: s.motor_desired,
+    actual: s.motor_actual,
+    torque: s.motor_torque,
+    linkAcc: s.link_acceleration,
+    ee: s.end_effector_acceleration,
     metrics: {
-      a_rv: first(m, "a_rv"),
-      delta_xy: first(m, "delta_xy"),
-      settling_time: first(m, "settling_time"),
-      settled: first(m, "settled"),
-      tolerance: first(m, "settling_tolerance", "tolerance"),
-      peak_torque: first(m, "peak_torque"),
-      link_deviation: first(m, "link_deviation"),
+      a_rv: m.a_rv,
+      delta_xy: m.delta_xy,
+      settling_time: m.settling_time,
+      settled: m.settled,
+      tolerance: m.settling_tolerance,
+      peak_torque: m.peak_torque,
+      link_deviation: m.link_deviation,
     },
   };
 }
 
 /**
- * {rho: [...], methods: [{method, gamma, peak, db}], best} from a sweep result, which is
- * columnar: {rho: [...], methods: [{method, gamma: [...], peak_acceleration: [...], ...}]}
- * with null where a point failed.
+ * {rho: [...], methods: [{method, gamma, peak, db}], best} from a sweep job's result
+ * (src/sweep.rs `SweepResult`, `MethodSweep`), columnar with null where a point failed;
+ * `peak_acceleration` is already the largest motor's.
  */
 export function sweep(r) {
-  const peak = (v) => (Array.isArray(v) ? Math.max(...v) : v ?? null);
   return {
     rho: r.rho,
-    methods: (r.methods ?? []).map((m) => ({
+    methods: r.methods.map((m) => ({
       method: m.method,
       gamma: m.gamma,
-      peak: (m.peak_acceleration ?? []).map(peak),
+      peak: m.peak_acceleration,
       db: m.scaled_magnitude_db,
     })),
-    best: r.best ?? null,
+    best: r.best,
   };
 }
