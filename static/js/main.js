@@ -747,11 +747,12 @@ async function main() {
     showError("defaults", { message: `cannot load the defaults: ${e.message}` });
   }
   if (defaults) {
-    const robot = defaults.robot ?? {};
+    // GET /api/defaults (src/server/reference.rs): `robot` is RobotParams, `simulation`
+    // SimulationParams.
     server = {
-      gearRatio: robot.gear_ratio ?? robot.r ?? defaults.design?.gear_ratio ?? 5,
-      torqueLimits: robot.torque_limit ?? robot.torque_limits ?? server.torqueLimits,
-      tolerance: defaults.simulation?.settling_tolerance ?? null,
+      gearRatio: defaults.robot.gear_ratio,
+      torqueLimits: defaults.robot.torque_limit,
+      tolerance: defaults.simulation.settling_tolerance,
     };
   }
   state = fromUrl(defaultState(defaults));

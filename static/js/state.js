@@ -77,8 +77,9 @@ export const FIELDS = {
 export function defaultState(serverDefaults) {
   const s = {};
   for (const [k, f] of Object.entries(FIELDS)) s[k] = structuredClone(f.def);
-  const req = serverDefaults && (serverDefaults.design || serverDefaults.request || serverDefaults.benchmark);
-  if (req && typeof req === "object") {
+  // GET /api/defaults: `design` is the server's benchmark design request (SPEC §2 names).
+  const req = serverDefaults?.design;
+  if (req) {
     for (const k of Object.keys(FIELDS)) {
       if (!FIELDS[k].design || !(k in req) || k === "method" || k === "basis") continue;
       const v = req[k];
