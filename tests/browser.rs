@@ -592,6 +592,31 @@ fn workbench_end_to_end_in_headless_chromium() {
     );
     // (no 422 was asked for: the console check at the end would see it)
 
+    // ---- ρ min = 0 is refused beside its field (the server log-spaces ρ from it), no sweep
+    run.type_into("sweep_min", "0");
+    let msg = run.wait(
+        "the ρ min error",
+        "return document.getElementById('err-sweep_min').textContent",
+        10,
+    );
+    assert!(
+        msg.as_str().unwrap().contains("(0, 1e9]"),
+        "ρ min = 0 names the accepted range: {msg}"
+    );
+    let sweeps = "return [...document.querySelectorAll('#jobs li.job .jlabel')].filter(l => l.textContent.startsWith('ρ sweep')).length";
+    let n_sweeps = run.js(sweeps);
+    run.click("#run-sweep");
+    sleep(Duration::from_millis(200));
+    assert_eq!(run.js(sweeps), n_sweeps, "no sweep started with ρ min = 0");
+    println!("sweep_min = 0: {msg}");
+    run.screenshot("bad-sweep-min");
+    run.type_into("sweep_min", "0.0001");
+    run.wait(
+        "the ρ min error to clear",
+        "return document.getElementById('err-sweep_min').textContent === ''",
+        10,
+    );
+
     // ---- modes taken from the robot at a chosen θ2 (SPEC 4.2: 3.958 / 13.918 rad/s at 1.2)
     let before = run.draws("profile");
     run.type_into("theta2", "1.2");

@@ -61,12 +61,11 @@ function setStatus(text, cls = "") {
 
 const FIELD_ALIASES = {
   max_scale: "max_accel",
-  rho_min: "sweep",
+  rho_min: "sweep_min",
   rho_max: "sweep",
   points: "sweep",
   methods: "sweep",
   target: "sweep",
-  sweep_min: "sweep",
   sweep_max: "sweep",
   sweep_points: "sweep",
   robot: "simulate",
@@ -514,7 +513,8 @@ function runSweep() {
   const s = state;
   const errs = check(s);
   for (const k of ["sweep_min", "sweep_max", "sweep_points"]) {
-    if (errs[k]) return showError("sweep", { message: errs[k], field: "sweep" });
+    // an input error, beside its field, cleared when the field is fixed
+    if (errs[k]) return showError("input", { message: errs[k], field: k }, k);
   }
   clearErrors("sweep");
   const methods = FIT_METHODS.includes(s.method)
@@ -523,7 +523,7 @@ function runSweep() {
   const body = {
     // a simulated sweep needs the trajectory at the controller rate; a plain one no samples
     design: (s.sweep_simulate ? fullReq : liveReq)(s, FIT_METHODS.includes(s.method) ? s.method : "l1"),
-    rho_min: Math.max(s.sweep_min, 1e-12),
+    rho_min: s.sweep_min,
     rho_max: s.sweep_max,
     points: s.sweep_points,
     methods,
@@ -625,7 +625,7 @@ function set(patch, { live = false } = {}) {
 
 function clearInputErrors(errs) {
   for (const [slot, src] of [...shown]) {
-    if (src === "input" && !errs[slot] && !(slot === "sweep" && (errs.sweep_min || errs.sweep_max || errs.sweep_points))) {
+    if (src === "input" && !errs[slot] && !(slot === "sweep" && (errs.sweep_max || errs.sweep_points))) {
       shown.delete(slot);
       $(`err-${slot}`).textContent = "";
       $(slot)?.removeAttribute("aria-invalid");

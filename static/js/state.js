@@ -65,7 +65,8 @@ export const FIELDS = {
   theta2: { def: 0.85, parse: num, check: (v) => (Number.isFinite(v) && v >= 0 && v <= 3.1416 ? null : "an angle in [0, π] rad") },
   overlays: { def: [], parse: (s) => String(s).split(",").filter((m) => FIT_METHODS.includes(m)), fmt: (v) => v.join(",") },
   yaxis: { def: "f", parse: (s) => (s === "a" ? "a" : "f") },
-  sweep_min: { def: 1e-4, parse: num, check: (v) => (Number.isFinite(v) && v >= 0 && v <= 1e9 ? null : "ρ min in 0–1e9") },
+  // The server log-spaces ρ from rho_min, so it must be above 0 (src/sweep.rs, rho_min).
+  sweep_min: { def: 1e-4, parse: num, check: (v) => (Number.isFinite(v) && v > 0 && v <= 1e9 ? null : "ρ min in (0, 1e9]: above 0, since ρ is log-spaced") },
   sweep_max: { def: 100, parse: num, check: (v) => (Number.isFinite(v) && v > 0 && v <= 1e9 ? null : "ρ max in (0, 1e9]") },
   sweep_points: { def: 40, parse: num, check: (v) => (Number.isInteger(v) && v >= 2 && v <= 500 ? null : "an integer in 2–500") },
   sweep_simulate: { def: false, parse: (s) => s === true || s === "1" || s === "true", fmt: (v) => (v ? "1" : "0") },
