@@ -617,6 +617,33 @@ fn workbench_end_to_end_in_headless_chromium() {
         10,
     );
 
+    // ---- a cap under the bang-bang acceleration (6 rad/s² here) is refused beside it
+    run.type_into("max_accel", "5");
+    let msg = run.wait(
+        "the cap error",
+        "return document.getElementById('err-max_accel').textContent",
+        10,
+    );
+    assert!(
+        msg.as_str().unwrap().contains("≥ 6 rad/s²"),
+        "a cap of 5 names the accepted range: {msg}"
+    );
+    assert_eq!(
+        run.js("return document.getElementById('max_accel').getAttribute('aria-invalid')"),
+        json!("true")
+    );
+    println!("max_accel = 5: {msg}");
+    run.screenshot("bad-cap");
+    let before = run.draws("profile");
+    let cap = run.d.find("#max_accel").unwrap();
+    run.d.send_keys(&cap, "\u{E003}").unwrap(); // Backspace: no cap
+    run.wait(
+        "the cap error to clear",
+        "return document.getElementById('err-max_accel').textContent === ''",
+        10,
+    );
+    run.wait_redraw("profile", before);
+
     // ---- modes taken from the robot at a chosen θ2 (SPEC 4.2: 3.958 / 13.918 rad/s at 1.2)
     let before = run.draws("profile");
     run.type_into("theta2", "1.2");

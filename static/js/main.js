@@ -8,10 +8,11 @@ import * as adapt from "./adapt.js";
 import { Jobs } from "./jobs.js";
 import { COLORS, METHOD_LABELS, createPlots } from "./plots.js";
 import {
+  CAPPED_METHODS,
   FIELDS,
   FIT_METHODS,
   bangBangAcceleration,
-  check,
+  check as checkFields,
   comparatorUnavailable,
   defaultState,
   designRequest,
@@ -38,6 +39,9 @@ let lastSim = null; // {id}
 let modesTable = null;
 
 window.cmdshape = window.cmdshape ?? { draws: {} };
+
+/** The state's failed checks; the cap's is against the bang-bang of the server's gear ratio. */
+const check = (s) => checkFields(s, { gearRatio: server.gearRatio });
 
 // ---------------------------------------------------------------- formatting
 
@@ -306,9 +310,9 @@ function showNumbers(d, ms) {
   // the peak-acceleration cap, in G
   const bb = d.bang_bang_acceleration?.length ? Math.max(...d.bang_bang_acceleration) : bangBangAcceleration(state, server.gearRatio);
   const capHint = $("max-accel-hint");
-  if (!["constrained_l2", "l1"].includes(state.method)) capHint.textContent = "Applies to constrained L2 and L1 only.";
+  if (!CAPPED_METHODS.includes(state.method)) capHint.textContent = "Applies to constrained L2 and L1 only.";
   else if (state.max_accel === null) capHint.textContent = `Bang-bang: ${fmt(bb)} rad/s²; this design peaks at ${fmt(Math.max(...d.peak_acceleration))}.`;
-  else capHint.textContent = `G ≤ ${fmt(Math.max(1, state.max_accel / bb))} (bang-bang ${fmt(bb)} rad/s²).`;
+  else capHint.textContent = `G ≤ ${fmt(state.max_accel / bb)} (bang-bang ${fmt(bb)} rad/s²).`;
 }
 
 function showSimNumbers() {
@@ -585,6 +589,8 @@ function writeUrl() {
 }
 
 const DESIGN_KEYS = Object.keys(FIELDS).filter((k) => FIELDS[k].design);
+/** Fields whose check depends on other fields, and those fields. */
+const CHECK_DEPENDS = { max_accel: ["method", "displacement", "move_time"], sweep_max: ["sweep_min"] };
 
 /** Applies a change to the state, then asks for what it invalidates. */
 function set(patch, { live = false } = {}) {
@@ -594,8 +600,8 @@ function set(patch, { live = false } = {}) {
   const changed = Object.keys(patch).filter((k) => keyOf(prev[k]) !== keyOf(state[k]));
   if (!changed.length) return;
   const errs = check(state);
-  for (const k of changed) {
-    if (errs[k]) showError("input", { message: errs[k], field: k }, k);
+  for (const [k, m] of Object.entries(errs)) {
+    if (changed.includes(k) || CHECK_DEPENDS[k]?.some((d) => changed.includes(d))) showError("input", { message: m, field: k }, k);
   }
   clearInputErrors(errs);
   const designChanged = changed.some((k) => DESIGN_KEYS.includes(k) || k === "max_accel");
@@ -663,7 +669,7 @@ function updateEnabled() {
   $("segments").disabled = state.basis !== "versine";
   for (const id of ["rho-slider", "rho", "rho-zero", "harmonics"]) $(id).disabled = !fit;
   $("rho-slider").disabled = !fit || state.rho === 0;
-  $("max_accel").disabled = !["constrained_l2", "l1"].includes(state.method);
+  $("max_accel").disabled = !CAPPED_METHODS.includes(state.method);
   const shaper = SHAPERS.includes(state.method);
   $("damping").disabled = !shaper;
   $("ei_tolerance").disabled = state.method !== "ei";

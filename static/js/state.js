@@ -115,8 +115,14 @@ export function toQuery(s) {
   return q.toString();
 }
 
-/** Field name → message for every field whose value fails its check. */
-export function check(s) {
+/** The methods the peak-acceleration cap applies to (the server's max_scale). */
+export const CAPPED_METHODS = ["constrained_l2", "l1"];
+
+/**
+ * Field name → message for every field whose value fails its check, its own or one across
+ * fields. `gearRatio` is the one the bang-bang acceleration is computed with.
+ */
+export function check(s, { gearRatio = 5 } = {}) {
   const errs = {};
   for (const [k, f] of Object.entries(FIELDS)) {
     if (!f.check) continue;
@@ -124,7 +130,21 @@ export function check(s) {
     if (m) errs[k] = m;
   }
   if (!errs.sweep_min && !errs.sweep_max && !(s.sweep_max > s.sweep_min)) errs.sweep_max = "ρ max must exceed ρ min";
+  // The cap becomes max_scale = cap / bang-bang acceleration, which the server takes in
+  // [1, 1e6]: a cap under the bang-bang's is refused here, not raised to it.
+  if (!errs.max_accel && s.max_accel !== null && CAPPED_METHODS.includes(s.method) && !errs.displacement && !errs.move_time) {
+    const bb = bangBangAcceleration(s, gearRatio);
+    if (s.max_accel < bb) errs.max_accel = `a cap ≥ ${roundUp(bb)} rad/s², the bang-bang acceleration (or empty for none)`;
+  }
   return errs;
+}
+
+/** `x` > 0 rounded up to 4 significant digits: a bound that, typed back, still passes. */
+function roundUp(x) {
+  const near = +x.toPrecision(4);
+  if (near >= x) return near;
+  const p = 10 ** (Math.floor(Math.log10(x)) - 3);
+  return +(Math.ceil(x / p) * p).toPrecision(4);
 }
 
 /** 4 r D / T²: the bang-bang motor acceleration of the largest joint move (rad/s²). */
@@ -155,8 +175,9 @@ export function designRequest(s, { method, sampleRate, noRho = false, gearRatio 
     req.damping = s.damping;
     req.ei_tolerance = s.ei_tolerance;
   }
-  if (s.max_accel !== null && (m === "constrained_l2" || m === "l1")) {
-    req.max_scale = Math.max(1, s.max_accel / bangBangAcceleration(s, gearRatio));
+  // check() refuses a cap under the bang-bang acceleration, so max_scale ≥ 1 here.
+  if (s.max_accel !== null && CAPPED_METHODS.includes(m)) {
+    req.max_scale = s.max_accel / bangBangAcceleration(s, gearRatio);
   }
   if (sampleRate) req.sample_rate = sampleRate;
   return req;
