@@ -118,7 +118,10 @@ function clearErrors(source) {
 
 // ---------------------------------------------------------------- a live request channel
 
-/** One request in flight, the newest waiting; answers older than the drawn one are dropped. */
+/**
+ * One request in flight, the newest waiting; answers older than the drawn one are dropped,
+ * and so are errors: a request older than the drawn result failing says nothing about it.
+ */
 function channel(run, apply, fail) {
   let inflight = null;
   let pending = null;
@@ -138,7 +141,7 @@ function channel(run, apply, fail) {
           }
         },
         (e) => {
-          if (e.name !== "AbortError") fail(e, p);
+          if (e.name !== "AbortError" && my > applied) fail(e, p);
         },
       )
       .finally(() => {
