@@ -189,16 +189,21 @@ export function liveSampleRate(moveTime) {
 }
 
 /**
- * How long the input shaper `method` lasts for the state's modes (s; SPEC §5: ZV spans half
- * a damped period per mode, ZVD and EI a whole one; convolved shapers add up), or 0 for any
- * other method. A shaper at least as long as the move leaves its bang-bang no time, and the
- * server refuses it; the page says so instead of asking.
+ * How long the input shaper `method` lasts for the state's modes (s), or 0 for any other
+ * method. It mirrors the server (SPEC §5; src/shaping/design.rs `shaper`, whose last impulse
+ * is at half a damped period 2π/(ω√(1−ζ²)) for ZV and a whole one for ZVD and EI, and
+ * `comparator`, which convolves one shaper per distinct mode, so the durations add up and a
+ * duration ≥ move_time is refused with a 422 on `move_time`).
+ *
+ * The page needs the copy: it asks for every comparator on every design change, and a
+ * refused request, even one whose error is caught, is logged by the browser as a console
+ * error ("Failed to load resource: … 422"). So the page says why instead of asking.
  */
 export function shaperDuration(s, method) {
   const z = s.damping;
   const per = { zv: 0.5, zvd: 1, ei: 1 }[method];
   if (!per) return 0;
-  return s.modes.reduce((sum, w) => sum + (per * TAU) / (w * Math.sqrt(1 - z * z)), 0);
+  return [...new Set(s.modes)].reduce((sum, w) => sum + (per * TAU) / (w * Math.sqrt(1 - z * z)), 0);
 }
 
 const TAU = 2 * Math.PI;
