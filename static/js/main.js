@@ -8,10 +8,11 @@ import * as adapt from "./adapt.js";
 import { Jobs } from "./jobs.js";
 import { COLORS, METHOD_LABELS, createPlots } from "./plots.js";
 import {
+  CAPPED_METHODS,
   FIELDS,
   FIT_METHODS,
   bangBangAcceleration,
-  check,
+  check as checkFields,
   comparatorUnavailable,
   defaultState,
   designRequest,
@@ -39,6 +40,9 @@ let modesTable = null;
 
 window.cmdshape = window.cmdshape ?? { draws: {} };
 
+/** The state's failed checks; the cap's is against the bang-bang of the server's gear ratio. */
+const check = (s) => checkFields(s, { gearRatio: server.gearRatio });
+
 // ---------------------------------------------------------------- formatting
 
 function fmt(v, digits = 4) {
@@ -61,12 +65,11 @@ function setStatus(text, cls = "") {
 
 const FIELD_ALIASES = {
   max_scale: "max_accel",
-  rho_min: "sweep",
+  rho_min: "sweep_min",
   rho_max: "sweep",
   points: "sweep",
   methods: "sweep",
   target: "sweep",
-  sweep_min: "sweep",
   sweep_max: "sweep",
   sweep_points: "sweep",
   robot: "simulate",
@@ -115,7 +118,10 @@ function clearErrors(source) {
 
 // ---------------------------------------------------------------- a live request channel
 
-/** One request in flight, the newest waiting; answers older than the drawn one are dropped. */
+/**
+ * One request in flight, the newest waiting; answers older than the drawn one are dropped,
+ * and so are errors: a request older than the drawn result failing says nothing about it.
+ */
 function channel(run, apply, fail) {
   let inflight = null;
   let pending = null;
@@ -135,7 +141,7 @@ function channel(run, apply, fail) {
           }
         },
         (e) => {
-          if (e.name !== "AbortError") fail(e, p);
+          if (e.name !== "AbortError" && my > applied) fail(e, p);
         },
       )
       .finally(() => {
@@ -307,9 +313,9 @@ function showNumbers(d, ms) {
   // the peak-acceleration cap, in G
   const bb = d.bang_bang_acceleration?.length ? Math.max(...d.bang_bang_acceleration) : bangBangAcceleration(state, server.gearRatio);
   const capHint = $("max-accel-hint");
-  if (!["constrained_l2", "l1"].includes(state.method)) capHint.textContent = "Applies to constrained L2 and L1 only.";
+  if (!CAPPED_METHODS.includes(state.method)) capHint.textContent = "Applies to constrained L2 and L1 only.";
   else if (state.max_accel === null) capHint.textContent = `Bang-bang: ${fmt(bb)} rad/s²; this design peaks at ${fmt(Math.max(...d.peak_acceleration))}.`;
-  else capHint.textContent = `G ≤ ${fmt(Math.max(1, state.max_accel / bb))} (bang-bang ${fmt(bb)} rad/s²).`;
+  else capHint.textContent = `G ≤ ${fmt(state.max_accel / bb)} (bang-bang ${fmt(bb)} rad/s²).`;
 }
 
 function showSimNumbers() {
@@ -514,7 +520,8 @@ function runSweep() {
   const s = state;
   const errs = check(s);
   for (const k of ["sweep_min", "sweep_max", "sweep_points"]) {
-    if (errs[k]) return showError("sweep", { message: errs[k], field: "sweep" });
+    // an input error, beside its field, cleared when the field is fixed
+    if (errs[k]) return showError("input", { message: errs[k], field: k }, k);
   }
   clearErrors("sweep");
   const methods = FIT_METHODS.includes(s.method)
@@ -523,7 +530,7 @@ function runSweep() {
   const body = {
     // a simulated sweep needs the trajectory at the controller rate; a plain one no samples
     design: (s.sweep_simulate ? fullReq : liveReq)(s, FIT_METHODS.includes(s.method) ? s.method : "l1"),
-    rho_min: Math.max(s.sweep_min, 1e-12),
+    rho_min: s.sweep_min,
     rho_max: s.sweep_max,
     points: s.sweep_points,
     methods,
@@ -585,6 +592,8 @@ function writeUrl() {
 }
 
 const DESIGN_KEYS = Object.keys(FIELDS).filter((k) => FIELDS[k].design);
+/** Fields whose check depends on other fields, and those fields. */
+const CHECK_DEPENDS = { max_accel: ["method", "displacement", "move_time"], sweep_max: ["sweep_min"] };
 
 /** Applies a change to the state, then asks for what it invalidates. */
 function set(patch, { live = false } = {}) {
@@ -594,8 +603,8 @@ function set(patch, { live = false } = {}) {
   const changed = Object.keys(patch).filter((k) => keyOf(prev[k]) !== keyOf(state[k]));
   if (!changed.length) return;
   const errs = check(state);
-  for (const k of changed) {
-    if (errs[k]) showError("input", { message: errs[k], field: k }, k);
+  for (const [k, m] of Object.entries(errs)) {
+    if (changed.includes(k) || CHECK_DEPENDS[k]?.some((d) => changed.includes(d))) showError("input", { message: m, field: k }, k);
   }
   clearInputErrors(errs);
   const designChanged = changed.some((k) => DESIGN_KEYS.includes(k) || k === "max_accel");
@@ -625,7 +634,7 @@ function set(patch, { live = false } = {}) {
 
 function clearInputErrors(errs) {
   for (const [slot, src] of [...shown]) {
-    if (src === "input" && !errs[slot] && !(slot === "sweep" && (errs.sweep_min || errs.sweep_max || errs.sweep_points))) {
+    if (src === "input" && !errs[slot] && !(slot === "sweep" && (errs.sweep_max || errs.sweep_points))) {
       shown.delete(slot);
       $(`err-${slot}`).textContent = "";
       $(slot)?.removeAttribute("aria-invalid");
@@ -663,7 +672,7 @@ function updateEnabled() {
   $("segments").disabled = state.basis !== "versine";
   for (const id of ["rho-slider", "rho", "rho-zero", "harmonics"]) $(id).disabled = !fit;
   $("rho-slider").disabled = !fit || state.rho === 0;
-  $("max_accel").disabled = !["constrained_l2", "l1"].includes(state.method);
+  $("max_accel").disabled = !CAPPED_METHODS.includes(state.method);
   const shaper = SHAPERS.includes(state.method);
   $("damping").disabled = !shaper;
   $("ei_tolerance").disabled = state.method !== "ei";
@@ -747,11 +756,12 @@ async function main() {
     showError("defaults", { message: `cannot load the defaults: ${e.message}` });
   }
   if (defaults) {
-    const robot = defaults.robot ?? {};
+    // GET /api/defaults (src/server/reference.rs): `robot` is RobotParams, `simulation`
+    // SimulationParams.
     server = {
-      gearRatio: robot.gear_ratio ?? robot.r ?? defaults.design?.gear_ratio ?? 5,
-      torqueLimits: robot.torque_limit ?? robot.torque_limits ?? server.torqueLimits,
-      tolerance: defaults.simulation?.settling_tolerance ?? null,
+      gearRatio: defaults.robot.gear_ratio,
+      torqueLimits: defaults.robot.torque_limit,
+      tolerance: defaults.simulation.settling_tolerance,
     };
   }
   state = fromUrl(defaultState(defaults));

@@ -65,7 +65,8 @@ export const FIELDS = {
   theta2: { def: 0.85, parse: num, check: (v) => (Number.isFinite(v) && v >= 0 && v <= 3.1416 ? null : "an angle in [0, π] rad") },
   overlays: { def: [], parse: (s) => String(s).split(",").filter((m) => FIT_METHODS.includes(m)), fmt: (v) => v.join(",") },
   yaxis: { def: "f", parse: (s) => (s === "a" ? "a" : "f") },
-  sweep_min: { def: 1e-4, parse: num, check: (v) => (Number.isFinite(v) && v >= 0 && v <= 1e9 ? null : "ρ min in 0–1e9") },
+  // The server log-spaces ρ from rho_min, so it must be above 0 (src/sweep.rs, rho_min).
+  sweep_min: { def: 1e-4, parse: num, check: (v) => (Number.isFinite(v) && v > 0 && v <= 1e9 ? null : "ρ min in (0, 1e9]: above 0, since ρ is log-spaced") },
   sweep_max: { def: 100, parse: num, check: (v) => (Number.isFinite(v) && v > 0 && v <= 1e9 ? null : "ρ max in (0, 1e9]") },
   sweep_points: { def: 40, parse: num, check: (v) => (Number.isInteger(v) && v >= 2 && v <= 500 ? null : "an integer in 2–500") },
   sweep_simulate: { def: false, parse: (s) => s === true || s === "1" || s === "true", fmt: (v) => (v ? "1" : "0") },
@@ -77,8 +78,9 @@ export const FIELDS = {
 export function defaultState(serverDefaults) {
   const s = {};
   for (const [k, f] of Object.entries(FIELDS)) s[k] = structuredClone(f.def);
-  const req = serverDefaults && (serverDefaults.design || serverDefaults.request || serverDefaults.benchmark);
-  if (req && typeof req === "object") {
+  // GET /api/defaults: `design` is the server's benchmark design request (SPEC §2 names).
+  const req = serverDefaults?.design;
+  if (req) {
     for (const k of Object.keys(FIELDS)) {
       if (!FIELDS[k].design || !(k in req) || k === "method" || k === "basis") continue;
       const v = req[k];
@@ -113,8 +115,14 @@ export function toQuery(s) {
   return q.toString();
 }
 
-/** Field name → message for every field whose value fails its check. */
-export function check(s) {
+/** The methods the peak-acceleration cap applies to (the server's max_scale). */
+export const CAPPED_METHODS = ["constrained_l2", "l1"];
+
+/**
+ * Field name → message for every field whose value fails its check, its own or one across
+ * fields. `gearRatio` is the one the bang-bang acceleration is computed with.
+ */
+export function check(s, { gearRatio = 5 } = {}) {
   const errs = {};
   for (const [k, f] of Object.entries(FIELDS)) {
     if (!f.check) continue;
@@ -122,7 +130,21 @@ export function check(s) {
     if (m) errs[k] = m;
   }
   if (!errs.sweep_min && !errs.sweep_max && !(s.sweep_max > s.sweep_min)) errs.sweep_max = "ρ max must exceed ρ min";
+  // The cap becomes max_scale = cap / bang-bang acceleration, which the server takes in
+  // [1, 1e6]: a cap under the bang-bang's is refused here, not raised to it.
+  if (!errs.max_accel && s.max_accel !== null && CAPPED_METHODS.includes(s.method) && !errs.displacement && !errs.move_time) {
+    const bb = bangBangAcceleration(s, gearRatio);
+    if (s.max_accel < bb) errs.max_accel = `a cap ≥ ${roundUp(bb)} rad/s², the bang-bang acceleration (or empty for none)`;
+  }
   return errs;
+}
+
+/** `x` > 0 rounded up to 4 significant digits: a bound that, typed back, still passes. */
+function roundUp(x) {
+  const near = +x.toPrecision(4);
+  if (near >= x) return near;
+  const p = 10 ** (Math.floor(Math.log10(x)) - 3);
+  return +(Math.ceil(x / p) * p).toPrecision(4);
 }
 
 /** 4 r D / T²: the bang-bang motor acceleration of the largest joint move (rad/s²). */
@@ -153,8 +175,9 @@ export function designRequest(s, { method, sampleRate, noRho = false, gearRatio 
     req.damping = s.damping;
     req.ei_tolerance = s.ei_tolerance;
   }
-  if (s.max_accel !== null && (m === "constrained_l2" || m === "l1")) {
-    req.max_scale = Math.max(1, s.max_accel / bangBangAcceleration(s, gearRatio));
+  // check() refuses a cap under the bang-bang acceleration, so max_scale ≥ 1 here.
+  if (s.max_accel !== null && CAPPED_METHODS.includes(m)) {
+    req.max_scale = s.max_accel / bangBangAcceleration(s, gearRatio);
   }
   if (sampleRate) req.sample_rate = sampleRate;
   return req;
@@ -166,16 +189,21 @@ export function liveSampleRate(moveTime) {
 }
 
 /**
- * How long the input shaper `method` lasts for the state's modes (s; SPEC §5: ZV spans half
- * a damped period per mode, ZVD and EI a whole one; convolved shapers add up), or 0 for any
- * other method. A shaper at least as long as the move leaves its bang-bang no time, and the
- * server refuses it; the page says so instead of asking.
+ * How long the input shaper `method` lasts for the state's modes (s), or 0 for any other
+ * method. It mirrors the server (SPEC §5; src/shaping/design.rs `shaper`, whose last impulse
+ * is at half a damped period 2π/(ω√(1−ζ²)) for ZV and a whole one for ZVD and EI, and
+ * `comparator`, which convolves one shaper per distinct mode, so the durations add up and a
+ * duration ≥ move_time is refused with a 422 on `move_time`).
+ *
+ * The page needs the copy: it asks for every comparator on every design change, and a
+ * refused request, even one whose error is caught, is logged by the browser as a console
+ * error ("Failed to load resource: … 422"). So the page says why instead of asking.
  */
 export function shaperDuration(s, method) {
   const z = s.damping;
   const per = { zv: 0.5, zvd: 1, ei: 1 }[method];
   if (!per) return 0;
-  return s.modes.reduce((sum, w) => sum + (per * TAU) / (w * Math.sqrt(1 - z * z)), 0);
+  return [...new Set(s.modes)].reduce((sum, w) => sum + (per * TAU) / (w * Math.sqrt(1 - z * z)), 0);
 }
 
 const TAU = 2 * Math.PI;
