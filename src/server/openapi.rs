@@ -131,15 +131,9 @@ fn schemas() -> Value {
             "position": arr(nums()),
         }),
     );
-    let trajectory_request = closed(
-        &["t", "acceleration", "velocity", "position"],
-        json!({
-            "t": nums(),
-            "acceleration": arr(nums()),
-            "velocity": arr(nums()),
-            "position": arr(nums()),
-        }),
-    );
+    // The same columns as a request, where unknown fields are errors.
+    let mut trajectory_request = trajectory.clone();
+    trajectory_request["additionalProperties"] = json!(false);
     let window = object(
         &[
             "segment",

@@ -183,3 +183,15 @@ pub fn without_timing(mut v: Value) -> Value {
     }
     v
 }
+
+/// GET `uri` as a CSV download: 200, served as `cmdshape-{name}.csv`; its header and rows.
+pub async fn get_csv(app: &Router, uri: &str, name: &str) -> (Vec<String>, Vec<Vec<String>>) {
+    let r = get(app, uri).await;
+    assert_eq!(r.status, StatusCode::OK, "{uri}: {}", r.text());
+    assert_eq!(
+        r.header(header::CONTENT_DISPOSITION),
+        Some(format!("attachment; filename=\"cmdshape-{name}.csv\"").as_str()),
+        "{uri}"
+    );
+    parse_csv(&r.text())
+}

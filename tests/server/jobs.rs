@@ -84,13 +84,7 @@ async fn a_sweep_job_reports_rising_progress_then_its_result() {
         Some("attachment; filename=\"cmdshape-sweep.json\"")
     );
     assert_eq!(&r.json(), result);
-    let r = get(&app, &format!("/api/jobs/{id}/result?format=csv")).await;
-    assert_eq!(r.status, StatusCode::OK);
-    assert_eq!(
-        r.header(header::CONTENT_DISPOSITION),
-        Some("attachment; filename=\"cmdshape-sweep.csv\"")
-    );
-    let (head, rows) = parse_csv(&r.text());
+    let (head, rows) = get_csv(&app, &format!("/api/jobs/{id}/result?format=csv"), "sweep").await;
     assert_eq!(&head[..3], ["method", "rho", "gamma"]);
     assert_eq!(rows.len(), 3 * 120);
     let col = |name: &str| head.iter().position(|h| h == name).unwrap();

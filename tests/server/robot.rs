@@ -2,7 +2,7 @@
 
 use std::time::Duration;
 
-use axum::http::{StatusCode, header};
+use axum::http::StatusCode;
 use serde_json::{Value, json};
 
 use cmdshape::server::JobLimits;
@@ -33,13 +33,12 @@ async fn a_simulation_job_of_a_design() {
     let n = result["series"]["t"].as_array().unwrap().len();
     assert_eq!(n, 1201);
 
-    let r = get(&app, &format!("/api/jobs/{id}/result?format=csv")).await;
-    assert_eq!(r.status, StatusCode::OK);
-    assert_eq!(
-        r.header(header::CONTENT_DISPOSITION),
-        Some("attachment; filename=\"cmdshape-simulation.csv\"")
-    );
-    let (head, rows) = parse_csv(&r.text());
+    let (head, rows) = get_csv(
+        &app,
+        &format!("/api/jobs/{id}/result?format=csv"),
+        "simulation",
+    )
+    .await;
     assert_eq!(
         head,
         [
@@ -383,12 +382,7 @@ async fn modes_at_one_angle_and_as_a_table() {
     let r = get(&app, "/api/modes").await;
     assert_eq!(r.json()["theta2"].as_array().unwrap().len(), 33);
 
-    let r = get(&app, "/api/modes?theta2=0,1,2&format=csv").await;
-    assert_eq!(
-        r.header(header::CONTENT_DISPOSITION),
-        Some("attachment; filename=\"cmdshape-modes.csv\"")
-    );
-    let (head, rows) = parse_csv(&r.text());
+    let (head, rows) = get_csv(&app, "/api/modes?theta2=0,1,2&format=csv", "modes").await;
     assert_eq!(head[0], "theta2_rad");
     assert_eq!(head.len(), 7);
     assert_eq!(rows.len(), 3);
