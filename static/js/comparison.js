@@ -1,0 +1,77 @@
+// The comparison table: the current design against the bang-bang, the polynomial and the
+// input shapers on the same move, with their simulated metrics once simulated. A shaper
+// longer than the move is shown as n/a with the reason, without asking the server.
+
+import { showError } from "./errors.js";
+import { fmt } from "./format.js";
+import { comparatorReq, fullReq, keyOf, sims, state } from "./page.js";
+import { COLORS, METHOD_LABELS } from "./plots.js";
+import { designCached } from "./requests.js";
+import { comparatorUnavailable } from "./state.js";
+
+export const COMPARATORS = ["bang_bang", "polynomial", "zv", "zvd", "ei"];
+
+const $ = (id) => document.getElementById(id);
+const compareRows = new Map(); // method → {tr, result}
+
+function rowFor(method) {
+  if (compareRows.has(method)) return compareRows.get(method);
+  const tr = document.createElement("tr");
+  tr.dataset.method = method;
+  $("compare").tBodies[0].append(tr);
+  const row = { tr, result: null };
+  compareRows.set(method, row);
+  return row;
+}
+
+export function renderCompare() {
+  const order = [state.method, ...COMPARATORS.filter((m) => m !== state.method)];
+  const tbody = $("compare").tBodies[0];
+  for (const [m, row] of compareRows) if (!order.includes(m)) (row.tr.remove(), compareRows.delete(m));
+  for (const m of order) {
+    const row = rowFor(m);
+    tbody.append(row.tr);
+    const r = row.result && !row.result.unavailable ? row.result : null;
+    const why = row.result?.unavailable;
+    const sim = sims.get(keyOf(fullReq(state, m)));
+    row.tr.className = m === state.method ? "current" : "";
+    const name = `<span class="swatch" style="background:${m === state.method ? COLORS.current : COLORS[m]}"></span>${METHOD_LABELS[m]}${m === state.method ? " (current)" : ""}`;
+    const cells = [
+      r ? fmt(Math.max(...r.peak_acceleration), 4) : "…",
+      r ? fmt(r.scaled_magnitude_db, 4) : "…",
+      r ? fmt(r.residual_magnitude_db, 4) : "…",
+      sim ? fmt(sim.metrics.a_rv, 3) : "–",
+      sim ? fmt(sim.metrics.delta_xy * 1000, 3) : "–",
+      sim ? `${sim.metrics.settled === false ? "≥ " : ""}${fmt(sim.metrics.settling_time, 3)}` : "–",
+    ];
+    if (why) {
+      row.tr.innerHTML = `<td>${name}</td><td colspan="6" class="na" title="${why}">n/a: longer than the move</td>`;
+      continue;
+    }
+    row.tr.innerHTML = `<td>${name}</td>${cells.map((c) => `<td>${c}</td>`).join("")}`;
+  }
+}
+
+export function updateCompareCurrent(d, s) {
+  rowFor(s.method).result = d;
+  renderCompare();
+}
+
+export async function refreshComparators(s) {
+  await Promise.all(
+    COMPARATORS.filter((m) => m !== s.method).map(async (m) => {
+      const why = comparatorUnavailable(s, m);
+      if (why) {
+        rowFor(m).result = { unavailable: why };
+        return;
+      }
+      try {
+        rowFor(m).result = await designCached(comparatorReq(s, m));
+      } catch (e) {
+        rowFor(m).result = null;
+        if (m === "bang_bang") showError("comparators", e, "method");
+      }
+    }),
+  );
+  if (s === state) renderCompare();
+}

@@ -1,0 +1,77 @@
+// The controls: every `data-field` input bound to its state field, the ρ slider (log) with
+// its exact field and ρ = 0 box, the overlays, and which controls apply to the method.
+
+import { hz, fmt } from "./format.js";
+import { onChange, set, state } from "./page.js";
+import { CAPPED_METHODS, FIELDS, FIT_METHODS } from "./state.js";
+
+const $ = (id) => document.getElementById(id);
+const SHAPERS = ["zv", "zvd", "ei"];
+
+const sliderToRho = (v) => +(10 ** Number(v)).toPrecision(3);
+const rhoToSlider = (r) => Math.max(-5, Math.min(3, Math.log10(r)));
+
+export function updateEnabled() {
+  const fit = FIT_METHODS.includes(state.method);
+  $("segments").disabled = state.basis !== "versine";
+  for (const id of ["rho-slider", "rho", "rho-zero", "harmonics"]) $(id).disabled = !fit;
+  $("rho-slider").disabled = !fit || state.rho === 0;
+  $("max_accel").disabled = !CAPPED_METHODS.includes(state.method);
+  $("damping").disabled = !SHAPERS.includes(state.method);
+  $("ei_tolerance").disabled = state.method !== "ei";
+  $("modes-hz").textContent = state.modes.every(Number.isFinite) ? `= ${state.modes.map(hz).join(", ")} Hz` : "";
+}
+
+/** Writes the state into the controls (not into the field being typed in). */
+export function fillControls() {
+  for (const el of document.querySelectorAll("[data-field]")) {
+    const k = el.dataset.field;
+    const f = FIELDS[k];
+    const v = state[k];
+    if (el.type === "checkbox") el.checked = !!v;
+    else if (document.activeElement !== el || el.tagName === "SELECT") el.value = f.fmt ? f.fmt(v) : String(v);
+  }
+  for (const el of document.querySelectorAll("[data-overlay]")) el.checked = state.overlays.includes(el.dataset.overlay);
+  $("rho-zero").checked = state.rho === 0;
+  if (state.rho > 0) $("rho-slider").value = String(rhoToSlider(state.rho));
+  $("rho-slider").setAttribute("aria-valuetext", `ρ = ${fmt(state.rho)}`);
+  updateEnabled();
+}
+
+export function bind() {
+  for (const el of document.querySelectorAll("[data-field]")) {
+    const k = el.dataset.field;
+    const f = FIELDS[k];
+    const ev = el.tagName === "SELECT" || el.type === "checkbox" ? "change" : "input";
+    el.addEventListener(ev, () => {
+      const v = el.type === "checkbox" ? el.checked : f.parse(el.value);
+      if (k === "rho") $("rho-slider").value = String(rhoToSlider(v > 0 ? v : 1e-5));
+      set({ [k]: v }, { live: k === "rho" });
+      if (k === "rho") $("rho-zero").checked = v === 0;
+    });
+  }
+  const slider = $("rho-slider");
+  slider.addEventListener("input", () => {
+    const rho = sliderToRho(slider.value);
+    $("rho").value = String(rho);
+    slider.setAttribute("aria-valuetext", `ρ = ${fmt(rho)}`);
+    set({ rho }, { live: true });
+  });
+  $("rho-zero").addEventListener("change", (e) => {
+    const rho = e.target.checked ? 0 : sliderToRho(slider.value);
+    $("rho").value = String(rho);
+    set({ rho });
+  });
+  for (const el of document.querySelectorAll("[data-overlay]")) {
+    el.addEventListener("change", () => {
+      const on = [...document.querySelectorAll("[data-overlay]")].filter((x) => x.checked).map((x) => x.dataset.overlay);
+      set({ overlays: on });
+    });
+  }
+  $("controls").addEventListener("submit", (e) => e.preventDefault());
+}
+
+/** Last of the subscribers: which controls apply follows every change. */
+export function bindEnabled() {
+  onChange(() => updateEnabled());
+}

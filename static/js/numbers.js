@@ -1,0 +1,44 @@
+// The numbers panel: the current design's figures (Γ, G, peak acceleration, both dB, fit
+// errors, max |f*|, the solver), the cap's hint beside its field, and after a simulation
+// a_rv, Δxy and t_s beside the bang-bang's.
+
+import { fmt, fmtList } from "./format.js";
+import { fullReq, keyOf, server, sims, state } from "./page.js";
+import { CAPPED_METHODS, bangBangAcceleration } from "./state.js";
+
+const $ = (id) => document.getElementById(id);
+
+export function showNumbers(d) {
+  $("n-gamma").textContent = fmt(d.gamma, 5);
+  $("n-scale").textContent = fmt(d.scale, 5);
+  $("n-peak").textContent = fmtList(d.peak_acceleration, 4);
+  $("n-sdb").textContent = `${fmt(d.scaled_magnitude_db, 4)} dB`;
+  $("n-rdb").textContent = `${fmt(d.residual_magnitude_db, 4)} dB`;
+  $("n-fit").textContent = `${fmt(d.fit_error_l2, 3)} / ${fmt(d.fit_error_l1, 3)}`;
+  $("n-max").textContent = fmt(d.max_abs_profile, 5);
+  const sv = d.solver ?? {};
+  const it = sv.iterations ? `, ${sv.iterations} it` : "";
+  const rounds = sv.rounds > 1 ? `, ${sv.rounds} rounds` : "";
+  $("n-solver").textContent = `${sv.status ?? "–"}${it}${rounds}, ${fmt(sv.time_ms, 3)} ms`;
+  $("n-solver").title = `status ${sv.status}; iterations ${sv.iterations}; rounds ${sv.rounds}; active rows ${sv.active_rows}; ${sv.time_ms} ms`;
+  // the peak-acceleration cap, in G
+  const bb = d.bang_bang_acceleration?.length ? Math.max(...d.bang_bang_acceleration) : bangBangAcceleration(state, server.gearRatio);
+  const capHint = $("max-accel-hint");
+  if (!CAPPED_METHODS.includes(state.method)) capHint.textContent = "Applies to constrained L2 and L1 only.";
+  else if (state.max_accel === null) capHint.textContent = `Bang-bang: ${fmt(bb)} rad/s²; this design peaks at ${fmt(Math.max(...d.peak_acceleration))}.`;
+  else capHint.textContent = `G ≤ ${fmt(state.max_accel / bb)} (bang-bang ${fmt(bb)} rad/s²).`;
+}
+
+export function showSimNumbers() {
+  const cur = sims.get(keyOf(fullReq(state)));
+  const bb = sims.get(keyOf(fullReq(state, "bang_bang")));
+  const pair = (f, scale = 1, d = 3) => {
+    const a = cur ? fmt(f(cur) * scale, d) : "–";
+    const b = bb ? fmt(f(bb) * scale, d) : "–";
+    return `${a} <span class="ref">(${b})</span>`;
+  };
+  $("n-arv").innerHTML = pair((r) => r.metrics.a_rv);
+  $("n-delta").innerHTML = pair((r) => r.metrics.delta_xy, 1000);
+  const ts = (r) => `${r.metrics.settled === false ? "≥ " : ""}${fmt(r.metrics.settling_time, 3)}`;
+  $("n-ts").innerHTML = `${cur ? ts(cur) : "–"} <span class="ref">(${bb ? ts(bb) : "–"})</span>`;
+}

@@ -1,0 +1,80 @@
+// The page's shared context: the state, the server's robot settings, the charts and the
+// jobs list every panel reads; the requests built from the state; and `set`, the one way the
+// state changes, which checks the fields, writes the URL and tells each panel what changed
+// (panels subscribe with `onChange`, so a change to one panel touches one file).
+
+import { clearInputErrors, showError } from "./errors.js";
+import { writeUrl } from "./url.js";
+import { FIELDS, check as checkFields, designRequest, liveSampleRate } from "./state.js";
+
+export let state;
+export let server = { gearRatio: 5, torqueLimits: [2.47, 1.35] };
+export let plots;
+export let jobs;
+
+/** Design key (`keyOf(fullReq(state, method))`) → simulation result (adapted). */
+export const sims = new Map();
+
+export function init(parts) {
+  ({ state, plots, jobs } = parts);
+  server = parts.server ?? server;
+}
+
+export const keyOf = (x) => JSON.stringify(x);
+
+/** The state's failed checks; the cap's is against the bang-bang of the server's gear ratio. */
+export const check = (s) => checkFields(s, { gearRatio: server.gearRatio });
+
+export const DESIGN_KEYS = Object.keys(FIELDS).filter((k) => FIELDS[k].design);
+
+/** True if no design field fails its check (a timer may fire after the user typed more). */
+export function designValid(s) {
+  const errs = check(s);
+  return !DESIGN_KEYS.concat("max_accel").some((k) => errs[k]);
+}
+
+// ---------------------------------------------------------------- requests
+
+export const liveReq = (s, method) =>
+  designRequest(s, { method, sampleRate: liveSampleRate(s.move_time), gearRatio: server.gearRatio });
+export const comparatorReq = (s, method) =>
+  designRequest(s, { method, sampleRate: liveSampleRate(s.move_time), noRho: true, gearRatio: server.gearRatio });
+export const fullReq = (s, method) => designRequest(s, { method, gearRatio: server.gearRatio });
+
+// ---------------------------------------------------------------- changes
+
+/** Fields whose check depends on other fields, and those fields. */
+const CHECK_DEPENDS = { max_accel: ["method", "displacement", "move_time"], sweep_max: ["sweep_min"] };
+
+const listeners = [];
+
+/**
+ * `fn(change)` after every change of the state, in the order subscribed. `change`:
+ * {changed: [field], has(...fields), errs, designChanged, bad (a design field fails), live}.
+ */
+export function onChange(fn) {
+  listeners.push(fn);
+}
+
+/** Applies a change to the state, then tells the panels what it invalidates. */
+export function set(patch, { live = false } = {}) {
+  const prev = state;
+  state = { ...state, ...patch };
+  writeUrl(state);
+  const changed = Object.keys(patch).filter((k) => keyOf(prev[k]) !== keyOf(state[k]));
+  if (!changed.length) return;
+  const errs = check(state);
+  for (const [k, m] of Object.entries(errs)) {
+    if (changed.includes(k) || CHECK_DEPENDS[k]?.some((d) => changed.includes(d))) showError("input", { message: m, field: k }, k);
+  }
+  clearInputErrors(errs);
+  const change = {
+    changed,
+    has: (...ks) => ks.some((k) => changed.includes(k)),
+    errs,
+    designChanged: changed.some((k) => DESIGN_KEYS.includes(k) || k === "max_accel"),
+    bad: DESIGN_KEYS.concat("max_accel").some((k) => errs[k]),
+    live,
+  };
+  for (const fn of listeners) fn(change);
+}

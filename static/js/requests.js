@@ -1,0 +1,85 @@
+// How the page asks for designs, spectra and sensitivities: a live channel that keeps one
+// request in flight and only the newest waiting (so a slider drag redraws at the speed of
+// the server and a stale answer never overwrites a newer one), and a cache of the answers
+// that do not change with ρ (the comparators').
+
+import * as api from "./api.js";
+import { keyOf } from "./page.js";
+import { FIT_METHODS } from "./state.js";
+
+/**
+ * One request in flight, the newest waiting; answers older than the drawn one are dropped,
+ * and so are errors: a request older than the drawn result failing says nothing about it.
+ */
+export function channel(run, apply, fail) {
+  let inflight = null;
+  let pending = null;
+  let seq = 0;
+  let applied = 0;
+  const fire = (p) => {
+    const my = ++seq;
+    const ctrl = new AbortController();
+    inflight = { ctrl, my };
+    const t0 = performance.now();
+    run(p, ctrl.signal)
+      .then(
+        (r) => {
+          if (my > applied) {
+            applied = my;
+            apply(r, p, { seq: my, ms: performance.now() - t0 });
+          }
+        },
+        (e) => {
+          if (e.name !== "AbortError" && my > applied) fail(e, p);
+        },
+      )
+      .finally(() => {
+        inflight = null;
+        if (pending !== null) {
+          const q = pending;
+          pending = null;
+          fire(q);
+        }
+      });
+  };
+  return {
+    /** `replace`: abort the request in flight (its answer is of no use any more). */
+    push(p, { replace = false } = {}) {
+      if (inflight) {
+        pending = p;
+        if (replace) inflight.ctrl.abort();
+        return;
+      }
+      fire(p);
+    },
+  };
+}
+
+const cache = new Map(); // request key → Promise of a design / spectrum / sensitivity
+
+function cached(key, make) {
+  if (!cache.has(key)) {
+    const p = make();
+    cache.set(key, p);
+    p.catch(() => cache.delete(key));
+    if (cache.size > 300) cache.delete(cache.keys().next().value);
+  }
+  return cache.get(key);
+}
+
+export function designCached(req, signal) {
+  if (!FIT_METHODS.includes(req.method)) return cached(`d|${keyOf(req)}`, () => api.design(req));
+  return api.design(req, signal);
+}
+
+export function spectrumCached(req, signal) {
+  const body = { design: req };
+  if (!FIT_METHODS.includes(req.method)) return cached(`s|${keyOf(req)}`, () => api.spectrum(body));
+  return api.spectrum(body, signal);
+}
+
+export function sensitivityCached(req, signal) {
+  const body = { design: req };
+  if (!FIT_METHODS.includes(req.method)) return cached(`n|${keyOf(req)}`, () => api.sensitivity(body));
+  return api.sensitivity(body, signal);
+}
