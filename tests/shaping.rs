@@ -22,6 +22,9 @@ fn rs(method: Method, rho: f64) -> DesignRequest {
 
 /// f*(τ) and f''(τ) of an RS design, evaluated independently from its coefficients.
 fn rs_eval(d: &DesignResult, tau: f64) -> (f64, f64) {
+    assert_eq!(d.basis, Basis::RampedSinusoid, "rs_eval takes RS designs");
+    assert_eq!(d.coefficients.len(), 1);
+    assert_eq!(d.coefficients[0].len(), d.alphas.len(), "one α per harmonic");
     d.coefficients[0]
         .iter()
         .zip(&d.alphas)
@@ -32,6 +35,36 @@ fn rs_eval(d: &DesignResult, tau: f64) -> (f64, f64) {
             )
         })
         .fold((0.0, 0.0), |s, v| (s.0 + v.0, s.1 + v.1))
+}
+
+/// (|f_s|, |f_s''|) of segment `s` at its local time σ (SPEC §1.2: the box and the grid of a
+/// versine design hold per segment, f_s = Σ_l B_{s,l}(1 − cos 2πlσ)); RS has one segment.
+fn segment_eval(d: &DesignResult, s: usize, sigma: f64) -> (f64, f64) {
+    match d.basis {
+        Basis::RampedSinusoid => rs_eval(d, sigma),
+        Basis::Versine => d.coefficients[s]
+            .iter()
+            .enumerate()
+            .map(|(l, b)| {
+                (
+                    b * basis::versine_phi(l + 1, sigma),
+                    b * basis::versine_phi_derivatives(l + 1, sigma).1,
+                )
+            })
+            .fold((0.0, 0.0), |acc, v| (acc.0 + v.0, acc.1 + v.1)),
+    }
+}
+
+/// The largest of `f(s, σ_j)` over every segment and the midpoint grid σ_j = (j + ½)/n.
+fn over_grid(d: &DesignResult, n: usize, f: impl Fn(f64, f64) -> f64) -> f64 {
+    assert!(!d.coefficients.is_empty(), "a fit has coefficients");
+    (0..d.coefficients.len())
+        .flat_map(|s| (0..n).map(move |j| (s, (j as f64 + 0.5) / n as f64)))
+        .map(|(s, sigma)| {
+            let (v, c) = segment_eval(d, s, sigma);
+            f(v, c)
+        })
+        .fold(0.0, f64::max)
 }
 
 /// The L1 objective of SPEC §2 for RS coefficients, computed from scratch.
@@ -71,9 +104,7 @@ fn l1_objective(r: &DesignRequest, b: &[f64], alphas: &[f64]) -> f64 {
 }
 
 fn grid_peak(d: &DesignResult, n: usize) -> f64 {
-    (0..n)
-        .map(|j| rs_eval(d, (j as f64 + 0.5) / n as f64).0.abs())
-        .fold(0.0, f64::max)
+    over_grid(d, n, |f, _| f.abs())
 }
 
 #[test]
@@ -176,15 +207,15 @@ fn constrained_fits_are_feasible_on_fine_grids() {
             let d = design(&r).unwrap();
             let n = r.grid_points;
             let on_grid = grid_peak(&d, n);
+            // The box binds, or the fit is divided by its grid peak: either way the grid
+            // peak is 1 (result.rs, `normalisation`).
             assert!(
-                on_grid <= 1.0 + 1e-6,
-                "{method:?} ρ={rho}: grid peak {on_grid}"
+                (on_grid - 1.0).abs() <= 1e-6,
+                "{basis:?} {method:?} ρ={rho}: grid peak {on_grid}"
             );
             // Between grid points f* can exceed 1 by at most h²/8 · max|f''| (h = 1/N).
             let fine = grid_peak(&d, 4 * n);
-            let curvature = (0..4 * n)
-                .map(|j| rs_eval(&d, (j as f64 + 0.5) / (4 * n) as f64).1.abs())
-                .fold(0.0, f64::max);
+            let curvature = over_grid(&d, 4 * n, |_, c| c.abs());
             let bound = 1.0 + curvature / (8.0 * (n * n) as f64) + 1e-6;
             assert!(
                 fine <= bound,
