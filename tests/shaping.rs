@@ -24,7 +24,11 @@ fn rs(method: Method, rho: f64) -> DesignRequest {
 fn rs_eval(d: &DesignResult, tau: f64) -> (f64, f64) {
     assert_eq!(d.basis, Basis::RampedSinusoid, "rs_eval takes RS designs");
     assert_eq!(d.coefficients.len(), 1);
-    assert_eq!(d.coefficients[0].len(), d.alphas.len(), "one α per harmonic");
+    assert_eq!(
+        d.coefficients[0].len(),
+        d.alphas.len(),
+        "one α per harmonic"
+    );
     d.coefficients[0]
         .iter()
         .zip(&d.alphas)

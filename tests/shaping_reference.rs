@@ -20,7 +20,9 @@ fn rel(a: f64, b: f64) -> f64 {
 fn alpha_roots_match_reference() {
     let r = reference();
     let want: Vec<f64> = serde_json::from_value(r["alpha"].clone()).unwrap();
+    assert!(want.len() >= 20, "the reference lists {} roots", want.len());
     let got = basis::ramped_sinusoid_alphas(want.len());
+    assert_eq!(got.len(), want.len());
     for (l, (g, w)) in got.iter().zip(&want).enumerate() {
         assert!(
             (g - w).abs() < 1e-10,
@@ -38,11 +40,27 @@ fn bang_bang_attenuations_match_reference() {
         Method::BangBang,
     ))
     .unwrap();
-    assert!((d.scaled_magnitude_db - r["F12_dB"].as_f64().unwrap()).abs() < 1e-6);
-    assert!((d.residual_magnitude_db - r["F12_A_dB"].as_f64().unwrap()).abs() < 1e-6);
+    assert!((d.scaled_magnitude_db - r["F12_dB"].as_f64().unwrap()).abs() < 1e-10);
+    assert!((d.residual_magnitude_db - r["F12_A_dB"].as_f64().unwrap()).abs() < 1e-10);
+    assert_eq!(d.windows.len(), r["F_avg"].as_array().unwrap().len());
+    assert_eq!(d.windows.len(), r["A_avg"].as_array().unwrap().len());
     for (i, w) in d.windows.iter().enumerate() {
         assert!(rel(w.magnitude, r["F_avg"][i].as_f64().unwrap()) < 1e-9);
         assert!(rel(w.residual_magnitude, r["A_avg"][i].as_f64().unwrap()) < 1e-9);
+    }
+}
+
+/// How closely each case must agree: (relative Γ and G, absolute dB, absolute fit errors and
+/// peak, relative window magnitudes). The closed form is linear algebra on both sides
+/// (measured ~1e-13); the QPs agree to the solvers' tolerances (measured ≤ 5e-10 in Γ);
+/// `constrained_l2` at ρ = 0 is the worst-conditioned case, a box-constrained least squares
+/// whose optimum is flat along the binding rows (measured 4e-7 in Γ, 1e-5 dB).
+/// README "Agreement with the independent reference" quotes these figures.
+fn tolerance(method: Method, rho: f64) -> (f64, f64, f64, f64) {
+    match method {
+        Method::ClosedForm => (1e-12, 1e-11, 1e-12, 1e-12),
+        Method::ConstrainedL2 if rho == 0.0 => (1e-6, 3e-5, 1e-6, 1e-5),
+        _ => (1e-8, 1e-7, 1e-8, 1e-7),
     }
 }
 
@@ -61,6 +79,7 @@ fn rs_l10_designs_match_reference() {
             req.rho = rho;
             let d = design(&req).unwrap();
             let ctx = format!("{name} rho={rho}");
+            let (tol_rel, tol_db, tol_abs, tol_window) = tolerance(method, rho);
             let f = |k: &str| row[k].as_f64().unwrap();
             eprintln!(
                 "{ctx}: gamma {} vs {}, dB {} vs {}, {} vs {}, l2 {} vs {}, l1 {} vs {}, max {} vs {}, status {:?}",
@@ -79,37 +98,44 @@ fn rs_l10_designs_match_reference() {
                 d.solver
             );
             assert!(
-                rel(d.gamma, f("gamma")) < 1e-5,
+                rel(d.gamma, f("gamma")) < tol_rel,
                 "{ctx}: gamma {} vs {}",
                 d.gamma,
                 f("gamma")
             );
-            assert!(rel(d.scale, f("accel_ratio")) < 2e-5, "{ctx}: G");
+            assert!(rel(d.scale, f("accel_ratio")) < 2.0 * tol_rel, "{ctx}: G");
             assert!(
-                (d.scaled_magnitude_db - f("F12_dB")).abs() < 1e-3,
+                (d.scaled_magnitude_db - f("F12_dB")).abs() < tol_db,
                 "{ctx}: scaled dB"
             );
             assert!(
-                (d.residual_magnitude_db - f("F12_A_dB")).abs() < 1e-3,
+                (d.residual_magnitude_db - f("F12_A_dB")).abs() < tol_db,
                 "{ctx}: residual dB"
             );
-            assert!((d.fit_error_l2 - f("fit_l2")).abs() < 1e-6, "{ctx}: fit l2");
             assert!(
-                (d.fit_error_l1 - f("fit_l1_grid")).abs() < 1e-6,
+                (d.fit_error_l2 - f("fit_l2")).abs() < tol_abs,
+                "{ctx}: fit l2"
+            );
+            assert!(
+                (d.fit_error_l1 - f("fit_l1_grid")).abs() < tol_abs,
                 "{ctx}: fit l1"
             );
             assert!(
-                (d.max_abs_profile - f("max_abs_f")).abs() < 1e-6,
+                (d.max_abs_profile - f("max_abs_f")).abs() < tol_abs,
                 "{ctx}: max |f*|"
             );
+            let windows = row["F_avg"].as_array().unwrap();
+            assert_eq!(d.window_magnitude.len(), windows.len(), "{ctx}: windows");
             for (n, w) in d.window_magnitude.iter().enumerate() {
                 assert!(
-                    rel(*w, row["F_avg"][n].as_f64().unwrap()) < 1e-4,
+                    rel(*w, windows[n].as_f64().unwrap()) < tol_window,
                     "{ctx}: window {n}"
                 );
             }
             let b: Vec<f64> = serde_json::from_value(row["B"].clone()).unwrap();
             let scale = b.iter().map(|x| x.abs()).fold(0.0, f64::max);
+            assert_eq!(d.coefficients.len(), 1, "{ctx}: one RS coefficient list");
+            assert_eq!(d.coefficients[0].len(), b.len(), "{ctx}: L");
             for (l, (g, w)) in d.coefficients[0].iter().zip(&b).enumerate() {
                 assert!(
                     (g - w).abs() < 1e-3 * scale,
