@@ -14,7 +14,7 @@ mod browser {
     pub mod webdriver;
 }
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::thread::sleep;
@@ -210,9 +210,20 @@ impl Run {
     }
 }
 
-/// Rows of a CSV text: (header, data rows).
+/// The `# key: value` provenance lines at the top of a downloaded CSV.
+fn provenance(text: &str) -> BTreeMap<String, String> {
+    text.lines()
+        .map_while(|l| l.strip_prefix("# "))
+        .filter_map(|l| l.split_once(": "))
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect()
+}
+
+/// Rows of a CSV text after its `#` lines: (header, data rows).
 fn csv(text: &str) -> (Vec<String>, Vec<Vec<String>>) {
-    let mut lines = text.lines().filter(|l| !l.trim().is_empty());
+    let mut lines = text
+        .lines()
+        .filter(|l| !l.trim().is_empty() && !l.starts_with('#'));
     let header = lines
         .next()
         .expect("a header row")
@@ -396,6 +407,75 @@ fn workbench_end_to_end_in_headless_chromium() {
     let frame_median = median(&mut f_sorted);
     let slider_max = t_sorted.last().copied().unwrap();
 
+    // ---- zoom the spectrum (a box: x and y) onto the first window, move ρ: the zoom stays
+    let over = run.d.find("#plot-spectrum .u-over").unwrap();
+    let before = run.draws("spectrum");
+    run.d.drag(&over, (-150, -40), (-90, 40)).unwrap();
+    run.wait_redraw("spectrum", before);
+    let zoomed = run.js("return window.cmdshape.draws.spectrum");
+    let (zx, zy) = (zoomed["scales"]["x"].clone(), zoomed["scales"]["y"].clone());
+    let span = |v: &Value| v[1].as_f64().unwrap() - v[0].as_f64().unwrap();
+    assert!(
+        zoomed["zoom"]["x"].is_array() && zoomed["zoom"]["y"]["y"].is_array(),
+        "a box drag zooms x and y: {zoomed}"
+    );
+    assert!(span(&zx) < 30.0, "zoomed in from 0–60 rad/s: {zx}");
+    let before = run.draws("spectrum");
+    let slider = run.d.find("#rho-slider").unwrap();
+    run.d.send_keys(&slider, "\u{E013}\u{E013}").unwrap(); // ArrowDown ×2
+    run.wait(
+        "the spectrum of the new ρ",
+        &format!(
+            "const d = window.cmdshape.draws.spectrum;
+             return d.count > {before} && d.rho === window.cmdshape.state().rho"
+        ),
+        30,
+    );
+    let kept = run.js("return window.cmdshape.draws.spectrum");
+    let same = |a: &Value, b: &Value| {
+        (0..2).all(|i| (a[i].as_f64().unwrap() - b[i].as_f64().unwrap()).abs() <= 1e-9 * span(a))
+    };
+    assert!(
+        same(&kept["scales"]["x"], &zx) && same(&kept["scales"]["y"], &zy),
+        "the zoom survives a ρ change: {zx} {zy} → {}",
+        kept["scales"]
+    );
+    run.screenshot("zoom-kept");
+    let before = run.draws("spectrum");
+    run.click("#plot-spectrum .zoomreset");
+    run.wait_redraw("spectrum", before);
+    let reset = run.js("return window.cmdshape.draws.spectrum");
+    assert!(
+        reset["zoom"].is_null() && span(&reset["scales"]["x"]) > 55.0,
+        "Reset zoom goes back to the whole range: {reset}"
+    );
+
+    // ---- typing "2e9" into ρ designs nothing on the way (not ρ = 2) and says why
+    run.js(
+        "window.__rhos = []; window.addEventListener('cmdshape:draw', (e) => {
+           if (e.detail.name === 'profile') window.__rhos.push(e.detail.rho); }); return 0",
+    );
+    let rho_typed_over = run.js("return window.cmdshape.state().rho");
+    run.type_into("rho", "2e9");
+    let msg = run.wait(
+        "the ρ error",
+        "return document.getElementById('err-rho').textContent",
+        10,
+    );
+    sleep(Duration::from_millis(600));
+    let rhos = run.js("return window.__rhos");
+    assert!(
+        !rhos.as_array().unwrap().contains(&json!(2.0)),
+        "no design of ρ = 2 while typing 2e9: {rhos}"
+    );
+    println!("rho = 2e9: {msg}; profiles drawn meanwhile at ρ = {rhos}");
+    run.type_into("rho", &rho_typed_over.to_string());
+    run.wait(
+        "the ρ error to clear",
+        "return document.getElementById('err-rho').textContent === ''",
+        10,
+    );
+
     // ---- switch method and basis
     let gamma_l1 = run.text("#n-gamma");
     let before = run.draws("profile");
@@ -486,6 +566,45 @@ fn workbench_end_to_end_in_headless_chromium() {
     println!("a_rv (bang-bang): {arv}");
     run.screenshot("simulated");
 
+    // ---- the |a| chart's residual view: the window after the command, y fitted to it
+    let whole = run.js("return window.cmdshape.draws.simEe.scales");
+    run.select("sim_view", "residual");
+    let res = run.wait(
+        "the residual view",
+        "const d = window.cmdshape.draws.simEe; return d.zoom && d.zoom.view ? d.scales : null",
+        10,
+    );
+    let (x0, x1) = (res["x"][0].as_f64().unwrap(), res["x"][1].as_f64().unwrap());
+    assert!(
+        (x0 - 2.0).abs() < 0.01 && (x1 - 6.0).abs() < 0.01,
+        "residual window: from the command end (2 s) to T_sim (6 s): {res}"
+    );
+    let (y_res, y_whole) = (
+        res["y"][1].as_f64().unwrap(),
+        whole["y"][1].as_f64().unwrap(),
+    );
+    let tol = run.api_get("/api/defaults")["simulation"]["settling_tolerance"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        y_res < y_whole && y_res >= 2.0 * tol,
+        "y fitted to the residual (and the tolerance band in view): {y_res} vs {y_whole}"
+    );
+    run.screenshot("residual-view");
+    run.click("#sim_log");
+    run.wait(
+        "a log |a| axis",
+        "const d = window.cmdshape.draws.simEe; return d.scales.y[0] > 0 && d.zoom && d.zoom.view",
+        10,
+    );
+    run.click("#sim_log");
+    run.select("sim_view", "all");
+    run.wait(
+        "the whole run again",
+        "const d = window.cmdshape.draws.simEe; return !d.zoom && d.scales.x[0] < 0.01",
+        10,
+    );
+
     // ---- a long sweep, cancelled
     run.type_into("sweep_points", "500");
     if run.js("return document.getElementById('sweep_simulate').checked") != json!(true) {
@@ -542,23 +661,50 @@ fn workbench_end_to_end_in_headless_chromium() {
     println!("sweep click: ρ {rho_before} → {rho_after}");
     run.screenshot("sweep-done");
 
-    // ---- downloads: profile JSON + CSV agree; sweep and simulation CSV
+    // ---- downloads: each named for its design and carrying its provenance
+    let state_now = run.js("return window.cmdshape.state()");
     let json_path = run.download("#dl-profile-json", "json");
     let prof: Value = serde_json::from_str(&fs::read_to_string(&json_path).unwrap()).unwrap();
     let samples = prof["trajectory"]["t"]
         .as_array()
         .expect("trajectory.t")
         .len();
+    let request = &prof["provenance"]["request"];
+    assert_eq!(
+        (&request["method"], &request["rho"], &request["harmonics"]),
+        (
+            &state_now["method"],
+            &state_now["rho"],
+            &state_now["harmonics"]
+        ),
+        "the profile JSON names the design it came from: {}",
+        prof["provenance"]
+    );
+    let name = |p: &Path| p.file_name().unwrap().to_string_lossy().into_owned();
+    let want = format!("cmdshape-profile-l1-rho{}", state_now["rho"]);
+    assert_eq!(name(&json_path), format!("{want}.json"));
     let csv_path = run.download("#dl-profile-csv", "csv");
+    assert_eq!(name(&csv_path), format!("{want}.csv"));
     let (header, rows) = check_csv(&csv_path, Some(samples));
+    let prov = provenance(&fs::read_to_string(&csv_path).unwrap());
+    let csv_request: Value = serde_json::from_str(&prov["request"]).expect("# request: JSON");
+    assert_eq!(
+        &csv_request, request,
+        "the profile CSV's # request is the design's"
+    );
+    assert!(
+        prov["page"].contains("rho="),
+        "the CSV names the page state: {prov:?}"
+    );
     let mt = prof["move_time"].as_f64().unwrap_or(2.0);
     assert!(
         (samples as f64 - mt * 2000.0).abs() <= 1.0,
         "profile download at the 2 kHz controller rate: {samples} samples for T = {mt} s"
     );
     println!(
-        "profile CSV {}: {rows} rows, header {header:?}",
-        csv_path.display()
+        "profile CSV {}: {rows} rows, header {header:?}, provenance {:?}",
+        csv_path.display(),
+        prov.keys().collect::<Vec<_>>()
     );
     let sweep_csv = run.download("#dl-sweep-csv", "csv");
     let (sh, sr) = check_csv(&sweep_csv, None);
@@ -566,13 +712,140 @@ fn workbench_end_to_end_in_headless_chromium() {
         sr == 30 || sr == 60,
         "sweep CSV rows: 30 points × 1–2 methods, got {sr}"
     );
-    println!("sweep CSV: {sr} rows, header {sh:?}");
+    assert!(
+        provenance(&fs::read_to_string(&sweep_csv).unwrap()).contains_key("request"),
+        "the sweep CSV carries its request"
+    );
+    println!("sweep CSV {}: {sr} rows, header {sh:?}", name(&sweep_csv));
     let sim_csv = run.download("#dl-sim-csv", "csv");
     let (mh, mr) = check_csv(&sim_csv, None);
-    println!("simulation CSV: {mr} rows, header {mh:?}");
+    assert!(
+        mr.abs_diff(12_000) <= 1,
+        "simulation CSV at the 2 kHz control rate over 6 s: {mr} rows"
+    );
+    for col in [
+        "end_effector_acceleration_m_s2",
+        "bang_bang_end_effector_acceleration_m_s2",
+        "bang_bang_motor1_torque_nm",
+    ] {
+        assert!(
+            mh.iter().any(|h| h == col),
+            "simulation CSV column {col}: {mh:?}"
+        );
+    }
+    let prov = provenance(&fs::read_to_string(&sim_csv).unwrap());
+    for k in ["request", "robot", "controller", "simulation", "metrics"] {
+        assert!(
+            prov.contains_key(k),
+            "simulation CSV provenance has {k}: {:?}",
+            prov.keys()
+        );
+    }
+    println!(
+        "simulation CSV {}: {mr} rows, {} columns",
+        name(&sim_csv),
+        mh.len()
+    );
+    let png = run.download("#card-profile button.png", "png");
+    assert_eq!(
+        &fs::read(&png).unwrap()[..8],
+        b"\x89PNG\r\n\x1a\n",
+        "the profile chart saved as PNG"
+    );
 
-    // ---- a bad value is reported beside its control, without a request
-    run.type_into("harmonics", "99");
+    // ---- a simulated sweep: its a_rv drawn, every column on the chart, the Pareto view
+    run.type_into("sweep_points", "3");
+    if run.js("return document.getElementById('sweep_simulate').checked") != json!(true) {
+        run.click("#sweep_simulate");
+    }
+    let before = run.draws("sweep");
+    run.click("#run-sweep");
+    run.wait(
+        "the simulated sweep",
+        &format!("const d = window.cmdshape.draws.sweep; return !!d && d.count > {before}"),
+        240,
+    );
+    run.select("sweep_y", "a_rv");
+    let drawn = run.wait(
+        "a_rv on the sweep chart",
+        "const d = window.cmdshape.draws.sweep; return d.y === 'a_rv' ? d.series : null",
+        10,
+    );
+    let series = drawn.as_array().unwrap();
+    let count = |label: &str| {
+        series
+            .iter()
+            .filter(|s| s["label"].as_str().unwrap().contains(label))
+            .map(|s| s["points"].as_u64().unwrap())
+            .collect::<Vec<_>>()
+    };
+    assert!(
+        !count("a_rv").is_empty() && count("a_rv").iter().all(|&n| n == 3),
+        "a_rv drawn at every ρ of each method: {drawn}"
+    );
+    assert!(
+        count("scaled (dB)").iter().all(|&n| n == 3)
+            && count("residual (dB)").iter().all(|&n| n == 3),
+        "both dB drawn too: {drawn}"
+    );
+    run.screenshot("sweep-simulated-arv");
+    run.select("sweep_view", "pareto");
+    let pareto = run.wait(
+        "the Pareto view",
+        "const d = window.cmdshape.draws.sweep; return d.view === 'pareto' ? d.series : null",
+        10,
+    );
+    assert!(
+        pareto
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|s| s["points"].as_u64().unwrap() == 3),
+        "a_rv against the peak acceleration, a point per ρ: {pareto}"
+    );
+    run.screenshot("sweep-pareto");
+    run.select("sweep_view", "rho");
+    // the keyboard does what a click on the chart does: the next sweep point's ρ
+    let over = run.d.find("#plot-sweep .u-over").unwrap();
+    let rho_was = run.js("return window.cmdshape.state().rho");
+    run.d.send_keys(&over, "\u{E014}").unwrap(); // ArrowRight
+    let rho_key = run.wait(
+        "ρ from the keyboard",
+        &format!("const r = window.cmdshape.state().rho; return r !== {rho_was} ? r : null"),
+        10,
+    );
+    assert_eq!(
+        rho_key,
+        json!(0.1),
+        "ArrowRight on the sweep chart: from ρ = {rho_was} to the next of 1e-4, 0.1, 100"
+    );
+    let sweep_csv = run.download("#dl-sweep-csv", "csv");
+    let (sh, sr) = check_csv(&sweep_csv, Some(6));
+    for col in ["a_rv_m_s2", "settling_time_s", "settled"] {
+        assert!(
+            sh.iter().any(|h| h == col),
+            "sweep CSV column {col}: {sh:?}"
+        );
+    }
+    let text = fs::read_to_string(&sweep_csv).unwrap();
+    let (_, rows) = csv(&text);
+    let settled = sh.iter().position(|h| h == "settled").unwrap();
+    assert!(
+        rows.iter()
+            .all(|r| r[settled] == "true" || r[settled] == "false"),
+        "settled is a state in every row"
+    );
+    let prov = provenance(&text);
+    assert!(
+        prov.contains_key("controller") && prov["request"].contains("\"simulate\":true"),
+        "a simulated sweep's CSV names its robot settings: {prov:?}"
+    );
+    println!("simulated sweep CSV: {sr} rows, header {sh:?}");
+    run.select("sweep_y", "gamma");
+
+    // ---- a bad value: beside its control, the results marked stale, nothing asked, no job
+    let draws_before = run.draws("profile");
+    run.type_into("harmonics", "0");
     let msg = run.wait(
         "the harmonics error",
         "return document.getElementById('err-harmonics').textContent",
@@ -582,13 +855,42 @@ fn workbench_end_to_end_in_headless_chromium() {
         run.js("return document.getElementById('harmonics').getAttribute('aria-invalid')"),
         json!("true")
     );
-    println!("harmonics = 99: {msg}");
-    run.screenshot("bad-input");
+    let stale = run.wait(
+        "the design panels marked stale",
+        "const s = (id) => document.getElementById(id).dataset.stale;
+         return ['numbers', 'card-profile', 'card-spectrum', 'card-sens', 'card-compare'].every(s) ? s('card-profile') : null",
+        10,
+    );
+    let stale = stale.as_str().unwrap();
+    assert!(
+        stale.contains("Harmonics") && stale.contains("1–60"),
+        "the stale mark gives the reason: {stale}"
+    );
+    assert_eq!(
+        run.js("return ['run-sim', 'run-sim-all', 'run-sweep'].map(id => document.getElementById(id).disabled)"),
+        json!([true, true, true]),
+        "Simulate and Run sweep are disabled while a field is invalid"
+    );
+    let why = run.text("#sim-why");
+    assert!(
+        why.contains("Harmonics"),
+        "the reason beside Simulate: {why}"
+    );
+    assert_eq!(
+        run.draws("profile"),
+        draws_before,
+        "nothing designed with L = 0"
+    );
+    println!("harmonics = 0: {msg}; stale: {stale}; Simulate: {why}");
+    run.screenshot("bad-input-stale");
     run.type_into("harmonics", "20");
     run.wait(
-        "the harmonics error to clear",
-        "return document.getElementById('err-harmonics').textContent === ''",
-        10,
+        "the harmonics error and the stale marks to clear",
+        "return document.getElementById('err-harmonics').textContent === ''
+           && !document.getElementById('card-profile').dataset.stale
+           && !document.getElementById('numbers').dataset.stale
+           && !document.getElementById('run-sim').disabled",
+        30,
     );
     // (no 422 was asked for: the console check at the end would see it)
 
@@ -666,6 +968,47 @@ fn workbench_end_to_end_in_headless_chromium() {
     run.wait_redraw("profile", before);
     println!("robot modes at θ2 = 1.2: {modes:?}");
 
+    // ---- a laptop, 1024×768: the ρ slider, the profile and the spectrum all in view at once
+    let rects = "const v = (id) => { const b = document.getElementById(id).getBoundingClientRect();
+                   return { top: b.top, bottom: b.bottom, left: b.left, right: b.right }; };
+                 return { w: innerWidth, h: innerHeight, slider: v('rho-slider'),
+                          profile: v('plot-profile'), spectrum: v('plot-spectrum'),
+                          compare: v('compare-wrap'), cue: !document.getElementById('compare-scroll').hidden }";
+    run.d.set_window_size(1024, 768).unwrap();
+    run.js("window.scrollTo(0, 0); return 0");
+    sleep(Duration::from_millis(600)); // the charts follow their new widths
+    let lap = run.js(rects);
+    let (w, h) = (lap["w"].as_f64().unwrap(), lap["h"].as_f64().unwrap());
+    for el in ["slider", "profile", "spectrum"] {
+        let b = &lap[el];
+        assert!(
+            b["top"].as_f64().unwrap() >= 0.0
+                && b["bottom"].as_f64().unwrap() <= h
+                && b["right"].as_f64().unwrap() <= w,
+            "at {w}×{h} the {el} is in view without scrolling: {lap}"
+        );
+    }
+    run.screenshot("laptop-1024x768");
+    // ---- a phone, 400 px: the charts follow the ρ control; the table says it scrolls
+    run.d.set_window_size(400, 900).unwrap();
+    run.js("window.scrollTo(0, 0); return 0");
+    sleep(Duration::from_millis(600));
+    let phone = run.js(rects);
+    let gap =
+        phone["profile"]["top"].as_f64().unwrap() - phone["slider"]["bottom"].as_f64().unwrap();
+    assert!(
+        gap > 0.0 && gap < 600.0,
+        "at 400 px the profile follows the ρ slider closely: {gap} px ({phone})"
+    );
+    assert_eq!(
+        phone["cue"],
+        json!(true),
+        "the comparison table shows its scroll cue at 400 px"
+    );
+    run.screenshot("phone-400");
+    run.d.set_window_size(1280, 2400).unwrap();
+    println!("layout: 1024×768 {lap}; 400 px: profile {gap:.0} px below the ρ slider");
+
     // ---- reload from the URL: the same design
     run.wait(
         "the URL to hold the robot's modes",
@@ -691,6 +1034,30 @@ fn workbench_end_to_end_in_headless_chromium() {
         "same design after the reload"
     );
     run.screenshot("reloaded");
+
+    // ---- a link with bad values names each one it ignores, and loads the rest
+    run.d
+        .goto(&format!("{}?harmonics=abc&rho=-4&move_time=3", server.url))
+        .unwrap();
+    run.wait("the page of a bad link", all_drawn, 60);
+    let notice = run.wait(
+        "the link notice",
+        "const n = document.getElementById('url-notice'); return n.hidden ? null : n.textContent",
+        10,
+    );
+    let notice = notice.as_str().unwrap();
+    assert!(
+        notice.contains("rho=-4 ignored") && notice.contains("harmonics=abc ignored"),
+        "every bad parameter named: {notice}"
+    );
+    let st = run.js("return window.cmdshape.state()");
+    assert_eq!(
+        (&st["move_time"], &st["harmonics"]),
+        (&json!(3), &json!(20)),
+        "the good parameter taken, the bad one's default kept: {st}"
+    );
+    println!("bad link: {notice}");
+    run.screenshot("bad-link");
 
     // ---- no errors in the browser console
     let log = run.d.browser_log().expect("browser log");

@@ -700,7 +700,7 @@ fn paths() -> Value {
             "description": "the result alone, as a download (cmdshape-sweep.json, cmdshape-simulation.csv, …)",
             "content": {
                 "application/json": { "schema": { "oneOf": [r("SimulationResult"), r("SweepResult")] } },
-                "text/csv": { "schema": { "type": "string" }, "description": "sweep: one row per (method, ρ): method,rho,gamma,scale,peak_acceleration_rad_s2,scaled_magnitude_db,residual_magnitude_db,fit_error_l2,fit_error_l1,max_abs_profile,solver_time_ms[,a_rv_m_s2,delta_xy_m,link_deviation_rad,settling_time_s],solver_status,error; simulation: the time series t_s,motor1_desired_rad,…,end_effector_acceleration_m_s2" }
+                "text/csv": { "schema": { "type": "string" }, "description": "sweep: one row per (method, ρ): method,rho,gamma,scale,peak_acceleration_rad_s2,scaled_magnitude_db,residual_magnitude_db,fit_error_l2,fit_error_l1,max_abs_profile,solver_time_ms[,a_rv_m_s2,delta_xy_m,link_deviation_rad,settling_time_s,settled],solver_status,error; simulation: the time series t_s,motor1_desired_rad,…,end_effector_acceleration_m_s2" }
             }
         }),
     );

@@ -82,7 +82,9 @@ impl Downloadable for SweepResult {
         "sweep"
     }
 
-    /// Long format: one row per (method, ρ), empty cells where a point failed.
+    /// Long format: one row per (method, ρ), empty cells where a point failed. A simulated
+    /// sweep has a `settled` column (`true`/`false`) beside `settling_time_s`, which is only
+    /// a lower bound (the simulated time after the move) where `settled` is false.
     fn csv(&self) -> Result<Csv, AppError> {
         let n = self.rho.len();
         let mut method = Vec::new();
@@ -104,6 +106,7 @@ impl Downloadable for SweepResult {
             ("link_deviation_rad", vec![]),
             ("settling_time_s", vec![]),
         ];
+        let mut settled = Vec::new();
         let mut status = Vec::new();
         let mut error = Vec::new();
         for m in &self.methods {
@@ -130,6 +133,7 @@ impl Downloadable for SweepResult {
                     for (c, v) in sim.iter_mut().zip(src) {
                         c.1.push(v[k]);
                     }
+                    settled.push(s.settled[k].map(|b| b.to_string()).unwrap_or_default());
                 }
                 status.push(m.solver_status[k].clone());
                 let sim_err = m.simulated.as_ref().and_then(|s| s.error[k].clone());
@@ -144,6 +148,7 @@ impl Downloadable for SweepResult {
             for (name, c) in sim {
                 csv.push(name, Column::OptNum(c));
             }
+            csv.push("settled", Column::Text(settled));
         }
         Ok(csv.text("solver_status", status).text("error", error))
     }

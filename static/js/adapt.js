@@ -14,7 +14,7 @@ export function spectrum(r) {
     db: r.magnitude_db,
     bangBangDb: r.bang_bang_db,
     windows: r.windows.map((w) => ({ mode: w.mode, low: w.low, high: w.high })),
-    troughs: r.windows.map((w) => ({ mode: w.mode, omega: w.trough_omega, depth_db: w.depth_db })),
+    troughs: r.windows.map((w) => ({ mode: w.mode, low: w.low, high: w.high, omega: w.trough_omega, depth_db: w.depth_db })),
   };
 }
 
@@ -50,13 +50,15 @@ export function modesTable(r) {
  * The simulation's time series and metrics, as the charts use them, from a simulation job's
  * result (src/robot/simulate.rs `SimulationResult`, its `TimeSeries` and
  * src/robot/metrics.rs `Metrics`). Motor and link columns are [motor or link][sample];
- * `ee` is |p̈| of the end point, one column.
+ * `ee` is |p̈| of the end point, one column; `series` is the server's, whole (for the CSV).
  */
 export function simulation(r) {
   const s = r.series;
   const m = r.metrics;
   return {
     commandEnd: r.command_end,
+    tEnd: s.t[s.t.length - 1],
+    series: s,
     t: s.t,
     desired: s.motor_desired,
     actual: s.motor_actual,
@@ -76,18 +78,26 @@ export function simulation(r) {
 }
 
 /**
- * {rho: [...], methods: [{method, gamma, peak, db}], best} from a sweep job's result
- * (src/sweep.rs `SweepResult`, `MethodSweep`), columnar with null where a point failed;
- * `peak_acceleration` is already the largest motor's.
+ * {rho: [...], simulated, methods: [{method, gamma, peak, db, rdb, a_rv, delta_xy,
+ * settling_time, settled}], best} from a sweep job's result (src/sweep.rs `SweepResult`,
+ * `MethodSweep`, `SimulatedColumns`), columnar with null where a point failed;
+ * `peak_acceleration` is already the largest motor's. The simulated columns are null
+ * (not arrays) when the sweep did not simulate.
  */
 export function sweep(r) {
   return {
     rho: r.rho,
+    simulated: r.simulated,
     methods: r.methods.map((m) => ({
       method: m.method,
       gamma: m.gamma,
       peak: m.peak_acceleration,
       db: m.scaled_magnitude_db,
+      rdb: m.residual_magnitude_db,
+      a_rv: m.simulated?.a_rv ?? null,
+      delta_xy: m.simulated?.delta_xy ?? null,
+      settling_time: m.simulated?.settling_time ?? null,
+      settled: m.simulated?.settled ?? null,
     })),
     best: r.best,
   };

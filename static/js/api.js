@@ -78,21 +78,15 @@ export const cancelJob = (id) =>
 export const jobResultUrl = (id, format) =>
   `/api/jobs/${encodeURIComponent(id)}/result${format ? `?format=${format}` : ""}`;
 
-function filenameFrom(res, fallback) {
-  const cd = res.headers.get("content-disposition") || "";
-  const m = /filename\*?=(?:UTF-8'')?"?([^";]+)"?/i.exec(cd);
-  return m ? decodeURIComponent(m[1]) : fallback;
+/** The body of `path` as text (a CSV), throwing ApiError as `api` does. */
+export async function fetchText(path, { method = "GET", body } = {}) {
+  const res = await send(path, { method, body });
+  return res.text();
 }
 
-/**
- * Fetches `path` and saves the body as a file, one click for the user. The server's
- * Content-Disposition filename wins over `fallback`.
- */
-export async function download(path, fallback, { method = "GET", body } = {}) {
-  const res = await send(path, { method, body });
-  const blob = await res.blob();
-  const name = filenameFrom(res, fallback);
-  const url = URL.createObjectURL(blob);
+/** Saves `text` as the file `name`, one click for the user. */
+export function save(name, text, type = "text/csv") {
+  const url = URL.createObjectURL(new Blob([text], { type }));
   const a = document.createElement("a");
   a.href = url;
   a.download = name;

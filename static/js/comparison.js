@@ -3,7 +3,7 @@
 // longer than the move is shown as n/a with the reason, without asking the server.
 
 import { showError } from "./errors.js";
-import { fmt } from "./format.js";
+import { fmt, settling } from "./format.js";
 import { comparatorReq, fullReq, keyOf, sims, state } from "./page.js";
 import { COLORS, METHOD_LABELS } from "./plots.js";
 import { designCached } from "./requests.js";
@@ -42,7 +42,7 @@ export function renderCompare() {
       r ? fmt(r.residual_magnitude_db, 4) : "…",
       sim ? fmt(sim.metrics.a_rv, 3) : "–",
       sim ? fmt(sim.metrics.delta_xy * 1000, 3) : "–",
-      sim ? `${sim.metrics.settled === false ? "≥ " : ""}${fmt(sim.metrics.settling_time, 3)}` : "–",
+      sim ? settling(sim.metrics, sim.tEnd) : "–",
     ];
     if (why) {
       row.tr.innerHTML = `<td>${name}</td><td colspan="6" class="na" title="${why}">n/a: longer than the move</td>`;
@@ -50,6 +50,19 @@ export function renderCompare() {
     }
     row.tr.innerHTML = `<td>${name}</td>${cells.map((c) => `<td>${c}</td>`).join("")}`;
   }
+  scrollCue();
+}
+
+/** Says the table scrolls when it is wider than its card. */
+function scrollCue() {
+  const wrap = $("compare-wrap");
+  const more = wrap.scrollWidth > wrap.clientWidth + 1;
+  $("compare-scroll").hidden = !more;
+  wrap.classList.toggle("overflowing", more);
+}
+
+export function bind() {
+  new ResizeObserver(scrollCue).observe($("compare-wrap"));
 }
 
 export function updateCompareCurrent(d, s) {

@@ -7,6 +7,7 @@ import { CAPPED_METHODS, FIELDS, FIT_METHODS } from "./state.js";
 
 const $ = (id) => document.getElementById(id);
 const SHAPERS = ["zv", "zvd", "ei"];
+const TYPING_PAUSE_MS = 400;
 
 const sliderToRho = (v) => +(10 ** Number(v)).toPrecision(3);
 const rhoToSlider = (r) => Math.max(-5, Math.min(3, Math.log10(r)));
@@ -42,13 +43,24 @@ export function bind() {
   for (const el of document.querySelectorAll("[data-field]")) {
     const k = el.dataset.field;
     const f = FIELDS[k];
-    const ev = el.tagName === "SELECT" || el.type === "checkbox" ? "change" : "input";
-    el.addEventListener(ev, () => {
+    const commit = () => {
+      clearTimeout(el.typing);
       const v = el.type === "checkbox" ? el.checked : f.parse(el.value);
       if (k === "rho") $("rho-slider").value = String(rhoToSlider(v > 0 ? v : 1e-5));
       set({ [k]: v }, { live: k === "rho" });
       if (k === "rho") $("rho-zero").checked = v === 0;
+    };
+    if (el.tagName === "SELECT" || el.type === "checkbox") {
+      el.addEventListener("change", commit);
+      continue;
+    }
+    // Typed fields design once the typing pauses (or on Enter / leaving the field), so no
+    // intermediate value ("2" of "2e9") is designed.
+    el.addEventListener("input", () => {
+      clearTimeout(el.typing);
+      el.typing = setTimeout(commit, TYPING_PAUSE_MS);
     });
+    el.addEventListener("change", commit);
   }
   const slider = $("rho-slider");
   slider.addEventListener("input", () => {

@@ -10,6 +10,7 @@ import { showNumbers } from "./numbers.js";
 import { designValid, liveReq, onChange, plots, state } from "./page.js";
 import { channel, designCached, spectrumCached } from "./requests.js";
 import { sensSoon } from "./sensitivity.js";
+import * as stale from "./stale.js";
 
 const $ = (id) => document.getElementById(id);
 
@@ -27,11 +28,13 @@ const designChannel = channel(
     plots.profile.draw({ current: cur, overlays: ov, yaxis: s.yaxis, moveTime: s.move_time, seq, rho: s.rho });
     showNumbers(cur);
     updateCompareCurrent(cur, s);
+    stale.drawn("design", s);
     if (designValid(state)) setStatus(`design ${fmt(cur.solver?.time_ms, 3)} ms · round trip ${fmt(ms, 3)} ms`);
   },
-  (e) => {
+  (e, s) => {
     showError("design", e, "method");
     setStatus("design failed", "error");
+    stale.failed("design", s, e);
   },
 );
 
@@ -41,25 +44,34 @@ const spectrumChannel = channel(
     clearErrors("spectrum");
     plots.spectrum.draw({ current: sp, windows: sp.windows, seq, rho: s.rho });
     showTroughs(sp);
+    stale.drawn("spectrum", s);
   },
-  (e) => showError("spectrum", e, "method"),
+  (e, s) => {
+    showError("spectrum", e, "method");
+    stale.failed("spectrum", s, e);
+  },
 );
 
+/**
+ * Each window's attenuation: the mean |A| over the window against the bang-bang's (dB,
+ * src/shaping/spectrum.rs `depth_db`), and where in the window |A| is smallest — often at
+ * one of its edges, which the text then says.
+ */
 function showTroughs(sp) {
   const el = $("troughs");
   const tr = sp.troughs ?? [];
-  if (!tr.length) {
-    el.textContent = "";
-    return;
-  }
-  el.textContent =
-    "window attenuation vs bang-bang: " +
-    tr
-      .map((t) => {
-        const w = t.omega ?? t.mode;
-        return `${fmt(w)} rad/s (${hz(w)} Hz) ${fmt(t.depth_db, 3)} dB`;
-      })
-      .join(" · ");
+  const where = (t) => {
+    const near = (a, b) => Math.abs(a - b) <= 1e-3 * b;
+    if (near(t.omega, t.high)) return "at its upper edge";
+    if (near(t.omega, t.low)) return "at its lower edge";
+    return `at ${fmt(t.omega)} rad/s (${hz(t.omega)} Hz)`;
+  };
+  el.textContent = tr
+    .map(
+      (t, i) =>
+        `window ${i + 1}, ${fmt(t.low)}–${fmt(t.high)} rad/s around ω${i + 1} = ${fmt(t.mode)}: mean ${fmt(t.depth_db, 3)} dB vs bang-bang, least |A| ${where(t)}`,
+    )
+    .join(" · ");
 }
 
 let compTimer = null;

@@ -1,11 +1,17 @@
-// The downloads panel: the profile (JSON, CSV) at the 2 kHz controller rate, the last sweep
-// and the last simulation (CSV), one click each; a failure is shown under the buttons.
+// The downloads panel. Every file carries its provenance — the page's URL (the whole state),
+// the request that made it and, for a simulation, the robot, controller and simulation
+// settings — as a `#` comment header in a CSV and a `provenance` member in JSON; and every
+// name says what it holds: cmdshape-<what>-<method>[-rho<ρ>].<ext>. The profile comes at
+// the 2 kHz controller rate; the simulation CSV at the controller rate too, the bang-bang's
+// columns beside the design's when it was simulated. Charts save as PNG and the numbers
+// panel copies as text.
 
 import * as api from "./api.js";
 import { clearErrors, showError } from "./errors.js";
-import { fullReq, state } from "./page.js";
-import { lastSimId } from "./simulation.js";
-import { lastSweepId } from "./sweep.js";
+import { fullReq, server, state } from "./page.js";
+import { FIT_METHODS } from "./state.js";
+import { shownSimulation } from "./simulation.js";
+import { shownSweep } from "./sweep.js";
 
 const $ = (id) => document.getElementById(id);
 
@@ -18,17 +24,175 @@ async function dl(fn) {
   }
 }
 
+const VERSION = () => document.querySelector(".version")?.textContent.trim() ?? "";
+
+/** `cmdshape-<what>-<method>[-rho<ρ>]`: ρ only where the method uses it. */
+export function fileName(what, s, ext, method = s.method) {
+  const rho = FIT_METHODS.includes(method) ? `-rho${s.rho}` : "";
+  return `cmdshape-${what}-${method}${rho}.${ext}`;
+}
+
+/** The provenance of a download: what made it, as data. */
+function provenance(what, request, extra = {}) {
+  return {
+    what,
+    cmdshape: VERSION(),
+    page: location.href,
+    downloaded: new Date().toISOString(),
+    request,
+    ...extra,
+  };
+}
+
+/** The provenance as `#` comment lines (one member a line, values as JSON). */
+function header(p) {
+  return Object.entries(p)
+    .map(([k, v]) => `# ${k}: ${typeof v === "string" ? v : JSON.stringify(v)}\n`)
+    .join("");
+}
+
+/** CSV text of named columns (numbers in JS's shortest round-trip form, as the server's). */
+function csvText(columns) {
+  const names = Object.keys(columns);
+  const cols = Object.values(columns);
+  const rows = cols[0].length;
+  const out = [names.join(",")];
+  for (let i = 0; i < rows; i++) out.push(cols.map((c) => (c[i] === null || c[i] === undefined ? "" : String(c[i]))).join(","));
+  return `${out.join("\n")}\n`;
+}
+
+/** The server's simulation CSV columns (src/server/simulate.rs) of one series. */
+function simulationColumns(series, prefix = "") {
+  const cols = { [`${prefix}t_s`]: series.t };
+  for (const [name, key, unit] of [
+    ["motor{}_desired", "motor_desired", "rad"],
+    ["motor{}_actual", "motor_actual", "rad"],
+    ["motor{}_torque", "motor_torque", "nm"],
+    ["link{}_angle", "link_angle", "rad"],
+    ["link{}_acceleration", "link_acceleration", "rad_s2"],
+  ]) {
+    series[key].forEach((c, i) => (cols[`${prefix}${name.replace("{}", i + 1)}_${unit}`] = c));
+  }
+  cols[`${prefix}end_effector_acceleration_m_s2`] = series.end_effector_acceleration;
+  return cols;
+}
+
+async function profileJson() {
+  const req = fullReq(state);
+  const r = await api.api("/api/design", { method: "POST", body: req });
+  const body = { ...r, provenance: provenance("the design of POST /api/design", req) };
+  api.save(fileName("profile", state, "json"), JSON.stringify(body), "application/json");
+}
+
+async function profileCsv() {
+  const req = fullReq(state);
+  const text = await api.fetchText("/api/design?format=csv", { method: "POST", body: req });
+  api.save(fileName("profile", state, "csv"), header(provenance("the design of POST /api/design, at the 2 kHz controller rate", req)) + text);
+}
+
+async function sweepCsv() {
+  const sw = shownSweep();
+  const text = await api.fetchText(api.jobResultUrl(sw.id, "csv"));
+  const name = `cmdshape-sweep-${sw.request.design.method}-rho${sw.request.rho_min}-${sw.request.rho_max}.csv`;
+  const sim = sw.request.simulate ? { robot: server.robot, controller: server.controller, simulation: server.simulation } : {};
+  api.save(name, header(provenance(`the ρ sweep of POST /api/sweep (${sw.what})`, sw.request, sim)) + text);
+}
+
+function simulationCsv() {
+  const { sim, bb } = shownSimulation();
+  const cols = simulationColumns(sim.series);
+  if (bb) {
+    if (bb.series.t.length !== sim.series.t.length) throw new Error("the bang-bang's simulation has another time grid; simulate both again");
+    const more = simulationColumns(bb.series, "bang_bang_");
+    delete more.bang_bang_t_s; // the same time column
+    Object.assign(cols, more);
+  }
+  const settings = {
+    robot: server.robot,
+    controller: server.controller,
+    simulation: { ...server.simulation, ...sim.request.simulation },
+    metrics: sim.rawMetrics,
+  };
+  if (bb) Object.assign(settings, { bang_bang_request: bb.request, bang_bang_metrics: bb.rawMetrics });
+  const text = header(provenance(`the simulation of POST /api/simulate (${sim.what}), every control sample`, sim.request, settings)) + csvText(cols);
+  api.save(fileName("simulation", sim.state, "csv", sim.method), text);
+}
+
+/** One PNG of every chart canvas in `card`, stacked as laid out, under the card's title. */
+function savePng(card) {
+  const canvases = [...card.querySelectorAll(".plot canvas")];
+  if (!canvases.length) throw new Error("nothing drawn in this chart yet");
+  const box = card.getBoundingClientRect();
+  const dpr = devicePixelRatio;
+  const out = document.createElement("canvas");
+  out.width = Math.ceil(box.width * dpr);
+  out.height = Math.ceil(box.height * dpr);
+  const ctx = out.getContext("2d");
+  ctx.fillStyle = "#fff";
+  ctx.fillRect(0, 0, out.width, out.height);
+  ctx.fillStyle = "#1d1f23";
+  ctx.font = `600 ${13 * dpr}px system-ui, sans-serif`;
+  const title = card.querySelector("h2")?.textContent ?? "";
+  const note = card.querySelector(".note")?.textContent ?? "";
+  ctx.fillText(`${title}${note ? ` — ${note}` : ""}`, 10 * dpr, 18 * dpr);
+  for (const c of canvases) {
+    const r = c.getBoundingClientRect();
+    ctx.drawImage(c, (r.left - box.left) * dpr, (r.top - box.top) * dpr, r.width * dpr, r.height * dpr);
+  }
+  const what = card.dataset.chart;
+  out.toBlob((blob) => {
+    const url = URL.createObjectURL(blob);
+    const a = document.createElement("a");
+    a.href = url;
+    a.download = fileName(what, state, "png");
+    document.body.append(a);
+    a.click();
+    a.remove();
+    setTimeout(() => URL.revokeObjectURL(url), 10_000);
+  }, "image/png");
+}
+
+/** The numbers panel as text, one figure a line, with the page's URL (its design). */
+export function numbersText() {
+  const lines = [...document.querySelectorAll("#numbers .num")].map((n) => {
+    const k = n.querySelector(".k").textContent.replace(/\s+/g, " ").trim();
+    const v = n.querySelector(".v").textContent.replace(/\s+/g, " ").trim();
+    return `${k}: ${v}`;
+  });
+  return `${lines.join("\n")}\n# ${location.href}\n`;
+}
+
+async function copyNumbers() {
+  const text = numbersText();
+  try {
+    await navigator.clipboard.writeText(text);
+  } catch {
+    // no clipboard permission: the text selected in a field, for Ctrl+C
+    const ta = document.createElement("textarea");
+    ta.value = text;
+    document.body.append(ta);
+    ta.select();
+    document.execCommand("copy");
+    ta.remove();
+  }
+  $("copy-numbers").textContent = "Copied";
+  setTimeout(() => ($("copy-numbers").textContent = "Copy numbers"), 1500);
+}
+
 export function bind() {
-  $("dl-profile-json").addEventListener("click", () =>
-    dl(() => api.download("/api/design", "cmdshape-profile.json", { method: "POST", body: fullReq(state) })),
-  );
-  $("dl-profile-csv").addEventListener("click", () =>
-    dl(() => api.download("/api/design?format=csv", "cmdshape-profile.csv", { method: "POST", body: fullReq(state) })),
-  );
-  $("dl-sweep-csv").addEventListener("click", () =>
-    dl(() => api.download(api.jobResultUrl(lastSweepId(), "csv"), "cmdshape-sweep.csv")),
-  );
-  $("dl-sim-csv").addEventListener("click", () =>
-    dl(() => api.download(api.jobResultUrl(lastSimId(), "csv"), "cmdshape-simulation.csv")),
-  );
+  for (const card of document.querySelectorAll("figure.card[data-chart]")) {
+    const b = document.createElement("button");
+    b.type = "button";
+    b.className = "png";
+    b.textContent = "PNG";
+    b.title = "Save this chart as a PNG";
+    b.setAttribute("aria-label", `Save the ${card.querySelector("h2")?.textContent ?? ""} chart as PNG`);
+    b.addEventListener("click", () => dl(async () => savePng(card)));
+    (card.querySelector("figcaption .opts") ?? card.querySelector("figcaption")).append(b);
+  }
+  $("copy-numbers").addEventListener("click", () => dl(copyNumbers));
+  $("dl-profile-json").addEventListener("click", () => dl(profileJson));
+  $("dl-profile-csv").addEventListener("click", () => dl(profileCsv));
+  $("dl-sweep-csv").addEventListener("click", () => dl(sweepCsv));
+  $("dl-sim-csv").addEventListener("click", () => dl(simulationCsv));
 }

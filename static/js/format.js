@@ -15,3 +15,12 @@ export const fmtList = (xs, d = 4) => (Array.isArray(xs) ? xs.map((x) => fmt(x, 
 
 /** A frequency in rad/s written in Hz. */
 export const hz = (w) => fmt(w / TAU, 3);
+
+/**
+ * A settling time as a state: the number (s) when the move settled, else "not settled by
+ * T_sim = … s" (`metrics.settled` false: |a| is still above the tolerance at the end).
+ */
+export function settling(metrics, tEnd) {
+  if (metrics.settled === false) return `not settled by T_sim = ${fmt(tEnd, 3)} s`;
+  return fmt(metrics.settling_time, 3);
+}

@@ -14,6 +14,7 @@ import { check, init, state } from "./page.js";
 import { createPlots } from "./plots.js";
 import * as sensitivity from "./sensitivity.js";
 import * as simulation from "./simulation.js";
+import * as stale from "./stale.js";
 import { defaultState, fromUrl } from "./state.js";
 import * as sweep from "./sweep.js";
 import { writeUrl } from "./url.js";
@@ -21,6 +22,21 @@ import { writeUrl } from "./url.js";
 const $ = (id) => document.getElementById(id);
 
 window.cmdshape = window.cmdshape ?? { draws: {} };
+
+/** Names every URL parameter that was not taken, and why ("rho=-4 ignored: a number in 0–1e9"). */
+function urlNotice(ignored) {
+  const el = $("url-notice");
+  if (!ignored.length) return;
+  el.replaceChildren(
+    `The link's ${ignored.length > 1 ? "parameters" : "parameter"} ${ignored.map((x) => `${x.field}=${x.value} ignored: ${x.why}`).join("; ")} — the default is used instead. `,
+  );
+  const close = document.createElement("button");
+  close.type = "button";
+  close.textContent = "Dismiss";
+  close.addEventListener("click", () => (el.hidden = true));
+  el.append(close);
+  el.hidden = false;
+}
 
 async function main() {
   let defaults = null;
@@ -36,6 +52,11 @@ async function main() {
         gearRatio: defaults.robot.gear_ratio,
         torqueLimits: defaults.robot.torque_limit,
         tolerance: defaults.simulation.settling_tolerance,
+        duration: defaults.simulation.duration,
+        // for the provenance of downloads: what the server simulates with
+        robot: defaults.robot,
+        controller: defaults.controller,
+        simulation: defaults.simulation,
       }
     : undefined;
   const plots = createPlots(
@@ -52,7 +73,9 @@ async function main() {
     },
     { pickRho: sweep.pickRho, pickTheta2: modes.pickTheta2 },
   );
-  init({ state: fromUrl(defaultState(defaults)), server, plots, jobs: new Jobs($("jobs")) });
+  const fromLink = fromUrl(defaultState(defaults));
+  init({ state: fromLink.state, server, plots, jobs: new Jobs($("jobs")) });
+  urlNotice(fromLink.ignored);
   controls.fillControls();
   // The order of the panels' subscriptions is the order they follow a change in.
   controls.bind();
@@ -62,11 +85,14 @@ async function main() {
   sensitivity.bind();
   simulation.bind();
   downloads.bind();
+  comparison.bind();
+  stale.bind();
   controls.bindEnabled();
   writeUrl(state);
   comparison.renderCompare();
   const errs = check(state);
   for (const [k, m] of Object.entries(errs)) showError("input", { message: m, field: k }, k);
+  stale.update();
   design.redrawDesign({ live: false, onlyRho: false });
   modes.loadModesTable();
   window.cmdshape.ready = true;

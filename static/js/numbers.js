@@ -2,7 +2,7 @@
 // errors, max |f*|, the solver), the cap's hint beside its field, and after a simulation
 // a_rv, Δxy and t_s beside the bang-bang's.
 
-import { fmt, fmtList } from "./format.js";
+import { fmt, fmtList, settling } from "./format.js";
 import { fullReq, keyOf, server, sims, state } from "./page.js";
 import { CAPPED_METHODS, bangBangAcceleration } from "./state.js";
 
@@ -39,6 +39,7 @@ export function showSimNumbers() {
   };
   $("n-arv").innerHTML = pair((r) => r.metrics.a_rv);
   $("n-delta").innerHTML = pair((r) => r.metrics.delta_xy, 1000);
-  const ts = (r) => `${r.metrics.settled === false ? "≥ " : ""}${fmt(r.metrics.settling_time, 3)}`;
-  $("n-ts").innerHTML = `${cur ? ts(cur) : "–"} <span class="ref">(${bb ? ts(bb) : "–"})</span>`;
+  const ts = (r) => (r ? settling(r.metrics, r.tEnd) : "–");
+  $("n-ts").innerHTML = `${ts(cur)} <span class="ref">(${ts(bb)})</span>`;
+  $("n-ts").title = `t_s: ${ts(cur)} (bang-bang: ${ts(bb)})`;
 }

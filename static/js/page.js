@@ -8,7 +8,8 @@ import { writeUrl } from "./url.js";
 import { FIELDS, check as checkFields, designRequest, liveSampleRate } from "./state.js";
 
 export let state;
-export let server = { gearRatio: 5, torqueLimits: [2.47, 1.35] };
+/** The server's robot settings (GET /api/defaults), or these until it answers. */
+export let server = { gearRatio: 5, torqueLimits: [2.47, 1.35], duration: 6 };
 export let plots;
 export let jobs;
 
@@ -44,7 +45,11 @@ export const fullReq = (s, method) => designRequest(s, { method, gearRatio: serv
 // ---------------------------------------------------------------- changes
 
 /** Fields whose check depends on other fields, and those fields. */
-const CHECK_DEPENDS = { max_accel: ["method", "displacement", "move_time"], sweep_max: ["sweep_min"] };
+const CHECK_DEPENDS = {
+  max_accel: ["method", "displacement", "move_time"],
+  sweep_max: ["sweep_min"],
+  method: ["move_time", "modes", "damping"],
+};
 
 const listeners = [];
 

@@ -113,6 +113,9 @@ class Chart {
     this.key = null;
     this.extra = {};
     this.meta = {};
+    this.zoom = null; // the user's zoom, kept across redraws (see recordZoom)
+    this.resetButton = null;
+    this.onReset = null;
     this.ro = new ResizeObserver(() => this.resize());
     this.ro.observe(el);
   }
@@ -132,23 +135,96 @@ class Chart {
     this.el.classList.remove("empty");
     if (this.u && this.key === key) {
       this.u.setData(data);
+      this.applyZoom();
       return;
     }
     if (this.u) this.u.destroy();
+    // a new set of series (a log axis, another metric) keeps an x zoom, not a y one
+    if (this.zoom?.y) delete this.zoom.y;
     this.el.replaceChildren();
     const opts = makeOpts();
     opts.width = this.width();
     opts.height = this.height;
     opts.hooks = opts.hooks ?? {};
-    opts.hooks.draw = [...(opts.hooks.draw ?? []), () => drawn(this.name, this.meta)];
+    const scales = (u) => Object.fromEntries(Object.entries(u.scales).map(([k, sc]) => [k, [sc.min, sc.max]]));
+    opts.hooks.draw = [...(opts.hooks.draw ?? []), (u) => drawn(this.name, { ...this.meta, zoom: this.zoomed(), scales: scales(u) })];
+    opts.hooks.setSelect = [...(opts.hooks.setSelect ?? []), (u) => this.recordZoom(u)];
     this.u = new uPlot(opts, data, this.el);
+    this.u.over.addEventListener("dblclick", () => this.resetZoom(false));
+    this.resetButton = document.createElement("button");
+    this.resetButton.type = "button";
+    this.resetButton.className = "zoomreset";
+    this.resetButton.textContent = "Reset zoom";
+    this.resetButton.title = "Back to the whole range (or double-click the chart)";
+    this.resetButton.hidden = !this.zoom;
+    this.resetButton.addEventListener("click", () => this.resetZoom(true));
+    this.el.append(this.resetButton);
     this.key = key;
+    this.applyZoom();
+  }
+
+  /** The user's zoom, {x: [min, max], y: {scale: [min, max]}}, or null. */
+  zoomed() {
+    return this.zoom ? structuredClone(this.zoom) : null;
+  }
+
+  /**
+   * Keeps the range the user dragged out (x, y or both: a drag mostly along one axis zooms
+   * that axis only), so every later redraw of new data keeps it until a reset.
+   */
+  recordZoom(u) {
+    const { left, top, width, height } = u.select;
+    if (!(width > 0 || height > 0)) return;
+    const W = u.bbox.width / devicePixelRatio;
+    const H = u.bbox.height / devicePixelRatio;
+    const drag = u.cursor.drag;
+    const zx = drag.x && !(left <= 1 && width >= W - 1);
+    const zy = drag.y && !(top <= 1 && height >= H - 1);
+    if (!zx && !zy) return;
+    const z = { ...(this.zoom ?? {}) };
+    delete z.view; // the user's own zoom now, not a view's
+    if (zx) z.x = [u.posToVal(left, "x"), u.posToVal(left + width, "x")];
+    if (zy) {
+      z.y = {};
+      for (const k of Object.keys(u.scales)) {
+        if (k === "x" || u.scales[k].from != null || u.scales[k].min == null) continue;
+        z.y[k] = [u.posToVal(top + height, k), u.posToVal(top, k)];
+      }
+    }
+    this.zoom = z;
+    if (this.resetButton) this.resetButton.hidden = false;
+  }
+
+  /** Sets a zoom from code (a view such as the residual window); null resets. */
+  setZoom(z) {
+    this.zoom = z;
+    if (this.resetButton) this.resetButton.hidden = !z;
+    if (!this.u) return;
+    if (z) this.applyZoom();
+    else this.u.setData(this.u.data);
+  }
+
+  applyZoom() {
+    const z = this.zoom;
+    if (!z || !this.u) return;
+    this.u.batch(() => {
+      if (z.x) this.u.setScale("x", { min: z.x[0], max: z.x[1] });
+      for (const [k, [lo, hi]] of Object.entries(z.y ?? {})) if (this.u.scales[k]) this.u.setScale(k, { min: lo, max: hi });
+    });
+  }
+
+  resetZoom(redraw) {
+    this.zoom = null;
+    if (this.resetButton) this.resetButton.hidden = true;
+    this.onReset?.();
+    if (redraw && this.u) this.u.setData(this.u.data);
   }
 
   clear(message) {
     if (this.u) this.u.destroy();
     this.u = null;
     this.key = null;
+    this.resetButton = null;
     this.el.classList.add("empty");
     const p = document.createElement("p");
     p.className = "placeholder";
@@ -166,7 +242,7 @@ function baseOpts(xLabel, yLabel, extra = {}) {
     scales: { x: { time: false } },
     axes: [axis(xLabel), axis(yLabel)],
     legend: { show: true },
-    cursor: { drag: { x: true, y: false }, focus: { prox: 16 } },
+    cursor: { drag: { x: true, y: true, uni: 24 }, focus: { prox: 16 } },
     focus: { alpha: 0.35 },
     ...extra,
   };
@@ -253,6 +329,62 @@ export function resample(xs, ys, at) {
   return out;
 }
 
+/**
+ * The residual view of the |a| chart: x from the command end to the last sample, y fitted
+ * to the current design's largest |a| there (never below twice the tolerance, so its band
+ * shows).
+ */
+function residualZoom(data, moveTime, tolerance, log) {
+  const t = data[0];
+  const i0 = t.findIndex((x) => x >= moveTime);
+  if (i0 < 0) return null;
+  const x = [t[i0], t[t.length - 1]];
+  if (log) return { x };
+  // fitted to the current design's |a| (data[1]); the bang-bang's, larger, may leave the top
+  let hi = 0;
+  const col = data[1];
+  for (let i = i0; i < col.length; i++) if (col[i] > hi) hi = col[i];
+  hi = Math.max(1.08 * hi, 2 * (tolerance ?? 0));
+  return hi > 0 ? { x, y: { y: [0, hi] } } : { x };
+}
+
+/** What the sweep chart can draw on its left axis: the sweep's columns (adapt.js `sweep`). */
+export const SWEEP_METRICS = {
+  gamma: { label: "Γ (–)", short: "Γ" },
+  peak: { label: "peak acceleration (rad/s²)", short: "peak" },
+  db: { label: "scaled magnitude (dB)", short: "scaled dB" },
+  rdb: { label: "residual magnitude (dB)", short: "residual dB" },
+  a_rv: { label: "a_rv (m/s², simulated)", short: "a_rv" },
+  delta_xy: { label: "Δxy (m, simulated)", short: "Δxy" },
+  settling_time: { label: "t_s (s, simulated; settled points only)", short: "t_s" },
+};
+
+/** [lo, hi] over every finite value of `cols`, padded by 6 % of the span; null if none. */
+function paddedRange(cols) {
+  let lo = Infinity;
+  let hi = -Infinity;
+  for (const c of cols) for (const v of c) if (v != null && Number.isFinite(v)) (lo = Math.min(lo, v)), (hi = Math.max(hi, v));
+  if (!Number.isFinite(lo)) return null;
+  const pad = hi > lo ? 0.06 * (hi - lo) : Math.abs(hi) * 0.1 || 1;
+  return [lo - pad, hi + pad];
+}
+
+/** The ρ of the Pareto point nearest the cursor (in pixels). */
+function nearestParetoRho(u, extra) {
+  const cx = u.cursor.left;
+  const cy = u.cursor.top;
+  let best = null;
+  let bestD = Infinity;
+  for (const m of extra.pareto) {
+    m.peak.forEach((p, i) => {
+      if (p == null || m.y[i] == null) return;
+      const d = Math.hypot(u.valToPos(p, "x") - cx, u.valToPos(m.y[i], "y") - cy);
+      if (d < bestD) (bestD = d), (best = extra.curves.rho[i]);
+    });
+  }
+  return bestD < 24 ? best : NaN;
+}
+
 /** Creates every chart of the page; returns one object per chart with its draw methods. */
 export function createPlots(el, callbacks) {
   const charts = {};
@@ -335,39 +467,79 @@ export function createPlots(el, callbacks) {
     );
   };
 
-  // (3) the ρ sweep on a log axis, current ρ marked, click to jump.
+  // (3) the ρ sweep: a metric against ρ (log axis) with both dB on the right, the current ρ
+  // marked (click, or the arrow keys, to move it); or the Pareto view, a metric against the
+  // peak acceleration, one point per ρ (click a point to take its ρ).
   const sweep = mk("sweep", 250);
   sweep.extra.rho = null;
-  sweep.draw = ({ curves, y, rho }) => {
+  sweep.draw = ({ curves, y, view, rho }) => {
     sweep.extra.rho = rho;
-    const x = curves.rho;
-    const series = [{ label: "ρ" }];
-    const data = [x];
-    const yLabel = y === "peak" ? "peak acceleration (rad/s²)" : "Γ (–)";
-    for (const c of curves.methods) {
-      series.push(line(`${METHOD_LABELS[c.method]} ${y === "peak" ? "peak" : "Γ"}`, COLORS[c.method], { scale: "y", width: 2 }));
-      data.push(y === "peak" ? c.peak : c.gamma);
+    sweep.extra.curves = curves;
+    const metric = SWEEP_METRICS[y] ?? SWEEP_METRICS.gamma;
+    const col = (c, k) => (k === "settling_time" ? c.settling_time?.map((v, i) => (c.settled[i] === false ? null : v))  ?? null : c[k]);
+    const series = [];
+    let data;
+    let fit;
+    if (view === "pareto") {
+      // one x column per method, joined (null where a method has no point at that x)
+      const parts = curves.methods.map((c) => {
+        const ix = c.peak.map((_, i) => i).filter((i) => c.peak[i] != null && col(c, y)?.[i] != null);
+        ix.sort((i, j) => c.peak[i] - c.peak[j]);
+        return [ix.map((i) => c.peak[i]), ix.map((i) => col(c, y)[i])];
+      });
+      data = uPlot.join(parts.map((p) => [p[0], p[1]]));
+      series.push({ label: "peak acceleration (rad/s²)" });
+      curves.methods.forEach((c) =>
+        series.push({ ...line(`${METHOD_LABELS[c.method]} ${metric.short}`, COLORS[c.method]), paths: () => null, points: { show: true, size: 6, fill: COLORS[c.method] } }),
+      );
+      sweep.extra.pareto = curves.methods.map((c) => ({ method: c.method, peak: c.peak, y: col(c, y) }));
+      fit = { y: data.slice(1) };
+    } else {
+      data = [curves.rho];
+      series.push({ label: "ρ" });
+      for (const c of curves.methods) {
+        series.push(line(`${METHOD_LABELS[c.method]} ${metric.short}`, COLORS[c.method], { scale: "y", width: 2 }));
+        data.push(col(c, y) ?? curves.rho.map(() => null));
+      }
+      const dbLeft = y === "db" || y === "rdb";
+      if (!dbLeft) {
+        for (const c of curves.methods) {
+          series.push(line(`${METHOD_LABELS[c.method]} scaled (dB)`, COLORS[c.method], { scale: "db", dash: dashed }));
+          data.push(c.db);
+          series.push(line(`${METHOD_LABELS[c.method]} residual (dB)`, COLORS[c.method], { scale: "db", dash: dotted, width: 1 }));
+          data.push(c.rdb);
+        }
+      }
+      sweep.extra.pareto = null;
+      fit = { y: data.slice(1, 1 + curves.methods.length), db: dbLeft ? [] : data.slice(1 + curves.methods.length) };
     }
-    for (const c of curves.methods) {
-      series.push(line(`${METHOD_LABELS[c.method]} |F(ω12)| (dB)`, COLORS[c.method], { scale: "db", dash: dashed }));
-      data.push(c.db);
-    }
-    const key = `w|${y}|${curves.methods.map((c) => c.method).join(",")}`;
+    // Axes that fit every series drawn on them (uPlot's own would clip a Γ at its top).
+    sweep.extra.fit = Object.fromEntries(Object.entries(fit).map(([k, cols]) => [k, paddedRange(cols)]));
+    const key = `w|${view}|${y}|${curves.methods.map((c) => c.method).join(",")}`;
+    const range = (k) => (u, min, max) => sweep.extra.fit[k] ?? [min, max];
+    const yLabel = metric.label;
     sweep.render(
       key,
       () => ({
-        ...baseOpts("ρ", yLabel),
-        scales: { x: { time: false, distr: 3, log: 10 }, y: {}, db: {} },
+        ...baseOpts(view === "pareto" ? "peak acceleration (rad/s²)" : "ρ", yLabel),
+        scales:
+          view === "pareto"
+            ? { x: { time: false }, y: { range: range("y") } }
+            : { x: { time: false, distr: 3, log: 10 }, y: { range: range("y") }, db: { range: range("db") } },
         series,
-        axes: [
-          axis("ρ (–, log scale)", { values: logTicks }),
-          axis(yLabel, { scale: "y" }),
-          axis("scaled magnitude (dB)", { scale: "db", side: 1, grid: { show: false } }),
-        ],
-        cursor: { drag: { x: false, y: false }, focus: { prox: 16 } },
+        axes:
+          view === "pareto"
+            ? [axis("peak motor acceleration (rad/s²)"), axis(yLabel, { scale: "y" })]
+            : [
+                axis("ρ (–, log scale)", { values: logTicks }),
+                axis(yLabel, { scale: "y" }),
+                ...(y === "db" || y === "rdb" ? [] : [axis("scaled / residual magnitude (dB)", { scale: "db", side: 1, grid: { show: false } })]),
+              ],
+        cursor: { drag: { x: true, y: true, uni: 24 }, focus: { prox: 16 } },
         hooks: {
           draw: [
             (u) => {
+              if (sweep.extra.pareto) return;
               vline(u, sweep.extra.rho, "#111", 1.5, dashed);
               if (sweep.extra.rho > 0) {
                 const xp = u.valToPos(sweep.extra.rho, "x", true);
@@ -378,17 +550,34 @@ export function createPlots(el, callbacks) {
           ready: [
             (u) => {
               u.over.style.cursor = "pointer";
-              u.over.title = "Click to set ρ here";
-              u.over.addEventListener("click", () => {
-                if (u.cursor.left == null || u.cursor.left < 0) return;
-                const v = u.posToVal(u.cursor.left, "x");
+              u.over.tabIndex = 0;
+              u.over.setAttribute("role", "slider");
+              u.over.setAttribute("aria-label", "ρ on the sweep: arrow keys move to the neighbouring sweep point");
+              u.over.title = "Click (or arrow keys) to set ρ here";
+              // a click sets ρ; a drag (zoom) does not
+              let down = null;
+              u.over.addEventListener("mousedown", (e) => (down = [e.clientX, e.clientY]));
+              u.over.addEventListener("click", (e) => {
+                const dragged = down && Math.hypot(e.clientX - down[0], e.clientY - down[1]) > 3;
+                if (dragged || e.detail > 1 || u.cursor.left == null || u.cursor.left < 0) return;
+                const v = sweep.extra.pareto ? nearestParetoRho(u, sweep.extra) : u.posToVal(u.cursor.left, "x");
                 if (Number.isFinite(v) && v > 0) callbacks.pickRho(v);
+              });
+              u.over.addEventListener("keydown", (e) => {
+                const step = { ArrowRight: 1, ArrowUp: 1, ArrowLeft: -1, ArrowDown: -1 }[e.key];
+                if (!step) return;
+                e.preventDefault();
+                const xs = sweep.extra.curves.rho;
+                const r = sweep.extra.rho;
+                const next = step > 0 ? xs.find((x) => x > r * (1 + 1e-9)) : [...xs].reverse().find((x) => x < r * (1 - 1e-9));
+                if (next !== undefined) callbacks.pickRho(next);
               });
             },
           ],
         },
       }),
       data,
+      { view, y, series: series.slice(1).map((s, i) => ({ label: s.label, points: (data[i + 1] ?? []).filter((v) => v != null).length })) },
     );
   };
   sweep.mark = (rho) => {
@@ -398,13 +587,13 @@ export function createPlots(el, callbacks) {
 
   // (4) the simulation: four charts sharing one time axis (cursor synced).
   const sync = uPlot.sync("sim");
-  const simCursor = { sync: { key: sync.key }, drag: { x: true, y: false } };
+  const simCursor = { sync: { key: sync.key }, drag: { x: true, y: true, uni: 24 } };
   const simAngles = mk("simAngles", 210);
   const simTorque = mk("simTorque", 210);
   const simLink = mk("simLink", 210);
   const simEe = mk("simEe", 210);
   const sim = {
-    draw({ sim: s, bangBang, torqueLimits, tolerance, moveTime, settlingTime, bbSettlingTime }) {
+    draw({ sim: s, bangBang, torqueLimits, tolerance, moveTime, settlingTime, settled, bbSettlingTime, bbSettled, log = false }) {
       const t = s.t;
       simAngles.render(
         "a",
@@ -468,24 +657,29 @@ export function createPlots(el, callbacks) {
           }),
         [t, s.linkAcc[0], s.linkAcc[1]],
       );
-      simEe.extra = { tolerance, moveTime, settlingTime, bbSettlingTime };
+      const tEnd = t[t.length - 1];
+      simEe.extra = { tolerance, moveTime, settlingTime, settled, bbSettlingTime, bbSettled, tEnd, log };
+      // A log axis has no 0: |a| = 0 (at rest) is a gap there.
+      const pos = (col) => (log ? col.map((v) => (v > 0 ? v : null)) : col);
       const eeSeries = [{ label: "t (s)" }, line("|a| current", COLORS.current, { width: 1.5 })];
-      const eeData = [t, s.ee];
+      const eeData = [t, pos(s.ee)];
       if (bangBang) {
         eeSeries.push(line("|a| bang-bang", COLORS.bang_bang, { width: 1 }));
-        eeData.push(resample(bangBang.t, bangBang.ee, t));
+        eeData.push(pos(resample(bangBang.t, bangBang.ee, t)));
       }
       simEe.render(
-        `e|${!!bangBang}`,
+        `e|${!!bangBang}|${log}`,
         () =>
-          baseOpts("t (s)", "end-effector |a| (m/s²)", {
+          baseOpts("t (s)", `end-effector |a| (m/s²${log ? ", log" : ""})`, {
             cursor: simCursor,
             series: eeSeries,
+            scales: { x: { time: false }, y: log ? { distr: 3, log: 10 } : {} },
+            axes: [axis("t (s)"), axis(`end-effector |a| (m/s²${log ? ", log" : ""})`, log ? { values: logTicks } : {})],
             hooks: {
               drawClear: [
                 (u) => {
                   const x = simEe.extra;
-                  if (x.tolerance > 0) hband(u, "y", 0, x.tolerance, "rgba(46, 125, 50, 0.16)");
+                  if (x.tolerance > 0) hband(u, "y", x.log ? u.scales.y.min : 0, x.tolerance, "rgba(46, 125, 50, 0.16)");
                 },
               ],
               drawAxes: [
@@ -498,13 +692,18 @@ export function createPlots(el, callbacks) {
                 (u) => {
                   const x = simEe.extra;
                   vline(u, x.moveTime, "#444", 1, dotted);
-                  if (x.settlingTime != null) {
+                  const top = u.bbox.top + 12 * devicePixelRatio;
+                  if (x.settled === false) {
+                    // not a number: |a| is above the tolerance at the last simulated sample
+                    const xp = u.valToPos(x.moveTime, "x", true);
+                    label(u, `not settled by T_sim = ${fmtTick(x.tEnd)} s`, xp + 4 * devicePixelRatio, top, COLORS.current);
+                  } else if (x.settlingTime != null) {
                     const ts = x.moveTime + x.settlingTime;
                     vline(u, ts, COLORS.current, 1.5, dashed);
                     const xp = u.valToPos(ts, "x", true);
-                    label(u, `t_s = ${x.settlingTime.toFixed(2)} s`, xp + 4 * devicePixelRatio, u.bbox.top + 12 * devicePixelRatio, COLORS.current);
+                    label(u, `t_s = ${x.settlingTime.toFixed(2)} s`, xp + 4 * devicePixelRatio, top, COLORS.current);
                   }
-                  if (x.bbSettlingTime != null && bangBang) {
+                  if (x.bbSettlingTime != null && x.bbSettled !== false && bangBang) {
                     vline(u, x.moveTime + x.bbSettlingTime, COLORS.bang_bang, 1, dashed);
                   }
                 },
@@ -513,6 +712,7 @@ export function createPlots(el, callbacks) {
           }),
         eeData,
       );
+      simEe.residual = () => residualZoom(eeData, moveTime, tolerance, log);
     },
     clear(msg) {
       for (const c of [simAngles, simTorque, simLink, simEe]) c.clear(msg);
@@ -547,11 +747,20 @@ export function createPlots(el, callbacks) {
             ready: [
               (u) => {
                 u.over.style.cursor = "pointer";
-                u.over.title = "Click to set θ2 here";
+                u.over.title = "Click (or arrow keys, 0.05 rad a step) to set θ2 here";
+                u.over.tabIndex = 0;
+                u.over.setAttribute("role", "slider");
+                u.over.setAttribute("aria-label", "θ2 on the natural-frequency chart: arrow keys step it by 0.05 rad");
                 u.over.addEventListener("click", () => {
                   if (u.cursor.left == null || u.cursor.left < 0) return;
                   const v = u.posToVal(u.cursor.left, "x");
                   if (Number.isFinite(v)) callbacks.pickTheta2(v);
+                });
+                u.over.addEventListener("keydown", (e) => {
+                  const step = { ArrowRight: 0.05, ArrowUp: 0.05, ArrowLeft: -0.05, ArrowDown: -0.05 }[e.key];
+                  if (!step || modes.extra.theta2 == null) return;
+                  e.preventDefault();
+                  callbacks.pickTheta2(modes.extra.theta2 + step);
                 });
               },
             ],

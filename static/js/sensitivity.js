@@ -7,6 +7,7 @@ import { fmt } from "./format.js";
 import { comparatorReq, designValid, liveReq, onChange, plots, state } from "./page.js";
 import { COLORS, METHOD_LABELS } from "./plots.js";
 import { channel, sensitivityCached } from "./requests.js";
+import * as stale from "./stale.js";
 import { comparatorUnavailable } from "./state.js";
 
 const $ = (id) => document.getElementById(id);
@@ -27,8 +28,12 @@ const sensChannel = channel(
   (results, s) => {
     clearErrors("sensitivity");
     drawSensitivity(results, s);
+    stale.drawn("sensitivity", s);
   },
-  (e) => showError("sensitivity", e, "method"),
+  (e, s) => {
+    showError("sensitivity", e, "method");
+    stale.failed("sensitivity", s, e);
+  },
 );
 
 function drawSensitivity(results, s) {

@@ -1,24 +1,29 @@
 // The simulation panel: Simulate (the current design and the bang-bang) and Simulate
 // comparison start background jobs; the four charts show the current design's result, or
-// the last one shown marked as of another design.
+// the last one shown marked as of another design. Simulations keep every control sample
+// (2 kHz), so the CSV is at the controller rate; the |a| chart has a residual view (the
+// window after the command, y fitted to it) and a log axis.
 
 import * as adapt from "./adapt.js";
 import * as api from "./api.js";
 import { COMPARATORS, renderCompare } from "./comparison.js";
 import { clearErrors, showError } from "./errors.js";
-import { fmt } from "./format.js";
+import { fmt, settling } from "./format.js";
 import { showSimNumbers } from "./numbers.js";
-import { fullReq, jobs, keyOf, onChange, plots, server, sims, state } from "./page.js";
+import { fillControls } from "./controls.js";
+import { fullReq, jobs, keyOf, onChange, plots, server, set, sims, state } from "./page.js";
 import { METHOD_LABELS } from "./plots.js";
 import { FIT_METHODS, comparatorUnavailable } from "./state.js";
 
 const $ = (id) => document.getElementById(id);
 
-let lastSim = null; // {id}: the job of the simulation last drawn for the current design
-let simShown = null; // the simulation the charts show
+let simShown = null; // {sim, bb}: the simulations the charts show
 
-/** The job id of the simulation to download, or null. */
-export const lastSimId = () => lastSim?.id ?? null;
+/** The simulation the charts show and the bang-bang's beside it ({sim, bb}), or null. */
+export const shownSimulation = () => simShown;
+
+/** Every control sample in the series: the CSV is then at the controller rate. */
+const SIMULATION = { decimation: 1 };
 
 function simulate(methods) {
   const s = state;
@@ -27,11 +32,16 @@ function simulate(methods) {
   const handles = todo.map((m) => {
     const req = fullReq(s, m);
     const label = `simulate ${METHOD_LABELS[m]}${m === s.method ? " (current)" : ""}`;
-    const h = jobs.run(label, () => api.startSimulation({ design: req }));
+    const body = { design: req, simulation: SIMULATION };
+    const h = jobs.run(label, () => api.startSimulation(body));
     h.promise.then(
       (r) => {
         const a = adapt.simulation(r);
         a.id = h.id;
+        a.method = m;
+        a.request = body;
+        a.rawMetrics = r.metrics;
+        a.state = s;
         a.what = `${METHOD_LABELS[m]}${FIT_METHODS.includes(m) ? ` at ρ = ${fmt(s.rho)}` : ""}, T = ${s.move_time} s`;
         sims.set(keyOf(req), a);
         afterSim();
@@ -47,11 +57,11 @@ function simulate(methods) {
 }
 
 /** Draws the current design's simulation if there is one, else marks the shown one stale. */
-function afterSim() {
+function afterSim({ force = false } = {}) {
   const cur = sims.get(keyOf(fullReq(state)));
   const bb = sims.get(keyOf(fullReq(state, "bang_bang")));
   const note = $("sim-note");
-  if (cur && (cur !== simShown?.sim || bb !== simShown?.bb)) {
+  if (cur && (force || cur !== simShown?.sim || bb !== simShown?.bb)) {
     plots.sim.draw({
       sim: cur,
       bangBang: bb && bb !== cur ? bb : null,
@@ -59,27 +69,49 @@ function afterSim() {
       tolerance: cur.metrics.tolerance ?? server.tolerance,
       moveTime: cur.commandEnd ?? state.move_time,
       settlingTime: cur.metrics.settling_time,
+      settled: cur.metrics.settled,
       bbSettlingTime: bb?.metrics.settling_time,
+      bbSettled: bb?.metrics.settled,
+      log: state.sim_log,
     });
-    simShown = { sim: cur, bb };
+    simShown = { sim: cur, bb: bb && bb !== cur ? bb : null };
+    applyView();
   }
   if (cur) {
-    lastSim = { id: cur.id };
-    note.textContent = `${cur.what}${bb && bb !== cur ? " vs bang-bang (grey)" : ""}; shaded: settling tolerance; dashed: command end + t_s`;
+    const ts = cur.metrics.settled === false ? settling(cur.metrics, cur.tEnd) : "dashed: command end + t_s";
+    note.textContent = `${cur.what}${bb && bb !== cur ? " vs bang-bang (grey)" : ""}; shaded: settling tolerance; ${ts}`;
     note.classList.remove("stale");
   } else if (simShown) {
     note.textContent = `showing ${simShown.sim.what}; press Simulate for the current design`;
     note.classList.add("stale");
   }
-  $("dl-sim-csv").disabled = !lastSim;
+  $("dl-sim-csv").disabled = !simShown;
   showSimNumbers();
   renderCompare();
+}
+
+/** The |a| chart's view: the whole run, or the residual window after the command. */
+function applyView() {
+  const ee = plots.charts.simEe;
+  if (!ee.u) return;
+  if (state.sim_view === "residual") {
+    const z = ee.residual();
+    if (z) ee.setZoom({ ...z, view: true });
+  } else if (ee.zoom?.view) ee.setZoom(null);
 }
 
 export function bind() {
   $("run-sim").addEventListener("click", () => simulate([state.method, "bang_bang"]));
   $("run-sim-all").addEventListener("click", () => simulate([state.method, ...COMPARATORS]));
+  // resetting the |a| chart's zoom leaves the residual view
+  plots.charts.simEe.onReset = () => {
+    if (state.sim_view !== "residual") return;
+    set({ sim_view: "all" });
+    fillControls();
+  };
   onChange((c) => {
     if (c.designChanged) afterSim();
+    if (c.has("sim_log")) afterSim({ force: true });
+    else if (c.has("sim_view")) applyView();
   });
 }

@@ -5,6 +5,8 @@
 export const FIT_METHODS = ["closed_form", "constrained_l2", "l1"];
 export const METHODS = [...FIT_METHODS, "bang_bang", "polynomial", "zv", "zvd", "ei"];
 export const BASES = ["ramped_sinusoid", "versine"];
+/** What the sweep chart can plot on its y axis (plots.js `SWEEP_METRICS`). */
+export const SWEEP_Y = ["gamma", "peak", "db", "rdb", "a_rv", "delta_xy", "settling_time"];
 
 const num = (s) => {
   if (typeof s === "number") return s;
@@ -63,16 +65,24 @@ export const FIELDS = {
     check: (v) => (v === null || (Number.isFinite(v) && v > 0) ? null : "a positive acceleration in rad/s², or empty"),
   },
   theta2: { def: 0.85, parse: num, check: (v) => (Number.isFinite(v) && v >= 0 && v <= 3.1416 ? null : "an angle in [0, π] rad") },
-  overlays: { def: [], parse: (s) => String(s).split(",").filter((m) => FIT_METHODS.includes(m)), fmt: (v) => v.join(",") },
-  yaxis: { def: "f", parse: (s) => (s === "a" ? "a" : "f") },
+  overlays: {
+    def: [],
+    parse: (s) => String(s).split(",").filter((m) => m !== ""),
+    fmt: (v) => v.join(","),
+    check: (v) => (v.every((m) => FIT_METHODS.includes(m)) ? null : `methods among ${FIT_METHODS.join(", ")}`),
+  },
+  yaxis: { def: "f", parse: String, check: (v) => (v === "a" || v === "f" ? null : "f or a") },
   // The server log-spaces ρ from rho_min, so it must be above 0 (src/sweep.rs, rho_min).
   sweep_min: { def: 1e-4, parse: num, check: (v) => (Number.isFinite(v) && v > 0 && v <= 1e9 ? null : "ρ min in (0, 1e9]: above 0, since ρ is log-spaced") },
   sweep_max: { def: 100, parse: num, check: (v) => (Number.isFinite(v) && v > 0 && v <= 1e9 ? null : "ρ max in (0, 1e9]") },
   sweep_points: { def: 40, parse: num, check: (v) => (Number.isInteger(v) && v >= 2 && v <= 500 ? null : "an integer in 2–500") },
   sweep_simulate: { def: false, parse: (s) => s === true || s === "1" || s === "true", fmt: (v) => (v ? "1" : "0") },
-  sweep_y: { def: "gamma", parse: (s) => (s === "peak" ? "peak" : "gamma") },
-  sens_mode: { def: 0, parse: (s) => Math.max(0, Math.floor(num(s)) || 0) },
-  sens_zeta: { def: 0, parse: (s) => Math.max(0, Math.floor(num(s)) || 0) },
+  sweep_y: { def: "gamma", parse: String, check: (v) => (SWEEP_Y.includes(v) ? null : `one of ${SWEEP_Y.join(", ")}`) },
+  sweep_view: { def: "rho", parse: String, check: (v) => (["rho", "pareto"].includes(v) ? null : "rho or pareto") },
+  sim_view: { def: "all", parse: String, check: (v) => (["all", "residual"].includes(v) ? null : "all or residual") },
+  sim_log: { def: false, parse: (s) => s === true || s === "1" || s === "true", fmt: (v) => (v ? "1" : "0") },
+  sens_mode: { def: 0, parse: num, check: (v) => (Number.isInteger(v) && v >= 0 ? null : "an index ≥ 0") },
+  sens_zeta: { def: 0, parse: num, check: (v) => (Number.isInteger(v) && v >= 0 ? null : "an index ≥ 0") },
 };
 
 export function defaultState(serverDefaults) {
@@ -91,16 +101,27 @@ export function defaultState(serverDefaults) {
   return s;
 }
 
-/** Reads the fields present in the URL's query over `base`; unknown or bad values are ignored. */
+/**
+ * Reads the fields present in the URL's query over `base`. A value that fails its field's
+ * check is not taken: it is returned in `ignored` ({field, value, why}) for the page to name,
+ * and so is an unknown parameter.
+ */
 export function fromUrl(base, search = location.search) {
   const s = structuredClone(base);
+  const ignored = [];
   const q = new URLSearchParams(search);
-  for (const [k, f] of Object.entries(FIELDS)) {
-    if (!q.has(k)) continue;
-    const v = f.parse(q.get(k));
-    if (!f.check || f.check(v) === null) s[k] = v;
+  for (const [k, text] of q) {
+    const f = FIELDS[k];
+    if (!f) {
+      ignored.push({ field: k, value: text, why: "not a parameter of this page" });
+      continue;
+    }
+    const v = f.parse(text);
+    const why = f.check ? f.check(v) : null;
+    if (why) ignored.push({ field: k, value: text, why });
+    else s[k] = v;
   }
-  return s;
+  return { state: s, ignored };
 }
 
 export function toQuery(s) {
@@ -130,6 +151,11 @@ export function check(s, { gearRatio = 5 } = {}) {
     if (m) errs[k] = m;
   }
   if (!errs.sweep_min && !errs.sweep_max && !(s.sweep_max > s.sweep_min)) errs.sweep_max = "ρ max must exceed ρ min";
+  // The server refuses a shaper that lasts longer than the move (a 422 on move_time).
+  if (!errs.method && !errs.modes && !errs.move_time && !errs.damping) {
+    const why = comparatorUnavailable(s, s.method);
+    if (why) errs.method = `${why}: a longer move or another method`;
+  }
   // The cap becomes max_scale = cap / bang-bang acceleration, which the server takes in
   // [1, 1e6]: a cap under the bang-bang's is refused here, not raised to it.
   if (!errs.max_accel && s.max_accel !== null && CAPPED_METHODS.includes(s.method) && !errs.displacement && !errs.move_time) {

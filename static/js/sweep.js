@@ -6,16 +6,18 @@ import * as adapt from "./adapt.js";
 import * as api from "./api.js";
 import { fillControls } from "./controls.js";
 import { clearErrors, showError } from "./errors.js";
-import { check, fullReq, jobs, keyOf, liveReq, onChange, plots, set, state } from "./page.js";
+import { check, fullReq, jobs, keyOf, liveReq, onChange, plots, server, set, state } from "./page.js";
 import { METHOD_LABELS } from "./plots.js";
 import { FIT_METHODS, designRequest } from "./state.js";
 
 const $ = (id) => document.getElementById(id);
 
-let lastSweep = null; // {curves, id, key, what}
+let lastSweep = null; // {curves, id, key, what, request, state}
 
-/** The job id of the sweep to download, or null. */
-export const lastSweepId = () => lastSweep?.id ?? null;
+/** The sweep last run to completion ({id, request, state, what}), or null. */
+export const shownSweep = () => lastSweep;
+
+const SIMULATED_Y = ["a_rv", "delta_xy", "settling_time"];
 
 function runSweep() {
   const s = state;
@@ -44,6 +46,8 @@ function runSweep() {
         curves: adapt.sweep(r),
         id: h.id,
         key: sweepKey(s),
+        request: body,
+        state: s,
         what: `${methods.map((m) => METHOD_LABELS[m]).join(", ")} · ${s.basis === "versine" ? "V" : "RS"}, L = ${s.harmonics}, T = ${s.move_time} s, ${r.rho.length} points`,
       };
       drawSweep();
@@ -61,15 +65,24 @@ const sweepKey = (s) => keyOf({ ...designRequest(s, { noRho: true }), method: nu
 
 function drawSweep() {
   if (!lastSweep) return;
-  plots.sweep.draw({ curves: lastSweep.curves, y: state.sweep_y, rho: state.rho });
-  sweepNote();
+  const { curves } = lastSweep;
+  // the simulated metrics are there only when the sweep simulated
+  for (const opt of $("sweep_y").options) opt.disabled = SIMULATED_Y.includes(opt.value) && !curves.simulated;
+  const y = SIMULATED_Y.includes(state.sweep_y) && !curves.simulated ? "gamma" : state.sweep_y;
+  plots.sweep.draw({ curves, y, view: state.sweep_view, rho: state.rho });
+  sweepNote(y);
 }
 
-function sweepNote() {
+function sweepNote(y = state.sweep_y) {
   if (!lastSweep) return;
   const el = $("sweep-note");
   const stale = lastSweep.key !== sweepKey(state);
-  el.textContent = stale ? `of another design (${lastSweep.what}): run it again` : lastSweep.what;
+  let text = stale ? `of another design (${lastSweep.what}): run it again` : lastSweep.what;
+  if (y === "settling_time") {
+    const unsettled = lastSweep.curves.methods.reduce((n, c) => n + (c.settled ?? []).filter((v) => v === false).length, 0);
+    if (unsettled) text += ` · ${unsettled} point${unsettled > 1 ? "s" : ""} not settled by T_sim = ${server.duration} s (not drawn)`;
+  }
+  el.textContent = text;
   el.classList.toggle("stale", stale);
 }
 
@@ -83,7 +96,7 @@ export function bind() {
   $("run-sweep").addEventListener("click", runSweep);
   onChange((c) => {
     if (c.has("rho")) plots.sweep.mark(state.rho);
-    if (c.has("sweep_y")) drawSweep();
+    if (c.has("sweep_y", "sweep_view")) drawSweep();
     if (c.designChanged) sweepNote();
   });
 }

@@ -252,6 +252,32 @@ impl Driver {
         self.cmd("DELETE", "/actions", None).map(|_| ())
     }
 
+    /// Drags the mouse from one offset (px) from the centre of an element to another.
+    pub fn drag(&self, e: &Element, from: (i64, i64), to: (i64, i64)) -> Result<()> {
+        let origin = json!({ ELEMENT: e.0 });
+        let actions = json!({ "actions": [{
+            "type": "pointer", "id": "mouse", "parameters": { "pointerType": "mouse" },
+            "actions": [
+                { "type": "pointerMove", "duration": 0, "origin": origin, "x": from.0, "y": from.1 },
+                { "type": "pointerDown", "button": 0 },
+                { "type": "pointerMove", "duration": 150, "origin": origin, "x": to.0, "y": to.1 },
+                { "type": "pointerUp", "button": 0 }
+            ]
+        }]});
+        self.cmd("POST", "/actions", Some(actions))?;
+        self.cmd("DELETE", "/actions", None).map(|_| ())
+    }
+
+    /// Resizes the browser window (the viewport follows, less no chrome when headless).
+    pub fn set_window_size(&self, width: u32, height: u32) -> Result<()> {
+        self.cmd(
+            "POST",
+            "/window/rect",
+            Some(json!({ "width": width, "height": height })),
+        )
+        .map(|_| ())
+    }
+
     /// Saves a PNG of the viewport.
     pub fn screenshot(&self, path: &Path) -> Result<()> {
         let v = self.cmd("GET", "/screenshot", None)?;

@@ -360,6 +360,21 @@ async fn a_simulating_sweep_finds_the_least_residual_vibration() {
     let (head, rows) = parse_csv(&r.text());
     assert!(head.contains(&"a_rv_m_s2".to_string()), "{head:?}");
     assert_eq!(rows.len(), 6);
+    // Unsettled is a state: every row's `settled` is the JSON's, beside its settling time.
+    let col = |name: &str| head.iter().position(|h| h == name).expect(name);
+    let (settled, ts) = (col("settled"), col("settling_time_s"));
+    let per_method = rows.len() / methods.len();
+    for (i, row) in rows.iter().enumerate() {
+        let sim = &methods[i / per_method]["simulated"];
+        let k = i % per_method;
+        assert_eq!(
+            row[settled],
+            sim["settled"][k].to_string(),
+            "row {i}: {row:?}"
+        );
+        let t: f64 = row[ts].parse().unwrap();
+        assert_eq!(t, sim["settling_time"][k].as_f64().unwrap(), "row {i}");
+    }
 }
 
 #[tokio::test]

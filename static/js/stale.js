@@ -1,0 +1,89 @@
+// A result is either current or visibly not. Each design panel (the numbers, profile and
+// comparison; the spectrum; the sensitivity) remembers the request it last drew; while the
+// state's request differs — a field fails its check, or the answer is still on its way — the
+// panel is greyed with the reason (an in-flight request only after a moment, so a slider
+// drag does not flicker). Simulate and Run sweep are disabled, with the reason beside them,
+// while any field fails its check.
+
+import { DESIGN_KEYS, check, keyOf, liveReq, onChange, state } from "./page.js";
+
+const $ = (id) => document.getElementById(id);
+
+const PANELS = {
+  design: ["numbers", "card-profile", "card-compare"],
+  spectrum: ["card-spectrum"],
+  sensitivity: ["card-sens"],
+};
+const UPDATING_AFTER_MS = 300;
+
+const drawnKeys = {}; // panel → request key of what it shows
+const failures = {}; // panel → {key, why}: the state's request failed
+let timer = null;
+
+const requestKey = (s) => keyOf(liveReq(s, s.method));
+
+/** The name of a field as its control's label says it, without the unit. */
+export function fieldName(k) {
+  const label = document.querySelector(`label[for="${k}"]`);
+  if (!label) return k;
+  const copy = label.cloneNode(true);
+  copy.querySelectorAll(".unit").forEach((u) => u.remove());
+  return copy.textContent.trim();
+}
+
+/** `panel` now shows the result of the state `s`. */
+export function drawn(panel, s) {
+  drawnKeys[panel] = requestKey(s);
+  delete failures[panel];
+  update();
+}
+
+/** The request of state `s` for `panel` failed with `err`: what it shows stays stale. */
+export function failed(panel, s, err) {
+  failures[panel] = { key: requestKey(s), why: `not current: ${err.message}` };
+  update();
+}
+
+function mark(ids, why) {
+  for (const id of ids) {
+    const el = $(id);
+    if (why) el.dataset.stale = why;
+    else delete el.dataset.stale;
+  }
+}
+
+export function update() {
+  clearTimeout(timer);
+  const errs = check(state);
+  const bad = [...DESIGN_KEYS, "max_accel"].find((k) => errs[k]);
+  const want = bad ? null : requestKey(state);
+  let waiting = false;
+  for (const [panel, ids] of Object.entries(PANELS)) {
+    if (bad) mark(ids, `not current: ${fieldName(bad)} — ${errs[bad]}`);
+    else if (drawnKeys[panel] === want) mark(ids, null);
+    else if (failures[panel]?.key === want) mark(ids, failures[panel].why);
+    else waiting = true;
+  }
+  if (waiting) {
+    timer = setTimeout(() => {
+      for (const [panel, ids] of Object.entries(PANELS)) {
+        const key = requestKey(state);
+        if (drawnKeys[panel] !== key && failures[panel]?.key !== key) mark(ids, "not current: updating…");
+      }
+    }, UPDATING_AFTER_MS);
+  }
+  const first = Object.keys(errs)[0];
+  const why = first ? `Fix ${fieldName(first)} first: ${errs[first]}` : "";
+  for (const [button, note] of [
+    ["run-sim", "sim-why"],
+    ["run-sim-all", "sim-why"],
+    ["run-sweep", "sweep-why"],
+  ]) {
+    $(button).disabled = !!first;
+    $(note).textContent = why;
+  }
+}
+
+export function bind() {
+  onChange(() => update());
+}
