@@ -973,7 +973,9 @@ fn workbench_end_to_end_in_headless_chromium() {
                    return { top: b.top, bottom: b.bottom, left: b.left, right: b.right }; };
                  return { w: innerWidth, h: innerHeight, slider: v('rho-slider'),
                           profile: v('plot-profile'), spectrum: v('plot-spectrum'),
-                          compare: v('compare-wrap'), cue: !document.getElementById('compare-scroll').hidden }";
+                          cue: !document.getElementById('compare-scroll').hidden,
+                          overflow: (() => { const w = document.getElementById('compare-wrap');
+                                             return w.scrollWidth > w.clientWidth + 1; })() }";
     run.d.set_window_size(1024, 768).unwrap();
     run.js("window.scrollTo(0, 0); return 0");
     sleep(Duration::from_millis(600)); // the charts follow their new widths
@@ -1001,9 +1003,8 @@ fn workbench_end_to_end_in_headless_chromium() {
         "at 400 px the profile follows the ρ slider closely: {gap} px ({phone})"
     );
     assert_eq!(
-        phone["cue"],
-        json!(true),
-        "the comparison table shows its scroll cue at 400 px"
+        phone["cue"], phone["overflow"],
+        "the comparison table shows its scroll cue exactly when it is wider than its card"
     );
     run.screenshot("phone-400");
     run.d.set_window_size(1280, 2400).unwrap();

@@ -369,6 +369,23 @@ function paddedRange(cols) {
   return [lo - pad, hi + pad];
 }
 
+/** Rings each method's Pareto point at the current ρ, if the sweep has that ρ. */
+function ringCurrent(u, extra) {
+  const i = extra.curves.rho.findIndex((r) => Math.abs(r - extra.rho) <= 1e-9 * Math.max(r, extra.rho));
+  if (i < 0) return;
+  const ctx = u.ctx;
+  ctx.save();
+  ctx.strokeStyle = "#111";
+  ctx.lineWidth = 1.5 * devicePixelRatio;
+  for (const m of extra.pareto) {
+    if (m.peak[i] == null || m.y[i] == null) continue;
+    ctx.beginPath();
+    ctx.arc(u.valToPos(m.peak[i], "x", true), u.valToPos(m.y[i], "y", true), 7 * devicePixelRatio, 0, 2 * Math.PI);
+    ctx.stroke();
+  }
+  ctx.restore();
+}
+
 /** The ρ of the Pareto point nearest the cursor (in pixels). */
 function nearestParetoRho(u, extra) {
   const cx = u.cursor.left;
@@ -493,7 +510,7 @@ export function createPlots(el, callbacks) {
         series.push({ ...line(`${METHOD_LABELS[c.method]} ${metric.short}`, COLORS[c.method]), paths: () => null, points: { show: true, size: 6, fill: COLORS[c.method] } }),
       );
       sweep.extra.pareto = curves.methods.map((c) => ({ method: c.method, peak: c.peak, y: col(c, y) }));
-      fit = { y: data.slice(1) };
+      fit = { x: [data[0]], y: data.slice(1) };
     } else {
       data = [curves.rho];
       series.push({ label: "ρ" });
@@ -524,7 +541,7 @@ export function createPlots(el, callbacks) {
         ...baseOpts(view === "pareto" ? "peak acceleration (rad/s²)" : "ρ", yLabel),
         scales:
           view === "pareto"
-            ? { x: { time: false }, y: { range: range("y") } }
+            ? { x: { time: false, range: range("x") }, y: { range: range("y") } }
             : { x: { time: false, distr: 3, log: 10 }, y: { range: range("y") }, db: { range: range("db") } },
         series,
         axes:
@@ -539,7 +556,7 @@ export function createPlots(el, callbacks) {
         hooks: {
           draw: [
             (u) => {
-              if (sweep.extra.pareto) return;
+              if (sweep.extra.pareto) return ringCurrent(u, sweep.extra);
               vline(u, sweep.extra.rho, "#111", 1.5, dashed);
               if (sweep.extra.rho > 0) {
                 const xp = u.valToPos(sweep.extra.rho, "x", true);
