@@ -566,6 +566,28 @@ fn workbench_end_to_end_in_headless_chromium() {
     println!("a_rv (bang-bang): {arv}");
     run.screenshot("simulated");
 
+    // ---- unsettled is a state: the bang-bang's t_s as the server's metrics say it
+    let bb_job = sims
+        .iter()
+        .find(|j| j["label"].as_str().unwrap().contains("bang-bang"))
+        .and_then(|j| j["id"].as_str())
+        .expect("the bang-bang's job id")
+        .to_string();
+    let bb = run.api_get(&format!("/api/jobs/{bb_job}/result"));
+    let ts_text = run.text("#n-ts");
+    if bb["metrics"]["settled"] == json!(false) {
+        assert!(
+            ts_text.contains("(not settled by T_sim = 6 s)"),
+            "an unsettled bang-bang is a state, not a number: {ts_text:?}"
+        );
+    } else {
+        assert!(
+            !ts_text.contains("not settled"),
+            "a settled bang-bang shows its t_s: {ts_text:?}"
+        );
+    }
+    println!("t_s (bang-bang): {ts_text}");
+
     // ---- the |a| chart's residual view: the window after the command, y fitted to it
     let whole = run.js("return window.cmdshape.draws.simEe.scales");
     run.select("sim_view", "residual");
