@@ -1028,6 +1028,11 @@ fn workbench_end_to_end_in_headless_chromium() {
         phone["cue"], phone["overflow"],
         "the comparison table shows its scroll cue exactly when it is wider than its card"
     );
+    assert_eq!(
+        run.js("return [...document.querySelectorAll('#controls > fieldset:not(#command)')].map(f => f.classList.contains('folded'))"),
+        json!([true, true, true, true]),
+        "at 400 px the controls but the command's fold behind their legends"
+    );
     run.screenshot("phone-400");
     run.d.set_window_size(1280, 2400).unwrap();
     println!("layout: 1024×768 {lap}; 400 px: profile {gap:.0} px below the ρ slider");

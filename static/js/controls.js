@@ -12,7 +12,7 @@ const TYPING_PAUSE_MS = 400;
 const sliderToRho = (v) => +(10 ** Number(v)).toPrecision(3);
 const rhoToSlider = (r) => Math.max(-5, Math.min(3, Math.log10(r)));
 
-export function updateEnabled() {
+function updateEnabled() {
   const fit = FIT_METHODS.includes(state.method);
   $("segments").disabled = state.basis !== "versine";
   for (const id of ["rho-slider", "rho", "rho-zero", "harmonics"]) $(id).disabled = !fit;
@@ -81,6 +81,39 @@ export function bind() {
     });
   }
   $("controls").addEventListener("submit", (e) => e.preventDefault());
+}
+
+/**
+ * On a phone the controls other than the command's fold behind their legends (a click, Enter
+ * or Space unfolds one), so the charts follow the ρ control; wider, all are open.
+ */
+export function bindFolding() {
+  const narrow = matchMedia("(max-width: 760px)");
+  const sets = [...document.querySelectorAll("#controls > fieldset:not(#command)")];
+  for (const fs of sets) {
+    const legend = fs.querySelector("legend");
+    legend.tabIndex = 0;
+    legend.setAttribute("role", "button");
+    const toggle = () => {
+      if (!narrow.matches) return;
+      fs.classList.toggle("folded");
+      legend.setAttribute("aria-expanded", String(!fs.classList.contains("folded")));
+    };
+    legend.addEventListener("click", toggle);
+    legend.addEventListener("keydown", (e) => {
+      if (e.key !== "Enter" && e.key !== " ") return;
+      e.preventDefault();
+      toggle();
+    });
+  }
+  const apply = () => {
+    for (const fs of sets) {
+      fs.classList.toggle("folded", narrow.matches);
+      fs.querySelector("legend").setAttribute("aria-expanded", String(!narrow.matches));
+    }
+  };
+  narrow.addEventListener("change", apply);
+  apply();
 }
 
 /** Last of the subscribers: which controls apply follows every change. */

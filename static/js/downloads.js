@@ -27,7 +27,7 @@ async function dl(fn) {
 const VERSION = () => document.querySelector(".version")?.textContent.trim() ?? "";
 
 /** `cmdshape-<what>-<method>[-rho<ρ>]`: ρ only where the method uses it. */
-export function fileName(what, s, ext, method = s.method) {
+function fileName(what, s, ext, method = s.method) {
   const rho = FIT_METHODS.includes(method) ? `-rho${s.rho}` : "";
   return `cmdshape-${what}-${method}${rho}.${ext}`;
 }
@@ -153,7 +153,7 @@ function savePng(card) {
 }
 
 /** The numbers panel as text, one figure a line, with the page's URL (its design). */
-export function numbersText() {
+function numbersText() {
   const lines = [...document.querySelectorAll("#numbers .num")].map((n) => {
     const k = n.querySelector(".k").textContent.replace(/\s+/g, " ").trim();
     const v = n.querySelector(".v").textContent.replace(/\s+/g, " ").trim();

@@ -41,6 +41,7 @@ export function showError(source, err, fallbackSlot = null) {
   const text = err.message;
   if (slot) {
     $(`err-${slot}`).textContent = text;
+    $(`err-${slot}`).closest("fieldset.folded")?.classList.remove("folded"); // a phone's folded controls
     $(slot)?.setAttribute("aria-invalid", "true");
     shown.set(slot, source);
   } else {

@@ -79,6 +79,7 @@ async function main() {
   controls.fillControls();
   // The order of the panels' subscriptions is the order they follow a change in.
   controls.bind();
+  controls.bindFolding();
   design.bind();
   sweep.bind();
   modes.bind();

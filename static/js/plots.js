@@ -349,7 +349,7 @@ function residualZoom(data, moveTime, tolerance, log) {
 }
 
 /** What the sweep chart can draw on its left axis: the sweep's columns (adapt.js `sweep`). */
-export const SWEEP_METRICS = {
+const SWEEP_METRICS = {
   gamma: { label: "Γ (–)", short: "Γ" },
   peak: { label: "peak acceleration (rad/s²)", short: "peak" },
   db: { label: "scaled magnitude (dB)", short: "scaled dB" },

@@ -76,7 +76,7 @@ function drawSensitivity(results, s) {
 }
 
 /** Asks for the sensitivity of the current state, if its design fields pass their checks. */
-export function sensNow() {
+function sensNow() {
   if (designValid(state)) sensChannel.push(state);
 }
 

@@ -23,7 +23,7 @@ let timer = null;
 const requestKey = (s) => keyOf(liveReq(s, s.method));
 
 /** The name of a field as its control's label says it, without the unit. */
-export function fieldName(k) {
+function fieldName(k) {
   const label = document.querySelector(`label[for="${k}"]`);
   if (!label) return k;
   const copy = label.cloneNode(true);

@@ -6,7 +6,7 @@ export const FIT_METHODS = ["closed_form", "constrained_l2", "l1"];
 export const METHODS = [...FIT_METHODS, "bang_bang", "polynomial", "zv", "zvd", "ei"];
 export const BASES = ["ramped_sinusoid", "versine"];
 /** What the sweep chart can plot on its y axis (plots.js `SWEEP_METRICS`). */
-export const SWEEP_Y = ["gamma", "peak", "db", "rdb", "a_rv", "delta_xy", "settling_time"];
+const SWEEP_Y = ["gamma", "peak", "db", "rdb", "a_rv", "delta_xy", "settling_time"];
 
 const num = (s) => {
   if (typeof s === "number") return s;
