@@ -35,7 +35,6 @@ export function renderCompare() {
     const why = row.result?.unavailable;
     const sim = sims.get(keyOf(fullReq(state, m)));
     row.tr.className = m === state.method ? "current" : "";
-    const name = `<span class="swatch" style="background:${m === state.method ? COLORS.current : COLORS[m]}"></span>${METHOD_LABELS[m]}${m === state.method ? " (current)" : ""}`;
     const cells = [
       r ? fmt(Math.max(...r.peak_acceleration), 4) : "…",
       r ? fmt(r.scaled_magnitude_db, 4) : "…",
@@ -44,11 +43,26 @@ export function renderCompare() {
       sim ? fmt(sim.metrics.delta_xy * 1000, 3) : "–",
       sim ? settling(sim.metrics, sim.tEnd) : "–",
     ];
+    // built with the DOM, not markup: the server's CSP allows no inline style attribute
+    const swatch = document.createElement("span");
+    swatch.className = "swatch";
+    swatch.style.background = m === state.method ? COLORS.current : COLORS[m];
+    const name = document.createElement("td");
+    name.append(swatch, `${METHOD_LABELS[m]}${m === state.method ? " (current)" : ""}`);
+    const td = (text, cls) => {
+      const c = document.createElement("td");
+      c.textContent = text;
+      if (cls) c.className = cls;
+      return c;
+    };
     if (why) {
-      row.tr.innerHTML = `<td>${name}</td><td colspan="6" class="na" title="${why}">n/a: longer than the move</td>`;
+      const na = td("n/a: longer than the move", "na");
+      na.colSpan = 6;
+      na.title = why;
+      row.tr.replaceChildren(name, na);
       continue;
     }
-    row.tr.innerHTML = `<td>${name}</td>${cells.map((c) => `<td>${c}</td>`).join("")}`;
+    row.tr.replaceChildren(name, ...cells.map((c) => td(c)));
   }
   scrollCue();
 }
