@@ -768,6 +768,21 @@ fn workbench_end_to_end_in_headless_chromium() {
         name(&sim_csv),
         mh.len()
     );
+    let sim_json = run.download("#dl-sim-json", "json");
+    let sim: Value = serde_json::from_str(&fs::read_to_string(&sim_json).unwrap()).unwrap();
+    let p = &sim["provenance"];
+    assert!(
+        p["controller"].is_object()
+            && p["robot"].is_object()
+            && p["request"]["design"]["method"] == json!("l1")
+            && p["simulation"]["decimation"] == json!(1),
+        "the simulation JSON names its design, robot, controller and settings: {p}"
+    );
+    assert_eq!(
+        sim["series"]["t"].as_array().unwrap().len(),
+        mr,
+        "the JSON and the CSV hold the same samples"
+    );
     let png = run.download("#card-profile button.png", "png");
     assert_eq!(
         &fs::read(&png).unwrap()[..8],

@@ -98,6 +98,19 @@ async function sweepCsv() {
   api.save(name, header(provenance(`the ρ sweep of POST /api/sweep (${sw.what})`, sw.request, sim)) + text);
 }
 
+/** What a simulation was run with: the robot, controller and simulation settings. */
+const simulationSettings = (sim) => ({
+  robot: server.robot,
+  controller: server.controller,
+  simulation: { ...server.simulation, ...sim.request.simulation },
+});
+
+function simulationJson() {
+  const { sim } = shownSimulation();
+  const body = { ...sim.raw, provenance: provenance(`the simulation of POST /api/simulate (${sim.what})`, sim.request, simulationSettings(sim)) };
+  api.save(fileName("simulation", sim.state, "json", sim.method), JSON.stringify(body), "application/json");
+}
+
 function simulationCsv() {
   const { sim, bb } = shownSimulation();
   const cols = simulationColumns(sim.series);
@@ -107,13 +120,8 @@ function simulationCsv() {
     delete more.bang_bang_t_s; // the same time column
     Object.assign(cols, more);
   }
-  const settings = {
-    robot: server.robot,
-    controller: server.controller,
-    simulation: { ...server.simulation, ...sim.request.simulation },
-    metrics: sim.rawMetrics,
-  };
-  if (bb) Object.assign(settings, { bang_bang_request: bb.request, bang_bang_metrics: bb.rawMetrics });
+  const settings = { ...simulationSettings(sim), metrics: sim.raw.metrics };
+  if (bb) Object.assign(settings, { bang_bang_request: bb.request, bang_bang_metrics: bb.raw.metrics });
   const text = header(provenance(`the simulation of POST /api/simulate (${sim.what}), every control sample`, sim.request, settings)) + csvText(cols);
   api.save(fileName("simulation", sim.state, "csv", sim.method), text);
 }
@@ -195,4 +203,5 @@ export function bind() {
   $("dl-profile-csv").addEventListener("click", () => dl(profileCsv));
   $("dl-sweep-csv").addEventListener("click", () => dl(sweepCsv));
   $("dl-sim-csv").addEventListener("click", () => dl(simulationCsv));
+  $("dl-sim-json").addEventListener("click", () => dl(simulationJson));
 }

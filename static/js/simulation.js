@@ -40,7 +40,7 @@ function simulate(methods) {
         a.id = h.id;
         a.method = m;
         a.request = body;
-        a.rawMetrics = r.metrics;
+        a.raw = r; // the server's result, whole, for the JSON download
         a.state = s;
         a.what = `${METHOD_LABELS[m]}${FIT_METHODS.includes(m) ? ` at ρ = ${fmt(s.rho)}` : ""}, T = ${s.move_time} s`;
         sims.set(keyOf(req), a);
@@ -86,6 +86,7 @@ function afterSim({ force = false } = {}) {
     note.classList.add("stale");
   }
   $("dl-sim-csv").disabled = !simShown;
+  $("dl-sim-json").disabled = !simShown;
   showSimNumbers();
   renderCompare();
 }
