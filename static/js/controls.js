@@ -3,6 +3,7 @@
 
 import { hz, fmt } from "./format.js";
 import { onChange, set, state } from "./page.js";
+import * as stale from "./stale.js";
 import { CAPPED_METHODS, FIELDS, FIT_METHODS } from "./state.js";
 
 const $ = (id) => document.getElementById(id);
@@ -49,6 +50,7 @@ export function bind() {
       if (k === "rho") $("rho-slider").value = String(rhoToSlider(v > 0 ? v : 1e-5));
       set({ [k]: v }, { live: k === "rho" });
       if (k === "rho") $("rho-zero").checked = v === 0;
+      if (FIELDS[k].design || k === "max_accel") stale.typingIn(null);
     };
     if (el.tagName === "SELECT" || el.type === "checkbox") {
       el.addEventListener("change", commit);
@@ -59,6 +61,7 @@ export function bind() {
     el.addEventListener("input", () => {
       clearTimeout(el.typing);
       el.typing = setTimeout(commit, TYPING_PAUSE_MS);
+      if (FIELDS[k].design || k === "max_accel") stale.typingIn(k);
     });
     el.addEventListener("change", commit);
   }

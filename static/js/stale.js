@@ -2,7 +2,7 @@
 // comparison; the spectrum; the sensitivity) remembers the request it last drew; while the
 // state's request differs — a field fails its check, or the answer is still on its way — the
 // panel is greyed with the reason (an in-flight request only after a moment, so a slider
-// drag does not flicker). Simulate and Run sweep are disabled, with the reason beside them,
+// drag does not flicker; a typed field at once, until typing pauses). Simulate and Run sweep are disabled, with the reason beside them,
 // while any field fails its check.
 
 import { DESIGN_KEYS, check, keyOf, liveReq, onChange, state } from "./page.js";
@@ -19,6 +19,7 @@ const UPDATING_AFTER_MS = 300;
 const drawnKeys = {}; // panel → request key of what it shows
 const failures = {}; // panel → {key, why}: the state's request failed
 let timer = null;
+let typing = null; // a field typed in and not yet committed (controls.js waits for a pause)
 
 const requestKey = (s) => keyOf(liveReq(s, s.method));
 
@@ -29,6 +30,12 @@ function fieldName(k) {
   const copy = label.cloneNode(true);
   copy.querySelectorAll(".unit").forEach((u) => u.remove());
   return copy.textContent.trim();
+}
+
+/** The user is typing in field `k` (null: done): what the panels show is not its value. */
+export function typingIn(k) {
+  typing = k;
+  update();
 }
 
 /** `panel` now shows the result of the state `s`. */
@@ -60,6 +67,7 @@ export function update() {
   let waiting = false;
   for (const [panel, ids] of Object.entries(PANELS)) {
     if (bad) mark(ids, `not current: ${fieldName(bad)} — ${errs[bad]}`);
+    else if (typing) mark(ids, `not current: typing in ${fieldName(typing)}…`);
     else if (drawnKeys[panel] === want) mark(ids, null);
     else if (failures[panel]?.key === want) mark(ids, failures[panel].why);
     else waiting = true;
