@@ -457,6 +457,12 @@ fn workbench_end_to_end_in_headless_chromium() {
     );
     let rho_typed_over = run.js("return window.cmdshape.state().rho");
     run.type_into("rho", "2e9");
+    // while typing (and then for the invalid value) the drawn design is not current
+    let mark = run.js("return document.getElementById('card-profile').dataset.stale || ''");
+    assert!(
+        mark.as_str().unwrap().starts_with("not current"),
+        "typing marks the profile stale at once: {mark}"
+    );
     let msg = run.wait(
         "the ρ error",
         "return document.getElementById('err-rho').textContent",
