@@ -29,14 +29,14 @@ RUN apt-get update \
     && useradd --system --uid 10001 --home-dir /app cmdshape
 WORKDIR /app
 COPY --from=builder /app/target/release/cmdshape /usr/local/bin/cmdshape
-# askama compiles templates/ into the binary, so the runtime image needs only static/,
-# which the server reads at run time.
-COPY static ./static
+# askama compiles templates/ and the server embeds static/ into the binary: the image
+# needs nothing else.
 USER cmdshape
 # Inside the container only: listen on every interface of the container's own network.
+# The health check asks for 127.0.0.1, which is always answered; a published port is
+# reached as localhost (other host names need CMDSHAPE_ALLOW_HOST).
 ENV CMDSHAPE_ADDR=0.0.0.0 \
     CMDSHAPE_PORT=8080 \
-    CMDSHAPE_STATIC_DIR=/app/static \
     RUST_LOG=cmdshape=info,tower_http=info,warn
 EXPOSE 8080
 HEALTHCHECK --interval=30s --timeout=3s --start-period=5s --retries=3 \

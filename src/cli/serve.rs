@@ -3,8 +3,9 @@
 
 use std::net::{IpAddr, SocketAddr};
 use std::process::ExitCode;
+use std::time::Duration;
 
-use cmdshape::server::{self, AppState, Config};
+use cmdshape::server::{self, Access, AppState, Config, HttpLimits};
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
@@ -14,6 +15,104 @@ pub struct Args {
     /// TCP port to listen on (0 picks a free one; the URL printed says which).
     #[arg(long, env = "CMDSHAPE_PORT", default_value_t = 8080)]
     pub port: u16,
+    /// Also answer requests made to this host name (repeatable; `*` for any). localhost,
+    /// loopback addresses and the bound address are always answered; any other Host is a
+    /// 403, so a page cannot reach the server by rebinding its own DNS name.
+    #[arg(
+        long = "allow-host",
+        value_name = "NAME",
+        env = "CMDSHAPE_ALLOW_HOST",
+        value_delimiter = ','
+    )]
+    pub allow_host: Vec<String>,
+    /// Also accept requests from pages of this origin, such as `https://app.example`
+    /// (repeatable; `*` for any). Only the server's own page is accepted otherwise.
+    #[arg(
+        long = "allow-origin",
+        value_name = "ORIGIN",
+        env = "CMDSHAPE_ALLOW_ORIGIN",
+        value_delimiter = ','
+    )]
+    pub allow_origin: Vec<String>,
+    /// Seconds a client has to send a request's headers (also the idle limit of a
+    /// kept-alive connection).
+    #[arg(long, value_name = "S", default_value_t = secs(HttpLimits::default().header_read_timeout), value_parser = seconds)]
+    pub header_read_timeout: f64,
+    /// Seconds a client has to send a request's whole body.
+    #[arg(long, value_name = "S", default_value_t = secs(HttpLimits::default().body_read_timeout), value_parser = seconds)]
+    pub body_read_timeout: f64,
+    /// Seconds a design, spectrum, sensitivity or modes request may compute before it is
+    /// stopped (503).
+    #[arg(long, value_name = "S", default_value_t = secs(HttpLimits::default().request_timeout), value_parser = seconds)]
+    pub request_timeout: f64,
+    /// Connections open at once; more wait until one closes.
+    #[arg(long, value_name = "N", default_value_t = HttpLimits::default().max_connections, value_parser = connections)]
+    pub max_connections: usize,
+    /// Longest request target (path and query) in bytes; longer is a 414.
+    #[arg(long, value_name = "BYTES", default_value_t = HttpLimits::default().max_uri_bytes, value_parser = header_bytes)]
+    pub max_uri_bytes: usize,
+    /// Most bytes of request headers; more is a 431.
+    #[arg(long, value_name = "BYTES", default_value_t = HttpLimits::default().max_header_bytes, value_parser = header_bytes)]
+    pub max_header_bytes: usize,
+}
+
+/// A size of the request head, 1 KiB..=1 MiB.
+fn header_bytes(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(n) if (1024..=1 << 20).contains(&n) => Ok(n),
+        _ => Err(format!(
+            "`{s}` is out of range: expected 1024..=1048576 bytes"
+        )),
+    }
+}
+
+fn secs(d: Duration) -> f64 {
+    d.as_secs_f64()
+}
+
+/// A duration in seconds: finite, in (0, 86400].
+fn seconds(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number of seconds"))?;
+    if v.is_finite() && v > 0.0 && v <= 86_400.0 {
+        Ok(v)
+    } else {
+        Err(format!("{v} s is out of range: expected (0, 86400] s"))
+    }
+}
+
+/// A number of connections, 1..=65535.
+fn connections(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(n) if (1..=65_535).contains(&n) => Ok(n),
+        _ => Err(format!(
+            "`{s}` is out of range: expected an integer in 1..=65535"
+        )),
+    }
+}
+
+impl Args {
+    /// The server's configuration from these flags.
+    pub fn config(&self) -> Config {
+        let http = HttpLimits {
+            header_read_timeout: Duration::from_secs_f64(self.header_read_timeout),
+            body_read_timeout: Duration::from_secs_f64(self.body_read_timeout),
+            request_timeout: Duration::from_secs_f64(self.request_timeout),
+            max_connections: self.max_connections,
+            max_uri_bytes: self.max_uri_bytes,
+            max_header_bytes: self.max_header_bytes,
+            ..HttpLimits::default()
+        };
+        Config {
+            access: Access {
+                allow_hosts: self.allow_host.clone(),
+                allow_origins: self.allow_origin.clone(),
+            },
+            http,
+            ..Config::default()
+        }
+    }
 }
 
 impl Default for Args {
@@ -23,9 +122,17 @@ impl Default for Args {
             &<Args as clap::Args>::augment_args(clap::Command::new("serve"))
                 .get_matches_from(["serve"]),
         )
-        .unwrap_or(Args {
+        .unwrap_or_else(|_| Args {
             addr: IpAddr::from([127, 0, 0, 1]),
             port: 8080,
+            allow_host: Vec::new(),
+            allow_origin: Vec::new(),
+            header_read_timeout: secs(HttpLimits::default().header_read_timeout),
+            body_read_timeout: secs(HttpLimits::default().body_read_timeout),
+            request_timeout: secs(HttpLimits::default().request_timeout),
+            max_connections: HttpLimits::default().max_connections,
+            max_uri_bytes: HttpLimits::default().max_uri_bytes,
+            max_header_bytes: HttpLimits::default().max_header_bytes,
         })
     }
 }
@@ -43,7 +150,7 @@ pub fn run(args: Args) -> ExitCode {
         }
     };
     let addr = SocketAddr::new(args.addr, args.port);
-    let result = runtime.block_on(server::serve(addr, AppState::new(Config::default())));
+    let result = runtime.block_on(server::serve(addr, AppState::new(args.config())));
     // Blocking work still running (a job that missed its cancel flag) gets a moment, no more.
     runtime.shutdown_timeout(std::time::Duration::from_secs(2));
     match result {

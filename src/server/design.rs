@@ -8,12 +8,13 @@ use axum::http::HeaderMap;
 use axum::response::Response;
 use axum::routing::post;
 
-use super::AppState;
 use super::download::{Csv, Downloadable, FormatQuery, negotiate, respond};
 use super::error::AppError;
 use super::extract::{ApiJson, ApiQuery};
+use super::{AppState, Lane};
 use crate::shaping::{
-    self, DesignRequest, DesignResult, Sensitivity, SensitivityRequest, Spectrum, SpectrumRequest,
+    self, DesignRequest, DesignResult, Method, Sensitivity, SensitivityRequest, Spectrum,
+    SpectrumRequest,
 };
 
 pub fn routes() -> Router<AppState> {
@@ -36,7 +37,7 @@ async fn design(
 ) -> Result<Response, AppError> {
     let how = negotiate(&query, &headers);
     state
-        .compute(move || {
+        .compute(design_lane(&req), move |_| {
             let result = shaping::design(&req)?;
             respond(&result, how)
         })
@@ -53,9 +54,13 @@ async fn spectrum(
     if let Some(d) = &req.design {
         validate_design(d, "design")?;
     }
+    let lane = match &req.design {
+        Some(d) => design_lane(d),
+        None => Lane::Heavy,
+    };
     state
-        .compute(move || {
-            let result = shaping::spectrum(&req)?;
+        .compute(lane, move |cancel| {
+            let result = shaping::spectrum_with(&req, cancel)?;
             respond(&result, how)
         })
         .await
@@ -70,11 +75,21 @@ async fn sensitivity(
     let how = negotiate(&query, &headers);
     validate_design(&req.design, "design")?;
     state
-        .compute(move || {
+        .compute(design_lane(&req.design), move |_| {
             let result = shaping::sensitivity(&req)?;
             respond(&result, how)
         })
         .await
+}
+
+/// The constrained fits solve QPs (up to seconds); closed forms and comparators take
+/// milliseconds and never wait behind them.
+pub fn design_lane(d: &DesignRequest) -> Lane {
+    if matches!(d.method, Method::ConstrainedL2 | Method::L1) {
+        Lane::Heavy
+    } else {
+        Lane::Light
+    }
 }
 
 /// The design's CSV: one row per sample at the controller rate — t, f*, and each motor's

@@ -1,16 +1,20 @@
 //! Extractors that turn every rejection into the error envelope.
 //!
-//! [`ApiJson`] replaces axum's `Json`: it checks the content type, reads the body under the
-//! body limit (413 past it), and deserialises with `serde_path_to_error` so the field at fault
+//! [`ApiJson`] replaces axum's `Json`: it requires `Content-Type: application/json` (415
+//! otherwise, a missing type included: a page on another origin cannot send that type without
+//! a CORS preflight, so no cross-site form, beacon or `no-cors` fetch reaches a route), reads
+//! the body under the body limit (413 past it) and the body read timeout (408 past it), and
+//! deserialises with `serde_path_to_error` so the field at fault
 //! is known exactly (`design.modes[1]`), not guessed from a message. [`ApiQuery`] does the
 //! same for query strings.
 
 use axum::body::Bytes;
-use axum::extract::{FromRequest, FromRequestParts, Request};
+use axum::extract::{FromRef, FromRequest, FromRequestParts, Request};
 use axum::http::request::Parts;
 use axum::http::{StatusCode, header};
 use serde::de::DeserializeOwned;
 
+use super::AppState;
 use super::error::{AppError, join_field};
 
 /// A JSON request body; rejections are [`AppError`]s.
@@ -20,13 +24,27 @@ pub struct ApiJson<T>(pub T);
 impl<S, T> FromRequest<S> for ApiJson<T>
 where
     S: Send + Sync,
+    AppState: FromRef<S>,
     T: DeserializeOwned,
 {
     type Rejection = AppError;
 
     async fn from_request(req: Request, state: &S) -> Result<Self, Self::Rejection> {
         check_json_content_type(req.headers())?;
-        let bytes = Bytes::from_request(req, state).await.map_err(|rej| {
+        let timeout = AppState::from_ref(state).config.http.body_read_timeout;
+        let read = tokio::time::timeout(timeout, Bytes::from_request(req, state))
+            .await
+            .map_err(|_| {
+                AppError::new(
+                    StatusCode::REQUEST_TIMEOUT,
+                    "body_timeout",
+                    format!(
+                        "the request body did not arrive within {} s (--body-read-timeout)",
+                        timeout.as_secs_f64()
+                    ),
+                )
+            })?;
+        let bytes = read.map_err(|rej| {
             if rej.status() == StatusCode::PAYLOAD_TOO_LARGE {
                 AppError::new(
                     StatusCode::PAYLOAD_TOO_LARGE,
@@ -50,8 +68,11 @@ where
 
 fn check_json_content_type(headers: &axum::http::HeaderMap) -> Result<(), AppError> {
     let Some(ct) = headers.get(header::CONTENT_TYPE) else {
-        // A body without a content type is taken as JSON: scripts often forget the header.
-        return Ok(());
+        return Err(AppError::new(
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            "unsupported_media_type",
+            "the request has no Content-Type: send the body as Content-Type: application/json",
+        ));
     };
     let ok = ct
         .to_str()

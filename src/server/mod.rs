@@ -16,9 +16,8 @@
 //! [`extract`]; every result can be downloaded as JSON or CSV ([`download`]).
 
 use std::net::SocketAddr;
-use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 
 use axum::Router;
@@ -35,6 +34,7 @@ pub mod download;
 pub mod error;
 pub mod extract;
 pub mod finite;
+pub mod guard;
 pub mod jobs;
 pub mod openapi;
 mod pages;
@@ -43,8 +43,9 @@ mod simulate;
 mod sweep;
 
 pub use error::{AppError, ErrorBody};
+pub use guard::{Access, HttpLimits};
 pub use jobs::{JobControl, JobKind, JobLimits, JobStatus, Jobs};
-pub use pages::{IndexPage, VERSION, static_dir};
+pub use pages::{IndexPage, STATIC, VERSION};
 
 /// The largest request body accepted (1 MiB); a larger one is a 413.
 pub const BODY_LIMIT_BYTES: usize = 1 << 20;
@@ -53,11 +54,15 @@ pub const BODY_LIMIT_BYTES: usize = 1 << 20;
 #[derive(Debug, Clone)]
 pub struct Config {
     pub jobs: JobLimits,
-    /// Synchronous computations (design, spectrum, sensitivity) running at once on the
-    /// blocking pool; more requests wait for a slot.
+    /// Expensive synchronous computations (constrained fits, spectra of long profiles)
+    /// running at once on the blocking pool; more wait for a slot. Cheap ones (closed
+    /// forms, comparators, modes) have a lane of their own of the same size and never wait
+    /// behind them.
     pub max_concurrent_compute: usize,
-    /// The directory served under `/static/`.
-    pub static_dir: PathBuf,
+    /// Extra Host names and Origins the server answers ([`guard`]).
+    pub access: Access,
+    /// Timeouts and size limits of the HTTP layer.
+    pub http: HttpLimits,
 }
 
 impl Default for Config {
@@ -66,9 +71,20 @@ impl Default for Config {
         Config {
             jobs: JobLimits::default(),
             max_concurrent_compute: 2 * cores,
-            static_dir: static_dir(),
+            access: Access::default(),
+            http: HttpLimits::default(),
         }
     }
+}
+
+/// Which slots a synchronous computation takes: cheap work never queues behind
+/// expensive work.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Lane {
+    /// Closed forms, comparators, link modes: milliseconds.
+    Light,
+    /// QP fits and spectra of long posted profiles: up to the request timeout.
+    Heavy,
 }
 
 /// The shared state of every handler. Cheap to clone.
@@ -76,40 +92,84 @@ impl Default for Config {
 pub struct AppState {
     pub jobs: Jobs,
     pub config: Arc<Config>,
-    compute: Arc<Semaphore>,
+    light: Arc<Semaphore>,
+    heavy: Arc<Semaphore>,
+    running: Arc<AtomicUsize>,
+    bound: Arc<OnceLock<SocketAddr>>,
     shutting_down: Arc<AtomicBool>,
+}
+
+/// Sets the flag when dropped: the handler's future is dropped when its client goes away
+/// (or the request times out), and the computation sees the flag and stops.
+struct CancelOnDrop(Arc<AtomicBool>);
+
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+}
+
+/// Counts a computation as running while it lives.
+struct Running(Arc<AtomicUsize>);
+
+impl Running {
+    fn new(count: &Arc<AtomicUsize>) -> Self {
+        count.fetch_add(1, Ordering::Relaxed);
+        Running(Arc::clone(count))
+    }
+}
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::Relaxed);
+    }
 }
 
 impl AppState {
     pub fn new(config: Config) -> Self {
+        let slots = config.max_concurrent_compute.max(1);
         AppState {
             jobs: Jobs::new(config.jobs),
-            compute: Arc::new(Semaphore::new(config.max_concurrent_compute.max(1))),
+            light: Arc::new(Semaphore::new(slots)),
+            heavy: Arc::new(Semaphore::new(slots)),
+            running: Arc::new(AtomicUsize::new(0)),
+            bound: Arc::new(OnceLock::new()),
             config: Arc::new(config),
             shutting_down: Arc::new(AtomicBool::new(false)),
         }
     }
 
-    /// Run CPU-bound work on the blocking pool, at most `max_concurrent_compute` at once.
-    /// A panic in it becomes a 500, not a crash.
-    pub async fn compute<T, F>(&self, work: F) -> Result<T, AppError>
+    /// Run CPU-bound work on the blocking pool, at most `max_concurrent_compute` at once in
+    /// its lane. The work gets a cancel flag, set when the client goes away or the request
+    /// timeout passes (then the answer is a 503 `request_timeout`); work that checks it
+    /// stops, and gives its slot back. A panic in it becomes a 500, not a crash.
+    pub async fn compute<T, F>(&self, lane: Lane, work: F) -> Result<T, AppError>
     where
         T: Send + 'static,
-        F: FnOnce() -> Result<T, AppError> + Send + 'static,
+        F: FnOnce(&AtomicBool) -> Result<T, AppError> + Send + 'static,
     {
-        // The permit moves into the blocking task: if the client goes away the handler's
-        // future is dropped, but the work runs on, and must keep its slot until it ends.
-        let permit = Arc::clone(&self.compute)
+        let cancel = Arc::new(AtomicBool::new(false));
+        let _cancel_on_drop = CancelOnDrop(Arc::clone(&cancel));
+        let slots = match lane {
+            Lane::Light => &self.light,
+            Lane::Heavy => &self.heavy,
+        };
+        // The permit moves into the blocking task: work that has not seen the cancel flag
+        // yet keeps its slot until it ends.
+        let permit = Arc::clone(slots)
             .acquire_owned()
             .await
             .map_err(|_| AppError::internal("compute semaphore closed"))?;
+        let running = Running::new(&self.running);
         let task = tokio::task::spawn_blocking(move || {
             let _permit = permit;
-            work()
+            let _running = running;
+            work(&cancel)
         });
-        match task.await {
-            Ok(r) => r,
-            Err(e) if e.is_panic() => {
+        let limit = self.config.http.request_timeout;
+        match tokio::time::timeout(limit, task).await {
+            Ok(Ok(r)) => r,
+            Ok(Err(e)) if e.is_panic() => {
                 let detail = error::panic_message(&*e.into_panic());
                 let mut err = AppError::new(
                     StatusCode::INTERNAL_SERVER_ERROR,
@@ -119,8 +179,26 @@ impl AppState {
                 err.internal = Some(format!("computation panicked: {detail}"));
                 Err(err)
             }
-            Err(e) => Err(AppError::internal(format!("blocking task failed: {e}"))),
+            Ok(Err(e)) => Err(AppError::internal(format!("blocking task failed: {e}"))),
+            Err(_) => Err(AppError::new(
+                StatusCode::SERVICE_UNAVAILABLE,
+                "request_timeout",
+                format!(
+                    "the computation did not finish within the request timeout of {} s (--request-timeout) and was stopped; ask for less (see the budget in GET /api/defaults)",
+                    limit.as_secs_f64()
+                ),
+            )),
         }
+    }
+
+    /// Synchronous computations running now (both lanes), for tests and monitoring.
+    pub fn computations_running(&self) -> usize {
+        self.running.load(Ordering::Relaxed)
+    }
+
+    /// The address [`serve`] is bound to, once it is.
+    pub fn bound(&self) -> Option<SocketAddr> {
+        self.bound.get().copied()
     }
 
     /// True once a shutdown signal arrived: event streams end, jobs are cancelled.
@@ -151,21 +229,24 @@ pub fn router(state: AppState) -> Router {
         .merge(sweep::routes())
         .merge(openapi::routes())
         .merge(reference::routes())
-        .merge(pages::routes(state.config.static_dir.clone()));
-    with_layers(routes).with_state(state)
+        .merge(pages::routes());
+    with_layers(routes, &state).with_state(state)
 }
 
 /// The layers every route gets (public so tests can wrap a route of their own, such as one
 /// that panics, exactly as the real ones are wrapped): the envelope for unknown routes and
-/// methods, the body limit, panics caught as 500s, internal errors logged once, and one
+/// methods, the body limit, panics caught as 500s, internal errors logged once, the Host,
+/// Origin and size checks of [`guard`], the security headers on every response, and one
 /// trace line per request with its status and latency.
-pub fn with_layers(routes: Router<AppState>) -> Router<AppState> {
+pub fn with_layers(routes: Router<AppState>, state: &AppState) -> Router<AppState> {
     routes
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
         .layer(DefaultBodyLimit::max(BODY_LIMIT_BYTES))
         .layer(CatchPanicLayer::custom(error::panic_response))
         .layer(middleware::from_fn(error::log_internal_errors))
+        .layer(middleware::from_fn_with_state(state.clone(), guard::guard))
+        .layer(middleware::from_fn(guard::security_headers))
         .layer(
             TraceLayer::new_for_http()
                 .make_span_with(DefaultMakeSpan::new().level(Level::INFO))
@@ -192,11 +273,20 @@ async fn method_not_allowed(method: axum::http::Method, uri: axum::http::Uri) ->
 }
 
 /// Bind, print `cmdshape: open http://ADDR:PORT/` on stdout (the real port, so port 0
-/// works), and serve until Ctrl-C or SIGTERM; then stop accepting, cancel the jobs, end the
-/// event streams, and let requests in flight finish (for at most 10 s).
+/// works), and serve HTTP/1.1 until Ctrl-C or SIGTERM; then stop accepting, cancel the jobs,
+/// end the event streams, and let requests in flight finish (for at most 10 s).
+///
+/// At most [`HttpLimits::max_connections`] connections are open at once (more wait in the
+/// listen backlog); each must send a request head within
+/// [`HttpLimits::header_read_timeout`], also between requests on a kept-alive connection.
 pub async fn serve(addr: SocketAddr, state: AppState) -> std::io::Result<()> {
+    use hyper_util::rt::{TokioIo, TokioTimer};
+    use hyper_util::server::graceful::GracefulShutdown;
+    use hyper_util::service::TowerToHyperService;
+
     let listener = tokio::net::TcpListener::bind(addr).await?;
     let local = listener.local_addr()?;
+    let _ = state.bound.set(local);
     {
         use std::io::Write;
         let mut out = std::io::stdout().lock();
@@ -204,31 +294,65 @@ pub async fn serve(addr: SocketAddr, state: AppState) -> std::io::Result<()> {
         out.flush()?;
     }
     tracing::info!(%local, "listening");
-    let app = router(state.clone());
-    let (tx, rx) = tokio::sync::oneshot::channel::<()>();
+    let limits = state.config.http;
+    let service = TowerToHyperService::new(router(state.clone()));
+    let connections = Arc::new(Semaphore::new(limits.max_connections.max(1)));
+    let graceful = GracefulShutdown::new();
+    let mut http = hyper::server::conn::http1::Builder::new();
+    http.timer(TokioTimer::new())
+        .header_read_timeout(limits.header_read_timeout)
+        .max_buf_size(limits.parser_buffer_bytes())
+        .max_headers(limits.max_headers * 2);
     let signal_state = state.clone();
-    tokio::spawn(async move {
+    let signal = tokio::spawn(async move {
         shutdown_signal().await;
         tracing::info!("shutdown signal: finishing requests in flight, cancelling jobs");
         signal_state.begin_shutdown();
-        let _ = tx.send(());
     });
-    let server = axum::serve(listener, app).with_graceful_shutdown(async {
-        let _ = rx.await;
-    });
-    let server = std::pin::pin!(server.into_future());
-    // The grace period starts with the signal; until then the server runs unbounded.
-    tokio::select! {
-        r = server => r,
-        _ = async {
-            while !state.is_shutting_down() {
-                tokio::time::sleep(Duration::from_millis(200)).await;
+    while !state.is_shutting_down() {
+        let permit = tokio::select! {
+            p = Arc::clone(&connections).acquire_owned() => match p {
+                Ok(p) => p,
+                Err(_) => break,
+            },
+            _ = wait_for_shutdown(&state) => break,
+        };
+        let (stream, peer) = tokio::select! {
+            r = listener.accept() => match r {
+                Ok(x) => x,
+                Err(e) => {
+                    // Out of file descriptors and the like: wait a little, keep serving.
+                    tracing::warn!("accept failed: {e}");
+                    tokio::time::sleep(Duration::from_millis(50)).await;
+                    continue;
+                }
+            },
+            _ = wait_for_shutdown(&state) => break,
+        };
+        let conn = http.serve_connection(TokioIo::new(stream), service.clone());
+        let conn = graceful.watch(conn);
+        tokio::spawn(async move {
+            if let Err(e) = conn.await {
+                tracing::debug!(%peer, "connection ended: {e}");
             }
-            tokio::time::sleep(Duration::from_secs(10)).await;
-        } => {
+            drop(permit);
+        });
+    }
+    drop(listener);
+    signal.abort();
+    // The grace period starts with the signal.
+    tokio::select! {
+        _ = graceful.shutdown() => Ok(()),
+        _ = tokio::time::sleep(Duration::from_secs(10)) => {
             tracing::warn!("requests still in flight after 10 s: stopping anyway");
             Ok(())
         }
+    }
+}
+
+async fn wait_for_shutdown(state: &AppState) {
+    while !state.is_shutting_down() {
+        tokio::time::sleep(Duration::from_millis(100)).await;
     }
 }
 

@@ -1,14 +1,23 @@
 //! The browser page (`/`, rendered with askama), its static files (`/static/`), and
 //! `/healthz`.
+//!
+//! The static files are compiled into the binary ([`STATIC`], the crate's `static/` at build
+//! time), so an installed `cmdshape serve` works anywhere and never serves a file from the
+//! directory it was started in.
 
-use std::path::PathBuf;
+use std::sync::OnceLock;
 
 use askama::Template;
 use askama_web::WebTemplate;
 use axum::Router;
+use axum::extract::Path;
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::response::{IntoResponse, Response};
 use axum::routing::get;
+use base64::Engine;
+use include_dir::{Dir, include_dir};
 use serde_json::json;
-use tower_http::services::ServeDir;
+use sha2::{Digest, Sha256};
 
 use super::AppState;
 use super::download::json_response;
@@ -17,6 +26,9 @@ use super::error::AppError;
 /// The crate version, shown on the page and by `/healthz`.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 
+/// The page's static files (JS modules, CSS, the vendored uPlot), as built into the binary.
+pub static STATIC: Dir<'static> = include_dir!("$CARGO_MANIFEST_DIR/static");
+
 /// `templates/index.html`: the page may use only `{{ version }}`.
 #[derive(Template, WebTemplate)]
 #[template(path = "index.html")]
@@ -24,28 +36,59 @@ pub struct IndexPage {
     pub version: &'static str,
 }
 
-/// Where the static files are: `CMDSHAPE_STATIC_DIR`, else `./static` if it exists, else
-/// the crate's own `static/` (so `cargo run` works from anywhere).
-pub fn static_dir() -> PathBuf {
-    if let Some(dir) = std::env::var_os("CMDSHAPE_STATIC_DIR") {
-        return PathBuf::from(dir);
-    }
-    let local = PathBuf::from("static");
-    if local.is_dir() {
-        return local;
-    }
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/static"))
-}
-
-pub fn routes(static_dir: PathBuf) -> Router<AppState> {
+pub fn routes() -> Router<AppState> {
     Router::new()
         .route("/", get(index))
         .route("/healthz", get(healthz))
-        .nest_service("/static", ServeDir::new(static_dir))
+        .route("/static/{*path}", get(static_file))
 }
 
 async fn index() -> IndexPage {
     IndexPage { version: VERSION }
+}
+
+/// A file of [`STATIC`], with its media type; anything else is a 404 in the envelope.
+async fn static_file(Path(path): Path<String>) -> Result<Response, AppError> {
+    let file = STATIC
+        .get_file(&path)
+        .filter(|_| !path.split('/').any(|seg| seg == ".." || seg.is_empty()))
+        .ok_or_else(|| {
+            AppError::not_found("not_found", format!("no static file /static/{path}"))
+        })?;
+    let mime = mime_guess::from_path(&path).first_or_octet_stream();
+    let mut res = (StatusCode::OK, file.contents()).into_response();
+    if let Ok(v) = HeaderValue::from_str(mime.essence_str()) {
+        res.headers_mut().insert(header::CONTENT_TYPE, v);
+    }
+    Ok(res)
+}
+
+/// The base64 SHA-256 of each inline `<script>` of the rendered page (its import map), for
+/// the Content-Security-Policy: the page runs no other inline script.
+pub fn inline_script_hashes() -> &'static [String] {
+    static HASHES: OnceLock<Vec<String>> = OnceLock::new();
+    HASHES.get_or_init(|| {
+        let html = IndexPage { version: VERSION }.render().unwrap_or_default();
+        let mut out = Vec::new();
+        let mut rest = html.as_str();
+        while let Some(start) = rest.find("<script") {
+            rest = &rest[start..];
+            let Some(open_end) = rest.find('>') else {
+                break;
+            };
+            let tag = &rest[..open_end];
+            let body = &rest[open_end + 1..];
+            let Some(close) = body.find("</script>") else {
+                break;
+            };
+            if !tag.contains(" src=") {
+                let digest = Sha256::digest(&body.as_bytes()[..close]);
+                out.push(base64::engine::general_purpose::STANDARD.encode(digest));
+            }
+            rest = &body[close..];
+        }
+        out
+    })
 }
 
 async fn healthz() -> Result<axum::response::Response, AppError> {

@@ -10,10 +10,10 @@ use axum::routing::get;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 
-use super::AppState;
 use super::download::{Csv, Downloadable, Format, FormatQuery, json_response, negotiate, respond};
 use super::error::AppError;
 use super::extract::ApiQuery;
+use super::{AppState, Lane};
 use crate::robot::{self, ControllerParams, LinkModes, RobotParams, SimulationParams};
 use crate::shaping::{Basis, DesignRequest, Method, limits};
 
@@ -183,7 +183,7 @@ async fn modes(
         }
     };
     state
-        .compute(move || {
+        .compute(Lane::Light, move |_| {
             let robot = RobotParams::default();
             // The gains come from the query: name the parameter, not the controller field.
             let rename = |e: robot::RobotError| {
@@ -256,6 +256,8 @@ async fn defaults(State(state): State<AppState>) -> Result<Response, AppError> {
             "body_limit_bytes": super::BODY_LIMIT_BYTES,
             "max_concurrent_compute": c.max_concurrent_compute,
             "jobs": c.jobs,
+            "http": c.http,
+            "access": c.access,
         },
     });
     json_response(StatusCode::OK, &body)

@@ -56,9 +56,9 @@ async fn start_simulation(
     req.check()?;
     // Design the move now (milliseconds): a design that fails is a 422 too, before any job
     // exists, and the job only simulates.
-    if req.design.is_some() {
+    if let Some(lane) = req.design.as_ref().map(super::design::design_lane) {
         req = state
-            .compute(move || {
+            .compute(lane, move |_| {
                 let trajectory = req.motor_trajectory()?.into_owned();
                 req.design = None;
                 req.trajectory = Some(trajectory);

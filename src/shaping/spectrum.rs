@@ -2,6 +2,8 @@
 //! acceleration profile (exact transform of its piecewise-linear interpolant), with the
 //! penalised windows and the depth of the trough in each.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use serde::{Deserialize, Serialize};
 
 use super::command::Shape;
@@ -111,6 +113,9 @@ pub fn sampled_transform(t: &[f64], a: &[f64], omega: f64) -> C64 {
 /// small enough that its double integral stays finite.
 pub const PROFILE_TIME_MAX: f64 = 1e6;
 pub const PROFILE_ACCELERATION_MAX: f64 = 1e9;
+/// Shortest time step of a posted profile (s): a gigahertz sampling, far past any
+/// controller; shorter steps make the slopes Δa/Δt, and so the spectrum, overflow.
+pub const PROFILE_STEP_MIN: f64 = 1e-9;
 
 /// A posted profile must have matching, finite columns and strictly increasing times.
 fn check_profile(p: &SampledProfile) -> Result<(), ShapingError> {
@@ -129,11 +134,15 @@ fn check_profile(p: &SampledProfile) -> Result<(), ShapingError> {
         ));
     }
     for (k, (&t, &a)) in p.t.iter().zip(&p.a).enumerate() {
-        if !(t.is_finite() && t.abs() <= PROFILE_TIME_MAX) || (k > 0 && t <= p.t[k - 1]) {
+        if !(t.is_finite() && t.abs() <= PROFILE_TIME_MAX)
+            || (k > 0 && t - p.t[k - 1] < PROFILE_STEP_MIN)
+        {
             return Err(ShapingError::invalid(
                 format!("profile.t[{k}]"),
                 t,
-                format!("strictly increasing times within ±{PROFILE_TIME_MAX} s"),
+                format!(
+                    "increasing times within ±{PROFILE_TIME_MAX} s, at least {PROFILE_STEP_MIN} s apart"
+                ),
             ));
         }
         if !(a.is_finite() && a.abs() <= PROFILE_ACCELERATION_MAX) {
@@ -149,6 +158,19 @@ fn check_profile(p: &SampledProfile) -> Result<(), ShapingError> {
 
 /// The spectrum of a design or of a sampled profile (SPEC §3).
 pub fn spectrum(req: &SpectrumRequest) -> Result<Spectrum, ShapingError> {
+    spectrum_with(req, &AtomicBool::new(false))
+}
+
+/// [`spectrum`], stopping with [`ShapingError::Cancelled`] soon after `cancel` is set: it is
+/// checked before each frequency, so a long posted profile stops within one transform of it.
+pub fn spectrum_with(req: &SpectrumRequest, cancel: &AtomicBool) -> Result<Spectrum, ShapingError> {
+    let go_on = || {
+        if cancel.load(Ordering::Relaxed) {
+            Err(ShapingError::Cancelled)
+        } else {
+            Ok(())
+        }
+    };
     if !(req.omega_max.is_finite() && req.omega_max > 0.0 && req.omega_max <= 10_000.0) {
         return Err(ShapingError::invalid(
             "omega_max",
@@ -265,12 +287,16 @@ pub fn spectrum(req: &SpectrumRequest) -> Result<Spectrum, ShapingError> {
             ));
         }
     };
-    let magnitude: Vec<f64> = omega.iter().map(|&w| magnitude_of(w)).collect();
+    let magnitude = omega
+        .iter()
+        .map(|&w| go_on().map(|()| magnitude_of(w)))
+        .collect::<Result<Vec<f64>, _>>()?;
     let bang_bang_magnitude: Vec<f64> = omega.iter().map(|&w| bang_bang_of(w)).collect();
     let windows = modes
         .iter()
         .zip(window_frequencies(&modes, window, k))
         .map(|(&mode, omegas)| {
+            go_on()?;
             let mean = |f: &dyn Fn(f64) -> f64| {
                 omegas.iter().map(|&w| f(w)).sum::<f64>() / omegas.len() as f64
             };
@@ -286,7 +312,7 @@ pub fn spectrum(req: &SpectrumRequest) -> Result<Spectrum, ShapingError> {
                     (lo, f64::INFINITY),
                     |best, p| if p.1 < best.1 { p } else { best },
                 );
-            SpectrumWindow {
+            Ok(SpectrumWindow {
                 mode,
                 low: lo,
                 high: hi,
@@ -294,9 +320,9 @@ pub fn spectrum(req: &SpectrumRequest) -> Result<Spectrum, ShapingError> {
                 trough_magnitude,
                 trough_omega,
                 depth_db: db(mean_magnitude) - db(bb_mean),
-            }
+            })
         })
-        .collect();
+        .collect::<Result<Vec<_>, ShapingError>>()?;
     Ok(Spectrum {
         magnitude_db: magnitude.iter().map(|&m| db(m)).collect(),
         bang_bang_db: bang_bang_magnitude.iter().map(|&m| db(m)).collect(),

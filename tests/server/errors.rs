@@ -521,7 +521,8 @@ async fn a_non_json_content_type_is_415() {
     .await;
     assert_eq!(r.status, StatusCode::UNSUPPORTED_MEDIA_TYPE);
     assert_eq!(r.error().0, "unsupported_media_type");
-    // No content type at all is taken as JSON.
+    // No content type at all is refused too: it is what a cross-site beacon or no-cors
+    // fetch of a Blob sends (issue 10, item 1).
     let r = send(
         &app,
         axum::http::Request::post("/api/design")
@@ -529,7 +530,8 @@ async fn a_non_json_content_type_is_415() {
             .unwrap(),
     )
     .await;
-    assert_eq!(r.status, StatusCode::OK);
+    assert_eq!(r.status, StatusCode::UNSUPPORTED_MEDIA_TYPE);
+    assert_eq!(r.error().0, "unsupported_media_type");
 }
 
 #[tokio::test]
@@ -553,12 +555,14 @@ async fn a_panicking_handler_is_a_500_and_the_server_keeps_serving() {
     async fn boom() -> &'static str {
         panic!("deliberate test panic")
     }
+    let state = AppState::default();
     let app: Router = with_layers(
         Router::new()
             .route("/boom", route_get(boom))
             .route("/fine", route_get(|| async { "fine" })),
+        &state,
     )
-    .with_state(AppState::default());
+    .with_state(state);
     for _ in 0..3 {
         let r = get(&app, "/boom").await;
         assert_eq!(r.status, StatusCode::INTERNAL_SERVER_ERROR);

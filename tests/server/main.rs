@@ -8,6 +8,7 @@ mod common;
 
 mod compute;
 mod errors;
+mod guard;
 mod jobs;
 mod openapi;
 mod pages;

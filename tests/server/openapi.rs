@@ -85,7 +85,7 @@ async fn the_document_lists_every_route_and_nothing_else() {
         // And the router really serves it (neither "no route" nor "method not allowed").
         let uri = path
             .replace("{id}", "00000000-1")
-            .replace("{path}", "none.js");
+            .replace("{path}", "js/main.js");
         let req = axum::http::Request::builder()
             .method(method.to_uppercase().as_str())
             .uri(&uri)

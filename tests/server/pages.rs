@@ -1,7 +1,7 @@
 //! The page, its static files, and the health check.
 
 use axum::http::{StatusCode, header};
-use cmdshape::server::{Config, VERSION};
+use cmdshape::server::VERSION;
 
 use crate::common::*;
 
@@ -20,32 +20,40 @@ async fn the_page_renders_with_the_version_and_loads_its_module() {
 }
 
 #[tokio::test]
-async fn static_files_are_served_from_the_configured_directory() {
-    let dir = std::env::temp_dir().join(format!("cmdshape-static-{}", std::process::id()));
-    std::fs::create_dir_all(dir.join("js")).unwrap();
-    std::fs::write(dir.join("js/main.js"), "export const x = 1;\n").unwrap();
-    let (app, _) = app_with(Config {
-        static_dir: dir.clone(),
-        ..Config::default()
-    });
-    let r = get(&app, "/static/js/main.js").await;
-    assert_eq!(r.status, StatusCode::OK);
-    assert_eq!(r.text(), "export const x = 1;\n");
+async fn static_files_are_the_ones_built_into_the_binary() {
+    let (app, _) = app();
+    for path in ["js/main.js", "css/app.css", "vendor/uplot/uPlot.esm.js"] {
+        let r = get(&app, &format!("/static/{path}")).await;
+        assert_eq!(r.status, StatusCode::OK, "{path}");
+        let on_disk =
+            std::fs::read(format!("{}/static/{path}", env!("CARGO_MANIFEST_DIR"))).unwrap();
+        assert_eq!(r.body.as_ref(), on_disk.as_slice(), "{path}");
+    }
     assert!(
-        r.header(header::CONTENT_TYPE)
+        get(&app, "/static/js/main.js")
+            .await
+            .header(header::CONTENT_TYPE)
             .unwrap()
             .contains("javascript")
     );
     assert_eq!(
-        get(&app, "/static/js/none.js").await.status,
-        StatusCode::NOT_FOUND
+        get(&app, "/static/css/app.css")
+            .await
+            .header(header::CONTENT_TYPE),
+        Some("text/css")
     );
-    // No way out of the directory.
-    assert_eq!(
-        get(&app, "/static/../Cargo.toml").await.status,
-        StatusCode::NOT_FOUND
-    );
-    std::fs::remove_dir_all(dir).ok();
+    // A missing file, a way out of the directory, a directory: 404 in the envelope.
+    for path in [
+        "/static/js/none.js",
+        "/static/../Cargo.toml",
+        "/static/%2e%2e/Cargo.toml",
+        "/static/js",
+        "/static/js//main.js",
+    ] {
+        let r = get(&app, path).await;
+        assert_eq!(r.status, StatusCode::NOT_FOUND, "{path}");
+        assert_eq!(r.error().0, "not_found", "{path}");
+    }
 }
 
 #[tokio::test]

@@ -24,7 +24,15 @@ struct Server {
 impl Server {
     /// Start `cmdshape ARGS` with `ENV`, and wait for its "open" line.
     fn start(args: &[&str], env: &[(&str, &str)]) -> Server {
+        Server::start_in(None, args, env)
+    }
+
+    /// [`Server::start`] in the working directory `dir`.
+    fn start_in(dir: Option<&std::path::Path>, args: &[&str], env: &[(&str, &str)]) -> Server {
         let mut cmd = Command::new(env!("CARGO_BIN_EXE_cmdshape"));
+        if let Some(dir) = dir {
+            cmd.current_dir(dir);
+        }
         cmd.args(args)
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
@@ -255,4 +263,104 @@ async fn the_python_script_of_the_docs_runs_against_a_live_server() {
     assert!(stdout.contains("best under 150 rad/s^2: "), "{stdout}");
     assert!(stdout.contains("sweep CSV: 60 rows"), "{stdout}");
     assert!(server.terminate(Duration::from_secs(10)).success());
+}
+
+/// Issue 10, item 7: started from a directory holding `static/notes.txt`, the server serves
+/// its own files (built in) and not that one.
+#[tokio::test]
+async fn static_files_never_come_from_the_working_directory() {
+    let dir = std::env::temp_dir().join(format!("cmdshape-cwd-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("static/js")).unwrap();
+    std::fs::write(dir.join("static/notes.txt"), "not the server's\n").unwrap();
+    std::fs::write(
+        dir.join("static/js/main.js"),
+        "alert('not the server's');\n",
+    )
+    .unwrap();
+    let server = Server::start_in(Some(&dir), &["serve", "--port", "0"], &[]);
+    let (status, headers, body) = http(server.addr, "GET", "/static/notes.txt", vec![])
+        .await
+        .unwrap();
+    assert_eq!(status, StatusCode::NOT_FOUND);
+    assert_eq!(headers[header::CONTENT_TYPE], "application/json");
+    let v: Value = serde_json::from_slice(&body).unwrap();
+    assert_eq!(v["error"]["code"], "not_found");
+    let (status, _, body) = http(server.addr, "GET", "/static/js/main.js", vec![])
+        .await
+        .unwrap();
+    assert_eq!(status, StatusCode::OK);
+    let own = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/static/js/main.js")).unwrap();
+    assert_eq!(body.as_ref(), own.as_slice());
+    // Issue 10, item 10, on a real socket: past the limits, the envelope, not hyper's bare
+    // status.
+    let long = format!("/healthz?{}", "a".repeat(10_000));
+    let (status, _, body) = http(server.addr, "GET", &long, vec![]).await.unwrap();
+    assert_eq!(status, StatusCode::URI_TOO_LONG);
+    let v: Value = serde_json::from_slice(&body).unwrap();
+    assert_eq!(v["error"]["code"], "uri_too_long");
+    drop(server);
+    std::fs::remove_dir_all(dir).ok();
+}
+
+/// Send `head` a byte at a time, `gap` apart, until the server closes the connection;
+/// returns how many bytes it took, or None if all of `head` was sent first.
+fn trickle(addr: SocketAddr, head: &[u8], gap: Duration) -> Option<usize> {
+    use std::io::Write;
+    let mut s = std::net::TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(gap)).unwrap();
+    for (k, b) in head.iter().enumerate() {
+        if s.write_all(std::slice::from_ref(b)).is_err() {
+            return Some(k);
+        }
+        let mut buf = [0u8; 256];
+        match s.read(&mut buf) {
+            Ok(0) => return Some(k + 1),
+            Ok(_) => panic!("a response to an unfinished request head"),
+            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {}
+            Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {}
+            Err(_) => return Some(k + 1),
+        }
+    }
+    None
+}
+
+/// Issue 10, item 6: a client sending its headers a byte at a time is cut off after the
+/// header read timeout, and while the connection limit is taken by such clients a real
+/// request waits, then is served once they are cut off.
+#[tokio::test]
+async fn slow_headers_are_cut_off_and_connections_are_bounded() {
+    let server = Server::start(
+        &[
+            "serve",
+            "--port",
+            "0",
+            "--header-read-timeout",
+            "1",
+            "--max-connections",
+            "2",
+        ],
+        &[],
+    );
+    let addr = server.addr;
+    // 400 bytes at 50 ms a byte would take 20 s: the server closes after about 1 s.
+    let mut head = b"GET /healthz HTTP/1.1\r\nHost: localhost\r\n".to_vec();
+    head.extend(std::iter::repeat_n(b'X', 360));
+    let slow: Vec<_> = (0..2)
+        .map(|_| {
+            let head = head.clone();
+            std::thread::spawn(move || trickle(addr, &head, Duration::from_millis(50)))
+        })
+        .collect();
+    // Both slots are held by the slow clients now; this request is accepted once one of
+    // them is cut off, and answered.
+    std::thread::sleep(Duration::from_millis(200));
+    let (status, _, _) = http(addr, "GET", "/healthz", vec![]).await.unwrap();
+    assert_eq!(status, StatusCode::OK);
+    for t in slow {
+        let sent = t.join().unwrap();
+        assert!(
+            sent.is_some_and(|n| n < head.len()),
+            "the slow client was not cut off: {sent:?}"
+        );
+    }
 }
