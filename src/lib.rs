@@ -3,8 +3,10 @@
 //! - [`shaping`]: bases, spectra, the design methods and comparators (SPEC §1–3, §5).
 //! - [`robot`]: the flexible-joint robot, its controller and the vibration metrics (SPEC §4).
 //! - [`sweep`]: ρ sweeps over several methods, optionally simulated, with a target.
+//! - [`budget`]: what a request will cost, from its fields, before any work.
 //! - [`server`]: the REST API and the browser page over the two.
 
+pub mod budget;
 pub mod robot;
 pub mod server;
 pub mod shaping;

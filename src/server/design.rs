@@ -36,10 +36,12 @@ async fn design(
     ApiJson(req): ApiJson<DesignRequest>,
 ) -> Result<Response, AppError> {
     let how = negotiate(&query, &headers);
+    validate_design(&req, "")?;
+    state.config.budget.check_design(&req, "")?;
     state
         .compute(design_lane(&req), move |_| {
             let result = shaping::design(&req)?;
-            respond(&result, how)
+            respond(result, how)
         })
         .await
 }
@@ -54,6 +56,7 @@ async fn spectrum(
     if let Some(d) = &req.design {
         validate_design(d, "design")?;
     }
+    state.config.budget.check_spectrum(&req)?;
     let lane = match &req.design {
         Some(d) => design_lane(d),
         None => Lane::Heavy,
@@ -61,7 +64,7 @@ async fn spectrum(
     state
         .compute(lane, move |cancel| {
             let result = shaping::spectrum_with(&req, cancel)?;
-            respond(&result, how)
+            respond(result, how)
         })
         .await
 }
@@ -74,10 +77,11 @@ async fn sensitivity(
 ) -> Result<Response, AppError> {
     let how = negotiate(&query, &headers);
     validate_design(&req.design, "design")?;
+    state.config.budget.check_sensitivity(&req)?;
     state
         .compute(design_lane(&req.design), move |_| {
             let result = shaping::sensitivity(&req)?;
-            respond(&result, how)
+            respond(result, how)
         })
         .await
 }

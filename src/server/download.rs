@@ -4,8 +4,15 @@
 //! CSV files have one header row whose column names carry their unit
 //! (`t_s`, `motor1_acceleration_rad_s2`), numbers in the shortest form that reads back to
 //! the same `f64`, and no NaN: a non-finite number anywhere is a 500, never a silent `null`.
+//!
+//! Results are streamed ([`respond`]): checked whole first (every number finite, every CSV
+//! column as long as the others), then written in 64 KiB chunks by a blocking task that waits
+//! while the client does not read, so a response never exists twice in memory (as the result
+//! and as its text) and a client that leaves stops the writing.
 
-use axum::body::Body;
+use std::io;
+
+use axum::body::{Body, Bytes};
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
@@ -122,29 +129,103 @@ pub trait Downloadable: Serialize {
     fn csv(&self) -> Result<Csv, AppError>;
 }
 
-/// Send `value` as negotiated.
-pub fn respond<T: Downloadable>(value: &T, how: Negotiated) -> Result<Response, AppError> {
+/// Send `value` as negotiated, streamed (see the module docs).
+pub fn respond<T>(value: T, how: Negotiated) -> Result<Response, AppError>
+where
+    T: Downloadable + Send + 'static,
+{
     let filename = |ext: &str| format!("cmdshape-{}.{ext}", value.name());
-    match how.format {
+    let (content_type, name, body) = match how.format {
         Format::Json => {
-            let body = json_bytes(value)?;
+            if let Some(path) = first_non_finite(&value) {
+                return Err(non_finite(&path));
+            }
             let name = how.download.then(|| filename("json"));
-            Ok(raw_response(
-                StatusCode::OK,
-                "application/json",
-                body,
-                name.as_deref(),
-            ))
+            let body = stream(move |w| serde_json::to_writer(w, &value).map_err(io::Error::other));
+            ("application/json", name, body)
         }
         Format::Csv => {
-            let body = value.csv()?.into_bytes()?;
-            Ok(raw_response(
-                StatusCode::OK,
+            let table = value.csv()?;
+            table.check()?;
+            let name = Some(filename("csv"));
+            (
                 "text/csv; charset=utf-8",
-                body,
-                Some(&filename("csv")),
-            ))
+                name,
+                stream(move |w| table.write_to(w)),
+            )
         }
+    };
+    let mut res = (StatusCode::OK, body).into_response();
+    res.headers_mut()
+        .insert(header::CONTENT_TYPE, HeaderValue::from_static(content_type));
+    if let Some(name) = name {
+        if let Ok(v) = HeaderValue::from_str(&format!("attachment; filename=\"{name}\"")) {
+            res.headers_mut().insert(header::CONTENT_DISPOSITION, v);
+        }
+    }
+    Ok(res)
+}
+
+/// Chunks of a streamed body.
+const CHUNK_BYTES: usize = 64 * 1024;
+
+/// A body written by `produce` on the blocking pool, a few chunks ahead of the client.
+fn stream<F>(produce: F) -> Body
+where
+    F: FnOnce(&mut ChunkWriter) -> io::Result<()> + Send + 'static,
+{
+    let (tx, rx) = tokio::sync::mpsc::channel::<io::Result<Bytes>>(4);
+    tokio::task::spawn_blocking(move || {
+        let mut w = ChunkWriter {
+            tx,
+            buf: Vec::with_capacity(CHUNK_BYTES),
+        };
+        if let Err(e) = produce(&mut w).and_then(|()| w.send()) {
+            // The client left (nothing to tell), or the writing failed: end the body with
+            // an error, so the client sees a broken transfer, never a short file.
+            if e.kind() != io::ErrorKind::BrokenPipe {
+                tracing::error!("streaming a response failed: {e}");
+                let _ = w.tx.blocking_send(Err(e));
+            }
+        }
+    });
+    Body::from_stream(futures_util::stream::unfold(rx, |mut rx| async move {
+        rx.recv().await.map(|chunk| (chunk, rx))
+    }))
+}
+
+/// Collects bytes and hands them to the body a chunk at a time.
+struct ChunkWriter {
+    tx: tokio::sync::mpsc::Sender<io::Result<Bytes>>,
+    buf: Vec<u8>,
+}
+
+impl ChunkWriter {
+    fn send(&mut self) -> io::Result<()> {
+        if self.buf.is_empty() {
+            return Ok(());
+        }
+        let chunk = Bytes::from(std::mem::replace(
+            &mut self.buf,
+            Vec::with_capacity(CHUNK_BYTES),
+        ));
+        self.tx
+            .blocking_send(Ok(chunk))
+            .map_err(|_| io::Error::new(io::ErrorKind::BrokenPipe, "the client went away"))
+    }
+}
+
+impl io::Write for ChunkWriter {
+    fn write(&mut self, data: &[u8]) -> io::Result<usize> {
+        self.buf.extend_from_slice(data);
+        if self.buf.len() >= CHUNK_BYTES {
+            self.send()?;
+        }
+        Ok(data.len())
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        Ok(())
     }
 }
 
@@ -196,10 +277,9 @@ impl Csv {
         self.columns.push(column);
     }
 
-    /// The text of the table; every column must have the same length and every number must
-    /// be finite.
-    pub fn into_bytes(self) -> Result<Vec<u8>, AppError> {
-        let rows = self.columns.first().map(Column::len).unwrap_or(0);
+    /// Every column must have the same length and every number must be finite.
+    pub fn check(&self) -> Result<(), AppError> {
+        let rows = self.rows();
         for (name, c) in self.header.iter().zip(&self.columns) {
             if c.len() != rows {
                 return Err(AppError::internal(format!(
@@ -207,41 +287,57 @@ impl Csv {
                     c.len()
                 )));
             }
+            let bad = match c {
+                Column::Num(v) => v.iter().position(|x| !x.is_finite()),
+                Column::OptNum(v) => v.iter().position(|x| x.is_some_and(|x| !x.is_finite())),
+                Column::Text(_) => None,
+            };
+            if let Some(r) = bad {
+                return Err(non_finite(&format!("{name}[{r}]")));
+            }
         }
-        let mut out = String::with_capacity(rows * self.columns.len() * 12 + 64);
-        out.push_str(
-            &self
-                .header
-                .iter()
-                .map(|h| quote(h))
-                .collect::<Vec<_>>()
-                .join(","),
-        );
-        out.push('\n');
+        Ok(())
+    }
+
+    fn rows(&self) -> usize {
+        self.columns.first().map(Column::len).unwrap_or(0)
+    }
+
+    /// Write the table, header row first; [`Csv::check`] it first.
+    pub fn write_to(&self, out: &mut impl io::Write) -> io::Result<()> {
+        let header: Vec<String> = self.header.iter().map(|h| quote(h)).collect();
+        writeln!(out, "{}", header.join(","))?;
         let mut buf = ryu::Buffer::new();
-        for r in 0..rows {
+        let mut line = String::new();
+        for r in 0..self.rows() {
+            line.clear();
             for (i, c) in self.columns.iter().enumerate() {
                 if i > 0 {
-                    out.push(',');
+                    line.push(',');
                 }
-                let num = match c {
-                    Column::Num(v) => Some(v[r]),
-                    Column::OptNum(v) => v[r],
-                    Column::Text(v) => {
-                        out.push_str(&quote(&v[r]));
-                        None
+                match c {
+                    Column::Num(v) => line.push_str(buf.format_finite(v[r])),
+                    Column::OptNum(v) => {
+                        if let Some(x) = v[r] {
+                            line.push_str(buf.format_finite(x));
+                        }
                     }
-                };
-                if let Some(x) = num {
-                    if !x.is_finite() {
-                        return Err(non_finite(&format!("{}[{r}]", self.header[i])));
-                    }
-                    out.push_str(buf.format_finite(x));
+                    Column::Text(v) => line.push_str(&quote(&v[r])),
                 }
             }
-            out.push('\n');
+            line.push('\n');
+            out.write_all(line.as_bytes())?;
         }
-        Ok(out.into_bytes())
+        Ok(())
+    }
+
+    /// The text of the table, checked.
+    pub fn into_bytes(self) -> Result<Vec<u8>, AppError> {
+        self.check()?;
+        let mut out = Vec::with_capacity(self.rows() * self.columns.len() * 12 + 64);
+        self.write_to(&mut out)
+            .map_err(|e| AppError::internal(format!("writing CSV: {e}")))?;
+        Ok(out)
     }
 }
 

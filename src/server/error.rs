@@ -170,6 +170,12 @@ impl From<ShapingError> for AppError {
     }
 }
 
+impl From<crate::budget::OverBudget> for AppError {
+    fn from(e: crate::budget::OverBudget) -> Self {
+        AppError::invalid("over_budget", e.field.clone(), e.to_string())
+    }
+}
+
 /// Middleware: log the detail of every internal error once, then drop it.
 pub async fn log_internal_errors(req: Request, next: Next) -> Response {
     let method = req.method().clone();

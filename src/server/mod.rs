@@ -29,6 +29,8 @@ use tower_http::catch_panic::CatchPanicLayer;
 use tower_http::trace::{DefaultMakeSpan, DefaultOnFailure, DefaultOnResponse, TraceLayer};
 use tracing::Level;
 
+use crate::budget::Budget;
+
 mod design;
 pub mod download;
 pub mod error;
@@ -63,6 +65,8 @@ pub struct Config {
     pub access: Access,
     /// Timeouts and size limits of the HTTP layer.
     pub http: HttpLimits,
+    /// What one request may cost, checked before any work (422 `over_budget` past it).
+    pub budget: Budget,
 }
 
 impl Default for Config {
@@ -73,6 +77,7 @@ impl Default for Config {
             max_concurrent_compute: 2 * cores,
             access: Access::default(),
             http: HttpLimits::default(),
+            budget: Budget::default(),
         }
     }
 }

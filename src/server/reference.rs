@@ -201,11 +201,11 @@ async fn modes(
             match ask {
                 Ask::One(theta2) => {
                     let m = robot::link_modes(&robot, &controller, theta2).map_err(rename)?;
-                    respond(&m, how)
+                    respond(m, how)
                 }
                 Ask::Table(theta2) => {
                     let rows = robot::mode_table(&robot, &controller, &theta2).map_err(rename)?;
-                    respond(&ModeTable::from_rows(&rows), how)
+                    respond(ModeTable::from_rows(&rows), how)
                 }
             }
         })
@@ -257,6 +257,7 @@ async fn defaults(State(state): State<AppState>) -> Result<Response, AppError> {
             "max_concurrent_compute": c.max_concurrent_compute,
             "jobs": c.jobs,
             "http": c.http,
+            "budget": c.budget,
             "access": c.access,
         },
     });

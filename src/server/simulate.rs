@@ -53,6 +53,10 @@ async fn start_simulation(
 ) -> Result<Response, AppError> {
     // Every check the simulation makes, without designing (microseconds, or a scan of a
     // posted trajectory): a 422 with its field now, not a failed job.
+    if let Some(d) = &req.design {
+        super::design::validate_design(d, "design")?;
+        state.config.budget.check_simulation_design(d)?;
+    }
     req.check()?;
     // Design the move now (milliseconds): a design that fails is a 422 too, before any job
     // exists, and the job only simulates.

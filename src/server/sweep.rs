@@ -39,6 +39,7 @@ async fn start_sweep(
 ) -> Result<Response, AppError> {
     // Bad input is a 422 now, not a failed job later.
     req.validate()?;
+    state.config.budget.check_sweep(&req)?;
     let id = state.jobs.submit(JobKind::Sweep, move |ctl| {
         run_linked(ctl, |p| sweep::run(&req, p))
     })?;

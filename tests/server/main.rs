@@ -4,6 +4,7 @@
 //!
 //! Run with `cargo test --test server`.
 
+mod budget;
 mod common;
 
 mod compute;

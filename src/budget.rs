@@ -1,0 +1,282 @@
+//! What a request will cost, known from its fields before any work is done, and the budget
+//! it must fit (issue 10: a 110-byte design request built a 604 MB response; a posted
+//! profile's spectrum took 25 s).
+//!
+//! Four costs, each a count the work is proportional to:
+//!
+//! - **response values**: numbers in the result, for memory. A design holds
+//!   `samples × (3 + 3 × joints)` (t, f and t of the trajectory, and each motor's
+//!   acceleration, velocity and position), with `samples = sample_rate × move_time + 1`.
+//! - **fit work**: `grid_points × harmonics × segments` per constrained fit (the QP's
+//!   matrices and each cutting-plane round scale with it), times `points × fitted methods`
+//!   in a sweep. The field limits bound one design to 20000 × 60 × 16; the budget binds
+//!   sweeps.
+//! - **spectrum work**: terms summed, `samples × frequencies` for a posted profile (each
+//!   |A(ω)| sums over every sample) and `harmonics × segments × frequencies` for a design,
+//!   where frequencies are `points + windows × (window_points + 201)`.
+//! - **simulation steps**: RK4 steps, `duration × controller rate × substeps`, times
+//!   `points × methods` in a simulated sweep.
+//!
+//! [`Budget::check_design`] and its siblings answer with an [`OverBudget`] that names the
+//! fields, the cost and the budget. Pure: the server holds a [`Budget`] and maps the error
+//! to a 422.
+
+use serde::Serialize;
+use thiserror::Error;
+
+use crate::robot::{ControllerParams, SimulationParams};
+use crate::shaping::{Basis, DesignRequest, Method, SensitivityRequest, SpectrumRequest};
+use crate::sweep::SweepRequest;
+
+/// The most a single request may cost; `Default` is what the server runs with.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Budget {
+    /// Numbers in one response (8 bytes each in memory, about 20 as JSON text).
+    pub response_values: f64,
+    /// grid_points × harmonics × segments, summed over every constrained fit of a request.
+    pub fit_work: f64,
+    /// Samples (or harmonics) × frequencies of one spectrum.
+    pub spectrum_work: f64,
+    /// RK4 steps of every simulation of a request.
+    pub simulation_steps: f64,
+}
+
+impl Default for Budget {
+    fn default() -> Self {
+        Budget {
+            // 32 MB of f64: a 2-joint design of 440 000 samples (220 s at 2 kHz).
+            response_values: 4.0e6,
+            // A 500-point sweep of three fits at 20000 × 60 × 2: 3.6e9.
+            fit_work: 4.0e9,
+            // A few seconds on one core.
+            spectrum_work: 1.0e7,
+            // 40 benchmark simulations (6 s at 2 kHz, 2 substeps) per point of a
+            // 500-point sweep.
+            simulation_steps: 5.0e8,
+        }
+    }
+}
+
+/// A request whose cost is over the budget: which fields make it, what it costs, the budget.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error("{fields} = {cost:.4e} {what}, over the budget of {budget:.4e}; ask for less")]
+pub struct OverBudget {
+    /// The field most to blame (its path in the request), for the error's `field`.
+    pub field: String,
+    /// The product that makes the cost, in field names (`sample_rate × move_time × …`).
+    pub fields: String,
+    /// What is counted (`response values (samples × columns)`).
+    pub what: &'static str,
+    pub cost: f64,
+    pub budget: f64,
+}
+
+fn check(
+    cost: f64,
+    budget: f64,
+    field: &str,
+    fields: String,
+    what: &'static str,
+) -> Result<(), OverBudget> {
+    if cost <= budget {
+        Ok(())
+    } else {
+        Err(OverBudget {
+            field: field.to_string(),
+            fields,
+            what,
+            cost,
+            budget,
+        })
+    }
+}
+
+/// `parent.field`, or `field` at the top.
+fn path(parent: &str, field: &str) -> String {
+    if parent.is_empty() {
+        field.to_string()
+    } else {
+        format!("{parent}.{field}")
+    }
+}
+
+/// Samples of a design's profile and trajectory.
+pub fn design_samples(d: &DesignRequest) -> f64 {
+    (d.sample_rate * d.move_time).floor() + 1.0
+}
+
+/// Numbers in a design result: the sampled profile and trajectory dominate.
+pub fn design_values(d: &DesignRequest) -> f64 {
+    design_samples(d) * (3.0 + 3.0 * d.displacement.len() as f64)
+}
+
+/// Segments whose fit is solved (the ramped sinusoid is one).
+fn segments(d: &DesignRequest) -> f64 {
+    match d.basis {
+        Basis::RampedSinusoid => 1.0,
+        Basis::Versine => d.segments as f64,
+    }
+}
+
+/// The fit work of one design: zero for the closed forms and comparators.
+pub fn fit_work(d: &DesignRequest) -> f64 {
+    if matches!(d.method, Method::ConstrainedL2 | Method::L1) {
+        d.grid_points as f64 * d.harmonics as f64 * segments(d)
+    } else {
+        0.0
+    }
+}
+
+/// RK4 steps of one simulation, as `robot::simulate` will take them.
+pub fn simulation_steps(controller: &ControllerParams, simulation: &SimulationParams) -> f64 {
+    let period = 1.0 / controller.sample_rate;
+    let periods = (simulation.duration * controller.sample_rate).round();
+    let substeps = (period / simulation.step - 1e-9).ceil().max(1.0);
+    periods * substeps
+}
+
+impl Budget {
+    /// A design request (alone, or nested under `parent`, such as `design`).
+    pub fn check_design(&self, d: &DesignRequest, parent: &str) -> Result<(), OverBudget> {
+        check(
+            design_values(d),
+            self.response_values,
+            &path(parent, "sample_rate"),
+            format!(
+                "{} × {} × (3 + 3 × {} joints)",
+                path(parent, "sample_rate"),
+                path(parent, "move_time"),
+                d.displacement.len()
+            ),
+            "response values (samples × columns)",
+        )?;
+        check(
+            fit_work(d),
+            self.fit_work,
+            &path(parent, "grid_points"),
+            format!(
+                "{} × {} × segments",
+                path(parent, "grid_points"),
+                path(parent, "harmonics")
+            ),
+            "fit work (grid × harmonics)",
+        )
+    }
+
+    /// A spectrum request: its design's own cost, and the transforms of the spectrum.
+    pub fn check_spectrum(&self, r: &SpectrumRequest) -> Result<(), OverBudget> {
+        let (terms, field, name, windows, window_points) = match (&r.design, &r.profile) {
+            (Some(d), _) => {
+                self.check_design(d, "design")?;
+                (
+                    d.harmonics as f64 * segments(d),
+                    "design.harmonics",
+                    "design.harmonics × segments",
+                    d.all_modes().len() as f64,
+                    d.window_points as f64,
+                )
+            }
+            (None, Some(p)) => (
+                p.t.len() as f64,
+                "profile.t",
+                "profile samples",
+                r.modes.as_ref().map_or(2, Vec::len) as f64,
+                crate::shaping::defaults::window_points() as f64,
+            ),
+            // Neither or both: the core's own check says so.
+            (None, None) => return Ok(()),
+        };
+        let frequencies = r.points as f64 + windows * (window_points + 201.0);
+        check(
+            terms * frequencies,
+            self.spectrum_work,
+            field,
+            format!("{name} × (points + windows × (window_points + 201))"),
+            "spectrum work (samples × frequencies)",
+        )?;
+        check(
+            5.0 * r.points as f64,
+            self.response_values,
+            "points",
+            "5 × points".into(),
+            "response values",
+        )
+    }
+
+    /// A sensitivity request: its design, and its curves.
+    pub fn check_sensitivity(&self, r: &SensitivityRequest) -> Result<(), OverBudget> {
+        self.check_design(&r.design, "design")?;
+        let curves = r.design.all_modes().len() as f64 * r.damping.len() as f64;
+        check(
+            2.0 * curves * r.points as f64,
+            self.response_values,
+            "points",
+            "2 × modes × damping × points".into(),
+            "response values",
+        )
+    }
+
+    /// A simulation's design (if it has one); its own steps are bounded by the robot's
+    /// `STEPS_MAX` and its output by `OUTPUT_POINTS_MAX`.
+    pub fn check_simulation_design(&self, d: &DesignRequest) -> Result<(), OverBudget> {
+        self.check_design(d, "design")
+    }
+
+    /// A sweep: every fit and every simulation of it together.
+    pub fn check_sweep(&self, r: &SweepRequest) -> Result<(), OverBudget> {
+        let methods: Vec<Method> = r.methods.clone().unwrap_or_else(|| vec![r.design.method]);
+        let points = r.points as f64;
+        let fits = methods
+            .iter()
+            .filter(|m| matches!(m, Method::ConstrainedL2 | Method::L1))
+            .count() as f64;
+        let one_fit = fit_work(&DesignRequest {
+            method: Method::L1,
+            ..r.design.clone()
+        });
+        check(
+            points * fits * one_fit,
+            self.fit_work,
+            "points",
+            "points × fitted methods × design.grid_points × design.harmonics × segments".into(),
+            "fit work (grid × harmonics)",
+        )?;
+        if r.simulate {
+            let steps = simulation_steps(&r.controller, &r.simulation);
+            check(
+                points * methods.len() as f64 * steps,
+                self.simulation_steps,
+                "points",
+                "points × methods × simulation steps (simulation.duration × controller.sample_rate × substeps)".into(),
+                "RK4 steps",
+            )?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_benchmark_fits_and_the_issues_design_does_not() {
+        let b = Budget::default();
+        let d = DesignRequest::benchmark(Basis::RampedSinusoid, Method::L1);
+        assert_eq!(design_samples(&d), 4001.0);
+        assert_eq!(design_values(&d), 4001.0 * 9.0);
+        assert_eq!(fit_work(&d), 2000.0 * 20.0);
+        b.check_design(&d, "").unwrap();
+        // Issue 10, item 2: 1.2e6 samples × (3 + 24) columns.
+        let big = DesignRequest {
+            move_time: 12.0,
+            sample_rate: 100_000.0,
+            displacement: vec![1.2; 8],
+            ..d
+        };
+        let e = b.check_design(&big, "design").unwrap_err();
+        assert_eq!(e.field, "design.sample_rate");
+        assert_eq!(e.cost, 1_200_001.0 * 27.0);
+        assert!(e.to_string().contains("design.move_time"), "{e}");
+    }
+}
