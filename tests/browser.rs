@@ -1210,3 +1210,155 @@ fn vendored_uplot_matches_package_json() {
         "SHA256SUMS lists the licence and the dist files"
     );
 }
+
+/// A page of another origin (a small server of this test on another port, reached as
+/// `localhost`) that tries every way a page can reach the workbench: `no-cors` fetches of a
+/// Blob and of text, `sendBeacon`, a CORS fetch of JSON (its preflight), a CORS read, and a
+/// cross-site form. Every attempt is refused: none starts a job, every request that reaches
+/// the server is answered 403 or 415, and the page reads nothing (issue 10, item 1).
+#[test]
+fn a_page_of_another_origin_cannot_drive_the_server() {
+    let chromium = find_program("CHROMIUM", &["chromium", "chromium-browser"]);
+    let chromedriver = find_program("CHROMEDRIVER", &["chromedriver"]);
+    let (Some(chromium), Some(chromedriver)) = (chromium, chromedriver) else {
+        if std::env::var("CMDSHAPE_SKIP_BROWSER").as_deref() == Ok("1") {
+            eprintln!("\n*** SKIPPING the cross-origin browser test: no chromium. ***\n");
+            return;
+        }
+        panic!("chromium and chromedriver are needed (or CMDSHAPE_SKIP_BROWSER=1)");
+    };
+    if std::env::var_os("CMDSHAPE_TEST_URL").is_some() {
+        eprintln!(
+            "the cross-origin test reads its own server's log: skipped with CMDSHAPE_TEST_URL"
+        );
+        return;
+    }
+    let dir = out_dir().join("cross-origin");
+    let _ = fs::remove_dir_all(&dir);
+    fs::create_dir_all(&dir).unwrap();
+    let log = dir.join("server.log");
+    // Its own server, so the log holds only this test's requests.
+    let server = Server::start(&log);
+    let target = server.url.trim_end_matches('/').to_string();
+
+    // The attacker's page, served on another port of this machine.
+    let evil = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let evil_port = evil.local_addr().unwrap().port();
+    let page = format!(
+        r#"<!doctype html><html><body><h1>not cmdshape</h1>
+<form id="f" method="POST" action="{target}/api/sweep" enctype="text/plain" target="sink">
+<input name='{{"design":{{"basis":"ramped_sinusoid","method":"closed_form"}},"points":2,"x":"' value='"}}'>
+</form><iframe name="sink"></iframe><iframe id="frame" src="{target}/"></iframe></body></html>"#
+    );
+    std::thread::spawn(move || {
+        use std::io::{Read, Write};
+        for stream in evil.incoming().flatten().take(50) {
+            let mut stream = stream;
+            let mut buf = [0u8; 4096];
+            let _ = stream.read(&mut buf);
+            let _ = write!(
+                stream,
+                "HTTP/1.1 200 OK\r\nContent-Type: text/html\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{page}",
+                page.len()
+            );
+        }
+    });
+
+    let downloads = dir.join("downloads");
+    fs::create_dir_all(&downloads).unwrap();
+    let d = Driver::start(Options {
+        chromium: &chromium,
+        chromedriver: &chromedriver,
+        user_data_dir: &dir.join("profile"),
+        download_dir: &downloads,
+        width: 1000,
+        height: 800,
+    })
+    .expect("start chromedriver and a Chromium session");
+    d.goto(&format!("http://localhost:{evil_port}/")).unwrap();
+    let results = d
+        .exec_async(
+            r#"
+const [target, done] = arguments;
+const body = JSON.stringify({design: {basis: "ramped_sinusoid", method: "closed_form"}, points: 2});
+const url = target + "/api/sweep";
+const out = {};
+const attempt = async (name, f) => {
+  try { const r = await f(); out[name] = r && r.type === "opaque" ? "opaque" : ("read " + (r && r.status)); }
+  catch (e) { out[name] = "blocked"; }
+};
+(async () => {
+  await attempt("no_cors_blob", () => fetch(url, {method: "POST", mode: "no-cors", body: new Blob([body])}));
+  await attempt("no_cors_text", () => fetch(url, {method: "POST", mode: "no-cors", body}));
+  out.beacon = navigator.sendBeacon(url, new Blob([body])) ? "queued" : "refused";
+  await attempt("cors_json", () => fetch(url, {method: "POST", headers: {"Content-Type": "application/json"}, body}));
+  await attempt("cors_read", () => fetch(target + "/api/defaults"));
+  document.getElementById("f").submit();
+  await new Promise(r => setTimeout(r, 1500));
+  let framed = "blocked";
+  try { framed = document.getElementById("frame").contentDocument ? "readable" : "blocked"; } catch (e) {}
+  out.frame = framed;
+  done(out);
+})();
+"#,
+            json!([target]),
+        )
+        .expect("the attacker's script ran");
+    let _ = d.screenshot(&dir.join("attacker.png"));
+    drop(d);
+    eprintln!("cross-origin attempts: {results}");
+    // The page could read nothing: the no-cors answers are opaque (or, with
+    // Cross-Origin-Resource-Policy, withheld), the CORS ones and the frame blocked.
+    for k in ["no_cors_blob", "no_cors_text"] {
+        let v = results[k].as_str().unwrap();
+        assert!(v == "opaque" || v == "blocked", "{k}: {results}");
+    }
+    for k in ["cors_json", "cors_read", "frame"] {
+        assert_eq!(results[k], "blocked", "{k}: {results}");
+    }
+
+    // No job was started: the first job this server makes is its first.
+    let http: ureq::Agent = ureq::Agent::config_builder()
+        .http_status_as_error(false)
+        .build()
+        .into();
+    let deadline = Instant::now() + SECS(10);
+    // The beacon and the form are sent in the background: wait until the log shows them.
+    let refused = |text: &str| {
+        text.lines()
+            .filter(|l| l.contains("uri=/api/sweep") && l.contains("status="))
+            .map(|l| {
+                let s = &l[l.find("status=").unwrap() + 7..];
+                s.split(|c: char| !c.is_ascii_digit())
+                    .next()
+                    .unwrap()
+                    .to_string()
+            })
+            .collect::<Vec<_>>()
+    };
+    let mut statuses = refused(&fs::read_to_string(&log).unwrap_or_default());
+    while statuses.len() < 4 && Instant::now() < deadline {
+        sleep(Duration::from_millis(100));
+        statuses = refused(&fs::read_to_string(&log).unwrap_or_default());
+    }
+    assert!(
+        statuses.len() >= 4,
+        "the attempts did not reach the server: {statuses:?}"
+    );
+    assert!(
+        statuses.iter().all(|s| s == "403" || s == "415"),
+        "{statuses:?}"
+    );
+    let mut r = http
+        .post(format!("{target}/api/sweep"))
+        .header("Content-Type", "application/json")
+        .send(r#"{"design":{"basis":"ramped_sinusoid","method":"closed_form"},"points":2}"#)
+        .unwrap();
+    assert_eq!(r.status(), 202);
+    let job: Value = serde_json::from_str(&r.body_mut().read_to_string().unwrap()).unwrap();
+    assert!(
+        job["id"].as_str().unwrap().ends_with("-1"),
+        "an attempt started a job before this one: {job}"
+    );
+    drop(server);
+}
