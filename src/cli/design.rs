@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::ValueEnum;
-use cmdshape::shaping::{Basis, DesignRequest, Method, Modes, defaults, design};
+use cmdshape::shaping::{Basis, DesignRequest, Method, Modes, defaults, design, limits};
 
 #[derive(Clone, Copy, ValueEnum)]
 pub enum Format {
@@ -30,50 +30,35 @@ pub struct DesignFlags {
     /// polynomial, zv, zvd, ei).
     #[arg(long, value_parser = api_name::<Method>, default_value = "l1")]
     pub method: Method,
-    /// Harmonics L, 1..=60.
-    #[arg(long, default_value_t = defaults::harmonics())]
+    #[arg(long, help = limits::HARMONICS.help("Harmonics L"), default_value_t = defaults::harmonics())]
     pub harmonics: usize,
-    /// Weighting factor ρ of the frequency penalty, 0..=1e9.
-    #[arg(long, default_value_t = defaults::rho(), allow_negative_numbers = true)]
+    #[arg(long, help = limits::RHO.help("Weighting factor ρ of the frequency penalty"), default_value_t = defaults::rho(), allow_negative_numbers = true)]
     pub rho: f64,
-    /// Move time T (s), (0, 600].
-    #[arg(long, default_value_t = defaults::move_time(), allow_negative_numbers = true)]
+    #[arg(long, help = limits::MOVE_TIME.help("Move time T"), default_value_t = defaults::move_time(), allow_negative_numbers = true)]
     pub move_time: f64,
-    /// Mode frequencies to suppress (rad/s, comma-separated, 1..=8, each > 0).
-    #[arg(long, value_delimiter = ',', default_values_t = [3.79, 15.3], allow_negative_numbers = true)]
+    #[arg(long, help = limits::MODE.help(&format!("Mode frequencies to suppress (comma-separated, {} of them), each", limits::MODES.range())), value_delimiter = ',', default_values_t = [3.79, 15.3], allow_negative_numbers = true)]
     pub modes: Vec<f64>,
-    /// Window half-width as a fraction of each mode, (0, 0.5].
-    #[arg(long, default_value_t = defaults::window(), allow_negative_numbers = true)]
+    #[arg(long, help = limits::WINDOW.help("Window half-width as a fraction of each mode"), default_value_t = defaults::window(), allow_negative_numbers = true)]
     pub window: f64,
-    /// Penalised frequencies per window, 1..=101.
-    #[arg(long, default_value_t = defaults::window_points())]
+    #[arg(long, help = limits::WINDOW_POINTS.help("Penalised frequencies per window"), default_value_t = defaults::window_points())]
     pub window_points: usize,
-    /// Grid points N (per versine segment), 8L..=20000.
-    #[arg(long, default_value_t = defaults::grid_points())]
+    #[arg(long, help = limits::GRID_POINTS.help("Grid points N (per versine segment)"), default_value_t = defaults::grid_points())]
     pub grid_points: usize,
-    /// Versine segments, even, 2..=16.
-    #[arg(long, default_value_t = defaults::segments())]
+    #[arg(long, help = limits::SEGMENTS.help("Versine segments"), default_value_t = defaults::segments())]
     pub segments: usize,
-    /// Link displacement per joint (rad, comma-separated, |D| ≤ 100).
-    #[arg(long, value_delimiter = ',', default_values_t = [1.2, 1.2], allow_negative_numbers = true)]
+    #[arg(long, help = limits::DISPLACEMENT.help(&format!("Link displacement per joint (comma-separated, {} joints), each", limits::JOINTS.range())), value_delimiter = ',', default_values_t = [1.2, 1.2], allow_negative_numbers = true)]
     pub displacement: Vec<f64>,
-    /// Belt ratio motor : link, (0, 1000].
-    #[arg(long, default_value_t = defaults::gear_ratio(), allow_negative_numbers = true)]
+    #[arg(long, help = limits::GEAR_RATIO.help("Belt ratio motor : link"), default_value_t = defaults::gear_ratio(), allow_negative_numbers = true)]
     pub gear_ratio: f64,
-    /// Cap on G, the peak acceleration over the bang-bang's (≥ 1; constrained_l2 and l1).
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, help = limits::MAX_SCALE.help("Cap on G, the peak acceleration over the bang-bang's"), allow_negative_numbers = true)]
     pub max_scale: Option<f64>,
-    /// Cap on |F*| at every penalised frequency (> 0; constrained_l2 and l1).
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, help = limits::MAX_WINDOW_MAGNITUDE.help("Cap on |F*| at every penalised frequency"), allow_negative_numbers = true)]
     pub max_window_magnitude: Option<f64>,
-    /// Sample rate of the profile and trajectories (Hz), 10..=100000.
-    #[arg(long, default_value_t = defaults::sample_rate(), allow_negative_numbers = true)]
+    #[arg(long, help = limits::SAMPLE_RATE.help("Sample rate of the profile and trajectories"), default_value_t = defaults::sample_rate(), allow_negative_numbers = true)]
     pub sample_rate: f64,
-    /// Damping ratio the input shapers are designed for, [0, 0.9].
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, help = limits::DAMPING.help("Damping ratio the input shapers are designed for"), default_value_t = 0.0, allow_negative_numbers = true)]
     pub damping: f64,
-    /// Vibration tolerance V of the EI shaper, (0, 0.25].
-    #[arg(long, default_value_t = defaults::ei_tolerance(), allow_negative_numbers = true)]
+    #[arg(long, help = limits::EI_TOLERANCE.help("Vibration tolerance V of the EI shaper"), default_value_t = defaults::ei_tolerance(), allow_negative_numbers = true)]
     pub ei_tolerance: f64,
 }
 

@@ -12,6 +12,7 @@ use serde_json::{Map, Value, json};
 use super::AppState;
 use super::download::json_response;
 use super::error::AppError;
+use crate::shaping::limits::FieldLimit;
 
 pub fn routes() -> Router<AppState> {
     Router::new().route("/api/openapi.json", get(openapi))
@@ -64,6 +65,102 @@ fn closed(required: &[&str], props: Value) -> Value {
     o
 }
 
+/// The JSON Schema of one field from its limits (`limits::DESIGN`): type, bounds and a
+/// description with the unit, the default and the reason, so the document states exactly
+/// what validation enforces.
+pub fn limit_schema(l: &FieldLimit) -> Value {
+    let mut s = Map::new();
+    s.insert(
+        "type".into(),
+        json!(if l.integer { "integer" } else { "number" }),
+    );
+    if l.min_exclusive {
+        s.insert("exclusiveMinimum".into(), json!(l.min));
+    } else {
+        s.insert("minimum".into(), json!(l.min));
+    }
+    s.insert("maximum".into(), json!(l.max));
+    let unit = if l.unit.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", l.unit)
+    };
+    let default = l
+        .default
+        .map(|d| format!(", default {d}"))
+        .unwrap_or_default();
+    s.insert(
+        "description".into(),
+        json!(format!("{}{unit}{default}: {}", l.range(), l.reason)),
+    );
+    if let Some(d) = l.default {
+        s.insert("default".into(), json!(d));
+    }
+    Value::Object(s)
+}
+
+/// A list field: its length limits, each element's limits.
+fn list_schema(length: &FieldLimit, item: Value) -> Value {
+    json!({
+        "type": "array", "items": item,
+        "minItems": length.min as u64, "maxItems": length.max as u64,
+        "description": length.reason,
+    })
+}
+
+/// The design request: every numeric field from `limits::DESIGN`. Relations between fields
+/// (grid_points ≥ 8 × harmonics, even segments, sample_rate × move_time ≤ 1.2e6, caps only
+/// for the constrained fits) are stated in the descriptions; JSON Schema cannot compare
+/// fields.
+fn design_request_schema() -> Value {
+    use crate::shaping::limits::*;
+    let mut props = Map::new();
+    for l in [
+        HARMONICS,
+        RHO,
+        MOVE_TIME,
+        WINDOW,
+        WINDOW_POINTS,
+        GEAR_RATIO,
+        SAMPLE_RATE,
+        DAMPING,
+        EI_TOLERANCE,
+    ] {
+        props.insert(l.field.into(), limit_schema(&l));
+    }
+    let mut grid = limit_schema(&GRID_POINTS);
+    grid["description"] = json!(format!(
+        "{} (and at least {GRID_POINTS_PER_HARMONIC} × harmonics)",
+        grid["description"].as_str().unwrap_or("")
+    ));
+    props.insert("grid_points".into(), grid);
+    let mut segments = limit_schema(&SEGMENTS);
+    segments["multipleOf"] = json!(2);
+    props.insert("segments".into(), segments);
+    for l in [MAX_SCALE, MAX_WINDOW_MAGNITUDE] {
+        props.insert(l.field.into(), nullable(limit_schema(&l)));
+    }
+    let modes = list_schema(&MODES, limit_schema(&MODE));
+    props.insert(
+        "modes".into(),
+        json!({
+            "description": "mode frequencies (rad/s): one list, or (versine fits) one list per segment; default [3.79, 15.3]",
+            "oneOf": [modes.clone(), { "type": "array", "items": modes, "minItems": SEGMENTS.min as u64, "maxItems": SEGMENTS.max as u64 }]
+        }),
+    );
+    props.insert(
+        "displacement".into(),
+        list_schema(&JOINTS, limit_schema(&DISPLACEMENT)),
+    );
+    props.insert("basis".into(), one_of(&["ramped_sinusoid", "versine"]));
+    props.insert("method".into(), one_of(&METHODS));
+    props.insert(
+        "cutting_planes".into(),
+        boolean("solve the constrained QPs by cutting planes (default true)"),
+    );
+    closed(&["basis", "method"], Value::Object(props))
+}
+
 const METHODS: [&str; 8] = [
     "closed_form",
     "constrained_l2",
@@ -96,32 +193,7 @@ fn schemas() -> Value {
             })),
         }),
     );
-    let design_request = closed(
-        &["basis", "method"],
-        json!({
-            "basis": one_of(&["ramped_sinusoid", "versine"]),
-            "method": one_of(&METHODS),
-            "harmonics": { "type": "integer", "minimum": 1, "maximum": 60, "description": "L, default 20" },
-            "rho": { "type": "number", "minimum": 0, "maximum": 1e9, "description": "weighting factor ρ, default 0.01" },
-            "move_time": { "type": "number", "exclusiveMinimum": 0, "maximum": 600, "description": "T (s), default 2" },
-            "modes": {
-                "description": "mode frequencies (rad/s), 1..=8 each > 0; for the versine optionally one list per segment; default [3.79, 15.3]",
-                "oneOf": [nums(), arr(nums())]
-            },
-            "window": { "type": "number", "exclusiveMinimum": 0, "maximum": 0.5, "description": "half-width of each window as a fraction of its mode, default 0.1" },
-            "window_points": { "type": "integer", "minimum": 1, "maximum": 101, "description": "default 11" },
-            "grid_points": { "type": "integer", "maximum": 20000, "description": "N per segment, 8L..=20000, default 2000" },
-            "segments": { "type": "integer", "minimum": 2, "maximum": 16, "description": "versine segments, even, default 2" },
-            "displacement": { "type": "array", "items": { "type": "number" }, "minItems": 1, "maxItems": 8, "description": "link rad per joint, |d| ≤ 100, default [1.2, 1.2]" },
-            "gear_ratio": { "type": "number", "exclusiveMinimum": 0, "maximum": 1000, "description": "belt ratio r, default 5" },
-            "max_scale": nullable(json!({ "type": "number", "minimum": 1, "description": "hard cap on G (constrained_l2, l1)" })),
-            "max_window_magnitude": nullable(json!({ "type": "number", "exclusiveMinimum": 0, "description": "hard cap on |F*(W_i)| (constrained_l2, l1)" })),
-            "sample_rate": { "type": "number", "minimum": 10, "maximum": 100000, "description": "Hz of the profile and trajectories, default 2000" },
-            "damping": { "type": "number", "minimum": 0, "maximum": 0.9, "description": "design ζ of the input shapers, default 0" },
-            "ei_tolerance": { "type": "number", "exclusiveMinimum": 0, "maximum": 0.25, "description": "EI vibration tolerance, default 0.05" },
-            "cutting_planes": boolean("solve the constrained QPs by cutting planes (default true)"),
-        }),
-    );
+    let design_request = design_request_schema();
     let trajectory = object(
         &["t", "acceleration", "velocity", "position"],
         json!({

@@ -182,73 +182,311 @@ impl DesignRequest {
     }
 }
 
-/// Limits of the request fields, so the docs, the CLI help and the checks agree.
+/// The limits of the request fields: one descriptor per field, read by [`DesignRequest::validate`],
+/// the OpenAPI document, `GET /api/defaults` and the CLI help, so they cannot disagree.
 pub mod limits {
-    pub const HARMONICS: (usize, usize) = (1, 60);
-    pub const RHO_MAX: f64 = 1e9;
-    pub const MOVE_TIME_MAX: f64 = 600.0;
-    pub const MODES: (usize, usize) = (1, 8);
-    pub const WINDOW_MAX: f64 = 0.5;
-    pub const WINDOW_POINTS: (usize, usize) = (1, 101);
+    use serde::Serialize;
+
+    use crate::shaping::ShapingError;
+
+    /// One field's unit, accepted range, default and the reason for its bounds. A list
+    /// field has two: one for its length (`integer`, unit `items`) and one for each element.
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+    pub struct FieldLimit {
+        /// The field's name in the request (and the CLI flag `--name` with `-` for `_`).
+        pub field: &'static str,
+        pub unit: &'static str,
+        pub min: f64,
+        pub max: f64,
+        /// `min` itself is refused: the range is (min, max].
+        pub min_exclusive: bool,
+        /// Counts: integers in min..=max.
+        pub integer: bool,
+        /// The default, where it is one number.
+        pub default: Option<f64>,
+        /// Why the bounds are where they are.
+        pub reason: &'static str,
+    }
+
+    impl FieldLimit {
+        /// `(0, 600]`, `[0, 1e9]` or `1..=60`.
+        pub fn range(&self) -> String {
+            if self.integer {
+                format!("{}..={}", self.min, self.max)
+            } else {
+                let open = if self.min_exclusive { "(" } else { "[" };
+                format!("{open}{}, {}]", self.min, self.max)
+            }
+        }
+
+        fn holds(&self, v: f64) -> bool {
+            let lo = if self.min_exclusive {
+                v > self.min
+            } else {
+                v >= self.min
+            };
+            v.is_finite() && lo && v <= self.max
+        }
+
+        /// `v` (the value of the field at `path`) must be in range.
+        pub fn check(&self, path: &str, v: f64) -> Result<(), ShapingError> {
+            if self.holds(v) {
+                Ok(())
+            } else {
+                let unit = if self.unit.is_empty() {
+                    String::new()
+                } else {
+                    format!(" {}", self.unit)
+                };
+                let kind = if self.integer {
+                    "an integer"
+                } else {
+                    "a number"
+                };
+                Err(ShapingError::invalid(
+                    path,
+                    v,
+                    format!("{kind} in {}{unit}", self.range()),
+                ))
+            }
+        }
+
+        /// A count (of items, or an integer field) must be in range.
+        pub fn check_count(&self, path: &str, n: usize) -> Result<(), ShapingError> {
+            if self.holds(n as f64) {
+                Ok(())
+            } else {
+                Err(ShapingError::invalid(
+                    path,
+                    format!("{n} {}", self.unit),
+                    format!("{} {}", self.range(), self.unit),
+                ))
+            }
+        }
+
+        /// The CLI help of the field's flag: `what`, then the range, unit and reason.
+        pub fn help(&self, what: &str) -> String {
+            let unit = if self.unit.is_empty() {
+                String::new()
+            } else {
+                format!(" {}", self.unit)
+            };
+            format!("{what}, {}{unit} ({})", self.range(), self.reason)
+        }
+    }
+
+    const fn count(
+        field: &'static str,
+        unit: &'static str,
+        min: usize,
+        max: usize,
+        default: Option<f64>,
+        reason: &'static str,
+    ) -> FieldLimit {
+        FieldLimit {
+            field,
+            unit,
+            min: min as f64,
+            max: max as f64,
+            min_exclusive: false,
+            integer: true,
+            default,
+            reason,
+        }
+    }
+
+    const fn number(
+        field: &'static str,
+        unit: &'static str,
+        (min, min_exclusive): (f64, bool),
+        max: f64,
+        default: Option<f64>,
+        reason: &'static str,
+    ) -> FieldLimit {
+        FieldLimit {
+            field,
+            unit,
+            min,
+            max,
+            min_exclusive,
+            integer: false,
+            default,
+            reason,
+        }
+    }
+
+    const OPEN: bool = true;
+    const CLOSED: bool = false;
+
+    pub const HARMONICS: FieldLimit = count(
+        "harmonics",
+        "",
+        1,
+        60,
+        Some(20.0),
+        "L; past 60 the basis functions are ill-conditioned on the grid",
+    );
+    pub const RHO: FieldLimit = number(
+        "rho",
+        "",
+        (0.0, CLOSED),
+        1e9,
+        Some(0.01),
+        "weighting factor; useful range about 1e-3..10",
+    );
+    pub const MOVE_TIME: FieldLimit = number(
+        "move_time",
+        "s",
+        (0.0, OPEN),
+        600.0,
+        Some(2.0),
+        "T of the whole move; ten minutes is far past any robot move",
+    );
+    pub const MODES: FieldLimit = count(
+        "modes",
+        "items",
+        1,
+        8,
+        None,
+        "mode frequencies per list; each is a window of the QP",
+    );
+    pub const MODE: FieldLimit = number(
+        "modes[]",
+        "rad/s",
+        (0.0, OPEN),
+        1e6,
+        None,
+        "a natural frequency; default [3.79, 15.3], the benchmark robot's",
+    );
+    pub const WINDOW: FieldLimit = number(
+        "window",
+        "",
+        (0.0, OPEN),
+        0.5,
+        Some(0.1),
+        "half-width of each window as a fraction of its mode; wider windows overlap",
+    );
+    pub const WINDOW_POINTS: FieldLimit = count(
+        "window_points",
+        "",
+        1,
+        101,
+        Some(11.0),
+        "penalised frequencies per window",
+    );
+    pub const GRID_POINTS: FieldLimit = count(
+        "grid_points",
+        "",
+        8,
+        20_000,
+        Some(2000.0),
+        "N per segment, at least 8 × harmonics so the grid resolves every harmonic",
+    );
+    pub const SEGMENTS: FieldLimit = count(
+        "segments",
+        "",
+        2,
+        16,
+        Some(2.0),
+        "versine segments, even so the move is symmetric",
+    );
+    pub const JOINTS: FieldLimit = count(
+        "displacement",
+        "items",
+        1,
+        8,
+        None,
+        "joints moved; the robot has 2",
+    );
+    pub const DISPLACEMENT: FieldLimit = number(
+        "displacement[]",
+        "rad",
+        (-100.0, CLOSED),
+        100.0,
+        Some(1.2),
+        "link displacement of a joint; default 1.2 for each of 2 joints",
+    );
+    pub const GEAR_RATIO: FieldLimit = number(
+        "gear_ratio",
+        "",
+        (0.0, OPEN),
+        1000.0,
+        Some(5.0),
+        "belt ratio motor : link",
+    );
+    pub const MAX_SCALE: FieldLimit = number(
+        "max_scale",
+        "",
+        (1.0, CLOSED),
+        1e6,
+        None,
+        "hard cap on G = peak / bang-bang acceleration (constrained_l2, l1); none by default",
+    );
+    pub const MAX_WINDOW_MAGNITUDE: FieldLimit = number(
+        "max_window_magnitude",
+        "",
+        (0.0, OPEN),
+        1e6,
+        None,
+        "hard cap on |F*(W_i)| (constrained_l2, l1); none by default",
+    );
+    pub const SAMPLE_RATE: FieldLimit = number(
+        "sample_rate",
+        "Hz",
+        (10.0, CLOSED),
+        100_000.0,
+        Some(2000.0),
+        "of the sampled profile and trajectories; at most 1.2e6 samples per move",
+    );
+    pub const DAMPING: FieldLimit = number(
+        "damping",
+        "",
+        (0.0, CLOSED),
+        0.9,
+        Some(0.0),
+        "design ζ of the input shapers",
+    );
+    pub const EI_TOLERANCE: FieldLimit = number(
+        "ei_tolerance",
+        "",
+        (0.0, OPEN),
+        0.25,
+        Some(0.05),
+        "vibration tolerance V of the EI shaper",
+    );
+
+    /// Every limit of a design request.
+    pub const DESIGN: [FieldLimit; 17] = [
+        HARMONICS,
+        RHO,
+        MOVE_TIME,
+        MODES,
+        MODE,
+        WINDOW,
+        WINDOW_POINTS,
+        GRID_POINTS,
+        SEGMENTS,
+        JOINTS,
+        DISPLACEMENT,
+        GEAR_RATIO,
+        MAX_SCALE,
+        MAX_WINDOW_MAGNITUDE,
+        SAMPLE_RATE,
+        DAMPING,
+        EI_TOLERANCE,
+    ];
+
+    /// grid_points ≥ this × harmonics.
     pub const GRID_POINTS_PER_HARMONIC: usize = 8;
-    pub const GRID_POINTS_MAX: usize = 20000;
-    pub const SEGMENTS: (usize, usize) = (2, 16);
-    pub const JOINTS: (usize, usize) = (1, 8);
-    pub const DISPLACEMENT_MAX: f64 = 100.0;
-    pub const GEAR_RATIO_MAX: f64 = 1000.0;
-    pub const SAMPLE_RATE: (f64, f64) = (10.0, 100_000.0);
-    /// 600 s at 2 kHz: the longest move at the controller rate.
+    /// 600 s at 2 kHz: the longest move at the controller rate (sample_rate × move_time).
     pub const SAMPLES_MAX: f64 = 1_200_000.0;
-    pub const DAMPING_MAX: f64 = 0.9;
-    pub const EI_TOLERANCE_MAX: f64 = 0.25;
-}
-
-fn check_finite(field: &str, v: f64) -> Result<(), ShapingError> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(ShapingError::invalid(field, v, "a finite number"))
-    }
-}
-
-fn check_range(field: &str, v: f64, lo: f64, hi: f64, open_lo: bool) -> Result<(), ShapingError> {
-    check_finite(field, v)?;
-    let ok_lo = if open_lo { v > lo } else { v >= lo };
-    if ok_lo && v <= hi {
-        Ok(())
-    } else {
-        let l = if open_lo { "(" } else { "[" };
-        Err(ShapingError::invalid(
-            field,
-            v,
-            format!("a number in {l}{lo}, {hi}]"),
-        ))
-    }
-}
-
-fn check_count(field: &str, v: usize, lo: usize, hi: usize) -> Result<(), ShapingError> {
-    if (lo..=hi).contains(&v) {
-        Ok(())
-    } else {
-        Err(ShapingError::invalid(
-            field,
-            v,
-            format!("an integer in {lo}..={hi}"),
-        ))
-    }
+    pub const RHO_MAX: f64 = RHO.max;
 }
 
 fn check_modes(field: &str, modes: &[f64]) -> Result<(), ShapingError> {
-    let (lo, hi) = limits::MODES;
-    if !(lo..=hi).contains(&modes.len()) {
-        return Err(ShapingError::invalid(
-            field,
-            format!("{} modes", modes.len()),
-            format!("{lo}..={hi} mode frequencies"),
-        ));
-    }
+    limits::MODES.check_count(field, modes.len())?;
     for (i, &w) in modes.iter().enumerate() {
-        check_range(&format!("{field}[{i}]"), w, 0.0, 1e6, true)?;
+        limits::MODE.check(&format!("{field}[{i}]"), w)?;
     }
     Ok(())
 }
@@ -257,28 +495,29 @@ impl DesignRequest {
     /// Check every field against its documented range (SPEC §2; the limits above).
     pub fn validate(&self) -> Result<(), ShapingError> {
         use limits::*;
-        check_count("harmonics", self.harmonics, HARMONICS.0, HARMONICS.1)?;
-        check_range("rho", self.rho, 0.0, RHO_MAX, false)?;
-        check_range("move_time", self.move_time, 0.0, MOVE_TIME_MAX, true)?;
-        check_range("window", self.window, 0.0, WINDOW_MAX, true)?;
-        check_count(
-            "window_points",
-            self.window_points,
-            WINDOW_POINTS.0,
-            WINDOW_POINTS.1,
-        )?;
-        check_count(
-            "grid_points",
-            self.grid_points,
-            GRID_POINTS_PER_HARMONIC * self.harmonics,
-            GRID_POINTS_MAX,
-        )?;
-        check_count("segments", self.segments, SEGMENTS.0, SEGMENTS.1)?;
+        HARMONICS.check_count("harmonics", self.harmonics)?;
+        RHO.check("rho", self.rho)?;
+        MOVE_TIME.check("move_time", self.move_time)?;
+        WINDOW.check("window", self.window)?;
+        WINDOW_POINTS.check_count("window_points", self.window_points)?;
+        GRID_POINTS.check_count("grid_points", self.grid_points)?;
+        if self.grid_points < GRID_POINTS_PER_HARMONIC * self.harmonics {
+            return Err(ShapingError::invalid(
+                "grid_points",
+                self.grid_points,
+                format!(
+                    "an integer in {}..={} (at least {GRID_POINTS_PER_HARMONIC} × harmonics)",
+                    GRID_POINTS_PER_HARMONIC * self.harmonics,
+                    GRID_POINTS.max
+                ),
+            ));
+        }
+        SEGMENTS.check_count("segments", self.segments)?;
         if self.segments % 2 != 0 {
             return Err(ShapingError::invalid(
                 "segments",
                 self.segments,
-                "an even integer in 2..=16",
+                format!("an even integer in {}", SEGMENTS.range()),
             ));
         }
         match &self.modes {
@@ -303,28 +542,16 @@ impl DesignRequest {
                 }
             }
         }
-        check_count("displacement", self.displacement.len(), JOINTS.0, JOINTS.1).map_err(|_| {
-            ShapingError::invalid(
-                "displacement",
-                format!("{} joints", self.displacement.len()),
-                format!("{}..={} link displacements", JOINTS.0, JOINTS.1),
-            )
-        })?;
+        JOINTS.check_count("displacement", self.displacement.len())?;
         for (i, &d) in self.displacement.iter().enumerate() {
-            check_range(
-                &format!("displacement[{i}]"),
-                d,
-                -DISPLACEMENT_MAX,
-                DISPLACEMENT_MAX,
-                false,
-            )?;
+            DISPLACEMENT.check(&format!("displacement[{i}]"), d)?;
         }
-        check_range("gear_ratio", self.gear_ratio, 0.0, GEAR_RATIO_MAX, true)?;
+        GEAR_RATIO.check("gear_ratio", self.gear_ratio)?;
         if let Some(g) = self.max_scale {
-            check_range("max_scale", g, 1.0, 1e6, false)?;
+            MAX_SCALE.check("max_scale", g)?;
         }
         if let Some(e) = self.max_window_magnitude {
-            check_range("max_window_magnitude", e, 0.0, 1e6, true)?;
+            MAX_WINDOW_MAGNITUDE.check("max_window_magnitude", e)?;
         }
         if (self.max_scale.is_some() || self.max_window_magnitude.is_some())
             && !matches!(self.method, Method::ConstrainedL2 | Method::L1)
@@ -340,13 +567,7 @@ impl DesignRequest {
                 "no cap for this method (hard caps need method constrained_l2 or l1)",
             ));
         }
-        check_range(
-            "sample_rate",
-            self.sample_rate,
-            SAMPLE_RATE.0,
-            SAMPLE_RATE.1,
-            false,
-        )?;
+        SAMPLE_RATE.check("sample_rate", self.sample_rate)?;
         if self.sample_rate * self.move_time > SAMPLES_MAX {
             return Err(ShapingError::invalid(
                 "sample_rate",
@@ -354,14 +575,8 @@ impl DesignRequest {
                 format!("at most {SAMPLES_MAX} samples per move (sample_rate × move_time)"),
             ));
         }
-        check_range("damping", self.damping, 0.0, DAMPING_MAX, false)?;
-        check_range(
-            "ei_tolerance",
-            self.ei_tolerance,
-            0.0,
-            EI_TOLERANCE_MAX,
-            true,
-        )?;
+        DAMPING.check("damping", self.damping)?;
+        EI_TOLERANCE.check("ei_tolerance", self.ei_tolerance)?;
         Ok(())
     }
 

@@ -9,6 +9,7 @@ mod common;
 
 mod compute;
 mod errors;
+mod fuzz;
 mod guard;
 mod jobs;
 mod openapi;

@@ -1,0 +1,207 @@
+//! A bounded fuzz of the request types (issue 10: no 5xx, no NaN, every 4xx in the
+//! envelope), generated from the limits table itself (`shaping::limits::DESIGN`): values in
+//! range, on and just past each bound, non-numbers and wrong types, for every field of a
+//! design request, sent alone and nested in spectrum, sensitivity, simulation and sweep
+//! requests. The OpenAPI schema and the server must agree: a request the document refuses
+//! the server refuses, and one the server accepts the document accepts.
+//!
+//! Deterministic (a fixed-seed xorshift), 400 cases, a tight budget so that every case is
+//! cheap: under ten seconds of the suite.
+
+use cmdshape::budget::Budget;
+use cmdshape::server::Config;
+use cmdshape::shaping::limits::{self, FieldLimit};
+use serde_json::{Value, json};
+
+use crate::common::*;
+
+/// xorshift64*: enough randomness for a fuzz, the same cases every run.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+    fn unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn pick<'a, T>(&mut self, xs: &'a [T]) -> &'a T {
+        &xs[self.below(xs.len())]
+    }
+}
+
+/// A value for a field with limits `l`: mostly in range, else on or past a bound, or not a
+/// number at all.
+fn value(rng: &mut Rng, l: &FieldLimit) -> Value {
+    let span = l.max - l.min;
+    let x = match rng.below(10) {
+        0..=4 => l.min + span * rng.unit().powi(3),
+        5 => l.min,
+        6 => l.max,
+        7 => l.max + span.max(1.0) * 0.01,
+        8 => l.min - span.max(1.0) * 0.01,
+        _ => {
+            return rng
+                .pick(&[
+                    json!("1"),
+                    json!(null),
+                    json!(true),
+                    json!([1]),
+                    json!(1e308),
+                ])
+                .clone();
+        }
+    };
+    if l.integer {
+        json!(x.round().max(-1.0) as i64)
+    } else {
+        json!(x)
+    }
+}
+
+fn list(rng: &mut Rng, length: &FieldLimit, item: &FieldLimit) -> Value {
+    let n = match rng.below(8) {
+        0 => 0,
+        1 => length.max as usize + 1,
+        _ => 1 + rng.below(length.max as usize),
+    };
+    Value::Array((0..n).map(|_| value(rng, item)).collect())
+}
+
+/// A design request with a few fields set from the table.
+fn design(rng: &mut Rng) -> Value {
+    let methods = [
+        "closed_form",
+        "constrained_l2",
+        "l1",
+        "bang_bang",
+        "polynomial",
+        "zv",
+        "zvd",
+        "ei",
+    ];
+    let mut d = json!({
+        "basis": rng.pick(&["ramped_sinusoid", "versine"]),
+        "method": rng.pick(&methods),
+    });
+    for _ in 0..1 + rng.below(4) {
+        let l = rng.pick(&limits::DESIGN);
+        let (field, v) = match l.field {
+            "modes" | "modes[]" => ("modes", list(rng, &limits::MODES, &limits::MODE)),
+            "displacement" | "displacement[]" => (
+                "displacement",
+                list(rng, &limits::JOINTS, &limits::DISPLACEMENT),
+            ),
+            f => (f, value(rng, l)),
+        };
+        d[field] = v;
+    }
+    if rng.below(20) == 0 {
+        d["no_such_field"] = json!(1);
+    }
+    d
+}
+
+fn check_response(what: &str, r: &Resp) {
+    assert!(
+        !r.status.is_server_error(),
+        "{what}: {} {}",
+        r.status,
+        r.text()
+    );
+    let v = r.json();
+    if r.status.is_client_error() {
+        let e = &v["error"];
+        assert!(
+            e["code"].is_string() && e["message"].is_string(),
+            "{what}: {v}"
+        );
+        assert!(
+            e["field"].is_string() || e["field"].is_null(),
+            "{what}: {v}"
+        );
+    } else {
+        // JSON has no NaN; the server refuses to write one, so a success holds none.
+        assert!(!r.text().contains("NaN"), "{what}");
+    }
+}
+
+#[tokio::test]
+async fn fuzzed_requests_never_5xx_and_the_schema_agrees_with_the_server() {
+    let (app, _) = app_with(Config {
+        budget: Budget {
+            response_values: 2e5,
+            fit_work: 2e5,
+            spectrum_work: 2e6,
+            simulation_steps: 1e5,
+        },
+        ..Config::default()
+    });
+    let doc = get(&app, "/api/openapi.json").await.json();
+    let schema = json!({
+        "$ref": "#/components/schemas/DesignRequest",
+        "components": doc["components"],
+    });
+    let validator = jsonschema::validator_for(&schema).unwrap();
+    let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+    let (mut accepted, mut refused) = (0, 0);
+    for case in 0..400 {
+        let d = design(&mut rng);
+        let (uri, body) = match case % 5 {
+            0 | 1 => ("/api/design", d.clone()),
+            2 => ("/api/spectrum", json!({ "design": d })),
+            3 => ("/api/sensitivity", json!({ "design": d, "points": 20 })),
+            _ => ("/api/sweep", json!({ "design": d, "points": 2 })),
+        };
+        let r = post(&app, uri, &body).await;
+        let what = format!("case {case} {uri} {body}");
+        check_response(&what, &r);
+        let schema_ok = validator.is_valid(&d);
+        if r.status.is_success() {
+            accepted += 1;
+            assert!(
+                schema_ok,
+                "the server accepted what the document refuses: {what}"
+            );
+        } else {
+            refused += 1;
+            let (code, field) = r.error();
+            // A refusal that quotes a field's range from the table (not a relation between
+            // fields, such as grid_points ≥ 8 × harmonics, nor the budget) is one the
+            // document states too.
+            if code == "invalid_parameter" {
+                let f = field.unwrap_or_default();
+                let f = f.strip_prefix("design.").unwrap_or(&f);
+                let name = match f.find('[') {
+                    Some(i) if !f.ends_with(']') || f[i..].len() > 2 => format!("{}[]", &f[..i]),
+                    _ => f.to_string(),
+                };
+                let message = r.json()["error"]["message"].as_str().unwrap().to_string();
+                let quoted = limits::DESIGN
+                    .iter()
+                    .find(|l| l.field == name)
+                    .is_some_and(|l| message.contains(&format!(" in {}", l.range())));
+                if quoted {
+                    assert!(
+                        !schema_ok,
+                        "the document accepts what the server refuses: {what}: {message}"
+                    );
+                }
+            }
+        }
+        if !schema_ok {
+            assert!(!r.status.is_success(), "{what}");
+        }
+    }
+    // The fuzz reaches the work as well as the checks.
+    assert!(
+        accepted > 40 && refused > 40,
+        "accepted {accepted}, refused {refused}"
+    );
+}
