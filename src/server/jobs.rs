@@ -615,10 +615,12 @@ async fn delete_job(
 async fn job_result(
     State(state): State<AppState>,
     Path(id): Path<String>,
-    ApiQuery(query): ApiQuery<FormatQuery>,
+    query: Result<ApiQuery<FormatQuery>, AppError>,
     headers: HeaderMap,
 ) -> Result<Response, AppError> {
+    // An unknown job is a 404 whatever the query says.
     let out = state.jobs.output(&id)?;
+    let ApiQuery(query) = query?;
     let how = negotiate(&query, &headers);
     match how.format {
         super::download::Format::Json => Ok(raw_response(

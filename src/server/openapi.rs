@@ -12,7 +12,8 @@ use serde_json::{Map, Value, json};
 use super::AppState;
 use super::download::json_response;
 use super::error::AppError;
-use crate::shaping::limits::FieldLimit;
+use crate::shaping::limits::{self, FieldLimit};
+use crate::shaping::{PROFILE_ACCELERATION_MAX, PROFILE_STEP_MIN, PROFILE_TIME_MAX};
 
 pub fn routes() -> Router<AppState> {
     Router::new().route("/api/openapi.json", get(openapi))
@@ -187,7 +188,7 @@ fn schemas() -> Value {
         &["error"],
         json!({
             "error": object(&["code", "message", "field"], json!({
-                "code": string("stable machine-readable code, one of malformed_json, body_read_failed, payload_too_large, unsupported_media_type, unknown_field, missing_field, invalid_type, unknown_variant, invalid_value, invalid_parameter, unknown_parameter, missing_parameter, infeasible, solver_failed, unusable_design, diverged, modes_failed, cancelled, not_found, job_not_found, job_evicted, method_not_allowed, job_not_finished, job_failed, job_cancelled, job_panicked, queue_full, panic, internal, non_finite_result"),
+                "code": string("stable machine-readable code, one of host_not_allowed, origin_not_allowed, body_timeout, uri_too_long, headers_too_large, over_budget, request_timeout, malformed_json, body_read_failed, payload_too_large, unsupported_media_type, unknown_field, missing_field, invalid_type, unknown_variant, invalid_value, invalid_parameter, unknown_parameter, missing_parameter, infeasible, solver_failed, unusable_design, diverged, modes_failed, cancelled, not_found, job_not_found, job_evicted, method_not_allowed, job_not_finished, job_failed, job_cancelled, job_panicked, queue_full, panic, internal, non_finite_result"),
                 "message": string("what was wrong and what is accepted"),
                 "field": nullable(string("the request field at fault, as a path (design.modes[1])")),
             })),
@@ -272,17 +273,25 @@ fn schemas() -> Value {
             "trajectory": r("MotorTrajectory"),
         }),
     );
-    let spectrum_request = closed(
+    let mut spectrum_request = closed(
         &[],
         json!({
             "design": r("DesignRequest"),
-            "profile": closed(&["t", "a"], json!({ "t": nums(), "a": nums() })),
-            "omega_max": num("highest frequency (rad/s), (0, 10000], default 60"),
+            "profile": closed(&["t", "a"], json!({
+                "t": { "type": "array", "items": { "type": "number", "minimum": -PROFILE_TIME_MAX, "maximum": PROFILE_TIME_MAX },
+                       "minItems": 2, "maxItems": 2_000_000,
+                       "description": format!("times (s), increasing by at least {PROFILE_STEP_MIN} s") },
+                "a": { "type": "array", "items": { "type": "number", "minimum": -PROFILE_ACCELERATION_MAX, "maximum": PROFILE_ACCELERATION_MAX },
+                       "minItems": 2, "maxItems": 2_000_000, "description": "as many accelerations as times" },
+            })),
+            "omega_max": { "type": "number", "exclusiveMinimum": 0, "maximum": 10000, "description": "highest frequency (rad/s), default 60" },
             "points": { "type": "integer", "minimum": 16, "maximum": 20001, "description": "default 1201" },
-            "modes": nullable(nums()),
-            "window": nullable(json!({ "type": "number" })),
+            "modes": nullable(list_schema(&limits::MODES, limit_schema(&limits::MODE))),
+            "window": nullable(limit_schema(&limits::WINDOW)),
         }),
     );
+    // Exactly one of design and profile.
+    spectrum_request["oneOf"] = json!([{ "required": ["design"] }, { "required": ["profile"] }]);
     let spectrum = object(
         &[
             "omega",
@@ -314,11 +323,11 @@ fn schemas() -> Value {
         &["design"],
         json!({
             "design": r("DesignRequest"),
-            "ratio_min": num("ω/ω_design, default 0.5"),
-            "ratio_max": num("default 1.5, ≤ 10"),
+            "ratio_min": { "type": "number", "exclusiveMinimum": 0, "maximum": 10, "description": "ω/ω_design, below ratio_max, default 0.5" },
+            "ratio_max": { "type": "number", "exclusiveMinimum": 0, "maximum": 10, "description": "default 1.5" },
             "points": { "type": "integer", "minimum": 2, "maximum": 2001, "description": "default 201" },
-            "damping": arr(json!({ "type": "number", "minimum": 0, "maximum": 0.9 })),
-            "tolerance": num("residual amplitude tolerated (rad per rad moved), default 0.01"),
+            "damping": { "type": "array", "items": { "type": "number", "minimum": 0, "maximum": 0.9 }, "minItems": 1, "maxItems": 8 },
+            "tolerance": { "type": "number", "exclusiveMinimum": 0, "description": "residual amplitude tolerated (rad per rad moved), default 0.01" },
         }),
     );
     let sensitivity = object(
@@ -465,8 +474,8 @@ fn schemas() -> Value {
         &["design"],
         json!({
             "design": r("DesignRequest"),
-            "rho_min": num("(0, 1e9], default 1e-5"),
-            "rho_max": num("[rho_min, 1e9], default 100"),
+            "rho_min": { "type": "number", "exclusiveMinimum": 0, "maximum": limits::RHO_MAX, "description": "default 1e-5" },
+            "rho_max": { "type": "number", "exclusiveMinimum": 0, "maximum": limits::RHO_MAX, "description": "at least rho_min, default 100" },
             "points": { "type": "integer", "minimum": 1, "maximum": 500, "description": "log-spaced, default 50" },
             "methods": nullable(json!({ "type": "array", "items": one_of(&METHODS), "minItems": 1, "maxItems": 8 })),
             "simulate": boolean("simulate the robot at every point (default false)"),
@@ -681,8 +690,11 @@ fn errors(codes: &[u16]) -> Map<String, Value> {
             404 => "no such job (job_not_found), or evicted (job_evicted)",
             409 => "the job has no result (job_not_finished, job_failed, job_cancelled)",
             413 => "body over 1 MiB",
-            415 => "not application/json",
-            422 => "a field out of range, unknown, missing or of the wrong type (field names it)",
+            403 => "a Host or Origin the server does not answer (host_not_allowed, origin_not_allowed)",
+            408 => "the body did not arrive within the body read timeout (body_timeout)",
+            415 => "not application/json (a missing Content-Type included)",
+            422 => "a field out of range, unknown, missing or of the wrong type (field names it), or the request over the budget (over_budget)",
+            503 => "the computation passed the request timeout and was stopped (request_timeout)",
             429 => "the job queue is full; see Retry-After",
             500 => "internal error or panic (logged on the server)",
             _ => "error",
@@ -709,7 +721,7 @@ fn id_param() -> Value {
 
 /// A synchronous POST: request schema, result schema, JSON or CSV.
 fn compute_op(summary: &str, request: &str, result: &str, csv: &str) -> Value {
-    let mut responses = errors(&[400, 413, 415, 422, 500]);
+    let mut responses = errors(&[400, 403, 408, 413, 415, 422, 500, 503]);
     responses.insert(
         "200".into(),
         json!({
@@ -729,7 +741,7 @@ fn compute_op(summary: &str, request: &str, result: &str, csv: &str) -> Value {
 }
 
 fn job_op(summary: &str, request: &str) -> Value {
-    let mut responses = errors(&[400, 413, 415, 422, 429, 500]);
+    let mut responses = errors(&[400, 403, 408, 413, 415, 422, 429, 500]);
     responses.insert(
         "202".into(),
         json!({
@@ -761,8 +773,11 @@ fn paths() -> Value {
     events.insert(
         "200".into(),
         json!({
-            "description": "server-sent events: one unnamed event per change of status or progress (data: the Job without result), polled every 100 ms; the stream ends after a finished status",
-            "content": { "text/event-stream": { "schema": { "type": "string" } } }
+            "description": "server-sent events: one unnamed event per change of status or progress, whose data is a Job (without result), polled every 100 ms; the stream ends after a finished status",
+            "content": { "text/event-stream": {
+                "schema": { "type": "string", "description": "lines `data: {Job}` separated by blank lines" },
+                "x-event-data": r("Job")
+            } }
         }),
     );
     let mut result = errors(&[404, 409]);
@@ -787,7 +802,7 @@ fn paths() -> Value {
             }
         }),
     );
-    let q = |name: &str, ty: &str, description: &str| json!({ "name": name, "in": "query", "required": false, "description": description, "schema": { "type": ty } });
+    let q = |name: &str, schema: Value, description: &str| json!({ "name": name, "in": "query", "required": false, "description": description, "schema": schema });
     json!({
         "/api/design": compute_op(
             "Design a command (any method, comparators included)",
@@ -820,12 +835,12 @@ fn paths() -> Value {
             "get": {
                 "summary": "The robot's link modes at θ2, or a table over θ2 (thesis Fig. 2.4)",
                 "parameters": [
-                    q("theta2", "string", "one angle (rad), or a comma-separated list"),
-                    q("from", "number", "table start (rad), default 0"),
-                    q("to", "number", "table end (rad), default π"),
-                    q("points", "integer", "table rows, 2..=1000, default 33"),
-                    q("kp", "number", "Kp of both motors (1/s²)"),
-                    q("kv", "number", "Kv of both motors (1/s)"),
+                    q("theta2", json!({ "type": "string" }), "one angle (rad), or a comma-separated list of at most 1000, each in [-1000, 1000]"),
+                    q("from", json!({ "type": "number", "minimum": -1e3, "maximum": 1e3 }), "table start (rad), default 0"),
+                    q("to", json!({ "type": "number", "minimum": -1e3, "maximum": 1e3 }), "table end (rad), default π"),
+                    q("points", json!({ "type": "integer", "minimum": 2, "maximum": 1000 }), "table rows, default 33"),
+                    q("kp", json!({ "type": "number", "exclusiveMinimum": 0, "maximum": 1e8 }), "Kp of both motors (1/s²)"),
+                    q("kv", json!({ "type": "number", "minimum": 0, "maximum": 1e5 }), "Kv of both motors (1/s)"),
                     format_param(),
                 ],
                 "responses": modes,

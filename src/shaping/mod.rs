@@ -27,8 +27,8 @@ pub use sensitivity::{
     Band, MAX_DECAY_EXPONENT, Sensitivity, SensitivityCurve, SensitivityRequest, sensitivity,
 };
 pub use spectrum::{
-    PROFILE_STEP_MIN, SampledProfile, Spectrum, SpectrumRequest, SpectrumWindow, sampled_transform,
-    spectrum, spectrum_with,
+    PROFILE_ACCELERATION_MAX, PROFILE_STEP_MIN, PROFILE_TIME_MAX, SampledProfile, Spectrum,
+    SpectrumRequest, SpectrumWindow, sampled_transform, spectrum, spectrum_with,
 };
 pub use sweep::{SweepMetrics, SweepPoint, SweepProgress, log_space, summarize, sweep};
 pub use trajectory::MotorTrajectory;
