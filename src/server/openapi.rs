@@ -3,6 +3,14 @@
 //! closed (`additionalProperties: false`, as the types deny unknown fields), response
 //! schemas list their required fields. The tests validate real responses against them and
 //! check that every route is documented.
+//!
+//! The design request's numeric fields come from the limits table
+//! (`shaping::limits::DESIGN`, [`limit_schema`]): a field added to the table (and checked in
+//! `DesignRequest::validate`) is documented, fuzzed and published in `/api/defaults` without
+//! another edit. A field that is not a number (an enum such as a `solver` choice, an `output`
+//! option) gets one line in `design_request_schema`; a new route gets a `paths` entry
+//! (`compute_op` or `job_op` and its schemas) and a line in the `ROUTES` list of
+//! `tests/server/openapi.rs`, which fails while the two disagree.
 
 use axum::Router;
 use axum::response::Response;
@@ -116,30 +124,27 @@ fn list_schema(length: &FieldLimit, item: Value) -> Value {
 fn design_request_schema() -> Value {
     use crate::shaping::limits::*;
     let mut props = Map::new();
-    for l in [
-        HARMONICS,
-        RHO,
-        MOVE_TIME,
-        WINDOW,
-        WINDOW_POINTS,
-        GEAR_RATIO,
-        SAMPLE_RATE,
-        DAMPING,
-        EI_TOLERANCE,
-    ] {
-        props.insert(l.field.into(), limit_schema(&l));
-    }
-    let mut grid = limit_schema(&GRID_POINTS);
-    grid["description"] = json!(format!(
-        "{} (and at least {GRID_POINTS_PER_HARMONIC} × harmonics)",
-        grid["description"].as_str().unwrap_or("")
-    ));
-    props.insert("grid_points".into(), grid);
-    let mut segments = limit_schema(&SEGMENTS);
-    segments["multipleOf"] = json!(2);
-    props.insert("segments".into(), segments);
-    for l in [MAX_SCALE, MAX_WINDOW_MAGNITUDE] {
-        props.insert(l.field.into(), nullable(limit_schema(&l)));
+    // Every scalar field of the table, so a field added there is documented here; the
+    // lists (modes, displacement) are built below from their two limits each.
+    for l in DESIGN
+        .iter()
+        .filter(|l| l.unit != "items" && !l.field.ends_with("[]"))
+    {
+        let mut schema = limit_schema(l);
+        if l.field == GRID_POINTS.field {
+            schema["description"] = json!(format!(
+                "{} (and at least {GRID_POINTS_PER_HARMONIC} × harmonics)",
+                schema["description"].as_str().unwrap_or("")
+            ));
+        }
+        if l.field == SEGMENTS.field {
+            schema["multipleOf"] = json!(2);
+        }
+        if l.default.is_none() {
+            // The optional caps: absent or null means none.
+            schema = nullable(schema);
+        }
+        props.insert(l.field.into(), schema);
     }
     let modes = list_schema(&MODES, limit_schema(&MODE));
     props.insert(
@@ -690,10 +695,14 @@ fn errors(codes: &[u16]) -> Map<String, Value> {
             404 => "no such job (job_not_found), or evicted (job_evicted)",
             409 => "the job has no result (job_not_finished, job_failed, job_cancelled)",
             413 => "body over 1 MiB",
-            403 => "a Host or Origin the server does not answer (host_not_allowed, origin_not_allowed)",
+            403 => {
+                "a Host or Origin the server does not answer (host_not_allowed, origin_not_allowed)"
+            }
             408 => "the body did not arrive within the body read timeout (body_timeout)",
             415 => "not application/json (a missing Content-Type included)",
-            422 => "a field out of range, unknown, missing or of the wrong type (field names it), or the request over the budget (over_budget)",
+            422 => {
+                "a field out of range, unknown, missing or of the wrong type (field names it), or the request over the budget (over_budget)"
+            }
             503 => "the computation passed the request timeout and was stopped (request_timeout)",
             429 => "the job queue is full; see Retry-After",
             500 => "internal error or panic (logged on the server)",

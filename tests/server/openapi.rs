@@ -256,22 +256,44 @@ async fn the_document_states_the_limits_of_spectrum_sweep_and_modes() {
         "SpectrumRequest",
         &json!({"design": design("zv"), "profile": {"t": [0, 1], "a": [0, 0]}}),
     );
-    s.check("SpectrumRequest", &json!({"profile": {"t": [0, 1], "a": [0, 0]}}));
+    s.check(
+        "SpectrumRequest",
+        &json!({"profile": {"t": [0, 1], "a": [0, 0]}}),
+    );
     s.rejects("SpectrumRequest", &json!({"profile": {"t": [0], "a": [0]}}));
-    s.rejects("SpectrumRequest", &json!({"design": design("zv"), "omega_max": 0}));
+    s.rejects(
+        "SpectrumRequest",
+        &json!({"design": design("zv"), "omega_max": 0}),
+    );
     // Modes > 0, ρ_min > 0, segments even, the window's bounds.
-    s.rejects("DesignRequest", &json!({"basis": "versine", "method": "l1", "modes": [0]}));
-    s.rejects("DesignRequest", &json!({"basis": "versine", "method": "l1", "segments": 3}));
-    s.rejects("DesignRequest", &json!({"basis": "versine", "method": "l1", "window": 0.6}));
-    s.rejects("SweepRequest", &json!({"design": design("l1"), "rho_min": 0}));
-    s.check("SweepRequest", &json!({"design": design("l1"), "rho_min": 1e-3}));
+    s.rejects(
+        "DesignRequest",
+        &json!({"basis": "versine", "method": "l1", "modes": [0]}),
+    );
+    s.rejects(
+        "DesignRequest",
+        &json!({"basis": "versine", "method": "l1", "segments": 3}),
+    );
+    s.rejects(
+        "DesignRequest",
+        &json!({"basis": "versine", "method": "l1", "window": 0.6}),
+    );
+    s.rejects(
+        "SweepRequest",
+        &json!({"design": design("l1"), "rho_min": 0}),
+    );
+    s.check(
+        "SweepRequest",
+        &json!({"design": design("l1"), "rho_min": 1e-3}),
+    );
     let doc = &s.doc;
-    let params = doc["paths"]["/api/modes"]["get"]["parameters"].as_array().unwrap();
+    let params = doc["paths"]["/api/modes"]["get"]["parameters"]
+        .as_array()
+        .unwrap();
     let points = params.iter().find(|p| p["name"] == "points").unwrap();
     assert_eq!(points["schema"]["maximum"], 1000);
     // The SSE data is a Job.
-    let events = &doc["paths"]["/api/jobs/{id}/events"]["get"]["responses"]["200"]["content"]
-        ["text/event-stream"];
+    let events = &doc["paths"]["/api/jobs/{id}/events"]["get"]["responses"]["200"]["content"]["text/event-stream"];
     assert_eq!(events["x-event-data"]["$ref"], "#/components/schemas/Job");
     // An unknown job is a 404 before its query is read.
     let r = get(&app, "/api/jobs/0/result?format=null").await;
