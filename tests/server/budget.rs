@@ -182,3 +182,31 @@ async fn synchronous_work_past_the_request_timeout_is_stopped_and_a_503() {
     assert_eq!(r.error().0, "request_timeout");
     until("the spectrum stops", || state.computations_running() == 0).await;
 }
+
+/// The same over a real socket: hyper notices the closed connection while the spectrum
+/// runs, drops the handler, and the computation stops.
+#[tokio::test]
+async fn a_spectrum_stops_when_its_tcp_client_closes_the_connection() {
+    use tokio::io::AsyncWriteExt;
+    let state = cmdshape::server::AppState::new(unbudgeted(Duration::from_secs(600)));
+    let server = tokio::spawn(cmdshape::server::serve(
+        "127.0.0.1:0".parse().unwrap(),
+        state.clone(),
+    ));
+    until("the server is bound", || state.bound().is_some()).await;
+    let addr = state.bound().unwrap();
+    let mut body = profile(50_000);
+    body["points"] = json!(20001);
+    let body = body.to_string();
+    let mut stream = tokio::net::TcpStream::connect(addr).await.unwrap();
+    let head = format!(
+        "POST /api/spectrum HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n",
+        body.len()
+    );
+    stream.write_all(head.as_bytes()).await.unwrap();
+    stream.write_all(body.as_bytes()).await.unwrap();
+    until("the spectrum runs", || state.computations_running() == 1).await;
+    drop(stream);
+    until("the spectrum stops", || state.computations_running() == 0).await;
+    server.abort();
+}
