@@ -22,7 +22,7 @@
 //! [`security_headers`] adds `X-Content-Type-Options: nosniff`, `X-Frame-Options: DENY`,
 //! `Referrer-Policy: no-referrer`, `Cross-Origin-Resource-Policy: same-origin` and a
 //! Content-Security-Policy (`default-src 'self'`, scripts only from this server plus the
-//! hash of each inline script of the page — its import map —, inline styles, `frame-ancestors 'none'`) to
+//! hash of each inline script of the page — its import map —, `frame-ancestors 'none'`) to
 //! every response, errors included.
 
 use std::net::IpAddr;
@@ -246,7 +246,7 @@ fn content_security_policy() -> &'static HeaderValue {
             .map(|h| format!(" 'sha256-{h}'"))
             .collect();
         let policy = format!(
-            "default-src 'self'; script-src 'self'{hashes}; style-src 'self' 'unsafe-inline'; img-src 'self' data:; \
+            "default-src 'self'; script-src 'self'{hashes}; style-src 'self'; img-src 'self' data:; \
              connect-src 'self'; object-src 'none'; base-uri 'none'; form-action 'self'; \
              frame-ancestors 'none'"
         );
