@@ -364,3 +364,26 @@ async fn slow_headers_are_cut_off_and_connections_are_bounded() {
         );
     }
 }
+
+/// A body that does not arrive within the body read timeout is a 408 in the envelope.
+#[tokio::test]
+async fn a_body_that_does_not_arrive_is_a_408() {
+    use std::io::Write;
+    let server = Server::start(&["serve", "--port", "0", "--body-read-timeout", "0.5"], &[]);
+    let mut s = std::net::TcpStream::connect(server.addr).unwrap();
+    write!(
+        s,
+        "POST /api/design HTTP/1.1\r\nHost: localhost\r\nContent-Type: application/json\r\nContent-Length: 100\r\n\r\n{{\"basis\""
+    )
+    .unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
+    let mut text = String::new();
+    let mut buf = [0u8; 4096];
+    while !text.contains("}}") {
+        let n = s.read(&mut buf).unwrap();
+        assert!(n > 0, "closed without an answer: {text}");
+        text.push_str(&String::from_utf8_lossy(&buf[..n]));
+    }
+    assert!(text.starts_with("HTTP/1.1 408"), "{text}");
+    assert!(text.contains("\"code\":\"body_timeout\""), "{text}");
+}
