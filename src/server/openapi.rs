@@ -870,6 +870,13 @@ fn paths() -> Value {
         "/": {
             "get": { "summary": "The browser workbench", "responses": { "200": { "description": "HTML", "content": { "text/html": { "schema": { "type": "string" } } } } } }
         },
+        "/docs/{name}": {
+            "get": {
+                "summary": "The project's documentation (docs/*.md, as built into the binary), as plain text",
+                "parameters": [{ "name": "name", "in": "path", "required": true, "schema": { "type": "string", "pattern": "^[^/\\\\]+\\.md$" } }],
+                "responses": { "200": { "description": "the Markdown source", "content": { "text/plain": { "schema": { "type": "string" } } } }, "404": { "description": "no such document" } }
+            }
+        },
         "/static/{path}": {
             "get": {
                 "summary": "The page's static files (JS modules, CSS, vendored uPlot)",

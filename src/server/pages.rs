@@ -1,5 +1,5 @@
-//! The browser page (`/`, rendered with askama), its static files (`/static/`), and
-//! `/healthz`.
+//! The browser page (`/`, rendered with askama), its static files (`/static/`), the
+//! project's docs (`/docs/`, which the page links), and `/healthz`.
 //!
 //! The static files are compiled into the binary ([`STATIC`], the crate's `static/` at build
 //! time), so an installed `cmdshape serve` works anywhere and never serves a file from the
@@ -29,6 +29,10 @@ pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 /// The page's static files (JS modules, CSS, the vendored uPlot), as built into the binary.
 pub static STATIC: Dir<'static> = include_dir!("$CARGO_MANIFEST_DIR/static");
 
+/// The project's docs (`docs/*.md`), built in like [`STATIC`]: the page's header and glossary
+/// link them, and they must describe the binary that serves them.
+pub static DOCS: Dir<'static> = include_dir!("$CARGO_MANIFEST_DIR/docs");
+
 /// `templates/index.html`: the page may use only `{{ version }}`.
 #[derive(Template, WebTemplate)]
 #[template(path = "index.html")]
@@ -41,6 +45,7 @@ pub fn routes() -> Router<AppState> {
         .route("/", get(index))
         .route("/healthz", get(healthz))
         .route("/static/{*path}", get(static_file))
+        .route("/docs/{name}", get(doc))
 }
 
 async fn index() -> IndexPage {
@@ -60,6 +65,21 @@ async fn static_file(Path(path): Path<String>) -> Result<Response, AppError> {
     if let Ok(v) = HeaderValue::from_str(mime.essence_str()) {
         res.headers_mut().insert(header::CONTENT_TYPE, v);
     }
+    Ok(res)
+}
+
+/// A page of [`DOCS`] as plain UTF-8 text (a browser shows Markdown source as it is); only
+/// top-level `.md` files, anything else is a 404 in the envelope.
+async fn doc(Path(name): Path<String>) -> Result<Response, AppError> {
+    let file = DOCS
+        .get_file(&name)
+        .filter(|_| name.ends_with(".md") && !name.contains(['/', '\\']))
+        .ok_or_else(|| AppError::not_found("not_found", format!("no document /docs/{name}")))?;
+    let mut res = (StatusCode::OK, file.contents()).into_response();
+    res.headers_mut().insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("text/plain; charset=utf-8"),
+    );
     Ok(res)
 }
 

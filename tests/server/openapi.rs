@@ -9,7 +9,7 @@ use serde_json::{Value, json};
 use crate::common::*;
 
 /// Every route of the router, as (method, OpenAPI path).
-const ROUTES: [(&str, &str); 15] = [
+const ROUTES: [(&str, &str); 16] = [
     ("post", "/api/design"),
     ("post", "/api/spectrum"),
     ("post", "/api/sensitivity"),
@@ -25,6 +25,7 @@ const ROUTES: [(&str, &str); 15] = [
     ("get", "/healthz"),
     ("get", "/"),
     ("get", "/static/{path}"),
+    ("get", "/docs/{name}"),
 ];
 
 struct Schemas {
@@ -85,7 +86,8 @@ async fn the_document_lists_every_route_and_nothing_else() {
         // And the router really serves it (neither "no route" nor "method not allowed").
         let uri = path
             .replace("{id}", "00000000-1")
-            .replace("{path}", "js/main.js");
+            .replace("{path}", "js/main.js")
+            .replace("{name}", "api.md");
         let req = axum::http::Request::builder()
             .method(method.to_uppercase().as_str())
             .uri(&uri)

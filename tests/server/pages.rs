@@ -57,6 +57,35 @@ async fn static_files_are_the_ones_built_into_the_binary() {
 }
 
 #[tokio::test]
+async fn the_docs_are_served_as_built_into_the_binary() {
+    let (app, _) = app();
+    for name in ["api.md", "page.md"] {
+        let r = get(&app, &format!("/docs/{name}")).await;
+        assert_eq!(r.status, StatusCode::OK, "{name}");
+        assert_eq!(
+            r.header(header::CONTENT_TYPE),
+            Some("text/plain; charset=utf-8")
+        );
+        let on_disk = std::fs::read(format!("{}/docs/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap();
+        assert_eq!(r.body.as_ref(), on_disk.as_slice(), "{name}");
+    }
+    // The page links the docs it is served with.
+    let html = get(&app, "/").await.text();
+    assert!(html.contains("href=\"/docs/page.md\""), "{html}");
+    for path in [
+        "/docs/none.md",
+        "/docs/..%2FCargo.toml",
+        "/docs/%2e%2e%2fREADME.md",
+        "/docs/api",
+        "/docs/",
+    ] {
+        let r = get(&app, path).await;
+        assert_eq!(r.status, StatusCode::NOT_FOUND, "{path}");
+        assert_eq!(r.error().0, "not_found", "{path}");
+    }
+}
+
+#[tokio::test]
 async fn healthz() {
     let (app, _) = app();
     let r = get(&app, "/healthz").await;
