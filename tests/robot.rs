@@ -2,9 +2,10 @@
 //! free oscillation, tracking (eq. 2.34), the benchmark move, and bad parameters.
 
 use cmdshape::robot::{
-    ControllerModel, ControllerParams, Plant, PlantModel, RobotError, RobotParams,
-    SimulationParams, SimulationRequest, SimulationResult, State, VelocityEstimate, link_modes,
-    mode_table, move_modes, segment_mid_times, simulate, simulate_trajectory_with, simulate_with,
+    AccelerationSignal, ControllerModel, ControllerParams, Plant, PlantModel, RobotError,
+    RobotParams, SimulationParams, SimulationRequest, SimulationResult, State, VelocityEstimate,
+    end_effector_position, link_modes, mode_table, move_modes, segment_mid_times, simulate,
+    simulate_trajectory_with, simulate_with,
 };
 use cmdshape::shaping::{Basis, DesignRequest, Method, MotorTrajectory};
 
@@ -750,4 +751,147 @@ fn divergence_is_an_error() {
         Err(RobotError::Diverged { time_s, .. }) => assert!(time_s > 0.0 && time_s < 6.0),
         other => panic!("expected a divergence error, got {other:?}"),
     }
+}
+
+/// The benchmark designs of issue 11: bang-bang, `l1` ρ = 0.3 and 1, `closed_form` ρ = 1.5
+/// (ramped sinusoid), and the versine `closed_form` ρ = 1.
+fn benchmark_designs() -> Vec<(&'static str, DesignRequest)> {
+    let at = |basis, method, rho| {
+        let mut d = DesignRequest::benchmark(basis, method);
+        d.rho = rho;
+        d
+    };
+    vec![
+        (
+            "bang_bang",
+            at(Basis::RampedSinusoid, Method::BangBang, 0.0),
+        ),
+        ("l1 rho 0.3", at(Basis::RampedSinusoid, Method::L1, 0.3)),
+        ("l1 rho 1", at(Basis::RampedSinusoid, Method::L1, 1.0)),
+        (
+            "closed_form rho 1.5",
+            at(Basis::RampedSinusoid, Method::ClosedForm, 1.5),
+        ),
+        (
+            "versine closed_form rho 1",
+            at(Basis::Versine, Method::ClosedForm, 1.0),
+        ),
+    ]
+}
+
+/// SPEC §6, issue 11: the accelerometer model must not carry in-move motion into the residual
+/// window. With ideal sensors otherwise, switching only the accelerometer model on or off
+/// changes a_rv of every benchmark design by ≤ 5 % (a causal 20 Hz filter read 0.497 against
+/// 0.194 m/s² for `l1` ρ = 1), and never lengthens the settling time. Measured: within 2.7 %
+/// (`l1` ρ = 1: 0.189 vs 0.194), t_s equal.
+#[test]
+fn accelerometer_model_does_not_change_the_residual() {
+    for (name, design) in benchmark_designs() {
+        let run = |bandwidth: Option<f64>| {
+            let mut request = SimulationRequest::from_design(design.clone());
+            request.controller = ControllerParams::ideal();
+            request.simulation.accelerometer_bandwidth_hz = bandwidth;
+            simulate(&request).unwrap().metrics
+        };
+        let on = run(Some(20.0));
+        let off = run(None);
+        assert_eq!(on.acceleration_signal, AccelerationSignal::ZeroPhaseLowPass);
+        assert_eq!(on.acceleration_bandwidth_hz, Some(20.0));
+        assert_eq!(off.acceleration_signal, AccelerationSignal::Exact);
+        assert_eq!(off.acceleration_bandwidth_hz, None);
+        let change = (on.a_rv - off.a_rv).abs() / off.a_rv;
+        println!(
+            "{name}: a_rv {:.4} (20 Hz, zero phase) vs {:.4} (exact): {:.2} %; t_s {:.4} vs {:.4}",
+            on.a_rv,
+            off.a_rv,
+            change * 100.0,
+            on.settling_time,
+            off.settling_time
+        );
+        assert!(change <= 0.05, "{name}: a_rv {} vs {}", on.a_rv, off.a_rv);
+        assert!(
+            on.settling_time <= off.settling_time + 1e-9,
+            "{name}: t_s {} with the accelerometer model, {} without",
+            on.settling_time,
+            off.settling_time
+        );
+    }
+}
+
+/// Each metric against an estimate made independently from the returned time series (every
+/// control sample kept, ideal sensors): a_rv from p̈ by the second difference of the end
+/// point's position (not the kinematics the simulation uses); Δxy, the link deviations and
+/// t_s recomputed from the series; and the measured |a| the series returns is what a_rv,
+/// t_s and `settled` read.
+#[test]
+fn metrics_agree_with_independent_estimates() {
+    let mut design = DesignRequest::benchmark(Basis::RampedSinusoid, Method::L1);
+    design.rho = 0.3;
+    let mut request = SimulationRequest::from_design(design);
+    request.controller = ControllerParams::ideal();
+    request.simulation.decimation = 1;
+    let r = simulate(&request).unwrap();
+    let s = &r.series;
+    let m = &r.metrics;
+    let h = s.t[1] - s.t[0];
+    let start = s.t.iter().position(|&t| t >= r.command_end - 1e-9).unwrap();
+    let link = request.robot.link_length;
+    let point = |k: usize| end_effector_position(link, [s.link_angle[0][k], s.link_angle[1][k]]);
+    let target = end_effector_position(link, r.target_link_angle);
+    let span = |v: &[f64]| {
+        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+        hi - lo
+    };
+
+    // p̈ by central second differences of p(t): O(h²), independent of the kinematics.
+    let numeric: Vec<f64> = (start.max(1)..s.t.len() - 1)
+        .map(|k| {
+            let (a, b, c) = (point(k - 1), point(k), point(k + 1));
+            let ax = (a[0] - 2.0 * b[0] + c[0]) / (h * h);
+            let ay = (a[1] - 2.0 * b[1] + c[1]) / (h * h);
+            ax.hypot(ay)
+        })
+        .collect();
+    let exact_rv = span(&s.end_effector_acceleration_exact[start..]);
+    assert!(
+        (span(&numeric) - exact_rv).abs() < 0.01 * exact_rv,
+        "a_rv from differences {} vs {exact_rv}",
+        span(&numeric)
+    );
+    // The metric reads the measured series, which is within 5 % of the exact one here.
+    let measured = &s.end_effector_acceleration[start..];
+    assert!((span(measured) - m.a_rv).abs() < 1e-12);
+    assert!((m.a_rv - exact_rv).abs() < 0.05 * exact_rv);
+
+    let delta = (start..s.t.len())
+        .map(|k| {
+            let p = point(k);
+            (p[0] - target[0]).hypot(p[1] - target[1])
+        })
+        .fold(0.0, f64::max);
+    assert!(
+        (delta - m.delta_xy).abs() < 1e-12,
+        "{delta} vs {}",
+        m.delta_xy
+    );
+    for i in 0..2 {
+        let dev = s.link_angle[i][start..]
+            .iter()
+            .map(|a| (a - r.target_link_angle[i]).abs())
+            .fold(0.0, f64::max);
+        assert!((dev - m.link_deviation[i]).abs() < 1e-12);
+    }
+    let last_above = measured
+        .iter()
+        .rposition(|&a| a > m.settling_tolerance)
+        .unwrap();
+    assert!((s.t[start + last_above] - r.command_end - m.settling_time).abs() < 1e-9);
+    assert!(m.settled && last_above + 1 < measured.len());
+    let peak = s
+        .end_effector_acceleration
+        .iter()
+        .copied()
+        .fold(0.0, f64::max);
+    assert!((peak - m.peak_end_effector_acceleration).abs() < 1e-12);
 }

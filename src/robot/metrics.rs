@@ -1,7 +1,13 @@
 //! End-effector kinematics and the residual-vibration metrics (thesis §4.2, eq. 4.8–4.11;
-//! SPEC §4.3), accumulated sample by sample so a long simulation keeps no buffers.
+//! SPEC §4.3, §6). Positions, torques and tracking errors are accumulated sample by sample;
+//! the end-point acceleration is recorded (two numbers a control sample) so that the
+//! accelerometers' bandwidth can be applied zero-phase over the whole record before a_rv,
+//! t_s and `settled` read it: a causal filter would carry the end of the in-move motion
+//! into the residual window (SPEC §6).
 
 use serde::{Deserialize, Serialize};
+
+use super::sensors::zero_phase_low_pass;
 
 /// End-point position p = R1 [cos θ1, sin θ1] + R2 [cos(θ1+θ2), sin(θ1+θ2)] (m).
 pub fn end_effector_position(link_length: [f64; 2], theta: [f64; 2]) -> [f64; 2] {
@@ -34,11 +40,24 @@ pub fn end_effector_acceleration(
     a
 }
 
+/// Which end-point acceleration the acceleration metrics (`a_rv`, `settling_time`,
+/// `settled`, `peak_end_effector_acceleration`) read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AccelerationSignal {
+    /// The exact p̈ of the planar kinematics (no accelerometer model).
+    Exact,
+    /// The exact p̈, each component low-passed forward and backward at the accelerometer
+    /// bandwidth (zero phase, SPEC §6), then |·|; the move and the residual window are
+    /// filtered apart, so no in-move motion reaches the residual window.
+    ZeroPhaseLowPass,
+}
+
 /// The metrics of one simulation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
     /// Peak-to-peak |p̈| over the residual window, command end to simulation end (m/s²),
-    /// thesis eq. 4.9–4.10; |p̈| as measured, through the accelerometer bandwidth.
+    /// thesis eq. 4.9–4.10; |p̈| as `acceleration_signal` says.
     pub a_rv: f64,
     /// Largest end-point distance from the target end point over the residual window (m),
     /// thesis eq. 4.11.
@@ -65,6 +84,11 @@ pub struct Metrics {
     pub final_tracking_error: [f64; 2],
     /// Largest |p̈| over the whole simulation (m/s²).
     pub peak_end_effector_acceleration: f64,
+    /// The signal of the acceleration metrics: `exact` or `zero_phase_low_pass`.
+    pub acceleration_signal: AccelerationSignal,
+    /// The bandwidth of that signal (Hz): the accelerometers'
+    /// (`simulation.accelerometer_bandwidth_hz`), `null` for the exact p̈.
+    pub acceleration_bandwidth_hz: Option<f64>,
 }
 
 /// One control sample, as the metrics see it.
@@ -72,22 +96,24 @@ pub(crate) struct Sample {
     pub t: f64,
     pub link_angle: [f64; 2],
     pub end_effector: [f64; 2],
-    pub acceleration: f64,
+    /// The exact p̈ (m/s²).
+    pub acceleration: [f64; 2],
     pub tracking_error: [f64; 2],
     pub torque: [f64; 2],
     pub over_limit: [bool; 2],
 }
 
-/// Running maxima and sums over the samples.
+/// Running maxima and sums over the samples, and the record of p̈.
 pub(crate) struct Accumulator {
     command_end: f64,
     period: f64,
     tolerance: f64,
     target_link: [f64; 2],
     target_point: [f64; 2],
-    residual_max: f64,
-    residual_min: f64,
-    residual_samples: usize,
+    /// Index of the first sample of the residual window (the command-end sample).
+    residual_start: Option<usize>,
+    /// The exact p̈ of every sample, per component (m/s²).
+    acceleration: [Vec<f64>; 2],
     metrics: Metrics,
     squared_error: [f64; 2],
     samples: usize,
@@ -100,6 +126,7 @@ impl Accumulator {
         tolerance: f64,
         target_link: [f64; 2],
         link_length: [f64; 2],
+        samples: usize,
     ) -> Self {
         Accumulator {
             command_end,
@@ -107,9 +134,8 @@ impl Accumulator {
             tolerance,
             target_link,
             target_point: end_effector_position(link_length, target_link),
-            residual_max: f64::NEG_INFINITY,
-            residual_min: f64::INFINITY,
-            residual_samples: 0,
+            residual_start: None,
+            acceleration: [Vec::with_capacity(samples), Vec::with_capacity(samples)],
             metrics: Metrics {
                 a_rv: 0.0,
                 delta_xy: 0.0,
@@ -123,6 +149,8 @@ impl Accumulator {
                 tracking_error_rms: [0.0; 2],
                 final_tracking_error: [0.0; 2],
                 peak_end_effector_acceleration: 0.0,
+                acceleration_signal: AccelerationSignal::Exact,
+                acceleration_bandwidth_hz: None,
             },
             squared_error: [0.0; 2],
             samples: 0,
@@ -132,8 +160,9 @@ impl Accumulator {
     #[inline]
     pub(crate) fn push(&mut self, s: &Sample) {
         let m = &mut self.metrics;
+        self.acceleration[0].push(s.acceleration[0]);
+        self.acceleration[1].push(s.acceleration[1]);
         self.samples += 1;
-        m.peak_end_effector_acceleration = m.peak_end_effector_acceleration.max(s.acceleration);
         for i in 0..2 {
             m.peak_torque[i] = m.peak_torque[i].max(s.torque[i].abs());
             if s.over_limit[i] {
@@ -147,9 +176,7 @@ impl Accumulator {
         if s.t < self.command_end - 1e-9 {
             return;
         }
-        self.residual_samples += 1;
-        self.residual_max = self.residual_max.max(s.acceleration);
-        self.residual_min = self.residual_min.min(s.acceleration);
+        self.residual_start.get_or_insert(self.samples - 1);
         let dx = s.end_effector[0] - self.target_point[0];
         let dy = s.end_effector[1] - self.target_point[1];
         m.delta_xy = m.delta_xy.max(dx.hypot(dy));
@@ -157,18 +184,56 @@ impl Accumulator {
             m.link_deviation[i] =
                 m.link_deviation[i].max((s.link_angle[i] - self.target_link[i]).abs());
         }
-        m.settled = s.acceleration <= self.tolerance;
-        if !m.settled {
-            m.settling_time = (s.t - self.command_end).max(0.0);
-        }
     }
 
-    pub(crate) fn finish(mut self) -> Metrics {
-        if self.residual_samples > 0 {
-            self.metrics.a_rv = self.residual_max - self.residual_min;
+    /// The metrics, and |p̈| of every sample as they read it: the exact p̈, or with
+    /// `bandwidth_hz` its components low-passed zero-phase over the record (SPEC §6).
+    pub(crate) fn finish(
+        mut self,
+        bandwidth_hz: Option<f64>,
+        sample_rate: f64,
+    ) -> (Metrics, Vec<f64>) {
+        let [mut ax, mut ay] = self.acceleration;
+        if let Some(f) = bandwidth_hz {
+            // The move and the residual window are filtered apart, so that neither the
+            // filter's lag nor its (symmetric) smoothing carries the end of the in-move
+            // acceleration past the command end.
+            let split = self.residual_start.unwrap_or(ax.len());
+            for c in [&mut ax, &mut ay] {
+                let (during, after) = c.split_at_mut(split);
+                zero_phase_low_pass(during, f, sample_rate);
+                zero_phase_low_pass(after, f, sample_rate);
+            }
+            self.metrics.acceleration_signal = AccelerationSignal::ZeroPhaseLowPass;
+            self.metrics.acceleration_bandwidth_hz = Some(f);
+        }
+        let magnitude: Vec<f64> = ax.iter().zip(&ay).map(|(x, y)| x.hypot(*y)).collect();
+        let m = &mut self.metrics;
+        m.peak_end_effector_acceleration = magnitude.iter().copied().fold(0.0, f64::max);
+        if let Some(start) = self.residual_start {
+            let residual = &magnitude[start..];
+            let (lo, hi) = residual
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &a| {
+                    (lo.min(a), hi.max(a))
+                });
+            m.a_rv = hi - lo;
+            // The last sample above the tolerance, in time after the command end.
+            let t0 = start as f64 * self.period;
+            let offset = (t0 - self.command_end).max(0.0);
+            match residual.iter().rposition(|&a| a > self.tolerance) {
+                Some(k) => {
+                    m.settling_time = offset + k as f64 * self.period;
+                    m.settled = k + 1 < residual.len();
+                }
+                None => {
+                    m.settling_time = 0.0;
+                    m.settled = true;
+                }
+            }
         }
         let n = self.samples.max(1) as f64;
-        self.metrics.tracking_error_rms = self.squared_error.map(|s| (s / n).sqrt());
-        self.metrics
+        m.tracking_error_rms = self.squared_error.map(|s| (s / n).sqrt());
+        (self.metrics, magnitude)
     }
 }

@@ -26,7 +26,7 @@ mod simulate;
 mod trajectory;
 
 pub use error::RobotError;
-pub use metrics::{Metrics, end_effector_acceleration, end_effector_position};
+pub use metrics::{AccelerationSignal, Metrics, end_effector_acceleration, end_effector_position};
 pub use model::{Plant, State};
 pub use modes::{
     LinkModes, MoveModes, link_modes, mode_table, move_modes, segment_mid_times, state_matrix,

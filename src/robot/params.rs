@@ -143,9 +143,10 @@ pub struct SimulationParams {
     pub step: f64,
     /// |a| (m/s²) below which the end effector counts as settled (SPEC §4.3).
     pub settling_tolerance: f64,
-    /// Bandwidth of the end-point accelerometers (Hz): p̈ passes a 4th-order Butterworth
-    /// low-pass at this cut-off before |a| and its metrics; `null` uses the exact p̈.
-    /// See [`defaults::ACCELEROMETER_BANDWIDTH_HZ`].
+    /// Bandwidth of the end-point accelerometers (Hz): the metrics read p̈ low-passed at
+    /// this cut-off, forward and backward (zero phase, the move and the residual window
+    /// apart, SPEC §6), so the bandwidth removes chatter without a lag; `null` uses the
+    /// exact p̈. See [`defaults::ACCELEROMETER_BANDWIDTH_HZ`].
     pub accelerometer_bandwidth_hz: Option<f64>,
     /// Motor angles (rad) at which the robot starts, at rest with its springs relaxed;
     /// `null` (default) starts it on the trajectory's first sample.
@@ -176,8 +177,12 @@ pub mod defaults {
     /// Accelerometer bandwidth (Hz). The thesis scores commands by measured accelerations;
     /// a capacitive accelerometer's output is band-limited. Without it, the torque chatter of
     /// the 2 kHz loop on quantized encoders (reaching link 1 through m14 as motor-2
-    /// reaction) puts spikes of ~0.2 m/s² into |a| at rest; 20 Hz passes the link modes
-    /// (0.6–2.7 Hz) with a gain error below 1e-7 and a delay of ≈ 21 ms (2.613 / (2π f_c)).
+    /// reaction) puts spikes of ~0.1 m/s² into |a| at rest (`l1` ρ = 0.3: a_rv 0.286 on the
+    /// exact p̈, 0.176 at 20 Hz). 20 Hz passes the link modes (0.6–2.7 Hz) with a gain error
+    /// below 1e-6. Applied zero-phase over the record, the move and the residual window
+    /// apart: a causal filter's ≈ 21 ms delay (2.613 / (2π f_c)) would carry the end of the
+    /// in-move acceleration into the residual window (SPEC §6: `l1` ρ = 1 read 0.497 m/s²
+    /// against 0.194 on the exact p̈ with ideal sensors; now 0.189).
     pub const ACCELEROMETER_BANDWIDTH_HZ: f64 = 20.0;
     /// RK4 step (s): 2 steps per 2 kHz control period. h λ ≈ 0.46 for the stiffest term
     /// (see COULOMB_VELOCITY_SCALE); on the benchmark, a_rv with ideal sensors moves by
@@ -336,8 +341,9 @@ pub fn chosen_defaults() -> Vec<ChosenDefault> {
             serde_json::json!(simulation.accelerometer_bandwidth_hz),
             "Hz",
             "the thesis scores measured accelerations; a band-limited accelerometer hides the \
-             2 kHz torque chatter (spikes of ~0.2 m/s^2 at rest) and passes the link modes \
-             (0.6-2.7 Hz) unchanged, ~21 ms late",
+             2 kHz torque chatter (spikes of ~0.1 m/s^2 at rest) and passes the link modes \
+             (0.6-2.7 Hz) unchanged; applied zero-phase (forward-backward, the move and the \
+             residual window apart), so no in-move motion is carried past the command end",
         ),
         item(
             "simulation.step",

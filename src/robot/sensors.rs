@@ -1,6 +1,7 @@
 //! The controller's view of the robot (thesis §4.1, §4.3; SPEC §4.1): four incremental
 //! encoders, velocities by backward difference through a 4th-order Butterworth low-pass,
-//! each effect switchable.
+//! each effect switchable; and the accelerometers' bandwidth, applied zero-phase over the
+//! record (SPEC §6) so the residual metrics carry no lag.
 
 use std::f64::consts::PI;
 
@@ -38,6 +39,13 @@ impl Biquad {
             z1: 0.0,
             z2: 0.0,
         }
+    }
+
+    /// The section at rest under a constant input `x` (output `x`: unit DC gain,
+    /// b0 + b1 + b2 = 1 + a1 + a2).
+    fn settle(&mut self, x: f64) {
+        self.z1 = x * (1.0 - self.b0);
+        self.z2 = x * (self.b2 - self.a2);
     }
 
     /// One sample through the section. A state that has decayed below 1e-100 is flushed to
@@ -81,6 +89,84 @@ impl Butterworth4 {
         let y = self.sections[0].process(x);
         self.sections[1].process(y)
     }
+
+    /// The filter at rest under a constant input `x`, as if it had always seen `x`.
+    fn settle(&mut self, x: f64) {
+        for s in &mut self.sections {
+            s.settle(x);
+        }
+    }
+}
+
+/// Samples of padding per end in [`zero_phase_low_pass`], in periods of the cut-off: the
+/// 4th-order Butterworth's impulse response has decayed below 1e-4 of its peak after 4.
+const PAD_CUTOFF_PERIODS: f64 = 4.0;
+
+/// Zero-phase low-pass of one stretch of a record (SPEC §6): the 4th-order Butterworth of
+/// [`Butterworth4::new`] run forward, then backward over the result (Gustafsson's
+/// forward–backward filtering, MATLAB/SciPy `filtfilt`). The phases cancel, so nothing is
+/// delayed; the magnitude is |H(f)|², −6 dB at `cutoff_hz` and 1 − (f/f_c)⁸ below it.
+///
+/// Only `x` is seen: each end is padded with its point reflection 2 x̂₀ − x_k
+/// (PAD_CUTOFF_PERIODS periods of the cut-off, at most the stretch's length), and each pass
+/// starts at rest on its first padded value, so the ends carry no start-up transient and
+/// nothing from beyond them. The centre x̂₀ is the end value of a least-squares quadratic
+/// over the half-period 1/(2 f_c) next to the end, not the end sample itself: a noisy end
+/// sample (torque chatter) would otherwise pin the filtered end to its noise. For a smooth
+/// stretch x̂₀ is the end value to the quadratic's error (~1e-3 of a 2.7 Hz mode at 20 Hz).
+pub(crate) fn zero_phase_low_pass(x: &mut [f64], cutoff_hz: f64, sample_rate: f64) {
+    let n = x.len();
+    if n < 2 {
+        return;
+    }
+    let pad = ((PAD_CUTOFF_PERIODS * sample_rate / cutoff_hz).ceil() as usize).min(n - 1);
+    let fit = ((0.5 * sample_rate / cutoff_hz).ceil() as usize).clamp(3, n);
+    let first = end_value(x[..fit].iter().copied());
+    let last = end_value(x[n - fit..].iter().rev().copied());
+    let mut padded = Vec::with_capacity(n + 2 * pad);
+    padded.extend((1..=pad).rev().map(|k| 2.0 * first - x[k]));
+    padded.extend_from_slice(x);
+    padded.extend((1..=pad).map(|k| 2.0 * last - x[n - 1 - k]));
+    let mut filter = Butterworth4::new(cutoff_hz, sample_rate);
+    filter.settle(padded[0]);
+    for v in padded.iter_mut() {
+        *v = filter.process(*v);
+    }
+    let mut filter = Butterworth4::new(cutoff_hz, sample_rate);
+    filter.settle(padded[padded.len() - 1]);
+    for v in padded.iter_mut().rev() {
+        *v = filter.process(*v);
+    }
+    x.copy_from_slice(&padded[pad..pad + n]);
+}
+
+/// The value at k = 0 of the least-squares quadratic through the samples y_k, k = 0, 1, …
+/// (at least 3): the normal equations in u = k / n, solved by Cramer's rule.
+fn end_value(y: impl ExactSizeIterator<Item = f64>) -> f64 {
+    let n = y.len() as f64;
+    let (mut s, mut t) = ([0.0; 5], [0.0; 3]);
+    for (k, v) in y.enumerate() {
+        let u = k as f64 / n;
+        let mut p = 1.0;
+        for (i, si) in s.iter_mut().enumerate() {
+            *si += p;
+            if i < 3 {
+                t[i] += p * v;
+            }
+            p *= u;
+        }
+    }
+    let det3 = |m: [[f64; 3]; 3]| {
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    };
+    let a = [[s[0], s[1], s[2]], [s[1], s[2], s[3]], [s[2], s[3], s[4]]];
+    let mut a0 = a;
+    for (row, ti) in a0.iter_mut().zip(t) {
+        row[0] = ti;
+    }
+    det3(a0) / det3(a)
 }
 
 /// The four encoders and the velocity estimate.
@@ -139,6 +225,62 @@ impl Sensors {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Forward–backward filtering has zero phase and the squared magnitude: a sinusoid
+    /// comes out unshifted, scaled by |H(f)|², and a constant passes exactly.
+    #[test]
+    fn zero_phase_filter_neither_delays_nor_distorts() {
+        let (fs, fc) = (2000.0, 20.0);
+        for f in [2.0, 10.0, 20.0] {
+            let n = 8000;
+            let mut x: Vec<f64> = (0..n)
+                .map(|k| (2.0 * PI * f * k as f64 / fs).sin())
+                .collect();
+            zero_phase_low_pass(&mut x, fc, fs);
+            let g = gain(fc, fs, f).powi(2);
+            // Away from the ends (the padding is an approximation), sample by sample.
+            for (k, y) in x.iter().enumerate().take(n - 1000).skip(1000) {
+                let expected = g * (2.0 * PI * f * k as f64 / fs).sin();
+                assert!(
+                    (y - expected).abs() < 1e-6,
+                    "f {f}: {y} vs {expected} at {k}"
+                );
+            }
+        }
+        let mut c = vec![0.37; 500];
+        zero_phase_low_pass(&mut c, fc, fs);
+        assert!(c.iter().all(|v| (v - 0.37).abs() < 1e-12));
+        // A step at the middle is smoothed symmetrically: the half-way point stays there.
+        let mut step: Vec<f64> = (0..2001)
+            .map(|k| if k < 1000 { 0.0 } else { 1.0 })
+            .collect();
+        zero_phase_low_pass(&mut step, fc, fs);
+        assert!(
+            (step[1000] + step[999] - 1.0).abs() < 0.05,
+            "{} {}",
+            step[999],
+            step[1000]
+        );
+        assert!(
+            step[700].abs() < 1e-3 && (step[1300] - 1.0).abs() < 1e-3,
+            "{} {}",
+            step[700],
+            step[1300]
+        );
+        // The ends: a smooth stretch keeps its end values, whatever lies beyond them.
+        let ring = |k: usize| 0.3 * (16.7 * k as f64 / fs + 0.4).cos();
+        let mut x: Vec<f64> = (0..3000).map(ring).collect();
+        zero_phase_low_pass(&mut x, fc, fs);
+        assert!((x[0] - ring(0)).abs() < 1e-3, "{} vs {}", x[0], ring(0));
+        assert!((x[2999] - ring(2999)).abs() < 1e-3);
+    }
+
+    #[test]
+    fn end_value_is_exact_for_a_quadratic() {
+        let q = |k: usize| 0.7 - 0.02 * k as f64 + 3e-4 * (k * k) as f64;
+        assert!((end_value((0..50).map(q)) - 0.7).abs() < 1e-12);
+        assert!((end_value([1.0, 1.0, 1.0].into_iter()) - 1.0).abs() < 1e-12);
+    }
 
     /// Magnitude of the filter's response at `f` Hz, from its impulse response.
     fn gain(cutoff: f64, fs: f64, f: f64) -> f64 {

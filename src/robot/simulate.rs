@@ -14,7 +14,7 @@ use super::error::{RobotError, check_range};
 use super::metrics::{self, Accumulator, Metrics, Sample};
 use super::model::{Plant, State};
 use super::params::{ControllerParams, RobotParams, SimulationParams, defaults};
-use super::sensors::{Butterworth4, Sensors};
+use super::sensors::Sensors;
 use super::trajectory;
 
 /// A simulation request, shared by the CLI and the API: the move to simulate (exactly one
@@ -52,9 +52,12 @@ pub struct TimeSeries {
     pub link_angle: Vec<Vec<f64>>,
     /// Link accelerations θ̈1, θ̈2 (rad/s²).
     pub link_acceleration: Vec<Vec<f64>>,
-    /// |p̈| of the end point (m/s²) as the metrics see it: exact kinematics through the
-    /// accelerometer bandwidth (`simulation.accelerometer_bandwidth_hz`, if set).
+    /// |p̈| of the end point (m/s²) as the metrics read it (`metrics.acceleration_signal`):
+    /// the exact p̈ low-passed zero-phase at `simulation.accelerometer_bandwidth_hz`, or the
+    /// exact p̈ when that is `null`.
     pub end_effector_acceleration: Vec<f64>,
+    /// |p̈| of the end point from the exact kinematics (m/s²), unfiltered.
+    pub end_effector_acceleration_exact: Vec<f64>,
 }
 
 /// How the integration ran.
@@ -439,10 +442,8 @@ fn run(
         simulation.settling_tolerance,
         target_link,
         robot.link_length,
+        periods as usize + 1,
     );
-    let mut accelerometers = simulation
-        .accelerometer_bandwidth_hz
-        .map(|f| [Butterworth4::new(f, controller.sample_rate); 2]);
     let mut series = TimeSeries::with_capacity(points);
     let decimation = u64::from(simulation.decimation);
 
@@ -453,20 +454,17 @@ fn run(
         let command = control.command(&q, &w, &desired);
         let a = plant.acceleration(&x, command.applied);
         let link_angle = [x[0], x[1]];
-        let mut p_ddot = metrics::end_effector_acceleration(
+        let p_ddot = metrics::end_effector_acceleration(
             robot.link_length,
             link_angle,
             [x[4], x[5]],
             [a[0], a[1]],
         );
-        if let Some(filters) = accelerometers.as_mut() {
-            p_ddot = [filters[0].process(p_ddot[0]), filters[1].process(p_ddot[1])];
-        }
         let sample = Sample {
             t,
             link_angle,
             end_effector: metrics::end_effector_position(robot.link_length, link_angle),
-            acceleration: p_ddot[0].hypot(p_ddot[1]),
+            acceleration: p_ddot,
             tracking_error: [desired.position[0] - x[2], desired.position[1] - x[3]],
             torque: command.applied,
             over_limit: command.over_limit,
@@ -490,9 +488,18 @@ fn run(
         }
     }
     on_progress(1.0);
+    let (metrics, measured) = accumulator.finish(
+        simulation.accelerometer_bandwidth_hz,
+        controller.sample_rate,
+    );
+    series.end_effector_acceleration = measured
+        .iter()
+        .step_by(simulation.decimation as usize)
+        .copied()
+        .collect();
 
     Ok(SimulationResult {
-        metrics: accumulator.finish(),
+        metrics,
         command_end,
         target_link_angle: target_link,
         integrator: IntegratorReport {
@@ -533,6 +540,7 @@ impl TimeSeries {
             link_angle: two(),
             link_acceleration: two(),
             end_effector_acceleration: Vec::with_capacity(n),
+            end_effector_acceleration_exact: Vec::with_capacity(n),
         }
     }
 
@@ -545,6 +553,7 @@ impl TimeSeries {
             self.link_angle[i].push(x[i]);
             self.link_acceleration[i].push(a[i]);
         }
-        self.end_effector_acceleration.push(s.acceleration);
+        self.end_effector_acceleration_exact
+            .push(s.acceleration[0].hypot(s.acceleration[1]));
     }
 }

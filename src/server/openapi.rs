@@ -421,6 +421,8 @@ fn schemas() -> Value {
             "tracking_error_rms",
             "final_tracking_error",
             "peak_end_effector_acceleration",
+            "acceleration_signal",
+            "acceleration_bandwidth_hz",
         ],
         json!({
             "a_rv": num("residual vibration, peak-to-peak |p̈| after the move (m/s²)"),
@@ -435,6 +437,8 @@ fn schemas() -> Value {
             "tracking_error_rms": pair_nums.clone(),
             "final_tracking_error": pair_nums.clone(),
             "peak_end_effector_acceleration": num("m/s²"),
+            "acceleration_signal": one_of(&["exact", "zero_phase_low_pass"]),
+            "acceleration_bandwidth_hz": nullable(num("Hz: the accelerometers', applied zero-phase; null for the exact p̈")),
         }),
     );
     let simulation_result = object(
@@ -453,7 +457,7 @@ fn schemas() -> Value {
                 "step": num("s"), "substeps": int(""), "periods": int(""), "time_ms": num("ms"),
             })),
             "series": object(
-                &["t", "motor_desired", "motor_actual", "motor_torque", "link_angle", "link_acceleration", "end_effector_acceleration"],
+                &["t", "motor_desired", "motor_actual", "motor_torque", "link_angle", "link_acceleration", "end_effector_acceleration", "end_effector_acceleration_exact"],
                 json!({
                     "t": nums(),
                     "motor_desired": arr(nums()),
@@ -462,6 +466,7 @@ fn schemas() -> Value {
                     "link_angle": arr(nums()),
                     "link_acceleration": arr(nums()),
                     "end_effector_acceleration": nums(),
+                    "end_effector_acceleration_exact": nums(),
                 }),
             ),
         }),
