@@ -2,8 +2,8 @@
 //! free oscillation, tracking (eq. 2.34), the benchmark move, and bad parameters.
 
 use cmdshape::robot::{
-    AccelerationSignal, ControllerModel, ControllerParams, Plant, PlantModel, RobotError,
-    RobotParams, SimulationParams, SimulationRequest, SimulationResult, State, VelocityEstimate,
+    AccelerationSignal, ControllerModel, ControllerParams, Friction, Plant, PlantModel, RobotError,
+    RobotParams, SimulationParams, SimulationRequest, SimulationResult, State, StickSlip, VelocityEstimate,
     end_effector_position, link_modes, mode_table, move_modes, segment_mid_times, simulate,
     simulate_trajectory_with, simulate_with,
 };
@@ -71,11 +71,12 @@ const MOVING: State = [0.2, 0.5, 1.0, 2.5, 1.5, -2.0, 8.0, -10.0];
 /// Largest |E(t) − E(0)| / E(0) over 5 s of free motion at step `h`.
 fn energy_drift(plant: &Plant, h: f64) -> f64 {
     let mut x = MOVING;
+    let mut stick_slip = StickSlip::new(&x);
     let e0 = plant.energy(&x);
     let steps = (5.0 / h).round() as usize;
     let mut worst: f64 = 0.0;
     for _ in 0..steps {
-        plant.rk4_step(&mut x, [0.0, 0.0], h);
+        plant.rk4_step(&mut x, &mut stick_slip, [0.0, 0.0], h);
         worst = worst.max((plant.energy(&x) - e0).abs() / e0);
     }
     worst
@@ -120,10 +121,11 @@ fn energy_never_increases_with_damping_and_friction() {
     let plant = Plant::new(&frictionless(true));
     let h = SimulationParams::default().step;
     let mut x = MOVING;
+    let mut stick_slip = StickSlip::new(&x);
     let e0 = plant.energy(&x);
     let mut previous = e0;
     for k in 0..(5.0 / h) as usize {
-        plant.rk4_step(&mut x, [0.0, 0.0], h);
+        plant.rk4_step(&mut x, &mut stick_slip, [0.0, 0.0], h);
         let e = plant.energy(&x);
         assert!(
             e <= previous + 1e-12 * e0,
@@ -520,7 +522,13 @@ fn bad_parameters_are_clear_errors() {
         (|r| r.robot.d4 = -0.01, "robot.d4"),
         (|r| r.robot.p3 = 0.06, "robot.p3"),
         (|r| r.robot.torque_limit[1] = 0.0, "robot.torque_limit[1]"),
-        (|r| r.robot.coulomb_velocity_scale = 1e-5, "simulation.step"),
+        (
+            |r| {
+                r.robot.friction = Friction::Smoothed;
+                r.robot.coulomb_velocity_scale = 1e-5;
+            },
+            "simulation.step",
+        ),
         (|r| r.controller.sample_rate = 0.0, "controller.sample_rate"),
         (|r| r.controller.sample_rate = 1e9, "controller.sample_rate"),
         (|r| r.controller.kp[0] = -1.0, "controller.kp[0]"),
@@ -625,7 +633,13 @@ fn check_rejects_what_simulate_rejects_for_a_design() {
             },
             "simulation.step",
         ),
-        (|r| r.robot.coulomb_velocity_scale = 1e-5, "simulation.step"),
+        (
+            |r| {
+                r.robot.friction = Friction::Smoothed;
+                r.robot.coulomb_velocity_scale = 1e-5;
+            },
+            "simulation.step",
+        ),
         (
             |r| {
                 r.simulation.duration = 120.0;

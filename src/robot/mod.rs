@@ -27,12 +27,12 @@ mod trajectory;
 
 pub use error::RobotError;
 pub use metrics::{AccelerationSignal, Metrics, end_effector_acceleration, end_effector_position};
-pub use model::{Plant, State};
+pub use model::{Plant, State, StickSlip};
 pub use modes::{
     LinkModes, MoveModes, link_modes, mode_table, move_modes, segment_mid_times, state_matrix,
 };
 pub use params::{
-    ChosenDefault, ControllerModel, ControllerParams, PlantModel, RobotParams, SimulationParams,
+    ChosenDefault, ControllerModel, ControllerParams, Friction, PlantModel, RobotParams, SimulationParams,
     VelocityEstimate, chosen_defaults, defaults,
 };
 pub use simulate::{

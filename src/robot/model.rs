@@ -5,13 +5,54 @@
 //! with θ = [θ1, θ2, θ3, θ4] (link 1, link 2 relative to link 1, motor 1, motor 2 relative
 //! to link 1), its energy, and one RK4 step at constant torque. [`Plant`] evaluates all of
 //! this on stack values only, for the simulation's inner loop.
+//!
+//! Coulomb friction D (SPEC §4, §6) is either Karnopp's stick–slip model (the default, no
+//! smoothing constant: [`StickSlip`] holds which coordinates stick) or the smoothed sign
+//! v / √(v² + v_s²).
 
 use nalgebra::{Matrix4, Vector4};
 
-use super::params::RobotParams;
+use super::params::{Friction, RobotParams};
 
 /// The state [θ1..θ4, θ̇1..θ̇4] (rad, rad/s).
 pub type State = [f64; 8];
+
+/// The stick–slip state of the four coordinates under Karnopp friction (SPEC §6): which
+/// stick (velocity exactly 0, held by static friction), and the direction each slipping one
+/// moves in (its friction's sign while its velocity is 0, at breakaway). Unused by the
+/// smoothed model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StickSlip {
+    stuck: [bool; 4],
+    direction: [f64; 4],
+}
+
+impl StickSlip {
+    /// The state of a robot at `x`: every coordinate at rest (velocity exactly 0) sticks.
+    pub fn new(x: &State) -> Self {
+        StickSlip {
+            stuck: [0, 1, 2, 3].map(|i| x[4 + i] == 0.0),
+            direction: [0, 1, 2, 3].map(|i| sign(x[4 + i])),
+        }
+    }
+
+    /// Which coordinates stick.
+    pub fn stuck(&self) -> [bool; 4] {
+        self.stuck
+    }
+}
+
+/// sgn(v), 0 at 0.
+#[inline]
+fn sign(v: f64) -> f64 {
+    if v > 0.0 {
+        1.0
+    } else if v < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
 
 /// The smoothed sign v / √(v² + v_s²) of the Coulomb terms (C∞, slope 1/v_s at 0); see
 /// [`super::params::defaults::COULOMB_VELOCITY_SCALE`] for why an explicit integrator needs it.
@@ -39,6 +80,7 @@ pub struct Plant {
     k6: f64,
     d: [f64; 4],
     r: f64,
+    friction: Friction,
     v_s: f64,
 }
 
@@ -67,6 +109,7 @@ impl Plant {
             k6: robot.k6,
             d: [robot.d1, robot.d2, robot.d3, robot.d4],
             r: robot.gear_ratio,
+            friction: robot.friction,
             v_s: robot.coulomb_velocity_scale,
         }
     }
@@ -140,12 +183,10 @@ impl Plant {
         ]
     }
 
-    /// θ̈ for the state `x` under motor torques `torque` (N m): M⁻¹ (T − V − C θ̇ − K θ − D).
-    ///
-    /// M has the sparsity of SPEC §4 (θ3 decoupled, θ2 and θ4 coupled to θ1 only), so the
-    /// solve is exact elimination on θ1 through its Schur complement; no heap, no pivoting.
+    /// The generalized forces but Coulomb friction, T − V − C θ̇ − K θ (SPEC §4), and the
+    /// configuration-dependent entries m11, m12 of M.
     #[inline]
-    pub fn acceleration(&self, x: &State, torque: [f64; 2]) -> [f64; 4] {
+    fn forces(&self, x: &State, torque: [f64; 2]) -> ([f64; 4], f64, f64) {
         let [q1, q2, q3, q4, w1, w2, w3, w4] = *x;
         let r = self.r;
         let (s, c) = q2.sin_cos();
@@ -154,25 +195,23 @@ impl Plant {
         // V (thesis eq. 2.12).
         let v1 = -self.p3 * (2.0 * w1 * w2 + w2 * w2) * s;
         let v2 = self.p3 * w1 * w1 * s;
-        // C θ̇ + K θ + D, row by row (SPEC §4).
-        let vs = self.v_s;
+        // C θ̇ + K θ, row by row (SPEC §4).
         let spring1 = self.k5 * (q1 - q3 / r);
         let spring2 = self.k6 * (q2 - q4 / r);
-        let f1 = -v1
-            - (self.c1 + self.c5) * w1
-            - (-self.c5 / r) * w3
-            - spring1
-            - self.d[0] * smooth_sign(w1, vs);
-        let f2 = -v2
-            - (self.c2 + self.c6) * w2
-            - (-self.c6 / r) * w4
-            - spring2
-            - self.d[1] * smooth_sign(w2, vs);
-        let f3 = torque[0] - (-self.c5 / r) * w1 - (self.c3 + self.c5 / (r * r)) * w3 + spring1 / r
-            - self.d[2] * smooth_sign(w3, vs);
-        let f4 = torque[1] - (-self.c6 / r) * w2 - (self.c4 + self.c6 / (r * r)) * w4 + spring2 / r
-            - self.d[3] * smooth_sign(w4, vs);
-        // Eliminate θ̈2 and θ̈4 from row 1.
+        let f = [
+            -v1 - (self.c1 + self.c5) * w1 - (-self.c5 / r) * w3 - spring1,
+            -v2 - (self.c2 + self.c6) * w2 - (-self.c6 / r) * w4 - spring2,
+            torque[0] - (-self.c5 / r) * w1 - (self.c3 + self.c5 / (r * r)) * w3 + spring1 / r,
+            torque[1] - (-self.c6 / r) * w2 - (self.c4 + self.c6 / (r * r)) * w4 + spring2 / r,
+        ];
+        (f, m11, m12)
+    }
+
+    /// M z = f for the sparsity of SPEC §4 (θ3 decoupled, θ2 and θ4 coupled to θ1 only):
+    /// exact elimination on θ1 through its Schur complement; no heap, no pivoting.
+    #[inline]
+    fn solve(&self, f: [f64; 4], m11: f64, m12: f64) -> [f64; 4] {
+        let [f1, f2, f3, f4] = f;
         let a1 = (f1 - m12 * f2 / self.p2 - self.m14 * f4 / self.m44)
             / (m11 - m12 * m12 / self.p2 - self.m14 * self.m14 / self.m44);
         [
@@ -183,16 +222,87 @@ impl Plant {
         ]
     }
 
+    /// Karnopp (SPEC §6): θ̈ with the stuck coordinates held (θ̈_i = 0), and the friction
+    /// D_i that holds each of them (the other entries of the second array are 0). The
+    /// slipping ones carry d_i times their direction of motion, which is fixed over an RK4
+    /// step: a sign evaluated at each stage would let the stages straddle θ̇ = 0 and stall
+    /// the velocity at ≈ h θ̈ / 2, never reaching the zero that makes it stick.
+    /// Unknowns z: θ̈_j for a slipping j, D_i for a stuck i; M_{:,slipping} θ̈ + D_stuck =
+    /// f − D_slipping, a 4×4 solve (LU) when anything sticks, the structured one otherwise.
+    fn stick_slip(&self, x: &State, torque: [f64; 2], s: &StickSlip) -> ([f64; 4], [f64; 4]) {
+        let (mut f, m11, m12) = self.forces(x, torque);
+        for i in 0..4 {
+            if !s.stuck[i] {
+                f[i] -= self.d[i] * s.direction[i];
+            }
+        }
+        if !s.stuck.iter().any(|&b| b) {
+            return (self.solve(f, m11, m12), [0.0; 4]);
+        }
+        let mut m = self.mass_matrix(x[1]);
+        for (i, &stuck) in s.stuck.iter().enumerate() {
+            if stuck {
+                m.set_column(i, &Vector4::ith(i, 1.0));
+            }
+        }
+        let z = m
+            .lu()
+            .solve(&Vector4::from(f))
+            .unwrap_or_else(Vector4::zeros);
+        let (mut a, mut hold) = ([0.0; 4], [0.0; 4]);
+        for i in 0..4 {
+            if s.stuck[i] {
+                hold[i] = z[i];
+            } else {
+                a[i] = z[i];
+            }
+        }
+        (a, hold)
+    }
+
+    /// θ̈ for the state `x` under motor torques `torque` (N m): M⁻¹ (T − V − C θ̇ − K θ − D),
+    /// with the Coulomb terms D of `robot.friction` (`stick_slip` for Karnopp; unused by the
+    /// smoothed sign).
+    #[inline]
+    pub fn acceleration(&self, x: &State, stick_slip: &StickSlip, torque: [f64; 2]) -> [f64; 4] {
+        match self.friction {
+            Friction::Karnopp => self.stick_slip(x, torque, stick_slip).0,
+            Friction::Smoothed => {
+                let (mut f, m11, m12) = self.forces(x, torque);
+                for (i, fi) in f.iter_mut().enumerate() {
+                    *fi -= self.d[i] * smooth_sign(x[4 + i], self.v_s);
+                }
+                self.solve(f, m11, m12)
+            }
+        }
+    }
+
     /// ẋ = [θ̇, θ̈].
     #[inline]
-    fn derivative(&self, x: &State, torque: [f64; 2]) -> State {
-        let a = self.acceleration(x, torque);
+    fn derivative(&self, x: &State, stick_slip: &StickSlip, torque: [f64; 2]) -> State {
+        let a = self.acceleration(x, stick_slip, torque);
         [x[4], x[5], x[6], x[7], a[0], a[1], a[2], a[3]]
     }
 
     /// One classical RK4 step of length `h` at constant (zero-order-held) torque.
+    ///
+    /// Karnopp friction (SPEC §6) around it: before the step, a stuck coordinate whose
+    /// holding friction would exceed its Coulomb level d_i breaks away (the most overloaded
+    /// first, since the coordinates are coupled through M), moving the way the force pushes;
+    /// the step then runs with that set held; after it, a slipping coordinate whose velocity
+    /// reached or crossed 0 stops (θ̇_i = 0) and sticks, to break away again at the next
+    /// step if the force exceeds d_i (a reversal). The stop and the breakaway fall on step
+    /// boundaries: an O(h) error that halving the step shows (docs/validation.md).
     #[inline]
-    pub fn rk4_step(&self, x: &mut State, torque: [f64; 2], h: f64) {
+    pub fn rk4_step(
+        &self,
+        x: &mut State,
+        stick_slip: &mut StickSlip,
+        torque: [f64; 2],
+        h: f64,
+    ) {
+        let karnopp = self.friction == Friction::Karnopp;
+        self.break_away(x, stick_slip, torque);
         let add = |x: &State, k: &State, f: f64| -> State {
             let mut y = *x;
             for i in 0..8 {
@@ -200,12 +310,59 @@ impl Plant {
             }
             y
         };
-        let k1 = self.derivative(x, torque);
-        let k2 = self.derivative(&add(x, &k1, 0.5 * h), torque);
-        let k3 = self.derivative(&add(x, &k2, 0.5 * h), torque);
-        let k4 = self.derivative(&add(x, &k3, h), torque);
+        let s = *stick_slip;
+        let k1 = self.derivative(x, &s, torque);
+        let k2 = self.derivative(&add(x, &k1, 0.5 * h), &s, torque);
+        let k3 = self.derivative(&add(x, &k2, 0.5 * h), &s, torque);
+        let k4 = self.derivative(&add(x, &k3, h), &s, torque);
         for i in 0..8 {
             x[i] += h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+        }
+        if karnopp {
+            for i in 0..4 {
+                if stick_slip.stuck[i] || self.d[i] == 0.0 {
+                    continue;
+                }
+                let v = x[4 + i];
+                if v * stick_slip.direction[i] <= 0.0 {
+                    x[4 + i] = 0.0;
+                    stick_slip.stuck[i] = true;
+                } else {
+                    stick_slip.direction[i] = sign(v);
+                }
+            }
+        }
+    }
+
+    /// Karnopp: release the stuck coordinates that static friction (at the Coulomb level)
+    /// cannot hold under `torque`, one at a time, the most overloaded first (nothing to do
+    /// for the smoothed model or when nothing sticks).
+    #[inline]
+    pub fn break_away(&self, x: &State, s: &mut StickSlip, torque: [f64; 2]) {
+        if self.friction != Friction::Karnopp || !s.stuck.iter().any(|&b| b) {
+            return;
+        }
+        for _ in 0..4 {
+            let (_, hold) = self.stick_slip(x, torque, s);
+            let mut worst: Option<(usize, f64)> = None;
+            for i in 0..4 {
+                if !s.stuck[i] {
+                    continue;
+                }
+                let overload = if self.d[i] > 0.0 {
+                    hold[i].abs() / self.d[i]
+                } else {
+                    f64::INFINITY
+                };
+                if overload > 1.0 && worst.is_none_or(|(_, w)| overload > w) {
+                    worst = Some((i, overload));
+                }
+            }
+            let Some((i, _)) = worst else {
+                return;
+            };
+            s.stuck[i] = false;
+            s.direction[i] = sign(hold[i]);
         }
     }
 
@@ -227,13 +384,16 @@ impl Plant {
         ]
     }
 
-    /// The motors' Coulomb torques D_M = [d3 sgn θ̇3, d4 sgn θ̇4] (smoothed sign).
+    /// The motors' Coulomb torques D_M = [d3 sgn θ̇3, d4 sgn θ̇4] of thesis eq. 2.31, for the
+    /// controller's model: the true sign (0 at 0) with Karnopp friction, the smoothed sign
+    /// with the smoothed model.
     #[inline]
     pub(crate) fn motor_coulomb_torque(&self, w: &[f64; 4]) -> [f64; 2] {
-        [
-            self.d[2] * smooth_sign(w[2], self.v_s),
-            self.d[3] * smooth_sign(w[3], self.v_s),
-        ]
+        let sgn = |v: f64| match self.friction {
+            Friction::Karnopp => sign(v),
+            Friction::Smoothed => smooth_sign(v, self.v_s),
+        };
+        [self.d[2] * sgn(w[2]), self.d[3] * sgn(w[3])]
     }
 
     /// M3 = diag(m33, m44).
@@ -242,9 +402,13 @@ impl Plant {
     }
 
     /// The largest local damping rate d_i (M⁻¹)_ii / v_s of the smoothed Coulomb terms
-    /// (1/s) over θ2: the stiffest term an explicit step has to resolve.
+    /// (1/s) over θ2: the stiffest term an explicit step has to resolve (0 for Karnopp,
+    /// which has no such term).
     pub(crate) fn coulomb_stiffness(&self) -> f64 {
         let mut worst: f64 = 0.0;
+        if self.friction == Friction::Karnopp {
+            return worst;
+        }
         for j in 0..=32 {
             let theta2 = std::f64::consts::PI * j as f64 / 32.0;
             if let Some(inv) = self.mass_matrix(theta2).try_inverse() {
@@ -268,12 +432,13 @@ mod tests {
         for model in [PlantModel::Full, PlantModel::Reduced] {
             let robot = RobotParams {
                 model,
+                friction: Friction::Smoothed,
                 ..RobotParams::default()
             };
             let plant = Plant::new(&robot);
             let x: State = [0.3, 1.1, 1.7, 5.2, 0.8, -1.3, 4.0, -6.0];
             let torque = [0.7, -0.4];
-            let a = plant.acceleration(&x, torque);
+            let a = plant.acceleration(&x, &StickSlip::new(&x), torque);
             let (s, _) = x[1].sin_cos();
             let q = Vector4::new(x[0], x[1], x[2], x[3]);
             let w = Vector4::new(x[4], x[5], x[6], x[7]);

@@ -17,6 +17,20 @@ pub enum PlantModel {
     Reduced,
 }
 
+/// How Coulomb friction D is modelled (SPEC §4, §6).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Friction {
+    /// Karnopp's stick–slip model: a coordinate whose velocity reaches 0 sticks while static
+    /// friction (at the Coulomb level d_i) can hold it, and slips with d_i sgn(θ̇_i)
+    /// otherwise. No smoothing constant; the answer converges with the RK4 step
+    /// (docs/validation.md). The controller's D_M uses the true sign (thesis eq. 2.31).
+    Karnopp,
+    /// The smoothed sign d_i θ̇_i / √(θ̇_i² + v_s²), v_s = `coulomb_velocity_scale`, in the
+    /// plant and in the controller's D_M; the answer depends on v_s (docs/validation.md).
+    Smoothed,
+}
+
 /// The model the computed-torque controller believes in (thesis Fig. 4.3; SPEC §4.1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -96,8 +110,10 @@ pub struct RobotParams {
     pub torque_limit: [f64; 2],
     /// R1, R2: distance from each joint to its link's accelerometer (m), SPEC §4.3.
     pub link_length: [f64; 2],
-    /// Velocity scale v_s of the smoothed Coulomb sign v / √(v² + v_s²) (rad/s); see
-    /// [`defaults::COULOMB_VELOCITY_SCALE`].
+    /// Coulomb friction model: `karnopp` (default, stick–slip) or `smoothed`.
+    pub friction: Friction,
+    /// Velocity scale v_s of the smoothed Coulomb sign v / √(v² + v_s²) (rad/s), used by
+    /// `friction: smoothed` only; see [`defaults::COULOMB_VELOCITY_SCALE`].
     pub coulomb_velocity_scale: f64,
 }
 
@@ -162,13 +178,12 @@ pub mod defaults {
     pub const KV: f64 = 100.0;
     /// R1 = R2 (m): SPEC §4's suggestion, the accelerometers near the link tips.
     pub const LINK_LENGTH: f64 = 0.3;
-    /// v_s (rad/s) of the smoothed Coulomb sign v / √(v² + v_s²). The true sign makes the
-    /// right-hand side discontinuous, so RK4 loses its order at every velocity reversal and
-    /// chatters at rest; the smoothed sign is C∞ with slope 1/v_s, a local damping of
-    /// d (M⁻¹)_ii / v_s ≈ 1.9e3 s⁻¹ on motor 2, which the default step resolves
-    /// (h λ ≈ 0.46; RK4's real-axis stability limit is 2.79, and a simulation whose step
-    /// exceeds 2.5 / λ is refused). At 0.01 rad/s it is 600× below the
-    /// benchmark's peak motor speed, so only the near-stop is softened.
+    /// v_s (rad/s) of the smoothed Coulomb sign v / √(v² + v_s²), `robot.friction =
+    /// smoothed` only. The smoothed sign is C∞ with slope 1/v_s, a local damping of
+    /// d (M⁻¹)_ii / v_s ≈ 1.9e3 s⁻¹ on motor 2 at 0.01 rad/s, which the default step
+    /// resolves (h λ ≈ 0.46; a step above 2.5 / λ is refused). But the residual is spent
+    /// near v = 0, where v_s decides whether a motor sticks: halving it from 0.01 moves a_rv
+    /// by 10–15 % (docs/validation.md), which is why Karnopp's stick–slip is the default.
     pub const COULOMB_VELOCITY_SCALE: f64 = 0.01;
     /// Settling tolerance (m/s²): 0.05 m/s² ≈ 5 mg, 10× the simulated floor of |a| at rest
     /// with every realism effect on (≈ 0.006 m/s² through the 20 Hz accelerometers) and 2 %
@@ -229,6 +244,7 @@ impl Default for RobotParams {
             gear_ratio: 5.0,
             torque_limit: [2.47, 1.35],
             link_length: [defaults::LINK_LENGTH; 2],
+            friction: Friction::Karnopp,
             coulomb_velocity_scale: defaults::COULOMB_VELOCITY_SCALE,
         }
     }
@@ -322,12 +338,14 @@ pub fn chosen_defaults() -> Vec<ChosenDefault> {
             "SPEC 4's suggestion for R1 and R2, the accelerometers near the link tips",
         ),
         item(
-            "robot.coulomb_velocity_scale",
-            serde_json::json!(robot.coulomb_velocity_scale),
-            "rad/s",
-            "Coulomb friction uses the smooth sign v/sqrt(v^2+vs^2): RK4 keeps its order \
-             (a true sign is discontinuous at every reversal); the slope d/(vs m) ~ 1.9e3 1/s \
-             is resolved by the default step; 600x below the benchmark's peak motor speed",
+            "robot.friction",
+            serde_json::json!(robot.friction),
+            "",
+            "Karnopp stick-slip: a coordinate whose velocity reaches 0 sticks while static \
+             friction (the Coulomb level) holds it. No smoothing constant, so the answer \
+             converges with the RK4 step (halving it moves a_rv by < 0.5 % on the benchmark); \
+             the smoothed sign (friction: smoothed) moved a_rv 10-15 % per halving of its \
+             velocity scale",
         ),
         item(
             "simulation.settling_tolerance",

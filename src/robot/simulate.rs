@@ -12,7 +12,7 @@ use crate::shaping::{self, DesignRequest, MotorTrajectory, ShapingError};
 use super::controller::{Controller, Desired};
 use super::error::{RobotError, check_range};
 use super::metrics::{self, Accumulator, Metrics, Sample};
-use super::model::{Plant, State};
+use super::model::{Plant, State, StickSlip};
 use super::params::{ControllerParams, RobotParams, SimulationParams, defaults};
 use super::sensors::Sensors;
 use super::trajectory;
@@ -376,9 +376,9 @@ impl Plan {
                 "simulation.step",
                 simulation.step,
                 format!(
-                    "at most {:.3e} s: the smoothed Coulomb friction \
-                     (robot.coulomb_velocity_scale = {}) has a rate of {stiffness:.0} 1/s \
-                     that RK4 must resolve",
+                    "at most {:.3e} s: the smoothed Coulomb friction (robot.friction = \
+                     smoothed, robot.coulomb_velocity_scale = {}) has a rate of \
+                     {stiffness:.0} 1/s that RK4 must resolve",
                     RK4_STABLE_H_LAMBDA / stiffness,
                     robot.coulomb_velocity_scale
                 ),
@@ -434,6 +434,7 @@ fn run(
         trajectory.position[0][last] / r,
         trajectory.position[1][last] / r,
     ];
+    let mut stick_slip = StickSlip::new(&x);
     let mut sensors = Sensors::new(controller, &x);
     let control = Controller::new(robot, controller);
     let mut accumulator = Accumulator::new(
@@ -452,7 +453,8 @@ fn run(
         let desired = trajectory::desired_at(trajectory, t);
         let (q, w) = sensors.measure(&x);
         let command = control.command(&q, &w, &desired);
-        let a = plant.acceleration(&x, command.applied);
+        plant.break_away(&x, &mut stick_slip, command.applied);
+        let a = plant.acceleration(&x, &stick_slip, command.applied);
         let link_angle = [x[0], x[1]];
         let p_ddot = metrics::end_effector_acceleration(
             robot.link_length,
@@ -477,7 +479,7 @@ fn run(
             break;
         }
         for _ in 0..substeps {
-            plant.rk4_step(&mut x, command.applied, h);
+            plant.rk4_step(&mut x, &mut stick_slip, command.applied, h);
         }
         check_state(&x, t + period)?;
         let done = k + 1;

@@ -366,7 +366,8 @@ fn schemas() -> Value {
             "gear_ratio": num("r"),
             "torque_limit": pair(json!({ "type": "number" })),
             "link_length": pair(json!({ "type": "number" })),
-            "coulomb_velocity_scale": num("rad/s"),
+            "friction": one_of(&["karnopp", "smoothed"]),
+            "coulomb_velocity_scale": num("rad/s, friction: smoothed only"),
         }),
     );
     let controller = closed(

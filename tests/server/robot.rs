@@ -225,7 +225,7 @@ async fn bad_combined_simulation_requests_are_refused_at_submit() {
             "simulation.step",
         ),
         (
-            json!({ "design": d, "robot": { "coulomb_velocity_scale": 1e-5 } }),
+            json!({ "design": d, "robot": { "friction": "smoothed", "coulomb_velocity_scale": 1e-5 } }),
             "simulation.step",
         ),
         (
