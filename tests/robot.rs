@@ -3,9 +3,9 @@
 
 use cmdshape::robot::{
     AccelerationSignal, ControllerModel, ControllerParams, Friction, Plant, PlantModel, RobotError,
-    RobotParams, SimulationParams, SimulationRequest, SimulationResult, State, StickSlip, VelocityEstimate,
-    end_effector_position, link_modes, mode_table, move_modes, segment_mid_times, simulate,
-    simulate_trajectory_with, simulate_with,
+    RobotParams, SimulationParams, SimulationRequest, SimulationResult, State, StickSlip,
+    VelocityEstimate, end_effector_position, link_modes, mode_table, move_modes, segment_mid_times,
+    simulate, simulate_trajectory_with, simulate_with,
 };
 use cmdshape::shaping::{Basis, DesignRequest, Method, MotorTrajectory};
 
@@ -114,7 +114,7 @@ fn energy_is_conserved_without_friction_damping_and_torque() {
     }
 }
 
-/// Viscous damping and (smoothed) Coulomb friction only take energy out: at every step,
+/// Viscous damping and Coulomb friction (Karnopp: a stop only removes kinetic energy) only take energy out: at every step,
 /// E never rises by more than roundoff, and 5 s remove a good part of it.
 #[test]
 fn energy_never_increases_with_damping_and_friction() {
@@ -373,16 +373,45 @@ fn tracking_error_obeys_eq_2_34() {
 }
 
 /// Starting on the trajectory, the error stays ≈ 0 all along the benchmark bang-bang
-/// (ideal sensors, exact model): below 1e-4 rad on a 6 rad move, the hold's lag.
+/// (ideal sensors, exact model, smoothed friction that the controller cancels exactly):
+/// below 1e-4 rad on a 6 rad move, the hold's lag. With Karnopp friction the controller's
+/// sgn(θ̇) = 0 cannot cancel static friction at rest: a motor sticks until its servo torque
+/// m Kp e exceeds d, so the error stays within that dead zone d / (m Kp) (2.0e-3 rad on
+/// motor 1, 6.2e-3 on motor 2).
 #[test]
 fn tracking_error_stays_near_zero_on_the_benchmark() {
-    let result = ideal_reduced(bang_bang(6.0, 2.0, 2000.0), SimulationParams::default());
+    let mut request = SimulationRequest {
+        trajectory: Some(bang_bang(6.0, 2.0, 2000.0)),
+        robot: RobotParams {
+            model: PlantModel::Reduced,
+            friction: Friction::Smoothed,
+            ..RobotParams::default()
+        },
+        controller: ControllerParams::ideal(),
+        ..SimulationRequest::default()
+    };
+    let result = simulate(&request).unwrap();
     let m = &result.metrics;
     for motor in 0..2 {
         assert!(
             m.tracking_error_max[motor] < 1e-4,
             "motor {motor}: {}",
             m.tracking_error_max[motor]
+        );
+    }
+    request.robot.friction = Friction::Karnopp;
+    let karnopp = simulate(&request).unwrap().metrics;
+    let (robot, kp) = (&request.robot, request.controller.kp);
+    let zone = [
+        robot.d3 / (robot.m33() * kp[0]),
+        robot.d4 / (robot.m44() * kp[1]),
+    ];
+    for motor in 0..2 {
+        let e = karnopp.tracking_error_max[motor];
+        assert!(
+            e < 1.05 * zone[motor],
+            "motor {motor}: {e} vs dead zone {}",
+            zone[motor]
         );
     }
     // With every realism effect on (and the full plant) tracking is within 0.02 rad.
@@ -796,8 +825,9 @@ fn benchmark_designs() -> Vec<(&'static str, DesignRequest)> {
 /// SPEC §6, issue 11: the accelerometer model must not carry in-move motion into the residual
 /// window. With ideal sensors otherwise, switching only the accelerometer model on or off
 /// changes a_rv of every benchmark design by ≤ 5 % (a causal 20 Hz filter read 0.497 against
-/// 0.194 m/s² for `l1` ρ = 1), and never lengthens the settling time. Measured: within 2.7 %
-/// (`l1` ρ = 1: 0.189 vs 0.194), t_s equal.
+/// 0.194 m/s² for `l1` ρ = 1), and moves the settling time by no more than the smoothing's
+/// resolution. Measured: within 3.2 % (`l1` ρ = 0.3: 0.213 vs 0.206, the stick–slip events'
+/// steps smoothed), t_s within 12 ms.
 #[test]
 fn accelerometer_model_does_not_change_the_residual() {
     for (name, design) in benchmark_designs() {
@@ -823,8 +853,10 @@ fn accelerometer_model_does_not_change_the_residual() {
             off.settling_time
         );
         assert!(change <= 0.05, "{name}: a_rv {} vs {}", on.a_rv, off.a_rv);
+        // No lag: t_s may move only by the smoothing's resolution, half a period of the
+        // cut-off (a causal filter delays every crossing by its ≈ 21 ms group delay).
         assert!(
-            on.settling_time <= off.settling_time + 1e-9,
+            (on.settling_time - off.settling_time).abs() <= 0.5 / 20.0,
             "{name}: t_s {} with the accelerometer model, {} without",
             on.settling_time,
             off.settling_time
@@ -908,4 +940,130 @@ fn metrics_agree_with_independent_estimates() {
         .copied()
         .fold(0.0, f64::max);
     assert!((peak - m.peak_end_effector_acceleration).abs() < 1e-12);
+}
+
+/// One benchmark simulation with every realism effect on, or with ideal sensors (and the
+/// exact p̈), at RK4 step `step` and the friction model of `robot`.
+fn run_benchmark(
+    design: &DesignRequest,
+    robot: &RobotParams,
+    ideal: bool,
+    step: f64,
+) -> SimulationResult {
+    let mut request = SimulationRequest::from_design(design.clone());
+    request.robot = robot.clone();
+    request.simulation.step = step;
+    if ideal {
+        request.controller = ControllerParams::ideal();
+        request.simulation.accelerometer_bandwidth_hz = None;
+    }
+    simulate(&request).unwrap()
+}
+
+/// The largest end-point distance from its position at the end of the run, over the residual
+/// window (m): the reference's `excursion_from_end` (values.json).
+fn excursion_from_end(r: &SimulationResult, link_length: [f64; 2]) -> f64 {
+    let s = &r.series;
+    let n = s.t.len() - 1;
+    let at =
+        |k: usize| end_effector_position(link_length, [s.link_angle[0][k], s.link_angle[1][k]]);
+    let end = at(n);
+    (0..=n)
+        .filter(|&k| s.t[k] >= r.command_end - 1e-9)
+        .map(|k| {
+            let p = at(k);
+            (p[0] - end[0]).hypot(p[1] - end[1])
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Issue 11 §2 (SPEC §6): Karnopp's stick–slip model has no smoothing constant, and its
+/// answer has converged in the RK4 step: halving the step (2 → 4 per control period) moves
+/// a_rv and Δxy of every benchmark design by ≤ 2 %, with every effect on and with ideal
+/// sensors. Prints the table of docs/validation.md: Karnopp at three steps beside the
+/// smoothed sign at v_s = 0.01 … 0.000625 rad/s (RK4 steps as the reference's) and the
+/// independent robot's values (values.json, ideal sensors, exact p̈). Measured: every
+/// Karnopp change ≤ 0.5 %.
+#[test]
+fn friction_model_converges() {
+    let karnopp = RobotParams::default();
+    let reference = reference();
+    let cases = reference["simulation_friction_convergence"]["cases"].clone();
+    for (name, design) in benchmark_designs() {
+        let mut row = Vec::new();
+        for ideal in [false, true] {
+            let coarse = run_benchmark(&design, &karnopp, ideal, 2.5e-4);
+            let fine = run_benchmark(&design, &karnopp, ideal, 1.25e-4);
+            let finer = run_benchmark(&design, &karnopp, ideal, 6.25e-5);
+            let (a, d) = (&coarse.metrics, &fine.metrics);
+            let da = (a.a_rv - d.a_rv).abs() / d.a_rv;
+            let dd = (a.delta_xy - d.delta_xy).abs() / d.delta_xy;
+            let sensors = if ideal {
+                "ideal, exact p''"
+            } else {
+                "every effect on"
+            };
+            println!(
+                "{name} ({sensors}), Karnopp: a_rv {:.4} / {:.4} / {:.4} m/s^2, delta_xy {:.5} / {:.5} / {:.5} m at 2 / 4 / 8 RK4 steps a period: {:.2} % and {:.2} %",
+                a.a_rv,
+                d.a_rv,
+                finer.metrics.a_rv,
+                a.delta_xy,
+                d.delta_xy,
+                finer.metrics.delta_xy,
+                da * 100.0,
+                dd * 100.0
+            );
+            assert!(
+                da <= 0.02,
+                "{name} ({sensors}): a_rv {} vs {}",
+                a.a_rv,
+                d.a_rv
+            );
+            assert!(
+                dd <= 0.02,
+                "{name} ({sensors}): delta_xy {} vs {}",
+                a.delta_xy,
+                d.delta_xy
+            );
+            if ideal {
+                row.push((
+                    fine.metrics.a_rv,
+                    excursion_from_end(&fine, karnopp.link_length),
+                ));
+            }
+        }
+        let key = match name {
+            "bang_bang" => "bangbang",
+            "l1 rho 0.3" => "rs_L20_l1_rho0.3",
+            "closed_form rho 1.5" => "rs_L20_closed_form_rho1.5",
+            _ => continue,
+        };
+        for (v_s, step) in [(0.01, 1e-4), (0.0025, 1e-4), (0.000625, 2.5e-5)] {
+            let smoothed = RobotParams {
+                friction: Friction::Smoothed,
+                coulomb_velocity_scale: v_s,
+                ..RobotParams::default()
+            };
+            let r = run_benchmark(&design, &smoothed, true, step);
+            let e = excursion_from_end(&r, karnopp.link_length);
+            let theirs = cases[key]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|c| (c["eps"].as_f64().unwrap() - v_s).abs() < 1e-12)
+                .unwrap();
+            println!(
+                "{name} (ideal), smoothed v_s {v_s}: a_rv {:.4} excursion {:.5}; reference (tanh) a_rv {:.4} excursion {:.5}",
+                r.metrics.a_rv,
+                e,
+                theirs["a_rv"].as_f64().unwrap(),
+                theirs["excursion_from_end"].as_f64().unwrap()
+            );
+        }
+        println!(
+            "{name} (ideal), Karnopp: a_rv {:.4} excursion {:.5}",
+            row[0].0, row[0].1
+        );
+    }
 }

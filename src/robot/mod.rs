@@ -32,8 +32,8 @@ pub use modes::{
     LinkModes, MoveModes, link_modes, mode_table, move_modes, segment_mid_times, state_matrix,
 };
 pub use params::{
-    ChosenDefault, ControllerModel, ControllerParams, Friction, PlantModel, RobotParams, SimulationParams,
-    VelocityEstimate, chosen_defaults, defaults,
+    ChosenDefault, ControllerModel, ControllerParams, Friction, PlantModel, RobotParams,
+    SimulationParams, VelocityEstimate, chosen_defaults, defaults,
 };
 pub use simulate::{
     IntegratorReport, SimulationRequest, SimulationResult, TimeSeries, simulate,

@@ -294,13 +294,7 @@ impl Plant {
     /// step if the force exceeds d_i (a reversal). The stop and the breakaway fall on step
     /// boundaries: an O(h) error that halving the step shows (docs/validation.md).
     #[inline]
-    pub fn rk4_step(
-        &self,
-        x: &mut State,
-        stick_slip: &mut StickSlip,
-        torque: [f64; 2],
-        h: f64,
-    ) {
+    pub fn rk4_step(&self, x: &mut State, stick_slip: &mut StickSlip, torque: [f64; 2], h: f64) {
         let karnopp = self.friction == Friction::Karnopp;
         self.break_away(x, stick_slip, torque);
         let add = |x: &State, k: &State, f: f64| -> State {
