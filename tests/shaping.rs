@@ -910,3 +910,87 @@ fn bad_inputs_name_the_field() {
     s.damping = vec![0.95];
     assert_eq!(sensitivity(&s).unwrap_err().field(), Some("damping[0]"));
 }
+
+/// Issue 11 §4 (SPEC §1.2, §3): with `basis: versine` a comparator is scored in the versine
+/// convention, each segment of the move (T_V = T / n_seg) against its unit pulse. The
+/// bang-bang's segments are unit pulses: Σ_n ω_n mean_i |2 sin(W_i/2)/W_i|, W = ω T_V,
+/// 11.19 dB on the benchmark (10.43 in the ramped-sinusoid convention). For a shaper the
+/// scaled magnitude is checked against a numerical transform of each segment of the sampled
+/// normalised profile (midpoint rule at 20 kHz). The residual magnitude is the whole move's
+/// |A(ω)| per radian, the same definition for both bases, so it does not change.
+#[test]
+fn comparators_follow_the_basis_convention() {
+    let at = |basis, method| {
+        let mut r = DesignRequest::benchmark(basis, method);
+        r.sample_rate = 20_000.0;
+        design(&r).unwrap()
+    };
+    let windows = |modes: &[f64]| -> Vec<Vec<f64>> {
+        modes
+            .iter()
+            .map(|&m| (0..11).map(|i| m * (0.9 + 0.02 * i as f64)).collect())
+            .collect()
+    };
+    let modes = DesignRequest::benchmark(Basis::Versine, Method::BangBang).all_modes();
+    let tv = 1.0; // T = 2 s in two segments
+    let pulse: f64 = modes
+        .iter()
+        .zip(windows(&modes))
+        .map(|(&m, ws)| {
+            m * ws
+                .iter()
+                .map(|&w| (2.0 * (w * tv / 2.0).sin() / (w * tv)).abs())
+                .sum::<f64>()
+                / 11.0
+        })
+        .sum();
+    let bb_v = at(Basis::Versine, Method::BangBang);
+    let bb_rs = at(Basis::RampedSinusoid, Method::BangBang);
+    assert!((bb_v.scaled_magnitude_db - 20.0 * pulse.log10()).abs() < 1e-9);
+    assert!(
+        (bb_v.scaled_magnitude_db - 11.19).abs() < 0.005,
+        "{}",
+        bb_v.scaled_magnitude_db
+    );
+    assert!((bb_rs.scaled_magnitude_db - 10.43).abs() < 0.005);
+    assert!((bb_v.residual_magnitude_db - bb_rs.residual_magnitude_db).abs() < 1e-12);
+
+    for method in [Method::Zv, Method::Polynomial] {
+        let d = at(Basis::Versine, method);
+        let p = &d.profile;
+        let h = p.t[1] - p.t[0];
+        let segment_magnitude = |s: usize, w: f64| -> f64 {
+            let (mut re, mut im) = (0.0, 0.0);
+            for k in 0..p.t.len() - 1 {
+                let t = p.t[k] + h / 2.0;
+                if t < s as f64 * tv || t >= (s + 1) as f64 * tv {
+                    continue;
+                }
+                let f = 0.5 * (p.f[k] + p.f[k + 1]);
+                let sigma = t / tv - s as f64;
+                re += f * (w * tv * sigma).cos() * h / tv;
+                im -= f * (w * tv * sigma).sin() * h / tv;
+            }
+            re.hypot(im)
+        };
+        let scaled = (0..2)
+            .map(|s| {
+                modes
+                    .iter()
+                    .zip(windows(&modes))
+                    .map(|(&m, ws)| {
+                        m * ws.iter().map(|&w| segment_magnitude(s, w)).sum::<f64>() / 11.0
+                    })
+                    .sum::<f64>()
+            })
+            .fold(0.0, f64::max);
+        let numeric_db = 20.0 * scaled.log10();
+        assert!(
+            (d.scaled_magnitude_db - numeric_db).abs() < 0.01,
+            "{method:?}: {} vs numerical {numeric_db}",
+            d.scaled_magnitude_db
+        );
+        let rs = at(Basis::RampedSinusoid, method);
+        assert!((d.residual_magnitude_db - rs.residual_magnitude_db).abs() < 1e-9);
+    }
+}

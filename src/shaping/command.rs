@@ -465,4 +465,56 @@ impl Shape {
             _ => self.transform(w) / self.peak(),
         }
     }
+
+    /// The normalised shape's transform over segment `segment` of `segments` equal segments
+    /// of the move, in the segment's own time σ ∈ [0, 1] (W = ω T / `segments`):
+    /// ∫₀¹ g((s + σ)/n) / max|g| e^{−iWσ} dσ. This is the versine convention of SPEC §1.2
+    /// and §3 (each segment against its unit pulse) applied to any command, so a comparator
+    /// is scored like the versine designs it is compared with: the bang-bang's segments are
+    /// unit pulses, |2 sin(W/2)/W|. One segment is [`Shape::shape_transform`]; the impulse
+    /// trains are piecewise constant (exact, per piece); the quintic by quadrature.
+    pub fn segment_transform(&self, segments: usize, segment: usize, w: C64) -> C64 {
+        if segments <= 1 {
+            return self.shape_transform(0, w);
+        }
+        let n = segments as f64;
+        let s = segment as f64;
+        match self {
+            Shape::Versine { .. } => self.shape_transform(segment, w),
+            Shape::Impulses {
+                impulses,
+                beta,
+                peak,
+            } => {
+                // ∫_a^b e^{−iWσ} dσ, the W → 0 limit b − a.
+                let piece = |a: f64, b: f64| -> C64 {
+                    if w.norm() * (b - a) < 1e-8 {
+                        C64::from(b - a) * (-C64::i() * w * (0.5 * (a + b))).exp()
+                    } else {
+                        ((-C64::i() * w * a).exp() - (-C64::i() * w * b).exp()) / (C64::i() * w)
+                    }
+                };
+                let mut sum = C64::from(0.0);
+                for &(t0, amp) in impulses {
+                    let level = amp / (beta * beta);
+                    for (lo, hi, sign) in [
+                        (t0, t0 + beta / 2.0, 1.0),
+                        (t0 + beta / 2.0, t0 + beta, -1.0),
+                    ] {
+                        let a = (n * lo - s).max(0.0);
+                        let b = (n * hi - s).min(1.0);
+                        if b > a {
+                            sum += piece(a, b) * (sign * level);
+                        }
+                    }
+                }
+                sum / *peak
+            }
+            _ => super::quadrature::transform(
+                |sigma| self.unit_motion((s + sigma) / n).0 / self.peak(),
+                &[],
+                w,
+            ),
+        }
+    }
 }

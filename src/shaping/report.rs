@@ -3,7 +3,7 @@
 
 use super::command::Shape;
 use super::design::{Solved, solve_cached, window_frequencies};
-use super::{DesignRequest, DesignResult, MotorTrajectory, Profile, ShapingError, Window};
+use super::{Basis, DesignRequest, DesignResult, MotorTrajectory, Profile, ShapingError, Window};
 
 type C64 = nalgebra::Complex<f64>;
 
@@ -22,12 +22,20 @@ pub(crate) struct Attenuation {
     pub residual_magnitude_db: f64,
 }
 
-/// The segments whose mode list differs from every earlier one (RS: segment 0 only).
-fn distinct_segments(req: &DesignRequest, shape: &Shape) -> Vec<usize> {
-    let n = match shape {
+/// The segments a design's scaled magnitude is taken over (SPEC §1.2, §3): the versine's
+/// own segments, and for every other command under `basis: versine` the request's
+/// `segments` equal parts of the move (the versine convention, so a comparator is scored
+/// like the designs it is compared with); one for the ramped sinusoid.
+fn segment_count(req: &DesignRequest, shape: &Shape) -> usize {
+    match shape {
         Shape::Versine { segments } => segments.len(),
+        _ if req.basis == Basis::Versine => req.segments,
         _ => 1,
-    };
+    }
+}
+
+/// The segments whose mode list differs from every earlier one (RS: segment 0 only).
+fn distinct_segments(req: &DesignRequest, n: usize) -> Vec<usize> {
     (0..n)
         .filter(|&s| (0..s).all(|p| req.segment_modes(p) != req.segment_modes(s)))
         .collect()
@@ -35,14 +43,12 @@ fn distinct_segments(req: &DesignRequest, shape: &Shape) -> Vec<usize> {
 
 pub(crate) fn attenuation(req: &DesignRequest, shape: &Shape) -> Attenuation {
     let t = req.move_time;
-    let seg_time = match shape {
-        Shape::Versine { segments } => t / segments.len() as f64,
-        _ => t,
-    };
+    let n = segment_count(req, shape);
+    let seg_time = t / n as f64;
     let residual = |w: f64| 4.0 / t * shape.transform(C64::from(w * t)).norm();
     let mut windows = Vec::new();
     let mut scaled = 0.0_f64;
-    for s in distinct_segments(req, shape) {
+    for s in distinct_segments(req, n) {
         let modes = req.segment_modes(s);
         let mut sum = 0.0;
         for (&mode, omegas) in
@@ -53,7 +59,11 @@ pub(crate) fn attenuation(req: &DesignRequest, shape: &Shape) -> Attenuation {
             let k = omegas.len() as f64;
             let magnitude = omegas
                 .iter()
-                .map(|&w| shape.shape_transform(s, C64::from(w * seg_time)).norm())
+                .map(|&w| {
+                    shape
+                        .segment_transform(n, s, C64::from(w * seg_time))
+                        .norm()
+                })
                 .sum::<f64>()
                 / k;
             let residual_magnitude = omegas.iter().map(|&w| residual(w)).sum::<f64>() / k;
