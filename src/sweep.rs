@@ -2,9 +2,10 @@
 //! that best meets a target (thesis Fig. 3.9–3.10 and its future work).
 //!
 //! A [`SweepRequest`] names a base design, a log-spaced ρ range and the methods to compare;
-//! [`run`] designs every (method, ρ) — the fitted methods through [`shaping::sweep`] (parallel
-//! over the cores, warm-started from each neighbour), the comparators once since ρ does not
-//! enter them — and returns a [`SweepResult`], columnar per method so a chart takes its
+//! [`run`] designs every (method, ρ) — the fitted methods through [`shaping::sweep_then`]
+//! (parallel over the cores, warm-started from each neighbour), the comparators once since ρ
+//! does not enter them — simulating each design right after it when asked (each point is
+//! designed once), and returns a [`SweepResult`], columnar per method so a chart takes its
 //! series as they are. With a [`Target`] it also reports the best point. No HTTP here: the
 //! server runs this as a job, the CLI or a script can call it directly.
 
@@ -13,10 +14,10 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use rayon::prelude::*;
-
 use crate::robot::{self, ControllerParams, RobotError, RobotParams, SimulationParams};
-use crate::shaping::{self, DesignRequest, Method, ShapingError, SweepPoint, SweepProgress};
+use crate::shaping::{
+    self, DesignRequest, Method, MotorTrajectory, ShapingError, SweepPoint, SweepProgress,
+};
 
 /// The largest number of ρ values in one sweep.
 pub const MAX_POINTS: usize = 500;
@@ -397,27 +398,36 @@ pub fn run(req: &SweepRequest, progress: &Progress) -> Result<SweepResult, Sweep
         }
         let mut base = req.design.clone();
         base.method = m;
-        let points = if m.is_fit() {
-            shaping::sweep(&base, &rhos, &progress.inner).map_err(|e| match e {
-                ShapingError::Cancelled => SweepError::Cancelled,
-                e => SweepError::Shaping(e),
-            })?
-        } else {
-            // ρ does not enter a comparator: design it once, repeat it at every ρ.
-            let one = shaping::sweep(&base, &rhos[..1], &progress.inner).map_err(|e| match e {
+        // ρ does not enter a comparator: design (and simulate) it once, repeat it at every ρ.
+        let designed = if m.is_fit() { &rhos[..] } else { &rhos[..1] };
+        // Each point's simulation runs on its own design's trajectory, right after it.
+        let simulate = |trajectory: MotorTrajectory| simulate_point(req, &trajectory, progress);
+        let then: Option<&(dyn Fn(MotorTrajectory) -> Simulated + Sync)> =
+            req.simulate.then_some(&simulate);
+        let mut points =
+            shaping::sweep_then(&base, designed, &progress.inner, then).map_err(|e| match e {
                 ShapingError::Cancelled => SweepError::Cancelled,
                 e => SweepError::Shaping(e),
             })?;
-            rhos.iter()
-                .map(|&rho| SweepPoint {
-                    rho,
-                    ..one[0].clone()
-                })
-                .collect()
-        };
+        if progress.is_cancelled() {
+            return Err(SweepError::Cancelled);
+        }
+        if req.simulate {
+            // A failed design has no simulation, but its unit of work is done.
+            let failed = points.iter().filter(|(p, _)| p.metrics.is_none()).count();
+            progress.inner.done.fetch_add(failed, Ordering::Relaxed);
+        }
+        if !m.is_fit() {
+            let (one, sim) = points.remove(0);
+            points = rhos
+                .iter()
+                .map(|&rho| (SweepPoint { rho, ..one.clone() }, sim.clone()))
+                .collect();
+        }
+        let (points, sims): (Vec<SweepPoint>, Vec<Option<Simulated>>) = points.into_iter().unzip();
         let mut col = columns(m, &points);
         if req.simulate {
-            col.simulated = Some(simulate_points(req, &base, &points, progress)?);
+            col.simulated = Some(simulated_columns(sims));
         }
         out.push(col);
     }
@@ -436,44 +446,40 @@ pub fn run(req: &SweepRequest, progress: &Progress) -> Result<SweepResult, Sweep
     Ok(result)
 }
 
-/// Simulate the design at each point (in parallel; a comparator once). A point whose design
-/// failed has no simulation; one whose simulation failed has its reason in `error`.
-fn simulate_points(
+/// One point's simulated metrics, or why its simulation failed; `None` if cancelled.
+type Simulated = Option<Result<robot::Metrics, String>>;
+
+/// Simulate one point's designed trajectory on the sweep's robot, controller and settings
+/// (checked once per method by [`SweepRequest::validate`]). A cancel stops the simulations
+/// in flight too, within a fraction of a millisecond.
+fn simulate_point(
     req: &SweepRequest,
-    base: &DesignRequest,
-    points: &[SweepPoint],
+    trajectory: &MotorTrajectory,
     progress: &Progress,
-) -> Result<SimulatedColumns, SweepError> {
-    let one = |p: &SweepPoint| -> Option<Result<robot::Metrics, String>> {
-        if progress.is_cancelled() {
-            return None;
-        }
-        if p.metrics.is_none() {
-            progress.inner.done.fetch_add(1, Ordering::Relaxed);
-            return None;
-        }
-        let mut design = base.clone();
-        design.rho = p.rho;
-        let sim = req.simulation_request(design);
-        // A cancel stops the simulations in flight too, within a fraction of a millisecond.
-        let r = match robot::simulate_with(&sim, &mut |_| !progress.is_cancelled()) {
-            Err(RobotError::Cancelled { .. }) => return None,
-            r => r.map(|r| r.metrics).map_err(|e| e.to_string()),
-        };
-        progress.inner.done.fetch_add(1, Ordering::Relaxed);
-        Some(r)
-    };
-    let sims: Vec<Option<Result<robot::Metrics, String>>> = if base.method.is_fit() {
-        points.par_iter().map(one).collect()
-    } else {
-        let first = one(&points[0]);
-        vec![first; points.len()]
-    };
+) -> Simulated {
     if progress.is_cancelled() {
-        return Err(SweepError::Cancelled);
+        return None;
     }
+    let r = match robot::simulate_trajectory_with(
+        trajectory,
+        &req.robot,
+        &req.controller,
+        &req.simulation,
+        &mut |_| !progress.is_cancelled(),
+    ) {
+        Err(RobotError::Cancelled { .. }) => return None,
+        r => r.map(|r| r.metrics).map_err(|e| e.to_string()),
+    };
+    progress.inner.done.fetch_add(1, Ordering::Relaxed);
+    Some(r)
+}
+
+/// The simulated columns of one method: a point whose design failed has no simulation; one
+/// whose simulation failed has its reason in `error`.
+fn simulated_columns(sims: Vec<Option<Simulated>>) -> SimulatedColumns {
     let mut c = SimulatedColumns::default();
     for s in sims {
+        let s = s.flatten();
         let m = s.as_ref().and_then(|r| r.as_ref().ok());
         c.a_rv.push(m.map(|m| m.a_rv));
         c.delta_xy.push(m.map(|m| m.delta_xy));
@@ -489,7 +495,7 @@ fn simulate_points(
             None => Some("no design at this point".to_string()),
         });
     }
-    Ok(c)
+    c
 }
 
 fn columns(method: Method, points: &[SweepPoint]) -> MethodSweep {

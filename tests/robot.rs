@@ -1067,3 +1067,51 @@ fn friction_model_converges() {
         );
     }
 }
+
+/// A simulated sweep (issue 11 §6) designs each point once and simulates that design: its
+/// metrics are those of a simulation of the same design requested alone (to the solver's
+/// tolerance), for a fitted method
+/// at every ρ and for a comparator (designed and simulated once, repeated at every ρ); every
+/// unit of work (a design and a simulation per point) is counted.
+#[test]
+fn a_simulated_sweep_simulates_each_design_it_made() {
+    use cmdshape::sweep::{Progress, SweepRequest, Target, run};
+    let request: SweepRequest = serde_json::from_value(serde_json::json!({
+        "design": { "basis": "ramped_sinusoid", "method": "l1" },
+        "rho_min": 0.1, "rho_max": 1.0, "points": 3,
+        "methods": ["l1", "bang_bang"],
+        "simulate": true,
+        "target": { "kind": "least_residual_vibration" },
+    }))
+    .unwrap();
+    let progress = Progress::default();
+    let result = run(&request, &progress).unwrap();
+    assert_eq!(progress.fraction(), 1.0);
+    for m in &result.methods {
+        let sim = m.simulated.as_ref().unwrap();
+        for (k, &rho) in result.rho.iter().enumerate() {
+            let mut design = request.design.clone();
+            design.method = m.method;
+            design.rho = rho;
+            let alone = simulate(&SimulationRequest::from_design(design))
+                .unwrap()
+                .metrics;
+            // The sweep warm-starts each ρ from its neighbour: the same optimum to the
+            // solver's tolerance.
+            let close = |a: Option<f64>, b: f64| (a.unwrap() - b).abs() <= 1e-6 * b.abs();
+            assert!(
+                close(sim.a_rv[k], alone.a_rv),
+                "{:?} at rho {rho}",
+                m.method
+            );
+            assert!(close(sim.delta_xy[k], alone.delta_xy));
+            assert!(close(sim.settling_time[k], alone.settling_time));
+        }
+    }
+    let best = result.best.unwrap();
+    assert_eq!(best.method, Method::L1);
+    assert!(matches!(
+        result.target,
+        Some(Target::LeastResidualVibration)
+    ));
+}

@@ -8,8 +8,8 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::design::{solve, solve_cached};
-use super::report::{attenuation, bang_bang_acceleration};
-use super::{DesignRequest, ShapingError, SolverReport};
+use super::report::{attenuation, bang_bang_acceleration, trajectory};
+use super::{DesignRequest, MotorTrajectory, ShapingError, SolverReport};
 
 /// Shared with the caller while a sweep runs: points done so far, and a cancel flag that
 /// stops the sweep at the next point.
@@ -90,6 +90,25 @@ pub fn sweep(
     rhos: &[f64],
     progress: &SweepProgress,
 ) -> Result<Vec<SweepPoint>, ShapingError> {
+    let points = sweep_then(
+        base,
+        rhos,
+        progress,
+        None::<&(dyn Fn(MotorTrajectory) + Sync)>,
+    )?;
+    Ok(points.into_iter().map(|(p, _)| p).collect())
+}
+
+/// [`sweep`], and `then(trajectory)` on the desired motor trajectories of each point that
+/// designed, right after its design and on the same thread (e.g. to simulate it): each
+/// point is designed once. Its answer comes back beside the point (`None` for a failed
+/// design or without `then`).
+pub fn sweep_then<T: Send>(
+    base: &DesignRequest,
+    rhos: &[f64],
+    progress: &SweepProgress,
+    then: Option<&(dyn Fn(MotorTrajectory) -> T + Sync)>,
+) -> Result<Vec<(SweepPoint, Option<T>)>, ShapingError> {
     base.validate()?;
     for (i, &rho) in rhos.iter().enumerate() {
         if !(rho.is_finite() && (0.0..=super::limits::RHO_MAX).contains(&rho)) {
@@ -102,7 +121,7 @@ pub fn sweep(
     }
     let blocks = rayon::current_num_threads().clamp(1, rhos.len().max(1));
     let size = rhos.len().div_ceil(blocks).max(1);
-    let points: Vec<Vec<SweepPoint>> = rhos
+    let points: Vec<Vec<(SweepPoint, Option<T>)>> = rhos
         .par_chunks(size)
         .map(|chunk| {
             let mut seed = Vec::new();
@@ -115,22 +134,28 @@ pub fn sweep(
                 req.rho = rho;
                 let point = match solve(&req, &seed) {
                     Ok(s) => {
+                        progress.done.fetch_add(1, Ordering::Relaxed);
+                        let answer = then.map(|f| f(trajectory(&req, &s.shape).1));
                         let (m, rows) = metrics(&req, s);
                         seed = rows;
-                        SweepPoint {
+                        let point = SweepPoint {
                             rho,
                             metrics: Some(m),
                             error: None,
-                        }
+                        };
+                        (point, answer)
                     }
-                    Err(e) => SweepPoint {
-                        rho,
-                        metrics: None,
-                        error: Some(e.to_string()),
-                    },
+                    Err(e) => {
+                        progress.done.fetch_add(1, Ordering::Relaxed);
+                        let point = SweepPoint {
+                            rho,
+                            metrics: None,
+                            error: Some(e.to_string()),
+                        };
+                        (point, None)
+                    }
                 };
                 out.push(point);
-                progress.done.fetch_add(1, Ordering::Relaxed);
             }
             out
         })
