@@ -1115,3 +1115,263 @@ fn a_simulated_sweep_simulates_each_design_it_made() {
         Some(Target::LeastResidualVibration)
     ));
 }
+
+/// The L1 design of the benchmark whose Γ is `gamma` (thesis Table 4.2 lists its L1 designs
+/// by a ρ whose scale cannot be reproduced, SPEC §3.1): bisection on log ρ, Γ rising with ρ.
+fn l1_at_gamma(gamma: f64, modes: &[f64]) -> DesignRequest {
+    let mut d = DesignRequest::benchmark(Basis::RampedSinusoid, Method::L1);
+    d.modes = cmdshape::shaping::Modes::Shared(modes.to_vec());
+    let at = |rho: f64| {
+        let mut r = d.clone();
+        r.rho = rho;
+        cmdshape::shaping::summarize(&r).unwrap().gamma
+    };
+    let (mut lo, mut hi) = (1e-4_f64.ln(), 1e3_f64.ln());
+    assert!(at(lo.exp()) < gamma && at(hi.exp()) > gamma);
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if at(mid.exp()) < gamma {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    d.rho = (0.5 * (lo + hi)).exp();
+    d
+}
+
+/// |A(ω)| / ω of a design's unit-move command (rad per rad moved): the residual amplitude of
+/// an undamped mode at ω (SPEC §5), by a trapezoid transform of the sampled motor-1
+/// acceleration (per radian of motor displacement).
+fn linear_residual(design: &DesignRequest, omega: f64) -> f64 {
+    let traj = cmdshape::shaping::motor_trajectory(design).unwrap();
+    let a = &traj.acceleration[0];
+    let d = traj.position[0][traj.t.len() - 1] - traj.position[0][0];
+    let (mut re, mut im) = (0.0, 0.0);
+    for k in 0..traj.t.len() - 1 {
+        let h = traj.t[k + 1] - traj.t[k];
+        for (t, v) in [(traj.t[k], a[k]), (traj.t[k + 1], a[k + 1])] {
+            re += 0.5 * h * v * (omega * t).cos();
+            im -= 0.5 * h * v * (omega * t).sin();
+        }
+    }
+    re.hypot(im) / d / omega
+}
+
+/// docs/validation.md: the thesis' experiments (Table 4.2, §4.4; Fig. 4.3) simulated with the
+/// defaults, printed as the docs' tables (`cargo test --test robot thesis_experiments --
+/// --nocapture`), and the orderings the docs claim.
+#[test]
+fn thesis_experiments() {
+    let robot = RobotParams::default();
+    let controller = ControllerParams::default();
+    let design_modes = [3.79, 15.3];
+    let end = link_modes(&robot, &controller, 1.2).unwrap().damped;
+    let cf = |rho: f64| {
+        let mut d = DesignRequest::benchmark(Basis::RampedSinusoid, Method::ClosedForm);
+        d.rho = rho;
+        d
+    };
+    // (label, design, thesis Δxy, a_rv, t_s, peak acceleration).
+    let rows: Vec<(String, DesignRequest, [f64; 4])> = vec![
+        (
+            "RS cf rho 1.5".into(),
+            cf(1.5),
+            [0.0424, 0.8515, 0.9260, 75.59],
+        ),
+        (
+            "RS L1 Gamma 3.48".into(),
+            l1_at_gamma(3.48, &design_modes),
+            [0.0116, 0.8016, 0.7715, 72.65],
+        ),
+        (
+            "RS cf rho 16".into(),
+            cf(16.0),
+            [0.0110, 0.4915, 0.7575, 149.7],
+        ),
+        (
+            "RS L1 Gamma 5.05".into(),
+            l1_at_gamma(5.05, &design_modes),
+            [0.0045, 0.3902, 0.4040, 152.8],
+        ),
+        (
+            "RS cf rho 56".into(),
+            cf(56.0),
+            [0.0108, 0.4825, 0.8575, 194.6],
+        ),
+        (
+            "RS L1 Gamma 3.40".into(),
+            l1_at_gamma(3.40, &design_modes),
+            [0.0085, 0.7311, 0.6175, 69.37],
+        ),
+        (
+            "RS cf rho 900".into(),
+            cf(900.0),
+            [0.0164, 0.7436, 0.8305, 796.1],
+        ),
+        (
+            "RS L1 Gamma 4.34".into(),
+            l1_at_gamma(4.34, &design_modes),
+            [0.0041, 0.1786, 0.1645, 113.1],
+        ),
+        (
+            "bang-bang".into(),
+            DesignRequest::benchmark(Basis::RampedSinusoid, Method::BangBang),
+            [0.2337, 2.1068, 3.8420, 6.0],
+        ),
+        (
+            "quintic (inverse kinematics)".into(),
+            DesignRequest::benchmark(Basis::RampedSinusoid, Method::Polynomial),
+            [0.0616, 0.6198, 1.9355, 16.45],
+        ),
+    ];
+    println!(
+        "\nTable 4.2 simulated (every effect on, defaults) | thesis measured\n\
+         | design | rho | Gamma | peak accel (rad/s^2) | a_rv (m/s^2) | delta_xy (m) | t_s (s) | peak torque (N m) | saturated (s) | |A|/w at {:.2} / {:.2} rad/s (end config) | at 3.79 / 15.3 (design) | thesis a_rv | thesis delta | thesis t_s | thesis peak |",
+        end[0], end[1]
+    );
+    let mut sim = Vec::new();
+    for (label, design, thesis) in &rows {
+        let summary = cmdshape::shaping::summarize(design).unwrap();
+        let r = simulate(&SimulationRequest::from_design(design.clone())).unwrap();
+        let m = r.metrics;
+        let peak_accel = summary
+            .peak_acceleration
+            .iter()
+            .copied()
+            .fold(0.0, f64::max);
+        let lin_end = [
+            linear_residual(design, end[0]),
+            linear_residual(design, end[1]),
+        ];
+        let lin_design = [
+            linear_residual(design, design_modes[0]),
+            linear_residual(design, design_modes[1]),
+        ];
+        println!(
+            "| {label} | {:.4} | {:.3} | {:.2} | {:.3} | {:.4} | {:.3}{} | {:.3} | {:.3} | {:.2e} / {:.2e} | {:.2e} / {:.2e} | {} | {} | {} | {} |",
+            design.rho,
+            summary.gamma,
+            peak_accel,
+            m.a_rv,
+            m.delta_xy,
+            m.settling_time,
+            if m.settled { "" } else { "+" },
+            m.peak_torque[0].max(m.peak_torque[1]),
+            m.saturated_time[0].max(m.saturated_time[1]),
+            lin_end[0],
+            lin_end[1],
+            lin_design[0],
+            lin_design[1],
+            thesis[1],
+            thesis[0],
+            thesis[2],
+            thesis[3],
+        );
+        sim.push((label.clone(), summary.gamma, m, lin_end));
+    }
+
+    // The L1 designs again, designed at the end configuration's modes.
+    println!(
+        "\nL1 designed at the end configuration's modes ({:.3} / {:.3} rad/s)",
+        end[0], end[1]
+    );
+    for gamma in [3.40, 3.48, 4.34, 5.05] {
+        let d = l1_at_gamma(gamma, &end);
+        let m = simulate(&SimulationRequest::from_design(d.clone()))
+            .unwrap()
+            .metrics;
+        println!(
+            "| RS L1 Gamma {gamma} at end modes | {:.4} | a_rv {:.3} | delta {:.4} | t_s {:.3} | |A|/w {:.2e} / {:.2e} |",
+            d.rho,
+            m.a_rv,
+            m.delta_xy,
+            m.settling_time,
+            linear_residual(&d, end[0]),
+            linear_residual(&d, end[1])
+        );
+    }
+
+    // Fig. 4.3: closed-form RS against rho, no_coulomb and mismatch controllers.
+    println!("\nFig. 4.3 simulated: closed-form RS, a_rv (m/s^2) and t_s (s) against rho");
+    println!(
+        "| rho | Gamma | no_coulomb a_rv | t_s | saturated (s) | mismatch a_rv | t_s | saturated (s) |"
+    );
+    let mut fig = Vec::new();
+    for rho in [0.1, 1.0, 10.0, 100.0, 1000.0, 1e4] {
+        let mut out = Vec::new();
+        for model in [ControllerModel::NoCoulomb, ControllerModel::Mismatch] {
+            let mut request = SimulationRequest::from_design(cf(rho));
+            request.controller.model = model;
+            out.push(simulate(&request).unwrap().metrics);
+        }
+        let gamma = cmdshape::shaping::summarize(&cf(rho)).unwrap().gamma;
+        println!(
+            "| {rho} | {gamma:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |",
+            out[0].a_rv,
+            out[0].settling_time,
+            out[0].saturated_time[0].max(out[0].saturated_time[1]),
+            out[1].a_rv,
+            out[1].settling_time,
+            out[1].saturated_time[0].max(out[1].saturated_time[1]),
+        );
+        fig.push((rho, out));
+    }
+
+    // The ranking in the linear regime: the same designs on a 1 % move (0.012 rad, where
+    // Coriolis and centripetal coupling and the configuration's drift vanish), frictionless
+    // with ideal sensors and the exact p̈, against the full move on that robot.
+    println!(
+        "\nLinear regime: frictionless, ideal sensors, exact p'': a_rv (m/s^2) of a 1 % move and of the full move"
+    );
+    println!("| design | a_rv, 0.012 rad move | a_rv, 1.2 rad move | ratio |");
+    let mut linear = Vec::new();
+    for (label, design, _) in &rows[..4] {
+        let run = |scale: f64| {
+            let mut d = design.clone();
+            d.displacement = d.displacement.iter().map(|x| x * scale).collect();
+            let mut request = SimulationRequest::from_design(d);
+            let r = &mut request.robot;
+            (r.d1, r.d2, r.d3, r.d4) = (0.0, 0.0, 0.0, 0.0);
+            request.controller = ControllerParams::ideal();
+            request.simulation.accelerometer_bandwidth_hz = None;
+            simulate(&request).unwrap().metrics.a_rv
+        };
+        let (small, full) = (run(0.01), run(1.0));
+        println!("| {label} | {small:.5} | {full:.4} | {:.0} |", full / small);
+        linear.push((small, full));
+    }
+
+    let a_rv = |label: &str| sim.iter().find(|r| r.0 == label).unwrap().2.a_rv;
+    let delta = |label: &str| sim.iter().find(|r| r.0 == label).unwrap().2.delta_xy;
+    // As in the thesis: every shaped design leaves several times less than the bang-bang.
+    for (label, ..) in &sim[..8] {
+        assert!(a_rv(label) * 4.0 < a_rv("bang-bang"), "{label}");
+        assert!(delta(label) * 4.0 < delta("bang-bang"), "{label}");
+    }
+    // Unlike the thesis: at Γ ≈ 3.5 the simulated robot ranks the closed form first...
+    assert!(a_rv("RS cf rho 1.5") < a_rv("RS L1 Gamma 3.48"));
+    // ...though the linear prediction at the end configuration's first mode ranks L1 first...
+    let lin = |label: &str| sim.iter().find(|r| r.0 == label).unwrap().3[0];
+    assert!(lin("RS L1 Gamma 3.48") < 0.6 * lin("RS cf rho 1.5"));
+    // ...and so does the same robot on a 1 % move (linear regime), while on the full move,
+    // without friction and with ideal sensors, the ranking flips: the large motion's
+    // nonlinear coupling, not the metric, the sensors or the friction model, decides it.
+    assert!(linear[1].0 < 0.5 * linear[0].0, "{linear:?}");
+    assert!(linear[1].1 > 2.0 * linear[0].1, "{linear:?}");
+    // Fig. 4.3: t_s improves with ρ at first; saturation at ρ = 1e4 ruins both metrics; but
+    // between, a_rv rises with ρ (the thesis found it falling until saturation).
+    for (_, out) in &fig {
+        assert!(out.iter().all(|m| m.a_rv.is_finite()));
+    }
+    let no_coulomb = |i: usize| &fig[i].1[0];
+    assert!(no_coulomb(2).settling_time < no_coulomb(1).settling_time);
+    assert!(no_coulomb(1).settling_time < no_coulomb(0).settling_time);
+    assert!(no_coulomb(1).a_rv < no_coulomb(4).a_rv);
+    assert_eq!(no_coulomb(4).saturated_time, [0.0, 0.0]);
+    for model in 0..2 {
+        let (below, saturated) = (&fig[4].1[model], &fig[5].1[model]);
+        assert!(saturated.saturated_time.iter().any(|&t| t > 0.0));
+        assert!(saturated.a_rv > 10.0 * below.a_rv);
+    }
+}
