@@ -319,6 +319,16 @@ pub fn chosen_defaults() -> Vec<ChosenDefault> {
     };
     vec![
         item(
+            "design.rho",
+            serde_json::json!(crate::shaping::defaults::rho()),
+            "",
+            "the least simulated residual vibration of an l1 sweep of the benchmark move \
+             (rho 1e-3..10, 25 log-spaced points, every robot effect on, lag-free metrics, \
+             Karnopp friction; POST /api/sweep with target least_residual_vibration): a_rv \
+             0.11 m/s^2, settled 0.44 s after the move, Gamma 2.78; at rho = 0.01 the move \
+             left 1.26 m/s^2 and had not settled by 6 s",
+        ),
+        item(
             "controller.kp",
             serde_json::json!(controller.kp),
             "1/s^2",

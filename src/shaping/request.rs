@@ -118,8 +118,11 @@ pub mod defaults {
     pub fn harmonics() -> usize {
         20
     }
+    /// ρ = 0.5: the least simulated a_rv of an `l1` sweep of the benchmark (ρ 1e-3..10,
+    /// 25 points, every robot effect on; docs/validation.md): a_rv 0.11 m/s², settled 0.44 s
+    /// after the move. At the former 0.01 the move left 1.26 m/s², not settled by 6 s.
     pub fn rho() -> f64 {
-        0.01
+        0.5
     }
     pub fn move_time() -> f64 {
         2.0
