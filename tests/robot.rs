@@ -406,13 +406,8 @@ fn tracking_error_stays_near_zero_on_the_benchmark() {
         robot.d3 / (robot.m33() * kp[0]),
         robot.d4 / (robot.m44() * kp[1]),
     ];
-    for motor in 0..2 {
-        let e = karnopp.tracking_error_max[motor];
-        assert!(
-            e < 1.05 * zone[motor],
-            "motor {motor}: {e} vs dead zone {}",
-            zone[motor]
-        );
+    for (motor, (e, zone)) in karnopp.tracking_error_max.iter().zip(zone).enumerate() {
+        assert!(*e < 1.05 * zone, "motor {motor}: {e} vs dead zone {zone}");
     }
     // With every realism effect on (and the full plant) tracking is within 0.02 rad.
     let realistic = simulate(&SimulationRequest::from_trajectory(bang_bang(

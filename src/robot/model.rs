@@ -231,9 +231,9 @@ impl Plant {
     /// f − D_slipping, a 4×4 solve (LU) when anything sticks, the structured one otherwise.
     fn stick_slip(&self, x: &State, torque: [f64; 2], s: &StickSlip) -> ([f64; 4], [f64; 4]) {
         let (mut f, m11, m12) = self.forces(x, torque);
-        for i in 0..4 {
+        for (i, fi) in f.iter_mut().enumerate() {
             if !s.stuck[i] {
-                f[i] -= self.d[i] * s.direction[i];
+                *fi -= self.d[i] * s.direction[i];
             }
         }
         if !s.stuck.iter().any(|&b| b) {
@@ -339,12 +339,12 @@ impl Plant {
         for _ in 0..4 {
             let (_, hold) = self.stick_slip(x, torque, s);
             let mut worst: Option<(usize, f64)> = None;
-            for i in 0..4 {
+            for (i, held) in hold.iter().enumerate() {
                 if !s.stuck[i] {
                     continue;
                 }
                 let overload = if self.d[i] > 0.0 {
-                    hold[i].abs() / self.d[i]
+                    held.abs() / self.d[i]
                 } else {
                     f64::INFINITY
                 };
