@@ -440,9 +440,9 @@ fn design(method: Method, rho: f64) -> SimulationResult {
 
 /// The thesis' qualitative result on the benchmark move (θ1, θ2: 0 → 1.2 rad in 2 s,
 /// simulated to 6 s, every realism effect on): the unshaped bang-bang leaves several times
-/// the residual a_rv and Δ of the l1 ramped sinusoid at ρ = 0.3, and settles later. Measured:
-/// a_rv 2.53 vs 0.175 m/s² (14×), Δxy 0.179 vs 0.0091 m (20×), link 1 deviation 0.335 vs
-/// 0.022 rad; t_s ≥ 4 s (not settled in the run) vs 0.70 s.
+/// the residual a_rv and Δ of the l1 ramped sinusoid at ρ = 0.3, and settles later. Measured
+/// (Karnopp friction, zero-phase accelerometer bandwidth): a_rv 2.54 vs 0.243 m/s² (10×),
+/// Δxy 0.180 vs 0.0092 m (20×); t_s ≥ 4 s (not settled in the run) vs 0.60 s.
 #[test]
 fn shaped_l1_beats_the_bang_bang_on_the_benchmark() {
     let bb = design(Method::BangBang, 0.0).metrics;
