@@ -9,7 +9,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use cmdshape::robot::{
-    ControllerParams, PlantModel, RobotParams, SimulationParams, SimulationResult,
+    ControllerParams, Friction, PlantModel, RobotParams, SimulationParams, SimulationResult,
     simulate_trajectory,
 };
 use cmdshape::shaping::{Basis, DesignRequest, Method, MotorTrajectory, motor_trajectory};
@@ -57,6 +57,16 @@ fn main() {
     println!(
         "  ideal sensors, reduced model: median {baseline:.2} ms; ratio {:.2}",
         full / baseline
+    );
+    let smoothed = RobotParams {
+        friction: Friction::Smoothed,
+        ..RobotParams::default()
+    };
+    let (smooth_ms, _) = median_ms(30, &traj, &smoothed, &realistic, &simulation);
+    println!(
+        "  every effect on, smoothed Coulomb sign instead of Karnopp: median {smooth_ms:.2} ms; \
+         Karnopp / smoothed {:.2}",
+        full / smooth_ms
     );
     println!(
         "  RK4 step {:.3e} s, {} per control period; a_rv {:.4} m/s^2",

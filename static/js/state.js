@@ -29,7 +29,7 @@ export const FIELDS = {
   basis: { def: "ramped_sinusoid", parse: String, design: true, check: (v) => (BASES.includes(v) ? null : "ramped_sinusoid or versine") },
   method: { def: "l1", parse: String, design: true, check: (v) => (METHODS.includes(v) ? null : "an unknown method") },
   harmonics: { def: 20, parse: num, design: true, check: (v) => (Number.isInteger(v) && v >= 1 && v <= 60 ? null : "an integer in 1–60") },
-  rho: { def: 0.01, parse: num, design: true, check: (v) => (Number.isFinite(v) && v >= 0 && v <= 1e9 ? null : "a number in 0–1e9") },
+  rho: { def: 0.5, parse: num, design: true, check: (v) => (Number.isFinite(v) && v >= 0 && v <= 1e9 ? null : "a number in 0–1e9") },
   move_time: { def: 2, parse: num, design: true, check: (v) => (Number.isFinite(v) && v > 0 && v <= 600 ? null : "a number of seconds in (0, 600]") },
   modes: {
     def: [3.79, 15.3],
