@@ -227,8 +227,8 @@ impl Plant {
     /// slipping ones carry d_i times their direction of motion, which is fixed over an RK4
     /// step: a sign evaluated at each stage would let the stages straddle θ̇ = 0 and stall
     /// the velocity at ≈ h θ̈ / 2, never reaching the zero that makes it stick.
-    /// Unknowns z: θ̈_j for a slipping j, D_i for a stuck i; M_{:,slipping} θ̈ + D_stuck =
-    /// f − D_slipping, a 4×4 solve (LU) when anything sticks, the structured one otherwise.
+    /// Unknowns: θ̈_j for a slipping j, D_i for a stuck i; M_{:,slipping} θ̈ + D_stuck =
+    /// f − D_slipping, solved by elimination ([`Plant::solve_stuck`]).
     fn stick_slip(&self, x: &State, torque: [f64; 2], s: &StickSlip) -> ([f64; 4], [f64; 4]) {
         let (mut f, m11, m12) = self.forces(x, torque);
         for (i, fi) in f.iter_mut().enumerate() {
@@ -239,23 +239,51 @@ impl Plant {
         if !s.stuck.iter().any(|&b| b) {
             return (self.solve(f, m11, m12), [0.0; 4]);
         }
-        let mut m = self.mass_matrix(x[1]);
-        for (i, &stuck) in s.stuck.iter().enumerate() {
-            if stuck {
-                m.set_column(i, &Vector4::ith(i, 1.0));
+        self.solve_stuck(f, m11, m12, s.stuck)
+    }
+
+    /// M z = f with the stuck coordinates' accelerations fixed at 0 and their holding forces
+    /// unknown, by the sparsity of SPEC §4 (θ3 decoupled; θ2, θ4 coupled to θ1 only): the
+    /// Schur complement on θ1 over the slipping ones among θ2, θ4, then each stuck
+    /// coordinate's row gives its force. Returns (θ̈, holding forces).
+    #[inline]
+    fn solve_stuck(
+        &self,
+        f: [f64; 4],
+        m11: f64,
+        m12: f64,
+        stuck: [bool; 4],
+    ) -> ([f64; 4], [f64; 4]) {
+        let (mut a, mut hold) = ([0.0; 4], [0.0; 4]);
+        // Link 1, eliminating the slipping link 2 and motor 2 (motor 1 is decoupled).
+        if !stuck[0] {
+            let (mut num, mut den) = (f[0], m11);
+            if !stuck[1] {
+                num -= m12 * f[1] / self.p2;
+                den -= m12 * m12 / self.p2;
+            }
+            if !stuck[3] {
+                num -= self.m14 * f[3] / self.m44;
+                den -= self.m14 * self.m14 / self.m44;
+            }
+            a[0] = num / den;
+        }
+        let coupled = [(1, m12, self.p2), (3, self.m14, self.m44)];
+        for (i, m_i0, m_ii) in coupled {
+            let rest = f[i] - m_i0 * a[0];
+            if stuck[i] {
+                hold[i] = rest;
+            } else {
+                a[i] = rest / m_ii;
             }
         }
-        let z = m
-            .lu()
-            .solve(&Vector4::from(f))
-            .unwrap_or_else(Vector4::zeros);
-        let (mut a, mut hold) = ([0.0; 4], [0.0; 4]);
-        for i in 0..4 {
-            if s.stuck[i] {
-                hold[i] = z[i];
-            } else {
-                a[i] = z[i];
-            }
+        if stuck[2] {
+            hold[2] = f[2];
+        } else {
+            a[2] = f[2] / self.m33;
+        }
+        if stuck[0] {
+            hold[0] = f[0] - m12 * a[1] - self.m14 * a[3];
         }
         (a, hold)
     }
@@ -419,6 +447,40 @@ impl Plant {
 mod tests {
     use super::*;
     use crate::robot::params::PlantModel;
+
+    /// The structured stuck solve equals a general LU solve of M with each stuck column
+    /// replaced by a unit column (its unknown is the holding force), for all 16 stuck sets.
+    #[test]
+    fn stuck_solve_matches_lu() {
+        let plant = Plant::new(&RobotParams::default());
+        let theta2: f64 = 1.1;
+        let m = plant.mass_matrix(theta2);
+        let (m11, m12) = (m[(0, 0)], m[(0, 1)]);
+        let f = [0.3, -0.2, 0.05, 0.11];
+        for set in 0..16u32 {
+            let stuck = [0, 1, 2, 3].map(|i| set & (1 << i) != 0);
+            let (a, hold) = plant.solve_stuck(f, m11, m12, stuck);
+            let mut general = m;
+            for (i, &st) in stuck.iter().enumerate() {
+                if st {
+                    general.set_column(i, &Vector4::ith(i, 1.0));
+                }
+            }
+            let z = general.lu().solve(&Vector4::from(f)).unwrap();
+            for i in 0..4 {
+                let (got, other) = if stuck[i] {
+                    (hold[i], a[i])
+                } else {
+                    (a[i], hold[i])
+                };
+                assert!(
+                    (got - z[i]).abs() < 1e-12 * (1.0 + z[i].abs()),
+                    "set {set:04b}, {i}"
+                );
+                assert_eq!(other, 0.0);
+            }
+        }
+    }
 
     /// The structured solve equals a general LU solve of the full 4×4 system.
     #[test]
