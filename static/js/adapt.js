@@ -100,5 +100,6 @@ export function sweep(r) {
       settled: m.simulated?.settled ?? null,
     })),
     best: r.best,
+    bestReason: r.best_reason,
   };
 }

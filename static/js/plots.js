@@ -489,8 +489,10 @@ export function createPlots(el, callbacks) {
   // peak acceleration, one point per ρ (click a point to take its ρ).
   const sweep = mk("sweep", 250);
   sweep.extra.rho = null;
-  sweep.draw = ({ curves, y, view, rho }) => {
+  sweep.extra.best = null;
+  sweep.draw = ({ curves, y, view, rho, best = null }) => {
     sweep.extra.rho = rho;
+    sweep.extra.best = best;
     sweep.extra.curves = curves;
     const metric = SWEEP_METRICS[y] ?? SWEEP_METRICS.gamma;
     const col = (c, k) => (k === "settling_time" ? c.settling_time?.map((v, i) => (c.settled[i] === false ? null : v))  ?? null : c[k]);
@@ -557,6 +559,12 @@ export function createPlots(el, callbacks) {
           draw: [
             (u) => {
               if (sweep.extra.pareto) return ringCurrent(u, sweep.extra);
+              // The target's best ρ (red), then the current ρ.
+              if (sweep.extra.best > 0) {
+                vline(u, sweep.extra.best, "#c0392b", 2);
+                const xb = u.valToPos(sweep.extra.best, "x", true);
+                label(u, `best ρ = ${fmtTick(sweep.extra.best)}`, xb + 4 * devicePixelRatio, u.bbox.top + 26 * devicePixelRatio, "#c0392b");
+              }
               vline(u, sweep.extra.rho, "#111", 1.5, dashed);
               if (sweep.extra.rho > 0) {
                 const xp = u.valToPos(sweep.extra.rho, "x", true);

@@ -79,6 +79,9 @@ export const FIELDS = {
   sweep_simulate: { def: false, parse: (s) => s === true || s === "1" || s === "true", fmt: (v) => (v ? "1" : "0") },
   sweep_y: { def: "gamma", parse: String, check: (v) => (SWEEP_Y.includes(v) ? null : `one of ${SWEEP_Y.join(", ")}`) },
   sweep_view: { def: "rho", parse: String, check: (v) => (["rho", "pareto"].includes(v) ? null : "rho or pareto") },
+  // The sweep's target (src/sweep.rs `Target`): what the marked best ρ must achieve.
+  sweep_target: { def: "none", parse: (s) => (SWEEP_TARGETS.includes(s) ? s : "none") },
+  sweep_target_value: { def: 5, parse: num },
   sim_view: { def: "all", parse: String, check: (v) => (["all", "residual"].includes(v) ? null : "all or residual") },
   sim_log: { def: false, parse: (s) => s === true || s === "1" || s === "true", fmt: (v) => (v ? "1" : "0") },
   sens_mode: { def: 0, parse: num, check: (v) => (Number.isInteger(v) && v >= 0 ? null : "an index ≥ 0") },
@@ -143,6 +146,16 @@ export const CAPPED_METHODS = ["constrained_l2", "l1"];
  * Field name → message for every field whose value fails its check, its own or one across
  * fields. `gearRatio` is the one the bang-bang acceleration is computed with.
  */
+/** The sweep targets of POST /api/sweep (`target.kind`), and "none". */
+export const SWEEP_TARGETS = ["none", "least_residual_vibration", "max_gamma", "max_peak_acceleration", "max_scaled_magnitude_db", "max_residual_magnitude_db"];
+
+/** The sweep request's `target`, or null. */
+export function sweepTarget(s) {
+  if (s.sweep_target === "none") return null;
+  if (s.sweep_target === "least_residual_vibration") return { kind: s.sweep_target };
+  return { kind: s.sweep_target, value: s.sweep_target_value };
+}
+
 export function check(s, { gearRatio = 5 } = {}) {
   const errs = {};
   for (const [k, f] of Object.entries(FIELDS)) {
@@ -151,6 +164,11 @@ export function check(s, { gearRatio = 5 } = {}) {
     if (m) errs[k] = m;
   }
   if (!errs.sweep_min && !errs.sweep_max && !(s.sweep_max > s.sweep_min)) errs.sweep_max = "ρ max must exceed ρ min";
+  // The server's checks of the target (src/sweep.rs, SweepRequest::validate).
+  if (s.sweep_target === "least_residual_vibration" && !s.sweep_simulate) errs.sweep_target = "least a_rv needs “simulate each” (a_rv is simulated)";
+  const v = s.sweep_target_value;
+  if (["max_gamma", "max_peak_acceleration"].includes(s.sweep_target) && !(Number.isFinite(v) && v > 0)) errs.sweep_target_value = "a cap > 0";
+  if (s.sweep_target.endsWith("_db") && !Number.isFinite(v)) errs.sweep_target_value = "a level in dB";
   // The server refuses a shaper that lasts longer than the move (a 422 on move_time).
   if (!errs.method && !errs.modes && !errs.move_time && !errs.damping) {
     const why = comparatorUnavailable(s, s.method);

@@ -1,5 +1,6 @@
-// The ρ sweep panel: Run sweep starts a background job over log-spaced ρ; the chart shows
-// its curves with the current ρ marked (click to jump there), and says when the sweep is of
+// The ρ sweep panel: Run sweep starts a background job over log-spaced ρ (with the chosen
+// target, src/sweep.rs `Target`); the chart shows its curves with the current ρ and the
+// target's best ρ marked (click to jump, or "Use ρ = …"), and says when the sweep is of
 // another design than the current one.
 
 import * as adapt from "./adapt.js";
@@ -8,7 +9,7 @@ import { fillControls } from "./controls.js";
 import { clearErrors, showError } from "./errors.js";
 import { check, fullReq, jobs, keyOf, liveReq, onChange, plots, server, set, state } from "./page.js";
 import { METHOD_LABELS } from "./plots.js";
-import { FIT_METHODS, designRequest } from "./state.js";
+import { FIT_METHODS, designRequest, sweepTarget } from "./state.js";
 
 const $ = (id) => document.getElementById(id);
 
@@ -22,7 +23,7 @@ const SIMULATED_Y = ["a_rv", "delta_xy", "settling_time"];
 function runSweep() {
   const s = state;
   const errs = check(s);
-  for (const k of ["sweep_min", "sweep_max", "sweep_points"]) {
+  for (const k of ["sweep_min", "sweep_max", "sweep_points", "sweep_target", "sweep_target_value"]) {
     // an input error, beside its field, cleared when the field is fixed
     if (errs[k]) return showError("input", { message: errs[k], field: k }, k);
   }
@@ -38,6 +39,7 @@ function runSweep() {
     points: s.sweep_points,
     methods,
     simulate: s.sweep_simulate,
+    target: sweepTarget(s),
   };
   const h = jobs.run(`ρ sweep ${methods.map((m) => METHOD_LABELS[m]).join(", ")}`, () => api.startSweep(body));
   h.promise.then(
@@ -69,7 +71,7 @@ function drawSweep() {
   // the simulated metrics are there only when the sweep simulated
   for (const opt of $("sweep_y").options) opt.disabled = SIMULATED_Y.includes(opt.value) && !curves.simulated;
   const y = SIMULATED_Y.includes(state.sweep_y) && !curves.simulated ? "gamma" : state.sweep_y;
-  plots.sweep.draw({ curves, y, view: state.sweep_view, rho: state.rho });
+  plots.sweep.draw({ curves, y, view: state.sweep_view, rho: state.rho, best: curves.best?.rho ?? null });
   sweepNote(y);
 }
 
@@ -82,8 +84,15 @@ function sweepNote(y = state.sweep_y) {
     const unsettled = lastSweep.curves.methods.reduce((n, c) => n + (c.settled ?? []).filter((v) => v === false).length, 0);
     if (unsettled) text += ` · ${unsettled} point${unsettled > 1 ? "s" : ""} not settled by T_sim = ${server.duration} s (not drawn)`;
   }
+  // The target's best point (src/sweep.rs `Best`), or why there is none.
+  const { best, bestReason } = lastSweep.curves;
+  if (!stale && best) text += ` · best ${METHOD_LABELS[best.method]} ρ = ${+best.rho.toPrecision(3)} (${best.criterion}: ${+best.value.toPrecision(3)})`;
+  else if (!stale && bestReason) text += ` · ${bestReason}`;
   el.textContent = text;
   el.classList.toggle("stale", stale);
+  const apply = $("apply-best-rho");
+  apply.hidden = !best || stale;
+  if (best) apply.textContent = `Use ρ = ${+best.rho.toPrecision(3)} (${METHOD_LABELS[best.method]})`;
 }
 
 /** ρ picked on the chart (click), to 3 significant digits. */
@@ -94,6 +103,13 @@ export function pickRho(r) {
 
 export function bind() {
   $("run-sweep").addEventListener("click", runSweep);
+  // One click applies the sweep's best point: its method and its ρ.
+  $("apply-best-rho").addEventListener("click", () => {
+    const best = lastSweep?.curves.best;
+    if (!best) return;
+    set({ method: best.method, rho: +best.rho.toPrecision(3) });
+    fillControls();
+  });
   onChange((c) => {
     if (c.has("rho")) plots.sweep.mark(state.rho);
     if (c.has("sweep_y", "sweep_view")) drawSweep();
