@@ -753,6 +753,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     );
     for col in [
         "end_effector_acceleration_m_s2",
+        "end_effector_acceleration_exact_m_s2",
         "bang_bang_end_effector_acceleration_m_s2",
         "bang_bang_motor1_torque_nm",
     ] {

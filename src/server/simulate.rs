@@ -103,9 +103,16 @@ impl Downloadable for SimulationResult {
                 );
             }
         }
-        Ok(csv.num(
-            "end_effector_acceleration_m_s2",
-            s.end_effector_acceleration.clone(),
-        ))
+        // What the metrics read (the zero-phase accelerometer bandwidth, or the exact signal:
+        // `metrics.acceleration_signal`), then the exact |p̈| beside it (SPEC §6).
+        Ok(csv
+            .num(
+                "end_effector_acceleration_m_s2",
+                s.end_effector_acceleration.clone(),
+            )
+            .num(
+                "end_effector_acceleration_exact_m_s2",
+                s.end_effector_acceleration_exact.clone(),
+            ))
     }
 }

@@ -65,6 +65,7 @@ export function simulation(r) {
     torque: s.motor_torque,
     linkAcc: s.link_acceleration,
     ee: s.end_effector_acceleration,
+    eeExact: s.end_effector_acceleration_exact,
     metrics: {
       a_rv: m.a_rv,
       delta_xy: m.delta_xy,

@@ -74,6 +74,7 @@ function simulationColumns(series, prefix = "") {
     series[key].forEach((c, i) => (cols[`${prefix}${name.replace("{}", i + 1)}_${unit}`] = c));
   }
   cols[`${prefix}end_effector_acceleration_m_s2`] = series.end_effector_acceleration;
+  cols[`${prefix}end_effector_acceleration_exact_m_s2`] = series.end_effector_acceleration_exact;
   return cols;
 }
 

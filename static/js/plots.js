@@ -688,12 +688,18 @@ export function createPlots(el, callbacks) {
       const pos = (col) => (log ? col.map((v) => (v > 0 ? v : null)) : col);
       const eeSeries = [{ label: "t (s)" }, line("|a| current", COLORS.current, { width: 1.5 })];
       const eeData = [t, pos(s.ee)];
+      // The exact |p̈| beside what the metrics read (SPEC §6): the gap between the two is the
+      // accelerometer bandwidth, never a lag carried into the residual.
+      if (s.eeExact) {
+        eeSeries.push(line("|a| exact", "rgba(55, 71, 79, 0.45)", { width: 1 }));
+        eeData.push(pos(s.eeExact));
+      }
       if (bangBang) {
         eeSeries.push(line("|a| bang-bang", COLORS.bang_bang, { width: 1 }));
         eeData.push(pos(resample(bangBang.t, bangBang.ee, t)));
       }
       simEe.render(
-        `e|${!!bangBang}|${log}`,
+        `e|${!!s.eeExact}|${!!bangBang}|${log}`,
         () =>
           baseOpts("t (s)", `end-effector |a| (m/s²${log ? ", log" : ""})`, {
             cursor: simCursor,

@@ -54,11 +54,12 @@ async fn a_simulation_job_of_a_design() {
             "link1_acceleration_rad_s2",
             "link2_acceleration_rad_s2",
             "end_effector_acceleration_m_s2",
+            "end_effector_acceleration_exact_m_s2",
         ]
     );
     assert_eq!(rows.len(), n);
     let s = &result["series"];
-    let cols: [&Value; 12] = [
+    let cols: [&Value; 13] = [
         &s["t"],
         &s["motor_desired"][0],
         &s["motor_desired"][1],
@@ -71,6 +72,7 @@ async fn a_simulation_job_of_a_design() {
         &s["link_acceleration"][0],
         &s["link_acceleration"][1],
         &s["end_effector_acceleration"],
+        &s["end_effector_acceleration_exact"],
     ];
     for (k, row) in rows.iter().enumerate() {
         for (c, cell) in row.iter().enumerate() {
