@@ -26,7 +26,7 @@ use thiserror::Error;
 
 use crate::robot::{ControllerParams, SimulationParams};
 use crate::shaping::{Basis, DesignRequest, Method, SensitivityRequest, SpectrumRequest};
-use crate::sweep::SweepRequest;
+use crate::study::SweepRequest;
 
 /// The most a single request may cost; `Default` is what the server runs with.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

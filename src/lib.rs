@@ -2,7 +2,8 @@
 //!
 //! - [`shaping`]: bases, spectra, the design methods and comparators (SPEC §1–3, §5).
 //! - [`robot`]: the flexible-joint robot, its controller and the vibration metrics (SPEC §4).
-//! - [`sweep`]: ρ sweeps over several methods, optionally simulated, with a target.
+//! - [`study`]: ρ studies — sweeps over several methods, optionally simulated, and the ρ that
+//!   best meets a target (`POST /api/sweep`).
 //! - [`budget`]: what a request will cost, from its fields, before any work.
 //! - [`server`]: the REST API and the browser page over the two.
 
@@ -10,4 +11,4 @@ pub mod budget;
 pub mod robot;
 pub mod server;
 pub mod shaping;
-pub mod sweep;
+pub mod study;

@@ -1070,7 +1070,7 @@ fn friction_model_converges() {
 /// unit of work (a design and a simulation per point) is counted.
 #[test]
 fn a_simulated_sweep_simulates_each_design_it_made() {
-    use cmdshape::sweep::{Progress, SweepRequest, Target, run};
+    use cmdshape::study::{Progress, SweepRequest, Target, run};
     let request: SweepRequest = serde_json::from_value(serde_json::json!({
         "design": { "basis": "ramped_sinusoid", "method": "l1" },
         "rho_min": 0.1, "rho_max": 1.0, "points": 3,

@@ -232,11 +232,11 @@ async fn defaults(State(state): State<AppState>) -> Result<Response, AppError> {
             "trajectory_samples_max": robot::defaults::TRAJECTORY_SAMPLES_MAX,
         },
         "sweep": {
-            "rho_min": crate::sweep::defaults::rho_min(),
-            "rho_max": crate::sweep::defaults::rho_max(),
-            "points": crate::sweep::defaults::points(),
-            "points_max": crate::sweep::MAX_POINTS,
-            "methods_max": crate::sweep::MAX_METHODS,
+            "rho_min": crate::study::defaults::rho_min(),
+            "rho_max": crate::study::defaults::rho_max(),
+            "points": crate::study::defaults::points(),
+            "points_max": crate::study::MAX_POINTS,
+            "methods_max": crate::study::MAX_METHODS,
         },
         "modes": { "table_rows_max": MODE_TABLE_MAX },
         "server": {

@@ -1,4 +1,4 @@
-//! `POST /api/sweep`: a ρ sweep ([`crate::sweep`]) as a background job; 202 with the job.
+//! `POST /api/sweep`: a ρ sweep ([`crate::study`]) as a background job; 202 with the job.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -14,7 +14,7 @@ use super::download::{Column, Csv, Downloadable};
 use super::error::AppError;
 use super::extract::ApiJson;
 use super::jobs::{JobControl, JobKind, accepted};
-use crate::sweep::{self, SweepError, SweepRequest, SweepResult, method_name};
+use crate::study::{self, SweepError, SweepRequest, SweepResult, method_name};
 
 pub fn routes() -> Router<AppState> {
     Router::new().route("/api/sweep", post(start_sweep))
@@ -41,16 +41,16 @@ async fn start_sweep(
     req.validate()?;
     state.config.budget.check_sweep(&req)?;
     let id = state.jobs.submit(JobKind::Sweep, move |ctl| {
-        run_linked(ctl, |p| sweep::run(&req, p))
+        run_linked(ctl, |p| study::run(&req, p))
     })?;
     accepted(&state.jobs, &id)
 }
 
-/// Run `work` with a [`sweep::Progress`] tied to the job: a watcher thread copies the job's
+/// Run `work` with a [`study::Progress`] tied to the job: a watcher thread copies the job's
 /// cancel flag in and the progress out every 20 ms until the work returns.
 pub fn run_linked<T>(
     ctl: &JobControl,
-    work: impl FnOnce(&sweep::Progress) -> Result<T, SweepError>,
+    work: impl FnOnce(&study::Progress) -> Result<T, SweepError>,
 ) -> Result<T, AppError> {
     /// Sets the flag when dropped: also when `work` panics, so the watcher thread ends and
     /// the scope can hand the panic on (to become a failed job) instead of waiting forever.
@@ -60,7 +60,7 @@ pub fn run_linked<T>(
             self.0.store(true, Ordering::Relaxed);
         }
     }
-    let progress = sweep::Progress::default();
+    let progress = study::Progress::default();
     let finished = AtomicBool::new(false);
     std::thread::scope(|s| {
         s.spawn(|| {

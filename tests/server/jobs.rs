@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 
 use axum::http::{StatusCode, header};
 use cmdshape::server::{JobKind, JobLimits};
-use cmdshape::sweep::SweepResult;
+use cmdshape::study::SweepResult;
 use http_body_util::BodyExt;
 use serde_json::{Value, json};
 use tower::ServiceExt;

@@ -1,5 +1,7 @@
-//! ρ sweeps over several methods, optionally simulating the robot at every point, and the ρ
-//! that best meets a target (thesis Fig. 3.9–3.10 and its future work).
+//! ρ studies: sweeps over several methods, optionally simulating the robot at every point,
+//! and the ρ that best meets a target (thesis Fig. 3.9–3.10 and its future work). A study
+//! stands on the core's one-method sweep ([`shaping::sweep_then`]) and on the robot; the
+//! server runs it for `POST /api/sweep`.
 //!
 //! A [`SweepRequest`] names a base design, a log-spaced ρ range and the methods to compare;
 //! [`run`] designs every (method, ρ) — the fitted methods through [`shaping::sweep_then`]
