@@ -45,6 +45,10 @@ pub struct Args {
     /// stopped (503).
     #[arg(long, value_name = "S", default_value_t = secs(HttpLimits::default().request_timeout), value_parser = seconds)]
     pub request_timeout: f64,
+    /// Seconds a response may wait on a client that does not read it; then the connection
+    /// is closed.
+    #[arg(long, value_name = "S", default_value_t = secs(HttpLimits::default().send_timeout), value_parser = seconds)]
+    pub send_timeout: f64,
     /// Connections open at once; more wait until one closes.
     #[arg(long, value_name = "N", default_value_t = HttpLimits::default().max_connections, value_parser = connections)]
     pub max_connections: usize,
@@ -99,6 +103,7 @@ impl Args {
             header_read_timeout: Duration::from_secs_f64(self.header_read_timeout),
             body_read_timeout: Duration::from_secs_f64(self.body_read_timeout),
             request_timeout: Duration::from_secs_f64(self.request_timeout),
+            send_timeout: Duration::from_secs_f64(self.send_timeout),
             max_connections: self.max_connections,
             max_uri_bytes: self.max_uri_bytes,
             max_header_bytes: self.max_header_bytes,
@@ -130,6 +135,7 @@ impl Default for Args {
             header_read_timeout: secs(HttpLimits::default().header_read_timeout),
             body_read_timeout: secs(HttpLimits::default().body_read_timeout),
             request_timeout: secs(HttpLimits::default().request_timeout),
+            send_timeout: secs(HttpLimits::default().send_timeout),
             max_connections: HttpLimits::default().max_connections,
             max_uri_bytes: HttpLimits::default().max_uri_bytes,
             max_header_bytes: HttpLimits::default().max_header_bytes,

@@ -63,6 +63,11 @@ pub struct HttpLimits {
     /// (s); past it the work is stopped and the request is a 503 `request_timeout`.
     #[serde(rename = "request_timeout_s", serialize_with = "secs")]
     pub request_timeout: Duration,
+    /// Longest a response may wait on a client that does not read it (s): a write that
+    /// makes no progress for this long closes the connection, so a client that asks for a
+    /// large result and never reads it holds neither a connection nor the result for ever.
+    #[serde(rename = "send_timeout_s", serialize_with = "secs")]
+    pub send_timeout: Duration,
     /// Connections open at once; further ones wait in the listen backlog until one closes.
     pub max_connections: usize,
     /// Longest request target (path and query), bytes.
@@ -83,6 +88,7 @@ impl Default for HttpLimits {
             header_read_timeout: Duration::from_secs(10),
             body_read_timeout: Duration::from_secs(30),
             request_timeout: Duration::from_secs(120),
+            send_timeout: Duration::from_secs(30),
             max_connections: 256,
             max_uri_bytes: 8 * 1024,
             max_header_bytes: 32 * 1024,

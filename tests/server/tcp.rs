@@ -387,3 +387,59 @@ async fn a_body_that_does_not_arrive_is_a_408() {
     assert!(text.starts_with("HTTP/1.1 408"), "{text}");
     assert!(text.contains("\"code\":\"body_timeout\""), "{text}");
 }
+
+/// A client that asks for a large response and never reads it is disconnected after the
+/// send timeout: it does not hold a connection slot (and the response in memory) for
+/// ever, so while the connection limit is taken by such clients a real request waits,
+/// then is served.
+#[tokio::test]
+async fn a_client_that_does_not_read_its_response_is_cut_off() {
+    use std::io::Write;
+    let server = Server::start(
+        &[
+            "serve",
+            "--port",
+            "0",
+            "--send-timeout",
+            "1",
+            "--max-connections",
+            "1",
+        ],
+        &[],
+    );
+    // 200 001 samples × 9 columns: about 30 MB of JSON, far more than the socket buffers.
+    let body =
+        r#"{"basis":"ramped_sinusoid","method":"closed_form","move_time":2,"sample_rate":100000}"#;
+    let mut stalled = std::net::TcpStream::connect(server.addr).unwrap();
+    write!(
+        stalled,
+        "POST /api/design HTTP/1.1\r\nHost: localhost\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
+        body.len()
+    )
+    .unwrap();
+    // The only slot is the stalled client's until the server gives up on it.
+    let addr = server.addr;
+    let answered = tokio::time::timeout(
+        Duration::from_secs(60),
+        http(addr, "GET", "/healthz", vec![]),
+    )
+    .await;
+    let status = answered
+        .expect("a request was not served while a client did not read its response")
+        .unwrap()
+        .0;
+    assert_eq!(status, StatusCode::OK);
+    // The stalled client gets a cut-short response, then the end of the connection.
+    stalled
+        .set_read_timeout(Some(Duration::from_secs(30)))
+        .unwrap();
+    let mut got = 0usize;
+    let mut buf = vec![0u8; 1 << 16];
+    loop {
+        match stalled.read(&mut buf) {
+            Ok(0) | Err(_) => break,
+            Ok(n) => got += n,
+        }
+    }
+    assert!(got < 30_000_000, "the whole response arrived: {got} bytes");
+}
