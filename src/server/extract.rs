@@ -6,7 +6,7 @@
 //! the body under the body limit (413 past it) and the body read timeout (408 past it), and
 //! deserialises with `serde_path_to_error` so the field at fault
 //! is known exactly (`design.modes[1]`), not guessed from a message. [`ApiQuery`] does the
-//! same for query strings.
+//! same for query strings, [`ApiPath`] for path parameters.
 
 use axum::body::Bytes;
 use axum::extract::{FromRef, FromRequest, FromRequestParts, Request};
@@ -192,5 +192,44 @@ where
                 }
                 AppError::invalid("invalid_parameter", path, message)
             })
+    }
+}
+
+/// A path parameter; rejections (a segment that is not UTF-8, such as `%FF`) are 400
+/// `invalid_path` [`AppError`]s naming the parameter, not axum's plain-text "Invalid URL".
+#[derive(Debug, Clone)]
+pub struct ApiPath<T>(pub T);
+
+impl<S, T> FromRequestParts<S> for ApiPath<T>
+where
+    S: Send + Sync,
+    T: DeserializeOwned + Send,
+{
+    type Rejection = AppError;
+
+    async fn from_request_parts(parts: &mut Parts, state: &S) -> Result<Self, Self::Rejection> {
+        use axum::extract::Path;
+        use axum::extract::path::ErrorKind;
+        use axum::extract::rejection::PathRejection;
+        match Path::<T>::from_request_parts(parts, state).await {
+            Ok(Path(v)) => Ok(ApiPath(v)),
+            Err(PathRejection::FailedToDeserializePathParams(e)) => {
+                let key = match e.kind() {
+                    ErrorKind::InvalidUtf8InPathParam { key }
+                    | ErrorKind::ParseErrorAtKey { key, .. }
+                    | ErrorKind::DeserializeError { key, .. } => Some(key.clone()),
+                    _ => None,
+                };
+                let err = AppError::new(StatusCode::BAD_REQUEST, "invalid_path", e.body_text());
+                Err(match key {
+                    Some(k) => err.with_field(k),
+                    None => err,
+                })
+            }
+            Err(e) => Err(AppError::internal(format!(
+                "path parameters: {}",
+                e.body_text()
+            ))),
+        }
     }
 }

@@ -19,7 +19,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use axum::Router;
-use axum::extract::{Path, State};
+use axum::extract::State;
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
@@ -32,7 +32,7 @@ use tokio::sync::Semaphore;
 use super::AppState;
 use super::download::{Downloadable, FormatQuery, json_bytes, negotiate, raw_response};
 use super::error::{AppError, ErrorBody};
-use super::extract::ApiQuery;
+use super::extract::{ApiPath, ApiQuery};
 
 /// The limits of the job system. Every one is documented in `docs/api.md` and returned by
 /// `GET /api/defaults`.
@@ -598,7 +598,7 @@ pub fn routes() -> Router<AppState> {
 
 async fn get_job(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    ApiPath(id): ApiPath<String>,
 ) -> Result<Response, AppError> {
     let body = state.jobs.get(&id)?;
     Ok(raw_response(StatusCode::OK, "application/json", body, None))
@@ -606,7 +606,7 @@ async fn get_job(
 
 async fn delete_job(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    ApiPath(id): ApiPath<String>,
 ) -> Result<Response, AppError> {
     let body = state.jobs.cancel(&id)?;
     Ok(raw_response(StatusCode::OK, "application/json", body, None))
@@ -614,7 +614,7 @@ async fn delete_job(
 
 async fn job_result(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    ApiPath(id): ApiPath<String>,
     query: Result<ApiQuery<FormatQuery>, AppError>,
     headers: HeaderMap,
 ) -> Result<Response, AppError> {
@@ -653,7 +653,7 @@ const EVENT_POLL: Duration = Duration::from_millis(100);
 /// will reconnect and get the final event again.
 async fn job_events(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    ApiPath(id): ApiPath<String>,
 ) -> Result<impl IntoResponse, AppError> {
     // Fail with a plain 404 before the stream starts if the job is unknown.
     state.jobs.snapshot(&id)?;

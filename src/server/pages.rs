@@ -10,7 +10,6 @@ use std::sync::OnceLock;
 use askama::Template;
 use askama_web::WebTemplate;
 use axum::Router;
-use axum::extract::Path;
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
@@ -22,6 +21,7 @@ use sha2::{Digest, Sha256};
 use super::AppState;
 use super::download::json_response;
 use super::error::AppError;
+use super::extract::ApiPath;
 
 /// The crate version, shown on the page and by `/healthz`.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
@@ -53,7 +53,7 @@ async fn index() -> IndexPage {
 }
 
 /// A file of [`STATIC`], with its media type; anything else is a 404 in the envelope.
-async fn static_file(Path(path): Path<String>) -> Result<Response, AppError> {
+async fn static_file(ApiPath(path): ApiPath<String>) -> Result<Response, AppError> {
     let file = STATIC
         .get_file(&path)
         .filter(|_| !path.split('/').any(|seg| seg == ".." || seg.is_empty()))
@@ -70,7 +70,7 @@ async fn static_file(Path(path): Path<String>) -> Result<Response, AppError> {
 
 /// A page of [`DOCS`] as plain UTF-8 text (a browser shows Markdown source as it is); only
 /// top-level `.md` files, anything else is a 404 in the envelope.
-async fn doc(Path(name): Path<String>) -> Result<Response, AppError> {
+async fn doc(ApiPath(name): ApiPath<String>) -> Result<Response, AppError> {
     let file = DOCS
         .get_file(&name)
         .filter(|_| name.ends_with(".md") && !name.contains(['/', '\\']))

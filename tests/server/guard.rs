@@ -269,3 +269,28 @@ async fn not_found_uri_too_long_and_headers_too_large_are_in_the_envelope() {
     assert_eq!(r.status, StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE);
     assert_eq!(r.error().0, "headers_too_large");
 }
+
+/// A path segment that is not UTF-8 (`%FF`) is a 400 in the envelope naming the parameter,
+/// not axum's plain-text "Invalid URL".
+#[tokio::test]
+async fn a_path_that_is_not_utf8_is_a_400_in_the_envelope() {
+    let (app, _) = app();
+    for (uri, param) in [
+        ("/static/%FF", "path"),
+        ("/docs/%FF", "name"),
+        ("/api/jobs/%FF", "id"),
+        ("/api/jobs/%FF/events", "id"),
+        ("/api/jobs/%FF/result", "id"),
+    ] {
+        let r = get(&app, uri).await;
+        assert_eq!(r.status, StatusCode::BAD_REQUEST, "{uri}");
+        assert_eq!(
+            r.error(),
+            ("invalid_path".to_string(), Some(param.to_string())),
+            "{uri}"
+        );
+    }
+    let r = delete(&app, "/api/jobs/%FF").await;
+    assert_eq!(r.status, StatusCode::BAD_REQUEST);
+    assert_eq!(r.error().0, "invalid_path");
+}
