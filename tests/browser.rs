@@ -1046,6 +1046,16 @@ fn workbench_end_to_end_in_headless_chromium() {
         gap > 0.0 && gap < 600.0,
         "at 400 px the profile follows the ρ slider closely: {gap} px ({phone})"
     );
+    let sideways = run.js(
+        "return { scroll: document.documentElement.scrollWidth, width: innerWidth,
+                  past: [...document.querySelectorAll('body *')]
+                    .filter(e => e.getBoundingClientRect().right > innerWidth + 1)
+                    .map(e => e.tagName + (e.id ? '#' + e.id : '') + '.' + e.className) }",
+    );
+    assert!(
+        sideways["scroll"].as_f64() <= sideways["width"].as_f64(),
+        "at 400 px the page does not scroll sideways: {sideways}"
+    );
     assert_eq!(
         phone["cue"], phone["overflow"],
         "the comparison table shows its scroll cue exactly when it is wider than its card"
