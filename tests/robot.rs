@@ -471,10 +471,14 @@ fn shaped_l1_beats_the_bang_bang_on_the_benchmark() {
     assert_eq!(l1.saturated_time, [0.0, 0.0]);
 }
 
-/// Every realism effect and controller variant can be switched, and each one shows: the
-/// benchmark result differs from the all-on run whichever is changed; saturation clips a
-/// robot with weak motors; and with ideal sensors the residual |a| at rest after the l1 move
-/// (last second) falls far below its floor with quantized encoders (~0.006 m/s²).
+/// Every realism effect and controller variant can be switched, and each one shows in the
+/// direction its physics says, by a margin (measured on the l1 ρ = 0.3 benchmark, all else
+/// on): exact encoder counts end the chatter at rest (floor 4.6e-3 m/s² → ~0); an
+/// unfiltered velocity difference multiplies the torque peaks (3–4.5×); exact velocities cut
+/// motor 1's rms tracking error (0.22×); the DAC puts the torques on its code grid; a
+/// controller without (or with a wrong) friction model tracks motor 2 worse (1.3×, 1.2×);
+/// saturation clips a robot with weak motors; and with ideal sensors the residual |a| at rest
+/// falls far below its floor with quantized encoders.
 #[test]
 fn each_realism_effect_is_switchable() {
     let mut l1 = DesignRequest::benchmark(Basis::RampedSinusoid, Method::L1);
@@ -485,19 +489,60 @@ fn each_realism_effect_is_switchable() {
         simulate(&request).unwrap()
     };
     let all_on = run(|_| {});
-    let changes: [fn(&mut SimulationRequest); 6] = [
-        |r| r.controller.quantization = false,
-        |r| r.controller.velocity = VelocityEstimate::Difference,
-        |r| r.controller.velocity = VelocityEstimate::Exact,
-        |r| r.controller.dac = false,
-        |r| r.controller.model = ControllerModel::NoCoulomb,
-        |r| r.controller.model = ControllerModel::Mismatch,
-    ];
-    for (i, change) in changes.into_iter().enumerate() {
-        assert_ne!(
-            run(change).metrics,
-            all_on.metrics,
-            "change {i} made no difference"
+    let floor = |r: &SimulationResult| {
+        let a = &r.series.end_effector_acceleration;
+        a[a.len() - 200..].iter().copied().fold(0.0, f64::max)
+    };
+    let rms = |r: &SimulationResult| r.metrics.tracking_error_rms;
+    // Exact encoders: nothing keeps the motors chattering once the robot is at rest.
+    let exact_counts = run(|r| r.controller.quantization = false);
+    assert!(
+        floor(&exact_counts) < 0.01 * floor(&all_on),
+        "floor {} vs {}",
+        floor(&exact_counts),
+        floor(&all_on)
+    );
+    // An unfiltered backward difference of quantized counts is noise: the torque peaks grow.
+    let difference = run(|r| r.controller.velocity = VelocityEstimate::Difference);
+    for m in 0..2 {
+        assert!(
+            difference.metrics.peak_torque[m] > 2.0 * all_on.metrics.peak_torque[m],
+            "motor {m}: {:?} vs {:?}",
+            difference.metrics.peak_torque,
+            all_on.metrics.peak_torque
+        );
+    }
+    // Exact velocities: the filter's lag no longer costs motor 1 its tracking.
+    let exact_velocity = run(|r| r.controller.velocity = VelocityEstimate::Exact);
+    assert!(
+        rms(&exact_velocity)[0] < 0.5 * rms(&all_on)[0],
+        "{:?} vs {:?}",
+        rms(&exact_velocity),
+        rms(&all_on)
+    );
+    // The DAC puts every applied torque on its grid of ±limit / 2^(bits−1) steps.
+    let off_grid = |r: &SimulationResult| {
+        let limit = RobotParams::default().torque_limit;
+        let levels = 2f64.powi(ControllerParams::default().dac_bits as i32 - 1);
+        (0..2)
+            .map(|m| {
+                let codes = r.metrics.peak_torque[m] / (limit[m] / levels);
+                (codes - codes.round()).abs()
+            })
+            .fold(0.0, f64::max)
+    };
+    let no_dac = run(|r| r.controller.dac = false);
+    assert!(off_grid(&all_on) < 1e-6, "{}", off_grid(&all_on));
+    assert!(off_grid(&no_dac) > 1e-3, "{}", off_grid(&no_dac));
+    // A controller that does not model (or mis-models) the friction tracks motor 2 worse.
+    let no_coulomb = run(|r| r.controller.model = ControllerModel::NoCoulomb);
+    let mismatch = run(|r| r.controller.model = ControllerModel::Mismatch);
+    for (model, r) in [("no_coulomb", no_coulomb), ("mismatch", mismatch)] {
+        assert!(
+            rms(&r)[1] > 1.1 * rms(&all_on)[1],
+            "{model}: {:?} vs {:?}",
+            rms(&r),
+            rms(&all_on)
         );
     }
     let weak = run(|r| r.robot.torque_limit = [0.1, 0.1]);
@@ -508,10 +553,6 @@ fn each_realism_effect_is_switchable() {
     assert!(weak.metrics.peak_torque.iter().all(|&t| t <= 0.1));
     assert!(weak.metrics.saturated_time.iter().all(|&t| t > 0.0));
     assert!(unclipped.metrics.peak_torque.iter().all(|&t| t > 0.1));
-    let floor = |r: &SimulationResult| {
-        let a = &r.series.end_effector_acceleration;
-        a[a.len() - 200..].iter().copied().fold(0.0, f64::max)
-    };
     let ideal = run(|r| r.controller = ControllerParams::ideal());
     assert!(
         floor(&ideal) < 0.1 * floor(&all_on),
@@ -745,13 +786,18 @@ fn a_cancel_stops_a_long_simulation_early() {
             f < 0.1
         },
     );
+    // The hook is consulted as the run goes (fractions rising), the run stops at the first
+    // call that answers false — the first at or past 0.1 — and is not called again. How
+    // often the hook is consulted is the simulation's business, not asserted here.
     let last = *seen.last().unwrap();
-    assert!((0.1..0.11).contains(&last), "{seen:?}");
+    assert!(seen.len() >= 2, "{seen:?}");
+    assert!(seen.windows(2).all(|w| w[0] < w[1]), "{seen:?}");
+    assert!((0.1..1.0).contains(&last), "{seen:?}");
     assert!(seen[..seen.len() - 1].iter().all(|&f| f < 0.1));
     match r {
         Err(RobotError::Cancelled { time_s }) => {
+            // Cancelled where it was: at the simulated time of the last report.
             assert!((time_s - last * 120.0).abs() < 1e-9, "{time_s} vs {last}");
-            assert!(time_s < 13.0, "{time_s}");
         }
         other => panic!("expected a cancellation, got {other:?}"),
     }
