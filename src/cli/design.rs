@@ -5,7 +5,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::ValueEnum;
-use cmdshape::shaping::{Basis, DesignRequest, Method, Modes, defaults, design, limits};
+use cmdshape::shaping::{
+    Basis, DesignRequest, Method, Modes, QpSolver, defaults, design, limits,
+};
 
 #[derive(Clone, Copy, ValueEnum)]
 pub enum Format {
@@ -110,6 +112,7 @@ impl DesignFlags {
             sample_rate: self.sample_rate,
             damping: self.damping,
             ei_tolerance: self.ei_tolerance,
+            solver: QpSolver::ActiveSet,
             cutting_planes: true,
         }
     }

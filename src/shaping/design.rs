@@ -10,8 +10,9 @@ use nalgebra::{DMatrix, DVector};
 
 use super::command::{Shape, VersineSegment};
 use super::grid::{Grid, grid};
-use super::qp::{BoxRow, Fit, Qp};
-use super::{Basis, DesignRequest, Method, ShapingError, SolverReport};
+use super::qp::active_set::Bound;
+use super::qp::{Fit, Qp};
+use super::{Basis, DesignRequest, Method, QpSolver, ShapingError, SolverReport};
 
 type C64 = nalgebra::Complex<f64>;
 
@@ -57,7 +58,7 @@ pub(crate) struct FittedSegment {
     pub fit_l2: f64,
     pub fit_l1: f64,
     pub report: SolverReport,
-    pub rows: Vec<BoxRow>,
+    pub rows: Vec<Bound>,
 }
 
 /// ∫(u − f)² = BᵀQB − 2bᵀB + 1 (exact).
@@ -82,7 +83,7 @@ pub(crate) fn fit_segment(
     g: &Grid,
     modes: &[f64],
     seg_time: f64,
-    seed: &[BoxRow],
+    seed: &[Bound],
 ) -> Result<FittedSegment, ShapingError> {
     let start = Instant::now();
     let omegas: Vec<f64> = window_frequencies(modes, req.window, req.window_points).concat();
@@ -101,9 +102,12 @@ pub(crate) fn fit_segment(
     };
     let closed_report = |status: &str| SolverReport {
         status: status.into(),
+        algorithm: "none".into(),
         iterations: 0,
         rounds: 0,
         active_rows: 0,
+        kkt: None,
+        cached: false,
         time_ms: start.elapsed().as_secs_f64() * 1e3,
     };
     // closed_form divides by the continuous peak (SPEC §2, thesis eq. 3.8); the constrained
@@ -164,16 +168,18 @@ pub(crate) fn fit_segment(
                 scale_cap,
                 window_cap: req.max_window_magnitude,
             };
-            let sol = if req.cutting_planes {
-                qp.solve(seed)?
-            } else {
-                qp.solve_full()?
+            let sol = match req.solver {
+                QpSolver::ActiveSet => qp.solve_active_set(seed)?,
+                QpSolver::Clarabel => qp.solve_clarabel(seed, req.cutting_planes)?,
             };
             let report = SolverReport {
                 status: sol.status.into(),
+                algorithm: sol.algorithm.into(),
                 iterations: sol.iterations,
                 rounds: sol.rounds,
                 active_rows: sol.rows.len(),
+                kkt: Some(sol.kkt),
+                cached: false,
                 time_ms: start.elapsed().as_secs_f64() * 1e3,
             };
             // A box that does not bind leaves headroom: use it, as every Γ assumes
@@ -195,7 +201,7 @@ fn finish(
     (coefficients, normalisation): (Vec<f64>, f64),
     objective: f64,
     report: SolverReport,
-    rows: Vec<BoxRow>,
+    rows: Vec<Bound>,
 ) -> FittedSegment {
     FittedSegment {
         normalisation,
@@ -222,7 +228,7 @@ pub(crate) struct Solved {
     pub objective: Option<f64>,
     pub report: SolverReport,
     /// Box rows active in each distinct segment problem (to seed a neighbouring ρ).
-    pub rows: Vec<Vec<BoxRow>>,
+    pub rows: Vec<Vec<Bound>>,
 }
 
 /// Designs solved recently, keyed by their request without the sampling rate: the page asks
@@ -254,7 +260,7 @@ pub(crate) fn solve_cached(req: &DesignRequest) -> Result<Solved, ShapingError> 
 }
 
 /// Solve a validated request (SPEC §2, §5), seeding cutting planes from `seed`.
-pub(crate) fn solve(req: &DesignRequest, seed: &[Vec<BoxRow>]) -> Result<Solved, ShapingError> {
+pub(crate) fn solve(req: &DesignRequest, seed: &[Vec<Bound>]) -> Result<Solved, ShapingError> {
     let start = Instant::now();
     if !req.method.is_fit() {
         return comparator(req, start);
@@ -351,9 +357,15 @@ pub(crate) fn solve(req: &DesignRequest, seed: &[Vec<BoxRow>]) -> Result<Solved,
                     .find(|want| distinct.iter().any(|(_, f)| f.report.status == *want))
                     .unwrap_or(distinct[0].1.report.status.as_str())
                     .to_string(),
+                algorithm: distinct[0].1.report.algorithm.clone(),
                 iterations: distinct.iter().map(|(_, f)| f.report.iterations).sum(),
                 rounds: distinct.iter().map(|(_, f)| f.report.rounds).sum(),
                 active_rows: distinct.iter().map(|(_, f)| f.report.active_rows).sum(),
+                kkt: distinct
+                    .iter()
+                    .filter_map(|(_, f)| f.report.kkt)
+                    .reduce(super::KktResiduals::max),
+                cached: false,
                 time_ms: start.elapsed().as_secs_f64() * 1e3,
             };
             Ok(Solved {
@@ -498,9 +510,12 @@ fn comparator(req: &DesignRequest, start: Instant) -> Result<Solved, ShapingErro
         objective: None,
         report: SolverReport {
             status: "closed_form".into(),
+            algorithm: "none".into(),
             iterations: 0,
             rounds: 0,
             active_rows: 0,
+            kkt: None,
+            cached: false,
             time_ms: start.elapsed().as_secs_f64() * 1e3,
         },
         rows: Vec::new(),

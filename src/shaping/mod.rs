@@ -21,8 +21,8 @@ mod trajectory;
 pub use error::ShapingError;
 pub(crate) use report::trajectory_end;
 pub use report::{DB_FLOOR, db, design, motor_trajectory};
-pub use request::{Basis, DesignRequest, Method, Modes, defaults, limits};
-pub use result::{DesignResult, Profile, SolverReport, Window};
+pub use request::{Basis, DesignRequest, Method, Modes, QpSolver, defaults, limits};
+pub use result::{DesignResult, KktResiduals, Profile, SolverReport, Window};
 pub use sensitivity::{
     Band, MAX_DECAY_EXPONENT, Sensitivity, SensitivityCurve, SensitivityRequest, sensitivity,
 };

@@ -47,6 +47,18 @@ impl Method {
     }
 }
 
+/// The solver of the constrained QPs (`constrained_l2`, `l1`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum QpSolver {
+    /// Goldfarb–Idnani dual active set, warm-started along ρ (ρ = 0 `l1` goes to clarabel).
+    #[default]
+    ActiveSet,
+    /// Clarabel's interior point (the verifier), by cutting planes unless `cutting_planes`
+    /// is false.
+    Clarabel,
+}
+
 /// Mode frequencies (rad/s): one list for every segment, or (versine) one list per segment.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
@@ -106,8 +118,12 @@ pub struct DesignRequest {
     /// Vibration tolerance V of the EI shaper, (0, 0.25].
     #[serde(default = "defaults::ei_tolerance")]
     pub ei_tolerance: f64,
-    /// Solve the constrained QPs by cutting planes (default). `false` puts every box row of
-    /// the grid into one QP: slower, the same optimum; kept to verify and benchmark the former.
+    /// The QP solver: `active_set` (default) or `clarabel` (the verifier).
+    #[serde(default)]
+    pub solver: QpSolver,
+    /// With `"solver": "clarabel"`: solve by cutting planes (default). `false` puts every
+    /// box row of the grid into one QP: slower, the same optimum; kept to verify and
+    /// benchmark the former. The active-set method always takes every row.
     #[serde(default = "defaults::cutting_planes")]
     pub cutting_planes: bool,
 }
@@ -180,6 +196,7 @@ impl DesignRequest {
             sample_rate: defaults::sample_rate(),
             damping: 0.0,
             ei_tolerance: defaults::ei_tolerance(),
+            solver: QpSolver::ActiveSet,
             cutting_planes: true,
         }
     }

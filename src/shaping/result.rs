@@ -6,21 +6,59 @@ use super::request::{Basis, Method};
 use super::trajectory::MotorTrajectory;
 
 /// What the QP solver did. For `closed_form` and the comparators no QP is solved:
-/// `status` is `"closed_form"` and `iterations` 0.
+/// `status` is `"closed_form"`, `algorithm` `"none"` and `iterations` 0.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SolverReport {
-    /// `"solved"`, `"almost_solved"` (accepted, flagged), `"closed_form"` (closed_form and
-    /// the comparators, which need no solver), or `"unconstrained_optimum"` (constrained_l2
-    /// whose box is inactive: the closed-form optimum is feasible, so it is the QP's).
+    /// `"solved"`, `"almost_solved"` (clarabel: accepted, flagged), `"closed_form"`
+    /// (closed_form and the comparators, which need no solver), or `"unconstrained_optimum"`
+    /// (constrained_l2 whose box is inactive: the closed-form optimum is feasible, so it is
+    /// the QP's).
     pub status: String,
-    /// Interior-point iterations, summed over the cutting-plane rounds.
+    /// `"active_set"` (Goldfarb–Idnani, the default), `"clarabel"` (asked for, or the ρ = 0
+    /// `l1` LP) or `"none"`.
+    pub algorithm: String,
+    /// Active-set iterations (a constraint added or dropped), or clarabel's interior-point
+    /// iterations summed over its cutting-plane rounds.
     pub iterations: u32,
-    /// Cutting-plane rounds (QP solves).
+    /// Proximal-point rounds of the active-set `l1` (1 for `constrained_l2`), or clarabel's
+    /// cutting-plane rounds (QP solves).
     pub rounds: u32,
-    /// Box rows in the last QP.
+    /// Active constraints at the optimum (active set), or box rows in clarabel's last QP.
     pub active_rows: usize,
+    /// KKT residuals of the QP at the returned solution (worst over versine segments);
+    /// null when no QP was solved.
+    pub kkt: Option<KktResiduals>,
+    /// True when the answer came from a design cache rather than a solve: `time_ms` is then
+    /// the time to look it up, not to solve.
+    pub cached: bool,
     /// Wall time of the design (ms).
     pub time_ms: f64,
+}
+
+/// Optimality conditions of a solved QP, each 0 at an exact optimum.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct KktResiduals {
+    /// ‖G B + a − Σ uᵢ nᵢ‖∞ over max(‖a‖∞, ‖G B‖∞): the gradient of the Lagrangian,
+    /// relative.
+    pub stationarity: f64,
+    /// Largest violation of a bound (the box in units of f*, the caps in their own units).
+    pub primal_infeasibility: f64,
+    /// Largest negative multiplier over the largest multiplier.
+    pub dual_infeasibility: f64,
+    /// Largest |uᵢ · slackᵢ|.
+    pub complementarity: f64,
+}
+
+impl KktResiduals {
+    /// The worse of two, entry by entry.
+    pub fn max(self, o: KktResiduals) -> KktResiduals {
+        KktResiduals {
+            stationarity: self.stationarity.max(o.stationarity),
+            primal_infeasibility: self.primal_infeasibility.max(o.primal_infeasibility),
+            dual_infeasibility: self.dual_infeasibility.max(o.dual_infeasibility),
+            complementarity: self.complementarity.max(o.complementarity),
+        }
+    }
 }
 
 /// One penalised window: mode n of segment s, [(1 − w) ω_n, (1 + w) ω_n].

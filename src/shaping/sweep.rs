@@ -52,7 +52,7 @@ pub fn summarize(req: &DesignRequest) -> Result<SweepMetrics, ShapingError> {
 fn metrics(
     req: &DesignRequest,
     s: super::design::Solved,
-) -> (SweepMetrics, Vec<Vec<super::qp::BoxRow>>) {
+) -> (SweepMetrics, Vec<Vec<super::qp::active_set::Bound>>) {
     let att = attenuation(req, &s.shape);
     let (gamma, scale) = s.shape.gamma_and_scale();
     let bb = bang_bang_acceleration(req);

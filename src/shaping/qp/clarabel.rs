@@ -1,11 +1,10 @@
-//! The constrained fits of SPEC §2 as convex QPs, solved with clarabel by cutting planes:
-//! only box rows that bind are kept. Start from a coarse one-sided set (or the rows active at
+//! The constrained fits of SPEC §2 solved with clarabel, the verifier of the active-set
+//! method (and the solver of the ρ = 0 `l1` LP), by cutting planes: only box rows that bind
+//! are kept. Start from a coarse one-sided set (or the rows active at
 //! a neighbouring ρ), solve, drop the rows that do not bind, add the grid points that violate
 //! the box (the local maxima of each violated run, on the violated side), repeat until the
 //! whole grid is feasible. An optimum of the relaxed problem that is feasible for the full
 //! one is optimal for it (the relaxation's feasible set contains the full one's).
-#![allow(non_snake_case)]
-
 use std::collections::HashSet;
 
 use clarabel::algebra::CscMatrix;
@@ -13,50 +12,9 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
     SupportedConeT, ZeroConeT,
 };
-use nalgebra::DMatrix;
 
-use super::ShapingError;
-use super::grid::Grid;
-
-/// A box row: f(τ_j) ≤ 1 (`upper`) or −f(τ_j) ≤ 1.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub(crate) struct BoxRow {
-    pub j: usize,
-    pub upper: bool,
-}
-
-/// The fit term of the objective.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Fit {
-    /// ∫ (u − f)² dτ = BᵀQB − 2bᵀB + 1.
-    L2,
-    /// (1/N) Σ |u_j − f_j| = 1 − gᵀB inside the box.
-    L1,
-}
-
-/// One QP: fit + ρ ‖Hw B‖², the box on the grid, and the optional caps.
-pub(crate) struct Qp<'a> {
-    pub grid: &'a Grid,
-    pub fit: Fit,
-    pub rho: f64,
-    /// W_i h_l(W_i): E_ω(B) = ‖Hw B‖² (SPEC §2).
-    pub hw: &'a DMatrix<f64>,
-    /// h_l(W_i): |F*(W_i)| = |h_i · B|, for the window cap.
-    pub h: &'a DMatrix<f64>,
-    /// Linear cap c · B ≥ lower (peak-acceleration cap: Σ B/α ≥ 3/G_max, or Σ B ≥ 1/G_max).
-    pub scale_cap: Option<(Vec<f64>, f64)>,
-    pub window_cap: Option<f64>,
-}
-
-pub(crate) struct QpSolution {
-    pub b: Vec<f64>,
-    /// The objective with its constant: the fit plus ρ E_ω.
-    pub objective: f64,
-    pub status: &'static str,
-    pub iterations: u32,
-    pub rounds: u32,
-    pub rows: Vec<BoxRow>,
-}
+use super::{Bound, Fit, Qp, QpSolution};
+use crate::shaping::ShapingError;
 
 const VIOLATION_TOL: f64 = 1e-9;
 /// A row whose multiplier is below this fraction of the largest one does not bind.
@@ -120,8 +78,59 @@ impl Csc {
 }
 
 impl Qp<'_> {
-    fn harmonics(&self) -> usize {
-        self.grid.harmonics
+    /// Solve with clarabel from `seed` (its grid rows), by cutting planes or with every box
+    /// row at once.
+    pub fn solve_clarabel(
+        &self,
+        seed: &[Bound],
+        cutting_planes: bool,
+    ) -> Result<QpSolution, ShapingError> {
+        if cutting_planes {
+            let nh = self.grid.tau.len();
+            let grid_rows: Vec<Bound> = seed.iter().copied().filter(|c| c.row < nh).collect();
+            self.solve_cutting_planes(&grid_rows)
+        } else {
+            self.solve_full()
+        }
+    }
+
+    /// The multipliers of clarabel's nonnegative rows (box rows in `rows` order, the scale
+    /// cap, the window cap's ± pairs), numbered as the active set numbers its bounds.
+    fn multipliers(&self, rows: &[Bound], z: &[f64]) -> Vec<(Bound, f64)> {
+        let nh = self.grid.tau.len();
+        let mut out: Vec<(Bound, f64)> = rows.iter().copied().zip(z.iter().copied()).collect();
+        let mut k = rows.len();
+        let mut next = nh;
+        if self.scale_cap.is_some() {
+            out.push((
+                Bound {
+                    row: next,
+                    upper: false,
+                },
+                z[k],
+            ));
+            k += 1;
+            next += 1;
+        }
+        if self.window_cap.is_some() {
+            for i in 0..self.h.nrows() {
+                out.push((
+                    Bound {
+                        row: next + i,
+                        upper: true,
+                    },
+                    z[k + 2 * i],
+                ));
+                out.push((
+                    Bound {
+                        row: next + i,
+                        upper: false,
+                    },
+                    z[k + 2 * i + 1],
+                ));
+            }
+        }
+        out
     }
 
     /// Penalty variables v = Hw B (only when ρ > 0): lets clarabel converge to 1e-10 where
@@ -133,7 +142,7 @@ impl Qp<'_> {
     #[allow(clippy::type_complexity)]
     fn solve_once(
         &self,
-        rows: &[BoxRow],
+        rows: &[Bound],
     ) -> Result<(Vec<f64>, f64, SolverStatus, u32, Vec<f64>), ShapingError> {
         let L = self.harmonics();
         let M = self.penalty_vars();
@@ -184,7 +193,7 @@ impl Qp<'_> {
                 A.push(i, self.hw[(i, l)]);
             }
             for (k, r) in rows.iter().enumerate() {
-                let p = self.grid.phi[r.j * L + l];
+                let p = self.grid.phi[r.row * L + l];
                 A.push(box0 + k, if r.upper { p } else { -p });
             }
             if let Some((c, _)) = &self.scale_cap {
@@ -231,23 +240,23 @@ impl Qp<'_> {
             s.obj_val + 1.0,
             s.status,
             s.iterations,
-            s.z[M..M + rows.len()].to_vec(),
+            s.z[M..].to_vec(),
         ))
     }
 
     /// Coarse one-sided start: about 2L half-grid points, upper side (the fit pushes f to +1).
-    pub fn coarse_rows(&self) -> Vec<BoxRow> {
+    fn coarse_rows(&self) -> Vec<Bound> {
         let n = self.grid.tau.len();
         let target = 2 * self.harmonics();
         let stride = (n / target).max(1);
         (0..n)
             .step_by(stride)
-            .map(|j| BoxRow { j, upper: true })
+            .map(|j| Bound { row: j, upper: true })
             .collect()
     }
 
     /// Grid points that violate the box, one row per local maximum of each violated run.
-    fn violations(&self, b: &[f64], rows: &[BoxRow]) -> Vec<BoxRow> {
+    fn violations(&self, b: &[f64], rows: &[Bound]) -> Vec<Bound> {
         let f = self.grid.values(b);
         let mut out = Vec::new();
         for upper in [true, false] {
@@ -258,7 +267,7 @@ impl Qp<'_> {
                     && (j == 0 || e >= excess(j - 1))
                     && (j + 1 == f.len() || e >= excess(j + 1))
                 {
-                    let row = BoxRow { j, upper };
+                    let row = Bound { row: j, upper };
                     if !rows.contains(&row) {
                         out.push(row);
                     }
@@ -269,8 +278,8 @@ impl Qp<'_> {
     }
 
     /// Solve by cutting planes from `seed` rows (empty: the coarse start).
-    pub fn solve(&self, seed: &[BoxRow]) -> Result<QpSolution, ShapingError> {
-        let mut rows: Vec<BoxRow> = if seed.is_empty() {
+    fn solve_cutting_planes(&self, seed: &[Bound]) -> Result<QpSolution, ShapingError> {
+        let mut rows: Vec<Bound> = if seed.is_empty() {
             self.coarse_rows()
         } else {
             seed.to_vec()
@@ -284,9 +293,9 @@ impl Qp<'_> {
             let status = match status {
                 SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
                     // The coarse relaxation is unbounded: enforce both sides everywhere coarse.
-                    let dense: Vec<BoxRow> = (0..self.grid.tau.len())
+                    let dense: Vec<Bound> = (0..self.grid.tau.len())
                         .step_by(2)
-                        .flat_map(|j| [BoxRow { j, upper: true }, BoxRow { j, upper: false }])
+                        .flat_map(|j| [Bound { row: j, upper: true }, Bound { row: j, upper: false }])
                         .collect();
                     if rows.len() >= dense.len() {
                         return Err(ShapingError::SolverFailed {
@@ -301,21 +310,24 @@ impl Qp<'_> {
             };
             let cuts = self.violations(&b, &rows);
             if cuts.is_empty() {
+                let kkt = self.kkt(&b, &self.multipliers(&rows, &duals));
                 rows.sort();
                 return Ok(QpSolution {
                     b,
                     objective,
                     status,
+                    algorithm: "clarabel",
                     iterations,
                     rounds: round,
                     rows,
+                    kkt,
                 });
             }
             // Drop the rows that do not bind (zero multiplier): the QP stays about L rows
             // small. A row dropped once and violated again is kept for good, so no cycle.
-            let zmax = duals.iter().fold(0.0_f64, |m, z| m.max(*z));
+            let zmax = duals[..rows.len()].iter().fold(0.0_f64, |m, z| m.max(*z));
             let mut kept = Vec::with_capacity(rows.len() + cuts.len());
-            for (r, z) in rows.iter().zip(&duals) {
+            for (r, z) in rows.iter().zip(&duals[..rows.len()]) {
                 if *z > DROP_TOL * zmax || sticky.contains(r) {
                     kept.push(*r);
                 } else {
@@ -338,18 +350,22 @@ impl Qp<'_> {
 
     /// The same QP with every box row on the whole half grid, both sides, in one solve: the
     /// plain formulation the cutting planes are checked and benchmarked against.
-    pub fn solve_full(&self) -> Result<QpSolution, ShapingError> {
-        let rows: Vec<BoxRow> = (0..self.grid.tau.len())
-            .flat_map(|j| [BoxRow { j, upper: true }, BoxRow { j, upper: false }])
+    fn solve_full(&self) -> Result<QpSolution, ShapingError> {
+        let rows: Vec<Bound> = (0..self.grid.tau.len())
+            .flat_map(|j| [Bound { row: j, upper: true }, Bound { row: j, upper: false }])
             .collect();
-        let (b, objective, status, iterations, _) = self.solve_once(&rows)?;
+        let (b, objective, status, iterations, duals) = self.solve_once(&rows)?;
+        let status = outcome(status)?;
+        let kkt = self.kkt(&b, &self.multipliers(&rows, &duals));
         Ok(QpSolution {
             b,
             objective,
-            status: outcome(status)?,
+            status,
+            algorithm: "clarabel",
             iterations,
             rounds: 1,
             rows,
+            kkt,
         })
     }
 }

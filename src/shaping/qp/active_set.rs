@@ -1,0 +1,397 @@
+//! A dense dual active-set QP solver: Goldfarb & Idnani, "A numerically stable dual method
+//! for solving strictly convex quadratic programs", Math. Programming 27 (1983) 1–33.
+//!
+//! It solves
+//!
+//! ```text
+//!     minimise ½ xᵀ G x + aᵀ x   subject to   lᵢ ≤ cᵢᵀ x ≤ uᵢ  (either bound may be absent)
+//! ```
+//!
+//! for a positive definite G given by an upper-triangular factor R_G (R_Gᵀ R_G = G), every
+//! two-sided row being two one-sided constraints nᵀx ≥ b (n = c, b = l; or n = −c, b = −u).
+//!
+//! The method starts from the unconstrained minimum (or from a warm start, below), which is
+//! dual feasible, and keeps an "S-pair": x minimises the objective with the active set A
+//! held as equalities, and every multiplier of A is ≥ 0. Each iteration adds the most
+//! violated constraint p, moving x along z = J₂J₂ᵀ n_p (the step that keeps A tight) and the
+//! multipliers along −r = −R⁻¹J₁ᵀ n_p, dropping a constraint of A whose multiplier reaches
+//! zero first (a partial step) until p holds as an equality (a full step). The dual
+//! objective rises at every step, so no active set repeats and the method ends in finitely
+//! many steps: at the optimum when nothing is violated, or with an exact certificate of
+//! infeasibility when p lies in the span of the active normals (z = 0) and no multiplier can
+//! decrease (r ≤ 0): then n_p = Σ r_j n_j with r ≤ 0, and the weights (1, −r) ≥ 0 combine
+//! the constraints into 0 ≥ b_p − Σ r_j b_j > 0 (Farkas).
+//!
+//! Numerics as in the paper: J = R_G⁻¹ Q and the upper-triangular R of the QR factorisation
+//! R_G⁻ᵀ N_A = Q [R; 0] are updated by Givens rotations when a constraint enters or leaves,
+//! never by forming or inverting the normal matrix; at the end x and the multipliers are
+//! recomputed from the factors of the final active set (x = J₁R⁻ᵀb_A − J₂J₂ᵀa,
+//! u = R⁻¹(R⁻ᵀb_A + J₁ᵀa)), which removes the rounding accumulated along the path.
+//!
+//! Warm start: a given active set (e.g. the one optimal at a neighbouring ρ) is factored in,
+//! its equality-constrained minimiser computed, and constraints with negative multipliers
+//! dropped one at a time until the pair is dual feasible; the method then goes on from
+//! there. The same answer as a cold start, usually in a handful of iterations.
+#![allow(non_snake_case)]
+
+use nalgebra::{DMatrix, DVector};
+
+/// One block of two-sided rows sharing their bounds: `rows` is row-major, n per row.
+pub(crate) struct RowBlock<'a> {
+    pub rows: &'a [f64],
+    pub lower: Option<f64>,
+    pub upper: Option<f64>,
+}
+
+/// A one-sided constraint: the lower (cᵀx ≥ l) or upper (cᵀx ≤ u) bound of row `row`, rows
+/// numbered across the blocks in order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub(crate) struct Bound {
+    pub row: usize,
+    pub upper: bool,
+}
+
+/// The end of a solve.
+pub(crate) enum Outcome {
+    /// Optimal: x, the active constraints with their multipliers (≥ 0), iterations.
+    Optimal {
+        x: Vec<f64>,
+        active: Vec<(Bound, f64)>,
+        iterations: u32,
+    },
+    /// No x satisfies every row: nonnegative weights of the listed constraints that sum
+    /// their normals to zero while their bounds sum to a positive number.
+    Infeasible { certificate: Vec<(Bound, f64)> },
+    /// The iteration limit was reached (degenerate cycling in rounding).
+    IterationLimit { iterations: u32 },
+}
+
+/// A violation this far past a bound (relative to max(|bound|, 1)) counts.
+pub(crate) const FEASIBILITY_TOL: f64 = 1e-10;
+/// n_p counts as in the span of the active normals when the part of it outside, in the
+/// metric of G⁻¹, is below this fraction of the whole (squared).
+const DEPENDENCE_TOL: f64 = 1e-20;
+/// A multiplier below −this × the largest one is negative.
+const MULTIPLIER_TOL: f64 = 1e-12;
+/// Method-then-recompute rounds before giving up (module docs).
+const MAX_POLISH_ROUNDS: usize = 4;
+
+/// c = a/r, s = b/r with r = hypot(a, b): [c s; −s c][a; b] = [r; 0].
+fn givens(a: f64, b: f64) -> (f64, f64, f64) {
+    let r = a.hypot(b);
+    if r == 0.0 {
+        (1.0, 0.0, 0.0)
+    } else {
+        (a / r, b / r, r)
+    }
+}
+
+/// Rotate columns i and k of m: (mᵢ, m_k) ← (c mᵢ + s m_k, −s mᵢ + c m_k).
+fn rotate_columns(m: &mut DMatrix<f64>, i: usize, k: usize, c: f64, s: f64) {
+    for row in 0..m.nrows() {
+        let (x, y) = (m[(row, i)], m[(row, k)]);
+        m[(row, i)] = c * x + s * y;
+        m[(row, k)] = -s * x + c * y;
+    }
+}
+
+/// The solver: the problem and the factors of the current active set.
+pub(crate) struct Solver<'a> {
+    n: usize,
+    a: DVector<f64>,
+    blocks: &'a [RowBlock<'a>],
+    /// (block, first row) of each block, rows numbered across blocks.
+    starts: Vec<usize>,
+    /// J = R_G⁻¹ Q (n × n).
+    J: DMatrix<f64>,
+    /// Columns 0..q: the upper-triangular R of the active normals.
+    R: DMatrix<f64>,
+    active: Vec<Bound>,
+    u: Vec<f64>,
+    is_active: Vec<bool>,
+    x: DVector<f64>,
+    iterations: u32,
+}
+
+impl<'a> Solver<'a> {
+    /// A solver for G = R_Gᵀ R_G (R_G upper triangular, nonsingular) and the rows of
+    /// `blocks`; the linear term is set by [`Solver::solve`].
+    pub fn new(factor: &DMatrix<f64>, blocks: &'a [RowBlock<'a>]) -> Option<Self> {
+        let n = factor.nrows();
+        let J = factor.clone().solve_upper_triangular(&DMatrix::identity(n, n))?;
+        if J.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        let mut starts = Vec::with_capacity(blocks.len() + 1);
+        let mut total = 0;
+        for b in blocks {
+            starts.push(total);
+            total += b.rows.len() / n;
+        }
+        starts.push(total);
+        Some(Solver {
+            n,
+            a: DVector::zeros(n),
+            blocks,
+            starts,
+            J,
+            R: DMatrix::zeros(n, n),
+            active: Vec::new(),
+            u: Vec::new(),
+            is_active: vec![false; total],
+            x: DVector::zeros(n),
+            iterations: 0,
+        })
+    }
+
+    /// Number of rows (each with up to two bounds).
+    pub fn rows(&self) -> usize {
+        *self.starts.last().expect("starts holds the end")
+    }
+
+    /// (c, lower, upper) of a row.
+    fn row(&self, i: usize) -> (&[f64], Option<f64>, Option<f64>) {
+        let k = self.starts.partition_point(|&s| s <= i) - 1;
+        let b = &self.blocks[k];
+        let local = i - self.starts[k];
+        (&b.rows[local * self.n..(local + 1) * self.n], b.lower, b.upper)
+    }
+
+    /// (n, b) of a one-sided constraint nᵀx ≥ b; None for an absent bound.
+    fn constraint(&self, c: Bound) -> Option<(DVector<f64>, f64)> {
+        let (row, lo, hi) = self.row(c.row);
+        let v = DVector::from_column_slice(row);
+        if c.upper {
+            hi.map(|h| (-v, -h))
+        } else {
+            lo.map(|l| (v, l))
+        }
+    }
+
+    /// The most violated bound of a row not in the active set, by its violation relative
+    /// to the tolerance of that bound.
+    fn most_violated(&self) -> Option<Bound> {
+        let mut best: Option<(f64, Bound)> = None;
+        for (k, b) in self.blocks.iter().enumerate() {
+            let tol = |bound: f64| FEASIBILITY_TOL * bound.abs().max(1.0);
+            for (local, row) in b.rows.chunks_exact(self.n).enumerate() {
+                let i = self.starts[k] + local;
+                if self.is_active[i] {
+                    continue;
+                }
+                let v: f64 = row.iter().zip(self.x.iter()).map(|(c, x)| c * x).sum();
+                for (bound, upper, excess) in [
+                    (b.lower, false, b.lower.map(|l| l - v)),
+                    (b.upper, true, b.upper.map(|h| v - h)),
+                ] {
+                    if let (Some(bound), Some(e)) = (bound, excess) {
+                        let score = e / tol(bound);
+                        if score > 1.0 && best.is_none_or(|(s, _)| score > s) {
+                            best = Some((score, Bound { row: i, upper }));
+                        }
+                    }
+                }
+            }
+        }
+        best.map(|(_, c)| c)
+    }
+
+    /// Add constraint with d = Jᵀ n to the active set: rotate d[q..] into d[q] (columns of J
+    /// rotate alike), then d[..=q] is R's new column.
+    fn add(&mut self, c: Bound, mut d: DVector<f64>, u: f64) {
+        let q = self.active.len();
+        for i in (q + 1..self.n).rev() {
+            let (cs, sn, r) = givens(d[i - 1], d[i]);
+            d[i - 1] = r;
+            d[i] = 0.0;
+            rotate_columns(&mut self.J, i - 1, i, cs, sn);
+        }
+        for i in 0..=q {
+            self.R[(i, q)] = d[i];
+        }
+        self.active.push(c);
+        self.u.push(u);
+        self.is_active[c.row] = true;
+    }
+
+    /// Drop the k-th active constraint: shift R's columns left and restore its triangle by
+    /// rotating rows (j, j+1), the columns of J alike.
+    fn drop(&mut self, k: usize) {
+        let q = self.active.len();
+        for j in k..q - 1 {
+            for i in 0..=j + 1 {
+                self.R[(i, j)] = self.R[(i, j + 1)];
+            }
+        }
+        for i in 0..self.n {
+            self.R[(i, q - 1)] = 0.0;
+        }
+        for j in k..q - 1 {
+            let (cs, sn, r) = givens(self.R[(j, j)], self.R[(j + 1, j)]);
+            self.R[(j, j)] = r;
+            self.R[(j + 1, j)] = 0.0;
+            for col in j + 1..q - 1 {
+                let (x, y) = (self.R[(j, col)], self.R[(j + 1, col)]);
+                self.R[(j, col)] = cs * x + sn * y;
+                self.R[(j + 1, col)] = -sn * x + cs * y;
+            }
+            rotate_columns(&mut self.J, j, j + 1, cs, sn);
+        }
+        self.is_active[self.active[k].row] = false;
+        self.active.remove(k);
+        self.u.remove(k);
+    }
+
+    /// R⁻¹ v or R⁻ᵀ v on the active q × q triangle.
+    fn tri_solve(&self, v: &[f64], transpose: bool) -> DVector<f64> {
+        let q = self.active.len();
+        let r = self.R.view((0, 0), (q, q));
+        let v = DVector::from_column_slice(v);
+        let out = if transpose {
+            r.tr_solve_upper_triangular(&v)
+        } else {
+            r.solve_upper_triangular(&v)
+        };
+        out.unwrap_or_else(|| DVector::from_element(q, f64::NAN))
+    }
+
+    /// Recompute x and the multipliers from the factors of the active set (module docs).
+    fn recompute(&mut self) {
+        let q = self.active.len();
+        let b: Vec<f64> = self
+            .active
+            .iter()
+            .map(|&c| self.constraint(c).expect("active bounds exist").1)
+            .collect();
+        let y1 = self.tri_solve(&b, true);
+        let J1 = self.J.columns(0, q);
+        let J2 = self.J.columns(q, self.n - q);
+        self.x = &J1 * &y1 - &J2 * (J2.transpose() * &self.a);
+        let rhs = &y1 + J1.transpose() * &self.a;
+        self.u = self.tri_solve(rhs.as_slice(), false).as_slice().to_vec();
+    }
+
+    /// Factor in a warm-start set: each bound enters if its normal is independent of those
+    /// already in; then drop negative multipliers until the pair is dual feasible.
+    pub fn warm_start(&mut self, seed: &[Bound]) {
+        for &c in seed {
+            if c.row >= self.rows() || self.is_active[c.row] || self.active.len() == self.n {
+                continue;
+            }
+            let Some((nv, _)) = self.constraint(c) else {
+                continue;
+            };
+            let d = self.J.transpose() * &nv;
+            let q = self.active.len();
+            let outside = d.rows(q, self.n - q).norm_squared();
+            if outside > DEPENDENCE_TOL.sqrt() * d.norm_squared() {
+                self.add(c, d, 0.0);
+            }
+        }
+    }
+
+    /// Solve for the linear term `a`, from the current active set (empty, a warm start, or
+    /// the optimum of a previous `a`: the factors depend on G and the set only).
+    pub fn solve(&mut self, a: &DVector<f64>, max_iterations: u32) -> Outcome {
+        self.a.copy_from(a);
+        self.iterations = 0;
+        // Rounds: the method, then x and u recomputed from the final factors; rounding there
+        // can leave a multiplier a hair below zero or a bound a hair past its tolerance, and
+        // the method goes on from that set (in practice, once at most).
+        for _ in 0..MAX_POLISH_ROUNDS {
+            if let Some(end) = self.run(max_iterations) {
+                return end;
+            }
+            self.recompute();
+            let umax = self.u.iter().fold(0.0_f64, |m, u| m.max(u.abs()));
+            let dual_ok = self.u.iter().all(|&u| u >= -MULTIPLIER_TOL * umax);
+            if dual_ok && self.most_violated().is_none() {
+                return Outcome::Optimal {
+                    x: self.x.as_slice().to_vec(),
+                    active: self.active.iter().copied().zip(self.u.iter().copied()).collect(),
+                    iterations: self.iterations,
+                };
+            }
+        }
+        Outcome::IterationLimit {
+            iterations: self.iterations,
+        }
+    }
+
+    /// Drop negative multipliers until the pair is dual feasible, then iterate until no
+    /// bound is violated. None: x is (to rounding) optimal for the current set.
+    fn run(&mut self, max_iterations: u32) -> Option<Outcome> {
+        loop {
+            self.recompute();
+            let umax = self.u.iter().fold(0.0_f64, |m, u| m.max(u.abs()));
+            let worst = self
+                .u
+                .iter()
+                .enumerate()
+                .filter(|(_, u)| **u < -MULTIPLIER_TOL * umax || !u.is_finite())
+                .min_by(|a, b| a.1.total_cmp(b.1))
+                .map(|(k, _)| k);
+            match worst {
+                Some(k) => self.drop(k),
+                None => break,
+            }
+        }
+        while let Some(p) = self.most_violated() {
+            let (np, bp) = self.constraint(p).expect("a violated bound exists");
+            let mut up = 0.0;
+            loop {
+                self.iterations += 1;
+                if self.iterations > max_iterations {
+                    return Some(Outcome::IterationLimit {
+                        iterations: self.iterations,
+                    });
+                }
+                let q = self.active.len();
+                let d = self.J.transpose() * &np;
+                let d2 = d.rows(q, self.n - q);
+                let z = self.J.columns(q, self.n - q) * d2;
+                let r = self.tri_solve(&d.as_slice()[..q], false);
+                // Partial step: the first multiplier of A to reach zero.
+                let mut t1 = f64::INFINITY;
+                let mut k = None;
+                for j in 0..q {
+                    if r[j] > 0.0 {
+                        let t = self.u[j].max(0.0) / r[j];
+                        if t < t1 {
+                            t1 = t;
+                            k = Some(j);
+                        }
+                    }
+                }
+                // Full step: p tight.
+                let zn = d2.norm_squared();
+                let slack = np.dot(&self.x) - bp;
+                let t2 = if zn <= DEPENDENCE_TOL * d.norm_squared() {
+                    f64::INFINITY
+                } else {
+                    -slack / zn
+                };
+                if t1.is_infinite() && t2.is_infinite() {
+                    let mut certificate = vec![(p, 1.0)];
+                    certificate.extend(self.active.iter().zip(r.iter()).map(|(&c, &rj)| (c, -rj)));
+                    certificate.retain(|(_, w)| *w > 0.0);
+                    return Some(Outcome::Infeasible { certificate });
+                }
+                let t = t1.min(t2);
+                if t2.is_finite() {
+                    self.x += &z * t;
+                }
+                for j in 0..q {
+                    self.u[j] -= t * r[j];
+                }
+                up += t;
+                if t2 <= t1 {
+                    self.add(p, d, up);
+                    break;
+                }
+                self.drop(k.expect("a finite partial step has a blocking constraint"));
+            }
+        }
+        None
+    }
+}
