@@ -5,9 +5,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::ValueEnum;
-use cmdshape::shaping::{
-    Basis, DesignRequest, Method, Modes, QpSolver, defaults, design, limits,
-};
+use cmdshape::shaping::{Basis, DesignRequest, Method, Modes, QpSolver, defaults, design, limits};
 
 #[derive(Clone, Copy, ValueEnum)]
 pub enum Format {

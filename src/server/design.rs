@@ -2,6 +2,8 @@
 //! computations of the shaping core, each answered in one request (they take milliseconds),
 //! run on the blocking pool, and downloadable as CSV.
 
+use std::sync::Arc;
+
 use axum::Router;
 use axum::extract::State;
 use axum::http::HeaderMap;
@@ -13,8 +15,7 @@ use super::error::AppError;
 use super::extract::{ApiJson, ApiQuery};
 use super::{AppState, Lane};
 use crate::shaping::{
-    self, DesignRequest, DesignResult, Method, Sensitivity, SensitivityRequest, Spectrum,
-    SpectrumRequest,
+    DesignRequest, DesignResult, Method, Sensitivity, SensitivityRequest, Spectrum, SpectrumRequest,
 };
 
 pub fn routes() -> Router<AppState> {
@@ -38,9 +39,10 @@ async fn design(
     let how = negotiate(&query, &headers);
     validate_design(&req, "")?;
     state.config.budget.check_design(&req, "")?;
+    let designs = Arc::clone(&state.designs);
     state
         .compute(design_lane(&req), move |_| {
-            let result = shaping::design(&req)?;
+            let result = designs.design(&req)?;
             respond(result, how)
         })
         .await
@@ -61,9 +63,10 @@ async fn spectrum(
         Some(d) => design_lane(d),
         None => Lane::Heavy,
     };
+    let designs = Arc::clone(&state.designs);
     state
         .compute(lane, move |cancel| {
-            let result = shaping::spectrum_with(&req, cancel)?;
+            let result = designs.spectrum_with(&req, cancel)?;
             respond(result, how)
         })
         .await
@@ -78,9 +81,10 @@ async fn sensitivity(
     let how = negotiate(&query, &headers);
     validate_design(&req.design, "design")?;
     state.config.budget.check_sensitivity(&req)?;
+    let designs = Arc::clone(&state.designs);
     state
         .compute(design_lane(&req.design), move |_| {
-            let result = shaping::sensitivity(&req)?;
+            let result = designs.sensitivity(&req)?;
             respond(result, how)
         })
         .await

@@ -32,6 +32,7 @@ use tower_http::trace::{DefaultMakeSpan, DefaultOnFailure, DefaultOnResponse, Tr
 use tracing::Level;
 
 use crate::budget::Budget;
+use crate::shaping::DesignCache;
 
 mod design;
 pub mod download;
@@ -94,6 +95,9 @@ pub enum Lane {
     Heavy,
 }
 
+/// Designs the server's cache holds.
+const DESIGN_CACHE_CAPACITY: usize = 64;
+
 /// The shared state of every handler. Cheap to clone.
 #[derive(Debug, Clone)]
 pub struct AppState {
@@ -103,6 +107,8 @@ pub struct AppState {
     heavy: Arc<Semaphore>,
     running: Arc<AtomicUsize>,
     bound: Arc<OnceLock<SocketAddr>>,
+    /// Recent designs: the page's design, spectrum and sensitivity of one step share a solve.
+    pub designs: Arc<DesignCache>,
     shutting_down: Arc<AtomicBool>,
 }
 
@@ -141,6 +147,7 @@ impl AppState {
             heavy: Arc::new(Semaphore::new(slots)),
             running: Arc::new(AtomicUsize::new(0)),
             bound: Arc::new(OnceLock::new()),
+            designs: Arc::new(DesignCache::new(DESIGN_CACHE_CAPACITY)),
             config: Arc::new(config),
             shutting_down: Arc::new(AtomicBool::new(false)),
         }

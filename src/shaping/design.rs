@@ -1,9 +1,7 @@
 //! The design methods of SPEC §2 and the comparators of SPEC §5, and what every design
 //! reports (SPEC §2, §3): `design` is the entry point.
 
-use std::collections::VecDeque;
 use std::f64::consts::PI;
-use std::sync::{Mutex, OnceLock};
 use std::time::Instant;
 
 use nalgebra::{DMatrix, DVector};
@@ -216,7 +214,7 @@ fn finish(
 }
 
 /// A solved design: the command and the numbers only a fit knows.
-#[derive(Clone)]
+#[derive(Debug, Clone)]
 pub(crate) struct Solved {
     pub shape: Shape,
     pub normalisation: f64,
@@ -229,34 +227,6 @@ pub(crate) struct Solved {
     pub report: SolverReport,
     /// Box rows active in each distinct segment problem (to seed a neighbouring ρ).
     pub rows: Vec<Vec<Bound>>,
-}
-
-/// Designs solved recently, keyed by their request without the sampling rate: the page asks
-/// for a design, its spectrum and its sensitivity on every slider step, and a sweep's
-/// simulation designs again what the sweep solved. Solving is deterministic, so a hit
-/// returns exactly what solving again would (the solver report included).
-pub(crate) fn solve_cached(req: &DesignRequest) -> Result<Solved, ShapingError> {
-    const CAPACITY: usize = 64;
-    static CACHE: OnceLock<Mutex<VecDeque<(String, Solved)>>> = OnceLock::new();
-    let mut key_req = req.clone();
-    key_req.sample_rate = 0.0;
-    let key = serde_json::to_string(&key_req).expect("a design request serialises");
-    let cache = CACHE.get_or_init(|| Mutex::new(VecDeque::with_capacity(CAPACITY)));
-    if let Some((_, hit)) = cache
-        .lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .iter()
-        .find(|(k, _)| *k == key)
-    {
-        return Ok(hit.clone());
-    }
-    let solved = solve(req, &[])?;
-    let mut guard = cache.lock().unwrap_or_else(|e| e.into_inner());
-    if guard.len() == CAPACITY {
-        guard.pop_front();
-    }
-    guard.push_back((key, solved.clone()));
-    Ok(solved)
 }
 
 /// Solve a validated request (SPEC §2, §5), seeding cutting planes from `seed`.

@@ -4,6 +4,7 @@
 //! Start at [`design`]: a [`DesignRequest`] in, a [`DesignResult`] out.
 
 pub mod basis;
+mod cache;
 mod command;
 mod design;
 mod error;
@@ -18,6 +19,7 @@ mod spectrum;
 mod sweep;
 mod trajectory;
 
+pub use cache::DesignCache;
 pub use error::ShapingError;
 pub(crate) use report::trajectory_end;
 pub use report::{DB_FLOOR, db, design, motor_trajectory};

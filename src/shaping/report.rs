@@ -1,8 +1,9 @@
 //! From a solved design to its report (SPEC §2, §3): windows, the two attenuations, the
 //! sampled profile and the motor trajectories of the move.
 
+use super::cache::{DesignCache, solve_in};
 use super::command::Shape;
-use super::design::{Solved, solve_cached, window_frequencies};
+use super::design::{Solved, window_frequencies};
 use super::{Basis, DesignRequest, DesignResult, MotorTrajectory, Profile, ShapingError, Window};
 
 type C64 = nalgebra::Complex<f64>;
@@ -155,16 +156,24 @@ pub(crate) fn trajectory(req: &DesignRequest, shape: &Shape) -> (Profile, MotorT
 }
 
 /// Design a command and report everything SPEC §2 lists: the entry point of the core.
+/// Always solves afresh; [`DesignCache::design`] looks the design up first.
 pub fn design(req: &DesignRequest) -> Result<DesignResult, ShapingError> {
+    design_in(req, None)
+}
+
+pub(crate) fn design_in(
+    req: &DesignRequest,
+    cache: Option<&DesignCache>,
+) -> Result<DesignResult, ShapingError> {
     req.validate()?;
-    let solved = solve_cached(req)?;
+    let solved = solve_in(req, cache)?;
     Ok(result(req, solved))
 }
 
 /// The desired motor trajectories of the move the request designs.
 pub fn motor_trajectory(req: &DesignRequest) -> Result<MotorTrajectory, ShapingError> {
     req.validate()?;
-    let solved = solve_cached(req)?;
+    let solved = solve_in(req, None)?;
     Ok(trajectory(req, &solved.shape).1)
 }
 

@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::design::solve_cached;
+use super::cache::{DesignCache, solve_in};
 use super::{DesignRequest, ShapingError};
 
 type C64 = nalgebra::Complex<f64>;
@@ -129,6 +129,13 @@ fn band(ratio: &[f64], amp: &[f64], tol: f64) -> Option<Band> {
 
 /// The sensitivity curves of a design or comparator, one per (mode, damping).
 pub fn sensitivity(req: &SensitivityRequest) -> Result<Sensitivity, ShapingError> {
+    sensitivity_in(req, None)
+}
+
+pub(crate) fn sensitivity_in(
+    req: &SensitivityRequest,
+    cache: Option<&DesignCache>,
+) -> Result<Sensitivity, ShapingError> {
     let d = &req.design;
     d.validate()?;
     let ok = req.ratio_min.is_finite()
@@ -190,7 +197,7 @@ pub fn sensitivity(req: &SensitivityRequest) -> Result<Sensitivity, ShapingError
             "a number > 0",
         ));
     }
-    let shape = solve_cached(d)?.shape;
+    let shape = solve_in(d, cache)?.shape;
     let ratio: Vec<f64> = (0..req.points)
         .map(|k| {
             req.ratio_min + (req.ratio_max - req.ratio_min) * k as f64 / (req.points - 1) as f64

@@ -6,8 +6,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde::{Deserialize, Serialize};
 
+use super::cache::{DesignCache, solve_in};
 use super::command::Shape;
-use super::design::{solve_cached, window_frequencies};
+use super::design::window_frequencies;
 use super::report::db;
 use super::{DesignRequest, ShapingError, defaults};
 
@@ -158,12 +159,21 @@ fn check_profile(p: &SampledProfile) -> Result<(), ShapingError> {
 
 /// The spectrum of a design or of a sampled profile (SPEC §3).
 pub fn spectrum(req: &SpectrumRequest) -> Result<Spectrum, ShapingError> {
-    spectrum_with(req, &AtomicBool::new(false))
+    spectrum_in(req, None, &AtomicBool::new(false))
 }
 
 /// [`spectrum`], stopping with [`ShapingError::Cancelled`] soon after `cancel` is set: it is
 /// checked before each frequency, so a long posted profile stops within one transform of it.
 pub fn spectrum_with(req: &SpectrumRequest, cancel: &AtomicBool) -> Result<Spectrum, ShapingError> {
+    spectrum_in(req, None, cancel)
+}
+
+/// [`spectrum_with`], the design looked up in `cache` first when there is one.
+pub(crate) fn spectrum_in(
+    req: &SpectrumRequest,
+    cache: Option<&DesignCache>,
+    cancel: &AtomicBool,
+) -> Result<Spectrum, ShapingError> {
     let go_on = || {
         if cancel.load(Ordering::Relaxed) {
             Err(ShapingError::Cancelled)
@@ -211,7 +221,7 @@ pub fn spectrum_with(req: &SpectrumRequest, cancel: &AtomicBool) -> Result<Spect
                 ));
             }
             d.validate()?;
-            let shape = solve_cached(d)?.shape;
+            let shape = solve_in(d, cache)?.shape;
             let t = d.move_time;
             let bb = Shape::bang_bang();
             (

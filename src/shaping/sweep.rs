@@ -7,7 +7,8 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::design::{solve, solve_cached};
+use super::cache::{DesignCache, solve_in};
+use super::design::solve;
 use super::report::{attenuation, bang_bang_acceleration, trajectory};
 use super::{DesignRequest, MotorTrajectory, ShapingError, SolverReport};
 
@@ -45,8 +46,15 @@ pub struct SweepPoint {
 /// The numbers of one design without its sampled profile and trajectories: what a sweep
 /// reports per point, and the cheapest way to evaluate a design.
 pub fn summarize(req: &DesignRequest) -> Result<SweepMetrics, ShapingError> {
+    summarize_in(req, None)
+}
+
+pub(crate) fn summarize_in(
+    req: &DesignRequest,
+    cache: Option<&DesignCache>,
+) -> Result<SweepMetrics, ShapingError> {
     req.validate()?;
-    Ok(metrics(req, solve_cached(req)?).0)
+    Ok(metrics(req, solve_in(req, cache)?).0)
 }
 
 fn metrics(

@@ -180,6 +180,8 @@ fn split_csv_line(line: &str) -> Vec<String> {
 pub fn without_timing(mut v: Value) -> Value {
     if let Some(s) = v.get_mut("solver").and_then(Value::as_object_mut) {
         s.remove("time_ms");
+        // The second of two identical requests may be answered by the server's cache.
+        s.remove("cached");
     }
     v
 }

@@ -158,7 +158,7 @@ async fn design_csv_round_trips_to_the_json_numbers() {
 
 #[tokio::test]
 async fn fifty_concurrent_designs_all_succeed_identically() {
-    // 25 distinct requests, each sent twice at once, with a ρ no other test uses: the core's
+    // 25 distinct requests, each sent twice at once, with a ρ no other test uses: the server's
     // design cache has not seen them, so the pairs are solved concurrently, and must agree.
     let (app, _) = app();
     let mut tasks = Vec::new();

@@ -118,7 +118,9 @@ impl<'a> Solver<'a> {
     /// `blocks`; the linear term is set by [`Solver::solve`].
     pub fn new(factor: &DMatrix<f64>, blocks: &'a [RowBlock<'a>]) -> Option<Self> {
         let n = factor.nrows();
-        let J = factor.clone().solve_upper_triangular(&DMatrix::identity(n, n))?;
+        let J = factor
+            .clone()
+            .solve_upper_triangular(&DMatrix::identity(n, n))?;
         if J.iter().any(|v| !v.is_finite()) {
             return None;
         }
@@ -154,7 +156,11 @@ impl<'a> Solver<'a> {
         let k = self.starts.partition_point(|&s| s <= i) - 1;
         let b = &self.blocks[k];
         let local = i - self.starts[k];
-        (&b.rows[local * self.n..(local + 1) * self.n], b.lower, b.upper)
+        (
+            &b.rows[local * self.n..(local + 1) * self.n],
+            b.lower,
+            b.upper,
+        )
     }
 
     /// (n, b) of a one-sided constraint nᵀx ≥ b; None for an absent bound.
@@ -308,7 +314,12 @@ impl<'a> Solver<'a> {
             if dual_ok && self.most_violated().is_none() {
                 return Outcome::Optimal {
                     x: self.x.as_slice().to_vec(),
-                    active: self.active.iter().copied().zip(self.u.iter().copied()).collect(),
+                    active: self
+                        .active
+                        .iter()
+                        .copied()
+                        .zip(self.u.iter().copied())
+                        .collect(),
                     iterations: self.iterations,
                 };
             }

@@ -251,7 +251,10 @@ impl Qp<'_> {
         let stride = (n / target).max(1);
         (0..n)
             .step_by(stride)
-            .map(|j| Bound { row: j, upper: true })
+            .map(|j| Bound {
+                row: j,
+                upper: true,
+            })
             .collect()
     }
 
@@ -295,7 +298,18 @@ impl Qp<'_> {
                     // The coarse relaxation is unbounded: enforce both sides everywhere coarse.
                     let dense: Vec<Bound> = (0..self.grid.tau.len())
                         .step_by(2)
-                        .flat_map(|j| [Bound { row: j, upper: true }, Bound { row: j, upper: false }])
+                        .flat_map(|j| {
+                            [
+                                Bound {
+                                    row: j,
+                                    upper: true,
+                                },
+                                Bound {
+                                    row: j,
+                                    upper: false,
+                                },
+                            ]
+                        })
                         .collect();
                     if rows.len() >= dense.len() {
                         return Err(ShapingError::SolverFailed {
@@ -352,7 +366,18 @@ impl Qp<'_> {
     /// plain formulation the cutting planes are checked and benchmarked against.
     fn solve_full(&self) -> Result<QpSolution, ShapingError> {
         let rows: Vec<Bound> = (0..self.grid.tau.len())
-            .flat_map(|j| [Bound { row: j, upper: true }, Bound { row: j, upper: false }])
+            .flat_map(|j| {
+                [
+                    Bound {
+                        row: j,
+                        upper: true,
+                    },
+                    Bound {
+                        row: j,
+                        upper: false,
+                    },
+                ]
+            })
             .collect();
         let (b, objective, status, iterations, duals) = self.solve_once(&rows)?;
         let status = outcome(status)?;

@@ -362,9 +362,7 @@ impl Qp<'_> {
         let curvature = self.rho * self.hw.norm_squared() / self.grid.gram.trace();
         let delta_at = |round: u32| match self.fit {
             Fit::L2 => 0.0,
-            Fit::L1 => {
-                curvature * (PROX_START * PROX_DECAY.powi(round as i32 - 1)).max(PROX_FLOOR)
-            }
+            Fit::L1 => curvature * (PROX_START * PROX_DECAY.powi(round as i32 - 1)).max(PROX_FLOOR),
         };
         let h_rows = self.h_rows();
         let blocks = self.blocks(&h_rows);

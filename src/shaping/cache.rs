@@ -1,0 +1,101 @@
+//! A cache of recent designs that its caller owns (the server keeps one in its state): the
+//! page asks for a design, its spectrum and its sensitivity on every slider step, and they
+//! share one solve. The core's free functions ([`super::design`], [`super::spectrum`], …)
+//! always solve afresh; the methods here look the design up first. A hit is marked
+//! `solver.cached = true`, and its `solver.time_ms` is the time of the look-up, not of the
+//! solve that filled the entry.
+
+use std::collections::VecDeque;
+use std::sync::Mutex;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use super::design::{Solved, solve};
+use super::{
+    DesignRequest, DesignResult, Sensitivity, SensitivityRequest, ShapingError, Spectrum,
+    SpectrumRequest, SweepMetrics,
+};
+
+/// The last `capacity` designs, keyed by their request without the sampling rate (which
+/// changes no solve).
+#[derive(Debug)]
+pub struct DesignCache {
+    capacity: usize,
+    entries: Mutex<VecDeque<(String, Solved)>>,
+}
+
+impl DesignCache {
+    pub fn new(capacity: usize) -> Self {
+        DesignCache {
+            capacity: capacity.max(1),
+            entries: Mutex::new(VecDeque::with_capacity(capacity)),
+        }
+    }
+
+    /// The solved design of a validated request: from the cache, or solved and stored.
+    pub(crate) fn solve(&self, req: &DesignRequest) -> Result<Solved, ShapingError> {
+        let start = Instant::now();
+        let mut key_req = req.clone();
+        key_req.sample_rate = 0.0;
+        let key = serde_json::to_string(&key_req).expect("a design request serialises");
+        let hit = self
+            .entries
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .iter()
+            .find(|(k, _)| *k == key)
+            .map(|(_, s)| s.clone());
+        if let Some(mut hit) = hit {
+            hit.report.cached = true;
+            hit.report.time_ms = start.elapsed().as_secs_f64() * 1e3;
+            return Ok(hit);
+        }
+        let solved = solve(req, &[])?;
+        let mut guard = self.entries.lock().unwrap_or_else(|e| e.into_inner());
+        if guard.len() == self.capacity {
+            guard.pop_front();
+        }
+        guard.push_back((key, solved.clone()));
+        Ok(solved)
+    }
+
+    /// [`super::design`], through the cache.
+    pub fn design(&self, req: &DesignRequest) -> Result<DesignResult, ShapingError> {
+        super::report::design_in(req, Some(self))
+    }
+
+    /// [`super::spectrum`], through the cache.
+    pub fn spectrum(&self, req: &SpectrumRequest) -> Result<Spectrum, ShapingError> {
+        self.spectrum_with(req, &AtomicBool::new(false))
+    }
+
+    /// [`super::spectrum_with`] (stopping when `cancel` is set), through the cache.
+    pub fn spectrum_with(
+        &self,
+        req: &SpectrumRequest,
+        cancel: &AtomicBool,
+    ) -> Result<Spectrum, ShapingError> {
+        super::spectrum::spectrum_in(req, Some(self), cancel)
+    }
+
+    /// [`super::sensitivity`], through the cache.
+    pub fn sensitivity(&self, req: &SensitivityRequest) -> Result<Sensitivity, ShapingError> {
+        super::sensitivity::sensitivity_in(req, Some(self))
+    }
+
+    /// [`super::summarize`], through the cache.
+    pub fn summarize(&self, req: &DesignRequest) -> Result<SweepMetrics, ShapingError> {
+        super::sweep::summarize_in(req, Some(self))
+    }
+}
+
+/// Solve a validated request, through `cache` when there is one.
+pub(crate) fn solve_in(
+    req: &DesignRequest,
+    cache: Option<&DesignCache>,
+) -> Result<Solved, ShapingError> {
+    match cache {
+        Some(c) => c.solve(req),
+        None => solve(req, &[]),
+    }
+}
