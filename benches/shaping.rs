@@ -1,106 +1,193 @@
-//! Design speed on the benchmark problem (RS, L = 20, N = 2000): each method at ρ = 0.01,
-//! the plain all-rows QP as the baseline, and a 100-point ρ sweep of `l1`.
-//! Run: `cargo bench --bench shaping`. Reports medians over repeated runs.
+//! Design speed of the constrained fits (SPEC §2): the active-set QP against the plain
+//! all-rows clarabel QP of the same problem, in the same run.
+//!
+//! 1. `l1` and `constrained_l2`, RS and versine, L = 20, N = 2000, 25 log-spaced ρ in
+//!    1e-5..1e3: per ρ the median of repeated cold solves; over ρ the median and the max,
+//!    and the per-ρ ratio to clarabel (median over ρ, and the smallest: the slowest ρ).
+//! 2. The largest problem a request allows (L = 60, N = 20000).
+//! 3. A 100-ρ `l1` sweep in 1e-5..1e3: warm starts along ρ against the clarabel cutting
+//!    planes of before, same run.
+//!
+//! Every design is `summarize` (the design's numbers without its sampled trajectory), so both
+//! solvers carry the same reporting work. `constrained_l2` gets a cap that cannot bind
+//! (`max_scale` 1e6), so it solves its QP at every ρ rather than returning the closed form
+//! where the box is inactive. Run: `cargo bench --bench shaping`.
 
 use std::time::Instant;
 
 use cmdshape::shaping::{
-    Basis, DesignRequest, Method, SweepProgress, design, log_space, summarize, sweep,
+    Basis, DesignCache, DesignRequest, Method, Modes, QpSolver, SweepProgress, log_space,
+    summarize, sweep,
 };
 
-/// Median of `runs` timed calls of `f(k)`, after one warm-up call (grid cache, allocator).
-fn median_ms(runs: usize, mut f: impl FnMut(usize)) -> f64 {
-    f(runs);
-    let mut t: Vec<f64> = (0..runs)
-        .map(|k| {
-            let s = Instant::now();
-            f(k);
-            s.elapsed().as_secs_f64() * 1e3
-        })
-        .collect();
+fn ms(f: impl FnOnce()) -> f64 {
+    let s = Instant::now();
+    f();
+    s.elapsed().as_secs_f64() * 1e3
+}
+
+/// Median of `runs` timed calls, after one warm-up call (grid cache, allocator).
+fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
+    f();
+    let mut t: Vec<f64> = (0..runs).map(|_| ms(&mut f)).collect();
+    median(&mut t)
+}
+
+fn median(t: &mut [f64]) -> f64 {
     t.sort_by(f64::total_cmp);
     t[t.len() / 2]
 }
 
-fn base(basis: Basis, method: Method) -> DesignRequest {
+fn max(t: &[f64]) -> f64 {
+    t.iter().cloned().fold(0.0, f64::max)
+}
+
+fn request(basis: Basis, method: Method, solver: QpSolver) -> DesignRequest {
     let mut r = DesignRequest::benchmark(basis, method);
-    r.rho = 0.01;
+    r.solver = solver;
+    r.cutting_planes = false; // clarabel: every box row in one QP
+    if method == Method::ConstrainedL2 {
+        r.max_scale = Some(1e6);
+    }
     r
 }
 
-/// The request of run k: ρ moved in its 12th digit, so the design cache cannot answer and
-/// every run solves.
-fn fresh(req: &DesignRequest, k: usize) -> DesignRequest {
-    let mut r = req.clone();
-    r.rho *= 1.0 + 1e-12 * (k + 1) as f64;
-    r
-}
-
-fn main() {
-    println!("cmdshape shaping benchmark: L = 20, N = 2000, rho = 0.01 (medians of repeated runs)");
-    let mut full = base(Basis::RampedSinusoid, Method::L1);
-    full.cutting_planes = false;
-    let baseline = median_ms(5, |k| {
-        summarize(&fresh(&full, k)).unwrap();
-    });
-    println!("  method            design only   with 2 kHz trajectory");
-    for (name, basis, method, runs) in [
-        (
-            "RS closed_form",
-            Basis::RampedSinusoid,
-            Method::ClosedForm,
-            200,
-        ),
+fn over_rho() {
+    let rhos = log_space(1e-5, 1e3, 25);
+    println!(
+        "1. L = 20, N = 2000, 25 rho in 1e-5..1e3 (per rho: median of 7 active-set, 3 clarabel solves)"
+    );
+    println!(
+        "   {:<20} {:>22} {:>22} {:>26}",
+        "", "active set ms", "clarabel all rows ms", "speed-up per rho"
+    );
+    println!(
+        "   {:<20} {:>10} {:>11} {:>10} {:>11} {:>12} {:>13}",
+        "problem", "median", "max", "median", "max", "median", "min (slowest)"
+    );
+    for (name, basis, method) in [
+        ("RS l1", Basis::RampedSinusoid, Method::L1),
         (
             "RS constrained_l2",
             Basis::RampedSinusoid,
             Method::ConstrainedL2,
-            50,
         ),
-        ("RS l1", Basis::RampedSinusoid, Method::L1, 50),
-        ("versine l1", Basis::Versine, Method::L1, 50),
+        ("versine l1", Basis::Versine, Method::L1),
+        ("versine constr._l2", Basis::Versine, Method::ConstrainedL2),
     ] {
-        let req = base(basis, method);
-        let ms = median_ms(runs, |k| {
-            summarize(&fresh(&req, k)).unwrap();
-        });
-        let with_trajectory = median_ms(runs, |k| {
-            design(&fresh(&req, k + runs + 1)).unwrap();
-        });
+        let (mut fast, mut slow, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
+        for &rho in &rhos {
+            let mut a = request(basis, method, QpSolver::ActiveSet);
+            a.rho = rho;
+            let mut c = request(basis, method, QpSolver::Clarabel);
+            c.rho = rho;
+            let ta = median_ms(7, || {
+                summarize(&a).unwrap();
+            });
+            let tc = median_ms(3, || {
+                summarize(&c).unwrap();
+            });
+            fast.push(ta);
+            slow.push(tc);
+            ratio.push(tc / ta);
+        }
+        let min_ratio = ratio.iter().cloned().fold(f64::INFINITY, f64::min);
         println!(
-            "  {name:<17} {ms:>8.3} ms   {with_trajectory:>8.3} ms   ({:.1}x faster than the all-rows l1 QP)",
-            baseline / ms
+            "   {name:<20} {:>10.3} {:>11.3} {:>10.1} {:>11.1} {:>11.0}x {:>12.0}x",
+            median(&mut fast.clone()),
+            max(&fast),
+            median(&mut slow.clone()),
+            max(&slow),
+            median(&mut ratio.clone()),
+            min_ratio
         );
     }
-    println!(
-        "  {:<17} {baseline:>8.3} ms   (baseline: every box row in one clarabel QP)",
-        "RS l1 all rows"
-    );
-    let req = base(Basis::RampedSinusoid, Method::L1);
-    let cached = median_ms(50, |_| {
-        design(&req).unwrap();
+}
+
+fn largest() {
+    println!("2. the largest request: L = 60, N = 20000 (active set: median of 3 per rho)");
+    for (name, basis, method) in [
+        ("RS l1", Basis::RampedSinusoid, Method::L1),
+        ("versine l1", Basis::Versine, Method::L1),
+        (
+            "RS constrained_l2",
+            Basis::RampedSinusoid,
+            Method::ConstrainedL2,
+        ),
+    ] {
+        let mut t = Vec::new();
+        for rho in log_space(1e-5, 1e3, 5) {
+            let mut a = request(basis, method, QpSolver::ActiveSet);
+            a.harmonics = 60;
+            a.grid_points = 20000;
+            a.rho = rho;
+            t.push(median_ms(3, || {
+                summarize(&a).unwrap();
+            }));
+        }
+        let mut c = request(basis, method, QpSolver::Clarabel);
+        c.harmonics = 60;
+        c.grid_points = 20000;
+        let tc = ms(|| {
+            summarize(&c).unwrap();
+        });
+        let mut a = request(basis, method, QpSolver::ActiveSet);
+        a.harmonics = 60;
+        a.grid_points = 20000;
+        let ta = median_ms(3, || {
+            summarize(&a).unwrap();
+        });
+        println!(
+            "   {name:<18} 5 rho in 1e-5..1e3: median {:.2} ms, max {:.2} ms; at rho 0.01 {ta:.2} ms vs clarabel all rows {tc:.0} ms ({:.0}x)",
+            median(&mut t.clone()),
+            max(&t),
+            tc / ta
+        );
+    }
+    let mut r = request(Basis::Versine, Method::L1, QpSolver::ActiveSet);
+    r.segments = 16;
+    r.harmonics = 60;
+    r.grid_points = 20000;
+    r.modes = Modes::Shared(vec![1.0, 2.0, 3.0, 5.0, 8.0, 13.0, 21.0, 34.0]);
+    let t = median_ms(3, || {
+        summarize(&r).unwrap();
     });
-    println!("  RS l1, a repeated request (the design cache answers): {cached:.3} ms");
-    let rhos = log_space(1e-5, 1e2, 100);
-    let req = base(Basis::RampedSinusoid, Method::L1);
-    let run_sweep = |_| {
-        let p = SweepProgress::default();
-        let pts = sweep(&req, &rhos, &p).unwrap();
-        assert!(pts.iter().all(|p| p.metrics.is_some()));
-    };
-    let total = median_ms(5, run_sweep);
+    println!("   versine l1, 16 segments, 8 modes (issue 10, item 5): {t:.2} ms");
+}
+
+fn sweeps() {
+    let rhos = log_space(1e-5, 1e3, 100);
     println!(
-        "  RS l1 sweep, 100 rho in 1e-5..1e2: {total:.1} ms, {:.2} ms per rho, on {} threads",
-        total / 100.0,
+        "3. RS l1 sweep, 100 rho in 1e-5..1e3, on {} threads (median of 3)",
         rayon::current_num_threads()
     );
-    let one = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap();
-    let serial = one.install(|| median_ms(3, run_sweep));
+    let time = |solver: QpSolver, cutting_planes: bool| {
+        let mut base = DesignRequest::benchmark(Basis::RampedSinusoid, Method::L1);
+        base.solver = solver;
+        base.cutting_planes = cutting_planes;
+        median_ms(3, || {
+            let pts = sweep(&base, &rhos, &SweepProgress::default()).unwrap();
+            assert!(pts.iter().all(|p| p.metrics.is_some()));
+        })
+    };
+    let warm = time(QpSolver::ActiveSet, true);
+    let before = time(QpSolver::Clarabel, true);
     println!(
-        "  the same sweep on 1 thread: {serial:.1} ms ({:.2} ms per rho)",
-        serial / 100.0
+        "   active set, warm along rho: {warm:.1} ms ({:.2} ms per rho); clarabel cutting planes (before): {before:.0} ms; {:.0}x",
+        warm / 100.0,
+        before / warm
     );
+    let cache = DesignCache::new(8);
+    let r = DesignRequest::benchmark(Basis::RampedSinusoid, Method::L1);
+    let hit = median_ms(50, || {
+        cache.summarize(&r).unwrap();
+    });
+    println!("   a repeated request answered by a DesignCache: {hit:.3} ms");
+}
+
+fn main() {
+    println!("cmdshape shaping benchmark: active-set QP vs clarabel, same run");
+    over_rho();
+    largest();
+    sweeps();
 }

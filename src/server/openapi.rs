@@ -161,8 +161,12 @@ fn design_request_schema() -> Value {
     props.insert("basis".into(), one_of(&["ramped_sinusoid", "versine"]));
     props.insert("method".into(), one_of(&METHODS));
     props.insert(
+        "solver".into(),
+        json!({ "type": "string", "enum": ["active_set", "clarabel"], "description": "QP solver of constrained_l2 and l1: active_set (default) or clarabel (the verifier)" }),
+    );
+    props.insert(
         "cutting_planes".into(),
-        boolean("solve the constrained QPs by cutting planes (default true)"),
+        boolean("with solver clarabel: solve by cutting planes (default true); false puts every box row in one QP"),
     );
     closed(&["basis", "method"], Value::Object(props))
 }
@@ -179,13 +183,39 @@ const METHODS: [&str; 8] = [
 ];
 
 fn schemas() -> Value {
+    let kkt = object(
+        &[
+            "stationarity",
+            "primal_infeasibility",
+            "dual_infeasibility",
+            "complementarity",
+        ],
+        json!({
+            "stationarity": num("‖GB + a − Σ uᵢnᵢ‖∞ over max(‖a‖∞, ‖GB‖∞)"),
+            "primal_infeasibility": num("largest violation of a bound (box in units of f*)"),
+            "dual_infeasibility": num("largest negative multiplier over the largest"),
+            "complementarity": num("largest |uᵢ · slackᵢ|"),
+        }),
+    );
     let solver = object(
-        &["status", "iterations", "rounds", "active_rows", "time_ms"],
+        &[
+            "status",
+            "algorithm",
+            "iterations",
+            "rounds",
+            "active_rows",
+            "kkt",
+            "cached",
+            "time_ms",
+        ],
         json!({
             "status": string("solved | almost_solved | closed_form | unconstrained_optimum"),
-            "iterations": int("interior-point iterations over every cutting-plane round"),
-            "rounds": int("QP solves"),
-            "active_rows": int("box rows in the last QP"),
+            "algorithm": one_of(&["active_set", "clarabel", "none"]),
+            "iterations": int("active-set iterations, or clarabel's interior-point iterations over every cutting-plane round"),
+            "rounds": int("proximal-point rounds (active set, l1), or clarabel's cutting-plane rounds"),
+            "active_rows": int("active constraints at the optimum (active set), or box rows in clarabel's last QP"),
+            "kkt": nullable(kkt),
+            "cached": boolean("answered from the server's design cache: time_ms is the look-up's"),
             "time_ms": num("wall time of the design (ms)"),
         }),
     );

@@ -272,7 +272,7 @@ impl<'a> Solver<'a> {
         let y1 = self.tri_solve(&b, true);
         let J1 = self.J.columns(0, q);
         let J2 = self.J.columns(q, self.n - q);
-        self.x = &J1 * &y1 - &J2 * (J2.transpose() * &self.a);
+        self.x = J1 * &y1 - J2 * (J2.transpose() * &self.a);
         let rhs = &y1 + J1.transpose() * &self.a;
         self.u = self.tri_solve(rhs.as_slice(), false).as_slice().to_vec();
     }

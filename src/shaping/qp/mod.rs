@@ -61,6 +61,9 @@ pub(crate) struct Qp<'a> {
     pub window_cap: Option<f64>,
 }
 
+/// Active bounds with their multipliers.
+type Multipliers = Vec<(Bound, f64)>;
+
 /// A solved QP.
 pub(crate) struct QpSolution {
     pub b: Vec<f64>,
@@ -229,7 +232,7 @@ impl Qp<'_> {
         let R = S.qr().r();
         let dmin = (0..L).map(|i| R[(i, i)]).fold(f64::INFINITY, f64::min);
         let dmax = (0..L).map(|i| R[(i, i)]).fold(0.0, f64::max);
-        if !(dmin > 1e-15 * dmax) {
+        if dmin.is_nan() || dmin <= 1e-15 * dmax {
             return Err(not_pd());
         }
         Ok((R, lq))
@@ -265,7 +268,7 @@ impl Qp<'_> {
         &self,
         active: &[Bound],
         h_rows: &[f64],
-    ) -> Option<(Vec<f64>, Vec<(Bound, f64)>)> {
+    ) -> Option<(Vec<f64>, Multipliers)> {
         let L = self.harmonics();
         let q = active.len();
         let a = self.linear();
@@ -283,7 +286,7 @@ impl Qp<'_> {
             let R = qr.r();
             let d: Vec<f64> = (0..q).map(|i| R[(i, i)]).collect();
             let dmax = d.iter().fold(0.0_f64, |m, v| m.max(*v));
-            if d.iter().any(|v| !(*v > 1e-12 * dmax)) {
+            if d.iter().any(|v| v.is_nan() || *v <= 1e-12 * dmax) {
                 return None;
             }
             let bp = qr.q() * R.tr_solve_upper_triangular(&bA)?;
