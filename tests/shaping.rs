@@ -3,9 +3,9 @@
 //! trajectories, spectra, sensitivity, sweeps, and every kind of bad input.
 
 use cmdshape::shaping::{
-    Basis, DesignRequest, DesignResult, Method, Modes, SampledProfile, SensitivityRequest,
-    ShapingError, SpectrumRequest, SweepProgress, basis, design, log_space, sensitivity, spectrum,
-    sweep,
+    Basis, DesignRequest, DesignResult, Method, Modes, QpSolver, SampledProfile,
+    SensitivityRequest, ShapingError, SpectrumRequest, SweepProgress, basis, design, log_space,
+    sensitivity, spectrum, sweep,
 };
 use nalgebra::Complex;
 
@@ -187,6 +187,7 @@ fn constrained_l2_equals_closed_form_once_its_box_is_inactive() {
         // Independently: the QP with every box row reaches the same optimum.
         let mut full = req(basis, Method::ConstrainedL2, rho);
         full.max_scale = Some(1e6); // forces the QP path; the cap cannot bind
+        full.solver = QpSolver::Clarabel;
         full.cutting_planes = false;
         let q = design(&full).unwrap();
         assert!(
@@ -678,8 +679,10 @@ fn hard_caps_hold_and_infeasible_caps_are_errors() {
 fn cutting_planes_reach_the_full_qp_optimum() {
     for basis in [Basis::RampedSinusoid, Basis::Versine] {
         for rho in [0.0, 0.01, 1.0] {
-            let cut = design(&req(basis, Method::L1, rho)).unwrap();
-            let mut f = req(basis, Method::L1, rho);
+            let mut c = req(basis, Method::L1, rho);
+            c.solver = QpSolver::Clarabel;
+            let cut = design(&c).unwrap();
+            let mut f = c.clone();
             f.cutting_planes = false;
             let full = design(&f).unwrap();
             let (a, b) = (cut.objective.unwrap(), full.objective.unwrap());
