@@ -88,10 +88,11 @@ fn givens(a: f64, b: f64) -> (f64, f64, f64) {
 
 /// Rotate columns i and k of m: (mᵢ, m_k) ← (c mᵢ + s m_k, −s mᵢ + c m_k).
 fn rotate_columns(m: &mut DMatrix<f64>, i: usize, k: usize, c: f64, s: f64) {
-    for row in 0..m.nrows() {
-        let (x, y) = (m[(row, i)], m[(row, k)]);
-        m[(row, i)] = c * x + s * y;
-        m[(row, k)] = -s * x + c * y;
+    let (mut a, mut b) = m.columns_range_pair_mut(i, k);
+    for (x, y) in a.iter_mut().zip(b.iter_mut()) {
+        let (p, q) = (*x, *y);
+        *x = c * p + s * q;
+        *y = -s * p + c * q;
     }
 }
 
@@ -100,7 +101,9 @@ pub(crate) struct Solver<'a> {
     n: usize,
     a: DVector<f64>,
     blocks: &'a [RowBlock<'a>],
-    /// (block, first row) of each block, rows numbered across blocks.
+    /// Each block's rows as a column-major matrix, for the products A x of the scan.
+    matrices: Vec<DMatrix<f64>>,
+    /// First row of each block (rows numbered across blocks), then the total.
     starts: Vec<usize>,
     /// J = R_G⁻¹ Q (n × n).
     J: DMatrix<f64>,
@@ -125,16 +128,20 @@ impl<'a> Solver<'a> {
             return None;
         }
         let mut starts = Vec::with_capacity(blocks.len() + 1);
+        let mut matrices = Vec::with_capacity(blocks.len());
         let mut total = 0;
         for b in blocks {
             starts.push(total);
-            total += b.rows.len() / n;
+            let rows = b.rows.len() / n;
+            matrices.push(DMatrix::from_row_slice(rows, n, b.rows));
+            total += rows;
         }
         starts.push(total);
         Some(Solver {
             n,
             a: DVector::zeros(n),
             blocks,
+            matrices,
             starts,
             J,
             R: DMatrix::zeros(n, n),
@@ -180,12 +187,12 @@ impl<'a> Solver<'a> {
         let mut best: Option<(f64, Bound)> = None;
         for (k, b) in self.blocks.iter().enumerate() {
             let tol = |bound: f64| FEASIBILITY_TOL * bound.abs().max(1.0);
-            for (local, row) in b.rows.chunks_exact(self.n).enumerate() {
+            let values = &self.matrices[k] * &self.x;
+            for (local, &v) in values.iter().enumerate() {
                 let i = self.starts[k] + local;
                 if self.is_active[i] {
                     continue;
                 }
-                let v: f64 = row.iter().zip(self.x.iter()).map(|(c, x)| c * x).sum();
                 for (bound, upper, excess) in [
                     (b.lower, false, b.lower.map(|l| l - v)),
                     (b.upper, true, b.upper.map(|h| v - h)),
