@@ -36,11 +36,24 @@
 
 use nalgebra::{DMatrix, DVector};
 
-/// One block of two-sided rows sharing their bounds: `rows` is row-major, n per row.
+/// One block of two-sided rows sharing their bounds: `rows` is row-major, n per row;
+/// `matrix` holds the same rows column-major, for the products A x of the scan.
 pub(crate) struct RowBlock<'a> {
     pub rows: &'a [f64],
+    pub matrix: DMatrix<f64>,
     pub lower: Option<f64>,
     pub upper: Option<f64>,
+}
+
+impl<'a> RowBlock<'a> {
+    pub fn new(rows: &'a [f64], n: usize, lower: Option<f64>, upper: Option<f64>) -> Self {
+        RowBlock {
+            rows,
+            matrix: DMatrix::from_row_slice(rows.len() / n, n, rows),
+            lower,
+            upper,
+        }
+    }
 }
 
 /// A one-sided constraint: the lower (cᵀx ≥ l) or upper (cᵀx ≤ u) bound of row `row`, rows
@@ -101,8 +114,6 @@ pub(crate) struct Solver<'a> {
     n: usize,
     a: DVector<f64>,
     blocks: &'a [RowBlock<'a>],
-    /// Each block's rows as a column-major matrix, for the products A x of the scan.
-    matrices: Vec<DMatrix<f64>>,
     /// First row of each block (rows numbered across blocks), then the total.
     starts: Vec<usize>,
     /// J = R_G⁻¹ Q (n × n).
@@ -128,20 +139,16 @@ impl<'a> Solver<'a> {
             return None;
         }
         let mut starts = Vec::with_capacity(blocks.len() + 1);
-        let mut matrices = Vec::with_capacity(blocks.len());
         let mut total = 0;
         for b in blocks {
             starts.push(total);
-            let rows = b.rows.len() / n;
-            matrices.push(DMatrix::from_row_slice(rows, n, b.rows));
-            total += rows;
+            total += b.matrix.nrows();
         }
         starts.push(total);
         Some(Solver {
             n,
             a: DVector::zeros(n),
             blocks,
-            matrices,
             starts,
             J,
             R: DMatrix::zeros(n, n),
@@ -187,7 +194,7 @@ impl<'a> Solver<'a> {
         let mut best: Option<(f64, Bound)> = None;
         for (k, b) in self.blocks.iter().enumerate() {
             let tol = |bound: f64| FEASIBILITY_TOL * bound.abs().max(1.0);
-            let values = &self.matrices[k] * &self.x;
+            let values = &b.matrix * &self.x;
             for (local, &v) in values.iter().enumerate() {
                 let i = self.starts[k] + local;
                 if self.is_active[i] {

@@ -106,28 +106,17 @@ impl Qp<'_> {
     }
 
     /// The rows in the order the active set numbers them: the half grid (j < ⌈N/2⌉), the
-    /// scale cap, then the window cap's frequencies.
-    fn blocks<'b>(&'b self, h_rows: &'b [f64]) -> Vec<RowBlock<'b>> {
-        let mut blocks = vec![RowBlock {
-            rows: &self.grid.phi,
-            lower: Some(-1.0),
-            upper: Some(1.0),
-        }];
+    /// scale cap, then the window cap's frequencies; row-major with their bounds.
+    fn row_sets<'b>(&'b self, h_rows: &'b [f64]) -> Vec<(&'b [f64], Option<f64>, Option<f64>)> {
+        let mut sets: Vec<(&[f64], Option<f64>, Option<f64>)> =
+            vec![(&self.grid.phi, Some(-1.0), Some(1.0))];
         if let Some((c, lower)) = &self.scale_cap {
-            blocks.push(RowBlock {
-                rows: c,
-                lower: Some(*lower),
-                upper: None,
-            });
+            sets.push((c, Some(*lower), None));
         }
         if let Some(eps) = self.window_cap {
-            blocks.push(RowBlock {
-                rows: h_rows,
-                lower: Some(-eps),
-                upper: Some(eps),
-            });
+            sets.push((h_rows, Some(-eps), Some(eps)));
         }
-        blocks
+        sets
     }
 
     /// The linear term a of ½BᵀGB + aᵀB.
@@ -167,10 +156,10 @@ impl Qp<'_> {
     pub fn kkt(&self, b: &[f64], multipliers: &[(Bound, f64)]) -> KktResiduals {
         let L = self.harmonics();
         let h_rows = self.h_rows();
-        let blocks = self.blocks(&h_rows);
-        let rows: Vec<(&[f64], Option<f64>, Option<f64>)> = blocks
-            .iter()
-            .flat_map(|bl| bl.rows.chunks_exact(L).map(|r| (r, bl.lower, bl.upper)))
+        let rows: Vec<(&[f64], Option<f64>, Option<f64>)> = self
+            .row_sets(&h_rows)
+            .into_iter()
+            .flat_map(|(rows, lo, hi)| rows.chunks_exact(L).map(move |r| (r, lo, hi)))
             .collect();
         let x = DVector::from_column_slice(b);
         let a = self.linear();
@@ -241,17 +230,16 @@ impl Qp<'_> {
     /// The normal n and bound b of a one-sided constraint nᵀB ≥ b.
     fn constraint(&self, c: Bound, h_rows: &[f64]) -> (DVector<f64>, f64) {
         let L = self.harmonics();
-        let blocks = self.blocks(h_rows);
         let mut start = 0;
-        for bl in &blocks {
-            let count = bl.rows.len() / L;
+        for (rows, lower, upper) in self.row_sets(h_rows) {
+            let count = rows.len() / L;
             if c.row < start + count {
                 let k = c.row - start;
-                let v = DVector::from_column_slice(&bl.rows[k * L..(k + 1) * L]);
+                let v = DVector::from_column_slice(&rows[k * L..(k + 1) * L]);
                 return if c.upper {
-                    (-v, -bl.upper.expect("an upper bound is active"))
+                    (-v, -upper.expect("an upper bound is active"))
                 } else {
-                    (v, bl.lower.expect("a lower bound is active"))
+                    (v, lower.expect("a lower bound is active"))
                 };
             }
             start += count;
@@ -368,7 +356,11 @@ impl Qp<'_> {
             Fit::L1 => curvature * (PROX_START * PROX_DECAY.powi(round as i32 - 1)).max(PROX_FLOOR),
         };
         let h_rows = self.h_rows();
-        let blocks = self.blocks(&h_rows);
+        let blocks: Vec<RowBlock> = self
+            .row_sets(&h_rows)
+            .into_iter()
+            .map(|(rows, lo, hi)| RowBlock::new(rows, self.harmonics(), lo, hi))
+            .collect();
         let a = self.linear();
         let mut center = DVector::zeros(self.harmonics());
         let mut active_seed = seed.to_vec();
