@@ -41,15 +41,24 @@ use nalgebra::{DMatrix, DVector};
 pub(crate) struct RowBlock<'a> {
     pub rows: &'a [f64],
     pub matrix: DMatrix<f64>,
+    /// Every `COARSE`-th row, for a block of more than `COARSE_MIN_ROWS` rows.
+    pub coarse: Option<DMatrix<f64>>,
     pub lower: Option<f64>,
     pub upper: Option<f64>,
 }
 
 impl<'a> RowBlock<'a> {
     pub fn new(rows: &'a [f64], n: usize, lower: Option<f64>, upper: Option<f64>) -> Self {
+        let count = rows.len() / n;
+        let matrix = DMatrix::from_row_slice(count, n, rows);
+        let coarse = (count > COARSE_MIN_ROWS).then(|| {
+            let picked: Vec<usize> = (0..count).step_by(COARSE).collect();
+            matrix.select_rows(&picked)
+        });
         RowBlock {
             rows,
-            matrix: DMatrix::from_row_slice(rows.len() / n, n, rows),
+            matrix,
+            coarse,
             lower,
             upper,
         }
@@ -84,6 +93,9 @@ pub(crate) const FEASIBILITY_TOL: f64 = 1e-10;
 /// n_p counts as in the span of the active normals when the part of it outside, in the
 /// metric of G⁻¹, is below this fraction of the whole (squared).
 const DEPENDENCE_TOL: f64 = 1e-20;
+/// The coarse scan's stride, and the size of a block it is used on.
+const COARSE: usize = 8;
+const COARSE_MIN_ROWS: usize = 256;
 /// A multiplier below −this × the largest one is negative.
 const MULTIPLIER_TOL: f64 = 1e-12;
 /// Method-then-recompute rounds before giving up (module docs).
@@ -188,30 +200,61 @@ impl<'a> Solver<'a> {
         }
     }
 
-    /// The most violated bound of a row not in the active set, by its violation relative
-    /// to the tolerance of that bound.
+    /// The score (violation over its tolerance, > 1 when violated) and bound of the worst
+    /// bound of row `i` whose value cᵀx is `v`; None when the row is active or holds.
+    fn score(&self, b: &RowBlock, i: usize, v: f64) -> Option<(f64, Bound)> {
+        if self.is_active[i] {
+            return None;
+        }
+        let tol = |bound: f64| FEASIBILITY_TOL * bound.abs().max(1.0);
+        let below = b.lower.map(|l| ((l - v) / tol(l), false));
+        let above = b.upper.map(|h| ((v - h) / tol(h), true));
+        [below, above]
+            .into_iter()
+            .flatten()
+            .filter(|(s, _)| *s > 1.0)
+            .max_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(s, upper)| (s, Bound { row: i, upper }))
+    }
+
+    /// A violated bound of a row not in the active set, or None when every bound holds.
+    /// Any violated bound keeps the method correct (Goldfarb & Idnani, §3); the most
+    /// violated makes the most progress. A block with many rows (the grid, whose rows vary
+    /// smoothly) is scanned on every `COARSE`-th row first and the worst found is refined
+    /// among its neighbours; only when the coarse rows all hold is every row scanned.
     fn most_violated(&self) -> Option<Bound> {
+        let better = |a: Option<(f64, Bound)>, b: Option<(f64, Bound)>| match (a, b) {
+            (Some(x), Some(y)) => Some(if y.0 > x.0 { y } else { x }),
+            (x, None) => x,
+            (None, y) => y,
+        };
         let mut best: Option<(f64, Bound)> = None;
         for (k, b) in self.blocks.iter().enumerate() {
-            let tol = |bound: f64| FEASIBILITY_TOL * bound.abs().max(1.0);
-            let values = &b.matrix * &self.x;
-            for (local, &v) in values.iter().enumerate() {
-                let i = self.starts[k] + local;
-                if self.is_active[i] {
-                    continue;
+            let start = self.starts[k];
+            let rows = b.matrix.nrows();
+            let mut found = None;
+            if let Some(coarse) = &b.coarse {
+                let values = coarse * &self.x;
+                for (c, &v) in values.iter().enumerate() {
+                    found = better(found, self.score(b, start + c * COARSE, v));
                 }
-                for (bound, upper, excess) in [
-                    (b.lower, false, b.lower.map(|l| l - v)),
-                    (b.upper, true, b.upper.map(|h| v - h)),
-                ] {
-                    if let (Some(bound), Some(e)) = (bound, excess) {
-                        let score = e / tol(bound);
-                        if score > 1.0 && best.is_none_or(|(s, _)| score > s) {
-                            best = Some((score, Bound { row: i, upper }));
-                        }
+                if let Some((_, hit)) = found {
+                    let centre = hit.row - start;
+                    let lo = centre.saturating_sub(COARSE - 1);
+                    let hi = (centre + COARSE).min(rows);
+                    for local in lo..hi {
+                        let v = b.matrix.row(local).transpose().dot(&self.x);
+                        found = better(found, self.score(b, start + local, v));
                     }
                 }
             }
+            if found.is_none() {
+                let values = &b.matrix * &self.x;
+                for (local, &v) in values.iter().enumerate() {
+                    found = better(found, self.score(b, start + local, v));
+                }
+            }
+            best = better(best, found);
         }
         best.map(|(_, c)| c)
     }

@@ -85,6 +85,7 @@ pub(crate) struct QpSolution {
 /// Proximal weights relative to the curvature scale: the first, the decay per round, the
 /// floor (module docs).
 const PROX_START: f64 = 1e-3;
+const PROX_WARM_START: f64 = 1e-9;
 const PROX_DECAY: f64 = 1e-2;
 const PROX_FLOOR: f64 = 1e-12;
 /// Proximal rounds end when the profile moves by less than this (L2 norm, relative).
@@ -349,11 +350,18 @@ impl Qp<'_> {
         }
         // l1: proximal weights δ_k = s · max(10⁻³ · 10⁻²ᵏ, 10⁻¹²) relative to the curvature
         // scale s = ρ tr(HwᵀHw)/tr(Q): a well-conditioned start that finds the active set
-        // roughly, then weights small enough that the iterates settle in a few rounds.
+        // roughly, then weights small enough that the iterates settle in a few rounds. A warm
+        // start already has its active set about right: it starts at 10⁻⁹, where a strong pull
+        // towards the first centre (0) would not undo it.
         let curvature = self.rho * self.hw.norm_squared() / self.grid.gram.trace();
+        let first = if seed.is_empty() {
+            PROX_START
+        } else {
+            PROX_WARM_START
+        };
         let delta_at = |round: u32| match self.fit {
             Fit::L2 => 0.0,
-            Fit::L1 => curvature * (PROX_START * PROX_DECAY.powi(round as i32 - 1)).max(PROX_FLOOR),
+            Fit::L1 => curvature * (first * PROX_DECAY.powi(round as i32 - 1)).max(PROX_FLOOR),
         };
         let h_rows = self.h_rows();
         let blocks: Vec<RowBlock> = self
