@@ -206,15 +206,32 @@ impl<'a> Solver<'a> {
         if self.is_active[i] {
             return None;
         }
-        let tol = |bound: f64| FEASIBILITY_TOL * bound.abs().max(1.0);
-        let below = b.lower.map(|l| ((l - v) / tol(l), false));
-        let above = b.upper.map(|h| ((v - h) / tol(h), true));
-        [below, above]
-            .into_iter()
-            .flatten()
-            .filter(|(s, _)| *s > 1.0)
-            .max_by(|a, b| a.0.total_cmp(&b.0))
-            .map(|(s, upper)| (s, Bound { row: i, upper }))
+        // A row's bounds satisfy l < u, so at most one of them is violated.
+        if let Some(l) = b.lower {
+            let e = (l - v) / (FEASIBILITY_TOL * l.abs().max(1.0));
+            if e > 1.0 {
+                return Some((
+                    e,
+                    Bound {
+                        row: i,
+                        upper: false,
+                    },
+                ));
+            }
+        }
+        if let Some(h) = b.upper {
+            let e = (v - h) / (FEASIBILITY_TOL * h.abs().max(1.0));
+            if e > 1.0 {
+                return Some((
+                    e,
+                    Bound {
+                        row: i,
+                        upper: true,
+                    },
+                ));
+            }
+        }
+        None
     }
 
     /// A violated bound of a row not in the active set, or None when every bound holds.
@@ -329,8 +346,8 @@ impl<'a> Solver<'a> {
         let y1 = self.tri_solve(&b, true);
         let J1 = self.J.columns(0, q);
         let J2 = self.J.columns(q, self.n - q);
-        self.x = J1 * &y1 - J2 * (J2.transpose() * &self.a);
-        let rhs = &y1 + J1.transpose() * &self.a;
+        self.x = J1 * &y1 - J2 * J2.tr_mul(&self.a);
+        let rhs = &y1 + J1.tr_mul(&self.a);
         self.u = self.tri_solve(rhs.as_slice(), false).as_slice().to_vec();
     }
 
@@ -344,7 +361,7 @@ impl<'a> Solver<'a> {
             let Some((nv, _)) = self.constraint(c) else {
                 continue;
             };
-            let d = self.J.transpose() * &nv;
+            let d = self.J.tr_mul(&nv);
             let q = self.active.len();
             let outside = d.rows(q, self.n - q).norm_squared();
             if outside > DEPENDENCE_TOL.sqrt() * d.norm_squared() {
@@ -415,7 +432,7 @@ impl<'a> Solver<'a> {
                     });
                 }
                 let q = self.active.len();
-                let d = self.J.transpose() * &np;
+                let d = self.J.tr_mul(&np);
                 let d2 = d.rows(q, self.n - q);
                 let z = self.J.columns(q, self.n - q) * d2;
                 let r = self.tri_solve(&d.as_slice()[..q], false);
