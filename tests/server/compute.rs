@@ -184,6 +184,19 @@ async fn fifty_concurrent_designs_all_succeed_identically() {
         );
     }
     assert_eq!(first.len(), 25);
+    // Whether solved or answered by the server's cache, each is what a fresh solve gives.
+    for (k, v) in &first {
+        let method = if k % 2 == 0 { "l1" } else { "closed_form" };
+        let mut body = design(method);
+        body["rho"] = json!(0.0123 * (1.0 + 1e-3 * *k as f64));
+        let req: cmdshape::shaping::DesignRequest = serde_json::from_value(body).unwrap();
+        let fresh = cmdshape::shaping::design(&req).unwrap();
+        assert_eq!(v["gamma"].as_f64(), Some(fresh.gamma), "request {k}");
+        assert_eq!(v["objective"].as_f64(), fresh.objective, "request {k}");
+        let coefficients: Vec<Vec<f64>> =
+            serde_json::from_value(v["coefficients"].clone()).unwrap();
+        assert_eq!(coefficients, fresh.coefficients, "request {k}");
+    }
 }
 
 #[tokio::test]
@@ -270,4 +283,23 @@ async fn sensitivity_curves_with_their_band() {
         .collect();
     let csv_amps: Vec<f64> = rows.iter().map(|r| r[3].parse().unwrap()).collect();
     assert_eq!(amps, csv_amps);
+}
+
+#[tokio::test]
+async fn a_repeated_design_is_answered_by_the_cache_and_says_so() {
+    let (app, _) = crate::common::app();
+    let mut body = design("l1");
+    body["rho"] = json!(0.0456);
+    let a = post(&app, "/api/design", &body).await.json();
+    let b = post(&app, "/api/design", &body).await.json();
+    assert_eq!(a["solver"]["cached"], json!(false));
+    assert_eq!(b["solver"]["cached"], json!(true));
+    assert_eq!(a["solver"]["algorithm"], json!("active_set"));
+    assert!(a["solver"]["kkt"]["stationarity"].as_f64().unwrap() < 1e-9);
+    assert_eq!(without_timing(a.clone()), without_timing(b));
+    // Another server (another cache) solves afresh and gets the same design.
+    let (other, _) = crate::common::app();
+    let c = post(&other, "/api/design", &body).await.json();
+    assert_eq!(c["solver"]["cached"], json!(false));
+    assert_eq!(without_timing(a), without_timing(c));
 }
