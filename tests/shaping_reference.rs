@@ -51,16 +51,15 @@ fn bang_bang_attenuations_match_reference() {
 }
 
 /// How closely each case must agree: (relative Γ and G, absolute dB, absolute fit errors and
-/// peak, relative window magnitudes). The closed form is linear algebra on both sides
-/// (measured ~1e-13); the QPs agree to the solvers' tolerances (measured ≤ 5e-10 in Γ);
-/// `constrained_l2` at ρ = 0 is the worst-conditioned case, a box-constrained least squares
-/// whose optimum is flat along the binding rows (measured 4e-7 in Γ, 1e-5 dB).
-/// README "Agreement with the independent reference" quotes these figures.
+/// peak, relative window magnitudes). The closed form is linear algebra on both sides, and
+/// the constrained fits are solved exactly on their final active set (measured ≤ 6e-14 in Γ,
+/// ≤ 1e-12 dB); `l1` at ρ = 0 is an LP that clarabel's interior point solves to its
+/// tolerance (measured 2e-13 in Γ, 2e-11 dB). README "Agreement with the independent
+/// reference" quotes these figures.
 fn tolerance(method: Method, rho: f64) -> (f64, f64, f64, f64) {
     match method {
-        Method::ClosedForm => (1e-12, 1e-11, 1e-12, 1e-12),
-        Method::ConstrainedL2 if rho == 0.0 => (1e-6, 3e-5, 1e-6, 1e-5),
-        _ => (1e-8, 1e-7, 1e-8, 1e-7),
+        Method::L1 if rho == 0.0 => (1e-11, 1e-9, 1e-11, 1e-9),
+        _ => (1e-12, 1e-11, 1e-12, 1e-11),
     }
 }
 
