@@ -4,10 +4,15 @@
 //! - [`robot`]: the flexible-joint robot, its controller and the vibration metrics (SPEC §4).
 //! - [`study`]: ρ studies — sweeps over several methods, optionally simulated, and the ρ that
 //!   best meets a target (`POST /api/sweep`).
+//! - [`identify`]: modes and damping from a measured record, and commands scored on a
+//!   measured spectrum (SPEC §7).
+//! - [`modal`]: a plant of N damped modes driven by a command, integrated exactly (SPEC §7).
 //! - [`budget`]: what a request will cost, from its fields, before any work.
 //! - [`server`]: the REST API and the browser page over the two.
 
 pub mod budget;
+pub mod identify;
+pub mod modal;
 pub mod robot;
 pub mod server;
 pub mod shaping;

@@ -356,8 +356,15 @@ pub(crate) fn solve(req: &DesignRequest, seed: &[Vec<Bound>]) -> Result<Solved, 
     }
 }
 
-/// The impulse sequence of one shaper for mode ω (SPEC §5): (time s, amplitude).
-fn shaper(method: Method, omega: f64, zeta: f64, v: f64) -> Vec<(f64, f64)> {
+/// The impulse sequence of one shaper for mode ω (SPEC §5): (time s, amplitude), summing
+/// to 1. MZV (Singhose's modified ZV, as in Klipper): [a, (√2 − 1)K', a K'²]/Σ at
+/// [0, 0.375, 0.75] T_d, a = 1 − 1/√2, K' = exp(−0.75 ζπ/√(1−ζ²)). Two- and three-hump
+/// EI (Singhose, Seering & Singer 1997, undamped closed forms for tolerance V, each later
+/// impulse scaled by a further K as Klipper's `shaper_calibrate.py` does for damping):
+/// 2-hump [a₁, (½ − a₁)K, (½ − a₁)K², a₁K³] at [0, ½, 1, 1½] T_d with X = (V²(√(1−V²)+1))^⅓,
+/// a₁ = (3X² + 2X + 3V²)/(16X); 3-hump [a₁, ¼(1−V)K, (½(1+V) − 2a₁)K², ¼(1−V)K³, a₁K⁴] at
+/// [0, ½, 1, 1½, 2] T_d with a₁ = (1 + 3V + 2√(2V(V+1)))/16; both normalised to unit sum.
+pub fn shaper(method: Method, omega: f64, zeta: f64, v: f64) -> Vec<(f64, f64)> {
     let root = (1.0 - zeta * zeta).sqrt();
     let k = (-zeta * PI / root).exp();
     let td = 2.0 * PI / (omega * root);
@@ -388,22 +395,68 @@ fn shaper(method: Method, omega: f64, zeta: f64, v: f64) -> Vec<(f64, f64)> {
                 vec![(0.0, a1), (t2, 1.0 - a1 - a3), (td, a3)]
             }
         }
+        Method::Mzv => {
+            let k = (-0.75 * zeta * PI / root).exp();
+            let a = 1.0 - 1.0 / 2f64.sqrt();
+            unit_sum(vec![
+                (0.0, a),
+                (0.375 * td, (2f64.sqrt() - 1.0) * k),
+                (0.75 * td, a * k * k),
+            ])
+        }
+        Method::TwoHumpEi => {
+            let v2 = v * v;
+            let x = (v2 * ((1.0 - v2).sqrt() + 1.0)).cbrt();
+            let a1 = (3.0 * x * x + 2.0 * x + 3.0 * v2) / (16.0 * x);
+            let a2 = (0.5 - a1) * k;
+            unit_sum(vec![
+                (0.0, a1),
+                (0.5 * td, a2),
+                (td, a2 * k),
+                (1.5 * td, a1 * k * k * k),
+            ])
+        }
+        Method::ThreeHumpEi => {
+            let k2 = k * k;
+            let a1 = 0.0625 * (1.0 + 3.0 * v + 2.0 * (2.0 * (v + 1.0) * v).sqrt());
+            let a2 = 0.25 * (1.0 - v) * k;
+            unit_sum(vec![
+                (0.0, a1),
+                (0.5 * td, a2),
+                (td, (0.5 * (1.0 + v) - 2.0 * a1) * k2),
+                (1.5 * td, a2 * k2),
+                (2.0 * td, a1 * k2 * k2),
+            ])
+        }
         _ => unreachable!("not a shaper"),
     }
 }
 
-/// Largest impulse train of a convolved shaper (ZV: 2ⁿ, ZVD and EI: 3ⁿ impulses for n
-/// modes): every sample of the command sums over it.
+fn unit_sum(mut impulses: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    let sum: f64 = impulses.iter().map(|x| x.1).sum();
+    for x in &mut impulses {
+        x.1 /= sum;
+    }
+    impulses
+}
+
+/// Largest impulse train of a convolved shaper (ZV: 2ⁿ, ZVD, MZV and EI: 3ⁿ, 2-hump EI:
+/// 4ⁿ, 3-hump EI: 5ⁿ impulses for n modes): every sample of the command sums over it.
 pub const MAX_IMPULSES: usize = 729;
 
 fn comparator(req: &DesignRequest, start: Instant) -> Result<Solved, ShapingError> {
     let shape = match req.method {
         Method::BangBang => Shape::bang_bang(),
         Method::Polynomial => Shape::Polynomial,
-        Method::Zv | Method::Zvd | Method::Ei => {
+        m if m.is_shaper() => {
             // Convolve one shaper per mode: times add, amplitudes multiply.
             let modes = req.all_modes();
-            let per_mode = if req.method == Method::Zv { 2_usize } else { 3 };
+            let per_mode = match m {
+                Method::Zv => 2_usize,
+                Method::TwoHumpEi => 4,
+                Method::ThreeHumpEi => 5,
+                _ => 3,
+            };
             let count = per_mode.saturating_pow(modes.len() as u32);
             if count > MAX_IMPULSES {
                 return Err(ShapingError::invalid(

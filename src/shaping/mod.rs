@@ -20,6 +20,7 @@ mod sweep;
 mod trajectory;
 
 pub use cache::DesignCache;
+pub use design::shaper;
 pub use error::ShapingError;
 pub(crate) use report::trajectory_end;
 pub use report::{DB_FLOOR, db, design, motor_trajectory};

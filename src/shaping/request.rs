@@ -35,6 +35,14 @@ pub enum Method {
     Zvd,
     /// Extra-insensitive input shaper.
     Ei,
+    /// Modified ZV: three impulses over 0.75 T_d (SPEC §5).
+    Mzv,
+    /// Two-hump extra-insensitive shaper: four impulses over 1.5 T_d (SPEC §5).
+    #[serde(rename = "2hump_ei")]
+    TwoHumpEi,
+    /// Three-hump extra-insensitive shaper: five impulses over 2 T_d (SPEC §5).
+    #[serde(rename = "3hump_ei")]
+    ThreeHumpEi,
 }
 
 impl Method {
@@ -43,6 +51,19 @@ impl Method {
         matches!(
             self,
             Method::ClosedForm | Method::ConstrainedL2 | Method::L1
+        )
+    }
+
+    /// True for the impulse shapers (on a shortened bang-bang).
+    pub fn is_shaper(self) -> bool {
+        matches!(
+            self,
+            Method::Zv
+                | Method::Zvd
+                | Method::Ei
+                | Method::Mzv
+                | Method::TwoHumpEi
+                | Method::ThreeHumpEi
         )
     }
 }

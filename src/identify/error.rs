@@ -1,0 +1,82 @@
+//! The one error type of the identification layer.
+
+use thiserror::Error;
+
+use crate::shaping::ShapingError;
+
+/// Everything that can go wrong reading a record, estimating its spectrum and modes, or
+/// scoring commands on a spectrum.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum IdentifyError {
+    /// A request field outside its documented range; `field` is its path in the request
+    /// (`welch.segment`, `t[12]`, `a[1][40]`, `psd.power[3]`).
+    #[error("{field} = {value} is out of range: expected {expected}")]
+    InvalidParameter {
+        field: String,
+        value: String,
+        expected: String,
+    },
+    /// A CSV cell or row that cannot be used; `line` counts from 1 as an editor does
+    /// (comment lines included) and `column` is the header name (or its 1-based index).
+    #[error("CSV line {line}, column {column}: {message}")]
+    Csv {
+        line: u64,
+        column: String,
+        message: String,
+    },
+    /// The shaping core could not design a command to score.
+    #[error(transparent)]
+    Shaping(#[from] ShapingError),
+}
+
+impl IdentifyError {
+    /// The request field at fault (`csv` for a CSV error), if the error is about one.
+    pub fn field(&self) -> Option<String> {
+        match self {
+            IdentifyError::InvalidParameter { field, .. } => Some(field.clone()),
+            IdentifyError::Csv { .. } => Some("csv".to_string()),
+            IdentifyError::Shaping(e) => e.field().map(str::to_string),
+        }
+    }
+
+    pub(crate) fn invalid(
+        field: impl Into<String>,
+        value: impl std::fmt::Display,
+        expected: impl Into<String>,
+    ) -> Self {
+        IdentifyError::InvalidParameter {
+            field: field.into(),
+            value: value.to_string(),
+            expected: expected.into(),
+        }
+    }
+
+    pub(crate) fn csv(line: u64, column: impl Into<String>, message: impl Into<String>) -> Self {
+        IdentifyError::Csv {
+            line,
+            column: column.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// `v` must be finite and in `[lo, hi]` (or `(lo, hi]` when `open_lo`).
+pub(crate) fn check_range(
+    field: &str,
+    v: f64,
+    lo: f64,
+    hi: f64,
+    open_lo: bool,
+) -> Result<(), IdentifyError> {
+    let ok_lo = if open_lo { v > lo } else { v >= lo };
+    if v.is_finite() && ok_lo && v <= hi {
+        Ok(())
+    } else {
+        let l = if open_lo { "(" } else { "[" };
+        Err(IdentifyError::invalid(
+            field,
+            v,
+            format!("a finite number in {l}{lo}, {hi}]"),
+        ))
+    }
+}

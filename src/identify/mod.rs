@@ -1,0 +1,361 @@
+//! Identification of a machine from a measured acceleration record (SPEC §7): the record
+//! (JSON channels or a CSV: Klipper's raw accelerometer format, cmdshape's simulation CSV,
+//! or chosen columns), put on a uniform grid when its timestamps jitter; the Welch PSD of
+//! each channel; its modes (frequency, damping, relative amplitude, quality), from the PSD
+//! peaks or, for a free decay, from a matrix-pencil fit; and peaks at integer multiples of
+//! a stronger one flagged as possible harmonics. Pure and synchronous, like [`crate::shaping`].
+//!
+//! Start at [`identify`]: an [`IdentifyRequest`] in, an [`IdentifyResult`] out; its
+//! top-level `modes` (rad/s) and `damping` paste into a design request or a modal plant.
+//! [`score`] rates commands on a measured spectrum by Klipper's remaining vibration.
+//!
+//! - `record`: reading and resampling records.
+//! - `psd`: Welch's method.
+//! - `peaks`: PSD peaks, half-power damping, harmonics.
+//! - `pencil`: the matrix-pencil free-decay fit.
+//! - `score`: remaining vibration on a PSD, the classic shapers' vibration ratio.
+
+mod error;
+mod peaks;
+mod pencil;
+mod psd;
+mod record;
+mod score;
+
+use std::f64::consts::PI;
+
+use serde::{Deserialize, Serialize};
+
+pub use error::IdentifyError;
+pub use peaks::{DampingMethod, Mode, PeakOptions, flag_harmonics};
+pub use pencil::{PencilFit, Pole, matrix_pencil};
+pub use psd::{Detrend, Psd, WelchOptions, WelchWindow, welch};
+pub use record::{Channel, CsvColumns, RawRecord, Record, RecordFormat, Sampling, Units};
+pub use score::{
+    KlipperPsd, KlipperShaperScore, ScoreRequest, ScoreResult, ScoreRow, SkippedMethod,
+    parse_klipper_psd, remaining_vibration, score, shaper_vibration_ratio,
+};
+
+use error::check_range;
+
+/// Limits of the identification request, for the docs and `/api/defaults`.
+pub mod limits {
+    pub use super::peaks::MAX_MODES;
+    pub use super::pencil::SAMPLES_MAX as FREE_DECAY_SAMPLES_MAX;
+    pub use super::psd::{OVERLAP_MAX, SEGMENT_MAX, SEGMENT_MIN};
+    pub use super::record::{CHANNELS_MAX, SAMPLES_MAX, VALUE_MAX};
+}
+
+/// The free-decay part of a record and how to fit it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FreeDecayOptions {
+    /// Time (s, on the record's clock) from which the record is a free decay: the end of
+    /// the move, or just after the tap. Default: the record's first sample.
+    #[serde(default)]
+    pub start: Option<f64>,
+    /// Poles fitted (conjugate pairs count twice), 2..=40; default 2·peaks.max_modes + 4,
+    /// the extra poles taking up the noise.
+    #[serde(default)]
+    pub order: Option<usize>,
+}
+
+/// An identification request: a record, exactly one of `t` + `a` and `csv`, and how to
+/// analyse it. Every setting has a default.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IdentifyRequest {
+    /// Sample times (s), strictly increasing; jitter is resampled.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub t: Option<Vec<f64>>,
+    /// Accelerations, one list per channel, as long as `t`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub a: Option<Vec<Vec<f64>>>,
+    /// Channel names for `a` (default `a0`, `a1`, …).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub names: Option<Vec<String>>,
+    /// A CSV record (Klipper's raw accelerometer CSV, cmdshape's simulation CSV, or any
+    /// CSV with a time column).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub csv: Option<String>,
+    /// The CSV's time column (default: `time`, `t`, `t_s` or `time_s`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_column: Option<String>,
+    /// The CSV's acceleration columns (default: Klipper's three axes, cmdshape's
+    /// end-effector acceleration, or every other column).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub columns: Option<Vec<String>>,
+    /// Units of the accelerations (default: mm_s2 for Klipper's CSV, else m_s2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub units: Option<Units>,
+    #[serde(default)]
+    pub welch: WelchOptions,
+    #[serde(default)]
+    pub peaks: PeakOptions,
+    /// Fit the record (from `start`) as a free decay: damping far better than the
+    /// half-power width, and frequencies finer than the PSD's bins.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub free_decay: Option<FreeDecayOptions>,
+}
+
+/// One channel's spectrum and modes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ChannelResult {
+    pub name: String,
+    /// Uniform sample rate analysed (Hz).
+    pub sample_rate: f64,
+    pub psd: Psd,
+    /// Strongest first.
+    pub modes: Vec<Mode>,
+}
+
+/// What an identification returns; every number is finite.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IdentifyResult {
+    pub channels: Vec<ChannelResult>,
+    /// Mode frequencies ω (rad/s), ascending: every channel's modes that are not flagged
+    /// as harmonics, those within 2 % of a stronger one merged; at most 8.
+    pub modes: Vec<f64>,
+    /// Damping ratio of each of `modes`.
+    pub damping: Vec<f64>,
+    /// The sum of the channels' PSDs ((m/s²)²/Hz), as Klipper's `psd_xyz`.
+    pub psd_sum: Psd,
+    pub sampling: Sampling,
+    pub format: RecordFormat,
+    /// Unit of every acceleration in the result.
+    pub units: Units,
+    /// The segment length (samples) and overlap used.
+    pub segment: usize,
+    pub overlap: f64,
+}
+
+/// Identify the modes of a record (SPEC §7).
+pub fn identify(req: &IdentifyRequest) -> Result<IdentifyResult, IdentifyError> {
+    let raw = match (&req.t, &req.a, &req.csv) {
+        (Some(t), Some(a), None) => RawRecord::from_json(
+            t.clone(),
+            a.clone(),
+            req.names.clone(),
+            req.units.unwrap_or(Units::MetresPerSecond2),
+        )?,
+        (None, None, Some(csv)) => RawRecord::from_csv(
+            csv,
+            &CsvColumns {
+                time: req.time_column.clone(),
+                channels: req.columns.clone(),
+                units: req.units,
+            },
+        )?,
+        (Some(_), None, _) => {
+            return Err(IdentifyError::invalid(
+                "a",
+                "missing",
+                "a list of channels beside t",
+            ));
+        }
+        (None, Some(_), _) => {
+            return Err(IdentifyError::invalid(
+                "t",
+                "missing",
+                "sample times beside a",
+            ));
+        }
+        _ => {
+            return Err(IdentifyError::invalid(
+                "t",
+                if req.csv.is_some() {
+                    "both t/a and csv"
+                } else {
+                    "no record"
+                },
+                "exactly one record: t and a (JSON channels), or csv",
+            ));
+        }
+    };
+    let format = raw.format;
+    let (record, sampling) = raw.uniform(2)?;
+    let fs = record.sample_rate;
+    let samples = record.len();
+    let segment = req.welch.segment_for(samples, fs)?;
+    if samples < segment {
+        return Err(IdentifyError::invalid(
+            "welch.segment",
+            segment,
+            format!("at most the record's {samples} samples: fewer samples than one Welch segment"),
+        ));
+    }
+    let overlap = req.welch.overlap()?;
+    let settings = req.peaks.settings(fs)?;
+    let decay = match &req.free_decay {
+        Some(o) => Some(free_decay_window(o, &record, &settings)?),
+        None => None,
+    };
+    let mut channels = Vec::with_capacity(record.channels.len());
+    for channel in &record.channels {
+        let psd = welch(
+            &channel.a,
+            fs,
+            segment,
+            overlap,
+            req.welch.window,
+            req.welch.detrend,
+        );
+        let psd_peaks = peaks::psd_modes(&psd, &settings);
+        let modes = match decay {
+            Some((first, order)) => {
+                decay_modes(&channel.a[first..], fs, order, &settings, &psd_peaks)
+            }
+            None => psd_peaks,
+        };
+        channels.push(ChannelResult {
+            name: channel.name.clone(),
+            sample_rate: fs,
+            psd,
+            modes,
+        });
+    }
+    let (modes, damping) = merged_modes(&channels);
+    let mut psd_sum = channels[0].psd.clone();
+    for c in &channels[1..] {
+        for (s, p) in psd_sum.power.iter_mut().zip(&c.psd.power) {
+            *s += p;
+        }
+    }
+    Ok(IdentifyResult {
+        channels,
+        modes,
+        damping,
+        psd_sum,
+        sampling,
+        format,
+        units: Units::MetresPerSecond2,
+        segment,
+        overlap,
+    })
+}
+
+/// The first sample and the pole count of the free decay.
+fn free_decay_window(
+    o: &FreeDecayOptions,
+    record: &Record,
+    settings: &peaks::PeakSettings,
+) -> Result<(usize, usize), IdentifyError> {
+    let fs = record.sample_rate;
+    let n = record.len();
+    let end = record.start + (n - 1) as f64 / fs;
+    let start = o.start.unwrap_or(record.start);
+    check_range("free_decay.start", start, record.start, end, false)?;
+    let first = ((start - record.start) * fs).ceil() as usize;
+    let order = o.order.unwrap_or(2 * settings.max_modes + 4);
+    if !(2..=40).contains(&order) {
+        return Err(IdentifyError::invalid(
+            "free_decay.order",
+            order,
+            "an integer in 2..=40",
+        ));
+    }
+    let needed = 3 * (order + 2);
+    if n - first < needed {
+        return Err(IdentifyError::invalid(
+            "free_decay.start",
+            start,
+            format!(
+                "a time leaving at least {needed} samples of free decay for {order} poles \
+                 (it leaves {})",
+                n - first
+            ),
+        ));
+    }
+    Ok((first, order))
+}
+
+/// Modes of a free decay `y` at `fs` by the matrix pencil (SPEC §7). The decay is averaged
+/// over blocks of D samples and kept one sample a block (an FIR filter and a decimation: the
+/// poles of a sum of damped exponentials survive both, z → z^D), with D chosen so the fit
+/// sees at most [`pencil::SAMPLES_MAX`] samples yet keeps four samples a period of the
+/// highest frequency searched (the band's top, or 1.5× the highest PSD peak).
+fn decay_modes(
+    y: &[f64],
+    fs: f64,
+    order: usize,
+    settings: &peaks::PeakSettings,
+    psd_peaks: &[Mode],
+) -> Vec<Mode> {
+    let top_hz = if settings.max_hz < fs / 2.0 {
+        settings.max_hz
+    } else {
+        psd_peaks
+            .iter()
+            .map(|m| 1.5 * m.frequency_hz)
+            .fold(0.0, f64::max)
+            .max(if psd_peaks.is_empty() { fs / 2.0 } else { 0.0 })
+            .min(fs / 2.0)
+    };
+    let by_length = y.len().div_ceil(pencil::SAMPLES_MAX);
+    let by_band = (fs / (4.0 * top_hz)).floor().max(1.0) as usize;
+    let d = by_length.min(by_band).max(1);
+    let mut x: Vec<f64> = y
+        .chunks_exact(d)
+        .map(|c| c.iter().sum::<f64>() / d as f64)
+        .collect();
+    x.truncate(pencil::SAMPLES_MAX);
+    // A constant offset (gravity on an accelerometer axis) is a pole at z = 1; remove it.
+    let mean = x.iter().sum::<f64>() / x.len().max(1) as f64;
+    for v in &mut x {
+        *v -= mean;
+    }
+    let Some(fit) = matrix_pencil(&x, d as f64 / fs, order) else {
+        return Vec::new();
+    };
+    let in_band: Vec<&Pole> = fit
+        .poles
+        .iter()
+        .filter(|p| {
+            let f = p.omega / (2.0 * PI);
+            f >= settings.min_hz && f <= settings.max_hz && p.zeta > 0.0 && p.zeta < 1.0
+        })
+        .collect();
+    let strongest = in_band.first().map_or(0.0, |p| p.rms);
+    let mut modes: Vec<Mode> = in_band
+        .iter()
+        .filter(|p| p.rms >= settings.threshold.sqrt() * strongest)
+        .take(settings.max_modes)
+        .map(|p| Mode {
+            omega: p.omega,
+            frequency_hz: p.omega / (2.0 * PI),
+            damping_ratio: p.zeta,
+            amplitude: p.rms / strongest,
+            quality: fit.r_squared,
+            damping_method: DampingMethod::FreeDecay,
+            harmonic_of: None,
+        })
+        .collect();
+    flag_harmonics(&mut modes, settings.harmonic_tolerance);
+    modes
+}
+
+/// Every channel's non-harmonic modes, strongest first, dropping any within 2 % of one
+/// already kept; at most 8, then sorted by frequency.
+fn merged_modes(channels: &[ChannelResult]) -> (Vec<f64>, Vec<f64>) {
+    let mut all: Vec<&Mode> = channels
+        .iter()
+        .flat_map(|c| c.modes.iter())
+        .filter(|m| m.harmonic_of.is_none())
+        .collect();
+    all.sort_by(|a, b| b.amplitude.total_cmp(&a.amplitude));
+    let mut kept: Vec<&Mode> = Vec::new();
+    for m in all {
+        if kept.len() < peaks::MAX_MODES
+            && kept
+                .iter()
+                .all(|k| (k.omega - m.omega).abs() > 0.02 * k.omega)
+        {
+            kept.push(m);
+        }
+    }
+    kept.sort_by(|a, b| a.omega.total_cmp(&b.omega));
+    (
+        kept.iter().map(|m| m.omega).collect(),
+        kept.iter().map(|m| m.damping_ratio).collect(),
+    )
+}

@@ -1,0 +1,326 @@
+//! Modes from a PSD (SPEC §7): local maxima above a fraction of the largest, frequency by
+//! parabolic interpolation of log power over three bins, damping by the half-power
+//! bandwidth, and peaks at an integer multiple of a stronger one flagged as harmonics.
+
+use std::f64::consts::PI;
+
+use serde::{Deserialize, Serialize};
+
+use super::error::{IdentifyError, check_range};
+use super::psd::Psd;
+
+/// Most modes reported per channel (the design takes at most 8).
+pub const MAX_MODES: usize = 8;
+/// The half-power band must span this many bins for its damping to count as resolved.
+pub const RESOLVED_BINS: f64 = 3.0;
+
+/// How peaks are picked; every field has a default.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PeakOptions {
+    /// A peak must reach this fraction of the band's largest power, (0, 1]; default 0.05
+    /// (13 dB below the largest).
+    #[serde(default)]
+    pub threshold: Option<f64>,
+    /// Most modes per channel, 1..=8; default 4.
+    #[serde(default)]
+    pub max_modes: Option<usize>,
+    /// Lowest frequency searched (Hz); default two bins above DC.
+    #[serde(default)]
+    pub min_frequency_hz: Option<f64>,
+    /// Highest frequency searched (Hz), at most the Nyquist frequency; default Nyquist.
+    #[serde(default)]
+    pub max_frequency_hz: Option<f64>,
+    /// Relative distance from k·f (k = 2..=6) within which a weaker peak counts as a
+    /// harmonic of a stronger one at f, [0, 0.1]; default 0.02.
+    #[serde(default)]
+    pub harmonic_tolerance: Option<f64>,
+}
+
+/// The checked peak settings for a record at `sample_rate`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PeakSettings {
+    pub threshold: f64,
+    pub max_modes: usize,
+    pub min_hz: f64,
+    pub max_hz: f64,
+    pub harmonic_tolerance: f64,
+}
+
+impl PeakOptions {
+    pub fn settings(&self, sample_rate: f64) -> Result<PeakSettings, IdentifyError> {
+        let nyquist = sample_rate / 2.0;
+        let threshold = self.threshold.unwrap_or(0.05);
+        check_range("peaks.threshold", threshold, 0.0, 1.0, true)?;
+        let max_modes = self.max_modes.unwrap_or(4);
+        if !(1..=MAX_MODES).contains(&max_modes) {
+            return Err(IdentifyError::invalid(
+                "peaks.max_modes",
+                max_modes,
+                format!("an integer in 1..={MAX_MODES}"),
+            ));
+        }
+        let max_hz = self.max_frequency_hz.unwrap_or(nyquist);
+        if !(max_hz.is_finite() && max_hz > 0.0 && max_hz <= nyquist) {
+            return Err(IdentifyError::invalid(
+                "peaks.max_frequency_hz",
+                max_hz,
+                format!(
+                    "a frequency in (0, {nyquist}] Hz: the record's Nyquist frequency at its \
+                     sample rate of {sample_rate} Hz (a higher band needs a faster record)"
+                ),
+            ));
+        }
+        let min_hz = self.min_frequency_hz.unwrap_or(0.0);
+        check_range("peaks.min_frequency_hz", min_hz, 0.0, max_hz, false)?;
+        if min_hz >= max_hz {
+            return Err(IdentifyError::invalid(
+                "peaks.min_frequency_hz",
+                min_hz,
+                format!("less than peaks.max_frequency_hz = {max_hz}"),
+            ));
+        }
+        let harmonic_tolerance = self.harmonic_tolerance.unwrap_or(0.02);
+        check_range(
+            "peaks.harmonic_tolerance",
+            harmonic_tolerance,
+            0.0,
+            0.1,
+            false,
+        )?;
+        Ok(PeakSettings {
+            threshold,
+            max_modes,
+            min_hz,
+            max_hz,
+            harmonic_tolerance,
+        })
+    }
+}
+
+/// How a mode's damping ratio was found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DampingMethod {
+    /// Half-power bandwidth spanning at least 3 bins.
+    HalfPower,
+    /// Half-power bandwidth narrower than 3 bins: the window's own width dominates and
+    /// the value is an upper bound. Use a longer segment or a free-decay fit.
+    HalfPowerUnresolved,
+    /// The matrix-pencil fit of a free decay.
+    FreeDecay,
+}
+
+/// One identified mode.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Mode {
+    /// Natural frequency ω (rad/s).
+    pub omega: f64,
+    pub frequency_hz: f64,
+    pub damping_ratio: f64,
+    /// Relative amplitude, 1 for the channel's strongest mode: √(peak power / largest
+    /// peak power) from a PSD, the RMS over the fit window relative to the strongest from
+    /// a free decay.
+    pub amplitude: f64,
+    /// Confidence in [0, 1]. PSD: 1 − (median power of the band / peak power), times
+    /// min(1, half-power width / 3 bins). Free decay: the fraction of the fitted window's
+    /// energy that the fitted modes explain (R²), for the whole fit.
+    pub quality: f64,
+    pub damping_method: DampingMethod,
+    /// Hz of a stronger mode of which this one sits at an integer multiple (within
+    /// `peaks.harmonic_tolerance`): possibly a harmonic of it (kinematics that square the
+    /// motion put one at twice its frequency), not a mode of its own.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub harmonic_of: Option<f64>,
+}
+
+/// Peaks of `psd` in the band, strongest first, with half-power damping (SPEC §7).
+pub fn psd_modes(psd: &Psd, settings: &PeakSettings) -> Vec<Mode> {
+    let p = &psd.power;
+    let f = &psd.frequency_hz;
+    if p.len() < 5 {
+        return Vec::new();
+    }
+    let df = f[1] - f[0];
+    let lo = ((settings.min_hz / df).ceil() as usize).max(2);
+    let hi = ((settings.max_hz / df).floor() as usize).min(p.len() - 2);
+    if lo >= hi {
+        return Vec::new();
+    }
+    let band = &p[lo..=hi];
+    let largest = band.iter().copied().fold(0.0, f64::max);
+    if largest <= 0.0 {
+        return Vec::new();
+    }
+    let mut sorted = band.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    let mut peaks: Vec<(usize, f64)> = (lo..=hi)
+        .filter(|&k| p[k] >= settings.threshold * largest && p[k] > p[k - 1] && p[k] >= p[k + 1])
+        .map(|k| (k, p[k]))
+        .collect();
+    peaks.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let mut modes: Vec<Mode> = Vec::new();
+    let mut taken: Vec<(f64, f64)> = Vec::new(); // (lower, upper) half-power edges taken
+    for (k, _) in peaks {
+        if modes.len() >= settings.max_modes {
+            break;
+        }
+        let (a, b, c) = (
+            p[k - 1].max(1e-300).ln(),
+            p[k].ln(),
+            p[k + 1].max(1e-300).ln(),
+        );
+        let denom = a - 2.0 * b + c;
+        let shift = if denom < 0.0 {
+            (0.5 * (a - c) / denom).clamp(-0.5, 0.5)
+        } else {
+            0.0
+        };
+        let fn_hz = (k as f64 + shift) * df;
+        let peak_power = (b - 0.25 * (a - c) * shift).exp();
+        let half = peak_power / 2.0;
+        // A peak inside the half-power band of a stronger one is its side lobe or its
+        // noise, not a mode.
+        if taken.iter().any(|&(l, u)| fn_hz > l && fn_hz < u) {
+            continue;
+        }
+        let mut left = k;
+        while left > 0 && p[left] > half {
+            left -= 1;
+        }
+        let mut right = k;
+        while right + 1 < p.len() && p[right] > half {
+            right += 1;
+        }
+        let cross = |i: usize, j: usize| {
+            // Linear interpolation of power between bins i (below half) and j (above).
+            let u = ((half - p[i]) / (p[j] - p[i])).clamp(0.0, 1.0);
+            f[i] + u * (f[j] - f[i])
+        };
+        let f1 = if p[left] <= half {
+            cross(left, left + 1)
+        } else {
+            f[left]
+        };
+        let f2 = if p[right] <= half {
+            cross(right, right - 1)
+        } else {
+            f[right]
+        };
+        let width = (f2 - f1).max(df * 0.5);
+        let zeta = (width / (2.0 * fn_hz)).min(1.0);
+        let resolved = width >= RESOLVED_BINS * df;
+        taken.push((f1, f2));
+        modes.push(Mode {
+            omega: 2.0 * PI * fn_hz,
+            frequency_hz: fn_hz,
+            damping_ratio: zeta,
+            amplitude: (peak_power / largest).sqrt().min(1.0),
+            quality: ((1.0 - median / peak_power).max(0.0)
+                * (width / (RESOLVED_BINS * df)).min(1.0))
+            .clamp(0.0, 1.0),
+            damping_method: if resolved {
+                DampingMethod::HalfPower
+            } else {
+                DampingMethod::HalfPowerUnresolved
+            },
+            harmonic_of: None,
+        });
+    }
+    let strongest = modes.iter().map(|m| m.amplitude).fold(0.0, f64::max);
+    for m in &mut modes {
+        m.amplitude /= strongest;
+    }
+    flag_harmonics(&mut modes, settings.harmonic_tolerance);
+    modes
+}
+
+/// Mark each mode lying within `tolerance` (relative) of k·f, k = 2..=6, of a stronger
+/// mode at f. `modes` must be sorted strongest first.
+pub fn flag_harmonics(modes: &mut [Mode], tolerance: f64) {
+    for i in 1..modes.len() {
+        let fi = modes[i].frequency_hz;
+        let base = modes[..i].iter().find(|m| {
+            m.harmonic_of.is_none()
+                && (2..=6).any(|k| {
+                    let target = k as f64 * m.frequency_hz;
+                    (fi - target).abs() <= tolerance * target
+                })
+        });
+        modes[i].harmonic_of = base.map(|m| m.frequency_hz);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mode(f: f64, amp: f64) -> Mode {
+        Mode {
+            omega: 2.0 * PI * f,
+            frequency_hz: f,
+            damping_ratio: 0.01,
+            amplitude: amp,
+            quality: 1.0,
+            damping_method: DampingMethod::FreeDecay,
+            harmonic_of: None,
+        }
+    }
+
+    #[test]
+    fn harmonics_of_stronger_modes_are_flagged_only() {
+        let mut m = vec![
+            mode(10.0, 1.0),
+            mode(20.1, 0.3),
+            mode(27.0, 0.2),
+            mode(30.0, 0.1),
+        ];
+        flag_harmonics(&mut m, 0.02);
+        assert_eq!(m[1].harmonic_of, Some(10.0));
+        assert_eq!(m[2].harmonic_of, None);
+        assert_eq!(m[3].harmonic_of, Some(10.0));
+        // A stronger peak at twice a weaker one's frequency is not its harmonic.
+        let mut m = vec![mode(20.0, 1.0), mode(10.0, 0.5)];
+        flag_harmonics(&mut m, 0.02);
+        assert_eq!(m[1].harmonic_of, None);
+    }
+
+    #[test]
+    fn lorentzian_peak_gives_its_frequency_and_half_power_damping() {
+        // |H|² of a mode sampled finely: the half-power width is 2ζf_n for small ζ.
+        let (fn_hz, zeta) = (40.0, 0.03);
+        let f: Vec<f64> = (0..2000).map(|k| k as f64 * 0.05).collect();
+        let power: Vec<f64> = f
+            .iter()
+            .map(|&x| {
+                let r = x / fn_hz;
+                1.0 / ((1.0 - r * r).powi(2) + (2.0 * zeta * r).powi(2))
+            })
+            .collect();
+        let psd = Psd {
+            frequency_hz: f,
+            power,
+        };
+        let s = PeakOptions::default().settings(200.0).unwrap();
+        let m = psd_modes(&psd, &s);
+        assert_eq!(m.len(), 1);
+        assert!((m[0].frequency_hz - fn_hz).abs() / fn_hz < 1e-3);
+        assert!(
+            (m[0].damping_ratio - zeta).abs() / zeta < 0.02,
+            "{:?}",
+            m[0]
+        );
+        assert_eq!(m[0].damping_method, DampingMethod::HalfPower);
+    }
+
+    #[test]
+    fn band_above_nyquist_is_refused() {
+        let o = PeakOptions {
+            max_frequency_hz: Some(600.0),
+            ..PeakOptions::default()
+        };
+        let e = o.settings(1000.0).unwrap_err();
+        assert_eq!(e.field().as_deref(), Some("peaks.max_frequency_hz"));
+    }
+}

@@ -1,0 +1,297 @@
+//! The power spectral density by Welch's method (SPEC §7): overlapping segments, each
+//! detrended and windowed, |FFT|² averaged and scaled to a one-sided density.
+
+use std::f64::consts::PI;
+
+use realfft::RealFftPlanner;
+use serde::{Deserialize, Serialize};
+
+use super::error::{IdentifyError, check_range};
+
+/// Shortest and longest Welch segment (samples).
+pub const SEGMENT_MIN: usize = 16;
+pub const SEGMENT_MAX: usize = 1 << 20;
+/// Largest segment overlap (a fraction of the segment).
+pub const OVERLAP_MAX: f64 = 0.95;
+
+/// The taper applied to each segment.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WelchWindow {
+    /// 0.5 − 0.5 cos(2πk/n) (periodic), SPEC §7's default.
+    #[default]
+    Hann,
+    /// 0.54 − 0.46 cos(2πk/n).
+    Hamming,
+    /// 0.42 − 0.5 cos(2πk/n) + 0.08 cos(4πk/n).
+    Blackman,
+    /// Kaiser with β = 6, the window Klipper's `shaper_calibrate.py` uses.
+    Kaiser,
+    /// No taper.
+    Rectangular,
+}
+
+/// What is removed from each segment before the window.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Detrend {
+    #[default]
+    Mean,
+    Linear,
+    None,
+}
+
+/// Welch's settings; every field has a default.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WelchOptions {
+    /// Segment length n (samples), 16..=2²⁰ and at most the record. Default: the power of
+    /// two nearest one second of samples, halved until the record holds at least 4 segments.
+    #[serde(default)]
+    pub segment: Option<usize>,
+    /// Overlap of consecutive segments, a fraction in [0, 0.95]; default 0.5.
+    #[serde(default)]
+    pub overlap: Option<f64>,
+    #[serde(default)]
+    pub window: WelchWindow,
+    #[serde(default)]
+    pub detrend: Detrend,
+}
+
+impl WelchOptions {
+    /// The segment length for `samples` at `sample_rate`, checked.
+    pub fn segment_for(&self, samples: usize, sample_rate: f64) -> Result<usize, IdentifyError> {
+        match self.segment {
+            Some(n) => {
+                if !(SEGMENT_MIN..=SEGMENT_MAX).contains(&n) {
+                    return Err(IdentifyError::invalid(
+                        "welch.segment",
+                        n,
+                        format!("an integer in {SEGMENT_MIN}..={SEGMENT_MAX}"),
+                    ));
+                }
+                Ok(n)
+            }
+            None => {
+                let second = sample_rate.round().clamp(1.0, SEGMENT_MAX as f64) as usize;
+                let mut n = second.next_power_of_two();
+                if n - second > second - n / 2 {
+                    n /= 2;
+                }
+                while n > SEGMENT_MIN && n * 4 > samples {
+                    n /= 2;
+                }
+                Ok(n.max(SEGMENT_MIN))
+            }
+        }
+    }
+
+    pub fn overlap(&self) -> Result<f64, IdentifyError> {
+        let v = self.overlap.unwrap_or(0.5);
+        check_range("welch.overlap", v, 0.0, OVERLAP_MAX, false)?;
+        Ok(v)
+    }
+}
+
+/// A one-sided PSD: `power[k]` ((m/s²)²/Hz) at `frequency_hz[k] = k f_s / n`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Psd {
+    pub frequency_hz: Vec<f64>,
+    pub power: Vec<f64>,
+}
+
+/// The window's samples.
+pub fn window(kind: WelchWindow, n: usize) -> Vec<f64> {
+    let x = |k: usize| 2.0 * PI * k as f64 / n as f64;
+    (0..n)
+        .map(|k| match kind {
+            WelchWindow::Hann => 0.5 - 0.5 * x(k).cos(),
+            WelchWindow::Hamming => 0.54 - 0.46 * x(k).cos(),
+            WelchWindow::Blackman => 0.42 - 0.5 * x(k).cos() + 0.08 * (2.0 * x(k)).cos(),
+            WelchWindow::Kaiser => {
+                let beta = 6.0;
+                let r = 2.0 * k as f64 / (n - 1).max(1) as f64 - 1.0;
+                bessel_i0(beta * (1.0 - r * r).max(0.0).sqrt()) / bessel_i0(beta)
+            }
+            WelchWindow::Rectangular => 1.0,
+        })
+        .collect()
+}
+
+/// The modified Bessel function I₀ by its power series (converges fast for |x| ≤ 20).
+fn bessel_i0(x: f64) -> f64 {
+    let (mut sum, mut term) = (1.0, 1.0);
+    let q = x * x / 4.0;
+    for k in 1..60 {
+        term *= q / (k * k) as f64;
+        sum += term;
+        if term < 1e-17 * sum {
+            break;
+        }
+    }
+    sum
+}
+
+/// Welch's PSD of `x` sampled at `sample_rate` with segments of `segment` samples
+/// (SPEC §7): P(f_k) = 2 ⟨|FFT(w·(x − trend))_k|²⟩ / (f_s Σw²), not doubled at DC and
+/// at the Nyquist bin. Parseval: Σ_k P_k f_s/n equals the mean square of the windowed,
+/// detrended segments over the mean square of the window.
+pub fn welch(
+    x: &[f64],
+    sample_rate: f64,
+    segment: usize,
+    overlap: f64,
+    kind: WelchWindow,
+    detrend: Detrend,
+) -> Psd {
+    let n = segment;
+    let w = window(kind, n);
+    let w2: f64 = w.iter().map(|v| v * v).sum();
+    let hop = ((n as f64 * (1.0 - overlap)).round() as usize).max(1);
+    let mut planner = RealFftPlanner::<f64>::new();
+    let fft = planner.plan_fft_forward(n);
+    let mut input = fft.make_input_vec();
+    let mut spectrum = fft.make_output_vec();
+    let bins = n / 2 + 1;
+    let mut power = vec![0.0; bins];
+    let mut count = 0usize;
+    let mut start = 0;
+    // Linear trend: least squares over k = 0..n (centred, so the two terms decouple).
+    let kc = (n as f64 - 1.0) / 2.0;
+    let skk: f64 = (0..n).map(|k| (k as f64 - kc).powi(2)).sum();
+    while start + n <= x.len() {
+        let seg = &x[start..start + n];
+        let mean = seg.iter().sum::<f64>() / n as f64;
+        let slope = match detrend {
+            Detrend::Linear => {
+                seg.iter()
+                    .enumerate()
+                    .map(|(k, v)| (k as f64 - kc) * v)
+                    .sum::<f64>()
+                    / skk
+            }
+            _ => 0.0,
+        };
+        for (k, v) in input.iter_mut().enumerate() {
+            let trend = match detrend {
+                Detrend::None => 0.0,
+                Detrend::Mean => mean,
+                Detrend::Linear => mean + slope * (k as f64 - kc),
+            };
+            *v = (seg[k] - trend) * w[k];
+        }
+        // The lengths come from the plan, so the transform cannot fail.
+        fft.process(&mut input, &mut spectrum)
+            .expect("realfft buffers sized by their own plan");
+        for (p, c) in power.iter_mut().zip(&spectrum) {
+            *p += c.norm_sqr();
+        }
+        count += 1;
+        start += hop;
+    }
+    let scale = 1.0 / (sample_rate * w2 * count.max(1) as f64);
+    for (k, p) in power.iter_mut().enumerate() {
+        let one_sided = if k == 0 || (n % 2 == 0 && k == bins - 1) {
+            1.0
+        } else {
+            2.0
+        };
+        *p *= scale * one_sided;
+    }
+    Psd {
+        frequency_hz: (0..bins)
+            .map(|k| k as f64 * sample_rate / n as f64)
+            .collect(),
+        power,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sine_power_integrates_to_its_mean_square() {
+        // A sinusoid of amplitude A has mean square A²/2; the PSD's integral over the
+        // peak gives it, for every window, the bin falling on the sinusoid or not.
+        let fs = 1000.0;
+        let x: Vec<f64> = (0..20000)
+            .map(|k| 3.0 * (2.0 * PI * 123.4 * k as f64 / fs).sin())
+            .collect();
+        for kind in [
+            WelchWindow::Hann,
+            WelchWindow::Hamming,
+            WelchWindow::Blackman,
+            WelchWindow::Kaiser,
+            WelchWindow::Rectangular,
+        ] {
+            let psd = welch(&x, fs, 1000, 0.5, kind, Detrend::Mean);
+            let df = psd.frequency_hz[1];
+            let total: f64 = psd.power.iter().sum::<f64>() * df;
+            // The rectangular window leaks far; the others keep the power in the band.
+            let tol = if kind == WelchWindow::Rectangular {
+                0.02
+            } else {
+                1e-3
+            };
+            assert!((total - 4.5).abs() < 4.5 * tol, "{kind:?}: {total}");
+            let peak = psd
+                .power
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1.total_cmp(b.1))
+                .unwrap()
+                .0;
+            assert!((psd.frequency_hz[peak] - 123.4).abs() <= df);
+        }
+    }
+
+    #[test]
+    fn white_noise_density_is_its_variance_over_nyquist() {
+        // A unit-variance white sequence has a flat one-sided density 2σ²/f_s.
+        let mut state = 0x2545F4914F6CDD1Du64;
+        let mut uniform = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        // Uniform on [−√3, √3]: variance 1.
+        let x: Vec<f64> = (0..200_000)
+            .map(|_| (2.0 * uniform() - 1.0) * 3f64.sqrt())
+            .collect();
+        let fs = 500.0;
+        let psd = welch(&x, fs, 256, 0.5, WelchWindow::Hann, Detrend::Linear);
+        let inner = &psd.power[5..120];
+        let mean = inner.iter().sum::<f64>() / inner.len() as f64;
+        assert!((mean - 2.0 / fs).abs() < 0.03 * 2.0 / fs, "{mean}");
+    }
+
+    #[test]
+    fn detrending_removes_offset_and_ramp() {
+        let fs = 100.0;
+        let x: Vec<f64> = (0..4096).map(|k| 5.0 + 0.1 * k as f64).collect();
+        let lin = welch(&x, fs, 512, 0.5, WelchWindow::Hann, Detrend::Linear);
+        assert!(
+            lin.power.iter().all(|p| *p < 1e-18),
+            "{:?}",
+            &lin.power[..4]
+        );
+        let mean = welch(&x, fs, 512, 0.5, WelchWindow::Hann, Detrend::Mean);
+        assert!(mean.power[1] > 1.0);
+    }
+
+    #[test]
+    fn default_segment_is_near_a_second_and_fits_four_times() {
+        let o = WelchOptions::default();
+        assert_eq!(o.segment_for(100_000, 3200.0).unwrap(), 4096);
+        assert_eq!(o.segment_for(100_000, 1000.0).unwrap(), 1024);
+        assert_eq!(o.segment_for(2000, 1000.0).unwrap(), 256);
+        let bad = WelchOptions {
+            segment: Some(8),
+            ..o
+        };
+        assert!(bad.segment_for(1000, 100.0).is_err());
+    }
+}

@@ -1,0 +1,520 @@
+//! Sampled acceleration records: the JSON channels, the CSV formats (Klipper's raw
+//! accelerometer CSV, cmdshape's simulation CSV, any CSV with chosen columns), and the
+//! resampling of jittered timestamps onto a uniform grid (SPEC §7).
+
+use serde::{Deserialize, Serialize};
+
+use super::error::IdentifyError;
+
+/// Most samples in one record (10 min at 3.2 kHz, Klipper's ADXL345 rate).
+pub const SAMPLES_MAX: usize = 2_000_000;
+/// Most channels in one record.
+pub const CHANNELS_MAX: usize = 8;
+/// Largest |acceleration| accepted, in the record's own units.
+pub const VALUE_MAX: f64 = 1e9;
+/// Relative spread of the sample steps below which a record counts as uniform and is not
+/// resampled (float rounding of written timestamps stays far below it).
+pub const JITTER_TOLERANCE: f64 = 1e-6;
+
+/// The unit of a record's accelerations; every output is in m/s² (PSD in (m/s²)²/Hz).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Units {
+    #[serde(rename = "m_s2")]
+    MetresPerSecond2,
+    /// Klipper's raw accelerometer CSV.
+    #[serde(rename = "mm_s2")]
+    MillimetresPerSecond2,
+    /// Standard gravity, 9.80665 m/s².
+    #[serde(rename = "g")]
+    StandardGravity,
+}
+
+impl Units {
+    /// Metres per second squared per unit.
+    pub fn to_m_s2(self) -> f64 {
+        match self {
+            Units::MetresPerSecond2 => 1.0,
+            Units::MillimetresPerSecond2 => 1e-3,
+            Units::StandardGravity => 9.80665,
+        }
+    }
+}
+
+/// Where a record came from, as recognised from its header.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RecordFormat {
+    /// `{"t": [...], "a": [[...], ...]}`.
+    Json,
+    /// Klipper's raw accelerometer CSV, `#time,accel_x,accel_y,accel_z` (mm/s²).
+    Klipper,
+    /// cmdshape's simulation CSV (`t_s`, …, `end_effector_acceleration_m_s2`).
+    Cmdshape,
+    /// Any other CSV: a time column and acceleration columns.
+    Csv,
+}
+
+/// One acceleration channel (m/s²).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Channel {
+    pub name: String,
+    pub a: Vec<f64>,
+}
+
+/// A record as read: times as written (possibly jittered), channels in m/s². `lines` holds
+/// the CSV line of each sample, so a bad time can be named by its line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RawRecord {
+    pub t: Vec<f64>,
+    pub channels: Vec<Channel>,
+    pub format: RecordFormat,
+    /// The column of the times (CSV) or `t` (JSON).
+    pub time_name: String,
+    pub lines: Option<Vec<u64>>,
+}
+
+/// A uniformly sampled record: sample k at `start + k / sample_rate`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Record {
+    pub start: f64,
+    pub sample_rate: f64,
+    pub channels: Vec<Channel>,
+}
+
+impl Record {
+    pub fn len(&self) -> usize {
+        self.channels.first().map_or(0, |c| c.a.len())
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// How the record was sampled, and what was done about it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Sampling {
+    /// Samples as read.
+    pub samples: usize,
+    /// 1 / the median sample step (Hz).
+    pub sample_rate: f64,
+    /// Largest |step − median step| / median step of the record as read.
+    pub jitter: f64,
+    /// True when the steps spread by more than 1e-6 and the record was linearly
+    /// interpolated onto a uniform grid at the median step (SPEC §7).
+    pub resampled: bool,
+    /// Record length (s).
+    pub duration: f64,
+}
+
+/// Which CSV columns to read; `None` picks by the format's header.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CsvColumns {
+    pub time: Option<String>,
+    pub channels: Option<Vec<String>>,
+    pub units: Option<Units>,
+}
+
+impl RawRecord {
+    /// A JSON record: `t` and one list per channel in `a`, in `units`.
+    pub fn from_json(
+        t: Vec<f64>,
+        a: Vec<Vec<f64>>,
+        names: Option<Vec<String>>,
+        units: Units,
+    ) -> Result<Self, IdentifyError> {
+        if a.is_empty() || a.len() > CHANNELS_MAX {
+            return Err(IdentifyError::invalid(
+                "a",
+                format!("{} channels", a.len()),
+                format!("1..={CHANNELS_MAX} channels"),
+            ));
+        }
+        let names = match names {
+            Some(n) if n.len() != a.len() => {
+                return Err(IdentifyError::invalid(
+                    "names",
+                    format!("{} names", n.len()),
+                    format!("{} names, one per channel of a", a.len()),
+                ));
+            }
+            Some(n) => n,
+            None => (0..a.len()).map(|i| format!("a{i}")).collect(),
+        };
+        let scale = units.to_m_s2();
+        let mut channels = Vec::with_capacity(a.len());
+        for (i, (name, column)) in names.into_iter().zip(a).enumerate() {
+            if column.len() != t.len() {
+                return Err(IdentifyError::invalid(
+                    format!("a[{i}]"),
+                    format!("{} samples", column.len()),
+                    format!("{} samples, as many as t", t.len()),
+                ));
+            }
+            if let Some(k) = column
+                .iter()
+                .position(|v| !(v.is_finite() && v.abs() <= VALUE_MAX))
+            {
+                return Err(IdentifyError::invalid(
+                    format!("a[{i}][{k}]"),
+                    column[k],
+                    format!("a finite number in [-{VALUE_MAX:e}, {VALUE_MAX:e}]"),
+                ));
+            }
+            channels.push(Channel {
+                name,
+                a: column.into_iter().map(|v| v * scale).collect(),
+            });
+        }
+        Ok(RawRecord {
+            t,
+            channels,
+            format: RecordFormat::Json,
+            time_name: "t".into(),
+            lines: None,
+        })
+    }
+
+    /// Read a CSV record. The header is the first line that is not a `##` statistics line;
+    /// a leading `#` on it is dropped (Klipper writes `#time,accel_x,…`); later lines that
+    /// start with `#` are comments. Recognised headers: Klipper's (`time`, `accel_x`,
+    /// `accel_y`, `accel_z`, mm/s²) and cmdshape's simulation CSV (`t_s`, the end-effector
+    /// acceleration in m/s²); otherwise the time column is the one named `time`, `t`, `t_s`
+    /// or `time_s`, and every other column is a channel, in m/s² unless `units` says.
+    pub fn from_csv(text: &str, columns: &CsvColumns) -> Result<Self, IdentifyError> {
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .trim(csv::Trim::All)
+            .from_reader(text.as_bytes());
+        let mut header: Option<(Vec<String>, u64)> = None;
+        let mut rows: Vec<(u64, csv::StringRecord)> = Vec::new();
+        for result in reader.records() {
+            let record = result.map_err(|e| {
+                let line = e.position().map_or(0, |p| p.line());
+                IdentifyError::csv(line, "-", format!("not valid CSV: {e}"))
+            })?;
+            let line = record.position().map_or(0, |p| p.line());
+            let first = record.get(0).unwrap_or("");
+            if record.iter().all(str::is_empty) || first.starts_with("##") {
+                continue;
+            }
+            if header.is_none() {
+                let names = record
+                    .iter()
+                    .enumerate()
+                    .map(|(i, s)| {
+                        let s = if i == 0 {
+                            s.trim_start_matches('#').trim()
+                        } else {
+                            s
+                        };
+                        s.to_string()
+                    })
+                    .collect();
+                header = Some((names, line));
+                continue;
+            }
+            if first.starts_with('#') {
+                continue;
+            }
+            rows.push((line, record));
+        }
+        let Some((names, header_line)) = header else {
+            return Err(IdentifyError::csv(
+                1,
+                "-",
+                "the CSV is empty: no header line",
+            ));
+        };
+        let find = |want: &str| names.iter().position(|n| n.eq_ignore_ascii_case(want));
+        let klipper = ["time", "accel_x", "accel_y", "accel_z"]
+            .iter()
+            .all(|n| find(n).is_some());
+        let cmdshape = find("t_s").is_some() && find("end_effector_acceleration_m_s2").is_some();
+        let format = if klipper {
+            RecordFormat::Klipper
+        } else if cmdshape {
+            RecordFormat::Cmdshape
+        } else {
+            RecordFormat::Csv
+        };
+        let time_index = match &columns.time {
+            Some(name) => find(name).ok_or_else(|| {
+                IdentifyError::csv(
+                    header_line,
+                    name.clone(),
+                    format!("no time column named {name:?}; the header has {names:?}"),
+                )
+            })?,
+            None => ["time", "t", "t_s", "time_s"]
+                .iter()
+                .find_map(|n| find(n))
+                .ok_or_else(|| {
+                    IdentifyError::csv(
+                        header_line,
+                        "time",
+                        format!(
+                            "no time column (time, t, t_s or time_s) in the header {names:?}; \
+                             name one with time_column"
+                        ),
+                    )
+                })?,
+        };
+        let channel_indices: Vec<usize> = match &columns.channels {
+            Some(chosen) => chosen
+                .iter()
+                .map(|name| {
+                    find(name).ok_or_else(|| {
+                        IdentifyError::csv(
+                            header_line,
+                            name.clone(),
+                            format!("no column named {name:?}; the header has {names:?}"),
+                        )
+                    })
+                })
+                .collect::<Result<_, _>>()?,
+            None => match format {
+                RecordFormat::Klipper => ["accel_x", "accel_y", "accel_z"]
+                    .iter()
+                    .filter_map(|n| find(n))
+                    .collect(),
+                RecordFormat::Cmdshape => {
+                    vec![find("end_effector_acceleration_m_s2").unwrap_or(0)]
+                }
+                _ => (0..names.len()).filter(|&i| i != time_index).collect(),
+            },
+        };
+        if channel_indices.is_empty() || channel_indices.len() > CHANNELS_MAX {
+            return Err(IdentifyError::csv(
+                header_line,
+                "-",
+                format!(
+                    "{} acceleration columns: expected 1..={CHANNELS_MAX}",
+                    channel_indices.len()
+                ),
+            ));
+        }
+        if let Some(&i) = channel_indices.iter().find(|&&i| i == time_index) {
+            return Err(IdentifyError::csv(
+                header_line,
+                names[i].clone(),
+                "the time column cannot also be an acceleration column",
+            ));
+        }
+        let units = columns.units.unwrap_or(match format {
+            RecordFormat::Klipper => Units::MillimetresPerSecond2,
+            _ => Units::MetresPerSecond2,
+        });
+        if rows.len() > SAMPLES_MAX {
+            return Err(IdentifyError::invalid(
+                "csv",
+                format!("{} rows", rows.len()),
+                format!("at most {SAMPLES_MAX} samples"),
+            ));
+        }
+        let scale = units.to_m_s2();
+        let mut t = Vec::with_capacity(rows.len());
+        let mut lines = Vec::with_capacity(rows.len());
+        let mut data: Vec<Vec<f64>> = vec![Vec::with_capacity(rows.len()); channel_indices.len()];
+        for (line, row) in &rows {
+            let cell = |i: usize| -> Result<f64, IdentifyError> {
+                let text = row.get(i).ok_or_else(|| {
+                    IdentifyError::csv(
+                        *line,
+                        names[i].clone(),
+                        format!("missing: the row has {} cells", row.len()),
+                    )
+                })?;
+                let v: f64 = text.parse().map_err(|_| {
+                    IdentifyError::csv(*line, names[i].clone(), format!("{text:?} is not a number"))
+                })?;
+                if v.is_finite() && v.abs() <= VALUE_MAX {
+                    Ok(v)
+                } else {
+                    Err(IdentifyError::csv(
+                        *line,
+                        names[i].clone(),
+                        format!("{text} is not a finite number within ±{VALUE_MAX:e}"),
+                    ))
+                }
+            };
+            t.push(cell(time_index)?);
+            lines.push(*line);
+            for (c, &i) in channel_indices.iter().enumerate() {
+                data[c].push(cell(i)? * scale);
+            }
+        }
+        Ok(RawRecord {
+            t,
+            channels: channel_indices
+                .iter()
+                .zip(data)
+                .map(|(&i, a)| Channel {
+                    name: names[i].clone(),
+                    a,
+                })
+                .collect(),
+            format,
+            time_name: names[time_index].clone(),
+            lines: Some(lines),
+        })
+    }
+
+    /// The error for a bad time at sample `k`: its CSV line and column, or `t[k]`.
+    fn time_error(&self, k: usize, message: String) -> IdentifyError {
+        match &self.lines {
+            Some(lines) => IdentifyError::csv(lines[k], self.time_name.clone(), message),
+            None => IdentifyError::invalid(format!("t[{k}]"), self.t[k], message),
+        }
+    }
+
+    /// Check the times (at least `min_samples`, finite, strictly increasing) and put the
+    /// record on a uniform grid: kept as it is when the steps spread by less than
+    /// [`JITTER_TOLERANCE`], else linearly interpolated at the median step (SPEC §7).
+    pub fn uniform(self, min_samples: usize) -> Result<(Record, Sampling), IdentifyError> {
+        let n = self.t.len();
+        if n < min_samples.max(2) {
+            return Err(IdentifyError::invalid(
+                if self.lines.is_some() { "csv" } else { "t" },
+                format!("{n} samples"),
+                format!(
+                    "at least {} samples (one Welch segment)",
+                    min_samples.max(2)
+                ),
+            ));
+        }
+        if n > SAMPLES_MAX {
+            return Err(IdentifyError::invalid(
+                "t",
+                format!("{n} samples"),
+                format!("at most {SAMPLES_MAX} samples"),
+            ));
+        }
+        for k in 0..n {
+            if !self.t[k].is_finite() {
+                return Err(self.time_error(k, format!("time {} is not finite", self.t[k])));
+            }
+            if k > 0 && self.t[k] <= self.t[k - 1] {
+                let what = if self.t[k] == self.t[k - 1] {
+                    "a duplicate time"
+                } else {
+                    "a time before the previous one"
+                };
+                return Err(self.time_error(
+                    k,
+                    format!(
+                        "{what}: {} after {}; times must strictly increase",
+                        self.t[k],
+                        self.t[k - 1]
+                    ),
+                ));
+            }
+        }
+        let mut steps: Vec<f64> = self.t.windows(2).map(|w| w[1] - w[0]).collect();
+        steps.sort_by(f64::total_cmp);
+        let median = steps[steps.len() / 2];
+        let jitter = steps
+            .iter()
+            .map(|s| (s - median).abs() / median)
+            .fold(0.0, f64::max);
+        let duration = self.t[n - 1] - self.t[0];
+        let sampling = Sampling {
+            samples: n,
+            sample_rate: 1.0 / median,
+            jitter,
+            resampled: jitter > JITTER_TOLERANCE,
+            duration,
+        };
+        let start = self.t[0];
+        let channels = if sampling.resampled {
+            let m = (duration / median).floor() as usize + 1;
+            let grid: Vec<f64> = (0..m).map(|k| start + k as f64 * median).collect();
+            self.channels
+                .into_iter()
+                .map(|c| Channel {
+                    a: interpolate(&self.t, &c.a, &grid),
+                    name: c.name,
+                })
+                .collect()
+        } else {
+            self.channels
+        };
+        Ok((
+            Record {
+                start,
+                sample_rate: sampling.sample_rate,
+                channels,
+            },
+            sampling,
+        ))
+    }
+}
+
+/// Linear interpolation of (t, y) at increasing `grid` points inside [t₀, t_end].
+fn interpolate(t: &[f64], y: &[f64], grid: &[f64]) -> Vec<f64> {
+    let mut k = 0;
+    grid.iter()
+        .map(|&g| {
+            while k + 2 < t.len() && t[k + 1] < g {
+                k += 1;
+            }
+            let u = ((g - t[k]) / (t[k + 1] - t[k])).clamp(0.0, 1.0);
+            y[k] + u * (y[k + 1] - y[k])
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn klipper_header_stats_line_and_units() {
+        let text = "##x_mean=1\n#time,accel_x,accel_y,accel_z\n0.0,1000,0,9810\n\
+                    0.001,2000,0,9810\n# a comment\n0.002,3000,0,9810\n";
+        let r = RawRecord::from_csv(text, &CsvColumns::default()).unwrap();
+        assert_eq!(r.format, RecordFormat::Klipper);
+        assert_eq!(r.channels.len(), 3);
+        assert_eq!(r.channels[0].a, vec![1.0, 2.0, 3.0]);
+        assert_eq!(r.lines.as_deref(), Some(&[3, 4, 6][..]));
+    }
+
+    #[test]
+    fn bad_cells_name_their_line_and_column() {
+        let text = "#time,accel_x,accel_y,accel_z\n0,1,2,3\n0.001,1,x,3\n";
+        let e = RawRecord::from_csv(text, &CsvColumns::default()).unwrap_err();
+        assert_eq!(
+            e,
+            IdentifyError::csv(3, "accel_y", "\"x\" is not a number".to_string())
+        );
+        let text = "a,b\n1,2\n";
+        let e = RawRecord::from_csv(text, &CsvColumns::default()).unwrap_err();
+        assert!(matches!(e, IdentifyError::Csv { line: 1, ref column, .. } if column == "time"));
+    }
+
+    #[test]
+    fn duplicate_time_is_named_by_line() {
+        let text = "t,a\n0,1\n0.5,2\n0.5,3\n1,4\n";
+        let r = RawRecord::from_csv(text, &CsvColumns::default()).unwrap();
+        let e = r.uniform(2).unwrap_err();
+        assert!(matches!(e, IdentifyError::Csv { line: 4, ref column, .. } if column == "t"));
+    }
+
+    #[test]
+    fn jittered_times_are_resampled_linearly() {
+        // A ramp stays a ramp under linear interpolation, whatever the jitter.
+        let t: Vec<f64> = (0..200)
+            .map(|k| k as f64 * 0.01 + if k % 3 == 1 { 0.002 } else { 0.0 })
+            .collect();
+        let a = vec![t.iter().map(|x| 3.0 * x + 1.0).collect()];
+        let raw = RawRecord::from_json(t, a, None, Units::MetresPerSecond2).unwrap();
+        let (rec, s) = raw.uniform(2).unwrap();
+        assert!(s.resampled && s.jitter > 0.1);
+        assert!((s.sample_rate - 100.0).abs() < 1e-9);
+        for (k, v) in rec.channels[0].a.iter().enumerate() {
+            let tk = rec.start + k as f64 / rec.sample_rate;
+            assert!((v - (3.0 * tk + 1.0)).abs() < 1e-9);
+        }
+    }
+}

@@ -1,0 +1,521 @@
+//! A modal plant (SPEC §7): N damped modes x_i'' + 2ζ_i ω_i x_i' + ω_i² x_i = −g_i a(t),
+//! driven by a command's acceleration a(t) held over each sample, integrated exactly by the
+//! per-sample discretisation [x; x']_{k+1} = Φ_i [x; x']_k + Γ_i a_k, with Φ_i = e^{A_i h} and
+//! Γ_i = ∫₀ʰ e^{A_i s} ds B_i from one 3×3 matrix exponential per mode and step (Van Loan).
+//! Its result scores the move by the residual of the absolute acceleration
+//! y = Σ g_i(−2ζ_i ω_i x_i' − ω_i² x_i) after the command ends, and by that residual over the
+//! one the unshaped bang-bang of the same displacement and time leaves.
+//!
+//! Start at [`simulate_modal`]: a [`ModalSimulationRequest`] in, a [`ModalSimulationResult`]
+//! out. Pure and synchronous.
+
+use std::f64::consts::PI;
+use std::time::Instant;
+
+use nalgebra::{Matrix2, Matrix3, Vector2};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::shaping::{self, DesignRequest, MotorTrajectory, ShapingError};
+
+/// Most modes of a modal plant (as many as a design suppresses).
+pub const MODES_MAX: usize = 8;
+/// Largest ω (rad/s), |gain| and simulated duration (s) accepted.
+pub const OMEGA_MAX: f64 = 1e6;
+pub const GAIN_MAX: f64 = 1e6;
+pub const DURATION_MAX: f64 = 120.0;
+/// Damping ratios accepted: [0, 1) (an overdamped "mode" does not ring).
+pub const DAMPING_MAX: f64 = 0.999;
+
+/// Everything that can go wrong in a modal simulation.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ModalError {
+    /// A request field outside its documented range (`plant.modes[1]`, `simulation.axis`).
+    #[error("{field} = {value} is out of range: expected {expected}")]
+    InvalidParameter {
+        field: String,
+        value: String,
+        expected: String,
+    },
+    /// The shaping core could not design the move.
+    #[error(transparent)]
+    Shaping(#[from] ShapingError),
+}
+
+impl ModalError {
+    fn invalid(
+        field: impl Into<String>,
+        value: impl std::fmt::Display,
+        expected: impl Into<String>,
+    ) -> Self {
+        ModalError::InvalidParameter {
+            field: field.into(),
+            value: value.to_string(),
+            expected: expected.into(),
+        }
+    }
+
+    /// The request field at fault, if the error is about one.
+    pub fn field(&self) -> Option<String> {
+        match self {
+            ModalError::InvalidParameter { field, .. } => Some(field.clone()),
+            ModalError::Shaping(e) => e.field().map(|f| format!("design.{f}")),
+        }
+    }
+}
+
+/// Which plant a simulation runs: always `"modal"` here (the thesis robot is the default of
+/// `POST /api/simulate` when `plant` is absent).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlantKind {
+    Modal,
+}
+
+/// N damped modes: `modes` ω_i (rad/s), `damping` ζ_i, `gains` g_i (default 1 each).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModalPlant {
+    pub kind: PlantKind,
+    pub modes: Vec<f64>,
+    pub damping: Vec<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gains: Option<Vec<f64>>,
+}
+
+/// How long, and what to keep.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModalSimulationParams {
+    /// Simulated time (s), past the command's end, at most 120; default 6.
+    #[serde(default = "default_duration")]
+    pub duration: f64,
+    /// Which joint of the design (or motor of the trajectory) drives the plant; default 0.
+    #[serde(default)]
+    pub axis: usize,
+    /// |y| the response must stay within to count as settled, in the command's
+    /// acceleration units; default 1 % of the command's peak |a|.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub settling_tolerance: Option<f64>,
+    /// Keep every `decimation`-th sample in the series, 1..=1000; default 10.
+    #[serde(default = "default_decimation")]
+    pub decimation: usize,
+}
+
+fn default_duration() -> f64 {
+    6.0
+}
+
+fn default_decimation() -> usize {
+    10
+}
+
+impl Default for ModalSimulationParams {
+    fn default() -> Self {
+        ModalSimulationParams {
+            duration: default_duration(),
+            axis: 0,
+            settling_tolerance: None,
+            decimation: default_decimation(),
+        }
+    }
+}
+
+/// A simulation of a move on a modal plant: exactly one of `design` and `trajectory`.
+/// The command's acceleration a(t) is a design's link-side acceleration (the motor's ÷
+/// `gear_ratio`, in displacement units per s²) or a posted trajectory's column `axis`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModalSimulationRequest {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub design: Option<DesignRequest>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trajectory: Option<MotorTrajectory>,
+    pub plant: ModalPlant,
+    #[serde(default)]
+    pub simulation: ModalSimulationParams,
+}
+
+/// The residual metrics of a modal simulation (SPEC §7).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModalMetrics {
+    /// Peak-to-peak of y after the command ends (command acceleration units).
+    pub residual_vibration: f64,
+    /// `residual_vibration` over the bang-bang's, in %; `null` when the bang-bang leaves
+    /// no residual at all (an undamped mode exactly on one of its nulls, ωT = 4πk).
+    pub residual_percent: Option<f64>,
+    /// The unshaped bang-bang's peak-to-peak residual on the same plant.
+    pub bang_bang_residual_vibration: f64,
+    /// Time after the command's end from which |y| stays within the tolerance (s).
+    pub settling_time: f64,
+    pub settling_tolerance: f64,
+    /// Whether |y| is within the tolerance at the end of the simulation.
+    pub settled: bool,
+    /// Peak |a(t)| of the command.
+    pub peak_acceleration: f64,
+}
+
+/// The sampled series, every `decimation`-th step.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct ModalSeries {
+    pub t: Vec<f64>,
+    /// a(t), the command's acceleration.
+    pub command_acceleration: Vec<f64>,
+    /// y(t), the plant's absolute acceleration.
+    pub acceleration: Vec<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModalSimulationResult {
+    pub metrics: ModalMetrics,
+    /// End of the command (s).
+    pub command_end: f64,
+    pub series: ModalSeries,
+    /// Wall time of the simulation (ms).
+    pub time_ms: f64,
+}
+
+/// One mode's exact update over a step h: Φ = e^{Ah}, Γ = ∫₀ʰ e^{As} ds B (Van Loan: the
+/// exponential of [[A, B], [0, 0]] h), A = [[0, 1], [−ω², −2ζω]], B = [0, −g].
+pub fn discretise(omega: f64, zeta: f64, gain: f64, h: f64) -> (Matrix2<f64>, Vector2<f64>) {
+    let m = Matrix3::new(
+        0.0,
+        1.0,
+        0.0,
+        -omega * omega,
+        -2.0 * zeta * omega,
+        -gain,
+        0.0,
+        0.0,
+        0.0,
+    ) * h;
+    let e = m.exp();
+    (
+        Matrix2::new(e[(0, 0)], e[(0, 1)], e[(1, 0)], e[(1, 1)]),
+        Vector2::new(e[(0, 2)], e[(1, 2)]),
+    )
+}
+
+/// The checked plant: (ω, ζ, g) per mode. Every ω must lie below the Nyquist frequency
+/// π × `sample_rate` of the command.
+fn checked_plant(p: &ModalPlant, sample_rate: f64) -> Result<Vec<(f64, f64, f64)>, ModalError> {
+    let n = p.modes.len();
+    if !(1..=MODES_MAX).contains(&n) {
+        return Err(ModalError::invalid(
+            "plant.modes",
+            format!("{n} modes"),
+            format!("1..={MODES_MAX} mode frequencies (rad/s)"),
+        ));
+    }
+    let gains = p.gains.clone().unwrap_or_else(|| vec![1.0; n]);
+    for (name, len) in [
+        ("plant.damping", p.damping.len()),
+        ("plant.gains", gains.len()),
+    ] {
+        if len != n {
+            return Err(ModalError::invalid(
+                name,
+                format!("{len} values"),
+                format!("{n} values, one per mode of plant.modes"),
+            ));
+        }
+    }
+    let nyquist = PI * sample_rate;
+    let mut out = Vec::with_capacity(n);
+    for i in 0..n {
+        let (w, z, g) = (p.modes[i], p.damping[i], gains[i]);
+        if !(w.is_finite() && w > 0.0 && w <= OMEGA_MAX) {
+            return Err(ModalError::invalid(
+                format!("plant.modes[{i}]"),
+                w,
+                format!("a frequency in (0, {OMEGA_MAX:e}] rad/s"),
+            ));
+        }
+        if w >= nyquist {
+            return Err(ModalError::invalid(
+                format!("plant.modes[{i}]"),
+                w,
+                format!(
+                    "below the command's Nyquist frequency π × sample_rate = {nyquist} rad/s \
+                     (raise the design's sample_rate)"
+                ),
+            ));
+        }
+        if !(z.is_finite() && (0.0..=DAMPING_MAX).contains(&z)) {
+            return Err(ModalError::invalid(
+                format!("plant.damping[{i}]"),
+                z,
+                format!("a damping ratio in [0, {DAMPING_MAX}]"),
+            ));
+        }
+        if !(g.is_finite() && g.abs() <= GAIN_MAX) {
+            return Err(ModalError::invalid(
+                format!("plant.gains[{i}]"),
+                g,
+                format!("a finite gain in [-{GAIN_MAX:e}, {GAIN_MAX:e}]"),
+            ));
+        }
+        out.push((w, z, g));
+    }
+    Ok(out)
+}
+
+/// The response y_k at every sample of a zero-order-held command `a` on `t`, continued at
+/// rest (a = 0) with step `tail_step` up to `duration`. Returns (times, a, y).
+pub fn respond(
+    plant: &[(f64, f64, f64)],
+    t: &[f64],
+    a: &[f64],
+    tail_step: f64,
+    duration: f64,
+) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let mut times = t.to_vec();
+    let mut accel = a.to_vec();
+    let end = *t.last().unwrap_or(&0.0);
+    let tail = ((duration - end) / tail_step).round().max(0.0) as usize;
+    times.extend((1..=tail).map(|k| end + k as f64 * tail_step));
+    accel.resize(times.len(), 0.0);
+    if let Some(last) = t.len().checked_sub(1) {
+        // The command's last sample ends the move: the plant is at rest input from there.
+        accel[last] = 0.0;
+    }
+    let mut y = vec![0.0; times.len()];
+    for &(w, z, g) in plant {
+        let mut state = Vector2::zeros();
+        let mut cached: Option<(f64, Matrix2<f64>, Vector2<f64>)> = None;
+        y[0] += g * (-2.0 * z * w * state[1] - w * w * state[0]);
+        for k in 0..times.len() - 1 {
+            let h = times[k + 1] - times[k];
+            let (phi, gamma) = match cached {
+                Some((hc, phi, gamma)) if (hc - h).abs() <= 1e-12 * h => (phi, gamma),
+                _ => {
+                    let (phi, gamma) = discretise(w, z, g, h);
+                    cached = Some((h, phi, gamma));
+                    (phi, gamma)
+                }
+            };
+            state = phi * state + gamma * accel[k];
+            y[k + 1] += g * (-2.0 * z * w * state[1] - w * w * state[0]);
+        }
+    }
+    (times, accel, y)
+}
+
+/// Simulate a move on a modal plant (SPEC §7).
+pub fn simulate_modal(req: &ModalSimulationRequest) -> Result<ModalSimulationResult, ModalError> {
+    let start = Instant::now();
+    let sim = &req.simulation;
+    if !(sim.duration.is_finite() && sim.duration > 0.0 && sim.duration <= DURATION_MAX) {
+        return Err(ModalError::invalid(
+            "simulation.duration",
+            sim.duration,
+            format!("a duration in (0, {DURATION_MAX}] s"),
+        ));
+    }
+    if !(1..=1000).contains(&sim.decimation) {
+        return Err(ModalError::invalid(
+            "simulation.decimation",
+            sim.decimation,
+            "an integer in 1..=1000",
+        ));
+    }
+    let (t, a, displacement) = match (&req.design, &req.trajectory) {
+        (Some(d), None) => {
+            d.validate()?;
+            if sim.axis >= d.displacement.len() {
+                return Err(ModalError::invalid(
+                    "simulation.axis",
+                    sim.axis,
+                    format!(
+                        "a joint index below design.displacement's {}",
+                        d.displacement.len()
+                    ),
+                ));
+            }
+            let traj = shaping::motor_trajectory(d)?;
+            let a: Vec<f64> = traj.acceleration[sim.axis]
+                .iter()
+                .map(|v| v / d.gear_ratio)
+                .collect();
+            (traj.t, a, d.displacement[sim.axis])
+        }
+        (None, Some(traj)) => {
+            check_trajectory(traj, sim.axis)?;
+            let p = &traj.position[sim.axis];
+            (
+                traj.t.clone(),
+                traj.acceleration[sim.axis].clone(),
+                p[p.len() - 1] - p[0],
+            )
+        }
+        _ => {
+            return Err(ModalError::invalid(
+                "design",
+                if req.design.is_some() {
+                    "both design and trajectory"
+                } else {
+                    "neither design nor trajectory"
+                },
+                "exactly one of design and trajectory",
+            ));
+        }
+    };
+    let n = t.len();
+    let command_end = t[n - 1];
+    let step = command_end / (n - 1) as f64;
+    if sim.duration <= command_end {
+        return Err(ModalError::invalid(
+            "simulation.duration",
+            sim.duration,
+            format!("more than the command's end, {command_end} s"),
+        ));
+    }
+    let min_step = t
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .fold(f64::INFINITY, f64::min);
+    let plant = checked_plant(&req.plant, 1.0 / min_step)?;
+    let peak_acceleration = a.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    let tolerance = sim.settling_tolerance.unwrap_or(0.01 * peak_acceleration);
+    if !(tolerance.is_finite() && tolerance > 0.0) {
+        return Err(ModalError::invalid(
+            "simulation.settling_tolerance",
+            tolerance,
+            "a positive acceleration (a command at rest has no default tolerance)",
+        ));
+    }
+    let (times, accel, y) = respond(&plant, &t, &a, step, sim.duration);
+    // The unshaped bang-bang of the same displacement and time, on the same samples.
+    let level = 4.0 * displacement / (command_end * command_end);
+    let bang: Vec<f64> = t
+        .iter()
+        .map(|&s| if s < command_end / 2.0 { level } else { -level })
+        .collect();
+    let (_, _, y_bang) = respond(&plant, &t, &bang, step, sim.duration);
+    let after = n - 1;
+    let p2p = |y: &[f64]| {
+        let (lo, hi) = y[after..]
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+                (l.min(v), h.max(v))
+            });
+        hi - lo
+    };
+    let residual = p2p(&y);
+    let reference = p2p(&y_bang);
+    let last_out = y[after..].iter().rposition(|v| v.abs() > tolerance);
+    let settled = last_out.is_none_or(|k| after + k + 1 < y.len());
+    let settling_time = match last_out {
+        Some(k) => times[(after + k + 1).min(times.len() - 1)] - command_end,
+        None => 0.0,
+    };
+    let keep = |v: &[f64]| {
+        v.iter()
+            .step_by(sim.decimation)
+            .copied()
+            .collect::<Vec<_>>()
+    };
+    Ok(ModalSimulationResult {
+        metrics: ModalMetrics {
+            residual_vibration: residual,
+            residual_percent: (reference > 1e-12 * (residual + peak_acceleration))
+                .then(|| 100.0 * residual / reference),
+            bang_bang_residual_vibration: reference,
+            settling_time,
+            settling_tolerance: tolerance,
+            settled,
+            peak_acceleration,
+        },
+        command_end,
+        series: ModalSeries {
+            t: keep(&times),
+            command_acceleration: keep(&accel),
+            acceleration: keep(&y),
+        },
+        time_ms: start.elapsed().as_secs_f64() * 1e3,
+    })
+}
+
+/// A posted trajectory: `t` from 0, strictly increasing, columns as long, `axis` present.
+fn check_trajectory(traj: &MotorTrajectory, axis: usize) -> Result<(), ModalError> {
+    let n = traj.t.len();
+    if !(2..=1_200_001).contains(&n) {
+        return Err(ModalError::invalid(
+            "trajectory.t",
+            format!("{n} samples"),
+            "2..=1200001 samples",
+        ));
+    }
+    if axis >= traj.acceleration.len() || axis >= traj.position.len() {
+        return Err(ModalError::invalid(
+            "simulation.axis",
+            axis,
+            format!(
+                "a column index below trajectory.acceleration's {}",
+                traj.acceleration.len()
+            ),
+        ));
+    }
+    for (name, col) in [
+        ("acceleration", &traj.acceleration[axis]),
+        ("position", &traj.position[axis]),
+    ] {
+        if col.len() != n {
+            return Err(ModalError::invalid(
+                format!("trajectory.{name}[{axis}]"),
+                format!("{} samples", col.len()),
+                format!("{n} samples, as many as t"),
+            ));
+        }
+        if let Some(k) = col.iter().position(|v| !(v.is_finite() && v.abs() <= 1e6)) {
+            return Err(ModalError::invalid(
+                format!("trajectory.{name}[{axis}][{k}]"),
+                col[k],
+                "a finite number in [-1e6, 1e6]",
+            ));
+        }
+    }
+    if traj.t[0].abs() > 1e-12 {
+        return Err(ModalError::invalid("trajectory.t[0]", traj.t[0], "0"));
+    }
+    for k in 1..n {
+        if !(traj.t[k].is_finite() && traj.t[k] > traj.t[k - 1]) {
+            return Err(ModalError::invalid(
+                format!("trajectory.t[{k}]"),
+                traj.t[k],
+                format!("a finite time greater than t[{}]", k - 1),
+            ));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn discretisation_matches_the_closed_form_free_response() {
+        // Free response of an underdamped mode from x = 1, x' = 0.
+        let (w, z, h) = (30.0, 0.05, 1e-3);
+        let (phi, _) = discretise(w, z, 1.0, h);
+        let wd = w * (1.0 - z * z).sqrt();
+        let x = |t: f64| (-z * w * t).exp() * ((wd * t).cos() + z * w / wd * (wd * t).sin());
+        let mut s = Vector2::new(1.0, 0.0);
+        for _ in 0..1000 {
+            s = phi * s;
+        }
+        assert!((s[0] - x(1.0)).abs() < 1e-10, "{} vs {}", s[0], x(1.0));
+    }
+
+    #[test]
+    fn constant_input_settles_at_its_static_deflection() {
+        let (w, z, g, a) = (10.0, 0.3, 2.0, 5.0);
+        let (phi, gamma) = discretise(w, z, g, 0.01);
+        let mut s = Vector2::zeros();
+        for _ in 0..5000 {
+            s = phi * s + gamma * a;
+        }
+        assert!((s[0] + g * a / (w * w)).abs() < 1e-10);
+    }
+}
