@@ -27,7 +27,7 @@ use std::f64::consts::PI;
 use serde::{Deserialize, Serialize};
 
 pub use error::IdentifyError;
-pub use peaks::{DampingMethod, Mode, PeakOptions, flag_harmonics};
+pub use peaks::{DampingMethod, Mode, PeakOptions, flag_harmonics, half_power_mode};
 pub use pencil::{PencilFit, Pole, matrix_pencil};
 pub use psd::{Detrend, Psd, WelchOptions, WelchWindow, welch};
 pub use record::{Channel, CsvColumns, RawRecord, Record, RecordFormat, Sampling, Units};
@@ -269,6 +269,9 @@ fn free_decay_window(
     Ok((first, order))
 }
 
+/// Poles damped more than this are taken for the noise the extra poles absorb.
+const NOISE_DAMPING: f64 = 0.5;
+
 /// Modes of a free decay `y` at `fs` by the matrix pencil (SPEC §7). The decay is averaged
 /// over blocks of D samples and kept one sample a block (an FIR filter and a decimation: the
 /// poles of a sum of damped exponentials survive both, z → z^D), with D chosen so the fit
@@ -312,19 +315,19 @@ fn decay_modes(
         .iter()
         .filter(|p| {
             let f = p.omega / (2.0 * PI);
-            f >= settings.min_hz && f <= settings.max_hz && p.zeta > 0.0 && p.zeta < 1.0
+            f >= settings.min_hz && f <= settings.max_hz && p.zeta > 0.0 && p.zeta < NOISE_DAMPING
         })
         .collect();
-    let strongest = in_band.first().map_or(0.0, |p| p.rms);
+    let strongest = in_band.first().map_or(0.0, |p| p.amplitude);
     let mut modes: Vec<Mode> = in_band
         .iter()
-        .filter(|p| p.rms >= settings.threshold.sqrt() * strongest)
+        .filter(|p| p.amplitude >= settings.threshold.sqrt() * strongest)
         .take(settings.max_modes)
         .map(|p| Mode {
             omega: p.omega,
             frequency_hz: p.omega / (2.0 * PI),
             damping_ratio: p.zeta,
-            amplitude: p.rms / strongest,
+            amplitude: p.amplitude / strongest,
             quality: fit.r_squared,
             damping_method: DampingMethod::FreeDecay,
             harmonic_of: None,

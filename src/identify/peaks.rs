@@ -31,8 +31,8 @@ pub struct PeakOptions {
     /// Highest frequency searched (Hz), at most the Nyquist frequency; default Nyquist.
     #[serde(default)]
     pub max_frequency_hz: Option<f64>,
-    /// Relative distance from k·f (k = 2..=6) within which a weaker peak counts as a
-    /// harmonic of a stronger one at f, [0, 0.1]; default 0.02.
+    /// Relative distance from k·f (k = 2..=4) within which a peak counts as a possible
+    /// harmonic of a lower one at f, [0, 0.1]; default 0.03.
     #[serde(default)]
     pub harmonic_tolerance: Option<f64>,
 }
@@ -80,7 +80,7 @@ impl PeakOptions {
                 format!("less than peaks.max_frequency_hz = {max_hz}"),
             ));
         }
-        let harmonic_tolerance = self.harmonic_tolerance.unwrap_or(0.02);
+        let harmonic_tolerance = self.harmonic_tolerance.unwrap_or(0.03);
         check_range(
             "peaks.harmonic_tolerance",
             harmonic_tolerance,
@@ -119,22 +119,29 @@ pub struct Mode {
     pub frequency_hz: f64,
     pub damping_ratio: f64,
     /// Relative amplitude, 1 for the channel's strongest mode: √(peak power / largest
-    /// peak power) from a PSD, the RMS over the fit window relative to the strongest from
-    /// a free decay.
+    /// peak power) from a PSD, the amplitude at the start of the decay relative to the
+    /// largest from a free decay (poles damped past ζ = 0.5 are taken for noise).
     pub amplitude: f64,
     /// Confidence in [0, 1]. PSD: 1 − (median power of the band / peak power), times
     /// min(1, half-power width / 3 bins). Free decay: the fraction of the fitted window's
     /// energy that the fitted modes explain (R²), for the whole fit.
     pub quality: f64,
     pub damping_method: DampingMethod,
-    /// Hz of a stronger mode of which this one sits at an integer multiple (within
+    /// Hz of a lower mode of which this one sits at 2, 3 or 4 times the frequency (within
     /// `peaks.harmonic_tolerance`): possibly a harmonic of it (kinematics that square the
     /// motion put one at twice its frequency), not a mode of its own.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub harmonic_of: Option<f64>,
 }
 
-/// Peaks of `psd` in the band, strongest first, with half-power damping (SPEC §7).
+/// Peaks of `psd` in the band, strongest first, with half-power damping (SPEC §7). The
+/// frequency is the parabolic refinement of the top three bins, or, where the half-power
+/// band spans at least [`RESOLVED_BINS`] bins, a least-squares fit of a mode's |H|² to the
+/// whole band (`band_fit`; [`half_power_mode`] of its edges should that fail), since the top
+/// of a broad, noisy peak wanders by bins. The half-power relations hold
+/// for a mode seen in displacement; in an acceleration PSD of a force-driven mode the f⁴
+/// weighting moves a broad peak up by about ζ², so there the damping is approximate and the
+/// free-decay fit is the better estimate.
 pub fn psd_modes(psd: &Psd, settings: &PeakSettings) -> Vec<Mode> {
     let p = &psd.power;
     let f = &psd.frequency_hz;
@@ -208,9 +215,17 @@ pub fn psd_modes(psd: &Psd, settings: &PeakSettings) -> Vec<Mode> {
         } else {
             f[right]
         };
+        // A shoulder of a stronger peak (a noise ripple on its slope) is not a peak.
+        if p[left..=right].iter().any(|&v| v > p[k]) {
+            continue;
+        }
         let width = (f2 - f1).max(df * 0.5);
-        let zeta = (width / (2.0 * fn_hz)).min(1.0);
         let resolved = width >= RESOLVED_BINS * df;
+        let (fn_hz, zeta) = if resolved {
+            band_fit(f, p, left, right).unwrap_or_else(|| half_power_mode(f1, f2))
+        } else {
+            (fn_hz, (width / (2.0 * fn_hz)).min(1.0))
+        };
         taken.push((f1, f2));
         modes.push(Mode {
             omega: 2.0 * PI * fn_hz,
@@ -236,14 +251,68 @@ pub fn psd_modes(psd: &Psd, settings: &PeakSettings) -> Vec<Mode> {
     modes
 }
 
-/// Mark each mode lying within `tolerance` (relative) of k·f, k = 2..=6, of a stronger
-/// mode at f. `modes` must be sorted strongest first.
+/// Natural frequency and damping from the half-power frequencies f₁ < f₂ of a mode's
+/// |H|² = 1/((f_n² − f²)² + (2ζ f_n f)²): f₁² + f₂² = 2 f_n² (1 − 2ζ²) and
+/// f₂² − f₁² = 4ζ√(1 − ζ²) f_n², so with q = (f₂² − f₁²)/(f₂² + f₁²),
+/// ζ² = (1 − 1/√(1 + q²))/2 and f_n = √((f₁² + f₂²)/2 / (1 − 2ζ²)). For small ζ this is
+/// SPEC §7's ζ ≈ (f₂ − f₁)/(2 f_n) about the band's centre; for ζ = 0.1 the centre is
+/// 1.5 % below f_n and this is exact.
+pub fn half_power_mode(f1: f64, f2: f64) -> (f64, f64) {
+    let (a, b) = (f1 * f1, f2 * f2);
+    let q = (b - a) / (b + a);
+    let zeta2 = (0.5 * (1.0 - 1.0 / (1.0 + q * q).sqrt())).min(0.24);
+    (((a + b) / 2.0 / (1.0 - 2.0 * zeta2)).sqrt(), zeta2.sqrt())
+}
+
+/// The mode whose |H|² best fits the bins `lo..=hi` (its half-power band): 1/|H|² =
+/// (f_n² − f²)² + (2ζ f_n f)² is α f⁴ + β f² + γ up to scale, linear in (α, β, γ), fitted by
+/// least squares with each bin weighted by P² (Welch's bins scatter by a fraction of
+/// themselves); then f_n⁴ = γ/α and ζ² = (β/α + 2 f_n²)/(4 f_n²). Every bin of the band
+/// counts, not only the two where it crosses half power, which is what brings the
+/// frequency of a broad, noisy peak within a fraction of a bin. `None` when the fit is not
+/// a mode (too few bins, or a non-positive f_n⁴ or ζ²).
+fn band_fit(f: &[f64], p: &[f64], lo: usize, hi: usize) -> Option<(f64, f64)> {
+    if hi < lo + 3 {
+        return None;
+    }
+    let scale = f[hi];
+    let mut ata = nalgebra::Matrix3::<f64>::zeros();
+    let mut atb = nalgebra::Vector3::<f64>::zeros();
+    for k in lo..=hi {
+        if p[k] <= 0.0 {
+            continue;
+        }
+        let x = f[k] / scale;
+        let row = nalgebra::Vector3::new(x.powi(4), x * x, 1.0);
+        // Residual in 1/P weighted by P: (row·θ − 1/P) P = row·θ P − 1.
+        let r = row * p[k];
+        ata += r * r.transpose();
+        atb += r;
+    }
+    let theta = ata.lu().solve(&atb)?;
+    let (a, b, c) = (theta[0], theta[1], theta[2]);
+    if !(a > 0.0 && c > 0.0) {
+        return None;
+    }
+    let fn2 = (c / a).sqrt();
+    let zeta2 = (b / a + 2.0 * fn2) / (4.0 * fn2);
+    if !(zeta2 > 0.0 && zeta2 < 0.25) {
+        return None;
+    }
+    Some((fn2.sqrt() * scale, zeta2.sqrt()))
+}
+
+/// Mark each mode lying within `tolerance` (relative) of k·f, k = 2..=4, of a lower mode
+/// at f that is not itself marked: possibly a harmonic of it, whichever is stronger (the
+/// squaring kinematics of an arm's end point can put more power at 2f than at f).
 pub fn flag_harmonics(modes: &mut [Mode], tolerance: f64) {
-    for i in 1..modes.len() {
+    let mut order: Vec<usize> = (0..modes.len()).collect();
+    order.sort_by(|&a, &b| modes[a].frequency_hz.total_cmp(&modes[b].frequency_hz));
+    for (n, &i) in order.iter().enumerate() {
         let fi = modes[i].frequency_hz;
-        let base = modes[..i].iter().find(|m| {
+        let base = order[..n].iter().map(|&j| &modes[j]).find(|m| {
             m.harmonic_of.is_none()
-                && (2..=6).any(|k| {
+                && (2..=4).any(|k| {
                     let target = k as f64 * m.frequency_hz;
                     (fi - target).abs() <= tolerance * target
                 })
@@ -312,6 +381,22 @@ mod tests {
             m[0]
         );
         assert_eq!(m[0].damping_method, DampingMethod::HalfPower);
+    }
+
+    #[test]
+    fn half_power_relations_are_exact_for_a_damped_mode() {
+        for zeta in [0.01_f64, 0.1, 0.3] {
+            let fn_hz = 50.0;
+            // |H|² halves where (f_n² − f²)² = (2ζ f_n f)² ... solve on r² directly.
+            let root = 2.0 * zeta * (1.0 - zeta * zeta).sqrt();
+            let r1 = (1.0 - 2.0 * zeta * zeta - root).sqrt();
+            let r2 = (1.0 - 2.0 * zeta * zeta + root).sqrt();
+            let (f, z) = half_power_mode(r1 * fn_hz, r2 * fn_hz);
+            assert!(
+                (f - fn_hz).abs() < 1e-9 && (z - zeta).abs() < 1e-12,
+                "{f} {z}"
+            );
+        }
     }
 
     #[test]

@@ -20,11 +20,15 @@ pub struct Pole {
     pub omega: f64,
     /// ζ = −Re s / |s|.
     pub zeta: f64,
-    /// RMS of this pair's fitted signal over the fit window (the record's units).
+    /// Amplitude of this pair's fitted signal at the window's first sample, 2|c| (the
+    /// record's units).
+    pub amplitude: f64,
+    /// RMS of this pair's fitted signal over the fit window.
     pub rms: f64,
 }
 
-/// A matrix-pencil fit: the oscillatory, decaying poles, strongest first, and the fraction
+/// A matrix-pencil fit: the oscillatory, decaying poles, largest initial amplitude first,
+/// and the fraction
 /// of the window's energy the whole fit explains.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PencilFit {
@@ -79,12 +83,13 @@ pub fn matrix_pencil(y: &[f64], dt: f64, order: usize) -> Option<PencilFit> {
             Pole {
                 omega: s.norm(),
                 zeta: -s.re / s.norm(),
+                amplitude: 2.0 * cj.norm(),
                 rms: (2.0 * cj.norm_sqr() * sum / n as f64).sqrt(),
             }
         })
-        .filter(|p| p.omega.is_finite() && p.zeta.is_finite() && p.rms.is_finite())
+        .filter(|p| p.omega.is_finite() && p.zeta.is_finite() && p.amplitude.is_finite())
         .collect();
-    poles.sort_by(|a, b| b.rms.total_cmp(&a.rms));
+    poles.sort_by(|a, b| b.amplitude.total_cmp(&a.amplitude));
     Some(PencilFit {
         poles,
         r_squared: (1.0 - residual / energy).clamp(0.0, 1.0),
@@ -118,6 +123,7 @@ mod tests {
             assert!((p.zeta - z).abs() / z < 1e-6, "{p:?}");
         }
         assert!(fit.r_squared > 1.0 - 1e-12);
-        assert!(fit.poles[0].rms > fit.poles[1].rms);
+        assert!((fit.poles[0].amplitude - 1.0).abs() < 1e-6);
+        assert!((fit.poles[1].amplitude - 0.4).abs() < 1e-6);
     }
 }

@@ -96,12 +96,13 @@ impl Record {
 pub struct Sampling {
     /// Samples as read.
     pub samples: usize,
-    /// 1 / the median sample step (Hz).
+    /// 1 / the grid step (Hz): the mean step, or the median step where the two differ by
+    /// more than 1 % (a record with gaps).
     pub sample_rate: f64,
-    /// Largest |step − median step| / median step of the record as read.
+    /// Largest |step − grid step| / grid step of the record as read.
     pub jitter: f64,
     /// True when the steps spread by more than 1e-6 and the record was linearly
-    /// interpolated onto a uniform grid at the median step (SPEC §7).
+    /// interpolated onto the uniform grid (SPEC §7).
     pub resampled: bool,
     /// Record length (s).
     pub duration: f64,
@@ -371,7 +372,8 @@ impl RawRecord {
 
     /// Check the times (at least `min_samples`, finite, strictly increasing) and put the
     /// record on a uniform grid: kept as it is when the steps spread by less than
-    /// [`JITTER_TOLERANCE`], else linearly interpolated at the median step (SPEC §7).
+    /// [`JITTER_TOLERANCE`], else linearly interpolated onto a uniform grid (SPEC §7; the grid
+    /// step is the mean step unless gaps pull it more than 1 % from the median).
     pub fn uniform(self, min_samples: usize) -> Result<(Record, Sampling), IdentifyError> {
         let n = self.t.len();
         if n < min_samples.max(2) {
@@ -414,22 +416,31 @@ impl RawRecord {
         let mut steps: Vec<f64> = self.t.windows(2).map(|w| w[1] - w[0]).collect();
         steps.sort_by(f64::total_cmp);
         let median = steps[steps.len() / 2];
+        let duration = self.t[n - 1] - self.t[0];
+        // The grid step: the mean step, exact for a steady clock whose timestamps jitter
+        // (the median of jittered steps is off by ~σ/√N, which shifts every frequency by
+        // as much); the median where they disagree by more than 1 % (a record with gaps).
+        let mean = duration / (n - 1) as f64;
+        let step = if (mean - median).abs() <= 0.01 * median {
+            mean
+        } else {
+            median
+        };
         let jitter = steps
             .iter()
-            .map(|s| (s - median).abs() / median)
+            .map(|s| (s - step).abs() / step)
             .fold(0.0, f64::max);
-        let duration = self.t[n - 1] - self.t[0];
         let sampling = Sampling {
             samples: n,
-            sample_rate: 1.0 / median,
+            sample_rate: 1.0 / step,
             jitter,
             resampled: jitter > JITTER_TOLERANCE,
             duration,
         };
         let start = self.t[0];
         let channels = if sampling.resampled {
-            let m = (duration / median).floor() as usize + 1;
-            let grid: Vec<f64> = (0..m).map(|k| start + k as f64 * median).collect();
+            let m = ((duration / step) * (1.0 + 1e-12)).floor() as usize + 1;
+            let grid: Vec<f64> = (0..m).map(|k| start + k as f64 * step).collect();
             self.channels
                 .into_iter()
                 .map(|c| Channel {
@@ -504,7 +515,7 @@ mod tests {
     #[test]
     fn jittered_times_are_resampled_linearly() {
         // A ramp stays a ramp under linear interpolation, whatever the jitter.
-        let t: Vec<f64> = (0..200)
+        let t: Vec<f64> = (0..201)
             .map(|k| k as f64 * 0.01 + if k % 3 == 1 { 0.002 } else { 0.0 })
             .collect();
         let a = vec![t.iter().map(|x| 3.0 * x + 1.0).collect()];
