@@ -1,10 +1,11 @@
-//! Command-line interface: `cmdshape [serve|design|simulate|modes]`.
+//! Command-line interface: `cmdshape [serve|design|simulate|modes|identify]`.
 
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
 mod design;
+mod identify;
 mod modes;
 mod serve;
 mod simulate;
@@ -26,6 +27,8 @@ enum Command {
     Simulate(simulate::Args),
     /// Print the robot's link modes (natural frequencies) over the link-2 angle.
     Modes(modes::Args),
+    /// Modes and damping of a measured acceleration record (CSV or JSON).
+    Identify(identify::Args),
 }
 
 /// A result as the API's CSV download (the same writer, so the columns cannot drift).
@@ -56,6 +59,7 @@ impl Cli {
             Some(Command::Design(args)) => design::run(args),
             Some(Command::Simulate(args)) => simulate::run(args),
             Some(Command::Modes(args)) => modes::run(args),
+            Some(Command::Identify(args)) => identify::run(args),
             Some(Command::Serve(args)) => serve::run(args),
             None => serve::run(serve::Args::default()),
         }

@@ -5,7 +5,8 @@
 //! its routes and this module merges them:
 //!
 //! - `design`: `POST /api/design`, `POST /api/spectrum`, `POST /api/sensitivity`
-//! - `simulate`: `POST /api/simulate` (a job)
+//! - `simulate`: `POST /api/simulate` (a job; the thesis robot or a modal plant)
+//! - [`identify`]: `POST /api/identify`, `POST /api/score`
 //! - `sweep`: `POST /api/sweep` (a job)
 //! - [`jobs`]: `GET|DELETE /api/jobs/{id}`, `/api/jobs/{id}/events`, `/api/jobs/{id}/result`
 //! - `reference`: `GET /api/modes`, `GET /api/defaults`
@@ -40,6 +41,7 @@ pub mod error;
 pub mod extract;
 pub mod finite;
 pub mod guard;
+pub mod identify;
 pub mod jobs;
 pub mod openapi;
 mod pages;
@@ -240,6 +242,7 @@ pub fn router(state: AppState) -> Router {
         .merge(design::routes())
         .merge(jobs::routes())
         .merge(simulate::routes())
+        .merge(identify::routes())
         .merge(sweep::routes())
         .merge(openapi::routes())
         .merge(reference::routes())

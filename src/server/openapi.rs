@@ -171,7 +171,7 @@ fn design_request_schema() -> Value {
     closed(&["basis", "method"], Value::Object(props))
 }
 
-const METHODS: [&str; 8] = [
+const METHODS: [&str; 11] = [
     "closed_form",
     "constrained_l2",
     "l1",
@@ -180,6 +180,9 @@ const METHODS: [&str; 8] = [
     "zv",
     "zvd",
     "ei",
+    "mzv",
+    "2hump_ei",
+    "3hump_ei",
 ];
 
 fn schemas() -> Value {
@@ -688,7 +691,8 @@ fn schemas() -> Value {
         &["status", "version"],
         json!({ "status": { "const": "ok" }, "version": string("") }),
     );
-    json!({
+    let mut all = identify_schemas();
+    let base = json!({
         "Error": error,
         "ErrorBody": error_body,
         "DesignRequest": design_request,
@@ -716,6 +720,154 @@ fn schemas() -> Value {
         "ModeTable": mode_table,
         "Defaults": defaults,
         "Health": health,
+    });
+    if let (Some(all), Value::Object(base)) = (all.as_object_mut(), base) {
+        all.extend(base);
+    }
+    all
+}
+
+/// The schemas of identification, scoring and the modal plant (SPEC §7).
+fn identify_schemas() -> Value {
+    let psd = closed(
+        &["frequency_hz", "power"],
+        json!({ "frequency_hz": nums(), "power": nums() }),
+    );
+    let mode = object(
+        &[
+            "omega",
+            "frequency_hz",
+            "damping_ratio",
+            "amplitude",
+            "quality",
+            "damping_method",
+        ],
+        json!({
+            "omega": num("rad/s"), "frequency_hz": num("Hz"), "damping_ratio": num(""),
+            "amplitude": num("relative to the channel's strongest mode, (0, 1]"),
+            "quality": num("confidence in [0, 1]"),
+            "damping_method": one_of(&["half_power", "half_power_unresolved", "free_decay"]),
+            "harmonic_of": num("Hz of a lower mode this one sits at 2-4x of: possibly its harmonic"),
+        }),
+    );
+    let identify_request = closed(
+        &[],
+        json!({
+            "t": nums(), "a": arr(nums()), "names": arr(json!({ "type": "string" })),
+            "csv": string("a CSV record: Klipper's raw accelerometer CSV, cmdshape's simulation CSV, or any CSV with a time column"),
+            "time_column": string(""), "columns": arr(json!({ "type": "string" })),
+            "units": one_of(&["m_s2", "mm_s2", "g"]),
+            "welch": closed(&[], json!({
+                "segment": int("samples, 16..=1048576"), "overlap": num("[0, 0.95], default 0.5"),
+                "window": one_of(&["hann", "hamming", "blackman", "kaiser", "rectangular"]),
+                "detrend": one_of(&["mean", "linear", "none"]),
+            })),
+            "peaks": closed(&[], json!({
+                "threshold": num("(0, 1], default 0.05"), "max_modes": int("1..=8, default 4"),
+                "min_frequency_hz": num(""), "max_frequency_hz": num("at most Nyquist"),
+                "harmonic_tolerance": num("[0, 0.1], default 0.03"),
+            })),
+            "free_decay": nullable(closed(&[], json!({ "start": num("s"), "order": int("2..=40") }))),
+        }),
+    );
+    let channel = object(
+        &["name", "sample_rate", "psd", "modes"],
+        json!({ "name": string(""), "sample_rate": num("Hz"), "psd": psd.clone(), "modes": arr(mode) }),
+    );
+    let identify_result = object(
+        &[
+            "channels", "modes", "damping", "psd_sum", "sampling", "format", "units", "segment",
+            "overlap",
+        ],
+        json!({
+            "channels": arr(channel), "modes": nums(), "damping": nums(), "psd_sum": psd.clone(),
+            "sampling": object(&["samples", "sample_rate", "jitter", "resampled", "duration"], json!({
+                "samples": int(""), "sample_rate": num("Hz"), "jitter": num(""),
+                "resampled": boolean(""), "duration": num("s"),
+            })),
+            "format": one_of(&["json", "klipper", "cmdshape", "csv"]),
+            "units": one_of(&["m_s2"]), "segment": int(""), "overlap": num(""),
+        }),
+    );
+    let row = object(
+        &[
+            "method",
+            "rho",
+            "remaining_vibration_percent",
+            "duration",
+            "peak_acceleration",
+            "within_caps",
+        ],
+        json!({
+            "method": one_of(&METHODS), "rho": nullable(num("")),
+            "remaining_vibration_percent": num("Klipper's remaining vibration of the whole move, %"),
+            "duration": num("s"), "peak_acceleration": num("displacement units/s²"),
+            "shaper_vibration_percent": num("impulse shapers: the train alone, as Klipper scores it"),
+            "within_caps": boolean(""),
+        }),
+    );
+    let score_request = closed(
+        &["design"],
+        json!({
+            "psd": psd, "identify": r("IdentifyRequest"),
+            "psd_csv": string("Klipper's PSD CSV: freq,psd_x,psd_y,psd_z,psd_xyz[,name(freq)…]"),
+            "psd_column": string("default psd_xyz"), "design": r("DesignRequest"),
+            "use_identified_modes": boolean("with identify: design.modes := the identified modes (default true)"),
+            "methods": arr(one_of(&METHODS)), "damping_ratios": nums(),
+            "max_peak_acceleration": num(""), "max_duration": num("s"),
+        }),
+    );
+    let score_result = object(
+        &["rows", "recommended", "skipped", "damping_ratios", "modes"],
+        json!({
+            "rows": arr(row.clone()), "recommended": nullable(row),
+            "skipped": arr(object(&["method", "reason"], json!({ "method": one_of(&METHODS), "reason": string("") }))),
+            "damping_ratios": nums(), "modes": nums(),
+            "klipper_shapers": arr(object(&["name", "frequency_hz", "remaining_vibration_percent"], json!({
+                "name": string(""), "frequency_hz": num(""), "remaining_vibration_percent": num(""),
+            }))),
+        }),
+    );
+    let modal_request = closed(
+        &["plant"],
+        json!({
+            "design": r("DesignRequest"), "trajectory": r("MotorTrajectoryRequest"),
+            "plant": closed(&["kind", "modes", "damping"], json!({
+                "kind": { "const": "modal" }, "modes": nums(), "damping": nums(), "gains": nums(),
+            })),
+            "simulation": closed(&[], json!({
+                "duration": num("s, (0, 120], default 6"), "axis": int("joint of the design, default 0"),
+                "settling_tolerance": num("default 1 % of the peak |a|"),
+                "decimation": int("1..=1000, default 10"),
+            })),
+        }),
+    );
+    let modal_result = object(
+        &["metrics", "command_end", "series", "time_ms"],
+        json!({
+            "metrics": object(
+                &["residual_vibration", "residual_percent", "bang_bang_residual_vibration", "settling_time", "settling_tolerance", "settled", "peak_acceleration"],
+                json!({
+                    "residual_vibration": num("peak-to-peak after the command"),
+                    "residual_percent": nullable(num("% of the unshaped bang-bang's")),
+                    "bang_bang_residual_vibration": num(""), "settling_time": num("s"),
+                    "settling_tolerance": num(""), "settled": boolean(""), "peak_acceleration": num(""),
+                }),
+            ),
+            "command_end": num("s"),
+            "series": object(&["t", "command_acceleration", "acceleration"], json!({
+                "t": nums(), "command_acceleration": nums(), "acceleration": nums(),
+            })),
+            "time_ms": num(""),
+        }),
+    );
+    json!({
+        "IdentifyRequest": identify_request,
+        "IdentifyResult": identify_result,
+        "ScoreRequest": score_request,
+        "ScoreResult": score_result,
+        "ModalSimulationRequest": modal_request,
+        "ModalSimulationResult": modal_result,
     })
 }
 
@@ -831,7 +983,7 @@ fn paths() -> Value {
         json!({
             "description": "the result alone, as a download (cmdshape-sweep.json, cmdshape-simulation.csv, …)",
             "content": {
-                "application/json": { "schema": { "oneOf": [r("SimulationResult"), r("SweepResult")] } },
+                "application/json": { "schema": { "oneOf": [r("SimulationResult"), r("ModalSimulationResult"), r("SweepResult")] } },
                 "text/csv": { "schema": { "type": "string" }, "description": "sweep: one row per (method, ρ): method,rho,gamma,scale,peak_acceleration_rad_s2,scaled_magnitude_db,residual_magnitude_db,fit_error_l2,fit_error_l1,max_abs_profile,solver_time_ms[,a_rv_m_s2,delta_xy_m,link_deviation_rad,settling_time_s,settled],solver_status,error; simulation: the time series t_s,motor1_desired_rad,…,end_effector_acceleration_m_s2" }
             }
         }),
@@ -848,6 +1000,45 @@ fn paths() -> Value {
         }),
     );
     let q = |name: &str, schema: Value, description: &str| json!({ "name": name, "in": "query", "required": false, "description": description, "schema": schema });
+    let mut simulate_op = job_op(
+        "Start a simulation job: the thesis robot, or a modal plant (plant.kind = modal)",
+        "SimulationRequest",
+    );
+    simulate_op["post"]["requestBody"]["content"]["application/json"]["schema"] =
+        json!({ "oneOf": [r("SimulationRequest"), r("ModalSimulationRequest")] });
+    let mut identify_op = compute_op(
+        "Modes and damping of a measured record: JSON, text/csv (settings in the query) or multipart (part file), within 16 MiB",
+        "IdentifyRequest",
+        "IdentifyResult",
+        "freq_hz,psd_<channel>…,psd_sum ((m/s²)²/Hz)",
+    );
+    identify_op["post"]["requestBody"]["content"]["text/csv"] =
+        json!({ "schema": { "type": "string" } });
+    identify_op["post"]["requestBody"]["content"]["multipart/form-data"] = json!({ "schema": { "type": "object", "properties": { "file": { "type": "string", "format": "binary" } } } });
+    let mut params = vec![format_param()];
+    for (name, ty) in [
+        ("time_column", "string"),
+        ("columns", "string"),
+        ("units", "string"),
+        ("segment", "integer"),
+        ("overlap", "number"),
+        ("window", "string"),
+        ("detrend", "string"),
+        ("threshold", "number"),
+        ("max_modes", "integer"),
+        ("min_frequency_hz", "number"),
+        ("max_frequency_hz", "number"),
+        ("harmonic_tolerance", "number"),
+        ("free_decay_start", "number"),
+        ("free_decay_order", "integer"),
+    ] {
+        params.push(q(
+            name,
+            json!({ "type": ty }),
+            "with a text/csv or multipart body: the IdentifyRequest setting of that name",
+        ));
+    }
+    identify_op["post"]["parameters"] = json!(params);
     json!({
         "/api/design": compute_op(
             "Design a command (any method, comparators included)",
@@ -861,7 +1052,12 @@ fn paths() -> Value {
             "Residual vibration against ω/ω_design, with the tolerance band",
             "SensitivityRequest", "Sensitivity",
             "one row per (curve, ratio): mode_rad_s,damping_ratio,frequency_ratio,amplitude_rad_per_rad"),
-        "/api/simulate": job_op("Start a robot simulation job", "SimulationRequest"),
+        "/api/simulate": simulate_op,
+        "/api/identify": identify_op,
+        "/api/score": compute_op(
+            "Remaining vibration (Klipper's definition) of every command on a measured PSD, and a recommendation under caps",
+            "ScoreRequest", "ScoreResult",
+            "method,rho,remaining_vibration_percent,duration_s,peak_acceleration"),
         "/api/sweep": job_op("Start a ρ-sweep job", "SweepRequest"),
         "/api/jobs/{id}": {
             "parameters": [id_param()],

@@ -12,11 +12,12 @@ use axum::http::StatusCode;
 use axum::response::Response;
 use axum::routing::post;
 
-use super::AppState;
 use super::download::{Csv, Downloadable};
 use super::error::AppError;
-use super::extract::ApiJson;
+use super::extract::{ApiJson, parse_json};
 use super::jobs::{JobKind, accepted};
+use super::{AppState, Lane};
+use crate::modal::{self, ModalSimulationRequest};
 use crate::robot::{self, RobotError, SimulationRequest, SimulationResult};
 
 pub fn routes() -> Router<AppState> {
@@ -47,10 +48,61 @@ impl From<RobotError> for AppError {
     }
 }
 
+/// `plant` picks the plant: absent or `{"kind": "robot"}` the thesis robot (the request is
+/// a [`SimulationRequest`]), `{"kind": "modal", ...}` a modal plant (a
+/// [`ModalSimulationRequest`]).
 async fn start_simulation(
     State(state): State<AppState>,
-    ApiJson(mut req): ApiJson<SimulationRequest>,
+    ApiJson(mut body): ApiJson<serde_json::Value>,
 ) -> Result<Response, AppError> {
+    let kind = body
+        .get("plant")
+        .map(|p| p.get("kind").and_then(|k| k.as_str()).unwrap_or(""));
+    match kind {
+        Some("modal") => {
+            // A modal simulation takes about a millisecond: run it now, so bad input (a
+            // mode above the command's Nyquist frequency) is a 422 at submit, and the job
+            // only hands the result over.
+            let req: ModalSimulationRequest = parse_json(body.to_string().as_bytes())?;
+            let lane = match &req.design {
+                Some(d) => {
+                    super::design::validate_design(d, "design")?;
+                    state.config.budget.check_design(d, "design")?;
+                    super::design::design_lane(d)
+                }
+                None => Lane::Light,
+            };
+            let result = state
+                .compute(lane, move |_| Ok(modal::simulate_modal(&req)?))
+                .await?;
+            let id = state.jobs.submit(JobKind::Simulate, move |_| Ok(result))?;
+            return accepted(&state.jobs, &id);
+        }
+        Some("robot") => {
+            if let Some(plant) = body.get("plant").and_then(|p| p.as_object()) {
+                if let Some(extra) = plant.keys().find(|k| *k != "kind") {
+                    return Err(AppError::invalid(
+                        "unknown_field",
+                        format!("plant.{extra}"),
+                        "the robot plant takes only kind; its parameters are robot, \
+                         controller and simulation",
+                    ));
+                }
+            }
+            if let Some(o) = body.as_object_mut() {
+                o.remove("plant");
+            }
+        }
+        Some(other) => {
+            return Err(AppError::invalid(
+                "unknown_variant",
+                "plant.kind",
+                format!("unknown plant kind {other:?}: expected robot or modal"),
+            ));
+        }
+        None => {}
+    }
+    let mut req: SimulationRequest = parse_json(body.to_string().as_bytes())?;
     // Every check the simulation makes, without designing (microseconds, or a scan of a
     // posted trajectory): a 422 with its field now, not a failed job.
     if let Some(d) = &req.design {

@@ -11,6 +11,7 @@ mod compute;
 mod errors;
 mod fuzz;
 mod guard;
+mod identify;
 mod jobs;
 mod openapi;
 mod pages;

@@ -9,11 +9,13 @@ use serde_json::{Value, json};
 use crate::common::*;
 
 /// Every route of the router, as (method, OpenAPI path).
-const ROUTES: [(&str, &str); 16] = [
+const ROUTES: [(&str, &str); 18] = [
     ("post", "/api/design"),
     ("post", "/api/spectrum"),
     ("post", "/api/sensitivity"),
     ("post", "/api/simulate"),
+    ("post", "/api/identify"),
+    ("post", "/api/score"),
     ("post", "/api/sweep"),
     ("get", "/api/jobs/{id}"),
     ("delete", "/api/jobs/{id}"),

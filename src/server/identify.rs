@@ -1,0 +1,373 @@
+//! `POST /api/identify` and `POST /api/score`: modes and damping from a measured record,
+//! and commands scored on a measured spectrum ([`crate::identify`]), each answered in one
+//! request on the blocking pool and downloadable as CSV.
+//!
+//! `/api/identify` takes a JSON [`IdentifyRequest`], a `text/csv` body (the record itself,
+//! its settings in the query string), or `multipart/form-data` with the CSV as the part
+//! named `file` (what a browser's file input sends), within [`IDENTIFY_BODY_LIMIT_BYTES`]:
+//! a Klipper resonance-test CSV at 3.2 kHz runs to several MiB, past the 1 MiB of the
+//! other routes.
+
+use axum::Router;
+use axum::body::Bytes;
+use axum::extract::{DefaultBodyLimit, FromRequest, Multipart, Request, State};
+use axum::http::{HeaderMap, StatusCode, header};
+use axum::response::Response;
+use axum::routing::post;
+use serde::Deserialize;
+
+use super::download::{Csv, Downloadable, Format, FormatQuery, negotiate, respond};
+use super::error::AppError;
+use super::extract::{ApiJson, ApiQuery};
+use super::{AppState, Lane};
+use crate::identify::{
+    self, Detrend, FreeDecayOptions, IdentifyError, IdentifyRequest, IdentifyResult, PeakOptions,
+    ScoreRequest, ScoreResult, Units, WelchOptions, WelchWindow,
+};
+use crate::modal::{ModalError, ModalSimulationResult};
+
+/// The largest body `POST /api/identify` accepts (16 MiB).
+pub const IDENTIFY_BODY_LIMIT_BYTES: usize = 16 << 20;
+
+pub fn routes() -> Router<AppState> {
+    Router::new()
+        .route(
+            "/api/identify",
+            post(identify_route).layer(DefaultBodyLimit::max(IDENTIFY_BODY_LIMIT_BYTES)),
+        )
+        .route("/api/score", post(score_route))
+}
+
+impl From<IdentifyError> for AppError {
+    fn from(e: IdentifyError) -> Self {
+        let message = e.to_string();
+        match e {
+            IdentifyError::InvalidParameter { field, .. } => {
+                AppError::invalid("invalid_parameter", field, message)
+            }
+            IdentifyError::Csv { .. } => AppError::invalid("invalid_csv", "csv", message),
+            IdentifyError::Shaping(s) => AppError::from(s),
+        }
+    }
+}
+
+impl From<ModalError> for AppError {
+    fn from(e: ModalError) -> Self {
+        let message = e.to_string();
+        match e {
+            ModalError::InvalidParameter { field, .. } => {
+                AppError::invalid("invalid_parameter", field, message)
+            }
+            ModalError::Shaping(s) => AppError::from(s).within("design"),
+        }
+    }
+}
+
+/// The settings of a CSV upload (`text/csv` or multipart), in the query string; the names
+/// are those of [`IdentifyRequest`] with the nested sections flattened.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IdentifyQuery {
+    pub format: Option<Format>,
+    pub time_column: Option<String>,
+    /// Comma-separated acceleration columns.
+    pub columns: Option<String>,
+    pub units: Option<Units>,
+    pub segment: Option<usize>,
+    pub overlap: Option<f64>,
+    pub window: Option<WelchWindow>,
+    pub detrend: Option<Detrend>,
+    pub threshold: Option<f64>,
+    pub max_modes: Option<usize>,
+    pub min_frequency_hz: Option<f64>,
+    pub max_frequency_hz: Option<f64>,
+    pub harmonic_tolerance: Option<f64>,
+    /// Fit a free decay from this time (s).
+    pub free_decay_start: Option<f64>,
+    pub free_decay_order: Option<usize>,
+}
+
+impl IdentifyQuery {
+    /// The request for `csv` with these settings.
+    pub fn request(&self, csv: String) -> IdentifyRequest {
+        IdentifyRequest {
+            csv: Some(csv),
+            time_column: self.time_column.clone(),
+            columns: self.columns.as_ref().map(|c| {
+                c.split(',')
+                    .map(|s| s.trim().to_string())
+                    .filter(|s| !s.is_empty())
+                    .collect()
+            }),
+            units: self.units,
+            welch: WelchOptions {
+                segment: self.segment,
+                overlap: self.overlap,
+                window: self.window.unwrap_or_default(),
+                detrend: self.detrend.unwrap_or_default(),
+            },
+            peaks: PeakOptions {
+                threshold: self.threshold,
+                max_modes: self.max_modes,
+                min_frequency_hz: self.min_frequency_hz,
+                max_frequency_hz: self.max_frequency_hz,
+                harmonic_tolerance: self.harmonic_tolerance,
+            },
+            free_decay: (self.free_decay_start.is_some() || self.free_decay_order.is_some()).then(
+                || FreeDecayOptions {
+                    start: self.free_decay_start,
+                    order: self.free_decay_order,
+                },
+            ),
+            ..IdentifyRequest::default()
+        }
+    }
+
+    /// True when a setting other than `format` is given (only a CSV body may carry them).
+    fn has_settings(&self) -> bool {
+        let IdentifyQuery {
+            format: _,
+            time_column,
+            columns,
+            units,
+            segment,
+            overlap,
+            window,
+            detrend,
+            threshold,
+            max_modes,
+            min_frequency_hz,
+            max_frequency_hz,
+            harmonic_tolerance,
+            free_decay_start,
+            free_decay_order,
+        } = self;
+        time_column.is_some()
+            || columns.is_some()
+            || units.is_some()
+            || segment.is_some()
+            || overlap.is_some()
+            || window.is_some()
+            || detrend.is_some()
+            || threshold.is_some()
+            || max_modes.is_some()
+            || min_frequency_hz.is_some()
+            || max_frequency_hz.is_some()
+            || harmonic_tolerance.is_some()
+            || free_decay_start.is_some()
+            || free_decay_order.is_some()
+    }
+}
+
+fn too_large() -> AppError {
+    AppError::new(
+        StatusCode::PAYLOAD_TOO_LARGE,
+        "payload_too_large",
+        format!(
+            "the request body is larger than the limit of {IDENTIFY_BODY_LIMIT_BYTES} bytes of \
+             POST /api/identify"
+        ),
+    )
+}
+
+fn utf8(bytes: &[u8]) -> Result<String, AppError> {
+    String::from_utf8(bytes.to_vec()).map_err(|e| {
+        AppError::invalid(
+            "invalid_csv",
+            "csv",
+            format!("the CSV is not UTF-8 text: {e}"),
+        )
+    })
+}
+
+async fn identify_route(
+    State(state): State<AppState>,
+    ApiQuery(query): ApiQuery<IdentifyQuery>,
+    req: Request,
+) -> Result<Response, AppError> {
+    let headers = req.headers().clone();
+    let how = negotiate(
+        &FormatQuery {
+            format: query.format,
+        },
+        &headers,
+    );
+    let mime = headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|s| s.split(';').next())
+        .map(|s| s.trim().to_ascii_lowercase())
+        .unwrap_or_default();
+    // text/csv needs a CORS preflight, which this server never grants; a multipart form
+    // does not, and is left to the guard's Origin check like every POST.
+    let request = if mime == "text/csv" {
+        let bytes = Bytes::from_request(req, &state).await.map_err(|rej| {
+            if rej.status() == StatusCode::PAYLOAD_TOO_LARGE {
+                too_large()
+            } else {
+                AppError::new(
+                    StatusCode::BAD_REQUEST,
+                    "body_read_failed",
+                    format!("the request body could not be read: {rej}"),
+                )
+            }
+        })?;
+        query.request(utf8(&bytes)?)
+    } else if mime == "multipart/form-data" {
+        let mut form = Multipart::from_request(req, &state).await.map_err(|rej| {
+            AppError::new(
+                StatusCode::BAD_REQUEST,
+                "malformed_multipart",
+                format!("the multipart body could not be read: {rej}"),
+            )
+        })?;
+        let mut csv = None;
+        while let Some(field) = form.next_field().await.map_err(|e| {
+            if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+                too_large()
+            } else {
+                AppError::new(
+                    StatusCode::BAD_REQUEST,
+                    "malformed_multipart",
+                    format!("the multipart body could not be read: {e}"),
+                )
+            }
+        })? {
+            if field.name() == Some("file") {
+                let bytes = field.bytes().await.map_err(|e| {
+                    if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+                        too_large()
+                    } else {
+                        AppError::new(
+                            StatusCode::BAD_REQUEST,
+                            "malformed_multipart",
+                            format!("the part file could not be read: {e}"),
+                        )
+                    }
+                })?;
+                csv = Some(utf8(&bytes)?);
+            }
+        }
+        let csv = csv.ok_or_else(|| {
+            AppError::invalid(
+                "missing_field",
+                "file",
+                "a multipart body needs the CSV as the part named file",
+            )
+        })?;
+        query.request(csv)
+    } else {
+        if query.has_settings() {
+            return Err(AppError::invalid(
+                "unknown_parameter",
+                "query",
+                "settings in the query string go with a text/csv or multipart body; a JSON \
+                 body carries them itself",
+            ));
+        }
+        let ApiJson(r) = ApiJson::<IdentifyRequest>::from_request(req, &state)
+            .await
+            .map_err(|e| {
+                if e.status == StatusCode::PAYLOAD_TOO_LARGE {
+                    too_large()
+                } else {
+                    e
+                }
+            })?;
+        r
+    };
+    state
+        .compute(Lane::Heavy, move |_| {
+            let result = identify::identify(&request)?;
+            respond(result, how)
+        })
+        .await
+}
+
+async fn score_route(
+    State(state): State<AppState>,
+    ApiQuery(query): ApiQuery<FormatQuery>,
+    headers: HeaderMap,
+    ApiJson(req): ApiJson<ScoreRequest>,
+) -> Result<Response, AppError> {
+    let how = negotiate(&query, &headers);
+    // Every method is designed for the move: the design's own budget holds for each.
+    state.config.budget.check_design(&req.design, "design")?;
+    state
+        .compute(Lane::Heavy, move |_| {
+            let result = identify::score(&req)?;
+            respond(result, how)
+        })
+        .await
+}
+
+impl Downloadable for IdentifyResult {
+    fn name(&self) -> &'static str {
+        "identify"
+    }
+
+    /// The PSDs, Klipper's layout: `freq_hz`, one `psd_<channel>` column per channel in
+    /// (m/s²)²/Hz, then `psd_sum` (the modes are in the JSON).
+    fn csv(&self) -> Result<Csv, AppError> {
+        let mut csv = Csv::new().num("freq_hz", self.psd_sum.frequency_hz.clone());
+        for c in &self.channels {
+            csv = csv.num(format!("psd_{}", c.name), c.psd.power.clone());
+        }
+        Ok(csv.num("psd_sum", self.psd_sum.power.clone()))
+    }
+}
+
+impl Downloadable for ScoreResult {
+    fn name(&self) -> &'static str {
+        "score"
+    }
+
+    /// One row per scored command.
+    fn csv(&self) -> Result<Csv, AppError> {
+        let method = |m: crate::shaping::Method| {
+            serde_json::to_value(m)
+                .ok()
+                .and_then(|v| v.as_str().map(str::to_string))
+                .unwrap_or_default()
+        };
+        Ok(Csv::new()
+            .text(
+                "method",
+                self.rows.iter().map(|r| method(r.method)).collect(),
+            )
+            .text(
+                "rho",
+                self.rows
+                    .iter()
+                    .map(|r| r.rho.map(|x| x.to_string()).unwrap_or_default())
+                    .collect(),
+            )
+            .num(
+                "remaining_vibration_percent",
+                self.rows
+                    .iter()
+                    .map(|r| r.remaining_vibration_percent)
+                    .collect(),
+            )
+            .num("duration_s", self.rows.iter().map(|r| r.duration).collect())
+            .num(
+                "peak_acceleration",
+                self.rows.iter().map(|r| r.peak_acceleration).collect(),
+            ))
+    }
+}
+
+impl Downloadable for ModalSimulationResult {
+    fn name(&self) -> &'static str {
+        "simulation"
+    }
+
+    /// The time series (the metrics are in the JSON).
+    fn csv(&self) -> Result<Csv, AppError> {
+        let s = &self.series;
+        Ok(Csv::new()
+            .num("t_s", s.t.clone())
+            .num("command_acceleration", s.command_acceleration.clone())
+            .num("acceleration", s.acceleration.clone()))
+    }
+}
