@@ -135,10 +135,12 @@ async fn identify_refuses_bad_records_with_their_line_or_field() {
     );
     let r = post(&app, "/api/identify", &json!({ "t": [0, 1], "a": [[0]] })).await;
     assert_eq!(r.error().1.as_deref(), Some("a[0]"));
+    let t: Vec<f64> = (0..64).map(f64::from).collect();
+    let a: Vec<f64> = (0..64).map(|k| f64::from(k % 3)).collect();
     let r = post(
         &app,
         "/api/identify",
-        &json!({ "t": [0, 1, 2], "a": [[0, 1, 0]], "peaks": { "max_frequency_hz": 5 } }),
+        &json!({ "t": t, "a": [a], "peaks": { "max_frequency_hz": 5 } }),
     )
     .await;
     assert_eq!(r.error().1.as_deref(), Some("peaks.max_frequency_hz"));

@@ -176,6 +176,22 @@ async fn the_schemas_validate_real_responses() {
     s.check("Sensitivity", &r.json());
     s.check("LinkModes", &get(&app, "/api/modes?theta2=1").await.json());
     s.check("ModeTable", &get(&app, "/api/modes").await.json());
+    // Identification and scoring (SPEC §7) on a 5 Hz free decay.
+    let t: Vec<f64> = (0..2000).map(|k| f64::from(k) / 200.0).collect();
+    let a: Vec<f64> = t
+        .iter()
+        .map(|&x| (-0.3 * x).exp() * (31.4 * x).cos())
+        .collect();
+    let id = json!({ "t": t, "a": [a], "free_decay": { "start": 0 } });
+    s.check("IdentifyRequest", &id);
+    let r = post(&app, "/api/identify", &id).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+    s.check("IdentifyResult", &r.json());
+    let score = json!({ "identify": id, "design": design("l1"), "methods": ["l1", "mzv"] });
+    s.check("ScoreRequest", &score);
+    let r = post(&app, "/api/score", &score).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+    s.check("ScoreResult", &r.json());
     s.check("Health", &get(&app, "/healthz").await.json());
 
     // Errors.
