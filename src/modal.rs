@@ -222,8 +222,7 @@ fn checked_plant(p: &ModalPlant, sample_rate: f64) -> Result<Vec<(f64, f64, f64)
     }
     let nyquist = PI * sample_rate;
     let mut out = Vec::with_capacity(n);
-    for i in 0..n {
-        let (w, z, g) = (p.modes[i], p.damping[i], gains[i]);
+    for (i, ((&w, &z), &g)) in p.modes.iter().zip(&p.damping).zip(&gains).enumerate() {
         if !(w.is_finite() && w > 0.0 && w <= OMEGA_MAX) {
             return Err(ModalError::invalid(
                 format!("plant.modes[{i}]"),

@@ -384,10 +384,10 @@ fn undamped_mode_residual_is_the_analytic_transform() {
             .collect();
         // ZOH transform: Σ a_k ∫_{t_k}^{t_{k+1}} e^{−iωt} dt.
         let mut transform = nalgebra::Complex::new(0.0, 0.0);
-        for k in 0..a.len() - 1 {
+        for (k, ak) in a.iter().enumerate().take(a.len() - 1) {
             let hk = traj.t[k + 1] - traj.t[k];
             let i = nalgebra::Complex::i();
-            transform += a[k] * (-i * w * traj.t[k]).exp() * ((-i * w * hk).exp() - 1.0) / (-i * w);
+            transform += ak * (-i * w * traj.t[k]).exp() * ((-i * w * hk).exp() - 1.0) / (-i * w);
         }
         let expected = 2.0 * w * transform.norm();
         let got = r.metrics.residual_vibration;

@@ -32,8 +32,8 @@ pub use pencil::{PencilFit, Pole, matrix_pencil};
 pub use psd::{Detrend, Psd, WelchOptions, WelchWindow, welch};
 pub use record::{Channel, CsvColumns, RawRecord, Record, RecordFormat, Sampling, Units};
 pub use score::{
-    KlipperPsd, KlipperShaperScore, ScoreRequest, ScoreResult, ScoreRow, SkippedMethod,
-    parse_klipper_psd, remaining_vibration, score, shaper_vibration_ratio,
+    BINS_MAX, KLIPPER_DAMPING_RATIOS, KlipperPsd, KlipperShaperScore, ScoreRequest, ScoreResult,
+    ScoreRow, SkippedMethod, parse_klipper_psd, remaining_vibration, score, shaper_vibration_ratio,
 };
 
 use error::check_range;

@@ -310,7 +310,7 @@ fn check_psd(psd: &Psd) -> Result<(), IdentifyError> {
     }
     for k in 0..n {
         let f = psd.frequency_hz[k];
-        if !(f.is_finite() && f >= 0.0 && f <= 1e6 && (k == 0 || f > psd.frequency_hz[k - 1])) {
+        if !((0.0..=1e6).contains(&f) && (k == 0 || f > psd.frequency_hz[k - 1])) {
             return Err(IdentifyError::invalid(
                 format!("psd.frequency_hz[{k}]"),
                 f,

@@ -113,12 +113,11 @@ impl IdentifyQuery {
                 max_frequency_hz: self.max_frequency_hz,
                 harmonic_tolerance: self.harmonic_tolerance,
             },
-            free_decay: (self.free_decay_start.is_some() || self.free_decay_order.is_some()).then(
-                || FreeDecayOptions {
+            free_decay: (self.free_decay_start.is_some() || self.free_decay_order.is_some())
+                .then_some(FreeDecayOptions {
                     start: self.free_decay_start,
                     order: self.free_decay_order,
-                },
-            ),
+                }),
             ..IdentifyRequest::default()
         }
     }

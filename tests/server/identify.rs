@@ -153,9 +153,7 @@ async fn identify_refuses_bad_records_with_their_line_or_field() {
     .await;
     assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY);
     // This route takes more than 1 MiB, up to its own 16 MiB.
-    let big = klipper_csv()
-        .repeat(1)
-        .replace("##rate=3200\n", &format!("##{}\n", "x".repeat(1 << 20)));
+    let big = klipper_csv().replace("##rate=3200\n", &format!("##{}\n", "x".repeat(1 << 20)));
     let r = post_typed(&app, "/api/identify?columns=accel_x", "text/csv", big).await;
     assert_eq!(r.status, StatusCode::OK, "{}", r.text());
     let huge = "#".repeat(17 << 20);
