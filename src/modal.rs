@@ -284,9 +284,15 @@ pub fn respond(
         let mut cached: Option<(f64, Matrix2<f64>, Vector2<f64>)> = None;
         y[0] += g * (-2.0 * z * w * state[1] - w * w * state[0]);
         for k in 0..times.len() - 1 {
-            let h = times[k + 1] - times[k];
+            // After the command every step is `tail_step` exactly (the times are only for
+            // the output); within it, steps that differ by rounding share one update.
+            let h = if k + 1 >= t.len() {
+                tail_step
+            } else {
+                times[k + 1] - times[k]
+            };
             let (phi, gamma) = match cached {
-                Some((hc, phi, gamma)) if (hc - h).abs() <= 1e-12 * h => (phi, gamma),
+                Some((hc, phi, gamma)) if (hc - h).abs() <= 1e-9 * h => (phi, gamma),
                 _ => {
                     let (phi, gamma) = discretise(w, z, g, h);
                     cached = Some((h, phi, gamma));

@@ -254,7 +254,7 @@ fn move_residual(t: &[f64], a: &[f64], omega: f64, zeta: f64) -> f64 {
     for k in 0..t.len() - 1 {
         let h = t[k + 1] - t[k];
         let factor = match step {
-            Some((hs, f)) if (hs - h).abs() <= 1e-12 * h => f,
+            Some((hs, f)) if (hs - h).abs() <= 1e-9 * h => f,
             _ => {
                 let f = (p * h).exp();
                 step = Some((h, f));
