@@ -3,6 +3,7 @@
 use thiserror::Error;
 
 use crate::shaping::ShapingError;
+use crate::shaping::limits::FieldLimit;
 
 /// Everything that can go wrong in a simulation or a mode computation.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -76,8 +77,19 @@ pub(crate) fn check_range(
     }
 }
 
+/// `v`, the value at `path` (an element of `limit.field`'s pair, or the field itself), must
+/// be in the range of `limit` (the robot limits table).
+pub(crate) fn check_limit(path: &str, v: f64, limit: &FieldLimit) -> Result<(), RobotError> {
+    check_range(path, v, limit.min, limit.max, limit.min_exclusive)
+}
+
+/// A count field must be in the range of `limit`.
+pub(crate) fn check_limit_count(limit: &FieldLimit, v: u32) -> Result<(), RobotError> {
+    check_count(limit.field, v, limit.min as u32, limit.max as u32)
+}
+
 /// `v` must be an integer in `lo..=hi`.
-pub(crate) fn check_count(field: &str, v: u32, lo: u32, hi: u32) -> Result<(), RobotError> {
+fn check_count(field: &str, v: u32, lo: u32, hi: u32) -> Result<(), RobotError> {
     if (lo..=hi).contains(&v) {
         Ok(())
     } else {

@@ -8,7 +8,7 @@
 //! [`ControllerParams`] and [`SimulationParams`]; [`chosen_defaults`] lists the values the
 //! thesis does not give, with their reasons.
 //!
-//! - `params`: the three parameter sections and their checks.
+//! - `params`: the three parameter sections and their checks; `limits`: their ranges.
 //! - `model`: M(θ) θ̈ + V + C θ̇ + K θ + D = T, full or reduced, and one RK4 step.
 //! - `sensors`, `controller`: encoders, velocity filter, computed torque, saturation, DAC.
 //! - `modes`: the linearised closed loop and its link modes.
@@ -17,6 +17,7 @@
 
 mod controller;
 mod error;
+pub mod limits;
 mod metrics;
 mod model;
 mod modes;

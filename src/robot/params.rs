@@ -5,7 +5,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::error::{RobotError, check_count, check_range};
+use super::error::{RobotError, check_limit, check_limit_count};
+use super::limits::FieldLimit;
 
 /// Which equations of motion the plant integrates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -390,6 +391,15 @@ pub fn chosen_defaults() -> Vec<ChosenDefault> {
     ]
 }
 
+/// Each element of a pair (`robot.torque_limit[0]`, `[1]`) against the pair's one limit.
+fn check_pair(limit: &FieldLimit, pair: [f64; 2]) -> Result<(), RobotError> {
+    let name = limit.field.trim_end_matches("[]");
+    for (m, v) in pair.into_iter().enumerate() {
+        check_limit(&format!("{name}[{m}]"), v, limit)?;
+    }
+    Ok(())
+}
+
 impl RobotParams {
     /// m33 = J3 + J5/r², thesis eq. 2.10.
     pub fn m33(&self) -> f64 {
@@ -409,67 +419,51 @@ impl RobotParams {
         }
     }
 
-    /// Check every field: finite, inside its range, and an inertia matrix that is positive
-    /// definite at every θ2.
+    /// Check every field against its range in [`limits`](super::limits), and an inertia
+    /// matrix that is positive definite at every θ2.
     pub fn validate(&self) -> Result<(), RobotError> {
-        let f = |name: &str| format!("robot.{name}");
-        for (name, v) in [
-            ("p1", self.p1),
-            ("p2", self.p2),
-            ("j3", self.j3),
-            ("j4", self.j4),
-            ("j5", self.j5),
-            ("j6", self.j6),
+        use super::limits::*;
+        for (l, v) in [
+            (P1, self.p1),
+            (P2, self.p2),
+            (P3, self.p3),
+            (J3, self.j3),
+            (J4, self.j4),
+            (J5, self.j5),
+            (J6, self.j6),
+            (C1, self.c1),
+            (C2, self.c2),
+            (C3, self.c3),
+            (C4, self.c4),
+            (C5, self.c5),
+            (C6, self.c6),
+            (D1, self.d1),
+            (D2, self.d2),
+            (D3, self.d3),
+            (D4, self.d4),
+            (K5, self.k5),
+            (K6, self.k6),
+            (GEAR_RATIO, self.gear_ratio),
         ] {
-            check_range(&f(name), v, 0.0, 100.0, true)?;
+            check_limit(l.field, v, &l)?;
         }
-        check_range(&f("p3"), self.p3, 0.0, 100.0, false)?;
-        for (name, v) in [
-            ("c1", self.c1),
-            ("c2", self.c2),
-            ("c3", self.c3),
-            ("c4", self.c4),
-            ("c5", self.c5),
-            ("c6", self.c6),
-            ("d1", self.d1),
-            ("d2", self.d2),
-            ("d3", self.d3),
-            ("d4", self.d4),
+        for (l, pair) in [
+            (TORQUE_LIMIT, self.torque_limit),
+            (LINK_LENGTH, self.link_length),
         ] {
-            check_range(&f(name), v, 0.0, 100.0, false)?;
+            check_pair(&l, pair)?;
         }
-        check_range(&f("k5"), self.k5, 0.0, 1e6, true)?;
-        check_range(&f("k6"), self.k6, 0.0, 1e6, true)?;
-        check_range(&f("gear_ratio"), self.gear_ratio, 0.0, 1000.0, true)?;
-        for m in 0..2 {
-            check_range(
-                &format!("robot.torque_limit[{m}]"),
-                self.torque_limit[m],
-                0.0,
-                1e4,
-                true,
-            )?;
-            check_range(
-                &format!("robot.link_length[{m}]"),
-                self.link_length[m],
-                0.0,
-                10.0,
-                true,
-            )?;
-        }
-        check_range(
-            &f("coulomb_velocity_scale"),
+        check_limit(
+            COULOMB_VELOCITY_SCALE.field,
             self.coulomb_velocity_scale,
-            1e-6,
-            10.0,
-            false,
+            &COULOMB_VELOCITY_SCALE,
         )?;
         // Schur complement of M on θ1, minimised over θ2 (cos² θ2 = 1): it must stay positive.
         let m14 = self.m14();
         let link1 = (self.p1 * self.p2 - self.p3 * self.p3) / self.p2 - m14 * m14 / self.m44();
         if link1 <= 0.0 {
             return Err(RobotError::invalid(
-                f("p3"),
+                P3.field,
                 self.p3,
                 "p1 p2 - p3^2 > p2 m14^2 / m44, an inertia matrix positive definite at every theta2",
             ));
@@ -479,71 +473,54 @@ impl RobotParams {
 }
 
 impl ControllerParams {
-    /// Check every field against its range.
+    /// Check every field against its range in [`limits`](super::limits); the filter cut-off
+    /// also against the sample rate.
     pub fn validate(&self) -> Result<(), RobotError> {
-        check_range(
-            "controller.sample_rate",
-            self.sample_rate,
-            10.0,
-            100_000.0,
-            false,
-        )?;
-        for m in 0..2 {
-            check_range(&format!("controller.kp[{m}]"), self.kp[m], 0.0, 1e8, true)?;
-            check_range(&format!("controller.kv[{m}]"), self.kv[m], 0.0, 1e5, false)?;
+        use super::limits::*;
+        check_limit(SAMPLE_RATE.field, self.sample_rate, &SAMPLE_RATE)?;
+        check_pair(&KP, self.kp)?;
+        check_pair(&KV, self.kv)?;
+        check_limit_count(&ENCODER_COUNTS, self.encoder_counts)?;
+        // The table's bound, then the relation to the sample rate, one message for both.
+        let cutoff_max = 0.45 * self.sample_rate;
+        let cutoff = self.filter_cutoff_hz;
+        if check_limit(FILTER_CUTOFF_HZ.field, cutoff, &FILTER_CUTOFF_HZ).is_err()
+            || cutoff > cutoff_max
+        {
+            return Err(RobotError::invalid(
+                FILTER_CUTOFF_HZ.field,
+                cutoff,
+                format!("a frequency in (0, {cutoff_max}] Hz (0.45 x sample_rate, below Nyquist)"),
+            ));
         }
-        check_count("controller.encoder_counts", self.encoder_counts, 4, 1 << 24)?;
-        check_range(
-            "controller.filter_cutoff_hz",
-            self.filter_cutoff_hz,
-            0.0,
-            0.45 * self.sample_rate,
-            true,
-        )
-        .map_err(|_| {
-            RobotError::invalid(
-                "controller.filter_cutoff_hz",
-                self.filter_cutoff_hz,
-                format!(
-                    "a frequency in (0, {}] Hz (0.45 x sample_rate, below Nyquist)",
-                    0.45 * self.sample_rate
-                ),
-            )
-        })?;
-        check_count("controller.dac_bits", self.dac_bits, 2, 32)?;
+        check_limit_count(&DAC_BITS, self.dac_bits)?;
         Ok(())
     }
 }
 
 impl SimulationParams {
-    /// Check every field that does not depend on the trajectory or the controller rate.
+    /// Check every field that does not depend on the trajectory or the controller rate
+    /// against its range in [`limits`](super::limits).
     pub fn validate(&self) -> Result<(), RobotError> {
-        check_range(
-            "simulation.duration",
-            self.duration,
-            0.0,
-            defaults::DURATION_MAX,
-            true,
-        )?;
-        check_count("simulation.decimation", self.decimation, 1, 1_000_000)?;
-        check_range("simulation.step", self.step, 1e-7, 1.0, false)?;
-        check_range(
-            "simulation.settling_tolerance",
+        use super::limits::*;
+        check_limit(DURATION.field, self.duration, &DURATION)?;
+        check_limit_count(&DECIMATION, self.decimation)?;
+        check_limit(STEP.field, self.step, &STEP)?;
+        check_limit(
+            SETTLING_TOLERANCE.field,
             self.settling_tolerance,
-            0.0,
-            1e4,
-            true,
+            &SETTLING_TOLERANCE,
         )?;
+        if let Some(f) = self.accelerometer_bandwidth_hz {
+            // The relation to controller.sample_rate is checked with the controller.
+            check_limit(
+                ACCELEROMETER_BANDWIDTH_HZ.field,
+                f,
+                &ACCELEROMETER_BANDWIDTH_HZ,
+            )?;
+        }
         if let Some(q) = self.initial_motor_position {
-            for (m, v) in q.iter().enumerate() {
-                check_range(
-                    &format!("simulation.initial_motor_position[{m}]"),
-                    *v,
-                    -1e4,
-                    1e4,
-                    false,
-                )?;
-            }
+            check_pair(&INITIAL_MOTOR_POSITION, q)?;
         }
         Ok(())
     }

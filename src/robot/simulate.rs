@@ -334,12 +334,13 @@ impl Plan {
             ));
         }
         if let Some(f) = simulation.accelerometer_bandwidth_hz {
+            let l = &super::limits::ACCELEROMETER_BANDWIDTH_HZ;
             check_range(
-                "simulation.accelerometer_bandwidth_hz",
+                l.field,
                 f,
-                0.0,
+                l.min,
                 0.45 * controller.sample_rate,
-                true,
+                l.min_exclusive,
             )?;
         }
         let periods = (simulation.duration * controller.sample_rate).round() as u64;
