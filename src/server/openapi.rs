@@ -10,7 +10,8 @@
 //! another edit. A field that is not a number (an enum such as a `solver` choice, an `output`
 //! option) gets one line in `design_request_schema`; a new route gets a `paths` entry
 //! (`compute_op` or `job_op` and its schemas) and a line in the `ROUTES` list of
-//! `tests/server/openapi.rs`, which fails while the two disagree.
+//! `tests/server/openapi.rs`, which fails while the two disagree. The robot, controller and
+//! simulation sections take their numeric fields from `robot::limits::FIELDS` the same way.
 
 use axum::Router;
 use axum::response::Response;
@@ -20,6 +21,7 @@ use serde_json::{Map, Value, json};
 use super::AppState;
 use super::download::json_response;
 use super::error::AppError;
+use crate::robot::limits as robot_limits;
 use crate::shaping::limits::{self, FieldLimit};
 use crate::shaping::{PROFILE_ACCELERATION_MAX, PROFILE_STEP_MIN, PROFILE_TIME_MAX};
 
@@ -169,6 +171,34 @@ fn design_request_schema() -> Value {
         boolean("with solver clarabel: solve by cutting planes (default true); false puts every box row in one QP"),
     );
     closed(&["basis", "method"], Value::Object(props))
+}
+
+/// A robot, controller or simulation section: its non-numeric fields `others`, and every
+/// numeric field from `robot::limits::FIELDS` (a pair as an array of 2 of its element's
+/// schema; the optional fields nullable). Relations to other fields are in the descriptions.
+fn section_schema(section: &str, others: Value) -> Value {
+    let mut props = match others {
+        Value::Object(m) => m,
+        _ => Map::new(),
+    };
+    let prefix = format!("{section}.");
+    for l in robot_limits::FIELDS.iter() {
+        let Some(name) = l.field.strip_prefix(&prefix) else {
+            continue;
+        };
+        let (name, schema) = match name.strip_suffix("[]") {
+            Some(pair_name) => (pair_name, pair(limit_schema(l))),
+            None => (name, limit_schema(l)),
+        };
+        let optional = [
+            robot_limits::ACCELEROMETER_BANDWIDTH_HZ.field,
+            robot_limits::INITIAL_MOTOR_POSITION.field,
+        ]
+        .contains(&l.field);
+        let schema = if optional { nullable(schema) } else { schema };
+        props.insert(name.into(), schema);
+    }
+    closed(&[], Value::Object(props))
 }
 
 const METHODS: [&str; 11] = [
@@ -386,50 +416,24 @@ fn schemas() -> Value {
             )),
         }),
     );
-    let robot = closed(
-        &[],
+    let robot = section_schema(
+        "robot",
         json!({
             "model": one_of(&["full", "reduced"]),
-            "p1": num("kg m²"), "p2": num("kg m²"), "p3": num("kg m²"),
-            "j3": num("kg m²"), "j4": num("kg m²"), "j5": num("kg m²"), "j6": num("kg m²"),
-            "c1": num("N m s/rad"), "c2": num("N m s/rad"), "c3": num("N m s/rad"),
-            "c4": num("N m s/rad"), "c5": num("N m s/rad"), "c6": num("N m s/rad"),
-            "k5": num("N m/rad"), "k6": num("N m/rad"),
-            "d1": num("N m"), "d2": num("N m"), "d3": num("N m"), "d4": num("N m"),
-            "gear_ratio": num("r"),
-            "torque_limit": pair(json!({ "type": "number" })),
-            "link_length": pair(json!({ "type": "number" })),
             "friction": one_of(&["karnopp", "smoothed"]),
-            "coulomb_velocity_scale": num("rad/s, friction: smoothed only"),
         }),
     );
-    let controller = closed(
-        &[],
+    let controller = section_schema(
+        "controller",
         json!({
-            "sample_rate": num("Hz"),
-            "kp": pair(json!({ "type": "number" })),
-            "kv": pair(json!({ "type": "number" })),
             "model": one_of(&["exact", "no_coulomb", "mismatch"]),
             "quantization": boolean(""),
-            "encoder_counts": int("counts per revolution"),
             "velocity": one_of(&["filtered", "difference", "exact"]),
-            "filter_cutoff_hz": num("Hz"),
             "dac": boolean(""),
-            "dac_bits": int("bits"),
             "saturation": boolean(""),
         }),
     );
-    let simulation = closed(
-        &[],
-        json!({
-            "duration": num("s, ≤ 120"),
-            "decimation": int("keep every n-th control sample"),
-            "step": num("largest RK4 step (s)"),
-            "settling_tolerance": num("m/s²"),
-            "accelerometer_bandwidth_hz": nullable(json!({ "type": "number" })),
-            "initial_motor_position": nullable(pair(json!({ "type": "number" }))),
-        }),
-    );
+    let simulation = section_schema("simulation", json!({}));
     let simulation_request = closed(
         &[],
         json!({

@@ -224,6 +224,7 @@ async fn defaults(State(state): State<AppState>) -> Result<Response, AppError> {
         "robot": RobotParams::default(),
         "controller": ControllerParams::default(),
         "simulation": SimulationParams::default(),
+        "robot_limits": { "fields": &robot::limits::FIELDS[..] },
         "chosen_defaults": robot::chosen_defaults(),
         "simulation_limits": {
             "duration_max_s": robot::defaults::DURATION_MAX,
