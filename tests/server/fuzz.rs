@@ -5,9 +5,13 @@
 //! requests. The OpenAPI schema and the server must agree: a request the document refuses
 //! the server refuses, and one the server accepts the document accepts.
 //!
+//! The robot limits table (`robot::limits::FIELDS`) is walked bound by bound instead, in
+//! simulation requests.
+//!
 //! Deterministic (a fixed-seed xorshift), 400 cases, a tight budget so that every case is
 //! cheap: under ten seconds of the suite.
 
+use axum::http::StatusCode;
 use cmdshape::budget::Budget;
 use cmdshape::server::Config;
 use cmdshape::shaping::limits::{self, FieldLimit};
@@ -203,5 +207,156 @@ async fn fuzzed_requests_never_5xx_and_the_schema_agrees_with_the_server() {
     assert!(
         accepted > 40 && refused > 40,
         "accepted {accepted}, refused {refused}"
+    );
+}
+
+/// The fields whose table range is not the whole story: a value inside it may still be
+/// refused by a relation to another field (p3 and the positive-definite inertia matrix,
+/// which p1, p2, j4, j6 and gear_ratio enter and p3 is named for; step ≤ 1 / sample_rate and
+/// the RK4 step cap; duration past the move's end). Such a refusal names one of these and
+/// does not quote the table's range.
+const RELATIONAL: [&str; 3] = ["robot.p3", "simulation.step", "simulation.duration"];
+
+/// The value on, inside and just past each bound of `l`.
+fn bound_cases(l: &FieldLimit) -> [f64; 5] {
+    let (below, above) = if l.integer {
+        (l.min - 1.0, l.max + 1.0)
+    } else {
+        let below = if l.min == 0.0 {
+            -1e-6 * l.max
+        } else {
+            l.min - l.min.abs() * 1e-6
+        };
+        (below, l.max + l.max.abs() * 1e-6)
+    };
+    let inside = l.min + (l.max - l.min) * 1e-3;
+    let inside = if l.integer { inside.ceil() } else { inside };
+    [l.min, inside, l.max, below, above]
+}
+
+/// A cheap simulation (a closed-form move of 0.05 s, 0.1 s simulated) with `path` set to
+/// `v`, and the other fields set so that no relation binds where it need not: the
+/// frequency caps (0.45 × sample_rate) reach the table's 45 kHz at 100 kHz, and a low
+/// sample rate gets low cut-offs; the design's gear ratio follows the robot's.
+fn simulation_case(l: &FieldLimit, element: usize, v: Value) -> Value {
+    let mut body = json!({
+        "design": { "basis": "ramped_sinusoid", "method": "closed_form", "move_time": 0.05 },
+        "robot": {}, "controller": {}, "simulation": { "duration": 0.1 },
+    });
+    let (section, name) = l.field.split_once('.').unwrap();
+    match l.field {
+        "controller.filter_cutoff_hz" | "simulation.accelerometer_bandwidth_hz" => {
+            body["controller"]["sample_rate"] = json!(1e5);
+            body["simulation"]["step"] = json!(1e-5);
+        }
+        "controller.sample_rate" => {
+            body["simulation"]["step"] = json!(1e-5);
+            body["controller"]["filter_cutoff_hz"] = json!(1.0);
+            body["simulation"]["accelerometer_bandwidth_hz"] = json!(1.0);
+        }
+        "simulation.step" => {
+            body["controller"]["sample_rate"] = json!(10.0);
+            body["controller"]["filter_cutoff_hz"] = json!(1.0);
+            body["simulation"]["accelerometer_bandwidth_hz"] = json!(1.0);
+        }
+        // The move is designed for the robot's ratio; a ratio the design refuses is left
+        // at its default there, to be refused in the robot section.
+        "robot.gear_ratio"
+            if v.as_f64()
+                .is_some_and(|r| limits::GEAR_RATIO.check("", r).is_ok()) =>
+        {
+            body["design"]["gear_ratio"] = v.clone();
+        }
+        _ => {}
+    }
+    body[section][name.trim_end_matches("[]")] = match name.strip_suffix("[]") {
+        Some(_) => {
+            let mut pair = [json!(l.min.max(1.0)), json!(l.min.max(1.0))];
+            if let Some(d) = l.default {
+                pair = [json!(d), json!(d)];
+            }
+            pair[element] = v;
+            json!(pair)
+        }
+        None => v,
+    };
+    body
+}
+
+/// Every bound of the robot limits table (`robot::limits::FIELDS`), as `GET /api/defaults`
+/// publishes it, on, inside and just past, in a `POST /api/simulate`: the server refuses a
+/// value exactly where the OpenAPI schema of its section refuses it, with a 422 that names
+/// the field's path and quotes the table's range, and starts the job (202) for one the
+/// schema accepts unless a relation to another field refuses it.
+#[tokio::test]
+async fn robot_limits_are_refused_by_the_server_exactly_where_the_schema_refuses_them() {
+    use cmdshape::robot::limits::FIELDS;
+    let (app, _) = app();
+    let published = get(&app, "/api/defaults").await.json()["robot_limits"]["fields"].clone();
+    assert_eq!(published, serde_json::to_value(&FIELDS[..]).unwrap());
+    let doc = get(&app, "/api/openapi.json").await.json();
+    let validator = |name: &str| {
+        jsonschema::validator_for(&json!({
+            "$ref": format!("#/components/schemas/{name}"),
+            "components": doc["components"],
+        }))
+        .unwrap()
+    };
+    let sections = [
+        ("robot", validator("RobotParams")),
+        ("controller", validator("ControllerParams")),
+        ("simulation", validator("SimulationParams")),
+    ];
+    let (mut accepted, mut related, mut refused) = (0, 0, 0);
+    for (i, l) in FIELDS.iter().enumerate() {
+        for (k, x) in bound_cases(l).into_iter().enumerate() {
+            let element = (i + k) % 2;
+            let v = if l.integer { json!(x as i64) } else { json!(x) };
+            let body = simulation_case(l, element, v);
+            let (section, name) = l.field.split_once('.').unwrap();
+            let schema = &sections.iter().find(|(s, _)| *s == section).unwrap().1;
+            let schema_ok = schema.is_valid(&body[section]);
+            let path = match name.strip_suffix("[]") {
+                Some(pair) => format!("{section}.{pair}[{element}]"),
+                None => l.field.to_string(),
+            };
+            let r = post(&app, "/api/simulate", &body).await;
+            let what = format!("{path} = {x}: {} {}", r.status, r.text());
+            if r.status == StatusCode::ACCEPTED {
+                assert!(
+                    schema_ok,
+                    "the server accepted what the document refuses: {what}"
+                );
+                accepted += 1;
+                let id = r.json()["id"].as_str().unwrap().to_string();
+                delete(&app, &format!("/api/jobs/{id}")).await;
+                continue;
+            }
+            assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY, "{what}");
+            let (code, field) = r.error();
+            let field = field.unwrap_or_default();
+            let message = r.json()["error"]["message"].as_str().unwrap().to_string();
+            let quoted = message.contains(&format!(" in {}", l.range()));
+            assert_eq!(code, "invalid_parameter", "{what}");
+            if schema_ok {
+                assert!(
+                    RELATIONAL.contains(&field.as_str()) && !quoted,
+                    "the document accepts what the server refuses: {what}"
+                );
+                related += 1;
+            } else {
+                assert_eq!(field, path, "{what}");
+                assert!(
+                    quoted,
+                    "the refusal does not quote the table's range: {what}"
+                );
+                refused += 1;
+            }
+        }
+    }
+    // Each field's in-range values start a job, each one past a bound is refused.
+    assert!(
+        accepted >= 2 * FIELDS.len() && refused >= 2 * FIELDS.len(),
+        "accepted {accepted}, refused {refused}, refused by a relation {related}"
     );
 }
