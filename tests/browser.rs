@@ -1373,3 +1373,201 @@ const attempt = async (name, f) => {
     );
     drop(server);
 }
+
+/// A Klipper raw accelerometer CSV (`#time,accel_x,accel_y,accel_z`, mm/s²) of a free decay
+/// of two modes, 4 rad/s (ζ 0.02) and 14 rad/s (ζ 0.03; not an integer multiple of the
+/// first, so not flagged a harmonic), 60 s at 200 Hz with timestamps jittered by ±10 % of
+/// the step (a deterministic LCG), z carrying gravity.
+fn klipper_two_modes_csv() -> String {
+    let fs = 200.0;
+    let mut seed: u64 = 12345;
+    let mut s = String::from("#time,accel_x,accel_y,accel_z\n");
+    for k in 0..12_000u32 {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let jitter = ((seed >> 33) as f64 / (1u64 << 31) as f64 - 0.5) * 0.2;
+        let t = (f64::from(k) + 1.0 + jitter) / fs;
+        let a: f64 = [(4.0, 0.02, 2000.0), (14.0, 0.03, 800.0)]
+            .iter()
+            .map(|&(w, z, amp): &(f64, f64, f64)| {
+                amp * (-z * w * t).exp() * (w * (1.0 - z * z).sqrt() * t).cos()
+            })
+            .sum();
+        s.push_str(&format!(
+            "{t:.6},{a:.3},{:.3},{:.3}\n",
+            0.3 * a,
+            9810.0 + 0.2 * a
+        ));
+    }
+    s
+}
+
+/// Issue 13's page: a generated Klipper CSV uploaded through the Identify panel's file
+/// input, its peaks listed, "Use these modes" filling the design's modes, the scoring table,
+/// and Simulate on the modal plant of the identified modes showing its metrics.
+#[test]
+fn identify_panel_upload_use_modes_simulate_modal() {
+    let chromium = find_program("CHROMIUM", &["chromium", "chromium-browser"]);
+    let chromedriver = find_program("CHROMEDRIVER", &["chromedriver"]);
+    let (Some(chromium), Some(chromedriver)) = (chromium, chromedriver) else {
+        if std::env::var("CMDSHAPE_SKIP_BROWSER").as_deref() == Ok("1") {
+            eprintln!("\n*** SKIPPING the Identify browser test: no chromium. ***\n");
+            return;
+        }
+        panic!("chromium and chromedriver are needed (or CMDSHAPE_SKIP_BROWSER=1)");
+    };
+    let dir = out_dir().join("identify");
+    let _ = fs::remove_dir_all(&dir);
+    fs::create_dir_all(&dir).unwrap();
+    let csv_path = dir.join("raw_data_x.csv");
+    fs::write(&csv_path, klipper_two_modes_csv()).unwrap();
+    let server = Server::start(&dir.join("server.log"));
+    let downloads = dir.join("downloads");
+    fs::create_dir_all(&downloads).unwrap();
+    let d = Driver::start(Options {
+        chromium: &chromium,
+        chromedriver: &chromedriver,
+        user_data_dir: &dir.join("profile"),
+        download_dir: &downloads,
+        width: 1280,
+        height: 2400,
+    })
+    .expect("start chromedriver and a Chromium session");
+    let http: ureq::Agent = ureq::Agent::config_builder()
+        .timeout_global(Some(SECS(60)))
+        .build()
+        .into();
+    let mut run = Run {
+        d,
+        dir: dir.clone(),
+        shot: 0,
+        http,
+        base: server.url.clone(),
+    };
+    run.d.goto(&server.url).expect("open the page");
+    run.wait(
+        "the page",
+        "return !!(window.cmdshape && window.cmdshape.ready)",
+        60,
+    );
+    assert_eq!(
+        run.js("return document.getElementById('use-id-modes').disabled"),
+        json!(true),
+        "nothing to use before an identification"
+    );
+
+    // A 4096-sample segment resolves 0.64 Hz; the free decay from the record's start (its
+    // clock begins at 5 ms) gives ζ.
+    run.type_into("id-segment", "4096");
+    run.type_into("id-decay", "0.01");
+    let input = run.d.find("#id-file").unwrap();
+    run.d
+        .send_keys(&input, csv_path.to_str().unwrap())
+        .expect("upload the CSV");
+    if let Err(e) = run.d.wait_for(
+        "the identified peaks",
+        "return document.querySelectorAll('#id-peaks tbody tr:not(.harmonic)').length >= 2
+            && !!(window.cmdshape.draws.identify)",
+        SECS(60),
+    ) {
+        run.screenshot("identify-failed");
+        panic!(
+            "{e}: status {:?}, error {:?}, browser log {:?}",
+            run.text("#id-status"),
+            run.text("#err-identify"),
+            run.d.browser_log()
+        );
+    }
+    let rows = run.js(
+        "return [...document.querySelectorAll('#id-peaks tbody tr')].map(tr =>
+            [...tr.cells].map(td => td.textContent))",
+    );
+    let rows = rows.as_array().unwrap();
+    // every channel lists both modes: Hz, rad/s and ζ within the issue's accuracy
+    for (omega, zeta) in [(4.0, 0.02), (14.0, 0.03)] {
+        let hits: Vec<_> = rows
+            .iter()
+            .filter(|r| {
+                let w: f64 = r[2].as_str().unwrap().parse().unwrap_or(f64::NAN);
+                (w - omega).abs() < 0.005 * omega
+            })
+            .collect();
+        assert_eq!(hits.len(), 3, "{omega} rad/s on each of x, y, z: {rows:?}");
+        for r in hits {
+            let hz: f64 = r[1].as_str().unwrap().parse().unwrap();
+            assert!((hz - omega / (2.0 * std::f64::consts::PI)).abs() < 0.005 * hz);
+            let z: f64 = r[3].as_str().unwrap().parse().unwrap();
+            assert!((z - zeta).abs() < 0.2 * zeta, "ζ {z} for {zeta}: {r:?}");
+            assert_eq!(r[5], json!("–"), "not a harmonic: {r:?}");
+        }
+    }
+    assert!(
+        run.text("#id-status").contains("resampled"),
+        "the jittered clock is said to be resampled"
+    );
+
+    // "Use these modes": the design's modes field, the state and the URL follow
+    run.click("#use-id-modes");
+    run.wait(
+        "the modes field",
+        "return document.getElementById('modes').value === '4,14'",
+        10,
+    );
+    assert_eq!(
+        run.js("return window.cmdshape.state().modes"),
+        json!([4, 14])
+    );
+    run.wait(
+        "the URL to carry the modes",
+        "return new URLSearchParams(location.search).get('modes') === '4,14'",
+        10,
+    );
+
+    // the scoring table: one row per command, the recommended one marked
+    run.wait(
+        "the scoring table",
+        "return document.querySelectorAll('#score tbody tr').length >= 5
+            && document.querySelectorAll('#score tbody tr.current').length === 1",
+        60,
+    );
+    let score = run.js(
+        "return [...document.querySelectorAll('#score tbody tr')].map(tr =>
+            [...tr.cells].map(td => td.textContent))",
+    );
+    for r in score.as_array().unwrap() {
+        let pct: f64 = r[1].as_str().unwrap().parse().unwrap_or(f64::NAN);
+        assert!(
+            (0.0..=1000.0).contains(&pct),
+            "remaining vibration %: {r:?}"
+        );
+    }
+    assert!(run.text("#score tbody tr.current").contains("recommended"));
+
+    // Simulate on the modal plant of the identified modes
+    run.select("plant", "modal");
+    run.click("#run-sim");
+    run.wait(
+        "the modal metrics",
+        "return !document.getElementById('sim-modal').hidden",
+        60,
+    );
+    let m = run.js("const d = document.getElementById('sim-modal').dataset;
+         return [d.residualVibration, d.residualPercent, d.settled]");
+    let rv: f64 = m[0].as_str().unwrap().parse().unwrap();
+    let pct: f64 = m[1].as_str().unwrap().parse().unwrap();
+    assert!(rv.is_finite() && rv >= 0.0, "{m}");
+    assert!(
+        pct.is_finite() && pct < 100.0,
+        "the design beats the bang-bang on the plant it was designed for: {m}"
+    );
+    assert!(matches!(m[2].as_str(), Some("true" | "false")), "{m}");
+    let text = run.text("#sim-modal");
+    assert!(
+        text.contains("4 rad/s") && text.contains("14 rad/s"),
+        "{text}"
+    );
+    assert_eq!(run.text("#err-simulate"), "");
+    run.js("document.getElementById('card-identify').scrollIntoView()");
+    run.screenshot("identify");
+}

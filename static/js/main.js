@@ -1,6 +1,6 @@
 // The workbench page: loads the server's defaults, reads the state from the URL, creates the
 // charts and binds each panel (one module each: controls, design, numbers, comparison,
-// sensitivity, simulation, sweep, modes, downloads; page.js holds what they share).
+// sensitivity, simulation, sweep, modes, downloads, identify; page.js holds what they share).
 
 import * as api from "./api.js";
 import * as comparison from "./comparison.js";
@@ -8,6 +8,7 @@ import * as controls from "./controls.js";
 import * as design from "./design.js";
 import * as downloads from "./downloads.js";
 import { showError } from "./errors.js";
+import * as identify from "./identify.js";
 import { Jobs } from "./jobs.js";
 import * as modes from "./modes.js";
 import { check, init, state } from "./page.js";
@@ -87,6 +88,7 @@ async function main() {
   simulation.bind();
   downloads.bind();
   comparison.bind();
+  identify.bind();
   stale.bind();
   controls.bindEnabled();
   writeUrl(state);

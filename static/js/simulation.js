@@ -11,6 +11,7 @@ import { clearErrors, showError } from "./errors.js";
 import { fmt, settling } from "./format.js";
 import { showSimNumbers } from "./numbers.js";
 import { fillControls } from "./controls.js";
+import { identifiedPlant } from "./identify.js";
 import { fullReq, jobs, keyOf, onChange, plots, server, set, sims, state } from "./page.js";
 import { METHOD_LABELS } from "./plots.js";
 import { FIT_METHODS, comparatorUnavailable } from "./state.js";
@@ -54,6 +55,47 @@ function simulate(methods) {
   });
   if (!todo.length) afterSim();
   return handles;
+}
+
+/**
+ * The current design on the modal plant of the identified modes (gains 1; docs/identify.md
+ * §4). Its result (src/modal.rs `ModalSimulationResult`) has no robot series: the panel
+ * shows its `metrics` (residual_vibration, residual_percent, settling_time, settled) in
+ * #sim-modal, the robot charts stay as they are.
+ */
+function simulateModal() {
+  const plant = identifiedPlant();
+  clearErrors("simulate");
+  if (!plant) {
+    showError("simulate", { message: "identify a record first: the modal plant is built from its modes" }, "simulate");
+    return;
+  }
+  const s = state;
+  const body = {
+    design: fullReq(s),
+    plant: { kind: "modal", modes: plant.modes, damping: plant.damping, gains: plant.modes.map(() => 1) },
+  };
+  const h = jobs.run(`simulate ${METHOD_LABELS[s.method]} on the modal plant`, () => api.startSimulation(body));
+  h.promise.then(
+    (r) => showModal(r, plant, s),
+    (e) => {
+      if (e.name !== "Cancelled") showError("simulate", e, "simulate");
+    },
+  );
+}
+
+function showModal(r, plant, s) {
+  const m = r.metrics;
+  const el = $("sim-modal");
+  const modes = plant.modes.map((w, i) => `${fmt(w)} rad/s, ζ ${fmt(plant.damping[i])}`).join("; ");
+  const ts = m.settled ? `settled ${fmt(m.settling_time, 3)} s after the command` : `not settled by T_sim = ${fmt(r.series.t[r.series.t.length - 1], 3)} s`;
+  el.textContent =
+    `Modal plant (${modes}), ${METHOD_LABELS[s.method]}, T = ${s.move_time} s: residual vibration ${fmt(m.residual_vibration)} rad/s² peak-to-peak ` +
+    `(bang-bang ${fmt(m.bang_bang_residual_vibration)}), ${m.residual_percent === null ? "– (the bang-bang leaves none)" : `${fmt(m.residual_percent)} %`} of the bang-bang's; ${ts}.`;
+  el.dataset.residualVibration = m.residual_vibration;
+  el.dataset.residualPercent = m.residual_percent ?? "";
+  el.dataset.settled = m.settled;
+  el.hidden = false;
 }
 
 /** Draws the current design's simulation if there is one, else marks the shown one stale. */
@@ -102,7 +144,7 @@ function applyView() {
 }
 
 export function bind() {
-  $("run-sim").addEventListener("click", () => simulate([state.method, "bang_bang"]));
+  $("run-sim").addEventListener("click", () => ($("plant").value === "modal" ? simulateModal() : simulate([state.method, "bang_bang"])));
   $("run-sim-all").addEventListener("click", () => simulate([state.method, ...COMPARATORS]));
   // resetting the |a| chart's zoom leaves the residual view
   plots.charts.simEe.onReset = () => {

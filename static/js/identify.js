@@ -1,0 +1,204 @@
+// The Identify panel ("bring your own machine", docs/identify.md): a measured CSV (picked or
+// dropped; Klipper's raw accelerometer CSV is recognised by the server) goes to
+// POST /api/identify; each channel's PSD is drawn (log power against Hz) with its picked
+// peaks marked and listed; "Use these modes" puts the identified modes (rad/s) into the
+// design through `set`, and keeps the damping for the modal plant of Simulate. After an
+// identification, POST /api/score scores every command on the measured spectrum for the
+// current move (the scoring table beside the comparison).
+
+import uPlot from "uplot";
+import * as api from "./api.js";
+import { fillControls } from "./controls.js";
+import { clearErrors, showError } from "./errors.js";
+import { fmt } from "./format.js";
+import { designValid, fullReq, onChange, set, state } from "./page.js";
+import { METHOD_LABELS } from "./plots.js";
+
+const $ = (id) => document.getElementById(id);
+const CHANNEL_COLORS = ["#1565c0", "#c62828", "#2e7d32", "#6a1b9a", "#e65100", "#00838f", "#8d6e63", "#ad1457"];
+
+let request = null; // the identify request of the shown result
+let result = null; // the shown POST /api/identify answer
+let chart = null;
+let scoreTimer = null;
+let scoreAbort = null;
+
+/** The identified plant {modes, damping} (rad/s, ζ) for Simulate, or null before one. */
+export const identifiedPlant = () => (result && result.modes.length ? { modes: result.modes, damping: result.damping } : null);
+
+/** The identify request for the CSV `text` with the panel's format settings. */
+function requestFor(text) {
+  const req = { csv: text };
+  const cols = $("id-columns").value.split(",").map((c) => c.trim()).filter(Boolean);
+  if (cols.length) req.columns = cols;
+  const time = $("id-time").value.trim();
+  if (time) req.time_column = time;
+  if ($("id-units").value !== "auto") req.units = $("id-units").value;
+  // a number field: its value is "" unless it holds a number, which the server checks
+  if ($("id-segment").value !== "") req.welch = { segment: +$("id-segment").value };
+  if ($("id-decay").value !== "") req.free_decay = { start: +$("id-decay").value };
+  return req;
+}
+
+async function identify(file) {
+  clearErrors("identify");
+  $("id-status").textContent = `identifying ${file.name}…`;
+  try {
+    const req = requestFor(await file.text());
+    const r = await api.api("/api/identify", { method: "POST", body: req });
+    request = req;
+    result = r;
+    $("id-status").textContent = `${file.name}: ${r.channels.length} channel${r.channels.length > 1 ? "s" : ""}, ${fmt(r.channels[0].sample_rate)} Hz${r.sampling?.resampled ? " (resampled: uneven timestamps)" : ""}`;
+    draw();
+    listPeaks();
+    $("use-id-modes").disabled = !r.modes.length;
+    $("plant").querySelector("option[value='modal']").disabled = !r.modes.length;
+    score();
+  } catch (e) {
+    $("id-status").textContent = "";
+    showError("identify", e, "identify");
+  }
+}
+
+/** Every channel's PSD on one log axis; each picked peak a vertical line of its colour. */
+function draw() {
+  const el = $("plot-identify");
+  el.classList.remove("empty");
+  el.replaceChildren();
+  chart?.destroy();
+  const chans = result.channels;
+  const data = [chans[0].psd.frequency_hz, ...chans.map((c) => c.psd.power.map((p) => (p > 0 ? p : null)))];
+  const opts = {
+    width: Math.max(300, el.clientWidth || 600),
+    height: 260,
+    scales: { x: { time: false }, y: { distr: 3 } },
+    axes: [{ label: "frequency (Hz)" }, { label: "PSD ((m/s²)²/Hz)", size: 70 }],
+    series: [{ label: "Hz" }, ...chans.map((c, i) => ({ label: c.name, stroke: CHANNEL_COLORS[i % CHANNEL_COLORS.length], width: 1.25 }))],
+    legend: { show: true },
+    hooks: {
+      draw: [
+        (u) => {
+          const ctx = u.ctx;
+          chans.forEach((c, i) => {
+            for (const m of c.modes) {
+              const x = u.valToPos(m.frequency_hz, "x", true);
+              ctx.save();
+              ctx.strokeStyle = CHANNEL_COLORS[i % CHANNEL_COLORS.length];
+              ctx.setLineDash(m.harmonic_of ? [2, 3] : [6, 4]);
+              ctx.beginPath();
+              ctx.moveTo(x, u.bbox.top);
+              ctx.lineTo(x, u.bbox.top + u.bbox.height);
+              ctx.stroke();
+              ctx.fillStyle = ctx.strokeStyle;
+              ctx.font = "11px system-ui, sans-serif";
+              ctx.fillText(`${fmt(m.frequency_hz)} Hz`, x + 3, u.bbox.top + 12 + 12 * i);
+              ctx.restore();
+            }
+          });
+        },
+      ],
+    },
+  };
+  chart = new uPlot(opts, data, el);
+  const w = (window.cmdshape ??= { draws: {} });
+  w.draws.identify = { count: (w.draws.identify?.count ?? 0) + 1, at: performance.now() };
+}
+
+function cell(tr, text, cls) {
+  const td = document.createElement("td");
+  td.textContent = text;
+  if (cls) td.className = cls;
+  tr.append(td);
+}
+
+function listPeaks() {
+  const rows = [];
+  for (const c of result.channels) {
+    for (const m of c.modes) {
+      const tr = document.createElement("tr");
+      if (m.harmonic_of) tr.className = "harmonic";
+      cell(tr, c.name);
+      cell(tr, fmt(m.frequency_hz));
+      cell(tr, fmt(m.omega));
+      cell(tr, fmt(m.damping_ratio));
+      cell(tr, fmt(m.quality));
+      cell(tr, m.harmonic_of ? `× of ${fmt(m.harmonic_of)} Hz?` : "–", m.harmonic_of ? "na" : "");
+      rows.push(tr);
+    }
+  }
+  if (!rows.length) {
+    const tr = document.createElement("tr");
+    cell(tr, "no peak in the band", "na");
+    rows.push(tr);
+  }
+  $("id-peaks").querySelector("tbody").replaceChildren(...rows);
+  $("id-modes").textContent = result.modes.length
+    ? `modes: ${result.modes.map((w, i) => `${fmt(w)} rad/s (ζ ${fmt(result.damping[i])})`).join(", ")}; harmonics left out`
+    : "no modes identified";
+}
+
+/** The identified modes into the design (URL and charts follow), rounded to 4 digits. */
+function useModes() {
+  if (!result?.modes.length) return;
+  set({ modes: result.modes.map((w) => +w.toPrecision(4)) });
+  fillControls();
+}
+
+/** Scores every command on the identified spectrum for the current move (debounced). */
+function score() {
+  clearTimeout(scoreTimer);
+  if (!request) return;
+  scoreTimer = setTimeout(async () => {
+    if (!designValid(state)) return;
+    scoreAbort?.abort();
+    scoreAbort = new AbortController();
+    clearErrors("score");
+    try {
+      const r = await api.api("/api/score", { method: "POST", body: { identify: request, design: fullReq(state) }, signal: scoreAbort.signal });
+      renderScore(r);
+    } catch (e) {
+      if (e.name !== "AbortError") showError("score", e, "score");
+    }
+  }, 250);
+}
+
+/** The rows of a POST /api/score answer (src/identify/score.rs); `recommended` is a row. */
+function renderScore(r) {
+  const rec = r.recommended?.method ?? null;
+  const rows = r.rows.map((row) => {
+    const tr = document.createElement("tr");
+    if (row.method === rec) tr.className = "current";
+    cell(tr, `${METHOD_LABELS[row.method] ?? row.method}${row.method === rec ? " ★ recommended" : ""}`);
+    cell(tr, fmt(row.remaining_vibration_percent));
+    cell(tr, fmt(row.duration));
+    cell(tr, fmt(row.peak_acceleration));
+    return tr;
+  });
+  $("score").querySelector("tbody").replaceChildren(...rows);
+  const skipped = (r.skipped ?? []).map((x) => METHOD_LABELS[x.method] ?? x.method);
+  $("score-note").textContent =
+    `${rec ? `recommended: ${METHOD_LABELS[rec] ?? rec}` : "no command within the caps"}${skipped.length ? `; not designable for this move: ${skipped.join(", ")}` : ""}`;
+}
+
+export function bind() {
+  const input = $("id-file");
+  input.addEventListener("change", () => input.files[0] && identify(input.files[0]));
+  $("id-run").addEventListener("click", () => input.files[0] && identify(input.files[0]));
+  $("use-id-modes").addEventListener("click", useModes);
+  const card = $("card-identify");
+  card.addEventListener("dragover", (e) => {
+    e.preventDefault();
+    card.classList.add("dropping");
+  });
+  card.addEventListener("dragleave", () => card.classList.remove("dropping"));
+  card.addEventListener("drop", (e) => {
+    e.preventDefault();
+    card.classList.remove("dropping");
+    const f = e.dataTransfer?.files[0];
+    if (f) identify(f);
+  });
+  onChange((c) => {
+    if (c.designChanged && !c.bad && !c.live) score();
+  });
+}
+
