@@ -15,6 +15,8 @@ import { designValid, fullReq, onChange, set, state } from "./page.js";
 import { METHOD_LABELS } from "./plots.js";
 
 const $ = (id) => document.getElementById(id);
+/** The score's methods beyond the page's own (the classic set of docs/identify.md §5). */
+const LABELS = { ...METHOD_LABELS, mzv: "MZV", "2hump_ei": "2-hump EI", "3hump_ei": "3-hump EI" };
 const CHANNEL_COLORS = ["#1565c0", "#c62828", "#2e7d32", "#6a1b9a", "#e65100", "#00838f", "#8d6e63", "#ad1457"];
 
 let request = null; // the identify request of the shown result
@@ -72,13 +74,14 @@ function draw() {
     width: Math.max(300, el.clientWidth || 600),
     height: 260,
     scales: { x: { time: false }, y: { distr: 3 } },
-    axes: [{ label: "frequency (Hz)" }, { label: "PSD ((m/s²)²/Hz)", size: 70 }],
+    axes: [{ label: "frequency (Hz)" }, { label: "PSD ((m/s²)²/Hz)", size: 70, values: (u, splits) => splits.map((v) => (v === null ? "" : v.toExponential(0).replace("e+", "e"))) }],
     series: [{ label: "Hz" }, ...chans.map((c, i) => ({ label: c.name, stroke: CHANNEL_COLORS[i % CHANNEL_COLORS.length], width: 1.25 }))],
     legend: { show: true },
     hooks: {
       draw: [
         (u) => {
           const ctx = u.ctx;
+          const labelled = new Set(); // one label per frequency, though every channel has the mode
           chans.forEach((c, i) => {
             for (const m of c.modes) {
               const x = u.valToPos(m.frequency_hz, "x", true);
@@ -91,7 +94,9 @@ function draw() {
               ctx.stroke();
               ctx.fillStyle = ctx.strokeStyle;
               ctx.font = "11px system-ui, sans-serif";
-              ctx.fillText(`${fmt(m.frequency_hz)} Hz`, x + 3, u.bbox.top + 12 + 12 * i);
+              const text = `${fmt(m.frequency_hz, 3)} Hz, ζ ${fmt(m.damping_ratio, 2)}${m.harmonic_of ? " (harmonic?)" : ""}`;
+              if (!labelled.has(text)) ctx.fillText(text, x + 3, u.bbox.top + 12 + 12 * labelled.size);
+              labelled.add(text);
               ctx.restore();
             }
           });
@@ -168,16 +173,16 @@ function renderScore(r) {
   const rows = r.rows.map((row) => {
     const tr = document.createElement("tr");
     if (row.method === rec) tr.className = "current";
-    cell(tr, `${METHOD_LABELS[row.method] ?? row.method}${row.method === rec ? " ★ recommended" : ""}`);
+    cell(tr, `${LABELS[row.method] ?? row.method}${row.method === rec ? " ★ recommended" : ""}`);
     cell(tr, fmt(row.remaining_vibration_percent));
     cell(tr, fmt(row.duration));
     cell(tr, fmt(row.peak_acceleration));
     return tr;
   });
   $("score").querySelector("tbody").replaceChildren(...rows);
-  const skipped = (r.skipped ?? []).map((x) => METHOD_LABELS[x.method] ?? x.method);
+  const skipped = (r.skipped ?? []).map((x) => LABELS[x.method] ?? x.method);
   $("score-note").textContent =
-    `${rec ? `recommended: ${METHOD_LABELS[rec] ?? rec}` : "no command within the caps"}${skipped.length ? `; not designable for this move: ${skipped.join(", ")}` : ""}`;
+    `${rec ? `recommended: ${LABELS[rec] ?? rec}` : "no command within the caps"}${skipped.length ? `; not designable for this move: ${skipped.join(", ")}` : ""}`;
 }
 
 export function bind() {
