@@ -1570,4 +1570,12 @@ fn identify_panel_upload_use_modes_simulate_modal() {
     assert_eq!(run.text("#err-simulate"), "");
     run.js("document.getElementById('card-identify').scrollIntoView()");
     run.screenshot("identify");
+    let severe: Vec<_> = run
+        .d
+        .browser_log()
+        .unwrap()
+        .into_iter()
+        .filter(|e| e["level"] == "SEVERE")
+        .collect();
+    assert!(severe.is_empty(), "browser console errors: {severe:?}");
 }
