@@ -1570,6 +1570,13 @@ fn identify_panel_upload_use_modes_simulate_modal() {
     assert_eq!(run.text("#err-simulate"), "");
     run.js("document.getElementById('card-identify').scrollIntoView()");
     run.screenshot("identify");
+    // a design change marks the modal metrics as of an earlier design
+    run.type_into("move_time", "2.5");
+    run.wait(
+        "the modal metrics marked stale",
+        "return document.getElementById('sim-modal').classList.contains('stale')",
+        10,
+    );
     let severe: Vec<_> = run
         .d
         .browser_log()

@@ -95,6 +95,7 @@ function showModal(r, plant, s) {
   el.dataset.residualVibration = m.residual_vibration;
   el.dataset.residualPercent = m.residual_percent ?? "";
   el.dataset.settled = m.settled;
+  el.classList.remove("stale");
   el.hidden = false;
 }
 
@@ -153,7 +154,14 @@ export function bind() {
     fillControls();
   };
   onChange((c) => {
-    if (c.designChanged) afterSim();
+    if (c.designChanged) {
+      afterSim();
+      // the modal metrics are of the design simulated, no longer the current one
+      if (!$("sim-modal").hidden && !$("sim-modal").classList.contains("stale")) {
+        $("sim-modal").classList.add("stale");
+        $("sim-modal").prepend("Of an earlier design — press Simulate for this one. ");
+      }
+    }
     if (c.has("sim_log")) afterSim({ force: true });
     else if (c.has("sim_view")) applyView();
   });
