@@ -11,29 +11,10 @@
 //! check beside the table, stated in the reason; the table holds its absolute bound.
 
 pub use crate::shaping::limits::FieldLimit;
+use crate::shaping::limits::number;
 
 const OPEN: bool = true;
 const CLOSED: bool = false;
-
-const fn number(
-    field: &'static str,
-    unit: &'static str,
-    (min, min_exclusive): (f64, bool),
-    max: f64,
-    default: Option<f64>,
-    reason: &'static str,
-) -> FieldLimit {
-    FieldLimit {
-        field,
-        unit,
-        min,
-        max,
-        min_exclusive,
-        integer: false,
-        default,
-        reason,
-    }
-}
 
 const fn count(
     field: &'static str,

@@ -336,7 +336,9 @@ pub mod limits {
         }
     }
 
-    const fn number(
+    /// A real-valued field's descriptor; the robot's table (`robot::limits`) builds its own
+    /// with it too.
+    pub const fn number(
         field: &'static str,
         unit: &'static str,
         (min, min_exclusive): (f64, bool),
