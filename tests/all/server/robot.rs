@@ -7,7 +7,7 @@ use serde_json::{Value, json};
 
 use cmdshape::server::JobLimits;
 
-use crate::common::*;
+use crate::server::common::*;
 
 #[tokio::test]
 async fn a_simulation_job_of_a_design() {

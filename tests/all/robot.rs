@@ -1200,7 +1200,7 @@ fn linear_residual(design: &DesignRequest, omega: f64) -> f64 {
 }
 
 /// docs/validation.md: the thesis' experiments (Table 4.2, §4.4; Fig. 4.3) simulated with the
-/// defaults, printed as the docs' tables (`cargo test --test robot thesis_experiments --
+/// defaults, printed as the docs' tables (`cargo test --test all robot::thesis_experiments --
 /// --nocapture`), and the orderings the docs claim.
 #[test]
 fn thesis_experiments() {

@@ -9,7 +9,7 @@ use axum::body::Body;
 use axum::http::{Method, Request, StatusCode, header};
 use serde_json::{Value, json};
 
-use crate::common::{app, design, post, send, start_job, wait_job};
+use crate::server::common::{app, design, post, send, start_job, wait_job};
 
 /// A Klipper raw CSV of a 42 Hz, ζ = 0.02 free decay at 3.2 kHz on accel_x (mm/s²).
 fn klipper_csv() -> String {
@@ -29,7 +29,7 @@ async fn post_typed(
     uri: &str,
     mime: &str,
     body: impl Into<Body>,
-) -> crate::common::Resp {
+) -> crate::server::common::Resp {
     let req = Request::builder()
         .method(Method::POST)
         .uri(uri)

@@ -2,7 +2,7 @@
 //! inputs of each with their exact status and field, the job system, downloads, the
 //! OpenAPI document against real responses, and a real process over TCP.
 //!
-//! Run with `cargo test --test server`.
+//! Run with `cargo test --test all server::`.
 
 mod budget;
 mod common;

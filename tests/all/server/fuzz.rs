@@ -17,7 +17,7 @@ use cmdshape::server::Config;
 use cmdshape::shaping::limits::{self, FieldLimit};
 use serde_json::{Value, json};
 
-use crate::common::*;
+use crate::server::common::*;
 
 /// xorshift64*: enough randomness for a fuzz, the same cases every run.
 struct Rng(u64);

@@ -7,7 +7,7 @@ use axum::routing::get as route_get;
 use cmdshape::server::{AppState, with_layers};
 use serde_json::{Value, json};
 
-use crate::common::*;
+use crate::server::common::*;
 
 /// A design request with some fields changed (`null` removes a field).
 fn design_with(method: &str, changes: Value) -> Value {

@@ -3,7 +3,7 @@
 use axum::http::{StatusCode, header};
 use cmdshape::server::VERSION;
 
-use crate::common::*;
+use crate::server::common::*;
 
 #[tokio::test]
 async fn the_page_renders_with_the_version_and_loads_its_module() {

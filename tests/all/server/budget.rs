@@ -9,7 +9,7 @@ use cmdshape::budget::Budget;
 use cmdshape::server::{Config, HttpLimits};
 use serde_json::{Value, json};
 
-use crate::common::*;
+use crate::server::common::*;
 
 /// The 110-byte request whose response was 604 MB.
 fn huge_design() -> Value {

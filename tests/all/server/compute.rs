@@ -3,7 +3,7 @@
 use axum::http::{StatusCode, header};
 use serde_json::{Value, json};
 
-use crate::common::*;
+use crate::server::common::*;
 
 const METHODS: [&str; 8] = [
     "closed_form",
@@ -287,7 +287,7 @@ async fn sensitivity_curves_with_their_band() {
 
 #[tokio::test]
 async fn a_repeated_design_is_answered_by_the_cache_and_says_so() {
-    let (app, _) = crate::common::app();
+    let (app, _) = crate::server::common::app();
     let mut body = design("l1");
     body["rho"] = json!(0.0456);
     let a = post(&app, "/api/design", &body).await.json();
@@ -298,7 +298,7 @@ async fn a_repeated_design_is_answered_by_the_cache_and_says_so() {
     assert!(a["solver"]["kkt"]["stationarity"].as_f64().unwrap() < 1e-9);
     assert_eq!(without_timing(a.clone()), without_timing(b));
     // Another server (another cache) solves afresh and gets the same design.
-    let (other, _) = crate::common::app();
+    let (other, _) = crate::server::common::app();
     let c = post(&other, "/api/design", &body).await.json();
     assert_eq!(c["solver"]["cached"], json!(false));
     assert_eq!(without_timing(a), without_timing(c));

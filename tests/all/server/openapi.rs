@@ -6,7 +6,7 @@ use std::time::Duration;
 use axum::http::StatusCode;
 use serde_json::{Value, json};
 
-use crate::common::*;
+use crate::server::common::*;
 
 /// Every route of the router, as (method, OpenAPI path).
 const ROUTES: [(&str, &str); 18] = [

@@ -10,7 +10,7 @@ use http_body_util::BodyExt;
 use serde_json::{Value, json};
 use tower::ServiceExt;
 
-use crate::common::*;
+use crate::server::common::*;
 
 /// A sweep that takes a while on two cores (three methods × 500 points).
 fn long_sweep() -> Value {

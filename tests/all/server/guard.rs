@@ -7,7 +7,7 @@ use axum::http::{Request, StatusCode, header};
 use cmdshape::server::{Access, Config};
 use serde_json::json;
 
-use crate::common::*;
+use crate::server::common::*;
 
 type Header = (&'static str, &'static str);
 

@@ -1,0 +1,13 @@
+//! Every integration test but the browser's, in one binary: one link instead of seven, and
+//! one process whose tests run in parallel. Run one area with a path filter, e.g.
+//! `cargo test --release --test all robot::thesis_experiments -- --nocapture`.
+//!
+//! The browser test (`tests/browser.rs`) stays its own binary so its page timings are not
+//! taken while this binary's tests load the machine.
+
+mod identify;
+mod qp;
+mod robot;
+mod server;
+mod shaping;
+mod shaping_reference;
