@@ -134,7 +134,7 @@ pub struct DesignRequest {
     #[serde(default = "defaults::sample_rate")]
     pub sample_rate: f64,
     /// Design damping ratio ζ of the input shapers, [0, 0.9].
-    #[serde(default)]
+    #[serde(default = "defaults::damping")]
     pub damping: f64,
     /// Vibration tolerance V of the EI shaper, (0, 0.25].
     #[serde(default = "defaults::ei_tolerance")]
@@ -149,47 +149,59 @@ pub struct DesignRequest {
     pub cutting_planes: bool,
 }
 
-/// The benchmark defaults (thesis ch. 3–4; SPEC §3.1, §4.3).
+/// The benchmark defaults (thesis ch. 3–4; SPEC §3.1, §4.3): each number is its field's
+/// `default` in [`limits`], so the request, `GET /api/defaults` and the CLI cannot disagree.
 pub mod defaults {
     use super::Modes;
-    pub fn harmonics() -> usize {
-        20
+    use super::limits::{self, FieldLimit};
+
+    /// A descriptor's default; evaluated at compile time, so a field without one is a build
+    /// error, not a panic.
+    const fn of(l: FieldLimit) -> f64 {
+        match l.default {
+            Some(d) => d,
+            None => panic!("the field has no default in the limits table"),
+        }
     }
-    /// ρ = 0.5: the least simulated a_rv of an `l1` sweep of the benchmark (ρ 1e-3..10,
-    /// 25 points, every robot effect on; docs/validation.md): a_rv 0.11 m/s², settled 0.44 s
-    /// after the move. At the former 0.01 the move left 1.26 m/s², not settled by 6 s.
+    pub fn harmonics() -> usize {
+        const { of(limits::HARMONICS) as usize }
+    }
     pub fn rho() -> f64 {
-        0.5
+        const { of(limits::RHO) }
     }
     pub fn move_time() -> f64 {
-        2.0
+        const { of(limits::MOVE_TIME) }
     }
     pub fn modes() -> Modes {
         Modes::Shared(vec![3.79, 15.3])
     }
     pub fn window() -> f64 {
-        0.10
+        const { of(limits::WINDOW) }
     }
     pub fn window_points() -> usize {
-        11
+        const { of(limits::WINDOW_POINTS) as usize }
     }
     pub fn grid_points() -> usize {
-        2000
+        const { of(limits::GRID_POINTS) as usize }
     }
     pub fn segments() -> usize {
-        2
+        const { of(limits::SEGMENTS) as usize }
     }
+    /// Every joint of the benchmark's two moves by the same displacement.
     pub fn displacement() -> Vec<f64> {
-        vec![1.2, 1.2]
+        vec![const { of(limits::DISPLACEMENT) }; 2]
     }
     pub fn gear_ratio() -> f64 {
-        5.0
+        const { of(limits::GEAR_RATIO) }
     }
     pub fn sample_rate() -> f64 {
-        2000.0
+        const { of(limits::SAMPLE_RATE) }
+    }
+    pub fn damping() -> f64 {
+        const { of(limits::DAMPING) }
     }
     pub fn ei_tolerance() -> f64 {
-        0.05
+        const { of(limits::EI_TOLERANCE) }
     }
     pub fn cutting_planes() -> bool {
         true
@@ -215,7 +227,7 @@ impl DesignRequest {
             max_scale: None,
             max_window_magnitude: None,
             sample_rate: defaults::sample_rate(),
-            damping: 0.0,
+            damping: defaults::damping(),
             ei_tolerance: defaults::ei_tolerance(),
             solver: QpSolver::ActiveSet,
             cutting_planes: true,
@@ -374,7 +386,10 @@ pub mod limits {
         "",
         (0.0, CLOSED),
         1e9,
-        Some(0.01),
+        // The least simulated a_rv of an `l1` sweep of the benchmark (ρ 1e-3..10, 25 points,
+        // every robot effect on; docs/validation.md): a_rv 0.11 m/s², settled 0.44 s after
+        // the move. At the former 0.01 the move left 1.26 m/s², not settled by 6 s.
+        Some(0.5),
         "weighting factor; useful range about 1e-3..10",
     );
     pub const MOVE_TIME: FieldLimit = number(

@@ -279,3 +279,29 @@ fn fast_sampling_matches_direct_evaluation() {
         }
     }
 }
+
+/// Every default in the limits table is the one a request gets when it leaves the field out
+/// (the field's value in a request that gives only basis and method), and every field the table names is a
+/// request field.
+#[test]
+fn limits_table_defaults_are_the_request_defaults() {
+    let parsed: super::DesignRequest =
+        serde_json::from_str(r#"{"basis": "ramped_sinusoid", "method": "l1"}"#).unwrap();
+    let request = serde_json::to_value(&parsed).unwrap();
+    for l in super::limits::DESIGN {
+        let name = l.field.trim_end_matches("[]");
+        let value = request
+            .get(name)
+            .unwrap_or_else(|| panic!("{} is not a request field", l.field));
+        match (l.default, value) {
+            (Some(d), serde_json::Value::Array(items)) => {
+                assert!(!items.is_empty(), "{}", l.field);
+                for x in items {
+                    assert_eq!(x.as_f64(), Some(d), "{}", l.field);
+                }
+            }
+            (Some(d), v) => assert_eq!(v.as_f64(), Some(d), "{}", l.field),
+            (None, v) => assert!(v.is_null() || v.is_array(), "{}: {v}", l.field),
+        }
+    }
+}
