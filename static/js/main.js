@@ -16,7 +16,7 @@ import { createPlots } from "./plots.js";
 import * as sensitivity from "./sensitivity.js";
 import * as simulation from "./simulation.js";
 import * as stale from "./stale.js";
-import { defaultState, fromUrl } from "./state.js";
+import { applyLimits, defaultState, fromUrl } from "./state.js";
 import * as sweep from "./sweep.js";
 import { writeUrl } from "./url.js";
 
@@ -74,6 +74,7 @@ async function main() {
     },
     { pickRho: sweep.pickRho, pickTheta2: modes.pickTheta2 },
   );
+  applyLimits(defaults);
   const fromLink = fromUrl(defaultState(defaults));
   init({ state: fromLink.state, server, plots, jobs: new Jobs($("jobs")) });
   urlNotice(fromLink.ignored);

@@ -28,35 +28,30 @@ const list = (s) =>
 export const FIELDS = {
   basis: { def: "ramped_sinusoid", parse: String, design: true, check: (v) => (BASES.includes(v) ? null : "ramped_sinusoid or versine") },
   method: { def: "l1", parse: String, design: true, check: (v) => (METHODS.includes(v) ? null : "an unknown method") },
-  harmonics: { def: 20, parse: num, design: true, check: (v) => (Number.isInteger(v) && v >= 1 && v <= 60 ? null : "an integer in 1–60") },
-  rho: { def: 0.5, parse: num, design: true, check: (v) => (Number.isFinite(v) && v >= 0 && v <= 1e9 ? null : "a number in 0–1e9") },
-  move_time: { def: 2, parse: num, design: true, check: (v) => (Number.isFinite(v) && v > 0 && v <= 600 ? null : "a number of seconds in (0, 600]") },
+  // The design fields' ranges come from the server's limits table (GET /api/defaults,
+  // `design_limits.fields`): `applyLimits` fills `limit` (and `each` for a list's elements)
+  // and the checks read them. Until then a field must only be a finite number.
+  harmonics: { def: 20, parse: num, design: true, check: (v) => limitCheck("harmonics", v) },
+  rho: { def: 0.5, parse: num, design: true, check: (v) => limitCheck("rho", v) },
+  move_time: { def: 2, parse: num, design: true, check: (v) => limitCheck("move_time", v) },
   modes: {
     def: [3.79, 15.3],
     parse: list,
     fmt: (v) => v.join(","),
     design: true,
-    check: (v) =>
-      v.length < 1 || v.length > 8
-        ? "1–8 mode frequencies, comma-separated"
-        : v.every((w) => Number.isFinite(w) && w > 0)
-          ? null
-          : "positive frequencies in rad/s, comma-separated",
+    check: (v) => listCheck("modes", v, "mode frequencies in rad/s, comma-separated"),
   },
-  window: { def: 0.1, parse: num, design: true, check: (v) => (Number.isFinite(v) && v > 0 && v <= 0.5 ? null : "a fraction in (0, 0.5]") },
-  segments: { def: 2, parse: num, design: true, check: (v) => (Number.isInteger(v) && v >= 2 && v <= 16 && v % 2 === 0 ? null : "an even integer in 2–16") },
+  window: { def: 0.1, parse: num, design: true, check: (v) => limitCheck("window", v) },
+  segments: { def: 2, parse: num, design: true, check: (v) => limitCheck("segments", v) ?? (v % 2 === 0 ? null : "an even integer") },
   displacement: {
     def: [1.2, 1.2],
     parse: list,
     fmt: (v) => v.join(","),
     design: true,
-    check: (v) =>
-      v.length >= 1 && v.length <= 8 && v.every((d) => Number.isFinite(d) && Math.abs(d) <= 100)
-        ? null
-        : "1–8 link displacements in rad, each within ±100",
+    check: (v) => listCheck("displacement", v, "link displacements in rad, comma-separated"),
   },
-  damping: { def: 0, parse: num, design: true, check: (v) => (Number.isFinite(v) && v >= 0 && v <= 0.9 ? null : "a damping ratio in [0, 0.9]") },
-  ei_tolerance: { def: 0.05, parse: num, design: true, check: (v) => (Number.isFinite(v) && v > 0 && v <= 0.25 ? null : "a tolerance in (0, 0.25]") },
+  damping: { def: 0, parse: num, design: true, check: (v) => limitCheck("damping", v) },
+  ei_tolerance: { def: 0.05, parse: num, design: true, check: (v) => limitCheck("ei_tolerance", v) },
   // Peak motor acceleration cap (rad/s²): becomes max_scale = cap / bang-bang acceleration.
   max_accel: {
     def: null,
@@ -87,6 +82,60 @@ export const FIELDS = {
   sens_mode: { def: 0, parse: num, check: (v) => (Number.isInteger(v) && v >= 0 ? null : "an index ≥ 0") },
   sens_zeta: { def: 0, parse: num, check: (v) => (Number.isInteger(v) && v >= 0 ? null : "an index ≥ 0") },
 };
+
+/** The limits table's descriptors by field name (`modes[]`: each element of `modes`). */
+const LIMITS = new Map();
+
+/** A descriptor's range as the page words it: `1–60`, `(0, 600]`, `[0, 0.9]`. */
+export function rangeText(l) {
+  if (l.integer) return `${l.min}–${l.max}`;
+  return `${l.min_exclusive ? "(" : "["}${l.min}, ${l.max}]`;
+}
+
+function within(l, v) {
+  const lo = l.min_exclusive ? v > l.min : v >= l.min;
+  return Number.isFinite(v) && lo && v <= l.max && (!l.integer || Number.isInteger(v));
+}
+
+/** null if `v` is in the range of `field`'s descriptor, else the message naming it. */
+function limitCheck(field, v) {
+  const l = LIMITS.get(field);
+  if (!l) return Number.isFinite(v) ? null : "a number";
+  if (within(l, v)) return null;
+  return `${l.integer ? "an integer" : "a number"} in ${rangeText(l)}${l.unit ? ` ${l.unit}` : ""}`;
+}
+
+/** A list field: its length by `field`'s descriptor, each element by `field[]`'s. */
+function listCheck(field, v, what) {
+  const n = LIMITS.get(field);
+  const each = LIMITS.get(`${field}[]`);
+  const countOk = n ? within(n, v.length) : v.length >= 1;
+  const itemsOk = v.every((x) => (each ? within(each, x) : Number.isFinite(x)));
+  if (countOk && itemsOk) return null;
+  const count = n ? `${rangeText(n)} ` : "";
+  const range = each ? `, each in ${rangeText(each)}` : "";
+  return `${count}${what}${range}`;
+}
+
+/**
+ * Takes the server's limits table (GET /api/defaults, `design_limits.fields`) for the
+ * checks, and writes each range into the page: the `min`/`max` of a number input and every
+ * `[data-range]` element's text.
+ */
+export function applyLimits(serverDefaults) {
+  for (const l of serverDefaults?.design_limits?.fields ?? []) LIMITS.set(l.field, l);
+  // A label shows the plain span (`0–600`, or `1–8` items); the check's message is exact.
+  for (const el of document.querySelectorAll("[data-range]")) {
+    const l = LIMITS.get(el.dataset.range);
+    if (l) el.textContent = `${l.min}–${l.max}${l.unit === "items" ? "," : ""}`;
+  }
+  for (const el of document.querySelectorAll("input[type=number][data-field]")) {
+    const l = LIMITS.get(el.dataset.field);
+    if (!l) continue;
+    el.min = String(l.min);
+    el.max = String(l.max);
+  }
+}
 
 export function defaultState(serverDefaults) {
   const s = {};
