@@ -8,6 +8,7 @@
 //!   measured spectrum (SPEC §7).
 //! - [`modal`]: a plant of N damped modes driven by a command, integrated exactly (SPEC §7).
 //! - [`budget`]: what a request will cost, from its fields, before any work.
+//! - [`table`]: every result as a table, written as CSV; the checked JSON writer.
 //! - [`server`]: the REST API and the browser page over the two.
 
 pub mod budget;
@@ -17,3 +18,4 @@ pub mod robot;
 pub mod server;
 pub mod shaping;
 pub mod study;
+pub mod table;

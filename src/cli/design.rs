@@ -127,10 +127,16 @@ pub fn run(args: Args) -> ExitCode {
     match result {
         Ok(result) => {
             let text = match args.format {
-                Format::Json => {
-                    serde_json::to_string_pretty(&result).expect("a design result serialises")
-                        + "\n"
-                }
+                Format::Json => match cmdshape::table::check_json(&result) {
+                    Ok(()) => {
+                        serde_json::to_string_pretty(&result).expect("a design result serialises")
+                            + "\n"
+                    }
+                    Err(e) => {
+                        eprintln!("cmdshape design: {e}");
+                        return ExitCode::FAILURE;
+                    }
+                },
                 Format::Csv => match super::csv_text(&result) {
                     Ok(text) => text,
                     Err(e) => {

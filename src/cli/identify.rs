@@ -125,7 +125,7 @@ pub fn run(args: Args) -> ExitCode {
         }
     };
     let text = match args.format {
-        Format::Json => match serde_json::to_string(&result) {
+        Format::Json => match super::json_text(&result) {
             Ok(s) => s + "\n",
             Err(e) => {
                 eprintln!("cmdshape identify: {e}");

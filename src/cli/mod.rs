@@ -31,12 +31,20 @@ enum Command {
     Identify(identify::Args),
 }
 
-/// A result as the API's CSV download (the same writer, so the columns cannot drift).
-pub fn csv_text(result: &impl cmdshape::server::download::Downloadable) -> Result<String, String> {
+/// A result as the API's CSV download (the same table and writer, so the columns cannot
+/// drift).
+pub fn csv_text(result: &impl cmdshape::table::Tabular) -> Result<String, String> {
     let bytes = result
-        .csv()
-        .and_then(|c| c.into_bytes())
+        .table()
+        .and_then(|t| t.to_csv())
         .map_err(|e| e.to_string())?;
+    String::from_utf8(bytes).map_err(|e| e.to_string())
+}
+
+/// A result as JSON, refused (naming where) if it holds a NaN or an infinity, which
+/// serde_json would write as `null` (the API's check).
+pub fn json_text(result: &impl serde::Serialize) -> Result<String, String> {
+    let bytes = cmdshape::table::to_json(result).map_err(|e| e.to_string())?;
     String::from_utf8(bytes).map_err(|e| e.to_string())
 }
 

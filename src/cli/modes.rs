@@ -3,7 +3,7 @@
 use std::io::Write;
 use std::process::ExitCode;
 
-use cmdshape::robot::{ControllerParams, LinkModes, RobotParams, defaults, mode_table};
+use cmdshape::robot::{ControllerParams, LinkModes, ModeTable, RobotParams, defaults, mode_table};
 
 use super::simulate::Format;
 
@@ -54,11 +54,11 @@ fn print(table: &[LinkModes], format: Format) -> Result<(), Box<dyn std::error::
     let mut out = std::io::stdout().lock();
     match format {
         Format::Json => {
-            serde_json::to_writer(&mut out, table)?;
+            out.write_all(super::json_text(&table)?.as_bytes())?;
             writeln!(out)?;
         }
         Format::Csv => {
-            let table = cmdshape::server::reference::ModeTable::from_rows(table);
+            let table = ModeTable::from_rows(table);
             out.write_all(super::csv_text(&table)?.as_bytes())?
         }
     }

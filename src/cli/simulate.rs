@@ -59,12 +59,11 @@ fn execute(args: &Args) -> Result<(), String> {
     let result = simulate(&request).map_err(|e| e.to_string())?;
     let mut out = std::io::stdout().lock();
     match args.format {
-        Format::Json => serde_json::to_writer(&mut out, &result).map_err(|e| e.to_string())?,
+        Format::Json => out
+            .write_all(super::json_text(&result)?.as_bytes())
+            .map_err(|e| e.to_string())?,
         Format::Csv => {
-            eprintln!(
-                "{}",
-                serde_json::to_string(&result.metrics).map_err(|e| e.to_string())?
-            );
+            eprintln!("{}", super::json_text(&result.metrics)?);
             out.write_all(super::csv_text(&result)?.as_bytes())
                 .map_err(|e| e.to_string())?;
         }
@@ -85,45 +84,52 @@ const TRAJECTORY_COLUMNS: [&str; 7] = [
 /// A trajectory from JSON (text starting with `{`) or from CSV with named columns.
 fn parse_trajectory(path: &Path) -> Result<MotorTrajectory, String> {
     let text = read_input(path)?;
-    let at = |line: usize, e: String| format!("{}:{line}: {e}", path.display());
     if text.trim_start().starts_with('{') {
-        return serde_json::from_str(&text).map_err(|e| at(e.line(), e.to_string()));
+        return serde_json::from_str(&text)
+            .map_err(|e| format!("{}:{}: {e}", path.display(), e.line()));
     }
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty());
-    let (_, header) = lines.next().ok_or_else(|| at(1, "empty file".into()))?;
-    let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    trajectory_from_csv(&text).map_err(|e| format!("{}:{e}", path.display()))
+}
+
+/// A trajectory from CSV: a header row naming [`TRAJECTORY_COLUMNS`] (in any order, other
+/// columns ignored), then one row per sample; RFC 4180 quoting, blank lines skipped. An
+/// error starts with the line it is on and names the column.
+fn trajectory_from_csv(text: &str) -> Result<MotorTrajectory, String> {
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let line = |p: Option<&csv::Position>| p.map_or(1, csv::Position::line);
+    let names = reader
+        .headers()
+        .map_err(|e| format!("{}: not valid CSV: {e}", line(e.position())))?
+        .clone();
+    if names.iter().all(str::is_empty) {
+        return Err("1: empty file: the header needs ".to_string() + &TRAJECTORY_COLUMNS.join(","));
+    }
     let index: Vec<usize> = TRAJECTORY_COLUMNS
         .iter()
         .map(|c| {
-            names.iter().position(|n| n == c).ok_or_else(|| {
-                at(
-                    1,
-                    format!(
-                        "no column {c}: the header needs {}",
-                        TRAJECTORY_COLUMNS.join(",")
-                    ),
+            names.iter().position(|n| n == *c).ok_or_else(|| {
+                format!(
+                    "{}: no column {c}: the header needs {}",
+                    line(names.position()),
+                    TRAJECTORY_COLUMNS.join(",")
                 )
             })
         })
         .collect::<Result<_, _>>()?;
     let mut columns: Vec<Vec<f64>> = vec![Vec::new(); TRAJECTORY_COLUMNS.len()];
-    for (n, line) in lines {
-        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
-        if cells.len() != names.len() {
-            return Err(at(
-                n + 1,
-                format!("{} cells, the header has {}", cells.len(), names.len()),
-            ));
-        }
-        for (column, &i) in columns.iter_mut().zip(&index) {
-            column.push(
-                cells[i]
-                    .parse()
-                    .map_err(|_| at(n + 1, format!("{:?} is not a number", cells[i])))?,
-            );
+    for record in reader.records() {
+        // A row with another number of cells than the header is an error of the reader
+        // (`UnequalLengths`), with its line.
+        let record = record.map_err(|e| format!("{}: {e}", line(e.position())))?;
+        let at = line(record.position());
+        for ((column, &i), name) in columns.iter_mut().zip(&index).zip(TRAJECTORY_COLUMNS) {
+            let cell = &record[i];
+            let value: f64 = cell
+                .parse()
+                .map_err(|_| format!("{at}: column {name}: {cell:?} is not a number"))?;
+            column.push(value);
         }
     }
     let mut columns = columns.into_iter();
@@ -136,4 +142,45 @@ fn parse_trajectory(path: &Path) -> Result<MotorTrajectory, String> {
         velocity: vec![v1, v2],
         position: vec![p1, p2],
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::trajectory_from_csv;
+
+    const HEADER: &str =
+        "t,acceleration_1,acceleration_2,velocity_1,velocity_2,position_1,position_2";
+
+    #[test]
+    fn reads_named_columns_in_any_order_with_quoting() {
+        let text = "\"position_2\",note,t,acceleration_1,acceleration_2,velocity_1,velocity_2,position_1\n\
+                    0.5,\"a, quoted \"\"note\"\"\",0,1,2,3,4,5\n\
+                    \n\
+                    0.75,plain,0.001,-1,-2,-3,-4,-5e-3\n";
+        let t = trajectory_from_csv(text).unwrap();
+        assert_eq!(t.t, [0.0, 0.001]);
+        assert_eq!(t.acceleration, [vec![1.0, -1.0], vec![2.0, -2.0]]);
+        assert_eq!(t.velocity, [vec![3.0, -3.0], vec![4.0, -4.0]]);
+        assert_eq!(t.position, [vec![5.0, -5e-3], vec![0.5, 0.75]]);
+    }
+
+    #[test]
+    fn errors_name_the_line_and_the_column() {
+        let missing = trajectory_from_csv("t,acceleration_1\n0,1\n").unwrap_err();
+        assert!(
+            missing.starts_with("1: no column acceleration_2"),
+            "{missing}"
+        );
+        let bad = format!("{HEADER}\n0,0,0,0,0,0,0\n0.001,0,x1,0,0,0,0\n");
+        let e = trajectory_from_csv(&bad).unwrap_err();
+        assert_eq!(e, "3: column acceleration_2: \"x1\" is not a number");
+        let short = format!("{HEADER}\n0,0,0,0,0,0,0\n0.001,0,0\n");
+        let e = trajectory_from_csv(&short).unwrap_err();
+        assert!(
+            e.starts_with("3: ") && e.contains('3') && e.contains('7'),
+            "{e}"
+        );
+        let e = trajectory_from_csv("").unwrap_err();
+        assert!(e.starts_with("1: empty file"), "{e}");
+    }
 }

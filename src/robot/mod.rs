@@ -30,7 +30,8 @@ pub use error::RobotError;
 pub use metrics::{AccelerationSignal, Metrics, end_effector_acceleration, end_effector_position};
 pub use model::{Plant, State, StickSlip};
 pub use modes::{
-    LinkModes, MoveModes, link_modes, mode_table, move_modes, segment_mid_times, state_matrix,
+    LinkModes, ModeTable, MoveModes, link_modes, mode_table, move_modes, segment_mid_times,
+    state_matrix,
 };
 pub use params::{
     ChosenDefault, ControllerModel, ControllerParams, Friction, PlantModel, RobotParams,

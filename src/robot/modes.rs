@@ -24,6 +24,37 @@ pub struct LinkModes {
     pub damping_ratio: [f64; 2],
 }
 
+/// The link modes at each θ2, columnar (what `GET /api/modes` and `cmdshape modes` send):
+/// `damped[i][k]` is mode i + 1 at `theta2[k]`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModeTable {
+    /// Link 2 angle (rad).
+    pub theta2: Vec<f64>,
+    /// Damped frequencies (rad/s), mode 1 then mode 2.
+    pub damped: [Vec<f64>; 2],
+    /// Undamped frequencies (rad/s).
+    pub undamped: [Vec<f64>; 2],
+    pub damping_ratio: [Vec<f64>; 2],
+}
+
+impl ModeTable {
+    /// The columns of rows of [`mode_table`].
+    pub fn from_rows(rows: &[LinkModes]) -> Self {
+        let col = |f: &dyn Fn(&LinkModes) -> [f64; 2]| -> [Vec<f64>; 2] {
+            [
+                rows.iter().map(|m| f(m)[0]).collect(),
+                rows.iter().map(|m| f(m)[1]).collect(),
+            ]
+        };
+        ModeTable {
+            theta2: rows.iter().map(|m| m.theta2).collect(),
+            damped: col(&|m| m.damped),
+            undamped: col(&|m| m.undamped),
+            damping_ratio: col(&|m| m.damping_ratio),
+        }
+    }
+}
+
 /// The link modes of a planned move at one instant.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MoveModes {

@@ -10,13 +10,11 @@ use axum::http::HeaderMap;
 use axum::response::Response;
 use axum::routing::post;
 
-use super::download::{Csv, Downloadable, FormatQuery, negotiate, respond};
+use super::download::{FormatQuery, negotiate, respond};
 use super::error::AppError;
 use super::extract::{ApiJson, ApiQuery};
 use super::{AppState, Lane};
-use crate::shaping::{
-    DesignRequest, DesignResult, Method, Sensitivity, SensitivityRequest, Spectrum, SpectrumRequest,
-};
+use crate::shaping::{DesignRequest, Method, SensitivityRequest, SpectrumRequest};
 
 pub fn routes() -> Router<AppState> {
     Router::new()
@@ -97,79 +95,5 @@ pub fn design_lane(d: &DesignRequest) -> Lane {
         Lane::Heavy
     } else {
         Lane::Light
-    }
-}
-
-/// The design's CSV: one row per sample at the controller rate — t, f*, and each motor's
-/// desired acceleration, velocity and position.
-pub fn design_csv(r: &DesignResult) -> Result<Csv, AppError> {
-    let tr = &r.trajectory;
-    if r.profile.t.len() != tr.t.len() {
-        return Err(AppError::internal(format!(
-            "profile has {} samples, trajectory {}",
-            r.profile.t.len(),
-            tr.t.len()
-        )));
-    }
-    let mut csv = Csv::new()
-        .num("t_s", tr.t.clone())
-        .num("f", r.profile.f.clone());
-    for m in 0..tr.acceleration.len() {
-        let k = m + 1;
-        csv = csv
-            .num(
-                format!("motor{k}_acceleration_rad_s2"),
-                tr.acceleration[m].clone(),
-            )
-            .num(format!("motor{k}_velocity_rad_s"), tr.velocity[m].clone())
-            .num(format!("motor{k}_position_rad"), tr.position[m].clone());
-    }
-    Ok(csv)
-}
-
-impl Downloadable for DesignResult {
-    fn name(&self) -> &'static str {
-        "design"
-    }
-    fn csv(&self) -> Result<Csv, AppError> {
-        design_csv(self)
-    }
-}
-
-impl Downloadable for Spectrum {
-    fn name(&self) -> &'static str {
-        "spectrum"
-    }
-    /// One row per frequency: ω, |A| and its dB, and the bang-bang's.
-    fn csv(&self) -> Result<Csv, AppError> {
-        Ok(Csv::new()
-            .num("omega_rad_s", self.omega.clone())
-            .num("magnitude", self.magnitude.clone())
-            .num("magnitude_db", self.magnitude_db.clone())
-            .num("bang_bang_magnitude", self.bang_bang_magnitude.clone())
-            .num("bang_bang_db", self.bang_bang_db.clone()))
-    }
-}
-
-impl Downloadable for Sensitivity {
-    fn name(&self) -> &'static str {
-        "sensitivity"
-    }
-    /// Long format: one row per (curve, ratio), so any number of curves fits one table.
-    fn csv(&self) -> Result<Csv, AppError> {
-        let (mut mode, mut damping, mut ratio, mut amp) = (vec![], vec![], vec![], vec![]);
-        for c in &self.curves {
-            for (&r, &a) in c.ratio.iter().zip(&c.amplitude) {
-                mode.push(c.mode);
-                damping.push(c.damping);
-                ratio.push(r);
-                amp.push(a);
-            }
-        }
-        Ok(Csv::new()
-            .num("mode_rad_s", mode)
-            .num("damping_ratio", damping)
-            .num("frequency_ratio", ratio)
-            .num("amplitude_rad_per_rad", amp))
     }
 }

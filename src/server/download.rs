@@ -1,9 +1,9 @@
 //! Responses in JSON or CSV, chosen by `?format=json|csv` or `Accept: text/csv`, with a
 //! filename for downloads.
 //!
-//! CSV files have one header row whose column names carry their unit
-//! (`t_s`, `motor1_acceleration_rad_s2`), numbers in the shortest form that reads back to
-//! the same `f64`, and no NaN: a non-finite number anywhere is a 500, never a silent `null`.
+//! The tables and their writers are the library's ([`crate::table`]); this module adds the
+//! content negotiation, the headers and the streamed body. A non-finite number anywhere is a
+//! 500 `non_finite_result`, never a silent `null`.
 //!
 //! Results are streamed ([`respond`]): checked whole first (every number finite, every CSV
 //! column as long as the others), then written in 64 KiB chunks by a blocking task that waits
@@ -18,7 +18,7 @@ use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 
 use super::error::AppError;
-use super::finite::first_non_finite;
+use crate::table::{TableError, Tabular, check_json, to_json};
 
 /// The representation a client asked for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
@@ -79,20 +79,26 @@ pub fn negotiate(query: &FormatQuery, headers: &HeaderMap) -> Negotiated {
 
 /// A JSON body for `value`, refusing any non-finite number.
 pub fn json_bytes<T: Serialize + ?Sized>(value: &T) -> Result<Vec<u8>, AppError> {
-    if let Some(path) = first_non_finite(value) {
-        return Err(non_finite(&path));
-    }
-    serde_json::to_vec(value).map_err(|e| AppError::internal(format!("serialising JSON: {e}")))
+    Ok(to_json(value)?)
 }
 
-fn non_finite(path: &str) -> AppError {
-    let mut e = AppError::new(
-        StatusCode::INTERNAL_SERVER_ERROR,
-        "non_finite_result",
-        format!("the computation produced a non-finite number at `{path}`; nothing was sent"),
-    );
-    e.internal = Some(format!("non-finite number at {path}"));
-    e
+impl From<TableError> for AppError {
+    fn from(e: TableError) -> Self {
+        match e {
+            TableError::NonFinite { path } => {
+                let mut e = AppError::new(
+                    StatusCode::INTERNAL_SERVER_ERROR,
+                    "non_finite_result",
+                    format!(
+                        "the computation produced a non-finite number at `{path}`; nothing was sent"
+                    ),
+                );
+                e.internal = Some(format!("non-finite number at {path}"));
+                e
+            }
+            e => AppError::internal(e.to_string()),
+        }
+    }
 }
 
 /// A 200 (or `status`) JSON response.
@@ -122,36 +128,27 @@ pub fn raw_response(
     res
 }
 
-/// A result that can be sent as JSON or CSV: `name` makes the filename
-/// (`cmdshape-{name}.csv`).
-pub trait Downloadable: Serialize {
-    fn name(&self) -> &'static str;
-    fn csv(&self) -> Result<Csv, AppError>;
-}
-
 /// Send `value` as negotiated, streamed (see the module docs).
 pub fn respond<T>(value: T, how: Negotiated) -> Result<Response, AppError>
 where
-    T: Downloadable + Send + 'static,
+    T: Tabular + Serialize + Send + 'static,
 {
     let filename = |ext: &str| format!("cmdshape-{}.{ext}", value.name());
     let (content_type, name, body) = match how.format {
         Format::Json => {
-            if let Some(path) = first_non_finite(&value) {
-                return Err(non_finite(&path));
-            }
+            check_json(&value)?;
             let name = how.download.then(|| filename("json"));
             let body = stream(move |w| serde_json::to_writer(w, &value).map_err(io::Error::other));
             ("application/json", name, body)
         }
         Format::Csv => {
-            let table = value.csv()?;
+            let table = value.table()?;
             table.check()?;
             let name = Some(filename("csv"));
             (
                 "text/csv; charset=utf-8",
                 name,
-                stream(move |w| table.write_to(w)),
+                stream(move |w| table.write_csv(w)),
             )
         }
     };
@@ -226,126 +223,5 @@ impl io::Write for ChunkWriter {
 
     fn flush(&mut self) -> io::Result<()> {
         Ok(())
-    }
-}
-
-/// One CSV column: numbers or text.
-#[derive(Debug, Clone)]
-pub enum Column {
-    Num(Vec<f64>),
-    /// Optional numbers: `None` is an empty cell.
-    OptNum(Vec<Option<f64>>),
-    Text(Vec<String>),
-}
-
-impl Column {
-    fn len(&self) -> usize {
-        match self {
-            Column::Num(v) => v.len(),
-            Column::OptNum(v) => v.len(),
-            Column::Text(v) => v.len(),
-        }
-    }
-}
-
-/// A table built column by column, written row by row.
-#[derive(Debug, Clone, Default)]
-pub struct Csv {
-    header: Vec<String>,
-    columns: Vec<Column>,
-}
-
-impl Csv {
-    pub fn new() -> Self {
-        Csv::default()
-    }
-
-    pub fn num(mut self, name: impl Into<String>, values: Vec<f64>) -> Self {
-        self.header.push(name.into());
-        self.columns.push(Column::Num(values));
-        self
-    }
-
-    pub fn text(mut self, name: impl Into<String>, values: Vec<String>) -> Self {
-        self.header.push(name.into());
-        self.columns.push(Column::Text(values));
-        self
-    }
-
-    pub fn push(&mut self, name: impl Into<String>, column: Column) {
-        self.header.push(name.into());
-        self.columns.push(column);
-    }
-
-    /// Every column must have the same length and every number must be finite.
-    pub fn check(&self) -> Result<(), AppError> {
-        let rows = self.rows();
-        for (name, c) in self.header.iter().zip(&self.columns) {
-            if c.len() != rows {
-                return Err(AppError::internal(format!(
-                    "CSV column {name} has {} rows, expected {rows}",
-                    c.len()
-                )));
-            }
-            let bad = match c {
-                Column::Num(v) => v.iter().position(|x| !x.is_finite()),
-                Column::OptNum(v) => v.iter().position(|x| x.is_some_and(|x| !x.is_finite())),
-                Column::Text(_) => None,
-            };
-            if let Some(r) = bad {
-                return Err(non_finite(&format!("{name}[{r}]")));
-            }
-        }
-        Ok(())
-    }
-
-    fn rows(&self) -> usize {
-        self.columns.first().map(Column::len).unwrap_or(0)
-    }
-
-    /// Write the table, header row first; [`Csv::check`] it first.
-    pub fn write_to(&self, out: &mut impl io::Write) -> io::Result<()> {
-        let header: Vec<String> = self.header.iter().map(|h| quote(h)).collect();
-        writeln!(out, "{}", header.join(","))?;
-        let mut buf = ryu::Buffer::new();
-        let mut line = String::new();
-        for r in 0..self.rows() {
-            line.clear();
-            for (i, c) in self.columns.iter().enumerate() {
-                if i > 0 {
-                    line.push(',');
-                }
-                match c {
-                    Column::Num(v) => line.push_str(buf.format_finite(v[r])),
-                    Column::OptNum(v) => {
-                        if let Some(x) = v[r] {
-                            line.push_str(buf.format_finite(x));
-                        }
-                    }
-                    Column::Text(v) => line.push_str(&quote(&v[r])),
-                }
-            }
-            line.push('\n');
-            out.write_all(line.as_bytes())?;
-        }
-        Ok(())
-    }
-
-    /// The text of the table, checked.
-    pub fn into_bytes(self) -> Result<Vec<u8>, AppError> {
-        self.check()?;
-        let mut out = Vec::with_capacity(self.rows() * self.columns.len() * 12 + 64);
-        self.write_to(&mut out)
-            .map_err(|e| AppError::internal(format!("writing CSV: {e}")))?;
-        Ok(out)
-    }
-}
-
-/// RFC 4180 quoting where needed.
-fn quote(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
     }
 }

@@ -16,15 +16,15 @@ use axum::response::Response;
 use axum::routing::post;
 use serde::Deserialize;
 
-use super::download::{Csv, Downloadable, Format, FormatQuery, negotiate, respond};
+use super::download::{Format, FormatQuery, negotiate, respond};
 use super::error::AppError;
 use super::extract::{ApiJson, ApiQuery};
 use super::{AppState, Lane};
 use crate::identify::{
-    self, Detrend, FreeDecayOptions, IdentifyError, IdentifyRequest, IdentifyResult, PeakOptions,
-    ScoreRequest, ScoreResult, Units, WelchOptions, WelchWindow,
+    self, Detrend, FreeDecayOptions, IdentifyError, IdentifyRequest, PeakOptions, ScoreRequest,
+    Units, WelchOptions, WelchWindow,
 };
-use crate::modal::{ModalError, ModalSimulationResult};
+use crate::modal::ModalError;
 
 /// The largest body `POST /api/identify` accepts (16 MiB).
 pub const IDENTIFY_BODY_LIMIT_BYTES: usize = 16 << 20;
@@ -298,75 +298,4 @@ async fn score_route(
             respond(result, how)
         })
         .await
-}
-
-impl Downloadable for IdentifyResult {
-    fn name(&self) -> &'static str {
-        "identify"
-    }
-
-    /// The PSDs, Klipper's layout: `freq_hz`, one `psd_<channel>` column per channel in
-    /// (m/s²)²/Hz, then `psd_sum` (the modes are in the JSON).
-    fn csv(&self) -> Result<Csv, AppError> {
-        let mut csv = Csv::new().num("freq_hz", self.psd_sum.frequency_hz.clone());
-        for c in &self.channels {
-            csv = csv.num(format!("psd_{}", c.name), c.psd.power.clone());
-        }
-        Ok(csv.num("psd_sum", self.psd_sum.power.clone()))
-    }
-}
-
-impl Downloadable for ScoreResult {
-    fn name(&self) -> &'static str {
-        "score"
-    }
-
-    /// One row per scored command.
-    fn csv(&self) -> Result<Csv, AppError> {
-        let method = |m: crate::shaping::Method| {
-            serde_json::to_value(m)
-                .ok()
-                .and_then(|v| v.as_str().map(str::to_string))
-                .unwrap_or_default()
-        };
-        Ok(Csv::new()
-            .text(
-                "method",
-                self.rows.iter().map(|r| method(r.method)).collect(),
-            )
-            .text(
-                "rho",
-                self.rows
-                    .iter()
-                    .map(|r| r.rho.map(|x| x.to_string()).unwrap_or_default())
-                    .collect(),
-            )
-            .num(
-                "remaining_vibration_percent",
-                self.rows
-                    .iter()
-                    .map(|r| r.remaining_vibration_percent)
-                    .collect(),
-            )
-            .num("duration_s", self.rows.iter().map(|r| r.duration).collect())
-            .num(
-                "peak_acceleration",
-                self.rows.iter().map(|r| r.peak_acceleration).collect(),
-            ))
-    }
-}
-
-impl Downloadable for ModalSimulationResult {
-    fn name(&self) -> &'static str {
-        "simulation"
-    }
-
-    /// The time series (the metrics are in the JSON).
-    fn csv(&self) -> Result<Csv, AppError> {
-        let s = &self.series;
-        Ok(Csv::new()
-            .num("t_s", s.t.clone())
-            .num("command_acceleration", s.command_acceleration.clone())
-            .num("acceleration", s.acceleration.clone()))
-    }
 }

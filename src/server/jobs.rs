@@ -30,9 +30,10 @@ use serde_json::value::RawValue;
 use tokio::sync::Semaphore;
 
 use super::AppState;
-use super::download::{Downloadable, FormatQuery, json_bytes, negotiate, raw_response};
+use super::download::{FormatQuery, json_bytes, negotiate, raw_response};
 use super::error::{AppError, ErrorBody};
 use super::extract::{ApiPath, ApiQuery};
+use crate::table::Tabular;
 
 /// The limits of the job system. Every one is documented in `docs/api.md` and returned by
 /// `GET /api/defaults`.
@@ -306,7 +307,7 @@ impl Jobs {
     /// result or an error (the job's `error`). Returns the job's id.
     pub fn submit<T, F>(&self, kind: JobKind, work: F) -> Result<String, AppError>
     where
-        T: Downloadable + Send + Sync + 'static,
+        T: Tabular + Serialize + Send + Sync + 'static,
         F: FnOnce(&JobControl) -> Result<T, AppError> + Send + 'static,
     {
         let control = Arc::new(JobControl::default());
@@ -368,7 +369,7 @@ impl Jobs {
                 let name = value.name();
                 let value = Arc::new(value);
                 let csv: Box<dyn Fn() -> Result<Vec<u8>, AppError> + Send + Sync> =
-                    Box::new(move || value.csv()?.into_bytes());
+                    Box::new(move || Ok(value.table()?.to_csv()?));
                 Ok(Output { json, csv, name })
             })
             .await;

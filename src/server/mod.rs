@@ -14,7 +14,8 @@
 //! - `pages`: `GET /`, `/static/`, `GET /healthz`
 //!
 //! Every error is the envelope of [`error`]; every JSON body goes through the extractors of
-//! [`extract`]; every result can be downloaded as JSON or CSV ([`download`]).
+//! [`extract`]; every result can be downloaded as JSON or CSV ([`download`], over the
+//! library's [`crate::table`]).
 
 use std::net::SocketAddr;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -39,7 +40,6 @@ mod design;
 pub mod download;
 pub mod error;
 pub mod extract;
-pub mod finite;
 pub mod guard;
 pub mod identify;
 pub mod jobs;

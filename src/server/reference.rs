@@ -7,14 +7,14 @@ use axum::extract::State;
 use axum::http::{HeaderMap, StatusCode};
 use axum::response::Response;
 use axum::routing::get;
-use serde::{Deserialize, Serialize};
+use serde::Deserialize;
 use serde_json::json;
 
-use super::download::{Csv, Downloadable, Format, FormatQuery, json_response, negotiate, respond};
+use super::download::{Format, FormatQuery, json_response, negotiate, respond};
 use super::error::AppError;
 use super::extract::ApiQuery;
 use super::{AppState, Lane};
-use crate::robot::{self, ControllerParams, LinkModes, RobotParams, SimulationParams};
+use crate::robot::{self, ControllerParams, ModeTable, RobotParams, SimulationParams};
 use crate::shaping::{Basis, DesignRequest, Method, limits};
 
 pub fn routes() -> Router<AppState> {
@@ -39,60 +39,6 @@ struct ModesQuery {
     kp: Option<f64>,
     kv: Option<f64>,
     format: Option<Format>,
-}
-
-/// The link modes at each θ2, columnar: `damped[i][k]` is mode i + 1 at `theta2[k]`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct ModeTable {
-    /// Link 2 angle (rad).
-    pub theta2: Vec<f64>,
-    /// Damped frequencies (rad/s), mode 1 then mode 2.
-    pub damped: [Vec<f64>; 2],
-    /// Undamped frequencies (rad/s).
-    pub undamped: [Vec<f64>; 2],
-    pub damping_ratio: [Vec<f64>; 2],
-}
-
-impl ModeTable {
-    pub fn from_rows(rows: &[LinkModes]) -> Self {
-        let col = |f: &dyn Fn(&LinkModes) -> [f64; 2]| -> [Vec<f64>; 2] {
-            [
-                rows.iter().map(|m| f(m)[0]).collect(),
-                rows.iter().map(|m| f(m)[1]).collect(),
-            ]
-        };
-        ModeTable {
-            theta2: rows.iter().map(|m| m.theta2).collect(),
-            damped: col(&|m| m.damped),
-            undamped: col(&|m| m.undamped),
-            damping_ratio: col(&|m| m.damping_ratio),
-        }
-    }
-}
-
-impl Downloadable for ModeTable {
-    fn name(&self) -> &'static str {
-        "modes"
-    }
-    fn csv(&self) -> Result<Csv, AppError> {
-        Ok(Csv::new()
-            .num("theta2_rad", self.theta2.clone())
-            .num("damped_1_rad_s", self.damped[0].clone())
-            .num("damped_2_rad_s", self.damped[1].clone())
-            .num("undamped_1_rad_s", self.undamped[0].clone())
-            .num("undamped_2_rad_s", self.undamped[1].clone())
-            .num("damping_ratio_1", self.damping_ratio[0].clone())
-            .num("damping_ratio_2", self.damping_ratio[1].clone()))
-    }
-}
-
-impl Downloadable for LinkModes {
-    fn name(&self) -> &'static str {
-        "modes"
-    }
-    fn csv(&self) -> Result<Csv, AppError> {
-        ModeTable::from_rows(std::slice::from_ref(self)).csv()
-    }
 }
 
 fn finite(field: &str, v: f64, lo: f64, hi: f64) -> Result<f64, AppError> {

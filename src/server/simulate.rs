@@ -12,13 +12,12 @@ use axum::http::StatusCode;
 use axum::response::Response;
 use axum::routing::post;
 
-use super::download::{Csv, Downloadable};
 use super::error::AppError;
 use super::extract::{ApiJson, parse_json};
 use super::jobs::{JobKind, accepted};
 use super::{AppState, Lane};
 use crate::modal::{self, ModalSimulationRequest};
-use crate::robot::{self, RobotError, SimulationRequest, SimulationResult};
+use crate::robot::{self, RobotError, SimulationRequest};
 
 pub fn routes() -> Router<AppState> {
     Router::new().route("/api/simulate", post(start_simulation))
@@ -130,41 +129,4 @@ async fn start_simulation(
         Ok(result)
     })?;
     accepted(&state.jobs, &id)
-}
-
-impl Downloadable for SimulationResult {
-    fn name(&self) -> &'static str {
-        "simulation"
-    }
-
-    /// The time series, one row per kept control sample (the metrics are in the JSON).
-    fn csv(&self) -> Result<Csv, AppError> {
-        let s = &self.series;
-        let mut csv = Csv::new().num("t_s", s.t.clone());
-        for (prefix, cols, unit) in [
-            ("motor{}_desired", &s.motor_desired, "rad"),
-            ("motor{}_actual", &s.motor_actual, "rad"),
-            ("motor{}_torque", &s.motor_torque, "nm"),
-            ("link{}_angle", &s.link_angle, "rad"),
-            ("link{}_acceleration", &s.link_acceleration, "rad_s2"),
-        ] {
-            for (i, c) in cols.iter().enumerate() {
-                csv = csv.num(
-                    format!("{}_{unit}", prefix.replace("{}", &(i + 1).to_string())),
-                    c.clone(),
-                );
-            }
-        }
-        // What the metrics read (the zero-phase accelerometer bandwidth, or the exact signal:
-        // `metrics.acceleration_signal`), then the exact |p̈| beside it (SPEC §6).
-        Ok(csv
-            .num(
-                "end_effector_acceleration_m_s2",
-                s.end_effector_acceleration.clone(),
-            )
-            .num(
-                "end_effector_acceleration_exact_m_s2",
-                s.end_effector_acceleration_exact.clone(),
-            ))
-    }
 }

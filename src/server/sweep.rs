@@ -10,11 +10,10 @@ use axum::response::Response;
 use axum::routing::post;
 
 use super::AppState;
-use super::download::{Column, Csv, Downloadable};
 use super::error::AppError;
 use super::extract::ApiJson;
 use super::jobs::{JobControl, JobKind, accepted};
-use crate::study::{self, SweepError, SweepRequest, SweepResult, method_name};
+use crate::study::{self, SweepError, SweepRequest};
 
 pub fn routes() -> Router<AppState> {
     Router::new().route("/api/sweep", post(start_sweep))
@@ -76,81 +75,4 @@ pub fn run_linked<T>(
         work(&progress)
     })
     .map_err(AppError::from)
-}
-
-impl Downloadable for SweepResult {
-    fn name(&self) -> &'static str {
-        "sweep"
-    }
-
-    /// Long format: one row per (method, ρ), empty cells where a point failed. A simulated
-    /// sweep has a `settled` column (`true`/`false`) beside `settling_time_s`, which is only
-    /// a lower bound (the simulated time after the move) where `settled` is false.
-    fn csv(&self) -> Result<Csv, AppError> {
-        let n = self.rho.len();
-        let mut method = Vec::new();
-        let mut rho = Vec::new();
-        let mut cols: Vec<(&str, Vec<Option<f64>>)> = vec![
-            ("gamma", vec![]),
-            ("scale", vec![]),
-            ("peak_acceleration_rad_s2", vec![]),
-            ("scaled_magnitude_db", vec![]),
-            ("residual_magnitude_db", vec![]),
-            ("fit_error_l2", vec![]),
-            ("fit_error_l1", vec![]),
-            ("max_abs_profile", vec![]),
-            ("solver_time_ms", vec![]),
-        ];
-        let mut sim: Vec<(&str, Vec<Option<f64>>)> = vec![
-            ("a_rv_m_s2", vec![]),
-            ("delta_xy_m", vec![]),
-            ("link_deviation_rad", vec![]),
-            ("settling_time_s", vec![]),
-        ];
-        let mut settled = Vec::new();
-        let mut status = Vec::new();
-        let mut error = Vec::new();
-        for m in &self.methods {
-            let name = method_name(m.method);
-            for k in 0..n {
-                method.push(name.clone());
-                rho.push(self.rho[k]);
-                let src = [
-                    &m.gamma,
-                    &m.scale,
-                    &m.peak_acceleration,
-                    &m.scaled_magnitude_db,
-                    &m.residual_magnitude_db,
-                    &m.fit_error_l2,
-                    &m.fit_error_l1,
-                    &m.max_abs_profile,
-                    &m.solver_time_ms,
-                ];
-                for (c, s) in cols.iter_mut().zip(src) {
-                    c.1.push(s[k]);
-                }
-                if let Some(s) = &m.simulated {
-                    let src = [&s.a_rv, &s.delta_xy, &s.link_deviation, &s.settling_time];
-                    for (c, v) in sim.iter_mut().zip(src) {
-                        c.1.push(v[k]);
-                    }
-                    settled.push(s.settled[k].map(|b| b.to_string()).unwrap_or_default());
-                }
-                status.push(m.solver_status[k].clone());
-                let sim_err = m.simulated.as_ref().and_then(|s| s.error[k].clone());
-                error.push(m.error[k].clone().or(sim_err).unwrap_or_default());
-            }
-        }
-        let mut csv = Csv::new().text("method", method).num("rho", rho);
-        for (name, c) in cols {
-            csv.push(name, Column::OptNum(c));
-        }
-        if self.simulated {
-            for (name, c) in sim {
-                csv.push(name, Column::OptNum(c));
-            }
-            csv.push("settled", Column::Text(settled));
-        }
-        Ok(csv.text("solver_status", status).text("error", error))
-    }
 }

@@ -1,0 +1,282 @@
+//! The table of each result: its CSV columns, named with their units.
+
+use super::{Column, Table, TableError, Tabular};
+use crate::identify::{IdentifyResult, ScoreResult};
+use crate::modal::ModalSimulationResult;
+use crate::robot::{LinkModes, ModeTable, SimulationResult};
+use crate::shaping::{DesignResult, Sensitivity, Spectrum};
+use crate::study::{SweepResult, method_name};
+
+/// One row per sample at the controller rate: t, f*, and each motor's desired
+/// acceleration, velocity and position.
+impl Tabular for DesignResult {
+    fn name(&self) -> &'static str {
+        "design"
+    }
+
+    fn table(&self) -> Result<Table, TableError> {
+        let tr = &self.trajectory;
+        let mut table = Table::new()
+            .num("t_s", tr.t.clone())
+            .num("f", self.profile.f.clone());
+        for m in 0..tr.acceleration.len() {
+            let k = m + 1;
+            table = table
+                .num(
+                    format!("motor{k}_acceleration_rad_s2"),
+                    tr.acceleration[m].clone(),
+                )
+                .num(format!("motor{k}_velocity_rad_s"), tr.velocity[m].clone())
+                .num(format!("motor{k}_position_rad"), tr.position[m].clone());
+        }
+        Ok(table)
+    }
+}
+
+/// One row per frequency: ω, |A| and its dB, and the bang-bang's.
+impl Tabular for Spectrum {
+    fn name(&self) -> &'static str {
+        "spectrum"
+    }
+
+    fn table(&self) -> Result<Table, TableError> {
+        Ok(Table::new()
+            .num("omega_rad_s", self.omega.clone())
+            .num("magnitude", self.magnitude.clone())
+            .num("magnitude_db", self.magnitude_db.clone())
+            .num("bang_bang_magnitude", self.bang_bang_magnitude.clone())
+            .num("bang_bang_db", self.bang_bang_db.clone()))
+    }
+}
+
+/// Long format: one row per (curve, ratio), so any number of curves fits one table.
+impl Tabular for Sensitivity {
+    fn name(&self) -> &'static str {
+        "sensitivity"
+    }
+
+    fn table(&self) -> Result<Table, TableError> {
+        let (mut mode, mut damping, mut ratio, mut amp) = (vec![], vec![], vec![], vec![]);
+        for c in &self.curves {
+            for (&r, &a) in c.ratio.iter().zip(&c.amplitude) {
+                mode.push(c.mode);
+                damping.push(c.damping);
+                ratio.push(r);
+                amp.push(a);
+            }
+        }
+        Ok(Table::new()
+            .num("mode_rad_s", mode)
+            .num("damping_ratio", damping)
+            .num("frequency_ratio", ratio)
+            .num("amplitude_rad_per_rad", amp))
+    }
+}
+
+/// The time series, one row per kept control sample (the metrics are in the JSON).
+impl Tabular for SimulationResult {
+    fn name(&self) -> &'static str {
+        "simulation"
+    }
+
+    fn table(&self) -> Result<Table, TableError> {
+        let s = &self.series;
+        let mut table = Table::new().num("t_s", s.t.clone());
+        for (prefix, cols, unit) in [
+            ("motor{}_desired", &s.motor_desired, "rad"),
+            ("motor{}_actual", &s.motor_actual, "rad"),
+            ("motor{}_torque", &s.motor_torque, "nm"),
+            ("link{}_angle", &s.link_angle, "rad"),
+            ("link{}_acceleration", &s.link_acceleration, "rad_s2"),
+        ] {
+            for (i, c) in cols.iter().enumerate() {
+                table = table.num(
+                    format!("{}_{unit}", prefix.replace("{}", &(i + 1).to_string())),
+                    c.clone(),
+                );
+            }
+        }
+        // What the metrics read (the zero-phase accelerometer bandwidth, or the exact signal:
+        // `metrics.acceleration_signal`), then the exact |p̈| beside it (SPEC §6).
+        Ok(table
+            .num(
+                "end_effector_acceleration_m_s2",
+                s.end_effector_acceleration.clone(),
+            )
+            .num(
+                "end_effector_acceleration_exact_m_s2",
+                s.end_effector_acceleration_exact.clone(),
+            ))
+    }
+}
+
+/// One row per θ2.
+impl Tabular for ModeTable {
+    fn name(&self) -> &'static str {
+        "modes"
+    }
+
+    fn table(&self) -> Result<Table, TableError> {
+        Ok(Table::new()
+            .num("theta2_rad", self.theta2.clone())
+            .num("damped_1_rad_s", self.damped[0].clone())
+            .num("damped_2_rad_s", self.damped[1].clone())
+            .num("undamped_1_rad_s", self.undamped[0].clone())
+            .num("undamped_2_rad_s", self.undamped[1].clone())
+            .num("damping_ratio_1", self.damping_ratio[0].clone())
+            .num("damping_ratio_2", self.damping_ratio[1].clone()))
+    }
+}
+
+/// The one row of a [`ModeTable`] at this θ2.
+impl Tabular for LinkModes {
+    fn name(&self) -> &'static str {
+        "modes"
+    }
+
+    fn table(&self) -> Result<Table, TableError> {
+        ModeTable::from_rows(std::slice::from_ref(self)).table()
+    }
+}
+
+/// Long format: one row per (method, ρ), empty cells where a point failed. A simulated
+/// sweep has a `settled` column (`true`/`false`) beside `settling_time_s`, which is only a
+/// lower bound (the simulated time after the move) where `settled` is false.
+impl Tabular for SweepResult {
+    fn name(&self) -> &'static str {
+        "sweep"
+    }
+
+    fn table(&self) -> Result<Table, TableError> {
+        let n = self.rho.len();
+        let mut method = Vec::new();
+        let mut rho = Vec::new();
+        let mut cols: Vec<(&str, Vec<Option<f64>>)> = vec![
+            ("gamma", vec![]),
+            ("scale", vec![]),
+            ("peak_acceleration_rad_s2", vec![]),
+            ("scaled_magnitude_db", vec![]),
+            ("residual_magnitude_db", vec![]),
+            ("fit_error_l2", vec![]),
+            ("fit_error_l1", vec![]),
+            ("max_abs_profile", vec![]),
+            ("solver_time_ms", vec![]),
+        ];
+        let mut sim: Vec<(&str, Vec<Option<f64>>)> = vec![
+            ("a_rv_m_s2", vec![]),
+            ("delta_xy_m", vec![]),
+            ("link_deviation_rad", vec![]),
+            ("settling_time_s", vec![]),
+        ];
+        let mut settled = Vec::new();
+        let mut status = Vec::new();
+        let mut error = Vec::new();
+        for m in &self.methods {
+            let name = method_name(m.method);
+            for k in 0..n {
+                method.push(name.clone());
+                rho.push(self.rho[k]);
+                let src = [
+                    &m.gamma,
+                    &m.scale,
+                    &m.peak_acceleration,
+                    &m.scaled_magnitude_db,
+                    &m.residual_magnitude_db,
+                    &m.fit_error_l2,
+                    &m.fit_error_l1,
+                    &m.max_abs_profile,
+                    &m.solver_time_ms,
+                ];
+                for (c, s) in cols.iter_mut().zip(src) {
+                    c.1.push(s[k]);
+                }
+                if let Some(s) = &m.simulated {
+                    let src = [&s.a_rv, &s.delta_xy, &s.link_deviation, &s.settling_time];
+                    for (c, v) in sim.iter_mut().zip(src) {
+                        c.1.push(v[k]);
+                    }
+                    settled.push(s.settled[k].map(|b| b.to_string()).unwrap_or_default());
+                }
+                status.push(m.solver_status[k].clone());
+                let sim_err = m.simulated.as_ref().and_then(|s| s.error[k].clone());
+                error.push(m.error[k].clone().or(sim_err).unwrap_or_default());
+            }
+        }
+        let mut table = Table::new().text("method", method).num("rho", rho);
+        for (name, c) in cols {
+            table.push(name, Column::OptNum(c));
+        }
+        if self.simulated {
+            for (name, c) in sim {
+                table.push(name, Column::OptNum(c));
+            }
+            table.push("settled", Column::Text(settled));
+        }
+        Ok(table.text("solver_status", status).text("error", error))
+    }
+}
+
+/// The PSDs, Klipper's layout: `freq_hz`, one `psd_<channel>` column per channel in
+/// (m/s²)²/Hz, then `psd_sum` (the modes are in the JSON).
+impl Tabular for IdentifyResult {
+    fn name(&self) -> &'static str {
+        "identify"
+    }
+
+    fn table(&self) -> Result<Table, TableError> {
+        let mut table = Table::new().num("freq_hz", self.psd_sum.frequency_hz.clone());
+        for c in &self.channels {
+            table = table.num(format!("psd_{}", c.name), c.psd.power.clone());
+        }
+        Ok(table.num("psd_sum", self.psd_sum.power.clone()))
+    }
+}
+
+/// One row per scored command.
+impl Tabular for ScoreResult {
+    fn name(&self) -> &'static str {
+        "score"
+    }
+
+    fn table(&self) -> Result<Table, TableError> {
+        Ok(Table::new()
+            .text(
+                "method",
+                self.rows.iter().map(|r| method_name(r.method)).collect(),
+            )
+            .text(
+                "rho",
+                self.rows
+                    .iter()
+                    .map(|r| r.rho.map(|x| x.to_string()).unwrap_or_default())
+                    .collect(),
+            )
+            .num(
+                "remaining_vibration_percent",
+                self.rows
+                    .iter()
+                    .map(|r| r.remaining_vibration_percent)
+                    .collect(),
+            )
+            .num("duration_s", self.rows.iter().map(|r| r.duration).collect())
+            .num(
+                "peak_acceleration",
+                self.rows.iter().map(|r| r.peak_acceleration).collect(),
+            ))
+    }
+}
+
+/// The time series (the metrics are in the JSON).
+impl Tabular for ModalSimulationResult {
+    fn name(&self) -> &'static str {
+        "simulation"
+    }
+
+    fn table(&self) -> Result<Table, TableError> {
+        let s = &self.series;
+        Ok(Table::new()
+            .num("t_s", s.t.clone())
+            .num("command_acceleration", s.command_acceleration.clone())
+            .num("acceleration", s.acceleration.clone()))
+    }
+}
