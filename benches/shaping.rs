@@ -15,9 +15,9 @@
 
 use std::time::Instant;
 
+use cmdshape::progress::Progress;
 use cmdshape::shaping::{
-    Basis, DesignCache, DesignRequest, Method, Modes, QpSolver, SweepProgress, log_space,
-    summarize, sweep,
+    Basis, DesignCache, DesignRequest, Method, Modes, QpSolver, log_space, summarize, sweep,
 };
 
 fn ms(f: impl FnOnce()) -> f64 {
@@ -166,7 +166,7 @@ fn sweeps() {
         base.solver = solver;
         base.cutting_planes = cutting_planes;
         median_ms(3, || {
-            let pts = sweep(&base, &rhos, &SweepProgress::default()).unwrap();
+            let pts = sweep(&base, &rhos, &Progress::new()).unwrap();
             assert!(pts.iter().all(|p| p.metrics.is_some()));
         })
     };

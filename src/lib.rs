@@ -7,6 +7,7 @@
 //! - [`identify`]: modes and damping from a measured record, and commands scored on a
 //!   measured spectrum (SPEC §7).
 //! - [`modal`]: a plant of N damped modes driven by a command, integrated exactly (SPEC §7).
+//! - [`progress`]: the one progress and cancel type of every long computation and job.
 //! - [`budget`]: what a request will cost, from its fields, before any work.
 //! - [`table`]: every result as a table, written as CSV; the checked JSON writer.
 //! - [`server`]: the REST API and the browser page over the two.
@@ -14,6 +15,7 @@
 pub mod budget;
 pub mod identify;
 pub mod modal;
+pub mod progress;
 pub mod robot;
 pub mod server;
 pub mod shaping;

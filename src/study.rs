@@ -11,15 +11,12 @@
 //! series as they are. With a [`Target`] it also reports the best point. No HTTP here: the
 //! server runs this as a job, the CLI or a script can call it directly.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use crate::progress::Progress;
 use crate::robot::{self, ControllerParams, RobotError, RobotParams, SimulationParams};
-use crate::shaping::{
-    self, DesignRequest, Method, MotorTrajectory, ShapingError, SweepPoint, SweepProgress,
-};
+use crate::shaping::{self, DesignRequest, Method, MotorTrajectory, ShapingError, SweepPoint};
 
 /// The largest number of ρ values in one sweep.
 pub const MAX_POINTS: usize = 500;
@@ -89,34 +86,6 @@ pub mod defaults {
     }
     pub fn points() -> usize {
         50
-    }
-}
-
-/// Progress shared with the caller: work units done and in all (a unit is one design, plus
-/// its simulation when simulating), and the cancel flag (in `shaping`'s own type, so the
-/// core's sweep reads it directly).
-#[derive(Debug, Default)]
-pub struct Progress {
-    pub inner: SweepProgress,
-    pub total: AtomicUsize,
-}
-
-impl Progress {
-    /// Done / total, in 0..=1.
-    pub fn fraction(&self) -> f64 {
-        let total = self.total.load(Ordering::Relaxed);
-        if total == 0 {
-            return 0.0;
-        }
-        (self.inner.done.load(Ordering::Relaxed) as f64 / total as f64).min(1.0)
-    }
-
-    pub fn is_cancelled(&self) -> bool {
-        self.inner.cancel.load(Ordering::Relaxed)
-    }
-
-    pub fn cancel(&self) {
-        self.inner.cancel.store(true, Ordering::Relaxed);
     }
 }
 
@@ -381,7 +350,9 @@ pub fn method_name(m: Method) -> String {
         .unwrap_or_else(|| format!("{m:?}"))
 }
 
-/// Run a sweep, reporting into `progress` and stopping soon after `progress.cancel()`.
+/// Run a sweep, reporting into `progress` and stopping soon after `progress.cancel()`. Its
+/// units are the designs, and the simulations when simulating: it adds them all to the
+/// total before the first.
 pub fn run(req: &SweepRequest, progress: &Progress) -> Result<SweepResult, SweepError> {
     req.validate()?;
     let rhos = req.rhos();
@@ -392,7 +363,7 @@ pub fn run(req: &SweepRequest, progress: &Progress) -> Result<SweepResult, Sweep
         .sum();
     // A unit is a design, and a simulation when simulating.
     let units = if req.simulate { 2 * designs } else { designs };
-    progress.total.store(units, Ordering::Relaxed);
+    progress.add_total(units as u64);
     let mut out = Vec::with_capacity(methods.len());
     for &m in &methods {
         if progress.is_cancelled() {
@@ -407,7 +378,7 @@ pub fn run(req: &SweepRequest, progress: &Progress) -> Result<SweepResult, Sweep
         let then: Option<&(dyn Fn(MotorTrajectory) -> Simulated + Sync)> =
             req.simulate.then_some(&simulate);
         let mut points =
-            shaping::sweep_then(&base, designed, &progress.inner, then).map_err(|e| match e {
+            shaping::sweep_then(&base, designed, progress, then).map_err(|e| match e {
                 ShapingError::Cancelled => SweepError::Cancelled,
                 e => SweepError::Shaping(e),
             })?;
@@ -417,7 +388,7 @@ pub fn run(req: &SweepRequest, progress: &Progress) -> Result<SweepResult, Sweep
         if req.simulate {
             // A failed design has no simulation, but its unit of work is done.
             let failed = points.iter().filter(|(p, _)| p.metrics.is_none()).count();
-            progress.inner.done.fetch_add(failed, Ordering::Relaxed);
+            progress.advance(failed as u64);
         }
         if !m.is_fit() {
             let (one, sim) = points.remove(0);
@@ -467,12 +438,13 @@ fn simulate_point(
         &req.robot,
         &req.controller,
         &req.simulation,
-        &mut |_| !progress.is_cancelled(),
+        // Cancelled with the study; its periods are its own, the study counts it as one.
+        &progress.part(),
     ) {
         Err(RobotError::Cancelled { .. }) => return None,
         r => r.map(|r| r.metrics).map_err(|e| e.to_string()),
     };
-    progress.inner.done.fetch_add(1, Ordering::Relaxed);
+    progress.advance(1);
     Some(r)
 }
 

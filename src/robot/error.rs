@@ -20,7 +20,7 @@ pub enum RobotError {
     /// large). Never returned as NaN in a result: the simulation stops and says so.
     #[error("the simulation diverged at t = {time_s} s: {reason}")]
     Diverged { time_s: f64, reason: String },
-    /// The caller's progress hook asked the simulation to stop ([`crate::robot::simulate_with`]);
+    /// The caller cancelled the simulation's progress ([`crate::robot::simulate_with`]);
     /// `time_s` is the simulated time reached. No partial result is returned.
     #[error("the simulation was cancelled at t = {time_s} s")]
     Cancelled { time_s: f64 },

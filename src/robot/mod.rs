@@ -3,8 +3,8 @@
 //! natural frequencies, and a simulation that scores a command by its residual vibration.
 //!
 //! Start at [`simulate`] (one [`SimulationRequest`], one [`SimulationResult`]; its checks
-//! alone are [`SimulationRequest::check`], and [`simulate_with`] adds a progress and cancel
-//! hook) and [`link_modes`] / [`mode_table`]. The parameters are [`RobotParams`],
+//! alone are [`SimulationRequest::check`], and [`simulate_with`] reports into a
+//! [`crate::progress::Progress`] that can cancel it) and [`link_modes`] / [`mode_table`]. The parameters are [`RobotParams`],
 //! [`ControllerParams`] and [`SimulationParams`]; [`chosen_defaults`] lists the values the
 //! thesis does not give, with their reasons.
 //!

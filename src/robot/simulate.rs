@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
+use crate::progress::Progress;
 use crate::shaping::{self, DesignRequest, MotorTrajectory, ShapingError};
 
 use super::controller::{Controller, Desired};
@@ -91,9 +92,9 @@ const VELOCITY_MAX: f64 = 1e5;
 /// RK4's real-axis stability limit is 2.785; keep a margin.
 const RK4_STABLE_H_LAMBDA: f64 = 2.5;
 
-/// RK4 steps between two calls of the progress hook (≈ 0.4 ms of CPU): often enough that a
-/// cancel is prompt, rarely enough to cost nothing (12 calls in the 6 s benchmark).
-const HOOK_STEPS: u32 = 2048;
+/// RK4 steps between two looks at the progress (≈ 0.4 ms of CPU): often enough that a
+/// cancel is prompt, rarely enough to cost nothing (12 in the 6 s benchmark).
+const CHECK_STEPS: u32 = 2048;
 
 impl SimulationRequest {
     /// A request for `trajectory` with every section at its default.
@@ -217,17 +218,16 @@ fn prefixed(e: ShapingError) -> RobotError {
 
 /// Simulate a request (validates every field first, as [`SimulationRequest::check`]).
 pub fn simulate(request: &SimulationRequest) -> Result<SimulationResult, RobotError> {
-    simulate_with(request, &mut |_| true)
+    simulate_with(request, &Progress::new())
 }
 
-/// [`simulate`] with a progress hook: `on_progress(fraction)` is called every few thousand
-/// RK4 steps with the fraction of the simulated time done (rising, in (0, 1)), and once with
-/// 1 at the end. Returning `false` stops the simulation: the result is then
-/// [`RobotError::Cancelled`], never a partial result (the final call's answer is ignored,
-/// the result being whole by then).
+/// [`simulate`], reporting into `progress`: the simulation adds its control periods to the
+/// total when it starts and advances through them every few thousand RK4 steps, done = total
+/// at the end. A cancel stops it at the next look with [`RobotError::Cancelled`] at the
+/// simulated time reached (as many periods as are done), never a partial result.
 pub fn simulate_with(
     request: &SimulationRequest,
-    on_progress: &mut dyn FnMut(f64) -> bool,
+    progress: &Progress,
 ) -> Result<SimulationResult, RobotError> {
     let start = Instant::now();
     let plan = request.plan()?;
@@ -238,7 +238,7 @@ pub fn simulate_with(
         &request.controller,
         &request.simulation,
         &plan,
-        on_progress,
+        progress,
         start,
     )
 }
@@ -250,29 +250,23 @@ pub fn simulate_trajectory(
     controller: &ControllerParams,
     simulation: &SimulationParams,
 ) -> Result<SimulationResult, RobotError> {
-    simulate_trajectory_with(trajectory, robot, controller, simulation, &mut |_| true)
+    simulate_trajectory_with(trajectory, robot, controller, simulation, &Progress::new())
 }
 
-/// [`simulate_trajectory`] with a progress hook, as [`simulate_with`].
+/// [`simulate_trajectory`] reporting into `progress`, as [`simulate_with`].
 pub fn simulate_trajectory_with(
     trajectory: &MotorTrajectory,
     robot: &RobotParams,
     controller: &ControllerParams,
     simulation: &SimulationParams,
-    on_progress: &mut dyn FnMut(f64) -> bool,
+    progress: &Progress,
 ) -> Result<SimulationResult, RobotError> {
     let start = Instant::now();
     check_sections(robot, controller, simulation)?;
     let command_end = check_trajectory(trajectory)?;
     let plan = Plan::new(command_end, robot, controller, simulation)?;
     run(
-        trajectory,
-        robot,
-        controller,
-        simulation,
-        &plan,
-        on_progress,
-        start,
+        trajectory, robot, controller, simulation, &plan, progress, start,
     )
 }
 
@@ -403,7 +397,7 @@ fn run(
     controller: &ControllerParams,
     simulation: &SimulationParams,
     plan: &Plan,
-    on_progress: &mut dyn FnMut(f64) -> bool,
+    progress: &Progress,
     start: Instant,
 ) -> Result<SimulationResult, RobotError> {
     let &Plan {
@@ -415,7 +409,9 @@ fn run(
         points,
     } = plan;
     let plant = Plant::new(robot);
-    let hook_every = u64::from((HOOK_STEPS / substeps).max(1));
+    let check_every = u64::from((CHECK_STEPS / substeps).max(1));
+    progress.add_total(periods);
+    let mut reported = 0;
     let r = robot.gear_ratio;
     let initial_motor = simulation
         .initial_motor_position
@@ -484,13 +480,17 @@ fn run(
         }
         check_state(&x, t + period)?;
         let done = k + 1;
-        if done % hook_every == 0 && done < periods && !on_progress(done as f64 / periods as f64) {
-            return Err(RobotError::Cancelled {
-                time_s: done as f64 * period,
-            });
+        if done % check_every == 0 && done < periods {
+            progress.advance(done - reported);
+            reported = done;
+            if progress.is_cancelled() {
+                return Err(RobotError::Cancelled {
+                    time_s: done as f64 * period,
+                });
+            }
         }
     }
-    on_progress(1.0);
+    progress.advance(periods - reported);
     let (metrics, measured) = accumulator.finish(
         simulation.accelerometer_bandwidth_hz,
         controller.sample_rate,

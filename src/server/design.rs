@@ -63,8 +63,8 @@ async fn spectrum(
     };
     let designs = Arc::clone(&state.designs);
     state
-        .compute(lane, move |cancel| {
-            let result = designs.spectrum_with(&req, cancel)?;
+        .compute(lane, move |progress| {
+            let result = designs.spectrum_with(&req, progress)?;
             respond(result, how)
         })
         .await

@@ -3,8 +3,8 @@
 //! [`Jobs`] is a bounded queue. At most [`JobLimits::max_pending`] jobs may be queued or
 //! running (a submit past that is a 429 with `Retry-After`), and at most
 //! [`JobLimits::max_running`] run at once, each on tokio's blocking pool (the work may use
-//! rayon inside). A job's work gets a [`JobControl`]: it reports progress there and checks
-//! the cancel flag between steps, so a `DELETE` stops it promptly. A panic in the work ends
+//! rayon inside). A job's work gets its [`Progress`]: it reports there and checks the cancel
+//! flag between steps, so a `DELETE` (or the server's shutdown) stops it promptly. A panic in the work ends
 //! the job as `failed`, never the server. Finished jobs (done, failed, cancelled) are kept
 //! for [`JobLimits::finished_ttl`], at most [`JobLimits::max_finished`] of them and at most
 //! [`JobLimits::max_finished_bytes`] of results, the oldest evicted first; a request for an evicted job is a 404 with code `job_evicted`.
@@ -14,7 +14,6 @@
 
 use std::collections::{HashMap, VecDeque};
 use std::convert::Infallible;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -33,6 +32,7 @@ use super::AppState;
 use super::download::{FormatQuery, json_bytes, negotiate, raw_response};
 use super::error::{AppError, ErrorBody};
 use super::extract::{ApiPath, ApiQuery};
+use crate::progress::Progress;
 use crate::table::Tabular;
 
 /// The limits of the job system. Every one is documented in `docs/api.md` and returned by
@@ -100,49 +100,6 @@ impl JobStatus {
     }
 }
 
-/// The work's side of a job: progress out, cancellation in.
-#[derive(Debug, Default)]
-pub struct JobControl {
-    cancel: AtomicBool,
-    progress: AtomicU64,
-}
-
-impl JobControl {
-    /// True once the job was cancelled: the work should return soon (its result is dropped).
-    pub fn is_cancelled(&self) -> bool {
-        self.cancel.load(Ordering::Relaxed)
-    }
-
-    /// Report progress in 0..=1 (clamped; never goes backwards).
-    pub fn set_progress(&self, p: f64) {
-        let p = if p.is_finite() {
-            p.clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        let mut cur = self.progress.load(Ordering::Relaxed);
-        while f64::from_bits(cur) < p {
-            match self.progress.compare_exchange_weak(
-                cur,
-                p.to_bits(),
-                Ordering::Relaxed,
-                Ordering::Relaxed,
-            ) {
-                Ok(_) => break,
-                Err(now) => cur = now,
-            }
-        }
-    }
-
-    pub fn progress(&self) -> f64 {
-        f64::from_bits(self.progress.load(Ordering::Relaxed))
-    }
-
-    pub fn cancel(&self) {
-        self.cancel.store(true, Ordering::Relaxed);
-    }
-}
-
 /// A finished job's result: its JSON (checked finite, serialised once) and its CSV, made on
 /// demand from the typed value.
 struct Output {
@@ -157,7 +114,7 @@ struct Entry {
     created: Instant,
     started: Option<Instant>,
     finished: Option<Instant>,
-    control: Arc<JobControl>,
+    progress: Progress,
     output: Option<Arc<Output>>,
     error: Option<ErrorBody>,
 }
@@ -290,6 +247,19 @@ impl Jobs {
         }
     }
 
+    /// Jobs whose work is running on the blocking pool now (a cancelled job's work runs on
+    /// until its next look at the cancel flag).
+    pub fn working_count(&self) -> usize {
+        self.limits.max_running.max(1) - self.running.available_permits()
+    }
+
+    /// Wait until no job's work runs, holding every run slot so no queued job starts: after
+    /// [`Jobs::cancel_all`], at shutdown.
+    pub async fn idle(&self) {
+        let slots = u32::try_from(self.limits.max_running.max(1)).unwrap_or(u32::MAX);
+        let _all = self.running.acquire_many(slots).await;
+    }
+
     /// Jobs queued or running now.
     pub fn pending_count(&self) -> usize {
         Self::pending(&self.lock())
@@ -308,9 +278,9 @@ impl Jobs {
     pub fn submit<T, F>(&self, kind: JobKind, work: F) -> Result<String, AppError>
     where
         T: Tabular + Serialize + Send + Sync + 'static,
-        F: FnOnce(&JobControl) -> Result<T, AppError> + Send + 'static,
+        F: FnOnce(&Progress) -> Result<T, AppError> + Send + 'static,
     {
-        let control = Arc::new(JobControl::default());
+        let progress = Progress::new();
         let n = {
             let mut inner = self.lock();
             let now = Instant::now();
@@ -334,7 +304,7 @@ impl Jobs {
                     created: now,
                     started: None,
                     finished: None,
-                    control: control.clone(),
+                    progress: progress.clone(),
                     output: None,
                     error: None,
                 },
@@ -349,10 +319,9 @@ impl Jobs {
             if !jobs.start(n) {
                 return; // cancelled (or evicted) while queued
             }
-            let ctl = control.clone();
             let joined = tokio::task::spawn_blocking(move || {
-                let value = work(&ctl)?;
-                if ctl.is_cancelled() {
+                let value = work(&progress)?;
+                if progress.is_cancelled() {
                     // Dropped by `finish`: a cancelled job keeps its `cancelled` status.
                     return Err(AppError::new(
                         StatusCode::CONFLICT,
@@ -421,7 +390,6 @@ impl Jobs {
         match outcome {
             Ok(out) => {
                 e.status = JobStatus::Done;
-                e.control.set_progress(1.0);
                 let bytes = out.json.get().len();
                 e.output = Some(Arc::new(out));
                 inner.finished_bytes += bytes;
@@ -447,7 +415,7 @@ impl Jobs {
         let mut newly = false;
         if let Some(e) = inner.entries.get_mut(&n) {
             if !e.status.is_finished() {
-                e.control.cancel();
+                e.progress.cancel();
                 e.status = JobStatus::Cancelled;
                 e.finished = Some(now);
                 newly = true;
@@ -466,7 +434,7 @@ impl Jobs {
         let mut newly = Vec::new();
         for (&n, e) in inner.entries.iter_mut() {
             if !e.status.is_finished() {
-                e.control.cancel();
+                e.progress.cancel();
                 e.status = JobStatus::Cancelled;
                 e.finished = Some(now);
                 newly.push(n);
@@ -487,7 +455,7 @@ impl Jobs {
             id,
             kind: e.kind,
             status: e.status,
-            progress: e.control.progress(),
+            progress: progress_of(e),
             age_s: now.duration_since(e.created).as_secs_f64(),
             run_time_s: e.started.map(|s| {
                 e.finished
@@ -530,7 +498,7 @@ impl Jobs {
         let e = &inner.entries[&n];
         let snap = Snapshot {
             status: e.status,
-            progress: e.control.progress(),
+            progress: progress_of(e),
         };
         Ok((snap, self.view_json(&inner, n, false)?))
     }
@@ -567,6 +535,16 @@ impl Jobs {
                 format!("job `{id}` was cancelled: it has no result"),
             )),
         }
+    }
+}
+
+/// What a job's view says of its progress: 1 once done, else as far as its work came (it
+/// stays there once cancelled or failed).
+fn progress_of(e: &Entry) -> f64 {
+    if e.status == JobStatus::Done {
+        1.0
+    } else {
+        e.progress.fraction()
     }
 }
 

@@ -18,7 +18,7 @@
 //! library's [`crate::table`]).
 
 use std::net::SocketAddr;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, OnceLock};
 use std::task::Poll;
 use std::time::Duration;
@@ -34,6 +34,7 @@ use tower_http::trace::{DefaultMakeSpan, DefaultOnFailure, DefaultOnResponse, Tr
 use tracing::Level;
 
 use crate::budget::Budget;
+use crate::progress::Progress;
 use crate::shaping::DesignCache;
 
 mod design;
@@ -51,7 +52,7 @@ mod sweep;
 
 pub use error::{AppError, ErrorBody};
 pub use guard::{Access, HttpLimits};
-pub use jobs::{JobControl, JobKind, JobLimits, JobStatus, Jobs};
+pub use jobs::{JobKind, JobLimits, JobStatus, Jobs};
 pub use pages::{IndexPage, STATIC, VERSION};
 
 /// The largest request body accepted (1 MiB); a larger one is a 413.
@@ -111,16 +112,17 @@ pub struct AppState {
     bound: Arc<OnceLock<SocketAddr>>,
     /// Recent designs: the page's design, spectrum and sensitivity of one step share a solve.
     pub designs: Arc<DesignCache>,
-    shutting_down: Arc<AtomicBool>,
+    /// `true` once a shutdown signal arrived; the accept loop waits on it.
+    shutting_down: Arc<tokio::sync::watch::Sender<bool>>,
 }
 
-/// Sets the flag when dropped: the handler's future is dropped when its client goes away
-/// (or the request times out), and the computation sees the flag and stops.
-struct CancelOnDrop(Arc<AtomicBool>);
+/// Cancels the computation's progress when dropped: the handler's future is dropped when its
+/// client goes away (or the request times out), and the computation sees it and stops.
+struct CancelOnDrop(Progress);
 
 impl Drop for CancelOnDrop {
     fn drop(&mut self) {
-        self.0.store(true, Ordering::Relaxed);
+        self.0.cancel();
     }
 }
 
@@ -151,21 +153,21 @@ impl AppState {
             bound: Arc::new(OnceLock::new()),
             designs: Arc::new(DesignCache::new(DESIGN_CACHE_CAPACITY)),
             config: Arc::new(config),
-            shutting_down: Arc::new(AtomicBool::new(false)),
+            shutting_down: Arc::new(tokio::sync::watch::Sender::new(false)),
         }
     }
 
     /// Run CPU-bound work on the blocking pool, at most `max_concurrent_compute` at once in
-    /// its lane. The work gets a cancel flag, set when the client goes away or the request
-    /// timeout passes (then the answer is a 503 `request_timeout`); work that checks it
-    /// stops, and gives its slot back. A panic in it becomes a 500, not a crash.
+    /// its lane. The work gets a [`Progress`], cancelled when the client goes away or the
+    /// request timeout passes (then the answer is a 503 `request_timeout`); work that checks
+    /// it stops, and gives its slot back. A panic in it becomes a 500, not a crash.
     pub async fn compute<T, F>(&self, lane: Lane, work: F) -> Result<T, AppError>
     where
         T: Send + 'static,
-        F: FnOnce(&AtomicBool) -> Result<T, AppError> + Send + 'static,
+        F: FnOnce(&Progress) -> Result<T, AppError> + Send + 'static,
     {
-        let cancel = Arc::new(AtomicBool::new(false));
-        let _cancel_on_drop = CancelOnDrop(Arc::clone(&cancel));
+        let progress = Progress::new();
+        let _cancel_on_drop = CancelOnDrop(progress.clone());
         let slots = match lane {
             Lane::Light => &self.light,
             Lane::Heavy => &self.heavy,
@@ -180,7 +182,7 @@ impl AppState {
         let task = tokio::task::spawn_blocking(move || {
             let _permit = permit;
             let _running = running;
-            work(&cancel)
+            work(&progress)
         });
         let limit = self.config.http.request_timeout;
         match tokio::time::timeout(limit, task).await {
@@ -219,14 +221,22 @@ impl AppState {
 
     /// True once a shutdown signal arrived: event streams end, jobs are cancelled.
     pub fn is_shutting_down(&self) -> bool {
-        self.shutting_down.load(Ordering::Relaxed)
+        *self.shutting_down.borrow()
     }
 
-    /// Begin shutting down: end the event streams and cancel every job, so the graceful
-    /// shutdown does not wait on them.
+    /// Begin shutting down: stop accepting, and cancel every job through its [`Progress`]
+    /// (which ends their event streams), so the graceful shutdown does not wait on them.
+    /// [`serve`] calls it on Ctrl-C or SIGTERM.
     pub fn begin_shutdown(&self) {
-        self.shutting_down.store(true, Ordering::Relaxed);
+        self.shutting_down.send_replace(true);
         self.jobs.cancel_all();
+    }
+
+    /// Resolves once [`AppState::begin_shutdown`] was called.
+    async fn shutdown_begun(&self) {
+        let mut seen = self.shutting_down.subscribe();
+        // Only an error if the sender were gone, and `self` holds it.
+        let _ = seen.wait_for(|&begun| begun).await;
     }
 }
 
@@ -290,8 +300,9 @@ async fn method_not_allowed(method: axum::http::Method, uri: axum::http::Uri) ->
 }
 
 /// Bind, print `cmdshape: open http://ADDR:PORT/` on stdout (the real port, so port 0
-/// works), and serve HTTP/1.1 until Ctrl-C or SIGTERM; then stop accepting, cancel the jobs,
-/// end the event streams, and let requests in flight finish (for at most 10 s).
+/// works), and serve HTTP/1.1 until Ctrl-C or SIGTERM (or [`AppState::begin_shutdown`]);
+/// then stop accepting, cancel the jobs, end the event streams, and let requests in flight
+/// and the cancelled jobs' work finish, for at most [`SHUTDOWN_GRACE`].
 ///
 /// At most [`HttpLimits::max_connections`] connections are open at once (more wait in the
 /// listen backlog); each must send a request head within
@@ -334,7 +345,7 @@ pub async fn serve(addr: SocketAddr, state: AppState) -> std::io::Result<()> {
                 Ok(p) => p,
                 Err(_) => break,
             },
-            _ = wait_for_shutdown(&state) => break,
+            _ = state.shutdown_begun() => break,
         };
         let (stream, peer) = tokio::select! {
             r = listener.accept() => match r {
@@ -346,7 +357,7 @@ pub async fn serve(addr: SocketAddr, state: AppState) -> std::io::Result<()> {
                     continue;
                 }
             },
-            _ = wait_for_shutdown(&state) => break,
+            _ = state.shutdown_begun() => break,
         };
         let stream = SendTimeout::new(stream, limits.send_timeout);
         let conn = http.serve_connection(TokioIo::new(stream), service.clone());
@@ -360,15 +371,26 @@ pub async fn serve(addr: SocketAddr, state: AppState) -> std::io::Result<()> {
     }
     drop(listener);
     signal.abort();
-    // The grace period starts with the signal.
+    // The grace period starts with the signal: the responses in flight finish, and the
+    // cancelled jobs' work returns at its next look at its progress.
+    let drained = async {
+        graceful.shutdown().await;
+        state.jobs.idle().await;
+    };
     tokio::select! {
-        _ = graceful.shutdown() => Ok(()),
-        _ = tokio::time::sleep(Duration::from_secs(10)) => {
-            tracing::warn!("requests still in flight after 10 s: stopping anyway");
+        () = drained => Ok(()),
+        _ = tokio::time::sleep(SHUTDOWN_GRACE) => {
+            tracing::warn!(
+                "requests or jobs still running after {} s: stopping anyway",
+                SHUTDOWN_GRACE.as_secs()
+            );
             Ok(())
         }
     }
 }
+
+/// How long requests in flight and cancelled jobs have to end after a shutdown signal.
+pub const SHUTDOWN_GRACE: Duration = Duration::from_secs(10);
 
 /// A connection whose writes fail once one has made no progress for `limit`: hyper then
 /// closes the connection, dropping the response, so a client that asks for a large result
@@ -469,12 +491,6 @@ impl<S: AsyncWrite + Unpin> AsyncWrite for SendTimeout<S> {
     ) -> Poll<std::io::Result<()>> {
         let r = std::pin::Pin::new(&mut self.inner).poll_shutdown(cx);
         self.progress(r, cx)
-    }
-}
-
-async fn wait_for_shutdown(state: &AppState) {
-    while !state.is_shutting_down() {
-        tokio::time::sleep(Duration::from_millis(100)).await;
     }
 }
 

@@ -121,12 +121,8 @@ async fn start_simulation(
             })
             .await?;
     }
-    let id = state.jobs.submit(JobKind::Simulate, move |ctl| {
-        let result = robot::simulate_with(&req, &mut |done| {
-            ctl.set_progress(done);
-            !ctl.is_cancelled()
-        })?;
-        Ok(result)
+    let id = state.jobs.submit(JobKind::Simulate, move |progress| {
+        Ok(robot::simulate_with(&req, progress)?)
     })?;
     accepted(&state.jobs, &id)
 }

@@ -7,7 +7,6 @@
 
 use std::collections::VecDeque;
 use std::sync::Mutex;
-use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use super::design::{Solved, solve};
@@ -15,6 +14,7 @@ use super::{
     DesignRequest, DesignResult, Sensitivity, SensitivityRequest, ShapingError, Spectrum,
     SpectrumRequest, SweepMetrics,
 };
+use crate::progress::Progress;
 
 /// The last `capacity` designs, keyed by their request without the sampling rate (which
 /// changes no solve).
@@ -66,16 +66,16 @@ impl DesignCache {
 
     /// [`super::spectrum`], through the cache.
     pub fn spectrum(&self, req: &SpectrumRequest) -> Result<Spectrum, ShapingError> {
-        self.spectrum_with(req, &AtomicBool::new(false))
+        self.spectrum_with(req, &Progress::new())
     }
 
-    /// [`super::spectrum_with`] (stopping when `cancel` is set), through the cache.
+    /// [`super::spectrum_with`] (stopping when `progress` is cancelled), through the cache.
     pub fn spectrum_with(
         &self,
         req: &SpectrumRequest,
-        cancel: &AtomicBool,
+        progress: &Progress,
     ) -> Result<Spectrum, ShapingError> {
-        super::spectrum::spectrum_in(req, Some(self), cancel)
+        super::spectrum::spectrum_in(req, Some(self), progress)
     }
 
     /// [`super::sensitivity`], through the cache.

@@ -33,7 +33,7 @@ pub use spectrum::{
     PROFILE_ACCELERATION_MAX, PROFILE_STEP_MIN, PROFILE_TIME_MAX, SampledProfile, Spectrum,
     SpectrumRequest, SpectrumWindow, sampled_transform, spectrum, spectrum_with,
 };
-pub use sweep::{SweepMetrics, SweepPoint, SweepProgress, log_space, summarize, sweep, sweep_then};
+pub use sweep::{SweepMetrics, SweepPoint, log_space, summarize, sweep, sweep_then};
 pub use trajectory::MotorTrajectory;
 
 #[cfg(test)]

@@ -2,8 +2,6 @@
 //! acceleration profile (exact transform of its piecewise-linear interpolant), with the
 //! penalised windows and the depth of the trough in each.
 
-use std::sync::atomic::{AtomicBool, Ordering};
-
 use serde::{Deserialize, Serialize};
 
 use super::cache::{DesignCache, solve_in};
@@ -11,6 +9,7 @@ use super::command::Shape;
 use super::design::window_frequencies;
 use super::report::db;
 use super::{DesignRequest, ShapingError, defaults};
+use crate::progress::Progress;
 
 type C64 = nalgebra::Complex<f64>;
 
@@ -159,23 +158,24 @@ fn check_profile(p: &SampledProfile) -> Result<(), ShapingError> {
 
 /// The spectrum of a design or of a sampled profile (SPEC §3).
 pub fn spectrum(req: &SpectrumRequest) -> Result<Spectrum, ShapingError> {
-    spectrum_in(req, None, &AtomicBool::new(false))
+    spectrum_in(req, None, &Progress::new())
 }
 
-/// [`spectrum`], stopping with [`ShapingError::Cancelled`] soon after `cancel` is set: it is
-/// checked before each frequency, so a long posted profile stops within one transform of it.
-pub fn spectrum_with(req: &SpectrumRequest, cancel: &AtomicBool) -> Result<Spectrum, ShapingError> {
-    spectrum_in(req, None, cancel)
+/// [`spectrum`], stopping with [`ShapingError::Cancelled`] soon after `progress` is
+/// cancelled: it is checked before each frequency, so a long posted profile stops within one
+/// transform of it.
+pub fn spectrum_with(req: &SpectrumRequest, progress: &Progress) -> Result<Spectrum, ShapingError> {
+    spectrum_in(req, None, progress)
 }
 
 /// [`spectrum_with`], the design looked up in `cache` first when there is one.
 pub(crate) fn spectrum_in(
     req: &SpectrumRequest,
     cache: Option<&DesignCache>,
-    cancel: &AtomicBool,
+    progress: &Progress,
 ) -> Result<Spectrum, ShapingError> {
     let go_on = || {
-        if cancel.load(Ordering::Relaxed) {
+        if progress.is_cancelled() {
             Err(ShapingError::Cancelled)
         } else {
             Ok(())

@@ -2,8 +2,6 @@
 //! its sampled profile. Points run in contiguous blocks over the cores; inside a block each
 //! ρ starts its cutting planes from the rows active at its neighbour.
 
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -11,14 +9,7 @@ use super::cache::{DesignCache, solve_in};
 use super::design::solve;
 use super::report::{attenuation, bang_bang_acceleration, trajectory};
 use super::{DesignRequest, MotorTrajectory, ShapingError, SolverReport};
-
-/// Shared with the caller while a sweep runs: points done so far, and a cancel flag that
-/// stops the sweep at the next point.
-#[derive(Debug, Default)]
-pub struct SweepProgress {
-    pub done: AtomicUsize,
-    pub cancel: AtomicBool,
-}
+use crate::progress::Progress;
 
 /// The numbers of one design of a sweep.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -92,11 +83,14 @@ pub fn log_space(lo: f64, hi: f64, count: usize) -> Vec<f64> {
         .collect()
 }
 
-/// Design `base` at every ρ of `rhos` (SPEC §2), in parallel, reporting into `progress`.
+/// Design `base` at every ρ of `rhos` (SPEC §2), in parallel: `progress` advances by one
+/// per ρ designed (its total is the caller's: `rhos.len()`, or more when the sweep is part
+/// of a larger work), and a cancel stops the sweep at the next point with
+/// [`ShapingError::Cancelled`].
 pub fn sweep(
     base: &DesignRequest,
     rhos: &[f64],
-    progress: &SweepProgress,
+    progress: &Progress,
 ) -> Result<Vec<SweepPoint>, ShapingError> {
     let points = sweep_then(
         base,
@@ -114,7 +108,7 @@ pub fn sweep(
 pub fn sweep_then<T: Send>(
     base: &DesignRequest,
     rhos: &[f64],
-    progress: &SweepProgress,
+    progress: &Progress,
     then: Option<&(dyn Fn(MotorTrajectory) -> T + Sync)>,
 ) -> Result<Vec<(SweepPoint, Option<T>)>, ShapingError> {
     base.validate()?;
@@ -135,14 +129,14 @@ pub fn sweep_then<T: Send>(
             let mut seed = Vec::new();
             let mut out = Vec::with_capacity(chunk.len());
             for &rho in chunk {
-                if progress.cancel.load(Ordering::Relaxed) {
+                if progress.is_cancelled() {
                     break;
                 }
                 let mut req = base.clone();
                 req.rho = rho;
                 let point = match solve(&req, &seed) {
                     Ok(s) => {
-                        progress.done.fetch_add(1, Ordering::Relaxed);
+                        progress.advance(1);
                         let answer = then.map(|f| f(trajectory(&req, &s.shape).1));
                         let (m, rows) = metrics(&req, s);
                         seed = rows;
@@ -154,7 +148,7 @@ pub fn sweep_then<T: Send>(
                         (point, answer)
                     }
                     Err(e) => {
-                        progress.done.fetch_add(1, Ordering::Relaxed);
+                        progress.advance(1);
                         let point = SweepPoint {
                             rho,
                             metrics: None,
@@ -168,7 +162,7 @@ pub fn sweep_then<T: Send>(
             out
         })
         .collect();
-    if progress.cancel.load(Ordering::Relaxed) {
+    if progress.is_cancelled() {
         return Err(ShapingError::Cancelled);
     }
     Ok(points.into_iter().flatten().collect())

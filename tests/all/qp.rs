@@ -2,9 +2,10 @@
 //! and benchmark cases, feasibility and KKT optimality, infeasible caps answered as such,
 //! warm starts along ρ giving the cold answers, and the design cache against fresh solves.
 
+use cmdshape::progress::Progress;
 use cmdshape::shaping::{
-    Basis, DesignCache, DesignRequest, DesignResult, Method, Modes, QpSolver, ShapingError,
-    SweepProgress, design, log_space, summarize, sweep,
+    Basis, DesignCache, DesignRequest, DesignResult, Method, Modes, QpSolver, ShapingError, design,
+    log_space, summarize, sweep,
 };
 
 fn req(basis: Basis, method: Method, rho: f64) -> DesignRequest {
@@ -175,7 +176,7 @@ fn warm_starts_along_rho_give_the_cold_answers() {
             .num_threads(1)
             .build()
             .unwrap();
-        let pts = pool.install(|| sweep(&base, &rhos, &SweepProgress::default()).unwrap());
+        let pts = pool.install(|| sweep(&base, &rhos, &Progress::new()).unwrap());
         let (mut warm, mut cold) = (0, 0);
         for pt in &pts {
             let mut r = base.clone();

@@ -1,6 +1,7 @@
 //! The robot (SPEC §4): energy, modes against the independent reference, the closed loop's
 //! free oscillation, tracking (eq. 2.34), the benchmark move, and bad parameters.
 
+use cmdshape::progress::Progress;
 use cmdshape::robot::{
     AccelerationSignal, ControllerModel, ControllerParams, Friction, Plant, PlantModel, RobotError,
     RobotParams, SimulationParams, SimulationRequest, SimulationResult, State, StickSlip,
@@ -747,57 +748,47 @@ fn check_rejects_what_simulate_rejects_for_a_design() {
     assert_eq!(posted.check(), Ok(()));
 }
 
-/// The progress hook sees the simulated fraction rise strictly to 1, and the result is the
-/// one `simulate` gives.
+/// A simulation counts its control periods into its progress, all of them done at the end,
+/// and the result is the one `simulate` gives.
 #[test]
-fn progress_rises_to_one() {
+fn progress_counts_every_period() {
     let request = SimulationRequest::from_trajectory(bang_bang(6.0, 2.0, 2000.0));
-    let mut seen = Vec::new();
-    let result = simulate_with(&request, &mut |f| {
-        seen.push(f);
-        true
-    })
-    .unwrap();
-    assert!(seen.len() >= 5, "{seen:?}");
-    assert!(seen.windows(2).all(|w| w[0] < w[1]), "{seen:?}");
-    assert_eq!(*seen.last().unwrap(), 1.0);
-    assert!(seen[..seen.len() - 1].iter().all(|&f| f > 0.0 && f < 1.0));
+    let progress = Progress::new();
+    let result = simulate_with(&request, &progress).unwrap();
+    assert_eq!(progress.total(), result.integrator.periods);
+    assert_eq!(progress.done(), progress.total());
+    assert_eq!(progress.fraction(), 1.0);
     let plain = simulate(&request).unwrap();
     assert_eq!(result.metrics, plain.metrics);
     assert_eq!(result.series, plain.series);
 }
 
-/// A hook that answers `false` stops a long simulation where it is: a `Cancelled` error at
-/// the simulated time reached, no result, and no further calls.
+/// A cancelled progress stops a long simulation short of its end: a `Cancelled` error at the
+/// simulated time of the periods done, no result, and the progress where it stopped.
 #[test]
 fn a_cancel_stops_a_long_simulation_early() {
     let simulation = SimulationParams {
         duration: 120.0,
         ..SimulationParams::default()
     };
-    let mut seen = Vec::new();
+    let progress = Progress::new();
+    progress.cancel();
     let r = simulate_trajectory_with(
         &hold([0.5, -0.5], 1.0),
         &RobotParams::default(),
         &ControllerParams::default(),
         &simulation,
-        &mut |f| {
-            seen.push(f);
-            f < 0.1
-        },
+        &progress,
     );
-    // The hook is consulted as the run goes (fractions rising), the run stops at the first
-    // call that answers false — the first at or past 0.1 — and is not called again. How
-    // often the hook is consulted is the simulation's business, not asserted here.
-    let last = *seen.last().unwrap();
-    assert!(seen.len() >= 2, "{seen:?}");
-    assert!(seen.windows(2).all(|w| w[0] < w[1]), "{seen:?}");
-    assert!((0.1..1.0).contains(&last), "{seen:?}");
-    assert!(seen[..seen.len() - 1].iter().all(|&f| f < 0.1));
+    let period = 1.0 / ControllerParams::default().sample_rate;
     match r {
         Err(RobotError::Cancelled { time_s }) => {
-            // Cancelled where it was: at the simulated time of the last report.
-            assert!((time_s - last * 120.0).abs() < 1e-9, "{time_s} vs {last}");
+            assert!(time_s > 0.0 && time_s < 120.0, "{time_s}");
+            assert!(progress.done() < progress.total(), "{progress:?}");
+            assert!(
+                (time_s - progress.done() as f64 * period).abs() < 1e-9,
+                "{time_s} vs {progress:?}"
+            );
         }
         other => panic!("expected a cancellation, got {other:?}"),
     }
@@ -1116,7 +1107,7 @@ fn friction_model_converges() {
 /// unit of work (a design and a simulation per point) is counted.
 #[test]
 fn a_simulated_sweep_simulates_each_design_it_made() {
-    use cmdshape::study::{Progress, SweepRequest, Target, run};
+    use cmdshape::study::{SweepRequest, Target, run};
     let request: SweepRequest = serde_json::from_value(serde_json::json!({
         "design": { "basis": "ramped_sinusoid", "method": "l1" },
         "rho_min": 0.1, "rho_max": 1.0, "points": 3,
@@ -1125,7 +1116,7 @@ fn a_simulated_sweep_simulates_each_design_it_made() {
         "target": { "kind": "least_residual_vibration" },
     }))
     .unwrap();
-    let progress = Progress::default();
+    let progress = Progress::new();
     let result = run(&request, &progress).unwrap();
     assert_eq!(progress.fraction(), 1.0);
     for m in &result.methods {

@@ -2,10 +2,11 @@
 //! feasibility and optimality of the QPs, the thesis' central claim, comparators,
 //! trajectories, spectra, sensitivity, sweeps, and every kind of bad input.
 
+use cmdshape::progress::Progress;
 use cmdshape::shaping::{
     Basis, DesignRequest, DesignResult, Method, Modes, QpSolver, SampledProfile,
-    SensitivityRequest, ShapingError, SpectrumRequest, SweepProgress, basis, design, log_space,
-    sensitivity, spectrum, sweep,
+    SensitivityRequest, ShapingError, SpectrumRequest, basis, design, log_space, sensitivity,
+    spectrum, sweep,
 };
 use nalgebra::Complex;
 
@@ -293,7 +294,7 @@ fn window_magnitude_falls_as_rho_grows() {
 
 /// (Γ, scaled dB) over 25 log-spaced ρ in 1e-3..10.
 fn curve(basis: Basis, method: Method) -> Vec<(f64, f64)> {
-    let p = SweepProgress::default();
+    let p = Progress::new();
     let mut c: Vec<(f64, f64)> = sweep(&req(basis, method, 0.0), &log_space(1e-3, 10.0, 25), &p)
         .unwrap()
         .into_iter()
@@ -697,9 +698,9 @@ fn cutting_planes_reach_the_full_qp_optimum() {
 fn sweeps_match_single_designs_and_can_be_cancelled() {
     let base = rs(Method::L1, 0.0);
     let rhos = log_space(1e-4, 10.0, 12);
-    let p = SweepProgress::default();
+    let p = Progress::new();
     let pts = sweep(&base, &rhos, &p).unwrap();
-    assert_eq!(p.done.load(std::sync::atomic::Ordering::Relaxed), 12);
+    assert_eq!(p.done(), 12);
     for pt in &pts {
         let mut r = base.clone();
         r.rho = pt.rho;
@@ -708,10 +709,8 @@ fn sweeps_match_single_designs_and_can_be_cancelled() {
         assert!((m.gamma - d.gamma).abs() < 1e-6 * d.gamma, "ρ={}", pt.rho);
         assert!((m.scaled_magnitude_db - d.scaled_magnitude_db).abs() < 1e-5);
     }
-    let cancelled = SweepProgress::default();
-    cancelled
-        .cancel
-        .store(true, std::sync::atomic::Ordering::Relaxed);
+    let cancelled = Progress::new();
+    cancelled.cancel();
     assert_eq!(
         sweep(&base, &rhos, &cancelled),
         Err(ShapingError::Cancelled)

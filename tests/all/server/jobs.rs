@@ -324,3 +324,48 @@ async fn a_panicking_job_fails_and_the_server_keeps_going() {
         "done"
     );
 }
+
+/// A shutdown (what Ctrl-C and SIGTERM begin) stops accepting, cancels the running job
+/// through its progress, lets its work return, and ends `serve`.
+#[tokio::test]
+async fn shutdown_cancels_the_running_jobs_and_ends_serve() {
+    let (app, state) = app();
+    let server = tokio::spawn(cmdshape::server::serve(
+        "127.0.0.1:0".parse().unwrap(),
+        state.clone(),
+    ));
+    let id = start_job(&app, "/api/sweep", &long_sweep()).await;
+    let t0 = Instant::now();
+    loop {
+        let v = get(&app, &format!("/api/jobs/{id}")).await.json();
+        if v["status"] == "running" && v["progress"].as_f64().unwrap() > 0.0 {
+            break;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(30), "{v}");
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    let addr = loop {
+        match state.bound() {
+            Some(addr) => break addr,
+            None => tokio::time::sleep(Duration::from_millis(10)).await,
+        }
+    };
+    assert_eq!(state.jobs.working_count(), 1);
+
+    state.begin_shutdown();
+    // A guard against a hang only: `serve` gives up waiting after its grace period anyway,
+    // and what is asserted is that the work had stopped by then.
+    let served = tokio::time::timeout(cmdshape::server::SHUTDOWN_GRACE * 6, server)
+        .await
+        .expect("serve did not end")
+        .expect("serve panicked");
+    assert!(served.is_ok(), "{served:?}");
+    assert_eq!(state.jobs.working_count(), 0, "the job's work still runs");
+    let v = get(&app, &format!("/api/jobs/{id}")).await.json();
+    assert_eq!(v["status"], "cancelled");
+    assert!(v["progress"].as_f64().unwrap() < 1.0, "{v}");
+    assert!(
+        tokio::net::TcpStream::connect(addr).await.is_err(),
+        "{addr} still accepts connections"
+    );
+}
