@@ -2,7 +2,7 @@
 
 use thiserror::Error;
 
-use crate::shaping::ShapingError;
+use crate::shaping::{ShapingError, limits};
 
 /// Everything that can go wrong reading a record, estimating its spectrum and modes, or
 /// scoring commands on a spectrum.
@@ -68,15 +68,5 @@ pub(crate) fn check_range(
     hi: f64,
     open_lo: bool,
 ) -> Result<(), IdentifyError> {
-    let ok_lo = if open_lo { v > lo } else { v >= lo };
-    if v.is_finite() && ok_lo && v <= hi {
-        Ok(())
-    } else {
-        let l = if open_lo { "(" } else { "[" };
-        Err(IdentifyError::invalid(
-            field,
-            v,
-            format!("a finite number in {l}{lo}, {hi}]"),
-        ))
-    }
+    limits::expect_range(v, lo, hi, open_lo).map_err(|e| IdentifyError::invalid(field, v, e))
 }

@@ -3,7 +3,7 @@
 use thiserror::Error;
 
 use crate::shaping::ShapingError;
-use crate::shaping::limits::FieldLimit;
+use crate::shaping::limits::{self, FieldLimit};
 
 /// Everything that can go wrong in a simulation or a mode computation.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -64,17 +64,7 @@ pub(crate) fn check_range(
     hi: f64,
     open_lo: bool,
 ) -> Result<(), RobotError> {
-    let ok_lo = if open_lo { v > lo } else { v >= lo };
-    if v.is_finite() && ok_lo && v <= hi {
-        Ok(())
-    } else {
-        let bracket = if open_lo { "(" } else { "[" };
-        Err(RobotError::invalid(
-            field,
-            v,
-            format!("a finite number in {bracket}{lo}, {hi}]"),
-        ))
-    }
+    limits::expect_range(v, lo, hi, open_lo).map_err(|e| RobotError::invalid(field, v, e))
 }
 
 /// `v`, the value at `path` (an element of `limit.field`'s pair, or the field itself), must

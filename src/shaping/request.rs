@@ -273,12 +273,7 @@ pub mod limits {
         }
 
         fn holds(&self, v: f64) -> bool {
-            let lo = if self.min_exclusive {
-                v > self.min
-            } else {
-                v >= self.min
-            };
-            v.is_finite() && lo && v <= self.max
+            in_range(v, self.min, self.max, self.min_exclusive)
         }
 
         /// `v` (the value of the field at `path`) must be in range.
@@ -325,6 +320,23 @@ pub mod limits {
                 format!(" {}", self.unit)
             };
             format!("{what}, {}{unit} ({})", self.range(), self.reason)
+        }
+    }
+
+    /// `v` is finite and in `[lo, hi]` (or `(lo, hi]` when `open_lo`).
+    fn in_range(v: f64, lo: f64, hi: f64, open_lo: bool) -> bool {
+        let above = if open_lo { v > lo } else { v >= lo };
+        v.is_finite() && above && v <= hi
+    }
+
+    /// The range check of every layer outside the tables (each wraps it in its own error):
+    /// `Err` says what was expected, "a finite number in [lo, hi]" (or `(lo, hi]`).
+    pub(crate) fn expect_range(v: f64, lo: f64, hi: f64, open_lo: bool) -> Result<(), String> {
+        if in_range(v, lo, hi, open_lo) {
+            Ok(())
+        } else {
+            let open = if open_lo { "(" } else { "[" };
+            Err(format!("a finite number in {open}{lo}, {hi}]"))
         }
     }
 
