@@ -21,6 +21,19 @@ fn long_sweep() -> Value {
     })
 }
 
+/// Wait until the job runs and has made some progress (or panic after 30 s).
+async fn wait_running(app: &axum::Router, id: &str) {
+    let t0 = Instant::now();
+    loop {
+        let v = get(app, &format!("/api/jobs/{id}")).await.json();
+        if v["status"] == "running" && v["progress"].as_f64().unwrap() > 0.0 {
+            return;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(30), "{v}");
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+}
+
 fn quick_sweep() -> Value {
     json!({ "design": design("closed_form"), "points": 3 })
 }
@@ -123,16 +136,7 @@ async fn cancel_stops_a_running_job_and_frees_its_slot() {
         ..JobLimits::default()
     });
     let id = start_job(&app, "/api/sweep", &long_sweep()).await;
-    // Let it start.
-    let t0 = Instant::now();
-    loop {
-        let v = get(&app, &format!("/api/jobs/{id}")).await.json();
-        if v["status"] == "running" && v["progress"].as_f64().unwrap() > 0.0 {
-            break;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(30));
-        tokio::time::sleep(Duration::from_millis(10)).await;
-    }
+    wait_running(&app, &id).await;
     let r = delete(&app, &format!("/api/jobs/{id}")).await;
     assert_eq!(r.status, StatusCode::OK);
     assert_eq!(r.json()["status"], "cancelled");
@@ -335,15 +339,7 @@ async fn shutdown_cancels_the_running_jobs_and_ends_serve() {
         state.clone(),
     ));
     let id = start_job(&app, "/api/sweep", &long_sweep()).await;
-    let t0 = Instant::now();
-    loop {
-        let v = get(&app, &format!("/api/jobs/{id}")).await.json();
-        if v["status"] == "running" && v["progress"].as_f64().unwrap() > 0.0 {
-            break;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(30), "{v}");
-        tokio::time::sleep(Duration::from_millis(10)).await;
-    }
+    wait_running(&app, &id).await;
     let addr = loop {
         match state.bound() {
             Some(addr) => break addr,
