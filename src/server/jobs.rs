@@ -4,8 +4,8 @@
 //! running (a submit past that is a 429 with `Retry-After`), and at most
 //! [`JobLimits::max_running`] run at once, each on tokio's blocking pool (the work may use
 //! rayon inside). A job's work gets its [`Progress`]: it reports there and checks the cancel
-//! flag between steps, so a `DELETE` (or the server's shutdown) stops it promptly. A panic in the work ends
-//! the job as `failed`, never the server. Finished jobs (done, failed, cancelled) are kept
+//! flag between steps, so a `DELETE` (or the server's shutdown) stops it promptly. A panic in
+//! the work ends the job as `failed`, never the server. Finished jobs (done, failed, cancelled) are kept
 //! for [`JobLimits::finished_ttl`], at most [`JobLimits::max_finished`] of them and at most
 //! [`JobLimits::max_finished_bytes`] of results, the oldest evicted first; a request for an evicted job is a 404 with code `job_evicted`.
 //!

@@ -338,7 +338,10 @@ async fn shutdown_cancels_the_running_jobs_and_ends_serve() {
         "127.0.0.1:0".parse().unwrap(),
         state.clone(),
     ));
-    let id = start_job(&app, "/api/sweep", &long_sweep()).await;
+    // Simulating every point: a job of many seconds, cancelled inside its simulations too.
+    let mut sweep = long_sweep();
+    sweep["simulate"] = json!(true);
+    let id = start_job(&app, "/api/sweep", &sweep).await;
     wait_running(&app, &id).await;
     let addr = loop {
         match state.bound() {
