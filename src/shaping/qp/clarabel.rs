@@ -258,6 +258,14 @@ impl Qp<'_> {
             .collect()
     }
 
+    /// Both bounds of every `step`-th half-grid row.
+    fn both_sides(&self, step: usize) -> Vec<Bound> {
+        (0..self.grid.tau.len())
+            .step_by(step)
+            .flat_map(|row| [true, false].map(|upper| Bound { row, upper }))
+            .collect()
+    }
+
     /// Grid points that violate the box, one row per local maximum of each violated run.
     fn violations(&self, b: &[f64], rows: &[Bound]) -> Vec<Bound> {
         let f = self.grid.values(b);
@@ -296,21 +304,7 @@ impl Qp<'_> {
             let status = match status {
                 SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
                     // The coarse relaxation is unbounded: enforce both sides everywhere coarse.
-                    let dense: Vec<Bound> = (0..self.grid.tau.len())
-                        .step_by(2)
-                        .flat_map(|j| {
-                            [
-                                Bound {
-                                    row: j,
-                                    upper: true,
-                                },
-                                Bound {
-                                    row: j,
-                                    upper: false,
-                                },
-                            ]
-                        })
-                        .collect();
+                    let dense = self.both_sides(2);
                     if rows.len() >= dense.len() {
                         return Err(ShapingError::SolverFailed {
                             status: format!("{status:?}"),
@@ -365,20 +359,7 @@ impl Qp<'_> {
     /// The same QP with every box row on the whole half grid, both sides, in one solve: the
     /// plain formulation the cutting planes are checked and benchmarked against.
     fn solve_full(&self) -> Result<QpSolution, ShapingError> {
-        let rows: Vec<Bound> = (0..self.grid.tau.len())
-            .flat_map(|j| {
-                [
-                    Bound {
-                        row: j,
-                        upper: true,
-                    },
-                    Bound {
-                        row: j,
-                        upper: false,
-                    },
-                ]
-            })
-            .collect();
+        let rows = self.both_sides(1);
         let (b, objective, status, iterations, duals) = self.solve_once(&rows)?;
         let status = outcome(status)?;
         let kkt = self.kkt(&b, &self.multipliers(&rows, &duals));
