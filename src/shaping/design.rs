@@ -8,8 +8,7 @@ use nalgebra::{DMatrix, DVector};
 
 use super::command::{Shape, VersineSegment};
 use super::grid::{Grid, grid};
-use super::qp::active_set::Bound;
-use super::qp::{Fit, Qp};
+use super::qp::{Fit, Qp, WarmStart};
 use super::{Basis, DesignRequest, Method, QpSolver, ShapingError, SolverReport};
 
 type C64 = nalgebra::Complex<f64>;
@@ -56,7 +55,7 @@ pub(crate) struct FittedSegment {
     pub fit_l2: f64,
     pub fit_l1: f64,
     pub report: SolverReport,
-    pub rows: Vec<Bound>,
+    pub warm: WarmStart,
 }
 
 /// ∫(u − f)² = BᵀQB − 2bᵀB + 1 (exact).
@@ -75,13 +74,13 @@ fn fit_l1(g: &Grid, b: &[f64]) -> f64 {
         / g.points as f64
 }
 
-/// Fit one segment by `method` (SPEC §2), starting the cutting planes from `seed`.
+/// Fit one segment by `method` (SPEC §2), warm-started from `seed` (a neighbouring ρ's).
 pub(crate) fn fit_segment(
     req: &DesignRequest,
     g: &Grid,
     modes: &[f64],
     seg_time: f64,
-    seed: &[Bound],
+    seed: &WarmStart,
 ) -> Result<FittedSegment, ShapingError> {
     let start = Instant::now();
     let omegas: Vec<f64> = window_frequencies(modes, req.window, req.window_points).concat();
@@ -124,7 +123,7 @@ pub(crate) fn fit_segment(
         Basis::Versine => (vec![1.0; g.harmonics], 1.0 / gmax),
     });
 
-    let (coefficients, objective, report, rows) = match req.method {
+    let (coefficients, objective, report, warm) = match req.method {
         Method::ClosedForm => {
             let b = closed_form()?;
             let objective = fit_l2(g, &b) + penalty(&b);
@@ -132,7 +131,7 @@ pub(crate) fn fit_segment(
                 normalise(b),
                 objective,
                 closed_report("closed_form"),
-                Vec::new(),
+                WarmStart::default(),
             )
         }
         Method::ConstrainedL2 | Method::L1 => {
@@ -153,7 +152,7 @@ pub(crate) fn fit_segment(
                         normalise_on_grid(b),
                         objective,
                         report,
-                        Vec::new(),
+                        WarmStart::default(),
                     ));
                 }
             }
@@ -168,7 +167,7 @@ pub(crate) fn fit_segment(
             };
             let sol = match req.solver {
                 QpSolver::ActiveSet => qp.solve_active_set(seed)?,
-                QpSolver::Clarabel => qp.solve_clarabel(seed, req.cutting_planes)?,
+                QpSolver::Clarabel => qp.solve_clarabel(&seed.rows, req.cutting_planes)?,
             };
             let report = SolverReport {
                 status: sol.status.into(),
@@ -182,16 +181,20 @@ pub(crate) fn fit_segment(
             };
             // A box that does not bind leaves headroom: use it, as every Γ assumes
             // max |f*| = 1 — unless a window cap forbids growing the profile.
+            let warm = WarmStart {
+                rows: sol.rows,
+                b: sol.b.clone(),
+            };
             let b = if grid_peak(&sol.b) < 1.0 - 1e-6 && req.max_window_magnitude.is_none() {
                 normalise_on_grid(sol.b)
             } else {
                 (sol.b, 1.0)
             };
-            (b, sol.objective, report, sol.rows)
+            (b, sol.objective, report, warm)
         }
         other => unreachable!("{other:?} is not a fitted method"),
     };
-    Ok(finish(g, coefficients, objective, report, rows))
+    Ok(finish(g, coefficients, objective, report, warm))
 }
 
 fn finish(
@@ -199,7 +202,7 @@ fn finish(
     (coefficients, normalisation): (Vec<f64>, f64),
     objective: f64,
     report: SolverReport,
-    rows: Vec<Bound>,
+    warm: WarmStart,
 ) -> FittedSegment {
     FittedSegment {
         normalisation,
@@ -209,7 +212,7 @@ fn finish(
         coefficients,
         objective,
         report,
-        rows,
+        warm,
     }
 }
 
@@ -225,12 +228,13 @@ pub(crate) struct Solved {
     pub fit_l1: f64,
     pub objective: Option<f64>,
     pub report: SolverReport,
-    /// Box rows active in each distinct segment problem (to seed a neighbouring ρ).
-    pub rows: Vec<Vec<Bound>>,
+    /// The active set and optimum of each distinct segment problem (to seed a
+    /// neighbouring ρ).
+    pub warm: Vec<WarmStart>,
 }
 
-/// Solve a validated request (SPEC §2, §5), seeding cutting planes from `seed`.
-pub(crate) fn solve(req: &DesignRequest, seed: &[Vec<Bound>]) -> Result<Solved, ShapingError> {
+/// Solve a validated request (SPEC §2, §5), warm-started from `seed` (a neighbouring ρ's).
+pub(crate) fn solve(req: &DesignRequest, seed: &[WarmStart]) -> Result<Solved, ShapingError> {
     let start = Instant::now();
     if !req.method.is_fit() {
         return comparator(req, start);
@@ -244,7 +248,7 @@ pub(crate) fn solve(req: &DesignRequest, seed: &[Vec<Bound>]) -> Result<Solved, 
                 &g,
                 modes,
                 req.move_time,
-                seed.first().map_or(&[], |v| v),
+                seed.first().unwrap_or(&WarmStart::default()),
             )?;
             let sum: f64 = fit
                 .coefficients
@@ -268,7 +272,7 @@ pub(crate) fn solve(req: &DesignRequest, seed: &[Vec<Bound>]) -> Result<Solved, 
                 fit_l1: fit.fit_l1,
                 objective: Some(fit.objective),
                 report: fit.report,
-                rows: vec![fit.rows],
+                warm: vec![fit.warm],
                 shape: Shape::RampedSinusoid {
                     coefficients: fit.coefficients,
                     alphas: g.alphas.clone(),
@@ -288,8 +292,13 @@ pub(crate) fn solve(req: &DesignRequest, seed: &[Vec<Bound>]) -> Result<Solved, 
                     index.push(k);
                 } else {
                     let k = distinct.len();
-                    let fit =
-                        fit_segment(req, &g, modes, seg_time, seed.get(k).map_or(&[], |v| v))?;
+                    let fit = fit_segment(
+                        req,
+                        &g,
+                        modes,
+                        seg_time,
+                        seed.get(k).unwrap_or(&WarmStart::default()),
+                    )?;
                     distinct.push((modes, fit));
                     index.push(k);
                 }
@@ -349,7 +358,7 @@ pub(crate) fn solve(req: &DesignRequest, seed: &[Vec<Bound>]) -> Result<Solved, 
                 fit_l1: per_segment(&|f| f.fit_l1),
                 objective: Some(per_segment(&|f| f.objective)),
                 report,
-                rows: distinct.into_iter().map(|(_, f)| f.rows).collect(),
+                warm: distinct.into_iter().map(|(_, f)| f.warm).collect(),
                 shape: Shape::Versine { segments },
             })
         }
@@ -541,7 +550,7 @@ fn comparator(req: &DesignRequest, start: Instant) -> Result<Solved, ShapingErro
             cached: false,
             time_ms: start.elapsed().as_secs_f64() * 1e3,
         },
-        rows: Vec::new(),
+        warm: Vec::new(),
         shape,
     })
 }

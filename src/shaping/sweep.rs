@@ -51,7 +51,7 @@ pub(crate) fn summarize_in(
 fn metrics(
     req: &DesignRequest,
     s: super::design::Solved,
-) -> (SweepMetrics, Vec<Vec<super::qp::active_set::Bound>>) {
+) -> (SweepMetrics, Vec<super::qp::WarmStart>) {
     let att = attenuation(req, &s.shape);
     let (gamma, scale) = s.shape.gamma_and_scale();
     let bb = bang_bang_acceleration(req);
@@ -68,7 +68,7 @@ fn metrics(
             objective: s.objective,
             solver: s.report,
         },
-        s.rows,
+        s.warm,
     )
 }
 
@@ -138,8 +138,8 @@ pub fn sweep_then<T: Send>(
                     Ok(s) => {
                         progress.advance(1);
                         let answer = then.map(|f| f(trajectory(&req, &s.shape).1));
-                        let (m, rows) = metrics(&req, s);
-                        seed = rows;
+                        let (m, warm) = metrics(&req, s);
+                        seed = warm;
                         let point = SweepPoint {
                             rho,
                             metrics: Some(m),

@@ -45,6 +45,9 @@ pub(crate) struct RowBlock<'a> {
     pub coarse: Option<DMatrix<f64>>,
     pub lower: Option<f64>,
     pub upper: Option<f64>,
+    /// The values past which a bound counts as violated (±∞ for an absent bound).
+    lower_limit: f64,
+    upper_limit: f64,
 }
 
 impl<'a> RowBlock<'a> {
@@ -61,6 +64,10 @@ impl<'a> RowBlock<'a> {
             coarse,
             lower,
             upper,
+            lower_limit: lower.map_or(f64::NEG_INFINITY, |l| {
+                l - FEASIBILITY_TOL * l.abs().max(1.0)
+            }),
+            upper_limit: upper.map_or(f64::INFINITY, |h| h + FEASIBILITY_TOL * h.abs().max(1.0)),
         }
     }
 }
@@ -101,14 +108,34 @@ const MULTIPLIER_TOL: f64 = 1e-12;
 /// Method-then-recompute rounds before giving up (module docs).
 const MAX_POLISH_ROUNDS: usize = 4;
 
-/// c = a/r, s = b/r with r = hypot(a, b): [c s; −s c][a; b] = [r; 0].
+/// c = a/r, s = b/r with r = √(a² + b²), scaled by max(|a|, |b|) so that neither squares
+/// overflow nor underflow: [c s; −s c][a; b] = [r; 0].
 fn givens(a: f64, b: f64) -> (f64, f64, f64) {
-    let r = a.hypot(b);
-    if r == 0.0 {
-        (1.0, 0.0, 0.0)
-    } else {
-        (a / r, b / r, r)
+    let m = a.abs().max(b.abs());
+    if m == 0.0 {
+        return (1.0, 0.0, 0.0);
     }
+    let (p, q) = (a / m, b / m);
+    let h = (p * p + q * q).sqrt();
+    (p / h, q / h, m * h)
+}
+
+/// xᵀy, in four independent sums (the products pipeline and vectorise).
+fn dot(x: &[f64], y: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (xc, yc) = (x.chunks_exact(4), y.chunks_exact(4));
+    let tail: f64 = xc
+        .remainder()
+        .iter()
+        .zip(yc.remainder())
+        .map(|(a, b)| a * b)
+        .sum();
+    for (a, b) in xc.zip(yc) {
+        for k in 0..4 {
+            acc[k] += a[k] * b[k];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 /// Rotate columns i and k of m: (mᵢ, m_k) ← (c mᵢ + s m_k, −s mᵢ + c m_k).
@@ -119,6 +146,21 @@ fn rotate_columns(m: &mut DMatrix<f64>, i: usize, k: usize, c: f64, s: f64) {
         *x = c * p + s * q;
         *y = -s * p + c * q;
     }
+}
+
+/// The worst violated bound seen by a scan, with its score (violation over tolerance).
+#[derive(Clone, Copy)]
+struct Worst {
+    score: f64,
+    bound: Option<Bound>,
+}
+
+impl Worst {
+    /// Nothing violated yet: a bound must score above 1 to count.
+    const NONE: Worst = Worst {
+        score: 1.0,
+        bound: None,
+    };
 }
 
 /// The solver: the problem and the factors of the current active set.
@@ -200,80 +242,99 @@ impl<'a> Solver<'a> {
         }
     }
 
-    /// The score (violation over its tolerance, > 1 when violated) and bound of the worst
-    /// bound of row `i` whose value cᵀx is `v`; None when the row is active or holds.
-    fn score(&self, b: &RowBlock, i: usize, v: f64) -> Option<(f64, Bound)> {
-        if self.is_active[i] {
-            return None;
+    /// Counts bound `i` of block `b`, whose value cᵀx is `v`, into `w` if it is violated
+    /// (its score, the violation over its tolerance, exceeds 1) by more than `w`'s and not
+    /// active.
+    fn consider(&self, w: &mut Worst, b: &RowBlock, i: usize, v: f64) {
+        // Most rows hold both bounds with room, which this settles (NaN counts as holding:
+        // the caller's KKT check reports it). A row's bounds satisfy l < u, so at most one
+        // of them is violated.
+        if !(v < b.lower_limit || v > b.upper_limit) {
+            return;
         }
-        // A row's bounds satisfy l < u, so at most one of them is violated.
-        if let Some(l) = b.lower {
-            let e = (l - v) / (FEASIBILITY_TOL * l.abs().max(1.0));
-            if e > 1.0 {
-                return Some((
-                    e,
-                    Bound {
-                        row: i,
-                        upper: false,
-                    },
-                ));
+        let (score, upper) = match (b.lower, b.upper) {
+            (Some(l), _) if v < b.lower_limit => {
+                ((l - v) / (FEASIBILITY_TOL * l.abs().max(1.0)), false)
             }
+            (_, Some(h)) => ((v - h) / (FEASIBILITY_TOL * h.abs().max(1.0)), true),
+            _ => return,
+        };
+        if score > w.score && !self.is_active[i] {
+            *w = Worst {
+                score,
+                bound: Some(Bound { row: i, upper }),
+            };
         }
-        if let Some(h) = b.upper {
-            let e = (v - h) / (FEASIBILITY_TOL * h.abs().max(1.0));
-            if e > 1.0 {
-                return Some((
-                    e,
-                    Bound {
-                        row: i,
-                        upper: true,
-                    },
-                ));
-            }
+    }
+
+    /// The local rows `range` of block `k` counted into `w`, each by its row-major copy.
+    fn scan_rows(&self, w: &mut Worst, k: usize, range: std::ops::Range<usize>) {
+        let b = &self.blocks[k];
+        let x = self.x.as_slice();
+        for local in range {
+            let v = dot(&b.rows[local * self.n..(local + 1) * self.n], x);
+            self.consider(w, b, self.starts[k] + local, v);
         }
-        None
     }
 
     /// A violated bound of a row not in the active set, or None when every bound holds.
     /// Any violated bound keeps the method correct (Goldfarb & Idnani, §3); the most
     /// violated makes the most progress. A block with many rows (the grid, whose rows vary
     /// smoothly) is scanned on every `COARSE`-th row first and the worst found is refined
-    /// among its neighbours; only when the coarse rows all hold is every row scanned.
+    /// among its neighbours; when the coarse rows all hold, the rows within `COARSE` of the
+    /// block's active rows (where the profile peaks, and where a violation between coarse
+    /// rows appears as the active set shifts); only when those hold too is every row scanned.
     fn most_violated(&self) -> Option<Bound> {
-        let better = |a: Option<(f64, Bound)>, b: Option<(f64, Bound)>| match (a, b) {
-            (Some(x), Some(y)) => Some(if y.0 > x.0 { y } else { x }),
-            (x, None) => x,
-            (None, y) => y,
-        };
-        let mut best: Option<(f64, Bound)> = None;
+        let mut best = Worst::NONE;
         for (k, b) in self.blocks.iter().enumerate() {
-            let start = self.starts[k];
             let rows = b.matrix.nrows();
-            let mut found = None;
+            let mut found = Worst::NONE;
             if let Some(coarse) = &b.coarse {
+                let start = self.starts[k];
                 let values = coarse * &self.x;
                 for (c, &v) in values.iter().enumerate() {
-                    found = better(found, self.score(b, start + c * COARSE, v));
+                    self.consider(&mut found, b, start + c * COARSE, v);
                 }
-                if let Some((_, hit)) = found {
+                if let Some(hit) = found.bound {
                     let centre = hit.row - start;
-                    let lo = centre.saturating_sub(COARSE - 1);
-                    let hi = (centre + COARSE).min(rows);
-                    for local in lo..hi {
-                        let v = b.matrix.row(local).transpose().dot(&self.x);
-                        found = better(found, self.score(b, start + local, v));
-                    }
+                    let range = centre.saturating_sub(COARSE - 1)..(centre + COARSE).min(rows);
+                    self.scan_rows(&mut found, k, range);
+                } else {
+                    self.scan_near_active(&mut found, k, COARSE - 1);
                 }
             }
-            if found.is_none() {
+            if found.bound.is_none() {
+                let start = self.starts[k];
                 let values = &b.matrix * &self.x;
                 for (local, &v) in values.iter().enumerate() {
-                    found = better(found, self.score(b, start + local, v));
+                    self.consider(&mut found, b, start + local, v);
                 }
             }
-            best = better(best, found);
+            if found.score > best.score {
+                best = found;
+            }
         }
-        best.map(|(_, c)| c)
+        best.bound
+    }
+
+    /// The rows within `width` of block `k`'s active rows counted into `w` (overlapping
+    /// neighbourhoods merged).
+    fn scan_near_active(&self, w: &mut Worst, k: usize, width: usize) {
+        let start = self.starts[k];
+        let rows = self.starts[k + 1] - start;
+        let mut centres: Vec<usize> = self
+            .active
+            .iter()
+            .filter(|c| (start..start + rows).contains(&c.row))
+            .map(|c| c.row - start)
+            .collect();
+        centres.sort_unstable();
+        let mut next = 0;
+        for c in centres {
+            let range = c.saturating_sub(width).max(next)..(c + width + 1).min(rows);
+            next = range.end.max(next);
+            self.scan_rows(w, k, range);
+        }
     }
 
     /// Add constraint with d = Jᵀ n to the active set: rotate d[q..] into d[q] (columns of J

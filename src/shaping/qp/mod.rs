@@ -18,10 +18,13 @@
 //!   [√2 L_Qᵀ; √(2ρ) Hw] rather than by forming the normal matrix. The `l1` Hessian
 //!   2ρHwᵀHw is only semidefinite (numerically: Hw's rows, gains at nearby frequencies, are
 //!   close to collinear), so `l1` is solved by proximal-point iterations (Rockafellar 1976):
-//!   each minimises the objective plus δ (B − Bₖ)ᵀQ(B − Bₖ), a strictly convex QP with the
-//!   same factor every time (δ = 1e-4 ‖a‖, kept within 1e-11..1e-7 of ρ tr(HwᵀHw)/tr(Q)), from the previous iterate's
-//!   active set, until the profile moves by less than 1e-11 in L2 norm; the limit is an
-//!   optimum of the unregularised problem. ρ = 0 `l1` is an LP: clarabel solves it.
+//!   each minimises the objective plus δₖ (B − Bₖ)ᵀQ(B − Bₖ), a strictly convex QP, from the
+//!   previous iterate's active set, with decreasing weights δₖ relative to the curvature
+//!   scale ρ tr(HwᵀHw)/tr(Q) ([`Qp::solve_active_set`]), until the profile moves by less than
+//!   1e-11 in L2 norm or the active set found is optimal for the unregularised problem
+//!   (its exact optimum is then taken); the limit is an optimum of the unregularised
+//!   problem. A warm start ([`WarmStart`]) takes the neighbouring ρ's optimum as its first
+//!   centre B₀. ρ = 0 `l1` is an LP: clarabel solves it.
 //! - [`clarabel`]: the interior-point solver, by cutting planes or with every box row: the
 //!   verifier (`"solver": "clarabel"`).
 //!
@@ -61,6 +64,14 @@ pub(crate) struct Qp<'a> {
     pub window_cap: Option<f64>,
 }
 
+/// What one solve hands the solve of a neighbouring ρ: its active set and its optimum (the
+/// first proximal centre of `l1`); empty for a cold start.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct WarmStart {
+    pub rows: Vec<Bound>,
+    pub b: Vec<f64>,
+}
+
 /// Active bounds with their multipliers.
 type Multipliers = Vec<(Bound, f64)>;
 
@@ -85,7 +96,7 @@ pub(crate) struct QpSolution {
 /// Proximal weights relative to the curvature scale: the first, the decay per round, the
 /// floor (module docs).
 const PROX_START: f64 = 1e-3;
-const PROX_WARM_START: f64 = 1e-9;
+const PROX_WARM_START: f64 = 1e-7;
 const PROX_DECAY: f64 = 1e-2;
 const PROX_FLOOR: f64 = 1e-12;
 /// Proximal rounds end when the profile moves by less than this (L2 norm, relative).
@@ -341,24 +352,23 @@ impl Qp<'_> {
         }
     }
 
-    /// Solve by the dual active-set method (module docs), from `seed` (the active set of a
-    /// neighbouring problem, or empty for a cold start).
-    pub fn solve_active_set(&self, seed: &[Bound]) -> Result<QpSolution, ShapingError> {
+    /// Solve by the dual active-set method (module docs), from `seed` (the active set and
+    /// optimum of a neighbouring problem, or empty for a cold start).
+    pub fn solve_active_set(&self, seed: &WarmStart) -> Result<QpSolution, ShapingError> {
         if self.fit == Fit::L1 && self.rho == 0.0 {
             // An LP: no strictly convex model to iterate on.
-            return self.solve_clarabel(seed, true);
+            return self.solve_clarabel(&seed.rows, true);
         }
         // l1: proximal weights δ_k = s · max(10⁻³ · 10⁻²ᵏ, 10⁻¹²) relative to the curvature
         // scale s = ρ tr(HwᵀHw)/tr(Q): a well-conditioned start that finds the active set
         // roughly, then weights small enough that the iterates settle in a few rounds. A warm
-        // start already has its active set about right: it starts at 10⁻⁹, where a strong pull
-        // towards the first centre (0) would not undo it.
+        // start already has its active set and its centre (the neighbour's optimum) about
+        // right: it starts at 10⁻⁷, which keeps the free directions of the nearly singular
+        // Hessian near that centre while the set shifts (about 25 % fewer iterations along
+        // a 100-ρ sweep than 10⁻⁹ around 0; larger weights take more rounds).
         let curvature = self.rho * self.hw.norm_squared() / self.grid.gram.trace();
-        let first = if seed.is_empty() {
-            PROX_START
-        } else {
-            PROX_WARM_START
-        };
+        let warm = !seed.rows.is_empty() && seed.b.len() == self.harmonics();
+        let first = if warm { PROX_WARM_START } else { PROX_START };
         let delta_at = |round: u32| match self.fit {
             Fit::L2 => 0.0,
             Fit::L1 => curvature * (first * PROX_DECAY.powi(round as i32 - 1)).max(PROX_FLOOR),
@@ -370,8 +380,12 @@ impl Qp<'_> {
             .map(|(rows, lo, hi)| RowBlock::new(rows, self.harmonics(), lo, hi))
             .collect();
         let a = self.linear();
-        let mut center = DVector::zeros(self.harmonics());
-        let mut active_seed = seed.to_vec();
+        let mut center = if warm {
+            DVector::from_column_slice(&seed.b)
+        } else {
+            DVector::zeros(self.harmonics())
+        };
+        let mut active_seed = seed.rows.clone();
         let mut iterations = 0;
         for round in 1..=MAX_PROX_ROUNDS {
             let delta = delta_at(round);
