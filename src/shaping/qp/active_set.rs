@@ -121,7 +121,7 @@ fn givens(a: f64, b: f64) -> (f64, f64, f64) {
 }
 
 /// xᵀy, in four independent sums (the products pipeline and vectorise).
-fn dot(x: &[f64], y: &[f64]) -> f64 {
+pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
     let mut acc = [0.0; 4];
     let (xc, yc) = (x.chunks_exact(4), y.chunks_exact(4));
     let tail: f64 = xc

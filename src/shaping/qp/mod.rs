@@ -36,7 +36,7 @@ mod clarabel;
 
 use nalgebra::{DMatrix, DVector};
 
-use self::active_set::{Bound, Outcome, RowBlock, Solver};
+use self::active_set::{Bound, Outcome, RowBlock, Solver, dot};
 use super::ShapingError;
 use super::grid::Grid;
 use super::result::KktResiduals;
@@ -182,7 +182,7 @@ impl Qp<'_> {
         let mut uneg = 0.0_f64;
         for &(c, u) in multipliers {
             let (row, lo, hi) = rows[c.row];
-            let v: f64 = row.iter().zip(b).map(|(p, x)| p * x).sum();
+            let v = dot(row, b);
             let (sign, slack) = if c.upper {
                 (-1.0, hi.map_or(0.0, |h| h - v))
             } else {
@@ -196,7 +196,7 @@ impl Qp<'_> {
             uneg = uneg.max(-u);
         }
         let primal = rows.iter().fold(0.0_f64, |m, (row, lo, hi)| {
-            let v: f64 = row.iter().zip(b).map(|(p, x)| p * x).sum();
+            let v = dot(row, b);
             let below = lo.map_or(0.0, |l| l - v);
             let above = hi.map_or(0.0, |h| v - h);
             m.max(below).max(above)
