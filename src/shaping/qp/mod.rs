@@ -95,9 +95,9 @@ pub(crate) struct QpSolution {
 
 /// Proximal weights relative to the curvature scale: the first, the decay per round, the
 /// floor (module docs).
-const PROX_START: f64 = 1e-3;
+const PROX_START: f64 = 1e-6;
 const PROX_WARM_START: f64 = 1e-7;
-const PROX_DECAY: f64 = 1e-2;
+const PROX_DECAY: f64 = 1e-4;
 const PROX_FLOOR: f64 = 1e-12;
 /// Proximal rounds end when the profile moves by less than this (L2 norm, relative).
 const PROX_TOL: f64 = 1e-11;
@@ -359,9 +359,12 @@ impl Qp<'_> {
             // An LP: no strictly convex model to iterate on.
             return self.solve_clarabel(&seed.rows, true);
         }
-        // l1: proximal weights δ_k = s · max(10⁻³ · 10⁻²ᵏ, 10⁻¹²) relative to the curvature
-        // scale s = ρ tr(HwᵀHw)/tr(Q): a well-conditioned start that finds the active set
-        // roughly, then weights small enough that the iterates settle in a few rounds. A warm
+        // l1: proximal weights δ_k = s · max(10⁻⁶ · 10⁻⁴⁽ᵏ⁻¹⁾, 10⁻¹²), k = 1, 2, …, relative
+        // to the curvature scale s = ρ tr(HwᵀHw)/tr(Q): a start that finds the active set
+        // nearly, then weights small enough that the iterates settle in a round or two (the
+        // active-set iterations hardly depend on the first weight, 10⁻⁷..10⁻¹; the rounds do,
+        // and each costs a factorisation and two full scans: 1.4 rounds per ρ here against
+        // 2.6 with 10⁻³ · 10⁻²⁽ᵏ⁻¹⁾ over the 25 ρ of `cargo bench --bench shaping`). A warm
         // start already has its active set and its centre (the neighbour's optimum) about
         // right: it starts at 10⁻⁷, which keeps the free directions of the nearly singular
         // Hessian near that centre while the set shifts (about 25 % fewer iterations along
