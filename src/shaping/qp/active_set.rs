@@ -541,3 +541,40 @@ impl<'a> Solver<'a> {
         None
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{dot, givens};
+
+    #[test]
+    fn givens_zeroes_the_second_entry_without_overflow_or_underflow() {
+        for (a, b) in [
+            (3.0, 4.0),
+            (-3.0, 4.0),
+            (0.0, -2.0),
+            (1e200, 1e200),
+            (1e-200, -3e-200),
+            (5.0, 0.0),
+        ] {
+            let (c, s, r) = givens(a, b);
+            assert!((c * c + s * s - 1.0).abs() < 1e-15, "{a} {b}");
+            assert!((c * a + s * b - r).abs() <= 1e-15 * r, "{a} {b}");
+            assert!((-s * a + c * b).abs() <= 1e-15 * r, "{a} {b}");
+            assert!(r.is_finite() && r >= 0.0, "{a} {b}: r = {r}");
+        }
+        assert_eq!(givens(0.0, 0.0), (1.0, 0.0, 0.0));
+    }
+
+    #[test]
+    fn the_four_sum_dot_is_the_plain_one_at_every_length() {
+        for n in 0..11 {
+            let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
+            let y: Vec<f64> = (0..n).map(|i| 1.0 + i as f64).collect();
+            let plain: f64 = x.iter().zip(&y).map(|(a, b)| a * b).sum();
+            assert!(
+                (dot(&x, &y) - plain).abs() <= 1e-14 * (1.0 + plain.abs()),
+                "n = {n}"
+            );
+        }
+    }
+}
