@@ -1,6 +1,6 @@
 //! ρ sweeps of one design method (thesis Fig. 3.9–3.10): the numbers of each design, without
 //! its sampled profile. Points run in contiguous blocks over the cores; inside a block each
-//! ρ starts its cutting planes from the rows active at its neighbour.
+//! ρ starts from its neighbour's active set and optimum (`qp::WarmStart`).
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
