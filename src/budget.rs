@@ -30,6 +30,7 @@ use crate::study::SweepRequest;
 
 /// The most a single request may cost; `Default` is what the server runs with.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct Budget {
     /// Numbers in one response (8 bytes each in memory, about 20 as JSON text).
     pub response_values: f64,

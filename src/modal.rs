@@ -67,6 +67,7 @@ impl ModalError {
 /// Which plant a simulation runs: always `"modal"` here (the thesis robot is the default of
 /// `POST /api/simulate` when `plant` is absent).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum PlantKind {
     Modal,
@@ -74,6 +75,7 @@ pub enum PlantKind {
 
 /// N damped modes: `modes` ω_i (rad/s), `damping` ζ_i, `gains` g_i (default 1 each).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ModalPlant {
     pub kind: PlantKind,
@@ -85,6 +87,7 @@ pub struct ModalPlant {
 
 /// How long, and what to keep.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ModalSimulationParams {
     /// Simulated time (s), past the command's end, at most 120; default 6.
@@ -125,6 +128,7 @@ impl Default for ModalSimulationParams {
 /// The command's acceleration a(t) is a design's link-side acceleration (the motor's ÷
 /// `gear_ratio`, in displacement units per s²) or a posted trajectory's column `axis`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ModalSimulationRequest {
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -138,6 +142,7 @@ pub struct ModalSimulationRequest {
 
 /// The residual metrics of a modal simulation (SPEC §7).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct ModalMetrics {
     /// Peak-to-peak of y after the command ends (command acceleration units).
     pub residual_vibration: f64,
@@ -157,6 +162,7 @@ pub struct ModalMetrics {
 
 /// The sampled series, every `decimation`-th step.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct ModalSeries {
     pub t: Vec<f64>,
     /// a(t), the command's acceleration.
@@ -166,6 +172,7 @@ pub struct ModalSeries {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct ModalSimulationResult {
     pub metrics: ModalMetrics,
     /// End of the command (s).

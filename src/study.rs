@@ -23,8 +23,56 @@ pub const MAX_POINTS: usize = 500;
 /// The largest number of methods in one sweep.
 pub const MAX_METHODS: usize = 8;
 
+/// The limits of a sweep request's own fields, read by [`SweepRequest::validate`] and the
+/// OpenAPI document (the design's are `shaping::limits::DESIGN`).
+pub mod limits {
+    use crate::shaping::limits::{FieldLimit, RHO_MAX, number};
+
+    pub const RHO_MIN: FieldLimit = number(
+        "rho_min",
+        "",
+        (0.0, true),
+        RHO_MAX,
+        Some(1e-5),
+        "smallest ρ; ρ is log-spaced, so above 0",
+    );
+    pub const RHO_MAX_FIELD: FieldLimit = number(
+        "rho_max",
+        "",
+        (0.0, true),
+        RHO_MAX,
+        Some(1e2),
+        "largest ρ, at least rho_min",
+    );
+    pub const POINTS: FieldLimit = FieldLimit {
+        integer: true,
+        ..number(
+            "points",
+            "",
+            (1.0, false),
+            super::MAX_POINTS as f64,
+            Some(50.0),
+            "log-spaced ρ values from rho_min to rho_max (1: rho_min alone)",
+        )
+    };
+    pub const METHODS: FieldLimit = FieldLimit {
+        integer: true,
+        ..number(
+            "methods",
+            "items",
+            (1.0, false),
+            super::MAX_METHODS as f64,
+            None,
+            "distinct methods to sweep; default the design's own",
+        )
+    };
+    /// Every limit of a sweep request's own fields.
+    pub const SWEEP: [FieldLimit; 4] = [RHO_MIN, RHO_MAX_FIELD, POINTS, METHODS];
+}
+
 /// What the best ρ must achieve. Peak acceleration is the largest motor's (rad/s²).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Target {
     /// Peak acceleration at most `value` (rad/s²): the point with the lowest
@@ -44,6 +92,7 @@ pub enum Target {
 
 /// A sweep request. Every field but `design` has a default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct SweepRequest {
     /// The base design; its `rho` is replaced by each swept value.
@@ -135,6 +184,7 @@ impl SweepError {
 /// result. A point whose design failed has `null` in its number columns and its reason in
 /// `error`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct MethodSweep {
     pub method: Method,
     /// True for the comparators: ρ does not enter them, so every point is the same design.
@@ -162,6 +212,7 @@ pub struct MethodSweep {
 
 /// Simulated metrics per point (see `robot::Metrics` for their definitions).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct SimulatedColumns {
     /// Residual vibration a_rv (m/s², peak-to-peak end-point acceleration after the move).
     pub a_rv: Vec<Option<f64>>,
@@ -180,6 +231,7 @@ pub struct SimulatedColumns {
 
 /// The best point for the target over every method.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct Best {
     pub method: Method,
     pub index: usize,
@@ -192,6 +244,7 @@ pub struct Best {
 
 /// A sweep's result.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct SweepResult {
     /// The swept ρ values, shared by every method.
     pub rho: Vec<f64>,
@@ -222,11 +275,11 @@ impl SweepRequest {
 
     /// Check every field (the design once per method, since the caps depend on the method).
     pub fn validate(&self) -> Result<(), SweepError> {
-        let rmax = shaping::limits::RHO_MAX;
+        let rmax = limits::RHO_MIN.max;
         check_number(
             "rho_min",
             self.rho_min,
-            self.rho_min > 0.0 && self.rho_min <= rmax,
+            self.rho_min > limits::RHO_MIN.min && self.rho_min <= rmax,
             &format!("a number in (0, {rmax:e}] (ρ is log-spaced)"),
         )?;
         check_number(
@@ -235,7 +288,7 @@ impl SweepRequest {
             self.rho_max >= self.rho_min && self.rho_max <= rmax,
             &format!("a number in [rho_min, {rmax:e}]"),
         )?;
-        if !(1..=MAX_POINTS).contains(&self.points) {
+        if !(limits::POINTS.min as usize..=limits::POINTS.max as usize).contains(&self.points) {
             return Err(SweepError::invalid(
                 "points",
                 self.points,
@@ -243,7 +296,7 @@ impl SweepRequest {
             ));
         }
         let methods = self.methods();
-        if methods.is_empty() || methods.len() > MAX_METHODS {
+        if !(limits::METHODS.min as usize..=limits::METHODS.max as usize).contains(&methods.len()) {
             return Err(SweepError::invalid(
                 "methods",
                 format!("{} methods", methods.len()),

@@ -48,6 +48,7 @@ pub mod limits {
 
 /// The free-decay part of a record and how to fit it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct FreeDecayOptions {
     /// Time (s, on the record's clock) from which the record is a free decay: the end of
@@ -63,6 +64,7 @@ pub struct FreeDecayOptions {
 /// An identification request: a record, exactly one of `t` + `a` and `csv`, and how to
 /// analyse it. Every setting has a default.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct IdentifyRequest {
     /// Sample times (s), strictly increasing; jitter is resampled.
@@ -100,6 +102,7 @@ pub struct IdentifyRequest {
 
 /// One channel's spectrum and modes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct ChannelResult {
     pub name: String,
     /// Uniform sample rate analysed (Hz).
@@ -111,6 +114,7 @@ pub struct ChannelResult {
 
 /// What an identification returns; every number is finite.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct IdentifyResult {
     pub channels: Vec<ChannelResult>,
     /// Mode frequencies ω (rad/s), ascending: every channel's modes that are not flagged

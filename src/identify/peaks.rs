@@ -16,6 +16,7 @@ pub const RESOLVED_BINS: f64 = 3.0;
 
 /// How peaks are picked; every field has a default.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct PeakOptions {
     /// A peak must reach this fraction of the band's largest power, (0, 1]; default 0.05
@@ -100,6 +101,7 @@ impl PeakOptions {
 
 /// How a mode's damping ratio was found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum DampingMethod {
     /// Half-power bandwidth spanning at least 3 bins.
@@ -113,6 +115,7 @@ pub enum DampingMethod {
 
 /// One identified mode.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct Mode {
     /// Natural frequency ω (rad/s).
     pub omega: f64,

@@ -16,6 +16,7 @@ pub const OVERLAP_MAX: f64 = 0.95;
 
 /// The taper applied to each segment.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum WelchWindow {
     /// 0.5 − 0.5 cos(2πk/n) (periodic), SPEC §7's default.
@@ -33,6 +34,7 @@ pub enum WelchWindow {
 
 /// What is removed from each segment before the window.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum Detrend {
     #[default]
@@ -43,6 +45,7 @@ pub enum Detrend {
 
 /// Welch's settings; every field has a default.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct WelchOptions {
     /// Segment length n (samples), 16..=2²⁰ and at most the record. Default: the power of
@@ -95,6 +98,7 @@ impl WelchOptions {
 
 /// A one-sided PSD: `power[k]` ((m/s²)²/Hz) at `frequency_hz[k] = k f_s / n`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct Psd {
     pub frequency_hz: Vec<f64>,

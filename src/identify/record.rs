@@ -18,6 +18,7 @@ pub const JITTER_TOLERANCE: f64 = 1e-6;
 
 /// The unit of a record's accelerations; every output is in m/s² (PSD in (m/s²)²/Hz).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub enum Units {
     #[serde(rename = "m_s2")]
     MetresPerSecond2,
@@ -42,6 +43,7 @@ impl Units {
 
 /// Where a record came from, as recognised from its header.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum RecordFormat {
     /// `{"t": [...], "a": [[...], ...]}`.
@@ -93,6 +95,7 @@ impl Record {
 
 /// How the record was sampled, and what was done about it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct Sampling {
     /// Samples as read.
     pub samples: usize,

@@ -49,6 +49,7 @@ pub const DEFAULT_METHODS: [Method; 11] = [
 
 /// The spectrum to score on: exactly one of `psd`, `identify` and `psd_csv`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ScoreRequest {
     /// A PSD: `frequency_hz` increasing, `power` ≥ 0 (any units: only ratios count).
@@ -86,6 +87,7 @@ pub struct ScoreRequest {
 
 /// One scored command.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct ScoreRow {
     pub method: Method,
     /// ρ of the fitted designs; `null` for the comparators.
@@ -104,6 +106,7 @@ pub struct ScoreRow {
 
 /// A method that could not be designed for this move, and why.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct SkippedMethod {
     pub method: Method,
     pub reason: String,
@@ -111,6 +114,7 @@ pub struct SkippedMethod {
 
 /// One of Klipper's own shaper columns of a posted PSD CSV, scored from its response.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct KlipperShaperScore {
     pub name: String,
     pub frequency_hz: f64,
@@ -118,6 +122,7 @@ pub struct KlipperShaperScore {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct ScoreResult {
     pub rows: Vec<ScoreRow>,
     /// The row with the least remaining vibration among those within the caps (ties: the

@@ -43,6 +43,7 @@ pub fn end_effector_acceleration(
 /// Which end-point acceleration the acceleration metrics (`a_rv`, `settling_time`,
 /// `settled`, `peak_end_effector_acceleration`) read.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum AccelerationSignal {
     /// The exact p̈ of the planar kinematics (no accelerometer model).
@@ -55,6 +56,7 @@ pub enum AccelerationSignal {
 
 /// The metrics of one simulation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct Metrics {
     /// Peak-to-peak |p̈| over the residual window, command end to simulation end (m/s²),
     /// thesis eq. 4.9–4.10; |p̈| as `acceleration_signal` says.

@@ -13,6 +13,7 @@ use super::trajectory;
 
 /// The two link modes at one configuration, lower frequency first.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct LinkModes {
     /// Link 2 angle relative to link 1 (rad).
     pub theta2: f64,
@@ -27,6 +28,7 @@ pub struct LinkModes {
 /// The link modes at each θ2, columnar (what `GET /api/modes` and `cmdshape modes` send):
 /// `damped[i][k]` is mode i + 1 at `theta2[k]`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct ModeTable {
     /// Link 2 angle (rad).
     pub theta2: Vec<f64>,
@@ -57,6 +59,7 @@ impl ModeTable {
 
 /// The link modes of a planned move at one instant.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct MoveModes {
     /// Time in the move (s).
     pub time: f64,

@@ -10,6 +10,7 @@ use super::limits::FieldLimit;
 
 /// Which equations of motion the plant integrates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum PlantModel {
     /// The full Lagrangian model, thesis eq. 2.1–2.16 as corrected by SPEC §4.
@@ -20,6 +21,7 @@ pub enum PlantModel {
 
 /// How Coulomb friction D is modelled (SPEC §4, §6).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum Friction {
     /// Karnopp's stick–slip model: a coordinate whose velocity reaches 0 sticks while static
@@ -34,6 +36,7 @@ pub enum Friction {
 
 /// The model the computed-torque controller believes in (thesis Fig. 4.3; SPEC §4.1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum ControllerModel {
     /// The plant's own damping and Coulomb friction.
@@ -57,6 +60,7 @@ impl ControllerModel {
 
 /// How the controller obtains the velocities it feeds back.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum VelocityEstimate {
     /// Backward difference of the measured angles through the Butterworth low-pass
@@ -71,6 +75,7 @@ pub enum VelocityEstimate {
 /// The robot: thesis Table 2.1 (kg m², N m s/rad, N m/rad, N m), r = 5, the motor torque
 /// limits of thesis §4.1, and the link lengths to the accelerometers.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields, default)]
 pub struct RobotParams {
     /// Plant equations: `full` (default) or `reduced`.
@@ -120,6 +125,7 @@ pub struct RobotParams {
 
 /// The computed-torque controller (thesis eq. 2.31–2.33) and its sensors (thesis §4.1).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerParams {
     /// Control rate (Hz); measurements are sampled and torques held at this rate.
@@ -149,6 +155,7 @@ pub struct ControllerParams {
 
 /// Numerical settings of a simulation and of its metrics.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields, default)]
 pub struct SimulationParams {
     /// Simulated time from the start of the command (s); after the trajectory's last sample
@@ -298,6 +305,7 @@ impl ControllerParams {
 
 /// One value cmdshape chose where the thesis is silent.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct ChosenDefault {
     /// Field path in a simulation request.
     pub name: String,

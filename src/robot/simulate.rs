@@ -21,6 +21,7 @@ use super::trajectory;
 /// A simulation request, shared by the CLI and the API: the move to simulate (exactly one
 /// of `design` and `trajectory`) and three optional, defaulted sections.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct SimulationRequest {
     /// A design request: the shaping core's desired motor trajectories of that move.
@@ -40,6 +41,7 @@ pub struct SimulationRequest {
 /// The time series of a simulation, columnar, at every `decimation`-th control sample.
 /// Motor and link columns are `[motor or link][sample]`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct TimeSeries {
     /// Time (s).
     pub t: Vec<f64>,
@@ -63,6 +65,7 @@ pub struct TimeSeries {
 
 /// How the integration ran.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct IntegratorReport {
     /// RK4 step actually used (s): the control period split into `substeps` equal steps.
     pub step: f64,
@@ -76,6 +79,7 @@ pub struct IntegratorReport {
 
 /// What a simulation returns. Every number is finite: a diverging integration is an error.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct SimulationResult {
     pub metrics: Metrics,
     /// End of the command: the trajectory's last sample time (s).

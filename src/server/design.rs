@@ -4,23 +4,26 @@
 
 use std::sync::Arc;
 
-use axum::Router;
 use axum::extract::State;
 use axum::http::HeaderMap;
 use axum::response::Response;
-use axum::routing::post;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
 
 use super::download::{FormatQuery, negotiate, respond};
 use super::error::AppError;
 use super::extract::{ApiJson, ApiQuery};
+use super::openapi::ComputeErrors;
 use super::{AppState, Lane};
-use crate::shaping::{DesignRequest, Method, SensitivityRequest, SpectrumRequest};
+use crate::shaping::{
+    DesignRequest, DesignResult, Method, Sensitivity, SensitivityRequest, Spectrum, SpectrumRequest,
+};
 
-pub fn routes() -> Router<AppState> {
-    Router::new()
-        .route("/api/design", post(design))
-        .route("/api/spectrum", post(spectrum))
-        .route("/api/sensitivity", post(sensitivity))
+pub fn routes() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new()
+        .routes(routes!(design))
+        .routes(routes!(spectrum))
+        .routes(routes!(sensitivity))
 }
 
 /// Validate a design request nested under `parent`, so the error names `parent.field`.
@@ -28,6 +31,13 @@ pub fn validate_design(d: &DesignRequest, parent: &str) -> Result<(), AppError> 
     d.validate().map_err(|e| AppError::from(e).within(parent))
 }
 
+/// Design a command (any method, comparators included).
+#[utoipa::path(post, path = "/api/design", tag = "design", params(FormatQuery),
+    request_body = DesignRequest,
+    responses((status = OK, description = "the design; text/csv: one row per sample at sample_rate: t_s,f,motor1_acceleration_rad_s2,motor1_velocity_rad_s,motor1_position_rad,motor2_…", content(
+        (DesignResult = "application/json"),
+        (String = "text/csv"))),
+        ComputeErrors))]
 async fn design(
     State(state): State<AppState>,
     ApiQuery(query): ApiQuery<FormatQuery>,
@@ -46,6 +56,13 @@ async fn design(
         .await
 }
 
+/// |A(ω)| of a design or of a sampled profile, with its windows and troughs.
+#[utoipa::path(post, path = "/api/spectrum", tag = "design", params(FormatQuery),
+    request_body = SpectrumRequest,
+    responses((status = OK, description = "the spectrum; text/csv: omega_rad_s,magnitude,magnitude_db,bang_bang_magnitude,bang_bang_db", content(
+        (Spectrum = "application/json"),
+        (String = "text/csv"))),
+        ComputeErrors))]
 async fn spectrum(
     State(state): State<AppState>,
     ApiQuery(query): ApiQuery<FormatQuery>,
@@ -70,6 +87,13 @@ async fn spectrum(
         .await
 }
 
+/// Residual vibration against ω/ω_design, with the tolerance band.
+#[utoipa::path(post, path = "/api/sensitivity", tag = "design", params(FormatQuery),
+    request_body = SensitivityRequest,
+    responses((status = OK, description = "the curves; text/csv: one row per (curve, ratio): mode_rad_s,damping_ratio,frequency_ratio,amplitude_rad_per_rad", content(
+        (Sensitivity = "application/json"),
+        (String = "text/csv"))),
+        ComputeErrors))]
 async fn sensitivity(
     State(state): State<AppState>,
     ApiQuery(query): ApiQuery<FormatQuery>,

@@ -21,7 +21,7 @@ use super::error::AppError;
 use crate::table::{TableError, Tabular, check_json, to_json};
 
 /// The representation a client asked for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Format {
     Json,
@@ -29,9 +29,12 @@ pub enum Format {
 }
 
 /// The `format` query parameter that every downloadable endpoint accepts.
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, utoipa::IntoParams)]
 #[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
 pub struct FormatQuery {
+    /// json (default) or csv; also `Accept: text/csv`. Either makes the response a download
+    /// (Content-Disposition).
     pub format: Option<Format>,
 }
 

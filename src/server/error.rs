@@ -18,10 +18,21 @@ use crate::shaping::ShapingError;
 
 /// The body of an error: a stable machine-readable `code`, a human-readable `message`, and
 /// the request field at fault (a path such as `design.modes[1]`), or `null`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct ErrorBody {
+    /// Stable and machine-readable: host_not_allowed, origin_not_allowed, body_timeout,
+    /// uri_too_long, headers_too_large, over_budget, request_timeout, malformed_json,
+    /// body_read_failed, payload_too_large, unsupported_media_type, unknown_field,
+    /// missing_field, invalid_type, unknown_variant, invalid_value, invalid_parameter,
+    /// unknown_parameter, missing_parameter, invalid_path, invalid_csv, infeasible,
+    /// solver_failed, unusable_design, diverged, modes_failed, cancelled, not_found,
+    /// job_not_found, job_evicted, method_not_allowed, job_not_finished, job_failed,
+    /// job_cancelled, job_panicked, queue_full, panic, internal, non_finite_result.
+    #[schema(value_type = String)]
     pub code: &'static str,
+    /// What was wrong and what is accepted.
     pub message: String,
+    /// The request field at fault, as a path (`design.modes[1]`), or null.
     pub field: Option<String>,
 }
 

@@ -39,7 +39,7 @@ use super::AppState;
 use super::error::AppError;
 
 /// Who may talk to the server besides its own page: extra Host names and extra Origins.
-#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, utoipa::ToSchema)]
 pub struct Access {
     /// Host names (without port) accepted besides localhost, loopback addresses and the
     /// bound address; `*` accepts any Host.
@@ -49,24 +49,28 @@ pub struct Access {
 }
 
 /// The limits of the HTTP layer, each settable by a `cmdshape serve` flag.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct HttpLimits {
     /// Time to receive a request's head (request line and headers), and the longest a
     /// kept-alive connection waits idle for the next one (s): a client sending a byte a
     /// second is cut off after this.
     #[serde(rename = "header_read_timeout_s", serialize_with = "secs")]
+    #[schema(value_type = f64)]
     pub header_read_timeout: Duration,
     /// Time to receive a request's whole body (s); past it the request is a 408.
     #[serde(rename = "body_read_timeout_s", serialize_with = "secs")]
+    #[schema(value_type = f64)]
     pub body_read_timeout: Duration,
     /// Longest a synchronous computation (design, spectrum, sensitivity, modes) may run
     /// (s); past it the work is stopped and the request is a 503 `request_timeout`.
     #[serde(rename = "request_timeout_s", serialize_with = "secs")]
+    #[schema(value_type = f64)]
     pub request_timeout: Duration,
     /// Longest a response may wait on a client that does not read it (s): a write that
     /// makes no progress for this long closes the connection, so a client that asks for a
     /// large result and never reads it holds neither a connection nor the result for ever.
     #[serde(rename = "send_timeout_s", serialize_with = "secs")]
+    #[schema(value_type = f64)]
     pub send_timeout: Duration,
     /// Connections open at once; further ones wait in the listen backlog until one closes.
     pub max_connections: usize,

@@ -8,34 +8,37 @@
 //! a Klipper resonance-test CSV at 3.2 kHz runs to several MiB, past the 1 MiB of the
 //! other routes.
 
-use axum::Router;
 use axum::body::Bytes;
 use axum::extract::{DefaultBodyLimit, FromRequest, Multipart, Request, State};
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::Response;
-use axum::routing::post;
 use serde::Deserialize;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
 
 use super::download::{Format, FormatQuery, negotiate, respond};
 use super::error::AppError;
 use super::extract::{ApiJson, ApiQuery};
+use super::openapi::ComputeErrors;
 use super::{AppState, Lane};
 use crate::identify::{
-    self, Detrend, FreeDecayOptions, IdentifyError, IdentifyRequest, PeakOptions, ScoreRequest,
-    Units, WelchOptions, WelchWindow,
+    self, Detrend, FreeDecayOptions, IdentifyError, IdentifyRequest, IdentifyResult, PeakOptions,
+    ScoreRequest, ScoreResult, Units, WelchOptions, WelchWindow,
 };
 use crate::modal::ModalError;
 
 /// The largest body `POST /api/identify` accepts (16 MiB).
 pub const IDENTIFY_BODY_LIMIT_BYTES: usize = 16 << 20;
 
-pub fn routes() -> Router<AppState> {
-    Router::new()
-        .route(
-            "/api/identify",
-            post(identify_route).layer(DefaultBodyLimit::max(IDENTIFY_BODY_LIMIT_BYTES)),
-        )
-        .route("/api/score", post(score_route))
+pub fn routes() -> OpenApiRouter<AppState> {
+    let (schemas, paths, identify) = routes!(identify_route);
+    OpenApiRouter::new()
+        .routes((
+            schemas,
+            paths,
+            identify.layer(DefaultBodyLimit::max(IDENTIFY_BODY_LIMIT_BYTES)),
+        ))
+        .routes(routes!(score_route))
 }
 
 impl From<IdentifyError> for AppError {
@@ -65,8 +68,9 @@ impl From<ModalError> for AppError {
 
 /// The settings of a CSV upload (`text/csv` or multipart), in the query string; the names
 /// are those of [`IdentifyRequest`] with the nested sections flattened.
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, utoipa::IntoParams)]
 #[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
 pub struct IdentifyQuery {
     pub format: Option<Format>,
     pub time_column: Option<String>,
@@ -179,6 +183,18 @@ fn utf8(bytes: &[u8]) -> Result<String, AppError> {
     })
 }
 
+/// Modes and damping of a measured record: JSON, text/csv (settings in the query) or
+/// multipart (part `file`), within 16 MiB.
+#[utoipa::path(post, path = "/api/identify", tag = "identify", params(IdentifyQuery),
+    request_body(description = "a JSON request, the CSV record itself, or a form whose part `file` is the CSV",
+        content(
+            (IdentifyRequest = "application/json"),
+            (String = "text/csv"),
+            (String = "multipart/form-data"))),
+    responses((status = OK, description = "the modes; text/csv: freq_hz,psd_<channel>…,psd_sum ((m/s²)²/Hz)", content(
+        (IdentifyResult = "application/json"),
+        (String = "text/csv"))),
+        ComputeErrors))]
 async fn identify_route(
     State(state): State<AppState>,
     ApiQuery(query): ApiQuery<IdentifyQuery>,
@@ -283,6 +299,14 @@ async fn identify_route(
         .await
 }
 
+/// Remaining vibration (Klipper's definition) of every command on a measured PSD, and a
+/// recommendation under caps.
+#[utoipa::path(post, path = "/api/score", tag = "identify", params(FormatQuery),
+    request_body = ScoreRequest,
+    responses((status = OK, description = "the scores; text/csv: method,rho,remaining_vibration_percent,duration_s,peak_acceleration", content(
+        (ScoreResult = "application/json"),
+        (String = "text/csv"))),
+        ComputeErrors))]
 async fn score_route(
     State(state): State<AppState>,
     ApiQuery(query): ApiQuery<FormatQuery>,

@@ -17,27 +17,28 @@ use std::convert::Infallible;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use axum::Router;
 use axum::extract::State;
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
-use axum::routing::get;
 use futures_util::stream;
 use serde::Serialize;
 use serde_json::value::RawValue;
 use tokio::sync::Semaphore;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
 
 use super::AppState;
 use super::download::{FormatQuery, json_bytes, negotiate, raw_response};
 use super::error::{AppError, ErrorBody};
 use super::extract::{ApiPath, ApiQuery};
+use super::openapi::{JobErrors, JobResult, ResultErrors};
 use crate::progress::Progress;
 use crate::table::Tabular;
 
 /// The limits of the job system. Every one is documented in `docs/api.md` and returned by
 /// `GET /api/defaults`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct JobLimits {
     /// Jobs queued or running at once; one more is refused with 429.
     pub max_pending: usize,
@@ -50,6 +51,7 @@ pub struct JobLimits {
     pub max_finished_bytes: usize,
     /// How long a finished job is kept (s).
     #[serde(rename = "finished_ttl_s", serialize_with = "secs")]
+    #[schema(value_type = f64)]
     pub finished_ttl: Duration,
     /// The `Retry-After` of a 429 (s).
     pub retry_after_s: u64,
@@ -73,7 +75,7 @@ impl Default for JobLimits {
 }
 
 /// What a job is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum JobKind {
     Simulate,
@@ -81,7 +83,7 @@ pub enum JobKind {
 }
 
 /// Where a job is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum JobStatus {
     Queued,
@@ -140,11 +142,14 @@ pub struct Jobs {
 }
 
 /// What `GET /api/jobs/{id}` returns (the result only when done).
-#[derive(Debug, Serialize)]
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+#[schema(as = Job)]
 pub struct JobView<'a> {
     pub id: String,
     pub kind: JobKind,
     pub status: JobStatus,
+    /// Fraction done, [0, 1].
+    #[schema(minimum = 0, maximum = 1)]
     pub progress: f64,
     /// Seconds since it was submitted, since it started running, and how long it ran.
     pub age_s: f64,
@@ -152,7 +157,9 @@ pub struct JobView<'a> {
     pub url: String,
     pub events_url: String,
     pub result_url: String,
+    /// When done.
     #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<JobResult>)]
     pub result: Option<&'a RawValue>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<ErrorBody>,
@@ -568,13 +575,16 @@ pub fn accepted(jobs: &Jobs, id: &str) -> Result<Response, AppError> {
     Ok(res)
 }
 
-pub fn routes() -> Router<AppState> {
-    Router::new()
-        .route("/api/jobs/{id}", get(get_job).delete(delete_job))
-        .route("/api/jobs/{id}/events", get(job_events))
-        .route("/api/jobs/{id}/result", get(job_result))
+pub fn routes() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new()
+        .routes(routes!(get_job, delete_job))
+        .routes(routes!(job_events))
+        .routes(routes!(job_result))
 }
 
+/// A job's status, progress, and its result when done.
+#[utoipa::path(get, path = "/api/jobs/{id}", tag = "jobs", params(("id" = String, Path)),
+    responses((status = OK, description = "the job", body = JobView), JobErrors))]
 async fn get_job(
     State(state): State<AppState>,
     ApiPath(id): ApiPath<String>,
@@ -583,6 +593,9 @@ async fn get_job(
     Ok(raw_response(StatusCode::OK, "application/json", body, None))
 }
 
+/// Cancel a job (a finished job is left as it was).
+#[utoipa::path(delete, path = "/api/jobs/{id}", tag = "jobs", params(("id" = String, Path)),
+    responses((status = OK, description = "the job after cancelling", body = JobView), JobErrors))]
 async fn delete_job(
     State(state): State<AppState>,
     ApiPath(id): ApiPath<String>,
@@ -591,6 +604,14 @@ async fn delete_job(
     Ok(raw_response(StatusCode::OK, "application/json", body, None))
 }
 
+/// A finished job's result alone, as a download (cmdshape-sweep.json,
+/// cmdshape-simulation.csv, …).
+#[utoipa::path(get, path = "/api/jobs/{id}/result", tag = "jobs",
+    params(("id" = String, Path), FormatQuery),
+    responses((status = OK, description = "the result; text/csv: sweep: one row per (method, ρ): method,rho,gamma,scale,peak_acceleration_rad_s2,scaled_magnitude_db,residual_magnitude_db,fit_error_l2,fit_error_l1,max_abs_profile,solver_time_ms[,a_rv_m_s2,delta_xy_m,link_deviation_rad,settling_time_s,settled],solver_status,error; simulation: the time series t_s,motor1_desired_rad,…,end_effector_acceleration_m_s2", content(
+        (JobResult = "application/json"),
+        (String = "text/csv"))),
+        ResultErrors))]
 async fn job_result(
     State(state): State<AppState>,
     ApiPath(id): ApiPath<String>,
@@ -630,6 +651,9 @@ const EVENT_POLL: Duration = Duration::from_millis(100);
 /// whenever its status or progress changes, polled every 100 ms; the stream ends after the
 /// event with a finished status. A client's `EventSource` should close on that event, or it
 /// will reconnect and get the final event again.
+#[utoipa::path(get, path = "/api/jobs/{id}/events", tag = "jobs", params(("id" = String, Path)),
+    responses((status = OK, description = "server-sent events: one unnamed event per change of status or progress, whose data is a Job (without result), polled every 100 ms; the stream ends after a finished status",
+        content_type = "text/event-stream", body = String), JobErrors))]
 async fn job_events(
     State(state): State<AppState>,
     ApiPath(id): ApiPath<String>,

@@ -248,15 +248,8 @@ impl Default for AppState {
 
 /// The whole application.
 pub fn router(state: AppState) -> Router {
-    let routes = Router::new()
-        .merge(design::routes())
-        .merge(jobs::routes())
-        .merge(simulate::routes())
-        .merge(identify::routes())
-        .merge(sweep::routes())
-        .merge(openapi::routes())
-        .merge(reference::routes())
-        .merge(pages::routes());
+    // The routes the OpenAPI document lists, and only those.
+    let (routes, _) = openapi::api().split_for_parts();
     with_layers(routes, &state).with_state(state)
 }
 

@@ -9,19 +9,20 @@ use std::sync::OnceLock;
 
 use askama::Template;
 use askama_web::WebTemplate;
-use axum::Router;
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
-use axum::routing::get;
 use base64::Engine;
 use include_dir::{Dir, include_dir};
-use serde_json::json;
+use serde::Serialize;
 use sha2::{Digest, Sha256};
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
 
 use super::AppState;
 use super::download::json_response;
 use super::error::AppError;
 use super::extract::ApiPath;
+use super::openapi::FileErrors;
 
 /// The crate version, shown on the page and by `/healthz`.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
@@ -40,19 +41,24 @@ pub struct IndexPage {
     pub version: &'static str,
 }
 
-pub fn routes() -> Router<AppState> {
-    Router::new()
-        .route("/", get(index))
-        .route("/healthz", get(healthz))
-        .route("/static/{*path}", get(static_file))
-        .route("/docs/{name}", get(doc))
+pub fn routes() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new()
+        .routes(routes!(index))
+        .routes(routes!(healthz))
+        .routes(routes!(static_file))
+        .routes(routes!(doc))
 }
 
+/// The browser workbench.
+#[utoipa::path(get, path = "/", tag = "pages",
+    responses((status = OK, description = "the page", content_type = "text/html", body = String)))]
 async fn index() -> IndexPage {
     IndexPage { version: VERSION }
 }
 
 /// A file of [`STATIC`], with its media type; anything else is a 404 in the envelope.
+#[utoipa::path(get, path = "/static/{*path}", tag = "pages", params(("path" = String, Path)),
+    responses((status = OK, description = "the file, with its media type"), FileErrors))]
 async fn static_file(ApiPath(path): ApiPath<String>) -> Result<Response, AppError> {
     let file = STATIC
         .get_file(&path)
@@ -70,6 +76,9 @@ async fn static_file(ApiPath(path): ApiPath<String>) -> Result<Response, AppErro
 
 /// A page of [`DOCS`] as plain UTF-8 text (a browser shows Markdown source as it is); only
 /// top-level `.md` files, anything else is a 404 in the envelope.
+#[utoipa::path(get, path = "/docs/{name}", tag = "pages",
+    params(("name" = String, Path, pattern = r"^[^/\\]+\.md$")),
+    responses((status = OK, description = "the Markdown source", content_type = "text/plain", body = String), FileErrors))]
 async fn doc(ApiPath(name): ApiPath<String>) -> Result<Response, AppError> {
     let file = DOCS
         .get_file(&name)
@@ -111,9 +120,24 @@ pub fn inline_script_hashes() -> &'static [String] {
     })
 }
 
+/// What `/healthz` answers.
+#[derive(Serialize, utoipa::ToSchema)]
+pub struct Health {
+    /// Always `ok`.
+    #[schema(value_type = String, pattern = "^ok$")]
+    pub status: &'static str,
+    pub version: &'static str,
+}
+
+/// Liveness.
+#[utoipa::path(get, path = "/healthz", tag = "pages",
+    responses((status = OK, description = "ok", body = Health)))]
 async fn healthz() -> Result<axum::response::Response, AppError> {
     json_response(
         axum::http::StatusCode::OK,
-        &json!({ "status": "ok", "version": VERSION }),
+        &Health {
+            status: "ok",
+            version: VERSION,
+        },
     )
 }

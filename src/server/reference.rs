@@ -2,46 +2,89 @@
 //! (the benchmark problem, the default robot with the reason for each value the thesis does
 //! not give, and every documented limit).
 
-use axum::Router;
 use axum::extract::State;
 use axum::http::{HeaderMap, StatusCode};
 use axum::response::Response;
-use axum::routing::get;
-use serde::Deserialize;
-use serde_json::json;
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
 
 use super::download::{Format, FormatQuery, json_response, negotiate, respond};
 use super::error::AppError;
 use super::extract::ApiQuery;
+use super::guard::{Access, HttpLimits};
+use super::jobs::JobLimits;
+use super::openapi::{ModesAnswer, QueryErrors};
 use super::{AppState, Lane};
-use crate::robot::{self, ControllerParams, ModeTable, RobotParams, SimulationParams};
-use crate::shaping::{Basis, DesignRequest, Method, limits};
+use crate::budget::Budget;
+use crate::robot::{
+    self, ChosenDefault, ControllerParams, ModeTable, RobotParams, SimulationParams,
+};
+use crate::shaping::limits::{self, FieldLimit};
+use crate::shaping::{Basis, DesignRequest, Method};
 
-pub fn routes() -> Router<AppState> {
-    Router::new()
-        .route("/api/modes", get(modes))
-        .route("/api/defaults", get(defaults))
+pub fn routes() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new()
+        .routes(routes!(modes))
+        .routes(routes!(defaults))
 }
 
 /// Most rows of a mode table.
 pub const MODE_TABLE_MAX: usize = 1000;
 
+/// The limits of the `GET /api/modes` query, read by the handler and the OpenAPI document
+/// (`kp` and `kv` are the controller's, `robot::limits::KP` and `KV`).
+pub mod query_limits {
+    use super::{FieldLimit, MODE_TABLE_MAX};
+
+    /// An angle of link 2 (`theta2`, each of a list, `from`, `to`).
+    pub const THETA2: FieldLimit = FieldLimit {
+        field: "theta2",
+        unit: "rad",
+        min: -1e3,
+        max: 1e3,
+        min_exclusive: false,
+        integer: false,
+        default: None,
+        reason: "one angle, or a comma-separated list of at most 1000; far past a turn either way",
+    };
+    /// Rows of a table over a range.
+    pub const POINTS: FieldLimit = FieldLimit {
+        field: "points",
+        unit: "",
+        min: 2.0,
+        max: MODE_TABLE_MAX as f64,
+        min_exclusive: false,
+        integer: true,
+        default: Some(33.0),
+        reason: "rows of the table from `from` (default 0) to `to` (default π)",
+    };
+}
+
 /// `?theta2=1.2` (one configuration), `?theta2=0,0.5,1` (a table at those angles), or
 /// `?from=0&to=3.14159&points=33` (a table over a range; the default with no parameter),
 /// with optional gains `kp`, `kv` (both motors) and `format`.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, utoipa::IntoParams)]
 #[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
 struct ModesQuery {
+    /// One angle (rad), or a comma-separated list.
     theta2: Option<String>,
+    /// Table start (rad), default 0.
     from: Option<f64>,
+    /// Table end (rad), default π.
     to: Option<f64>,
     points: Option<usize>,
+    /// Kp of both motors.
     kp: Option<f64>,
+    /// Kv of both motors.
     kv: Option<f64>,
     format: Option<Format>,
 }
 
-fn finite(field: &str, v: f64, lo: f64, hi: f64) -> Result<f64, AppError> {
+fn finite(field: &str, v: f64) -> Result<f64, AppError> {
+    let (lo, hi) = (query_limits::THETA2.min, query_limits::THETA2.max);
     if v.is_finite() && (lo..=hi).contains(&v) {
         Ok(v)
     } else {
@@ -53,6 +96,12 @@ fn finite(field: &str, v: f64, lo: f64, hi: f64) -> Result<f64, AppError> {
     }
 }
 
+/// The robot's link modes at θ2, or a table over θ2 (thesis Fig. 2.4).
+#[utoipa::path(get, path = "/api/modes", tag = "reference", params(ModesQuery),
+    responses((status = OK, description = "one θ2: its LinkModes; a list or a range: a ModeTable (columnar); text/csv: theta2_rad,damped_1_rad_s,damped_2_rad_s,undamped_1_rad_s,undamped_2_rad_s,damping_ratio_1,damping_ratio_2", content(
+        (ModesAnswer = "application/json"),
+        (String = "text/csv"))),
+        QueryErrors))]
 async fn modes(
     State(state): State<AppState>,
     ApiQuery(q): ApiQuery<ModesQuery>,
@@ -102,7 +151,7 @@ async fn modes(
                         format!("`{p}` is not a number (rad)"),
                     )
                 })?;
-                values.push(finite(&field, v, -1e3, 1e3)?);
+                values.push(finite(&field, v)?);
             }
             if values.len() == 1 {
                 Ask::One(values[0])
@@ -111,14 +160,20 @@ async fn modes(
             }
         }
         (None, _) => {
-            let from = finite("from", q.from.unwrap_or(0.0), -1e3, 1e3)?;
-            let to = finite("to", q.to.unwrap_or(std::f64::consts::PI), -1e3, 1e3)?;
-            let points = q.points.unwrap_or(33);
-            if !(2..=MODE_TABLE_MAX).contains(&points) {
+            let from = finite("from", q.from.unwrap_or(0.0))?;
+            let to = finite("to", q.to.unwrap_or(std::f64::consts::PI))?;
+            let limit = query_limits::POINTS;
+            let points = q
+                .points
+                .unwrap_or(limit.default.unwrap_or(limit.min) as usize);
+            if !(limit.min as usize..=limit.max as usize).contains(&points) {
                 return Err(AppError::invalid(
                     "invalid_parameter",
                     "points",
-                    format!("points = {points} is out of range: expected 2..={MODE_TABLE_MAX}"),
+                    format!(
+                        "points = {points} is out of range: expected {}",
+                        limit.range()
+                    ),
                 ));
             }
             Ask::Table(
@@ -158,35 +213,86 @@ async fn modes(
         .await
 }
 
+/// What `GET /api/defaults` answers: the benchmark design request, the default robot with
+/// the reasons for the values the thesis does not give, and every limit.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct Defaults {
+    pub design: DesignRequest,
+    pub design_limits: DesignLimits,
+    pub robot: RobotParams,
+    pub controller: ControllerParams,
+    pub simulation: SimulationParams,
+    pub robot_limits: RobotLimits,
+    pub chosen_defaults: Vec<ChosenDefault>,
+    /// Simulation, sweep, mode table and identification limits (also in docs/api.md).
+    pub simulation_limits: Value,
+    pub sweep: Value,
+    pub modes: Value,
+    pub identify: Value,
+    pub server: ServerLimits,
+}
+
+/// The design request's limits table and its relations.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct DesignLimits {
+    pub fields: &'static [FieldLimit],
+    /// grid_points ≥ this × harmonics.
+    pub grid_points_per_harmonic_min: usize,
+    /// sample_rate × move_time ≤ this.
+    pub samples_max: f64,
+}
+
+/// The robot, controller and simulation limits table.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct RobotLimits {
+    pub fields: &'static [FieldLimit],
+}
+
+/// The server's own limits, as it runs.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct ServerLimits {
+    pub body_limit_bytes: usize,
+    pub max_concurrent_compute: usize,
+    pub jobs: JobLimits,
+    pub http: HttpLimits,
+    pub budget: Budget,
+    pub access: Access,
+}
+
+/// The benchmark request, the defaults with their reasons, and every limit.
+#[utoipa::path(get, path = "/api/defaults", tag = "reference",
+    responses((status = OK, description = "defaults", body = Defaults)))]
 async fn defaults(State(state): State<AppState>) -> Result<Response, AppError> {
     let c = &state.config;
-    let body = json!({
-        "design": DesignRequest::benchmark(Basis::RampedSinusoid, Method::L1),
-        "design_limits": {
-            "fields": limits::DESIGN,
-            "grid_points_per_harmonic_min": limits::GRID_POINTS_PER_HARMONIC,
-            "samples_max": limits::SAMPLES_MAX,
+    let body = Defaults {
+        design: DesignRequest::benchmark(Basis::RampedSinusoid, Method::L1),
+        design_limits: DesignLimits {
+            fields: &limits::DESIGN,
+            grid_points_per_harmonic_min: limits::GRID_POINTS_PER_HARMONIC,
+            samples_max: limits::SAMPLES_MAX,
         },
-        "robot": RobotParams::default(),
-        "controller": ControllerParams::default(),
-        "simulation": SimulationParams::default(),
-        "robot_limits": { "fields": &robot::limits::FIELDS[..] },
-        "chosen_defaults": robot::chosen_defaults(),
-        "simulation_limits": {
+        robot: RobotParams::default(),
+        controller: ControllerParams::default(),
+        simulation: SimulationParams::default(),
+        robot_limits: RobotLimits {
+            fields: &robot::limits::FIELDS,
+        },
+        chosen_defaults: robot::chosen_defaults(),
+        simulation_limits: json!({
             "duration_max_s": robot::defaults::DURATION_MAX,
             "steps_max": robot::defaults::STEPS_MAX,
             "output_points_max": robot::defaults::OUTPUT_POINTS_MAX,
             "trajectory_samples_max": robot::defaults::TRAJECTORY_SAMPLES_MAX,
-        },
-        "sweep": {
+        }),
+        sweep: json!({
             "rho_min": crate::study::defaults::rho_min(),
             "rho_max": crate::study::defaults::rho_max(),
             "points": crate::study::defaults::points(),
             "points_max": crate::study::MAX_POINTS,
             "methods_max": crate::study::MAX_METHODS,
-        },
-        "modes": { "table_rows_max": MODE_TABLE_MAX },
-        "identify": {
+        }),
+        modes: json!({ "table_rows_max": MODE_TABLE_MAX }),
+        identify: json!({
             "body_limit_bytes": super::identify::IDENTIFY_BODY_LIMIT_BYTES,
             "samples_max": crate::identify::limits::SAMPLES_MAX,
             "channels_max": crate::identify::limits::CHANNELS_MAX,
@@ -201,15 +307,15 @@ async fn defaults(State(state): State<AppState>) -> Result<Response, AppError> {
             "modal_modes_max": crate::modal::MODES_MAX,
             "modal_duration_max_s": crate::modal::DURATION_MAX,
             "modal_damping_max": crate::modal::DAMPING_MAX,
+        }),
+        server: ServerLimits {
+            body_limit_bytes: super::BODY_LIMIT_BYTES,
+            max_concurrent_compute: c.max_concurrent_compute,
+            jobs: c.jobs,
+            http: c.http,
+            budget: c.budget,
+            access: c.access.clone(),
         },
-        "server": {
-            "body_limit_bytes": super::BODY_LIMIT_BYTES,
-            "max_concurrent_compute": c.max_concurrent_compute,
-            "jobs": c.jobs,
-            "http": c.http,
-            "budget": c.budget,
-            "access": c.access,
-        },
-    });
+    };
     json_response(StatusCode::OK, &body)
 }

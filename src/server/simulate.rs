@@ -6,21 +6,22 @@
 //! at once and the job only simulates. The job reports the fraction of simulated time done
 //! as its progress and stops within a fraction of a millisecond of CPU when cancelled.
 
-use axum::Router;
 use axum::extract::State;
 use axum::http::StatusCode;
 use axum::response::Response;
-use axum::routing::post;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
 
 use super::error::AppError;
 use super::extract::{ApiJson, parse_json};
-use super::jobs::{JobKind, accepted};
+use super::jobs::{JobKind, JobView, accepted};
+use super::openapi::{SimulationBody, SubmitErrors};
 use super::{AppState, Lane};
 use crate::modal::{self, ModalSimulationRequest};
 use crate::robot::{self, RobotError, SimulationRequest};
 
-pub fn routes() -> Router<AppState> {
-    Router::new().route("/api/simulate", post(start_simulation))
+pub fn routes() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new().routes(routes!(start_simulation))
 }
 
 impl From<RobotError> for AppError {
@@ -50,6 +51,9 @@ impl From<RobotError> for AppError {
 /// `plant` picks the plant: absent or `{"kind": "robot"}` the thesis robot (the request is
 /// a [`SimulationRequest`]), `{"kind": "modal", ...}` a modal plant (a
 /// [`ModalSimulationRequest`]).
+#[utoipa::path(post, path = "/api/simulate", tag = "simulate", request_body = SimulationBody,
+    responses((status = ACCEPTED, description = "queued: the job (Location: its URL)", body = JobView,
+        headers(("Location" = String, description = "the job's URL"))), SubmitErrors))]
 async fn start_simulation(
     State(state): State<AppState>,
     ApiJson(mut body): ApiJson<serde_json::Value>,

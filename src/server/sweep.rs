@@ -1,19 +1,20 @@
 //! `POST /api/sweep`: a ρ sweep ([`crate::study`]) as a background job; 202 with the job.
 
-use axum::Router;
 use axum::extract::State;
 use axum::http::StatusCode;
 use axum::response::Response;
-use axum::routing::post;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
 
 use super::AppState;
 use super::error::AppError;
 use super::extract::ApiJson;
-use super::jobs::{JobKind, accepted};
+use super::jobs::{JobKind, JobView, accepted};
+use super::openapi::SubmitErrors;
 use crate::study::{self, SweepError, SweepRequest};
 
-pub fn routes() -> Router<AppState> {
-    Router::new().route("/api/sweep", post(start_sweep))
+pub fn routes() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new().routes(routes!(start_sweep))
 }
 
 impl From<SweepError> for AppError {
@@ -29,6 +30,10 @@ impl From<SweepError> for AppError {
     }
 }
 
+/// Start a ρ-sweep job.
+#[utoipa::path(post, path = "/api/sweep", tag = "sweep", request_body = SweepRequest,
+    responses((status = ACCEPTED, description = "queued: the job (Location: its URL)", body = JobView,
+        headers(("Location" = String, description = "the job's URL"))), SubmitErrors))]
 async fn start_sweep(
     State(state): State<AppState>,
     ApiJson(req): ApiJson<SweepRequest>,

@@ -7,6 +7,7 @@ use super::ShapingError;
 
 /// The basis whose harmonics build a shaped command (SPEC §1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum Basis {
     /// Ramped sinusoid, SPEC §1.1.
@@ -17,6 +18,7 @@ pub enum Basis {
 
 /// How a command is designed: the three fits of SPEC §2 and the comparators of SPEC §5.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum Method {
     /// Thesis eq. 3.5–3.8: unconstrained L2 fit, normalised by its continuous peak.
@@ -70,6 +72,7 @@ impl Method {
 
 /// The solver of the constrained QPs (`constrained_l2`, `l1`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum QpSolver {
     /// Goldfarb–Idnani dual active set, warm-started along ρ (ρ = 0 `l1` goes to clarabel).
@@ -82,6 +85,7 @@ pub enum QpSolver {
 
 /// Mode frequencies (rad/s): one list for every segment, or (versine) one list per segment.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(untagged)]
 pub enum Modes {
     Shared(Vec<f64>),
@@ -90,6 +94,7 @@ pub enum Modes {
 
 /// A design request. Units: rad/s for `modes`, s for `move_time`, link rad for `displacement`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct DesignRequest {
     pub basis: Basis,
@@ -245,6 +250,7 @@ pub mod limits {
     /// One field's unit, accepted range, default and the reason for its bounds. A list
     /// field has two: one for its length (`integer`, unit `items`) and one for each element.
     #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+    #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
     pub struct FieldLimit {
         /// The field's name in the request (and the CLI flag `--name` with `-` for `_`).
         pub field: &'static str,
@@ -544,6 +550,117 @@ pub mod limits {
         SAMPLE_RATE,
         DAMPING,
         EI_TOLERANCE,
+    ];
+
+    /// `POST /api/spectrum`: the frequency axis, and a posted profile (its window and mode
+    /// list take [`WINDOW`], [`MODES`] and [`MODE`]).
+    pub const OMEGA_MAX: FieldLimit = number(
+        "omega_max",
+        "rad/s",
+        (0.0, OPEN),
+        10_000.0,
+        Some(60.0),
+        "highest frequency of the spectrum",
+    );
+    pub const SPECTRUM_POINTS: FieldLimit = count(
+        "points",
+        "",
+        16,
+        20_001,
+        Some(1201.0),
+        "frequencies from 0 to omega_max",
+    );
+    pub const PROFILE_SAMPLES: FieldLimit = count(
+        "profile.t",
+        "items",
+        2,
+        2_000_000,
+        None,
+        "samples of a posted profile; profile.a has as many",
+    );
+    pub const PROFILE_TIME: FieldLimit = number(
+        "profile.t[]",
+        "s",
+        (-crate::shaping::PROFILE_TIME_MAX, CLOSED),
+        crate::shaping::PROFILE_TIME_MAX,
+        None,
+        "times, increasing by at least 1e-9 s: shorter steps make the slopes overflow",
+    );
+    pub const PROFILE_ACCELERATION: FieldLimit = number(
+        "profile.a[]",
+        "",
+        (-crate::shaping::PROFILE_ACCELERATION_MAX, CLOSED),
+        crate::shaping::PROFILE_ACCELERATION_MAX,
+        None,
+        "accelerations, small enough that the double integral stays finite",
+    );
+    /// Every limit of a spectrum request's own fields.
+    pub const SPECTRUM: [FieldLimit; 5] = [
+        OMEGA_MAX,
+        SPECTRUM_POINTS,
+        PROFILE_SAMPLES,
+        PROFILE_TIME,
+        PROFILE_ACCELERATION,
+    ];
+
+    /// `POST /api/sensitivity`: the ratio range (ratio_min < ratio_max), its points, the
+    /// damping ratios and the tolerance.
+    pub const RATIO_MIN: FieldLimit = number(
+        "ratio_min",
+        "",
+        (0.0, OPEN),
+        10.0,
+        Some(0.5),
+        "lowest ω / ω_design, below ratio_max",
+    );
+    pub const RATIO_MAX: FieldLimit = number(
+        "ratio_max",
+        "",
+        (0.0, OPEN),
+        10.0,
+        Some(1.5),
+        "highest ω / ω_design, above ratio_min",
+    );
+    pub const SENSITIVITY_POINTS: FieldLimit = count(
+        "points",
+        "",
+        2,
+        2001,
+        Some(201.0),
+        "ratios from ratio_min to ratio_max",
+    );
+    pub const DAMPINGS: FieldLimit = count(
+        "damping",
+        "items",
+        1,
+        8,
+        None,
+        "damping ratios, one curve per mode and damping; default [0, 0.05, 0.1]",
+    );
+    pub const DAMPING_RATIO: FieldLimit = number(
+        "damping[]",
+        "",
+        (0.0, CLOSED),
+        0.9,
+        None,
+        "ζ of the mode, with ζ·ω·T ≤ 600 so the decay stays representable",
+    );
+    pub const TOLERANCE: FieldLimit = number(
+        "tolerance",
+        "rad/rad",
+        (0.0, OPEN),
+        1e3,
+        Some(0.01),
+        "residual amplitude tolerated, of the mode per rad moved",
+    );
+    /// Every limit of a sensitivity request's own fields.
+    pub const SENSITIVITY: [FieldLimit; 6] = [
+        RATIO_MIN,
+        RATIO_MAX,
+        SENSITIVITY_POINTS,
+        DAMPINGS,
+        DAMPING_RATIO,
+        TOLERANCE,
     ];
 
     /// grid_points ≥ this × harmonics.

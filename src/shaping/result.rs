@@ -8,6 +8,7 @@ use super::trajectory::MotorTrajectory;
 /// What the QP solver did. For `closed_form` and the comparators no QP is solved:
 /// `status` is `"closed_form"`, `algorithm` `"none"` and `iterations` 0.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct SolverReport {
     /// `"solved"`, `"almost_solved"` (clarabel: accepted, flagged), `"closed_form"`
     /// (closed_form and the comparators, which need no solver), or `"unconstrained_optimum"`
@@ -37,6 +38,7 @@ pub struct SolverReport {
 
 /// Optimality conditions of a solved QP, each 0 at an exact optimum.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct KktResiduals {
     /// ‖G B + a − Σ uᵢ nᵢ‖∞ over max(‖a‖∞, ‖G B‖∞): the gradient of the Lagrangian,
     /// relative.
@@ -63,6 +65,7 @@ impl KktResiduals {
 
 /// One penalised window: mode n of segment s, [(1 − w) ω_n, (1 + w) ω_n].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct Window {
     pub segment: usize,
     /// Mode frequency ω_n (rad/s).
@@ -78,6 +81,7 @@ pub struct Window {
 
 /// The normalised profile f*(t) sampled at the request's `sample_rate`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct Profile {
     /// Time (s).
     pub t: Vec<f64>,
@@ -87,6 +91,7 @@ pub struct Profile {
 
 /// Everything a design or comparator reports.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct DesignResult {
     pub basis: Basis,
     pub method: Method,

@@ -5,12 +5,13 @@
 use serde::{Deserialize, Serialize};
 
 use super::cache::{DesignCache, solve_in};
-use super::{DesignRequest, ShapingError};
+use super::{DesignRequest, ShapingError, limits};
 
 type C64 = nalgebra::Complex<f64>;
 
 /// A sensitivity request: the command, the frequency-ratio range, the dampings, the tolerance.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct SensitivityRequest {
     pub design: DesignRequest,
@@ -48,6 +49,7 @@ fn default_tolerance() -> f64 {
 
 /// Where a curve stays at or under the tolerance, around ratio 1 (None if it does not at 1).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct Band {
     pub low: f64,
     pub high: f64,
@@ -57,6 +59,7 @@ pub struct Band {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct SensitivityCurve {
     /// ω_design (rad/s): one of the design's modes.
     pub mode: f64,
@@ -68,6 +71,7 @@ pub struct SensitivityCurve {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct Sensitivity {
     pub tolerance: f64,
     pub curves: Vec<SensitivityCurve>,
@@ -138,11 +142,9 @@ pub(crate) fn sensitivity_in(
 ) -> Result<Sensitivity, ShapingError> {
     let d = &req.design;
     d.validate()?;
-    let ok = req.ratio_min.is_finite()
-        && req.ratio_max.is_finite()
-        && req.ratio_min > 0.0
-        && req.ratio_min < req.ratio_max
-        && req.ratio_max <= 10.0;
+    let ok = limits::RATIO_MIN.check("ratio_min", req.ratio_min).is_ok()
+        && limits::RATIO_MAX.check("ratio_max", req.ratio_max).is_ok()
+        && req.ratio_min < req.ratio_max;
     if !ok {
         let field = if req.ratio_min > 0.0 && req.ratio_min.is_finite() {
             "ratio_max"
@@ -152,33 +154,19 @@ pub(crate) fn sensitivity_in(
         return Err(ShapingError::invalid(
             field,
             format!("[{}, {}]", req.ratio_min, req.ratio_max),
-            "0 < ratio_min < ratio_max ≤ 10",
+            format!(
+                "{} < ratio_min < ratio_max ≤ {}",
+                limits::RATIO_MIN.min,
+                limits::RATIO_MAX.max
+            ),
         ));
     }
-    if !(2..=2001).contains(&req.points) {
-        return Err(ShapingError::invalid(
-            "points",
-            req.points,
-            "an integer in 2..=2001",
-        ));
-    }
-    if req.damping.is_empty() || req.damping.len() > 8 {
-        return Err(ShapingError::invalid(
-            "damping",
-            format!("{} values", req.damping.len()),
-            "1..=8 damping ratios",
-        ));
-    }
+    limits::SENSITIVITY_POINTS.check("points", req.points as f64)?;
+    limits::DAMPINGS.check_count("damping", req.damping.len())?;
     let modes = d.all_modes();
     let top = modes.iter().copied().fold(0.0, f64::max) * req.ratio_max;
     for (i, &z) in req.damping.iter().enumerate() {
-        if !(z.is_finite() && (0.0..=0.9).contains(&z)) {
-            return Err(ShapingError::invalid(
-                format!("damping[{i}]"),
-                z,
-                "a number in [0, 0.9]",
-            ));
-        }
+        limits::DAMPING_RATIO.check(&format!("damping[{i}]"), z)?;
         if z * top * d.move_time > MAX_DECAY_EXPONENT {
             return Err(ShapingError::invalid(
                 format!("damping[{i}]"),
@@ -190,13 +178,7 @@ pub(crate) fn sensitivity_in(
             ));
         }
     }
-    if !(req.tolerance.is_finite() && req.tolerance > 0.0) {
-        return Err(ShapingError::invalid(
-            "tolerance",
-            req.tolerance,
-            "a number > 0",
-        ));
-    }
+    limits::TOLERANCE.check("tolerance", req.tolerance)?;
     let shape = solve_in(d, cache)?.shape;
     let ratio: Vec<f64> = (0..req.points)
         .map(|k| {

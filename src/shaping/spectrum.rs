@@ -8,13 +8,14 @@ use super::cache::{DesignCache, solve_in};
 use super::command::Shape;
 use super::design::window_frequencies;
 use super::report::db;
-use super::{DesignRequest, ShapingError, defaults};
+use super::{DesignRequest, ShapingError, defaults, limits};
 use crate::progress::Progress;
 
 type C64 = nalgebra::Complex<f64>;
 
 /// A sampled acceleration profile: times (s, strictly increasing) and accelerations.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct SampledProfile {
     pub t: Vec<f64>,
@@ -23,6 +24,7 @@ pub struct SampledProfile {
 
 /// A spectrum request: a design (`design`) or a sampled profile (`profile`), not both.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct SpectrumRequest {
     #[serde(default)]
@@ -52,6 +54,7 @@ fn default_points() -> usize {
 
 /// One window of a spectrum and its trough.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct SpectrumWindow {
     pub mode: f64,
     pub low: f64,
@@ -67,6 +70,7 @@ pub struct SpectrumWindow {
 
 /// |A(ω)| of the unit-move command (or of the posted profile) on 0..omega_max.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct Spectrum {
     /// rad/s.
     pub omega: Vec<f64>,
@@ -126,11 +130,12 @@ fn check_profile(p: &SampledProfile) -> Result<(), ShapingError> {
             format!("as many samples as profile.t ({})", p.t.len()),
         ));
     }
-    if p.t.len() < 2 || p.t.len() > 2_000_000 {
+    let samples = limits::PROFILE_SAMPLES;
+    if !(samples.min as usize..=samples.max as usize).contains(&p.t.len()) {
         return Err(ShapingError::invalid(
             "profile.t",
             format!("{} samples", p.t.len()),
-            "2..=2000000 samples",
+            format!("{} samples", samples.range()),
         ));
     }
     for (k, (&t, &a)) in p.t.iter().zip(&p.a).enumerate() {
@@ -181,20 +186,8 @@ pub(crate) fn spectrum_in(
             Ok(())
         }
     };
-    if !(req.omega_max.is_finite() && req.omega_max > 0.0 && req.omega_max <= 10_000.0) {
-        return Err(ShapingError::invalid(
-            "omega_max",
-            req.omega_max,
-            "a number in (0, 10000] rad/s",
-        ));
-    }
-    if !(16..=20_001).contains(&req.points) {
-        return Err(ShapingError::invalid(
-            "points",
-            req.points,
-            "an integer in 16..=20001",
-        ));
-    }
+    limits::OMEGA_MAX.check("omega_max", req.omega_max)?;
+    limits::SPECTRUM_POINTS.check("points", req.points as f64)?;
     let omega: Vec<f64> = (0..req.points)
         .map(|k| req.omega_max * k as f64 / (req.points - 1) as f64)
         .collect();
@@ -242,30 +235,12 @@ pub(crate) fn spectrum_in(
                     super::Modes::Shared(m) => m,
                     super::Modes::PerSegment(_) => unreachable!("the default is one list"),
                 });
-            if modes.is_empty() || modes.len() > 8 {
-                return Err(ShapingError::invalid(
-                    "modes",
-                    format!("{} modes", modes.len()),
-                    "1..=8 mode frequencies",
-                ));
-            }
+            limits::MODES.check_count("modes", modes.len())?;
             for (n, &m) in modes.iter().enumerate() {
-                if !(m.is_finite() && m > 0.0 && m <= 1e6) {
-                    return Err(ShapingError::invalid(
-                        format!("modes[{n}]"),
-                        m,
-                        "a frequency in (0, 1e6] rad/s",
-                    ));
-                }
+                limits::MODE.check(&format!("modes[{n}]"), m)?;
             }
             let window = req.window.unwrap_or(defaults::window());
-            if !(window.is_finite() && window > 0.0 && window <= 0.5) {
-                return Err(ShapingError::invalid(
-                    "window",
-                    window,
-                    "a number in (0, 0.5]",
-                ));
-            }
+            limits::WINDOW.check("window", window)?;
             // The reference bang-bang moves as far, in the same time.
             let t0 = p.t[0];
             let duration = p.t[p.t.len() - 1] - t0;

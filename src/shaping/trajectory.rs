@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 /// A sampled desired trajectory, columnar: `t[k]` with `acceleration[m][k]` etc. for motor m.
 /// Units: s, rad/s², rad/s, rad (motor side).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct MotorTrajectory {
     /// Sample times (s), strictly increasing, starting at 0.
