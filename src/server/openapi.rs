@@ -26,7 +26,7 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
 use super::AppState;
-use super::download::json_response;
+use super::download::{Format, json_response};
 use super::error::{AppError, ErrorBody};
 use super::reference::query_limits;
 use crate::modal::{ModalSimulationRequest, ModalSimulationResult};
@@ -41,7 +41,7 @@ use crate::study::SweepResult;
         title = "cmdshape",
         description = "Command shaping workbench: design shaped acceleration commands, their spectra and sensitivity, simulate the flexible-joint robot, sweep ρ, identify modes from a measured record. Errors are {\"error\": {\"code\", \"message\", \"field\"}}; simulations and sweeps are background jobs."
     ),
-    components(schemas(Error, ErrorBody))
+    components(schemas(Error, ErrorBody, Format))
 )]
 struct ApiDoc;
 

@@ -1,44 +1,54 @@
-//! The OpenAPI document lists every route, and its schemas validate real responses.
+//! The OpenAPI document: its routes are the router's, every operation is exercised, and every
+//! real answer (status, media type, body) is one the document states for that operation.
 
 use std::collections::BTreeSet;
 use std::time::Duration;
 
-use axum::http::StatusCode;
+use axum::body::Body;
+use axum::http::{Request, StatusCode, header};
 use serde_json::{Value, json};
 
 use crate::server::common::*;
 
-/// Every route of the router, as (method, OpenAPI path).
-const ROUTES: [(&str, &str); 18] = [
-    ("post", "/api/design"),
-    ("post", "/api/spectrum"),
-    ("post", "/api/sensitivity"),
-    ("post", "/api/simulate"),
-    ("post", "/api/identify"),
-    ("post", "/api/score"),
-    ("post", "/api/sweep"),
-    ("get", "/api/jobs/{id}"),
-    ("delete", "/api/jobs/{id}"),
-    ("get", "/api/jobs/{id}/events"),
-    ("get", "/api/jobs/{id}/result"),
-    ("get", "/api/modes"),
-    ("get", "/api/defaults"),
-    ("get", "/api/openapi.json"),
-    ("get", "/healthz"),
-    ("get", "/"),
-    ("get", "/static/{path}"),
-    ("get", "/docs/{name}"),
-];
-
-struct Schemas {
+struct Doc {
     doc: Value,
 }
 
-impl Schemas {
+impl Doc {
     async fn load(app: &axum::Router) -> Self {
         let r = get(app, "/api/openapi.json").await;
         assert_eq!(r.status, StatusCode::OK);
-        Schemas { doc: r.json() }
+        Doc { doc: r.json() }
+    }
+
+    /// Every operation of the document, as (method, path template).
+    fn operations(&self) -> BTreeSet<(String, String)> {
+        let mut out = BTreeSet::new();
+        for (path, item) in self.doc["paths"].as_object().unwrap() {
+            for method in item.as_object().unwrap().keys() {
+                if ["get", "post", "put", "delete", "patch"].contains(&method.as_str()) {
+                    out.insert((method.clone(), path.clone()));
+                }
+            }
+        }
+        out
+    }
+
+    fn validator(&self, schema: &Value) -> jsonschema::Validator {
+        let root = json!({
+            "$schema": "https://json-schema.org/draft/2020-12/schema",
+            "allOf": [schema],
+            "components": self.doc["components"],
+        });
+        jsonschema::validator_for(&root).unwrap_or_else(|e| panic!("schema {schema}: {e}"))
+    }
+
+    fn errors(&self, schema: &Value, instance: &Value) -> Vec<String> {
+        self.validator(schema)
+            .iter_errors(instance)
+            .take(5)
+            .map(|e| format!("{e} at {}", e.instance_path()))
+            .collect()
     }
 
     /// Validate `instance` against components.schemas.`name`.
@@ -47,60 +57,82 @@ impl Schemas {
             self.doc["components"]["schemas"].get(name).is_some(),
             "no schema {name}"
         );
-        let schema = json!({
-            "$schema": "https://json-schema.org/draft/2020-12/schema",
-            "$ref": format!("#/components/schemas/{name}"),
-            "components": self.doc["components"],
-        });
-        let v = jsonschema::validator_for(&schema).unwrap_or_else(|e| panic!("schema {name}: {e}"));
-        let errors: Vec<String> = v
-            .iter_errors(instance)
-            .take(5)
-            .map(|e| format!("{} at {}", e, e.instance_path()))
-            .collect();
+        let errors = self.errors(&json!({ "$ref": format!("#/components/schemas/{name}") }), instance);
         assert!(errors.is_empty(), "{name}: {}", errors.join("; "));
     }
 
     fn rejects(&self, name: &str, instance: &Value) {
-        let schema = json!({
-            "$ref": format!("#/components/schemas/{name}"),
-            "components": self.doc["components"],
-        });
-        let v = jsonschema::validator_for(&schema).unwrap();
+        let v = self.validator(&json!({ "$ref": format!("#/components/schemas/{name}") }));
         assert!(!v.is_valid(instance), "{name} accepted {instance}");
+    }
+
+    /// The answer `r` to `method path` is one the document states: its status is listed,
+    /// its media type is one of that response's, and a JSON body is valid against that
+    /// media type's schema. Returns the operation, for the caller's own checks.
+    fn answer(&self, method: &str, path: &str, r: &Resp) -> Value {
+        let op = &self.doc["paths"][path][method];
+        assert!(op.is_object(), "{method} {path} is not documented");
+        let status = r.status.as_str();
+        let response = &op["responses"][status];
+        assert!(
+            response.is_object(),
+            "{method} {path}: status {status} not documented ({})",
+            String::from_utf8_lossy(&r.body[..r.body.len().min(300)])
+        );
+        if let Some(content) = response["content"].as_object() {
+            let media = r
+                .header(header::CONTENT_TYPE)
+                .and_then(|c| c.split(';').next())
+                .unwrap_or("")
+                .trim()
+                .to_string();
+            let entry = content
+                .get(&media)
+                .unwrap_or_else(|| panic!("{method} {path} {status}: media type {media:?} not documented"));
+            if media == "application/json" {
+                let errors = self.errors(&entry["schema"], &r.json());
+                assert!(
+                    errors.is_empty(),
+                    "{method} {path} {status}: {}",
+                    errors.join("; ")
+                );
+            } else {
+                assert!(
+                    std::str::from_utf8(&r.body).is_ok(),
+                    "{method} {path}: not text"
+                );
+            }
+        }
+        op.clone()
     }
 }
 
+/// A request of `method` to `uri` with a JSON body (for a POST).
+async fn call(app: &axum::Router, method: &str, uri: &str, body: Option<&Value>) -> Resp {
+    let req = Request::builder()
+        .method(method.to_uppercase().as_str())
+        .uri(uri)
+        .header(header::CONTENT_TYPE, "application/json")
+        .body(body.map_or_else(Body::empty, |b| Body::from(b.to_string())))
+        .unwrap();
+    send(app, req).await
+}
+
 #[tokio::test]
-async fn the_document_lists_every_route_and_nothing_else() {
+async fn the_router_serves_exactly_the_documented_routes() {
     let (app, _) = app();
-    let doc = Schemas::load(&app).await.doc;
-    assert_eq!(doc["openapi"], "3.1.0");
-    let paths = doc["paths"].as_object().unwrap();
-    let want: BTreeSet<&str> = ROUTES.iter().map(|r| r.1).collect();
-    let have: BTreeSet<&str> = paths.keys().map(String::as_str).collect();
-    assert_eq!(want, have);
-    for (method, path) in ROUTES {
-        assert!(
-            paths[path].get(method).is_some(),
-            "{method} {path} undocumented"
-        );
-        // And the router really serves it (neither "no route" nor "method not allowed").
+    let d = Doc::load(&app).await;
+    assert_eq!(d.doc["openapi"], "3.1.0");
+    let ops = d.operations();
+    assert!(ops.len() >= 18, "{ops:?}");
+    for (method, path) in &ops {
+        // The router serves it: neither "no route" nor "method not allowed".
         let uri = path
             .replace("{id}", "00000000-1")
             .replace("{path}", "js/main.js")
             .replace("{name}", "api.md");
-        let req = axum::http::Request::builder()
-            .method(method.to_uppercase().as_str())
-            .uri(&uri)
-            .header("content-type", "application/json")
-            .body(axum::body::Body::from(if method == "post" {
-                "{}"
-            } else {
-                ""
-            }))
-            .unwrap();
-        let r = send(&app, req).await;
+        let body = (method == "post").then(|| json!({}));
+        let r = call(&app, method, &uri, body.as_ref()).await;
         let code = serde_json::from_slice::<Value>(&r.body)
             .ok()
             .and_then(|v| v["error"]["code"].as_str().map(str::to_string));
@@ -109,73 +141,79 @@ async fn the_document_lists_every_route_and_nothing_else() {
             "{method} {uri}: {}",
             r.status
         );
+        // Every operation states its responses, a summary and an id.
+        let op = &d.doc["paths"][path][method];
+        assert!(op["responses"].as_object().is_some_and(|r| !r.is_empty()));
+        assert!(op["summary"].is_string(), "{method} {path}: no summary");
+        assert!(op["operationId"].is_string(), "{method} {path}");
     }
+    // And a method the document does not list is not served.
+    let r = call(&app, "put", "/api/design", Some(&json!({}))).await;
+    assert_eq!(r.status, StatusCode::METHOD_NOT_ALLOWED);
     // Every $ref resolves.
-    let text = doc.to_string();
+    let text = d.doc.to_string();
     for part in text.split("\"#/components/schemas/").skip(1) {
         let name = &part[..part.find('"').unwrap()];
         assert!(
-            doc["components"]["schemas"].get(name).is_some(),
+            d.doc["components"]["schemas"].get(name).is_some(),
             "dangling $ref {name}"
         );
     }
-    // Every operation documents its responses.
-    for (path, item) in paths {
-        for (method, op) in item.as_object().unwrap() {
-            if method != "parameters" {
-                assert!(
-                    op["responses"].as_object().is_some_and(|r| !r.is_empty()),
-                    "{method} {path}"
-                );
-            }
-        }
-    }
 }
 
+/// Every operation of the document, called for real (with a good request, and with a bad
+/// one where it takes input): each answer must be one the document states. An operation
+/// the document gains without a case here fails the test.
 #[tokio::test]
-async fn the_schemas_validate_real_responses() {
+async fn every_operation_answers_as_documented() {
     let (app, _) = app();
-    let s = Schemas::load(&app).await;
+    let d = Doc::load(&app).await;
+    let mut covered: BTreeSet<(String, String)> = BTreeSet::new();
+    let mut hit = |method: &str, path: &str, r: &Resp| {
+        d.answer(method, path, r);
+        covered.insert((method.to_string(), path.to_string()));
+    };
 
-    // Requests: the benchmark and a full request validate; unknown fields do not.
-    let defaults = get(&app, "/api/defaults").await.json();
-    s.check("Defaults", &defaults);
-    s.check("DesignRequest", &defaults["design"]);
-    s.check("RobotParams", &defaults["robot"]);
-    s.check("ControllerParams", &defaults["controller"]);
-    s.check("SimulationParams", &defaults["simulation"]);
-    s.rejects(
-        "DesignRequest",
-        &json!({ "basis": "versine", "method": "l1", "colour": 1 }),
-    );
-    s.rejects("DesignRequest", &json!({ "method": "l1" }));
-    s.check(
-        "SweepRequest",
-        &json!({ "design": design("l1"), "points": 10, "target": { "kind": "max_gamma", "value": 2.0 } }),
-    );
-    s.rejects(
-        "SweepRequest",
-        &json!({ "design": design("l1"), "points": 501 }),
-    );
-
-    // Synchronous results.
+    // Synchronous computations, JSON and CSV, and their errors.
     for body in [
         design("l1"),
         design("closed_form"),
         json!({ "basis": "versine", "method": "l1", "segments": 4 }),
         json!({ "basis": "ramped_sinusoid", "method": "zv", "move_time": 3.0 }),
         design("bang_bang"),
+        json!({ "basis": "versine" }),
+        json!({ "basis": "versine", "method": "l1", "rho": -1 }),
     ] {
         let r = post(&app, "/api/design", &body).await;
-        assert_eq!(r.status, StatusCode::OK, "{}", r.text());
-        s.check("DesignResult", &r.json());
+        hit("post", "/api/design", &r);
     }
-    let r = post(&app, "/api/spectrum", &json!({ "design": design("l1") })).await;
-    s.check("Spectrum", &r.json());
-    let r = post(&app, "/api/sensitivity", &json!({ "design": design("l1") })).await;
-    s.check("Sensitivity", &r.json());
-    s.check("LinkModes", &get(&app, "/api/modes?theta2=1").await.json());
-    s.check("ModeTable", &get(&app, "/api/modes").await.json());
+    hit(
+        "post",
+        "/api/design",
+        &post(&app, "/api/design?format=csv", &design("zv")).await,
+    );
+    hit(
+        "post",
+        "/api/design",
+        &post_raw(&app, "/api/design", "{").await,
+    );
+    for body in [
+        json!({ "design": design("l1") }),
+        json!({ "profile": { "t": [0, 1, 2], "a": [1, -1, 0] } }),
+        json!({}),
+    ] {
+        hit("post", "/api/spectrum", &post(&app, "/api/spectrum", &body).await);
+    }
+    for body in [json!({ "design": design("l1") }), json!({ "design": design("l1"), "points": 1 })] {
+        hit(
+            "post",
+            "/api/sensitivity",
+            &post(&app, "/api/sensitivity", &body).await,
+        );
+    }
+    for uri in ["/api/modes?theta2=1", "/api/modes", "/api/modes?points=1", "/api/modes?format=csv"] {
+        hit("get", "/api/modes", &get(&app, uri).await);
+    }
     // Identification and scoring (SPEC §7) on a 5 Hz free decay.
     let t: Vec<f64> = (0..2000).map(|k| f64::from(k) / 200.0).collect();
     let a: Vec<f64> = t
@@ -183,137 +221,219 @@ async fn the_schemas_validate_real_responses() {
         .map(|&x| (-0.3 * x).exp() * (31.4 * x).cos())
         .collect();
     let id = json!({ "t": t, "a": [a], "free_decay": { "start": 0 } });
-    s.check("IdentifyRequest", &id);
+    d.check("IdentifyRequest", &id);
     let r = post(&app, "/api/identify", &id).await;
     assert_eq!(r.status, StatusCode::OK, "{}", r.text());
-    s.check("IdentifyResult", &r.json());
+    hit("post", "/api/identify", &r);
+    hit(
+        "post",
+        "/api/identify",
+        &post(&app, "/api/identify", &json!({ "t": [0, 1] })).await,
+    );
     let score = json!({ "identify": id, "design": design("l1"), "methods": ["l1", "mzv"] });
-    s.check("ScoreRequest", &score);
+    d.check("ScoreRequest", &score);
     let r = post(&app, "/api/score", &score).await;
     assert_eq!(r.status, StatusCode::OK, "{}", r.text());
-    s.check("ScoreResult", &r.json());
-    s.check("Health", &get(&app, "/healthz").await.json());
+    hit("post", "/api/score", &r);
 
-    // Errors.
-    for r in [
-        post_raw(&app, "/api/design", "{").await,
-        post(&app, "/api/design", &json!({ "basis": "versine" })).await,
-        post(
-            &app,
-            "/api/design",
-            &json!({ "basis": "versine", "method": "l1", "rho": -1 }),
-        )
-        .await,
-        get(&app, "/api/jobs/nope").await,
-        get(&app, "/api/nothing").await,
+    // Reference and pages.
+    for (path, uri) in [
+        ("/api/defaults", "/api/defaults"),
+        ("/api/openapi.json", "/api/openapi.json"),
+        ("/healthz", "/healthz"),
+        ("/", "/"),
+        ("/static/{path}", "/static/js/main.js"),
+        ("/static/{path}", "/static/nothing.js"),
+        ("/docs/{name}", "/docs/api.md"),
+        ("/docs/{name}", "/docs/nothing.md"),
     ] {
-        s.check("Error", &r.json());
+        hit("get", path, &get(&app, uri).await);
     }
 
-    // Jobs: the 202, a finished sweep and simulation with their results.
-    let r = post(
-        &app,
+    // Jobs: a sweep, a robot simulation, a modal one and a failing one, each through every
+    // job URL; an unknown job too.
+    let sweep = json!({
+        "design": { "basis": "ramped_sinusoid", "method": "l1", "move_time": 3.0 },
+        "points": 4, "methods": ["l1", "zv"], "simulate": true,
+        "target": { "kind": "least_residual_vibration" }
+    });
+    let modal = json!({
+        "design": design("zv"),
+        "plant": { "kind": "modal", "modes": [15.3], "damping": [0.02] }
+    });
+    let failing = json!({ "design": design("l1"), "controller": {
+        "kp": [1e8, 1e8], "kv": [1e4, 1e4],
+        "quantization": false, "velocity": "exact", "dac": false, "saturation": false
+    } });
+    let mut ids = Vec::new();
+    for (path, body) in [
+        ("/api/sweep", &sweep),
+        ("/api/simulate", &json!({ "design": design("l1") })),
+        ("/api/simulate", &modal),
+        ("/api/simulate", &failing),
+    ] {
+        let r = post(&app, path, body).await;
+        assert_eq!(r.status, StatusCode::ACCEPTED, "{path}: {}", r.text());
+        hit("post", path, &r);
+        ids.push(r.json()["id"].as_str().unwrap().to_string());
+    }
+    hit(
+        "post",
         "/api/sweep",
-        &json!({
-            "design": { "basis": "ramped_sinusoid", "method": "l1", "move_time": 3.0 },
-            "points": 4, "methods": ["l1", "zv"], "simulate": true,
-            "target": { "kind": "least_residual_vibration" }
-        }),
-    )
-    .await;
-    assert_eq!(r.status, StatusCode::ACCEPTED, "{}", r.text());
-    s.check("Job", &r.json());
-    let id = r.json()["id"].as_str().unwrap().to_string();
-    let done = wait_job(&app, &id, Duration::from_secs(120))
-        .await
-        .pop()
-        .unwrap();
-    assert_eq!(done["status"], "done", "{done}");
-    s.check("Job", &done);
-    s.check("SweepResult", &done["result"]);
-    s.check(
-        "SweepResult",
-        &get(&app, &format!("/api/jobs/{id}/result")).await.json(),
+        &post(&app, "/api/sweep", &json!({ "design": design("l1"), "points": 501 })).await,
     );
-
-    let id = start_job(&app, "/api/simulate", &json!({ "design": design("l1") })).await;
-    let done = wait_job(&app, &id, Duration::from_secs(60))
-        .await
-        .pop()
-        .unwrap();
-    s.check("Job", &done);
-    s.check("SimulationResult", &done["result"]);
-    s.rejects("SweepResult", &done["result"]);
-
-    // Bad input is a 422 at submit; what fails a job is the simulation itself, here gains
-    // the 2 kHz loop cannot hold.
-    let id = start_job(
-        &app,
+    hit(
+        "post",
         "/api/simulate",
-        &json!({ "design": design("l1"), "controller": {
-            "kp": [1e8, 1e8], "kv": [1e4, 1e4],
-            "quantization": false, "velocity": "exact", "dac": false, "saturation": false
-        } }),
-    )
-    .await;
-    let failed = wait_job(&app, &id, Duration::from_secs(60))
-        .await
-        .pop()
-        .unwrap();
-    assert_eq!(failed["status"], "failed", "{failed}");
-    assert_eq!(failed["error"]["code"], "diverged", "{failed}");
-    s.check("Job", &failed);
+        &post(&app, "/api/simulate", &json!({ "plant": { "kind": "pendulum" } })).await,
+    );
+    let mut statuses = Vec::new();
+    for id in &ids {
+        let done = wait_job(&app, id, Duration::from_secs(120)).await;
+        statuses.push(done.last().unwrap()["status"].clone());
+        for uri in [format!("/api/jobs/{id}"), format!("/api/jobs/{id}/result")] {
+            let path = uri.replace(id.as_str(), "{id}");
+            hit("get", &path, &get(&app, &uri).await);
+        }
+        hit(
+            "get",
+            "/api/jobs/{id}/result",
+            &get(&app, &format!("/api/jobs/{id}/result?format=csv")).await,
+        );
+        // The stream of a finished job: its one event's data is a Job.
+        let r = get(&app, &format!("/api/jobs/{id}/events")).await;
+        hit("get", "/api/jobs/{id}/events", &r);
+        let data: Vec<Value> = r
+            .text()
+            .lines()
+            .filter_map(|l| l.strip_prefix("data:"))
+            .map(|l| serde_json::from_str(l.trim()).unwrap())
+            .collect();
+        assert!(!data.is_empty(), "{}", r.text());
+        for job in &data {
+            d.check("Job", job);
+        }
+        hit(
+            "delete",
+            "/api/jobs/{id}",
+            &delete(&app, &format!("/api/jobs/{id}")).await,
+        );
+    }
+    assert_eq!(statuses, ["done", "done", "done", "failed"]);
+    for uri in [
+        "/api/jobs/nope",
+        "/api/jobs/nope/result",
+        "/api/jobs/nope/events",
+    ] {
+        hit("get", &uri.replace("nope", "{id}"), &get(&app, uri).await);
+    }
+    hit("delete", "/api/jobs/{id}", &delete(&app, "/api/jobs/nope").await);
+
+    assert_eq!(covered, d.operations(), "operations without a case here");
+}
+
+#[tokio::test]
+async fn the_request_schemas_hold_the_defaults_and_refuse_what_the_server_refuses() {
+    let (app, _) = app();
+    let d = Doc::load(&app).await;
+    let defaults = get(&app, "/api/defaults").await.json();
+    d.check("Defaults", &defaults);
+    d.check("DesignRequest", &defaults["design"]);
+    d.check("RobotParams", &defaults["robot"]);
+    d.check("ControllerParams", &defaults["controller"]);
+    d.check("SimulationParams", &defaults["simulation"]);
+    d.rejects(
+        "DesignRequest",
+        &json!({ "basis": "versine", "method": "l1", "colour": 1 }),
+    );
+    d.rejects("DesignRequest", &json!({ "method": "l1" }));
+    d.check(
+        "SweepRequest",
+        &json!({ "design": design("l1"), "points": 10, "target": { "kind": "max_gamma", "value": 2.0 } }),
+    );
+    d.rejects(
+        "SweepRequest",
+        &json!({ "design": design("l1"), "points": 501 }),
+    );
+    // Each default the document states is the one the server applies: the benchmark
+    // request as /api/defaults returns it has every design default.
+    let props = &d.doc["components"]["schemas"]["DesignRequest"]["properties"];
+    for (name, schema) in props.as_object().unwrap() {
+        if let Some(default) = schema.get("default") {
+            assert_eq!(
+                default.as_f64(),
+                defaults["design"][name].as_f64(),
+                "design.{name}"
+            );
+        }
+    }
 }
 
 /// Issue 10, item 9: the document states the limits a fuzzer's generated requests need.
 #[tokio::test]
 async fn the_document_states_the_limits_of_spectrum_sweep_and_modes() {
     let (app, _) = app();
-    let s = Schemas::load(&app).await;
+    let d = Doc::load(&app).await;
     // Spectrum: exactly one of design and profile.
-    s.rejects("SpectrumRequest", &json!({}));
-    s.rejects(
+    d.rejects("SpectrumRequest", &json!({}));
+    d.rejects(
         "SpectrumRequest",
         &json!({"design": design("zv"), "profile": {"t": [0, 1], "a": [0, 0]}}),
     );
-    s.check(
+    d.check(
         "SpectrumRequest",
         &json!({"profile": {"t": [0, 1], "a": [0, 0]}}),
     );
-    s.rejects("SpectrumRequest", &json!({"profile": {"t": [0], "a": [0]}}));
-    s.rejects(
+    d.rejects("SpectrumRequest", &json!({"profile": {"t": [0], "a": [0]}}));
+    d.rejects(
         "SpectrumRequest",
         &json!({"design": design("zv"), "omega_max": 0}),
     );
-    // Modes > 0, ρ_min > 0, segments even, the window's bounds.
-    s.rejects(
+    d.rejects(
+        "SpectrumRequest",
+        &json!({"design": design("zv"), "points": 15}),
+    );
+    // Modes > 0, ρ_min > 0, segments even, the window's bounds, pairs of two.
+    d.rejects(
         "DesignRequest",
         &json!({"basis": "versine", "method": "l1", "modes": [0]}),
     );
-    s.rejects(
+    d.rejects(
+        "DesignRequest",
+        &json!({"basis": "versine", "method": "l1", "modes": [[3.0], [0]]}),
+    );
+    d.rejects(
         "DesignRequest",
         &json!({"basis": "versine", "method": "l1", "segments": 3}),
     );
-    s.rejects(
+    d.rejects(
         "DesignRequest",
         &json!({"basis": "versine", "method": "l1", "window": 0.6}),
     );
-    s.rejects(
+    d.rejects(
         "SweepRequest",
         &json!({"design": design("l1"), "rho_min": 0}),
     );
-    s.check(
+    d.check(
         "SweepRequest",
         &json!({"design": design("l1"), "rho_min": 1e-3}),
     );
-    let doc = &s.doc;
-    let params = doc["paths"]["/api/modes"]["get"]["parameters"]
+    d.rejects("ControllerParams", &json!({"kp": [1.0]}));
+    d.rejects(
+        "SensitivityRequest",
+        &json!({"design": design("l1"), "damping": [0.95]}),
+    );
+    d.rejects(
+        "SensitivityRequest",
+        &json!({"design": design("l1"), "points": 2002}),
+    );
+    let params = d.doc["paths"]["/api/modes"]["get"]["parameters"]
         .as_array()
         .unwrap();
     let points = params.iter().find(|p| p["name"] == "points").unwrap();
     assert_eq!(points["schema"]["maximum"], 1000);
     // The SSE data is a Job.
-    let events = &doc["paths"]["/api/jobs/{id}/events"]["get"]["responses"]["200"]["content"]["text/event-stream"];
+    let events = &d.doc["paths"]["/api/jobs/{id}/events"]["get"]["responses"]["200"]["content"]["text/event-stream"];
     assert_eq!(events["x-event-data"]["$ref"], "#/components/schemas/Job");
     // An unknown job is a 404 before its query is read.
     let r = get(&app, "/api/jobs/0/result?format=null").await;
