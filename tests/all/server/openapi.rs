@@ -57,7 +57,10 @@ impl Doc {
             self.doc["components"]["schemas"].get(name).is_some(),
             "no schema {name}"
         );
-        let errors = self.errors(&json!({ "$ref": format!("#/components/schemas/{name}") }), instance);
+        let errors = self.errors(
+            &json!({ "$ref": format!("#/components/schemas/{name}") }),
+            instance,
+        );
         assert!(errors.is_empty(), "{name}: {}", errors.join("; "));
     }
 
@@ -86,9 +89,9 @@ impl Doc {
                 .unwrap_or("")
                 .trim()
                 .to_string();
-            let entry = content
-                .get(&media)
-                .unwrap_or_else(|| panic!("{method} {path} {status}: media type {media:?} not documented"));
+            let entry = content.get(&media).unwrap_or_else(|| {
+                panic!("{method} {path} {status}: media type {media:?} not documented")
+            });
             if media == "application/json" {
                 let errors = self.errors(&entry["schema"], &r.json());
                 assert!(
@@ -202,16 +205,28 @@ async fn every_operation_answers_as_documented() {
         json!({ "profile": { "t": [0, 1, 2], "a": [1, -1, 0] } }),
         json!({}),
     ] {
-        hit("post", "/api/spectrum", &post(&app, "/api/spectrum", &body).await);
+        hit(
+            "post",
+            "/api/spectrum",
+            &post(&app, "/api/spectrum", &body).await,
+        );
     }
-    for body in [json!({ "design": design("l1") }), json!({ "design": design("l1"), "points": 1 })] {
+    for body in [
+        json!({ "design": design("l1") }),
+        json!({ "design": design("l1"), "points": 1 }),
+    ] {
         hit(
             "post",
             "/api/sensitivity",
             &post(&app, "/api/sensitivity", &body).await,
         );
     }
-    for uri in ["/api/modes?theta2=1", "/api/modes", "/api/modes?points=1", "/api/modes?format=csv"] {
+    for uri in [
+        "/api/modes?theta2=1",
+        "/api/modes",
+        "/api/modes?points=1",
+        "/api/modes?format=csv",
+    ] {
         hit("get", "/api/modes", &get(&app, uri).await);
     }
     // Identification and scoring (SPEC §7) on a 5 Hz free decay.
@@ -280,12 +295,22 @@ async fn every_operation_answers_as_documented() {
     hit(
         "post",
         "/api/sweep",
-        &post(&app, "/api/sweep", &json!({ "design": design("l1"), "points": 501 })).await,
+        &post(
+            &app,
+            "/api/sweep",
+            &json!({ "design": design("l1"), "points": 501 }),
+        )
+        .await,
     );
     hit(
         "post",
         "/api/simulate",
-        &post(&app, "/api/simulate", &json!({ "plant": { "kind": "pendulum" } })).await,
+        &post(
+            &app,
+            "/api/simulate",
+            &json!({ "plant": { "kind": "pendulum" } }),
+        )
+        .await,
     );
     let mut statuses = Vec::new();
     for id in &ids {
@@ -327,7 +352,11 @@ async fn every_operation_answers_as_documented() {
     ] {
         hit("get", &uri.replace("nope", "{id}"), &get(&app, uri).await);
     }
-    hit("delete", "/api/jobs/{id}", &delete(&app, "/api/jobs/nope").await);
+    hit(
+        "delete",
+        "/api/jobs/{id}",
+        &delete(&app, "/api/jobs/nope").await,
+    );
 
     assert_eq!(covered, d.operations(), "operations without a case here");
 }
