@@ -10,13 +10,16 @@
 //! - [`progress`]: the one progress and cancel type of every long computation and job.
 //! - [`budget`]: what a request will cost, from its fields, before any work.
 //! - [`table`]: every result as a table, written as CSV; the checked JSON writer.
-//! - [`server`]: the REST API and the browser page over the two.
+//! - [`server`]: the REST API and the browser page over the two. Its OpenAPI document is
+//!   derived from the types, so it needs the `openapi` feature (on by default): without it
+//!   the library is the core alone, and its types carry no schema derives.
 
 pub mod budget;
 pub mod identify;
 pub mod modal;
 pub mod progress;
 pub mod robot;
+#[cfg(feature = "openapi")]
 pub mod server;
 pub mod shaping;
 pub mod study;

@@ -9,6 +9,8 @@
 //!
 //! Also here: the vendored uPlot matches the version pinned in package.json.
 
+#![cfg(feature = "openapi")]
+
 mod browser {
     pub mod server;
     pub mod webdriver;

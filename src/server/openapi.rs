@@ -84,17 +84,17 @@ pub fn document() -> &'static Value {
 #[derive(Deserialize, ToSchema)]
 #[serde(untagged)]
 pub enum SimulationBody {
-    Robot(SimulationRequest),
-    Modal(ModalSimulationRequest),
+    Robot(Box<SimulationRequest>),
+    Modal(Box<ModalSimulationRequest>),
 }
 
 /// A finished job's result: a simulation's (the robot's or a modal plant's) or a sweep's.
 #[derive(Serialize, ToSchema)]
 #[serde(untagged)]
 pub enum JobResult {
-    Simulation(SimulationResult),
-    ModalSimulation(ModalSimulationResult),
-    Sweep(SweepResult),
+    Simulation(Box<SimulationResult>),
+    ModalSimulation(Box<ModalSimulationResult>),
+    Sweep(Box<SweepResult>),
 }
 
 /// What `GET /api/modes` answers: one θ2's modes, or a table.

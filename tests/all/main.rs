@@ -8,6 +8,7 @@
 mod identify;
 mod qp;
 mod robot;
+#[cfg(feature = "openapi")]
 mod server;
 mod shaping;
 mod shaping_reference;
