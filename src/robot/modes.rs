@@ -59,7 +59,6 @@ impl ModeTable {
 
 /// The link modes of a planned move at one instant.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct MoveModes {
     /// Time in the move (s).
     pub time: f64,

@@ -10,7 +10,7 @@
 //!
 //! A new field of a request type is documented by its derive; a new numeric field gets its
 //! bounds by joining the limits table; a new route by its `#[utoipa::path]` and one
-//! `routes!` line in its module. `tests/server/openapi.rs` sends a request to every path of
+//! `routes!` line in its module. `tests/all/server/openapi.rs` sends a request to every path of
 //! the document and validates each answer against the schema documented for its status.
 
 use std::collections::BTreeMap;

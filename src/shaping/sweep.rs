@@ -13,7 +13,6 @@ use crate::progress::Progress;
 
 /// The numbers of one design of a sweep.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct SweepMetrics {
     pub gamma: f64,
     pub scale: f64,
@@ -29,7 +28,6 @@ pub struct SweepMetrics {
 
 /// One ρ of a sweep: its metrics, or why that design failed (the others still count).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct SweepPoint {
     pub rho: f64,
     pub metrics: Option<SweepMetrics>,
