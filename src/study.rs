@@ -207,6 +207,7 @@ pub struct MethodSweep {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub simulated: Option<SimulatedColumns>,
     /// The index of this method's best point for the target, if any point meets it.
+    #[cfg_attr(feature = "openapi", schema(required = true))]
     pub best: Option<usize>,
 }
 
@@ -250,10 +251,13 @@ pub struct SweepResult {
     pub rho: Vec<f64>,
     pub methods: Vec<MethodSweep>,
     pub simulated: bool,
+    #[cfg_attr(feature = "openapi", schema(required = true))]
     pub target: Option<Target>,
     /// The best point over every method; null without a target or if no point meets it.
+    #[cfg_attr(feature = "openapi", schema(required = true))]
     pub best: Option<Best>,
     /// Why there is no best, when a target was given but none is.
+    #[cfg_attr(feature = "openapi", schema(required = true))]
     pub best_reason: Option<String>,
 }
 

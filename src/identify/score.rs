@@ -127,6 +127,7 @@ pub struct ScoreResult {
     pub rows: Vec<ScoreRow>,
     /// The row with the least remaining vibration among those within the caps (ties: the
     /// shorter, then the gentler); `null` when none is.
+    #[cfg_attr(feature = "openapi", schema(required = true))]
     pub recommended: Option<ScoreRow>,
     pub skipped: Vec<SkippedMethod>,
     /// The damping ratios used, and the design's modes (rad/s).

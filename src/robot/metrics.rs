@@ -90,6 +90,7 @@ pub struct Metrics {
     pub acceleration_signal: AccelerationSignal,
     /// The bandwidth of that signal (Hz): the accelerometers'
     /// (`simulation.accelerometer_bandwidth_hz`), `null` for the exact p̈.
+    #[cfg_attr(feature = "openapi", schema(required = true))]
     pub acceleration_bandwidth_hz: Option<f64>,
 }
 

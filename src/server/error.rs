@@ -33,6 +33,7 @@ pub struct ErrorBody {
     /// What was wrong and what is accepted.
     pub message: String,
     /// The request field at fault, as a path (`design.modes[1]`), or null.
+    #[schema(required = true)]
     pub field: Option<String>,
 }
 

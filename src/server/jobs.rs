@@ -153,6 +153,7 @@ pub struct JobView<'a> {
     pub progress: f64,
     /// Seconds since it was submitted, since it started running, and how long it ran.
     pub age_s: f64,
+    #[schema(required = true)]
     pub run_time_s: Option<f64>,
     pub url: String,
     pub events_url: String,

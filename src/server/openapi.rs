@@ -2,7 +2,8 @@
 //! written: the paths from the router itself ([`api`] registers every route through its
 //! `#[utoipa::path]`, so a route is served only if it is documented), the schemas from the
 //! request and response types (`utoipa::ToSchema`, derived in the core behind the `openapi`
-//! feature), and the bounds from the limits tables (`shaping::limits`, `robot::limits`):
+//! feature), and the bounds from the limits tables (`shaping::limits` for the design,
+//! spectrum and sensitivity requests, `study::limits`, `robot::limits`, and the modes query's):
 //! [`finish`] writes each descriptor's range, integer type, default, unit and reason onto its
 //! field, keyed by the field's path, so the document states exactly what validation enforces
 //! and no bound is written twice. Request schemas are closed (`additionalProperties: false`,
@@ -111,8 +112,9 @@ pub struct Error {
     pub error: ErrorBody,
 }
 
-/// The error responses of an operation, as `responses(..., Errors<...>)` lists them: each
-/// status with what it means here, all with the [`Error`] envelope.
+/// The error responses of an operation, as the `*Errors` types below give them to
+/// `#[utoipa::path(responses(...))]`: each status with what it means, all with the
+/// [`Error`] envelope.
 fn errors(codes: &[u16]) -> BTreeMap<String, RefOr<ApiResponse>> {
     codes
         .iter()

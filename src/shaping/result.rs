@@ -28,6 +28,7 @@ pub struct SolverReport {
     pub active_rows: usize,
     /// KKT residuals of the QP at the returned solution (worst over versine segments);
     /// null when no QP was solved.
+    #[cfg_attr(feature = "openapi", schema(required = true))]
     pub kkt: Option<KktResiduals>,
     /// True when the answer came from a design cache rather than a solve: `time_ms` is then
     /// the time to look it up, not to solve.
@@ -115,6 +116,7 @@ pub struct DesignResult {
     pub fit_error_l1: f64,
     /// The objective the method minimised (fit + ρ E_ω), at the solver's solution before
     /// any rescaling; mean over distinct versine segments; null for the comparators.
+    #[cfg_attr(feature = "openapi", schema(required = true))]
     pub objective: Option<f64>,
     /// What the fitted solution was divided by to give B*: SF = max|f_B| for closed_form
     /// (thesis eq. 3.8; at ρ = 0 it shows the Gibbs overshoot), the grid peak for a
