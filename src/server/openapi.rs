@@ -245,6 +245,12 @@ fn finish(doc: &mut Value) {
         }
     }
     design_relations(schemas);
+    // As many accelerations as times.
+    let accelerations = FieldLimit {
+        field: "profile.a",
+        ..limits::PROFILE_SAMPLES
+    };
+    apply_at(schemas, "SpectrumRequest", &accelerations);
     // A sampled profile's mode list and window take the design's bounds.
     apply_at(schemas, "SpectrumRequest", &limits::MODES);
     apply_at(schemas, "SpectrumRequest", &limits::MODE);
