@@ -4,7 +4,7 @@
 //! request and response types (`utoipa::ToSchema`, derived in the core behind the `openapi`
 //! feature), and the bounds from the limits tables (`shaping::limits` for the design,
 //! spectrum and sensitivity requests, `study::limits`, `robot::limits`, and the modes query's):
-//! [`finish`] writes each descriptor's range, integer type, default, unit and reason onto its
+//! `finish` writes each descriptor's range, integer type, default, unit and reason onto its
 //! field, keyed by the field's path, so the document states exactly what validation enforces
 //! and no bound is written twice. Request schemas are closed (`additionalProperties: false`,
 //! as the types deny unknown fields).
