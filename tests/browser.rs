@@ -1,7 +1,9 @@
 //! The browser workbench, end to end: real headless Chromium (Debian's `chromium`, driven
 //! over WebDriver by `chromedriver`) against the real server binary. Each step saves a
-//! screenshot under `target/browser/` for a person to look at, and the test prints the two
-//! speed figures of issue 5: slider change → redrawn chart (median of 20) and page load.
+//! screenshot under `target/browser/` for a person to look at, and the test prints two speed
+//! figures and writes them to `target/browser/timings.json`: slider change → redrawn profile
+//! and spectrum (median and max of 20 changes over ρ = 1e-4..1e3, issue 9) and page load.
+//! Neither is asserted (a shared machine is noisy); run it on a release build to measure.
 //!
 //! Without Chromium the test fails, so CI (`scripts/test`, which installs it) cannot pass
 //! silently; set `CMDSHAPE_SKIP_BROWSER=1` to skip it on a machine without a browser.
@@ -263,41 +265,41 @@ fn check_csv(path: &Path, expect_rows: Option<usize>) -> (Vec<String>, usize) {
     (header, rows.len())
 }
 
-#[test]
-fn workbench_end_to_end_in_headless_chromium() {
+/// Chromium and chromedriver; None (the test skips, saying so) when one is missing and
+/// `CMDSHAPE_SKIP_BROWSER=1`, a panic when one is missing otherwise.
+fn browser_programs(test: &str) -> Option<(PathBuf, PathBuf)> {
     let chromium = find_program("CHROMIUM", &["chromium", "chromium-browser"]);
     let chromedriver = find_program("CHROMEDRIVER", &["chromedriver"]);
-    let (chromium, chromedriver) = match (chromium, chromedriver) {
-        (Some(c), Some(d)) => (c, d),
+    match (chromium, chromedriver) {
+        (Some(c), Some(d)) => Some((c, d)),
         _ => {
             if std::env::var("CMDSHAPE_SKIP_BROWSER").as_deref() == Ok("1") {
                 eprintln!(
-                    "\n*** SKIPPING the browser test: chromium or chromedriver is missing and \
-                     CMDSHAPE_SKIP_BROWSER=1. scripts/test installs them (apt: chromium \
+                    "\n*** SKIPPING the {test} browser test: chromium or chromedriver is missing \
+                     and CMDSHAPE_SKIP_BROWSER=1. scripts/test installs them (apt: chromium \
                      chromium-driver). ***\n"
                 );
-                return;
+                return None;
             }
             panic!(
-                "chromium and chromedriver are needed for the browser test (Debian packages \
-                 chromium and chromium-driver; scripts/test installs them). Set \
+                "chromium and chromedriver are needed for the {test} browser test (Debian \
+                 packages chromium and chromium-driver; scripts/test installs them). Set \
                  CMDSHAPE_SKIP_BROWSER=1 to skip it deliberately."
             );
         }
-    };
-
-    let dir = out_dir();
-    for e in fs::read_dir(&dir).unwrap().flatten() {
-        if e.path().extension().and_then(|x| x.to_str()) == Some("png") {
-            let _ = fs::remove_file(e.path());
-        }
     }
+}
+
+/// The real server (its log in `dir`) and a 1280 × 2400 Chromium session on it, its profile
+/// in `dir/profile` and its downloads in `dir/downloads` (both emptied first); None when the
+/// browser test is skipped. The server lives as long as the first of the pair.
+fn start_run(test: &str, dir: &Path) -> Option<(Server, Run)> {
+    let (chromium, chromedriver) = browser_programs(test)?;
     let downloads = dir.join("downloads");
-    let profile = dir.join("chromium-profile");
+    let profile = dir.join("profile");
     let _ = fs::remove_dir_all(&downloads);
     let _ = fs::remove_dir_all(&profile);
     fs::create_dir_all(&downloads).unwrap();
-
     let server = Server::start(&dir.join("server.log"));
     let d = Driver::start(Options {
         chromium: &chromium,
@@ -312,12 +314,34 @@ fn workbench_end_to_end_in_headless_chromium() {
         .timeout_global(Some(SECS(60)))
         .build()
         .into();
-    let mut run = Run {
+    let run = Run {
         d,
-        dir: dir.clone(),
+        dir: dir.to_path_buf(),
         shot: 0,
         http,
         base: server.url.clone(),
+    };
+    Some((server, run))
+}
+
+/// The ρ of 20 slider changes log-spaced over 1e-4..1e3, as the slider (step 0.01 in
+/// log10 ρ) takes them.
+fn timed_slider_positions() -> Vec<f64> {
+    (0..20)
+        .map(|i| (100.0 * (-4.0 + 7.0 * i as f64 / 19.0)).round() / 100.0)
+        .collect()
+}
+
+#[test]
+fn workbench_end_to_end_in_headless_chromium() {
+    let dir = out_dir();
+    for e in fs::read_dir(&dir).unwrap().flatten() {
+        if e.path().extension().and_then(|x| x.to_str()) == Some("png") {
+            let _ = fs::remove_file(e.path());
+        }
+    }
+    let Some((server, mut run)) = start_run("workbench", &dir) else {
+        return;
     };
     let all_drawn = "const d = window.cmdshape && window.cmdshape.draws;
         return !!(d && d.profile && d.spectrum && d.sens && d.modes)";
@@ -368,27 +392,34 @@ fn workbench_end_to_end_in_headless_chromium() {
     println!("rho slider: Γ {gamma0} → {gamma1} at ρ = {rho_now}");
     run.screenshot("rho-moved");
 
-    // ---- slider change → redrawn chart, median of 20
+    // ---- slider change → redrawn profile and spectrum, 20 changes over ρ = 1e-4..1e3.
+    // "Redrawn" is the page's `cmdshape:step` mark (static/js/design.js): set once the
+    // profile's and the spectrum's uPlot setData of that step's one response have run.
     let mut times = Vec::new();
     let mut frames = Vec::new();
-    for i in 0..20 {
-        let v = -3.0 + 0.25 * i as f64;
+    let mut rhos = Vec::new();
+    for (i, v) in timed_slider_positions().into_iter().enumerate() {
         let r = run
             .d
             .exec_async(
                 "const v = arguments[0], done = arguments[arguments.length - 1];
                  const s = document.getElementById('rho-slider');
-                 const want = +(10 ** Number(String(v))).toPrecision(3);
+                 s.value = String(v);
+                 const want = +(10 ** Number(s.value)).toPrecision(3);
+                 const before = { profile: window.cmdshape.draws.profile.count,
+                                  spectrum: window.cmdshape.draws.spectrum.count };
                  let t0, fin = false;
                  const on = (e) => {
-                   if (e.detail.name !== 'profile' || e.detail.rho !== want || fin) return;
+                   if (e.detail.rho !== want || fin) return;
                    fin = true;
-                   window.removeEventListener('cmdshape:draw', on);
+                   window.removeEventListener('cmdshape:step', on);
                    const drawn = e.detail.at - t0;
-                   requestAnimationFrame(() => done({ drawn, frame: performance.now() - t0 }));
+                   const d = window.cmdshape.draws;
+                   const charts = { profile: d.profile.count > before.profile && d.profile.rho === want,
+                                    spectrum: d.spectrum.count > before.spectrum && d.spectrum.rho === want };
+                   requestAnimationFrame(() => done({ drawn, frame: performance.now() - t0, rho: want, charts }));
                  };
-                 window.addEventListener('cmdshape:draw', on);
-                 s.value = String(v);
+                 window.addEventListener('cmdshape:step', on);
                  t0 = performance.now();
                  s.dispatchEvent(new Event('input', { bubbles: true }));
                  setTimeout(() => { if (!fin) { fin = true; done({ timeout: true }); } }, 15000);",
@@ -397,11 +428,22 @@ fn workbench_end_to_end_in_headless_chromium() {
             .expect("slider timing script");
         assert!(
             r.get("timeout").is_none(),
-            "no redraw after slider change {i}"
+            "no redraw after slider change {i} (slider {v})"
         );
+        assert_eq!(
+            r["charts"],
+            json!({"profile": true, "spectrum": true}),
+            "change {i}: both charts drew ρ = {} before the step's mark",
+            r["rho"]
+        );
+        rhos.push(r["rho"].as_f64().unwrap());
         times.push(r["drawn"].as_f64().unwrap());
         frames.push(r["frame"].as_f64().unwrap());
     }
+    assert!(
+        rhos.first() == Some(&1e-4) && rhos.last() == Some(&1e3),
+        "the timed changes span ρ = 1e-4..1e3: {rhos:?}"
+    );
     let (mut t_sorted, mut f_sorted) = (times.clone(), frames.clone());
     let slider_median = median(&mut t_sorted);
     let frame_median = median(&mut f_sorted);
@@ -1139,16 +1181,29 @@ fn workbench_end_to_end_in_headless_chromium() {
         wall_load
     );
     println!(
-        "SLIDER → REDRAW: median {slider_median:.1} ms over 20 changes (max {slider_max:.1} ms; to the next frame: median {frame_median:.1} ms); all: {:?}",
-        times
-            .iter()
-            .map(|t| (t * 10.0).round() / 10.0)
+        "SLIDER → REDRAWN PROFILE AND SPECTRUM ({} build): median {slider_median:.1} ms, max {slider_max:.1} ms over 20 changes, ρ = 1e-4..1e3 (to the next frame: median {frame_median:.1} ms); ρ → ms: {:?}",
+        if cfg!(debug_assertions) {
+            "debug"
+        } else {
+            "release"
+        },
+        rhos.iter()
+            .zip(&times)
+            .map(|(r, t)| (*r, (t * 10.0).round() / 10.0))
             .collect::<Vec<_>>()
     );
     println!("screenshots: {}", dir.display());
     let figures = json!({
-        "slider_to_redraw_ms": { "median": slider_median, "max": slider_max,
-                                 "median_to_next_frame": frame_median, "all": times },
+        "slider_to_redraw_ms": {
+            "what": "slider input event → the page's cmdshape:step mark, set after the uPlot \
+                     setData of the profile and the spectrum of that step's one response",
+            "median": slider_median, "max": slider_max,
+            "median_to_next_frame": frame_median,
+            "rho": rhos, "all": times, "to_next_frame": frames,
+            "changes": rhos.iter().zip(&times).zip(&frames)
+                .map(|((r, t), f)| json!({"rho": r, "ms": t, "to_next_frame_ms": f}))
+                .collect::<Vec<_>>(),
+        },
         "page_load_ms": { "all_first_charts": nav["charts"], "dom_content_loaded": nav["dcl"],
                           "load_event": nav["load"], "first_profile": nav["profile"],
                           "wall_clock_with_webdriver": wall_load },
@@ -1229,14 +1284,8 @@ fn vendored_uplot_matches_package_json() {
 /// the server is answered 403 or 415, and the page reads nothing (issue 10, item 1).
 #[test]
 fn a_page_of_another_origin_cannot_drive_the_server() {
-    let chromium = find_program("CHROMIUM", &["chromium", "chromium-browser"]);
-    let chromedriver = find_program("CHROMEDRIVER", &["chromedriver"]);
-    let (Some(chromium), Some(chromedriver)) = (chromium, chromedriver) else {
-        if std::env::var("CMDSHAPE_SKIP_BROWSER").as_deref() == Ok("1") {
-            eprintln!("\n*** SKIPPING the cross-origin browser test: no chromium. ***\n");
-            return;
-        }
-        panic!("chromium and chromedriver are needed (or CMDSHAPE_SKIP_BROWSER=1)");
+    let Some((chromium, chromedriver)) = browser_programs("cross-origin") else {
+        return;
     };
     if std::env::var_os("CMDSHAPE_TEST_URL").is_some() {
         eprintln!(
@@ -1408,42 +1457,13 @@ fn klipper_two_modes_csv() -> String {
 /// and Simulate on the modal plant of the identified modes showing its metrics.
 #[test]
 fn identify_panel_upload_use_modes_simulate_modal() {
-    let chromium = find_program("CHROMIUM", &["chromium", "chromium-browser"]);
-    let chromedriver = find_program("CHROMEDRIVER", &["chromedriver"]);
-    let (Some(chromium), Some(chromedriver)) = (chromium, chromedriver) else {
-        if std::env::var("CMDSHAPE_SKIP_BROWSER").as_deref() == Ok("1") {
-            eprintln!("\n*** SKIPPING the Identify browser test: no chromium. ***\n");
-            return;
-        }
-        panic!("chromium and chromedriver are needed (or CMDSHAPE_SKIP_BROWSER=1)");
-    };
     let dir = out_dir().join("identify");
     let _ = fs::remove_dir_all(&dir);
     fs::create_dir_all(&dir).unwrap();
     let csv_path = dir.join("raw_data_x.csv");
     fs::write(&csv_path, klipper_two_modes_csv()).unwrap();
-    let server = Server::start(&dir.join("server.log"));
-    let downloads = dir.join("downloads");
-    fs::create_dir_all(&downloads).unwrap();
-    let d = Driver::start(Options {
-        chromium: &chromium,
-        chromedriver: &chromedriver,
-        user_data_dir: &dir.join("profile"),
-        download_dir: &downloads,
-        width: 1280,
-        height: 2400,
-    })
-    .expect("start chromedriver and a Chromium session");
-    let http: ureq::Agent = ureq::Agent::config_builder()
-        .timeout_global(Some(SECS(60)))
-        .build()
-        .into();
-    let mut run = Run {
-        d,
-        dir: dir.clone(),
-        shot: 0,
-        http,
-        base: server.url.clone(),
+    let Some((server, mut run)) = start_run("Identify", &dir) else {
+        return;
     };
     run.d.goto(&server.url).expect("open the page");
     run.wait(

@@ -10,11 +10,11 @@ use axum::http::HeaderMap;
 use axum::response::Response;
 use axum::routing::post;
 
-use super::download::{FormatQuery, negotiate, respond};
+use super::download::{Format, FormatQuery, negotiate, respond};
 use super::error::AppError;
-use super::extract::{ApiJson, ApiQuery};
+use super::extract::{ApiJson, ApiQuery, WithOutput};
 use super::{AppState, Lane};
-use crate::shaping::{DesignRequest, Method, SensitivityRequest, SpectrumRequest};
+use crate::shaping::{DesignRequest, Method, Output, SensitivityRequest, SpectrumRequest};
 
 pub fn routes() -> Router<AppState> {
     Router::new()
@@ -32,18 +32,53 @@ async fn design(
     State(state): State<AppState>,
     ApiQuery(query): ApiQuery<FormatQuery>,
     headers: HeaderMap,
-    ApiJson(req): ApiJson<DesignRequest>,
+    WithOutput(req, output): WithOutput<DesignRequest>,
 ) -> Result<Response, AppError> {
     let how = negotiate(&query, &headers);
     validate_design(&req, "")?;
     state.config.budget.check_design(&req, "")?;
+    check_output(&state, &req, &output, how.format)?;
     let designs = Arc::clone(&state.designs);
     state
         .compute(design_lane(&req), move |_| {
-            let result = designs.design(&req)?;
+            let result = designs.design_with(&req, &output)?;
             respond(result, how)
         })
         .await
+}
+
+/// A design's `output` before any work: in range, within the budget, and only for JSON (a
+/// CSV is the whole table at the controller rate: the download).
+fn check_output(
+    state: &AppState,
+    req: &DesignRequest,
+    output: &Output,
+    format: Format,
+) -> Result<(), AppError> {
+    if output.is_whole() {
+        return Ok(());
+    }
+    if format == Format::Csv {
+        return Err(AppError::invalid(
+            "invalid_parameter",
+            "output",
+            "output shapes the JSON report only: a CSV is the whole table at sample_rate \
+             (drop output, or ask for JSON)",
+        ));
+    }
+    output.validate()?;
+    let budget = &state.config.budget;
+    if let Some(o) = &output.spectrum {
+        budget
+            .check_spectrum(&o.request(req))
+            .map_err(|e| AppError::from(e).within("output.spectrum"))?;
+    }
+    if let Some(o) = &output.sensitivity {
+        budget
+            .check_sensitivity(&o.request(req))
+            .map_err(|e| AppError::from(e).within("output.sensitivity"))?;
+    }
+    Ok(())
 }
 
 async fn spectrum(

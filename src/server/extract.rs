@@ -16,6 +16,7 @@ use serde::de::DeserializeOwned;
 
 use super::AppState;
 use super::error::{AppError, join_field};
+use crate::shaping::Output;
 
 /// A JSON request body; rejections are [`AppError`]s.
 #[derive(Debug, Clone)]
@@ -95,6 +96,39 @@ fn check_json_content_type(headers: &axum::http::HeaderMap) -> Result<(), AppErr
             ),
         ))
     }
+}
+
+/// A JSON request body with its `output` member taken apart: the route's request `T`, and
+/// what the response should carry ([`Output`]; its default when the body has none). Every
+/// route that returns a design report reads its body this way, so `output` means the same
+/// on each; errors in it name `output.…`.
+#[derive(Debug, Clone)]
+pub struct WithOutput<T>(pub T, pub Output);
+
+impl<S, T> FromRequest<S> for WithOutput<T>
+where
+    S: Send + Sync,
+    AppState: FromRef<S>,
+    T: DeserializeOwned,
+{
+    type Rejection = AppError;
+
+    async fn from_request(req: Request, state: &S) -> Result<Self, Self::Rejection> {
+        let ApiJson(mut body) = ApiJson::<serde_json::Value>::from_request(req, state).await?;
+        let output = match body.as_object_mut().and_then(|o| o.remove("output")) {
+            Some(v) => from_value(v, "output")?,
+            None => Output::default(),
+        };
+        Ok(WithOutput(from_value(body, "")?, output))
+    }
+}
+
+/// Deserialise a parsed JSON value found at `parent`, errors naming `parent.field`.
+fn from_value<T: DeserializeOwned>(value: serde_json::Value, parent: &str) -> Result<T, AppError> {
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let path = join_field(parent, &e.path().to_string());
+        json_error(&path, e.into_inner())
+    })
 }
 
 /// Deserialise a JSON document, mapping serde's errors onto the envelope: 400 for bytes that

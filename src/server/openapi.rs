@@ -173,6 +173,43 @@ fn design_request_schema() -> Value {
     closed(&["basis", "method"], Value::Object(props))
 }
 
+/// A design request's `output` (`shaping::Output`) and its spectrum and sensitivity options,
+/// their limits from `limits::OUTPUT` and the spectrum's and sensitivity's own.
+fn output_schemas() -> (Value, Value, Value) {
+    let mut points = limit_schema(&crate::shaping::limits::PROFILE_POINTS);
+    points["description"] = json!(format!(
+        "the profile f* evaluated at this many evenly spaced times t_k = k T / (N − 1), both ends included; absent: at sample_rate. {}",
+        points["description"].as_str().unwrap_or("")
+    ));
+    let output = closed(
+        &[],
+        json!({
+            "profile_points": points,
+            "trajectory": boolean("include the motor trajectories at sample_rate (default true)"),
+            "spectrum": r("SpectrumOptions"),
+            "sensitivity": r("SensitivityOptions"),
+        }),
+    );
+    let spectrum = closed(
+        &[],
+        json!({
+            "omega_max": { "type": "number", "exclusiveMinimum": 0, "maximum": 10000, "description": "highest frequency (rad/s), default 60" },
+            "points": { "type": "integer", "minimum": 16, "maximum": 20001, "description": "default 1201" },
+        }),
+    );
+    let sensitivity = closed(
+        &[],
+        json!({
+            "ratio_min": { "type": "number", "exclusiveMinimum": 0, "maximum": 10, "description": "ω/ω_design, below ratio_max, default 0.5" },
+            "ratio_max": { "type": "number", "exclusiveMinimum": 0, "maximum": 10, "description": "default 1.5" },
+            "points": { "type": "integer", "minimum": 2, "maximum": 2001, "description": "default 201" },
+            "damping": { "type": "array", "items": { "type": "number", "minimum": 0, "maximum": 0.9 }, "minItems": 1, "maxItems": 8 },
+            "tolerance": { "type": "number", "exclusiveMinimum": 0, "description": "residual amplitude tolerated (rad per rad moved), default 0.01" },
+        }),
+    );
+    (output, spectrum, sensitivity)
+}
+
 /// A robot, controller or simulation section: its non-numeric fields `others`, and every
 /// numeric field from `robot::limits::FIELDS` (a pair as an array of 2 of its element's
 /// schema; the optional fields nullable). Relations to other fields are in the descriptions.
@@ -315,7 +352,6 @@ fn schemas() -> Value {
             "solver",
             "move_time",
             "profile",
-            "trajectory",
         ],
         json!({
             "basis": one_of(&["ramped_sinusoid", "versine"]),
@@ -339,8 +375,13 @@ fn schemas() -> Value {
             "move_time": num("s"),
             "profile": object(&["t", "f"], json!({ "t": nums(), "f": nums() })),
             "trajectory": r("MotorTrajectory"),
+            "spectrum": r("Spectrum"),
+            "sensitivity": r("Sensitivity"),
         }),
     );
+    let (output, spectrum_options, sensitivity_options) = output_schemas();
+    let mut design_route_request = design_request.clone();
+    design_route_request["properties"]["output"] = r("Output");
     let mut spectrum_request = closed(
         &[],
         json!({
@@ -705,6 +746,10 @@ fn schemas() -> Value {
         "MotorTrajectory": trajectory,
         "MotorTrajectoryRequest": trajectory_request,
         "DesignResult": design_result,
+        "DesignRouteRequest": design_route_request,
+        "Output": output,
+        "SpectrumOptions": spectrum_options,
+        "SensitivityOptions": sensitivity_options,
         "SpectrumRequest": spectrum_request,
         "Spectrum": spectrum,
         "SensitivityRequest": sensitivity_request,
@@ -1045,9 +1090,9 @@ fn paths() -> Value {
     identify_op["post"]["parameters"] = json!(params);
     json!({
         "/api/design": compute_op(
-            "Design a command (any method, comparators included)",
-            "DesignRequest", "DesignResult",
-            "one row per sample at sample_rate: t_s,f,motor1_acceleration_rad_s2,motor1_velocity_rad_s,motor1_position_rad,motor2_…"),
+            "Design a command (any method, comparators included); `output` says what the JSON answer carries",
+            "DesignRouteRequest", "DesignResult",
+            "one row per sample at sample_rate: t_s,f,motor1_acceleration_rad_s2,motor1_velocity_rad_s,motor1_position_rad,motor2_… (no output with CSV)"),
         "/api/spectrum": compute_op(
             "|A(ω)| of a design or a sampled profile, with its windows and troughs",
             "SpectrumRequest", "Spectrum",

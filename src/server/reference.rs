@@ -167,6 +167,7 @@ async fn defaults(State(state): State<AppState>) -> Result<Response, AppError> {
             "grid_points_per_harmonic_min": limits::GRID_POINTS_PER_HARMONIC,
             "samples_max": limits::SAMPLES_MAX,
         },
+        "output_limits": { "fields": limits::OUTPUT },
         "robot": RobotParams::default(),
         "controller": ControllerParams::default(),
         "simulation": SimulationParams::default(),

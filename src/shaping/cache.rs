@@ -9,9 +9,10 @@ use std::collections::VecDeque;
 use std::sync::Mutex;
 use std::time::Instant;
 
+use super::command::Shape;
 use super::design::{Solved, solve};
 use super::{
-    DesignRequest, DesignResult, Sensitivity, SensitivityRequest, ShapingError, Spectrum,
+    DesignRequest, DesignResult, Output, Sensitivity, SensitivityRequest, ShapingError, Spectrum,
     SpectrumRequest, SweepMetrics,
 };
 use crate::progress::Progress;
@@ -61,7 +62,16 @@ impl DesignCache {
 
     /// [`super::design`], through the cache.
     pub fn design(&self, req: &DesignRequest) -> Result<DesignResult, ShapingError> {
-        super::report::design_in(req, Some(self))
+        super::report::design_in(req, &Output::default(), Some(self))
+    }
+
+    /// [`super::design_with`], through the cache.
+    pub fn design_with(
+        &self,
+        req: &DesignRequest,
+        output: &Output,
+    ) -> Result<DesignResult, ShapingError> {
+        super::report::design_in(req, output, Some(self))
     }
 
     /// [`super::spectrum`], through the cache.
@@ -75,12 +85,12 @@ impl DesignCache {
         req: &SpectrumRequest,
         progress: &Progress,
     ) -> Result<Spectrum, ShapingError> {
-        super::spectrum::spectrum_in(req, Some(self), progress)
+        super::spectrum::spectrum_in(req, Source::Cache(self), progress)
     }
 
     /// [`super::sensitivity`], through the cache.
     pub fn sensitivity(&self, req: &SensitivityRequest) -> Result<Sensitivity, ShapingError> {
-        super::sensitivity::sensitivity_in(req, Some(self))
+        super::sensitivity::sensitivity_in(req, Source::Cache(self))
     }
 
     /// [`super::summarize`], through the cache.
@@ -97,5 +107,26 @@ pub(crate) fn solve_in(
     match cache {
         Some(c) => c.solve(req),
         None => solve(req, &[]),
+    }
+}
+
+/// Where a spectrum or a sensitivity gets its design's shape.
+pub(crate) enum Source<'a> {
+    /// Solved afresh.
+    Fresh,
+    /// Looked up in a cache first.
+    Cache(&'a DesignCache),
+    /// Already solved for the same request (a design report's `output`).
+    Solved(&'a Shape),
+}
+
+impl Source<'_> {
+    /// The shape of the validated request `req`.
+    pub(crate) fn shape(&self, req: &DesignRequest) -> Result<Shape, ShapingError> {
+        match self {
+            Source::Fresh => Ok(solve(req, &[])?.shape),
+            Source::Cache(c) => Ok(c.solve(req)?.shape),
+            Source::Solved(shape) => Ok((*shape).clone()),
+        }
     }
 }

@@ -35,6 +35,22 @@ impl ShapingError {
         }
     }
 
+    /// The same error with its field named under `parent` (`points` → `output.spectrum.points`).
+    pub fn within(self, parent: &str) -> Self {
+        match self {
+            ShapingError::InvalidParameter {
+                field,
+                value,
+                expected,
+            } => ShapingError::InvalidParameter {
+                field: format!("{parent}.{field}"),
+                value,
+                expected,
+            },
+            e => e,
+        }
+    }
+
     pub(crate) fn invalid(
         field: impl Into<String>,
         value: impl std::fmt::Display,

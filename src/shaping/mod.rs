@@ -9,6 +9,7 @@ mod command;
 mod design;
 mod error;
 mod grid;
+mod output;
 mod qp;
 mod quadrature;
 mod report;
@@ -22,8 +23,9 @@ mod trajectory;
 pub use cache::DesignCache;
 pub use design::shaper;
 pub use error::ShapingError;
+pub use output::{Output, SensitivityOptions, SpectrumOptions};
 pub(crate) use report::trajectory_end;
-pub use report::{DB_FLOOR, db, design, motor_trajectory};
+pub use report::{DB_FLOOR, db, design, design_with, motor_trajectory};
 pub use request::{Basis, DesignRequest, Method, Modes, QpSolver, defaults, limits};
 pub use result::{DesignResult, KktResiduals, Profile, SolverReport, Window};
 pub use sensitivity::{

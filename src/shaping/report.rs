@@ -1,10 +1,14 @@
 //! From a solved design to its report (SPEC §2, §3): windows, the two attenuations, the
-//! sampled profile and the motor trajectories of the move.
+//! sampled profile and the motor trajectories of the move, and what a request's `output`
+//! adds (the spectrum and sensitivity of the same solve, SPEC §3, §5).
 
-use super::cache::{DesignCache, solve_in};
+use super::cache::{DesignCache, Source, solve_in};
 use super::command::Shape;
 use super::design::{Solved, window_frequencies};
-use super::{Basis, DesignRequest, DesignResult, MotorTrajectory, Profile, ShapingError, Window};
+use super::{
+    Basis, DesignRequest, DesignResult, MotorTrajectory, Output, Profile, ShapingError, Window,
+};
+use crate::progress::Progress;
 
 type C64 = nalgebra::Complex<f64>;
 
@@ -155,19 +159,57 @@ pub(crate) fn trajectory(req: &DesignRequest, shape: &Shape) -> (Profile, MotorT
     (Profile { t, f }, traj)
 }
 
+/// The profile f* at `n` evenly spaced times over the move, t_k = k T / (n − 1), exact
+/// (the command evaluated, not the sample_rate grid decimated).
+fn profile_at(req: &DesignRequest, shape: &Shape, n: usize) -> Profile {
+    let tt = req.move_time;
+    let last = (n - 1) as f64;
+    let taus: Vec<f64> = (0..n).map(|k| k as f64 / last).collect();
+    let (f, _) = shape.sample(&taus);
+    let t = taus.iter().map(|&tau| (tau * tt).min(tt)).collect();
+    Profile { t, f }
+}
+
 /// Design a command and report everything SPEC §2 lists: the entry point of the core.
 /// Always solves afresh; [`DesignCache::design`] looks the design up first.
 pub fn design(req: &DesignRequest) -> Result<DesignResult, ShapingError> {
-    design_in(req, None)
+    design_in(req, &Output::default(), None)
+}
+
+/// [`design`], reporting what `output` asks: the profile at `output.profile_points`, the
+/// trajectories or not, and the design's spectrum and sensitivity, all of one solve.
+pub fn design_with(req: &DesignRequest, output: &Output) -> Result<DesignResult, ShapingError> {
+    design_in(req, output, None)
 }
 
 pub(crate) fn design_in(
     req: &DesignRequest,
+    output: &Output,
     cache: Option<&DesignCache>,
 ) -> Result<DesignResult, ShapingError> {
     req.validate()?;
+    output.validate()?;
     let solved = solve_in(req, cache)?;
-    Ok(result(req, solved))
+    let shape = solved.shape.clone();
+    let source = || Source::Solved(&shape);
+    let spectrum = match &output.spectrum {
+        Some(o) => Some(
+            super::spectrum::spectrum_in(&o.request(req), source(), &Progress::new())
+                .map_err(|e| e.within("output.spectrum"))?,
+        ),
+        None => None,
+    };
+    let sensitivity = match &output.sensitivity {
+        Some(o) => Some(
+            super::sensitivity::sensitivity_in(&o.request(req), source())
+                .map_err(|e| e.within("output.sensitivity"))?,
+        ),
+        None => None,
+    };
+    let mut r = result(req, solved, output);
+    r.spectrum = spectrum;
+    r.sensitivity = sensitivity;
+    Ok(r)
 }
 
 /// The desired motor trajectories of the move the request designs.
@@ -177,9 +219,17 @@ pub fn motor_trajectory(req: &DesignRequest) -> Result<MotorTrajectory, ShapingE
     Ok(trajectory(req, &solved.shape).1)
 }
 
-pub(crate) fn result(req: &DesignRequest, solved: Solved) -> DesignResult {
+pub(crate) fn result(req: &DesignRequest, solved: Solved, output: &Output) -> DesignResult {
     let att = attenuation(req, &solved.shape);
-    let (profile, traj) = trajectory(req, &solved.shape);
+    let shape = &solved.shape;
+    let (profile, traj) = match (output.profile_points, output.trajectory) {
+        (Some(n), false) => (profile_at(req, shape, n), None),
+        (Some(n), true) => (profile_at(req, shape, n), Some(trajectory(req, shape).1)),
+        (None, keep) => {
+            let (p, tr) = trajectory(req, shape);
+            (p, keep.then_some(tr))
+        }
+    };
     let bb = bang_bang_acceleration(req);
     let (gamma, scale) = solved.shape.gamma_and_scale();
     let (coefficients, alphas, segment_gamma) = match &solved.shape {
@@ -218,5 +268,7 @@ pub(crate) fn result(req: &DesignRequest, solved: Solved) -> DesignResult {
         move_time: req.move_time,
         profile,
         trajectory: traj,
+        spectrum: None,
+        sensitivity: None,
     }
 }

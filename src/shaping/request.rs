@@ -546,6 +546,21 @@ pub mod limits {
         EI_TOLERANCE,
     ];
 
+    /// The points of a report's profile when a request's `output` sets them
+    /// ([`crate::shaping::Output`]).
+    pub const PROFILE_POINTS: FieldLimit = count(
+        "profile_points",
+        "",
+        2,
+        20_001,
+        None,
+        "output: the profile evaluated at this many evenly spaced times, both ends included; \
+         a chart needs no more than its width in pixels; none (the sample_rate grid) by default",
+    );
+
+    /// Every limit of a request's `output`.
+    pub const OUTPUT: [FieldLimit; 1] = [PROFILE_POINTS];
+
     /// grid_points ≥ this × harmonics.
     pub const GRID_POINTS_PER_HARMONIC: usize = 8;
     /// 600 s at 2 kHz: the longest move at the controller rate (sample_rate × move_time).

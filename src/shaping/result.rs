@@ -3,6 +3,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::request::{Basis, Method};
+use super::sensitivity::Sensitivity;
+use super::spectrum::Spectrum;
 use super::trajectory::MotorTrajectory;
 
 /// What the QP solver did. For `closed_form` and the comparators no QP is solved:
@@ -76,7 +78,8 @@ pub struct Window {
     pub residual_magnitude: f64,
 }
 
-/// The normalised profile f*(t) sampled at the request's `sample_rate`.
+/// The normalised profile f*(t): sampled at the request's `sample_rate`, or at the
+/// `output.profile_points` a request asked for.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Profile {
     /// Time (s).
@@ -128,6 +131,13 @@ pub struct DesignResult {
     pub solver: SolverReport,
     pub move_time: f64,
     pub profile: Profile,
-    /// Desired motor trajectories at `sample_rate`.
-    pub trajectory: MotorTrajectory,
+    /// Desired motor trajectories at `sample_rate`; absent when `output.trajectory` is false.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trajectory: Option<MotorTrajectory>,
+    /// The design's spectrum, when `output.spectrum` asked for it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spectrum: Option<Spectrum>,
+    /// The design's sensitivity, when `output.sensitivity` asked for it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensitivity: Option<Sensitivity>,
 }

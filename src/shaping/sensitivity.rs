@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::cache::{DesignCache, solve_in};
+use super::cache::Source;
 use super::{DesignRequest, ShapingError};
 
 type C64 = nalgebra::Complex<f64>;
@@ -30,19 +30,19 @@ pub struct SensitivityRequest {
     pub tolerance: f64,
 }
 
-fn default_ratio_min() -> f64 {
+pub(super) fn default_ratio_min() -> f64 {
     0.5
 }
-fn default_ratio_max() -> f64 {
+pub(super) fn default_ratio_max() -> f64 {
     1.5
 }
-fn default_points() -> usize {
+pub(super) fn default_points() -> usize {
     201
 }
-fn default_damping() -> Vec<f64> {
+pub(super) fn default_damping() -> Vec<f64> {
     vec![0.0, 0.05, 0.1]
 }
-fn default_tolerance() -> f64 {
+pub(super) fn default_tolerance() -> f64 {
     0.01
 }
 
@@ -129,12 +129,12 @@ fn band(ratio: &[f64], amp: &[f64], tol: f64) -> Option<Band> {
 
 /// The sensitivity curves of a design or comparator, one per (mode, damping).
 pub fn sensitivity(req: &SensitivityRequest) -> Result<Sensitivity, ShapingError> {
-    sensitivity_in(req, None)
+    sensitivity_in(req, Source::Fresh)
 }
 
 pub(crate) fn sensitivity_in(
     req: &SensitivityRequest,
-    cache: Option<&DesignCache>,
+    source: Source<'_>,
 ) -> Result<Sensitivity, ShapingError> {
     let d = &req.design;
     d.validate()?;
@@ -197,7 +197,7 @@ pub(crate) fn sensitivity_in(
             "a number > 0",
         ));
     }
-    let shape = solve_in(d, cache)?.shape;
+    let shape = source.shape(d)?;
     let ratio: Vec<f64> = (0..req.points)
         .map(|k| {
             req.ratio_min + (req.ratio_max - req.ratio_min) * k as f64 / (req.points - 1) as f64

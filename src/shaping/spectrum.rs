@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::cache::{DesignCache, solve_in};
+use super::cache::Source;
 use super::command::Shape;
 use super::design::window_frequencies;
 use super::report::db;
@@ -43,10 +43,10 @@ pub struct SpectrumRequest {
     pub window: Option<f64>,
 }
 
-fn default_omega_max() -> f64 {
+pub(super) fn default_omega_max() -> f64 {
     60.0
 }
-fn default_points() -> usize {
+pub(super) fn default_points() -> usize {
     1201
 }
 
@@ -158,20 +158,20 @@ fn check_profile(p: &SampledProfile) -> Result<(), ShapingError> {
 
 /// The spectrum of a design or of a sampled profile (SPEC §3).
 pub fn spectrum(req: &SpectrumRequest) -> Result<Spectrum, ShapingError> {
-    spectrum_in(req, None, &Progress::new())
+    spectrum_in(req, Source::Fresh, &Progress::new())
 }
 
 /// [`spectrum`], stopping with [`ShapingError::Cancelled`] soon after `progress` is
 /// cancelled: it is checked before each frequency, so a long posted profile stops within one
 /// transform of it.
 pub fn spectrum_with(req: &SpectrumRequest, progress: &Progress) -> Result<Spectrum, ShapingError> {
-    spectrum_in(req, None, progress)
+    spectrum_in(req, Source::Fresh, progress)
 }
 
-/// [`spectrum_with`], the design looked up in `cache` first when there is one.
+/// [`spectrum_with`], the design's shape from `source`.
 pub(crate) fn spectrum_in(
     req: &SpectrumRequest,
-    cache: Option<&DesignCache>,
+    source: Source<'_>,
     progress: &Progress,
 ) -> Result<Spectrum, ShapingError> {
     let go_on = || {
@@ -221,7 +221,7 @@ pub(crate) fn spectrum_in(
                 ));
             }
             d.validate()?;
-            let shape = solve_in(d, cache)?.shape;
+            let shape = source.shape(d)?;
             let t = d.move_time;
             let bb = Shape::bang_bang();
             (

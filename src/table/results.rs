@@ -8,14 +8,18 @@ use crate::shaping::{DesignResult, Sensitivity, Spectrum};
 use crate::study::{SweepResult, method_name};
 
 /// One row per sample at the controller rate: t, f*, and each motor's desired
-/// acceleration, velocity and position.
+/// acceleration, velocity and position (t and f* alone for a report without its trajectory).
 impl Tabular for DesignResult {
     fn name(&self) -> &'static str {
         "design"
     }
 
     fn table(&self) -> Result<Table, TableError> {
-        let tr = &self.trajectory;
+        let Some(tr) = &self.trajectory else {
+            return Ok(Table::new()
+                .num("t_s", self.profile.t.clone())
+                .num("f", self.profile.f.clone()));
+        };
         let mut table = Table::new()
             .num("t_s", tr.t.clone())
             .num("f", self.profile.f.clone());

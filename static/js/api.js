@@ -60,8 +60,6 @@ export async function api(path, opts = {}) {
 export const defaults = (signal) => api("/api/defaults", { signal });
 export const design = (request, signal) =>
   api("/api/design", { method: "POST", body: request, signal });
-export const spectrum = (body, signal) =>
-  api("/api/spectrum", { method: "POST", body, signal });
 export const sensitivity = (body, signal) =>
   api("/api/sensitivity", { method: "POST", body, signal });
 export const modes = (theta2List, signal) =>

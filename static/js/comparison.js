@@ -93,7 +93,8 @@ export async function refreshComparators(s) {
         return;
       }
       try {
-        rowFor(m).result = await designCached(comparatorReq(s, m));
+        // the table shows numbers only: no trajectory, the profile's two ends
+        rowFor(m).result = await designCached(comparatorReq(s, m), { profile_points: 2, trajectory: false });
       } catch (e) {
         rowFor(m).result = null;
         if (m === "bang_bang") showError("comparators", e, "method");

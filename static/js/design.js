@@ -1,6 +1,8 @@
-// The live design: the profile and spectrum charts and the numbers of the current design,
-// redrawn on every change of a design field (live while ρ moves), and the comparators and
-// the sensitivity asked for after them.
+// The live design: the profile and spectrum charts, the numbers and the sensitivity of the
+// current design, redrawn on every change of a design field (live while ρ moves) from ONE
+// request per step — POST /api/design with an `output` asking for the profile at the points
+// a chart draws, no trajectory (unless the chart shows the motor acceleration), and the
+// design's spectrum and sensitivity of the same solve — and the comparators asked for after.
 
 import * as adapt from "./adapt.js";
 import { refreshComparators, updateCompareCurrent } from "./comparison.js";
@@ -8,47 +10,55 @@ import { clearErrors, setStatus, showError } from "./errors.js";
 import { fmt, hz } from "./format.js";
 import { showNumbers } from "./numbers.js";
 import { designValid, liveReq, onChange, plots, state } from "./page.js";
-import { channel, designCached, spectrumCached } from "./requests.js";
-import { sensSoon } from "./sensitivity.js";
+import { channel, designCached } from "./requests.js";
+import { showSensitivity, sensitivityFailed } from "./sensitivity.js";
 import * as stale from "./stale.js";
 
 const $ = (id) => document.getElementById(id);
+
+/** Points of the drawn profile: about the chart's width in pixels (docs/api.md, `output`). */
+export const PROFILE_POINTS = 801;
+
+/** The `output` of a live design: what its charts draw, nothing more. */
+export const liveOutput = (s, extra = {}) => ({ profile_points: PROFILE_POINTS, trajectory: s.yaxis === "a", ...extra });
+
+/** Tells listeners (the browser test's timing) that both charts of a step are drawn. */
+function stepDrawn(meta) {
+  const at = performance.now();
+  performance.mark("cmdshape:step", { detail: meta });
+  window.dispatchEvent(new CustomEvent("cmdshape:step", { detail: { ...meta, at } }));
+}
 
 const designChannel = channel(
   async (s, signal) => {
     const overlays = s.overlays.filter((m) => m !== s.method);
     const [cur, ...ov] = await Promise.all([
-      designCached(liveReq(s, s.method), signal),
-      ...overlays.map((m) => designCached(liveReq(s, m), signal)),
+      designCached(liveReq(s, s.method), liveOutput(s, { spectrum: {}, sensitivity: {} }), signal),
+      ...overlays.map((m) => designCached(liveReq(s, m), liveOutput(s), signal)),
     ]);
     return { cur, ov };
   },
   ({ cur, ov }, s, { seq, ms }) => {
     clearErrors("design");
+    clearErrors("spectrum");
+    const sp = adapt.spectrum(cur.spectrum);
     plots.profile.draw({ current: cur, overlays: ov, yaxis: s.yaxis, moveTime: s.move_time, seq, rho: s.rho });
+    plots.spectrum.draw({ current: sp, windows: sp.windows, seq, rho: s.rho });
+    stepDrawn({ seq, rho: s.rho });
     showNumbers(cur);
+    showTroughs(sp);
     updateCompareCurrent(cur, s);
     stale.drawn("design", s);
+    stale.drawn("spectrum", s);
+    showSensitivity(cur.sensitivity, s);
     if (designValid(state)) setStatus(`design ${fmt(cur.solver?.time_ms, 3)} ms · round trip ${fmt(ms, 3)} ms`);
   },
   (e, s) => {
     showError("design", e, "method");
     setStatus("design failed", "error");
     stale.failed("design", s, e);
-  },
-);
-
-const spectrumChannel = channel(
-  async (s, signal) => adapt.spectrum(await spectrumCached(liveReq(s, s.method), signal)),
-  (sp, s, { seq }) => {
-    clearErrors("spectrum");
-    plots.spectrum.draw({ current: sp, windows: sp.windows, seq, rho: s.rho });
-    showTroughs(sp);
-    stale.drawn("spectrum", s);
-  },
-  (e, s) => {
-    showError("spectrum", e, "method");
     stale.failed("spectrum", s, e);
+    sensitivityFailed(e, s);
   },
 );
 
@@ -76,12 +86,10 @@ function showTroughs(sp) {
 
 let compTimer = null;
 
-/** Asks for the current design (live: keep the request in flight), then the rest. */
+/** Asks for the current design (live: keep the request in flight), then the comparators. */
 export function redrawDesign({ live, onlyRho }) {
   const s = state;
   designChannel.push(s, { replace: !live });
-  spectrumChannel.push(s, { replace: !live });
-  sensSoon(onlyRho ? 150 : 0);
   if (!onlyRho) {
     clearTimeout(compTimer);
     compTimer = setTimeout(() => designValid(state) && refreshComparators(state), 60);

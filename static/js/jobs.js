@@ -5,7 +5,7 @@
 //
 // Progress is polled (GET /api/jobs/{id}) rather than streamed from /events: an SSE stream
 // holds one of the browser's six HTTP/1.1 connections to the server for the whole job, and
-// two running jobs plus the live design, spectrum and sensitivity requests of a slider drag
+// two running jobs plus the live design requests of a slider drag and the comparators
 // would then queue behind each other.
 
 import * as api from "./api.js";

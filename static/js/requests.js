@@ -1,7 +1,7 @@
-// How the page asks for designs, spectra and sensitivities: a live channel that keeps one
-// request in flight and only the newest waiting (so a slider drag redraws at the speed of
-// the server and a stale answer never overwrites a newer one), and a cache of the answers
-// that do not change with ρ (the comparators').
+// How the page asks for designs and sensitivities: a live channel that keeps one request in
+// flight and only the newest waiting (so a slider drag redraws at the speed of the server
+// and a stale answer never overwrites a newer one), and a cache of the answers that do not
+// change with ρ (the comparators').
 
 import * as api from "./api.js";
 import { keyOf } from "./page.js";
@@ -67,15 +67,11 @@ function cached(key, make) {
   return cache.get(key);
 }
 
-export function designCached(req, signal) {
-  if (!FIT_METHODS.includes(req.method)) return cached(`d|${keyOf(req)}`, () => api.design(req));
-  return api.design(req, signal);
-}
-
-export function spectrumCached(req, signal) {
-  const body = { design: req };
-  if (!FIT_METHODS.includes(req.method)) return cached(`s|${keyOf(req)}`, () => api.spectrum(body));
-  return api.spectrum(body, signal);
+/** A design of `req`; `output` (POST /api/design's `output`) says what the answer carries. */
+export function designCached(req, output, signal) {
+  const body = output ? { ...req, output } : req;
+  if (!FIT_METHODS.includes(req.method)) return cached(`d|${keyOf(body)}`, () => api.design(body));
+  return api.design(body, signal);
 }
 
 export function sensitivityCached(req, signal) {

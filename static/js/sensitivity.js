@@ -1,10 +1,11 @@
 // The sensitivity panel: the residual vibration against ω/ω_design of the current design
-// beside the ZV, ZVD and EI shapers, for the chosen mode and damping.
+// (from the design's own answer, design.js) beside the ZV, ZVD and EI shapers (asked once per
+// move and modes: they do not change with ρ), for the chosen mode and damping.
 
 import * as adapt from "./adapt.js";
 import { clearErrors, showError } from "./errors.js";
 import { fmt } from "./format.js";
-import { comparatorReq, designValid, liveReq, onChange, plots, state } from "./page.js";
+import { comparatorReq, keyOf, onChange, plots, state } from "./page.js";
 import { COLORS, METHOD_LABELS } from "./plots.js";
 import { channel, sensitivityCached } from "./requests.js";
 import * as stale from "./stale.js";
@@ -13,28 +14,42 @@ import { comparatorUnavailable } from "./state.js";
 const $ = (id) => document.getElementById(id);
 const SHAPERS = ["zv", "zvd", "ei"];
 
-const sensChannel = channel(
-  async (s, signal) => {
-    const methods = [s.method, ...SHAPERS];
-    const out = await Promise.all(
-      methods.map((m, i) =>
-        i > 0 && comparatorUnavailable(s, m)
-          ? null
-          : sensitivityCached(i === 0 ? liveReq(s, m) : comparatorReq(s, m), i === 0 ? signal : undefined),
-      ),
-    );
-    return out.map((r) => r && adapt.sensitivity(r));
-  },
-  (results, s) => {
+const shaperChannel = channel(
+  async ({ s }) =>
+    Promise.all(SHAPERS.map((m) => (comparatorUnavailable(s, m) ? null : sensitivityCached(comparatorReq(s, m)).then(adapt.sensitivity)))),
+  (shapers, { s, current }) => {
     clearErrors("sensitivity");
-    drawSensitivity(results, s);
+    last = { s, current, shapers };
+    drawSensitivity([current, ...shapers], s);
     stale.drawn("sensitivity", s);
   },
-  (e, s) => {
+  (e, { s }) => {
     showError("sensitivity", e, "method");
     stale.failed("sensitivity", s, e);
   },
 );
+
+let last = null; // what the chart shows: {s, current, shapers}
+
+/**
+ * Draws `sens`, the sensitivity of the state `s`'s design (its `output.sensitivity`), beside
+ * the shapers': at once when theirs are known for this move, else once they arrive.
+ */
+export function showSensitivity(sens, s) {
+  const current = adapt.sensitivity(sens);
+  if (last && keyOf(comparatorReq(last.s, "zv")) === keyOf(comparatorReq(s, "zv"))) {
+    last = { ...last, s, current };
+    drawSensitivity([current, ...last.shapers], s);
+    stale.drawn("sensitivity", s);
+    return;
+  }
+  shaperChannel.push({ s, current });
+}
+
+/** The design of `s` failed: the sensitivity shown is not of it. */
+export function sensitivityFailed(e, s) {
+  stale.failed("sensitivity", s, e);
+}
 
 function drawSensitivity(results, s) {
   const [cur] = results;
@@ -75,21 +90,8 @@ function drawSensitivity(results, s) {
   if (curves.length) plots.sens.draw({ curves, tolerance: cur.tolerance });
 }
 
-/** Asks for the sensitivity of the current state, if its design fields pass their checks. */
-function sensNow() {
-  if (designValid(state)) sensChannel.push(state);
-}
-
-let sensTimer = null;
-
-/** Asks after `ms` (a ρ drag asks less often: the sensitivity is the slowest request). */
-export function sensSoon(ms) {
-  clearTimeout(sensTimer);
-  sensTimer = setTimeout(sensNow, ms);
-}
-
 export function bind() {
   onChange((c) => {
-    if (c.has("sens_mode", "sens_zeta")) sensNow();
+    if (c.has("sens_mode", "sens_zeta") && last) drawSensitivity([last.current, ...last.shapers], state);
   });
 }

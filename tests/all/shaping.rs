@@ -369,7 +369,10 @@ fn trajectories_start_and_end_at_rest_on_target() {
     for mut r in cases {
         r.sample_rate = 2000.0;
         let d = design(&r).unwrap();
-        let tr = &d.trajectory;
+        let tr = d
+            .trajectory
+            .as_ref()
+            .expect("the whole report has the trajectory");
         assert_eq!(tr.t.len(), 4001);
         assert_eq!(*tr.t.last().unwrap(), r.move_time);
         for (m, &dl) in r.displacement.iter().enumerate() {
@@ -578,16 +581,14 @@ fn sampled_spectrum_agrees_with_the_closed_form() {
     let res = design(&d).unwrap();
     // The unit-move command is the motor acceleration over the motor displacement.
     let dm = d.gear_ratio * d.displacement[0];
-    let a: Vec<f64> = res.trajectory.acceleration[0]
-        .iter()
-        .map(|x| x / dm)
-        .collect();
+    let tr = res
+        .trajectory
+        .as_ref()
+        .expect("the whole report has the trajectory");
+    let a: Vec<f64> = tr.acceleration[0].iter().map(|x| x / dm).collect();
     let sampled = spectrum(&SpectrumRequest {
         design: None,
-        profile: Some(SampledProfile {
-            t: res.trajectory.t.clone(),
-            a,
-        }),
+        profile: Some(SampledProfile { t: tr.t.clone(), a }),
         omega_max: 60.0,
         points: 121,
         modes: None,

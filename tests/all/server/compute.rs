@@ -303,3 +303,207 @@ async fn a_repeated_design_is_answered_by_the_cache_and_says_so() {
     assert_eq!(c["solver"]["cached"], json!(false));
     assert_eq!(without_timing(a), without_timing(c));
 }
+
+/// The live page's request: the profile at 801 points, no trajectory, the spectrum and the
+/// sensitivity of the same design, in one answer.
+fn lean(method: &str) -> Value {
+    let mut body = design(method);
+    body["output"] = json!({
+        "profile_points": 801,
+        "trajectory": false,
+        "spectrum": {},
+        "sensitivity": {},
+    });
+    body
+}
+
+#[tokio::test]
+async fn a_design_carries_what_its_output_asks_and_nothing_else() {
+    let (app, _) = app();
+    let lean_r = post(&app, "/api/design", &lean("l1")).await;
+    assert_eq!(lean_r.status, StatusCode::OK, "{}", lean_r.text());
+    let whole_r = post(&app, "/api/design", &design("l1")).await;
+    assert!(
+        lean_r.body.len() * 4 < whole_r.body.len(),
+        "the lean answer is a fraction of the whole ({} vs {} bytes)",
+        lean_r.body.len(),
+        whole_r.body.len()
+    );
+    let mut v = lean_r.json();
+    let mut whole = whole_r.json();
+    assert!(
+        v.get("trajectory").is_none(),
+        "trajectory: false leaves it out"
+    );
+    assert!(whole.get("spectrum").is_none() && whole.get("sensitivity").is_none());
+
+    // The profile: f* at t_k = k T / 800, the same values as the 2 kHz samples at those times
+    // (every fifth of T = 2 s at 2 kHz).
+    let col = |v: &Value, k: &str| -> Vec<f64> {
+        v["profile"][k]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let (t, f) = (col(&v, "t"), col(&v, "f"));
+    let whole_f = col(&whole, "f");
+    assert_eq!((t.len(), f.len()), (801, 801));
+    for k in 0..801 {
+        assert!(
+            (t[k] - 2.0 * k as f64 / 800.0).abs() < 1e-12,
+            "t[{k}] = {}",
+            t[k]
+        );
+        assert!(
+            (f[k] - whole_f[5 * k]).abs() < 1e-9,
+            "f[{k}] = {} vs the 2 kHz sample {}",
+            f[k],
+            whole_f[5 * k]
+        );
+    }
+    assert_eq!(t[800], 2.0, "the last point is the end of the move");
+
+    // The spectrum and the sensitivity are those of their own routes for the same design.
+    let spectrum = post(&app, "/api/spectrum", &json!({ "design": design("l1") })).await;
+    assert_eq!(v["spectrum"], spectrum.json());
+    let sens = post(&app, "/api/sensitivity", &json!({ "design": design("l1") })).await;
+    assert_eq!(v["sensitivity"], sens.json());
+
+    // Everything else is the whole report's.
+    let o = v.as_object_mut().unwrap();
+    for k in ["profile", "spectrum", "sensitivity"] {
+        o.remove(k);
+    }
+    let w = whole.as_object_mut().unwrap();
+    for k in ["profile", "trajectory"] {
+        w.remove(k);
+    }
+    assert_eq!(without_timing(v), without_timing(whole));
+}
+
+#[tokio::test]
+async fn an_empty_output_is_the_whole_report_and_options_reach_the_parts() {
+    let (app, _) = app();
+    let mut body = design("closed_form");
+    let whole = post(&app, "/api/design", &body).await.json();
+    body["output"] = json!({});
+    let same = post(&app, "/api/design", &body).await;
+    assert_eq!(same.status, StatusCode::OK, "{}", same.text());
+    assert_eq!(without_timing(same.json()), without_timing(whole.clone()));
+    // An empty output is no output: the CSV download takes it.
+    let csv = post(&app, "/api/design?format=csv", &body).await;
+    assert_eq!(csv.status, StatusCode::OK, "{}", csv.text());
+
+    // The profile at its points beside the trajectory at sample_rate; the parts' options.
+    body["output"] = json!({
+        "profile_points": 2,
+        "spectrum": { "points": 16, "omega_max": 30.0 },
+        "sensitivity": { "points": 5, "damping": [0.02], "ratio_min": 0.9, "ratio_max": 1.1, "tolerance": 0.5 },
+    });
+    let v = post(&app, "/api/design", &body).await.json();
+    assert_eq!(v["profile"]["t"], json!([0.0, 2.0]));
+    assert_eq!(v["trajectory"], whole["trajectory"]);
+    assert_eq!(v["trajectory"]["t"].as_array().unwrap().len(), 4001);
+    let om = v["spectrum"]["omega"].as_array().unwrap();
+    assert_eq!((om.len(), om[15].as_f64()), (16, Some(30.0)));
+    let curves = v["sensitivity"]["curves"].as_array().unwrap();
+    assert_eq!(curves.len(), 2, "two modes × one damping");
+    assert_eq!(curves[0]["damping"], json!(0.02));
+    assert_eq!(curves[0]["ratio"], json!([0.9, 0.95, 1.0, 1.05, 1.1]));
+    assert_eq!(v["sensitivity"]["tolerance"], json!(0.5));
+}
+
+#[tokio::test]
+async fn a_bad_output_is_a_422_naming_its_field() {
+    let (app, _) = app();
+    let cases = [
+        (
+            json!({ "profile_points": 1 }),
+            "invalid_parameter",
+            "output.profile_points",
+        ),
+        (
+            json!({ "profile_points": 20002 }),
+            "invalid_parameter",
+            "output.profile_points",
+        ),
+        (
+            json!({ "profile_points": -3 }),
+            "invalid_value",
+            "output.profile_points",
+        ),
+        (
+            json!({ "profile_points": "801" }),
+            "invalid_type",
+            "output.profile_points",
+        ),
+        (
+            json!({ "trajectory": "no" }),
+            "invalid_type",
+            "output.trajectory",
+        ),
+        (json!({ "points": 801 }), "unknown_field", "output.points"),
+        (
+            json!({ "spectrum": { "points": 5 } }),
+            "invalid_parameter",
+            "output.spectrum.points",
+        ),
+        (
+            json!({ "spectrum": { "design": {} } }),
+            "unknown_field",
+            "output.spectrum.design",
+        ),
+        (
+            json!({ "sensitivity": { "damping": [0.0, 2.0] } }),
+            "invalid_parameter",
+            "output.sensitivity.damping[1]",
+        ),
+        (
+            json!({ "sensitivity": { "ratio_min": 2.0 } }),
+            "invalid_parameter",
+            "output.sensitivity.ratio_max",
+        ),
+        (json!(7), "invalid_type", "output"),
+    ];
+    for (output, code, field) in cases {
+        let mut body = design("l1");
+        body["output"] = output.clone();
+        let r = post(&app, "/api/design", &body).await;
+        assert_eq!(
+            r.status,
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "{output}: {}",
+            r.text()
+        );
+        assert_eq!(r.error(), (code.into(), Some(field.into())), "{output}");
+    }
+    // The range is in the message, from the limits table.
+    let mut body = design("l1");
+    body["output"] = json!({ "profile_points": 1 });
+    let r = post(&app, "/api/design", &body).await;
+    assert!(r.text().contains("2..=20001"), "{}", r.text());
+    // A CSV is the whole table: an output with it is refused, not ignored.
+    body["output"] = json!({ "trajectory": false });
+    let r = post(&app, "/api/design?format=csv", &body).await;
+    assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY, "{}", r.text());
+    assert_eq!(
+        r.error(),
+        ("invalid_parameter".into(), Some("output".into()))
+    );
+}
+
+#[tokio::test]
+async fn the_output_limits_are_in_the_defaults() {
+    let (app, _) = app();
+    let v = get(&app, "/api/defaults").await.json();
+    let fields = v["output_limits"]["fields"].as_array().unwrap();
+    assert_eq!(fields.len(), 1);
+    assert_eq!(fields[0]["field"], json!("profile_points"));
+    assert_eq!(
+        (fields[0]["min"].as_f64(), fields[0]["max"].as_f64()),
+        (Some(2.0), Some(20001.0))
+    );
+    assert_eq!(fields[0]["integer"], json!(true));
+}

@@ -170,6 +170,30 @@ async fn the_schemas_validate_real_responses() {
         assert_eq!(r.status, StatusCode::OK, "{}", r.text());
         s.check("DesignResult", &r.json());
     }
+    // The page's one request per slider step, and its lean answer (no trajectory, the
+    // spectrum and the sensitivity inside).
+    let mut lean = design("l1");
+    lean["output"] = json!({ "profile_points": 801, "trajectory": false, "spectrum": { "points": 601 }, "sensitivity": {} });
+    s.check("DesignRouteRequest", &lean);
+    let r = post(&app, "/api/design", &lean).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+    let v = r.json();
+    assert!(
+        v.get("trajectory").is_none() && v["spectrum"].is_object() && v["sensitivity"].is_object()
+    );
+    s.check("DesignResult", &v);
+    for bad in [
+        json!({ "profile_points": 1 }),
+        json!({ "profile_points": 20002 }),
+        json!({ "colour": 1 }),
+        json!({ "spectrum": { "points": 8 } }),
+        json!({ "sensitivity": { "design": design("l1") } }),
+    ] {
+        let mut body = design("l1");
+        body["output"] = bad;
+        s.rejects("DesignRouteRequest", &body);
+    }
+    s.rejects("DesignRequest", &lean);
     let r = post(&app, "/api/spectrum", &json!({ "design": design("l1") })).await;
     s.check("Spectrum", &r.json());
     let r = post(&app, "/api/sensitivity", &json!({ "design": design("l1") })).await;

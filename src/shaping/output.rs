@@ -1,0 +1,125 @@
+//! What a design report carries (the `output` member of a request): the profile at as many
+//! points as a chart draws, the motor trajectories or not, and the design's spectrum and
+//! sensitivity from the same solve. The live page asks for all of a slider step in one
+//! request this way; the default is the whole report at the controller rate.
+
+use serde::{Deserialize, Serialize};
+
+use super::{
+    DesignRequest, SensitivityRequest, ShapingError, SpectrumRequest, limits, sensitivity, spectrum,
+};
+
+/// What a design report carries. Every member is optional: `{}` is the whole report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Output {
+    /// The profile f* evaluated exactly at this many evenly spaced times over the move,
+    /// t_k = k T / (N − 1), both ends included, 2..=20001: a curve to draw, independent of
+    /// `sample_rate`. Absent: the profile at `sample_rate`, on the trajectory's times.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub profile_points: Option<usize>,
+    /// Include the motor trajectories at `sample_rate` (default true); false leaves the
+    /// member out of the report.
+    #[serde(default = "yes")]
+    pub trajectory: bool,
+    /// Include the design's spectrum (`/api/spectrum` of the same design), of these options.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spectrum: Option<SpectrumOptions>,
+    /// Include the design's sensitivity (`/api/sensitivity` of the same design), of these
+    /// options.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensitivity: Option<SensitivityOptions>,
+}
+
+fn yes() -> bool {
+    true
+}
+
+impl Default for Output {
+    fn default() -> Self {
+        Output {
+            profile_points: None,
+            trajectory: true,
+            spectrum: None,
+            sensitivity: None,
+        }
+    }
+}
+
+/// The options of a spectrum of a design: those of [`SpectrumRequest`] a design takes, with
+/// the same defaults and limits.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpectrumOptions {
+    /// Highest frequency (rad/s), (0, 10000].
+    #[serde(default = "spectrum::default_omega_max")]
+    pub omega_max: f64,
+    /// Frequencies from 0 to `omega_max`, 16..=20001.
+    #[serde(default = "spectrum::default_points")]
+    pub points: usize,
+}
+
+/// The options of a sensitivity of a design: those of [`SensitivityRequest`] but `design`,
+/// with the same defaults and limits.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensitivityOptions {
+    /// Range of ω / ω_design, 0 < ratio_min < ratio_max ≤ 10.
+    #[serde(default = "sensitivity::default_ratio_min")]
+    pub ratio_min: f64,
+    #[serde(default = "sensitivity::default_ratio_max")]
+    pub ratio_max: f64,
+    /// Ratios in the range, 2..=2001.
+    #[serde(default = "sensitivity::default_points")]
+    pub points: usize,
+    /// Damping ratios of the mode, each in [0, 0.9], 1..=8 of them.
+    #[serde(default = "sensitivity::default_damping")]
+    pub damping: Vec<f64>,
+    /// Residual amplitude tolerated (rad of mode displacement per rad moved), > 0.
+    #[serde(default = "sensitivity::default_tolerance")]
+    pub tolerance: f64,
+}
+
+impl SpectrumOptions {
+    /// The spectrum request of `design` with these options.
+    pub fn request(&self, design: &DesignRequest) -> SpectrumRequest {
+        SpectrumRequest {
+            design: Some(design.clone()),
+            profile: None,
+            omega_max: self.omega_max,
+            points: self.points,
+            modes: None,
+            window: None,
+        }
+    }
+}
+
+impl SensitivityOptions {
+    /// The sensitivity request of `design` with these options.
+    pub fn request(&self, design: &DesignRequest) -> SensitivityRequest {
+        SensitivityRequest {
+            design: design.clone(),
+            ratio_min: self.ratio_min,
+            ratio_max: self.ratio_max,
+            points: self.points,
+            damping: self.damping.clone(),
+            tolerance: self.tolerance,
+        }
+    }
+}
+
+impl Output {
+    /// True for the default: the whole report, nothing added.
+    pub fn is_whole(&self) -> bool {
+        *self == Output::default()
+    }
+
+    /// Check the members that need no design (the spectrum and sensitivity options are
+    /// checked with their design); errors name `output.…`.
+    pub fn validate(&self) -> Result<(), ShapingError> {
+        if let Some(n) = self.profile_points {
+            limits::PROFILE_POINTS.check_count("output.profile_points", n)?;
+        }
+        Ok(())
+    }
+}
