@@ -397,7 +397,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     // profile's and the spectrum's uPlot setData of that step's one response have run.
     let mut times = Vec::new();
     let mut frames = Vec::new();
-    let mut rhos = Vec::new();
+    let mut timed_rhos = Vec::new();
     for (i, v) in timed_slider_positions().into_iter().enumerate() {
         let r = run
             .d
@@ -436,13 +436,13 @@ fn workbench_end_to_end_in_headless_chromium() {
             "change {i}: both charts drew ρ = {} before the step's mark",
             r["rho"]
         );
-        rhos.push(r["rho"].as_f64().unwrap());
+        timed_rhos.push(r["rho"].as_f64().unwrap());
         times.push(r["drawn"].as_f64().unwrap());
         frames.push(r["frame"].as_f64().unwrap());
     }
     assert!(
-        rhos.first() == Some(&1e-4) && rhos.last() == Some(&1e3),
-        "the timed changes span ρ = 1e-4..1e3: {rhos:?}"
+        timed_rhos.first() == Some(&1e-4) && timed_rhos.last() == Some(&1e3),
+        "the timed changes span ρ = 1e-4..1e3: {timed_rhos:?}"
     );
     let (mut t_sorted, mut f_sorted) = (times.clone(), frames.clone());
     let slider_median = median(&mut t_sorted);
@@ -1187,7 +1187,8 @@ fn workbench_end_to_end_in_headless_chromium() {
         } else {
             "release"
         },
-        rhos.iter()
+        timed_rhos
+            .iter()
             .zip(&times)
             .map(|(r, t)| (*r, (t * 10.0).round() / 10.0))
             .collect::<Vec<_>>()
@@ -1199,8 +1200,8 @@ fn workbench_end_to_end_in_headless_chromium() {
                      setData of the profile and the spectrum of that step's one response",
             "median": slider_median, "max": slider_max,
             "median_to_next_frame": frame_median,
-            "rho": rhos, "all": times, "to_next_frame": frames,
-            "changes": rhos.iter().zip(&times).zip(&frames)
+            "rho": timed_rhos, "all": times, "to_next_frame": frames,
+            "changes": timed_rhos.iter().zip(&times).zip(&frames)
                 .map(|((r, t), f)| json!({"rho": r, "ms": t, "to_next_frame_ms": f}))
                 .collect::<Vec<_>>(),
         },

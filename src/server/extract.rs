@@ -115,7 +115,13 @@ where
 
     async fn from_request(req: Request, state: &S) -> Result<Self, Self::Rejection> {
         let ApiJson(mut body) = ApiJson::<serde_json::Value>::from_request(req, state).await?;
-        let output = match body.as_object_mut().and_then(|o| o.remove("output")) {
+        let Some(object) = body.as_object_mut() else {
+            // Not an object: the request's own parse says what is wrong, as for ApiJson.
+            return Err(parse_json::<T>(body.to_string().as_bytes())
+                .err()
+                .unwrap_or_else(|| AppError::malformed("the body must be a JSON object")));
+        };
+        let output = match object.remove("output") {
             Some(v) => from_value(v, "output")?,
             None => Output::default(),
         };

@@ -190,8 +190,7 @@ pub(crate) fn design_in(
     req.validate()?;
     output.validate()?;
     let solved = solve_in(req, cache)?;
-    let shape = solved.shape.clone();
-    let source = || Source::Solved(&shape);
+    let source = || Source::Solved(&solved.shape);
     let spectrum = match &output.spectrum {
         Some(o) => Some(
             super::spectrum::spectrum_in(&o.request(req), source(), &Progress::new())
