@@ -373,7 +373,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     let before = run.draws("profile");
     let slider = run.d.find("#rho-slider").unwrap();
     run.d.click(&slider).unwrap(); // focus (a click also moves it to the middle: 1e-1)
-    run.d.send_keys(&slider, &"\u{E015}".repeat(3)).unwrap(); // ArrowUp ×3 → more ρ
+    run.d.send_keys(&slider, &"\u{E015}".repeat(3)).unwrap(); // ArrowDown ×3 (WebDriver U+E015) → less ρ
     run.wait_redraw("profile", before);
     run.wait(
         "Γ to change",
@@ -464,7 +464,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     assert!(span(&zx) < 30.0, "zoomed in from 0–60 rad/s: {zx}");
     let before = run.draws("spectrum");
     let slider = run.d.find("#rho-slider").unwrap();
-    run.d.send_keys(&slider, "\u{E013}\u{E013}").unwrap(); // ArrowDown ×2
+    run.d.send_keys(&slider, "\u{E015}\u{E015}").unwrap(); // ArrowDown ×2 (the timing left ρ at the top)
     run.wait(
         "the spectrum of the new ρ",
         &format!(

@@ -22,11 +22,17 @@ export const PROFILE_POINTS = 801;
 /** The `output` of a live design: what its charts draw, nothing more. */
 export const liveOutput = (s, extra = {}) => ({ profile_points: PROFILE_POINTS, trajectory: s.yaxis === "a", ...extra });
 
-/** Tells listeners (the browser test's timing) that both charts of a step are drawn. */
+/**
+ * Tells listeners (the browser test's timing) that both charts of a step are drawn: uPlot
+ * paints a setData in a microtask it queues then, so this one, queued after both, runs once
+ * both canvases hold the step.
+ */
 function stepDrawn(meta) {
-  const at = performance.now();
-  performance.mark("cmdshape:step", { detail: meta });
-  window.dispatchEvent(new CustomEvent("cmdshape:step", { detail: { ...meta, at } }));
+  queueMicrotask(() => {
+    const at = performance.now();
+    performance.mark("cmdshape:step", { detail: meta });
+    window.dispatchEvent(new CustomEvent("cmdshape:step", { detail: { ...meta, at } }));
+  });
 }
 
 const designChannel = channel(

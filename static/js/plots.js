@@ -414,6 +414,8 @@ export function createPlots(el, callbacks) {
     const useAcc = yaxis === "a";
     const tr = current.trajectory;
     const t = useAcc && tr ? tr.t : current.profile.t;
+    // the profile at its own points (output.profile_points), the trajectory at sample_rate
+    const xs = (r) => (useAcc && r.trajectory ? r.trajectory.t : r.profile.t);
     const ys = (r) => (useAcc && r.trajectory ? r.trajectory.acceleration[0] : r.profile.f);
     const bbLevel = useAcc ? current.bang_bang_acceleration[0] : 1;
     const bb = t.map((x) => (x < moveTime / 2 ? bbLevel : x > moveTime / 2 ? -bbLevel : 0));
@@ -427,7 +429,7 @@ export function createPlots(el, callbacks) {
     data.push(bb);
     for (const o of overlays) {
       series.push(line(METHOD_LABELS[o.method], COLORS[o.method], { width: 1.25 }));
-      data.push(resample(o.profile.t, ys(o), t));
+      data.push(resample(xs(o), ys(o), t));
     }
     const key = `p|${yaxis}|${current.method}|${overlays.map((o) => o.method).join(",")}`;
     const yl = useAcc ? "motor 1 acceleration (rad/s²)" : "f* (normalised, –)";
