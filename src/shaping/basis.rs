@@ -86,19 +86,60 @@ fn rs_gain_of<T: ComplexField<RealField = f64> + Copy>(alpha: f64, w: T) -> T {
     let r = T::from_real;
     // N(W) = 2 sin(W/2) − W cos(W/2) vanishes at 0 (like W³/12) and at α_l.
     let d = w - r(alpha);
-    let nw_over = if d.modulus() < 1e-2 {
+    if d.modulus() < 1e-2 {
         let n = near_alpha(alpha);
         let ratio = (((d * r(n[4]) + r(n[3])) * d + r(n[2])) * d + r(n[1])) * d + r(n[0]);
         return -ratio / (w * w) * (r(alpha) / (r(alpha) + w));
-    } else if w.modulus() < 0.05 {
+    }
+    n_over_w2(w) * r(alpha) / (r(alpha * alpha) - w * w)
+}
+
+/// N(W)/W² = (2 sin(W/2) − W cos(W/2))/W², the factor of h_l(W) no harmonic changes
+/// (its Taylor series near W = 0).
+fn n_over_w2<T: ComplexField<RealField = f64> + Copy>(w: T) -> T {
+    let r = T::from_real;
+    if w.modulus() < 0.05 {
         // N(W)/W² = W/12 − W³/480 + W⁵/53760 − …
         let w2 = w * w;
         w * (r(1.0 / 12.0) - w2 * (r(1.0 / 480.0) - w2 / r(53760.0)))
     } else {
         let half = w / r(2.0);
         (half.sin() * r(2.0) - w * half.cos()) / (w * w)
-    };
-    nw_over * r(alpha) / (r(alpha * alpha) - w * w)
+    }
+}
+
+/// Σ_l b_l h_l(W) over the harmonics (`alphas[l]`, `coefficients[l]`), equal term by term to
+/// [`rs_gain`]: N(W)/W² is shared by every harmonic, so its sine and cosine are taken once per
+/// W rather than once per harmonic (a spectrum or a sensitivity curve evaluates thousands).
+pub fn rs_gain_sum(alphas: &[f64], coefficients: &[f64], w: C64) -> C64 {
+    if w.im == 0.0 {
+        C64::from(rs_gain_sum_of(alphas, coefficients, w.re))
+    } else {
+        rs_gain_sum_of(alphas, coefficients, w)
+    }
+}
+
+fn rs_gain_sum_of<T: ComplexField<RealField = f64> + Copy>(
+    alphas: &[f64],
+    coefficients: &[f64],
+    w: T,
+) -> T {
+    if w.real() < 0.0 {
+        return -rs_gain_sum_of(alphas, coefficients, -w); // h_l is odd
+    }
+    let r = T::from_real;
+    let mut shared = None;
+    let mut sum = r(0.0);
+    for (&a, &b) in alphas.iter().zip(coefficients) {
+        let h = if (w - r(a)).modulus() < 1e-2 {
+            rs_gain_of(a, w)
+        } else {
+            let n = *shared.get_or_insert_with(|| n_over_w2(w));
+            n * r(a) / (r(a * a) - w * w)
+        };
+        sum += h * r(b);
+    }
+    sum
 }
 
 /// Taylor coefficients N⁽ᵏ⁾(α)/k!, k = 1..=5, of N(W) = 2 sin(W/2) − W cos(W/2) about a

@@ -394,11 +394,7 @@ impl Shape {
                 alphas,
                 scale,
             } => {
-                let sum: C64 = coefficients
-                    .iter()
-                    .zip(alphas)
-                    .map(|(&b, &a)| basis::rs_gain(a, w) * b)
-                    .sum();
+                let sum = basis::rs_gain_sum(alphas, coefficients, w);
                 i * (-i * w / 2.0).exp() * sum * *scale
             }
             Shape::Versine { segments } => {

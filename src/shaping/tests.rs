@@ -127,6 +127,37 @@ fn ramped_sinusoid_transform_matches_quadrature_at_singular_points() {
 }
 
 #[test]
+fn the_ramped_sinusoid_gain_sum_is_the_sum_of_its_terms() {
+    // Real W (spectra), complex W (sensitivity), negative W, W at 0 and at or near an α_l.
+    let alphas = ramped_sinusoid_alphas(20);
+    let b: Vec<f64> = (0..20)
+        .map(|l| (l as f64 * 0.7).sin() / (l + 1) as f64)
+        .collect();
+    let mut ws: Vec<C64> = test_frequencies(&[alphas[0], alphas[7], alphas[19]])
+        .into_iter()
+        .map(C64::from)
+        .collect();
+    ws.extend([0.0, 0.01, -3.0, -alphas[3], alphas[3] + 5e-3].map(C64::from));
+    ws.extend([
+        C64::new(7.0, 0.3),
+        C64::new(alphas[2], 1e-3),
+        C64::new(-40.0, 2.0),
+    ]);
+    for w in ws {
+        let terms: C64 = alphas
+            .iter()
+            .zip(&b)
+            .map(|(&a, &bl)| rs_gain(a, w) * bl)
+            .sum();
+        let sum = rs_gain_sum(&alphas, &b, w);
+        assert!(
+            (sum - terms).norm() <= 1e-15 * terms.norm().max(1e-300),
+            "W = {w}: {sum} vs {terms}"
+        );
+    }
+}
+
+#[test]
 fn versine_transform_matches_quadrature_at_singular_points() {
     for l in [1usize, 2, 7, 20] {
         let a = TAU * l as f64;
