@@ -398,6 +398,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     let mut times = Vec::new();
     let mut frames = Vec::new();
     let mut timed_rhos = Vec::new();
+    let mut round_trips = Vec::new();
     for (i, v) in timed_slider_positions().into_iter().enumerate() {
         let r = run
             .d
@@ -417,7 +418,8 @@ fn workbench_end_to_end_in_headless_chromium() {
                    const d = window.cmdshape.draws;
                    const charts = { profile: d.profile.count > before.profile && d.profile.rho === want,
                                     spectrum: d.spectrum.count > before.spectrum && d.spectrum.rho === want };
-                   requestAnimationFrame(() => done({ drawn, frame: performance.now() - t0, rho: want, charts }));
+                   const roundTrip = e.detail.roundTrip;
+                   requestAnimationFrame(() => done({ drawn, frame: performance.now() - t0, rho: want, charts, roundTrip }));
                  };
                  window.addEventListener('cmdshape:step', on);
                  t0 = performance.now();
@@ -437,6 +439,7 @@ fn workbench_end_to_end_in_headless_chromium() {
             r["rho"]
         );
         timed_rhos.push(r["rho"].as_f64().unwrap());
+        round_trips.push(r["roundTrip"].as_f64().unwrap());
         times.push(r["drawn"].as_f64().unwrap());
         frames.push(r["frame"].as_f64().unwrap());
     }
@@ -447,6 +450,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     let (mut t_sorted, mut f_sorted) = (times.clone(), frames.clone());
     let slider_median = median(&mut t_sorted);
     let frame_median = median(&mut f_sorted);
+    let round_trip_median = median(&mut round_trips.clone());
     let slider_max = t_sorted.last().copied().unwrap();
 
     // ---- zoom the spectrum (a box: x and y) onto the first window, move ρ: the zoom stays
@@ -1181,7 +1185,7 @@ fn workbench_end_to_end_in_headless_chromium() {
         wall_load
     );
     println!(
-        "SLIDER → REDRAWN PROFILE AND SPECTRUM ({} build): median {slider_median:.1} ms, max {slider_max:.1} ms over 20 changes, ρ = 1e-4..1e3 (to the next frame: median {frame_median:.1} ms); ρ → ms: {:?}",
+        "SLIDER → REDRAWN PROFILE AND SPECTRUM ({} build): median {slider_median:.1} ms, max {slider_max:.1} ms over 20 changes, ρ = 1e-4..1e3 (to the next frame: median {frame_median:.1} ms; the request's round trip: median {round_trip_median:.1} ms); ρ → ms: {:?}",
         if cfg!(debug_assertions) {
             "debug"
         } else {
@@ -1200,9 +1204,11 @@ fn workbench_end_to_end_in_headless_chromium() {
                      setData of the profile and the spectrum of that step's one response",
             "median": slider_median, "max": slider_max,
             "median_to_next_frame": frame_median,
+            "median_request_round_trip": round_trip_median,
             "rho": timed_rhos, "all": times, "to_next_frame": frames,
-            "changes": timed_rhos.iter().zip(&times).zip(&frames)
-                .map(|((r, t), f)| json!({"rho": r, "ms": t, "to_next_frame_ms": f}))
+            "changes": timed_rhos.iter().zip(&times).zip(&frames).zip(&round_trips)
+                .map(|(((r, t), f), q)| json!({"rho": r, "ms": t, "to_next_frame_ms": f,
+                                               "request_round_trip_ms": q}))
                 .collect::<Vec<_>>(),
         },
         "page_load_ms": { "all_first_charts": nav["charts"], "dom_content_loaded": nav["dcl"],

@@ -22,17 +22,11 @@ export const PROFILE_POINTS = 801;
 /** The `output` of a live design: what its charts draw, nothing more. */
 export const liveOutput = (s, extra = {}) => ({ profile_points: PROFILE_POINTS, trajectory: s.yaxis === "a", ...extra });
 
-/**
- * Tells listeners (the browser test's timing) that both charts of a step are drawn: uPlot
- * paints a setData in a microtask it queues then, so this one, queued after both, runs once
- * both canvases hold the step.
- */
+/** Tells listeners (the browser test's timing) that both charts of a step are drawn. */
 function stepDrawn(meta) {
-  queueMicrotask(() => {
-    const at = performance.now();
-    performance.mark("cmdshape:step", { detail: meta });
-    window.dispatchEvent(new CustomEvent("cmdshape:step", { detail: { ...meta, at } }));
-  });
+  const at = performance.now();
+  performance.mark("cmdshape:step", { detail: meta });
+  window.dispatchEvent(new CustomEvent("cmdshape:step", { detail: { ...meta, at } }));
 }
 
 const designChannel = channel(
@@ -50,14 +44,18 @@ const designChannel = channel(
     const sp = adapt.spectrum(cur.spectrum);
     plots.profile.draw({ current: cur, overlays: ov, yaxis: s.yaxis, moveTime: s.move_time, seq, rho: s.rho });
     plots.spectrum.draw({ current: sp, windows: sp.windows, seq, rho: s.rho });
-    stepDrawn({ seq, rho: s.rho });
-    showNumbers(cur);
-    showTroughs(sp);
-    updateCompareCurrent(cur, s);
-    stale.drawn("design", s);
-    stale.drawn("spectrum", s);
-    showSensitivity(cur.sensitivity, s);
-    if (designValid(state)) setStatus(`design ${fmt(cur.solver?.time_ms, 3)} ms · round trip ${fmt(ms, 3)} ms`);
+    // uPlot paints a setData in a microtask it queues then: this one, queued after both, runs
+    // once both canvases hold the step, and the other panels follow in the same frame.
+    queueMicrotask(() => {
+      stepDrawn({ seq, rho: s.rho, roundTrip: ms });
+      showNumbers(cur);
+      showTroughs(sp);
+      updateCompareCurrent(cur, s);
+      stale.drawn("design", s);
+      stale.drawn("spectrum", s);
+      showSensitivity(cur.sensitivity, s);
+      if (designValid(state)) setStatus(`design ${fmt(cur.solver?.time_ms, 3)} ms · round trip ${fmt(ms, 3)} ms`);
+    });
   },
   (e, s) => {
     showError("design", e, "method");
