@@ -68,5 +68,6 @@ pub(crate) fn check_range(
     hi: f64,
     open_lo: bool,
 ) -> Result<(), IdentifyError> {
-    limits::expect_range(v, lo, hi, open_lo).map_err(|e| IdentifyError::invalid(field, v, e))
+    limits::expect_range(v, lo, hi, open_lo)
+        .map_err(|e| IdentifyError::invalid(field, limits::Number(v), e))
 }

@@ -64,7 +64,8 @@ pub(crate) fn check_range(
     hi: f64,
     open_lo: bool,
 ) -> Result<(), RobotError> {
-    limits::expect_range(v, lo, hi, open_lo).map_err(|e| RobotError::invalid(field, v, e))
+    limits::expect_range(v, lo, hi, open_lo)
+        .map_err(|e| RobotError::invalid(field, limits::Number(v), e))
 }
 
 /// `v`, the value at `path` (an element of `limit.field`'s pair, or the field itself), must

@@ -268,7 +268,7 @@ pub mod limits {
                 format!("{}..={}", self.min, self.max)
             } else {
                 let open = if self.min_exclusive { "(" } else { "[" };
-                format!("{open}{}, {}]", self.min, self.max)
+                format!("{open}{}, {}]", Number(self.min), Number(self.max))
             }
         }
 
@@ -293,7 +293,7 @@ pub mod limits {
                 };
                 Err(ShapingError::invalid(
                     path,
-                    v,
+                    Number(v),
                     format!("{kind} in {}{unit}", self.range()),
                 ))
             }
@@ -329,6 +329,22 @@ pub mod limits {
         v.is_finite() && above && v <= hi
     }
 
+    /// A number as an error message or a range shows it: Rust's shortest round-trip digits,
+    /// in exponent form outside 1e-4..1e7, so 1e9 is `1e9` and 5e-324 is not 324 digits.
+    #[derive(Debug, Clone, Copy)]
+    pub struct Number(pub f64);
+
+    impl std::fmt::Display for Number {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            let a = self.0.abs();
+            if a != 0.0 && a.is_finite() && !(1e-4..1e7).contains(&a) {
+                write!(f, "{:e}", self.0)
+            } else {
+                write!(f, "{}", self.0)
+            }
+        }
+    }
+
     /// The range check of every layer outside the tables (each wraps it in its own error):
     /// `Err` says what was expected, "a finite number in [lo, hi]" (or `(lo, hi]`).
     pub(crate) fn expect_range(v: f64, lo: f64, hi: f64, open_lo: bool) -> Result<(), String> {
@@ -336,7 +352,11 @@ pub mod limits {
             Ok(())
         } else {
             let open = if open_lo { "(" } else { "[" };
-            Err(format!("a finite number in {open}{lo}, {hi}]"))
+            Err(format!(
+                "a finite number in {open}{}, {}]",
+                Number(lo),
+                Number(hi)
+            ))
         }
     }
 

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 use super::cache::Source;
 use super::command::Shape;
 use super::design::window_frequencies;
+use super::limits::Number;
 use super::report::db;
 use super::{DesignRequest, ShapingError, defaults};
 use crate::progress::Progress;
@@ -139,17 +140,19 @@ fn check_profile(p: &SampledProfile) -> Result<(), ShapingError> {
         {
             return Err(ShapingError::invalid(
                 format!("profile.t[{k}]"),
-                t,
+                Number(t),
                 format!(
-                    "increasing times within ±{PROFILE_TIME_MAX} s, at least {PROFILE_STEP_MIN} s apart"
+                    "increasing times within ±{} s, at least {} s apart",
+                    Number(PROFILE_TIME_MAX),
+                    Number(PROFILE_STEP_MIN)
                 ),
             ));
         }
         if !(a.is_finite() && a.abs() <= PROFILE_ACCELERATION_MAX) {
             return Err(ShapingError::invalid(
                 format!("profile.a[{k}]"),
-                a,
-                format!("a number within ±{PROFILE_ACCELERATION_MAX}"),
+                Number(a),
+                format!("a number within ±{}", Number(PROFILE_ACCELERATION_MAX)),
             ));
         }
     }

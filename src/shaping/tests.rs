@@ -336,3 +336,33 @@ fn limits_table_defaults_are_the_request_defaults() {
         }
     }
 }
+
+/// Numbers in messages: short, exact, and in exponent form only far from 1.
+#[test]
+fn numbers_in_messages_are_short_and_exact() {
+    use super::limits::Number;
+    for (x, text) in [
+        (0.0, "0"),
+        (0.5, "0.5"),
+        (600.0, "600"),
+        (1e-4, "0.0001"),
+        (1e9, "1e9"),
+        (5e-324, "5e-324"),
+        (1e300, "1e300"),
+        (-2.5e-7, "-2.5e-7"),
+        (f64::INFINITY, "inf"),
+    ] {
+        assert_eq!(Number(x).to_string(), text);
+        if x.is_finite() {
+            assert_eq!(Number(x).to_string().parse::<f64>().unwrap(), x);
+        }
+    }
+    let e = super::limits::RHO
+        .check("rho", 1e300)
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        e,
+        "rho = 1e300 is out of range: expected a number in [0, 1e9]"
+    );
+}
