@@ -10,13 +10,14 @@ use axum::response::Response;
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
-use super::download::{FormatQuery, negotiate, respond};
+use super::download::{Format, FormatQuery, negotiate, respond};
 use super::error::AppError;
-use super::extract::{ApiJson, ApiQuery};
+use super::extract::{ApiJson, ApiQuery, WithOutput};
 use super::openapi::ComputeErrors;
 use super::{AppState, Lane};
 use crate::shaping::{
-    DesignRequest, DesignResult, Method, Sensitivity, SensitivityRequest, Spectrum, SpectrumRequest,
+    DesignRequest, DesignResult, Method, Output, Sensitivity, SensitivityRequest, Spectrum,
+    SpectrumRequest,
 };
 
 pub fn routes() -> OpenApiRouter<AppState> {
@@ -42,18 +43,53 @@ async fn design(
     State(state): State<AppState>,
     ApiQuery(query): ApiQuery<FormatQuery>,
     headers: HeaderMap,
-    ApiJson(req): ApiJson<DesignRequest>,
+    WithOutput(req, output): WithOutput<DesignRequest>,
 ) -> Result<Response, AppError> {
     let how = negotiate(&query, &headers);
     validate_design(&req, "")?;
     state.config.budget.check_design(&req, "")?;
+    check_output(&state, &req, &output, how.format)?;
     let designs = Arc::clone(&state.designs);
     state
         .compute(design_lane(&req), move |_| {
-            let result = designs.design(&req)?;
+            let result = designs.design_with(&req, &output)?;
             respond(result, how)
         })
         .await
+}
+
+/// A design's `output` before any work: in range, within the budget, and only for JSON (a
+/// CSV is the whole table at the controller rate: the download).
+fn check_output(
+    state: &AppState,
+    req: &DesignRequest,
+    output: &Output,
+    format: Format,
+) -> Result<(), AppError> {
+    if output.is_whole() {
+        return Ok(());
+    }
+    if format == Format::Csv {
+        return Err(AppError::invalid(
+            "invalid_parameter",
+            "output",
+            "output shapes the JSON report only: a CSV is the whole table at sample_rate \
+             (drop output, or ask for JSON)",
+        ));
+    }
+    output.validate()?;
+    let budget = &state.config.budget;
+    if let Some(o) = &output.spectrum {
+        budget
+            .check_spectrum(&o.request(req))
+            .map_err(|e| AppError::from(e).within("output.spectrum"))?;
+    }
+    if let Some(o) = &output.sensitivity {
+        budget
+            .check_sensitivity(&o.request(req))
+            .map_err(|e| AppError::from(e).within("output.sensitivity"))?;
+    }
+    Ok(())
 }
 
 /// |A(ω)| of a design or of a sampled profile, with its windows and troughs.

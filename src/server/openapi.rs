@@ -33,6 +33,7 @@ use super::reference::query_limits;
 use crate::modal::{ModalSimulationRequest, ModalSimulationResult};
 use crate::robot::limits as robot_limits;
 use crate::robot::{LinkModes, ModeTable, SimulationRequest, SimulationResult};
+use crate::shaping::Output;
 use crate::shaping::limits::{self, FieldLimit};
 use crate::study::SweepResult;
 
@@ -42,7 +43,7 @@ use crate::study::SweepResult;
         title = "cmdshape",
         description = "Command shaping workbench: design shaped acceleration commands, their spectra and sensitivity, simulate the flexible-joint robot, sweep ρ, identify modes from a measured record. Errors are {\"error\": {\"code\", \"message\", \"field\"}}; simulations and sweeps are background jobs."
     ),
-    components(schemas(Error, ErrorBody, Format))
+    components(schemas(Error, ErrorBody, Format, Output))
 )]
 struct ApiDoc;
 
@@ -220,6 +221,9 @@ fn finish(doc: &mut Value) {
 
     let schemas = &mut doc["components"]["schemas"];
     for (root, table) in [
+        ("Output", &limits::OUTPUT[..]),
+        ("SpectrumOptions", &limits::SPECTRUM[..]),
+        ("SensitivityOptions", &limits::SENSITIVITY[..]),
         ("DesignRequest", &limits::DESIGN[..]),
         ("SpectrumRequest", &limits::SPECTRUM[..]),
         ("SensitivityRequest", &limits::SENSITIVITY[..]),
@@ -258,6 +262,24 @@ fn finish(doc: &mut Value) {
     // Exactly one of design and profile.
     schemas["SpectrumRequest"]["oneOf"] =
         json!([{ "required": ["design"] }, { "required": ["profile"] }]);
+    // Last: the route's body copies the design request with its limits applied.
+    design_route_request(doc);
+}
+
+/// `POST /api/design` takes a design request and, beside its fields, an `output` (what the
+/// JSON answer carries): `DesignRequest` is closed, so the route's body is its own schema,
+/// the request's properties and `output`.
+fn design_route_request(doc: &mut Value) {
+    let schemas = &mut doc["components"]["schemas"];
+    let mut route = schemas["DesignRequest"].clone();
+    route["properties"]["output"] = json!({ "$ref": "#/components/schemas/Output" });
+    route["description"] = json!(
+        "A design request, and optionally `output`: what the JSON answer carries (a CSV is always the whole table)"
+    );
+    schemas["DesignRouteRequest"] = route;
+    let body = &mut doc["paths"]["/api/design"]["post"]["requestBody"]["content"]["application/json"]
+        ["schema"];
+    *body = json!({ "$ref": "#/components/schemas/DesignRouteRequest" });
 }
 
 /// The `GET /api/modes` query: angles and rows from `query_limits`, the gains from the

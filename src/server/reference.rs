@@ -219,6 +219,7 @@ async fn modes(
 pub struct Defaults {
     pub design: DesignRequest,
     pub design_limits: DesignLimits,
+    pub output_limits: OutputLimits,
     pub robot: RobotParams,
     pub controller: ControllerParams,
     pub simulation: SimulationParams,
@@ -240,6 +241,12 @@ pub struct DesignLimits {
     pub grid_points_per_harmonic_min: usize,
     /// sample_rate × move_time ≤ this.
     pub samples_max: f64,
+}
+
+/// The limits of a design request's `output`.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct OutputLimits {
+    pub fields: &'static [FieldLimit],
 }
 
 /// The robot, controller and simulation limits table.
@@ -270,6 +277,9 @@ async fn defaults(State(state): State<AppState>) -> Result<Response, AppError> {
             fields: &limits::DESIGN,
             grid_points_per_harmonic_min: limits::GRID_POINTS_PER_HARMONIC,
             samples_max: limits::SAMPLES_MAX,
+        },
+        output_limits: OutputLimits {
+            fields: &limits::OUTPUT,
         },
         robot: RobotParams::default(),
         controller: ControllerParams::default(),

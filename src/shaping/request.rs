@@ -274,7 +274,7 @@ pub mod limits {
                 format!("{}..={}", self.min, self.max)
             } else {
                 let open = if self.min_exclusive { "(" } else { "[" };
-                format!("{open}{}, {}]", self.min, self.max)
+                format!("{open}{}, {}]", Number(self.min), Number(self.max))
             }
         }
 
@@ -299,7 +299,7 @@ pub mod limits {
                 };
                 Err(ShapingError::invalid(
                     path,
-                    v,
+                    Number(v),
                     format!("{kind} in {}{unit}", self.range()),
                 ))
             }
@@ -335,6 +335,22 @@ pub mod limits {
         v.is_finite() && above && v <= hi
     }
 
+    /// A number as an error message or a range shows it: Rust's shortest round-trip digits,
+    /// in exponent form outside 1e-4..1e7, so 1e9 is `1e9` and 5e-324 is not 324 digits.
+    #[derive(Debug, Clone, Copy)]
+    pub struct Number(pub f64);
+
+    impl std::fmt::Display for Number {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            let a = self.0.abs();
+            if a != 0.0 && a.is_finite() && !(1e-4..1e7).contains(&a) {
+                write!(f, "{:e}", self.0)
+            } else {
+                write!(f, "{}", self.0)
+            }
+        }
+    }
+
     /// The range check of every layer outside the tables (each wraps it in its own error):
     /// `Err` says what was expected, "a finite number in [lo, hi]" (or `(lo, hi]`).
     pub(crate) fn expect_range(v: f64, lo: f64, hi: f64, open_lo: bool) -> Result<(), String> {
@@ -342,7 +358,11 @@ pub mod limits {
             Ok(())
         } else {
             let open = if open_lo { "(" } else { "[" };
-            Err(format!("a finite number in {open}{lo}, {hi}]"))
+            Err(format!(
+                "a finite number in {open}{}, {}]",
+                Number(lo),
+                Number(hi)
+            ))
         }
     }
 
@@ -662,6 +682,21 @@ pub mod limits {
         DAMPING_RATIO,
         TOLERANCE,
     ];
+
+    /// The points of a report's profile when a request's `output` sets them
+    /// ([`crate::shaping::Output`]).
+    pub const PROFILE_POINTS: FieldLimit = count(
+        "profile_points",
+        "",
+        2,
+        20_001,
+        None,
+        "output: the profile evaluated at this many evenly spaced times, both ends included; \
+         a chart needs no more than its width in pixels; none (the sample_rate grid) by default",
+    );
+
+    /// Every limit of a request's `output`.
+    pub const OUTPUT: [FieldLimit; 1] = [PROFILE_POINTS];
 
     /// grid_points ≥ this × harmonics.
     pub const GRID_POINTS_PER_HARMONIC: usize = 8;

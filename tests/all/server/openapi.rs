@@ -229,6 +229,33 @@ async fn every_operation_answers_as_documented() {
     ] {
         hit("get", "/api/modes", &get(&app, uri).await);
     }
+    // The page's one request per slider step, and its lean answer (no trajectory, the
+    // spectrum and the sensitivity inside).
+    let mut lean = design("l1");
+    lean["output"] = json!({ "profile_points": 801, "trajectory": false, "spectrum": { "points": 601 }, "sensitivity": {} });
+    d.check("DesignRouteRequest", &lean);
+    let r = post(&app, "/api/design", &lean).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+    let v = r.json();
+    assert!(
+        v.get("trajectory").is_none() && v["spectrum"].is_object() && v["sensitivity"].is_object()
+    );
+    hit("post", "/api/design", &r);
+    for bad in [
+        json!({ "profile_points": 1 }),
+        json!({ "profile_points": 20002 }),
+        json!({ "colour": 1 }),
+        json!({ "spectrum": { "points": 8 } }),
+        json!({ "sensitivity": { "design": design("l1") } }),
+    ] {
+        let mut body = design("l1");
+        body["output"] = bad;
+        d.rejects("DesignRouteRequest", &body);
+        let r = post(&app, "/api/design", &body).await;
+        assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
+        hit("post", "/api/design", &r);
+    }
+    d.rejects("DesignRequest", &lean);
     // Identification and scoring (SPEC §7) on a 5 Hz free decay.
     let t: Vec<f64> = (0..2000).map(|k| f64::from(k) / 200.0).collect();
     let a: Vec<f64> = t
