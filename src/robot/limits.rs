@@ -11,30 +11,10 @@
 //! check beside the table, stated in the reason; the table holds its absolute bound.
 
 pub use crate::shaping::limits::FieldLimit;
-use crate::shaping::limits::number;
+use crate::shaping::limits::{count, number};
 
 const OPEN: bool = true;
 const CLOSED: bool = false;
-
-const fn count(
-    field: &'static str,
-    unit: &'static str,
-    min: u32,
-    max: u32,
-    default: u32,
-    reason: &'static str,
-) -> FieldLimit {
-    FieldLimit {
-        field,
-        unit,
-        min: min as f64,
-        max: max as f64,
-        min_exclusive: false,
-        integer: true,
-        default: Some(default as f64),
-        reason,
-    }
-}
 
 const INERTIA: &str =
     "an inertia of thesis Table 2.1; positive, 100 kg m² is far past a desk robot";
@@ -244,7 +224,7 @@ pub const ENCODER_COUNTS: FieldLimit = count(
     "counts per revolution",
     4,
     1 << 24,
-    4000,
+    Some(4000.0),
     "encoder resolution, thesis §4.1; 2^24 is past any encoder",
 );
 pub const FILTER_CUTOFF_HZ: FieldLimit = number(
@@ -260,7 +240,7 @@ pub const DAC_BITS: FieldLimit = count(
     "bits",
     2,
     32,
-    16,
+    Some(16.0),
     "DAC resolution, thesis §4.1",
 );
 
@@ -277,7 +257,7 @@ pub const DECIMATION: FieldLimit = count(
     "samples",
     1,
     1_000_000,
-    super::defaults::DECIMATION,
+    Some(super::defaults::DECIMATION as f64),
     "keep every n-th control sample; large enough for at most 1e5 output points",
 );
 pub const STEP: FieldLimit = number(

@@ -366,7 +366,9 @@ pub mod limits {
         }
     }
 
-    const fn count(
+    /// A count's (or an integer field's) descriptor; the robot's table builds its own with it
+    /// too.
+    pub const fn count(
         field: &'static str,
         unit: &'static str,
         min: usize,
