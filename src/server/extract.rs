@@ -99,9 +99,10 @@ fn check_json_content_type(headers: &axum::http::HeaderMap) -> Result<(), AppErr
 }
 
 /// A JSON request body with its `output` member taken apart: the route's request `T`, and
-/// what the response should carry ([`Output`]; its default when the body has none). Every
-/// route that returns a design report reads its body this way, so `output` means the same
-/// on each; errors in it name `output.…`.
+/// what the response should carry ([`Output`]; its default when the body has none).
+/// `POST /api/design` reads its body this way; another route that returns a design report
+/// would take the same extractor, so `output` means the same on each. Errors in it name
+/// `output.…`.
 #[derive(Debug, Clone)]
 pub struct WithOutput<T>(pub T, pub Output);
 
