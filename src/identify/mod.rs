@@ -36,6 +36,7 @@ pub use score::{
     ScoreRow, SkippedMethod, parse_klipper_psd, remaining_vibration, score, shaper_vibration_ratio,
 };
 
+use crate::shaping::limits::Number;
 use error::check_range;
 
 /// Limits of the identification request, for the docs and `/api/defaults`.
@@ -55,8 +56,8 @@ pub struct FreeDecayOptions {
     /// the move, or just after the tap. Default: the record's first sample.
     #[serde(default)]
     pub start: Option<f64>,
-    /// Poles fitted (conjugate pairs count twice), 2..=40; default 2·peaks.max_modes + 4,
-    /// the extra poles taking up the noise.
+    /// Most poles fitted (conjugate pairs count twice), 2..=40; default
+    /// 2·peaks.max_modes + 4. The fit keeps as many as stand above the noise.
     #[serde(default)]
     pub order: Option<usize>,
 }
@@ -190,6 +191,9 @@ pub fn identify(req: &IdentifyRequest) -> Result<IdentifyResult, IdentifyError> 
     }
     let overlap = req.welch.overlap()?;
     let settings = req.peaks.settings(fs)?;
+    if req.free_decay.is_none() {
+        check_band_floor(req.peaks.min_frequency_hz, fs, segment)?;
+    }
     let decay = match &req.free_decay {
         Some(o) => Some(free_decay_window(o, &record, &settings)?),
         None => None,
@@ -208,6 +212,7 @@ pub fn identify(req: &IdentifyRequest) -> Result<IdentifyResult, IdentifyError> 
         let modes = match decay {
             Some((first, order)) => {
                 decay_modes(&channel.a[first..], fs, order, &settings, &psd_peaks)
+                    .unwrap_or(psd_peaks)
             }
             None => psd_peaks,
         };
@@ -236,6 +241,30 @@ pub fn identify(req: &IdentifyRequest) -> Result<IdentifyResult, IdentifyError> 
         segment,
         overlap,
     })
+}
+
+/// A PSD peak needs two bins below it: a band asked to start lower than two bins of
+/// fs / segment would be raised in silence, so it is refused with the segment that reaches
+/// it (a free-decay fit has no bins, and searches the band as asked).
+fn check_band_floor(min_hz: Option<f64>, fs: f64, segment: usize) -> Result<(), IdentifyError> {
+    let bin = fs / segment as f64;
+    match min_hz {
+        Some(f) if f > 0.0 && f < 2.0 * bin => {
+            let needed = (2.0 * fs / f).ceil();
+            Err(IdentifyError::invalid(
+                "peaks.min_frequency_hz",
+                Number(f),
+                format!(
+                    "0 or at least {} Hz, two bins of the PSD at welch.segment = {segment} \
+                     ({} Hz a bin): welch.segment ≥ {} samples reaches it, or fit a free decay",
+                    Number(2.0 * bin),
+                    Number(bin),
+                    Number(needed),
+                ),
+            ))
+        }
+        _ => Ok(()),
+    }
 }
 
 /// The first sample and the pole count of the free decay.
@@ -275,19 +304,25 @@ fn free_decay_window(
 
 /// Poles damped more than this are taken for the noise the extra poles absorb.
 const NOISE_DAMPING: f64 = 0.5;
+/// A free-decay fit whose modes explain less than this fraction of the window's energy (R²)
+/// is not a free decay of modes (an axis that records only noise fits its ripples with
+/// lightly damped poles at R² ≈ 0.06): the channel's modes are then its PSD peaks.
+pub const DECAY_FIT_MIN_R2: f64 = 0.5;
 
 /// Modes of a free decay `y` at `fs` by the matrix pencil (SPEC §7). The decay is averaged
 /// over blocks of D samples and kept one sample a block (an FIR filter and a decimation: the
 /// poles of a sum of damped exponentials survive both, z → z^D), with D chosen so the fit
 /// sees at most [`pencil::SAMPLES_MAX`] samples yet keeps four samples a period of the
-/// highest frequency searched (the band's top, or 1.5× the highest PSD peak).
+/// highest frequency searched (the band's top, or 1.5× the highest PSD peak) — or, when the
+/// band's lowest frequency is given, a window of two of its periods. `None` when
+/// the fit fails or explains less than [`DECAY_FIT_MIN_R2`] of the window's energy.
 fn decay_modes(
     y: &[f64],
     fs: f64,
     order: usize,
     settings: &peaks::PeakSettings,
     psd_peaks: &[Mode],
-) -> Vec<Mode> {
+) -> Option<Vec<Mode>> {
     let top_hz = if settings.max_hz < fs / 2.0 {
         settings.max_hz
     } else {
@@ -300,7 +335,13 @@ fn decay_modes(
     };
     let by_length = y.len().div_ceil(pencil::SAMPLES_MAX);
     let by_band = (fs / (4.0 * top_hz)).floor().max(1.0) as usize;
-    let d = by_length.min(by_band).max(1);
+    // A band asked to start at f_min needs a window of two of its periods.
+    let by_floor = if settings.min_hz > 0.0 {
+        (2.0 * fs / settings.min_hz / pencil::SAMPLES_MAX as f64).ceil() as usize
+    } else {
+        1
+    };
+    let d = by_length.min(by_band.max(by_floor)).max(1);
     let mut x: Vec<f64> = y
         .chunks_exact(d)
         .map(|c| c.iter().sum::<f64>() / d as f64)
@@ -311,9 +352,8 @@ fn decay_modes(
     for v in &mut x {
         *v -= mean;
     }
-    let Some(fit) = matrix_pencil(&x, d as f64 / fs, order) else {
-        return Vec::new();
-    };
+    let fit =
+        matrix_pencil(&x, d as f64 / fs, order).filter(|f| f.r_squared >= DECAY_FIT_MIN_R2)?;
     let in_band: Vec<&Pole> = fit
         .poles
         .iter()
@@ -338,7 +378,7 @@ fn decay_modes(
         })
         .collect();
     flag_harmonics(&mut modes, settings.harmonic_tolerance);
-    modes
+    Some(modes)
 }
 
 /// Every channel's non-harmonic modes, strongest first, dropping any within 2 % of one

@@ -1,6 +1,7 @@
-//! Modes from a PSD (SPEC §7): local maxima above a fraction of the largest, frequency by
-//! parabolic interpolation of log power over three bins, damping by the half-power
-//! bandwidth, and peaks at an integer multiple of a stronger one flagged as harmonics.
+//! Modes from a PSD (SPEC §7): local maxima above a fraction of the largest and clear of the
+//! noise floor, frequency by parabolic interpolation of log power over three bins, damping by
+//! the half-power bandwidth, and peaks at an integer multiple of a stronger one flagged as
+//! harmonics.
 
 use std::f64::consts::PI;
 
@@ -13,14 +14,21 @@ use super::psd::Psd;
 pub const MAX_MODES: usize = 8;
 /// The half-power band must span this many bins for its damping to count as resolved.
 pub const RESOLVED_BINS: f64 = 3.0;
+/// A peak must reach this many times the band's median power (10 dB above the noise
+/// floor). Welch's estimate of white noise averaged over K segments scatters by about
+/// 1/√K, so its highest bin sits within a few dB of the median; without this rule a
+/// channel that records only noise (an axis the move does not excite) reports its tallest
+/// ripples as modes.
+pub const NOISE_FLOOR_RATIO: f64 = 10.0;
 
 /// How peaks are picked; every field has a default.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct PeakOptions {
-    /// A peak must reach this fraction of the band's largest power, (0, 1]; default 0.05
-    /// (13 dB below the largest).
+    /// A peak must reach this fraction of the band's largest peak, (0, 1]; default 0.05
+    /// (13 dB below the largest). It must also stand [`NOISE_FLOOR_RATIO`] (10 dB) above
+    /// the band's median power.
     #[serde(default)]
     pub threshold: Option<f64>,
     /// Most modes per channel, 1..=8; default 4.
@@ -158,17 +166,21 @@ pub fn psd_modes(psd: &Psd, settings: &PeakSettings) -> Vec<Mode> {
         return Vec::new();
     }
     let band = &p[lo..=hi];
-    let largest = band.iter().copied().fold(0.0, f64::max);
-    if largest <= 0.0 {
-        return Vec::new();
-    }
     let mut sorted = band.to_vec();
     sorted.sort_by(f64::total_cmp);
     let median = sorted[sorted.len() / 2];
+    // The threshold is a fraction of the largest local maximum, not of the band's largest
+    // bin: the skirt of a strong mode below the band (or DC leaking past the detrend) makes
+    // the band's first bin its largest without being a peak, and would hide every mode in it.
     let mut peaks: Vec<(usize, f64)> = (lo..=hi)
-        .filter(|&k| p[k] >= settings.threshold * largest && p[k] > p[k - 1] && p[k] >= p[k + 1])
+        .filter(|&k| p[k] > p[k - 1] && p[k] >= p[k + 1] && p[k] >= NOISE_FLOOR_RATIO * median)
         .map(|k| (k, p[k]))
         .collect();
+    let largest = peaks.iter().map(|&(_, v)| v).fold(0.0, f64::max);
+    if largest <= 0.0 {
+        return Vec::new();
+    }
+    peaks.retain(|&(_, v)| v >= settings.threshold * largest);
     peaks.sort_by(|a, b| b.1.total_cmp(&a.1));
     let mut modes: Vec<Mode> = Vec::new();
     let mut taken: Vec<(f64, f64)> = Vec::new(); // (lower, upper) half-power edges taken

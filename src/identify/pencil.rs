@@ -11,6 +11,10 @@ type C64 = Complex<f64>;
 /// Largest number of samples fitted (the Hankel matrix is (N − L) × (L + 1), L = N/3).
 pub const SAMPLES_MAX: usize = 900;
 const SCHUR_EPS: f64 = 1e-13;
+/// A singular value of the Hankel matrix counts as signal when it is this many times the
+/// median one: white noise spreads its singular values within about 2× of their median
+/// (Marchenko–Pastur for this aspect ratio), a mode rises above it.
+const SIGNAL_GAP: f64 = 5.0;
 const SCHUR_MAX_ITERATIONS: usize = 10_000;
 
 /// One oscillatory pole pair of a fit.
@@ -36,7 +40,9 @@ pub struct PencilFit {
     pub r_squared: f64,
 }
 
-/// Fit `order` complex poles (conjugate pairs count twice) to `y` sampled every `dt` s.
+/// Fit at most `order` complex poles (conjugate pairs count twice) to `y` sampled every
+/// `dt` s: as many as the Hankel matrix's singular values stand [`SIGNAL_GAP`] above their
+/// median.
 /// `None` when the record is too short for the order, silent, or the eigenvalue iteration
 /// does not converge.
 pub fn matrix_pencil(y: &[f64], dt: f64, order: usize) -> Option<PencilFit> {
@@ -56,7 +62,17 @@ pub fn matrix_pencil(y: &[f64], dt: f64, order: usize) -> Option<PencilFit> {
     // Singular values come sorted by nalgebra only after `sort_by`; pick the largest.
     let mut idx: Vec<usize> = (0..svd.singular_values.len()).collect();
     idx.sort_by(|&a, &b| svd.singular_values[b].total_cmp(&svd.singular_values[a]));
-    let m = order.min(idx.len());
+    // The signal subspace: the singular values standing SIGNAL_GAP above the median (the
+    // noise's), at most `order`, at least one pair. A fixed order larger than the record's
+    // rank fills the subspace with noise directions whose poles split the slowest modes.
+    let mut sorted: Vec<f64> = svd.singular_values.iter().copied().collect();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    let standing = idx
+        .iter()
+        .filter(|&&i| svd.singular_values[i] > SIGNAL_GAP * median)
+        .count();
+    let m = order.min(idx.len()).min(standing.max(2));
     // V' = the leading right singular vectors, (L + 1) × m.
     let v = DMatrix::from_fn(l + 1, m, |r, c| v_t[(idx[c], r)]);
     let v1 = v.rows(0, l).into_owned();

@@ -675,3 +675,128 @@ fn klipper_psd_csv_is_parsed_by_header_name() {
         "{e}"
     );
 }
+
+/// A two-axis record: x rings at 0.7 Hz (strong, below the default band of 1 s segments)
+/// and 42 Hz (500× weaker in power), z records only gravity and sensor noise, y is a dead
+/// axis (zeros). From the PSD, x gives 42 Hz (the 0.7 Hz skirt filling the band's first bins
+/// does not set the threshold), z and y no mode (nothing stands 10 dB above the noise floor);
+/// from a free decay, x gives both modes and z, which no decay explains, falls back to its
+/// PSD peaks: none. The merged list, what a design would take, has only the two real modes.
+#[test]
+fn noise_only_axes_report_no_modes_and_a_low_skirt_hides_none() {
+    let fs = 2000.0;
+    let n = 20_000;
+    let mut noise = Noise(0xD1B54A32D192ED03);
+    let t: Vec<f64> = (0..n).map(|k| k as f64 / fs).collect();
+    let mut x = free_decay(&[(0.7, 0.02, 1.0, 0.0), (42.0, 0.03, 0.5, 0.0)], &t);
+    for v in &mut x {
+        *v += 0.005 * noise.gauss();
+    }
+    let y = vec![0.0; n];
+    let z: Vec<f64> = (0..n).map(|_| 9.81 + 0.005 * noise.gauss()).collect();
+    let request = |free_decay: Option<FreeDecayOptions>| IdentifyRequest {
+        t: Some(t.clone()),
+        a: Some(vec![x.clone(), y.clone(), z.clone()]),
+        names: Some(vec!["x".into(), "y".into(), "z".into()]),
+        free_decay,
+        ..IdentifyRequest::default()
+    };
+    let hz = |modes: &[cmdshape::identify::Mode]| -> Vec<(f64, f64)> {
+        modes
+            .iter()
+            .map(|m| (m.frequency_hz, m.damping_ratio))
+            .collect()
+    };
+
+    let r = identify(&request(None)).unwrap();
+    assert_eq!(r.segment, 2048);
+    let x_modes = hz(&r.channels[0].modes);
+    assert_eq!(x_modes.len(), 1, "x: {x_modes:?}");
+    assert!((x_modes[0].0 - 42.0).abs() < 0.5, "x: {x_modes:?}");
+    assert!(
+        r.channels[1].modes.is_empty(),
+        "y: {:?}",
+        r.channels[1].modes
+    );
+    assert!(
+        r.channels[2].modes.is_empty(),
+        "z: {:?}",
+        r.channels[2].modes
+    );
+    assert_eq!(r.modes.len(), 1, "merged: {:?}", r.modes);
+
+    let r = identify(&request(Some(FreeDecayOptions {
+        start: None,
+        order: None,
+    })))
+    .unwrap();
+    let x_modes = hz(&r.channels[0].modes);
+    assert_modes(&x_modes, &[(42.0, 0.03)], "x, free decay");
+    // The fit sees 900 samples kept one in 7 (four a period of 1.5× the 42 Hz peak): 3.15 s,
+    // 2.2 periods of the 0.7 Hz mode, which it places within 3 %.
+    assert!(
+        x_modes.iter().any(|&(f, _)| (f - 0.7).abs() < 0.03 * 0.7),
+        "x, free decay: {x_modes:?}"
+    );
+    assert!(
+        r.channels[1].modes.is_empty(),
+        "y: {:?}",
+        r.channels[1].modes
+    );
+    assert!(
+        r.channels[2].modes.is_empty(),
+        "z: {:?}",
+        r.channels[2].modes
+    );
+    assert_eq!(r.modes.len(), 2, "merged: {:?}", r.modes);
+}
+
+/// A band asked to start below two bins of the PSD is refused with the segment that reaches
+/// it, not raised in silence; a free-decay fit, which has no bins, takes it.
+#[test]
+fn a_band_below_the_psd_resolution_is_refused_unless_fitting_a_decay() {
+    let fs = 2000.0;
+    let t: Vec<f64> = (0..20_000).map(|k| k as f64 / fs).collect();
+    let x = free_decay(&[(0.7, 0.02, 1.0, 0.0)], &t);
+    let mut req = IdentifyRequest {
+        t: Some(t),
+        a: Some(vec![x]),
+        peaks: PeakOptions {
+            min_frequency_hz: Some(0.3),
+            ..PeakOptions::default()
+        },
+        ..IdentifyRequest::default()
+    };
+    let e = identify(&req).unwrap_err();
+    assert_eq!(e.field().as_deref(), Some("peaks.min_frequency_hz"));
+    assert_eq!(
+        e.to_string(),
+        "peaks.min_frequency_hz = 0.3 is out of range: expected 0 or at least 1.953125 Hz, two \
+         bins of the PSD at welch.segment = 2048 (0.9765625 Hz a bin): welch.segment ≥ 13334 \
+         samples reaches it, or fit a free decay"
+    );
+    // 16384 samples resolve 0.7 Hz to a bin of 0.12 Hz, not its 0.028 Hz half-power band:
+    // the frequency within a bin, the damping flagged as an upper bound.
+    req.welch.segment = Some(16384);
+    let r = identify(&req).unwrap();
+    let m = &r.channels[0].modes;
+    assert_eq!(m.len(), 1, "{m:?}");
+    assert!((m[0].frequency_hz - 0.7).abs() < fs / 16384.0, "{m:?}");
+    assert_eq!(m[0].damping_method, DampingMethod::HalfPowerUnresolved);
+    assert!(m[0].damping_ratio > 0.02, "{m:?}");
+    req.welch.segment = None;
+    req.free_decay = Some(FreeDecayOptions {
+        start: None,
+        order: None,
+    });
+    let r = identify(&req).unwrap();
+    assert_modes(
+        &r.channels[0]
+            .modes
+            .iter()
+            .map(|m| (m.frequency_hz, m.damping_ratio))
+            .collect::<Vec<_>>(),
+        &[(0.7, 0.02)],
+        "free decay",
+    );
+}
