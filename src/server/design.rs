@@ -69,14 +69,7 @@ fn check_output(
     if output.is_whole() {
         return Ok(());
     }
-    if format == Format::Csv {
-        return Err(AppError::invalid(
-            "invalid_parameter",
-            "output",
-            "output shapes the JSON report only: a CSV is the whole table at sample_rate \
-             (drop output, or ask for JSON)",
-        ));
-    }
+    csv_is_whole(format, false)?;
     output.validate()?;
     let budget = &state.config.budget;
     if let Some(o) = &output.spectrum {
@@ -90,6 +83,20 @@ fn check_output(
             .map_err(|e| AppError::from(e).within("output.sensitivity"))?;
     }
     Ok(())
+}
+
+/// A CSV is the whole table (the download): an `output` that leaves something out (`whole`
+/// false) shapes the JSON answer only, and with CSV is a 422 on `output`.
+pub(super) fn csv_is_whole(format: Format, whole: bool) -> Result<(), AppError> {
+    if whole || format == Format::Json {
+        return Ok(());
+    }
+    Err(AppError::invalid(
+        "invalid_parameter",
+        "output",
+        "output shapes the JSON answer only: a CSV is the whole table (drop output, or ask \
+         for JSON)",
+    ))
 }
 
 /// |A(ω)| of a design or of a sampled profile, with its windows and troughs.
@@ -106,6 +113,7 @@ async fn spectrum(
     ApiJson(req): ApiJson<SpectrumRequest>,
 ) -> Result<Response, AppError> {
     let how = negotiate(&query, &headers);
+    csv_is_whole(how.format, req.output.is_whole())?;
     if let Some(d) = &req.design {
         validate_design(d, "design")?;
     }
@@ -137,6 +145,7 @@ async fn sensitivity(
     ApiJson(req): ApiJson<SensitivityRequest>,
 ) -> Result<Response, AppError> {
     let how = negotiate(&query, &headers);
+    csv_is_whole(how.format, req.output.is_whole())?;
     validate_design(&req.design, "design")?;
     state.config.budget.check_sensitivity(&req)?;
     let designs = Arc::clone(&state.designs);

@@ -23,7 +23,10 @@ mod trajectory;
 pub use cache::DesignCache;
 pub use design::shaper;
 pub use error::ShapingError;
-pub use output::{Output, SensitivityOptions, SpectrumOptions};
+pub use output::{
+    Output, SensitivityOptions, SensitivityOutput, SensitivitySeries, SpectrumOptions,
+    SpectrumOutput, SpectrumSeries,
+};
 pub(crate) use report::trajectory_end;
 pub use report::{DB_FLOOR, db, design, design_with, motor_trajectory};
 pub use request::{Basis, DesignRequest, Method, Modes, QpSolver, defaults, limits};

@@ -1,7 +1,8 @@
-//! What a design report carries (the `output` member of a request): the profile at as many
-//! points as a chart draws, the motor trajectories or not, and the design's spectrum and
-//! sensitivity from the same solve. The live page asks for all of a slider step in one
-//! request this way; the default is the whole report at the controller rate.
+//! What an answer carries (the `output` member of a request): for a design report, the
+//! profile at as many points as a chart draws, the motor trajectories or not, and the
+//! design's spectrum and sensitivity from the same solve; for a spectrum or a sensitivity,
+//! which of its series (`series`, the same member on every route). The live page asks for
+//! all of a slider step in one request this way; the default is the whole answer.
 
 use serde::{Deserialize, Serialize};
 
@@ -47,6 +48,89 @@ impl Default for Output {
     }
 }
 
+/// A series of a [`Spectrum`](super::Spectrum), by the name of its member.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum SpectrumSeries {
+    Omega,
+    Magnitude,
+    MagnitudeDb,
+    BangBangMagnitude,
+    BangBangDb,
+}
+
+/// A series of each curve of a [`Sensitivity`](super::Sensitivity), by the name of its member.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum SensitivitySeries {
+    Ratio,
+    Amplitude,
+}
+
+/// What a spectrum's answer carries (`POST /api/spectrum`'s `output`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct SpectrumOutput {
+    /// The series the answer carries, each at most once (absent: all of them; `[]`: none).
+    /// `windows` and `move_time` are always there.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub series: Option<Vec<SpectrumSeries>>,
+}
+
+/// What a sensitivity's answer carries (`POST /api/sensitivity`'s `output`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct SensitivityOutput {
+    /// The series each curve carries, each at most once (absent: all of them; `[]`: none).
+    /// `tolerance` and each curve's `mode`, `damping` and `band` are always there.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub series: Option<Vec<SensitivitySeries>>,
+}
+
+/// True if a selection of series (`output.series`; absent is all of them) has `s`.
+pub(crate) fn selects<S: PartialEq>(series: &Option<Vec<S>>, s: &S) -> bool {
+    series.as_ref().is_none_or(|list| list.contains(s))
+}
+
+/// A selection names each series at most once; the error names `{field}[i]`, the repeat.
+pub(crate) fn check_series<S: PartialEq + Serialize>(
+    field: &str,
+    series: &Option<Vec<S>>,
+) -> Result<(), ShapingError> {
+    let Some(list) = series else {
+        return Ok(());
+    };
+    for (i, s) in list.iter().enumerate() {
+        if list[..i].contains(s) {
+            let name = serde_json::to_value(s).unwrap_or_default();
+            return Err(ShapingError::invalid(
+                format!("{field}[{i}]"),
+                format!("{name} again"),
+                "each series at most once",
+            ));
+        }
+    }
+    Ok(())
+}
+
+impl SpectrumOutput {
+    /// True for the default: every series.
+    pub fn is_whole(&self) -> bool {
+        self.series.is_none()
+    }
+}
+
+impl SensitivityOutput {
+    /// True for the default: every series.
+    pub fn is_whole(&self) -> bool {
+        self.series.is_none()
+    }
+}
+
 /// The options of a spectrum of a design: those of [`SpectrumRequest`] a design takes, with
 /// the same defaults and limits.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -59,6 +143,9 @@ pub struct SpectrumOptions {
     /// Frequencies from 0 to `omega_max`, 16..=20001.
     #[serde(default = "spectrum::default_points")]
     pub points: usize,
+    /// The series the spectrum carries, as [`SpectrumOutput::series`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub series: Option<Vec<SpectrumSeries>>,
 }
 
 /// The options of a sensitivity of a design: those of [`SensitivityRequest`] but `design`,
@@ -81,6 +168,9 @@ pub struct SensitivityOptions {
     /// Residual amplitude tolerated (rad of mode displacement per rad moved), > 0.
     #[serde(default = "sensitivity::default_tolerance")]
     pub tolerance: f64,
+    /// The series each curve carries, as [`SensitivityOutput::series`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub series: Option<Vec<SensitivitySeries>>,
 }
 
 impl SpectrumOptions {
@@ -93,6 +183,9 @@ impl SpectrumOptions {
             points: self.points,
             modes: None,
             window: None,
+            output: SpectrumOutput {
+                series: self.series.clone(),
+            },
         }
     }
 }
@@ -107,6 +200,9 @@ impl SensitivityOptions {
             points: self.points,
             damping: self.damping.clone(),
             tolerance: self.tolerance,
+            output: SensitivityOutput {
+                series: self.series.clone(),
+            },
         }
     }
 }
@@ -117,11 +213,17 @@ impl Output {
         *self == Output::default()
     }
 
-    /// Check the members that need no design (the spectrum and sensitivity options are
-    /// checked with their design); errors name `output.…`.
+    /// Check the members that need no design (the spectrum and sensitivity options but
+    /// their series are checked with their design); errors name `output.…`.
     pub fn validate(&self) -> Result<(), ShapingError> {
         if let Some(n) = self.profile_points {
             limits::PROFILE_POINTS.check_count("output.profile_points", n)?;
+        }
+        if let Some(o) = &self.spectrum {
+            check_series("output.spectrum.series", &o.series)?;
+        }
+        if let Some(o) = &self.sensitivity {
+            check_series("output.sensitivity.series", &o.series)?;
         }
         Ok(())
     }

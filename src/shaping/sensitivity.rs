@@ -5,6 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::cache::Source;
+use super::output::{SensitivityOutput, SensitivitySeries, check_series, selects};
 use super::{DesignRequest, ShapingError, limits};
 
 type C64 = nalgebra::Complex<f64>;
@@ -29,6 +30,9 @@ pub struct SensitivityRequest {
     /// Residual amplitude tolerated (rad of mode displacement per rad moved), > 0.
     #[serde(default = "default_tolerance")]
     pub tolerance: f64,
+    /// What the answer carries: which series of each curve (default all of them).
+    #[serde(default, skip_serializing_if = "SensitivityOutput::is_whole")]
+    pub output: SensitivityOutput,
 }
 
 pub(super) fn default_ratio_min() -> f64 {
@@ -58,15 +62,20 @@ pub struct Band {
     pub clipped: bool,
 }
 
+/// One (mode, damping) curve. Each series is there unless the request's `output.series`
+/// leaves it out.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct SensitivityCurve {
     /// ω_design (rad/s): one of the design's modes.
     pub mode: f64,
     pub damping: f64,
-    pub ratio: Vec<f64>,
+    /// ω / ω_design.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ratio: Option<Vec<f64>>,
     /// Residual amplitude (rad per rad moved).
-    pub amplitude: Vec<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub amplitude: Option<Vec<f64>>,
     pub band: Option<Band>,
 }
 
@@ -179,6 +188,8 @@ pub(crate) fn sensitivity_in(
         }
     }
     limits::TOLERANCE.check("tolerance", req.tolerance)?;
+    let series = &req.output.series;
+    check_series("output.series", series)?;
     let shape = source.shape(d)?;
     let ratio: Vec<f64> = (0..req.points)
         .map(|k| {
@@ -196,8 +207,8 @@ pub(crate) fn sensitivity_in(
                 mode,
                 damping: zeta,
                 band: band(&ratio, &amplitude, req.tolerance),
-                ratio: ratio.clone(),
-                amplitude,
+                ratio: selects(series, &SensitivitySeries::Ratio).then(|| ratio.clone()),
+                amplitude: selects(series, &SensitivitySeries::Amplitude).then_some(amplitude),
             });
         }
     }

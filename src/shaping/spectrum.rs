@@ -8,6 +8,7 @@ use super::cache::Source;
 use super::command::Shape;
 use super::design::window_frequencies;
 use super::limits::Number;
+use super::output::{SpectrumOutput, SpectrumSeries, check_series, selects};
 use super::report::db;
 use super::{DesignRequest, ShapingError, defaults, limits};
 use crate::progress::Progress;
@@ -44,6 +45,9 @@ pub struct SpectrumRequest {
     /// Window half-width for a sampled profile, (0, 0.5].
     #[serde(default)]
     pub window: Option<f64>,
+    /// What the answer carries: which series (default all of them).
+    #[serde(default, skip_serializing_if = "SpectrumOutput::is_whole")]
+    pub output: SpectrumOutput,
 }
 
 pub(super) fn default_omega_max() -> f64 {
@@ -69,18 +73,24 @@ pub struct SpectrumWindow {
     pub depth_db: f64,
 }
 
-/// |A(ω)| of the unit-move command (or of the posted profile) on 0..omega_max.
+/// |A(ω)| of the unit-move command (or of the posted profile) on 0..omega_max. Each series
+/// is there unless the request's `output.series` leaves it out.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct Spectrum {
     /// rad/s.
-    pub omega: Vec<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub omega: Option<Vec<f64>>,
     /// |A(ω)| ((rad/s²)·s per rad moved, or the posted profile's units × s).
-    pub magnitude: Vec<f64>,
-    pub magnitude_db: Vec<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub magnitude: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub magnitude_db: Option<Vec<f64>>,
     /// The bang-bang of the same move time and displacement, for reference.
-    pub bang_bang_magnitude: Vec<f64>,
-    pub bang_bang_db: Vec<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bang_bang_magnitude: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bang_bang_db: Option<Vec<f64>>,
     pub windows: Vec<SpectrumWindow>,
     pub move_time: f64,
 }
@@ -191,6 +201,8 @@ pub(crate) fn spectrum_in(
     };
     limits::OMEGA_MAX.check("omega_max", req.omega_max)?;
     limits::SPECTRUM_POINTS.check("points", req.points as f64)?;
+    let series = &req.output.series;
+    check_series("output.series", series)?;
     let omega: Vec<f64> = (0..req.points)
         .map(|k| req.omega_max * k as f64 / (req.points - 1) as f64)
         .collect();
@@ -275,11 +287,22 @@ pub(crate) fn spectrum_in(
             ));
         }
     };
-    let magnitude = omega
-        .iter()
-        .map(|&w| go_on().map(|()| magnitude_of(w)))
-        .collect::<Result<Vec<f64>, _>>()?;
-    let bang_bang_magnitude: Vec<f64> = omega.iter().map(|&w| bang_bang_of(w)).collect();
+    // Only the series asked for are computed (a dB series needs its magnitude).
+    use SpectrumSeries::*;
+    let wants = |s| selects(series, &s);
+    let magnitude = if wants(Magnitude) || wants(MagnitudeDb) {
+        omega
+            .iter()
+            .map(|&w| go_on().map(|()| magnitude_of(w)))
+            .collect::<Result<Vec<f64>, _>>()?
+    } else {
+        Vec::new()
+    };
+    let bang_bang_magnitude: Vec<f64> = if wants(BangBangMagnitude) || wants(BangBangDb) {
+        omega.iter().map(|&w| bang_bang_of(w)).collect()
+    } else {
+        Vec::new()
+    };
     let windows = modes
         .iter()
         .zip(window_frequencies(&modes, window, k))
@@ -311,12 +334,13 @@ pub(crate) fn spectrum_in(
             })
         })
         .collect::<Result<Vec<_>, ShapingError>>()?;
+    let in_db = |m: &[f64]| m.iter().map(|&m| db(m)).collect::<Vec<f64>>();
     Ok(Spectrum {
-        magnitude_db: magnitude.iter().map(|&m| db(m)).collect(),
-        bang_bang_db: bang_bang_magnitude.iter().map(|&m| db(m)).collect(),
-        omega,
-        magnitude,
-        bang_bang_magnitude,
+        magnitude_db: wants(MagnitudeDb).then(|| in_db(&magnitude)),
+        bang_bang_db: wants(BangBangDb).then(|| in_db(&bang_bang_magnitude)),
+        omega: wants(Omega).then_some(omega),
+        magnitude: wants(Magnitude).then_some(magnitude),
+        bang_bang_magnitude: wants(BangBangMagnitude).then_some(bang_bang_magnitude),
         windows,
         move_time,
     })

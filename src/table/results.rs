@@ -37,23 +37,33 @@ impl Tabular for DesignResult {
     }
 }
 
-/// One row per frequency: ω, |A| and its dB, and the bang-bang's.
+/// One row per frequency: ω, |A| and its dB, and the bang-bang's (the series the spectrum
+/// carries).
 impl Tabular for Spectrum {
     fn name(&self) -> &'static str {
         "spectrum"
     }
 
     fn table(&self) -> Result<Table, TableError> {
-        Ok(Table::new()
-            .num("omega_rad_s", self.omega.clone())
-            .num("magnitude", self.magnitude.clone())
-            .num("magnitude_db", self.magnitude_db.clone())
-            .num("bang_bang_magnitude", self.bang_bang_magnitude.clone())
-            .num("bang_bang_db", self.bang_bang_db.clone()))
+        let mut table = Table::new();
+        for (name, series) in [
+            ("omega_rad_s", &self.omega),
+            ("magnitude", &self.magnitude),
+            ("magnitude_db", &self.magnitude_db),
+            ("bang_bang_magnitude", &self.bang_bang_magnitude),
+            ("bang_bang_db", &self.bang_bang_db),
+        ] {
+            if let Some(values) = series {
+                table = table.num(name, values.clone());
+            }
+        }
+        Ok(table)
     }
 }
 
-/// Long format: one row per (curve, ratio), so any number of curves fits one table.
+/// Long format: one row per (curve, ratio), so any number of curves fits one table; the
+/// columns of the series the curves carry (a request's `output.series` picks them for all
+/// curves alike).
 impl Tabular for Sensitivity {
     fn name(&self) -> &'static str {
         "sensitivity"
@@ -62,18 +72,26 @@ impl Tabular for Sensitivity {
     fn table(&self) -> Result<Table, TableError> {
         let (mut mode, mut damping, mut ratio, mut amp) = (vec![], vec![], vec![], vec![]);
         for c in &self.curves {
-            for (&r, &a) in c.ratio.iter().zip(&c.amplitude) {
-                mode.push(c.mode);
-                damping.push(c.damping);
-                ratio.push(r);
-                amp.push(a);
-            }
+            let rows = c
+                .ratio
+                .as_ref()
+                .or(c.amplitude.as_ref())
+                .map_or(0, Vec::len);
+            mode.extend(std::iter::repeat_n(c.mode, rows));
+            damping.extend(std::iter::repeat_n(c.damping, rows));
+            ratio.extend(c.ratio.iter().flatten());
+            amp.extend(c.amplitude.iter().flatten());
         }
-        Ok(Table::new()
+        let mut table = Table::new()
             .num("mode_rad_s", mode)
-            .num("damping_ratio", damping)
-            .num("frequency_ratio", ratio)
-            .num("amplitude_rad_per_rad", amp))
+            .num("damping_ratio", damping);
+        if self.curves.iter().all(|c| c.ratio.is_some()) {
+            table = table.num("frequency_ratio", ratio);
+        }
+        if self.curves.iter().all(|c| c.amplitude.is_some()) {
+            table = table.num("amplitude_rad_per_rad", amp);
+        }
+        Ok(table)
     }
 }
 

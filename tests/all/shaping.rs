@@ -457,9 +457,10 @@ fn sens(method: Method, zeta: f64, omega: f64, move_time: f64) -> f64 {
         points: 3,
         damping: vec![zeta],
         tolerance: 0.01,
+        output: Default::default(),
     })
     .unwrap();
-    s.curves[0].amplitude[1]
+    s.curves[0].amplitude.as_ref().unwrap()[1]
 }
 
 #[test]
@@ -472,6 +473,7 @@ fn undamped_sensitivity_is_the_spectrum_over_omega() {
         points: 301,
         modes: None,
         window: None,
+        output: Default::default(),
     })
     .unwrap();
     let s = sensitivity(&SensitivityRequest {
@@ -481,11 +483,12 @@ fn undamped_sensitivity_is_the_spectrum_over_omega() {
         points: 11,
         damping: vec![0.0, 0.1],
         tolerance: 0.01,
+        output: Default::default(),
     })
     .unwrap();
     let c = &s.curves[0];
     assert_eq!((c.mode, c.damping), (3.79, 0.0));
-    for (r, a) in c.ratio.iter().zip(&c.amplitude) {
+    for (r, a) in c.ratio.iter().flatten().zip(c.amplitude.iter().flatten()) {
         let w = r * 3.79;
         // Interpolating the spectrum at ω would blur it: recompute it exactly there instead.
         let sp1 = spectrum(&SpectrumRequest {
@@ -495,20 +498,22 @@ fn undamped_sensitivity_is_the_spectrum_over_omega() {
             points: 16,
             modes: None,
             window: None,
+            output: Default::default(),
         })
         .unwrap();
-        let want = sp1.magnitude.last().unwrap() / w;
+        let want = sp1.magnitude.unwrap().last().unwrap() / w;
         assert!(
             (a - want).abs() < 1e-12 * want.max(1e-9),
             "ratio {r}: {a} vs {want}"
         );
     }
-    assert_eq!(sp.omega.len(), 301);
+    assert_eq!(sp.omega.unwrap().len(), 301);
     // Damping spreads the residual: the damped curve exists and is finite everywhere.
     assert!(
         s.curves[1]
             .amplitude
             .iter()
+            .flatten()
             .all(|a| a.is_finite() && *a >= 0.0)
     );
     let band = c
@@ -545,11 +550,15 @@ fn sensitivity_is_finite_at_singular_modes_and_long_moves() {
             // ζ ω T up to 0.07 · 1.5 · 15.3 · 330 = 530, near the 600 the closed form allows.
             damping: vec![0.0, 0.07],
             tolerance: 0.01,
+            output: Default::default(),
         })
         .unwrap();
         for c in &s.curves {
             assert!(
-                c.amplitude.iter().all(|a| a.is_finite() && *a >= 0.0),
+                c.amplitude
+                    .iter()
+                    .flatten()
+                    .all(|a| a.is_finite() && *a >= 0.0),
                 "{:?} T={} mode {} ζ={}: {:?}",
                 d.method,
                 d.move_time,
@@ -569,6 +578,7 @@ fn sensitivity_is_finite_at_singular_modes_and_long_moves() {
         points: 21,
         damping: vec![0.0, 0.1],
         tolerance: 0.01,
+        output: Default::default(),
     })
     .unwrap_err();
     assert_eq!(e.field(), Some("damping[1]"));
@@ -593,6 +603,7 @@ fn sampled_spectrum_agrees_with_the_closed_form() {
         points: 121,
         modes: None,
         window: None,
+        output: Default::default(),
     })
     .unwrap();
     let closed = spectrum(&SpectrumRequest {
@@ -602,22 +613,31 @@ fn sampled_spectrum_agrees_with_the_closed_form() {
         points: 121,
         modes: None,
         window: None,
+        output: Default::default(),
     })
     .unwrap();
-    let top = closed.magnitude.iter().fold(0.0_f64, |a, b| a.max(*b));
-    for (k, (s, c)) in sampled.magnitude.iter().zip(&closed.magnitude).enumerate() {
+    let top = closed
+        .magnitude
+        .iter()
+        .flatten()
+        .fold(0.0_f64, |a, b| a.max(*b));
+    for (k, (s, c)) in (sampled.magnitude.iter().flatten())
+        .zip(closed.magnitude.iter().flatten())
+        .enumerate()
+    {
         // Linear interpolation at 2 kHz errs by h²/8 · |a''| locally (~1e-4 of a for the
         // top harmonic), far less once integrated: 1.5e-6 of the peak is seen.
         assert!(
             (s - c).abs() < 1e-5 * top,
             "ω={}: {s} vs {c}",
-            closed.omega[k]
+            closed.omega.as_ref().unwrap()[k]
         );
     }
     for (s, c) in sampled
         .bang_bang_magnitude
         .iter()
-        .zip(&closed.bang_bang_magnitude)
+        .flatten()
+        .zip(closed.bang_bang_magnitude.iter().flatten())
     {
         assert!((s - c).abs() < 1e-9 * top);
     }
@@ -837,6 +857,7 @@ fn bad_inputs_name_the_field() {
             points: 100,
             modes: None,
             window: None,
+            output: Default::default(),
         };
         f(&mut s);
         spectrum(&s).unwrap_err().field().map(str::to_owned)
@@ -907,6 +928,7 @@ fn bad_inputs_name_the_field() {
         points: 10,
         damping: vec![0.0],
         tolerance: 0.01,
+        output: Default::default(),
     };
     assert_eq!(sensitivity(&s).unwrap_err().field(), Some("ratio_max"));
     s.ratio_max = 1.5;

@@ -14,6 +14,7 @@ mod guard;
 mod identify;
 mod jobs;
 mod openapi;
+mod output;
 mod pages;
 mod robot;
 mod tcp;
