@@ -138,6 +138,65 @@ pub struct ModalSimulationRequest {
     pub plant: ModalPlant,
     #[serde(default)]
     pub simulation: ModalSimulationParams,
+    /// What the JSON answer carries (default: every series at every kept sample); the
+    /// simulation keeps everything (`ModalSimulationResult::shaped` makes the answer), and
+    /// its CSV download is the whole table.
+    #[serde(default, skip_serializing_if = "ModalSimulationOutput::is_whole")]
+    pub output: ModalSimulationOutput,
+}
+
+/// A series of a modal simulation's `series` (`ModalSeries`), by the name of its member.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum ModalSeriesName {
+    T,
+    CommandAcceleration,
+    Acceleration,
+}
+
+/// What a modal simulation's JSON answer carries: as the robot's `SimulationOutput`, over
+/// the modal series.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct ModalSimulationOutput {
+    /// The series the answer carries, each at most once (absent: all of them; `[]`: none).
+    /// `metrics`, `command_end` and `time_ms` are always there.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub series: Option<Vec<ModalSeriesName>>,
+    /// At most this many samples of each series, 2..=20001, evenly spaced over the kept ones
+    /// with both ends (`shaping::thinned`); absent: every kept sample.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub points: Option<usize>,
+}
+
+impl ModalSimulationOutput {
+    /// True for the default: every series at every kept sample.
+    pub fn is_whole(&self) -> bool {
+        *self == ModalSimulationOutput::default()
+    }
+
+    /// The members in range; errors name `output.…` (not the design's fields).
+    pub fn validate(&self) -> Result<(), ModalError> {
+        let checked = shaping::check_series("output.series", &self.series).and_then(|()| {
+            self.points.map_or(Ok(()), |n| {
+                crate::robot::limits::OUTPUT_POINTS.check_count("output.points", n)
+            })
+        });
+        checked.map_err(|e| match e {
+            ShapingError::InvalidParameter {
+                field,
+                value,
+                expected,
+            } => ModalError::InvalidParameter {
+                field,
+                value,
+                expected,
+            },
+            other => ModalError::Shaping(other),
+        })
+    }
 }
 
 /// The residual metrics of a modal simulation (SPEC §7).
@@ -160,15 +219,49 @@ pub struct ModalMetrics {
     pub peak_acceleration: f64,
 }
 
-/// The sampled series, every `decimation`-th step.
+/// The sampled series, every `decimation`-th step. A series the request's `output.series`
+/// leaves out is empty here and absent from the JSON; every series of a simulation has at
+/// least its first sample.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct ModalSeries {
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub t: Vec<f64>,
     /// a(t), the command's acceleration.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub command_acceleration: Vec<f64>,
     /// y(t), the plant's absolute acceleration.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub acceleration: Vec<f64>,
+}
+
+impl ModalSimulationResult {
+    /// The result as `output` asks for it: its series, each at the samples
+    /// [`shaping::thinned`] picks; the rest as it is.
+    pub fn shaped(&self, output: &ModalSimulationOutput) -> ModalSimulationResult {
+        let at = shaping::thinned(self.series.t.len(), output.points);
+        let one = |v: &[f64], s| {
+            if shaping::selects(&output.series, &s) {
+                shaping::picked(v, &at)
+            } else {
+                Vec::new()
+            }
+        };
+        let s = &self.series;
+        ModalSimulationResult {
+            metrics: self.metrics.clone(),
+            command_end: self.command_end,
+            series: ModalSeries {
+                t: one(&s.t, ModalSeriesName::T),
+                command_acceleration: one(
+                    &s.command_acceleration,
+                    ModalSeriesName::CommandAcceleration,
+                ),
+                acceleration: one(&s.acceleration, ModalSeriesName::Acceleration),
+            },
+            time_ms: self.time_ms,
+        }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -331,6 +424,7 @@ pub fn simulate_modal(req: &ModalSimulationRequest) -> Result<ModalSimulationRes
             "an integer in 1..=1000",
         ));
     }
+    req.output.validate()?;
     let (t, a, displacement) = match (&req.design, &req.trajectory) {
         (Some(d), None) => {
             d.validate()?;

@@ -386,6 +386,7 @@ impl SweepRequest {
             robot: self.robot.clone(),
             controller: self.controller.clone(),
             simulation: self.simulation.clone(),
+            output: robot::SimulationOutput::default(),
         }
     }
 

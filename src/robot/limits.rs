@@ -333,6 +333,22 @@ pub const FIELDS: [FieldLimit; 35] = [
     INITIAL_MOTOR_POSITION,
 ];
 
+/// The samples a simulation's JSON answer keeps of each series (`output.points`, of
+/// [`SimulationOutput`](super::SimulationOutput) and of a modal plant's output).
+pub const OUTPUT_POINTS: FieldLimit = count(
+    "points",
+    "",
+    2,
+    20_001,
+    None,
+    "output: at most this many of the kept samples (every decimation-th), evenly spaced, \
+     both ends included; all of them when fewer are kept; a chart needs no more than its \
+     width in pixels",
+);
+
+/// Every limit of a simulation's `output`.
+pub const OUTPUT: [FieldLimit; 1] = [OUTPUT_POINTS];
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -38,6 +38,6 @@ pub use params::{
     SimulationParams, VelocityEstimate, chosen_defaults, defaults,
 };
 pub use simulate::{
-    IntegratorReport, SimulationRequest, SimulationResult, TimeSeries, simulate,
-    simulate_trajectory, simulate_trajectory_with, simulate_with,
+    IntegratorReport, SimulationOutput, SimulationRequest, SimulationResult, SimulationSeries,
+    TimeSeries, simulate, simulate_trajectory, simulate_trajectory_with, simulate_with,
 };

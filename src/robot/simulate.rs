@@ -36,30 +36,93 @@ pub struct SimulationRequest {
     pub controller: ControllerParams,
     #[serde(default)]
     pub simulation: SimulationParams,
+    /// What the JSON answer carries (default: every series at every kept sample); the
+    /// simulation keeps everything (`SimulationResult::shaped` makes the answer), and its
+    /// CSV download is the whole table.
+    #[serde(default, skip_serializing_if = "SimulationOutput::is_whole")]
+    pub output: SimulationOutput,
+}
+
+/// A series of a simulation's `series` (`TimeSeries`), by the name of its member.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum SimulationSeries {
+    T,
+    MotorDesired,
+    MotorActual,
+    MotorTorque,
+    LinkAngle,
+    LinkAcceleration,
+    EndEffectorAcceleration,
+    EndEffectorAccelerationExact,
+}
+
+/// What a simulation's JSON answer carries (`POST /api/simulate`'s `output`): which series
+/// of `series`, at how many samples. `simulation.decimation` fixes the samples the
+/// result keeps (its CSV download: the whole table); `points` thins those for a chart.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct SimulationOutput {
+    /// The series the answer carries, each at most once (absent: all of them; `[]`: none).
+    /// `metrics`, `command_end`, `target_link_angle` and `integrator` are always there.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub series: Option<Vec<SimulationSeries>>,
+    /// At most this many samples of each series, 2..=20001, evenly spaced over the kept ones
+    /// with both ends (`shaping::thinned`); absent: every kept sample.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub points: Option<usize>,
+}
+
+impl SimulationOutput {
+    /// True for the default: every series at every kept sample.
+    pub fn is_whole(&self) -> bool {
+        *self == SimulationOutput::default()
+    }
+
+    /// The members in range; errors name `output.…`.
+    pub fn validate(&self) -> Result<(), ShapingError> {
+        shaping::check_series("output.series", &self.series)?;
+        if let Some(n) = self.points {
+            super::limits::OUTPUT_POINTS.check_count("output.points", n)?;
+        }
+        Ok(())
+    }
 }
 
 /// The time series of a simulation, columnar, at every `decimation`-th control sample.
-/// Motor and link columns are `[motor or link][sample]`.
+/// Motor and link columns are `[motor or link][sample]`. A series the request's
+/// `output.series` leaves out is empty here and absent from the JSON; every series of a
+/// simulation has at least its first sample.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct TimeSeries {
     /// Time (s).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub t: Vec<f64>,
     /// Desired motor angles θ3,d, θ4,d (rad).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub motor_desired: Vec<Vec<f64>>,
     /// Actual motor angles θ3, θ4 (rad).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub motor_actual: Vec<Vec<f64>>,
     /// Torques applied to the motors T1, T2 (N m), held from each sample.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub motor_torque: Vec<Vec<f64>>,
     /// Link angles θ1, θ2 (rad).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub link_angle: Vec<Vec<f64>>,
     /// Link accelerations θ̈1, θ̈2 (rad/s²).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub link_acceleration: Vec<Vec<f64>>,
     /// |p̈| of the end point (m/s²) as the metrics read it (`metrics.acceleration_signal`):
     /// the exact p̈ low-passed zero-phase at `simulation.accelerometer_bandwidth_hz`, or the
     /// exact p̈ when that is `null`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub end_effector_acceleration: Vec<f64>,
     /// |p̈| of the end point from the exact kinematics (m/s²), unfiltered.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub end_effector_acceleration_exact: Vec<f64>,
 }
 
@@ -133,6 +196,7 @@ impl SimulationRequest {
     /// The checks of [`SimulationRequest::check`], and the timing they fix.
     fn plan(&self) -> Result<Plan, RobotError> {
         check_sections(&self.robot, &self.controller, &self.simulation)?;
+        self.output.validate()?;
         let command_end = match self.chosen_move()? {
             Move::Trajectory(t) => check_trajectory(t)?,
             Move::Design(d) => {
@@ -536,7 +600,57 @@ fn check_state(x: &State, t: f64) -> Result<(), RobotError> {
     }
 }
 
+impl SimulationResult {
+    /// The result as `output` asks for it: its series, at its points; the rest as it is.
+    pub fn shaped(&self, output: &SimulationOutput) -> SimulationResult {
+        SimulationResult {
+            metrics: self.metrics.clone(),
+            command_end: self.command_end,
+            target_link_angle: self.target_link_angle,
+            integrator: self.integrator.clone(),
+            series: self.series.shaped(output),
+        }
+    }
+}
+
 impl TimeSeries {
+    /// The series `output` names, each at the samples [`shaping::thinned`] picks.
+    pub fn shaped(&self, output: &SimulationOutput) -> TimeSeries {
+        use SimulationSeries::*;
+        let at = shaping::thinned(self.t.len(), output.points);
+        let keep = |s| shaping::selects(&output.series, &s);
+        let one = |v: &[f64], s| {
+            if keep(s) {
+                shaping::picked(v, &at)
+            } else {
+                Vec::new()
+            }
+        };
+        let each = |v: &[Vec<f64>], s| {
+            if keep(s) {
+                v.iter().map(|c| shaping::picked(c, &at)).collect()
+            } else {
+                Vec::new()
+            }
+        };
+        TimeSeries {
+            t: one(&self.t, T),
+            motor_desired: each(&self.motor_desired, MotorDesired),
+            motor_actual: each(&self.motor_actual, MotorActual),
+            motor_torque: each(&self.motor_torque, MotorTorque),
+            link_angle: each(&self.link_angle, LinkAngle),
+            link_acceleration: each(&self.link_acceleration, LinkAcceleration),
+            end_effector_acceleration: one(
+                &self.end_effector_acceleration,
+                EndEffectorAcceleration,
+            ),
+            end_effector_acceleration_exact: one(
+                &self.end_effector_acceleration_exact,
+                EndEffectorAccelerationExact,
+            ),
+        }
+    }
+
     fn with_capacity(n: usize) -> Self {
         let two = || vec![Vec::with_capacity(n), Vec::with_capacity(n)];
         TimeSeries {

@@ -102,6 +102,30 @@ impl JobStatus {
     }
 }
 
+/// A job's result as its request's `output` asks for it: its JSON views (the job's `result`,
+/// `/result` as JSON) are `view`'s when there is one, its CSV download always the whole
+/// result's table.
+pub struct Shaped<T> {
+    pub whole: T,
+    pub view: Option<T>,
+}
+
+impl<T: Serialize> Serialize for Shaped<T> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        self.view.as_ref().unwrap_or(&self.whole).serialize(s)
+    }
+}
+
+impl<T: Tabular> Tabular for Shaped<T> {
+    fn name(&self) -> &'static str {
+        self.whole.name()
+    }
+
+    fn table(&self) -> Result<crate::table::Table, crate::table::TableError> {
+        self.whole.table()
+    }
+}
+
 /// A finished job's result: its JSON (checked finite, serialised once) and its CSV, made on
 /// demand from the typed value.
 struct Output {

@@ -229,6 +229,8 @@ fn finish(doc: &mut Value) {
         ("SensitivityRequest", &limits::SENSITIVITY[..]),
         ("SweepRequest", &crate::study::limits::SWEEP[..]),
         ("SimulationRequest", &robot_limits::FIELDS[..]),
+        ("SimulationOutput", &robot_limits::OUTPUT[..]),
+        ("ModalSimulationOutput", &robot_limits::OUTPUT[..]),
     ] {
         for l in table {
             apply_at(schemas, root, l);

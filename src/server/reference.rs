@@ -243,10 +243,12 @@ pub struct DesignLimits {
     pub samples_max: f64,
 }
 
-/// The limits of a design request's `output`.
+/// The limits of a request's `output`: a design's (`fields`, paths within `output`) and a
+/// simulation's, the robot's or a modal plant's (`simulation`).
 #[derive(Debug, Serialize, utoipa::ToSchema)]
 pub struct OutputLimits {
     pub fields: &'static [FieldLimit],
+    pub simulation: &'static [FieldLimit],
 }
 
 /// The robot, controller and simulation limits table.
@@ -280,6 +282,7 @@ async fn defaults(State(state): State<AppState>) -> Result<Response, AppError> {
         },
         output_limits: OutputLimits {
             fields: &limits::OUTPUT,
+            simulation: &robot::limits::OUTPUT,
         },
         robot: RobotParams::default(),
         controller: ControllerParams::default(),

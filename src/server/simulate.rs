@@ -14,7 +14,7 @@ use utoipa_axum::routes;
 
 use super::error::AppError;
 use super::extract::{ApiJson, parse_json};
-use super::jobs::{JobKind, JobView, accepted};
+use super::jobs::{JobKind, JobView, Shaped, accepted};
 use super::openapi::{SimulationBody, SubmitErrors};
 use super::{AppState, Lane};
 use crate::modal::{self, ModalSimulationRequest};
@@ -76,7 +76,11 @@ async fn start_simulation(
                 None => Lane::Light,
             };
             let result = state
-                .compute(lane, move |_| Ok(modal::simulate_modal(&req)?))
+                .compute(lane, move |_| {
+                    let whole = modal::simulate_modal(&req)?;
+                    let view = (!req.output.is_whole()).then(|| whole.shaped(&req.output));
+                    Ok(Shaped { whole, view })
+                })
                 .await?;
             let id = state.jobs.submit(JobKind::Simulate, move |_| Ok(result))?;
             return accepted(&state.jobs, &id);
@@ -126,7 +130,9 @@ async fn start_simulation(
             .await?;
     }
     let id = state.jobs.submit(JobKind::Simulate, move |progress| {
-        Ok(robot::simulate_with(&req, progress)?)
+        let whole = robot::simulate_with(&req, progress)?;
+        let view = (!req.output.is_whole()).then(|| whole.shaped(&req.output));
+        Ok(Shaped { whole, view })
     })?;
     accepted(&state.jobs, &id)
 }

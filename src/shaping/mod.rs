@@ -25,7 +25,7 @@ pub use design::shaper;
 pub use error::ShapingError;
 pub use output::{
     Output, SensitivityOptions, SensitivityOutput, SensitivitySeries, SpectrumOptions,
-    SpectrumOutput, SpectrumSeries,
+    SpectrumOutput, SpectrumSeries, check_series, picked, selects, thinned,
 };
 pub(crate) use report::trajectory_end;
 pub use report::{DB_FLOOR, db, design, design_with, motor_trajectory};

@@ -48,7 +48,7 @@ impl Default for Output {
     }
 }
 
-/// A series of a [`Spectrum`](super::Spectrum), by the name of its member.
+/// A series of a spectrum (`Spectrum`), by the name of its member.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
@@ -60,7 +60,7 @@ pub enum SpectrumSeries {
     BangBangDb,
 }
 
-/// A series of each curve of a [`Sensitivity`](super::Sensitivity), by the name of its member.
+/// A series of each curve of a sensitivity (`SensitivityCurve`), by the name of its member.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
@@ -92,12 +92,12 @@ pub struct SensitivityOutput {
 }
 
 /// True if a selection of series (`output.series`; absent is all of them) has `s`.
-pub(crate) fn selects<S: PartialEq>(series: &Option<Vec<S>>, s: &S) -> bool {
+pub fn selects<S: PartialEq>(series: &Option<Vec<S>>, s: &S) -> bool {
     series.as_ref().is_none_or(|list| list.contains(s))
 }
 
 /// A selection names each series at most once; the error names `{field}[i]`, the repeat.
-pub(crate) fn check_series<S: PartialEq + Serialize>(
+pub fn check_series<S: PartialEq + Serialize>(
     field: &str,
     series: &Option<Vec<S>>,
 ) -> Result<(), ShapingError> {
@@ -115,6 +115,27 @@ pub(crate) fn check_series<S: PartialEq + Serialize>(
         }
     }
     Ok(())
+}
+
+/// The indices of at most `points` of `n` samples, evenly spaced and both ends included:
+/// round(k (n − 1) / (points − 1)) for k = 0..points (each a sample as computed, none
+/// interpolated); every index when `n` ≤ `points` or there is no `points`. A simulation's
+/// `output.points` thins its series this way.
+pub fn thinned(n: usize, points: Option<usize>) -> Vec<usize> {
+    match points {
+        Some(p) if p >= 2 && n > p => {
+            let last = (n - 1) as f64;
+            (0..p)
+                .map(|k| (k as f64 * last / (p - 1) as f64).round() as usize)
+                .collect()
+        }
+        _ => (0..n).collect(),
+    }
+}
+
+/// The elements of `values` at `indices`.
+pub fn picked(values: &[f64], indices: &[usize]) -> Vec<f64> {
+    indices.iter().map(|&i| values[i]).collect()
 }
 
 impl SpectrumOutput {

@@ -374,6 +374,7 @@ fn undamped_mode_residual_is_the_analytic_transform() {
                 decimation: 1,
                 ..ModalSimulationParams::default()
             },
+            output: Default::default(),
         };
         let r = simulate_modal(&req).unwrap();
         let traj = cmdshape::shaping::motor_trajectory(&design).unwrap();
@@ -454,6 +455,7 @@ fn modal_plant_checks_name_the_field() {
             gains: None,
         },
         simulation: ModalSimulationParams::default(),
+        output: Default::default(),
     };
     let e = simulate_modal(&base).unwrap_err();
     assert_eq!(e.field().as_deref(), Some("plant.modes[1]"));
