@@ -200,10 +200,28 @@ async fn every_operation_answers_as_documented() {
         "/api/design",
         &post_raw(&app, "/api/design", "{").await,
     );
+    // Each route's `output`: a selection the schema takes, and one it refuses.
+    let series =
+        json!({ "design": design("l1"), "output": { "series": ["omega", "magnitude_db"] } });
+    d.check("SpectrumRequest", &series);
+    d.rejects(
+        "SpectrumRequest",
+        &json!({ "design": design("l1"), "output": { "series": ["phase"] } }),
+    );
+    d.check(
+        "SensitivityRequest",
+        &json!({ "design": design("l1"), "output": { "series": ["amplitude"] } }),
+    );
+    d.rejects(
+        "SensitivityRequest",
+        &json!({ "design": design("l1"), "output": { "series": ["omega"] } }),
+    );
     for body in [
         json!({ "design": design("l1") }),
         json!({ "profile": { "t": [0, 1, 2], "a": [1, -1, 0] } }),
         json!({}),
+        series,
+        json!({ "design": design("l1"), "output": { "series": ["omega", "omega"] } }),
     ] {
         hit(
             "post",
@@ -214,6 +232,8 @@ async fn every_operation_answers_as_documented() {
     for body in [
         json!({ "design": design("l1") }),
         json!({ "design": design("l1"), "points": 1 }),
+        json!({ "design": design("l1"), "output": { "series": ["amplitude"] } }),
+        json!({ "design": design("l1"), "output": { "series": ["omega"] } }),
     ] {
         hit(
             "post",
@@ -303,6 +323,21 @@ async fn every_operation_answers_as_documented() {
         "design": design("zv"),
         "plant": { "kind": "modal", "modes": [15.3], "damping": [0.02] }
     });
+    // Lean simulations: some series at some points (the others absent from the answer).
+    let mut lean_robot = json!({ "design": design("zv"),
+        "output": { "series": ["t", "link_angle"], "points": 101 } });
+    d.check("SimulationRequest", &lean_robot);
+    let mut lean_modal = modal.clone();
+    lean_modal["output"] = json!({ "series": ["acceleration"], "points": 2 });
+    d.check("ModalSimulationRequest", &lean_modal);
+    for bad in [json!({ "points": 1 }), json!({ "series": ["x"] })] {
+        lean_robot["output"] = bad.clone();
+        d.rejects("SimulationRequest", &lean_robot);
+        let r = post(&app, "/api/simulate", &lean_robot).await;
+        assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY, "{}", r.text());
+        hit("post", "/api/simulate", &r);
+    }
+    lean_robot["output"] = json!({ "series": ["t", "link_angle"], "points": 101 });
     let failing = json!({ "design": design("l1"), "controller": {
         "kp": [1e8, 1e8], "kv": [1e4, 1e4],
         "quantization": false, "velocity": "exact", "dac": false, "saturation": false
@@ -312,6 +347,8 @@ async fn every_operation_answers_as_documented() {
         ("/api/sweep", &sweep),
         ("/api/simulate", &json!({ "design": design("l1") })),
         ("/api/simulate", &modal),
+        ("/api/simulate", &lean_robot),
+        ("/api/simulate", &lean_modal),
         ("/api/simulate", &failing),
     ] {
         let r = post(&app, path, body).await;
@@ -371,7 +408,14 @@ async fn every_operation_answers_as_documented() {
             &delete(&app, &format!("/api/jobs/{id}")).await,
         );
     }
-    assert_eq!(statuses, ["done", "done", "done", "failed"]);
+    assert_eq!(statuses, ["done", "done", "done", "done", "done", "failed"]);
+    // The lean answers were validated above without the series they leave out.
+    let lean = get(&app, &format!("/api/jobs/{}/result", ids[3]))
+        .await
+        .json();
+    let kept: Vec<&String> = lean["series"].as_object().unwrap().keys().collect();
+    assert_eq!(kept, ["link_angle", "t"]);
+    assert_eq!(lean["series"]["t"].as_array().unwrap().len(), 101);
     for uri in [
         "/api/jobs/nope",
         "/api/jobs/nope/result",
