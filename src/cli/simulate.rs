@@ -24,7 +24,8 @@ pub enum Format {
 #[command(group(clap::ArgGroup::new("input").args(["request", "trajectory"])))]
 pub struct Args {
     /// A simulation request, JSON ("-" reads stdin): {"design": {...}} or
-    /// {"trajectory": {...}}, with optional "robot", "controller", "simulation" sections.
+    /// {"trajectory": {...}}, with optional "robot", "controller", "simulation" sections and
+    /// "output" (the series and points of the JSON, as the API's; a CSV is the whole table).
     #[arg(long, value_name = "FILE")]
     request: Option<PathBuf>,
     /// A sampled motor trajectory to simulate with every section at its default: JSON
@@ -60,7 +61,7 @@ fn execute(args: &Args) -> Result<(), String> {
     let mut out = std::io::stdout().lock();
     match args.format {
         Format::Json => out
-            .write_all(super::json_text(&result)?.as_bytes())
+            .write_all(super::json_text(&result.shaped(&request.output))?.as_bytes())
             .map_err(|e| e.to_string())?,
         Format::Csv => {
             eprintln!("{}", super::json_text(&result.metrics)?);

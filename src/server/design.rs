@@ -66,10 +66,10 @@ fn check_output(
     output: &Output,
     format: Format,
 ) -> Result<(), AppError> {
+    csv_is_whole(format, output.is_whole())?;
     if output.is_whole() {
         return Ok(());
     }
-    csv_is_whole(format, false)?;
     output.validate()?;
     let budget = &state.config.budget;
     if let Some(o) = &output.spectrum {
