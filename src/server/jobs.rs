@@ -14,6 +14,7 @@
 
 use std::collections::{HashMap, VecDeque};
 use std::convert::Infallible;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -152,6 +153,8 @@ struct Inner {
     /// JSON bytes of the finished results kept.
     finished_bytes: usize,
     next: u64,
+    /// Set by [`Jobs::cancel_all`] at shutdown: no job is taken after it.
+    closed: bool,
 }
 
 /// The job store and its runner. Cheap to clone (an `Arc`).
@@ -163,6 +166,8 @@ pub struct Jobs {
     tag: String,
     inner: Arc<Mutex<Inner>>,
     running: Arc<Semaphore>,
+    /// Jobs whose work is on the blocking pool now.
+    working: Arc<AtomicUsize>,
 }
 
 /// What `GET /api/jobs/{id}` returns (the result only when done).
@@ -216,8 +221,10 @@ impl Jobs {
                 finished: VecDeque::new(),
                 finished_bytes: 0,
                 next: 1,
+                closed: false,
             })),
             running: Arc::new(Semaphore::new(limits.max_running.max(1))),
+            working: Arc::new(AtomicUsize::new(0)),
         }
     }
 
@@ -282,7 +289,7 @@ impl Jobs {
     /// Jobs whose work is running on the blocking pool now (a cancelled job's work runs on
     /// until its next look at the cancel flag).
     pub fn working_count(&self) -> usize {
-        self.limits.max_running.max(1) - self.running.available_permits()
+        self.working.load(Ordering::SeqCst)
     }
 
     /// Wait until no job's work runs, holding every run slot so no queued job starts: after
@@ -317,6 +324,13 @@ impl Jobs {
             let mut inner = self.lock();
             let now = Instant::now();
             self.evict(&mut inner, now);
+            if inner.closed {
+                return Err(AppError::new(
+                    StatusCode::SERVICE_UNAVAILABLE,
+                    "shutting_down",
+                    "the server is shutting down and takes no new job",
+                ));
+            }
             if Self::pending(&inner) >= self.limits.max_pending {
                 return Err(AppError::queue_full(
                     format!(
@@ -351,6 +365,7 @@ impl Jobs {
             if !jobs.start(n) {
                 return; // cancelled (or evicted) while queued
             }
+            jobs.working.fetch_add(1, Ordering::SeqCst);
             let joined = tokio::task::spawn_blocking(move || {
                 let value = work(&progress)?;
                 if progress.is_cancelled() {
@@ -374,6 +389,7 @@ impl Jobs {
                 Ok(Output { json, csv, name })
             })
             .await;
+            jobs.working.fetch_sub(1, Ordering::SeqCst);
             drop(permit);
             let outcome = match joined {
                 Ok(r) => r,
@@ -459,9 +475,10 @@ impl Jobs {
         self.view_json(&inner, n, false)
     }
 
-    /// Cancel every queued or running job (on shutdown).
+    /// Cancel every queued or running job and take no new one (on shutdown).
     pub fn cancel_all(&self) {
         let mut inner = self.lock();
+        inner.closed = true;
         let now = Instant::now();
         let mut newly = Vec::new();
         for (&n, e) in inner.entries.iter_mut() {

@@ -135,7 +135,7 @@ fn errors(codes: &[u16]) -> BTreeMap<String, RefOr<ApiResponse>> {
                 }
                 429 => "the job queue is full; see Retry-After",
                 500 => "internal error or panic (logged on the server)",
-                503 => "the computation passed the request timeout and was stopped (request_timeout)",
+                503 => "the computation passed the request timeout and was stopped (request_timeout), or the server is shutting down and takes no job (shutting_down)",
                 _ => "error",
             };
             let response = ResponseBuilder::new()
@@ -164,7 +164,7 @@ impl IntoResponses for ComputeErrors {
 pub struct SubmitErrors;
 impl IntoResponses for SubmitErrors {
     fn responses() -> BTreeMap<String, RefOr<ApiResponse>> {
-        errors(&[400, 403, 408, 413, 415, 422, 429, 500])
+        errors(&[400, 403, 408, 413, 415, 422, 429, 500, 503])
     }
 }
 

@@ -352,6 +352,11 @@ async fn shutdown_cancels_the_running_jobs_and_ends_serve() {
     assert_eq!(state.jobs.working_count(), 1);
 
     state.begin_shutdown();
+    // A job submitted during the grace period (a request already in flight) is refused, not
+    // queued behind the shutdown where it would never run.
+    let late = post(&app, "/api/sweep", &long_sweep()).await;
+    assert_eq!(late.status, StatusCode::SERVICE_UNAVAILABLE);
+    assert_eq!(late.error(), ("shutting_down".into(), None));
     // A guard against a hang only: `serve` gives up waiting after its grace period anyway,
     // and what is asserted is that the work had stopped by then.
     let served = tokio::time::timeout(cmdshape::server::SHUTDOWN_GRACE * 6, server)
