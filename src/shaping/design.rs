@@ -10,6 +10,7 @@ use super::command::{Shape, VersineSegment};
 use super::grid::{Grid, grid};
 use super::qp::{Fit, Qp, WarmStart};
 use super::{Basis, DesignRequest, Method, QpSolver, ShapingError, SolverReport};
+use crate::progress::Progress;
 
 type C64 = nalgebra::Complex<f64>;
 
@@ -74,13 +75,15 @@ fn fit_l1(g: &Grid, b: &[f64]) -> f64 {
         / g.points as f64
 }
 
-/// Fit one segment by `method` (SPEC §2), warm-started from `seed` (a neighbouring ρ's).
+/// Fit one segment by `method` (SPEC §2), warm-started from `seed` (a neighbouring ρ's);
+/// its QP stops with [`ShapingError::Cancelled`] soon after `progress` is cancelled.
 pub(crate) fn fit_segment(
     req: &DesignRequest,
     g: &Grid,
     modes: &[f64],
     seg_time: f64,
     seed: &WarmStart,
+    progress: &Progress,
 ) -> Result<FittedSegment, ShapingError> {
     let start = Instant::now();
     let omegas: Vec<f64> = window_frequencies(modes, req.window, req.window_points).concat();
@@ -164,6 +167,7 @@ pub(crate) fn fit_segment(
                 h: &h,
                 scale_cap,
                 window_cap: req.max_window_magnitude,
+                progress,
             };
             let sol = match req.solver {
                 QpSolver::ActiveSet => qp.solve_active_set(seed)?,
@@ -235,6 +239,16 @@ pub(crate) struct Solved {
 
 /// Solve a validated request (SPEC §2, §5), warm-started from `seed` (a neighbouring ρ's).
 pub(crate) fn solve(req: &DesignRequest, seed: &[WarmStart]) -> Result<Solved, ShapingError> {
+    solve_with(req, seed, &Progress::new())
+}
+
+/// [`solve`], its QPs polling `progress`: a cancel ends it with [`ShapingError::Cancelled`]
+/// within an iteration of the solver, not after the whole design.
+pub(crate) fn solve_with(
+    req: &DesignRequest,
+    seed: &[WarmStart],
+    progress: &Progress,
+) -> Result<Solved, ShapingError> {
     let start = Instant::now();
     if !req.method.is_fit() {
         return comparator(req, start);
@@ -249,6 +263,7 @@ pub(crate) fn solve(req: &DesignRequest, seed: &[WarmStart]) -> Result<Solved, S
                 modes,
                 req.move_time,
                 seed.first().unwrap_or(&WarmStart::default()),
+                progress,
             )?;
             let sum: f64 = fit
                 .coefficients
@@ -298,6 +313,7 @@ pub(crate) fn solve(req: &DesignRequest, seed: &[WarmStart]) -> Result<Solved, S
                         modes,
                         seg_time,
                         seed.get(k).unwrap_or(&WarmStart::default()),
+                        progress,
                     )?;
                     distinct.push((modes, fit));
                     index.push(k);

@@ -6,6 +6,8 @@
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
+use super::qp::active_set::ScanMatrices;
+
 use nalgebra::{DMatrix, DVector};
 
 use super::Basis;
@@ -32,6 +34,9 @@ pub(crate) struct Grid {
     pub rhs: DVector<f64>,
     /// (1/N) Σ_j u_j Φ_l(τ_j) over the full grid: the L1 fit is 1 − this · B inside the box.
     pub l1_gain: DVector<f64>,
+    /// `phi` column-major for the active-set scan, built by its first solve on this grid
+    /// (the cached grid keeps it, so a solve does not copy the grid's rows).
+    pub scan: OnceLock<ScanMatrices>,
 }
 
 impl Grid {
@@ -144,6 +149,7 @@ impl Grid {
             gram: DMatrix::zeros(harmonics, harmonics),
             rhs: DVector::zeros(harmonics),
             l1_gain: DVector::zeros(harmonics),
+            scan: OnceLock::new(),
         };
         let mut phi = Vec::with_capacity(half * harmonics);
         for &t in &grid.tau {

@@ -34,15 +34,20 @@
 //! there. The same answer as a cold start, usually in a handful of iterations.
 #![allow(non_snake_case)]
 
+use std::borrow::Cow;
+
 use nalgebra::{DMatrix, DVector};
 
+use crate::progress::Progress;
+
 /// One block of two-sided rows sharing their bounds: `rows` is row-major, n per row;
-/// `matrix` holds the same rows column-major, for the products A x of the scan.
+/// `matrix` holds the same rows column-major, for the products A x of the scan (borrowed
+/// when the caller keeps them, as the grid does for its box rows).
 pub(crate) struct RowBlock<'a> {
     pub rows: &'a [f64],
-    pub matrix: DMatrix<f64>,
+    pub matrix: Cow<'a, DMatrix<f64>>,
     /// Every `COARSE`-th row, for a block of more than `COARSE_MIN_ROWS` rows.
-    pub coarse: Option<DMatrix<f64>>,
+    pub coarse: Option<Cow<'a, DMatrix<f64>>>,
     pub lower: Option<f64>,
     pub upper: Option<f64>,
     /// The values past which a bound counts as violated (±∞ for an absent bound).
@@ -50,14 +55,62 @@ pub(crate) struct RowBlock<'a> {
     upper_limit: f64,
 }
 
-impl<'a> RowBlock<'a> {
-    pub fn new(rows: &'a [f64], n: usize, lower: Option<f64>, upper: Option<f64>) -> Self {
+/// The column-major copies of a block's rows the scan reads: all of them, and every
+/// `COARSE`-th for a block of more than `COARSE_MIN_ROWS` rows.
+#[derive(Debug)]
+pub(crate) struct ScanMatrices {
+    matrix: DMatrix<f64>,
+    coarse: Option<DMatrix<f64>>,
+}
+
+impl ScanMatrices {
+    pub fn new(rows: &[f64], n: usize) -> Self {
         let count = rows.len() / n;
         let matrix = DMatrix::from_row_slice(count, n, rows);
         let coarse = (count > COARSE_MIN_ROWS).then(|| {
             let picked: Vec<usize> = (0..count).step_by(COARSE).collect();
             matrix.select_rows(&picked)
         });
+        ScanMatrices { matrix, coarse }
+    }
+}
+
+impl<'a> RowBlock<'a> {
+    /// A block whose scan matrices are built here (a few rows: the caps).
+    pub fn new(rows: &'a [f64], n: usize, lower: Option<f64>, upper: Option<f64>) -> Self {
+        let ScanMatrices { matrix, coarse } = ScanMatrices::new(rows, n);
+        Self::with(
+            rows,
+            Cow::Owned(matrix),
+            coarse.map(Cow::Owned),
+            lower,
+            upper,
+        )
+    }
+
+    /// A block on scan matrices the caller keeps (`scan` = `ScanMatrices::new(rows, n)`).
+    pub fn borrowed(
+        rows: &'a [f64],
+        scan: &'a ScanMatrices,
+        lower: Option<f64>,
+        upper: Option<f64>,
+    ) -> Self {
+        Self::with(
+            rows,
+            Cow::Borrowed(&scan.matrix),
+            scan.coarse.as_ref().map(Cow::Borrowed),
+            lower,
+            upper,
+        )
+    }
+
+    fn with(
+        rows: &'a [f64],
+        matrix: Cow<'a, DMatrix<f64>>,
+        coarse: Option<Cow<'a, DMatrix<f64>>>,
+        lower: Option<f64>,
+        upper: Option<f64>,
+    ) -> Self {
         RowBlock {
             rows,
             matrix,
@@ -93,6 +146,8 @@ pub(crate) enum Outcome {
     Infeasible { certificate: Vec<(Bound, f64)> },
     /// The iteration limit was reached (degenerate cycling in rounding).
     IterationLimit { iterations: u32 },
+    /// The caller's progress was cancelled (polled at every iteration).
+    Cancelled,
 }
 
 /// A violation this far past a bound (relative to max(|bound|, 1)) counts.
@@ -138,6 +193,18 @@ pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
+/// v ← R⁻¹ v for the upper-triangular top-left q × q block of R (back substitution).
+fn upper_solve(R: &DMatrix<f64>, q: usize, v: &mut [f64]) {
+    for i in (0..q).rev() {
+        let col = R.column(i);
+        let vi = v[i] / col[i];
+        v[i] = vi;
+        for (vk, rk) in v[..i].iter_mut().zip(col.iter()) {
+            *vk -= rk * vi;
+        }
+    }
+}
+
 /// Rotate columns i and k of m: (mᵢ, m_k) ← (c mᵢ + s m_k, −s mᵢ + c m_k).
 fn rotate_columns(m: &mut DMatrix<f64>, i: usize, k: usize, c: f64, s: f64) {
     let (mut a, mut b) = m.columns_range_pair_mut(i, k);
@@ -179,6 +246,13 @@ pub(crate) struct Solver<'a> {
     is_active: Vec<bool>,
     x: DVector<f64>,
     iterations: u32,
+    /// Work vectors of an iteration (n each): the entering normal n_p, d = Jᵀn_p, the
+    /// primal step z, the dual step r (first q entries); and the scan's products.
+    np: DVector<f64>,
+    d: DVector<f64>,
+    z: DVector<f64>,
+    r: Vec<f64>,
+    values: DVector<f64>,
 }
 
 impl<'a> Solver<'a> {
@@ -211,6 +285,11 @@ impl<'a> Solver<'a> {
             is_active: vec![false; total],
             x: DVector::zeros(n),
             iterations: 0,
+            np: DVector::zeros(n),
+            d: DVector::zeros(n),
+            z: DVector::zeros(n),
+            r: vec![0.0; n],
+            values: DVector::zeros(0),
         })
     }
 
@@ -220,15 +299,33 @@ impl<'a> Solver<'a> {
     }
 
     /// (c, lower, upper) of a row.
-    fn row(&self, i: usize) -> (&[f64], Option<f64>, Option<f64>) {
+    fn row(&self, i: usize) -> (&'a [f64], Option<f64>, Option<f64>) {
         let k = self.starts.partition_point(|&s| s <= i) - 1;
-        let b = &self.blocks[k];
+        let blocks: &'a [RowBlock<'a>] = self.blocks;
+        let b = &blocks[k];
         let local = i - self.starts[k];
         (
             &b.rows[local * self.n..(local + 1) * self.n],
             b.lower,
             b.upper,
         )
+    }
+
+    /// b of a one-sided constraint nᵀx ≥ b, which must exist.
+    fn bound(&self, c: Bound) -> f64 {
+        let (_, lo, hi) = self.row(c.row);
+        let b = if c.upper { hi.map(|h| -h) } else { lo };
+        b.expect("an active or violated bound exists")
+    }
+
+    /// n_p of a one-sided constraint into `self.np`, and its bound b.
+    fn load_normal(&mut self, c: Bound) -> f64 {
+        let (row, _, _) = self.row(c.row);
+        let sign = if c.upper { -1.0 } else { 1.0 };
+        for (v, &p) in self.np.iter_mut().zip(row) {
+            *v = sign * p;
+        }
+        self.bound(c)
     }
 
     /// (n, b) of a one-sided constraint nᵀx ≥ b; None for an absent bound.
@@ -284,14 +381,16 @@ impl<'a> Solver<'a> {
     /// among its neighbours; when the coarse rows all hold, the rows within `COARSE` of the
     /// block's active rows (where the profile peaks, and where a violation between coarse
     /// rows appears as the active set shifts); only when those hold too is every row scanned.
-    fn most_violated(&self) -> Option<Bound> {
+    fn most_violated(&mut self) -> Option<Bound> {
         let mut best = Worst::NONE;
+        let mut values = std::mem::take(&mut self.values);
         for (k, b) in self.blocks.iter().enumerate() {
             let rows = b.matrix.nrows();
             let mut found = Worst::NONE;
             if let Some(coarse) = &b.coarse {
                 let start = self.starts[k];
-                let values = coarse * &self.x;
+                values.resize_vertically_mut(coarse.nrows(), 0.0);
+                coarse.mul_to(&self.x, &mut values);
                 for (c, &v) in values.iter().enumerate() {
                     self.consider(&mut found, b, start + c * COARSE, v);
                 }
@@ -305,7 +404,8 @@ impl<'a> Solver<'a> {
             }
             if found.bound.is_none() {
                 let start = self.starts[k];
-                let values = &b.matrix * &self.x;
+                values.resize_vertically_mut(rows, 0.0);
+                b.matrix.mul_to(&self.x, &mut values);
                 for (local, &v) in values.iter().enumerate() {
                     self.consider(&mut found, b, start + local, v);
                 }
@@ -314,6 +414,7 @@ impl<'a> Solver<'a> {
                 best = found;
             }
         }
+        self.values = values;
         best.bound
     }
 
@@ -339,7 +440,7 @@ impl<'a> Solver<'a> {
 
     /// Add constraint with d = Jᵀ n to the active set: rotate d[q..] into d[q] (columns of J
     /// rotate alike), then d[..=q] is R's new column.
-    fn add(&mut self, c: Bound, mut d: DVector<f64>, u: f64) {
+    fn add(&mut self, c: Bound, d: &mut DVector<f64>, u: f64) {
         let q = self.active.len();
         for i in (q + 1..self.n).rev() {
             let (cs, sn, r) = givens(d[i - 1], d[i]);
@@ -399,11 +500,7 @@ impl<'a> Solver<'a> {
     /// Recompute x and the multipliers from the factors of the active set (module docs).
     fn recompute(&mut self) {
         let q = self.active.len();
-        let b: Vec<f64> = self
-            .active
-            .iter()
-            .map(|&c| self.constraint(c).expect("active bounds exist").1)
-            .collect();
+        let b: Vec<f64> = self.active.iter().map(|&c| self.bound(c)).collect();
         let y1 = self.tri_solve(&b, true);
         let J1 = self.J.columns(0, q);
         let J2 = self.J.columns(q, self.n - q);
@@ -422,25 +519,25 @@ impl<'a> Solver<'a> {
             let Some((nv, _)) = self.constraint(c) else {
                 continue;
             };
-            let d = self.J.tr_mul(&nv);
+            let mut d = self.J.tr_mul(&nv);
             let q = self.active.len();
             let outside = d.rows(q, self.n - q).norm_squared();
             if outside > DEPENDENCE_TOL.sqrt() * d.norm_squared() {
-                self.add(c, d, 0.0);
+                self.add(c, &mut d, 0.0);
             }
         }
     }
 
     /// Solve for the linear term `a`, from the current active set (empty, a warm start, or
     /// the optimum of a previous `a`: the factors depend on G and the set only).
-    pub fn solve(&mut self, a: &DVector<f64>, max_iterations: u32) -> Outcome {
+    pub fn solve(&mut self, a: &DVector<f64>, max_iterations: u32, progress: &Progress) -> Outcome {
         self.a.copy_from(a);
         self.iterations = 0;
         // Rounds: the method, then x and u recomputed from the final factors; rounding there
         // can leave a multiplier a hair below zero or a bound a hair past its tolerance, and
         // the method goes on from that set (in practice, once at most).
         for _ in 0..MAX_POLISH_ROUNDS {
-            if let Some(end) = self.run(max_iterations) {
+            if let Some(end) = self.run(max_iterations, progress) {
                 return end;
             }
             self.recompute();
@@ -466,7 +563,7 @@ impl<'a> Solver<'a> {
 
     /// Drop negative multipliers until the pair is dual feasible, then iterate until no
     /// bound is violated. None: x is (to rounding) optimal for the current set.
-    fn run(&mut self, max_iterations: u32) -> Option<Outcome> {
+    fn run(&mut self, max_iterations: u32, progress: &Progress) -> Option<Outcome> {
         loop {
             self.recompute();
             let umax = self.u.iter().fold(0.0_f64, |m, u| m.max(u.abs()));
@@ -483,20 +580,26 @@ impl<'a> Solver<'a> {
             }
         }
         while let Some(p) = self.most_violated() {
-            let (np, bp) = self.constraint(p).expect("a violated bound exists");
+            let bp = self.load_normal(p);
             let mut up = 0.0;
             loop {
                 self.iterations += 1;
+                if progress.is_cancelled() {
+                    return Some(Outcome::Cancelled);
+                }
                 if self.iterations > max_iterations {
                     return Some(Outcome::IterationLimit {
                         iterations: self.iterations,
                     });
                 }
-                let q = self.active.len();
-                let d = self.J.tr_mul(&np);
-                let d2 = d.rows(q, self.n - q);
-                let z = self.J.columns(q, self.n - q) * d2;
-                let r = self.tri_solve(&d.as_slice()[..q], false);
+                let (n, q) = (self.n, self.active.len());
+                self.J.tr_mul_to(&self.np, &mut self.d);
+                let d2 = self.d.rows(q, n - q);
+                self.z.gemv(1.0, &self.J.columns(q, n - q), &d2, 0.0);
+                let zn = d2.norm_squared();
+                self.r[..q].copy_from_slice(&self.d.as_slice()[..q]);
+                upper_solve(&self.R, q, &mut self.r[..q]);
+                let r = &self.r[..q];
                 // Partial step: the first multiplier of A to reach zero.
                 let mut t1 = f64::INFINITY;
                 let mut k = None;
@@ -510,29 +613,30 @@ impl<'a> Solver<'a> {
                     }
                 }
                 // Full step: p tight.
-                let zn = d2.norm_squared();
-                let slack = np.dot(&self.x) - bp;
-                let t2 = if zn <= DEPENDENCE_TOL * d.norm_squared() {
+                let slack = self.np.dot(&self.x) - bp;
+                let t2 = if zn <= DEPENDENCE_TOL * self.d.norm_squared() {
                     f64::INFINITY
                 } else {
                     -slack / zn
                 };
                 if t1.is_infinite() && t2.is_infinite() {
                     let mut certificate = vec![(p, 1.0)];
-                    certificate.extend(self.active.iter().zip(r.iter()).map(|(&c, &rj)| (c, -rj)));
+                    certificate.extend(self.active.iter().zip(r).map(|(&c, &rj)| (c, -rj)));
                     certificate.retain(|(_, w)| *w > 0.0);
                     return Some(Outcome::Infeasible { certificate });
                 }
                 let t = t1.min(t2);
                 if t2.is_finite() {
-                    self.x += &z * t;
+                    self.x.axpy(t, &self.z, 1.0);
                 }
-                for j in 0..q {
-                    self.u[j] -= t * r[j];
+                for (u, rj) in self.u.iter_mut().zip(r) {
+                    *u -= t * rj;
                 }
                 up += t;
                 if t2 <= t1 {
-                    self.add(p, d, up);
+                    let mut d = std::mem::take(&mut self.d);
+                    self.add(p, &mut d, up);
+                    self.d = d;
                     break;
                 }
                 self.drop(k.expect("a finite partial step has a blocking constraint"));
@@ -544,7 +648,41 @@ impl<'a> Solver<'a> {
 
 #[cfg(test)]
 mod tests {
-    use super::{dot, givens};
+    use nalgebra::{DMatrix, DVector};
+
+    use super::{Outcome, RowBlock, Solver, dot, givens};
+    use crate::progress::Progress;
+
+    #[test]
+    fn the_solver_polls_the_cancel_at_every_iteration() {
+        // minimise ½‖x‖² − (3, 4)·x subject to x₁ + x₂ ≤ 1: x = (0, 1) (the unconstrained
+        // (3, 4) projected onto the line), multiplier 3.
+        let rows = [1.0, 1.0];
+        let blocks = [RowBlock::new(&rows, 2, None, Some(1.0))];
+        let factor = DMatrix::identity(2, 2);
+        let a = DVector::from_vec(vec![-3.0, -4.0]);
+        let mut solver = Solver::new(&factor, &blocks).unwrap();
+        match solver.solve(&a, 100, &Progress::new()) {
+            Outcome::Optimal { x, active, .. } => {
+                assert!(
+                    (x[0] - 0.0).abs() < 1e-14 && (x[1] - 1.0).abs() < 1e-14,
+                    "{x:?}"
+                );
+                assert_eq!(active.len(), 1);
+                assert!((active[0].1 - 3.0).abs() < 1e-14);
+            }
+            _ => panic!("the QP has an optimum"),
+        }
+        // The same problem with the cancel set: the first iteration (adding the violated
+        // row) is not taken.
+        let cancelled = Progress::new();
+        cancelled.cancel();
+        let mut solver = Solver::new(&factor, &blocks).unwrap();
+        assert!(matches!(
+            solver.solve(&a, 100, &cancelled),
+            Outcome::Cancelled
+        ));
+    }
 
     #[test]
     fn givens_zeroes_the_second_entry_without_overflow_or_underflow() {

@@ -233,8 +233,13 @@ impl Qp<'_> {
                 reason: e.to_string(),
             }
         })?;
+        let progress = self.progress.clone();
+        solver.set_termination_callback(move |_| progress.is_cancelled());
         solver.solve();
         let s = &solver.solution;
+        if s.status == SolverStatus::CallbackTerminated {
+            return Err(ShapingError::Cancelled);
+        }
         Ok((
             s.x[..L].to_vec(),
             s.obj_val + 1.0,

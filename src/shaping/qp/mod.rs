@@ -36,10 +36,11 @@ mod clarabel;
 
 use nalgebra::{DMatrix, DVector};
 
-use self::active_set::{Bound, Outcome, RowBlock, Solver, dot};
+use self::active_set::{Bound, Outcome, RowBlock, ScanMatrices, Solver, dot};
 use super::ShapingError;
 use super::grid::Grid;
 use super::result::KktResiduals;
+use crate::progress::Progress;
 
 /// The fit term of the objective.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -62,6 +63,9 @@ pub(crate) struct Qp<'a> {
     /// Linear cap c · B ≥ lower (peak-acceleration cap: Σ B/α ≥ 3/G_max, or Σ B ≥ 1/G_max).
     pub scale_cap: Option<(Vec<f64>, f64)>,
     pub window_cap: Option<f64>,
+    /// Polled at every active-set iteration and proximal round, and by clarabel at every
+    /// interior-point iteration: a cancel ends the solve with [`ShapingError::Cancelled`].
+    pub progress: &'a Progress,
 }
 
 /// What one solve hands the solve of a neighbouring ρ: its active set and its optimum (the
@@ -377,10 +381,19 @@ impl Qp<'_> {
             Fit::L1 => curvature * (first * PROX_DECAY.powi(round as i32 - 1)).max(PROX_FLOOR),
         };
         let h_rows = self.h_rows();
+        let L = self.harmonics();
+        let scan = self
+            .grid
+            .scan
+            .get_or_init(|| ScanMatrices::new(&self.grid.phi, L));
         let blocks: Vec<RowBlock> = self
             .row_sets(&h_rows)
             .into_iter()
-            .map(|(rows, lo, hi)| RowBlock::new(rows, self.harmonics(), lo, hi))
+            .enumerate()
+            .map(|(k, (rows, lo, hi))| match k {
+                0 => RowBlock::borrowed(rows, scan, lo, hi),
+                _ => RowBlock::new(rows, L, lo, hi),
+            })
             .collect();
         let a = self.linear();
         let mut center = if warm {
@@ -405,7 +418,10 @@ impl Qp<'_> {
             } else {
                 a.clone()
             };
-            let (x, active) = match solver.solve(&shifted, MAX_ITERATIONS) {
+            if self.progress.is_cancelled() {
+                return Err(ShapingError::Cancelled);
+            }
+            let (x, active) = match solver.solve(&shifted, MAX_ITERATIONS, self.progress) {
                 Outcome::Optimal {
                     x,
                     active,
@@ -415,6 +431,7 @@ impl Qp<'_> {
                     (DVector::from_vec(x), active)
                 }
                 Outcome::Infeasible { certificate } => return Err(self.infeasible(&certificate)),
+                Outcome::Cancelled => return Err(ShapingError::Cancelled),
                 Outcome::IterationLimit { iterations } => {
                     return Err(ShapingError::SolverFailed {
                         status: "iteration_limit".into(),
@@ -463,5 +480,43 @@ impl Qp<'_> {
                 "the proximal-point iterations did not settle in {MAX_PROX_ROUNDS} rounds"
             ),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::progress::Progress;
+    use crate::shaping::design::{solve, solve_with};
+    use crate::shaping::{Basis, DesignRequest, Method, QpSolver, ShapingError};
+
+    #[test]
+    fn a_cancelled_solve_stops_and_an_uncancelled_one_is_unchanged() {
+        for (solver, cutting_planes) in [
+            (QpSolver::ActiveSet, true),
+            (QpSolver::Clarabel, true),
+            (QpSolver::Clarabel, false),
+        ] {
+            for basis in [Basis::RampedSinusoid, Basis::Versine] {
+                for method in [Method::L1, Method::ConstrainedL2] {
+                    let mut r = DesignRequest::benchmark(basis, method);
+                    r.rho = 0.01;
+                    r.solver = solver;
+                    r.cutting_planes = cutting_planes;
+                    r.max_scale = Some(1e6); // a QP for constrained_l2 too
+                    let ctx = format!("{solver:?} {cutting_planes} {basis:?} {method:?}");
+                    let progress = Progress::new();
+                    let polled = solve_with(&r, &[], &progress).expect(&ctx);
+                    let plain = solve(&r, &[]).expect(&ctx);
+                    assert_eq!(polled.shape, plain.shape, "{ctx}");
+                    assert_eq!(polled.report.iterations, plain.report.iterations, "{ctx}");
+                    progress.cancel();
+                    let err = solve_with(&r, &[], &progress).err();
+                    assert!(
+                        matches!(err, Some(ShapingError::Cancelled)),
+                        "{ctx}: {err:?}"
+                    );
+                }
+            }
+        }
     }
 }
