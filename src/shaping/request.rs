@@ -430,7 +430,7 @@ pub mod limits {
         // every robot effect on; docs/validation.md): a_rv 0.11 m/s², settled 0.44 s after
         // the move. At the former 0.01 the move left 1.26 m/s², not settled by 6 s.
         Some(0.5),
-        "weighting factor; useful range about 1e-3..10",
+        "weighting factor; useful range about 1e-3..10; `l1` at most 1e6 (L1_RHO_MAX)",
     );
     pub const MOVE_TIME: FieldLimit = number(
         "move_time",
@@ -705,6 +705,12 @@ pub mod limits {
     /// 600 s at 2 kHz: the longest move at the controller rate (sample_rate × move_time).
     pub const SAMPLES_MAX: f64 = 1_200_000.0;
     pub const RHO_MAX: f64 = RHO.max;
+    /// The largest ρ of an `l1` design. Past it the penalty outweighs the fit by more than
+    /// 10⁶ and neither QP solver settles on the benchmark: the active set's proximal
+    /// iterations do not converge in 200 rounds (versine from 1e7, RS at 1e9) and
+    /// clarabel stops with stationarity residuals of 1e-3..0.7; where they do agree the
+    /// designs move backwards (RS from 1e6) or have Γ > 1e5 (versine).
+    pub const L1_RHO_MAX: f64 = 1e6;
 }
 
 fn check_modes(field: &str, modes: &[f64]) -> Result<(), ShapingError> {
@@ -716,11 +722,29 @@ fn check_modes(field: &str, modes: &[f64]) -> Result<(), ShapingError> {
 }
 
 impl DesignRequest {
+    /// The range of ρ this request's method takes within [`limits::RHO`]: `l1` at most
+    /// [`limits::L1_RHO_MAX`].
+    pub(crate) fn check_method_rho(&self, rho: f64) -> Result<(), ShapingError> {
+        let max = limits::L1_RHO_MAX;
+        if self.method == Method::L1 && rho > max {
+            return Err(ShapingError::invalid(
+                "rho",
+                limits::Number(rho),
+                format!(
+                    "a number in [0, {}] for method l1 (past it the penalty outweighs the fit by more than 1e6 and the QP does not settle; the designs there move backwards or have Γ > 1e5)",
+                    limits::Number(max)
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// Check every field against its documented range (SPEC §2; the limits above).
     pub fn validate(&self) -> Result<(), ShapingError> {
         use limits::*;
         HARMONICS.check_count("harmonics", self.harmonics)?;
         RHO.check("rho", self.rho)?;
+        self.check_method_rho(self.rho)?;
         MOVE_TIME.check("move_time", self.move_time)?;
         WINDOW.check("window", self.window)?;
         WINDOW_POINTS.check_count("window_points", self.window_points)?;

@@ -6,7 +6,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::cache::{DesignCache, solve_in};
-use super::design::solve;
+use super::design::solve_with;
 use super::report::{attenuation, bang_bang_acceleration, trajectory};
 use super::{DesignRequest, MotorTrajectory, ShapingError, SolverReport};
 use crate::progress::Progress;
@@ -134,7 +134,10 @@ pub fn sweep_then<T: Send>(
                 }
                 let mut req = base.clone();
                 req.rho = rho;
-                let point = match solve(&req, &seed) {
+                let solved = req
+                    .check_method_rho(rho)
+                    .and_then(|()| solve_with(&req, &seed, progress));
+                let point = match solved {
                     Ok(s) => {
                         progress.advance(1);
                         let answer = then.map(|f| f(trajectory(&req, &s.shape).1));

@@ -244,3 +244,46 @@ fn a_cached_design_is_marked_and_equals_a_fresh_solve() {
     r2.sample_rate = 500.0;
     assert!(cache.design(&r2).unwrap().solver.cached);
 }
+
+#[test]
+fn l1_past_its_largest_rho_is_refused_up_front_and_below_it_solves() {
+    use cmdshape::shaping::limits::L1_RHO_MAX;
+    // Past L1_RHO_MAX neither solver settles (the active set's proximal rounds ran out at
+    // 1e9, clarabel stopped with stationarity 1e-3..0.7): refused, naming the field, the
+    // method and the range, for both bases and both solvers, in a design and in a sweep.
+    for basis in [Basis::RampedSinusoid, Basis::Versine] {
+        for solver in [QpSolver::ActiveSet, QpSolver::Clarabel] {
+            for rho in [L1_RHO_MAX * (1.0 + 1e-12), 1e7, 1e9] {
+                let mut r = req(basis, Method::L1, rho);
+                r.solver = solver;
+                match design(&r) {
+                    Err(ShapingError::InvalidParameter {
+                        field, expected, ..
+                    }) => {
+                        assert_eq!(field, "rho");
+                        assert!(
+                            expected.starts_with("a number in [0, 1000000] for method l1"),
+                            "{expected}"
+                        );
+                    }
+                    other => panic!("{basis:?} {solver:?} ρ={rho}: {:?}", other.map(|d| d.gamma)),
+                }
+            }
+        }
+    }
+    // At the limit the versine l1 solves, and agrees with clarabel.
+    let r = req(Basis::Versine, Method::L1, L1_RHO_MAX);
+    let a = design(&r).unwrap();
+    let c = clarabel(&r);
+    assert!(rel(a.objective.unwrap(), c.objective.unwrap()) < 1e-8);
+    // The other fits keep the whole range of rho.
+    let l2 = design(&req(Basis::Versine, Method::ConstrainedL2, 1e9)).unwrap();
+    assert!(l2.gamma.is_finite() && l2.gamma > 0.0);
+    // A sweep reports the refusal at its points past the limit; the others solve.
+    let rhos = [1.0, 1e9];
+    let base = req(Basis::Versine, Method::L1, 1.0);
+    let points = sweep(&base, &rhos, &Progress::new()).unwrap();
+    assert!(points[0].metrics.is_some());
+    let error = points[1].error.as_deref().unwrap();
+    assert!(error.contains("for method l1"), "{error}");
+}
