@@ -80,6 +80,9 @@ impl Grid {
 
     /// max over τ ∈ [0, 1] of |Σ B_l Φ_l(τ)|: the grid's local maxima of |f|, each refined by
     /// bracketed Newton on f' (SPEC §2, "the continuous peak"). Symmetry makes the half enough.
+    /// Newton starts at the vertex of the parabola through the grid point and its two
+    /// neighbours (within h³ of the peak, so two or three steps settle it), and the bracket's
+    /// ends are only evaluated where they are not grid points (τ = 0 and ½).
     pub fn continuous_peak(&self, b: &[f64]) -> f64 {
         let f = self.values(b);
         let n = f.len();
@@ -101,8 +104,16 @@ impl Grid {
             // Maximise sign·f on [lo0, hi0]: find the zero of sign·f' by safeguarded Newton.
             let (mut lo, mut hi) = (lo0, hi0);
             let mut t = self.tau[j];
+            if j > 0 && j + 1 < n {
+                let (l, m, r) = (sign * f[j - 1], sign * f[j], sign * f[j + 1]);
+                let curvature = l - 2.0 * m + r;
+                if curvature < 0.0 {
+                    t += 0.5 * h * (l - r) / curvature;
+                }
+            }
             for _ in 0..40 {
-                let (_, d1, d2) = self.eval_with_derivatives(b, t);
+                let (v, d1, d2) = self.eval_with_derivatives(b, t);
+                best = best.max(v.abs());
                 let (g, dg) = (sign * d1, sign * d2);
                 if g > 0.0 {
                     lo = t;
@@ -114,13 +125,15 @@ impl Grid {
                     next = 0.5 * (lo + hi);
                 }
                 if (next - t).abs() < 1e-14 {
-                    t = next;
                     break;
                 }
                 t = next;
             }
-            for tt in [t, lo0, hi0] {
-                best = best.max(self.eval_with_derivatives(b, tt).0.abs());
+            // The bracket's ends: grid points (whose values count already) but at 0 and ½.
+            for (end, is_grid) in [(lo0, j > 0), (hi0, j + 1 < n)] {
+                if !is_grid {
+                    best = best.max(self.eval_with_derivatives(b, end).0.abs());
+                }
             }
         }
         best
