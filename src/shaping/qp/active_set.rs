@@ -603,9 +603,9 @@ impl<'a> Solver<'a> {
                 // Partial step: the first multiplier of A to reach zero.
                 let mut t1 = f64::INFINITY;
                 let mut k = None;
-                for j in 0..q {
-                    if r[j] > 0.0 {
-                        let t = self.u[j].max(0.0) / r[j];
+                for (j, (&rj, &uj)) in r.iter().zip(&self.u).enumerate() {
+                    if rj > 0.0 {
+                        let t = uj.max(0.0) / rj;
                         if t < t1 {
                             t1 = t;
                             k = Some(j);
