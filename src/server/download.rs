@@ -5,15 +5,21 @@
 //! content negotiation, the headers and the streamed body. A non-finite number anywhere is a
 //! 500 `non_finite_result`, never a silent `null`.
 //!
-//! Results are streamed ([`respond`]): checked whole first (every number finite, every CSV
-//! column as long as the others), then written in 64 KiB chunks by a blocking task that waits
-//! while the client does not read, so a response never exists twice in memory (as the result
-//! and as its text) and a client that leaves stops the writing.
+//! Results are checked whole first (every number finite, every CSV column as long as the
+//! others), then written on the computation's thread ([`respond`]): a text up to
+//! [`WHOLE_BODY_BYTES`] is sent whole, with a Content-Length, in one write; a longer one is
+//! streamed in 64 KiB chunks by a blocking task that waits while the client does not read,
+//! so a large response never exists twice in memory (as the result and as its text) and a
+//! client that leaves stops the writing. Every response says where its time went in a
+//! `Server-Timing` header ([`server_timing`], [`respond`]).
 
 use std::io;
+use std::time::{Duration, Instant};
 
 use axum::body::{Body, Bytes};
+use axum::extract::Request;
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
+use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 
@@ -131,48 +137,145 @@ pub fn raw_response(
     res
 }
 
-/// Send `value` as negotiated, streamed (see the module docs).
+/// Send `value` as negotiated (see the module docs): whole when its text fits in
+/// [`WHOLE_BODY_BYTES`], else streamed. The `Server-Timing` header says how long the checks
+/// took and, for a whole body, the writing (`check`, `write`; milliseconds).
 pub fn respond<T>(value: T, how: Negotiated) -> Result<Response, AppError>
 where
     T: Tabular + Serialize + Send + 'static,
 {
     let filename = |ext: &str| format!("cmdshape-{}.{ext}", value.name());
+    let started = Instant::now();
     let (content_type, name, body) = match how.format {
         Format::Json => {
             check_json(&value)?;
             let name = how.download.then(|| filename("json"));
-            let body = stream(move |w| serde_json::to_writer(w, &value).map_err(io::Error::other));
+            let body = body(started, move |w| {
+                serde_json::to_writer(w, &value).map_err(io::Error::other)
+            })?;
             ("application/json", name, body)
         }
         Format::Csv => {
             let table = value.table()?;
             table.check()?;
             let name = Some(filename("csv"));
-            (
-                "text/csv; charset=utf-8",
-                name,
-                stream(move |w| table.write_csv(w)),
-            )
+            let body = body(started, move |mut w| table.write_csv(&mut w))?;
+            ("text/csv; charset=utf-8", name, body)
         }
     };
-    let mut res = (StatusCode::OK, body).into_response();
-    res.headers_mut()
-        .insert(header::CONTENT_TYPE, HeaderValue::from_static(content_type));
+    let mut timing = format!("check;dur={:.3}", ms(body.checked));
+    if let Some(written) = body.written {
+        timing.push_str(&format!(", write;dur={:.3}", ms(written)));
+    }
+    let mut res = (StatusCode::OK, body.body).into_response();
+    let headers = res.headers_mut();
+    headers.insert(header::CONTENT_TYPE, HeaderValue::from_static(content_type));
+    if let Ok(v) = HeaderValue::from_str(&timing) {
+        headers.append(SERVER_TIMING, v);
+    }
     if let Some(name) = name {
         if let Ok(v) = HeaderValue::from_str(&format!("attachment; filename=\"{name}\"")) {
-            res.headers_mut().insert(header::CONTENT_DISPOSITION, v);
+            headers.insert(header::CONTENT_DISPOSITION, v);
         }
     }
     Ok(res)
 }
 
+/// The `Server-Timing` header (W3C Server Timing): where a response's time went, for the
+/// browser's Resource Timing and the browser test.
+pub const SERVER_TIMING: header::HeaderName = header::HeaderName::from_static("server-timing");
+
+/// Appends `app;dur=…` to every response's `Server-Timing`: milliseconds from the request's
+/// head to the response's (the body read, the checks, the computation, and a whole body's
+/// writing; not a streamed body's).
+pub async fn server_timing(req: Request, next: Next) -> Response {
+    let started = Instant::now();
+    let mut res = next.run(req).await;
+    if let Ok(v) = HeaderValue::from_str(&format!("app;dur={:.3}", ms(started.elapsed()))) {
+        res.headers_mut().append(SERVER_TIMING, v);
+    }
+    res
+}
+
+/// Milliseconds of `d`, for `Server-Timing`.
+pub fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}
+
+/// The largest body sent whole: written into memory on the computation's thread, with a
+/// Content-Length, and handed to the socket in one piece (the live page's answers, about
+/// 160 kB, among them). A larger text is streamed in [`CHUNK_BYTES`] chunks, so it never
+/// exists whole beside its result.
+pub const WHOLE_BODY_BYTES: usize = 1 << 20;
+
 /// Chunks of a streamed body.
 const CHUNK_BYTES: usize = 64 * 1024;
+
+/// A body, and how long its checks (since `started`) and, when whole, its writing took.
+struct Written {
+    body: Body,
+    checked: Duration,
+    written: Option<Duration>,
+}
+
+/// The body `produce` writes: whole, if it writes no more than [`WHOLE_BODY_BYTES`]; else
+/// streamed from a blocking task, `produce` starting again from the beginning there (the
+/// text so far is dropped when it outgrows the limit, so at most that much is written twice).
+fn body<F>(started: Instant, produce: F) -> Result<Written, AppError>
+where
+    F: Fn(&mut dyn io::Write) -> io::Result<()> + Send + 'static,
+{
+    let checked = started.elapsed();
+    let mut whole = Capped::default();
+    match produce(&mut whole) {
+        Ok(()) => {
+            return Ok(Written {
+                body: Body::from(whole.text),
+                checked,
+                written: Some(started.elapsed() - checked),
+            });
+        }
+        Err(_) if whole.over => {}
+        Err(e) => {
+            return Err(AppError::internal(format!(
+                "writing the response failed: {e}"
+            )));
+        }
+    }
+    drop(whole);
+    Ok(Written {
+        body: stream(produce),
+        checked,
+        written: None,
+    })
+}
+
+/// Collects a body up to [`WHOLE_BODY_BYTES`]; a write past it fails and sets `over`.
+#[derive(Default)]
+struct Capped {
+    text: Vec<u8>,
+    over: bool,
+}
+
+impl io::Write for Capped {
+    fn write(&mut self, data: &[u8]) -> io::Result<usize> {
+        if self.text.len() + data.len() > WHOLE_BODY_BYTES {
+            self.over = true;
+            return Err(io::Error::other("longer than a whole body"));
+        }
+        self.text.extend_from_slice(data);
+        Ok(data.len())
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+}
 
 /// A body written by `produce` on the blocking pool, a few chunks ahead of the client.
 fn stream<F>(produce: F) -> Body
 where
-    F: FnOnce(&mut ChunkWriter) -> io::Result<()> + Send + 'static,
+    F: Fn(&mut dyn io::Write) -> io::Result<()> + Send + 'static,
 {
     let (tx, rx) = tokio::sync::mpsc::channel::<io::Result<Bytes>>(4);
     tokio::task::spawn_blocking(move || {
@@ -226,5 +329,133 @@ impl io::Write for ChunkWriter {
 
     fn flush(&mut self) -> io::Result<()> {
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::table::Table;
+
+    /// A result of `n` numbers: one column, or the same as JSON.
+    #[derive(Serialize)]
+    struct Column {
+        x: Vec<f64>,
+    }
+
+    impl Tabular for Column {
+        fn name(&self) -> &'static str {
+            "column"
+        }
+        fn table(&self) -> Result<Table, TableError> {
+            Ok(Table::new().num("x", self.x.clone()))
+        }
+    }
+
+    fn column(n: usize) -> Column {
+        Column {
+            x: (0..n).map(|i| 1.0 / (i as f64 + 3.0)).collect(),
+        }
+    }
+
+    fn json() -> Negotiated {
+        Negotiated {
+            format: Format::Json,
+            download: false,
+        }
+    }
+
+    fn csv() -> Negotiated {
+        Negotiated {
+            format: Format::Csv,
+            download: true,
+        }
+    }
+
+    /// The body's bytes, its Content-Length (None: streamed) and its `Server-Timing` metrics.
+    async fn sent(res: Response) -> (Vec<u8>, Option<usize>, Vec<String>) {
+        let length = res
+            .headers()
+            .get(header::CONTENT_LENGTH)
+            .map(|v| v.to_str().unwrap().parse().unwrap())
+            .or_else(|| {
+                let hint = axum::body::HttpBody::size_hint(res.body());
+                hint.exact().map(|n| n as usize)
+            });
+        let metrics = res
+            .headers()
+            .get_all(SERVER_TIMING)
+            .iter()
+            .flat_map(|v| v.to_str().unwrap().split(", ").map(str::to_string))
+            .map(|m| m.split(';').next().unwrap().to_string())
+            .collect();
+        let bytes = axum::body::to_bytes(res.into_body(), usize::MAX)
+            .await
+            .unwrap();
+        (bytes.to_vec(), length, metrics)
+    }
+
+    #[tokio::test]
+    async fn a_small_body_is_sent_whole_with_its_length_and_timing() {
+        let value = column(1000);
+        let expect = serde_json::to_vec(&value).unwrap();
+        assert!(expect.len() < WHOLE_BODY_BYTES);
+        let (body, length, metrics) = sent(respond(value, json()).unwrap()).await;
+        assert_eq!(body, expect);
+        assert_eq!(length, Some(expect.len()));
+        assert_eq!(metrics, ["check", "write"]);
+
+        let value = column(1000);
+        let expect = value.table().unwrap().to_csv().unwrap();
+        let (body, length, metrics) = sent(respond(value, csv()).unwrap()).await;
+        assert_eq!(body, expect);
+        assert_eq!(length, Some(expect.len()));
+        assert_eq!(metrics, ["check", "write"]);
+    }
+
+    #[tokio::test]
+    async fn a_body_longer_than_the_limit_is_streamed_and_the_same() {
+        // ≈ 20 bytes a number: well past the limit, as JSON and as CSV.
+        let n = WHOLE_BODY_BYTES / 10;
+        let value = column(n);
+        let expect = serde_json::to_vec(&value).unwrap();
+        assert!(expect.len() > WHOLE_BODY_BYTES);
+        let (body, length, metrics) = sent(respond(value, json()).unwrap()).await;
+        assert_eq!(length, None, "streamed, chunked");
+        assert!(body == expect, "the streamed JSON is the whole text");
+        assert_eq!(metrics, ["check"], "no writing time: it follows the head");
+
+        let value = column(n);
+        let expect = value.table().unwrap().to_csv().unwrap();
+        assert!(expect.len() > WHOLE_BODY_BYTES);
+        let (body, length, _) = sent(respond(value, csv()).unwrap()).await;
+        assert_eq!(length, None);
+        assert!(body == expect, "the streamed CSV is the whole table");
+    }
+
+    #[tokio::test]
+    async fn a_body_exactly_at_the_limit_is_whole_and_one_byte_more_streams() {
+        // {"x":[1.0,…]} with `n` ones is 4n + 7 bytes.
+        let ones = |n: usize| Column { x: vec![1.0; n] };
+        let n = (WHOLE_BODY_BYTES - 7) / 4;
+        let len = |n: usize| 4 * n + 7;
+        assert_eq!(serde_json::to_vec(&ones(n)).unwrap().len(), len(n));
+        assert!(len(n) <= WHOLE_BODY_BYTES && len(n + 1) > WHOLE_BODY_BYTES);
+        let (_, whole, _) = sent(respond(ones(n), json()).unwrap()).await;
+        assert_eq!(whole, Some(len(n)));
+        let (body, streamed, _) = sent(respond(ones(n + 1), json()).unwrap()).await;
+        assert_eq!(streamed, None);
+        assert_eq!(body.len(), len(n + 1));
+    }
+
+    #[tokio::test]
+    async fn a_non_finite_number_is_a_500_before_any_byte_whole_or_streamed() {
+        for n in [10, WHOLE_BODY_BYTES / 10] {
+            let mut value = column(n);
+            value.x[n - 1] = f64::NAN;
+            let e = respond(value, json()).unwrap_err();
+            assert_eq!(e.status, StatusCode::INTERNAL_SERVER_ERROR);
+            assert_eq!(e.body.code, "non_finite_result");
+        }
     }
 }

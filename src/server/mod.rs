@@ -256,8 +256,8 @@ pub fn router(state: AppState) -> Router {
 /// The layers every route gets (public so tests can wrap a route of their own, such as one
 /// that panics, exactly as the real ones are wrapped): the envelope for unknown routes and
 /// methods, the body limit, panics caught as 500s, internal errors logged once, the Host,
-/// Origin and size checks of [`guard`], the security headers on every response, and one
-/// trace line per request with its status and latency.
+/// Origin and size checks of [`guard`], the security headers and `Server-Timing` on every
+/// response, and one trace line per request with its status and latency.
 pub fn with_layers(routes: Router<AppState>, state: &AppState) -> Router<AppState> {
     routes
         .fallback(not_found)
@@ -267,6 +267,7 @@ pub fn with_layers(routes: Router<AppState>, state: &AppState) -> Router<AppStat
         .layer(middleware::from_fn(error::log_internal_errors))
         .layer(middleware::from_fn_with_state(state.clone(), guard::guard))
         .layer(middleware::from_fn(guard::security_headers))
+        .layer(middleware::from_fn(download::server_timing))
         .layer(
             TraceLayer::new_for_http()
                 .make_span_with(DefaultMakeSpan::new().level(Level::INFO))
@@ -352,6 +353,12 @@ pub async fn serve(addr: SocketAddr, state: AppState) -> std::io::Result<()> {
             },
             _ = state.shutdown_begun() => break,
         };
+        // Every response leaves in as few writes as the body allows, and none waits on the
+        // client's delayed ACK: with Nagle's algorithm the last small write of a response
+        // (a chunked body's terminator) could wait up to 40 ms for the ACK of the one before.
+        if let Err(e) = stream.set_nodelay(true) {
+            tracing::debug!(%peer, "TCP_NODELAY not set: {e}");
+        }
         let stream = SendTimeout::new(stream, limits.send_timeout);
         let conn = http.serve_connection(TokioIo::new(stream), service.clone());
         let conn = graceful.watch(conn);
