@@ -326,6 +326,62 @@ fn start_run(test: &str, dir: &Path) -> Option<(Server, Run)> {
     Some((server, run))
 }
 
+/// Where one slider step's time went (ms), from the timing script's `stages` (the page's
+/// `window.cmdshape.step` phases, from the input event) and `resource` (its request's
+/// Resource Timing and Server-Timing). The first seven add up to the step's time.
+#[rustfmt::skip]
+const PHASES: [(&str, &str); 19] = [
+    ("input_to_request", "input event → fetch called (the page's handlers)"),
+    ("request_to_head", "fetch called → the response's head in the page"),
+    ("body", "head → the whole body read (res.text())"),
+    ("parse", "JSON.parse of the body"),
+    ("to_apply", "parsed → the step's drawing begins (promises)"),
+    ("set_data", "the charts' data built, uPlot setData called"),
+    ("paint", "uPlot's paint of both charts → the cmdshape:step mark"),
+    ("other_panels", "after the mark, same task: numbers, comparison, sensitivity"),
+    ("to_next_frame", "the other panels done → the next animation frame"),
+    ("server_app", "Server-Timing app: request head in → response head out"),
+    ("server_solve", "solver.time_ms of the answer"),
+    ("server_check", "Server-Timing check: the finite-number check"),
+    ("server_write", "Server-Timing write: the JSON text"),
+    ("outside_server", "request_to_head − server_app"),
+    ("network_queue", "fetch called → Resource Timing requestStart"),
+    ("network_wait", "requestStart → responseStart, less server_app"),
+    ("head_to_page", "Resource Timing responseStart → the head in the page"),
+    ("resource_transfer", "Resource Timing responseStart → responseEnd"),
+    ("response_kb", "Resource Timing encodedBodySize, kB"),
+];
+
+/// [`PHASES`] of one step, by name.
+fn step_phases(r: &Value) -> BTreeMap<&'static str, f64> {
+    let st = |k: &str| r["stages"][k].as_f64().unwrap_or(f64::NAN);
+    let res = |k: &str| r["resource"][k].as_f64().unwrap_or(f64::NAN);
+    let server = |k: &str| r["resource"]["server"][k].as_f64().unwrap_or(f64::NAN);
+    let frame = r["frame"].as_f64().unwrap_or(f64::NAN);
+    let values = [
+        st("sent"),
+        st("head") - st("sent"),
+        st("body") - st("head"),
+        st("parsed") - st("body"),
+        st("applied") - st("parsed"),
+        st("setData") - st("applied"),
+        st("drawn") - st("setData"),
+        st("panels") - st("drawn"),
+        frame - st("panels"),
+        server("app"),
+        r["solveMs"].as_f64().unwrap_or(f64::NAN),
+        server("check"),
+        server("write"),
+        st("head") - st("sent") - server("app"),
+        res("request") - st("sent"),
+        res("head") - res("request") - server("app"),
+        st("head") - res("head"),
+        res("end") - res("head"),
+        res("bytes") / 1e3,
+    ];
+    PHASES.iter().map(|(k, _)| *k).zip(values).collect()
+}
+
 /// The ρ of 20 slider changes log-spaced over 1e-4..1e3, as the slider (step 0.01 in
 /// log10 ρ) takes them.
 fn timed_slider_positions() -> Vec<f64> {
@@ -401,6 +457,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     let mut frames = Vec::new();
     let mut timed_rhos = Vec::new();
     let mut round_trips = Vec::new();
+    let mut phases = Vec::new();
     for (i, v) in timed_slider_positions().into_iter().enumerate() {
         let r = run
             .d
@@ -421,9 +478,24 @@ fn workbench_end_to_end_in_headless_chromium() {
                    const charts = { profile: d.profile.count > before.profile && d.profile.rho === want,
                                     spectrum: d.spectrum.count > before.spectrum && d.spectrum.rho === want };
                    const roundTrip = e.detail.roundTrip;
-                   requestAnimationFrame(() => done({ drawn, frame: performance.now() - t0, rho: want, charts, roundTrip }));
+                   requestAnimationFrame(() => {
+                     const frame = performance.now() - t0;
+                     // the step's stages (static/js/design.js), from the input event, and
+                     // its request's Resource Timing with the server's Server-Timing
+                     const step = window.cmdshape.step;
+                     const stages = Object.fromEntries(Object.entries(step.phases).map(([k, v]) => [k, v - t0]));
+                     const fetches = performance.getEntriesByType('resource')
+                       .filter((r) => r.name.endsWith('/api/design') && r.startTime >= step.phases.sent - 1);
+                     fetches.sort((a, b) => a.startTime - b.startTime);
+                     const r = fetches[0];
+                     const resource = r && { start: r.startTime - t0, request: r.requestStart - t0,
+                       head: r.responseStart - t0, end: r.responseEnd - t0, bytes: r.encodedBodySize,
+                       server: Object.fromEntries(r.serverTiming.map((m) => [m.name, m.duration])) };
+                     done({ drawn, frame, rho: want, charts, roundTrip, stages, resource, solveMs: step.solveMs });
+                   });
                  };
                  window.addEventListener('cmdshape:step', on);
+                 performance.clearResourceTimings();
                  t0 = performance.now();
                  s.dispatchEvent(new Event('input', { bubbles: true }));
                  setTimeout(() => { if (!fin) { fin = true; done({ timeout: true }); } }, 15000);",
@@ -440,6 +512,25 @@ fn workbench_end_to_end_in_headless_chromium() {
             "change {i}: both charts drew ρ = {} before the step's mark",
             r["rho"]
         );
+        let order = [
+            "sent", "head", "body", "parsed", "applied", "setData", "drawn", "panels",
+        ];
+        let stages: Vec<f64> = order
+            .iter()
+            .map(|k| r["stages"][k].as_f64().unwrap())
+            .collect();
+        assert!(
+            stages.windows(2).all(|w| w[0] <= w[1]) && stages[6] <= r["drawn"].as_f64().unwrap(),
+            "change {i}: the page's stages {order:?} follow each other: {}",
+            r["stages"]
+        );
+        assert!(
+            r["resource"]["server"]["app"].is_number()
+                && r["resource"]["server"]["write"].is_number(),
+            "change {i}: the design's Resource Timing carries the server's Server-Timing: {}",
+            r["resource"]
+        );
+        phases.push(step_phases(&r));
         timed_rhos.push(r["rho"].as_f64().unwrap());
         round_trips.push(r["roundTrip"].as_f64().unwrap());
         times.push(r["drawn"].as_f64().unwrap());
@@ -454,6 +545,17 @@ fn workbench_end_to_end_in_headless_chromium() {
     let frame_median = median(&mut f_sorted);
     let round_trip_median = median(&mut round_trips.clone());
     let slider_max = t_sorted.last().copied().unwrap();
+    let phase_stat = |f: fn(&mut [f64]) -> f64| {
+        PHASES
+            .iter()
+            .map(|(k, _)| {
+                let mut xs: Vec<f64> = phases.iter().map(|p| p[k]).collect();
+                (*k, (f(&mut xs) * 100.0).round() / 100.0)
+            })
+            .collect::<BTreeMap<_, _>>()
+    };
+    let phase_median = phase_stat(median);
+    let phase_max = phase_stat(|xs| xs.iter().copied().fold(f64::NAN, f64::max));
 
     // ---- zoom the spectrum (a box: x and y) onto the first window, move ρ: the zoom stays
     let over = run.d.find("#plot-spectrum .u-over").unwrap();
@@ -1199,6 +1301,14 @@ fn workbench_end_to_end_in_headless_chromium() {
             .map(|(r, t)| (*r, (t * 10.0).round() / 10.0))
             .collect::<Vec<_>>()
     );
+    println!(
+        "  where a step's time went, median (max) ms: {}",
+        PHASES
+            .iter()
+            .map(|(k, _)| format!("{k} {} ({})", phase_median[k], phase_max[k]))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     println!("screenshots: {}", dir.display());
     let figures = json!({
         "slider_to_redraw_ms": {
@@ -1208,10 +1318,14 @@ fn workbench_end_to_end_in_headless_chromium() {
             "median_to_next_frame": frame_median,
             "median_request_round_trip": round_trip_median,
             "rho": timed_rhos, "all": times, "to_next_frame": frames,
-            "changes": timed_rhos.iter().zip(&times).zip(&frames).zip(&round_trips)
-                .map(|(((r, t), f), q)| json!({"rho": r, "ms": t, "to_next_frame_ms": f,
-                                               "request_round_trip_ms": q}))
+            "changes": timed_rhos.iter().zip(&times).zip(&frames).zip(&round_trips).zip(&phases)
+                .map(|((((r, t), f), q), p)| json!({"rho": r, "ms": t, "to_next_frame_ms": f,
+                                               "request_round_trip_ms": q, "phases_ms": p}))
                 .collect::<Vec<_>>(),
+            "phases_ms": {
+                "what": PHASES.iter().copied().collect::<BTreeMap<_, _>>(),
+                "median": phase_median, "max": phase_max,
+            },
         },
         "page_load_ms": { "all_first_charts": nav["charts"], "dom_content_loaded": nav["dcl"],
                           "load_event": nav["load"], "first_profile": nav["profile"],

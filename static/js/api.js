@@ -49,17 +49,27 @@ async function send(path, { method = "GET", body, signal, accept } = {}) {
   return res;
 }
 
-/** JSON in, JSON out; throws ApiError (or AbortError when `signal` aborts). */
+/**
+ * JSON in, JSON out; throws ApiError (or AbortError when `signal` aborts). `opts.timing`, an
+ * object, gets the `performance.now()` of each stage: `sent` (fetch called), `head` (the
+ * response's head arrived), `body` (its text), `parsed`.
+ */
 export async function api(path, opts = {}) {
+  const timing = opts.timing ?? {};
+  timing.sent = performance.now();
   const res = await send(path, opts);
+  timing.head = performance.now();
   if (res.status === 204) return null;
   const text = await res.text();
-  return text ? JSON.parse(text) : null;
+  timing.body = performance.now();
+  const value = text ? JSON.parse(text) : null;
+  timing.parsed = performance.now();
+  return value;
 }
 
 export const defaults = (signal) => api("/api/defaults", { signal });
-export const design = (request, signal) =>
-  api("/api/design", { method: "POST", body: request, signal });
+export const design = (request, signal, timing) =>
+  api("/api/design", { method: "POST", body: request, signal, timing });
 export const sensitivity = (body, signal) =>
   api("/api/sensitivity", { method: "POST", body, signal });
 export const modes = (theta2List, signal) =>

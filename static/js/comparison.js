@@ -12,29 +12,34 @@ import { comparatorUnavailable } from "./state.js";
 export const COMPARATORS = ["bang_bang", "polynomial", "zv", "zvd", "ei"];
 
 const $ = (id) => document.getElementById(id);
-const compareRows = new Map(); // method → {tr, result}
+const compareRows = new Map(); // method → {tr, result, shown: the key of the text shown}
 
 function rowFor(method) {
   if (compareRows.has(method)) return compareRows.get(method);
   const tr = document.createElement("tr");
   tr.dataset.method = method;
   $("compare").tBodies[0].append(tr);
-  const row = { tr, result: null };
+  const row = { tr, result: null, shown: null };
   compareRows.set(method, row);
   return row;
 }
 
+/**
+ * Writes the table; a row whose text is what it shows is not touched, so a ρ step that leaves
+ * the comparators as they are costs no layout (and the table's width, for the scroll cue, is
+ * read by the ResizeObserver after the browser's own layout, never forced here).
+ */
 export function renderCompare() {
   const order = [state.method, ...COMPARATORS.filter((m) => m !== state.method)];
   const tbody = $("compare").tBodies[0];
   for (const [m, row] of compareRows) if (!order.includes(m)) (row.tr.remove(), compareRows.delete(m));
-  for (const m of order) {
+  order.forEach((m, i) => {
     const row = rowFor(m);
-    tbody.append(row.tr);
+    if (tbody.rows[i] !== row.tr) tbody.insertBefore(row.tr, tbody.rows[i] ?? null);
     const r = row.result && !row.result.unavailable ? row.result : null;
     const why = row.result?.unavailable;
     const sim = sims.get(keyOf(fullReq(state, m)));
-    row.tr.className = m === state.method ? "current" : "";
+    const current = m === state.method;
     const cells = [
       r ? fmt(Math.max(...r.peak_acceleration), 4) : "…",
       r ? fmt(r.scaled_magnitude_db, 4) : "…",
@@ -43,12 +48,16 @@ export function renderCompare() {
       sim ? fmt(sim.metrics.delta_xy * 1000, 3) : "–",
       sim ? settling(sim.metrics, sim.tEnd) : "–",
     ];
+    const shown = keyOf({ current, why, cells });
+    if (row.shown === shown) return;
+    row.shown = shown;
+    row.tr.className = current ? "current" : "";
     // built with the DOM, not markup: the server's CSP allows no inline style attribute
     const swatch = document.createElement("span");
     swatch.className = "swatch";
-    swatch.style.background = m === state.method ? COLORS.current : COLORS[m];
+    swatch.style.background = current ? COLORS.current : COLORS[m];
     const name = document.createElement("td");
-    name.append(swatch, `${METHOD_LABELS[m]}${m === state.method ? " (current)" : ""}`);
+    name.append(swatch, `${METHOD_LABELS[m]}${current ? " (current)" : ""}`);
     const td = (text, cls) => {
       const c = document.createElement("td");
       c.textContent = text;
@@ -60,11 +69,10 @@ export function renderCompare() {
       na.colSpan = 6;
       na.title = why;
       row.tr.replaceChildren(name, na);
-      continue;
+      return;
     }
     row.tr.replaceChildren(name, ...cells.map((c) => td(c)));
-  }
-  scrollCue();
+  });
 }
 
 /** Says the table scrolls when it is wider than its card. */
@@ -76,7 +84,10 @@ function scrollCue() {
 }
 
 export function bind() {
-  new ResizeObserver(scrollCue).observe($("compare-wrap"));
+  // the card's width and the table's (its text) both change whether it scrolls
+  const ro = new ResizeObserver(scrollCue);
+  ro.observe($("compare-wrap"));
+  ro.observe($("compare"));
 }
 
 export function updateCompareCurrent(d, s) {

@@ -1,6 +1,7 @@
 // The controls: every `data-field` input bound to its state field, the ρ slider (log) with
 // its exact field and ρ = 0 box, the overlays, and which controls apply to the method.
 
+import { setText } from "./dom.js";
 import { hz, fmt } from "./format.js";
 import { onChange, set, state } from "./page.js";
 import * as stale from "./stale.js";
@@ -21,7 +22,7 @@ function updateEnabled() {
   $("max_accel").disabled = !CAPPED_METHODS.includes(state.method);
   $("damping").disabled = !SHAPERS.includes(state.method);
   $("ei_tolerance").disabled = state.method !== "ei";
-  $("modes-hz").textContent = state.modes.every(Number.isFinite) ? `= ${state.modes.map(hz).join(", ")} Hz` : "";
+  setText($("modes-hz"), state.modes.every(Number.isFinite) ? `= ${state.modes.map(hz).join(", ")} Hz` : "");
 }
 
 /** Writes the state into the controls (not into the field being typed in). */

@@ -6,6 +6,7 @@
 
 import * as adapt from "./adapt.js";
 import { refreshComparators, updateCompareCurrent } from "./comparison.js";
+import { setText } from "./dom.js";
 import { clearErrors, setStatus, showError } from "./errors.js";
 import { fmt, hz } from "./format.js";
 import { showNumbers } from "./numbers.js";
@@ -22,32 +23,44 @@ export const PROFILE_POINTS = 801;
 /** The `output` of a live design: what its charts draw, nothing more. */
 export const liveOutput = (s, extra = {}) => ({ profile_points: PROFILE_POINTS, trajectory: s.yaxis === "a", ...extra });
 
-/** Tells listeners (the browser test's timing) that both charts of a step are drawn. */
+/**
+ * Tells listeners (the browser test's timing) that both charts of a step are drawn. The step's
+ * record, `window.cmdshape.step`, holds the `performance.now()` of each of its stages
+ * (`phases`: the request's `sent`, `head`, `body`, `parsed` of api.js, then `applied`, the
+ * charts' `setData`, `drawn` and — once the other panels followed in the same task —
+ * `panels`) and the solve's `solveMs`, so a reader can see where a step's time went.
+ */
 function stepDrawn(meta) {
   const at = performance.now();
-  performance.mark("cmdshape:step", { detail: meta });
+  meta.phases.drawn = at;
+  window.cmdshape.step = meta;
+  performance.clearMarks("cmdshape:step");
+  performance.mark("cmdshape:step", { detail: { seq: meta.seq, rho: meta.rho } });
   window.dispatchEvent(new CustomEvent("cmdshape:step", { detail: { ...meta, at } }));
 }
 
 const designChannel = channel(
   async (s, signal) => {
     const overlays = s.overlays.filter((m) => m !== s.method);
+    const timing = {};
     const [cur, ...ov] = await Promise.all([
-      designCached(liveReq(s, s.method), liveOutput(s, { spectrum: {}, sensitivity: {} }), signal),
+      designCached(liveReq(s, s.method), liveOutput(s, { spectrum: {}, sensitivity: {} }), signal, timing),
       ...overlays.map((m) => designCached(liveReq(s, m), liveOutput(s), signal)),
     ]);
-    return { cur, ov };
+    return { cur, ov, timing };
   },
-  ({ cur, ov }, s, { seq, ms }) => {
+  ({ cur, ov, timing }, s, { seq, ms }) => {
+    const phases = { ...timing, applied: performance.now() };
     clearErrors("design");
     clearErrors("spectrum");
     const sp = adapt.spectrum(cur.spectrum);
     plots.profile.draw({ current: cur, overlays: ov, yaxis: s.yaxis, moveTime: s.move_time, seq, rho: s.rho });
     plots.spectrum.draw({ current: sp, windows: sp.windows, seq, rho: s.rho });
+    phases.setData = performance.now();
     // uPlot paints a setData in a microtask it queues then: this one, queued after both, runs
     // once both canvases hold the step, and the other panels follow in the same frame.
     queueMicrotask(() => {
-      stepDrawn({ seq, rho: s.rho, roundTrip: ms });
+      stepDrawn({ seq, rho: s.rho, roundTrip: ms, solveMs: cur.solver?.time_ms ?? null, phases });
       showNumbers(cur);
       showTroughs(sp);
       updateCompareCurrent(cur, s);
@@ -55,6 +68,7 @@ const designChannel = channel(
       stale.drawn("spectrum", s);
       showSensitivity(cur.sensitivity, s);
       if (designValid(state)) setStatus(`design ${fmt(cur.solver?.time_ms, 3)} ms · round trip ${fmt(ms, 3)} ms`);
+      phases.panels = performance.now();
     });
   },
   (e, s) => {
@@ -80,12 +94,13 @@ function showTroughs(sp) {
     if (near(t.omega, t.low)) return "at its lower edge";
     return `at ${fmt(t.omega)} rad/s (${hz(t.omega)} Hz)`;
   };
-  el.textContent = tr
+  const text = tr
     .map(
       (t, i) =>
         `window ${i + 1}, ${fmt(t.low)}–${fmt(t.high)} rad/s around ω${i + 1} = ${fmt(t.mode)}: mean ${fmt(t.depth_db, 3)} dB vs bang-bang, least |A| ${where(t)}`,
     )
     .join(" · ");
+  setText(el, text);
 }
 
 let compTimer = null;

@@ -2,12 +2,14 @@
 // that sets it (or in the banner when no control does); each error remembers its source, so
 // a later success of the same source clears only its own. And the status line in the header.
 
+import { setText } from "./dom.js";
+
 const $ = (id) => document.getElementById(id);
 
 export function setStatus(text, cls = "") {
   const el = $("status");
-  el.textContent = text;
-  el.className = `status ${cls}`;
+  setText(el, text);
+  if (el.className !== `status ${cls}`) el.className = `status ${cls}`;
 }
 
 /** Request fields (or their first path segment) set by a control of another id. */

@@ -2,6 +2,7 @@
 // errors, max |f*|, the solver), the cap's hint beside its field, and after a simulation
 // a_rv, Δxy and t_s beside the bang-bang's.
 
+import { setHtml, setText } from "./dom.js";
 import { fmt, fmtList, settling } from "./format.js";
 import { fullReq, keyOf, server, sims, state } from "./page.js";
 import { CAPPED_METHODS, bangBangAcceleration } from "./state.js";
@@ -9,24 +10,24 @@ import { CAPPED_METHODS, bangBangAcceleration } from "./state.js";
 const $ = (id) => document.getElementById(id);
 
 export function showNumbers(d) {
-  $("n-gamma").textContent = fmt(d.gamma, 5);
-  $("n-scale").textContent = fmt(d.scale, 5);
-  $("n-peak").textContent = fmtList(d.peak_acceleration, 4);
-  $("n-sdb").textContent = `${fmt(d.scaled_magnitude_db, 4)} dB`;
-  $("n-rdb").textContent = `${fmt(d.residual_magnitude_db, 4)} dB`;
-  $("n-fit").textContent = `${fmt(d.fit_error_l2, 3)} / ${fmt(d.fit_error_l1, 3)}`;
-  $("n-max").textContent = fmt(d.max_abs_profile, 5);
+  setText($("n-gamma"), fmt(d.gamma, 5));
+  setText($("n-scale"), fmt(d.scale, 5));
+  setText($("n-peak"), fmtList(d.peak_acceleration, 4));
+  setText($("n-sdb"), `${fmt(d.scaled_magnitude_db, 4)} dB`);
+  setText($("n-rdb"), `${fmt(d.residual_magnitude_db, 4)} dB`);
+  setText($("n-fit"), `${fmt(d.fit_error_l2, 3)} / ${fmt(d.fit_error_l1, 3)}`);
+  setText($("n-max"), fmt(d.max_abs_profile, 5));
   const sv = d.solver ?? {};
   const it = sv.iterations ? `, ${sv.iterations} it` : "";
   const rounds = sv.rounds > 1 ? `, ${sv.rounds} rounds` : "";
-  $("n-solver").textContent = `${sv.status ?? "–"}${it}${rounds}, ${fmt(sv.time_ms, 3)} ms`;
+  setText($("n-solver"), `${sv.status ?? "–"}${it}${rounds}, ${fmt(sv.time_ms, 3)} ms`);
   $("n-solver").title = `status ${sv.status}; iterations ${sv.iterations}; rounds ${sv.rounds}; active rows ${sv.active_rows}; ${sv.time_ms} ms`;
   // the peak-acceleration cap, in G
   const bb = d.bang_bang_acceleration?.length ? Math.max(...d.bang_bang_acceleration) : bangBangAcceleration(state, server.gearRatio);
   const capHint = $("max-accel-hint");
-  if (!CAPPED_METHODS.includes(state.method)) capHint.textContent = "Applies to constrained L2 and L1 only.";
-  else if (state.max_accel === null) capHint.textContent = `Bang-bang: ${fmt(bb)} rad/s²; this design peaks at ${fmt(Math.max(...d.peak_acceleration))}.`;
-  else capHint.textContent = `G ≤ ${fmt(state.max_accel / bb)} (bang-bang ${fmt(bb)} rad/s²).`;
+  if (!CAPPED_METHODS.includes(state.method)) setText(capHint, "Applies to constrained L2 and L1 only.");
+  else if (state.max_accel === null) setText(capHint, `Bang-bang: ${fmt(bb)} rad/s²; this design peaks at ${fmt(Math.max(...d.peak_acceleration))}.`);
+  else setText(capHint, `G ≤ ${fmt(state.max_accel / bb)} (bang-bang ${fmt(bb)} rad/s²).`);
 }
 
 export function showSimNumbers() {
@@ -37,9 +38,9 @@ export function showSimNumbers() {
     const b = bb ? fmt(f(bb) * scale, d) : "–";
     return `${a} <span class="ref">(${b})</span>`;
   };
-  $("n-arv").innerHTML = pair((r) => r.metrics.a_rv);
-  $("n-delta").innerHTML = pair((r) => r.metrics.delta_xy, 1000);
+  setHtml($("n-arv"), pair((r) => r.metrics.a_rv));
+  setHtml($("n-delta"), pair((r) => r.metrics.delta_xy, 1000));
   const ts = (r) => (r ? settling(r.metrics, r.tEnd) : "–");
-  $("n-ts").innerHTML = `${ts(cur)} <span class="ref">(${ts(bb)})</span>`;
+  setHtml($("n-ts"), `${ts(cur)} <span class="ref">(${ts(bb)})</span>`);
   $("n-ts").title = `t_s: ${ts(cur)} (bang-bang: ${ts(bb)})`;
 }

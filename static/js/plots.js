@@ -37,6 +37,8 @@ function drawn(name, meta) {
   const at = performance.now();
   const w = (window.cmdshape ??= { draws: {} });
   w.draws[name] = { ...meta, at, count: (w.draws[name]?.count ?? 0) + 1 };
+  // one mark per chart, the latest: the timeline does not fill up over a long session
+  performance.clearMarks(`cmdshape:draw:${name}`);
   performance.mark(`cmdshape:draw:${name}`, { detail: meta });
   window.dispatchEvent(new CustomEvent("cmdshape:draw", { detail: { name, ...meta, at } }));
 }

@@ -67,11 +67,14 @@ function cached(key, make) {
   return cache.get(key);
 }
 
-/** A design of `req`; `output` (POST /api/design's `output`) says what the answer carries. */
-export function designCached(req, output, signal) {
+/**
+ * A design of `req`; `output` (POST /api/design's `output`) says what the answer carries;
+ * `timing` (api.js `api`) gets the stages of a request made now.
+ */
+export function designCached(req, output, signal, timing) {
   const body = output ? { ...req, output } : req;
-  if (!FIT_METHODS.includes(req.method)) return cached(`d|${keyOf(body)}`, () => api.design(body));
-  return api.design(body, signal);
+  if (!FIT_METHODS.includes(req.method)) return cached(`d|${keyOf(body)}`, () => api.design(body, undefined, timing));
+  return api.design(body, signal, timing);
 }
 
 export function sensitivityCached(req, signal) {

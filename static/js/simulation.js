@@ -7,11 +7,12 @@
 import * as adapt from "./adapt.js";
 import * as api from "./api.js";
 import { COMPARATORS, renderCompare } from "./comparison.js";
+import { fillControls } from "./controls.js";
+import { setText } from "./dom.js";
 import { clearErrors, showError } from "./errors.js";
 import { fmt, settling } from "./format.js";
-import { showSimNumbers } from "./numbers.js";
-import { fillControls } from "./controls.js";
 import { identifiedPlant } from "./identify.js";
+import { showSimNumbers } from "./numbers.js";
 import { fullReq, jobs, keyOf, onChange, plots, server, set, sims, state } from "./page.js";
 import { METHOD_LABELS } from "./plots.js";
 import { FIT_METHODS, comparatorUnavailable } from "./state.js";
@@ -122,10 +123,10 @@ function afterSim({ force = false } = {}) {
   }
   if (cur) {
     const ts = cur.metrics.settled === false ? settling(cur.metrics, cur.tEnd) : "dashed: command end + t_s";
-    note.textContent = `${cur.what}${bb && bb !== cur ? " vs bang-bang (grey)" : ""}; shaded: settling tolerance; ${ts}`;
+    setText(note, `${cur.what}${bb && bb !== cur ? " vs bang-bang (grey)" : ""}; shaded: settling tolerance; ${ts}`);
     note.classList.remove("stale");
   } else if (simShown) {
-    note.textContent = `showing ${simShown.sim.what}; press Simulate for the current design`;
+    setText(note, `showing ${simShown.sim.what}; press Simulate for the current design`);
     note.classList.add("stale");
   }
   $("dl-sim-csv").disabled = !simShown;

@@ -5,6 +5,7 @@
 // drag does not flicker; a typed field at once, until typing pauses). Simulate and Run sweep are disabled, with the reason beside them,
 // while any field fails its check.
 
+import { setText } from "./dom.js";
 import { DESIGN_KEYS, check, keyOf, liveReq, onChange, state } from "./page.js";
 
 const $ = (id) => document.getElementById(id);
@@ -54,8 +55,9 @@ export function failed(panel, s, err) {
 function mark(ids, why) {
   for (const id of ids) {
     const el = $(id);
-    if (why) el.dataset.stale = why;
-    else delete el.dataset.stale;
+    if (why) {
+      if (el.dataset.stale !== why) el.dataset.stale = why;
+    } else if ("stale" in el.dataset) delete el.dataset.stale;
   }
 }
 
@@ -87,8 +89,8 @@ export function update() {
     ["run-sim-all", "sim-why"],
     ["run-sweep", "sweep-why"],
   ]) {
-    $(button).disabled = !!first;
-    $(note).textContent = why;
+    if ($(button).disabled !== !!first) $(button).disabled = !!first;
+    setText($(note), why);
   }
 }
 
