@@ -2,7 +2,8 @@
 // current design, redrawn on every change of a design field (live while ρ moves) from ONE
 // request per step — POST /api/design with an `output` asking for the profile at the points
 // a chart draws, no trajectory (unless the chart shows the motor acceleration), and the
-// design's spectrum and sensitivity of the same solve — and the comparators asked for after.
+// design's spectrum (the series the chart draws) and sensitivity of the same solve — and the
+// comparators asked for after.
 
 import * as adapt from "./adapt.js";
 import { refreshComparators, updateCompareCurrent } from "./comparison.js";
@@ -39,12 +40,15 @@ function stepDrawn(meta) {
   window.dispatchEvent(new CustomEvent("cmdshape:step", { detail: { ...meta, at } }));
 }
 
+/** The spectrum's series the chart draws (adapt.js `spectrum`), not its linear magnitudes. */
+const SPECTRUM_SERIES = ["omega", "magnitude_db", "bang_bang_db"];
+
 const designChannel = channel(
   async (s, signal) => {
     const overlays = s.overlays.filter((m) => m !== s.method);
     const timing = {};
     const [cur, ...ov] = await Promise.all([
-      designCached(liveReq(s, s.method), liveOutput(s, { spectrum: {}, sensitivity: {} }), signal, timing),
+      designCached(liveReq(s, s.method), liveOutput(s, { spectrum: { series: SPECTRUM_SERIES }, sensitivity: {} }), signal, timing),
       ...overlays.map((m) => designCached(liveReq(s, m), liveOutput(s), signal)),
     ]);
     return { cur, ov, timing };
