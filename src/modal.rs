@@ -16,6 +16,7 @@ use nalgebra::{Matrix2, Matrix3, Vector2};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use crate::shaping::limits::{Number, OutOfRange};
 use crate::shaping::{self, DesignRequest, MotorTrajectory, ShapingError};
 
 /// Most modes of a modal plant (as many as a design suppresses).
@@ -26,6 +27,112 @@ pub const GAIN_MAX: f64 = 1e6;
 pub const DURATION_MAX: f64 = 120.0;
 /// Damping ratios accepted: [0, 1) (an overdamped "mode" does not ring).
 pub const DAMPING_MAX: f64 = 0.999;
+
+/// The limits of a modal simulation request: one descriptor per field ([`FieldLimit`], the
+/// design request's type; the `design` takes the design table), read by
+/// [`simulate_modal`]'s checks, the OpenAPI document and `GET /api/defaults`
+/// (`modal_limits`). Paths are relative to the request.
+pub mod limits {
+    pub use crate::shaping::limits::FieldLimit;
+    use crate::shaping::limits::{count, number};
+
+    pub const MODES: FieldLimit = count(
+        "plant.modes",
+        "items",
+        1,
+        super::MODES_MAX,
+        None,
+        "modes of the plant, as many as a design suppresses; plant.damping (and plant.gains) \
+         has as many",
+    );
+    pub const MODE: FieldLimit = number(
+        "plant.modes[]",
+        "rad/s",
+        (0.0, true),
+        super::OMEGA_MAX,
+        None,
+        "ω_i, below the command's Nyquist frequency π × sample_rate",
+    );
+    pub const DAMPING: FieldLimit = number(
+        "plant.damping[]",
+        "",
+        (0.0, false),
+        super::DAMPING_MAX,
+        None,
+        "ζ_i, below 1: an overdamped mode does not ring",
+    );
+    pub const GAIN: FieldLimit = number(
+        "plant.gains[]",
+        "",
+        (-super::GAIN_MAX, false),
+        super::GAIN_MAX,
+        Some(1.0),
+        "g_i, how strongly the command drives mode i",
+    );
+    pub const DURATION: FieldLimit = number(
+        "simulation.duration",
+        "s",
+        (0.0, true),
+        super::DURATION_MAX,
+        Some(6.0),
+        "simulated time, past the command's end",
+    );
+    pub const DECIMATION: FieldLimit = count(
+        "simulation.decimation",
+        "",
+        1,
+        1000,
+        Some(10.0),
+        "keep every decimation-th sample in the series",
+    );
+    pub const SETTLING_TOLERANCE: FieldLimit = number(
+        "simulation.settling_tolerance",
+        "",
+        (0.0, true),
+        f64::MAX,
+        None,
+        "|y| the response must stay within to count as settled, in the command's \
+         acceleration units; default 1 % of the command's peak |a|",
+    );
+    pub const TRAJECTORY_SAMPLES: FieldLimit = count(
+        "trajectory.t",
+        "items",
+        2,
+        1_200_001,
+        None,
+        "samples of a posted trajectory, from t = 0 and strictly increasing (600 s at 2 kHz)",
+    );
+    pub const TRAJECTORY_ACCELERATION: FieldLimit = number(
+        "trajectory.acceleration[][]",
+        "",
+        (-1e6, false),
+        1e6,
+        None,
+        "the command's acceleration, column simulation.axis",
+    );
+    pub const TRAJECTORY_POSITION: FieldLimit = number(
+        "trajectory.position[][]",
+        "",
+        (-1e6, false),
+        1e6,
+        None,
+        "the command's position, column simulation.axis (its first and last give the move)",
+    );
+
+    /// Every limit of a modal simulation request's own fields.
+    pub const MODAL: [FieldLimit; 10] = [
+        MODES,
+        MODE,
+        DAMPING,
+        GAIN,
+        DURATION,
+        DECIMATION,
+        SETTLING_TOLERANCE,
+        TRAJECTORY_SAMPLES,
+        TRAJECTORY_ACCELERATION,
+        TRAJECTORY_POSITION,
+    ];
+}
 
 /// Everything that can go wrong in a modal simulation.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -40,6 +147,16 @@ pub enum ModalError {
     /// The shaping core could not design the move.
     #[error(transparent)]
     Shaping(#[from] ShapingError),
+}
+
+impl From<OutOfRange> for ModalError {
+    fn from(e: OutOfRange) -> Self {
+        ModalError::InvalidParameter {
+            field: e.field,
+            value: e.value,
+            expected: e.expected,
+        }
+    }
 }
 
 impl ModalError {
@@ -90,7 +207,7 @@ pub struct ModalPlant {
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ModalSimulationParams {
-    /// Simulated time (s), past the command's end, at most 120; default 6.
+    /// Simulated time (s), past the command's end ([`limits::DURATION`]).
     #[serde(default = "default_duration")]
     pub duration: f64,
     /// Which joint of the design (or motor of the trajectory) drives the plant; default 0.
@@ -100,17 +217,17 @@ pub struct ModalSimulationParams {
     /// acceleration units; default 1 % of the command's peak |a|.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub settling_tolerance: Option<f64>,
-    /// Keep every `decimation`-th sample in the series, 1..=1000; default 10.
+    /// Keep every `decimation`-th sample in the series ([`limits::DECIMATION`]).
     #[serde(default = "default_decimation")]
     pub decimation: usize,
 }
 
 fn default_duration() -> f64 {
-    6.0
+    const { limits::DURATION.required_default() }
 }
 
 fn default_decimation() -> usize {
-    10
+    const { limits::DECIMATION.required_default() as usize }
 }
 
 impl Default for ModalSimulationParams {
@@ -181,7 +298,7 @@ impl ModalSimulationOutput {
     pub fn validate(&self) -> Result<(), ModalError> {
         let checked = shaping::check_series("output.series", &self.series).and_then(|()| {
             self.points.map_or(Ok(()), |n| {
-                crate::robot::limits::OUTPUT_POINTS.check_count("output.points", n)
+                Ok(crate::robot::limits::OUTPUT_POINTS.check_count("output.points", n)?)
             })
         });
         checked.map_err(|e| match e {
@@ -300,14 +417,11 @@ pub fn discretise(omega: f64, zeta: f64, gain: f64, h: f64) -> (Matrix2<f64>, Ve
 /// π × `sample_rate` of the command.
 fn checked_plant(p: &ModalPlant, sample_rate: f64) -> Result<Vec<(f64, f64, f64)>, ModalError> {
     let n = p.modes.len();
-    if !(1..=MODES_MAX).contains(&n) {
-        return Err(ModalError::invalid(
-            "plant.modes",
-            format!("{n} modes"),
-            format!("1..={MODES_MAX} mode frequencies (rad/s)"),
-        ));
-    }
-    let gains = p.gains.clone().unwrap_or_else(|| vec![1.0; n]);
+    limits::MODES.check_count_field(n)?;
+    let gains = p
+        .gains
+        .clone()
+        .unwrap_or_else(|| vec![const { limits::GAIN.required_default() }; n]);
     for (name, len) in [
         ("plant.damping", p.damping.len()),
         ("plant.gains", gains.len()),
@@ -315,45 +429,27 @@ fn checked_plant(p: &ModalPlant, sample_rate: f64) -> Result<Vec<(f64, f64, f64)
         if len != n {
             return Err(ModalError::invalid(
                 name,
-                format!("{len} values"),
-                format!("{n} values, one per mode of plant.modes"),
+                format!("{len} items"),
+                format!("{n} items, one per mode of plant.modes"),
             ));
         }
     }
     let nyquist = PI * sample_rate;
     let mut out = Vec::with_capacity(n);
     for (i, ((&w, &z), &g)) in p.modes.iter().zip(&p.damping).zip(&gains).enumerate() {
-        if !(w.is_finite() && w > 0.0 && w <= OMEGA_MAX) {
-            return Err(ModalError::invalid(
-                format!("plant.modes[{i}]"),
-                w,
-                format!("a frequency in (0, {OMEGA_MAX:e}] rad/s"),
-            ));
-        }
+        limits::MODE.check(&format!("plant.modes[{i}]"), w)?;
         if w >= nyquist {
             return Err(ModalError::invalid(
                 format!("plant.modes[{i}]"),
-                w,
+                Number(w),
                 format!(
                     "below the command's Nyquist frequency π × sample_rate = {nyquist} rad/s \
                      (raise the design's sample_rate)"
                 ),
             ));
         }
-        if !(z.is_finite() && (0.0..=DAMPING_MAX).contains(&z)) {
-            return Err(ModalError::invalid(
-                format!("plant.damping[{i}]"),
-                z,
-                format!("a damping ratio in [0, {DAMPING_MAX}]"),
-            ));
-        }
-        if !(g.is_finite() && g.abs() <= GAIN_MAX) {
-            return Err(ModalError::invalid(
-                format!("plant.gains[{i}]"),
-                g,
-                format!("a finite gain in [-{GAIN_MAX:e}, {GAIN_MAX:e}]"),
-            ));
-        }
+        limits::DAMPING.check(&format!("plant.damping[{i}]"), z)?;
+        limits::GAIN.check(&format!("plant.gains[{i}]"), g)?;
         out.push((w, z, g));
     }
     Ok(out)
@@ -410,20 +506,8 @@ pub fn respond(
 pub fn simulate_modal(req: &ModalSimulationRequest) -> Result<ModalSimulationResult, ModalError> {
     let start = Instant::now();
     let sim = &req.simulation;
-    if !(sim.duration.is_finite() && sim.duration > 0.0 && sim.duration <= DURATION_MAX) {
-        return Err(ModalError::invalid(
-            "simulation.duration",
-            sim.duration,
-            format!("a duration in (0, {DURATION_MAX}] s"),
-        ));
-    }
-    if !(1..=1000).contains(&sim.decimation) {
-        return Err(ModalError::invalid(
-            "simulation.decimation",
-            sim.decimation,
-            "an integer in 1..=1000",
-        ));
-    }
+    limits::DURATION.check_field(sim.duration)?;
+    limits::DECIMATION.check_count_field(sim.decimation)?;
     req.output.validate()?;
     let (t, a, displacement) = match (&req.design, &req.trajectory) {
         (Some(d), None) => {
@@ -483,10 +567,12 @@ pub fn simulate_modal(req: &ModalSimulationRequest) -> Result<ModalSimulationRes
     let plant = checked_plant(&req.plant, 1.0 / min_step)?;
     let peak_acceleration = a.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     let tolerance = sim.settling_tolerance.unwrap_or(0.01 * peak_acceleration);
-    if !(tolerance.is_finite() && tolerance > 0.0) {
+    if sim.settling_tolerance.is_some() {
+        limits::SETTLING_TOLERANCE.check_field(tolerance)?;
+    } else if tolerance <= 0.0 {
         return Err(ModalError::invalid(
-            "simulation.settling_tolerance",
-            tolerance,
+            limits::SETTLING_TOLERANCE.field,
+            Number(tolerance),
             "a positive acceleration (a command at rest has no default tolerance)",
         ));
     }
@@ -545,13 +631,7 @@ pub fn simulate_modal(req: &ModalSimulationRequest) -> Result<ModalSimulationRes
 /// A posted trajectory: `t` from 0, strictly increasing, columns as long, `axis` present.
 fn check_trajectory(traj: &MotorTrajectory, axis: usize) -> Result<(), ModalError> {
     let n = traj.t.len();
-    if !(2..=1_200_001).contains(&n) {
-        return Err(ModalError::invalid(
-            "trajectory.t",
-            format!("{n} samples"),
-            "2..=1200001 samples",
-        ));
-    }
+    limits::TRAJECTORY_SAMPLES.check_count_field(n)?;
     if axis >= traj.acceleration.len() || axis >= traj.position.len() {
         return Err(ModalError::invalid(
             "simulation.axis",
@@ -562,9 +642,17 @@ fn check_trajectory(traj: &MotorTrajectory, axis: usize) -> Result<(), ModalErro
             ),
         ));
     }
-    for (name, col) in [
-        ("acceleration", &traj.acceleration[axis]),
-        ("position", &traj.position[axis]),
+    for (name, col, limit) in [
+        (
+            "acceleration",
+            &traj.acceleration[axis],
+            limits::TRAJECTORY_ACCELERATION,
+        ),
+        (
+            "position",
+            &traj.position[axis],
+            limits::TRAJECTORY_POSITION,
+        ),
     ] {
         if col.len() != n {
             return Err(ModalError::invalid(
@@ -573,12 +661,8 @@ fn check_trajectory(traj: &MotorTrajectory, axis: usize) -> Result<(), ModalErro
                 format!("{n} samples, as many as t"),
             ));
         }
-        if let Some(k) = col.iter().position(|v| !(v.is_finite() && v.abs() <= 1e6)) {
-            return Err(ModalError::invalid(
-                format!("trajectory.{name}[{axis}][{k}]"),
-                col[k],
-                "a finite number in [-1e6, 1e6]",
-            ));
+        for (k, &v) in col.iter().enumerate() {
+            limit.check(&format!("trajectory.{name}[{axis}][{k}]"), v)?;
         }
     }
     if traj.t[0].abs() > 1e-12 {

@@ -2,7 +2,8 @@
 
 use thiserror::Error;
 
-use crate::shaping::{ShapingError, limits};
+use crate::shaping::ShapingError;
+use crate::shaping::limits::OutOfRange;
 
 /// Everything that can go wrong reading a record, estimating its spectrum and modes, or
 /// scoring commands on a spectrum.
@@ -60,14 +61,12 @@ impl IdentifyError {
     }
 }
 
-/// `v` must be finite and in `[lo, hi]` (or `(lo, hi]` when `open_lo`).
-pub(crate) fn check_range(
-    field: &str,
-    v: f64,
-    lo: f64,
-    hi: f64,
-    open_lo: bool,
-) -> Result<(), IdentifyError> {
-    limits::expect_range(v, lo, hi, open_lo)
-        .map_err(|e| IdentifyError::invalid(field, limits::Number(v), e))
+impl From<OutOfRange> for IdentifyError {
+    fn from(e: OutOfRange) -> Self {
+        IdentifyError::InvalidParameter {
+            field: e.field,
+            value: e.value,
+            expected: e.expected,
+        }
+    }
 }

@@ -16,6 +16,7 @@
 //! - `score`: remaining vibration on a PSD, the classic shapers' vibration ratio.
 
 mod error;
+pub mod limits;
 mod peaks;
 mod pencil;
 mod psd;
@@ -25,6 +26,8 @@ mod score;
 use std::f64::consts::PI;
 
 use serde::{Deserialize, Serialize};
+
+use limits::FieldLimit;
 
 pub use error::IdentifyError;
 pub use peaks::{DampingMethod, Mode, PeakOptions, flag_harmonics, half_power_mode};
@@ -37,15 +40,6 @@ pub use score::{
 };
 
 use crate::shaping::limits::Number;
-use error::check_range;
-
-/// Limits of the identification request, for the docs and `/api/defaults`.
-pub mod limits {
-    pub use super::peaks::MAX_MODES;
-    pub use super::pencil::SAMPLES_MAX as FREE_DECAY_SAMPLES_MAX;
-    pub use super::psd::{OVERLAP_MAX, SEGMENT_MAX, SEGMENT_MIN};
-    pub use super::record::{CHANNELS_MAX, SAMPLES_MAX, VALUE_MAX};
-}
 
 /// The free-decay part of a record and how to fit it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -56,8 +50,8 @@ pub struct FreeDecayOptions {
     /// the move, or just after the tap. Default: the record's first sample.
     #[serde(default)]
     pub start: Option<f64>,
-    /// Most poles fitted (conjugate pairs count twice), 2..=40; default
-    /// 2·peaks.max_modes + 4. The fit keeps as many as stand above the noise.
+    /// Most poles fitted (conjugate pairs count twice); default 2·peaks.max_modes + 4
+    /// ([`limits::FREE_DECAY_ORDER`]). The fit keeps as many as stand above the noise.
     #[serde(default)]
     pub order: Option<usize>,
 }
@@ -277,16 +271,16 @@ fn free_decay_window(
     let n = record.len();
     let end = record.start + (n - 1) as f64 / fs;
     let start = o.start.unwrap_or(record.start);
-    check_range("free_decay.start", start, record.start, end, false)?;
+    // The table's range narrowed to the record.
+    FieldLimit {
+        min: record.start,
+        max: end,
+        ..limits::FREE_DECAY_START
+    }
+    .check_field(start)?;
     let first = ((start - record.start) * fs).ceil() as usize;
     let order = o.order.unwrap_or(2 * settings.max_modes + 4);
-    if !(2..=40).contains(&order) {
-        return Err(IdentifyError::invalid(
-            "free_decay.order",
-            order,
-            "an integer in 2..=40",
-        ));
-    }
+    limits::FREE_DECAY_ORDER.check_count_field(order)?;
     let needed = 3 * (order + 2);
     if n - first < needed {
         return Err(IdentifyError::invalid(

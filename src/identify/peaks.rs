@@ -7,8 +7,10 @@ use std::f64::consts::PI;
 
 use serde::{Deserialize, Serialize};
 
-use super::error::{IdentifyError, check_range};
+use super::error::IdentifyError;
+use super::limits;
 use super::psd::Psd;
+use crate::shaping::limits::Number;
 
 /// Most modes reported per channel (the design takes at most 8).
 pub const MAX_MODES: usize = 8;
@@ -26,12 +28,12 @@ pub const NOISE_FLOOR_RATIO: f64 = 10.0;
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct PeakOptions {
-    /// A peak must reach this fraction of the band's largest peak, (0, 1]; default 0.05
-    /// (13 dB below the largest). It must also stand [`NOISE_FLOOR_RATIO`] (10 dB) above
-    /// the band's median power.
+    /// A peak must reach this fraction of the band's largest peak (0.05: 13 dB below the
+    /// largest; range and default: [`limits::THRESHOLD`]). It must also stand
+    /// [`NOISE_FLOOR_RATIO`] (10 dB) above the band's median power.
     #[serde(default)]
     pub threshold: Option<f64>,
-    /// Most modes per channel, 1..=8; default 4.
+    /// Most modes per channel ([`limits::MAX_MODES_PER_CHANNEL`]).
     #[serde(default)]
     pub max_modes: Option<usize>,
     /// Lowest frequency searched (Hz); default two bins above DC.
@@ -41,7 +43,7 @@ pub struct PeakOptions {
     #[serde(default)]
     pub max_frequency_hz: Option<f64>,
     /// Relative distance from k·f (k = 2..=4) within which a peak counts as a possible
-    /// harmonic of a lower one at f, [0, 0.1]; default 0.03.
+    /// harmonic of a lower one at f ([`limits::HARMONIC_TOLERANCE`]).
     #[serde(default)]
     pub harmonic_tolerance: Option<f64>,
 }
@@ -58,45 +60,48 @@ pub struct PeakSettings {
 
 impl PeakOptions {
     pub fn settings(&self, sample_rate: f64) -> Result<PeakSettings, IdentifyError> {
+        use limits::*;
         let nyquist = sample_rate / 2.0;
-        let threshold = self.threshold.unwrap_or(0.05);
-        check_range("peaks.threshold", threshold, 0.0, 1.0, true)?;
-        let max_modes = self.max_modes.unwrap_or(4);
-        if !(1..=MAX_MODES).contains(&max_modes) {
-            return Err(IdentifyError::invalid(
-                "peaks.max_modes",
-                max_modes,
-                format!("an integer in 1..={MAX_MODES}"),
-            ));
-        }
+        let threshold = self
+            .threshold
+            .unwrap_or(const { THRESHOLD.required_default() });
+        THRESHOLD.check_field(threshold)?;
+        let max_modes = self
+            .max_modes
+            .unwrap_or(const { MAX_MODES_PER_CHANNEL.required_default() as usize });
+        MAX_MODES_PER_CHANNEL.check_count_field(max_modes)?;
         let max_hz = self.max_frequency_hz.unwrap_or(nyquist);
-        if !(max_hz.is_finite() && max_hz > 0.0 && max_hz <= nyquist) {
+        if MAX_FREQUENCY_HZ.check_field(max_hz).is_err() || max_hz > nyquist {
             return Err(IdentifyError::invalid(
-                "peaks.max_frequency_hz",
-                max_hz,
+                MAX_FREQUENCY_HZ.field,
+                Number(max_hz),
                 format!(
-                    "a frequency in (0, {nyquist}] Hz: the record's Nyquist frequency at its \
-                     sample rate of {sample_rate} Hz (a higher band needs a faster record)"
+                    "a frequency in (0, {}] Hz: the record's Nyquist frequency at its \
+                     sample rate of {} Hz (a higher band needs a faster record)",
+                    Number(nyquist.min(MAX_FREQUENCY_HZ.max)),
+                    Number(sample_rate)
                 ),
             ));
         }
-        let min_hz = self.min_frequency_hz.unwrap_or(0.0);
-        check_range("peaks.min_frequency_hz", min_hz, 0.0, max_hz, false)?;
+        let min_hz = self
+            .min_frequency_hz
+            .unwrap_or(const { MIN_FREQUENCY_HZ.required_default() });
+        FieldLimit {
+            max: max_hz,
+            ..MIN_FREQUENCY_HZ
+        }
+        .check_field(min_hz)?;
         if min_hz >= max_hz {
             return Err(IdentifyError::invalid(
-                "peaks.min_frequency_hz",
-                min_hz,
-                format!("less than peaks.max_frequency_hz = {max_hz}"),
+                MIN_FREQUENCY_HZ.field,
+                Number(min_hz),
+                format!("less than peaks.max_frequency_hz = {}", Number(max_hz)),
             ));
         }
-        let harmonic_tolerance = self.harmonic_tolerance.unwrap_or(0.03);
-        check_range(
-            "peaks.harmonic_tolerance",
-            harmonic_tolerance,
-            0.0,
-            0.1,
-            false,
-        )?;
+        let harmonic_tolerance = self
+            .harmonic_tolerance
+            .unwrap_or(const { HARMONIC_TOLERANCE.required_default() });
+        HARMONIC_TOLERANCE.check_field(harmonic_tolerance)?;
         Ok(PeakSettings {
             threshold,
             max_modes,

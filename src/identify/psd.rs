@@ -6,7 +6,8 @@ use std::f64::consts::PI;
 use realfft::RealFftPlanner;
 use serde::{Deserialize, Serialize};
 
-use super::error::{IdentifyError, check_range};
+use super::error::IdentifyError;
+use super::limits;
 
 /// Shortest and longest Welch segment (samples).
 pub const SEGMENT_MIN: usize = 16;
@@ -48,11 +49,12 @@ pub enum Detrend {
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct WelchOptions {
-    /// Segment length n (samples), 16..=2²⁰ and at most the record. Default: the power of
-    /// two nearest one second of samples, halved until the record holds at least 4 segments.
+    /// Segment length n (samples), at most the record. Default: the power of two nearest
+    /// one second of samples, halved until the record holds at least 4 segments (range:
+    /// [`limits::SEGMENT`]).
     #[serde(default)]
     pub segment: Option<usize>,
-    /// Overlap of consecutive segments, a fraction in [0, 0.95]; default 0.5.
+    /// Overlap of consecutive segments, a fraction of the segment ([`limits::OVERLAP`]).
     #[serde(default)]
     pub overlap: Option<f64>,
     #[serde(default)]
@@ -66,13 +68,7 @@ impl WelchOptions {
     pub fn segment_for(&self, samples: usize, sample_rate: f64) -> Result<usize, IdentifyError> {
         match self.segment {
             Some(n) => {
-                if !(SEGMENT_MIN..=SEGMENT_MAX).contains(&n) {
-                    return Err(IdentifyError::invalid(
-                        "welch.segment",
-                        n,
-                        format!("an integer in {SEGMENT_MIN}..={SEGMENT_MAX}"),
-                    ));
-                }
+                limits::SEGMENT.check_count_field(n)?;
                 Ok(n)
             }
             None => {
@@ -90,8 +86,10 @@ impl WelchOptions {
     }
 
     pub fn overlap(&self) -> Result<f64, IdentifyError> {
-        let v = self.overlap.unwrap_or(0.5);
-        check_range("welch.overlap", v, 0.0, OVERLAP_MAX, false)?;
+        let v = self
+            .overlap
+            .unwrap_or(const { limits::OVERLAP.required_default() });
+        limits::OVERLAP.check_field(v)?;
         Ok(v)
     }
 }

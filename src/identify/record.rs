@@ -5,6 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::error::IdentifyError;
+use super::limits;
 
 /// Most samples in one record (10 min at 3.2 kHz, Klipper's ADXL345 rate).
 pub const SAMPLES_MAX: usize = 2_000_000;
@@ -127,13 +128,7 @@ impl RawRecord {
         names: Option<Vec<String>>,
         units: Units,
     ) -> Result<Self, IdentifyError> {
-        if a.is_empty() || a.len() > CHANNELS_MAX {
-            return Err(IdentifyError::invalid(
-                "a",
-                format!("{} channels", a.len()),
-                format!("1..={CHANNELS_MAX} channels"),
-            ));
-        }
+        limits::CHANNELS.check_count_field(a.len())?;
         let names = match names {
             Some(n) if n.len() != a.len() => {
                 return Err(IdentifyError::invalid(
@@ -155,15 +150,8 @@ impl RawRecord {
                     format!("{} samples, as many as t", t.len()),
                 ));
             }
-            if let Some(k) = column
-                .iter()
-                .position(|v| !(v.is_finite() && v.abs() <= VALUE_MAX))
-            {
-                return Err(IdentifyError::invalid(
-                    format!("a[{i}][{k}]"),
-                    column[k],
-                    format!("a finite number in [-{VALUE_MAX:e}, {VALUE_MAX:e}]"),
-                ));
+            for (k, &v) in column.iter().enumerate() {
+                limits::VALUE.check(&format!("a[{i}][{k}]"), v)?;
             }
             channels.push(Channel {
                 name,
@@ -333,15 +321,14 @@ impl RawRecord {
                 let v: f64 = text.parse().map_err(|_| {
                     IdentifyError::csv(*line, names[i].clone(), format!("{text:?} is not a number"))
                 })?;
-                if v.is_finite() && v.abs() <= VALUE_MAX {
-                    Ok(v)
-                } else {
-                    Err(IdentifyError::csv(
+                limits::VALUE.check(&names[i], v).map_err(|e| {
+                    IdentifyError::csv(
                         *line,
                         names[i].clone(),
-                        format!("{text} is not a finite number within ±{VALUE_MAX:e}"),
-                    ))
-                }
+                        format!("{text} is out of range: expected {}", e.expected),
+                    )
+                })?;
+                Ok(v)
             };
             t.push(cell(time_index)?);
             lines.push(*line);
@@ -389,13 +376,7 @@ impl RawRecord {
                 ),
             ));
         }
-        if n > SAMPLES_MAX {
-            return Err(IdentifyError::invalid(
-                "t",
-                format!("{n} samples"),
-                format!("at most {SAMPLES_MAX} samples"),
-            ));
-        }
+        limits::SAMPLES.check_count_field(n)?;
         for k in 0..n {
             if !self.t[k].is_finite() {
                 return Err(self.time_error(k, format!("time {} is not finite", self.t[k])));

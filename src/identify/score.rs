@@ -18,8 +18,10 @@ use nalgebra::Complex;
 use serde::{Deserialize, Serialize};
 
 use super::error::IdentifyError;
+use super::limits;
 use super::psd::Psd;
 use super::{IdentifyRequest, identify};
+use crate::shaping::limits::Number;
 use crate::shaping::{self, DesignRequest, Method, Modes};
 
 type C64 = Complex<f64>;
@@ -73,8 +75,8 @@ pub struct ScoreRequest {
     pub use_identified_modes: Option<bool>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub methods: Option<Vec<Method>>,
-    /// Damping ratios V(f) is maximised over, each in [0, 0.9]; default the identified
-    /// damping with `identify`, else Klipper's 0.075, 0.1, 0.15.
+    /// Damping ratios V(f) is maximised over; default the identified damping with
+    /// `identify`, else Klipper's 0.075, 0.1, 0.15 (ranges: [`limits::DAMPING_RATIOS`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub damping_ratios: Option<Vec<f64>>,
     /// Recommend only commands whose peak |a| is at most this (design displacement units/s²).
@@ -299,38 +301,30 @@ pub fn remaining_vibration(v: &[f64], power: &[f64]) -> f64 {
 }
 
 fn check_psd(psd: &Psd) -> Result<(), IdentifyError> {
+    use super::limits::{BIN_FREQUENCY_HZ, BIN_POWER, BINS};
     let n = psd.frequency_hz.len();
-    if !(2..=BINS_MAX).contains(&n) {
-        return Err(IdentifyError::invalid(
-            "psd.frequency_hz",
-            format!("{n} bins"),
-            format!("2..={BINS_MAX} bins"),
-        ));
-    }
+    BINS.check_count_field(n)?;
     if psd.power.len() != n {
         return Err(IdentifyError::invalid(
             "psd.power",
-            format!("{} values", psd.power.len()),
-            format!("{n} values, one per frequency_hz"),
+            format!("{} items", psd.power.len()),
+            format!("{n} items, one per frequency_hz"),
         ));
     }
     for k in 0..n {
         let f = psd.frequency_hz[k];
-        if !((0.0..=1e6).contains(&f) && (k == 0 || f > psd.frequency_hz[k - 1])) {
+        BIN_FREQUENCY_HZ.check(&format!("psd.frequency_hz[{k}]"), f)?;
+        if k > 0 && f <= psd.frequency_hz[k - 1] {
             return Err(IdentifyError::invalid(
                 format!("psd.frequency_hz[{k}]"),
-                f,
-                "a finite frequency in [0, 1e6] Hz, greater than the one before",
+                Number(f),
+                format!(
+                    "a frequency greater than the one before, {}",
+                    Number(psd.frequency_hz[k - 1])
+                ),
             ));
         }
-        let p = psd.power[k];
-        if !(p.is_finite() && p >= 0.0) {
-            return Err(IdentifyError::invalid(
-                format!("psd.power[{k}]"),
-                p,
-                "a finite, non-negative power",
-            ));
-        }
+        BIN_POWER.check(&format!("psd.power[{k}]"), psd.power[k])?;
     }
     if psd.power.iter().all(|&p| p == 0.0) {
         return Err(IdentifyError::invalid(
@@ -395,31 +389,27 @@ pub fn score(req: &ScoreRequest) -> Result<ScoreResult, IdentifyError> {
     check_psd(&psd)?;
     let damping_ratios = match (&req.damping_ratios, identified_damping) {
         (Some(d), _) => {
-            if !(1..=8).contains(&d.len()) {
-                return Err(IdentifyError::invalid(
-                    "damping_ratios",
-                    format!("{} values", d.len()),
-                    "1..=8 damping ratios",
-                ));
-            }
+            limits::DAMPING_RATIOS.check_count_field(d.len())?;
             for (i, &z) in d.iter().enumerate() {
-                super::error::check_range(&format!("damping_ratios[{i}]"), z, 0.0, 0.9, false)?;
+                limits::DAMPING_RATIO.check(&format!("damping_ratios[{i}]"), z)?;
             }
             d.clone()
         }
         (None, Some(mut d)) if !d.is_empty() => {
             d.sort_by(f64::total_cmp);
             d.dedup_by(|a, b| (*a - *b).abs() < 1e-4);
-            d.into_iter().map(|z| z.min(0.9)).collect()
+            d.into_iter()
+                .map(|z| z.min(limits::DAMPING_RATIO.max))
+                .collect()
         }
         _ => KLIPPER_DAMPING_RATIOS.to_vec(),
     };
-    for (field, cap) in [
-        ("max_peak_acceleration", req.max_peak_acceleration),
-        ("max_duration", req.max_duration),
+    for (limit, cap) in [
+        (limits::MAX_PEAK_ACCELERATION, req.max_peak_acceleration),
+        (limits::MAX_DURATION, req.max_duration),
     ] {
         if let Some(c) = cap {
-            super::error::check_range(field, c, 0.0, f64::MAX, true)?;
+            limit.check_field(c)?;
         }
     }
     // Bins above 0 Hz only: a residual ratio at DC is not defined.

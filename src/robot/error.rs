@@ -3,7 +3,7 @@
 use thiserror::Error;
 
 use crate::shaping::ShapingError;
-use crate::shaping::limits::{self, FieldLimit};
+use crate::shaping::limits::OutOfRange;
 
 /// Everything that can go wrong in a simulation or a mode computation.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -56,38 +56,12 @@ impl RobotError {
     }
 }
 
-/// `v` must be finite and in `[lo, hi]` (or `(lo, hi]` when `open_lo`).
-pub(crate) fn check_range(
-    field: &str,
-    v: f64,
-    lo: f64,
-    hi: f64,
-    open_lo: bool,
-) -> Result<(), RobotError> {
-    limits::expect_range(v, lo, hi, open_lo)
-        .map_err(|e| RobotError::invalid(field, limits::Number(v), e))
-}
-
-/// `v`, the value at `path` (an element of `limit.field`'s pair, or the field itself), must
-/// be in the range of `limit` (the robot limits table).
-pub(crate) fn check_limit(path: &str, v: f64, limit: &FieldLimit) -> Result<(), RobotError> {
-    check_range(path, v, limit.min, limit.max, limit.min_exclusive)
-}
-
-/// A count field must be in the range of `limit`.
-pub(crate) fn check_limit_count(limit: &FieldLimit, v: u32) -> Result<(), RobotError> {
-    check_count(limit.field, v, limit.min as u32, limit.max as u32)
-}
-
-/// `v` must be an integer in `lo..=hi`.
-fn check_count(field: &str, v: u32, lo: u32, hi: u32) -> Result<(), RobotError> {
-    if (lo..=hi).contains(&v) {
-        Ok(())
-    } else {
-        Err(RobotError::invalid(
-            field,
-            v,
-            format!("an integer in {lo}..={hi}"),
-        ))
+impl From<OutOfRange> for RobotError {
+    fn from(e: OutOfRange) -> Self {
+        RobotError::InvalidParameter {
+            field: e.field,
+            value: e.value,
+            expected: e.expected,
+        }
     }
 }

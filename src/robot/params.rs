@@ -5,7 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::error::{RobotError, check_limit, check_limit_count};
+use super::error::RobotError;
 use super::limits::FieldLimit;
 
 /// Which equations of motion the plant integrates.
@@ -403,7 +403,7 @@ pub fn chosen_defaults() -> Vec<ChosenDefault> {
 fn check_pair(limit: &FieldLimit, pair: [f64; 2]) -> Result<(), RobotError> {
     let name = limit.field.trim_end_matches("[]");
     for (m, v) in pair.into_iter().enumerate() {
-        check_limit(&format!("{name}[{m}]"), v, limit)?;
+        limit.check(&format!("{name}[{m}]"), v)?;
     }
     Ok(())
 }
@@ -453,7 +453,7 @@ impl RobotParams {
             (K6, self.k6),
             (GEAR_RATIO, self.gear_ratio),
         ] {
-            check_limit(l.field, v, &l)?;
+            l.check_field(v)?;
         }
         for (l, pair) in [
             (TORQUE_LIMIT, self.torque_limit),
@@ -461,11 +461,7 @@ impl RobotParams {
         ] {
             check_pair(&l, pair)?;
         }
-        check_limit(
-            COULOMB_VELOCITY_SCALE.field,
-            self.coulomb_velocity_scale,
-            &COULOMB_VELOCITY_SCALE,
-        )?;
+        COULOMB_VELOCITY_SCALE.check_field(self.coulomb_velocity_scale)?;
         // Schur complement of M on θ1, minimised over θ2 (cos² θ2 = 1): it must stay positive.
         let m14 = self.m14();
         let link1 = (self.p1 * self.p2 - self.p3 * self.p3) / self.p2 - m14 * m14 / self.m44();
@@ -485,23 +481,21 @@ impl ControllerParams {
     /// also against the sample rate.
     pub fn validate(&self) -> Result<(), RobotError> {
         use super::limits::*;
-        check_limit(SAMPLE_RATE.field, self.sample_rate, &SAMPLE_RATE)?;
+        SAMPLE_RATE.check_field(self.sample_rate)?;
         check_pair(&KP, self.kp)?;
         check_pair(&KV, self.kv)?;
-        check_limit_count(&ENCODER_COUNTS, self.encoder_counts)?;
+        ENCODER_COUNTS.check_count_field(self.encoder_counts as usize)?;
         // The table's bound, then the relation to the sample rate, one message for both.
         let cutoff_max = 0.45 * self.sample_rate;
         let cutoff = self.filter_cutoff_hz;
-        if check_limit(FILTER_CUTOFF_HZ.field, cutoff, &FILTER_CUTOFF_HZ).is_err()
-            || cutoff > cutoff_max
-        {
+        if FILTER_CUTOFF_HZ.check_field(cutoff).is_err() || cutoff > cutoff_max {
             return Err(RobotError::invalid(
                 FILTER_CUTOFF_HZ.field,
                 cutoff,
                 format!("a frequency in (0, {cutoff_max}] Hz (0.45 x sample_rate, below Nyquist)"),
             ));
         }
-        check_limit_count(&DAC_BITS, self.dac_bits)?;
+        DAC_BITS.check_count_field(self.dac_bits as usize)?;
         Ok(())
     }
 }
@@ -511,21 +505,13 @@ impl SimulationParams {
     /// against its range in [`limits`](super::limits).
     pub fn validate(&self) -> Result<(), RobotError> {
         use super::limits::*;
-        check_limit(DURATION.field, self.duration, &DURATION)?;
-        check_limit_count(&DECIMATION, self.decimation)?;
-        check_limit(STEP.field, self.step, &STEP)?;
-        check_limit(
-            SETTLING_TOLERANCE.field,
-            self.settling_tolerance,
-            &SETTLING_TOLERANCE,
-        )?;
+        DURATION.check_field(self.duration)?;
+        DECIMATION.check_count_field(self.decimation as usize)?;
+        STEP.check_field(self.step)?;
+        SETTLING_TOLERANCE.check_field(self.settling_tolerance)?;
         if let Some(f) = self.accelerometer_bandwidth_hz {
             // The relation to controller.sample_rate is checked with the controller.
-            check_limit(
-                ACCELEROMETER_BANDWIDTH_HZ.field,
-                f,
-                &ACCELEROMETER_BANDWIDTH_HZ,
-            )?;
+            ACCELEROMETER_BANDWIDTH_HZ.check_field(f)?;
         }
         if let Some(q) = self.initial_motor_position {
             check_pair(&INITIAL_MOTOR_POSITION, q)?;

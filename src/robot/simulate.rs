@@ -11,7 +11,8 @@ use crate::progress::Progress;
 use crate::shaping::{self, DesignRequest, MotorTrajectory, ShapingError};
 
 use super::controller::{Controller, Desired};
-use super::error::{RobotError, check_range};
+use super::error::RobotError;
+use super::limits::FieldLimit;
 use super::metrics::{self, Accumulator, Metrics, Sample};
 use super::model::{Plant, State, StickSlip};
 use super::params::{ControllerParams, RobotParams, SimulationParams, defaults};
@@ -227,7 +228,9 @@ impl SimulationRequest {
 
     /// A design must be valid and drive both joints through the robot's own belt ratio.
     fn check_design(&self, design: &DesignRequest) -> Result<(), RobotError> {
-        design.validate().map_err(prefixed)?;
+        design
+            .validate()
+            .map_err(|e| RobotError::Shaping(e.within("design")))?;
         if design.displacement.len() != 2 {
             return Err(RobotError::invalid(
                 "design.displacement",
@@ -266,22 +269,6 @@ impl SimulationRequest {
 enum Move<'a> {
     Trajectory(&'a MotorTrajectory),
     Design(&'a DesignRequest),
-}
-
-/// A design request's field error, with its path in the simulation request.
-fn prefixed(e: ShapingError) -> RobotError {
-    match e {
-        ShapingError::InvalidParameter {
-            field,
-            value,
-            expected,
-        } => RobotError::InvalidParameter {
-            field: format!("design.{field}"),
-            value,
-            expected,
-        },
-        other => other.into(),
-    }
 }
 
 /// Simulate a request (validates every field first, as [`SimulationRequest::check`]).
@@ -396,14 +383,12 @@ impl Plan {
             ));
         }
         if let Some(f) = simulation.accelerometer_bandwidth_hz {
-            let l = &super::limits::ACCELEROMETER_BANDWIDTH_HZ;
-            check_range(
-                l.field,
-                f,
-                l.min,
-                0.45 * controller.sample_rate,
-                l.min_exclusive,
-            )?;
+            // The table's range, its top lowered to 0.45 × the controller's rate.
+            FieldLimit {
+                max: 0.45 * controller.sample_rate,
+                ..super::limits::ACCELEROMETER_BANDWIDTH_HZ
+            }
+            .check_field(f)?;
         }
         let periods = (simulation.duration * controller.sample_rate).round() as u64;
         let substeps = (period / simulation.step - 1e-9).ceil().max(1.0) as u32;

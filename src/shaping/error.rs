@@ -2,6 +2,8 @@
 
 use thiserror::Error;
 
+use super::limits::OutOfRange;
+
 /// Everything that can go wrong in a design, a spectrum or a trajectory.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ShapingError {
@@ -60,6 +62,16 @@ impl ShapingError {
             field: field.into(),
             value: value.to_string(),
             expected: expected.into(),
+        }
+    }
+}
+
+impl From<OutOfRange> for ShapingError {
+    fn from(e: OutOfRange) -> Self {
+        ShapingError::InvalidParameter {
+            field: e.field,
+            value: e.value,
+            expected: e.expected,
         }
     }
 }

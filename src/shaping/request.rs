@@ -158,55 +158,47 @@ pub struct DesignRequest {
 /// `default` in [`limits`], so the request, `GET /api/defaults` and the CLI cannot disagree.
 pub mod defaults {
     use super::Modes;
-    use super::limits::{self, FieldLimit};
+    use super::limits;
 
-    /// A descriptor's default; evaluated at compile time, so a field without one is a build
-    /// error, not a panic.
-    const fn of(l: FieldLimit) -> f64 {
-        match l.default {
-            Some(d) => d,
-            None => panic!("the field has no default in the limits table"),
-        }
-    }
     pub fn harmonics() -> usize {
-        const { of(limits::HARMONICS) as usize }
+        const { limits::HARMONICS.required_default() as usize }
     }
     pub fn rho() -> f64 {
-        const { of(limits::RHO) }
+        const { limits::RHO.required_default() }
     }
     pub fn move_time() -> f64 {
-        const { of(limits::MOVE_TIME) }
+        const { limits::MOVE_TIME.required_default() }
     }
     pub fn modes() -> Modes {
         Modes::Shared(vec![3.79, 15.3])
     }
     pub fn window() -> f64 {
-        const { of(limits::WINDOW) }
+        const { limits::WINDOW.required_default() }
     }
     pub fn window_points() -> usize {
-        const { of(limits::WINDOW_POINTS) as usize }
+        const { limits::WINDOW_POINTS.required_default() as usize }
     }
     pub fn grid_points() -> usize {
-        const { of(limits::GRID_POINTS) as usize }
+        const { limits::GRID_POINTS.required_default() as usize }
     }
     pub fn segments() -> usize {
-        const { of(limits::SEGMENTS) as usize }
+        const { limits::SEGMENTS.required_default() as usize }
     }
     /// Every joint of the benchmark's two moves by the same displacement.
     pub fn displacement() -> Vec<f64> {
-        vec![const { of(limits::DISPLACEMENT) }; 2]
+        vec![const { limits::DISPLACEMENT.required_default() }; 2]
     }
     pub fn gear_ratio() -> f64 {
-        const { of(limits::GEAR_RATIO) }
+        const { limits::GEAR_RATIO.required_default() }
     }
     pub fn sample_rate() -> f64 {
-        const { of(limits::SAMPLE_RATE) }
+        const { limits::SAMPLE_RATE.required_default() }
     }
     pub fn damping() -> f64 {
-        const { of(limits::DAMPING) }
+        const { limits::DAMPING.required_default() }
     }
     pub fn ei_tolerance() -> f64 {
-        const { of(limits::EI_TOLERANCE) }
+        const { limits::EI_TOLERANCE.required_default() }
     }
     pub fn cutting_planes() -> bool {
         true
@@ -245,8 +237,6 @@ impl DesignRequest {
 pub mod limits {
     use serde::Serialize;
 
-    use crate::shaping::ShapingError;
-
     /// One field's unit, accepted range, default and the reason for its bounds. A list
     /// field has two: one for its length (`integer`, unit `items`) and one for each element.
     #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -279,42 +269,79 @@ pub mod limits {
         }
 
         fn holds(&self, v: f64) -> bool {
-            in_range(v, self.min, self.max, self.min_exclusive)
+            let above = if self.min_exclusive {
+                v > self.min
+            } else {
+                v >= self.min
+            };
+            v.is_finite() && above && v <= self.max
         }
 
-        /// `v` (the value of the field at `path`) must be in range.
-        pub fn check(&self, path: &str, v: f64) -> Result<(), ShapingError> {
+        /// What the field accepts, as a message says it: `a number in (0, 600] s`, `an
+        /// integer in 1..=60`.
+        pub fn expected(&self) -> String {
+            let unit = if self.unit.is_empty() {
+                String::new()
+            } else {
+                format!(" {}", self.unit)
+            };
+            let kind = if self.integer {
+                "an integer"
+            } else {
+                "a number"
+            };
+            format!("{kind} in {}{unit}", self.range())
+        }
+
+        /// The one range check of every layer: `v` (the value of the field at `path`) must
+        /// be in range. Each layer's error takes an [`OutOfRange`] (`From`), so `?` names the
+        /// field in the caller's own error. A bound that depends on the request (a record's
+        /// Nyquist frequency) is a copy of the descriptor with that bound:
+        /// `FieldLimit { max: nyquist, ..MAX_FREQUENCY }.check(..)`.
+        pub fn check(&self, path: &str, v: f64) -> Result<(), OutOfRange> {
             if self.holds(v) {
                 Ok(())
             } else {
-                let unit = if self.unit.is_empty() {
-                    String::new()
-                } else {
-                    format!(" {}", self.unit)
-                };
-                let kind = if self.integer {
-                    "an integer"
-                } else {
-                    "a number"
-                };
-                Err(ShapingError::invalid(
-                    path,
-                    Number(v),
-                    format!("{kind} in {}{unit}", self.range()),
-                ))
+                Err(OutOfRange {
+                    field: path.to_string(),
+                    value: Number(v).to_string(),
+                    expected: self.expected(),
+                })
             }
         }
 
-        /// A count (of items, or an integer field) must be in range.
-        pub fn check_count(&self, path: &str, n: usize) -> Result<(), ShapingError> {
+        /// A count (of items, or an integer field) must be in range: `9 items` against
+        /// `1..=8 items`, or an integer field's value against `an integer in 1..=60`.
+        pub fn check_count(&self, path: &str, n: usize) -> Result<(), OutOfRange> {
             if self.holds(n as f64) {
                 Ok(())
+            } else if self.unit != "items" {
+                self.check(path, n as f64)
             } else {
-                Err(ShapingError::invalid(
-                    path,
-                    format!("{n} {}", self.unit),
-                    format!("{} {}", self.range(), self.unit),
-                ))
+                Err(OutOfRange {
+                    field: path.to_string(),
+                    value: format!("{n} {}", self.unit),
+                    expected: format!("{} {}", self.range(), self.unit),
+                })
+            }
+        }
+
+        /// [`FieldLimit::check`] where the value's path is the descriptor's `field`.
+        pub fn check_field(&self, v: f64) -> Result<(), OutOfRange> {
+            self.check(self.field, v)
+        }
+
+        /// [`FieldLimit::check_count`] where the count's path is the descriptor's `field`.
+        pub fn check_count_field(&self, n: usize) -> Result<(), OutOfRange> {
+            self.check_count(self.field, n)
+        }
+
+        /// The descriptor's default, for a `const` block: a field without one is a build
+        /// error, not a panic.
+        pub const fn required_default(&self) -> f64 {
+            match self.default {
+                Some(d) => d,
+                None => panic!("the field has no default in the limits table"),
             }
         }
 
@@ -327,12 +354,6 @@ pub mod limits {
             };
             format!("{what}, {}{unit} ({})", self.range(), self.reason)
         }
-    }
-
-    /// `v` is finite and in `[lo, hi]` (or `(lo, hi]` when `open_lo`).
-    fn in_range(v: f64, lo: f64, hi: f64, open_lo: bool) -> bool {
-        let above = if open_lo { v > lo } else { v >= lo };
-        v.is_finite() && above && v <= hi
     }
 
     /// A number as an error message or a range shows it: Rust's shortest round-trip digits,
@@ -351,19 +372,15 @@ pub mod limits {
         }
     }
 
-    /// The range check of every layer outside the tables (each wraps it in its own error):
-    /// `Err` says what was expected, "a finite number in [lo, hi]" (or `(lo, hi]`).
-    pub(crate) fn expect_range(v: f64, lo: f64, hi: f64, open_lo: bool) -> Result<(), String> {
-        if in_range(v, lo, hi, open_lo) {
-            Ok(())
-        } else {
-            let open = if open_lo { "(" } else { "[" };
-            Err(format!(
-                "a finite number in {open}{}, {}]",
-                Number(lo),
-                Number(hi)
-            ))
-        }
+    /// A value outside its field's range: what [`FieldLimit::check`] returns, and what every
+    /// layer's error turns into its `InvalidParameter` (the message `field = value is out of
+    /// range: expected …`).
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct OutOfRange {
+        /// The field's path in the request (`peaks.threshold`, `plant.modes[1]`).
+        pub field: String,
+        pub value: String,
+        pub expected: String,
     }
 
     /// A count's (or an integer field's) descriptor; the robot's table builds its own with it
