@@ -16,6 +16,7 @@ use thiserror::Error;
 
 use crate::progress::Progress;
 use crate::robot::{self, ControllerParams, RobotError, RobotParams, SimulationParams};
+use crate::shaping::limits::{FieldLimit, OutOfRange};
 use crate::shaping::{self, DesignRequest, Method, MotorTrajectory, ShapingError, SweepPoint};
 
 /// The largest number of ρ values in one sweep.
@@ -26,7 +27,7 @@ pub const MAX_METHODS: usize = 8;
 /// The limits of a sweep request's own fields, read by [`SweepRequest::validate`] and the
 /// OpenAPI document (the design's are `shaping::limits::DESIGN`).
 pub mod limits {
-    use crate::shaping::limits::{FieldLimit, RHO_MAX, number};
+    use crate::shaping::limits::{FieldLimit, RHO_MAX, count, number};
 
     pub const RHO_MIN: FieldLimit = number(
         "rho_min",
@@ -44,30 +45,57 @@ pub mod limits {
         Some(1e2),
         "largest ρ, at least rho_min",
     );
-    pub const POINTS: FieldLimit = FieldLimit {
-        integer: true,
-        ..number(
-            "points",
-            "",
-            (1.0, false),
-            super::MAX_POINTS as f64,
-            Some(50.0),
-            "log-spaced ρ values from rho_min to rho_max (1: rho_min alone)",
-        )
-    };
-    pub const METHODS: FieldLimit = FieldLimit {
-        integer: true,
-        ..number(
-            "methods",
-            "items",
-            (1.0, false),
-            super::MAX_METHODS as f64,
-            None,
-            "distinct methods to sweep; default the design's own",
-        )
-    };
+    pub const POINTS: FieldLimit = count(
+        "points",
+        "",
+        1,
+        super::MAX_POINTS,
+        Some(50.0),
+        "log-spaced ρ values from rho_min to rho_max (1: rho_min alone)",
+    );
+    pub const METHODS: FieldLimit = count(
+        "methods",
+        "items",
+        1,
+        super::MAX_METHODS,
+        None,
+        "distinct methods to sweep; default the design's own",
+    );
     /// Every limit of a sweep request's own fields.
     pub const SWEEP: [FieldLimit; 4] = [RHO_MIN, RHO_MAX_FIELD, POINTS, METHODS];
+
+    /// `target.value` of each kind of [`super::Target`] that has one.
+    pub const MAX_PEAK_ACCELERATION: FieldLimit = number(
+        "target.value",
+        "rad/s²",
+        (0.0, true),
+        f64::MAX,
+        None,
+        "max_peak_acceleration: the largest motor's peak acceleration allowed",
+    );
+    pub const MAX_GAMMA: FieldLimit = number(
+        "target.value",
+        "",
+        (0.0, true),
+        f64::MAX,
+        None,
+        "max_gamma: the largest Γ allowed",
+    );
+    pub const MAX_MAGNITUDE_DB: FieldLimit = number(
+        "target.value",
+        "dB",
+        (f64::MIN, false),
+        f64::MAX,
+        None,
+        "max_scaled_magnitude_db, max_residual_magnitude_db: the level to attenuate to",
+    );
+    /// The targets' limits by their `kind`.
+    pub const TARGET: [(&str, FieldLimit); 4] = [
+        ("max_peak_acceleration", MAX_PEAK_ACCELERATION),
+        ("max_gamma", MAX_GAMMA),
+        ("max_scaled_magnitude_db", MAX_MAGNITUDE_DB),
+        ("max_residual_magnitude_db", MAX_MAGNITUDE_DB),
+    ];
 }
 
 /// What the best ρ must achieve. Peak acceleration is the largest motor's (rad/s²).
@@ -125,16 +153,19 @@ pub struct SweepRequest {
     pub target: Option<Target>,
 }
 
-/// The defaults of a sweep: the lead's benchmark range (thesis Fig. 3.9).
+/// The defaults of a sweep, each its field's in [`limits`]: the lead's benchmark range
+/// (thesis Fig. 3.9).
 pub mod defaults {
+    use super::limits;
+
     pub fn rho_min() -> f64 {
-        1e-5
+        const { limits::RHO_MIN.required_default() }
     }
     pub fn rho_max() -> f64 {
-        1e2
+        const { limits::RHO_MAX_FIELD.required_default() }
     }
     pub fn points() -> usize {
-        50
+        const { limits::POINTS.required_default() as usize }
     }
 }
 
@@ -159,6 +190,16 @@ pub enum SweepError {
     /// `simulation.duration` or `design.gear_ratio`).
     #[error(transparent)]
     Robot(RobotError),
+}
+
+impl From<OutOfRange> for SweepError {
+    fn from(e: OutOfRange) -> Self {
+        SweepError::InvalidParameter {
+            field: e.field,
+            value: e.value,
+            expected: e.expected,
+        }
+    }
 }
 
 impl SweepError {
@@ -261,14 +302,6 @@ pub struct SweepResult {
     pub best_reason: Option<String>,
 }
 
-fn check_number(field: &str, v: f64, ok: bool, expected: &str) -> Result<(), SweepError> {
-    if v.is_finite() && ok {
-        Ok(())
-    } else {
-        Err(SweepError::invalid(field, v, expected))
-    }
-}
-
 impl SweepRequest {
     /// The methods swept: the request's, or the design's own.
     pub fn methods(&self) -> Vec<Method> {
@@ -279,34 +312,17 @@ impl SweepRequest {
 
     /// Check every field (the design once per method, since the caps depend on the method).
     pub fn validate(&self) -> Result<(), SweepError> {
-        let rmax = limits::RHO_MIN.max;
-        check_number(
-            "rho_min",
-            self.rho_min,
-            self.rho_min > limits::RHO_MIN.min && self.rho_min <= rmax,
-            &format!("a number in (0, {rmax:e}] (ρ is log-spaced)"),
-        )?;
-        check_number(
-            "rho_max",
-            self.rho_max,
-            self.rho_max >= self.rho_min && self.rho_max <= rmax,
-            &format!("a number in [rho_min, {rmax:e}]"),
-        )?;
-        if !(limits::POINTS.min as usize..=limits::POINTS.max as usize).contains(&self.points) {
-            return Err(SweepError::invalid(
-                "points",
-                self.points,
-                format!("an integer in 1..={MAX_POINTS}"),
-            ));
+        limits::RHO_MIN.check_field(self.rho_min)?;
+        // The table's range, from rho_min up.
+        FieldLimit {
+            min: self.rho_min,
+            min_exclusive: false,
+            ..limits::RHO_MAX_FIELD
         }
+        .check_field(self.rho_max)?;
+        limits::POINTS.check_count_field(self.points)?;
         let methods = self.methods();
-        if !(limits::METHODS.min as usize..=limits::METHODS.max as usize).contains(&methods.len()) {
-            return Err(SweepError::invalid(
-                "methods",
-                format!("{} methods", methods.len()),
-                format!("1..={MAX_METHODS} methods"),
-            ));
-        }
+        limits::METHODS.check_count_field(methods.len())?;
         for (i, m) in methods.iter().enumerate() {
             if methods[..i].contains(m) {
                 return Err(SweepError::invalid(
@@ -352,18 +368,13 @@ impl SweepRequest {
             self.simulation.validate().map_err(SweepError::Robot)?;
         }
         match self.target {
-            Some(Target::MaxPeakAcceleration { value }) => check_number(
-                "target.value",
-                value,
-                value > 0.0,
-                "a peak acceleration > 0 rad/s²",
-            )?,
-            Some(Target::MaxGamma { value }) => {
-                check_number("target.value", value, value > 0.0, "a Γ > 0")?
+            Some(Target::MaxPeakAcceleration { value }) => {
+                limits::MAX_PEAK_ACCELERATION.check_field(value)?
             }
+            Some(Target::MaxGamma { value }) => limits::MAX_GAMMA.check_field(value)?,
             Some(Target::MaxScaledMagnitudeDb { value })
             | Some(Target::MaxResidualMagnitudeDb { value }) => {
-                check_number("target.value", value, true, "a finite level in dB")?
+                limits::MAX_MAGNITUDE_DB.check_field(value)?
             }
             Some(Target::LeastResidualVibration) if !self.simulate => {
                 return Err(SweepError::invalid(

@@ -15,6 +15,7 @@ use axum::response::{IntoResponse, Response};
 use serde::Serialize;
 
 use crate::shaping::ShapingError;
+use crate::shaping::limits::OutOfRange;
 
 /// The body of an error: a stable machine-readable `code`, a human-readable `message`, and
 /// the request field at fault (a path such as `design.modes[1]`), or `null`.
@@ -179,6 +180,12 @@ impl From<ShapingError> for AppError {
                 AppError::new(StatusCode::UNPROCESSABLE_ENTITY, "unusable_design", message)
             }
         }
+    }
+}
+
+impl From<OutOfRange> for AppError {
+    fn from(e: OutOfRange) -> Self {
+        AppError::invalid("invalid_parameter", e.field.clone(), e.to_string())
     }
 }
 

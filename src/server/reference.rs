@@ -37,29 +37,26 @@ pub const MODE_TABLE_MAX: usize = 1000;
 /// (`kp` and `kv` are the controller's, `robot::limits::KP` and `KV`).
 pub mod query_limits {
     use super::{FieldLimit, MODE_TABLE_MAX};
+    use crate::shaping::limits::{count, number};
 
     /// An angle of link 2 (`theta2`, each of a list, `from`, `to`).
-    pub const THETA2: FieldLimit = FieldLimit {
-        field: "theta2",
-        unit: "rad",
-        min: -1e3,
-        max: 1e3,
-        min_exclusive: false,
-        integer: false,
-        default: None,
-        reason: "one angle, or a comma-separated list of at most 1000; far past a turn either way",
-    };
+    pub const THETA2: FieldLimit = number(
+        "theta2",
+        "rad",
+        (-1e3, false),
+        1e3,
+        None,
+        "one angle, or a comma-separated list of at most 1000; far past a turn either way",
+    );
     /// Rows of a table over a range.
-    pub const POINTS: FieldLimit = FieldLimit {
-        field: "points",
-        unit: "",
-        min: 2.0,
-        max: MODE_TABLE_MAX as f64,
-        min_exclusive: false,
-        integer: true,
-        default: Some(33.0),
-        reason: "rows of the table from `from` (default 0) to `to` (default π)",
-    };
+    pub const POINTS: FieldLimit = count(
+        "points",
+        "",
+        2,
+        MODE_TABLE_MAX,
+        Some(33.0),
+        "rows of the table from `from` (default 0) to `to` (default π)",
+    );
 }
 
 /// `?theta2=1.2` (one configuration), `?theta2=0,0.5,1` (a table at those angles), or
@@ -81,19 +78,6 @@ struct ModesQuery {
     /// Kv of both motors.
     kv: Option<f64>,
     format: Option<Format>,
-}
-
-fn finite(field: &str, v: f64) -> Result<f64, AppError> {
-    let (lo, hi) = (query_limits::THETA2.min, query_limits::THETA2.max);
-    if v.is_finite() && (lo..=hi).contains(&v) {
-        Ok(v)
-    } else {
-        Err(AppError::invalid(
-            "invalid_parameter",
-            field,
-            format!("{field} = {v} is out of range: expected a number in [{lo}, {hi}]"),
-        ))
-    }
 }
 
 /// The robot's link modes at θ2, or a table over θ2 (thesis Fig. 2.4).
@@ -151,7 +135,8 @@ async fn modes(
                         format!("`{p}` is not a number (rad)"),
                     )
                 })?;
-                values.push(finite(&field, v)?);
+                query_limits::THETA2.check(&field, v)?;
+                values.push(v);
             }
             if values.len() == 1 {
                 Ask::One(values[0])
@@ -160,22 +145,14 @@ async fn modes(
             }
         }
         (None, _) => {
-            let from = finite("from", q.from.unwrap_or(0.0))?;
-            let to = finite("to", q.to.unwrap_or(std::f64::consts::PI))?;
-            let limit = query_limits::POINTS;
+            let from = q.from.unwrap_or(0.0);
+            let to = q.to.unwrap_or(std::f64::consts::PI);
+            query_limits::THETA2.check("from", from)?;
+            query_limits::THETA2.check("to", to)?;
             let points = q
                 .points
-                .unwrap_or(limit.default.unwrap_or(limit.min) as usize);
-            if !(limit.min as usize..=limit.max as usize).contains(&points) {
-                return Err(AppError::invalid(
-                    "invalid_parameter",
-                    "points",
-                    format!(
-                        "points = {points} is out of range: expected {}",
-                        limit.range()
-                    ),
-                ));
-            }
+                .unwrap_or(const { query_limits::POINTS.required_default() as usize });
+            query_limits::POINTS.check_count_field(points)?;
             Ask::Table(
                 (0..points)
                     .map(|k| from + (to - from) * k as f64 / (points - 1) as f64)

@@ -383,6 +383,16 @@ pub mod limits {
         pub expected: String,
     }
 
+    impl std::fmt::Display for OutOfRange {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            write!(
+                f,
+                "{} = {} is out of range: expected {}",
+                self.field, self.value, self.expected
+            )
+        }
+    }
+
     /// A count's (or an integer field's) descriptor; the robot's table builds its own with it
     /// too.
     pub const fn count(
