@@ -220,6 +220,15 @@ fn finish(doc: &mut Value) {
     modes_query_limits(&mut doc["paths"]["/api/modes"]["get"]["parameters"]);
 
     let schemas = &mut doc["components"]["schemas"];
+    // A posted PSD and a modal plant's trajectory have bounds of their own, but their types
+    // are shared (an identification's PSD, the robot's trajectory): each gets its own copy.
+    own_copy(schemas, "ScoreRequest", "psd", "ScorePsd");
+    own_copy(
+        schemas,
+        "ModalSimulationRequest",
+        "trajectory",
+        "ModalTrajectory",
+    );
     for (root, table) in [
         ("Output", &limits::OUTPUT[..]),
         ("SpectrumOptions", &limits::SPECTRUM[..]),
@@ -231,11 +240,15 @@ fn finish(doc: &mut Value) {
         ("SimulationRequest", &robot_limits::FIELDS[..]),
         ("SimulationOutput", &robot_limits::OUTPUT[..]),
         ("ModalSimulationOutput", &robot_limits::OUTPUT[..]),
+        ("IdentifyRequest", &crate::identify::limits::IDENTIFY[..]),
+        ("ScoreRequest", &crate::identify::limits::SCORE[..]),
+        ("ModalSimulationRequest", &crate::modal::limits::MODAL[..]),
     ] {
         for l in table {
             apply_at(schemas, root, l);
         }
     }
+    closed_targets(schemas);
     // The robot table's lists are pairs, one element per motor.
     for section in ["RobotParams", "ControllerParams", "SimulationParams"] {
         if let Some(props) = schemas[section]["properties"].as_object_mut() {
@@ -264,8 +277,74 @@ fn finish(doc: &mut Value) {
     // Exactly one of design and profile.
     schemas["SpectrumRequest"]["oneOf"] =
         json!([{ "required": ["design"] }, { "required": ["profile"] }]);
-    // Last: the route's body copies the design request with its limits applied.
+    // Last: the routes' bodies copy requests with their limits applied.
     design_route_request(doc);
+    robot_simulation_request(doc);
+}
+
+/// Point the field `field` of the component `root` at a copy, named `copy`, of the
+/// component it refers to, so limits applied through it stay its own.
+fn own_copy(schemas: &mut Value, root: &str, field: &str, copy: &str) {
+    let Some(shared) = schemas[root]["properties"].get(field).and_then(referenced) else {
+        return;
+    };
+    schemas[copy] = schemas[&shared].clone();
+    let old = json!(format!("#/components/schemas/{shared}"));
+    let new = json!(format!("#/components/schemas/{copy}"));
+    let f = &mut schemas[root]["properties"][field];
+    if f["$ref"] == old {
+        f["$ref"] = new;
+    } else if let Some(forms) = f["oneOf"].as_array_mut() {
+        for form in forms.iter_mut().filter(|form| form["$ref"] == old) {
+            form["$ref"] = new.clone();
+        }
+    }
+}
+
+/// A sweep's `target`: each kind closed (the enum denies unknown fields) with the bounds of
+/// its `value` from `study::limits::TARGET`.
+fn closed_targets(schemas: &mut Value) {
+    let Some(kinds) = schemas["Target"]["oneOf"].as_array_mut() else {
+        return;
+    };
+    for kind in kinds {
+        kind["additionalProperties"] = json!(false);
+        let name = kind["properties"]["kind"]["enum"][0]
+            .as_str()
+            .unwrap_or_default();
+        if let Some((_, l)) = crate::study::limits::TARGET
+            .iter()
+            .find(|(k, _)| *k == name)
+        {
+            apply_limit(&mut kind["properties"]["value"], l);
+        }
+    }
+}
+
+/// `POST /api/simulate` takes the robot's request with an optional `plant` of kind
+/// `robot` (no other member) beside its fields; `SimulationRequest` itself is closed and
+/// has no `plant`, so the body's robot form is its own schema.
+fn robot_simulation_request(doc: &mut Value) {
+    let schemas = &mut doc["components"]["schemas"];
+    let mut body = schemas["SimulationRequest"].clone();
+    body["properties"]["plant"] = json!({
+        "type": "object",
+        "properties": { "kind": { "type": "string", "enum": ["robot"] } },
+        "required": ["kind"],
+        "additionalProperties": false,
+        "description": "the thesis robot (the default when plant is absent); its parameters are robot, controller and simulation",
+    });
+    body["description"] = json!(
+        "A simulation of the thesis robot: a simulation request, and optionally `plant: {\"kind\": \"robot\"}`"
+    );
+    schemas["RobotSimulationRequest"] = body;
+    if let Some(forms) = schemas["SimulationBody"]["oneOf"].as_array_mut() {
+        for form in forms {
+            if form["$ref"] == "#/components/schemas/SimulationRequest" {
+                *form = json!({ "$ref": "#/components/schemas/RobotSimulationRequest" });
+            }
+        }
+    }
 }
 
 /// `POST /api/design` takes a design request and, beside its fields, an `output` (what the
@@ -322,11 +401,13 @@ fn referenced(field: &Value) -> Option<String> {
 /// `modes` of the schema that `design` refers to), starting at the component `root`. A
 /// field of `Modes` (one list, or one list per segment) takes the limit in each form.
 fn apply_at(schemas: &mut Value, root: &str, l: &FieldLimit) {
-    let path = l.field;
-    let (path, element) = match path.strip_suffix("[]") {
-        Some(p) => (p, true),
-        None => (path, false),
-    };
+    // `a[]`: the elements of `a`; `a[][]`: the elements of its elements.
+    let mut path = l.field;
+    let mut depth = 0;
+    while let Some(p) = path.strip_suffix("[]") {
+        path = p;
+        depth += 1;
+    }
     let mut component = root.to_string();
     let mut parts: Vec<&str> = path.split('.').collect();
     let Some(name) = parts.pop() else {
@@ -355,19 +436,20 @@ fn apply_at(schemas: &mut Value, root: &str, l: &FieldLimit) {
             } else {
                 form
             };
-            apply_to(list, l, element);
+            apply_to(list, l, depth);
         }
         return;
     }
     if let Some(field) = schemas[&component]["properties"].get_mut(name) {
-        apply_to(field, l, element);
+        apply_to(field, l, depth);
     }
 }
 
-/// A list's elements, a list's length (unit `items`), a pair's elements, or a scalar.
-fn apply_to(field: &mut Value, l: &FieldLimit, element: bool) {
-    if element {
-        apply_limit(&mut field["items"], l);
+/// A list's elements (`depth` levels down), a list's length (unit `items`), a pair's
+/// elements, or a scalar.
+fn apply_to(field: &mut Value, l: &FieldLimit, depth: usize) {
+    if depth > 0 {
+        apply_to(&mut field["items"], l, depth - 1);
     } else if l.unit == "items" {
         field["minItems"] = json!(l.min as u64);
         field["maxItems"] = json!(l.max as u64);

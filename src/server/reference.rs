@@ -2,6 +2,8 @@
 //! (the benchmark problem, the default robot with the reason for each value the thesis does
 //! not give, and every documented limit).
 
+use std::collections::BTreeMap;
+
 use axum::extract::State;
 use axum::http::{HeaderMap, StatusCode};
 use axum::response::Response;
@@ -206,8 +208,32 @@ pub struct Defaults {
     pub simulation_limits: Value,
     pub sweep: Value,
     pub modes: Value,
+    /// The identification, scoring and modal-plant limits as numbers (kept for scripts that
+    /// read them; the descriptors are `identify_limits`, `score_limits`, `modal_limits`).
     pub identify: Value,
+    /// `POST /api/identify`'s limits table (also a score request's `identify`).
+    pub identify_limits: LimitsTable,
+    /// `POST /api/score`'s own fields (its `design` takes `design_limits`).
+    pub score_limits: LimitsTable,
+    /// A modal simulation's fields (`POST /api/simulate` with `plant.kind` modal; its
+    /// `design` takes `design_limits`).
+    pub modal_limits: LimitsTable,
+    /// A sweep request's own fields, and `target.value` per target kind.
+    pub sweep_limits: SweepLimits,
     pub server: ServerLimits,
+}
+
+/// One limits table: a descriptor per field, paths relative to the request.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct LimitsTable {
+    pub fields: &'static [FieldLimit],
+}
+
+/// A sweep request's limits table, and the limit of `target.value` for each target `kind`.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct SweepLimits {
+    pub fields: &'static [FieldLimit],
+    pub target: BTreeMap<&'static str, FieldLimit>,
 }
 
 /// The design request's limits table and its relations.
@@ -291,13 +317,29 @@ async fn defaults(State(state): State<AppState>) -> Result<Response, AppError> {
             "overlap_max": crate::identify::limits::OVERLAP_MAX,
             "modes_max": crate::identify::limits::MAX_MODES,
             "free_decay_samples_max": crate::identify::limits::FREE_DECAY_SAMPLES_MAX,
-            "free_decay_order": [2, 40],
+            "free_decay_order": [
+                crate::identify::limits::FREE_DECAY_ORDER.min as usize,
+                crate::identify::limits::FREE_DECAY_ORDER.max as usize,
+            ],
             "score_bins_max": crate::identify::BINS_MAX,
             "klipper_damping_ratios": crate::identify::KLIPPER_DAMPING_RATIOS,
             "modal_modes_max": crate::modal::MODES_MAX,
             "modal_duration_max_s": crate::modal::DURATION_MAX,
             "modal_damping_max": crate::modal::DAMPING_MAX,
         }),
+        identify_limits: LimitsTable {
+            fields: &crate::identify::limits::IDENTIFY,
+        },
+        score_limits: LimitsTable {
+            fields: &crate::identify::limits::SCORE,
+        },
+        modal_limits: LimitsTable {
+            fields: &crate::modal::limits::MODAL,
+        },
+        sweep_limits: SweepLimits {
+            fields: &crate::study::limits::SWEEP,
+            target: crate::study::limits::TARGET.into_iter().collect(),
+        },
         server: ServerLimits {
             body_limit_bytes: super::BODY_LIMIT_BYTES,
             max_concurrent_compute: c.max_concurrent_compute,

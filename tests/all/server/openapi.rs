@@ -342,10 +342,25 @@ async fn every_operation_answers_as_documented() {
         "kp": [1e8, 1e8], "kv": [1e4, 1e4],
         "quantization": false, "velocity": "exact", "dac": false, "saturation": false
     } });
+    // The robot plant named: the body's schema lists `plant` as the server accepts it.
+    let robot = json!({ "design": design("l1"), "plant": { "kind": "robot" } });
+    let simulate_body = d.doc["paths"]["/api/simulate"]["post"]["requestBody"]["content"]
+        ["application/json"]["schema"]
+        .clone();
+    for ok in [&robot, &modal, &json!({ "design": design("l1") })] {
+        let errors = d.errors(&simulate_body, ok);
+        assert!(errors.is_empty(), "{ok}: {}", errors.join("; "));
+    }
+    for bad in [
+        json!({ "design": design("l1"), "plant": { "kind": "robot", "p1": 1 } }),
+        json!({ "design": design("l1"), "plant": { "kind": "pendulum" } }),
+    ] {
+        assert!(!d.errors(&simulate_body, &bad).is_empty(), "accepted {bad}");
+    }
     let mut ids = Vec::new();
     for (path, body) in [
         ("/api/sweep", &sweep),
-        ("/api/simulate", &json!({ "design": design("l1") })),
+        ("/api/simulate", &robot),
         ("/api/simulate", &modal),
         ("/api/simulate", &lean_robot),
         ("/api/simulate", &lean_modal),
@@ -538,4 +553,133 @@ async fn the_document_states_the_limits_of_spectrum_sweep_and_modes() {
     // An unknown job is a 404 before its query is read.
     let r = get(&app, "/api/jobs/0/result?format=null").await;
     assert_eq!(r.status, StatusCode::NOT_FOUND, "{}", r.text());
+}
+
+/// The schema of the field a descriptor's path names, from the component `root`: `a.b`
+/// through `$ref`s (and nullable `oneOf`s), `[]` for a list's elements, the first form of a
+/// `oneOf` list (the design's `Modes`).
+fn field_schema<'a>(schemas: &'a Value, root: &str, path: &str) -> Option<&'a Value> {
+    fn deref<'a>(schemas: &'a Value, mut v: &'a Value) -> &'a Value {
+        loop {
+            if let Some(r) = v["$ref"].as_str() {
+                v = &schemas[r.trim_start_matches("#/components/schemas/")];
+            } else if let Some(forms) = v["oneOf"].as_array() {
+                match forms.iter().find(|f| f["type"] != "null") {
+                    Some(f) => v = f,
+                    None => return v,
+                }
+            } else {
+                return v;
+            }
+        }
+    }
+    let mut v = &schemas[root];
+    for part in path.split('.') {
+        let name = part.trim_end_matches("[]");
+        v = deref(schemas, deref(schemas, v)["properties"].get(name)?);
+        for _ in 0..(part.len() - name.len()) / 2 {
+            v = deref(schemas, v.get("items")?);
+        }
+    }
+    Some(v)
+}
+
+/// Every limits table `GET /api/defaults` publishes is the one the document applies: for
+/// each descriptor, its field's schema has the same bounds, integer type and default.
+#[tokio::test]
+async fn the_document_states_every_published_limit() {
+    let (app, _) = app();
+    let d = Doc::load(&app).await;
+    let defaults = get(&app, "/api/defaults").await.json();
+    let schemas = &d.doc["components"]["schemas"];
+    let mut checked = 0;
+    for (table, root) in [
+        ("design_limits", "DesignRequest"),
+        ("output_limits", "Output"),
+        ("robot_limits", "SimulationRequest"),
+        ("sweep_limits", "SweepRequest"),
+        ("identify_limits", "IdentifyRequest"),
+        ("score_limits", "ScoreRequest"),
+        ("modal_limits", "ModalSimulationRequest"),
+    ] {
+        let fields = defaults[table]["fields"].as_array().unwrap();
+        assert!(!fields.is_empty(), "{table}");
+        for l in fields {
+            let path = l["field"].as_str().unwrap();
+            let f = field_schema(schemas, root, path)
+                .unwrap_or_else(|| panic!("{table}: {path} is not in the schema {root}"));
+            let at = format!("{table} {path}");
+            if l["unit"] == "items" {
+                assert_eq!(f["minItems"].as_f64(), l["min"].as_f64(), "{at}");
+                assert_eq!(f["maxItems"].as_f64(), l["max"].as_f64(), "{at}");
+            } else {
+                let min = if l["min_exclusive"] == true {
+                    "exclusiveMinimum"
+                } else {
+                    "minimum"
+                };
+                assert_eq!(f[min].as_f64(), l["min"].as_f64(), "{at}");
+                assert_eq!(f["maximum"].as_f64(), l["max"].as_f64(), "{at}");
+                assert_eq!(f["default"].as_f64(), l["default"].as_f64(), "{at}");
+                let integer = f["type"] == "integer" || f["type"][0] == "integer";
+                assert_eq!(integer, l["integer"] == true, "{at}: {}", f["type"]);
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked > 80, "{checked} descriptors");
+    // Each target kind's value.
+    let mut targets = 0;
+    for form in schemas["Target"]["oneOf"].as_array().unwrap() {
+        assert_eq!(form["additionalProperties"], false, "{form}");
+        let kind = form["properties"]["kind"]["enum"][0].as_str().unwrap();
+        if let Some(l) = defaults["sweep_limits"]["target"].get(kind) {
+            let v = &form["properties"]["value"];
+            assert_eq!(v["maximum"].as_f64(), l["max"].as_f64(), "{kind}");
+            targets += 1;
+        }
+    }
+    assert_eq!(
+        targets,
+        defaults["sweep_limits"]["target"]
+            .as_object()
+            .unwrap()
+            .len()
+    );
+    // The bounds refuse what the server refuses.
+    d.rejects(
+        "IdentifyRequest",
+        &json!({ "t": [0, 1], "a": [[0, 1]], "peaks": { "threshold": 0 } }),
+    );
+    d.rejects("IdentifyRequest", &json!({ "t": [0, 1], "a": [[0, 2e9]] }));
+    d.rejects(
+        "IdentifyRequest",
+        &json!({ "csv": "t,a", "free_decay": { "order": 41 } }),
+    );
+    d.rejects(
+        "ScoreRequest",
+        &json!({ "psd": { "frequency_hz": [0, 1], "power": [1, 1] }, "design": design("l1"), "damping_ratios": [0.95] }),
+    );
+    d.rejects(
+        "ModalSimulationRequest",
+        &json!({ "design": design("zv"), "plant": { "kind": "modal", "modes": [15.3], "damping": [1.0] } }),
+    );
+    d.rejects(
+        "ModalSimulationRequest",
+        &json!({ "design": design("zv"), "plant": { "kind": "modal", "modes": [15.3], "damping": [0.1] }, "simulation": { "decimation": 0 } }),
+    );
+    d.rejects(
+        "SweepRequest",
+        &json!({ "design": design("l1"), "target": { "kind": "max_gamma", "value": 0 } }),
+    );
+    d.rejects(
+        "SweepRequest",
+        &json!({ "design": design("l1"), "target": { "kind": "max_gamma", "value": 2, "x": 1 } }),
+    );
+    // A posted PSD's bounds are its own: an identification's PSD (a response) is a `Psd`.
+    assert!(schemas["Psd"]["properties"]["frequency_hz"]["maxItems"].is_null());
+    assert_eq!(
+        schemas["ScorePsd"]["properties"]["frequency_hz"]["maxItems"],
+        100_000
+    );
 }
