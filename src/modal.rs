@@ -144,6 +144,10 @@ pub enum ModalError {
         value: String,
         expected: String,
     },
+    /// A request that breaks a rule between its fields (exactly one of two given, a cap the
+    /// method cannot take): no value out of a range, so the message says it all.
+    #[error("{message}")]
+    Invalid { field: String, message: String },
     /// The shaping core could not design the move.
     #[error(transparent)]
     Shaping(#[from] ShapingError),
@@ -175,7 +179,9 @@ impl ModalError {
     /// The request field at fault, if the error is about one.
     pub fn field(&self) -> Option<String> {
         match self {
-            ModalError::InvalidParameter { field, .. } => Some(field.clone()),
+            ModalError::InvalidParameter { field, .. } | ModalError::Invalid { field, .. } => {
+                Some(field.clone())
+            }
             ModalError::Shaping(e) => e.field().map(|f| format!("design.{f}")),
         }
     }
@@ -539,15 +545,20 @@ pub fn simulate_modal(req: &ModalSimulationRequest) -> Result<ModalSimulationRes
             )
         }
         _ => {
-            return Err(ModalError::invalid(
-                "design",
-                if req.design.is_some() {
-                    "both design and trajectory"
-                } else {
-                    "neither design nor trajectory"
-                },
-                "exactly one of design and trajectory",
-            ));
+            return Err(ModalError::Invalid {
+                field: "design".into(),
+                message: shaping::limits::one_of(
+                    &[
+                        ("design", "a design request"),
+                        ("trajectory", "a sampled trajectory"),
+                    ],
+                    if req.design.is_some() {
+                        &["design", "trajectory"]
+                    } else {
+                        &[]
+                    },
+                ),
+            });
         }
     };
     let n = t.len();

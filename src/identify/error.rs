@@ -17,6 +17,10 @@ pub enum IdentifyError {
         value: String,
         expected: String,
     },
+    /// A request that breaks a rule between its fields (exactly one of two given, a cap the
+    /// method cannot take): no value out of a range, so the message says it all.
+    #[error("{message}")]
+    Invalid { field: String, message: String },
     /// A CSV cell or row that cannot be used; `line` counts from 1 as an editor does
     /// (comment lines included) and `column` is the header name (or its 1-based index).
     #[error("CSV line {line}, column {column}: {message}")]
@@ -34,7 +38,8 @@ impl IdentifyError {
     /// The request field at fault (`csv` for a CSV error), if the error is about one.
     pub fn field(&self) -> Option<String> {
         match self {
-            IdentifyError::InvalidParameter { field, .. } => Some(field.clone()),
+            IdentifyError::InvalidParameter { field, .. }
+            | IdentifyError::Invalid { field, .. } => Some(field.clone()),
             IdentifyError::Csv { .. } => Some("csv".to_string()),
             IdentifyError::Shaping(e) => e.field().map(str::to_string),
         }

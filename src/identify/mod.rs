@@ -145,30 +145,33 @@ pub fn identify(req: &IdentifyRequest) -> Result<IdentifyResult, IdentifyError> 
                 units: req.units,
             },
         )?,
-        (Some(_), None, _) => {
-            return Err(IdentifyError::invalid(
-                "a",
-                "missing",
-                "a list of channels beside t",
-            ));
+        (Some(_), None, None) => {
+            return Err(IdentifyError::Invalid {
+                field: "a".into(),
+                message: "expected a (a list of channels) beside t; got t alone".into(),
+            });
         }
-        (None, Some(_), _) => {
-            return Err(IdentifyError::invalid(
-                "t",
-                "missing",
-                "sample times beside a",
-            ));
+        (None, Some(_), None) => {
+            return Err(IdentifyError::Invalid {
+                field: "t".into(),
+                message: "expected t (sample times) beside a; got a alone".into(),
+            });
         }
         _ => {
-            return Err(IdentifyError::invalid(
-                "t",
-                if req.csv.is_some() {
-                    "both t/a and csv"
-                } else {
-                    "no record"
-                },
-                "exactly one record: t and a (JSON channels), or csv",
-            ));
+            let given: Vec<&str> = [
+                ("t and a", req.t.is_some() || req.a.is_some()),
+                ("csv", req.csv.is_some()),
+            ]
+            .into_iter()
+            .filter_map(|(n, g)| g.then_some(n))
+            .collect();
+            return Err(IdentifyError::Invalid {
+                field: "t".into(),
+                message: crate::shaping::limits::one_of(
+                    &[("t and a", "JSON channels"), ("csv", "a CSV record")],
+                    &given,
+                ),
+            });
         }
     };
     let format = raw.format;

@@ -379,11 +379,25 @@ pub fn score(req: &ScoreRequest) -> Result<ScoreResult, IdentifyError> {
             psd
         }
         _ => {
-            return Err(IdentifyError::invalid(
-                "psd",
-                "not exactly one spectrum",
-                "exactly one of psd, identify and psd_csv",
-            ));
+            let given: Vec<&str> = [
+                ("psd", req.psd.is_some()),
+                ("identify", req.identify.is_some()),
+                ("psd_csv", req.psd_csv.is_some()),
+            ]
+            .into_iter()
+            .filter_map(|(n, g)| g.then_some(n))
+            .collect();
+            return Err(IdentifyError::Invalid {
+                field: "psd".into(),
+                message: shaping::limits::one_of(
+                    &[
+                        ("psd", "a PSD"),
+                        ("identify", "an identification request"),
+                        ("psd_csv", "Klipper's PSD CSV"),
+                    ],
+                    &given,
+                ),
+            });
         }
     };
     check_psd(&psd)?;

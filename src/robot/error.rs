@@ -16,6 +16,10 @@ pub enum RobotError {
         value: String,
         expected: String,
     },
+    /// A request that breaks a rule between its fields (exactly one of two given, a cap the
+    /// method cannot take): no value out of a range, so the message says it all.
+    #[error("{message}")]
+    Invalid { field: String, message: String },
     /// The integration left the physical range (a state that is not finite or absurdly
     /// large). Never returned as NaN in a result: the simulation stops and says so.
     #[error("the simulation diverged at t = {time_s} s: {reason}")]
@@ -37,7 +41,9 @@ impl RobotError {
     /// The request field at fault, if the error is about one.
     pub fn field(&self) -> Option<&str> {
         match self {
-            RobotError::InvalidParameter { field, .. } => Some(field),
+            RobotError::InvalidParameter { field, .. } | RobotError::Invalid { field, .. } => {
+                Some(field)
+            }
             RobotError::Shaping(e) => e.field(),
             _ => None,
         }

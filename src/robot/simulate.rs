@@ -8,7 +8,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use crate::progress::Progress;
-use crate::shaping::{self, DesignRequest, MotorTrajectory, ShapingError};
+use crate::shaping::{self, DesignRequest, MotorTrajectory, ShapingError, limits};
 
 use super::controller::{Controller, Desired};
 use super::error::RobotError;
@@ -213,16 +213,20 @@ impl SimulationRequest {
         match (&self.design, &self.trajectory) {
             (None, Some(t)) => Ok(Move::Trajectory(t)),
             (Some(d), None) => Ok(Move::Design(d)),
-            (Some(_), Some(_)) | (None, None) => Err(RobotError::invalid(
-                "design",
-                if self.design.is_some() {
-                    "both design and trajectory"
-                } else {
-                    "neither design nor trajectory"
-                },
-                "exactly one of design (a design request) and trajectory (sampled motor \
-                 trajectories)",
-            )),
+            (Some(_), Some(_)) | (None, None) => Err(RobotError::Invalid {
+                field: "design".into(),
+                message: limits::one_of(
+                    &[
+                        ("design", "a design request"),
+                        ("trajectory", "sampled motor trajectories"),
+                    ],
+                    if self.design.is_some() {
+                        &["design", "trajectory"]
+                    } else {
+                        &[]
+                    },
+                ),
+            }),
         }
     }
 

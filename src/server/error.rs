@@ -166,7 +166,7 @@ impl From<ShapingError> for AppError {
     fn from(e: ShapingError) -> Self {
         let message = e.to_string();
         match e {
-            ShapingError::InvalidParameter { field, .. } => {
+            ShapingError::InvalidParameter { field, .. } | ShapingError::Invalid { field, .. } => {
                 AppError::invalid("invalid_parameter", field, message)
             }
             ShapingError::Infeasible { .. } => {

@@ -43,25 +43,27 @@ pub fn routes() -> OpenApiRouter<AppState> {
 
 impl From<IdentifyError> for AppError {
     fn from(e: IdentifyError) -> Self {
-        let message = e.to_string();
         match e {
-            IdentifyError::InvalidParameter { field, .. } => {
-                AppError::invalid("invalid_parameter", field, message)
-            }
-            IdentifyError::Csv { .. } => AppError::invalid("invalid_csv", "csv", message),
+            IdentifyError::Csv { .. } => AppError::invalid("invalid_csv", "csv", e.to_string()),
             IdentifyError::Shaping(s) => AppError::from(s),
+            e => AppError::invalid(
+                "invalid_parameter",
+                e.field().unwrap_or_default(),
+                e.to_string(),
+            ),
         }
     }
 }
 
 impl From<ModalError> for AppError {
     fn from(e: ModalError) -> Self {
-        let message = e.to_string();
         match e {
-            ModalError::InvalidParameter { field, .. } => {
-                AppError::invalid("invalid_parameter", field, message)
-            }
             ModalError::Shaping(s) => AppError::from(s).within("design"),
+            e => AppError::invalid(
+                "invalid_parameter",
+                e.field().unwrap_or_default(),
+                e.to_string(),
+            ),
         }
     }
 }

@@ -28,7 +28,7 @@ impl From<RobotError> for AppError {
     fn from(e: RobotError) -> Self {
         let message = e.to_string();
         match e {
-            RobotError::InvalidParameter { field, .. } => {
+            RobotError::InvalidParameter { field, .. } | RobotError::Invalid { field, .. } => {
                 AppError::invalid("invalid_parameter", field, message)
             }
             RobotError::Diverged { .. } => {

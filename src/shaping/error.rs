@@ -14,6 +14,10 @@ pub enum ShapingError {
         value: String,
         expected: String,
     },
+    /// A request that breaks a rule between its fields (exactly one of two given, a cap the
+    /// method cannot take): no value out of a range, so the message says it all.
+    #[error("{message}")]
+    Invalid { field: String, message: String },
     /// The hard constraints of a design cannot all hold at once.
     #[error("the design is infeasible: {reason}")]
     Infeasible { reason: String },
@@ -32,7 +36,9 @@ impl ShapingError {
     /// The request field at fault, if the error is about one.
     pub fn field(&self) -> Option<&str> {
         match self {
-            ShapingError::InvalidParameter { field, .. } => Some(field),
+            ShapingError::InvalidParameter { field, .. } | ShapingError::Invalid { field, .. } => {
+                Some(field)
+            }
             _ => None,
         }
     }
@@ -48,6 +54,10 @@ impl ShapingError {
                 field: format!("{parent}.{field}"),
                 value,
                 expected,
+            },
+            ShapingError::Invalid { field, message } => ShapingError::Invalid {
+                field: format!("{parent}.{field}"),
+                message,
             },
             e => e,
         }

@@ -393,6 +393,25 @@ pub mod limits {
         }
     }
 
+    /// The message when a request must give exactly one of `choices` (name, what it is) and
+    /// gives `given` of them: `expected exactly one of design (a design request) or
+    /// profile (a sampled profile); got neither`. Not a range error: no value to show.
+    pub fn one_of(choices: &[(&str, &str)], given: &[&str]) -> String {
+        let named: Vec<String> = choices.iter().map(|(n, w)| format!("{n} ({w})")).collect();
+        let list = match named.split_last() {
+            Some((last, [])) => last.clone(),
+            Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
+            None => String::new(),
+        };
+        let got = match given {
+            [] if choices.len() == 2 => "neither".to_string(),
+            [] => "none".to_string(),
+            [a, b] if choices.len() == 2 => format!("both, {a} and {b}"),
+            _ => given.join(" and "),
+        };
+        format!("expected exactly one of {list}; got {got}")
+    }
+
     /// A count's (or an integer field's) descriptor; the robot's table builds its own with it
     /// too.
     pub const fn count(

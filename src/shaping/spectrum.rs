@@ -280,11 +280,23 @@ pub(crate) fn spectrum_in(
             )
         }
         _ => {
-            return Err(ShapingError::invalid(
-                "design",
-                "both or neither of design and profile",
-                "exactly one of design or profile",
-            ));
+            let given: Vec<&str> = [
+                ("design", req.design.is_some()),
+                ("profile", req.profile.is_some()),
+            ]
+            .into_iter()
+            .filter_map(|(n, g)| g.then_some(n))
+            .collect();
+            return Err(ShapingError::Invalid {
+                field: "design".into(),
+                message: limits::one_of(
+                    &[
+                        ("design", "a design request"),
+                        ("profile", "a sampled profile"),
+                    ],
+                    &given,
+                ),
+            });
         }
     };
     // Only the series asked for are computed (a dB series needs its magnitude).

@@ -248,3 +248,68 @@ async fn simulate_runs_a_modal_plant_and_keeps_the_robot_default() {
     .await;
     assert!(!id.is_empty());
 }
+
+/// A request that must give exactly one of two (or three) members and does not is told
+/// so in words, not as a range error with a made-up value; the field is the first member.
+#[tokio::test]
+async fn one_of_errors_say_what_is_expected_and_what_was_given() {
+    let (app, _) = app();
+    let profile = json!({ "t": [0, 1], "a": [0, 0] });
+    let psd = json!({ "frequency_hz": [0, 1], "power": [1, 1] });
+    for (uri, body, field, message) in [
+        (
+            "/api/spectrum",
+            json!({}),
+            "design",
+            "expected exactly one of design (a design request) or profile (a sampled \
+             profile); got neither",
+        ),
+        (
+            "/api/spectrum",
+            json!({ "design": design("zv"), "profile": profile }),
+            "design",
+            "expected exactly one of design (a design request) or profile (a sampled \
+             profile); got both, design and profile",
+        ),
+        (
+            "/api/simulate",
+            json!({}),
+            "design",
+            "expected exactly one of design (a design request) or trajectory (sampled motor \
+             trajectories); got neither",
+        ),
+        (
+            "/api/simulate",
+            json!({ "plant": { "kind": "modal", "modes": [15.3], "damping": [0.02] } }),
+            "design",
+            "expected exactly one of design (a design request) or trajectory (a sampled \
+             trajectory); got neither",
+        ),
+        (
+            "/api/identify",
+            json!({}),
+            "t",
+            "expected exactly one of t and a (JSON channels) or csv (a CSV record); got neither",
+        ),
+        (
+            "/api/identify",
+            json!({ "t": [0, 1] }),
+            "a",
+            "expected a (a list of channels) beside t; got t alone",
+        ),
+        (
+            "/api/score",
+            json!({ "design": design("zv"), "psd": psd, "psd_csv": "freq,psd_xyz\n" }),
+            "psd",
+            "expected exactly one of psd (a PSD), identify (an identification request) or \
+             psd_csv (Klipper's PSD CSV); got psd and psd_csv",
+        ),
+    ] {
+        let r = post(&app, uri, &body).await;
+        assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY, "{uri} {body}");
+        let e = &r.json()["error"];
+        assert_eq!(e["code"], "invalid_parameter", "{uri} {body}");
+        assert_eq!(e["field"], field, "{uri} {body}");
+        assert_eq!(e["message"], message, "{uri} {body}");
+    }
+}
