@@ -16,7 +16,7 @@ use nalgebra::{Matrix2, Matrix3, Vector2};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::shaping::limits::{Number, OutOfRange};
+use crate::shaping::limits::Number;
 use crate::shaping::{self, DesignRequest, MotorTrajectory, ShapingError};
 
 /// Most modes of a modal plant (as many as a design suppresses).
@@ -144,8 +144,7 @@ pub enum ModalError {
         value: String,
         expected: String,
     },
-    /// A request that breaks a rule between its fields (exactly one of two given, a cap the
-    /// method cannot take): no value out of a range, so the message says it all.
+    /// Neither or both of the moves (`design`, `trajectory`), in words.
     #[error("{message}")]
     Invalid { field: String, message: String },
     /// The shaping core could not design the move.
@@ -153,15 +152,7 @@ pub enum ModalError {
     Shaping(#[from] ShapingError),
 }
 
-impl From<OutOfRange> for ModalError {
-    fn from(e: OutOfRange) -> Self {
-        ModalError::InvalidParameter {
-            field: e.field,
-            value: e.value,
-            expected: e.expected,
-        }
-    }
-}
+crate::shaping::limits::out_of_range_into!(ModalError);
 
 impl ModalError {
     fn invalid(

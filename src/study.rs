@@ -16,7 +16,7 @@ use thiserror::Error;
 
 use crate::progress::Progress;
 use crate::robot::{self, ControllerParams, RobotError, RobotParams, SimulationParams};
-use crate::shaping::limits::{FieldLimit, OutOfRange};
+use crate::shaping::limits::FieldLimit;
 use crate::shaping::{self, DesignRequest, Method, MotorTrajectory, ShapingError, SweepPoint};
 
 /// The largest number of ρ values in one sweep.
@@ -192,15 +192,7 @@ pub enum SweepError {
     Robot(RobotError),
 }
 
-impl From<OutOfRange> for SweepError {
-    fn from(e: OutOfRange) -> Self {
-        SweepError::InvalidParameter {
-            field: e.field,
-            value: e.value,
-            expected: e.expected,
-        }
-    }
-}
+crate::shaping::limits::out_of_range_into!(SweepError);
 
 impl SweepError {
     pub fn field(&self) -> Option<&str> {

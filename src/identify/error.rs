@@ -3,7 +3,6 @@
 use thiserror::Error;
 
 use crate::shaping::ShapingError;
-use crate::shaping::limits::OutOfRange;
 
 /// Everything that can go wrong reading a record, estimating its spectrum and modes, or
 /// scoring commands on a spectrum.
@@ -17,8 +16,8 @@ pub enum IdentifyError {
         value: String,
         expected: String,
     },
-    /// A request that breaks a rule between its fields (exactly one of two given, a cap the
-    /// method cannot take): no value out of a range, so the message says it all.
+    /// Not exactly one record or spectrum, or a spectrum without power: what is expected
+    /// and what was given, in words.
     #[error("{message}")]
     Invalid { field: String, message: String },
     /// A CSV cell or row that cannot be used; `line` counts from 1 as an editor does
@@ -66,12 +65,4 @@ impl IdentifyError {
     }
 }
 
-impl From<OutOfRange> for IdentifyError {
-    fn from(e: OutOfRange) -> Self {
-        IdentifyError::InvalidParameter {
-            field: e.field,
-            value: e.value,
-            expected: e.expected,
-        }
-    }
-}
+crate::shaping::limits::out_of_range_into!(IdentifyError);

@@ -120,6 +120,12 @@ pub struct CsvColumns {
     pub units: Option<Units>,
 }
 
+/// A CSV reader's error, at its line.
+pub(crate) fn not_csv(e: csv::Error) -> IdentifyError {
+    let line = e.position().map_or(0, |p| p.line());
+    IdentifyError::csv(line, "-", format!("not valid CSV: {e}"))
+}
+
 impl RawRecord {
     /// A JSON record: `t` and one list per channel in `a`, in `units`.
     pub fn from_json(
@@ -182,10 +188,7 @@ impl RawRecord {
         let mut header: Option<(Vec<String>, u64)> = None;
         let mut rows: Vec<(u64, csv::StringRecord)> = Vec::new();
         for result in reader.records() {
-            let record = result.map_err(|e| {
-                let line = e.position().map_or(0, |p| p.line());
-                IdentifyError::csv(line, "-", format!("not valid CSV: {e}"))
-            })?;
+            let record = result.map_err(not_csv)?;
             let line = record.position().map_or(0, |p| p.line());
             let first = record.get(0).unwrap_or("");
             if record.iter().all(str::is_empty) || first.starts_with("##") {

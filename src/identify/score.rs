@@ -160,10 +160,7 @@ pub fn parse_klipper_psd(text: &str) -> Result<KlipperPsd, IdentifyError> {
     let mut header: Option<(Vec<String>, u64)> = None;
     let mut cols: Vec<Vec<f64>> = Vec::new();
     for result in reader.records() {
-        let record = result.map_err(|e| {
-            let line = e.position().map_or(0, |p| p.line());
-            IdentifyError::csv(line, "-", format!("not valid CSV: {e}"))
-        })?;
+        let record = result.map_err(super::record::not_csv)?;
         let line = record.position().map_or(0, |p| p.line());
         if record.iter().all(str::is_empty) {
             continue;
@@ -327,11 +324,10 @@ fn check_psd(psd: &Psd) -> Result<(), IdentifyError> {
         BIN_POWER.check(&format!("psd.power[{k}]"), psd.power[k])?;
     }
     if psd.power.iter().all(|&p| p == 0.0) {
-        return Err(IdentifyError::invalid(
-            "psd.power",
-            "all zero",
-            "a spectrum with some power",
-        ));
+        return Err(IdentifyError::Invalid {
+            field: "psd.power".into(),
+            message: "expected a spectrum with some power; got every bin zero".into(),
+        });
     }
     Ok(())
 }
@@ -347,11 +343,12 @@ pub fn score(req: &ScoreRequest) -> Result<ScoreResult, IdentifyError> {
             let result = identify(id).map_err(|e| within("identify", e))?;
             if req.use_identified_modes.unwrap_or(true) {
                 if result.modes.is_empty() {
-                    return Err(IdentifyError::invalid(
-                        "identify",
-                        "no modes",
-                        "a record with at least one identified mode (or use_identified_modes: false)",
-                    ));
+                    return Err(IdentifyError::Invalid {
+                        field: "identify".into(),
+                        message: "expected a record with at least one identified mode (or \
+                                  use_identified_modes: false); got no modes"
+                            .into(),
+                    });
                 }
                 design.modes = Modes::Shared(result.modes.clone());
             }

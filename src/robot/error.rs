@@ -3,7 +3,6 @@
 use thiserror::Error;
 
 use crate::shaping::ShapingError;
-use crate::shaping::limits::OutOfRange;
 
 /// Everything that can go wrong in a simulation or a mode computation.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -16,8 +15,8 @@ pub enum RobotError {
         value: String,
         expected: String,
     },
-    /// A request that breaks a rule between its fields (exactly one of two given, a cap the
-    /// method cannot take): no value out of a range, so the message says it all.
+    /// Neither or both of `design` and `trajectory`: no value out of a range, so the
+    /// message says what is expected and what was given.
     #[error("{message}")]
     Invalid { field: String, message: String },
     /// The integration left the physical range (a state that is not finite or absurdly
@@ -62,12 +61,4 @@ impl RobotError {
     }
 }
 
-impl From<OutOfRange> for RobotError {
-    fn from(e: OutOfRange) -> Self {
-        RobotError::InvalidParameter {
-            field: e.field,
-            value: e.value,
-            expected: e.expected,
-        }
-    }
-}
+crate::shaping::limits::out_of_range_into!(RobotError);

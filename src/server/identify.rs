@@ -175,6 +175,25 @@ fn too_large() -> AppError {
     )
 }
 
+/// A body (or part) that could not be read: 413 past the route's limit, else 400 `code`
+/// saying `what` could not be read and why.
+fn unreadable(
+    status: StatusCode,
+    code: &'static str,
+    what: &str,
+    e: impl std::fmt::Display,
+) -> AppError {
+    if status == StatusCode::PAYLOAD_TOO_LARGE {
+        too_large()
+    } else {
+        AppError::new(
+            StatusCode::BAD_REQUEST,
+            code,
+            format!("{what} could not be read: {e}"),
+        )
+    }
+}
+
 fn utf8(bytes: &[u8]) -> Result<String, AppError> {
     String::from_utf8(bytes.to_vec()).map_err(|e| {
         AppError::invalid(
@@ -217,82 +236,60 @@ async fn identify_route(
         .unwrap_or_default();
     // text/csv needs a CORS preflight, which this server never grants; a multipart form
     // does not, and is left to the guard's Origin check like every POST.
-    let request = if mime == "text/csv" {
-        let bytes = Bytes::from_request(req, &state).await.map_err(|rej| {
-            if rej.status() == StatusCode::PAYLOAD_TOO_LARGE {
-                too_large()
-            } else {
-                AppError::new(
-                    StatusCode::BAD_REQUEST,
-                    "body_read_failed",
-                    format!("the request body could not be read: {rej}"),
-                )
-            }
-        })?;
-        query.request(utf8(&bytes)?)
-    } else if mime == "multipart/form-data" {
-        let mut form = Multipart::from_request(req, &state).await.map_err(|rej| {
-            AppError::new(
-                StatusCode::BAD_REQUEST,
-                "malformed_multipart",
-                format!("the multipart body could not be read: {rej}"),
-            )
-        })?;
-        let mut csv = None;
-        while let Some(field) = form.next_field().await.map_err(|e| {
-            if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
-                too_large()
-            } else {
-                AppError::new(
-                    StatusCode::BAD_REQUEST,
+    let request =
+        if mime == "text/csv" {
+            let bytes = Bytes::from_request(req, &state).await.map_err(|rej| {
+                unreadable(rej.status(), "body_read_failed", "the request body", rej)
+            })?;
+            query.request(utf8(&bytes)?)
+        } else if mime == "multipart/form-data" {
+            let mut form = Multipart::from_request(req, &state).await.map_err(|rej| {
+                unreadable(
+                    rej.status(),
                     "malformed_multipart",
-                    format!("the multipart body could not be read: {e}"),
+                    "the multipart body",
+                    rej,
                 )
+            })?;
+            let mut csv = None;
+            while let Some(field) = form.next_field().await.map_err(|e| {
+                unreadable(e.status(), "malformed_multipart", "the multipart body", e)
+            })? {
+                if field.name() == Some("file") {
+                    let bytes = field.bytes().await.map_err(|e| {
+                        unreadable(e.status(), "malformed_multipart", "the part file", e)
+                    })?;
+                    csv = Some(utf8(&bytes)?);
+                }
             }
-        })? {
-            if field.name() == Some("file") {
-                let bytes = field.bytes().await.map_err(|e| {
-                    if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+            let csv = csv.ok_or_else(|| {
+                AppError::invalid(
+                    "missing_field",
+                    "file",
+                    "a multipart body needs the CSV as the part named file",
+                )
+            })?;
+            query.request(csv)
+        } else {
+            if query.has_settings() {
+                return Err(AppError::invalid(
+                    "unknown_parameter",
+                    "query",
+                    "settings in the query string go with a text/csv or multipart body; a JSON \
+                 body carries them itself",
+                ));
+            }
+            let ApiJson(r) = ApiJson::<IdentifyRequest>::from_request(req, &state)
+                .await
+                .map_err(|e| {
+                    if e.status == StatusCode::PAYLOAD_TOO_LARGE {
                         too_large()
                     } else {
-                        AppError::new(
-                            StatusCode::BAD_REQUEST,
-                            "malformed_multipart",
-                            format!("the part file could not be read: {e}"),
-                        )
+                        e
                     }
                 })?;
-                csv = Some(utf8(&bytes)?);
-            }
-        }
-        let csv = csv.ok_or_else(|| {
-            AppError::invalid(
-                "missing_field",
-                "file",
-                "a multipart body needs the CSV as the part named file",
-            )
-        })?;
-        query.request(csv)
-    } else {
-        if query.has_settings() {
-            return Err(AppError::invalid(
-                "unknown_parameter",
-                "query",
-                "settings in the query string go with a text/csv or multipart body; a JSON \
-                 body carries them itself",
-            ));
-        }
-        let ApiJson(r) = ApiJson::<IdentifyRequest>::from_request(req, &state)
-            .await
-            .map_err(|e| {
-                if e.status == StatusCode::PAYLOAD_TOO_LARGE {
-                    too_large()
-                } else {
-                    e
-                }
-            })?;
-        r
-    };
+            r
+        };
     state
         .compute(Lane::Heavy, move |_| {
             let result = identify::identify(&request)?;

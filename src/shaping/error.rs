@@ -2,8 +2,6 @@
 
 use thiserror::Error;
 
-use super::limits::OutOfRange;
-
 /// Everything that can go wrong in a design, a spectrum or a trajectory.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ShapingError {
@@ -14,8 +12,8 @@ pub enum ShapingError {
         value: String,
         expected: String,
     },
-    /// A request that breaks a rule between its fields (exactly one of two given, a cap the
-    /// method cannot take): no value out of a range, so the message says it all.
+    /// A rule between fields broken (exactly one of design and profile; a cap the method
+    /// cannot take): no value out of a range, so the message says it all.
     #[error("{message}")]
     Invalid { field: String, message: String },
     /// The hard constraints of a design cannot all hold at once.
@@ -76,12 +74,4 @@ impl ShapingError {
     }
 }
 
-impl From<OutOfRange> for ShapingError {
-    fn from(e: OutOfRange) -> Self {
-        ShapingError::InvalidParameter {
-            field: e.field,
-            value: e.value,
-            expected: e.expected,
-        }
-    }
-}
+crate::shaping::limits::out_of_range_into!(ShapingError);

@@ -383,6 +383,23 @@ pub mod limits {
         pub expected: String,
     }
 
+    /// `From<OutOfRange>` for a layer's error, whose `InvalidParameter` variant has the same
+    /// `field`, `value` and `expected`, so `?` on a check names the field in that error.
+    macro_rules! out_of_range_into {
+        ($error:ty) => {
+            impl From<$crate::shaping::limits::OutOfRange> for $error {
+                fn from(e: $crate::shaping::limits::OutOfRange) -> Self {
+                    Self::InvalidParameter {
+                        field: e.field,
+                        value: e.value,
+                        expected: e.expected,
+                    }
+                }
+            }
+        };
+    }
+    pub(crate) use out_of_range_into;
+
     impl std::fmt::Display for OutOfRange {
         fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
             write!(
@@ -818,11 +835,12 @@ impl DesignRequest {
             Modes::Shared(m) => check_modes("modes", m)?,
             Modes::PerSegment(lists) => {
                 if self.basis != Basis::Versine || !self.method.is_fit() {
-                    return Err(ShapingError::invalid(
-                        "modes",
-                        "one list per segment",
-                        "a single list of modes (per-segment lists are for versine designs)",
-                    ));
+                    return Err(ShapingError::Invalid {
+                        field: "modes".into(),
+                        message: "expected a single list of modes: per-segment lists are for \
+                                  versine fits; got one list per segment"
+                            .into(),
+                    });
                 }
                 if lists.len() != self.segments {
                     return Err(ShapingError::invalid(
@@ -855,11 +873,13 @@ impl DesignRequest {
             } else {
                 "max_window_magnitude"
             };
-            return Err(ShapingError::invalid(
-                field,
-                "set",
-                "no cap for this method (hard caps need method constrained_l2 or l1)",
-            ));
+            return Err(ShapingError::Invalid {
+                field: field.into(),
+                message: format!(
+                    "expected no {field} for this method: hard caps need method \
+                     constrained_l2 or l1; got {field} set"
+                ),
+            });
         }
         SAMPLE_RATE.check("sample_rate", self.sample_rate)?;
         if self.sample_rate * self.move_time > SAMPLES_MAX {
