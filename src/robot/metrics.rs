@@ -65,6 +65,7 @@ pub struct Metrics {
     /// thesis eq. 4.11.
     pub delta_xy: f64,
     /// Largest |θ_link − target| over the residual window, per link (rad).
+    #[cfg_attr(feature = "openapi", schema(min_items = 2, max_items = 2))]
     pub link_deviation: [f64; 2],
     /// Time after command end at which |p̈| last exceeds `settling_tolerance` (s); 0 if it
     /// never does.
@@ -75,14 +76,19 @@ pub struct Metrics {
     /// is only a lower bound).
     pub settled: bool,
     /// Largest |T| applied to each motor (N m).
+    #[cfg_attr(feature = "openapi", schema(min_items = 2, max_items = 2))]
     pub peak_torque: [f64; 2],
     /// Time during which each motor's computed torque exceeded its limit (s).
+    #[cfg_attr(feature = "openapi", schema(min_items = 2, max_items = 2))]
     pub saturated_time: [f64; 2],
     /// Largest |θ_M,d − θ_M| per motor over the whole simulation (rad).
+    #[cfg_attr(feature = "openapi", schema(min_items = 2, max_items = 2))]
     pub tracking_error_max: [f64; 2],
     /// RMS of θ_M,d − θ_M per motor over the whole simulation (rad).
+    #[cfg_attr(feature = "openapi", schema(min_items = 2, max_items = 2))]
     pub tracking_error_rms: [f64; 2],
     /// θ_M,d − θ_M per motor at the end (rad).
+    #[cfg_attr(feature = "openapi", schema(min_items = 2, max_items = 2))]
     pub final_tracking_error: [f64; 2],
     /// Largest |p̈| over the whole simulation (m/s²).
     pub peak_end_effector_acceleration: f64,

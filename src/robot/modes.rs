@@ -18,10 +18,13 @@ pub struct LinkModes {
     /// Link 2 angle relative to link 1 (rad).
     pub theta2: f64,
     /// Damped frequencies Im λ (rad/s).
+    #[cfg_attr(feature = "openapi", schema(min_items = 2, max_items = 2))]
     pub damped: [f64; 2],
     /// Undamped frequencies |λ| (rad/s).
+    #[cfg_attr(feature = "openapi", schema(min_items = 2, max_items = 2))]
     pub undamped: [f64; 2],
     /// Damping ratios −Re λ / |λ|.
+    #[cfg_attr(feature = "openapi", schema(min_items = 2, max_items = 2))]
     pub damping_ratio: [f64; 2],
 }
 
@@ -33,9 +36,12 @@ pub struct ModeTable {
     /// Link 2 angle (rad).
     pub theta2: Vec<f64>,
     /// Damped frequencies (rad/s), mode 1 then mode 2.
+    #[cfg_attr(feature = "openapi", schema(min_items = 2, max_items = 2))]
     pub damped: [Vec<f64>; 2],
     /// Undamped frequencies (rad/s).
+    #[cfg_attr(feature = "openapi", schema(min_items = 2, max_items = 2))]
     pub undamped: [Vec<f64>; 2],
+    #[cfg_attr(feature = "openapi", schema(min_items = 2, max_items = 2))]
     pub damping_ratio: [Vec<f64>; 2],
 }
 

@@ -149,6 +149,7 @@ pub struct SimulationResult {
     /// End of the command: the trajectory's last sample time (s).
     pub command_end: f64,
     /// Target link angles (rad): the final desired motor angles / r.
+    #[cfg_attr(feature = "openapi", schema(min_items = 2, max_items = 2))]
     pub target_link_angle: [f64; 2],
     pub integrator: IntegratorReport,
     pub series: TimeSeries,

@@ -676,6 +676,25 @@ async fn the_document_states_every_published_limit() {
         "SweepRequest",
         &json!({ "design": design("l1"), "target": { "kind": "max_gamma", "value": 2, "x": 1 } }),
     );
+    // The answers' pairs (one per link or motor) are pairs in the document too.
+    for (schema, field) in [
+        ("Metrics", "peak_torque"),
+        ("Metrics", "final_tracking_error"),
+        ("LinkModes", "damped"),
+        ("ModeTable", "damping_ratio"),
+        ("SimulationResult", "target_link_angle"),
+    ] {
+        let f = &schemas[schema]["properties"][field];
+        assert_eq!(
+            (&f["minItems"], &f["maxItems"]),
+            (&json!(2), &json!(2)),
+            "{schema}.{field}"
+        );
+    }
+    d.rejects(
+        "LinkModes",
+        &json!({ "theta2": 0, "damped": [1, 2, 3], "undamped": [1, 2], "damping_ratio": [0, 0] }),
+    );
     // A posted PSD's bounds are its own: an identification's PSD (a response) is a `Psd`.
     assert!(schemas["Psd"]["properties"]["frequency_hz"]["maxItems"].is_null());
     assert_eq!(
