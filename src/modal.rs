@@ -16,7 +16,7 @@ use nalgebra::{Matrix2, Matrix3, Vector2};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::shaping::limits::Number;
+use crate::shaping::limits::{FieldError, Number};
 use crate::shaping::{self, DesignRequest, MotorTrajectory, ShapingError};
 
 /// Most modes of a modal plant (as many as a design suppresses).
@@ -137,42 +137,22 @@ pub mod limits {
 /// Everything that can go wrong in a modal simulation.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ModalError {
-    /// A request field outside its documented range (`plant.modes[1]`, `simulation.axis`).
-    #[error("{field} = {value} is out of range: expected {expected}")]
-    InvalidParameter {
-        field: String,
-        value: String,
-        expected: String,
-    },
-    /// Neither or both of the moves (`design`, `trajectory`), in words.
-    #[error("{message}")]
-    Invalid { field: String, message: String },
+    /// A request field out of its range (`plant.modes[1]`, `simulation.axis`), or neither
+    /// or both of the moves (`design`, `trajectory`).
+    #[error(transparent)]
+    Field(#[from] FieldError),
     /// The shaping core could not design the move.
     #[error(transparent)]
     Shaping(#[from] ShapingError),
 }
 
-crate::shaping::limits::out_of_range_into!(ModalError);
+crate::shaping::limits::field_error_of!(ModalError);
 
 impl ModalError {
-    fn invalid(
-        field: impl Into<String>,
-        value: impl std::fmt::Display,
-        expected: impl Into<String>,
-    ) -> Self {
-        ModalError::InvalidParameter {
-            field: field.into(),
-            value: value.to_string(),
-            expected: expected.into(),
-        }
-    }
-
     /// The request field at fault, if the error is about one.
     pub fn field(&self) -> Option<String> {
         match self {
-            ModalError::InvalidParameter { field, .. } | ModalError::Invalid { field, .. } => {
-                Some(field.clone())
-            }
+            ModalError::Field(e) => Some(e.field().to_string()),
             ModalError::Shaping(e) => e.field().map(|f| format!("design.{f}")),
         }
     }
@@ -299,15 +279,7 @@ impl ModalSimulationOutput {
             })
         });
         checked.map_err(|e| match e {
-            ShapingError::InvalidParameter {
-                field,
-                value,
-                expected,
-            } => ModalError::InvalidParameter {
-                field,
-                value,
-                expected,
-            },
+            ShapingError::Field(f) => ModalError::Field(f),
             other => ModalError::Shaping(other),
         })
     }
@@ -536,7 +508,7 @@ pub fn simulate_modal(req: &ModalSimulationRequest) -> Result<ModalSimulationRes
             )
         }
         _ => {
-            return Err(ModalError::Invalid {
+            return Err(ModalError::Field(FieldError::Rule {
                 field: "design".into(),
                 message: shaping::limits::one_of(
                     &[
@@ -549,7 +521,7 @@ pub fn simulate_modal(req: &ModalSimulationRequest) -> Result<ModalSimulationRes
                         &[]
                     },
                 ),
-            });
+            }));
         }
     };
     let n = t.len();

@@ -16,7 +16,7 @@ use thiserror::Error;
 
 use crate::progress::Progress;
 use crate::robot::{self, ControllerParams, RobotError, RobotParams, SimulationParams};
-use crate::shaping::limits::FieldLimit;
+use crate::shaping::limits::{FieldError, FieldLimit};
 use crate::shaping::{self, DesignRequest, Method, MotorTrajectory, ShapingError, SweepPoint};
 
 /// The largest number of ρ values in one sweep.
@@ -173,12 +173,8 @@ pub mod defaults {
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum SweepError {
     /// A request field out of range (`field` is a path such as `design.rho` or `points`).
-    #[error("{field} = {value} is out of range: expected {expected}")]
-    InvalidParameter {
-        field: String,
-        value: String,
-        expected: String,
-    },
+    #[error(transparent)]
+    Field(#[from] FieldError),
     /// The caller cancelled the sweep.
     #[error("cancelled")]
     Cancelled,
@@ -192,23 +188,15 @@ pub enum SweepError {
     Robot(RobotError),
 }
 
-crate::shaping::limits::out_of_range_into!(SweepError);
+crate::shaping::limits::field_error_of!(SweepError);
 
 impl SweepError {
     pub fn field(&self) -> Option<&str> {
         match self {
-            SweepError::InvalidParameter { field, .. } => Some(field),
+            SweepError::Field(e) => Some(e.field()),
             SweepError::Shaping(e) => e.field(),
             SweepError::Robot(e) => e.field(),
             SweepError::Cancelled => None,
-        }
-    }
-
-    fn invalid(field: &str, value: impl std::fmt::Display, expected: impl Into<String>) -> Self {
-        SweepError::InvalidParameter {
-            field: field.into(),
-            value: value.to_string(),
-            expected: expected.into(),
         }
     }
 }
@@ -318,7 +306,7 @@ impl SweepRequest {
         for (i, m) in methods.iter().enumerate() {
             if methods[..i].contains(m) {
                 return Err(SweepError::invalid(
-                    &format!("methods[{i}]"),
+                    format!("methods[{i}]"),
                     method_name(*m),
                     "distinct methods",
                 ));
@@ -326,19 +314,15 @@ impl SweepRequest {
             let mut d = self.design.clone();
             d.method = *m;
             d.validate().map_err(|e| match e {
-                ShapingError::InvalidParameter {
-                    field,
-                    value,
-                    expected,
-                } => SweepError::InvalidParameter {
-                    field: format!("design.{field}"),
-                    value,
-                    expected: if *m == self.design.method {
-                        expected
+                ShapingError::Field(FieldError::OutOfRange(e)) => SweepError::invalid(
+                    format!("design.{}", e.field),
+                    e.value,
+                    if *m == self.design.method {
+                        e.expected
                     } else {
-                        format!("{expected} (for method {})", method_name(*m))
+                        format!("{} (for method {})", e.expected, method_name(*m))
                     },
-                },
+                ),
                 other => SweepError::Shaping(other),
             })?;
         }

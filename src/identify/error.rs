@@ -3,23 +3,17 @@
 use thiserror::Error;
 
 use crate::shaping::ShapingError;
+use crate::shaping::limits::FieldError;
 
 /// Everything that can go wrong reading a record, estimating its spectrum and modes, or
 /// scoring commands on a spectrum.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum IdentifyError {
-    /// A request field outside its documented range; `field` is its path in the request
-    /// (`welch.segment`, `t[12]`, `a[1][40]`, `psd.power[3]`).
-    #[error("{field} = {value} is out of range: expected {expected}")]
-    InvalidParameter {
-        field: String,
-        value: String,
-        expected: String,
-    },
-    /// Not exactly one record or spectrum, or a spectrum without power: what is expected
-    /// and what was given, in words.
-    #[error("{message}")]
-    Invalid { field: String, message: String },
+    /// A request field out of its range (`field` is its path in the request:
+    /// `welch.segment`, `t[12]`, `a[1][40]`, `psd.power[3]`), or a rule between fields broken
+    /// (not exactly one record or spectrum, a spectrum without power).
+    #[error(transparent)]
+    Field(#[from] FieldError),
     /// A CSV cell or row that cannot be used; `line` counts from 1 as an editor does
     /// (comment lines included) and `column` is the header name (or its 1-based index).
     #[error("CSV line {line}, column {column}: {message}")]
@@ -37,22 +31,9 @@ impl IdentifyError {
     /// The request field at fault (`csv` for a CSV error), if the error is about one.
     pub fn field(&self) -> Option<String> {
         match self {
-            IdentifyError::InvalidParameter { field, .. }
-            | IdentifyError::Invalid { field, .. } => Some(field.clone()),
+            IdentifyError::Field(e) => Some(e.field().to_string()),
             IdentifyError::Csv { .. } => Some("csv".to_string()),
             IdentifyError::Shaping(e) => e.field().map(str::to_string),
-        }
-    }
-
-    pub(crate) fn invalid(
-        field: impl Into<String>,
-        value: impl std::fmt::Display,
-        expected: impl Into<String>,
-    ) -> Self {
-        IdentifyError::InvalidParameter {
-            field: field.into(),
-            value: value.to_string(),
-            expected: expected.into(),
         }
     }
 
@@ -65,4 +46,4 @@ impl IdentifyError {
     }
 }
 
-crate::shaping::limits::out_of_range_into!(IdentifyError);
+crate::shaping::limits::field_error_of!(IdentifyError);

@@ -39,7 +39,7 @@ pub use score::{
     ScoreRow, SkippedMethod, parse_klipper_psd, remaining_vibration, score, shaper_vibration_ratio,
 };
 
-use crate::shaping::limits::Number;
+use crate::shaping::limits::{FieldError, Number};
 
 /// The free-decay part of a record and how to fit it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -146,16 +146,16 @@ pub fn identify(req: &IdentifyRequest) -> Result<IdentifyResult, IdentifyError> 
             },
         )?,
         (Some(_), None, None) => {
-            return Err(IdentifyError::Invalid {
+            return Err(IdentifyError::Field(FieldError::Rule {
                 field: "a".into(),
                 message: "expected a (a list of channels) beside t; got t alone".into(),
-            });
+            }));
         }
         (None, Some(_), None) => {
-            return Err(IdentifyError::Invalid {
+            return Err(IdentifyError::Field(FieldError::Rule {
                 field: "t".into(),
                 message: "expected t (sample times) beside a; got a alone".into(),
-            });
+            }));
         }
         _ => {
             let given: Vec<&str> = [
@@ -165,13 +165,13 @@ pub fn identify(req: &IdentifyRequest) -> Result<IdentifyResult, IdentifyError> 
             .into_iter()
             .filter_map(|(n, g)| g.then_some(n))
             .collect();
-            return Err(IdentifyError::Invalid {
+            return Err(IdentifyError::Field(FieldError::Rule {
                 field: "t".into(),
                 message: crate::shaping::limits::one_of(
                     &[("t and a", "JSON channels"), ("csv", "a CSV record")],
                     &given,
                 ),
-            });
+            }));
         }
     };
     let format = raw.format;

@@ -21,7 +21,7 @@ use super::error::IdentifyError;
 use super::limits;
 use super::psd::Psd;
 use super::{IdentifyRequest, identify};
-use crate::shaping::limits::Number;
+use crate::shaping::limits::{FieldError, Number};
 use crate::shaping::{self, DesignRequest, Method, Modes};
 
 type C64 = Complex<f64>;
@@ -324,10 +324,10 @@ fn check_psd(psd: &Psd) -> Result<(), IdentifyError> {
         BIN_POWER.check(&format!("psd.power[{k}]"), psd.power[k])?;
     }
     if psd.power.iter().all(|&p| p == 0.0) {
-        return Err(IdentifyError::Invalid {
+        return Err(IdentifyError::Field(FieldError::Rule {
             field: "psd.power".into(),
             message: "expected a spectrum with some power; got every bin zero".into(),
-        });
+        }));
     }
     Ok(())
 }
@@ -343,12 +343,12 @@ pub fn score(req: &ScoreRequest) -> Result<ScoreResult, IdentifyError> {
             let result = identify(id).map_err(|e| within("identify", e))?;
             if req.use_identified_modes.unwrap_or(true) {
                 if result.modes.is_empty() {
-                    return Err(IdentifyError::Invalid {
+                    return Err(IdentifyError::Field(FieldError::Rule {
                         field: "identify".into(),
                         message: "expected a record with at least one identified mode (or \
                                   use_identified_modes: false); got no modes"
                             .into(),
-                    });
+                    }));
                 }
                 design.modes = Modes::Shared(result.modes.clone());
             }
@@ -384,7 +384,7 @@ pub fn score(req: &ScoreRequest) -> Result<ScoreResult, IdentifyError> {
             .into_iter()
             .filter_map(|(n, g)| g.then_some(n))
             .collect();
-            return Err(IdentifyError::Invalid {
+            return Err(IdentifyError::Field(FieldError::Rule {
                 field: "psd".into(),
                 message: shaping::limits::one_of(
                     &[
@@ -394,7 +394,7 @@ pub fn score(req: &ScoreRequest) -> Result<ScoreResult, IdentifyError> {
                     ],
                     &given,
                 ),
-            });
+            }));
         }
     };
     check_psd(&psd)?;
@@ -537,15 +537,9 @@ pub fn score(req: &ScoreRequest) -> Result<ScoreResult, IdentifyError> {
 /// An identification error, with its field under `identify`.
 fn within(parent: &str, e: IdentifyError) -> IdentifyError {
     match e {
-        IdentifyError::InvalidParameter {
-            field,
-            value,
-            expected,
-        } => IdentifyError::InvalidParameter {
-            field: format!("{parent}.{field}"),
-            value,
-            expected,
-        },
+        IdentifyError::Field(f @ FieldError::OutOfRange(_)) => {
+            IdentifyError::Field(f.within(parent))
+        }
         other => other,
     }
 }

@@ -3,22 +3,16 @@
 use thiserror::Error;
 
 use crate::shaping::ShapingError;
+use crate::shaping::limits::FieldError;
 
 /// Everything that can go wrong in a simulation or a mode computation.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum RobotError {
-    /// A request field outside its documented range; `field` is its path in the request
-    /// (`robot.p1`, `simulation.duration`, `trajectory.position[1]`, `design.rho`).
-    #[error("{field} = {value} is out of range: expected {expected}")]
-    InvalidParameter {
-        field: String,
-        value: String,
-        expected: String,
-    },
-    /// Neither or both of `design` and `trajectory`: no value out of a range, so the
-    /// message says what is expected and what was given.
-    #[error("{message}")]
-    Invalid { field: String, message: String },
+    /// A request field out of its range (`field` is its path in the request: `robot.p1`,
+    /// `simulation.duration`, `trajectory.position[1]`, `design.rho`), or a rule between
+    /// fields broken (neither or both of `design` and `trajectory`).
+    #[error(transparent)]
+    Field(#[from] FieldError),
     /// The integration left the physical range (a state that is not finite or absurdly
     /// large). Never returned as NaN in a result: the simulation stops and says so.
     #[error("the simulation diverged at t = {time_s} s: {reason}")]
@@ -40,25 +34,11 @@ impl RobotError {
     /// The request field at fault, if the error is about one.
     pub fn field(&self) -> Option<&str> {
         match self {
-            RobotError::InvalidParameter { field, .. } | RobotError::Invalid { field, .. } => {
-                Some(field)
-            }
+            RobotError::Field(e) => Some(e.field()),
             RobotError::Shaping(e) => e.field(),
             _ => None,
         }
     }
-
-    pub(crate) fn invalid(
-        field: impl Into<String>,
-        value: impl std::fmt::Display,
-        expected: impl Into<String>,
-    ) -> Self {
-        RobotError::InvalidParameter {
-            field: field.into(),
-            value: value.to_string(),
-            expected: expected.into(),
-        }
-    }
 }
 
-crate::shaping::limits::out_of_range_into!(RobotError);
+crate::shaping::limits::field_error_of!(RobotError);

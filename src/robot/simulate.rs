@@ -8,6 +8,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use crate::progress::Progress;
+use crate::shaping::limits::FieldError;
 use crate::shaping::{self, DesignRequest, MotorTrajectory, ShapingError, limits};
 
 use super::controller::{Controller, Desired};
@@ -214,7 +215,7 @@ impl SimulationRequest {
         match (&self.design, &self.trajectory) {
             (None, Some(t)) => Ok(Move::Trajectory(t)),
             (Some(d), None) => Ok(Move::Design(d)),
-            (Some(_), Some(_)) | (None, None) => Err(RobotError::Invalid {
+            (Some(_), Some(_)) | (None, None) => Err(RobotError::Field(FieldError::Rule {
                 field: "design".into(),
                 message: limits::one_of(
                     &[
@@ -227,7 +228,7 @@ impl SimulationRequest {
                         &[]
                     },
                 ),
-            }),
+            })),
         }
     }
 

@@ -166,8 +166,8 @@ impl From<ShapingError> for AppError {
     fn from(e: ShapingError) -> Self {
         let message = e.to_string();
         match e {
-            ShapingError::InvalidParameter { field, .. } | ShapingError::Invalid { field, .. } => {
-                AppError::invalid("invalid_parameter", field, message)
+            ShapingError::Field(f) => {
+                AppError::invalid("invalid_parameter", f.field().to_string(), message)
             }
             ShapingError::Infeasible { .. } => {
                 AppError::new(StatusCode::UNPROCESSABLE_ENTITY, "infeasible", message)

@@ -28,8 +28,8 @@ impl From<RobotError> for AppError {
     fn from(e: RobotError) -> Self {
         let message = e.to_string();
         match e {
-            RobotError::InvalidParameter { field, .. } | RobotError::Invalid { field, .. } => {
-                AppError::invalid("invalid_parameter", field, message)
+            RobotError::Field(f) => {
+                AppError::invalid("invalid_parameter", f.field().to_string(), message)
             }
             RobotError::Diverged { .. } => {
                 AppError::new(StatusCode::UNPROCESSABLE_ENTITY, "diverged", message)

@@ -20,8 +20,8 @@ pub fn routes() -> OpenApiRouter<AppState> {
 impl From<SweepError> for AppError {
     fn from(e: SweepError) -> Self {
         match e {
-            SweepError::InvalidParameter { ref field, .. } => {
-                AppError::invalid("invalid_parameter", field.clone(), e.to_string())
+            SweepError::Field(f) => {
+                AppError::invalid("invalid_parameter", f.field().to_string(), f.to_string())
             }
             SweepError::Cancelled => AppError::new(StatusCode::CONFLICT, "cancelled", "cancelled"),
             SweepError::Shaping(s) => AppError::from(s).within("design"),

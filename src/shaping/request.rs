@@ -383,22 +383,69 @@ pub mod limits {
         pub expected: String,
     }
 
-    /// `From<OutOfRange>` for a layer's error, whose `InvalidParameter` variant has the same
-    /// `field`, `value` and `expected`, so `?` on a check names the field in that error.
-    macro_rules! out_of_range_into {
+    /// A request field at fault, the `Field` variant of every layer's error: a value out of
+    /// its range, or a rule between fields broken (exactly one of design and profile; a cap
+    /// the method cannot take), where no value is out of a range and the message says it all.
+    #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+    pub enum FieldError {
+        #[error("{0}")]
+        OutOfRange(OutOfRange),
+        #[error("{message}")]
+        Rule { field: String, message: String },
+    }
+
+    impl FieldError {
+        /// The field's path in the request.
+        pub fn field(&self) -> &str {
+            match self {
+                FieldError::OutOfRange(e) => &e.field,
+                FieldError::Rule { field, .. } => field,
+            }
+        }
+
+        /// The same error with its field named under `parent` (`rho` → `design.rho`).
+        pub fn within(self, parent: &str) -> Self {
+            match self {
+                FieldError::OutOfRange(e) => FieldError::OutOfRange(OutOfRange {
+                    field: format!("{parent}.{}", e.field),
+                    ..e
+                }),
+                FieldError::Rule { field, message } => FieldError::Rule {
+                    field: format!("{parent}.{field}"),
+                    message,
+                },
+            }
+        }
+    }
+
+    /// For a layer's error with a `Field(FieldError)` variant: `From<OutOfRange>` (so `?` on
+    /// a check names the field in that error), and its constructor `invalid(field, value,
+    /// expected)` of a value out of range.
+    macro_rules! field_error_of {
         ($error:ty) => {
             impl From<$crate::shaping::limits::OutOfRange> for $error {
                 fn from(e: $crate::shaping::limits::OutOfRange) -> Self {
-                    Self::InvalidParameter {
-                        field: e.field,
-                        value: e.value,
-                        expected: e.expected,
+                    Self::Field($crate::shaping::limits::FieldError::OutOfRange(e))
+                }
+            }
+
+            impl $error {
+                pub(crate) fn invalid(
+                    field: impl Into<String>,
+                    value: impl std::fmt::Display,
+                    expected: impl Into<String>,
+                ) -> Self {
+                    $crate::shaping::limits::OutOfRange {
+                        field: field.into(),
+                        value: value.to_string(),
+                        expected: expected.into(),
                     }
+                    .into()
                 }
             }
         };
     }
-    pub(crate) use out_of_range_into;
+    pub(crate) use field_error_of;
 
     impl std::fmt::Display for OutOfRange {
         fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -835,12 +882,12 @@ impl DesignRequest {
             Modes::Shared(m) => check_modes("modes", m)?,
             Modes::PerSegment(lists) => {
                 if self.basis != Basis::Versine || !self.method.is_fit() {
-                    return Err(ShapingError::Invalid {
+                    return Err(ShapingError::Field(FieldError::Rule {
                         field: "modes".into(),
                         message: "expected a single list of modes: per-segment lists are for \
                                   versine fits; got one list per segment"
                             .into(),
-                    });
+                    }));
                 }
                 if lists.len() != self.segments {
                     return Err(ShapingError::invalid(
@@ -873,13 +920,13 @@ impl DesignRequest {
             } else {
                 "max_window_magnitude"
             };
-            return Err(ShapingError::Invalid {
+            return Err(ShapingError::Field(FieldError::Rule {
                 field: field.into(),
                 message: format!(
                     "expected no {field} for this method: hard caps need method \
                      constrained_l2 or l1; got {field} set"
                 ),
-            });
+            }));
         }
         SAMPLE_RATE.check("sample_rate", self.sample_rate)?;
         if self.sample_rate * self.move_time > SAMPLES_MAX {

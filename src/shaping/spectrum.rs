@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 use super::cache::Source;
 use super::command::Shape;
 use super::design::window_frequencies;
+use super::limits::FieldError;
 use super::limits::Number;
 use super::output::{SpectrumOutput, SpectrumSeries, check_series, selects};
 use super::report::db;
@@ -287,7 +288,7 @@ pub(crate) fn spectrum_in(
             .into_iter()
             .filter_map(|(n, g)| g.then_some(n))
             .collect();
-            return Err(ShapingError::Invalid {
+            return Err(ShapingError::Field(FieldError::Rule {
                 field: "design".into(),
                 message: limits::one_of(
                     &[
@@ -296,7 +297,7 @@ pub(crate) fn spectrum_in(
                     ],
                     &given,
                 ),
-            });
+            }));
         }
     };
     // Only the series asked for are computed (a dB series needs its magnitude).

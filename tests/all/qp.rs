@@ -247,7 +247,7 @@ fn a_cached_design_is_marked_and_equals_a_fresh_solve() {
 
 #[test]
 fn l1_past_its_largest_rho_is_refused_up_front_and_below_it_solves() {
-    use cmdshape::shaping::limits::L1_RHO_MAX;
+    use cmdshape::shaping::limits::{FieldError, L1_RHO_MAX, OutOfRange};
     // Past L1_RHO_MAX neither solver settles (the active set's proximal rounds ran out at
     // 1e9, clarabel stopped with stationarity 1e-3..0.7): refused, naming the field, the
     // method and the range, for both bases and both solvers, in a design and in a sweep.
@@ -257,9 +257,11 @@ fn l1_past_its_largest_rho_is_refused_up_front_and_below_it_solves() {
                 let mut r = req(basis, Method::L1, rho);
                 r.solver = solver;
                 match design(&r) {
-                    Err(ShapingError::InvalidParameter {
-                        field, expected, ..
-                    }) => {
+                    Err(ShapingError::Field(FieldError::OutOfRange(OutOfRange {
+                        field,
+                        expected,
+                        ..
+                    }))) => {
                         assert_eq!(field, "rho");
                         assert!(
                             expected.starts_with("a number in [0, 1000000] for method l1"),
