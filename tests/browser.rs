@@ -1711,13 +1711,23 @@ fn identify_panel_upload_use_modes_simulate_modal() {
         "{text}"
     );
     assert_eq!(run.text("#err-simulate"), "");
+    // its acceleration over the run, drawn from the answer's own samples
+    let drawn = run.js("const p = document.getElementById('plot-sim-modal');
+         const u = window.cmdshape.draws.simModal;
+         return [p.hidden, u ? u.count : 0, p.querySelectorAll('canvas').length]");
+    assert_eq!(drawn[0], false, "{drawn}");
+    assert!(drawn[1].as_u64().unwrap() >= 1, "{drawn}");
+    assert!(drawn[2].as_u64().unwrap() >= 1, "{drawn}");
+    run.js("document.getElementById('sim-card').scrollIntoView()");
+    run.screenshot("modal-simulated");
     run.js("document.getElementById('card-identify').scrollIntoView()");
     run.screenshot("identify");
     // a design change marks the modal metrics as of an earlier design
     run.type_into("move_time", "2.5");
     run.wait(
         "the modal metrics marked stale",
-        "return document.getElementById('sim-modal').classList.contains('stale')",
+        "return document.getElementById('sim-modal').classList.contains('stale')
+             && document.getElementById('plot-sim-modal').classList.contains('stale')",
         10,
     );
     let severe: Vec<_> = run

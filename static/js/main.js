@@ -69,6 +69,7 @@ async function main() {
       simTorque: $("plot-sim-torque"),
       simLink: $("plot-sim-link"),
       simEe: $("plot-sim-ee"),
+      simModal: $("plot-sim-modal"),
       modes: $("plot-modes"),
       sens: $("plot-sens"),
     },

@@ -621,6 +621,7 @@ export function createPlots(el, callbacks) {
   const simTorque = mk("simTorque", 210);
   const simLink = mk("simLink", 210);
   const simEe = mk("simEe", 210);
+  const simModal = mk("simModal", 210);
   const sim = {
     draw({ sim: s, bangBang, torqueLimits, tolerance, moveTime, settlingTime, settled, bbSettlingTime, bbSettled, log = false }) {
       const t = s.t;
@@ -751,6 +752,29 @@ export function createPlots(el, callbacks) {
     },
     clear(msg) {
       for (const c of [simAngles, simTorque, simLink, simEe]) c.clear(msg);
+    },
+    /**
+     * A modal plant's answer (src/modal.rs): its absolute acceleration Σ g_i(−2ζ_i ω_i x_i' −
+     * ω_i² x_i) over the run (SPEC §7), the command's acceleration on a second axis, the
+     * command's end dotted: the residual is what rings after that line.
+     */
+    drawModal({ t, acceleration, command, commandEnd }) {
+      simModal.extra = { commandEnd };
+      simModal.render(
+        "modal",
+        () =>
+          baseOpts("t (s)", "plant acceleration (rad/s²)", {
+            series: [
+              { label: "t (s)" },
+              line("plant acceleration", COLORS.current, { width: 1.5 }),
+              line("command acceleration", COLORS.bang_bang, { width: 1, dash: dashed, scale: "cmd" }),
+            ],
+            scales: { x: { time: false }, cmd: {} },
+            axes: [axis("t (s)"), axis("plant acceleration (rad/s²)"), axis("command (rad/s²)", { scale: "cmd", side: 1, grid: { show: false } })],
+            hooks: { draw: [(u) => vline(u, simModal.extra.commandEnd, "#444", 1, dotted)] },
+          }),
+        [t, acceleration, command],
+      );
     },
   };
 

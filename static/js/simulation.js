@@ -62,7 +62,8 @@ function simulate(methods) {
  * The current design on the modal plant of the identified modes (gains 1; docs/identify.md
  * §4). Its result (src/modal.rs `ModalSimulationResult`) has no robot series: the panel
  * shows its `metrics` (residual_vibration, residual_percent, settling_time, settled) in
- * #sim-modal, the robot charts stay as they are.
+ * #sim-modal and its acceleration over the run in #plot-sim-modal; the robot charts stay as
+ * they are.
  */
 function simulateModal() {
   const plant = identifiedPlant();
@@ -98,6 +99,9 @@ function showModal(r, plant, s) {
   el.dataset.settled = m.settled;
   el.classList.remove("stale");
   el.hidden = false;
+  $("plot-sim-modal").hidden = false;
+  $("plot-sim-modal").classList.remove("stale");
+  plots.sim.drawModal({ t: r.series.t, acceleration: r.series.acceleration, command: r.series.command_acceleration, commandEnd: r.command_end });
 }
 
 /** Draws the current design's simulation if there is one, else marks the shown one stale. */
@@ -160,6 +164,7 @@ export function bind() {
       // the modal metrics are of the design simulated, no longer the current one
       if (!$("sim-modal").hidden && !$("sim-modal").classList.contains("stale")) {
         $("sim-modal").classList.add("stale");
+        $("plot-sim-modal").classList.add("stale");
         $("sim-modal").prepend("Of an earlier design — press Simulate for this one. ");
       }
     }
