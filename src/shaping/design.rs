@@ -100,16 +100,7 @@ pub(crate) fn fit_segment(
         })?;
         Ok(chol.solve(&g.rhs).as_slice().to_vec())
     };
-    let closed_report = |status: &str| SolverReport {
-        status: status.into(),
-        algorithm: "none".into(),
-        iterations: 0,
-        rounds: 0,
-        active_rows: 0,
-        kkt: None,
-        cached: false,
-        time_ms: start.elapsed().as_secs_f64() * 1e3,
-    };
+    let closed_report = |status: &str| SolverReport::without_qp(status, start);
     // closed_form divides by the continuous peak (SPEC §2, thesis eq. 3.8); the constrained
     // methods, whose box lives on the grid, by the grid peak, so the box just binds there.
     let normalise = |b: Vec<f64>| -> (Vec<f64>, f64) {
@@ -556,16 +547,7 @@ fn comparator(req: &DesignRequest, start: Instant) -> Result<Solved, ShapingErro
         fit_l2,
         fit_l1,
         objective: None,
-        report: SolverReport {
-            status: "closed_form".into(),
-            algorithm: "none".into(),
-            iterations: 0,
-            rounds: 0,
-            active_rows: 0,
-            kkt: None,
-            cached: false,
-            time_ms: start.elapsed().as_secs_f64() * 1e3,
-        },
+        report: SolverReport::without_qp("closed_form", start),
         warm: Vec::new(),
         shape,
     })

@@ -39,6 +39,23 @@ pub struct SolverReport {
     pub time_ms: f64,
 }
 
+impl SolverReport {
+    /// The report of a design that solved no QP (`status` `"closed_form"` or
+    /// `"unconstrained_optimum"`), which took the time since `start`.
+    pub(crate) fn without_qp(status: &str, start: std::time::Instant) -> Self {
+        SolverReport {
+            status: status.into(),
+            algorithm: "none".into(),
+            iterations: 0,
+            rounds: 0,
+            active_rows: 0,
+            kkt: None,
+            cached: false,
+            time_ms: start.elapsed().as_secs_f64() * 1e3,
+        }
+    }
+}
+
 /// Optimality conditions of a solved QP, each 0 at an exact optimum.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
