@@ -110,8 +110,17 @@ impl Server {
         }
     }
 
-    fn log(&self) -> String {
-        self.stderr.lock().unwrap().clone()
+    /// The server's stderr once it holds every one of `needles`, or as it is after `limit`:
+    /// a log line reaches the reader thread a little after the response it follows.
+    fn log_with(&self, needles: &[&str], limit: Duration) -> String {
+        let start = Instant::now();
+        loop {
+            let log = self.stderr.lock().unwrap().clone();
+            if needles.iter().all(|n| log.contains(n)) || start.elapsed() > limit {
+                return log;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
     }
 }
 
@@ -206,15 +215,19 @@ async fn the_binary_serves_over_tcp_and_stops_on_sigterm() {
     .unwrap();
     assert_eq!(status, StatusCode::ACCEPTED);
 
-    let log_before = server.log();
+    // One log line per request, with its status and latency.
+    let needles = [
+        "finished processing request",
+        "status=200",
+        "status=413",
+        "status=202",
+        "latency=",
+    ];
+    let log_before = server.log_with(&needles, Duration::from_secs(10));
     let status = server.terminate(Duration::from_secs(10));
     assert!(status.success(), "exit status {status}");
-    // One log line per request, with its status and latency.
     assert!(
-        log_before.contains("finished processing request")
-            && log_before.contains("status=200")
-            && log_before.contains("status=413")
-            && log_before.contains("latency="),
+        needles.iter().all(|n| log_before.contains(n)),
         "{log_before}"
     );
 }
