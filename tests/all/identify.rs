@@ -710,21 +710,18 @@ fn noise_only_axes_report_no_modes_and_a_low_skirt_hides_none() {
             .collect()
     };
 
+    let assert_dead_and_noise_axes_silent = |r: &cmdshape::identify::IdentifyResult| {
+        for ch in &r.channels[1..] {
+            assert!(ch.modes.is_empty(), "{}: {:?}", ch.name, ch.modes);
+        }
+    };
+
     let r = identify(&request(None)).unwrap();
     assert_eq!(r.segment, 2048);
     let x_modes = hz(&r.channels[0].modes);
     assert_eq!(x_modes.len(), 1, "x: {x_modes:?}");
     assert!((x_modes[0].0 - 42.0).abs() < 0.5, "x: {x_modes:?}");
-    assert!(
-        r.channels[1].modes.is_empty(),
-        "y: {:?}",
-        r.channels[1].modes
-    );
-    assert!(
-        r.channels[2].modes.is_empty(),
-        "z: {:?}",
-        r.channels[2].modes
-    );
+    assert_dead_and_noise_axes_silent(&r);
     assert_eq!(r.modes.len(), 1, "merged: {:?}", r.modes);
 
     let r = identify(&request(Some(FreeDecayOptions {
@@ -740,16 +737,7 @@ fn noise_only_axes_report_no_modes_and_a_low_skirt_hides_none() {
         x_modes.iter().any(|&(f, _)| (f - 0.7).abs() < 0.03 * 0.7),
         "x, free decay: {x_modes:?}"
     );
-    assert!(
-        r.channels[1].modes.is_empty(),
-        "y: {:?}",
-        r.channels[1].modes
-    );
-    assert!(
-        r.channels[2].modes.is_empty(),
-        "z: {:?}",
-        r.channels[2].modes
-    );
+    assert_dead_and_noise_axes_silent(&r);
     assert_eq!(r.modes.len(), 2, "merged: {:?}", r.modes);
 }
 
