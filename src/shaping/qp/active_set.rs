@@ -155,9 +155,18 @@ pub(crate) const FEASIBILITY_TOL: f64 = 1e-10;
 /// n_p counts as in the span of the active normals when the part of it outside, in the
 /// metric of G⁻¹, is below this fraction of the whole (squared).
 const DEPENDENCE_TOL: f64 = 1e-20;
-/// The coarse scan's stride, and the size of a block it is used on.
-const COARSE: usize = 8;
+/// The coarse scan's stride, and the size of a block it is used on; how far either side of
+/// a coarse hit the scan refines it, and how far either side of an active row it looks when
+/// the coarse rows all hold. Any violated bound keeps the method correct, and a full scan
+/// ends every solve, so these trade only work. On the grid's 1000 half-grid rows (L = 20,
+/// N = 2000) strides 8–32 and widths 1–31 changed the cold iterations by at most 13 %; 16, 6
+/// and 4 took about 10 % fewer instructions than 8, 7, 7 over the 25 ρ of `cargo bench
+/// --bench shaping` (callgrind), and a near-active width below 4 misses the small shifts of
+/// a warm-started set (a warm `constrained_l2` sweep then iterates as much as cold solves).
+const COARSE: usize = 16;
 const COARSE_MIN_ROWS: usize = 256;
+const REFINE: usize = 6;
+const NEAR_ACTIVE: usize = 4;
 /// A multiplier below −this × the largest one is negative.
 const MULTIPLIER_TOL: f64 = 1e-12;
 /// Method-then-recompute rounds before giving up (module docs).
@@ -193,21 +202,45 @@ pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
-/// v ← R⁻¹ v for the upper-triangular top-left q × q block of R (back substitution).
-fn upper_solve(R: &DMatrix<f64>, q: usize, v: &mut [f64]) {
-    for i in (0..q).rev() {
-        let col = R.column(i);
-        let vi = v[i] / col[i];
-        v[i] = vi;
-        for (vk, rk) in v[..i].iter_mut().zip(col.iter()) {
-            *vk -= rk * vi;
-        }
+/// y ← y + a x.
+fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
     }
 }
 
-/// Rotate columns i and k of m: (mᵢ, m_k) ← (c mᵢ + s m_k, −s mᵢ + c m_k).
-fn rotate_columns(m: &mut DMatrix<f64>, i: usize, k: usize, c: f64, s: f64) {
-    let (mut a, mut b) = m.columns_range_pair_mut(i, k);
+/// out ← M x for a column-major M with `out.len()` rows (a sum of scaled columns: the
+/// inner loop runs down a contiguous column and vectorises).
+fn mat_vec(m: &[f64], x: &[f64], out: &mut [f64]) {
+    out.fill(0.0);
+    for (col, &xj) in m.chunks_exact(out.len()).zip(x) {
+        axpy(out, xj, col);
+    }
+}
+
+/// v ← R⁻¹ v for the upper-triangular top-left q × q block of the column-major n × n R
+/// (back substitution).
+fn upper_solve(R: &[f64], n: usize, q: usize, v: &mut [f64]) {
+    for i in (0..q).rev() {
+        let col = &R[i * n..i * n + i + 1];
+        let vi = v[i] / col[i];
+        v[i] = vi;
+        axpy(&mut v[..i], -vi, &col[..i]);
+    }
+}
+
+/// v ← R⁻ᵀ v for the same block (forward substitution: column i of R holds row i of Rᵀ).
+fn upper_tr_solve(R: &[f64], n: usize, q: usize, v: &mut [f64]) {
+    for i in 0..q {
+        let col = &R[i * n..i * n + i + 1];
+        v[i] = (v[i] - dot(&col[..i], &v[..i])) / col[i];
+    }
+}
+
+/// Rotate the adjacent columns i and i + 1 of the column-major m (n rows):
+/// (mᵢ, mᵢ₊₁) ← (c mᵢ + s mᵢ₊₁, −s mᵢ + c mᵢ₊₁).
+fn rotate_columns(m: &mut [f64], n: usize, i: usize, c: f64, s: f64) {
+    let (a, b) = m[i * n..(i + 2) * n].split_at_mut(n);
     for (x, y) in a.iter_mut().zip(b.iter_mut()) {
         let (p, q) = (*x, *y);
         *x = c * p + s * q;
@@ -230,29 +263,33 @@ impl Worst {
     };
 }
 
-/// The solver: the problem and the factors of the current active set.
+/// The solver: the problem and the factors of the current active set. The factors and
+/// work vectors are plain column-major slices: at n ≈ 20 the iterations are a few hundred
+/// flops each, and generic matrix iterators would cost more than the arithmetic.
 pub(crate) struct Solver<'a> {
     n: usize,
-    a: DVector<f64>,
+    a: Vec<f64>,
     blocks: &'a [RowBlock<'a>],
     /// First row of each block (rows numbered across blocks), then the total.
     starts: Vec<usize>,
-    /// J = R_G⁻¹ Q (n × n).
-    J: DMatrix<f64>,
-    /// Columns 0..q: the upper-triangular R of the active normals.
-    R: DMatrix<f64>,
+    /// J = R_G⁻¹ Q, n × n column-major: column i is `J[i n..(i + 1) n]`.
+    J: Vec<f64>,
+    /// n × n column-major; columns 0..q hold the upper-triangular R of the active normals.
+    R: Vec<f64>,
     active: Vec<Bound>,
     u: Vec<f64>,
     is_active: Vec<bool>,
-    x: DVector<f64>,
+    x: Vec<f64>,
     iterations: u32,
     /// Work vectors of an iteration (n each): the entering normal n_p, d = Jᵀn_p, the
-    /// primal step z, the dual step r (first q entries); and the scan's products.
-    np: DVector<f64>,
-    d: DVector<f64>,
-    z: DVector<f64>,
+    /// primal step z, the dual step r (first q entries); the scan's products and the
+    /// active rows of a block.
+    np: Vec<f64>,
+    d: Vec<f64>,
+    z: Vec<f64>,
     r: Vec<f64>,
-    values: DVector<f64>,
+    values: Vec<f64>,
+    centres: Vec<usize>,
 }
 
 impl<'a> Solver<'a> {
@@ -273,23 +310,25 @@ impl<'a> Solver<'a> {
             total += b.matrix.nrows();
         }
         starts.push(total);
+        let largest = blocks.iter().map(|b| b.matrix.nrows()).max().unwrap_or(0);
         Some(Solver {
             n,
-            a: DVector::zeros(n),
+            a: vec![0.0; n],
             blocks,
             starts,
-            J,
-            R: DMatrix::zeros(n, n),
+            J: J.as_slice().to_vec(),
+            R: vec![0.0; n * n],
             active: Vec::new(),
             u: Vec::new(),
             is_active: vec![false; total],
-            x: DVector::zeros(n),
+            x: vec![0.0; n],
             iterations: 0,
-            np: DVector::zeros(n),
-            d: DVector::zeros(n),
-            z: DVector::zeros(n),
+            np: vec![0.0; n],
+            d: vec![0.0; n],
+            z: vec![0.0; n],
             r: vec![0.0; n],
-            values: DVector::zeros(0),
+            values: Vec::with_capacity(largest),
+            centres: Vec::new(),
         })
     }
 
@@ -318,24 +357,23 @@ impl<'a> Solver<'a> {
         b.expect("an active or violated bound exists")
     }
 
-    /// n_p of a one-sided constraint into `self.np`, and its bound b.
-    fn load_normal(&mut self, c: Bound) -> f64 {
-        let (row, _, _) = self.row(c.row);
+    /// n_p of a one-sided constraint into `self.np`, and its bound b; None for an absent
+    /// bound.
+    fn load_normal(&mut self, c: Bound) -> Option<f64> {
+        let (row, lo, hi) = self.row(c.row);
+        let b = if c.upper { hi.map(|h| -h) } else { lo }?;
         let sign = if c.upper { -1.0 } else { 1.0 };
         for (v, &p) in self.np.iter_mut().zip(row) {
             *v = sign * p;
         }
-        self.bound(c)
+        Some(b)
     }
 
-    /// (n, b) of a one-sided constraint nᵀx ≥ b; None for an absent bound.
-    fn constraint(&self, c: Bound) -> Option<(DVector<f64>, f64)> {
-        let (row, lo, hi) = self.row(c.row);
-        let v = DVector::from_column_slice(row);
-        if c.upper {
-            hi.map(|h| (-v, -h))
-        } else {
-            lo.map(|l| (v, l))
+    /// d ← Jᵀ n_p.
+    fn project_normal(&mut self) {
+        let n = self.n;
+        for (di, col) in self.d.iter_mut().zip(self.J.chunks_exact(n)) {
+            *di = dot(col, &self.np);
         }
     }
 
@@ -367,90 +405,93 @@ impl<'a> Solver<'a> {
     /// The local rows `range` of block `k` counted into `w`, each by its row-major copy.
     fn scan_rows(&self, w: &mut Worst, k: usize, range: std::ops::Range<usize>) {
         let b = &self.blocks[k];
-        let x = self.x.as_slice();
         for local in range {
-            let v = dot(&b.rows[local * self.n..(local + 1) * self.n], x);
+            let v = dot(&b.rows[local * self.n..(local + 1) * self.n], &self.x);
             self.consider(w, b, self.starts[k] + local, v);
         }
+    }
+
+    /// The rows of the column-major `m` (every `stride`-th row of block `k`, from its
+    /// first) counted into `w`: one product M x, then a pass over its values.
+    fn scan_matrix(&mut self, w: &mut Worst, k: usize, m: &DMatrix<f64>, stride: usize) {
+        let mut values = std::mem::take(&mut self.values);
+        values.resize(m.nrows(), 0.0);
+        mat_vec(m.as_slice(), &self.x, &mut values);
+        let (b, start) = (&self.blocks[k], self.starts[k]);
+        for (c, &v) in values.iter().enumerate() {
+            self.consider(w, b, start + c * stride, v);
+        }
+        self.values = values;
     }
 
     /// A violated bound of a row not in the active set, or None when every bound holds.
     /// Any violated bound keeps the method correct (Goldfarb & Idnani, §3); the most
     /// violated makes the most progress. A block with many rows (the grid, whose rows vary
     /// smoothly) is scanned on every `COARSE`-th row first and the worst found is refined
-    /// among its neighbours; when the coarse rows all hold, the rows within `COARSE` of the
-    /// block's active rows (where the profile peaks, and where a violation between coarse
-    /// rows appears as the active set shifts); only when those hold too is every row scanned.
+    /// among its `REFINE` neighbours; when the coarse rows all hold, the rows within
+    /// `NEAR_ACTIVE` of the block's active rows (where the profile peaks, and where a
+    /// violation between coarse rows appears as the active set shifts); only when those hold
+    /// too is every row scanned.
     fn most_violated(&mut self) -> Option<Bound> {
         let mut best = Worst::NONE;
-        let mut values = std::mem::take(&mut self.values);
-        for (k, b) in self.blocks.iter().enumerate() {
+        let blocks: &'a [RowBlock<'a>] = self.blocks;
+        for (k, b) in blocks.iter().enumerate() {
             let rows = b.matrix.nrows();
             let mut found = Worst::NONE;
             if let Some(coarse) = &b.coarse {
-                let start = self.starts[k];
-                values.resize_vertically_mut(coarse.nrows(), 0.0);
-                coarse.mul_to(&self.x, &mut values);
-                for (c, &v) in values.iter().enumerate() {
-                    self.consider(&mut found, b, start + c * COARSE, v);
-                }
+                self.scan_matrix(&mut found, k, coarse, COARSE);
                 if let Some(hit) = found.bound {
-                    let centre = hit.row - start;
-                    let range = centre.saturating_sub(COARSE - 1)..(centre + COARSE).min(rows);
+                    let centre = hit.row - self.starts[k];
+                    let range = centre.saturating_sub(REFINE)..(centre + REFINE + 1).min(rows);
                     self.scan_rows(&mut found, k, range);
                 } else {
-                    self.scan_near_active(&mut found, k, COARSE - 1);
+                    self.scan_near_active(&mut found, k, NEAR_ACTIVE);
                 }
             }
             if found.bound.is_none() {
-                let start = self.starts[k];
-                values.resize_vertically_mut(rows, 0.0);
-                b.matrix.mul_to(&self.x, &mut values);
-                for (local, &v) in values.iter().enumerate() {
-                    self.consider(&mut found, b, start + local, v);
-                }
+                self.scan_matrix(&mut found, k, &b.matrix, 1);
             }
             if found.score > best.score {
                 best = found;
             }
         }
-        self.values = values;
         best.bound
     }
 
     /// The rows within `width` of block `k`'s active rows counted into `w` (overlapping
     /// neighbourhoods merged).
-    fn scan_near_active(&self, w: &mut Worst, k: usize, width: usize) {
+    fn scan_near_active(&mut self, w: &mut Worst, k: usize, width: usize) {
         let start = self.starts[k];
         let rows = self.starts[k + 1] - start;
-        let mut centres: Vec<usize> = self
-            .active
-            .iter()
-            .filter(|c| (start..start + rows).contains(&c.row))
-            .map(|c| c.row - start)
-            .collect();
+        let mut centres = std::mem::take(&mut self.centres);
+        centres.clear();
+        centres.extend(
+            self.active
+                .iter()
+                .filter(|c| (start..start + rows).contains(&c.row))
+                .map(|c| c.row - start),
+        );
         centres.sort_unstable();
         let mut next = 0;
-        for c in centres {
+        for &c in &centres {
             let range = c.saturating_sub(width).max(next)..(c + width + 1).min(rows);
             next = range.end.max(next);
             self.scan_rows(w, k, range);
         }
+        self.centres = centres;
     }
 
-    /// Add constraint with d = Jᵀ n to the active set: rotate d[q..] into d[q] (columns of J
-    /// rotate alike), then d[..=q] is R's new column.
-    fn add(&mut self, c: Bound, d: &mut DVector<f64>, u: f64) {
-        let q = self.active.len();
-        for i in (q + 1..self.n).rev() {
-            let (cs, sn, r) = givens(d[i - 1], d[i]);
-            d[i - 1] = r;
-            d[i] = 0.0;
-            rotate_columns(&mut self.J, i - 1, i, cs, sn);
+    /// Add constraint c with d = Jᵀ n (in `self.d`) to the active set: rotate d[q..] into
+    /// d[q] (columns of J rotate alike), then d[..=q] is R's new column.
+    fn add(&mut self, c: Bound, u: f64) {
+        let (n, q) = (self.n, self.active.len());
+        for i in (q + 1..n).rev() {
+            let (cs, sn, r) = givens(self.d[i - 1], self.d[i]);
+            self.d[i - 1] = r;
+            self.d[i] = 0.0;
+            rotate_columns(&mut self.J, n, i - 1, cs, sn);
         }
-        for i in 0..=q {
-            self.R[(i, q)] = d[i];
-        }
+        self.R[q * n..q * n + q + 1].copy_from_slice(&self.d[..=q]);
         self.active.push(c);
         self.u.push(u);
         self.is_active[c.row] = true;
@@ -459,54 +500,49 @@ impl<'a> Solver<'a> {
     /// Drop the k-th active constraint: shift R's columns left and restore its triangle by
     /// rotating rows (j, j+1), the columns of J alike.
     fn drop(&mut self, k: usize) {
-        let q = self.active.len();
+        let (n, q) = (self.n, self.active.len());
         for j in k..q - 1 {
-            for i in 0..=j + 1 {
-                self.R[(i, j)] = self.R[(i, j + 1)];
-            }
+            self.R.copy_within((j + 1) * n..(j + 1) * n + j + 2, j * n);
         }
-        for i in 0..self.n {
-            self.R[(i, q - 1)] = 0.0;
-        }
+        self.R[(q - 1) * n..q * n].fill(0.0);
         for j in k..q - 1 {
-            let (cs, sn, r) = givens(self.R[(j, j)], self.R[(j + 1, j)]);
-            self.R[(j, j)] = r;
-            self.R[(j + 1, j)] = 0.0;
+            let (cs, sn, r) = givens(self.R[j * n + j], self.R[j * n + j + 1]);
+            self.R[j * n + j] = r;
+            self.R[j * n + j + 1] = 0.0;
             for col in j + 1..q - 1 {
-                let (x, y) = (self.R[(j, col)], self.R[(j + 1, col)]);
-                self.R[(j, col)] = cs * x + sn * y;
-                self.R[(j + 1, col)] = -sn * x + cs * y;
+                let (x, y) = (self.R[col * n + j], self.R[col * n + j + 1]);
+                self.R[col * n + j] = cs * x + sn * y;
+                self.R[col * n + j + 1] = -sn * x + cs * y;
             }
-            rotate_columns(&mut self.J, j, j + 1, cs, sn);
+            rotate_columns(&mut self.J, n, j, cs, sn);
         }
         self.is_active[self.active[k].row] = false;
         self.active.remove(k);
         self.u.remove(k);
     }
 
-    /// R⁻¹ v or R⁻ᵀ v on the active q × q triangle.
-    fn tri_solve(&self, v: &[f64], transpose: bool) -> DVector<f64> {
-        let q = self.active.len();
-        let r = self.R.view((0, 0), (q, q));
-        let v = DVector::from_column_slice(v);
-        let out = if transpose {
-            r.tr_solve_upper_triangular(&v)
-        } else {
-            r.solve_upper_triangular(&v)
-        };
-        out.unwrap_or_else(|| DVector::from_element(q, f64::NAN))
-    }
-
-    /// Recompute x and the multipliers from the factors of the active set (module docs).
+    /// Recompute x and the multipliers from the factors of the active set (module docs):
+    /// with w = Jᵀa and y = R⁻ᵀb_A, x = J₁y − J₂w₂ and u = R⁻¹(y + w₁). A zero on R's
+    /// diagonal (a dependent set) leaves non-finite multipliers, which the caller drops.
     fn recompute(&mut self) {
-        let q = self.active.len();
-        let b: Vec<f64> = self.active.iter().map(|&c| self.bound(c)).collect();
-        let y1 = self.tri_solve(&b, true);
-        let J1 = self.J.columns(0, q);
-        let J2 = self.J.columns(q, self.n - q);
-        self.x = J1 * &y1 - J2 * J2.tr_mul(&self.a);
-        let rhs = &y1 + J1.tr_mul(&self.a);
-        self.u = self.tri_solve(rhs.as_slice(), false).as_slice().to_vec();
+        let (n, q) = (self.n, self.active.len());
+        let mut y: Vec<f64> = self.active.iter().map(|&c| self.bound(c)).collect();
+        upper_tr_solve(&self.R, n, q, &mut y);
+        let w: Vec<f64> = self
+            .J
+            .chunks_exact(n)
+            .map(|col| dot(col, &self.a))
+            .collect();
+        self.x.fill(0.0);
+        for (i, col) in self.J.chunks_exact(n).enumerate() {
+            let weight = if i < q { y[i] } else { -w[i] };
+            axpy(&mut self.x, weight, col);
+        }
+        for (yi, wi) in y.iter_mut().zip(&w) {
+            *yi += wi;
+        }
+        upper_solve(&self.R, n, q, &mut y);
+        self.u = y;
     }
 
     /// Factor in a warm-start set: each bound enters if its normal is independent of those
@@ -516,14 +552,15 @@ impl<'a> Solver<'a> {
             if c.row >= self.rows() || self.is_active[c.row] || self.active.len() == self.n {
                 continue;
             }
-            let Some((nv, _)) = self.constraint(c) else {
+            if self.load_normal(c).is_none() {
                 continue;
-            };
-            let mut d = self.J.tr_mul(&nv);
+            }
+            self.project_normal();
             let q = self.active.len();
-            let outside = d.rows(q, self.n - q).norm_squared();
-            if outside > DEPENDENCE_TOL.sqrt() * d.norm_squared() {
-                self.add(c, &mut d, 0.0);
+            let outside: f64 = self.d[q..].iter().map(|v| v * v).sum();
+            let whole: f64 = self.d.iter().map(|v| v * v).sum();
+            if outside > DEPENDENCE_TOL.sqrt() * whole {
+                self.add(c, 0.0);
             }
         }
     }
@@ -531,7 +568,7 @@ impl<'a> Solver<'a> {
     /// Solve for the linear term `a`, from the current active set (empty, a warm start, or
     /// the optimum of a previous `a`: the factors depend on G and the set only).
     pub fn solve(&mut self, a: &DVector<f64>, max_iterations: u32, progress: &Progress) -> Outcome {
-        self.a.copy_from(a);
+        self.a.copy_from_slice(a.as_slice());
         self.iterations = 0;
         // Rounds: the method, then x and u recomputed from the final factors; rounding there
         // can leave a multiplier a hair below zero or a bound a hair past its tolerance, and
@@ -545,7 +582,7 @@ impl<'a> Solver<'a> {
             let dual_ok = self.u.iter().all(|&u| u >= -MULTIPLIER_TOL * umax);
             if dual_ok && self.most_violated().is_none() {
                 return Outcome::Optimal {
-                    x: self.x.as_slice().to_vec(),
+                    x: self.x.clone(),
                     active: self
                         .active
                         .iter()
@@ -579,8 +616,9 @@ impl<'a> Solver<'a> {
                 None => break,
             }
         }
+        let n = self.n;
         while let Some(p) = self.most_violated() {
-            let bp = self.load_normal(p);
+            let bp = self.load_normal(p).expect("a violated bound exists");
             let mut up = 0.0;
             loop {
                 self.iterations += 1;
@@ -592,13 +630,17 @@ impl<'a> Solver<'a> {
                         iterations: self.iterations,
                     });
                 }
-                let (n, q) = (self.n, self.active.len());
-                self.J.tr_mul_to(&self.np, &mut self.d);
-                let d2 = self.d.rows(q, n - q);
-                self.z.gemv(1.0, &self.J.columns(q, n - q), &d2, 0.0);
-                let zn = d2.norm_squared();
-                self.r[..q].copy_from_slice(&self.d.as_slice()[..q]);
-                upper_solve(&self.R, q, &mut self.r[..q]);
+                let q = self.active.len();
+                self.project_normal();
+                // z = J₂ d₂, the primal step; r = R⁻¹ d₁, the dual step.
+                self.z.fill(0.0);
+                for (col, &di) in self.J.chunks_exact(n).zip(&self.d).skip(q) {
+                    axpy(&mut self.z, di, col);
+                }
+                let zn: f64 = self.d[q..].iter().map(|v| v * v).sum();
+                let dn: f64 = zn + self.d[..q].iter().map(|v| v * v).sum::<f64>();
+                self.r[..q].copy_from_slice(&self.d[..q]);
+                upper_solve(&self.R, n, q, &mut self.r[..q]);
                 let r = &self.r[..q];
                 // Partial step: the first multiplier of A to reach zero.
                 let mut t1 = f64::INFINITY;
@@ -613,8 +655,8 @@ impl<'a> Solver<'a> {
                     }
                 }
                 // Full step: p tight.
-                let slack = self.np.dot(&self.x) - bp;
-                let t2 = if zn <= DEPENDENCE_TOL * self.d.norm_squared() {
+                let slack = dot(&self.np, &self.x) - bp;
+                let t2 = if zn <= DEPENDENCE_TOL * dn {
                     f64::INFINITY
                 } else {
                     -slack / zn
@@ -627,16 +669,14 @@ impl<'a> Solver<'a> {
                 }
                 let t = t1.min(t2);
                 if t2.is_finite() {
-                    self.x.axpy(t, &self.z, 1.0);
+                    axpy(&mut self.x, t, &self.z);
                 }
                 for (u, rj) in self.u.iter_mut().zip(r) {
                     *u -= t * rj;
                 }
                 up += t;
                 if t2 <= t1 {
-                    let mut d = std::mem::take(&mut self.d);
-                    self.add(p, &mut d, up);
-                    self.d = d;
+                    self.add(p, up);
                     break;
                 }
                 self.drop(k.expect("a finite partial step has a blocking constraint"));
