@@ -45,6 +45,37 @@ fn gains(g: &Grid, omegas: &[f64], seg_time: f64) -> (DMatrix<f64>, DMatrix<f64>
     (h, hw)
 }
 
+/// Coefficients B with their values f on the half grid ([`Grid::values`]): one product
+/// serves the grid peak, the continuous peak and the L1 fit error of a design.
+struct OnGrid {
+    b: Vec<f64>,
+    f: Vec<f64>,
+}
+
+impl OnGrid {
+    fn new(g: &Grid, b: Vec<f64>) -> Self {
+        let f = g.values(&b);
+        OnGrid { b, f }
+    }
+
+    /// max_j |f(τ_j)|.
+    fn peak(&self) -> f64 {
+        self.f.iter().fold(0.0_f64, |m, v| m.max(v.abs()))
+    }
+
+    /// B / sf (f alike: the values of B / sf to rounding), and sf.
+    fn scaled(self, sf: f64) -> (OnGrid, f64) {
+        let divide = |v: Vec<f64>| v.into_iter().map(|x| x / sf).collect();
+        (
+            OnGrid {
+                b: divide(self.b),
+                f: divide(self.f),
+            },
+            sf,
+        )
+    }
+}
+
 /// One fitted segment (RS: the whole move).
 pub(crate) struct FittedSegment {
     pub coefficients: Vec<f64>,
@@ -65,9 +96,9 @@ fn fit_l2(g: &Grid, b: &[f64]) -> f64 {
     ((v.transpose() * &g.gram * &v)[0] - 2.0 * g.rhs.dot(&v) + 1.0).max(0.0)
 }
 
-/// (1/N) Σ_j |u_j − f_j| over the full grid (u = +1 on the half grid).
-fn fit_l1(g: &Grid, b: &[f64]) -> f64 {
-    let f = g.values(b);
+/// (1/N) Σ_j |u_j − f_j| over the full grid (u = +1 on the half grid), from f on the half
+/// grid.
+fn fit_l1(g: &Grid, f: &[f64]) -> f64 {
     f.iter()
         .zip(&g.weight)
         .map(|(v, w)| w * (1.0 - v).abs())
@@ -103,14 +134,14 @@ pub(crate) fn fit_segment(
     let closed_report = |status: &str| SolverReport::without_qp(status, start);
     // closed_form divides by the continuous peak (SPEC §2, thesis eq. 3.8); the constrained
     // methods, whose box lives on the grid, by the grid peak, so the box just binds there.
-    let normalise = |b: Vec<f64>| -> (Vec<f64>, f64) {
-        let sf = g.continuous_peak(&b);
-        (b.iter().map(|x| x / sf).collect(), sf)
+    let normalise = |b: Vec<f64>| {
+        let p = OnGrid::new(g, b);
+        let sf = g.continuous_peak(&p.b, &p.f);
+        p.scaled(sf)
     };
-    let grid_peak = |b: &[f64]| g.values(b).iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-    let normalise_on_grid = |b: Vec<f64>| -> (Vec<f64>, f64) {
-        let sf = grid_peak(&b);
-        (b.iter().map(|x| x / sf).collect(), sf)
+    let normalise_on_grid = |p: OnGrid| {
+        let sf = p.peak();
+        p.scaled(sf)
     };
     let scale_cap = req.max_scale.map(|gmax| match g.basis {
         Basis::RampedSinusoid => (g.alphas.iter().map(|a| 1.0 / a).collect(), 3.0 / gmax),
@@ -137,13 +168,13 @@ pub(crate) fn fit_segment(
             // constrained_l2 whose unconstrained optimum is feasible: that optimum is the
             // QP's (convexity), so it returns exactly the closed-form design (SPEC §2).
             if fit == Fit::L2 && req.max_scale.is_none() && req.max_window_magnitude.is_none() {
-                let b = closed_form()?;
-                if grid_peak(&b) <= 1.0 {
-                    let objective = fit_l2(g, &b) + penalty(&b);
+                let p = OnGrid::new(g, closed_form()?);
+                if p.peak() <= 1.0 {
+                    let objective = fit_l2(g, &p.b) + penalty(&p.b);
                     let report = closed_report("unconstrained_optimum");
                     return Ok(finish(
                         g,
-                        normalise_on_grid(b),
+                        normalise_on_grid(p),
                         objective,
                         report,
                         WarmStart::default(),
@@ -180,10 +211,11 @@ pub(crate) fn fit_segment(
                 rows: sol.rows,
                 b: sol.b.clone(),
             };
-            let b = if grid_peak(&sol.b) < 1.0 - 1e-6 && req.max_window_magnitude.is_none() {
-                normalise_on_grid(sol.b)
+            let p = OnGrid::new(g, sol.b);
+            let b = if p.peak() < 1.0 - 1e-6 && req.max_window_magnitude.is_none() {
+                normalise_on_grid(p)
             } else {
-                (sol.b, 1.0)
+                (p, 1.0)
             };
             (b, sol.objective, report, warm)
         }
@@ -194,17 +226,17 @@ pub(crate) fn fit_segment(
 
 fn finish(
     g: &Grid,
-    (coefficients, normalisation): (Vec<f64>, f64),
+    (profile, normalisation): (OnGrid, f64),
     objective: f64,
     report: SolverReport,
     warm: WarmStart,
 ) -> FittedSegment {
     FittedSegment {
         normalisation,
-        peak: g.continuous_peak(&coefficients),
-        fit_l2: fit_l2(g, &coefficients),
-        fit_l1: fit_l1(g, &coefficients),
-        coefficients,
+        peak: g.continuous_peak(&profile.b, &profile.f),
+        fit_l2: fit_l2(g, &profile.b),
+        fit_l1: fit_l1(g, &profile.f),
+        coefficients: profile.b,
         objective,
         report,
         warm,

@@ -4,9 +4,10 @@
 //! ∫ Φ_l Φ_m and the vector ∫ u Φ_l of the exact L2 fit, and the linear term of the L1 fit.
 
 use std::collections::HashMap;
+use std::f64::consts::TAU;
 use std::sync::{Arc, Mutex, OnceLock};
 
-use super::qp::active_set::ScanMatrices;
+use super::qp::active_set::{ScanMatrices, dot};
 
 use nalgebra::{DMatrix, DVector};
 
@@ -48,55 +49,81 @@ impl Grid {
         }
     }
 
-    /// (f, f', f'') of Σ B_l Φ_l at τ.
+    /// (f, f', f'') of Σ B_l Φ_l at τ (SPEC §1.1, §1.2): one sin/cos per harmonic for the
+    /// ramped sinusoid (`basis::rs_phi` and `rs_phi_derivatives` from the same pair), one in
+    /// all for the versine, whose angles 2πlτ step by angle addition.
     pub fn eval_with_derivatives(&self, b: &[f64], tau: f64) -> (f64, f64, f64) {
         let (mut f, mut d1, mut d2) = (0.0, 0.0, 0.0);
-        for (l, &bl) in b.iter().enumerate() {
-            let (p, (q1, q2)) = match self.basis {
-                Basis::RampedSinusoid => {
-                    let a = self.alphas[l];
-                    (basis::rs_phi(a, tau), basis::rs_phi_derivatives(a, tau))
+        match self.basis {
+            Basis::RampedSinusoid => {
+                for (&bl, &a) in b.iter().zip(&self.alphas) {
+                    let (s, c) = (a * tau).sin_cos();
+                    f += bl * ((0.5 - tau) / a + s / (a * a) - c / (2.0 * a));
+                    d1 += bl * ((c - 1.0) / a + 0.5 * s);
+                    d2 += bl * (0.5 * a * c - s);
                 }
-                Basis::Versine => (
-                    basis::versine_phi(l + 1, tau),
-                    basis::versine_phi_derivatives(l + 1, tau),
-                ),
-            };
-            f += bl * p;
-            d1 += bl * q1;
-            d2 += bl * q2;
+            }
+            Basis::Versine => {
+                let (s1, c1) = (TAU * tau).sin_cos();
+                let (mut s, mut c) = (s1, c1);
+                for (l, &bl) in b.iter().enumerate() {
+                    let a = TAU * (l + 1) as f64;
+                    f += bl * (1.0 - c);
+                    d1 += bl * a * s;
+                    d2 += bl * a * a * c;
+                    (s, c) = (s * c1 + c * s1, c * c1 - s * s1);
+                }
+            }
         }
         (f, d1, d2)
     }
 
-    /// f(τ_j) = Σ_l B_l Φ_l(τ_j) on the half grid.
+    /// A bound on |f'''| over τ: Σ |B_l| max|Φ_l'''|, with Φ_l''' = −α_l cos α_lτ −
+    /// ½ α_l² sin α_lτ (RS) or −(2πl)³ sin 2πlτ (versine).
+    fn third_derivative_bound(&self, b: &[f64]) -> f64 {
+        match self.basis {
+            Basis::RampedSinusoid => b
+                .iter()
+                .zip(&self.alphas)
+                .map(|(bl, a)| bl.abs() * (a + 0.5 * a * a))
+                .sum(),
+            Basis::Versine => b
+                .iter()
+                .enumerate()
+                .map(|(l, bl)| bl.abs() * (TAU * (l + 1) as f64).powi(3))
+                .sum(),
+        }
+    }
+
+    /// f(τ_j) = Σ_l B_l Φ_l(τ_j) on the half grid, one four-sum dot per row.
     pub fn values(&self, b: &[f64]) -> Vec<f64> {
-        let l = self.harmonics;
         self.phi
-            .chunks_exact(l)
-            .map(|row| row.iter().zip(b).map(|(p, c)| p * c).sum())
+            .chunks_exact(self.harmonics)
+            .map(|row| dot(row, b))
             .collect()
     }
 
-    /// max over τ ∈ [0, 1] of |Σ B_l Φ_l(τ)|: the grid's local maxima of |f|, each refined by
-    /// bracketed Newton on f' (SPEC §2, "the continuous peak"). Symmetry makes the half enough.
-    /// Newton starts at the vertex of the parabola through the grid point and its two
-    /// neighbours (within h³ of the peak, so two or three steps settle it), and the bracket's
-    /// ends are only evaluated where they are not grid points (τ = 0 and ½).
-    pub fn continuous_peak(&self, b: &[f64]) -> f64 {
-        let f = self.values(b);
+    /// max over τ ∈ [0, 1] of |Σ B_l Φ_l(τ)|, given `f` = [`Grid::values`] of B: the grid's
+    /// local maxima of |f|, each refined by bracketed Newton on f' (SPEC §2, "the continuous
+    /// peak"). Symmetry makes the half enough. Newton starts at the vertex of the parabola
+    /// through the grid point and its two neighbours (two steps settle it), and stops once
+    /// its step s is so short that the quadratic model's maximum f + ½ f's is f's to rounding
+    /// (|f'''| s³/6 below an ulp of f). The bracket's ends are only evaluated where they are
+    /// not grid points (τ = 0 and ½).
+    pub fn continuous_peak(&self, b: &[f64], f: &[f64]) -> f64 {
         let n = f.len();
-        let mut best = f.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-        let mut candidates: Vec<usize> = (0..n)
-            .filter(|&j| {
-                let v = f[j].abs();
-                (j == 0 || v >= f[j - 1].abs()) && (j + 1 == n || v >= f[j + 1].abs())
-            })
-            .collect();
+        let top = f.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        let mut best = top;
         // Between grid points |f| exceeds its grid value by at most h²/8 · max|f''|, tiny
         // next to the spread of the local maxima: refine every one within 1 % of the top.
-        candidates.retain(|&j| f[j].abs() >= 0.99 * best);
+        let candidates = (0..n).filter(|&j| {
+            let v = f[j].abs();
+            v >= 0.99 * top
+                && (j == 0 || v >= f[j - 1].abs())
+                && (j + 1 == n || v >= f[j + 1].abs())
+        });
         let h = 1.0 / self.points as f64;
+        let third = self.third_derivative_bound(b);
         for j in candidates {
             let lo0 = (self.tau[j] - h).max(0.0);
             let hi0 = (self.tau[j] + h).min(0.5);
@@ -123,6 +150,9 @@ impl Grid {
                 let mut next = if dg < 0.0 { t - g / dg } else { f64::NAN };
                 if !(next > lo && next < hi) {
                     next = 0.5 * (lo + hi);
+                } else if third * (next - t).abs().powi(3) / 6.0 <= f64::EPSILON * v.abs() {
+                    best = best.max(sign * v + 0.5 * g * (next - t));
+                    break;
                 }
                 if (next - t).abs() < 1e-14 {
                     break;
@@ -231,4 +261,87 @@ pub(crate) fn grid(basis: Basis, harmonics: usize, points: usize) -> Arc<Grid> {
     guard.1 += size;
     guard.0.insert(key, Arc::clone(&g));
     g
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shaping::command::Shape;
+    use crate::shaping::design::solve;
+    use crate::shaping::{DesignRequest, Method};
+
+    /// The l1 optimum at ρ = 0.01 (its profile has many peaks within 1 % of the top).
+    fn l1_coefficients(basis: Basis) -> Vec<f64> {
+        let mut r = DesignRequest::benchmark(basis, Method::L1);
+        r.rho = 0.01;
+        match solve(&r, &[]).unwrap().shape {
+            Shape::RampedSinusoid { coefficients, .. } => coefficients,
+            Shape::Versine { segments } => segments[0].coefficients.clone(),
+            other => unreachable!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn the_profile_and_its_derivatives_are_the_basis_functions_summed() {
+        for basis in [Basis::RampedSinusoid, Basis::Versine] {
+            let g = grid(basis, 20, 2000);
+            let b = l1_coefficients(basis);
+            for tau in [0.0, 0.0123, 0.25, 0.3711, 0.5] {
+                let (f, d1, d2) = g.eval_with_derivatives(&b, tau);
+                let mut plain = [0.0; 3];
+                for (l, bl) in b.iter().enumerate() {
+                    let (p, (q1, q2)) = match basis {
+                        Basis::RampedSinusoid => (
+                            basis::rs_phi(g.alphas[l], tau),
+                            basis::rs_phi_derivatives(g.alphas[l], tau),
+                        ),
+                        Basis::Versine => (
+                            basis::versine_phi(l + 1, tau),
+                            basis::versine_phi_derivatives(l + 1, tau),
+                        ),
+                    };
+                    for (s, v) in plain.iter_mut().zip([p, q1, q2]) {
+                        *s += bl * v;
+                    }
+                }
+                // Relative to the size of the terms summed: Σ|B_l| max|Φ_l⁽ᵏ⁾| ≤ Σ|B_l| 130ᵏ.
+                let size = b.iter().map(|x| x.abs()).sum::<f64>();
+                for (k, (got, want)) in [f, d1, d2].into_iter().zip(plain).enumerate() {
+                    assert!(
+                        (got - want).abs() <= 1e-14 * size * 130f64.powi(k as i32),
+                        "{basis:?} τ {tau} derivative {k}: {got} vs {want}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_continuous_peak_is_the_top_of_a_fine_grid_to_its_resolution() {
+        for basis in [Basis::RampedSinusoid, Basis::Versine] {
+            let g = grid(basis, 20, 2000);
+            let b = l1_coefficients(basis);
+            let peak = g.continuous_peak(&b, &g.values(&b));
+            // Symmetric: [0, ½] is enough. Spacing 10⁻⁶: the fine grid's top is within
+            // h²/8 · max|f''| of the true peak, and never above it.
+            let n = 500_000;
+            let (fine, curvature) = (0..=n).fold((0.0_f64, 0.0_f64), |(m, c), i| {
+                let (v, _, d2) = g.eval_with_derivatives(&b, 0.5 * i as f64 / n as f64);
+                (m.max(v.abs()), c.max(d2.abs()))
+            });
+            let h = 0.5 / n as f64;
+            assert!(
+                peak >= fine - 1e-14,
+                "{basis:?}: {peak} below the fine grid's {fine}"
+            );
+            assert!(
+                peak <= fine + h * h / 8.0 * curvature + 1e-14,
+                "{basis:?}: {peak} above the fine grid's {fine} by more than its resolution"
+            );
+            assert!(
+                peak > 1.0,
+                "{basis:?}: the box binds on the grid only ({peak})"
+            );
+        }
+    }
 }
