@@ -79,6 +79,23 @@ pub(crate) struct WarmStart {
 /// Active bounds with their multipliers.
 type Multipliers = Vec<(Bound, f64)>;
 
+/// Rows of L coefficients, row-major, with their lower and upper bounds.
+type RowSet<'a> = (&'a [f64], Option<f64>, Option<f64>);
+
+/// Row `i` of `sets`, rows numbered across the sets in order, with its bounds.
+fn row_of<'a>(sets: &[RowSet<'a>], L: usize, i: usize) -> RowSet<'a> {
+    let mut start = 0;
+    for &(rows, lower, upper) in sets {
+        let count = rows.len() / L;
+        if i < start + count {
+            let k = i - start;
+            return (&rows[k * L..(k + 1) * L], lower, upper);
+        }
+        start += count;
+    }
+    unreachable!("active rows are rows of the problem")
+}
+
 /// A solved QP.
 pub(crate) struct QpSolution {
     pub b: Vec<f64>,
@@ -123,9 +140,8 @@ impl Qp<'_> {
 
     /// The rows in the order the active set numbers them: the half grid (j < ⌈N/2⌉), the
     /// scale cap, then the window cap's frequencies; row-major with their bounds.
-    fn row_sets<'b>(&'b self, h_rows: &'b [f64]) -> Vec<(&'b [f64], Option<f64>, Option<f64>)> {
-        let mut sets: Vec<(&[f64], Option<f64>, Option<f64>)> =
-            vec![(&self.grid.phi, Some(-1.0), Some(1.0))];
+    fn row_sets<'b>(&'b self, h_rows: &'b [f64]) -> Vec<RowSet<'b>> {
+        let mut sets: Vec<RowSet> = vec![(&self.grid.phi, Some(-1.0), Some(1.0))];
         if let Some((c, lower)) = &self.scale_cap {
             sets.push((c, Some(*lower), None));
         }
@@ -143,9 +159,10 @@ impl Qp<'_> {
         }
     }
 
-    /// G B for the unregularised Hessian, without forming HwᵀHw.
-    fn hessian_times(&self, b: &DVector<f64>) -> DVector<f64> {
-        let mut g = self.hw.transpose() * (self.hw * b) * (2.0 * self.rho);
+    /// G B for the unregularised Hessian, without forming HwᵀHw; `hw_t` = Hwᵀ (formed once
+    /// by a caller with several products).
+    fn hessian_times(&self, hw_t: &DMatrix<f64>, b: &DVector<f64>) -> DVector<f64> {
+        let mut g = hw_t * (self.hw * b) * (2.0 * self.rho);
         if self.fit == Fit::L2 {
             g += &self.grid.gram * b * 2.0;
         }
@@ -172,20 +189,16 @@ impl Qp<'_> {
     pub fn kkt(&self, b: &[f64], multipliers: &[(Bound, f64)]) -> KktResiduals {
         let L = self.harmonics();
         let h_rows = self.h_rows();
-        let rows: Vec<(&[f64], Option<f64>, Option<f64>)> = self
-            .row_sets(&h_rows)
-            .into_iter()
-            .flat_map(|(rows, lo, hi)| rows.chunks_exact(L).map(move |r| (r, lo, hi)))
-            .collect();
+        let sets = self.row_sets(&h_rows);
         let x = DVector::from_column_slice(b);
         let a = self.linear();
-        let gx = self.hessian_times(&x);
+        let gx = self.hessian_times(&self.hw.transpose(), &x);
         let mut r = &gx + &a;
         let mut complementarity = 0.0_f64;
         let mut umax = 0.0_f64;
         let mut uneg = 0.0_f64;
         for &(c, u) in multipliers {
-            let (row, lo, hi) = rows[c.row];
+            let (row, lo, hi) = row_of(&sets, L, c.row);
             let v = dot(row, b);
             let (sign, slack) = if c.upper {
                 (-1.0, hi.map_or(0.0, |h| h - v))
@@ -199,11 +212,14 @@ impl Qp<'_> {
             umax = umax.max(u.abs());
             uneg = uneg.max(-u);
         }
-        let primal = rows.iter().fold(0.0_f64, |m, (row, lo, hi)| {
-            let v = dot(row, b);
-            let below = lo.map_or(0.0, |l| l - v);
-            let above = hi.map_or(0.0, |h| v - h);
-            m.max(below).max(above)
+        // One pass of row · B over every block (the grid's is `Grid::values`), no row list.
+        let primal = sets.iter().fold(0.0_f64, |m, &(rows, lo, hi)| {
+            rows.chunks_exact(L).fold(m, |m, row| {
+                let v = dot(row, b);
+                let below = lo.map_or(0.0, |l| l - v);
+                let above = hi.map_or(0.0, |h| v - h);
+                m.max(below).max(above)
+            })
         });
         let scale = a.amax().max(gx.amax()).max(f64::MIN_POSITIVE);
         KktResiduals {
@@ -243,31 +259,23 @@ impl Qp<'_> {
         Ok((R, lq))
     }
 
-    /// The normal n and bound b of a one-sided constraint nᵀB ≥ b.
-    fn constraint(&self, c: Bound, h_rows: &[f64]) -> (DVector<f64>, f64) {
-        let L = self.harmonics();
-        let mut start = 0;
-        for (rows, lower, upper) in self.row_sets(h_rows) {
-            let count = rows.len() / L;
-            if c.row < start + count {
-                let k = c.row - start;
-                let v = DVector::from_column_slice(&rows[k * L..(k + 1) * L]);
-                return if c.upper {
-                    (-v, -upper.expect("an upper bound is active"))
-                } else {
-                    (v, lower.expect("a lower bound is active"))
-                };
-            }
-            start += count;
+    /// The normal n and bound b of a one-sided constraint nᵀB ≥ b; `sets` are
+    /// [`Qp::row_sets`].
+    fn constraint(&self, sets: &[RowSet], c: Bound) -> (DVector<f64>, f64) {
+        let (row, lower, upper) = row_of(sets, self.harmonics(), c.row);
+        let v = DVector::from_column_slice(row);
+        if c.upper {
+            (-v, -upper.expect("an upper bound is active"))
+        } else {
+            (v, lower.expect("a lower bound is active"))
         }
-        unreachable!("active rows are rows of the problem")
     }
 
     /// The exact optimum of the unregularised QP with `active` held as equalities, by the
     /// null-space method: B = B_p + Z y with N_Aᵀ Z = 0, (ZᵀGZ) y = −Zᵀ(a + G B_p), the
-    /// directions where ZᵀGZ is flat to rounding left at zero; then u = R⁻¹Q₁ᵀ(GB + a). This
-    /// ends the proximal-point iterations once they have found the active set. None when
-    /// the active normals are (numerically) dependent.
+    /// directions where ZᵀGZ is flat to rounding left at zero; then u = R⁻¹Q₁ᵀ(GB + a) with
+    /// N_A = Q₁R. This ends the proximal-point iterations once they have found the active
+    /// set. None when the active normals are (numerically) dependent.
     fn subspace_optimum(
         &self,
         active: &[Bound],
@@ -278,36 +286,39 @@ impl Qp<'_> {
         let a = self.linear();
         let mut N = DMatrix::zeros(L, q);
         let mut bA = DVector::zeros(q);
+        let sets = self.row_sets(h_rows);
         for (k, &c) in active.iter().enumerate() {
-            let (nv, b) = self.constraint(c, h_rows);
+            let (nv, b) = self.constraint(&sets, c);
             N.set_column(k, &nv);
             bA[k] = b;
         }
         let (bp, Z, qr) = if q == 0 {
             (DVector::zeros(L), DMatrix::identity(L, L), None)
         } else {
-            let qr = N.clone().qr();
+            let qr = N.qr();
             let R = qr.r();
             let d: Vec<f64> = (0..q).map(|i| R[(i, i)]).collect();
             let dmax = d.iter().fold(0.0_f64, |m, v| m.max(*v));
             if d.iter().any(|v| v.is_nan() || *v <= 1e-12 * dmax) {
                 return None;
             }
-            let bp = qr.q() * R.tr_solve_upper_triangular(&bA)?;
+            let Q1 = qr.q();
+            let bp = &Q1 * R.tr_solve_upper_triangular(&bA)?;
             let mut qt = DMatrix::identity(L, L);
             qr.q_tr_mul(&mut qt);
             let Z = qt.rows(q, L - q).transpose();
-            (bp, Z, Some((qr, R)))
+            (bp, Z, Some((Q1, R)))
         };
+        let hw_t = self.hw.transpose();
         let mut x = bp.clone();
         if L > q {
             let gz = DMatrix::from_columns(
                 &(0..L - q)
-                    .map(|k| self.hessian_times(&Z.column(k).into_owned()))
+                    .map(|k| self.hessian_times(&hw_t, &Z.column(k).into_owned()))
                     .collect::<Vec<_>>(),
             );
             let hz = Z.transpose() * &gz;
-            let rhs = Z.transpose() * (&a + self.hessian_times(&bp));
+            let rhs = Z.transpose() * (&a + self.hessian_times(&hw_t, &bp));
             let eig = hz.symmetric_eigen();
             let top = eig.eigenvalues.amax();
             let mut y = DVector::zeros(L - q);
@@ -321,9 +332,9 @@ impl Qp<'_> {
         }
         let u = match &qr {
             None => DVector::zeros(0),
-            Some((qr, R)) => {
-                let grad = self.hessian_times(&x) + &a;
-                R.solve_upper_triangular(&(qr.q().transpose() * grad))?
+            Some((Q1, R)) => {
+                let grad = self.hessian_times(&hw_t, &x) + &a;
+                R.solve_upper_triangular(&(Q1.transpose() * grad))?
             }
         };
         let multipliers = active.iter().copied().zip(u.iter().copied()).collect();
