@@ -7,7 +7,7 @@ use std::collections::HashMap;
 use std::f64::consts::TAU;
 use std::sync::{Arc, Mutex, OnceLock};
 
-use super::qp::active_set::{ScanMatrices, dot};
+use super::qp::active_set::ScanMatrices;
 
 use nalgebra::{DMatrix, DVector};
 
@@ -29,6 +29,8 @@ pub(crate) struct Grid {
     pub weight: Vec<f64>,
     /// Φ_l(τ_j), row-major: `phi[j * L + l]`.
     pub phi: Vec<f64>,
+    /// The same, column-major: `phi_columns[l * ⌈N/2⌉ + j]`, for [`Grid::values`].
+    pub phi_columns: Vec<f64>,
     /// ∫₀¹ Φ_l Φ_m dτ.
     pub gram: DMatrix<f64>,
     /// ∫₀¹ u Φ_l dτ.
@@ -95,12 +97,28 @@ impl Grid {
         }
     }
 
-    /// f(τ_j) = Σ_l B_l Φ_l(τ_j) on the half grid, one four-sum dot per row.
+    /// f(τ_j) = Σ_l B_l Φ_l(τ_j) on the half grid, column by column and four columns a
+    /// pass (each f_j loaded and stored once per four products: the loop vectorises).
     pub fn values(&self, b: &[f64]) -> Vec<f64> {
-        self.phi
-            .chunks_exact(self.harmonics)
-            .map(|row| dot(row, b))
-            .collect()
+        let n = self.tau.len();
+        let mut f = vec![0.0; n];
+        for (columns, c) in self.phi_columns.chunks(4 * n).zip(b.chunks(4)) {
+            if let [c0, c1, c2, c3] = *c {
+                let (p0, rest) = columns.split_at(n);
+                let (p1, rest) = rest.split_at(n);
+                let (p2, p3) = rest.split_at(n);
+                for ((((y, a0), a1), a2), a3) in f.iter_mut().zip(p0).zip(p1).zip(p2).zip(p3) {
+                    *y += a0 * c0 + a1 * c1 + a2 * c2 + a3 * c3;
+                }
+            } else {
+                for (column, &cl) in columns.chunks_exact(n).zip(c) {
+                    for (y, a) in f.iter_mut().zip(column) {
+                        *y += a * cl;
+                    }
+                }
+            }
+        }
+        f
     }
 
     /// max over τ ∈ [0, 1] of |Σ B_l Φ_l(τ)|, given `f` = [`Grid::values`] of B: the grid's
@@ -189,6 +207,7 @@ impl Grid {
             tau,
             weight,
             phi: Vec::new(),
+            phi_columns: Vec::new(),
             gram: DMatrix::zeros(harmonics, harmonics),
             rhs: DVector::zeros(harmonics),
             l1_gain: DVector::zeros(harmonics),
@@ -200,6 +219,9 @@ impl Grid {
                 phi.push(grid.phi_at(l, t));
             }
         }
+        grid.phi_columns = (0..harmonics)
+            .flat_map(|l| phi.iter().skip(l).step_by(harmonics).copied())
+            .collect();
         grid.phi = phi;
         for (j, row) in grid.phi.chunks_exact(harmonics).enumerate() {
             for (gain, p) in grid.l1_gain.iter_mut().zip(row) {
@@ -253,7 +275,7 @@ pub(crate) fn grid(basis: Basis, harmonics: usize, points: usize) -> Arc<Grid> {
     }
     let g = Arc::new(Grid::build(basis, harmonics, points));
     let mut guard = cache.lock().unwrap_or_else(|e| e.into_inner());
-    let size = g.phi.len();
+    let size = g.phi.len() + g.phi_columns.len();
     if guard.1 + size > MAX_CACHED_VALUES {
         guard.0.clear();
         guard.1 = 0;
@@ -312,6 +334,27 @@ mod tests {
                         "{basis:?} τ {tau} derivative {k}: {got} vs {want}"
                     );
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn the_grid_values_are_the_rows_of_phi_times_b() {
+        // L = 7 and 22 leave a remainder after the passes of four columns; N odd has ½.
+        for (basis, harmonics, points) in
+            [(Basis::RampedSinusoid, 7, 301), (Basis::Versine, 22, 2000)]
+        {
+            let g = grid(basis, harmonics, points);
+            let b: Vec<f64> = (0..harmonics).map(|l| 1.0 / (l as f64 - 2.5)).collect();
+            let f = g.values(&b);
+            assert_eq!(f.len(), g.tau.len());
+            for (j, (v, row)) in f.iter().zip(g.phi.chunks_exact(harmonics)).enumerate() {
+                let plain: f64 = row.iter().zip(&b).map(|(p, c)| p * c).sum();
+                let size: f64 = row.iter().zip(&b).map(|(p, c)| (p * c).abs()).sum();
+                assert!(
+                    (v - plain).abs() <= 1e-14 * size,
+                    "{basis:?} row {j}: {v} vs {plain}"
+                );
             }
         }
     }

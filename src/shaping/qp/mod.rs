@@ -212,15 +212,22 @@ impl Qp<'_> {
             umax = umax.max(u.abs());
             uneg = uneg.max(-u);
         }
-        // One pass of row · B over every block (the grid's is `Grid::values`), no row list.
-        let primal = sets.iter().fold(0.0_f64, |m, &(rows, lo, hi)| {
-            rows.chunks_exact(L).fold(m, |m, row| {
-                let v = dot(row, b);
-                let below = lo.map_or(0.0, |l| l - v);
-                let above = hi.map_or(0.0, |h| v - h);
-                m.max(below).max(above)
-            })
-        });
+        // Row · B over every block, no row list: the grid's (the first) by one product.
+        let primal = sets
+            .iter()
+            .enumerate()
+            .fold(0.0_f64, |m, (k, &(rows, lo, hi))| {
+                let values: Vec<f64> = if k == 0 {
+                    self.grid.values(b)
+                } else {
+                    rows.chunks_exact(L).map(|row| dot(row, b)).collect()
+                };
+                values.iter().fold(m, |m, &v| {
+                    let below = lo.map_or(0.0, |l| l - v);
+                    let above = hi.map_or(0.0, |h| v - h);
+                    m.max(below).max(above)
+                })
+            });
         let scale = a.amax().max(gx.amax()).max(f64::MIN_POSITIVE);
         KktResiduals {
             stationarity: r.amax() / scale,
