@@ -2,6 +2,8 @@
 //! sampled profile and the motor trajectories of the move, and what a request's `output`
 //! adds (the spectrum and sensitivity of the same solve, SPEC §3, §5).
 
+use std::collections::HashMap;
+
 use super::cache::{DesignCache, Source, solve_in};
 use super::command::Shape;
 use super::design::{Solved, window_frequencies};
@@ -50,7 +52,13 @@ pub(crate) fn attenuation(req: &DesignRequest, shape: &Shape) -> Attenuation {
     let t = req.move_time;
     let n = segment_count(req, shape);
     let seg_time = t / n as f64;
-    let residual = |w: f64| 4.0 / t * shape.transform(C64::from(w * t)).norm();
+    // The windows and the sum take the residual at the same frequencies: each once.
+    let mut residuals: HashMap<u64, f64> = HashMap::new();
+    let mut residual = |w: f64| {
+        *residuals
+            .entry(w.to_bits())
+            .or_insert_with(|| 4.0 / t * shape.transform(C64::from(w * t)).norm())
+    };
     let mut windows = Vec::new();
     let mut scaled = 0.0_f64;
     for s in distinct_segments(req, n) {
