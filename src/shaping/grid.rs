@@ -29,17 +29,15 @@ pub(crate) struct Grid {
     pub weight: Vec<f64>,
     /// Φ_l(τ_j), row-major: `phi[j * L + l]`.
     pub phi: Vec<f64>,
-    /// The same, column-major: `phi_columns[l * ⌈N/2⌉ + j]`, for [`Grid::values`].
-    pub phi_columns: Vec<f64>,
     /// ∫₀¹ Φ_l Φ_m dτ.
     pub gram: DMatrix<f64>,
     /// ∫₀¹ u Φ_l dτ.
     pub rhs: DVector<f64>,
     /// (1/N) Σ_j u_j Φ_l(τ_j) over the full grid: the L1 fit is 1 − this · B inside the box.
     pub l1_gain: DVector<f64>,
-    /// `phi` column-major for the active-set scan, built by its first solve on this grid
-    /// (the cached grid keeps it, so a solve does not copy the grid's rows).
-    pub scan: OnceLock<ScanMatrices>,
+    /// `phi` column-major (all rows, and every 16th): the products Φ B of [`Grid::values`]
+    /// and of the active-set scan (the cached grid keeps it, so a solve copies no rows).
+    pub scan: ScanMatrices,
 }
 
 impl Grid {
@@ -97,28 +95,10 @@ impl Grid {
         }
     }
 
-    /// f(τ_j) = Σ_l B_l Φ_l(τ_j) on the half grid, column by column and four columns a
-    /// pass (each f_j loaded and stored once per four products: the loop vectorises).
+    /// f(τ_j) = Σ_l B_l Φ_l(τ_j) on the half grid, column by column
+    /// ([`active_set::mat_vec`](super::qp::active_set::mat_vec)).
     pub fn values(&self, b: &[f64]) -> Vec<f64> {
-        let n = self.tau.len();
-        let mut f = vec![0.0; n];
-        for (columns, c) in self.phi_columns.chunks(4 * n).zip(b.chunks(4)) {
-            if let [c0, c1, c2, c3] = *c {
-                let (p0, rest) = columns.split_at(n);
-                let (p1, rest) = rest.split_at(n);
-                let (p2, p3) = rest.split_at(n);
-                for ((((y, a0), a1), a2), a3) in f.iter_mut().zip(p0).zip(p1).zip(p2).zip(p3) {
-                    *y += a0 * c0 + a1 * c1 + a2 * c2 + a3 * c3;
-                }
-            } else {
-                for (column, &cl) in columns.chunks_exact(n).zip(c) {
-                    for (y, a) in f.iter_mut().zip(column) {
-                        *y += a * cl;
-                    }
-                }
-            }
-        }
-        f
+        self.scan.product(b)
     }
 
     /// max over τ ∈ [0, 1] of |Σ B_l Φ_l(τ)|, given `f` = [`Grid::values`] of B: the grid's
@@ -207,11 +187,10 @@ impl Grid {
             tau,
             weight,
             phi: Vec::new(),
-            phi_columns: Vec::new(),
             gram: DMatrix::zeros(harmonics, harmonics),
             rhs: DVector::zeros(harmonics),
             l1_gain: DVector::zeros(harmonics),
-            scan: OnceLock::new(),
+            scan: ScanMatrices::new(&[], harmonics),
         };
         let mut phi = Vec::with_capacity(half * harmonics);
         for &t in &grid.tau {
@@ -219,9 +198,7 @@ impl Grid {
                 phi.push(grid.phi_at(l, t));
             }
         }
-        grid.phi_columns = (0..harmonics)
-            .flat_map(|l| phi.iter().skip(l).step_by(harmonics).copied())
-            .collect();
+        grid.scan = ScanMatrices::new(&phi, harmonics);
         grid.phi = phi;
         for (j, row) in grid.phi.chunks_exact(harmonics).enumerate() {
             for (gain, p) in grid.l1_gain.iter_mut().zip(row) {
@@ -275,7 +252,7 @@ pub(crate) fn grid(basis: Basis, harmonics: usize, points: usize) -> Arc<Grid> {
     }
     let g = Arc::new(Grid::build(basis, harmonics, points));
     let mut guard = cache.lock().unwrap_or_else(|e| e.into_inner());
-    let size = g.phi.len() + g.phi_columns.len();
+    let size = g.phi.len() + g.scan.len();
     if guard.1 + size > MAX_CACHED_VALUES {
         guard.0.clear();
         guard.1 = 0;

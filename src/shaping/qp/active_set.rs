@@ -73,6 +73,18 @@ impl ScanMatrices {
         });
         ScanMatrices { matrix, coarse }
     }
+
+    /// Φ x over every row.
+    pub fn product(&self, x: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; self.matrix.nrows()];
+        mat_vec(self.matrix.as_slice(), x, &mut out);
+        out
+    }
+
+    /// The numbers held.
+    pub fn len(&self) -> usize {
+        self.matrix.len() + self.coarse.as_ref().map_or(0, |c| c.len())
+    }
 }
 
 impl<'a> RowBlock<'a> {
@@ -209,12 +221,25 @@ fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
     }
 }
 
-/// out ← M x for a column-major M with `out.len()` rows (a sum of scaled columns: the
-/// inner loop runs down a contiguous column and vectorises).
-fn mat_vec(m: &[f64], x: &[f64], out: &mut [f64]) {
+/// out ← M x for a column-major M with `out.len()` rows, four columns a pass (each out_j
+/// loaded and stored once per four products, the inner loop down contiguous columns: it
+/// vectorises).
+pub(crate) fn mat_vec(m: &[f64], x: &[f64], out: &mut [f64]) {
+    let n = out.len();
     out.fill(0.0);
-    for (col, &xj) in m.chunks_exact(out.len()).zip(x) {
-        axpy(out, xj, col);
+    for (columns, c) in m.chunks(4 * n).zip(x.chunks(4)) {
+        if let [c0, c1, c2, c3] = *c {
+            let (p0, rest) = columns.split_at(n);
+            let (p1, rest) = rest.split_at(n);
+            let (p2, p3) = rest.split_at(n);
+            for ((((y, a0), a1), a2), a3) in out.iter_mut().zip(p0).zip(p1).zip(p2).zip(p3) {
+                *y += a0 * c0 + a1 * c1 + a2 * c2 + a3 * c3;
+            }
+        } else {
+            for (column, &cl) in columns.chunks_exact(n).zip(c) {
+                axpy(out, cl, column);
+            }
+        }
     }
 }
 

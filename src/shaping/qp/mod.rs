@@ -36,7 +36,7 @@ mod clarabel;
 
 use nalgebra::{DMatrix, DVector};
 
-use self::active_set::{Bound, Outcome, RowBlock, ScanMatrices, Solver, dot};
+use self::active_set::{Bound, Outcome, RowBlock, Solver, dot};
 use super::ShapingError;
 use super::grid::Grid;
 use super::result::KktResiduals;
@@ -400,10 +400,7 @@ impl Qp<'_> {
         };
         let h_rows = self.h_rows();
         let L = self.harmonics();
-        let scan = self
-            .grid
-            .scan
-            .get_or_init(|| ScanMatrices::new(&self.grid.phi, L));
+        let scan = &self.grid.scan;
         let blocks: Vec<RowBlock> = self
             .row_sets(&h_rows)
             .into_iter()
