@@ -35,8 +35,9 @@ pub(crate) struct Grid {
     pub rhs: DVector<f64>,
     /// (1/N) Σ_j u_j Φ_l(τ_j) over the full grid: the L1 fit is 1 − this · B inside the box.
     pub l1_gain: DVector<f64>,
-    /// `phi` column-major (all rows, and every 16th): the products Φ B of [`Grid::values`]
-    /// and of the active-set scan (the cached grid keeps it, so a solve copies no rows).
+    /// `phi` column-major (every row, and the coarse scan's rows): the products Φ B of
+    /// [`Grid::values`] and of the active-set scan (the cached grid keeps it: a solve copies
+    /// no rows).
     pub scan: ScanMatrices,
 }
 
