@@ -8,6 +8,10 @@
 //! 3. A 100-ρ `l1` sweep in 1e-5..1e3: warm starts along ρ against the clarabel cutting
 //!    planes of before, same run.
 //!
+//! `cargo bench --bench shaping -- count rs` (or `versine`) runs only the cold active-set
+//! `l1` designs of part 1, three rounds over its 25 ρ, for an instruction count under
+//! `valgrind --tool=callgrind`, which does not move with the machine's load as times do.
+//!
 //! Every design is `summarize` (the design's numbers without its sampled trajectory), so both
 //! solvers carry the same reporting work. `constrained_l2` gets a cap that cannot bind
 //! (`max_scale` 1e6), so it solves its QP at every ρ rather than returning the closed form
@@ -185,7 +189,28 @@ fn sweeps() {
     println!("   a repeated request answered by a DesignCache: {hit:.3} ms");
 }
 
+/// The cold `l1` designs of part 1 alone (module docs).
+fn count(basis: Basis) {
+    for _ in 0..3 {
+        for rho in log_space(1e-5, 1e3, 25) {
+            let mut a = request(basis, Method::L1, QpSolver::ActiveSet);
+            a.rho = rho;
+            summarize(&a).unwrap();
+        }
+    }
+}
+
 fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(k) = args.iter().position(|a| a == "count") {
+        let basis = match args.get(k + 1).map(String::as_str) {
+            Some("versine") => Basis::Versine,
+            Some("rs") | None => Basis::RampedSinusoid,
+            Some(other) => panic!("count takes rs or versine, not {other}"),
+        };
+        count(basis);
+        return;
+    }
     println!("cmdshape shaping benchmark: active-set QP vs clarabel, same run");
     over_rho();
     largest();
