@@ -384,6 +384,26 @@ impl Shape {
         b
     }
 
+    /// |F(W)| at a real W. For the ramped sinusoid |Σ B_l h_l(W)| Γ²: the phase factor
+    /// i e^(−iW/2) of [`Shape::transform`] has modulus 1, so no complex exponential is
+    /// taken; for the others |F(W)| as √(re² + im²), not `hypot` (the magnitudes here are
+    /// far from overflow, and squares underflow only below 1e-154, under `DB_FLOOR`).
+    pub fn magnitude(&self, w: f64) -> f64 {
+        match self {
+            Shape::RampedSinusoid {
+                coefficients,
+                alphas,
+                scale,
+            } => {
+                basis::rs_gain_sum(alphas, coefficients, C64::from(w))
+                    .re
+                    .abs()
+                    * scale.abs()
+            }
+            _ => self.transform(C64::from(w)).norm_sqr().sqrt(),
+        }
+    }
+
     /// ∫₀¹ g(τ) e^{−iWτ} dτ in closed form (SPEC §1.1, §1.2, §5); W may be complex.
     /// The unit-move acceleration's transform is A(ω) = (4/T) · this at W = ωT.
     pub fn transform(&self, w: C64) -> C64 {

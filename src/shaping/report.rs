@@ -57,7 +57,7 @@ pub(crate) fn attenuation(req: &DesignRequest, shape: &Shape) -> Attenuation {
     let mut residual = |w: f64| {
         *residuals
             .entry(w.to_bits())
-            .or_insert_with(|| 4.0 / t * shape.transform(C64::from(w * t)).norm())
+            .or_insert_with(|| 4.0 / t * shape.magnitude(w * t))
     };
     let mut windows = Vec::new();
     let mut scaled = 0.0_f64;

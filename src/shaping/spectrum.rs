@@ -234,8 +234,8 @@ pub(crate) fn spectrum_in(
             let t = d.move_time;
             let bb = Shape::bang_bang();
             (
-                Box::new(move |w| 4.0 / t * shape.transform(C64::from(w * t)).norm()),
-                Box::new(move |w| 4.0 / t * bb.transform(C64::from(w * t)).norm()),
+                Box::new(move |w| 4.0 / t * shape.magnitude(w * t)),
+                Box::new(move |w| 4.0 / t * bb.magnitude(w * t)),
                 d.all_modes(),
                 d.window,
                 d.window_points,
@@ -271,9 +271,7 @@ pub(crate) fn spectrum_in(
             let (tt, aa) = (p.t.clone(), p.a.clone());
             (
                 Box::new(move |w| sampled_transform(&tt, &aa, w).norm()),
-                Box::new(move |w| {
-                    accel.abs() * duration * bb.transform(C64::from(w * duration)).norm()
-                }),
+                Box::new(move |w| accel.abs() * duration * bb.magnitude(w * duration)),
                 modes,
                 window,
                 defaults::window_points(),
