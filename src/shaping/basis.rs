@@ -86,7 +86,7 @@ fn rs_gain_of<T: ComplexField<RealField = f64> + Copy>(alpha: f64, w: T) -> T {
     let r = T::from_real;
     // N(W) = 2 sin(W/2) − W cos(W/2) vanishes at 0 (like W³/12) and at α_l.
     let d = w - r(alpha);
-    if d.modulus() < 1e-2 {
+    if d.modulus_squared() < 1e-4 {
         let n = near_alpha(alpha);
         let ratio = (((d * r(n[4]) + r(n[3])) * d + r(n[2])) * d + r(n[1])) * d + r(n[0]);
         return -ratio / (w * w) * (r(alpha) / (r(alpha) + w));
@@ -98,7 +98,7 @@ fn rs_gain_of<T: ComplexField<RealField = f64> + Copy>(alpha: f64, w: T) -> T {
 /// (its Taylor series near W = 0).
 fn n_over_w2<T: ComplexField<RealField = f64> + Copy>(w: T) -> T {
     let r = T::from_real;
-    if w.modulus() < 0.05 {
+    if w.modulus_squared() < 0.0025 {
         // N(W)/W² = W/12 − W³/480 + W⁵/53760 − …
         let w2 = w * w;
         w * (r(1.0 / 12.0) - w2 * (r(1.0 / 480.0) - w2 / r(53760.0)))
@@ -131,7 +131,7 @@ fn rs_gain_sum_of<T: ComplexField<RealField = f64> + Copy>(
     let mut shared = None;
     let mut sum = r(0.0);
     for (&a, &b) in alphas.iter().zip(coefficients) {
-        let h = if (w - r(a)).modulus() < 1e-2 {
+        let h = if (w - r(a)).modulus_squared() < 1e-4 {
             rs_gain_of(a, w)
         } else {
             let n = *shared.get_or_insert_with(|| n_over_w2(w));
@@ -177,7 +177,7 @@ pub fn versine_phi_integrals(l: usize, tau: f64) -> (f64, f64) {
 
 /// sin(z)/z, with its series near 0.
 fn sinc<T: ComplexField<RealField = f64> + Copy>(z: T) -> T {
-    if z.modulus() < 1e-3 {
+    if z.modulus_squared() < 1e-6 {
         let z2 = z * z;
         T::from_real(1.0) - z2 / T::from_real(6.0) + z2 * z2 / T::from_real(120.0)
     } else {
@@ -203,7 +203,7 @@ fn versine_gain_of<T: ComplexField<RealField = f64> + Copy>(l: usize, w: T) -> T
     }
     let r = T::from_real;
     let a = TAU * l as f64;
-    if (w - r(a)).modulus() < 0.5 * a {
+    if (w - r(a)).modulus_squared() < 0.25 * a * a {
         let sign = if l % 2 == 0 { -1.0 } else { 1.0 };
         sinc((w - r(a)) / r(2.0)) * r(sign * a * a) / (w * (w + r(a)))
     } else {
