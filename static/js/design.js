@@ -43,12 +43,27 @@ function stepDrawn(meta) {
 /** The spectrum's series the chart draws (adapt.js `spectrum`), not its linear magnitudes. */
 const SPECTRUM_SERIES = ["omega", "magnitude_db", "bang_bang_db"];
 
+/**
+ * The bang-bang's spectrum on the default grid depends on the move time alone: it is asked
+ * for with the first step at a move time and kept, not sent with every step (24 of a step's
+ * 111 kB while ρ moves).
+ */
+let bangBang = { moveTime: null, db: null };
+
 const designChannel = channel(
   async (s, signal) => {
     const overlays = s.overlays.filter((m) => m !== s.method);
     const timing = {};
     const [cur, ...ov] = await Promise.all([
-      designCached(liveReq(s, s.method), liveOutput(s, { spectrum: { series: SPECTRUM_SERIES }, sensitivity: {} }), signal, timing),
+      designCached(
+        liveReq(s, s.method),
+        liveOutput(s, {
+          spectrum: { series: bangBang.moveTime === s.move_time ? SPECTRUM_SERIES.filter((k) => k !== "bang_bang_db") : SPECTRUM_SERIES },
+          sensitivity: {},
+        }),
+        signal,
+        timing,
+      ),
       ...overlays.map((m) => designCached(liveReq(s, m), liveOutput(s), signal)),
     ]);
     return { cur, ov, timing };
@@ -58,6 +73,8 @@ const designChannel = channel(
     clearErrors("design");
     clearErrors("spectrum");
     const sp = adapt.spectrum(cur.spectrum);
+    if (sp.bangBangDb) bangBang = { moveTime: s.move_time, db: sp.bangBangDb };
+    else if (bangBang.moveTime === s.move_time) sp.bangBangDb = bangBang.db;
     plots.profile.draw({ current: cur, overlays: ov, yaxis: s.yaxis, moveTime: s.move_time, seq, rho: s.rho });
     plots.spectrum.draw({ current: sp, windows: sp.windows, seq, rho: s.rho });
     phases.setData = performance.now();
