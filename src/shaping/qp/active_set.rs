@@ -227,6 +227,9 @@ fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
 pub(crate) fn mat_vec(m: &[f64], x: &[f64], out: &mut [f64]) {
     let n = out.len();
     out.fill(0.0);
+    if n == 0 {
+        return; // no rows (and `chunks(0)` would panic)
+    }
     for (columns, c) in m.chunks(4 * n).zip(x.chunks(4)) {
         if let [c0, c1, c2, c3] = *c {
             let (p0, rest) = columns.split_at(n);
