@@ -46,12 +46,29 @@ pub fn ramped_sinusoid_alphas(count: usize) -> Vec<f64> {
 /// (thesis eq. 3.9–3.10; SPEC §1.1).
 pub fn rs_phi(alpha: f64, tau: f64) -> f64 {
     let (s, c) = (alpha * tau).sin_cos();
-    (0.5 - tau) / alpha + s / (alpha * alpha) - c / (2.0 * alpha)
+    rs_phi_of(alpha, tau, s, c)
 }
 
 /// dΦ_l/dτ = (cos α_lτ − 1)/α_l + ½ sin α_lτ and d²Φ_l/dτ² = −sin α_lτ + ½ α_l cos α_lτ.
 pub fn rs_phi_derivatives(alpha: f64, tau: f64) -> (f64, f64) {
     let (s, c) = (alpha * tau).sin_cos();
+    rs_phi_derivatives_of(alpha, s, c)
+}
+
+/// (Φ_l, dΦ_l/dτ, d²Φ_l/dτ²) at τ from one sine and cosine of α_lτ.
+pub fn rs_phi_with_derivatives(alpha: f64, tau: f64) -> (f64, f64, f64) {
+    let (s, c) = (alpha * tau).sin_cos();
+    let (d1, d2) = rs_phi_derivatives_of(alpha, s, c);
+    (rs_phi_of(alpha, tau, s, c), d1, d2)
+}
+
+/// [`rs_phi`] given s, c = sin, cos α_lτ.
+fn rs_phi_of(alpha: f64, tau: f64, s: f64, c: f64) -> f64 {
+    (0.5 - tau) / alpha + s / (alpha * alpha) - c / (2.0 * alpha)
+}
+
+/// [`rs_phi_derivatives`] given s, c = sin, cos α_lτ.
+fn rs_phi_derivatives_of(alpha: f64, s: f64, c: f64) -> (f64, f64) {
     ((c - 1.0) / alpha + 0.5 * s, -s + 0.5 * alpha * c)
 }
 

@@ -51,17 +51,17 @@ impl Grid {
     }
 
     /// (f, f', f'') of Σ B_l Φ_l at τ (SPEC §1.1, §1.2): one sin/cos per harmonic for the
-    /// ramped sinusoid (`basis::rs_phi` and `rs_phi_derivatives` from the same pair), one in
+    /// ramped sinusoid ([`basis::rs_phi_with_derivatives`]), one in
     /// all for the versine, whose angles 2πlτ step by angle addition.
     pub fn eval_with_derivatives(&self, b: &[f64], tau: f64) -> (f64, f64, f64) {
         let (mut f, mut d1, mut d2) = (0.0, 0.0, 0.0);
         match self.basis {
             Basis::RampedSinusoid => {
                 for (&bl, &a) in b.iter().zip(&self.alphas) {
-                    let (s, c) = (a * tau).sin_cos();
-                    f += bl * ((0.5 - tau) / a + s / (a * a) - c / (2.0 * a));
-                    d1 += bl * ((c - 1.0) / a + 0.5 * s);
-                    d2 += bl * (0.5 * a * c - s);
+                    let (p, q1, q2) = basis::rs_phi_with_derivatives(a, tau);
+                    f += bl * p;
+                    d1 += bl * q1;
+                    d2 += bl * q2;
                 }
             }
             Basis::Versine => {
