@@ -10,7 +10,10 @@
 //!
 //! `cargo bench --bench shaping -- count rs` (or `versine`) runs only the cold active-set
 //! `l1` designs of part 1, three rounds over its 25 ρ, for an instruction count under
-//! `valgrind --tool=callgrind`, which does not move with the machine's load as times do.
+//! `valgrind --tool=callgrind`, which does not move with the machine's load as times do;
+//! `count page` runs what the page's slider asks per step instead (`POST /api/design` with
+//! the page's `output`: the profile at 801 points, the spectrum in dB, the sensitivity,
+//! written as JSON), two rounds over 20 ρ in 1e-4..1e3.
 //!
 //! Every design is `summarize` (the design's numbers without its sampled trajectory), so both
 //! solvers carry the same reporting work. `constrained_l2` gets a cap that cannot bind
@@ -21,7 +24,8 @@ use std::time::Instant;
 
 use cmdshape::progress::Progress;
 use cmdshape::shaping::{
-    Basis, DesignCache, DesignRequest, Method, Modes, QpSolver, log_space, summarize, sweep,
+    Basis, DesignCache, DesignRequest, Method, Modes, Output, QpSolver, design_with, log_space,
+    summarize, sweep,
 };
 
 fn ms(f: impl FnOnce()) -> f64 {
@@ -189,6 +193,25 @@ fn sweeps() {
     println!("   a repeated request answered by a DesignCache: {hit:.3} ms");
 }
 
+/// The page's slider steps (module docs).
+fn count_page() {
+    let output: Output = serde_json::from_value(serde_json::json!({
+        "profile_points": 801,
+        "trajectory": false,
+        "spectrum": {"series": ["omega", "magnitude_db"]},
+        "sensitivity": {}
+    }))
+    .unwrap();
+    for _ in 0..2 {
+        for rho in log_space(1e-4, 1e3, 20) {
+            let mut r = DesignRequest::benchmark(Basis::RampedSinusoid, Method::L1);
+            r.rho = rho;
+            let body = serde_json::to_vec(&design_with(&r, &output).unwrap()).unwrap();
+            std::hint::black_box(body);
+        }
+    }
+}
+
 /// The cold `l1` designs of part 1 alone (module docs).
 fn count(basis: Basis) {
     for _ in 0..3 {
@@ -203,12 +226,12 @@ fn count(basis: Basis) {
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     if let Some(k) = args.iter().position(|a| a == "count") {
-        let basis = match args.get(k + 1).map(String::as_str) {
-            Some("versine") => Basis::Versine,
-            Some("rs") | None => Basis::RampedSinusoid,
-            Some(other) => panic!("count takes rs or versine, not {other}"),
-        };
-        count(basis);
+        match args.get(k + 1).map(String::as_str) {
+            Some("versine") => count(Basis::Versine),
+            Some("rs") | None => count(Basis::RampedSinusoid),
+            Some("page") => count_page(),
+            Some(other) => panic!("count takes rs, versine or page, not {other}"),
+        }
         return;
     }
     println!("cmdshape shaping benchmark: active-set QP vs clarabel, same run");
