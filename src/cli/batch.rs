@@ -2,9 +2,10 @@
 //! standard output, for scripts and engines (docs/robustness.md, "Batch").
 //!
 //! A request line is an object with an `id` (any JSON value, echoed) and exactly one of
-//! `design` (a design request), `simulate` (a simulation request of the robot) or `study` (a
-//! robustness study, with an optional `samples: [k0, k1)` that makes it a shard: those
-//! samples alone, always with their per-sample rows). Its answer is `{"id", "<kind>":
+//! `design` (a design request), `simulate` (a simulation request of the robot), `optimize`
+//! (an optimisation request, docs/optimize.md) or `study` (a robustness study, with an
+//! optional `samples: [k0, k1)` that makes it a shard: those samples alone, always with their
+//! per-sample rows). Its answer is `{"id", "<kind>":
 //! result}` or `{"id", "error": {"code", "message", "field"}}`, the API's envelope and codes;
 //! a line that is not JSON is answered with `"id": null`. Requests run concurrently on every
 //! core and each answer is written (and flushed) when it is ready, so answers come in the
@@ -17,6 +18,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::process::ExitCode;
 use std::sync::mpsc;
 
+use cmdshape::optimize::{OptimizeRequest, optimize};
 use cmdshape::progress::Progress;
 use cmdshape::robot::{self, SimulationRequest};
 use cmdshape::robustness::{self, RobustnessRequest};
@@ -34,7 +36,7 @@ pub struct Args {
 }
 
 /// The kinds of request a line may carry, by their key.
-const KINDS: [&str; 3] = ["design", "simulate", "study"];
+const KINDS: [&str; 4] = ["design", "simulate", "optimize", "study"];
 
 pub fn run(args: Args) -> ExitCode {
     let cap = args
@@ -105,7 +107,7 @@ fn answer(line: &str) -> String {
             return error(
                 &Value::Null,
                 AppError::malformed(
-                    "a request line is a JSON object: {\"id\", \"design\" | \"simulate\" | \"study\": {...}}",
+                    "a request line is a JSON object: {\"id\", \"design\" | \"simulate\" | \"optimize\" | \"study\": {...}}",
                 ),
             );
         }
@@ -151,6 +153,7 @@ fn run_request(mut object: Map<String, Value>) -> Result<(&'static str, String),
                 &[
                     ("design", "a design request"),
                     ("simulate", "a simulation request"),
+                    ("optimize", "an optimisation request"),
                     ("study", "a robustness study"),
                 ],
                 &given,
@@ -168,7 +171,7 @@ fn run_request(mut object: Map<String, Value>) -> Result<(&'static str, String),
             "unknown_field",
             extra.clone(),
             format!(
-                "unknown field `{extra}`: a line takes id, one of design, simulate or study, and \
+                "unknown field `{extra}`: a line takes id, one of design, simulate, optimize or study, and \
                  samples (with study)"
             ),
         ));
@@ -185,6 +188,11 @@ fn run_request(mut object: Map<String, Value>) -> Result<(&'static str, String),
                 parse_json(bytes.as_bytes()).map_err(|e| e.within(kind))?;
             let result = robot::simulate(&req).map_err(|e| AppError::from(e).within(kind))?;
             text(&result.shaped(&req.output))?
+        }
+        "optimize" => {
+            let req: OptimizeRequest = parse_json(bytes.as_bytes()).map_err(|e| e.within(kind))?;
+            req.validate().map_err(|e| AppError::from(e).within(kind))?;
+            text(&optimize(&req, &Progress::new()).map_err(|e| AppError::from(e).within(kind))?)?
         }
         _ => {
             let req: RobustnessRequest =

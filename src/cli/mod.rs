@@ -40,8 +40,8 @@ enum Command {
     Calibrate(calibrate::Args),
     /// A Monte-Carlo robustness study of commands over model uncertainty.
     Robustness(robustness::Args),
-    /// JSON lines of requests on stdin (design, simulate, a robustness study or its shard),
-    /// one JSON answer line per request on stdout.
+    /// JSON lines of requests on stdin (design, simulate, optimize, a robustness study or its
+    /// shard), one JSON answer line per request on stdout.
     Batch(batch::Args),
 }
 

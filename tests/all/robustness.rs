@@ -316,11 +316,14 @@ fn batch_answers_every_line_by_id_and_goes_on_past_bad_ones() {
         json!({"id": 14, "study": {"designs": [], "uncertainty": {"k5": {"distribution": "cauchy", "spread": 0.1}}}}).to_string(),
         "".to_string(),
         json!([1, 2]).to_string(),
+        json!({"id": 15, "optimize": {"max_iterations": 1}}).to_string(),
+        json!({"id": 16, "optimize": {"max_iterations": 0}}).to_string(),
+        json!({"id": 17, "optimize": {"design": {"basis": "ramped_sinusoid", "method": "l1", "rho": -1}}}).to_string(),
     ];
     let answers = batch(&(lines.join("\n") + "\n"));
     assert_eq!(
         answers.len(),
-        12,
+        15,
         "the blank line is skipped, every other answered"
     );
     let by = |id: Value| -> &Value {
@@ -384,6 +387,21 @@ fn batch_answers_every_line_by_id_and_goes_on_past_bad_ones() {
             "unknown_variant".into(),
             json!("study.uncertainty.k5.distribution")
         )
+    );
+    // An optimisation line: one monotone step whose request reproduces it as given coefficients.
+    let optimized = &by(json!(15))["optimize"];
+    let history = optimized["history"].as_array().unwrap();
+    assert_eq!(history.len(), 2, "{optimized}");
+    assert!(history[1].as_f64().unwrap() <= history[0].as_f64().unwrap());
+    assert_eq!(optimized["metrics"]["a_rv"], history[1]);
+    assert_eq!(optimized["request"]["method"], "given");
+    assert_eq!(
+        err(json!(16)),
+        ("invalid_parameter".into(), json!("optimize.max_iterations"))
+    );
+    assert_eq!(
+        err(json!(17)),
+        ("invalid_parameter".into(), json!("optimize.design.rho"))
     );
     let nulls: Vec<&Value> = answers.iter().filter(|a| a["id"].is_null()).collect();
     assert_eq!(nulls.len(), 2);
