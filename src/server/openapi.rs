@@ -80,7 +80,9 @@ pub fn document() -> &'static Value {
         let mut doc = serde_json::to_value(api).unwrap_or_else(|e| {
             json!({ "openapi": "3.1.0", "info": { "title": "cmdshape", "description": e.to_string() } })
         });
-        finish(&mut doc);
+        let misses = finish(&mut doc);
+        // A limit that names no field would be missing from the schema silently.
+        assert!(misses.is_empty(), "OpenAPI limits: {misses:?}");
         doc
     });
     &DOCUMENT
@@ -200,7 +202,10 @@ impl IntoResponses for FileErrors {
 
 /// What the derive cannot know, applied to the derived document: the limits tables, the
 /// relations between fields, axum's catch-all path syntax, and the JSON Schema dialect.
-fn finish(doc: &mut Value) {
+///
+/// Returns the limits that named no field (none, or the document is wrong: a test reads it).
+fn finish(doc: &mut Value) -> Vec<String> {
+    let mut misses = Vec::new();
     doc["jsonSchemaDialect"] = json!("https://json-schema.org/draft/2020-12/schema");
     doc["info"]["version"] = json!(super::VERSION);
     // axum's catch-all `{*path}` is the template `{path}` in OpenAPI.
@@ -249,8 +254,10 @@ fn finish(doc: &mut Value) {
         ("CalibrateRequest", &crate::calibrate::limits::CALIBRATE[..]),
         ("ModalSimulationRequest", &crate::modal::limits::MODAL[..]),
     ] {
-        for l in table {
-            apply_at(schemas, root, l);
+        for l in table.iter().filter(|l| !elsewhere(root, l)) {
+            if let Err(m) = apply_at(schemas, root, l) {
+                misses.push(m);
+            }
         }
     }
     closed_targets(schemas);
@@ -274,16 +281,55 @@ fn finish(doc: &mut Value) {
         field: "profile.a",
         ..limits::PROFILE_SAMPLES
     };
-    apply_at(schemas, "SpectrumRequest", &accelerations);
+    misses.extend(apply_at(schemas, "SpectrumRequest", &accelerations).err());
     // A sampled profile's mode list and window take the design's bounds.
-    apply_at(schemas, "SpectrumRequest", &limits::MODES);
-    apply_at(schemas, "SpectrumRequest", &limits::MODE);
-    apply_at(schemas, "SpectrumRequest", &limits::WINDOW);
+    misses.extend(apply_at(schemas, "SpectrumRequest", &limits::MODES).err());
+    misses.extend(apply_at(schemas, "SpectrumRequest", &limits::MODE).err());
+    misses.extend(apply_at(schemas, "SpectrumRequest", &limits::WINDOW).err());
     // Exactly one of design and profile.
     schemas["SpectrumRequest"]["oneOf"] =
         json!([{ "required": ["design"] }, { "required": ["profile"] }]);
+    robustness_relations(schemas);
     // Last: the routes' bodies copy requests with their limits applied.
     design_route_request(doc);
+    misses
+}
+
+/// The limits of a table that a root's schema holds elsewhere: the spectrum options' table
+/// also bounds a posted profile (a field of `SpectrumRequest`, applied there), and a
+/// study's spreads depend on the distribution ([`robustness_relations`]).
+fn elsewhere(root: &str, l: &FieldLimit) -> bool {
+    (root == "SpectrumOptions" && l.field.starts_with("profile."))
+        || (root == "RobustnessRequest" && l.field.starts_with("uncertainty.*."))
+}
+
+/// A study's `uncertainty` is a map from robot field to its distribution: its size and
+/// names bound as an object's, and the spread's range by distribution (one form each).
+fn robustness_relations(schemas: &mut Value) {
+    use crate::robustness::{UncertainField, limits::*};
+    let map = &mut schemas["RobustnessRequest"]["properties"]["uncertainty"];
+    if let Some(m) = map.as_object_mut() {
+        m.remove("minItems");
+        m.remove("maxItems");
+    }
+    map["minProperties"] = json!(UNCERTAINTY.min as u64);
+    map["maxProperties"] = json!(UNCERTAINTY.max as u64);
+    map["propertyNames"] = json!({
+        "enum": UncertainField::ALL.iter().map(|f| f.name()).collect::<Vec<_>>()
+    });
+    let forms: Vec<Value> = [
+        ("normal", SPREAD_NORMAL),
+        ("uniform", SPREAD_UNIFORM),
+        ("lognormal", SPREAD_LOGNORMAL),
+    ]
+    .into_iter()
+    .map(|(distribution, limit)| {
+        let mut spread = json!({ "type": "number" });
+        apply_limit(&mut spread, &limit);
+        json!({ "properties": { "distribution": { "const": distribution }, "spread": spread } })
+    })
+    .collect();
+    schemas["Uncertainty"]["oneOf"] = json!(forms);
 }
 
 /// Point the field `field` of the component `root` at a copy, named `copy`, of the
@@ -383,7 +429,7 @@ fn referenced(field: &Value) -> Option<String> {
 /// Apply `l` to the field its path names (`design.modes[]`: the elements of the field
 /// `modes` of the schema that `design` refers to), starting at the component `root`. A
 /// field of `Modes` (one list, or one list per segment) takes the limit in each form.
-fn apply_at(schemas: &mut Value, root: &str, l: &FieldLimit) {
+fn apply_at(schemas: &mut Value, root: &str, l: &FieldLimit) -> Result<(), String> {
     // `a[]`: the elements of `a`; `a[][]`: the elements of its elements.
     let mut path = l.field;
     let mut depth = 0;
@@ -393,8 +439,14 @@ fn apply_at(schemas: &mut Value, root: &str, l: &FieldLimit) {
     }
     let mut component = root.to_string();
     let mut parts: Vec<&str> = path.split('.').collect();
+    let miss = || {
+        Err(format!(
+            "the limit of `{}` names no field of {root}",
+            l.field
+        ))
+    };
     let Some(name) = parts.pop() else {
-        return;
+        return miss();
     };
     for part in parts {
         match schemas[&component]["properties"]
@@ -402,15 +454,15 @@ fn apply_at(schemas: &mut Value, root: &str, l: &FieldLimit) {
             .and_then(referenced)
         {
             Some(next) => component = next,
-            None => return,
+            None => return miss(),
         }
     }
     let Some(field) = schemas[&component]["properties"].get(name) else {
-        return;
+        return miss();
     };
     if let Some(list) = referenced(field).filter(|r| r == "Modes") {
         let Some(forms) = schemas[&list]["oneOf"].as_array_mut() else {
-            return;
+            return miss();
         };
         for form in forms {
             // One list per segment: the lists inside.
@@ -421,11 +473,10 @@ fn apply_at(schemas: &mut Value, root: &str, l: &FieldLimit) {
             };
             apply_to(list, l, depth);
         }
-        return;
+        return Ok(());
     }
-    if let Some(field) = schemas[&component]["properties"].get_mut(name) {
-        apply_to(field, l, depth);
-    }
+    apply_to(&mut schemas[&component]["properties"][name], l, depth);
+    Ok(())
 }
 
 /// A list's elements (`depth` levels down), a list's length (unit `items`), a pair's

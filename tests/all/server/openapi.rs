@@ -718,6 +718,22 @@ async fn the_document_states_every_published_limit() {
         "SweepRequest",
         &json!({ "design": design("l1"), "target": { "kind": "max_gamma", "value": 0 } }),
     );
+    // A study's spread is bounded by its distribution; its map by the robot's field names.
+    let study =
+        |uncertainty: Value| json!({ "designs": [design("l1")], "uncertainty": uncertainty });
+    for (distribution, top) in [("normal", 0.3), ("uniform", 0.9), ("lognormal", 1.0)] {
+        let u = |spread: f64| {
+            study(json!({ "k5": { "distribution": distribution, "spread": spread } }))
+        };
+        d.check("RobustnessRequest", &u(top));
+        d.rejects("RobustnessRequest", &u(top * 1.01));
+        d.rejects("RobustnessRequest", &u(0.0));
+    }
+    d.rejects(
+        "RobustnessRequest",
+        &study(json!({ "k7": { "distribution": "normal", "spread": 0.1 } })),
+    );
+    d.rejects("RobustnessRequest", &study(json!({})));
     d.rejects(
         "SweepRequest",
         &json!({ "design": design("l1"), "target": { "kind": "max_gamma", "value": 2, "x": 1 } }),
