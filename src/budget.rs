@@ -183,6 +183,17 @@ impl Budget {
             "max_frequency_hz",
             "scored shapers × PSD bins up to max_frequency_hz × test_damping_ratios".into(),
             "vibration-ratio terms",
+        )?;
+        check(
+            c.move_work(),
+            self.spectrum_work,
+            "move",
+            format!(
+                "fitted methods × samples of a move {}× the bang-bang's (20 per period of \
+                 max_frequency_hz) × PSD bins × test_damping_ratios",
+                crate::calibrate::FITTED_DURATION_ESTIMATE
+            ),
+            "residual terms",
         )
     }
 

@@ -75,8 +75,53 @@ pub const TEST_DAMPING_RATIO: FieldLimit = number(
     "a test damping ratio ζ (below 1: an underdamped mode rings)",
 );
 
+pub const MOVE_DISTANCE: FieldLimit = number(
+    "move.distance",
+    "mm",
+    (0.1, CLOSED),
+    10_000.0,
+    None,
+    "the move every command is scored on (docs/calibrate.md, Moves); a printer's moves are \
+     0.1 mm to a few hundred",
+);
+pub const MOVE_MAX_ACCEL: FieldLimit = number(
+    "move.max_accel",
+    "mm/s²",
+    (1.0, CLOSED),
+    100_000.0,
+    None,
+    "the printer's acceleration, every command's peak; printers run 500–30 000 mm/s²",
+);
+pub const MOVE_RHO: FieldLimit = FieldLimit {
+    field: "move.rho",
+    ..crate::shaping::limits::RHO
+};
+pub const MOVE_METHODS: FieldLimit = items(
+    "move.methods",
+    1,
+    3,
+    None,
+    "cmdshape's fitted methods scored on the move (closed_form, constrained_l2, l1); \
+     default all three",
+);
+pub const MOVE_MODES: FieldLimit = items(
+    "move.modes_hz",
+    1,
+    8,
+    None,
+    "the modes the fitted designs remove; default the spectrum's peaks of good quality",
+);
+pub const MOVE_MODE: FieldLimit = number(
+    "move.modes_hz[]",
+    "Hz",
+    (0.0, OPEN),
+    10_000.0,
+    None,
+    "a mode within the scored spectrum (at most its top frequency)",
+);
+
 /// Every limit of a calibration request's own fields.
-pub const CALIBRATE: [FieldLimit; 7] = [
+pub const CALIBRATE: [FieldLimit; 13] = [
     SHAPERS,
     DAMPING_RATIO,
     SCV,
@@ -84,4 +129,10 @@ pub const CALIBRATE: [FieldLimit; 7] = [
     MAX_FREQUENCY_HZ,
     TEST_DAMPING_RATIOS,
     TEST_DAMPING_RATIO,
+    MOVE_DISTANCE,
+    MOVE_MAX_ACCEL,
+    MOVE_RHO,
+    MOVE_METHODS,
+    MOVE_MODES,
+    MOVE_MODE,
 ];

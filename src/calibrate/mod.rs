@@ -19,6 +19,7 @@ mod custom;
 mod error;
 mod fit;
 pub mod limits;
+mod moves;
 mod shapers;
 mod source;
 
@@ -30,6 +31,9 @@ use crate::progress::Progress;
 pub use custom::reprap_line;
 pub use error::CalibrateError;
 pub use fit::{Candidate, Scorer, ShaperFit, choose, fit_shaper, scan_frequencies};
+pub use moves::{
+    FITTED_DURATION_ESTIMATE, MoveCommand, MoveRow, Moves, PrinterMove, Scoring, SkippedCommand,
+};
 pub use shapers::{
     ClassicShaper, DEFAULT_SHAPERS, Impulses, MAX_ACCEL_CEILING, MAX_ACCEL_SMOOTHING, SCAN_MAX_HZ,
     SCAN_STEP_HZ, SMOOTHING_ACCEL, mzv_undamped,
@@ -90,6 +94,11 @@ pub struct CalibrateRequest {
     /// The axis of the `config` lines; default x.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub axis: Option<Axis>,
+    /// A move (distance, the printer's max_accel) every command is also scored on: the
+    /// bang-bang, each shaper on it, and cmdshape's fitted designs (docs/calibrate.md,
+    /// "Moves"); none by default.
+    #[serde(rename = "move", default, skip_serializing_if = "Option::is_none")]
+    pub printer_move: Option<PrinterMove>,
 }
 
 /// A shaper's name: a classic one, or the custom shaper fitted to the spectrum.
@@ -186,6 +195,9 @@ pub struct CalibrateResult {
     pub axis: Axis,
     pub test_damping_ratios: Vec<f64>,
     pub scv: f64,
+    /// The commands' moves, when the request has a `move`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub moves: Option<Moves>,
 }
 
 /// A checked request with its spectrum read: what [`Calibration::run`] takes.
@@ -199,6 +211,7 @@ pub struct Calibration {
     max_smoothing: Option<f64>,
     test_damping_ratios: Vec<f64>,
     axis: Axis,
+    moves: Option<Scoring>,
 }
 
 impl Calibration {
@@ -247,7 +260,13 @@ impl Calibration {
             req.psd.as_ref(),
             max_frequency_hz,
         )?;
+        let moves = req
+            .printer_move
+            .as_ref()
+            .map(|m| Scoring::new(m, &psd.sum()))
+            .transpose()?;
         Ok(Calibration {
+            moves,
             psd,
             shapers,
             custom: req.custom.unwrap_or(true),
@@ -281,6 +300,17 @@ impl Calibration {
         self.evaluations() as f64
             * self.psd.frequency_hz.len() as f64
             * self.test_damping_ratios.len() as f64
+    }
+
+    /// Terms summed scoring the `move` (its fitted designs' residuals), for a budget.
+    pub fn move_work(&self) -> f64 {
+        self.moves.as_ref().map_or(0.0, |m| {
+            m.work(
+                self.psd.frequency_hz.last().copied().unwrap_or(0.0),
+                self.psd.frequency_hz.len(),
+                self.test_damping_ratios.len(),
+            )
+        })
     }
 
     /// Fit, choose, and fit the custom shaper.
@@ -348,7 +378,12 @@ impl Calibration {
             recommended.name.as_str(),
             recommended.frequency_hz.unwrap_or_default()
         );
+        let moves = self
+            .moves
+            .as_ref()
+            .map(|m| m.score(&self.psd.sum(), &rows, &self.test_damping_ratios));
         Ok(CalibrateResult {
+            moves,
             shapers: rows,
             recommended,
             config,
@@ -368,7 +403,8 @@ pub fn calibrate(req: &CalibrateRequest) -> Result<CalibrateResult, CalibrateErr
 }
 
 impl CalibrateResult {
-    /// The lines Klipper's `calibrate_shaper` prints, then the custom shaper's.
+    /// The lines Klipper's `calibrate_shaper` prints, then the custom shaper's, then the
+    /// moves' table when there is one.
     pub fn text(&self) -> String {
         let mut out = String::new();
         for r in &self.shapers {
@@ -405,6 +441,9 @@ impl CalibrateResult {
             self.recommended.frequency_hz.unwrap_or_default()
         ));
         out.push_str(&self.config);
+        if let Some(m) = &self.moves {
+            out.push_str(&m.text());
+        }
         out
     }
 }

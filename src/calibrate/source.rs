@@ -56,6 +56,16 @@ pub struct CalibratePsd {
     pub segment: Option<usize>,
 }
 
+impl CalibratePsd {
+    /// The fitted channel, the sum, as a PSD.
+    pub fn sum(&self) -> Psd {
+        Psd {
+            frequency_hz: self.frequency_hz.clone(),
+            power: self.psd_xyz.clone(),
+        }
+    }
+}
+
 /// The unnormalised (or, for calibration data, normalised) spectrum as read.
 struct Read {
     frequency_hz: Vec<f64>,

@@ -5,7 +5,7 @@
 
 use std::process::ExitCode;
 
-use cmdshape::calibrate::{Axis, CalibrateRequest, ClassicShaper, calibrate};
+use cmdshape::calibrate::{Axis, CalibrateRequest, ClassicShaper, PrinterMove, calibrate};
 use cmdshape::identify::IdentifyRequest;
 
 /// Output format: the lines Klipper prints, the full JSON result, or the table as CSV.
@@ -46,6 +46,13 @@ pub struct Args {
     /// name, else x).
     #[arg(long, value_parser = parse_axis)]
     axis: Option<Axis>,
+    /// Also score every command on a move of this distance (mm) at --move-accel
+    /// (docs/calibrate.md, Moves).
+    #[arg(long, value_name = "MM", requires = "move_accel")]
+    move_distance: Option<f64>,
+    /// The move's acceleration (mm/s²): every command's peak.
+    #[arg(long, value_name = "MM_S2", requires = "move_distance")]
+    move_accel: Option<f64>,
     #[arg(long, value_enum, default_value_t = Format::Text)]
     format: Format,
 }
@@ -128,6 +135,13 @@ pub fn run(args: Args) -> ExitCode {
     request.max_smoothing = args.max_smoothing.or(request.max_smoothing);
     request.max_frequency_hz = args.max_frequency_hz.or(request.max_frequency_hz);
     request.test_damping_ratios = args.test_damping_ratios.or(request.test_damping_ratios);
+    if let (Some(distance), Some(max_accel)) = (args.move_distance, args.move_accel) {
+        request.printer_move = Some(PrinterMove {
+            distance,
+            max_accel,
+            ..request.printer_move.unwrap_or_default()
+        });
+    }
     let result = match calibrate(&request) {
         Ok(r) => r,
         Err(e) => return fail(&e),

@@ -30,13 +30,16 @@ use serde::{Deserialize, Serialize};
 
 pub use decay::{ChannelDecay, DecayVerdict, DecayWindow};
 pub use error::IdentifyError;
-pub use peaks::{DampingMethod, Mode, PeakOptions, flag_harmonics, half_power_mode};
+pub use peaks::{
+    DampingMethod, Mode, PeakOptions, PeakSettings, flag_harmonics, half_power_mode, psd_modes,
+};
 pub use pencil::{PencilFit, Pole, matrix_pencil};
 pub use psd::{Detrend, Psd, WelchOptions, WelchWindow, welch};
 pub use record::{Channel, CsvColumns, RawRecord, Record, RecordFormat, Sampling, Units};
 pub use score::{
     BINS_MAX, KLIPPER_DAMPING_RATIOS, KlipperPsd, KlipperShaperScore, ScoreRequest, ScoreResult,
-    ScoreRow, SkippedMethod, parse_klipper_psd, remaining_vibration, score, shaper_vibration_ratio,
+    ScoreRow, SkippedMethod, move_residual, parse_klipper_psd, remaining_vibration, score,
+    shaper_vibration_ratio,
 };
 
 use crate::limits::{FieldError, Number};

@@ -249,7 +249,7 @@ pub fn shaper_vibration_ratio(impulses: &[(f64, f64)], omega: f64, zeta: f64) ->
 
 /// A move's residual (SPEC §5) for a zero-order-held acceleration `a` on `t`, ending at
 /// the last sample: (1/ω_d)|Σ_k a_k ∫_{t_k}^{t_{k+1}} e^{(ζω + iω_d)(t − T)} dt|.
-fn move_residual(t: &[f64], a: &[f64], omega: f64, zeta: f64) -> f64 {
+pub fn move_residual(t: &[f64], a: &[f64], omega: f64, zeta: f64) -> f64 {
     let wd = omega * (1.0 - zeta * zeta).sqrt();
     let p = C64::new(zeta * omega, wd);
     let end = t[t.len() - 1];

@@ -6,10 +6,13 @@
 use std::f64::consts::PI;
 
 use cmdshape::calibrate::{
-    CalibrateError, CalibrateRequest, ClassicShaper, Impulses, ShaperName, calibrate, mzv_undamped,
-    normalise,
+    CalibrateError, CalibrateRequest, CalibrateResult, ClassicShaper, Impulses, MoveCommand,
+    PrinterMove, ShaperName, calibrate, mzv_undamped, normalise,
 };
-use cmdshape::identify::{IdentifyRequest, Psd, WelchOptions, WelchWindow};
+use cmdshape::identify::{
+    IdentifyRequest, Psd, WelchOptions, WelchWindow, move_residual, remaining_vibration,
+};
+use cmdshape::shaping::{Basis, DesignRequest, Method, Modes, motor_trajectory};
 use serde_json::Value;
 
 const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/klipper_synthetic/");
@@ -565,4 +568,253 @@ fn bad_input_names_its_field() {
     ] {
         assert_eq!(field(r).as_deref(), Some(want));
     }
+}
+
+fn with_move(name: &str, m: PrinterMove) -> CalibrateRequest {
+    CalibrateRequest {
+        printer_move: Some(m),
+        custom: Some(false),
+        ..csv_request(name)
+    }
+}
+
+fn printer_move(distance: f64, max_accel: f64) -> PrinterMove {
+    PrinterMove {
+        distance,
+        max_accel,
+        ..PrinterMove::default()
+    }
+}
+
+/// Remaining vibrations (%) of a sampled acceleration on the fitted spectrum, on the unshaped
+/// bang-bang's scale, computed here from docs/calibrate.md's definition: the zero-order-hold
+/// residual of the samples over (a/(ω ω_d))(1 + e^{−ζωT_bb/2})², worst whole sum over ζ.
+fn sampled_percent(r: &CalibrateResult, t: &[f64], accel: &[f64]) -> f64 {
+    let m = r.moves.as_ref().unwrap();
+    let (a, t_bb) = (m.max_accel, m.bang_bang_duration);
+    let bins: Vec<(f64, f64)> = r
+        .psd
+        .frequency_hz
+        .iter()
+        .zip(&r.psd.psd_xyz)
+        .filter(|(f, _)| **f > 0.0)
+        .map(|(f, p)| (2.0 * PI * f, *p))
+        .collect();
+    let power: Vec<f64> = bins.iter().map(|b| b.1).collect();
+    r.test_damping_ratios
+        .iter()
+        .map(|&z| {
+            let v: Vec<f64> = bins
+                .iter()
+                .map(|&(w, _)| {
+                    let wd = w * (1.0 - z * z).sqrt();
+                    let envelope = a / (w * wd) * (1.0 + (-z * w * t_bb / 2.0).exp()).powi(2);
+                    move_residual(t, accel, w, z) / envelope
+                })
+                .collect();
+            remaining_vibration(&v, &power)
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Every command's move on the printer's terms: the bang-bang at max_accel over 2√(D/a);
+/// each shaper on it lasting its impulses longer, at the same peak, and leaving no more than
+/// the shaper's own vibrations (|bang-bang residual| ≤ its envelope, bin by bin); the fitted
+/// designs at peak a; each row's figure equal to one computed from its sampled acceleration
+/// on a fine grid.
+#[test]
+fn every_command_is_scored_on_the_same_printer_move() {
+    let (d, a) = (50.0, 5000.0);
+    let r = calibrate(&with_move(
+        "resonances_x_two_peaks_35_70hz.csv",
+        printer_move(d, a),
+    ))
+    .unwrap();
+    let m = r.moves.as_ref().unwrap();
+    let t_bb = 2.0 * (d / a).sqrt();
+    assert_eq!(m.bang_bang_duration, t_bb);
+    assert!(m.skipped.is_empty(), "{:?}", m.skipped);
+    // The default modes are the spectrum's two peaks.
+    assert_eq!(m.modes_hz.len(), 2, "{:?}", m.modes_hz);
+    assert!(
+        m.modes_hz.iter().any(|f| (f - 35.0).abs() < 1.5),
+        "{:?}",
+        m.modes_hz
+    );
+    assert!(
+        m.modes_hz.iter().any(|f| (f - 70.0).abs() < 1.5),
+        "{:?}",
+        m.modes_hz
+    );
+    assert_eq!(m.rows[0].command, MoveCommand::BangBang);
+    assert_eq!(m.rows.len(), 1 + r.shapers.len() + 3);
+    let fine = |duration: f64, accel: &dyn Fn(f64) -> f64| -> (Vec<f64>, Vec<f64>) {
+        let n = (duration * 200_000.0) as usize;
+        let t: Vec<f64> = (0..=n).map(|k| duration * k as f64 / n as f64).collect();
+        let x = t.iter().map(|&t| accel(t)).collect();
+        (t, x)
+    };
+    let bang_bang = |t: f64| {
+        if (0.0..t_bb / 2.0).contains(&t) {
+            a
+        } else if (t_bb / 2.0..t_bb).contains(&t) {
+            -a
+        } else {
+            0.0
+        }
+    };
+    for row in &m.rows {
+        let at = format!("{:?}", row.command);
+        match row.command {
+            MoveCommand::BangBang => {
+                assert_eq!((row.duration, row.peak_accel), (t_bb, a));
+                assert!(row.vibrations_percent <= 100.0 && row.vibrations_percent > 50.0);
+                let (t, x) = fine(t_bb, &bang_bang);
+                let p = sampled_percent(&r, &t, &x);
+                assert!((p - row.vibrations_percent).abs() < 0.3, "{at}: {p}");
+            }
+            MoveCommand::Shaper(name) => {
+                let s = r.shapers.iter().find(|s| s.name == name).unwrap();
+                let imp = &s.impulses;
+                assert!(
+                    (row.duration - (t_bb + imp.duration())).abs() < 1e-12,
+                    "{at}"
+                );
+                assert!(
+                    (row.peak_accel - a).abs() < 1e-9 * a,
+                    "{at}: {}",
+                    row.peak_accel
+                );
+                assert!(
+                    row.vibrations_percent <= s.vibrations_percent + 1e-9,
+                    "{at}: {} over the shaper's {}",
+                    row.vibrations_percent,
+                    s.vibrations_percent
+                );
+                let sum: f64 = imp.amplitudes.iter().sum();
+                let shaped = |t: f64| {
+                    imp.times
+                        .iter()
+                        .zip(&imp.amplitudes)
+                        .map(|(ti, ai)| ai / sum * bang_bang(t - ti))
+                        .sum()
+                };
+                let (t, x) = fine(row.duration, &shaped);
+                let p = sampled_percent(&r, &t, &x);
+                assert!((p - row.vibrations_percent).abs() < 0.3, "{at}: {p}");
+            }
+            MoveCommand::Fitted(method) => {
+                assert!((row.peak_accel / a - 1.0).abs() < 1e-5, "{at}");
+                assert!(row.duration > t_bb, "{at}: {}", row.duration);
+                // The same design, sampled ten times finer.
+                let req = DesignRequest {
+                    method,
+                    rho: row.rho.unwrap(),
+                    move_time: row.duration,
+                    modes: Modes::Shared(m.modes_hz.iter().map(|f| 2.0 * PI * f).collect()),
+                    displacement: vec![d],
+                    gear_ratio: 1.0,
+                    sample_rate: 40_000.0,
+                    ..DesignRequest::benchmark(Basis::RampedSinusoid, method)
+                };
+                let traj = motor_trajectory(&req).unwrap();
+                let peak = traj.acceleration[0]
+                    .iter()
+                    .fold(0.0_f64, |p, x| p.max(x.abs()));
+                assert!((peak / a - 1.0).abs() < 1e-3, "{at}: {peak}");
+                let p = sampled_percent(&r, &traj.t, &traj.acceleration[0]);
+                assert!(
+                    (p - row.vibrations_percent).abs() < 0.05 * row.vibrations_percent + 0.1,
+                    "{at}: {p} against {}",
+                    row.vibrations_percent
+                );
+            }
+        }
+    }
+    // With the modes given, the fitted designs remove both: less than the bang-bang leaves.
+    let l1 = |r: &CalibrateResult| {
+        r.moves
+            .as_ref()
+            .unwrap()
+            .rows
+            .iter()
+            .find(|x| x.command == MoveCommand::Fitted(Method::L1))
+            .unwrap()
+            .vibrations_percent
+    };
+    assert!(l1(&r) < 0.1 * m.rows[0].vibrations_percent, "{}", l1(&r));
+}
+
+#[test]
+fn a_bad_move_names_its_field() {
+    let name = "resonances_x_single_45hz.csv";
+    let field = |m: PrinterMove| calibrate(&with_move(name, m)).unwrap_err().field();
+    for (m, want) in [
+        (printer_move(0.0, 5000.0), "move.distance"),
+        (printer_move(f64::NAN, 5000.0), "move.distance"),
+        (printer_move(50.0, 0.5), "move.max_accel"),
+        (printer_move(50.0, 1e6), "move.max_accel"),
+        (
+            PrinterMove {
+                rho: Some(-1.0),
+                ..printer_move(50.0, 5000.0)
+            },
+            "move.rho",
+        ),
+        (
+            PrinterMove {
+                methods: Some(vec![Method::L1, Method::Zv]),
+                ..printer_move(50.0, 5000.0)
+            },
+            "move.methods[1]",
+        ),
+        (
+            PrinterMove {
+                methods: Some(vec![Method::L1, Method::L1]),
+                ..printer_move(50.0, 5000.0)
+            },
+            "move.methods[1]",
+        ),
+        (
+            PrinterMove {
+                methods: Some(vec![]),
+                ..printer_move(50.0, 5000.0)
+            },
+            "move.methods",
+        ),
+        (
+            PrinterMove {
+                modes_hz: Some(vec![40.0, 250.0]),
+                ..printer_move(50.0, 5000.0)
+            },
+            "move.modes_hz[1]",
+        ),
+        (
+            PrinterMove {
+                modes_hz: Some(vec![0.0]),
+                ..printer_move(50.0, 5000.0)
+            },
+            "move.modes_hz[0]",
+        ),
+    ] {
+        assert_eq!(field(m.clone()).as_deref(), Some(want), "{m:?}");
+    }
+    // A move the fitted designs cannot make in range is skipped with its reason, never an
+    // error of the whole calibration.
+    let r = calibrate(&with_move(
+        name,
+        PrinterMove {
+            rho: Some(1e8),
+            ..printer_move(50.0, 5000.0)
+        },
+    ))
+    .unwrap();
+    let m = r.moves.unwrap();
+    assert!(
+        m.skipped
+            .iter()
+            .any(|s| s.method == Method::L1 && !s.reason.is_empty()),
+        "{:?}",
+        m.skipped
+    );
 }

@@ -110,6 +110,18 @@ async fn calibrate_refuses_bad_input_with_its_field() {
             json!({ "psd": { "frequency_hz": [1, 2], "power": [1, -1] } }),
             "psd.power[1]",
         ),
+        (
+            json!({ "psd_csv": resonance_csv(), "move": { "distance": 50 } }),
+            "move.max_accel",
+        ),
+        (
+            json!({ "psd_csv": resonance_csv(), "move": { "distance": 50, "max_accel": 3000, "speed": 1 } }),
+            "move.speed",
+        ),
+        (
+            json!({ "psd_csv": resonance_csv(), "move": { "distance": 50, "max_accel": 3000, "methods": ["ei"] } }),
+            "move.methods[0]",
+        ),
     ] {
         let r = post(&app, "/api/calibrate", &body).await;
         assert!(r.status.is_client_error(), "{body}: {}", r.status);
@@ -127,6 +139,69 @@ async fn calibrate_refuses_bad_input_with_its_field() {
     .await;
     assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY, "{}", r.text());
     assert_eq!(r.error().1.as_deref(), Some("max_frequency_hz"));
+    // A move whose fitted designs would be sampled past the budget names `move`.
+    let r = post(
+        &app,
+        "/api/calibrate",
+        &json!({ "psd_csv": resonance_csv(), "custom": false, "move": { "distance": 10000, "max_accel": 1 } }),
+    )
+    .await;
+    assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY, "{}", r.text());
+    assert_eq!(r.error().1.as_deref(), Some("move"), "{}", r.text());
+}
+
+/// A move scores every command: the bang-bang first, the table's shapers, the fitted
+/// designs, each with the contract's fields, the fitted ones at the printer's peak.
+#[tokio::test]
+async fn calibrate_scores_the_printer_move() {
+    let (app, _) = app();
+    let r = post(
+        &app,
+        "/api/calibrate",
+        &json!({ "psd_csv": resonance_csv(), "move": { "distance": 20, "max_accel": 4000, "methods": ["l1"] } }),
+    )
+    .await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+    let v = r.json();
+    let m = &v["moves"];
+    let rows = m["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 1 + v["shapers"].as_array().unwrap().len() + 1);
+    assert_eq!(rows[0]["command"], json!({ "kind": "bang_bang" }));
+    assert_eq!(
+        rows[1]["command"],
+        json!({ "kind": "shaper", "name": "zv" })
+    );
+    let last = rows.last().unwrap();
+    assert_eq!(last["command"], json!({ "kind": "fitted", "name": "l1" }));
+    assert_eq!(last["rho"], 0.5);
+    for row in rows {
+        let keys: Vec<&str> = row
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(|k| k.as_str())
+            .collect();
+        assert_eq!(
+            keys,
+            [
+                "command",
+                "duration",
+                "frequency_hz",
+                "peak_accel",
+                "rho",
+                "vibrations_percent"
+            ],
+            "{row}"
+        );
+        assert!(
+            (row["peak_accel"].as_f64().unwrap() / 4000.0 - 1.0).abs() < 1e-5,
+            "{row}"
+        );
+    }
+    assert_eq!(
+        m["bang_bang_duration"].as_f64().unwrap(),
+        2.0 * (20.0_f64 / 4000.0).sqrt()
+    );
 }
 
 #[tokio::test]

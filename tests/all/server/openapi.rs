@@ -647,6 +647,7 @@ async fn the_document_states_every_published_limit() {
         ("identify_limits", "IdentifyRequest"),
         ("score_limits", "ScoreRequest"),
         ("modal_limits", "ModalSimulationRequest"),
+        ("calibrate_limits", "CalibrateRequest"),
     ] {
         let fields = defaults[table]["fields"].as_array().unwrap();
         assert!(!fields.is_empty(), "{table}");
