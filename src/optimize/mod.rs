@@ -5,14 +5,13 @@
 //! start's.
 //!
 //! [`optimize`] takes an [`OptimizeRequest`] and returns an [`OptimizeResult`]. The search
-//! is Levenberg–Marquardt on a smooth residual — the robot's state at the command end,
-//! weighted by the linearised closed loop's observability Gramian ([`terminal`]) — with
+//! is Levenberg–Marquardt on a smooth residual — the residual window's end-point
+//! accelerations simulated on a gradient model whose Coulomb friction is smoothed — with
 //! finite-difference Jacobians simulated in parallel; every candidate step is judged on the
 //! full model's objective and taken only if it lowers it, so `history` only falls. No HTTP
 //! here: the server runs this as a job, the CLI calls it directly.
 
 mod search;
-mod terminal;
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -255,8 +254,8 @@ impl OptimizeRequest {
     }
 
     /// The RK4 steps of every simulation the optimisation may run: per iteration and robot,
-    /// L + 1 (versine: segments × L + 1) short simulations of the gradient model and one
-    /// whole one per damping factor tried; the start's and the two nominal ones at the end.
+    /// L + 1 (versine: segments × L + 1) simulations of the gradient model and one of the
+    /// full model per damping factor tried; the start's and the two nominal ones at the end.
     pub fn simulation_steps(&self) -> f64 {
         let robots = self.robust.as_ref().map_or(1, |r| r.robots.len()) as f64;
         let coefficients = match self.design.basis {
@@ -266,7 +265,7 @@ impl OptimizeRequest {
         let whole = crate::budget::simulation_steps(&self.controller, &self.simulation);
         let short = crate::budget::simulation_steps(
             &self.controller,
-            &search::gradient_simulation(&self.design, &self.simulation),
+            &search::gradient_simulation(&self.simulation),
         );
         let per_iteration = robots * ((coefficients + 1.0) * short + search::candidates() * whole);
         self.max_iterations as f64 * per_iteration + (robots + 2.0) * whole

@@ -1,16 +1,15 @@
-//! The search (docs/optimize.md): Levenberg–Marquardt on the terminal-state residual,
-//! candidates judged on the full model.
+//! The search (docs/optimize.md): Levenberg–Marquardt on the residual window's samples of a
+//! smooth gradient model, candidates judged on the full model.
 
 use std::time::Instant;
 
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 
-use super::terminal::TerminalWeight;
 use super::{Objective, OptimizeError, OptimizeRequest, OptimizeResult, RobustMetrics, Stop};
 use crate::progress::Progress;
 use crate::robot::{
-    ControllerParams, Metrics, RobotParams, SimulationParams, simulate_trajectory_with,
+    ControllerParams, Friction, Metrics, RobotParams, SimulationParams, simulate_trajectory_with,
 };
 use crate::shaping::{self, DesignRequest, MotorTrajectory};
 
@@ -26,9 +25,9 @@ const LAMBDA_START: f64 = 1e-3;
 const PEAK_MARGIN: f64 = 1e-3;
 /// Iterations in a row without a step that lowers the objective before the search stops.
 const PATIENCE: usize = 3;
-/// Simulated time past the command end of the gradient model's short simulations (s): the
-/// terminal state needs only the samples around the end.
-const TERMINAL_TAIL: f64 = 0.005;
+/// The gradient model keeps every this-many control samples of the residual window (500 Hz
+/// at the default 2 kHz: 25 samples per period of the accelerometers' 20 Hz).
+const GRADIENT_DECIMATION: u32 = 4;
 
 /// The problem: the start's basis, the robots, both models.
 struct Problem<'a> {
@@ -36,7 +35,8 @@ struct Problem<'a> {
     /// The start request: basis, L, T, segments, sampling and displacement of every candidate.
     template: DesignRequest,
     robots: Vec<RobotParams>,
-    weights: Vec<TerminalWeight>,
+    /// The robots with Coulomb friction smoothed: the gradient model's.
+    gradient_robots: Vec<RobotParams>,
     gradient_controller: ControllerParams,
     gradient_simulation: SimulationParams,
     /// The start's mean a_rv and Δxy (the scales of `a_rv_and_delta_xy`).
@@ -53,16 +53,11 @@ struct Judged {
     peak: f64,
 }
 
-/// The gradient model's simulation settings: to just past the command end, every sample
-/// kept, the exact p̈ (its metrics are not read).
-pub(super) fn gradient_simulation(
-    design: &DesignRequest,
-    simulation: &SimulationParams,
-) -> SimulationParams {
+/// The gradient model's simulation settings: the request's, every
+/// [`GRADIENT_DECIMATION`]-th sample kept.
+pub(super) fn gradient_simulation(simulation: &SimulationParams) -> SimulationParams {
     SimulationParams {
-        duration: shaping::trajectory_end(design) + TERMINAL_TAIL,
-        decimation: 1,
-        accelerometer_bandwidth_hz: None,
+        decimation: GRADIENT_DECIMATION,
         ..simulation.clone()
     }
 }
@@ -86,22 +81,24 @@ pub fn optimize(
     let template = req.design.clone();
     let x0 = shaping::normalised_given(&template, &start_design.coefficients.concat());
     let robots = req.robots()?;
-    let target_link = [req.design.displacement[0], req.design.displacement[1]];
-    let weights = robots
+    let gradient_robots = robots
         .iter()
-        .map(|r| TerminalWeight::new(r, &req.controller, target_link))
+        .map(|r| RobotParams {
+            friction: Friction::Smoothed,
+            ..r.clone()
+        })
         .collect();
     let gradient_controller = ControllerParams {
         quantization: false,
         dac: false,
         ..req.controller.clone()
     };
-    let gradient_simulation = gradient_simulation(&template, &req.simulation);
+    let gradient_simulation = gradient_simulation(&req.simulation);
     let mut problem = Problem {
         req,
         template,
         robots,
-        weights,
+        gradient_robots,
         gradient_controller,
         gradient_simulation,
         scales: (1.0, 1.0),
@@ -282,13 +279,15 @@ impl Problem<'_> {
         }
     }
 
-    /// The smooth residual of a candidate: each robot's weighted terminal state, divided by
-    /// √(robots) so |r|² is the mean energy.
+    /// The smooth residual of a candidate: on each robot's gradient model, the samples
+    /// |p̈_k| √Δt of the residual window as the metrics read them (the accelerometers'
+    /// band), so |r|² = ∫ |p̈|² dt after the command end; divided by √(robots), so |r|² is
+    /// the mean over the robots.
     fn residual(&self, x: &[f64]) -> Result<Vec<f64>, OptimizeError> {
         let (_, traj) = self.trajectory(x)?;
         let norm = (self.robots.len() as f64).sqrt();
-        let mut out = Vec::with_capacity(8 * self.robots.len());
-        for (robot, w) in self.robots.iter().zip(&self.weights) {
+        let mut out = Vec::new();
+        for robot in &self.gradient_robots {
             self.count(1);
             let sim = simulate_trajectory_with(
                 &traj,
@@ -297,10 +296,13 @@ impl Problem<'_> {
                 &self.gradient_simulation,
                 &self.progress.part(),
             )?;
+            let s = &sim.series;
+            let dt = GRADIENT_DECIMATION as f64 / self.gradient_controller.sample_rate;
             out.extend(
-                w.residual(&sim, self.gradient_controller.sample_rate)
-                    .iter()
-                    .map(|v| v / norm),
+                s.t.iter()
+                    .zip(&s.end_effector_acceleration)
+                    .filter(|(t, _)| **t >= sim.command_end - 1e-9)
+                    .map(|(_, a)| a * dt.sqrt() / norm),
             );
         }
         Ok(out)

@@ -92,6 +92,14 @@ fn an_optimisation_descends_keeps_its_cap_and_reproduces() {
         assert!(w[1] <= w[0], "history rises: {:?}", r.history);
     }
     assert_eq!(*r.history.last().unwrap(), r.metrics.a_rv);
+    // The window residual of the smoothed-friction gradient model finds a real descent at
+    // once (docs/optimize.md: 0.115 → 0.056 in the first iteration).
+    assert!(
+        r.metrics.a_rv < 0.75 * r.start_metrics.a_rv,
+        "{} from {}",
+        r.metrics.a_rv,
+        r.start_metrics.a_rv
+    );
     assert!(r.peak_scale <= r.peak_scale_cap * (1.0 + 1e-12));
     let start = shaping::design(&req.design).unwrap();
     for (a, b) in r
