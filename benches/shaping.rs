@@ -1,4 +1,4 @@
-//! Design speed of the constrained fits (SPEC §2): the active-set QP against the plain
+//! Design speed of the constrained fits (docs/method.md §2): the active-set QP against the plain
 //! all-rows clarabel QP of the same problem, in the same run.
 //!
 //! 1. `l1` and `constrained_l2`, RS and versine, L = 20, N = 2000, 25 log-spaced ρ in

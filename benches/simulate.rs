@@ -1,7 +1,7 @@
 //! The robot simulation's cost (run: `cargo bench --bench simulate`).
 //!
-//! The 6 s benchmark move (SPEC §4.3) with every realism effect on, median of 30 runs, against
-//! a baseline measured in the same run (ideal sensors and the reduced plant); then how the
+//! The 6 s benchmark move (docs/method.md §4.3) with every realism effect on, median of 30 runs,
+//! against a baseline measured in the same run (ideal sensors and the reduced plant); then how the
 //! cost grows with the simulated time and with the RK4 step, and what the step does to a_rv.
 //! Target: ≤ 20 ms median, 300× real time.
 

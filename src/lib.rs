@@ -1,17 +1,19 @@
 //! cmdshape: a workbench for command shaping.
 //!
-//! - [`shaping`]: bases, spectra, the design methods and comparators (SPEC §1–3, §5).
-//! - [`robot`]: the flexible-joint robot, its controller and the vibration metrics (SPEC §4).
+//! - [`shaping`]: bases, spectra, the design methods and comparators (docs/method.md §1–§3, §5).
+//! - [`robot`]: the flexible-joint robot, its controller and the vibration metrics
+//!   (docs/method.md §4).
 //! - [`study`]: ρ studies — sweeps over several methods, optionally simulated, and the ρ that
 //!   best meets a target (`POST /api/sweep`).
 //! - [`robustness`]: Monte-Carlo robustness of commands over model uncertainty, run whole or
 //!   in shards (`POST /api/robustness`, `cmdshape robustness`, `cmdshape batch`).
 //! - [`identify`]: modes and damping from a measured record, and commands scored on a
-//!   measured spectrum (SPEC §7).
+//!   measured spectrum (docs/method.md §7).
 //! - [`calibrate`]: a printer's input shaper from its resonance test, as Klipper's
 //!   `calibrate_shaper` chooses it, and a custom shaper fitted to the measured spectrum
 //!   (docs/calibrate.md).
-//! - [`modal`]: a plant of N damped modes driven by a command, integrated exactly (SPEC §7).
+//! - [`modal`]: a plant of N damped modes driven by a command, integrated exactly
+//!   (docs/method.md §7).
 //! - [`optimize`]: a command's coefficients optimised against the simulated robot
 //!   (`POST /api/optimize`, docs/optimize.md).
 //! - [`progress`]: the one progress and cancel type of every long computation and job.

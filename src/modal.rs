@@ -1,4 +1,4 @@
-//! A modal plant (SPEC §7): N damped modes x_i'' + 2ζ_i ω_i x_i' + ω_i² x_i = −g_i a(t),
+//! A modal plant (docs/method.md §7): N damped modes x_i'' + 2ζ_i ω_i x_i' + ω_i² x_i = −g_i a(t),
 //! driven by a command's acceleration a(t) held over each sample, integrated exactly by the
 //! per-sample discretisation [x; x']_{k+1} = Φ_i [x; x']_k + Γ_i a_k, with Φ_i = e^{A_i h} and
 //! Γ_i = ∫₀ʰ e^{A_i s} ds B_i from one 3×3 matrix exponential per mode and step (Van Loan).
@@ -283,7 +283,7 @@ impl ModalSimulationOutput {
     }
 }
 
-/// The residual metrics of a modal simulation (SPEC §7).
+/// The residual metrics of a modal simulation (docs/method.md §7).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct ModalMetrics {
@@ -469,7 +469,7 @@ pub fn respond(
     (times, accel, y)
 }
 
-/// Simulate a move on a modal plant (SPEC §7).
+/// Simulate a move on a modal plant (docs/method.md §7).
 pub fn simulate_modal(req: &ModalSimulationRequest) -> Result<ModalSimulationResult, ModalError> {
     let start = Instant::now();
     let sim = &req.simulation;

@@ -1,4 +1,4 @@
-//! `cmdshape identify FILE`: modes and damping of a measured record (SPEC §7), the same
+//! `cmdshape identify FILE`: modes and damping of a measured record (docs/method.md §7), the same
 //! request and result as `POST /api/identify`.
 
 use std::process::ExitCode;

@@ -1,4 +1,4 @@
-//! `cmdshape modes`: the robot's link modes over θ2 (thesis Fig. 2.4; SPEC §4.2).
+//! `cmdshape modes`: the robot's link modes over θ2 (thesis Fig. 2.4; docs/method.md §4.2).
 
 use std::io::Write;
 use std::process::ExitCode;

@@ -1,4 +1,4 @@
-//! Identification of a machine from a measured acceleration record (SPEC §7): the record
+//! Identification of a machine from a measured acceleration record (docs/method.md §7): the record
 //! (JSON channels or a CSV: Klipper's raw accelerometer format, cmdshape's simulation CSV,
 //! or chosen columns), put on a uniform grid when its timestamps jitter; the Welch PSD of
 //! each channel; its modes (frequency, damping, relative amplitude, quality), from the PSD
@@ -182,7 +182,7 @@ pub struct IdentifyResult {
     pub notes: Vec<String>,
 }
 
-/// Identify the modes of a record (SPEC §7).
+/// Identify the modes of a record (docs/method.md §7).
 pub fn identify(req: &IdentifyRequest) -> Result<IdentifyResult, IdentifyError> {
     let raw = match (&req.t, &req.a, &req.csv) {
         (Some(t), Some(a), None) => RawRecord::from_json(
@@ -559,9 +559,9 @@ const NOISE_DAMPING: f64 = 0.5;
 /// lightly damped poles at R² ≈ 0.06): the channel's modes are then its PSD peaks.
 pub const DECAY_FIT_MIN_R2: f64 = 0.5;
 
-/// Modes of a free decay `y` at `fs` by the matrix pencil (SPEC §7). The decay is averaged
-/// over blocks of D samples and kept one sample a block (an FIR filter and a decimation: the
-/// poles of a sum of damped exponentials survive both, z → z^D), with D chosen so the fit
+/// Modes of a free decay `y` at `fs` by the matrix pencil (docs/method.md §7). The decay is
+/// averaged over blocks of D samples and kept one sample a block (an FIR filter and a decimation:
+/// the poles of a sum of damped exponentials survive both, z → z^D), with D chosen so the fit
 /// sees at most [`pencil::SAMPLES_MAX`] samples yet keeps four samples a period of the
 /// highest frequency searched (the band's top, or 1.5× the highest PSD peak) — or, when the
 /// band's lowest frequency is given, a window of two of its periods. `None` when

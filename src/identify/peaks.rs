@@ -1,5 +1,5 @@
-//! Modes from a PSD (SPEC §7): local maxima above a fraction of the largest and clear of the
-//! noise floor, frequency by parabolic interpolation of log power over three bins, damping by
+//! Modes from a PSD (docs/method.md §7): local maxima above a fraction of the largest and clear of
+//! the noise floor, frequency by parabolic interpolation of log power over three bins, damping by
 //! the half-power bandwidth, and peaks at an integer multiple of a stronger one flagged as
 //! harmonics.
 
@@ -156,7 +156,7 @@ pub struct Mode {
     pub low_quality: bool,
 }
 
-/// Peaks of `psd` in the band, strongest first, with half-power damping (SPEC §7). The
+/// Peaks of `psd` in the band, strongest first, with half-power damping (docs/method.md §7). The
 /// frequency is the parabolic refinement of the top three bins, or, where the half-power
 /// band spans at least [`RESOLVED_BINS`] bins, a least-squares fit of a mode's |H|² to the
 /// whole band (`band_fit`; [`half_power_mode`] of its edges should that fail), since the top
@@ -283,7 +283,7 @@ pub fn psd_modes(psd: &Psd, settings: &PeakSettings) -> Vec<Mode> {
 /// |H|² = 1/((f_n² − f²)² + (2ζ f_n f)²): f₁² + f₂² = 2 f_n² (1 − 2ζ²) and
 /// f₂² − f₁² = 4ζ√(1 − ζ²) f_n², so with q = (f₂² − f₁²)/(f₂² + f₁²),
 /// ζ² = (1 − 1/√(1 + q²))/2 and f_n = √((f₁² + f₂²)/2 / (1 − 2ζ²)). For small ζ this is
-/// SPEC §7's ζ ≈ (f₂ − f₁)/(2 f_n) about the band's centre; for ζ = 0.1 the centre is
+/// docs/method.md §7's ζ ≈ (f₂ − f₁)/(2 f_n) about the band's centre; for ζ = 0.1 the centre is
 /// 1.5 % below f_n and this is exact.
 pub fn half_power_mode(f1: f64, f2: f64) -> (f64, f64) {
     let (a, b) = (f1 * f1, f2 * f2);

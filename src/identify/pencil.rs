@@ -1,4 +1,4 @@
-//! Damped sinusoids from a free decay by the matrix-pencil method (SPEC §7; Hua & Sarkar
+//! Damped sinusoids from a free decay by the matrix-pencil method (docs/method.md §7; Hua & Sarkar
 //! 1990): y_k = Σ c_j z_j^k with z_j = e^{s_j Δt}, s_j = −ζ_j ω_j ± i ω_d,j. The poles are the
 //! eigenvalues of V₁⁺V₂, V₁ and V₂ the signal subspace (the `order` leading right singular
 //! vectors) of the Hankel matrix of the samples without its last and first row; the SVD's

@@ -1,4 +1,4 @@
-//! The power spectral density by Welch's method (SPEC §7): overlapping segments, each
+//! The power spectral density by Welch's method (docs/method.md §7): overlapping segments, each
 //! detrended and windowed, |FFT|² averaged and scaled to a one-sided density.
 
 use std::f64::consts::PI;
@@ -20,7 +20,7 @@ pub const OVERLAP_MAX: f64 = 0.95;
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum WelchWindow {
-    /// 0.5 − 0.5 cos(2πk/n) (periodic), SPEC §7's default.
+    /// 0.5 − 0.5 cos(2πk/n) (periodic), docs/method.md §7's default.
     #[default]
     Hann,
     /// 0.54 − 0.46 cos(2πk/n).
@@ -136,7 +136,7 @@ fn bessel_i0(x: f64) -> f64 {
 }
 
 /// Welch's PSD of `x` sampled at `sample_rate` with segments of `segment` samples
-/// (SPEC §7): P(f_k) = 2 ⟨|FFT(w·(x − trend))_k|²⟩ / (f_s Σw²), not doubled at DC and
+/// (docs/method.md §7): P(f_k) = 2 ⟨|FFT(w·(x − trend))_k|²⟩ / (f_s Σw²), not doubled at DC and
 /// at the Nyquist bin. Parseval: Σ_k P_k f_s/n equals the mean square of the windowed,
 /// detrended segments over the mean square of the window.
 pub fn welch(

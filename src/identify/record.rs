@@ -1,6 +1,6 @@
 //! Sampled acceleration records: the JSON channels, the CSV formats (Klipper's raw
 //! accelerometer CSV, cmdshape's simulation CSV, any CSV with chosen columns), and the
-//! resampling of jittered timestamps onto a uniform grid (SPEC §7).
+//! resampling of jittered timestamps onto a uniform grid (docs/method.md §7).
 
 use serde::{Deserialize, Serialize};
 
@@ -106,7 +106,7 @@ pub struct Sampling {
     /// Largest |step − grid step| / grid step of the record as read.
     pub jitter: f64,
     /// True when the steps spread by more than 1e-6 and the record was linearly
-    /// interpolated onto the uniform grid (SPEC §7).
+    /// interpolated onto the uniform grid (docs/method.md §7).
     pub resampled: bool,
     /// Record length (s).
     pub duration: f64,
@@ -367,8 +367,8 @@ impl RawRecord {
 
     /// Check the times (at least `min_samples`, finite, strictly increasing) and put the
     /// record on a uniform grid: kept as it is when the steps spread by less than
-    /// [`JITTER_TOLERANCE`], else linearly interpolated onto a uniform grid (SPEC §7; the grid
-    /// step is the mean step unless gaps pull it more than 1 % from the median).
+    /// [`JITTER_TOLERANCE`], else linearly interpolated onto a uniform grid (docs/method.md §7; the
+    /// grid step is the mean step unless gaps pull it more than 1 % from the median).
     pub fn uniform(self, min_samples: usize) -> Result<(Record, Sampling), IdentifyError> {
         let n = self.t.len();
         if n < min_samples.max(2) {

@@ -1,12 +1,13 @@
-//! Commands scored on a measured spectrum by Klipper's remaining vibration (SPEC §7; the
+//! Commands scored on a measured spectrum by Klipper's remaining vibration (docs/method.md §7; the
 //! definition of Klipper's `calibrate_shaper.py`): for a command, V(f) is the largest over
 //! the test damping ratios of its residual-vibration ratio at f, and with the PSD P(f) and
 //! P_t = max P / 20, remaining vibration = Σ max(V P − P_t, 0) / Σ max(P − P_t, 0), in %.
 //!
-//! A whole move's ratio is its residual (SPEC §5: (1/ω_d)|∫₀ᵀ a(t) e^{−ζω(T−t)} e^{iω_d t} dt|)
-//! over the envelope of the unshaped bang-bang's residual of the same displacement D and
-//! time T: its three acceleration steps (a₀ = 4D/T² up at 0, 2a₀ down at T/2, a₀ up at T)
-//! added in phase, (a₀ / (ω ω_d)) (1 + e^{−ζωT/2})². The bang-bang itself has exact nulls
+//! A whole move's ratio is its residual (docs/method.md §5:
+//! (1/ω_d)|∫₀ᵀ a(t) e^{−ζω(T−t)} e^{iω_d t} dt|) over the envelope of the unshaped
+//! bang-bang's residual of the same displacement D and time T: its three acceleration steps
+//! (a₀ = 4D/T² up at 0, 2a₀ down at T/2, a₀ up at T) added in phase,
+//! (a₀ / (ω ω_d)) (1 + e^{−ζωT/2})². The bang-bang itself has exact nulls
 //! (ωT = 4πk) and the envelope has none, so the unshaped bang-bang scores at most 100 % and
 //! every command is on the same scale. For an impulse shaper alone the ratio is Klipper's
 //! (residual after a shaped step over that of the unshaped step), reported beside the move's
@@ -247,7 +248,7 @@ pub fn shaper_vibration_ratio(impulses: &[(f64, f64)], omega: f64, zeta: f64) ->
     z.norm() / sum
 }
 
-/// A move's residual (SPEC §5) for a zero-order-held acceleration `a` on `t`, ending at
+/// A move's residual (docs/method.md §5) for a zero-order-held acceleration `a` on `t`, ending at
 /// the last sample: (1/ω_d)|Σ_k a_k ∫_{t_k}^{t_{k+1}} e^{(ζω + iω_d)(t − T)} dt|.
 fn move_residual(t: &[f64], a: &[f64], omega: f64, zeta: f64) -> f64 {
     let wd = omega * (1.0 - zeta * zeta).sqrt();
@@ -281,7 +282,7 @@ fn bang_bang_envelope(displacement: f64, move_time: f64, omega: f64, zeta: f64) 
     a0 / (omega * wd) * (1.0 + (-zeta * omega * move_time / 2.0).exp()).powi(2)
 }
 
-/// Remaining vibration (%) of the response `v` (V(f) per bin) on `power` (SPEC §7).
+/// Remaining vibration (%) of the response `v` (V(f) per bin) on `power` (docs/method.md §7).
 pub fn remaining_vibration(v: &[f64], power: &[f64]) -> f64 {
     let largest = power.iter().copied().fold(0.0, f64::max);
     let threshold = largest / VIBRATION_REDUCTION;
@@ -332,7 +333,7 @@ fn check_psd(psd: &Psd) -> Result<(), IdentifyError> {
     Ok(())
 }
 
-/// Score every method's command for the move on the spectrum (SPEC §7).
+/// Score every method's command for the move on the spectrum (docs/method.md §7).
 pub fn score(req: &ScoreRequest) -> Result<ScoreResult, IdentifyError> {
     let mut design = req.design.clone();
     let mut identified_damping = None;

@@ -1,5 +1,5 @@
-//! The computed-torque controller (thesis eq. 2.31–2.33; SPEC §4.1) and the torque path to
-//! the motors: saturation at the limits and the DAC.
+//! The computed-torque controller (thesis eq. 2.31–2.33; docs/method.md §4.1) and the torque path
+//! to the motors: saturation at the limits and the DAC.
 
 use super::model::Plant;
 use super::params::{ControllerParams, RobotParams};

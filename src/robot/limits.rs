@@ -184,7 +184,7 @@ pub const LINK_LENGTH: FieldLimit = number(
     (0.0, OPEN),
     10.0,
     Some(super::defaults::LINK_LENGTH),
-    "R1, R2: joint to accelerometer, SPEC §4.3; default 0.3 for each link",
+    "R1, R2: joint to accelerometer, docs/method.md §4.3; default 0.3 for each link",
 );
 pub const COULOMB_VELOCITY_SCALE: FieldLimit = number(
     "robot.coulomb_velocity_scale",
@@ -274,7 +274,7 @@ pub const SETTLING_TOLERANCE: FieldLimit = number(
     (0.0, OPEN),
     1e4,
     Some(super::defaults::SETTLING_TOLERANCE),
-    "|a| below which the end effector counts as settled, SPEC §4.3",
+    "|a| below which the end effector counts as settled, docs/method.md §4.3",
 );
 pub const ACCELEROMETER_BANDWIDTH_HZ: FieldLimit = number(
     "simulation.accelerometer_bandwidth_hz",

@@ -1,9 +1,9 @@
 //! End-effector kinematics and the residual-vibration metrics (thesis §4.2, eq. 4.8–4.11;
-//! SPEC §4.3, §6). Positions, torques and tracking errors are accumulated sample by sample;
-//! the end-point acceleration is recorded (two numbers a control sample) so that the
+//! docs/method.md §4.3, §6). Positions, torques and tracking errors are accumulated sample by
+//! sample; the end-point acceleration is recorded (two numbers a control sample) so that the
 //! accelerometers' bandwidth can be applied zero-phase over the whole record before a_rv,
 //! t_s and `settled` read it: a causal filter would carry the end of the in-move motion
-//! into the residual window (SPEC §6).
+//! into the residual window (docs/method.md §6).
 
 use serde::{Deserialize, Serialize};
 
@@ -20,7 +20,7 @@ pub fn end_effector_position(link_length: [f64; 2], theta: [f64; 2]) -> [f64; 2]
 }
 
 /// End-point acceleration p̈ (m/s²), exact planar kinematics: for each link angle φ
-/// (φ1 = θ1, φ2 = θ1 + θ2), R (φ̈ [−sin φ, cos φ] − φ̇² [cos φ, sin φ]) (SPEC §4.3; the
+/// (φ1 = θ1, φ2 = θ1 + θ2), R (φ̈ [−sin φ, cos φ] − φ̇² [cos φ, sin φ]) (docs/method.md §4.3; the
 /// frame of thesis eq. 4.8 has a sign typo, and |p̈| does not depend on the frame).
 pub fn end_effector_acceleration(
     link_length: [f64; 2],
@@ -49,7 +49,7 @@ pub enum AccelerationSignal {
     /// The exact p̈ of the planar kinematics (no accelerometer model).
     Exact,
     /// The exact p̈, each component low-passed forward and backward at the accelerometer
-    /// bandwidth (zero phase, SPEC §6), then |·|; the move and the residual window are
+    /// bandwidth (zero phase, docs/method.md §6), then |·|; the move and the residual window are
     /// filtered apart, so no in-move motion reaches the residual window.
     ZeroPhaseLowPass,
 }

@@ -1,5 +1,5 @@
-//! The two-link flexible-joint robot (SPEC §4; thesis ch. 2 and 4): its equations of motion,
-//! the computed-torque controller at 2 kHz with its sensors, the configuration-dependent
+//! The two-link flexible-joint robot (docs/method.md §4; thesis ch. 2 and 4): its equations of
+//! motion, the computed-torque controller at 2 kHz with its sensors, the configuration-dependent
 //! natural frequencies, and a simulation that scores a command by its residual vibration.
 //!
 //! Start at [`simulate`] (one [`SimulationRequest`], one [`SimulationResult`]; its checks

@@ -1,4 +1,4 @@
-//! The equations of motion of the plant (thesis eq. 2.1–2.16, corrected by SPEC §4):
+//! The equations of motion of the plant (thesis eq. 2.1–2.16, corrected in docs/method.md §4):
 //!
 //! M(θ) θ̈ + V(θ, θ̇) + C θ̇ + K θ + D(θ̇) = [0, 0, T1, T2]ᵀ
 //!
@@ -6,7 +6,7 @@
 //! to link 1), its energy, and one RK4 step at constant torque. [`Plant`] evaluates all of
 //! this on stack values only, for the simulation's inner loop.
 //!
-//! Coulomb friction D (SPEC §4, §6) is either Karnopp's stick–slip model (the default, no
+//! Coulomb friction D (docs/method.md §4, §6) is either Karnopp's stick–slip model (the default, no
 //! smoothing constant: [`StickSlip`] holds which coordinates stick) or the smoothed sign
 //! v / √(v² + v_s²).
 
@@ -17,7 +17,7 @@ use super::params::{Friction, RobotParams};
 /// The state [θ1..θ4, θ̇1..θ̇4] (rad, rad/s).
 pub type State = [f64; 8];
 
-/// The stick–slip state of the four coordinates under Karnopp friction (SPEC §6): which
+/// The stick–slip state of the four coordinates under Karnopp friction (docs/method.md §6): which
 /// stick (velocity exactly 0, held by static friction), and the direction each slipping one
 /// moves in (its friction's sign while its velocity is 0, at breakaway). Unused by the
 /// smoothed model.
@@ -114,7 +114,7 @@ impl Plant {
         }
     }
 
-    /// M(θ2), SPEC §4 (thesis eq. 2.2–2.11).
+    /// M(θ2), docs/method.md §4 (thesis eq. 2.2–2.11).
     pub fn mass_matrix(&self, theta2: f64) -> Matrix4<f64> {
         let (m11, m12) = self.coupled_inertia(theta2);
         Matrix4::new(
@@ -125,7 +125,7 @@ impl Plant {
         )
     }
 
-    /// Viscous damping C (SPEC §4, C(3,3) sign corrected).
+    /// Viscous damping C (docs/method.md §4, C(3,3) sign corrected).
     pub fn damping_matrix(&self) -> Matrix4<f64> {
         let r = self.r;
         Matrix4::new(
@@ -148,7 +148,7 @@ impl Plant {
         )
     }
 
-    /// Stiffness K (SPEC §4, K(3,3) sign corrected).
+    /// Stiffness K (docs/method.md §4, K(3,3) sign corrected).
     pub fn stiffness_matrix(&self) -> Matrix4<f64> {
         let r = self.r;
         Matrix4::new(
@@ -181,7 +181,7 @@ impl Plant {
         ]
     }
 
-    /// The generalized forces but Coulomb friction, T − V − C θ̇ − K θ (SPEC §4), and the
+    /// The generalized forces but Coulomb friction, T − V − C θ̇ − K θ (docs/method.md §4), and the
     /// configuration-dependent entries m11, m12 of M.
     #[inline]
     fn forces(&self, x: &State, torque: [f64; 2]) -> ([f64; 4], f64, f64) {
@@ -193,7 +193,7 @@ impl Plant {
         // V (thesis eq. 2.12).
         let v1 = -self.p3 * (2.0 * w1 * w2 + w2 * w2) * s;
         let v2 = self.p3 * w1 * w1 * s;
-        // C θ̇ + K θ, row by row (SPEC §4).
+        // C θ̇ + K θ, row by row (docs/method.md §4).
         let spring1 = self.k5 * (q1 - q3 / r);
         let spring2 = self.k6 * (q2 - q4 / r);
         let f = [
@@ -205,7 +205,7 @@ impl Plant {
         (f, m11, m12)
     }
 
-    /// M z = f for the sparsity of SPEC §4 (θ3 decoupled, θ2 and θ4 coupled to θ1 only):
+    /// M z = f for the sparsity of docs/method.md §4 (θ3 decoupled, θ2 and θ4 coupled to θ1 only):
     /// exact elimination on θ1 through its Schur complement; no heap, no pivoting.
     #[inline]
     fn solve(&self, f: [f64; 4], m11: f64, m12: f64) -> [f64; 4] {
@@ -220,7 +220,7 @@ impl Plant {
         ]
     }
 
-    /// Karnopp (SPEC §6): θ̈ with the stuck coordinates held (θ̈_i = 0), and the friction
+    /// Karnopp (docs/method.md §6): θ̈ with the stuck coordinates held (θ̈_i = 0), and the friction
     /// D_i that holds each of them (the other entries of the second array are 0). The
     /// slipping ones carry d_i times their direction of motion, which is fixed over an RK4
     /// step: a sign evaluated at each stage would let the stages straddle θ̇ = 0 and stall
@@ -241,7 +241,7 @@ impl Plant {
     }
 
     /// M z = f with the stuck coordinates' accelerations fixed at 0 and their holding forces
-    /// unknown, by the sparsity of SPEC §4 (θ3 decoupled; θ2, θ4 coupled to θ1 only): the
+    /// unknown, by the sparsity of docs/method.md §4 (θ3 decoupled; θ2, θ4 coupled to θ1 only): the
     /// Schur complement on θ1 over the slipping ones among θ2, θ4, then each stuck
     /// coordinate's row gives its force. Returns (θ̈, holding forces).
     #[inline]
@@ -312,7 +312,7 @@ impl Plant {
 
     /// One classical RK4 step of length `h` at constant (zero-order-held) torque.
     ///
-    /// Karnopp friction (SPEC §6) around it: before the step, a stuck coordinate whose
+    /// Karnopp friction (docs/method.md §6) around it: before the step, a stuck coordinate whose
     /// holding friction would exceed its Coulomb level d_i breaks away (the most overloaded
     /// first, since the coordinates are coupled through M), moving the way the force pushes;
     /// the step then runs with that set held; after it, a slipping coordinate whose velocity

@@ -1,4 +1,4 @@
-//! Configuration-dependent natural frequencies (thesis §2.5, eq. 2.35–2.41; SPEC §4.2):
+//! Configuration-dependent natural frequencies (thesis §2.5, eq. 2.35–2.41; docs/method.md §4.2):
 //! the closed loop linearised at rest at θ2, its 8×8 state matrix, and its two link modes.
 
 use nalgebra::{Matrix4, SMatrix, Schur};
@@ -76,13 +76,14 @@ pub struct MoveModes {
 const SCHUR_EPS: f64 = 1e-13;
 const SCHUR_MAX_ITERATIONS: usize = 10_000;
 
-/// A = [[0, I], [−M_lin⁻¹ K_lin, −M_lin⁻¹ C_lin]] at `theta2` (thesis eq. 2.41; SPEC §4.2):
-/// C_lin and K_lin are C and K with rows 3–4 replaced by the closed-loop motor rows
+/// A = [[0, I], [−M_lin⁻¹ K_lin, −M_lin⁻¹ C_lin]] at `theta2` (thesis eq. 2.41; docs/method.md
+/// §4.2): C_lin and K_lin are C and K with rows 3–4 replaced by the closed-loop motor rows
 /// m_ii Kv and m_ii Kp (eq. 2.39–2.40); M_lin = M(θ2), symmetric, with m14 at (1,4) and
 /// (4,1). The controller cancels only M3 = diag(m33, m44), so the plant's m14 θ̈1 stays in
 /// the motor-2 row of the closed loop. Eq. 2.36 prints m14 at (1,4) alone; that shifts ω2
 /// by 0.2 % at θ2 = 0, away from both the simulated robot and the independent values of
-/// `shared/reference/values.json`, which this matrix reproduces to 1e-12.
+/// `tests/data/reference_values.json`, which this matrix reproduces to 1e-12 (docs/method.md
+/// §4.2).
 pub fn state_matrix(
     robot: &RobotParams,
     controller: &ControllerParams,
@@ -184,7 +185,7 @@ pub fn mode_table(
 }
 
 /// The mid-times of the `segments` equal segments of a move of `move_time` s: where
-/// Beazel's segmented versine evaluates each segment's modes (SPEC §1.2).
+/// Beazel's segmented versine evaluates each segment's modes (docs/method.md §1.2).
 pub fn segment_mid_times(move_time: f64, segments: usize) -> Vec<f64> {
     (0..segments)
         .map(|s| (s as f64 + 0.5) * move_time / segments as f64)

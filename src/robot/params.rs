@@ -1,5 +1,5 @@
-//! The three parameter sections of a simulation: the robot (thesis Table 2.1; SPEC §4), its
-//! controller and sensors (SPEC §4.1), and the numerical settings. Every value has a
+//! The three parameter sections of a simulation: the robot (thesis Table 2.1; docs/method.md §4),
+//! its controller and sensors (docs/method.md §4.1), and the numerical settings. Every value has a
 //! serde default, so a request names only what it changes; [`chosen_defaults`] lists the
 //! values the thesis does not give, with the reason for each.
 
@@ -13,13 +13,13 @@ use super::limits::FieldLimit;
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum PlantModel {
-    /// The full Lagrangian model, thesis eq. 2.1–2.16 as corrected by SPEC §4.
+    /// The full Lagrangian model, thesis eq. 2.1–2.16 as corrected in docs/method.md §4.
     Full,
     /// Spong's reduced model (thesis eq. 2.22–2.25): m14, c5 and c6 dropped.
     Reduced,
 }
 
-/// How Coulomb friction D is modelled (SPEC §4, §6).
+/// How Coulomb friction D is modelled (docs/method.md §4, §6).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
@@ -34,7 +34,7 @@ pub enum Friction {
     Smoothed,
 }
 
-/// The model the computed-torque controller believes in (thesis Fig. 4.3; SPEC §4.1).
+/// The model the computed-torque controller believes in (thesis Fig. 4.3; docs/method.md §4.1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
@@ -114,7 +114,7 @@ pub struct RobotParams {
     pub gear_ratio: f64,
     /// Peak torque of motor 1 and motor 2 (N m), thesis §4.1; saturation and DAC full scale.
     pub torque_limit: [f64; 2],
-    /// R1, R2: distance from each joint to its link's accelerometer (m), SPEC §4.3.
+    /// R1, R2: distance from each joint to its link's accelerometer (m), docs/method.md §4.3.
     pub link_length: [f64; 2],
     /// Coulomb friction model: `karnopp` (default, stick–slip) or `smoothed`.
     pub friction: Friction,
@@ -165,11 +165,11 @@ pub struct SimulationParams {
     pub decimation: u32,
     /// Largest RK4 step (s); each control period is split into ⌈period / step⌉ equal steps.
     pub step: f64,
-    /// |a| (m/s²) below which the end effector counts as settled (SPEC §4.3).
+    /// |a| (m/s²) below which the end effector counts as settled (docs/method.md §4.3).
     pub settling_tolerance: f64,
     /// Bandwidth of the end-point accelerometers (Hz): the metrics read p̈ low-passed at
     /// this cut-off, forward and backward (zero phase, the move and the residual window
-    /// apart, SPEC §6), so the bandwidth removes chatter without a lag; `null` uses the
+    /// apart, docs/method.md §6), so the bandwidth removes chatter without a lag; `null` uses the
     /// exact p̈. See [`defaults::ACCELEROMETER_BANDWIDTH_HZ`].
     pub accelerometer_bandwidth_hz: Option<f64>,
     /// Motor angles (rad) at which the robot starts, at rest with its springs relaxed;
@@ -177,14 +177,15 @@ pub struct SimulationParams {
     pub initial_motor_position: Option<[f64; 2]>,
 }
 
-/// The values cmdshape chooses (SPEC §4 leaves them open) and the caps of a request.
+/// The values cmdshape chooses (the thesis leaves them open: docs/method.md §4) and the caps of a
+/// request.
 pub mod defaults {
-    /// Kp (s⁻²): SPEC §4's suggestion; with Kv it places the motor error poles at −50 s⁻¹
-    /// (critically damped), about 3× above the fastest link mode.
+    /// Kp (s⁻²): cmdshape's choice (docs/method.md §4); with Kv it places the motor error poles at
+    /// −50 s⁻¹ (critically damped), about 3× above the fastest link mode.
     pub const KP: f64 = 2500.0;
-    /// Kv (s⁻¹): SPEC §4's suggestion, Kv² = 4 Kp (critical damping of eq. 2.34).
+    /// Kv (s⁻¹): cmdshape's choice (docs/method.md §4), Kv² = 4 Kp (critical damping of eq. 2.34).
     pub const KV: f64 = 100.0;
-    /// R1 = R2 (m): SPEC §4's suggestion, the accelerometers near the link tips.
+    /// R1 = R2 (m): cmdshape's choice (docs/method.md §4), the accelerometers near the link tips.
     pub const LINK_LENGTH: f64 = 0.3;
     /// v_s (rad/s) of the smoothed Coulomb sign v / √(v² + v_s²), `robot.friction =
     /// smoothed` only. The smoothed sign is C∞ with slope 1/v_s, a local damping of
@@ -204,7 +205,7 @@ pub mod defaults {
     /// exact p̈, 0.176 at 20 Hz). 20 Hz passes the link modes (0.6–2.7 Hz) with a gain error
     /// below 1e-6. Applied zero-phase over the record, the move and the residual window
     /// apart: a causal filter's ≈ 21 ms delay (2.613 / (2π f_c)) would carry the end of the
-    /// in-move acceleration into the residual window (SPEC §6: `l1` ρ = 1 read 0.497 m/s²
+    /// in-move acceleration into the residual window (docs/method.md §6: `l1` ρ = 1 read 0.497 m/s²
     /// against 0.194 on the exact p̈ with ideal sensors; now 0.189).
     pub const ACCELEROMETER_BANDWIDTH_HZ: f64 = 20.0;
     /// RK4 step (s): 2 steps per 2 kHz control period. h λ ≈ 0.46 for the stiffest term
@@ -214,7 +215,7 @@ pub mod defaults {
     pub const STEP: f64 = 2.5e-4;
     /// Decimation: 200 Hz output from the 2 kHz controller, 1201 points over 6 s.
     pub const DECIMATION: u32 = 10;
-    /// The benchmark's simulated time (SPEC §4.3).
+    /// The benchmark's simulated time (docs/method.md §4.3).
     pub const DURATION: f64 = 6.0;
     /// Longest simulation (s): 20× the benchmark, about 0.1 s of CPU at the defaults.
     pub const DURATION_MAX: f64 = 120.0;
@@ -314,8 +315,8 @@ pub struct ChosenDefault {
     pub reason: String,
 }
 
-/// The defaults cmdshape chose (SPEC §4 leaves them open), with their reasons, read from
-/// the `Default` impls so the list cannot drift from them.
+/// The defaults cmdshape chose (the thesis leaves them open: docs/method.md §4), with their
+/// reasons, read from the `Default` impls so the list cannot drift from them.
 pub fn chosen_defaults() -> Vec<ChosenDefault> {
     let robot = RobotParams::default();
     let controller = ControllerParams::default();
@@ -341,20 +342,23 @@ pub fn chosen_defaults() -> Vec<ChosenDefault> {
             "controller.kp",
             serde_json::json!(controller.kp),
             "1/s^2",
-            "SPEC 4's suggestion; with Kv the motor error poles of eq. 2.34 sit at -50 1/s \
-             (critically damped), about 3x the fastest link mode",
+            "not given by the thesis, cmdshape's choice (docs/method.md section 4); with Kv the \
+             motor error poles of thesis eq. 2.34 sit at -50 1/s (critically damped), about 3x \
+             the fastest link mode",
         ),
         item(
             "controller.kv",
             serde_json::json!(controller.kv),
             "1/s",
-            "SPEC 4's suggestion; Kv^2 = 4 Kp, critical damping of eq. 2.34",
+            "not given by the thesis, cmdshape's choice (docs/method.md section 4); Kv^2 = 4 Kp, \
+             critical damping of thesis eq. 2.34",
         ),
         item(
             "robot.link_length",
             serde_json::json!(robot.link_length),
             "m",
-            "SPEC 4's suggestion for R1 and R2, the accelerometers near the link tips",
+            "not given by the thesis, cmdshape's choice (docs/method.md section 4) for R1 and R2, \
+             the accelerometers near the link tips",
         ),
         item(
             "robot.friction",

@@ -1,7 +1,7 @@
-//! The controller's view of the robot (thesis §4.1, §4.3; SPEC §4.1): four incremental
+//! The controller's view of the robot (thesis §4.1, §4.3; docs/method.md §4.1): four incremental
 //! encoders, velocities by backward difference through a 4th-order Butterworth low-pass,
 //! each effect switchable; and the accelerometers' bandwidth, applied zero-phase over the
-//! record (SPEC §6) so the residual metrics carry no lag.
+//! record (docs/method.md §6) so the residual metrics carry no lag.
 
 use std::f64::consts::PI;
 
@@ -102,7 +102,7 @@ impl Butterworth4 {
 /// 4th-order Butterworth's impulse response has decayed below 1e-4 of its peak after 4.
 const PAD_CUTOFF_PERIODS: f64 = 4.0;
 
-/// Zero-phase low-pass of one stretch of a record (SPEC §6): the 4th-order Butterworth of
+/// Zero-phase low-pass of one stretch of a record (docs/method.md §6): the 4th-order Butterworth of
 /// [`Butterworth4::new`] run forward, then backward over the result (Gustafsson's
 /// forward–backward filtering, MATLAB/SciPy `filtfilt`). The phases cancel, so nothing is
 /// delayed; the magnitude is |H(f)|², −6 dB at `cutoff_hz` and 1 − (f/f_c)⁸ below it.

@@ -1,4 +1,4 @@
-//! The simulation of a move (thesis §4.3; SPEC §4.3): the plant integrated by RK4 between
+//! The simulation of a move (thesis §4.3; docs/method.md §4.3): the plant integrated by RK4 between
 //! 2 kHz control instants, the computed-torque controller on sampled, quantized, filtered
 //! measurements, its torque held for one period; the metrics and a decimated time series.
 

@@ -1,6 +1,7 @@
-//! The two bases of SPEC §1: the ramped sinusoid Φ_l (thesis eq. 3.9–3.11) and the versine
-//! harmonic 1 − cos 2πlτ (thesis eq. 3.12), their exact integrals (for trajectories) and
-//! their closed-form transforms (thesis eq. 3.31–3.32, with the typos SPEC §1 corrects).
+//! The two bases of docs/method.md §1: the ramped sinusoid Φ_l (thesis eq. 3.9–3.11) and the
+//! versine harmonic 1 − cos 2πlτ (thesis eq. 3.12), their exact integrals (for trajectories) and
+//! their closed-form transforms (thesis eq. 3.31–3.32, with the misprints docs/method.md §1
+//! corrects).
 
 use std::f64::consts::{PI, TAU};
 
@@ -9,9 +10,9 @@ use nalgebra::{Complex, ComplexField};
 type C64 = Complex<f64>;
 
 /// α_l, l = 1..=count: the positive roots of α sin α + 2 cos α − 2 = 0 that are not
-/// multiples of 2π (thesis eq. 3.11; SPEC §1.1). Since α sin α + 2 cos α − 2 = 2 sin(α/2)(α cos(α/2) −
-/// 2 sin(α/2)), they are α = 2x with tan x = x, x_l in (lπ, lπ + π/2): bracketed, then
-/// Newton to machine precision.
+/// multiples of 2π (thesis eq. 3.11; docs/method.md §1.1). Since α sin α + 2 cos α − 2 =
+/// 2 sin(α/2)(α cos(α/2) − 2 sin(α/2)), they are α = 2x with tan x = x, x_l in
+/// (lπ, lπ + π/2): bracketed, then Newton to machine precision.
 pub fn ramped_sinusoid_alphas(count: usize) -> Vec<f64> {
     (1..=count)
         .map(|l| {
@@ -43,7 +44,7 @@ pub fn ramped_sinusoid_alphas(count: usize) -> Vec<f64> {
 }
 
 /// Φ_l(τ) = (½ − τ)/α_l + sin(α_l τ)/α_l² − cos(α_l τ)/(2α_l), τ = t/T: the ramped sinusoid
-/// (thesis eq. 3.9–3.10; SPEC §1.1).
+/// (thesis eq. 3.9–3.10; docs/method.md §1.1).
 pub fn rs_phi(alpha: f64, tau: f64) -> f64 {
     let (s, c) = (alpha * tau).sin_cos();
     rs_phi_of(alpha, tau, s, c)
@@ -83,9 +84,9 @@ pub fn rs_phi_integrals(alpha: f64, tau: f64) -> (f64, f64) {
     (once, twice)
 }
 
-/// The real gain h_l(W) with ∫₀¹ Φ_l e^{−iWτ} dτ = i e^{−iW/2} h_l(W) (SPEC §1.1):
+/// The real gain h_l(W) with ∫₀¹ Φ_l e^{−iWτ} dτ = i e^{−iW/2} h_l(W) (docs/method.md §1.1):
 /// h_l(W) = (2 sin(W/2) − W cos(W/2))/W² · α_l/(α_l² − W²), valid for complex W too
-/// (thesis eq. 3.31 prints 4× this magnitude: SPEC §1.1).
+/// (thesis eq. 3.31 prints 4× this magnitude: docs/method.md §1.1).
 /// The removable singularities at W = 0 and W = ±α_l are evaluated by their Taylor series.
 pub fn rs_gain(alpha: f64, w: C64) -> C64 {
     if w.im == 0.0 {
@@ -173,7 +174,7 @@ fn near_alpha(alpha: f64) -> [f64; 5] {
 }
 
 /// The versine harmonic Φ_l(σ) = 1 − cos(2πlσ) over one segment's local time σ (thesis eq. 3.12;
-/// SPEC §1.2).
+/// docs/method.md §1.2).
 pub fn versine_phi(l: usize, tau: f64) -> f64 {
     1.0 - (TAU * l as f64 * tau).cos()
 }
@@ -202,10 +203,10 @@ fn sinc<T: ComplexField<RealField = f64> + Copy>(z: T) -> T {
     }
 }
 
-/// The real gain r_l(W) with ∫₀¹ (1 − cos 2πlτ) e^{−iWτ} dτ = e^{−iW/2} r_l(W) (SPEC §1.2):
-/// r_l(W) = 2 sin(W/2)/W · a²/(a² − W²), a = 2πl. Near W = a, sin(W/2) = (−1)^l sin((W−a)/2)
+/// The real gain r_l(W) with ∫₀¹ (1 − cos 2πlτ) e^{−iWτ} dτ = e^{−iW/2} r_l(W) (docs/method.md
+/// §1.2): r_l(W) = 2 sin(W/2)/W · a²/(a² − W²), a = 2πl. Near W = a, sin(W/2) = (−1)^l sin((W−a)/2)
 /// turns the removable singularity into a sinc. Thesis eq. 3.32 multiplies this by
-/// |sin(W/2)|, the transform of an accelerate + decelerate pair (SPEC §1.2).
+/// |sin(W/2)|, the transform of an accelerate + decelerate pair (docs/method.md §1.2).
 pub fn versine_gain(l: usize, w: C64) -> C64 {
     if w.im == 0.0 {
         C64::from(versine_gain_of(l, w.re))

@@ -1,6 +1,6 @@
 //! A designed command as a function of dimensionless time τ = t/T: its unit-move acceleration
-//! g(τ) (in units of the bang-bang acceleration θ̈_BB = 4D/T², SPEC §1), the normalised shape
-//! f*(τ), their exact integrals and their transforms. Every design and comparator is one.
+//! g(τ) (in units of the bang-bang acceleration θ̈_BB = 4D/T², docs/method.md §1), the normalised
+//! shape f*(τ), their exact integrals and their transforms. Every design and comparator is one.
 
 use std::f64::consts::TAU;
 
@@ -29,7 +29,7 @@ pub(crate) enum Shape {
     /// Segment s covers τ ∈ [s/n, (s+1)/n]: g = sign_s Γ_s Σ B_{s,l}(1 − cos 2πlσ).
     Versine { segments: Vec<VersineSegment> },
     /// Σ_k A_k · (a bang-bang of duration βT starting at τ_k), scaled to the same distance:
-    /// the bang-bang itself (one unit impulse, β = 1) and the input shapers (SPEC §5).
+    /// the bang-bang itself (one unit impulse, β = 1) and the input shapers (docs/method.md §5).
     /// `peak` is max|g|, kept because a convolved train can hold hundreds of impulses.
     Impulses {
         impulses: Vec<(f64, f64)>,
@@ -189,7 +189,7 @@ impl Shape {
                 );
             }
         };
-        // Per harmonic, with s = sin α τ and c = cos α τ (SPEC §1.1 and its integrals):
+        // Per harmonic, with s = sin α τ and c = cos α τ (docs/method.md §1.1 and its integrals):
         //   Φ = (½ − τ)/α + s/α² − c/(2α)
         //   ∫Φ = (τ − τ²)/(2α) + 1/α³ − c/α³ − s/(2α²)
         //   ∫∫Φ = (τ²/4 − τ³/6)/α + τ/α³ − s/α⁴ − 1/(2α³) + c/(2α³)
@@ -354,8 +354,8 @@ impl Shape {
         }
     }
 
-    /// Γ and G (SPEC §1): Γ_RS and Γ² for the ramped sinusoid, max_s Γ_V,s (twice) for the
-    /// versine, and for the comparators G = max|g| reported as both.
+    /// Γ and G (docs/method.md §1): Γ_RS and Γ² for the ramped sinusoid, max_s Γ_V,s (twice) for
+    /// the versine, and for the comparators G = max|g| reported as both.
     pub fn gamma_and_scale(&self) -> (f64, f64) {
         match self {
             Shape::RampedSinusoid { scale, .. } => (scale.sqrt(), *scale),
@@ -404,7 +404,7 @@ impl Shape {
         }
     }
 
-    /// ∫₀¹ g(τ) e^{−iWτ} dτ in closed form (SPEC §1.1, §1.2, §5); W may be complex.
+    /// ∫₀¹ g(τ) e^{−iWτ} dτ in closed form (docs/method.md §1.1, §1.2, §5); W may be complex.
     /// The unit-move acceleration's transform is A(ω) = (4/T) · this at W = ωT.
     pub fn transform(&self, w: C64) -> C64 {
         let i = C64::i();
@@ -484,7 +484,7 @@ impl Shape {
 
     /// The normalised shape's transform over segment `segment` of `segments` equal segments
     /// of the move, in the segment's own time σ ∈ [0, 1] (W = ω T / `segments`):
-    /// ∫₀¹ g((s + σ)/n) / max|g| e^{−iWσ} dσ. This is the versine convention of SPEC §1.2
+    /// ∫₀¹ g((s + σ)/n) / max|g| e^{−iWσ} dσ. This is the versine convention of docs/method.md §1.2
     /// and §3 (each segment against its unit pulse) applied to any command, so a comparator
     /// is scored like the versine designs it is compared with: the bang-bang's segments are
     /// unit pulses, |2 sin(W/2)/W|. One segment is [`Shape::shape_transform`]; the impulse

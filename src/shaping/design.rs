@@ -1,5 +1,5 @@
-//! The design methods of SPEC §2 and the comparators of SPEC §5, and what every design
-//! reports (SPEC §2, §3): `design` is the entry point.
+//! The design methods of docs/method.md §2 and the comparators of docs/method.md §5, and what every
+//! design reports (docs/method.md §2, §3): `design` is the entry point.
 
 use std::f64::consts::PI;
 use std::time::Instant;
@@ -16,7 +16,8 @@ use crate::progress::Progress;
 
 type C64 = nalgebra::Complex<f64>;
 
-/// Penalised frequencies of one mode list: `k` points in [(1 − w) ω_n, (1 + w) ω_n] (SPEC §2).
+/// Penalised frequencies of one mode list: `k` points in [(1 − w) ω_n, (1 + w) ω_n] (docs/method.md
+/// §2.1).
 pub(crate) fn window_frequencies(modes: &[f64], window: f64, k: usize) -> Vec<Vec<f64>> {
     modes
         .iter()
@@ -108,8 +109,8 @@ fn fit_l1(g: &Grid, f: &[f64]) -> f64 {
         / g.points as f64
 }
 
-/// Fit one segment by `method` (SPEC §2), warm-started from `seed` (a neighbouring ρ's);
-/// its QP stops with [`ShapingError::Cancelled`] soon after `progress` is cancelled.
+/// Fit one segment by `method` (docs/method.md §2.3–§2.6), warm-started from `seed` (a neighbouring
+/// ρ's); its QP stops with [`ShapingError::Cancelled`] soon after `progress` is cancelled.
 pub(crate) fn fit_segment(
     req: Valid<&DesignRequest>,
     method: FitMethod,
@@ -135,8 +136,9 @@ pub(crate) fn fit_segment(
         Ok(chol.solve(&g.rhs).as_slice().to_vec())
     };
     let closed_report = |status| SolverReport::without_qp(status, start);
-    // closed_form divides by the continuous peak (SPEC §2, thesis eq. 3.8); the constrained
-    // methods, whose box lives on the grid, by the grid peak, so the box just binds there.
+    // closed_form divides by the continuous peak (docs/method.md §2.3, thesis eq. 3.8); the
+    // constrained methods, whose box lives on the grid, by the grid peak, so the box just binds
+    // there.
     let normalise = |b: Vec<f64>| {
         let p = OnGrid::new(g, b);
         let sf = g.continuous_peak(&p.b, &p.f);
@@ -169,7 +171,7 @@ pub(crate) fn fit_segment(
                 Fit::L2
             };
             // constrained_l2 whose unconstrained optimum is feasible: that optimum is the
-            // QP's (convexity), so it returns exactly the closed-form design (SPEC §2).
+            // QP's (convexity), so it returns exactly the closed-form design (docs/method.md §2.4).
             if fit == Fit::L2 && req.max_scale.is_none() && req.max_window_magnitude.is_none() {
                 let p = OnGrid::new(g, closed_form()?);
                 if p.peak() <= 1.0 {
@@ -311,7 +313,7 @@ pub(crate) fn solve_with(
             if sum <= 0.0 || !sum.is_finite() {
                 return Err(ShapingError::Unusable {
                     reason: format!(
-                        "Σ B*/α = {sum:.3e} ≤ 0: the profile moves backwards (SPEC §1.1); lower rho"
+                        "Σ B*/α = {sum:.3e} ≤ 0: the profile moves backwards (docs/method.md §1.1); lower rho"
                     ),
                 });
             }
@@ -364,7 +366,7 @@ pub(crate) fn solve_with(
                 if sum <= 0.0 || !sum.is_finite() {
                     return Err(ShapingError::Unusable {
                         reason: format!(
-                            "segment {s}: Σ B* = {sum:.3e} ≤ 0, the pulse delivers no velocity (SPEC §1.2); lower rho"
+                            "segment {s}: Σ B* = {sum:.3e} ≤ 0, the pulse delivers no velocity (docs/method.md §1.2); lower rho"
                         ),
                     });
                 }
@@ -535,7 +537,7 @@ pub(crate) fn normalised_given(req: &DesignRequest, coefficients: &[f64]) -> Vec
         .collect()
 }
 
-/// The impulse sequence of one shaper for mode ω (SPEC §5): (time s, amplitude), summing
+/// The impulse sequence of one shaper for mode ω (docs/method.md §5): (time s, amplitude), summing
 /// to 1. MZV (Singhose's modified ZV, as in Klipper): [a, (√2 − 1)K', a K'²]/Σ at
 /// [0, 0.375, 0.75] T_d, a = 1 − 1/√2, K' = exp(−0.75 ζπ/√(1−ζ²)). Two- and three-hump
 /// EI (Singhose, Seering & Singer 1997, undamped closed forms for tolerance V, each later

@@ -1,6 +1,6 @@
 //! The fit data of one basis on one grid, cached because a slider redesigns the same
 //! (basis, L, N) many times a second: the basis on the midpoint grid τ_j = (j + ½)/N
-//! (first half only — both bases are symmetric about ½, SPEC §1), the Gram matrix
+//! (first half only — both bases are symmetric about ½, docs/method.md §1), the Gram matrix
 //! ∫ Φ_l Φ_m and the vector ∫ u Φ_l of the exact L2 fit, and the linear term of the L1 fit.
 
 use std::collections::HashMap;
@@ -50,7 +50,7 @@ impl Grid {
         }
     }
 
-    /// (f, f', f'') of Σ B_l Φ_l at τ (SPEC §1.1, §1.2): one sin/cos per harmonic for the
+    /// (f, f', f'') of Σ B_l Φ_l at τ (docs/method.md §1.1, §1.2): one sin/cos per harmonic for the
     /// ramped sinusoid ([`basis::rs_phi_with_derivatives`]), one in
     /// all for the versine, whose angles 2πlτ step by angle addition.
     pub fn eval_with_derivatives(&self, b: &[f64], tau: f64) -> (f64, f64, f64) {
@@ -103,9 +103,9 @@ impl Grid {
     }
 
     /// max over τ ∈ [0, 1] of |Σ B_l Φ_l(τ)|, given `f` = [`Grid::values`] of B: the grid's
-    /// local maxima of |f|, each refined by bracketed Newton on f' (SPEC §2, "the continuous
-    /// peak"). Symmetry makes the half enough. Newton starts at the vertex of the parabola
-    /// through the grid point and its two neighbours (two steps settle it), and stops once
+    /// local maxima of |f|, each refined by bracketed Newton on f' (docs/method.md §2.3, "the
+    /// continuous peak"). Symmetry makes the half enough. Newton starts at the vertex of the
+    /// parabola through the grid point and its two neighbours (two steps settle it), and stops once
     /// its step s is so short that the quadratic model's maximum f + ½ f's is f's to rounding
     /// (|f'''| s³/6 below an ulp of f). The bracket's ends are only evaluated where they are
     /// not grid points (τ = 0 and ½).

@@ -1,5 +1,5 @@
-//! The shaping core: bases, spectra, the design methods and the comparators (SPEC §1–3, §5).
-//! Pure and synchronous; it knows nothing of HTTP.
+//! The shaping core: bases, spectra, the design methods and the comparators (docs/method.md §1–§3,
+//! §5). Pure and synchronous; it knows nothing of HTTP.
 //!
 //! Start at [`design`]: a [`DesignRequest`] in, a [`DesignResult`] out.
 

@@ -1,5 +1,5 @@
-//! Gauss–Legendre quadrature on panels, for the exact L2 fit (SPEC §2) and the numerical
-//! transforms that check the closed forms (SPEC §3).
+//! Gauss–Legendre quadrature on panels, for the exact L2 fit (docs/method.md §2.2) and the
+//! numerical transforms that check the closed forms (docs/method.md §3).
 
 use std::f64::consts::PI;
 use std::sync::OnceLock;

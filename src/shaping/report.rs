@@ -1,6 +1,6 @@
-//! From a solved design to its report (SPEC §2, §3): windows, the two attenuations, the
+//! From a solved design to its report (docs/method.md §2, §3): windows, the two attenuations, the
 //! sampled profile and the motor trajectories of the move, and what a request's `output`
-//! adds (the spectrum and sensitivity of the same solve, SPEC §3, §5).
+//! adds (the spectrum and sensitivity of the same solve, docs/method.md §3, §5).
 
 use std::collections::HashMap;
 
@@ -23,14 +23,14 @@ pub fn db(x: f64) -> f64 {
     (20.0 * x.log10()).max(DB_FLOOR)
 }
 
-/// The penalised windows of a design and its two attenuations (SPEC §3).
+/// The penalised windows of a design and its two attenuations (docs/method.md §3).
 pub(crate) struct Attenuation {
     pub windows: Vec<Window>,
     pub scaled_magnitude_db: f64,
     pub residual_magnitude_db: f64,
 }
 
-/// The segments a design's scaled magnitude is taken over (SPEC §1.2, §3): the versine's
+/// The segments a design's scaled magnitude is taken over (docs/method.md §1.2, §3): the versine's
 /// own segments, and for every other command under `basis: versine` the request's
 /// `segments` equal parts of the move (the versine convention, so a comparator is scored
 /// like the designs it is compared with); one for the ramped sinusoid.
@@ -138,7 +138,7 @@ pub(crate) fn bang_bang_acceleration(req: &DesignRequest) -> Vec<f64> {
 }
 
 /// Desired motor trajectories: a_m = θ̈_BB,m g(t/T), v_m = θ̈_BB,m T ∫g, x_m = θ̈_BB,m T² ∫∫g,
-/// each exact at the samples (SPEC §1).
+/// each exact at the samples (docs/method.md §1).
 pub(crate) fn trajectory(req: &DesignRequest, shape: &Shape) -> (Profile, MotorTrajectory) {
     let t = sample_times(req.move_time, req.sample_rate);
     let tt = req.move_time;
@@ -179,7 +179,7 @@ fn profile_at(req: &DesignRequest, shape: &Shape, n: usize) -> Profile {
     Profile { t, f }
 }
 
-/// Design a command and report everything SPEC §2 lists: the entry point of the core.
+/// Design a command and report everything docs/method.md §2.8 lists: the entry point of the core.
 /// Always solves afresh; [`DesignCache::design`] looks the design up first.
 pub fn design(req: &DesignRequest) -> Result<DesignResult, ShapingError> {
     design_in(req, &Output::default(), None, &Progress::new())

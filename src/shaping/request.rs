@@ -1,4 +1,4 @@
-//! The design request: one serde type shared by the CLI and the REST API (SPEC §2).
+//! The design request: one serde type shared by the CLI and the REST API (docs/method.md §2).
 //! Every field but `basis` and `method` defaults to the thesis' benchmark.
 
 use serde::{Deserialize, Serialize};
@@ -234,7 +234,7 @@ pub struct DesignRequest {
     pub coefficients: Option<Vec<f64>>,
 }
 
-/// The benchmark defaults (thesis ch. 3–4; SPEC §3.1, §4.3): each number is its field's
+/// The benchmark defaults (thesis ch. 3–4; docs/method.md §3.1, §4.3): each number is its field's
 /// `default` in [`limits`], so the request, `GET /api/defaults` and the CLI cannot disagree.
 pub mod defaults {
     use super::Modes;
@@ -659,7 +659,7 @@ impl DesignRequest {
         Ok(())
     }
 
-    /// Check every field against its documented range (SPEC §2; the limits above).
+    /// Check every field against its documented range (docs/method.md §2; the limits above).
     pub fn validate(&self) -> Result<(), ShapingError> {
         use limits::*;
         HARMONICS.check_count("harmonics", self.harmonics)?;

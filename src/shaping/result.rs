@@ -1,4 +1,4 @@
-//! The design result: what every design and comparator reports (SPEC §2, §3).
+//! The design result: what every design and comparator reports (docs/method.md §2, §3).
 
 use serde::{Deserialize, Serialize};
 

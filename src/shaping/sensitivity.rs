@@ -1,4 +1,4 @@
-//! Robustness (SPEC §5): the residual vibration a command leaves in a single mode of
+//! Robustness (docs/method.md §5): the residual vibration a command leaves in a single mode of
 //! frequency ω and damping ζ, after the command ends, against ω / ω_design — the
 //! input-shaping community's sensitivity curve — and the band where it stays under a tolerance.
 
@@ -94,7 +94,7 @@ pub const MAX_DECAY_EXPONENT: f64 = 600.0;
 
 /// Residual amplitude of x'' + 2ζωx' + ω²x = −a(t) after a unit move of duration T:
 /// (1/ω_d)|∫₀ᵀ a(t) e^{−ζω(T−t)} e^{iω_d t} dt| = (4/(T ω_d)) e^{−ζωT} |Ĝ((ω_d + iζω)T)|,
-/// the command's transform at a complex frequency (SPEC §5; a is real, so the conjugate
+/// the command's transform at a complex frequency (docs/method.md §5; a is real, so the conjugate
 /// frequency gives the same modulus, on the side where the closed forms are regularised).
 pub(crate) fn residual_amplitude(
     shape: &super::command::Shape,

@@ -1,5 +1,5 @@
-//! Spectra (SPEC §3): |A(ω)| of a design's unit-move acceleration command, or of any sampled
-//! acceleration profile (exact transform of its piecewise-linear interpolant), with the
+//! Spectra (docs/method.md §3): |A(ω)| of a design's unit-move acceleration command, or of any
+//! sampled acceleration profile (exact transform of its piecewise-linear interpolant), with the
 //! penalised windows and the depth of the trough in each.
 
 use serde::{Deserialize, Serialize};
@@ -174,7 +174,7 @@ fn check_profile(p: &SampledProfile) -> Result<(), ShapingError> {
     Ok(())
 }
 
-/// The spectrum of a design or of a sampled profile (SPEC §3).
+/// The spectrum of a design or of a sampled profile (docs/method.md §3).
 pub fn spectrum(req: &SpectrumRequest) -> Result<Spectrum, ShapingError> {
     spectrum_in(req, Source::Fresh, &Progress::new())
 }

@@ -83,7 +83,7 @@ pub fn log_space(lo: f64, hi: f64, count: usize) -> Vec<f64> {
         .collect()
 }
 
-/// Design `base` at every ρ of `rhos` (SPEC §2), in parallel: `progress` advances by one
+/// Design `base` at every ρ of `rhos` (docs/method.md §2), in parallel: `progress` advances by one
 /// per ρ designed (its total is the caller's: `rhos.len()`, or more when the sweep is part
 /// of a larger work), and a cancel stops the sweep at the next point with
 /// [`ShapingError::Cancelled`].

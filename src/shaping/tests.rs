@@ -1,5 +1,5 @@
-//! Identities of SPEC §1 and the closed forms of SPEC §1, §3, §5 against numerical
-//! quadrature (Gauss–Legendre panels split where the integrand jumps).
+//! Identities of docs/method.md §1 and the closed forms of docs/method.md §1, §3, §5 against
+//! numerical quadrature (Gauss–Legendre panels split where the integrand jumps).
 
 use std::f64::consts::TAU;
 
@@ -57,7 +57,7 @@ fn alphas_solve_the_root_equation() {
         65.91278,
     ];
     for (x, t) in a.iter().zip(table) {
-        assert!((x - t).abs() < 6e-6, "{x} vs SPEC table {t}");
+        assert!((x - t).abs() < 6e-6, "{x} vs docs/method.md §1.1 {t}");
     }
 }
 

@@ -1,5 +1,5 @@
 //! Motor trajectories of a move: desired acceleration, velocity and position of each motor,
-//! sampled at the controller rate (SPEC §1). The robot simulation consumes this type.
+//! sampled at the controller rate (docs/method.md §1). The robot simulation consumes this type.
 
 use serde::{Deserialize, Serialize};
 

@@ -119,7 +119,7 @@ impl Tabular for SimulationResult {
             }
         }
         // What the metrics read (the zero-phase accelerometer bandwidth, or the exact signal:
-        // `metrics.acceleration_signal`), then the exact |p̈| beside it (SPEC §6).
+        // `metrics.acceleration_signal`), then the exact |p̈| beside it (docs/method.md §6).
         Ok(table
             .num(
                 "end_effector_acceleration_m_s2",

@@ -1,6 +1,6 @@
-//! The constrained fits of SPEC §2 solved with clarabel, the verifier of the active-set
-//! method (and the solver of the ρ = 0 `l1` LP), by cutting planes: only box rows that bind
-//! are kept. Start from a coarse one-sided set (or the rows active at
+//! The constrained fits of docs/method.md §2.4–§2.6 solved with clarabel, the verifier of the
+//! active-set method (and the solver of the ρ = 0 `l1` LP), by cutting planes: only box rows that
+//! bind are kept. Start from a coarse one-sided set (or the rows active at
 //! a neighbouring ρ), solve, drop the rows that do not bind, add the grid points that violate
 //! the box (the local maxima of each violated run, on the violated side), repeat until the
 //! whole grid is feasible. An optimum of the relaxed problem that is feasible for the full
@@ -135,7 +135,7 @@ impl Qp<'_> {
     }
 
     /// Penalty variables v = Hw B (only when ρ > 0): lets clarabel converge to 1e-10 where
-    /// the dense Bᵀ P B form stalls (SPEC §2).
+    /// the dense Bᵀ P B form stalls (docs/method.md §2.7).
     fn penalty_vars(&self) -> usize {
         if self.rho > 0.0 { self.hw.nrows() } else { 0 }
     }

@@ -1,5 +1,5 @@
-//! The constrained fits of SPEC §2 (thesis eq. 3.27–3.29 for `l1`, the box-constrained
-//! eq. 3.5–3.7 for `constrained_l2`) as convex QPs in the L coefficients B:
+//! The constrained fits of docs/method.md §2.4–§2.6 (thesis eq. 3.27–3.29 for `l1`, the
+//! box-constrained eq. 3.5–3.7 for `constrained_l2`) as convex QPs in the L coefficients B:
 //!
 //! ```text
 //!     l1:              minimise 1 − gᵀB + ρ ‖Hw B‖²
@@ -9,8 +9,8 @@
 //!                      −ε ≤ h(W_i) B ≤ ε at every penalised W_i       (max_window_magnitude)
 //! ```
 //!
-//! with E_ω(B) = ‖Hw B‖² (SPEC §2), Q and b the exact Gram matrix and ∫uΦ, g the L1 fit's
-//! linear term. Two solvers:
+//! with E_ω(B) = ‖Hw B‖² (docs/method.md §2.2), Q and b the exact Gram matrix and ∫uΦ, g the L1
+//! fit's linear term. Two solvers:
 //!
 //! - [`active_set`] (the default): Goldfarb & Idnani's dual active-set method on the dense
 //!   L-dimensional problem with every row of the grid, warm-started from the active set of a
@@ -56,7 +56,7 @@ pub(crate) struct Qp<'a> {
     pub grid: &'a Grid,
     pub fit: Fit,
     pub rho: f64,
-    /// W_i h_l(W_i): E_ω(B) = ‖Hw B‖² (SPEC §2).
+    /// W_i h_l(W_i): E_ω(B) = ‖Hw B‖² (docs/method.md §2.2).
     pub hw: &'a DMatrix<f64>,
     /// h_l(W_i): |F*(W_i)| = |h_i · B|, for the window cap.
     pub h: &'a DMatrix<f64>,
