@@ -1211,7 +1211,8 @@ fn workbench_end_to_end_in_headless_chromium() {
     );
     run.wait_redraw("profile", before);
 
-    // ---- modes taken from the robot at a chosen θ2 (SPEC 4.2: 3.958 / 13.918 rad/s at 1.2)
+    // ---- modes taken from the robot at a chosen θ2 (docs/method.md §4.2: 3.958 / 13.918 rad/s at
+    // 1.2)
     let before = run.draws("profile");
     run.type_into("theta2", "1.2");
     run.click("#use-robot-modes");

@@ -1,4 +1,4 @@
-//! Identification, the modal plant and scoring (SPEC §7) on records the tests make:
+//! Identification, the modal plant and scoring (docs/method.md §7) on records the tests make:
 //! damped modes with white noise at 20 dB SNR and Klipper-like jittered timestamps, a
 //! randomly driven plant for the half-power damping, cmdshape's own robot simulation, and
 //! the analytic residual of an undamped mode.
@@ -350,7 +350,7 @@ fn bad_records_name_the_field_or_line() {
 }
 
 /// One undamped mode on the modal plant: after the command its relative displacement is
-/// a sinusoid of amplitude |A(ω)|/ω (SPEC §5), so the absolute acceleration's
+/// a sinusoid of amplitude |A(ω)|/ω (docs/method.md §5), so the absolute acceleration's
 /// peak-to-peak is 2ω|A(ω)|, A the transform of the zero-order-held command.
 #[test]
 fn undamped_mode_residual_is_the_analytic_transform() {

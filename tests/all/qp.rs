@@ -1,5 +1,5 @@
-//! The active-set QP solver against clarabel (SPEC §2): the same optimum on the reference
-//! and benchmark cases, feasibility and KKT optimality, infeasible caps answered as such,
+//! The active-set QP solver against clarabel (docs/method.md §2.7): the same optimum on the
+//! reference and benchmark cases, feasibility and KKT optimality, infeasible caps answered as such,
 //! warm starts along ρ giving the cold answers, and the design cache against fresh solves.
 
 use cmdshape::progress::Progress;
@@ -75,7 +75,7 @@ fn reference_gamma(method: &str, rho: f64) -> f64 {
 
 #[test]
 fn agrees_with_clarabel_on_the_reference_cases() {
-    // shared/reference/values.json: RS, L = 10, ρ = 0, 0.01 and 1 (ρ = 0 l1 is an LP, below).
+    // tests/data/reference_values.json: RS, L = 10, ρ = 0, 0.01 and 1 (ρ = 0 l1 is an LP, below).
     for (name, method) in [
         ("constrained_l2", Method::ConstrainedL2),
         ("l1", Method::L1),

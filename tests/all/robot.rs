@@ -1,5 +1,5 @@
-//! The robot (SPEC §4): energy, modes against the independent reference, the closed loop's
-//! free oscillation, tracking (eq. 2.34), the benchmark move, and bad parameters.
+//! The robot (docs/method.md §4): energy, modes against the independent reference, the closed
+//! loop's free oscillation, tracking (eq. 2.34), the benchmark move, and bad parameters.
 
 use cmdshape::progress::Progress;
 use cmdshape::robot::{
@@ -10,7 +10,7 @@ use cmdshape::robot::{
 };
 use cmdshape::shaping::{Basis, DesignRequest, Method, MotorTrajectory};
 
-/// The benchmark bang-bang by hand (SPEC §4.3): both motors 0 → `d` rad in `t_move` s,
+/// The benchmark bang-bang by hand (docs/method.md §4.3): both motors 0 → `d` rad in `t_move` s,
 /// sampled at `rate` Hz, exact at the samples.
 fn bang_bang(d: f64, t_move: f64, rate: f64) -> MotorTrajectory {
     let n = (t_move * rate).round() as usize;
@@ -177,7 +177,7 @@ fn mode_table_matches_reference_values() {
     }
 }
 
-/// Thesis Fig. 2.4 and SPEC §4.2: ω1 rises from 3.63 to 5.01 rad/s over [0, π]; ω2 falls
+/// Thesis Fig. 2.4 and docs/method.md §4.2: ω1 rises from 3.63 to 5.01 rad/s over [0, π]; ω2 falls
 /// from 16.73 to its minimum near θ2 ≈ 2.6, then rises a little to 12.08 at π.
 #[test]
 fn mode_table_has_the_shape_of_fig_2_4() {
@@ -206,7 +206,7 @@ fn mode_table_has_the_shape_of_fig_2_4() {
         theta2[i_min]
     );
     assert!(w2_min < w2[180] && w2[180] - w2_min < 0.1);
-    // SPEC §4.2's spot values.
+    // The spot values of docs/method.md §4.2.
     for (q, a, b) in [(0.6, 3.712, 15.750), (1.2, 3.958, 13.918)] {
         let m = link_modes(&RobotParams::default(), &ControllerParams::default(), q).unwrap();
         assert!((m.damped[0] - a).abs() < 2e-3 && (m.damped[1] - b).abs() < 2e-3);
@@ -1192,7 +1192,8 @@ fn a_simulated_sweep_simulates_each_design_it_made() {
 }
 
 /// The L1 design of the benchmark whose Γ is `gamma` (thesis Table 4.2 lists its L1 designs
-/// by a ρ whose scale cannot be reproduced, SPEC §3.1): bisection on log ρ, Γ rising with ρ.
+/// by a ρ whose scale cannot be reproduced, docs/method.md §3.1): bisection on log ρ, Γ rising with
+/// ρ.
 fn l1_at_gamma(gamma: f64, modes: &[f64]) -> DesignRequest {
     let mut d = DesignRequest::benchmark(Basis::RampedSinusoid, Method::L1);
     d.modes = cmdshape::shaping::Modes::Shared(modes.to_vec());
@@ -1216,7 +1217,7 @@ fn l1_at_gamma(gamma: f64, modes: &[f64]) -> DesignRequest {
 }
 
 /// |A(ω)| / ω of a design's unit-move command (rad per rad moved): the residual amplitude of
-/// an undamped mode at ω (SPEC §5), by a trapezoid transform of the sampled motor-1
+/// an undamped mode at ω (docs/method.md §5), by a trapezoid transform of the sampled motor-1
 /// acceleration (per radian of motor displacement).
 fn linear_residual(design: &DesignRequest, omega: f64) -> f64 {
     let traj = cmdshape::shaping::motor_trajectory(design).unwrap();

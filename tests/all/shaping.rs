@@ -1,4 +1,4 @@
-//! Properties of the shaping core through its public API (SPEC §1–3, §5): Gibbs ringing,
+//! Properties of the shaping core through its public API (docs/method.md §1–§3, §5): Gibbs ringing,
 //! feasibility and optimality of the QPs, the thesis' central claim, comparators,
 //! trajectories, spectra, sensitivity, sweeps, and every kind of bad input.
 
@@ -42,8 +42,8 @@ fn rs_eval(d: &DesignResult, tau: f64) -> (f64, f64) {
         .fold((0.0, 0.0), |s, v| (s.0 + v.0, s.1 + v.1))
 }
 
-/// (|f_s|, |f_s''|) of segment `s` at its local time σ (SPEC §1.2: the box and the grid of a
-/// versine design hold per segment, f_s = Σ_l B_{s,l}(1 − cos 2πlσ)); RS has one segment.
+/// (|f_s|, |f_s''|) of segment `s` at its local time σ (docs/method.md §1.2: the box and the grid
+/// of a versine design hold per segment, f_s = Σ_l B_{s,l}(1 − cos 2πlσ)); RS has one segment.
 fn segment_eval(d: &DesignResult, s: usize, sigma: f64) -> (f64, f64) {
     match d.basis {
         Basis::RampedSinusoid => rs_eval(d, sigma),
@@ -72,7 +72,7 @@ fn over_grid(d: &DesignResult, n: usize, f: impl Fn(f64, f64) -> f64) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// The L1 objective of SPEC §2 for RS coefficients, computed from scratch.
+/// The L1 objective of docs/method.md §2.5 for RS coefficients, computed from scratch.
 fn l1_objective(r: &DesignRequest, b: &[f64], alphas: &[f64]) -> f64 {
     let n = r.grid_points;
     let fit = (0..n)
@@ -936,8 +936,8 @@ fn bad_inputs_name_the_field() {
     assert_eq!(sensitivity(&s).unwrap_err().field(), Some("damping[0]"));
 }
 
-/// Issue 11 §4 (SPEC §1.2, §3): with `basis: versine` a comparator is scored in the versine
-/// convention, each segment of the move (T_V = T / n_seg) against its unit pulse. The
+/// Issue 11 §4 (docs/method.md §1.2, §3): with `basis: versine` a comparator is scored in the
+/// versine convention, each segment of the move (T_V = T / n_seg) against its unit pulse. The
 /// bang-bang's segments are unit pulses: Σ_n ω_n mean_i |2 sin(W_i/2)/W_i|, W = ω T_V,
 /// 11.19 dB on the benchmark (10.43 in the ramped-sinusoid convention). For a shaper the
 /// scaled magnitude is checked against a numerical transform of each segment of the sampled

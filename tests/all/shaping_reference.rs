@@ -1,5 +1,5 @@
-//! Agreement with the independent implementation in `shared/reference/values.json`
-//! (SPEC §1.1 α roots, §3 bang-bang attenuations, RS L = 10 designs, thesis Table 4.2).
+//! Agreement with the independent implementation in `tests/data/reference_values.json`
+//! (docs/method.md §1.1 α roots, §3 bang-bang attenuations, RS L = 10 designs, thesis Table 4.2).
 
 use cmdshape::shaping::{Basis, DesignRequest, Method, basis, design};
 use serde_json::Value;

@@ -276,7 +276,7 @@ async fn every_operation_answers_as_documented() {
         hit("post", "/api/design", &r);
     }
     d.rejects("DesignRequest", &lean);
-    // Identification and scoring (SPEC §7) on a 5 Hz free decay.
+    // Identification and scoring (docs/method.md §7) on a 5 Hz free decay.
     let t: Vec<f64> = (0..2000).map(|k| f64::from(k) / 200.0).collect();
     let a: Vec<f64> = t
         .iter()

@@ -390,7 +390,7 @@ async fn modes_at_one_angle_and_as_a_table() {
     let v = r.json();
     let w1 = v["undamped"][0].as_f64().unwrap();
     let w2 = v["undamped"][1].as_f64().unwrap();
-    // SPEC reference values at θ2 = 0: 3.63 and 16.73 rad/s.
+    // The reference values (docs/method.md §4.2) at θ2 = 0: 3.63 and 16.73 rad/s.
     assert!((w1 - 3.63).abs() < 0.05 && (w2 - 16.73).abs() < 0.1, "{v}");
 
     let r = get(&app, "/api/modes?from=0&to=3.141592653589793&points=5").await;
