@@ -697,8 +697,8 @@ export function createPlots(el, callbacks) {
       const read = bw ? `|a| ${bw} Hz low-passed (a_rv, t_s read this)` : "|a| (a_rv, t_s read this)";
       const eeSeries = [{ label: "t (s)" }, line(read, COLORS.current, { width: 1.5 })];
       const eeData = [t, pos(s.ee)];
-      // The exact |p̈| beside what the metrics read (SPEC §6): the gap between the two is the
-      // accelerometer bandwidth, never a lag carried into the residual.
+      // The exact |p̈| beside what the metrics read (docs/method.md §6): the gap between the two is
+      // the accelerometer bandwidth, never a lag carried into the residual.
       if (s.eeExact) {
         eeSeries.push(line("|a| unfiltered (with the controller's chatter)", "rgba(55, 71, 79, 0.45)", { width: 1 }));
         eeData.push(pos(s.eeExact));
@@ -759,7 +759,7 @@ export function createPlots(el, callbacks) {
     },
     /**
      * A modal plant's answer (src/modal.rs): its absolute acceleration Σ g_i(−2ζ_i ω_i x_i' −
-     * ω_i² x_i) over the run (SPEC §7), the command's acceleration on a second axis, the
+     * ω_i² x_i) over the run (docs/method.md §7), the command's acceleration on a second axis, the
      * command's end dotted: the residual is what rings after that line.
      */
     /**

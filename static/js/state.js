@@ -148,7 +148,7 @@ export function applyLimits(serverDefaults) {
 export function defaultState(serverDefaults) {
   const s = {};
   for (const [k, f] of Object.entries(FIELDS)) s[k] = structuredClone(f.def);
-  // GET /api/defaults: `design` is the server's benchmark design request (SPEC §2 names).
+  // GET /api/defaults: `design` is the server's benchmark design request (docs/method.md §2 names).
   const req = serverDefaults?.design;
   if (req) {
     for (const k of Object.keys(FIELDS)) {
@@ -257,8 +257,8 @@ export function bangBangAcceleration(s, gearRatio = 5) {
 }
 
 /**
- * The design request of the state (SPEC §2 field names). Options: `method` to override it,
- * `sampleRate` (Hz; omitted = the server's 2 kHz default), `noRho` to leave ρ to the
+ * The design request of the state (docs/method.md §2 field names). Options: `method` to override
+ * it, `sampleRate` (Hz; omitted = the server's 2 kHz default), `noRho` to leave ρ to the
  * server (comparators ignore it, so their requests — and caches — do not change with ρ).
  */
 export function designRequest(s, { method, sampleRate, noRho = false, gearRatio = 5 } = {}) {
@@ -293,8 +293,8 @@ export function liveSampleRate(moveTime) {
 
 /**
  * How long the input shaper `method` lasts for the state's modes (s), or 0 for any other
- * method. It mirrors the server (SPEC §5; src/shaping/design.rs `shaper`, whose last impulse
- * is at half a damped period 2π/(ω√(1−ζ²)) for ZV and a whole one for ZVD and EI, and
+ * method. It mirrors the server (docs/method.md §5; src/shaping/design.rs `shaper`, whose last
+ * impulse is at half a damped period 2π/(ω√(1−ζ²)) for ZV and a whole one for ZVD and EI, and
  * `comparator`, which convolves one shaper per distinct mode, so the durations add up and a
  * duration ≥ move_time is refused with a 422 on `move_time`).
  *
