@@ -15,4 +15,5 @@ mod robustness;
 mod server;
 mod shaping;
 mod shaping_reference;
+mod standalone;
 mod types;
