@@ -59,7 +59,7 @@ async fn static_files_are_the_ones_built_into_the_binary() {
 #[tokio::test]
 async fn the_docs_are_served_as_built_into_the_binary() {
     let (app, _) = app();
-    for name in ["api.md", "page.md"] {
+    for name in ["api.md", "page.md", "method.md"] {
         let r = get(&app, &format!("/docs/{name}")).await;
         assert_eq!(r.status, StatusCode::OK, "{name}");
         assert_eq!(
@@ -72,6 +72,8 @@ async fn the_docs_are_served_as_built_into_the_binary() {
     // The page links the docs it is served with.
     let html = get(&app, "/").await.text();
     assert!(html.contains("href=\"/docs/page.md\""), "{html}");
+    // The § numbers its tooltips cite are docs/method.md's sections.
+    assert!(html.contains("href=\"/docs/method.md\""), "{html}");
     for path in [
         "/docs/none.md",
         "/docs/..%2FCargo.toml",
