@@ -17,6 +17,12 @@ use super::peaks::Mode;
 
 /// Blocks a channel is cut into for its envelope.
 pub const BLOCKS: usize = 512;
+/// Fewest samples in a block. With blocks of one sample the "energy" is the signal squared,
+/// which rises tenfold after every zero crossing of a ringing: a short record of a slow
+/// ringing (801 samples of 0.6 Hz at 200 Hz) would be cut at false onsets. Sixteen samples
+/// and the lookback of eight blocks span a third of a period down to 0.5 Hz at 200 Hz,
+/// within which the block energy of a sinusoid varies by less than 4/3.
+pub const MIN_BLOCK: usize = 16;
 /// An onset is this many times the mean square of the blocks before it (10 dB).
 pub const ONSET_RATIO: f64 = 10.0;
 /// Blocks before a candidate onset that it must all exceed (1/64 of the record).
@@ -102,11 +108,12 @@ pub struct Window {
 }
 
 /// The windows of `y` (offset removed here): one per onset, from its loudest sample to the
-/// next onset; or, without an onset, the whole of `y`.
+/// next onset, and the stretch before the first onset when it decays; or, without an
+/// onset, the whole of `y`.
 pub fn windows(y: &[f64]) -> Vec<Window> {
     let n = y.len();
     let mean = y.iter().sum::<f64>() / n.max(1) as f64;
-    let b = (n / BLOCKS).max(1);
+    let b = (n / BLOCKS).max(MIN_BLOCK);
     let energy: Vec<f64> = y
         .chunks(b)
         .map(|c| c.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / c.len() as f64)
@@ -147,7 +154,18 @@ pub fn windows(y: &[f64]) -> Vec<Window> {
             decays: decays(0, n),
         }];
     }
-    let mut out = Vec::with_capacity(onsets.len());
+    let mut out = Vec::with_capacity(onsets.len() + 1);
+    // A record that starts in the ringing (after a move) has its loudest decay before the
+    // first onset (a stick or a knock later on): that head is a window of its own.
+    let head = onsets[0] * b;
+    if onsets[0] >= ONSET_LOOKBACK && decays(0, head) {
+        out.push(Window {
+            start: 0,
+            end: head,
+            after_onset: false,
+            decays: true,
+        });
+    }
     for (i, &o) in onsets.iter().enumerate() {
         let end = onsets.get(i + 1).map_or(n, |&next| next * b);
         // The loudest sample within the lookback after the onset: the impulse itself.
@@ -223,6 +241,22 @@ mod tests {
         let mut a = vec![9.81; 100];
         a[50] += 1e-6;
         assert!(!is_constant(&a));
+    }
+
+    /// A short record of a slow ringing (4 s of 0.63 Hz at 200 Hz, 801 samples): one window
+    /// from its start, no false onset after the zero crossings.
+    #[test]
+    fn a_short_slow_ringing_is_one_decaying_window() {
+        let fs = 200.0;
+        let y: Vec<f64> = (0..801)
+            .map(|k| {
+                let t = k as f64 / fs;
+                (-0.18 * t).exp() * (2.0 * std::f64::consts::PI * 0.634 * t).cos()
+            })
+            .collect();
+        let w = windows(&y);
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert_eq!((w[0].start, w[0].end), (0, 801));
     }
 
     #[test]

@@ -339,6 +339,20 @@ pub fn identify(req: &IdentifyRequest) -> Result<IdentifyResult, IdentifyError> 
                     _ => "as asked",
                 }
             ));
+        } else if let Some(r2) = free_decay
+            .windows
+            .iter()
+            .filter_map(|w| w.r_squared)
+            .fold(None, |m: Option<f64>, r| Some(m.map_or(r, |m| m.max(r))))
+        {
+            // Fitted, and not taken: say what the fit explained and how to take it anyway.
+            notes.push(format!(
+                "{}: a free-decay fit explains R² = {r2:.2} of the record's energy, below the \
+                 {} a ringing without an onset needs (or the fit did not decay): no mode \
+                 taken from it; free_decay.mode = fit takes its modes",
+                channel.name,
+                decay::RINGING_MIN_R2
+            ));
         }
         channels.push(ChannelResult {
             name: channel.name.clone(),

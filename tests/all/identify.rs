@@ -306,6 +306,68 @@ fn robot_ringing_after_a_bang_bang_is_its_first_link_mode() {
     );
 }
 
+/// The robot's own ringing as a printer owner would record it (issue 22.3): Klipper's raw
+/// CSV of 4 s after a bang-bang, every realism effect on, 200 Hz, z a constant 9810 mm/s².
+/// With the defaults x finds the first link mode, z none, and no mode of the stick–slip
+/// chatter enters the merged modes; a channel that gives none says why in the notes.
+#[test]
+fn a_klipper_record_of_the_robot_ringing_finds_its_first_mode() {
+    let design = DesignRequest::benchmark(Basis::RampedSinusoid, Method::BangBang);
+    let robot = RobotParams::default();
+    let req = SimulationRequest {
+        design: Some(design),
+        robot: robot.clone(),
+        simulation: SimulationParams {
+            duration: 6.0,
+            decimation: 10,
+            ..SimulationParams::default()
+        },
+        ..SimulationRequest::default()
+    };
+    let result = simulate(&req).unwrap();
+    let s = &result.series;
+    let mut csv = String::from("#time,accel_x,accel_y,accel_z\n");
+    for (k, &t) in s.t.iter().enumerate() {
+        if t + 1e-9 < result.command_end {
+            continue;
+        }
+        let [x, y] = [0, 1].map(|j| s.link_acceleration[j][k] * 1e3 * robot.link_length[j]);
+        csv.push_str(&format!(
+            "{:.6},{x:.4},{y:.4},9810.0\n",
+            t - result.command_end
+        ));
+    }
+    let r = identify(&IdentifyRequest {
+        csv: Some(csv),
+        ..IdentifyRequest::default()
+    })
+    .unwrap();
+    let first = link_modes(&robot, &ControllerParams::default(), 1.2)
+        .unwrap()
+        .undamped[0];
+    let x = &r.channels[0];
+    let found = x.modes.first().expect("a mode on x");
+    assert!(
+        (found.omega / first - 1.0).abs() < 0.02,
+        "{} against {first}",
+        found.omega
+    );
+    assert!(r.channels[2].modes.is_empty(), "{:?}", r.channels[2].modes);
+    assert!(
+        r.modes.iter().all(|w| *w < 2.0 * PI * 10.0),
+        "{:?}",
+        r.modes
+    );
+    for ch in r.channels.iter().filter(|c| c.modes.is_empty()) {
+        assert!(
+            r.notes.iter().any(|n| n.starts_with(&ch.name)),
+            "{}: {:?}",
+            ch.name,
+            r.notes
+        );
+    }
+}
+
 /// Bad records are refused with the field or CSV line and column at fault.
 #[test]
 fn bad_records_name_the_field_or_line() {
