@@ -11,7 +11,7 @@ import * as api from "./api.js";
 import { fillControls } from "./controls.js";
 import { clearErrors, showError } from "./errors.js";
 import { fmt } from "./format.js";
-import { designValid, fullReq, onChange, set, state } from "./page.js";
+import { designValid, fullReq, modesFromRecord, onChange, set, state } from "./page.js";
 import { METHOD_LABELS } from "./plots.js";
 
 const $ = (id) => document.getElementById(id);
@@ -179,6 +179,7 @@ function useModes() {
   if (!result?.modes.length) return;
   const before = state.modes.slice();
   const modes = result.modes.map((w) => +w.toPrecision(4));
+  modesFromRecord(modes);
   set({ modes });
   fillControls();
   proposedTime = proposedMoveTime(modes);

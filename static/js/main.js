@@ -4,6 +4,7 @@
 // they share).
 
 import * as api from "./api.js";
+import * as calibrate from "./calibrate.js";
 import * as comparison from "./comparison.js";
 import * as controls from "./controls.js";
 import * as design from "./design.js";
@@ -94,6 +95,7 @@ async function main() {
   downloads.bind();
   comparison.bind();
   identify.bind();
+  calibrate.bind(defaults);
   stale.bind();
   controls.bindEnabled();
   writeUrl(state);

@@ -27,6 +27,15 @@ export function init(parts) {
 
 export const keyOf = (x) => JSON.stringify(x);
 
+/** The modes (rad/s) last taken from a measured record (Identify's "Use these modes"). */
+let recordModes = null;
+/** The design's modes now come from a record: its charts speak Hz first. */
+export function modesFromRecord(modes) {
+  recordModes = modes.slice();
+}
+/** True while the state's modes are the ones taken from a record (typing others ends it). */
+export const hzFirst = (s) => recordModes !== null && keyOf(s.modes) === keyOf(recordModes);
+
 /** The state's failed checks; the cap's is against the bang-bang of the server's gear ratio. */
 export const check = (s) => checkFields(s, { gearRatio: server.gearRatio });
 

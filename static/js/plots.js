@@ -89,12 +89,20 @@ function fmtTick(v) {
 
 /** A second axis in Hz on a rad/s scale (side 0 = top, 1 = right). */
 function hzAxis(scale, side) {
-  return axis("Hz", {
+  return scaledAxis("Hz", scale, side, () => 1 / TAU, { grid: { show: false } });
+}
+
+/**
+ * An axis of `scale` in another unit, value × `factor()` (side 0 top, 1 right, 2 bottom),
+ * its ticks at round values of that unit; `factor` is read at each draw.
+ */
+function scaledAxis(label, scale, side, factor, extra = {}) {
+  return axis(label, {
     scale,
     side,
-    grid: { show: false },
-    splits: (u, i, min, max) => niceSplits(min / TAU, max / TAU).map((h) => h * TAU),
-    values: (u, splits) => splits.map((v) => fmtTick(v / TAU)),
+    splits: (u, i, min, max) => niceSplits(min * factor(), max * factor()).map((h) => h / factor()),
+    values: (u, splits) => splits.map((v) => fmtTick(v * factor())),
+    ...extra,
   });
 }
 
@@ -440,11 +448,11 @@ export function createPlots(el, callbacks) {
 
   // (2) the spectrum |A(ω)| in dB with the ±w windows shaded.
   const spectrum = mk("spectrum", 250);
-  spectrum.draw = ({ current, windows, seq, rho }) => {
+  spectrum.draw = ({ current, windows, seq, rho, hzFirst = false }) => {
     spectrum.extra.windows = windows;
     const x = current.omega;
     const series = [
-      { label: "ω (rad/s)" },
+      hzFirst ? { label: "f", value: (u, v) => (v == null ? "–" : `${fmtTick(v / TAU)} Hz (${fmtTick(v)} rad/s)`) } : { label: "ω (rad/s)" },
       line("current", COLORS.current, { width: 2 }),
       line("bang-bang", COLORS.bang_bang, { dash: dashed, width: 1 }),
     ];
@@ -462,8 +470,12 @@ export function createPlots(el, callbacks) {
       }
     }
     spectrum.extra.yrange = Number.isFinite(lo) ? [Math.max(lo, hi - 120) - 5, hi + 5] : null;
+    // modes from a measured record: Hz below (the record's unit), rad/s on top
+    const axes = hzFirst
+      ? [scaledAxis("f (Hz)", "x", 2, () => 1 / TAU), axis("|A(ω)| (dB)"), scaledAxis("ω (rad/s)", "x", 0, () => 1, { grid: { show: false } })]
+      : [axis("ω (rad/s)"), axis("|A(ω)| (dB)"), hzAxis("x", 0)];
     spectrum.render(
-      "s",
+      `s|${hzFirst ? "hz" : "rad"}`,
       () =>
         baseOpts("ω (rad/s)", "|A(ω)| (dB re 1 rad/s² · s per rad)", {
           series,
@@ -471,7 +483,7 @@ export function createPlots(el, callbacks) {
             x: { time: false },
             y: { range: (u, min, max) => spectrum.extra.yrange ?? [min, max] },
           },
-          axes: [axis("ω (rad/s)"), axis("|A(ω)| (dB)"), hzAxis("x", 0)],
+          axes,
           hooks: {
             drawClear: [
               (u) => {
@@ -849,10 +861,15 @@ export function createPlots(el, callbacks) {
 
   // (6) sensitivity of the current design beside the ZV, ZVD and EI shapers.
   const sens = mk("sens", 250);
-  sens.draw = ({ curves, tolerance }) => {
+  sens.draw = ({ curves, tolerance, modeHz = null }) => {
     sens.extra.tolerance = tolerance;
+    sens.extra.modeHz = modeHz;
     const x = curves[0].ratio;
-    const series = [{ label: "ω / ω_design" }];
+    const series = [
+      modeHz
+        ? { label: "f", value: (u, v) => (v == null ? "–" : `${fmtTick(v * sens.extra.modeHz)} Hz (${fmtTick(v)} × ω_design)`) }
+        : { label: "ω / ω_design" },
+    ];
     const data = [x];
     for (const c of curves) {
       series.push(
@@ -865,10 +882,20 @@ export function createPlots(el, callbacks) {
       data.push(resample(c.ratio, c.value, x));
     }
     sens.render(
-      `n|${curves.map((c) => c.label).join(",")}`,
+      `n|${modeHz ? "hz" : "ratio"}|${curves.map((c) => c.label).join(",")}`,
       () =>
         baseOpts("ω / ω_design (–)", "residual vibration (rad per rad)", {
           series,
+          // modes from a measured record: the frequency in Hz of the chosen mode below, the ratio on top
+          ...(modeHz
+            ? {
+                axes: [
+                  scaledAxis("f (Hz)", "x", 2, () => sens.extra.modeHz),
+                  axis("residual vibration (rad per rad)"),
+                  axis("ω / ω_design (–)", { scale: "x", side: 0, grid: { show: false } }),
+                ],
+              }
+            : {}),
           hooks: {
             drawClear: [
               (u) => {

@@ -5,7 +5,7 @@
 import * as adapt from "./adapt.js";
 import { clearErrors, showError } from "./errors.js";
 import { fmt } from "./format.js";
-import { comparatorReq, keyOf, onChange, plots, state } from "./page.js";
+import { comparatorReq, hzFirst, keyOf, onChange, plots, state } from "./page.js";
 import { COLORS, METHOD_LABELS } from "./plots.js";
 import { channel, sensitivityCached } from "./requests.js";
 import { sensitivityOptions } from "./design.js";
@@ -89,7 +89,8 @@ function drawSensitivity(results, s) {
       return { label: labels[i], color: colors[i], current: i === 0, ratio: c.ratio, value: c.value, width: c.width };
     })
     .filter(Boolean);
-  if (curves.length) plots.sens.draw({ curves, tolerance: cur.tolerance });
+  // modes from a record: the axis in Hz of the chosen mode first, the ratio on top
+  if (curves.length) plots.sens.draw({ curves, tolerance: cur.tolerance, modeHz: hzFirst(s) ? mode / (2 * Math.PI) : null });
 }
 
 export function bind() {

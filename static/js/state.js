@@ -95,7 +95,7 @@ export function rangeText(l) {
   return `${l.min_exclusive ? "(" : "["}${l.min}, ${l.max}]`;
 }
 
-function within(l, v) {
+export function within(l, v) {
   const lo = l.min_exclusive ? v > l.min : v >= l.min;
   return Number.isFinite(v) && lo && v <= l.max && (!l.integer || Number.isInteger(v));
 }
