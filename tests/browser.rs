@@ -1792,6 +1792,14 @@ fn identify_panel_upload_use_modes_simulate_modal() {
         "return new URLSearchParams(location.search).get('modes') === '4,14'",
         10,
     );
+    // modes from a record: the spectrum's and the sensitivity's axes in Hz first
+    for chart in ["spectrum", "sens"] {
+        run.wait(
+            "the axis in Hz",
+            &format!("return (window.cmdshape.draws.{chart} || {{}}).xUnit === 'Hz'"),
+            30,
+        );
+    }
 
     // the scoring table: one row per command, the recommended one marked
     run.wait(
@@ -1998,6 +2006,364 @@ fn identify_panel_proposes_a_move_time_and_the_modal_card_agrees() {
     );
     run.js("document.getElementById('sim-card').scrollIntoView()");
     run.screenshot("modal-log-residual");
+    let severe: Vec<_> = run
+        .d
+        .browser_log()
+        .unwrap()
+        .into_iter()
+        .filter(|e| e["level"] == "SEVERE")
+        .collect();
+    assert!(severe.is_empty(), "browser console errors: {severe:?}");
+}
+
+/// The text of every row of the table `css`, one array of cell texts a row.
+fn table_rows(run: &Run, css: &str) -> Vec<Vec<String>> {
+    let v = run.js(&format!(
+        "return [...document.querySelectorAll('{css} tbody tr')].map(tr =>
+            [tr.dataset.shaper || '', tr.className, ...[...tr.cells].map(td => td.textContent)])"
+    ));
+    serde_json::from_value(v).unwrap()
+}
+
+/// Issue 22.4's Calibrate panel: Klipper's resonance CSVs of X and Y through the file inputs,
+/// each axis' table holding every shaper and the custom one, the recommended shaper and its
+/// frequency those `POST /api/calibrate` answers for the same file, its firmware line, the
+/// chart drawn, and printer.cfg's `[input_shaper]` lines of both axes; a file that is not a
+/// CSV is refused beside its input, naming the field.
+#[test]
+fn calibrate_panel_uploads_both_axes_and_builds_printer_cfg() {
+    let dir = out_dir().join("calibrate");
+    let _ = fs::remove_dir_all(&dir);
+    fs::create_dir_all(&dir).unwrap();
+    let Some((server, mut run)) = start_run("Calibrate", &dir) else {
+        return;
+    };
+    run.d.goto(&server.url).expect("open the page");
+    run.wait(
+        "the page",
+        "return !!(window.cmdshape && window.cmdshape.ready)",
+        60,
+    );
+    let data = Path::new(ROOT).join("tests/data/klipper_synthetic");
+    let files = [
+        ("x", data.join("resonances_x_single_45hz.csv")),
+        ("y", data.join("resonances_x_two_peaks_35_70hz.csv")),
+    ];
+    assert_eq!(
+        run.js("return document.getElementById('cal-copy').disabled"),
+        json!(true),
+        "nothing to copy before a calibration"
+    );
+    for (axis, path) in &files {
+        let input = run.d.find(&format!("#cal-file-{axis}")).unwrap();
+        run.d
+            .send_keys(&input, path.to_str().unwrap())
+            .expect("upload the CSV");
+    }
+    for (axis, _) in &files {
+        if let Err(e) = run.d.wait_for(
+            "both tables",
+            &format!(
+                "return document.querySelectorAll('#cal-table-{axis} tbody tr').length >= 6
+                    && !!window.cmdshape.draws.calibrate_{axis}"
+            ),
+            SECS(60),
+        ) {
+            run.screenshot("calibrate-failed");
+            panic!("{e}: {:?}", run.text(&format!("#err-cal-{axis}")));
+        }
+    }
+    let mut cfg_lines = Vec::new();
+    for (axis, path) in &files {
+        let body =
+            json!({"psd_csv": fs::read_to_string(path).unwrap(), "axis": axis, "custom": true});
+        let mut r = run
+            .http
+            .post(format!("{}api/calibrate", run.base))
+            .header("Content-Type", "application/json")
+            .send(body.to_string())
+            .unwrap();
+        assert_eq!(r.status(), 200);
+        let want: Value = serde_json::from_str(&r.body_mut().read_to_string().unwrap()).unwrap();
+        let rows = table_rows(&run, &format!("#cal-table-{axis}"));
+        let names: Vec<&str> = rows.iter().map(|r| r[0].as_str()).collect();
+        let api_names: Vec<&str> = want["shapers"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s["name"].as_str().unwrap())
+            .collect();
+        assert_eq!(names, api_names, "one row per shaper of the answer");
+        assert!(
+            names.contains(&"custom"),
+            "the custom shaper's row: {names:?}"
+        );
+        let marked: Vec<_> = rows.iter().filter(|r| r[1] == "current").collect();
+        assert_eq!(marked.len(), 1, "one recommended row: {rows:?}");
+        assert_eq!(marked[0][0], want["recommended"]["name"].as_str().unwrap());
+        assert!(marked[0][2].contains("recommended"), "{:?}", marked[0]);
+        let hz: f64 = marked[0][3].parse().unwrap();
+        assert_eq!(
+            hz,
+            want["recommended"]["frequency_hz"].as_f64().unwrap(),
+            "the recommended frequency, axis {axis}"
+        );
+        let custom = want["shapers"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["name"] == "custom")
+            .unwrap();
+        let fw = run.text(&format!("#cal-firmware-{axis}"));
+        assert!(
+            fw.contains(custom["reprapfirmware"].as_str().unwrap()),
+            "{fw} / {custom}"
+        );
+        for l in want["config"].as_str().unwrap().lines().skip(1) {
+            cfg_lines.push(l.trim().to_string());
+        }
+    }
+    let cfg = run
+        .js("return document.getElementById('cal-cfg').value")
+        .as_str()
+        .unwrap()
+        .to_string();
+    assert!(cfg.starts_with("[input_shaper]\n"), "{cfg}");
+    assert!(
+        cfg.contains("shaper_type_x") && cfg.contains("shaper_type_y"),
+        "{cfg}"
+    );
+    for l in &cfg_lines {
+        assert!(cfg.lines().any(|c| c == l), "{l} in {cfg}");
+    }
+    run.click("#cal-copy");
+    run.wait(
+        "the copy's note",
+        "const t = document.getElementById('cal-copy-note').textContent;
+         return t.includes('copied') || t.includes('selected')",
+        10,
+    );
+    run.js("document.getElementById('card-calibrate').scrollIntoView()");
+    run.screenshot("calibrate-1280");
+    run.d.set_window_size(400, 900).unwrap();
+    run.wait(
+        "the chart to follow a phone's width",
+        "const p = document.getElementById('plot-cal-x');
+         const c = p.querySelector('canvas');
+         return !!c && c.getBoundingClientRect().right <= p.getBoundingClientRect().right + 1",
+        10,
+    );
+    run.js("document.getElementById('card-calibrate').scrollIntoView()");
+    run.screenshot("calibrate-400");
+    run.d.set_window_size(1280, 2400).unwrap();
+
+    // a file that is not a CSV: refused beside its input, the field named; the other axis kept
+    let input = run.d.find("#cal-file-y").unwrap();
+    run.d
+        .send_keys(&input, Path::new(ROOT).join("Cargo.toml").to_str().unwrap())
+        .unwrap();
+    run.wait(
+        "the error beside the Y input",
+        "return document.getElementById('err-cal-y').textContent.includes('psd_csv')",
+        30,
+    );
+    assert_eq!(
+        run.js("return document.querySelectorAll('#cal-table-y tbody tr').length"),
+        json!(0),
+        "the refused file's axis shows no stale result"
+    );
+    let cfg = run.js("return document.getElementById('cal-cfg').value");
+    assert!(
+        cfg.as_str().unwrap().contains("shaper_type_x")
+            && !cfg.as_str().unwrap().contains("shaper_type_y"),
+        "{cfg}"
+    );
+    let severe: Vec<_> = run
+        .d
+        .browser_log()
+        .unwrap()
+        .into_iter()
+        .filter(|e| e["level"] == "SEVERE")
+        .filter(|e| {
+            // the refused upload's own 422, which the page shows beside the input
+            let m = e["message"].as_str().unwrap_or_default();
+            !(m.contains("/api/calibrate") && m.contains("422"))
+        })
+        .collect();
+    assert!(severe.is_empty(), "browser console errors: {severe:?}");
+}
+
+/// Issue 21.5's Robustness panel: a spread out of range refused beside its field (the range
+/// the server publishes), a 16-sample study of k5 and k6 run as a job on the comparison's
+/// commands, the comparison's "95th percentile a_rv" column (blank with its reason before)
+/// filled with each command's p95 of the job's own result, the CDF drawn, both downloads
+/// with their provenance and one CSV row per (sample, command), and the column greyed once
+/// the design changes.
+#[test]
+fn robustness_panel_runs_a_study_and_fills_the_p95_column() {
+    let dir = out_dir().join("robustness");
+    let _ = fs::remove_dir_all(&dir);
+    fs::create_dir_all(&dir).unwrap();
+    let Some((server, mut run)) = start_run("Robustness", &dir) else {
+        return;
+    };
+    run.d.goto(&server.url).expect("open the page");
+    run.wait(
+        "the page and its comparison",
+        "return !!(window.cmdshape && window.cmdshape.ready)
+            && document.querySelectorAll('#compare tbody td.p95').length >= 4",
+        60,
+    );
+    let before = run.js(
+        "return [...document.querySelectorAll('#compare tbody td.p95')].map(td => [td.textContent, td.title])",
+    );
+    for c in before.as_array().unwrap() {
+        assert_eq!(c[0], json!(""), "blank before a study: {before}");
+        assert!(
+            c[1].as_str().unwrap().contains("no robustness study"),
+            "{before}"
+        );
+    }
+    // the spread's range is the server's, for the distribution chosen
+    let limits = run.api_get("/api/defaults")["robustness_limits"]["fields"].clone();
+    let normal = limits
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|l| {
+            l["field"] == "uncertainty.*.spread"
+                && l["reason"].as_str().unwrap().starts_with("normal:")
+        })
+        .expect("the normal spread's limit")
+        .clone();
+    let too_wide = normal["max"].as_f64().unwrap() * 2.0;
+    run.type_into("rob-spread-k5", &too_wide.to_string());
+    run.wait(
+        "the spread refused beside it",
+        &format!(
+            "const t = document.getElementById('err-rob-k5').textContent;
+             return t.includes('uncertainty.k5.spread') && t.includes('{}]')
+                 && document.getElementById('rob-run').disabled",
+            normal["max"].as_f64().unwrap()
+        ),
+        10,
+    );
+    run.js("document.getElementById('card-robustness').scrollIntoView()");
+    run.screenshot("robustness-bad-spread");
+    run.type_into("rob-spread-k5", "0.1");
+    run.type_into("rob-samples", "16");
+    run.wait(
+        "Run enabled",
+        "return !document.getElementById('rob-run').disabled
+            && document.getElementById('err-rob-k5').textContent === ''",
+        10,
+    );
+    run.click("#rob-run");
+    if let Err(e) = run.d.wait_for(
+        "the study drawn",
+        "return !!(window.cmdshape.draws.robustness)",
+        SECS(120),
+    ) {
+        run.screenshot("robustness-failed");
+        panic!("{e}: {:?} {:?}", run.text("#err-rob"), run.jobs());
+    }
+    let id = run.js("return window.cmdshape.draws.robustness.id");
+    let job = run.api_get(&format!("/api/jobs/{}", id.as_str().unwrap()));
+    assert_eq!(job["status"], "done", "{job}");
+    let result = &job["result"];
+    let request = &result["provenance"]["request"];
+    assert_eq!(request["samples"], 16);
+    assert_eq!(
+        request["uncertainty"],
+        json!({"k5": {"distribution": "normal", "spread": 0.1},
+               "k6": {"distribution": "normal", "spread": 0.1}})
+    );
+    let designs = result["designs"].as_array().unwrap();
+    assert!(designs.len() >= 4, "the comparison's commands: {designs:?}");
+    for d in designs {
+        let m = d["method"].as_str().unwrap();
+        let want = d["a_rv"]["p95"].as_f64().unwrap();
+        let cell = run.js(&format!(
+            "const td = document.querySelector('#compare tbody tr[data-method=\"{m}\"] td.p95');
+             return [td.dataset.value, td.textContent, td.className]"
+        ));
+        let got: f64 = cell[0].as_str().unwrap().parse().unwrap();
+        assert!(got.is_finite(), "{m}: {cell}");
+        assert_eq!(got, want, "{m}: the column holds the job's p95");
+        assert!(!cell[1].as_str().unwrap().is_empty(), "{m}: {cell}");
+        assert_eq!(cell[2], json!("p95"), "{m} is current: {cell}");
+    }
+    assert_eq!(
+        designs[0]["method"],
+        run.js("return window.cmdshape.state().method"),
+        "the current design first"
+    );
+    run.js("document.getElementById('card-robustness').scrollIntoView()");
+    run.screenshot("robustness-cdf");
+
+    // downloads: the per-sample CSV (a row per sample and command) and the JSON, with provenance
+    let csv_path = run.download("#dl-rob-csv", "csv");
+    let name = csv_path.file_name().unwrap().to_str().unwrap().to_string();
+    assert!(
+        name.starts_with("cmdshape-robustness-16samples-seed0-"),
+        "{name}"
+    );
+    let text = fs::read_to_string(&csv_path).unwrap();
+    let prov = provenance(&text);
+    for k in [
+        "what",
+        "cmdshape",
+        "page",
+        "downloaded",
+        "request",
+        "robot",
+        "draw",
+    ] {
+        assert!(
+            prov.contains_key(k),
+            "{k} in the CSV's provenance: {prov:?}"
+        );
+    }
+    let (header, _) = check_csv(&csv_path, Some(16 * designs.len()));
+    assert!(
+        header.iter().any(|h| h == "a_rv_m_s2") && header.iter().any(|h| h == "k5"),
+        "{header:?}"
+    );
+    let json_path = run.download("#dl-rob-json", "json");
+    let body: Value = serde_json::from_str(&fs::read_to_string(&json_path).unwrap()).unwrap();
+    // the study's result as given (serde_json tells 4 from 4.0: compare the numbers)
+    let figures = |v: &Value| -> Vec<(String, f64, f64)> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|d| {
+                (
+                    d["method"].as_str().unwrap().to_string(),
+                    d["nominal"]["a_rv"].as_f64().unwrap(),
+                    d["a_rv"]["p95"].as_f64().unwrap(),
+                )
+            })
+            .collect()
+    };
+    assert_eq!(figures(&body["designs"]), figures(&result["designs"]));
+    for k in ["page", "downloaded", "request", "rng", "percentile"] {
+        assert!(
+            body["provenance"].get(k).is_some(),
+            "{k} in the JSON's provenance"
+        );
+    }
+
+    // a design change: the column and the chart are of an earlier design
+    run.type_into("harmonics", "19\n");
+    run.wait(
+        "the p95 column greyed, the chart marked",
+        "return [...document.querySelectorAll('#compare tbody td.p95')].filter(td => td.textContent).every(td => td.classList.contains('stale'))
+            && !!document.getElementById('rob-result').dataset.stale",
+        20,
+    );
+    run.d.set_window_size(400, 900).unwrap();
+    run.js("document.getElementById('card-robustness').scrollIntoView()");
+    run.screenshot("robustness-400");
     let severe: Vec<_> = run
         .d
         .browser_log()

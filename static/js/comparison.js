@@ -8,6 +8,7 @@ import { fmt, settling } from "./format.js";
 import { comparatorReq, designValid, fullReq, keyOf, liveReq, onChange, simOf, state } from "./page.js";
 import { COLORS, METHOD_LABELS } from "./plots.js";
 import { designCached } from "./requests.js";
+import { p95For } from "./robustness.js";
 import { comparatorUnavailable } from "./state.js";
 
 export const COMPARATORS = ["bang_bang", "polynomial", "zv", "zvd", "ei"];
@@ -53,7 +54,9 @@ export function renderCompare() {
       sim ? fmt(sim.metrics.delta_xy * 1000, 3) : "–",
       sim ? settling(sim.metrics, sim.tEnd) : "–",
     ];
-    const shown = keyOf({ current, why, cells });
+    // the last robustness study's p95 a_rv: blank with the reason until run, greyed once stale
+    const p95 = p95For(m);
+    const shown = keyOf({ current, why, cells, p95 });
     if (row.shown === shown) return;
     row.shown = shown;
     row.tr.className = current ? "current" : "";
@@ -71,12 +74,15 @@ export function renderCompare() {
     };
     if (why) {
       const na = td("n/a: longer than the move", "na");
-      na.colSpan = 6;
+      na.colSpan = 7;
       na.title = why;
       row.tr.replaceChildren(name, na);
       return;
     }
-    row.tr.replaceChildren(name, ...cells.map((c) => td(c)));
+    const robust = td(p95.value === undefined ? "" : fmt(p95.value, 3), p95.stale ? "p95 stale" : "p95");
+    robust.title = p95.why ?? p95.stale ?? "95th percentile of a_rv over the study's drawn robots";
+    if (p95.value !== undefined) robust.dataset.value = String(p95.value);
+    row.tr.replaceChildren(name, ...cells.map((c) => td(c)), robust);
   });
 }
 

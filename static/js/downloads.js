@@ -10,6 +10,7 @@ import * as api from "./api.js";
 import { clearErrors, showError } from "./errors.js";
 import { fullReq, server, state } from "./page.js";
 import { FIT_METHODS } from "./state.js";
+import { shownStudy } from "./robustness.js";
 import { shownModal, shownSimulation } from "./simulation.js";
 import { shownSweep } from "./sweep.js";
 
@@ -143,6 +144,30 @@ function simulationCsv() {
   api.save(fileName("simulation", sim.state, "csv", sim.method), text);
 }
 
+/** `cmdshape-robustness-<method>[-rho<ρ>]-<samples>samples-seed<seed>`: the current design's name. */
+const studyName = (st, ext) => fileName(`robustness-${st.request.samples}samples-seed${st.request.seed}`, st.state, ext);
+
+/** The study's result as the server gave it; its `provenance` (draw rule, request as run) gains the page's. */
+function robustnessJson() {
+  const st = shownStudy();
+  const body = { ...st.result, provenance: { ...provenance(`the robustness study of POST /api/robustness (${st.what})`, st.request), ...st.result.provenance } };
+  api.save(studyName(st, "json"), JSON.stringify(body), "application/json");
+}
+
+/** The per-sample table (the job's CSV: one row per sample and design) under the provenance. */
+async function robustnessCsv() {
+  const st = shownStudy();
+  const text = await api.fetchText(api.jobResultUrl(st.id, "csv"));
+  const p = provenance(`the robustness study of POST /api/robustness (${st.what}), one row per (sample, design)`, st.request, {
+    robot: server.robot,
+    controller: server.controller,
+    simulation: { ...server.simulation, ...st.request.simulation },
+    draw: st.result.provenance.rng,
+    percentile: st.result.provenance.percentile,
+  });
+  api.save(studyName(st, "csv"), header(p) + text);
+}
+
 /** One PNG of every chart canvas in `card`, stacked as laid out, under the card's title. */
 function savePng(card) {
   const canvases = [...card.querySelectorAll(".plot canvas")];
@@ -221,4 +246,6 @@ export function bind() {
   $("dl-sweep-csv").addEventListener("click", () => dl(sweepCsv));
   $("dl-sim-csv").addEventListener("click", () => dl(simulationCsv));
   $("dl-sim-json").addEventListener("click", () => dl(simulationJson));
+  $("dl-rob-json").addEventListener("click", () => dl(robustnessJson));
+  $("dl-rob-csv").addEventListener("click", () => dl(robustnessCsv));
 }

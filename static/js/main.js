@@ -14,6 +14,7 @@ import * as identify from "./identify.js";
 import { Jobs } from "./jobs.js";
 import * as modes from "./modes.js";
 import * as robotLive from "./robot_live.js";
+import * as robustness from "./robustness.js";
 import { check, designValid, init, state } from "./page.js";
 import { createPlots } from "./plots.js";
 import * as sensitivity from "./sensitivity.js";
@@ -96,6 +97,7 @@ async function main() {
   comparison.bind();
   identify.bind();
   calibrate.bind(defaults);
+  robustness.bind(defaults);
   stale.bind();
   controls.bindEnabled();
   writeUrl(state);

@@ -496,7 +496,7 @@ export function createPlots(el, callbacks) {
           },
         }),
       data,
-      { seq, rho },
+      { seq, rho, xUnit: hzFirst ? "Hz" : "rad/s" },
     );
   };
 
@@ -905,6 +905,7 @@ export function createPlots(el, callbacks) {
           },
         }),
       data,
+      { xUnit: modeHz ? "Hz" : "ratio" },
     );
     // setData keeps the series' labels: each curve's band width (it changes with ρ and T)
     // is written into its legend row here.
