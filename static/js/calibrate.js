@@ -255,7 +255,9 @@ export function bind(defaults) {
     });
   }
   $("cal-run").addEventListener("click", () => {
-    for (const axis of AXES) if (shown[axis]) calibrate(axis, shown[axis].file);
+    const files = AXES.map((axis) => [axis, $(`cal-file-${axis}`).files[0] ?? shown[axis]?.file]).filter(([, f]) => f);
+    if (!files.length) $("cal-status").textContent = "pick a CSV for an axis first: there is nothing to calibrate again";
+    for (const [axis, f] of files) calibrate(axis, f);
   });
   $("cal-copy").addEventListener("click", copyConfig);
 }

@@ -194,7 +194,8 @@ function savePng(card) {
     const url = URL.createObjectURL(blob);
     const a = document.createElement("a");
     a.href = url;
-    a.download = fileName(what, state, "png");
+    // a printer's calibration is of its files, not of the design
+    a.download = what === "calibrate" ? "cmdshape-calibrate.png" : fileName(what, state, "png");
     document.body.append(a);
     a.click();
     a.remove();
