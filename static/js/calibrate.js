@@ -38,7 +38,7 @@ const resizer = new ResizeObserver((entries) => {
 });
 
 /** A raw accelerometer record (Klipper's `#time,accel_x,…`) rather than a PSD CSV. */
-export function isRecord(text) {
+function isRecord(text) {
   const first = text.split(/\r?\n/).find((l) => l.trim() !== "" && !l.startsWith("##")) ?? "";
   return /^#?\s*time\s*,/i.test(first) || /\baccel_x\b/i.test(first);
 }
@@ -188,7 +188,7 @@ function table(axis) {
 }
 
 /** printer.cfg's [input_shaper] section of every calibrated axis, from each answer's `config`. */
-export function configText() {
+function configText() {
   const lines = ["[input_shaper]"];
   for (const axis of AXES) {
     const r = shown[axis]?.result;
