@@ -80,7 +80,9 @@ async function calibrate(axis, file) {
     const text = await file.text();
     const source = isRecord(text) ? { record: { csv: text } } : { psd_csv: text };
     const result = await api.api("/api/calibrate", { method: "POST", body: { ...source, axis, custom: true, ...opts.options } });
-    shown[axis] = { file, result };
+    // the chart spans 0 to the request's max_frequency_hz, as Klipper's (a record's PSD may end below it, at its Nyquist frequency)
+    const maxHz = opts.options.max_frequency_hz ?? LIMITS.get("max_frequency_hz")?.default ?? Math.max(...result.psd.frequency_hz);
+    shown[axis] = { file, result, maxHz };
     const src = result.psd.source ? `, ${String(result.psd.source).replaceAll("_", " ")}` : "";
     status.textContent = `${file.name}${src}: recommended ${result.recommended.name} @ ${fmt(result.recommended.frequency_hz)} Hz`;
     draw(axis);
@@ -101,7 +103,10 @@ function forget(axis) {
   charts[axis] = null;
   const el = $(`plot-cal-${axis}`);
   el.classList.add("empty");
-  el.replaceChildren();
+  const p = document.createElement("p");
+  p.className = "placeholder";
+  p.textContent = "no result for this axis: its file was refused (the reason is above)";
+  el.replaceChildren(p);
   $(`cal-table-${axis}`).tBodies[0].replaceChildren();
   $(`cal-firmware-${axis}`).textContent = "";
   config();
@@ -116,7 +121,7 @@ function at(xs, ys, x) {
 
 /** The PSD channels (left axis) and each shaper's response (right axis, 0–1), as Klipper's graph. */
 function draw(axis) {
-  const { result } = shown[axis];
+  const { result, maxHz } = shown[axis];
   const el = $(`plot-cal-${axis}`);
   el.classList.remove("empty");
   el.replaceChildren();
@@ -136,11 +141,10 @@ function draw(axis) {
     series.push({ label, stroke: SHAPER_COLORS[s.name] ?? "#777", width: s.name === rec ? 3 : 1.25, dash: s.name === rec ? [] : [5, 3], scale: "shaper", value: (u, v) => fmt(v, 3) });
     data.push(r.frequency_hz.length === f.length && r.frequency_hz.every((x, i) => x === f[i]) ? r.value : f.map((x) => at(r.frequency_hz, r.value, x)));
   }
-  const fmax = Math.max(...f);
   const opts = {
     width: Math.max(280, el.clientWidth || 560),
     height: 280,
-    scales: { x: { time: false, range: [0, fmax] }, psd: { range: (u, min, max) => [0, max > 0 ? max * 1.05 : 1] }, shaper: { range: [0, 1] } },
+    scales: { x: { time: false, range: [0, maxHz] }, psd: { range: (u, min, max) => [0, max > 0 ? max * 1.05 : 1] }, shaper: { range: [0, 1] } },
     axes: [
       { label: "frequency (Hz)" },
       { scale: "psd", label: "power spectral density", size: 56, values: (u, splits) => splits.map((v) => fmt(v, 3)) },
