@@ -2211,7 +2211,8 @@ fn robustness_panel_runs_a_study_and_fills_the_p95_column() {
     run.wait(
         "the page and its comparison",
         "return !!(window.cmdshape && window.cmdshape.ready)
-            && document.querySelectorAll('#compare tbody td.p95').length >= 4",
+            && document.querySelectorAll('#compare tbody td.p95').length >= 4
+            && !!document.getElementById('rob-spread-k5')",
         60,
     );
     let before = run.js(
@@ -2224,6 +2225,14 @@ fn robustness_panel_runs_a_study_and_fills_the_p95_column() {
             "{before}"
         );
     }
+    // the fields are the schema's, in its order
+    let schema = run.api_get("/api/openapi.json");
+    let names = &schema["components"]["schemas"]["RobustnessRequest"]["properties"]["uncertainty"]
+        ["propertyNames"]["enum"];
+    assert_eq!(
+        run.js("return [...document.querySelectorAll('#rob-fields tbody tr')].map(tr => tr.dataset.uncertain)"),
+        *names
+    );
     // the spread's range is the server's, for the distribution chosen
     let limits = run.api_get("/api/defaults")["robustness_limits"]["fields"].clone();
     let normal = limits

@@ -15,36 +15,19 @@ import { comparatorUnavailable, rangeText, within } from "./state.js";
 
 const $ = (id) => document.getElementById(id);
 
-/** The robot's identified parameters a study may draw (thesis Table 2.1, docs/robustness.md). */
-const FIELDS = [
-  ["p1", "inertia (payload)"],
-  ["p2", "inertia (payload)"],
-  ["p3", "inertia (payload)"],
-  ["j3", "inertia"],
-  ["j4", "inertia"],
-  ["j5", "inertia"],
-  ["j6", "inertia"],
-  ["c1", "viscous friction"],
-  ["c2", "viscous friction"],
-  ["c3", "viscous friction"],
-  ["c4", "viscous friction"],
-  ["c5", "viscous friction"],
-  ["c6", "viscous friction"],
-  ["k5", "joint stiffness"],
-  ["k6", "joint stiffness"],
-  ["d1", "Coulomb friction"],
-  ["d2", "Coulomb friction"],
-  ["d3", "Coulomb friction"],
-  ["d4", "Coulomb friction"],
-];
-const DISTRIBUTIONS = ["normal", "uniform", "lognormal"];
+/** What each kind of the robot's identified parameters is (thesis Table 2.1, docs/robustness.md). */
+const KINDS = { p: "inertia (payload)", j: "inertia", c: "viscous friction", k: "joint stiffness", d: "Coulomb friction" };
+/** The fields a study may draw, in the server's order: the OpenAPI schema's names of `uncertainty`. */
+let FIELDS = [];
+/** The distributions, in the schema's order (`Distribution`). */
+let DISTRIBUTIONS = [];
 /** Drawn at first: both joint stiffnesses, 10 % (docs/robustness.md's example). */
 const START = { k5: ["normal", 0.1], k6: ["normal", 0.1] };
 /** What Simulate runs with (simulation.js), so the nominal a_rv is the comparison's. */
 const SIMULATION = { decimation: 1 };
 
 const LIMITS = new Map(); // field → descriptor of `robustness_limits`
-const SPREAD = new Map(); // distribution → descriptor of `uncertainty.*.spread`
+const SPREAD = new Map(); // distribution → {min, max, min_exclusive, reason}: its form in the schema's `Uncertainty`
 let study = null; // {id, request, result, designs: [{method, key}], state}
 let chart = null;
 
@@ -67,7 +50,8 @@ export function p95For(method) {
 }
 
 function buildFields(robot) {
-  const rows = FIELDS.map(([name, label]) => {
+  const rows = FIELDS.map((name) => {
+    const label = KINDS[name[0]] ?? "";
     const tr = document.createElement("tr");
     tr.dataset.uncertain = name;
     const use = document.createElement("td");
@@ -107,7 +91,7 @@ function buildFields(robot) {
       tr.classList.toggle("off", !box.checked);
       const l = SPREAD.get(sel.value);
       inp.setAttribute("aria-label", `${name} spread${l ? `, ${rangeText(l)}` : ""}`);
-      inp.title = l ? `${sel.value}: ${rangeText(l)} — ${l.reason}` : "";
+      inp.title = l ? `${sel.value} spread: ${l.reason}` : "";
       if (l) inp.max = String(l.max);
       check();
     };
@@ -123,9 +107,10 @@ function buildFields(robot) {
 /** Each field's problem, by error slot: {slot: message}; empty when the study can run. */
 function problems() {
   const out = {};
-  const used = FIELDS.filter(([n]) => $(`rob-use-${n}`)?.checked);
-  if (!used.length) out["rob-uncertainty"] = "uncertainty: pick at least one field to draw";
-  for (const [n] of used) {
+  const used = FIELDS.filter((n) => $(`rob-use-${n}`)?.checked);
+  if (!FIELDS.length) out["rob-uncertainty"] = "uncertainty: the fields a study may draw are not known yet (the API's schema)";
+  else if (!used.length) out["rob-uncertainty"] = "uncertainty: pick at least one field to draw";
+  for (const n of used) {
     const dist = $(`rob-dist-${n}`).value;
     const raw = $(`rob-spread-${n}`).value;
     const v = raw === "" ? NaN : Number(raw);
@@ -146,7 +131,7 @@ function problems() {
 function check() {
   const p = problems();
   for (const el of document.querySelectorAll("#card-robustness .err")) el.textContent = p[el.id.slice(4)] ?? "";
-  for (const [n] of FIELDS) $(`rob-spread-${n}`)?.toggleAttribute("aria-invalid", !!p[`rob-${n}`]);
+  for (const n of FIELDS) $(`rob-spread-${n}`)?.toggleAttribute("aria-invalid", !!p[`rob-${n}`]);
   for (const k of ["samples", "seed"]) $(`rob-${k}`).toggleAttribute("aria-invalid", !!p[`rob-${k}`]);
   const bad = Object.keys(p).length > 0;
   $("rob-run").disabled = bad;
@@ -159,7 +144,7 @@ const methodsOf = (s) => [s.method, ...[...DESIGNS, ...COMPARATORS].filter((m) =
 
 function requestOf(s) {
   const uncertainty = {};
-  for (const [n] of FIELDS) {
+  for (const n of FIELDS) {
     if ($(`rob-use-${n}`).checked) uncertainty[n] = { distribution: $(`rob-dist-${n}`).value, spread: Number($(`rob-spread-${n}`).value) };
   }
   return {
@@ -310,14 +295,31 @@ function markStale() {
   else delete card.dataset.stale;
 }
 
-export function bind(defaults) {
-  for (const l of defaults?.robustness_limits?.fields ?? []) {
-    if (l.field === "uncertainty.*.spread") {
-      // one descriptor per distribution, its reason naming it ("normal: …")
-      const d = DISTRIBUTIONS.find((x) => String(l.reason).startsWith(`${x}:`));
-      if (d) SPREAD.set(d, l);
-    } else LIMITS.set(l.field, l);
+/**
+ * The fields and the spread's range per distribution, from the OpenAPI schema
+ * (`RobustnessRequest.uncertainty`'s property names; `Uncertainty`'s one form per
+ * distribution, its `spread` bounded as the server checks it).
+ */
+async function fromSchema(robot) {
+  try {
+    const doc = await api.api("/api/openapi.json");
+    const schemas = doc.components.schemas;
+    FIELDS = schemas.RobustnessRequest.properties.uncertainty.propertyNames.enum;
+    DISTRIBUTIONS = schemas.Distribution.enum;
+    for (const form of schemas.Uncertainty.oneOf ?? []) {
+      const sp = form.properties.spread;
+      const min_exclusive = "exclusiveMinimum" in sp;
+      SPREAD.set(form.properties.distribution.const, { min: min_exclusive ? sp.exclusiveMinimum : sp.minimum, max: sp.maximum, min_exclusive, integer: false, reason: sp.description ?? "" });
+    }
+  } catch (e) {
+    $("err-rob").textContent = `cannot read the study's fields from the API's schema: ${e.message}`;
   }
+  buildFields(robot);
+  check();
+}
+
+export function bind(defaults) {
+  for (const l of defaults?.robustness_limits?.fields ?? []) LIMITS.set(l.field, l);
   for (const el of document.querySelectorAll("[data-rob-range]")) {
     const l = LIMITS.get(el.dataset.robRange);
     if (l) el.textContent = rangeText(l);
@@ -328,7 +330,7 @@ export function bind(defaults) {
     if (l) (($(`rob-${k}`).min = String(l.min)), ($(`rob-${k}`).max = String(l.max)));
     $(`rob-${k}`).addEventListener("input", check);
   }
-  buildFields(defaults?.robot);
+  fromSchema(defaults?.robot);
   $("rob-run").addEventListener("click", run);
   onChange((c) => {
     if (c.designChanged) markStale();
