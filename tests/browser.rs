@@ -2260,6 +2260,14 @@ fn robustness_panel_runs_a_study_and_fills_the_p95_column() {
     run.js("document.getElementById('card-robustness').scrollIntoView()");
     run.screenshot("robustness-bad-spread");
     run.type_into("rob-spread-k5", "0.1");
+    // a study over the server's simulation budget: its refusal beside samples, no job left
+    run.type_into("rob-samples", "100000");
+    run.click("#rob-run");
+    run.wait(
+        "the budget's refusal beside samples",
+        "return document.getElementById('err-rob-samples').textContent.includes('budget')",
+        30,
+    );
     run.type_into("rob-samples", "16");
     run.wait(
         "Run enabled",
@@ -2379,6 +2387,11 @@ fn robustness_panel_runs_a_study_and_fills_the_p95_column() {
         .unwrap()
         .into_iter()
         .filter(|e| e["level"] == "SEVERE")
+        .filter(|e| {
+            // the over-budget study's own 422, which the page shows beside samples
+            let m = e["message"].as_str().unwrap_or_default();
+            !(m.contains("/api/robustness") && m.contains("422"))
+        })
         .collect();
     assert!(severe.is_empty(), "browser console errors: {severe:?}");
 }

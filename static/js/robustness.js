@@ -28,6 +28,7 @@ const SIMULATION = { decimation: 1 };
 
 const LIMITS = new Map(); // field → descriptor of `robustness_limits`
 const SPREAD = new Map(); // distribution → {min, max, min_exclusive, reason}: its form in the schema's `Uncertainty`
+const serverErrors = {}; // error slot → the server's message for the last Run (until the next)
 let study = null; // {id, request, result, designs: [{method, key}], state}
 let chart = null;
 
@@ -130,7 +131,7 @@ function problems() {
 /** Shows every problem beside its field and enables Run only without one. */
 function check() {
   const p = problems();
-  for (const el of document.querySelectorAll("#card-robustness .err")) el.textContent = p[el.id.slice(4)] ?? "";
+  for (const el of document.querySelectorAll("#card-robustness .err")) el.textContent = p[el.id.slice(4)] ?? serverErrors[el.id] ?? "";
   for (const n of FIELDS) $(`rob-spread-${n}`)?.toggleAttribute("aria-invalid", !!p[`rob-${n}`]);
   for (const k of ["samples", "seed"]) $(`rob-${k}`).toggleAttribute("aria-invalid", !!p[`rob-${k}`]);
   const bad = Object.keys(p).length > 0;
@@ -162,7 +163,7 @@ function showServerError(e) {
   const f = String(e.field ?? "");
   const m = /^uncertainty\.([a-z0-9]+)/.exec(f);
   const slot = m && $(`err-rob-${m[1]}`) ? `err-rob-${m[1]}` : f === "samples" || f === "seed" ? `err-rob-${f}` : f.startsWith("uncertainty") ? "err-rob-uncertainty" : "err-rob";
-  $(slot).textContent = f && !String(e.message).includes(f) ? `${f}: ${e.message}` : e.message;
+  serverErrors[slot] = f && !String(e.message).includes(f) ? `${f}: ${e.message}` : e.message;
 }
 
 function run() {
@@ -170,7 +171,8 @@ function run() {
   const s = state;
   const request = requestOf(s);
   const methods = methodsOf(s);
-  $("err-rob").textContent = "";
+  for (const k of Object.keys(serverErrors)) delete serverErrors[k];
+  check();
   $("rob-run").disabled = true;
   const h = jobs.run(`robustness: ${methods.length} commands × ${request.samples} samples`, () => api.api("/api/robustness", { method: "POST", body: request }));
   h.promise
@@ -312,7 +314,7 @@ async function fromSchema(robot) {
       SPREAD.set(form.properties.distribution.const, { min: min_exclusive ? sp.exclusiveMinimum : sp.minimum, max: sp.maximum, min_exclusive, integer: false, reason: sp.description ?? "" });
     }
   } catch (e) {
-    $("err-rob").textContent = `cannot read the study's fields from the API's schema: ${e.message}`;
+    serverErrors["err-rob"] = `cannot read the study's fields from the API's schema: ${e.message}`;
   }
   buildFields(robot);
   check();
