@@ -4,6 +4,7 @@
 // they share).
 
 import * as api from "./api.js";
+import * as calibrate from "./calibrate.js";
 import * as comparison from "./comparison.js";
 import * as controls from "./controls.js";
 import * as design from "./design.js";
@@ -13,6 +14,7 @@ import * as identify from "./identify.js";
 import { Jobs } from "./jobs.js";
 import * as modes from "./modes.js";
 import * as robotLive from "./robot_live.js";
+import * as robustness from "./robustness.js";
 import { check, designValid, init, state } from "./page.js";
 import { createPlots } from "./plots.js";
 import * as sensitivity from "./sensitivity.js";
@@ -94,6 +96,8 @@ async function main() {
   downloads.bind();
   comparison.bind();
   identify.bind();
+  calibrate.bind(defaults);
+  robustness.bind(defaults);
   stale.bind();
   controls.bindEnabled();
   writeUrl(state);
