@@ -37,7 +37,7 @@ const MOVE_TIME_ITERATIONS: usize = 30;
 /// peak G times the bang-bang's, G ≈ 2–4 at the default ρ.
 pub const FITTED_DURATION_ESTIMATE: f64 = 2.0;
 
-/// The move the commands are scored on (ranges: [`limits::MOVE`]).
+/// The move the commands are scored on (ranges: `limits::MOVE_*`).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
@@ -157,7 +157,7 @@ pub struct Scoring {
 const DEFAULT_METHODS: [Method; 3] = [Method::ClosedForm, Method::ConstrainedL2, Method::L1];
 
 impl Scoring {
-    /// Check the move against [`limits::MOVE`]; the modes default to the peaks of `psd`
+    /// Check the move against `limits::MOVE_*`; the modes default to the peaks of `psd`
     /// (those of good quality, strongest first, at most 8) and must lie within its band.
     pub fn new(m: &PrinterMove, psd: &Psd) -> Result<Self, super::CalibrateError> {
         use limits::*;
@@ -336,8 +336,8 @@ impl Scoring {
         top_hz: f64,
     ) -> Result<(Vec<f64>, Vec<f64>, f64), String> {
         let mut move_time = self.bang_bang_duration();
-        let mut last = None;
-        for _ in 0..MOVE_TIME_ITERATIONS {
+        let mut iteration = 1;
+        loop {
             let req = DesignRequest {
                 method,
                 rho: self.rho,
@@ -351,11 +351,11 @@ impl Scoring {
             let traj = shaping::motor_trajectory(&req).map_err(|e| e.to_string())?;
             let accel: Vec<f64> = traj.acceleration[0].iter().map(|x| x * d).collect();
             let peak = accel.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-            let done = (peak / a - 1.0).abs() <= PEAK_TOLERANCE;
-            last = Some((traj.t, accel, move_time));
-            if done {
-                break;
+            // Past the last refinement the row reports the peak it reached.
+            if (peak / a - 1.0).abs() <= PEAK_TOLERANCE || iteration == MOVE_TIME_ITERATIONS {
+                return Ok((traj.t, accel, move_time));
             }
+            iteration += 1;
             move_time *= (peak / a).sqrt();
             shaping::limits::MOVE_TIME
                 .check("move_time", move_time)
@@ -363,7 +363,6 @@ impl Scoring {
                     format!("the move time this peak acceleration needs is out of range: {e}")
                 })?;
         }
-        last.ok_or_else(|| "no iteration ran".to_string())
     }
 }
 
