@@ -2396,3 +2396,185 @@ fn robustness_panel_runs_a_study_and_fills_the_p95_column() {
         .collect();
     assert!(severe.is_empty(), "browser console errors: {severe:?}");
 }
+
+#[test]
+fn optimise_on_the_robot_draws_the_result_and_uses_it_as_design() {
+    let dir = out_dir().join("optimise");
+    let _ = fs::remove_dir_all(&dir);
+    fs::create_dir_all(&dir).unwrap();
+    let Some((server, mut run)) = start_run("Optimise", &dir) else {
+        return;
+    };
+    run.d.set_window_size(1366, 2400).unwrap();
+    run.d.goto(&server.url).expect("open the page");
+    run.wait(
+        "the page and its comparison",
+        "return !!(window.cmdshape && window.cmdshape.ready)
+            && document.querySelectorAll('#compare tbody tr').length >= 4
+            && !document.getElementById('run-opt').disabled",
+        60,
+    );
+    // the iterations' range is the server's limits table's, refused beside the field
+    let limit = run.api_get("/api/defaults")["optimize_limits"]["fields"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|l| l["field"] == "max_iterations")
+        .expect("max_iterations in optimize_limits")
+        .clone();
+    let max = limit["max"].as_f64().unwrap();
+    run.type_into("max_iterations", &format!("{}", max + 1.0));
+    run.click("#run-opt");
+    run.wait(
+        "too many iterations refused beside the field",
+        &format!(
+            "const t = document.getElementById('err-max_iterations').textContent;
+             return t.includes('max_iterations') && t.includes('{max}')"
+        ),
+        10,
+    );
+    assert!(run.jobs().as_array().unwrap().is_empty(), "no job: {:?}", run.jobs());
+    run.type_into("max_iterations", "2");
+    run.click("#run-opt");
+    if let Err(e) = run.d.wait_for(
+        "the optimisation's result line",
+        "const el = document.getElementById('opt-result');
+         return !!el.dataset.aRv && !!(window.cmdshape.draws.profile) ",
+        SECS(60),
+    ) {
+        run.screenshot("optimise-failed");
+        panic!("{e}: {:?} {:?}", run.text("#err-optimize"), run.jobs());
+    }
+    let line = run.js(
+        "const el = document.getElementById('opt-result');
+         return [el.dataset.aRv, el.dataset.startARv, el.dataset.jobId, el.textContent]",
+    );
+    let id = line[2].as_str().unwrap();
+    let result = run.api_get(&format!("/api/jobs/{id}/result"));
+    let a_rv: f64 = line[0].as_str().unwrap().parse().unwrap();
+    let start: f64 = line[1].as_str().unwrap().parse().unwrap();
+    assert_eq!(a_rv, result["metrics"]["a_rv"].as_f64().unwrap(), "{line}");
+    assert_eq!(
+        start,
+        result["start_metrics"]["a_rv"].as_f64().unwrap(),
+        "{line}"
+    );
+    assert!(a_rv < start, "optimised below its start: {line}");
+    assert_eq!(result["iterations"], 2);
+    let text = line[3].as_str().unwrap();
+    assert!(
+        text.contains("→") && text.contains("m/s²") && text.contains("2 iterations"),
+        "{text}"
+    );
+    // drawn beside the current design on the profile and spectrum charts, a row in the table
+    run.wait(
+        "the optimised command on both charts",
+        "return ['plot-profile', 'plot-spectrum'].every(id =>
+            [...document.querySelectorAll(`#${id} .u-legend .u-label`)].some(l => l.textContent === 'optimised on the robot'))",
+        20,
+    );
+    let row = run.js(
+        "const tr = document.querySelector('#compare tbody tr[data-method=\"optimised\"]');
+         return tr ? [...tr.cells].map(c => c.textContent).concat(tr.className) : null",
+    );
+    let cells = row.as_array().expect("an optimised row in the comparison");
+    let shown: f64 = cells[4].as_str().unwrap().parse().unwrap();
+    assert!(
+        (shown - a_rv).abs() <= 5e-3 * a_rv,
+        "the row's a_rv {shown} is the result's {a_rv}: {row}"
+    );
+    assert_eq!(cells.last().unwrap(), &json!(""), "current, not stale: {row}");
+    run.js("document.getElementById('card-profile').scrollIntoView()");
+    run.screenshot("optimise-1366");
+
+    // downloads: the result as JSON, the optimised profile as CSV, both with provenance
+    let json_path = run.download("#dl-opt-json", "json");
+    let body: Value = serde_json::from_str(&fs::read_to_string(&json_path).unwrap()).unwrap();
+    assert_eq!(body["metrics"]["a_rv"], result["metrics"]["a_rv"]);
+    assert_eq!(body["request"]["coefficients"], result["request"]["coefficients"]);
+    for k in ["what", "page", "downloaded", "request", "robot", "controller", "simulation"] {
+        assert!(body["provenance"].get(k).is_some(), "{k} in the JSON's provenance");
+    }
+    assert_eq!(body["provenance"]["request"]["max_iterations"], 2);
+    let csv_path = run.download("#dl-opt-csv", "csv");
+    let name = csv_path.file_name().unwrap().to_str().unwrap().to_string();
+    assert!(name.starts_with("cmdshape-optimised-profile-"), "{name}");
+    let prov = provenance(&fs::read_to_string(&csv_path).unwrap());
+    for k in ["what", "page", "request", "optimisation", "metrics"] {
+        assert!(prov.contains_key(k), "{k} in the CSV's provenance: {prov:?}");
+    }
+    // the 2 kHz profile of a 2 s move
+    check_csv(&csv_path, Some(4001));
+
+    // Use as design: the request (method given, its coefficients) in the state and the URL
+    run.click("#opt-use");
+    run.wait(
+        "the URL carries the given coefficients",
+        "return location.search.includes('method=given') && location.search.includes('coefficients=')",
+        10,
+    );
+    let st = run.js("return window.cmdshape.state()");
+    assert_eq!(st["method"], "given");
+    let want: Vec<f64> = result["request"]["coefficients"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let got: Vec<f64> = st["coefficients"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(got, want, "the coefficients exactly");
+    let numbers_of_the_command = |run: &Run| {
+        run.wait(
+            "the command's numbers drawn, current",
+            "const n = document.getElementById('numbers');
+             return !('stale' in n.dataset) && document.getElementById('n-gamma').textContent !== '–'
+                 && !document.getElementById('given-note').hidden
+                 && document.getElementById('method').value === 'given'",
+            20,
+        );
+        let gamma: f64 = run.text("#n-gamma").parse().unwrap();
+        let want = result["design"]["gamma"].as_f64().unwrap();
+        assert!(gamma.is_finite() && (gamma - want).abs() <= 1e-3 * want, "Γ {gamma} vs {want}");
+        // each number (its unit after a space) finite and the result's design report's
+        for (id, key) in [
+            ("n-sdb", "scaled_magnitude_db"),
+            ("n-rdb", "residual_magnitude_db"),
+            ("n-max", "max_abs_profile"),
+        ] {
+            let t = run.text(&format!("#{id}"));
+            let v: f64 = t
+                .split_whitespace()
+                .next()
+                .and_then(|x| x.replace('−', "-").parse().ok())
+                .unwrap_or(f64::NAN);
+            let want = result["design"][key].as_f64().unwrap();
+            assert!(
+                v.is_finite() && (v - want).abs() <= 1e-3 * want.abs().max(1.0),
+                "{id}: {t} vs {want}"
+            );
+        }
+    };
+    numbers_of_the_command(&run);
+    // a reload shows the optimised command
+    let url = run.js("return location.href");
+    run.d.goto(url.as_str().unwrap()).expect("reload");
+    run.wait("the page again", "return !!(window.cmdshape && window.cmdshape.ready)", 60);
+    assert_eq!(run.js("return window.cmdshape.state().method"), "given");
+    numbers_of_the_command(&run);
+    run.d.set_window_size(400, 900).unwrap();
+    run.js("document.getElementById('simulate-controls').scrollIntoView()");
+    run.screenshot("optimise-400");
+    let severe: Vec<_> = run
+        .d
+        .browser_log()
+        .unwrap()
+        .into_iter()
+        .filter(|e| e["level"] == "SEVERE")
+        .collect();
+    assert!(severe.is_empty(), "browser console errors: {severe:?}");
+}

@@ -227,6 +227,9 @@ pub struct Defaults {
     /// A robustness study's own fields (its designs take `design_limits`, its sections
     /// `robot_limits`).
     pub robustness_limits: LimitsTable,
+    /// An optimisation request's own fields (its `design` takes `design_limits`, its
+    /// `robust.robots` sections `robot_limits`; docs/optimize.md).
+    pub optimize_limits: LimitsTable,
     pub server: ServerLimits,
 }
 
@@ -355,6 +358,9 @@ async fn defaults(State(state): State<AppState>) -> Result<Response, AppError> {
         },
         robustness_limits: LimitsTable {
             fields: &crate::robustness::limits::ROBUSTNESS,
+        },
+        optimize_limits: LimitsTable {
+            fields: &crate::optimize::limits::OPTIMIZE,
         },
         server: ServerLimits {
             body_limit_bytes: super::BODY_LIMIT_BYTES,

@@ -79,6 +79,7 @@ export const modes = (theta2List, signal) =>
 export const startSimulation = (body) =>
   api("/api/simulate", { method: "POST", body });
 export const startSweep = (body) => api("/api/sweep", { method: "POST", body });
+export const startOptimize = (body) => api("/api/optimize", { method: "POST", body });
 export const job = (id, signal) =>
   api(`/api/jobs/${encodeURIComponent(id)}`, { signal });
 export const cancelJob = (id) =>

@@ -5,7 +5,8 @@
 
 import { showError } from "./errors.js";
 import { fmt, settling } from "./format.js";
-import { comparatorReq, designValid, fullReq, keyOf, liveReq, onChange, simOf, state } from "./page.js";
+import { optimisationStale, shownOptimisation } from "./optimize.js";
+import { comparatorReq, designValid, fullReq, keyOf, liveReq, onChange, server, simOf, state } from "./page.js";
 import { COLORS, METHOD_LABELS } from "./plots.js";
 import { designCached } from "./requests.js";
 import { p95For } from "./robustness.js";
@@ -36,15 +37,20 @@ function rowFor(method) {
  * read by the ResizeObserver after the browser's own layout, never forced here).
  */
 export function renderCompare() {
-  const order = [state.method, ...[...DESIGNS, ...COMPARATORS].filter((m) => m !== state.method)];
+  // the optimised command (Optimise on the robot) beside the current design, until the next one
+  const opt = shownOptimisation();
+  const order = [state.method, ...(opt ? ["optimised"] : []), ...[...DESIGNS, ...COMPARATORS].filter((m) => m !== state.method)];
   const tbody = $("compare").tBodies[0];
   for (const [m, row] of compareRows) if (!order.includes(m)) (row.tr.remove(), compareRows.delete(m));
   order.forEach((m, i) => {
     const row = rowFor(m);
     if (tbody.rows[i] !== row.tr) tbody.insertBefore(row.tr, tbody.rows[i] ?? null);
-    const r = row.result && !row.result.unavailable ? row.result : null;
-    const why = row.result?.unavailable;
-    const sim = simOf(keyOf(fullReq(state, m)));
+    const optimised = m === "optimised";
+    const r = optimised ? opt.raw.design : row.result && !row.result.unavailable ? row.result : null;
+    const why = optimised ? null : row.result?.unavailable;
+    // the optimisation's own full-model simulation (its metrics), over the server's duration
+    const sim = optimised ? { metrics: opt.raw.metrics, tEnd: server.duration } : simOf(keyOf(fullReq(state, m)));
+    const old = optimised ? optimisationStale() : null;
     const current = m === state.method;
     const cells = [
       r ? fmt(Math.max(...r.peak_acceleration), 4) : "…",
@@ -56,14 +62,15 @@ export function renderCompare() {
     ];
     // the last robustness study's p95 a_rv: blank with the reason until run, greyed once stale
     const p95 = p95For(m);
-    const shown = keyOf({ current, why, cells, p95 });
+    const shown = keyOf({ current, why, cells, p95, old, id: optimised ? opt.id : null });
     if (row.shown === shown) return;
     row.shown = shown;
-    row.tr.className = current ? "current" : "";
+    row.tr.className = current ? "current" : old ? "stale" : "";
+    row.tr.title = old ?? "";
     // built with the DOM, not markup: the server's CSP allows no inline style attribute
     const swatch = document.createElement("span");
     swatch.className = "swatch";
-    swatch.style.background = current ? COLORS.current : COLORS[m];
+    swatch.style.background = current ? COLORS.current : old ? COLORS.stale : COLORS[m];
     const name = document.createElement("td");
     name.append(swatch, `${METHOD_LABELS[m]}${current ? " (current)" : ""}`);
     const td = (text, cls) => {

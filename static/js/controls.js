@@ -22,6 +22,7 @@ function updateEnabled() {
   $("max_accel").disabled = !CAPPED_METHODS.includes(state.method);
   $("damping").disabled = !SHAPERS.includes(state.method);
   $("ei_tolerance").disabled = state.method !== "ei";
+  $("given-note").hidden = state.method !== "given";
   setText($("modes-hz"), state.modes.every(Number.isFinite) ? `= ${state.modes.map(hz).join(", ")} Hz` : "");
 }
 

@@ -11,6 +11,7 @@ import { setText } from "./dom.js";
 import { clearErrors, setStatus, showError } from "./errors.js";
 import { fmt, hz } from "./format.js";
 import { showNumbers } from "./numbers.js";
+import { optimisedLines } from "./optimize.js";
 import { designValid, hzFirst, liveReq, onChange, plots, state } from "./page.js";
 import { channel, designCached } from "./requests.js";
 import { showSensitivity, sensitivityFailed } from "./sensitivity.js";
@@ -111,8 +112,9 @@ const designChannel = channel(
     const sp = adapt.spectrum(cur.spectrum);
     if (sp.bangBangDb) bangBang = { moveTime: s.move_time, span: spectrumSpan(s.modes), db: sp.bangBangDb };
     else if (bangBang.moveTime === s.move_time && bangBang.span === spectrumSpan(s.modes)) sp.bangBangDb = bangBang.db;
-    plots.profile.draw({ current: cur, overlays: ov, yaxis: s.yaxis, moveTime: s.move_time, seq, rho: s.rho });
-    plots.spectrum.draw({ current: sp, windows: sp.windows, seq, rho: s.rho, hzFirst: hzFirst(s) });
+    const extra = optimisedLines(s);
+    plots.profile.draw({ current: cur, overlays: ov, extra, yaxis: s.yaxis, moveTime: s.move_time, seq, rho: s.rho });
+    plots.spectrum.draw({ current: sp, windows: sp.windows, seq, rho: s.rho, hzFirst: hzFirst(s), extra: extra.filter((e) => e.spectrum) });
     phases.setData = performance.now();
     // uPlot paints a setData in a microtask it queues then: this one, queued after both, runs
     // once both canvases hold the step, and the other panels follow in the same frame.

@@ -10,6 +10,7 @@ import * as api from "./api.js";
 import { clearErrors, showError } from "./errors.js";
 import { fullReq, server, state } from "./page.js";
 import { FIT_METHODS } from "./state.js";
+import { shownOptimisation } from "./optimize.js";
 import { shownStudy } from "./robustness.js";
 import { shownModal, shownSimulation } from "./simulation.js";
 import { shownSweep } from "./sweep.js";
@@ -90,6 +91,25 @@ async function profileCsv() {
   const req = fullReq(state);
   const text = await api.fetchText("/api/design?format=csv", { method: "POST", body: req });
   api.save(fileName("profile", state, "csv"), header(provenance("the design of POST /api/design, at the 2 kHz controller rate", req)) + text);
+}
+
+/** The optimisation's result (POST /api/optimize), with what it was run with. */
+function optimisedJson() {
+  const o = shownOptimisation();
+  const settings = { robot: server.robot, controller: server.controller, simulation: server.simulation };
+  const body = { ...o.raw, provenance: provenance(`the optimisation of POST /api/optimize (${o.what})`, o.request, settings) };
+  api.save(fileName("optimised", o.state, "json"), JSON.stringify(body), "application/json");
+}
+
+/** The optimised command's profile at the 2 kHz controller rate: its `request` designed again. */
+async function optimisedCsv() {
+  const o = shownOptimisation();
+  const text = await api.fetchText("/api/design?format=csv", { method: "POST", body: o.raw.request });
+  const p = provenance(`the optimised command of POST /api/optimize (${o.what}; job ${o.id}), its request designed by POST /api/design, at the 2 kHz controller rate`, o.raw.request, {
+    optimisation: o.request,
+    metrics: o.raw.metrics,
+  });
+  api.save(fileName("optimised-profile", o.state, "csv"), header(p) + text);
 }
 
 async function sweepCsv() {
@@ -244,6 +264,8 @@ export function bind() {
   $("copy-numbers").addEventListener("click", () => dl(copyNumbers));
   $("dl-profile-json").addEventListener("click", () => dl(profileJson));
   $("dl-profile-csv").addEventListener("click", () => dl(profileCsv));
+  $("dl-opt-json").addEventListener("click", () => dl(optimisedJson));
+  $("dl-opt-csv").addEventListener("click", () => dl(optimisedCsv));
   $("dl-sweep-csv").addEventListener("click", () => dl(sweepCsv));
   $("dl-sim-csv").addEventListener("click", () => dl(simulationCsv));
   $("dl-sim-json").addEventListener("click", () => dl(simulationJson));

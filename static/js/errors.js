@@ -26,6 +26,7 @@ const FIELD_ALIASES = {
   controller: "simulate",
   simulation: "simulate",
   trajectory: "simulate",
+  coefficients: "method",
 };
 
 function errorSlot(field) {

@@ -13,6 +13,7 @@ import { showError } from "./errors.js";
 import * as identify from "./identify.js";
 import { Jobs } from "./jobs.js";
 import * as modes from "./modes.js";
+import * as optimize from "./optimize.js";
 import * as robotLive from "./robot_live.js";
 import * as robustness from "./robustness.js";
 import { check, designValid, init, state } from "./page.js";
@@ -98,6 +99,7 @@ async function main() {
   identify.bind();
   calibrate.bind(defaults);
   robustness.bind(defaults);
+  optimize.bind(defaults);
   stale.bind();
   controls.bindEnabled();
   writeUrl(state);

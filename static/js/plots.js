@@ -17,6 +17,9 @@ export const COLORS = {
   zv: "#c62828",
   zvd: "#ad1457",
   ei: "#00838f",
+  given: "#1565c0",
+  optimised: "#f9a825",
+  stale: "#b0b0b0",
 };
 const MOTOR = ["#1565c0", "#c62828"];
 const MOTOR_LIGHT = ["#90b4e0", "#e8a0a0"];
@@ -30,6 +33,8 @@ export const METHOD_LABELS = {
   zv: "ZV",
   zvd: "ZVD",
   ei: "EI",
+  given: "given coefficients",
+  optimised: "optimised on the robot",
 };
 
 /** Tells listeners (the page, the browser test) that a chart finished drawing. */
@@ -420,7 +425,7 @@ export function createPlots(el, callbacks) {
 
   // (1) the profile over the bang-bang, with optional overlays.
   const profile = mk("profile", 250);
-  profile.draw = ({ current, overlays, yaxis, moveTime, seq, rho }) => {
+  profile.draw = ({ current, overlays, extra = [], yaxis, moveTime, seq, rho }) => {
     const useAcc = yaxis === "a";
     const tr = current.trajectory;
     const t = useAcc && tr ? tr.t : current.profile.t;
@@ -441,14 +446,19 @@ export function createPlots(el, callbacks) {
       series.push(line(METHOD_LABELS[o.method], COLORS[o.method], { width: 1.25 }));
       data.push(resample(xs(o), ys(o), t));
     }
-    const key = `p|${yaxis}|${current.method}|${overlays.map((o) => o.method).join(",")}`;
+    // other commands (the optimised one), each {label, color, dash, profile: {t, f}, acceleration: {t, a}}
+    for (const e of extra) {
+      series.push(line(e.label, e.color, { width: 1.5, dash: e.dash ?? [] }));
+      data.push(useAcc ? resample(e.acceleration.t, e.acceleration.a, t) : resample(e.profile.t, e.profile.f, t));
+    }
+    const key = `p|${yaxis}|${current.method}|${overlays.map((o) => o.method).join(",")}|${extra.map((e) => e.label).join(",")}`;
     const yl = useAcc ? "motor 1 acceleration (rad/s²)" : "f* (normalised, –)";
     profile.render(key, () => baseOpts("t (s)", yl, { series }), data, { seq, rho });
   };
 
   // (2) the spectrum |A(ω)| in dB with the ±w windows shaded.
   const spectrum = mk("spectrum", 250);
-  spectrum.draw = ({ current, windows, seq, rho, hzFirst = false }) => {
+  spectrum.draw = ({ current, windows, seq, rho, hzFirst = false, extra = [] }) => {
     spectrum.extra.windows = windows;
     const x = current.omega;
     const series = [
@@ -457,12 +467,17 @@ export function createPlots(el, callbacks) {
       line("bang-bang", COLORS.bang_bang, { dash: dashed, width: 1 }),
     ];
     const data = [x, current.db, current.bangBangDb ?? x.map(() => null)];
+    // other commands (the optimised one), each {label, color, dash, spectrum: {omega, db}}
+    for (const e of extra) {
+      series.push(line(e.label, e.color, { width: 1.5, dash: e.dash ?? [] }));
+      data.push(resample(e.spectrum.omega, e.spectrum.db, x));
+    }
     // |A(0)| = 0 for a rest-to-rest move: keep −∞ dB near ω = 0 from flattening the troughs.
     let lo = Infinity;
     let hi = -Infinity;
     for (let i = 0; i < x.length; i++) {
       if (x[i] < 0.5) continue;
-      for (const col of [data[1], data[2]]) {
+      for (const col of data.slice(1)) {
         const v = col[i];
         if (v === null || !Number.isFinite(v)) continue;
         lo = Math.min(lo, v);
@@ -475,7 +490,7 @@ export function createPlots(el, callbacks) {
       ? [scaledAxis("f (Hz)", "x", 2, () => 1 / TAU), axis("|A(ω)| (dB)"), scaledAxis("ω (rad/s)", "x", 0, () => 1, { grid: { show: false } })]
       : [axis("ω (rad/s)"), axis("|A(ω)| (dB)"), hzAxis("x", 0)];
     spectrum.render(
-      `s|${hzFirst ? "hz" : "rad"}`,
+      `s|${hzFirst ? "hz" : "rad"}|${extra.map((e) => e.label).join(",")}`,
       () =>
         baseOpts("ω (rad/s)", "|A(ω)| (dB re 1 rad/s² · s per rad)", {
           series,

@@ -87,6 +87,7 @@ export function update() {
   for (const [button, note] of [
     ["run-sim", "sim-why"],
     ["run-sim-all", "sim-why"],
+    ["run-opt", "sim-why"],
     ["run-sweep", "sweep-why"],
   ]) {
     if ($(button).disabled !== !!first) $(button).disabled = !!first;

@@ -3,7 +3,8 @@
 // checks the page makes before it asks the server, and the requests built from it.
 
 export const FIT_METHODS = ["closed_form", "constrained_l2", "l1"];
-export const METHODS = [...FIT_METHODS, "bang_bang", "polynomial", "zv", "zvd", "ei"];
+/** `given`: explicit coefficients (the `coefficients` field), as Optimise on the robot leaves them. */
+export const METHODS = [...FIT_METHODS, "bang_bang", "polynomial", "zv", "zvd", "ei", "given"];
 export const BASES = ["ramped_sinusoid", "versine"];
 /** What the sweep chart can plot on its y axis (plots.js `SWEEP_METRICS`). */
 const SWEEP_Y = ["gamma", "peak", "db", "rdb", "a_rv", "delta_xy", "settling_time"];
@@ -49,6 +50,15 @@ export const FIELDS = {
     fmt: (v) => v.join(","),
     design: true,
     check: (v) => listCheck("displacement", v, "link displacements in rad, comma-separated"),
+  },
+  // The command's coefficients for method `given` (docs/optimize.md, `"method": "given"`):
+  // written to the URL exactly (JS's shortest round-trip form), so a reload is the same command.
+  coefficients: {
+    def: [],
+    parse: list,
+    fmt: (v) => v.join(","),
+    design: true,
+    check: (v) => (v.every(Number.isFinite) ? null : "coefficients: finite numbers, comma-separated"),
   },
   damping: { def: 0, parse: num, design: true, check: (v) => limitCheck("damping", v) },
   ei_tolerance: { def: 0.05, parse: num, design: true, check: (v) => limitCheck("ei_tolerance", v) },
@@ -190,8 +200,9 @@ export function toQuery(s) {
     const v = s[k];
     const text = f.fmt ? f.fmt(v) : String(v);
     const def = f.fmt ? f.fmt(f.def) : String(f.def);
-    // Design fields always (a bookmark must not depend on the next version's defaults).
-    if (f.design || text !== def) q.set(k, text);
+    // Design fields always (a bookmark must not depend on the next version's defaults),
+    // but for an empty one (coefficients, unless the method is `given`).
+    if ((f.design && text !== "") || text !== def) q.set(k, text);
   }
   return q.toString();
 }
@@ -226,6 +237,9 @@ export function check(s, { gearRatio = 5 } = {}) {
   const v = s.sweep_target_value;
   if (["max_gamma", "max_peak_acceleration"].includes(s.sweep_target) && !(Number.isFinite(v) && v > 0)) errs.sweep_target_value = "a cap > 0";
   if (s.sweep_target.endsWith("_db") && !Number.isFinite(v)) errs.sweep_target_value = "a level in dB";
+  if (!errs.method && !errs.coefficients && s.method === "given" && !s.coefficients.length) {
+    errs.method = "given coefficients come from Optimise on the robot → Use as design: choose a design method";
+  }
   // L1 takes a smaller ρ than the other methods (the server's `l1_rho_max`).
   if (!errs.rho && !errs.method && s.method === "l1" && s.rho > l1RhoMax) errs.rho = `at most ${l1RhoMax} for L1 (past it the QP does not settle): lower ρ, or another method`;
   // The server refuses a shaper that lasts longer than the move (a 422 on move_time).
@@ -282,6 +296,7 @@ export function designRequest(s, { method, sampleRate, noRho = false, gearRatio 
   if (s.max_accel !== null && CAPPED_METHODS.includes(m)) {
     req.max_scale = s.max_accel / bangBangAcceleration(s, gearRatio);
   }
+  if (m === "given") req.coefficients = s.coefficients;
   if (sampleRate) req.sample_rate = sampleRate;
   return req;
 }
