@@ -2433,7 +2433,11 @@ fn optimise_on_the_robot_draws_the_result_and_uses_it_as_design() {
         ),
         10,
     );
-    assert!(run.jobs().as_array().unwrap().is_empty(), "no job: {:?}", run.jobs());
+    assert!(
+        run.jobs().as_array().unwrap().is_empty(),
+        "no job: {:?}",
+        run.jobs()
+    );
     run.type_into("max_iterations", "2");
     run.click("#run-opt");
     if let Err(e) = run.d.wait_for(
@@ -2445,10 +2449,8 @@ fn optimise_on_the_robot_draws_the_result_and_uses_it_as_design() {
         run.screenshot("optimise-failed");
         panic!("{e}: {:?} {:?}", run.text("#err-optimize"), run.jobs());
     }
-    let line = run.js(
-        "const el = document.getElementById('opt-result');
-         return [el.dataset.aRv, el.dataset.startARv, el.dataset.jobId, el.textContent]",
-    );
+    let line = run.js("const el = document.getElementById('opt-result');
+         return [el.dataset.aRv, el.dataset.startARv, el.dataset.jobId, el.textContent]");
     let id = line[2].as_str().unwrap();
     let result = run.api_get(&format!("/api/jobs/{id}/result"));
     let a_rv: f64 = line[0].as_str().unwrap().parse().unwrap();
@@ -2483,17 +2485,53 @@ fn optimise_on_the_robot_draws_the_result_and_uses_it_as_design() {
         (shown - a_rv).abs() <= 5e-3 * a_rv,
         "the row's a_rv {shown} is the result's {a_rv}: {row}"
     );
-    assert_eq!(cells.last().unwrap(), &json!(""), "current, not stale: {row}");
+    assert_eq!(
+        cells.last().unwrap(),
+        &json!(""),
+        "current, not stale: {row}"
+    );
     run.js("document.getElementById('card-profile').scrollIntoView()");
     run.screenshot("optimise-1366");
+
+    // another design: the line, the chart's line and the row are of an earlier design; back
+    // to the start, current again
+    run.type_into("harmonics", "19\n");
+    run.wait(
+        "the result of an earlier design",
+        "return document.getElementById('opt-result').classList.contains('stale')
+            && document.querySelector('#compare tbody tr[data-method=\"optimised\"]').classList.contains('stale')
+            && [...document.querySelectorAll('#plot-profile .u-legend .u-label')].some(l => l.textContent === 'optimised (of an earlier design)')",
+        20,
+    );
+    run.type_into("harmonics", "20\n");
+    run.wait(
+        "the result current again",
+        "return !document.getElementById('opt-result').classList.contains('stale')
+            && !document.querySelector('#compare tbody tr[data-method=\"optimised\"]').classList.contains('stale')",
+        20,
+    );
 
     // downloads: the result as JSON, the optimised profile as CSV, both with provenance
     let json_path = run.download("#dl-opt-json", "json");
     let body: Value = serde_json::from_str(&fs::read_to_string(&json_path).unwrap()).unwrap();
     assert_eq!(body["metrics"]["a_rv"], result["metrics"]["a_rv"]);
-    assert_eq!(body["request"]["coefficients"], result["request"]["coefficients"]);
-    for k in ["what", "page", "downloaded", "request", "robot", "controller", "simulation"] {
-        assert!(body["provenance"].get(k).is_some(), "{k} in the JSON's provenance");
+    assert_eq!(
+        body["request"]["coefficients"],
+        result["request"]["coefficients"]
+    );
+    for k in [
+        "what",
+        "page",
+        "downloaded",
+        "request",
+        "robot",
+        "controller",
+        "simulation",
+    ] {
+        assert!(
+            body["provenance"].get(k).is_some(),
+            "{k} in the JSON's provenance"
+        );
     }
     assert_eq!(body["provenance"]["request"]["max_iterations"], 2);
     let csv_path = run.download("#dl-opt-csv", "csv");
@@ -2501,7 +2539,10 @@ fn optimise_on_the_robot_draws_the_result_and_uses_it_as_design() {
     assert!(name.starts_with("cmdshape-optimised-profile-"), "{name}");
     let prov = provenance(&fs::read_to_string(&csv_path).unwrap());
     for k in ["what", "page", "request", "optimisation", "metrics"] {
-        assert!(prov.contains_key(k), "{k} in the CSV's provenance: {prov:?}");
+        assert!(
+            prov.contains_key(k),
+            "{k} in the CSV's provenance: {prov:?}"
+        );
     }
     // the 2 kHz profile of a 2 s move
     check_csv(&csv_path, Some(4001));
@@ -2539,7 +2580,10 @@ fn optimise_on_the_robot_draws_the_result_and_uses_it_as_design() {
         );
         let gamma: f64 = run.text("#n-gamma").parse().unwrap();
         let want = result["design"]["gamma"].as_f64().unwrap();
-        assert!(gamma.is_finite() && (gamma - want).abs() <= 1e-3 * want, "Γ {gamma} vs {want}");
+        assert!(
+            gamma.is_finite() && (gamma - want).abs() <= 1e-3 * want,
+            "Γ {gamma} vs {want}"
+        );
         // each number (its unit after a space) finite and the result's design report's
         for (id, key) in [
             ("n-sdb", "scaled_magnitude_db"),
@@ -2563,7 +2607,11 @@ fn optimise_on_the_robot_draws_the_result_and_uses_it_as_design() {
     // a reload shows the optimised command
     let url = run.js("return location.href");
     run.d.goto(url.as_str().unwrap()).expect("reload");
-    run.wait("the page again", "return !!(window.cmdshape && window.cmdshape.ready)", 60);
+    run.wait(
+        "the page again",
+        "return !!(window.cmdshape && window.cmdshape.ready)",
+        60,
+    );
     assert_eq!(run.js("return window.cmdshape.state().method"), "given");
     numbers_of_the_command(&run);
     run.d.set_window_size(400, 900).unwrap();
