@@ -765,3 +765,36 @@ async fn the_document_states_every_published_limit() {
         100_000
     );
 }
+
+/// The page checks Optimise's iterations against `optimize_limits` (docs/page.md): the
+/// published table is the one the request is checked against, at both ends.
+#[tokio::test]
+async fn optimize_limits_are_in_the_defaults_and_bound_the_request() {
+    let (app, _) = app();
+    let d = get(&app, "/api/defaults").await.json();
+    let fields = d["optimize_limits"]["fields"].as_array().unwrap();
+    let it = fields
+        .iter()
+        .find(|f| f["field"] == "max_iterations")
+        .expect("max_iterations in optimize_limits");
+    assert_eq!(it["integer"], true);
+    assert_eq!(it["min"].as_f64(), Some(1.0));
+    assert_eq!(it["max"].as_f64(), Some(100.0));
+    assert_eq!(it["default"].as_f64(), Some(25.0));
+    assert!(fields.iter().any(|f| f["field"] == "robust.robots"));
+    for n in [0, 101] {
+        let r = post(&app, "/api/optimize", &json!({ "max_iterations": n })).await;
+        assert_eq!(
+            r.status,
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "{n}: {}",
+            r.text()
+        );
+        let (code, field) = r.error();
+        assert_eq!(
+            (code.as_str(), field.as_deref()),
+            ("invalid_parameter", Some("max_iterations"))
+        );
+        assert!(r.text().contains("1..=100"), "{}", r.text());
+    }
+}
