@@ -2472,7 +2472,8 @@ fn optimise_on_the_robot_draws_the_result_and_uses_it_as_design() {
     run.wait(
         "the optimised command on both charts",
         "return ['plot-profile', 'plot-spectrum'].every(id =>
-            [...document.querySelectorAll(`#${id} .u-legend .u-label`)].some(l => l.textContent === 'optimised on the robot'))",
+            [...document.querySelectorAll(`#${id} .u-legend .u-label`)].some(l => l.textContent === 'optimised on the robot'))
+            && [...document.querySelectorAll('#plot-sim-ee .u-legend .u-label')].some(l => l.textContent === '|a| optimised on the robot')",
         20,
     );
     let row = run.js(
@@ -2604,6 +2605,20 @@ fn optimise_on_the_robot_draws_the_result_and_uses_it_as_design() {
         }
     };
     numbers_of_the_command(&run);
+    // the page's own live simulation of the command (a separate request) agrees with the job's
+    run.wait(
+        "the robot's figures of the command",
+        "const n = document.getElementById('numbers');
+         return !('stale' in n.dataset) && !document.getElementById('n-arv').closest('[data-stale]')
+             && document.getElementById('n-arv').textContent !== '–'",
+        20,
+    );
+    let live = run.text("#n-arv");
+    let live: f64 = live.split_whitespace().next().unwrap().parse().unwrap();
+    assert!(
+        (live - a_rv).abs() <= 1e-3 * a_rv,
+        "live a_rv {live} vs the job's {a_rv}"
+    );
     // a reload shows the optimised command
     let url = run.js("return location.href");
     run.d.goto(url.as_str().unwrap()).expect("reload");

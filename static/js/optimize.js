@@ -17,6 +17,8 @@ import { fmt } from "./format.js";
 import { check, fullReq, jobs, keyOf, onChange, set, state } from "./page.js";
 import { COLORS, METHOD_LABELS } from "./plots.js";
 import { designCached } from "./requests.js";
+import { robotOutput } from "./robot_live.js";
+import { afterSim } from "./simulation.js";
 import { rangeText, within } from "./state.js";
 
 const $ = (id) => document.getElementById(id);
@@ -75,6 +77,21 @@ export function optimisedLines(s) {
   ];
 }
 
+/** The optimised command's |a| (its live simulation) as an extra line of the |a| chart. */
+export function optimisedSimLines(s) {
+  if (!shown?.sim || keyOf(fullReq(s)) === shown.resultKey) return [];
+  const old = optimisationStale(s);
+  return [
+    {
+      label: old ? "|a| optimised (of an earlier design)" : "|a| optimised on the robot",
+      color: old ? COLORS.stale : COLORS.optimised,
+      dash: old ? [6, 4] : [],
+      t: shown.sim.t,
+      ee: shown.sim.ee,
+    },
+  ];
+}
+
 function iterations() {
   const n = Number($("max_iterations").value);
   if (!within(iterationsLimit, n)) {
@@ -117,14 +134,20 @@ async function show(r, id, body, s, what) {
     $(b).title = "";
   }
   renderCompare();
-  // the optimised command's spectrum on the chart's grid (its design report carries none)
+  // the optimised command's spectrum on the chart's grid (its design report carries none),
+  // and its simulation on the robot the |a| chart shows (robot_live.js's request)
   try {
-    const d = await designCached(r.request, { profile_points: 2, trajectory: false, spectrum: { omega_max: spectrumSpan(s.modes), series: ["omega", "magnitude_db"] } });
-    if (shown === mine) mine.spectrum = adapt.spectrum(d.spectrum);
+    const d = await designCached(r.request, { ...robotOutput(), spectrum: { omega_max: spectrumSpan(s.modes), series: ["omega", "magnitude_db"] } });
+    if (shown === mine) {
+      mine.spectrum = adapt.spectrum(d.spectrum);
+      mine.sim = adapt.simulation(d.simulation);
+    }
   } catch (e) {
     showError("optimize", e, "optimize");
   }
-  if (shown === mine) redrawDesign({ live: false, onlyRho: true });
+  if (shown !== mine) return;
+  redrawDesign({ live: false, onlyRho: true });
+  afterSim({ force: true });
 }
 
 /** The result line: start → optimised a_rv (m/s²) and Δxy (mm), iterations, time. */

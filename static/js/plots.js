@@ -650,7 +650,7 @@ export function createPlots(el, callbacks) {
   const simEe = mk("simEe", 210);
   const simModal = mk("simModal", 210);
   const sim = {
-    draw({ sim: s, bangBang, torqueLimits, tolerance, moveTime, settlingTime, settled, bbSettlingTime, bbSettled, log = false }) {
+    draw({ sim: s, bangBang, torqueLimits, tolerance, moveTime, settlingTime, settled, bbSettlingTime, bbSettled, log = false, extra = [] }) {
       const t = s.t;
       simAngles.render(
         "a",
@@ -734,8 +734,13 @@ export function createPlots(el, callbacks) {
         eeSeries.push(line("|a| bang-bang", COLORS.bang_bang, { width: 1 }));
         eeData.push(pos(resample(bangBang.t, bangBang.ee, t)));
       }
+      // other commands' |a| (the optimised one), each {label, color, dash, t, ee}
+      for (const e of extra) {
+        eeSeries.push(line(e.label, e.color, { width: 1.25, dash: e.dash ?? [] }));
+        eeData.push(pos(resample(e.t, e.ee, t)));
+      }
       simEe.render(
-        `e|${!!s.eeExact}|${!!bangBang}|${log}`,
+        `e|${!!s.eeExact}|${!!bangBang}|${log}|${extra.map((e) => e.label).join(",")}`,
         () =>
           baseOpts("t (s)", `end-effector |a| (m/s²${log ? ", log" : ""})`, {
             cursor: simCursor,

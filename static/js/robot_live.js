@@ -31,7 +31,7 @@ const SERIES = [
 const UPDATING_AFTER_MS = 300;
 
 /** The `output` of a robot request: no profile to speak of, the simulation's series. */
-const robotOutput = () => ({
+export const robotOutput = () => ({
   profile_points: 2,
   trajectory: false,
   simulation: { robot: server.robot, controller: server.controller, simulation: server.simulation, series: SERIES, points: SERIES_POINTS },

@@ -13,6 +13,7 @@ import { clearErrors, showError } from "./errors.js";
 import { fmt, settling } from "./format.js";
 import { identifiedPlant } from "./identify.js";
 import { showSimNumbers } from "./numbers.js";
+import { optimisedSimLines } from "./optimize.js";
 import { fullReq, jobs, keyOf, onChange, plots, server, set, simOf, sims, state } from "./page.js";
 import { METHOD_LABELS } from "./plots.js";
 import { FIT_METHODS, comparatorUnavailable } from "./state.js";
@@ -153,6 +154,7 @@ export function afterSim({ force = false } = {}) {
       bbSettlingTime: bb?.metrics.settling_time,
       bbSettled: bb?.metrics.settled,
       log: state.sim_log,
+      extra: optimisedSimLines(state),
     });
     simShown = { sim: cur, bb: bb && bb !== cur ? bb : null };
     applyView();
