@@ -402,13 +402,10 @@ impl RobustnessRequest {
 
     fn simulation_request(&self, design: &DesignRequest) -> SimulationRequest {
         SimulationRequest {
-            plant: None,
-            design: Some(design.clone()),
-            trajectory: None,
             robot: self.robot.clone(),
             controller: self.controller.clone(),
             simulation: self.simulation.clone(),
-            output: robot::SimulationOutput::default(),
+            ..SimulationRequest::from_design(design.clone())
         }
     }
 

@@ -368,13 +368,10 @@ impl SweepRequest {
     /// simulation settings.
     fn simulation_request(&self, design: DesignRequest) -> robot::SimulationRequest {
         robot::SimulationRequest {
-            plant: None,
-            design: Some(design),
-            trajectory: None,
             robot: self.robot.clone(),
             controller: self.controller.clone(),
             simulation: self.simulation.clone(),
-            output: robot::SimulationOutput::default(),
+            ..robot::SimulationRequest::from_design(design)
         }
     }
 

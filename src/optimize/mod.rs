@@ -274,13 +274,10 @@ impl OptimizeRequest {
     /// The start's simulation request on the nominal robot.
     fn simulation_request(&self) -> robot::SimulationRequest {
         robot::SimulationRequest {
-            plant: None,
-            design: Some(self.design.clone()),
-            trajectory: None,
             robot: self.robot.clone(),
             controller: self.controller.clone(),
             simulation: self.simulation.clone(),
-            output: robot::SimulationOutput::default(),
+            ..robot::SimulationRequest::from_design(self.design.clone())
         }
     }
 

@@ -85,9 +85,6 @@ impl DesignSimulation {
     /// The simulation request of `design`'s move under these sections.
     fn request(&self, design: &DesignRequest) -> SimulationRequest {
         SimulationRequest {
-            plant: None,
-            design: Some(design.clone()),
-            trajectory: None,
             robot: self.robot.clone(),
             controller: self.controller.clone(),
             simulation: self.simulation.clone(),
@@ -95,6 +92,7 @@ impl DesignSimulation {
                 series: Some(self.series.clone()),
                 points: self.points,
             },
+            ..SimulationRequest::from_design(design.clone())
         }
     }
 
