@@ -11,7 +11,8 @@
 //! - `params`: the three parameter sections and their checks; `limits`: their ranges.
 //! - `model`: M(θ) θ̈ + V + C θ̇ + K θ + D = T, full or reduced, and one RK4 step.
 //! - `sensors`, `controller`: encoders, velocity filter, computed torque, saturation, DAC.
-//! - `modes`: the linearised closed loop and its link modes.
+//! - `modes`: the linearised closed loop and its link modes; `segment_modes`: a design's
+//!   modes filled from them along the move (`"modes": "robot"`).
 //! - `metrics`: kinematics, a_rv, Δxy, t_s and the rest.
 //! - `simulate`: the loop that ties them together.
 
@@ -23,6 +24,7 @@ mod metrics;
 mod model;
 mod modes;
 mod params;
+mod segment_modes;
 mod sensors;
 mod simulate;
 mod trajectory;
@@ -41,6 +43,10 @@ pub use modes::{
 pub use params::{
     ChosenDefault, ControllerModel, ControllerParams, Friction, PlantModel, RobotParams,
     SimulationParams, VelocityEstimate, chosen_defaults, defaults,
+};
+pub use segment_modes::{
+    MAX_ITERATIONS as SEGMENT_MODES_MAX_ITERATIONS, ResolvedModes, SegmentModes, THETA2_TOLERANCE,
+    resolve_segment_modes,
 };
 pub use simulate::{
     IntegratorReport, SimulationOutput, SimulationRequest, SimulationResult, SimulationSeries,

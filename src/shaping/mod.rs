@@ -31,8 +31,8 @@ pub use output::{
 pub use report::{DB_FLOOR, db, design, design_with, motor_trajectory};
 pub(crate) use report::{given_move, given_peak, trajectory_end};
 pub use request::{
-    Basis, Comparator, DesignRequest, FitMethod, Method, MethodKind, Modes, QpSolver, Shaper,
-    defaults, limits,
+    Basis, Comparator, DesignRequest, FitMethod, Method, MethodKind, Modes, ModesSource, QpSolver,
+    Shaper, defaults, limits,
 };
 pub use result::{
     Algorithm, DesignResult, KktResiduals, Profile, SolverReport, SolverStatus, Window,

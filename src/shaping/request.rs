@@ -158,13 +158,26 @@ crate::named::named_enum! {
     }
 }
 
-/// Mode frequencies (rad/s): one list for every segment, or (versine) one list per segment.
+/// Mode frequencies (rad/s): one list for every segment, or (versine) one list per segment,
+/// or `"robot"`: filled from the robot at each segment's configuration along the move
+/// (docs/method.md §4.4) by `robot::resolve_segment_modes` before the design.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(untagged)]
 pub enum Modes {
     Shared(Vec<f64>),
     PerSegment(Vec<Vec<f64>>),
+    FromRobot(ModesSource),
+}
+
+crate::named::named_enum! {
+    /// Where a design's modes come from when they are not listed.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+    pub enum ModesSource {
+        /// The robot's two link modes at each segment's mid-time configuration.
+        Robot = "robot",
+    }
 }
 
 /// A design request. Units: rad/s for `modes`, s for `move_time`, link rad for `displacement`.
@@ -250,7 +263,11 @@ pub mod defaults {
         const { limits::MOVE_TIME.required_default() }
     }
     pub fn modes() -> Modes {
-        Modes::Shared(vec![3.79, 15.3])
+        Modes::Shared(mode_list())
+    }
+    /// The thesis robot's modes (rad/s) at the identification configuration.
+    pub fn mode_list() -> Vec<f64> {
+        vec![3.79, 15.3]
     }
     pub fn window() -> f64 {
         const { limits::WINDOW.required_default() }
@@ -710,6 +727,15 @@ impl DesignRequest {
                     check_modes(&format!("modes[{s}]"), m)?;
                 }
             }
+            Modes::FromRobot(_) => {
+                return Err(ShapingError::Field(FieldError::Rule {
+                    field: "modes".into(),
+                    message: "expected listed modes here: modes \"robot\" are filled from \
+                              the robot by the routes that take a design (POST /api/design, \
+                              /api/simulate, …) before it is solved; got \"robot\""
+                        .into(),
+                }));
+            }
         }
         JOINTS.check_count("displacement", self.displacement.len())?;
         for (i, &d) in self.displacement.iter().enumerate() {
@@ -777,6 +803,8 @@ impl DesignRequest {
         match &self.modes {
             Modes::Shared(m) => m,
             Modes::PerSegment(lists) => &lists[s],
+            // Refused by validation: a solved request always lists its modes.
+            Modes::FromRobot(_) => &[],
         }
     }
 
@@ -786,6 +814,7 @@ impl DesignRequest {
         let lists: Vec<&[f64]> = match &self.modes {
             Modes::Shared(m) => vec![m],
             Modes::PerSegment(l) => l.iter().map(|v| v.as_slice()).collect(),
+            Modes::FromRobot(_) => Vec::new(),
         };
         for list in lists {
             for &w in list {

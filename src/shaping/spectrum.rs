@@ -242,13 +242,7 @@ pub(crate) fn spectrum_in(
         }
         (None, Some(p)) => {
             check_profile(p)?;
-            let modes = req
-                .modes
-                .clone()
-                .unwrap_or_else(|| match defaults::modes() {
-                    super::Modes::Shared(m) => m,
-                    super::Modes::PerSegment(_) => unreachable!("the default is one list"),
-                });
+            let modes = req.modes.clone().unwrap_or_else(defaults::mode_list);
             limits::MODES.check_count("modes", modes.len())?;
             for (n, &m) in modes.iter().enumerate() {
                 limits::MODE.check(&format!("modes[{n}]"), m)?;

@@ -1,0 +1,265 @@
+//! `"modes": "robot"`: a design's modes filled from the robot at each segment's configuration
+//! along the move (the thesis' future work, §5.2, and why the segmented versine exists;
+//! docs/method.md §4.4). The routes that take a design call [`resolve_segment_modes`] before
+//! they solve it, with their robot and controller (the defaults where a route has none).
+//!
+//! Each segment's configuration is θ2 = θ4,d(t_s) / r at its mid-time t_s, the links at rest
+//! on the desired motor 2, and its modes are the robot's two link modes there (eq. 2.41).
+//! The desired trajectory depends on the modes, so the configurations are found by a fixed
+//! point: from the bang-bang move's, design with their modes, read the configurations from
+//! that design's trajectory, and again, until no θ2 moves by more than [`THETA2_TOLERANCE`]
+//! or after [`MAX_ITERATIONS`] designs.
+
+use serde::{Deserialize, Serialize};
+
+use crate::shaping::{self, Basis, DesignRequest, Modes};
+
+use super::error::RobotError;
+use super::modes::{move_modes, segment_mid_times};
+use super::params::{ControllerParams, RobotParams};
+
+/// The fixed point stops once no segment's θ2 moves by more than this between two designs
+/// (rad): the link modes change by about 0.1 % per 0.01 rad of θ2 (thesis Fig. 2.4).
+pub const THETA2_TOLERANCE: f64 = 1e-6;
+/// The most designs the fixed point solves; the budgets count a design with `"modes":
+/// "robot"` as this many.
+pub const MAX_ITERATIONS: usize = 8;
+
+/// One segment's configuration and the modes the design took there.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct SegmentModes {
+    /// 0-based segment (one segment, the whole move, for the ramped sinusoid and the
+    /// comparators).
+    pub segment: usize,
+    /// The segment's mid-time (s).
+    pub time: f64,
+    /// θ2 = θ4,d / r there (rad).
+    pub theta2: f64,
+    /// The two damped link frequencies there (rad/s), lower first: the segment's `modes`.
+    #[cfg_attr(feature = "openapi", schema(min_items = 2, max_items = 2))]
+    pub modes: [f64; 2],
+    /// Their damping ratios (for information: the design's `damping` is its own field).
+    #[cfg_attr(feature = "openapi", schema(min_items = 2, max_items = 2))]
+    pub damping_ratio: [f64; 2],
+}
+
+/// What `"modes": "robot"` resolved to (a design answer's `segment_modes`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct ResolvedModes {
+    /// Per segment, in order.
+    pub segments: Vec<SegmentModes>,
+    /// Designs solved by the fixed point, 1..=[`MAX_ITERATIONS`].
+    pub iterations: usize,
+    /// The largest change of a θ2 in the last iteration (rad).
+    pub theta2_change: f64,
+    /// `theta2_change` ≤ [`THETA2_TOLERANCE`].
+    pub converged: bool,
+}
+
+/// Fill `req.modes` from the robot if they are `"robot"` (and say how), else leave the
+/// request as it is and return `None`. The versine fits get one list per segment; the
+/// ramped sinusoid and the comparators, one list at the move's mid-time. Errors name the
+/// design's fields (`modes`, `displacement`) or the robot's.
+pub fn resolve_segment_modes(
+    req: &mut DesignRequest,
+    robot: &RobotParams,
+    controller: &ControllerParams,
+) -> Result<Option<ResolvedModes>, RobotError> {
+    if !matches!(req.modes, Modes::FromRobot(_)) {
+        return Ok(None);
+    }
+    robot.validate()?;
+    controller.validate()?;
+    if req.displacement.len() != 2 {
+        return Err(RobotError::invalid(
+            "displacement",
+            format!("{} joints", req.displacement.len()),
+            "2 joints: modes \"robot\" reads link 2's configuration",
+        ));
+    }
+    if req.gear_ratio != robot.gear_ratio {
+        return Err(RobotError::invalid(
+            "gear_ratio",
+            req.gear_ratio,
+            format!(
+                "the robot's belt ratio robot.gear_ratio = {}, whose modes \"robot\" reads",
+                robot.gear_ratio
+            ),
+        ));
+    }
+    let per_segment = req.basis == Basis::Versine && req.method.is_fit();
+    let segments = if per_segment { req.segments } else { 1 };
+    let times = segment_mid_times(req.move_time, segments);
+    // The bang-bang move's configurations start the fixed point (thesis eq. 3.13).
+    let d2 = req.displacement[1];
+    let mut theta2: Vec<f64> = times
+        .iter()
+        .map(|&t| {
+            let tau = t / req.move_time;
+            let shape = if tau <= 0.5 {
+                2.0 * tau * tau
+            } else {
+                1.0 - 2.0 * (1.0 - tau) * (1.0 - tau)
+            };
+            d2 * shape
+        })
+        .collect();
+    let mut modes = super::modes::mode_table(robot, controller, &theta2)?;
+    let mut iterations = 0;
+    let mut change = f64::INFINITY;
+    while iterations < MAX_ITERATIONS && change > THETA2_TOLERANCE {
+        set_modes(
+            req,
+            modes.iter().map(|m| m.damped.to_vec()).collect(),
+            per_segment,
+        );
+        let trajectory = shaping::motor_trajectory(req)?;
+        let along = move_modes(robot, controller, &trajectory, &times)?;
+        change = along
+            .iter()
+            .zip(&theta2)
+            .map(|(m, q)| (m.modes.theta2 - q).abs())
+            .fold(0.0, f64::max);
+        theta2 = along.iter().map(|m| m.modes.theta2).collect();
+        modes = along.into_iter().map(|m| m.modes).collect();
+        iterations += 1;
+    }
+    set_modes(
+        req,
+        modes.iter().map(|m| m.damped.to_vec()).collect(),
+        per_segment,
+    );
+    // The last modes' design is the one the route solves: check it as the route would.
+    req.validate()?;
+    Ok(Some(ResolvedModes {
+        segments: modes
+            .into_iter()
+            .zip(times)
+            .enumerate()
+            .map(|(segment, (m, time))| SegmentModes {
+                segment,
+                time,
+                theta2: m.theta2,
+                modes: m.damped,
+                damping_ratio: m.damping_ratio,
+            })
+            .collect(),
+        iterations,
+        theta2_change: change,
+        converged: change <= THETA2_TOLERANCE,
+    }))
+}
+
+fn set_modes(req: &mut DesignRequest, lists: Vec<Vec<f64>>, per_segment: bool) {
+    req.modes = if per_segment {
+        Modes::PerSegment(lists)
+    } else {
+        Modes::Shared(lists.into_iter().next().unwrap_or_default())
+    };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::{link_modes, move_modes};
+    use crate::shaping::{Method, ModesSource};
+
+    fn versine_l1() -> DesignRequest {
+        DesignRequest {
+            basis: Basis::Versine,
+            method: Method::L1,
+            rho: 0.5,
+            segments: 2,
+            modes: Modes::FromRobot(ModesSource::Robot),
+            ..DesignRequest::benchmark(Basis::Versine, Method::L1)
+        }
+    }
+
+    /// The resolved configurations are the fixed point: the design of the resolved modes
+    /// puts link 2 at each segment's θ2 at its mid-time, and each segment's modes are the
+    /// robot's link modes at that θ2.
+    #[test]
+    fn each_segment_takes_the_modes_of_its_own_configuration() {
+        let (robot, controller) = (RobotParams::default(), ControllerParams::default());
+        let mut req = versine_l1();
+        let resolved = resolve_segment_modes(&mut req, &robot, &controller)
+            .unwrap()
+            .unwrap();
+        assert!(resolved.converged, "{resolved:?}");
+        assert_eq!(resolved.segments.len(), 2);
+        let Modes::PerSegment(lists) = &req.modes else {
+            panic!("expected one list per segment, got {:?}", req.modes)
+        };
+        let trajectory = shaping::motor_trajectory(&req).unwrap();
+        let times: Vec<f64> = resolved.segments.iter().map(|s| s.time).collect();
+        assert_eq!(times, [0.5, 1.5]);
+        let along = move_modes(&robot, &controller, &trajectory, &times).unwrap();
+        for (s, seg) in resolved.segments.iter().enumerate() {
+            assert!(
+                (along[s].modes.theta2 - seg.theta2).abs() <= 1e-5,
+                "{seg:?}"
+            );
+            let exact = link_modes(&robot, &controller, seg.theta2).unwrap();
+            assert_eq!(seg.modes, exact.damped);
+            assert_eq!(lists[s], exact.damped.to_vec());
+        }
+        // Link 2 moves 1.2 rad: the first half is near the start, the second near the end.
+        assert!(resolved.segments[0].theta2 < 0.6 && resolved.segments[1].theta2 > 0.6);
+        assert!(resolved.segments[0].modes[0] != resolved.segments[1].modes[0]);
+    }
+
+    #[test]
+    fn a_ramped_sinusoid_takes_one_list_at_the_middle_of_the_move() {
+        let (robot, controller) = (RobotParams::default(), ControllerParams::default());
+        let mut req = DesignRequest {
+            modes: Modes::FromRobot(ModesSource::Robot),
+            ..DesignRequest::benchmark(Basis::RampedSinusoid, Method::L1)
+        };
+        let resolved = resolve_segment_modes(&mut req, &robot, &controller)
+            .unwrap()
+            .unwrap();
+        assert_eq!(resolved.segments.len(), 1);
+        assert_eq!(resolved.segments[0].time, req.move_time / 2.0);
+        assert_eq!(
+            req.modes,
+            Modes::Shared(resolved.segments[0].modes.to_vec())
+        );
+    }
+
+    #[test]
+    fn listed_modes_are_left_as_they_are() {
+        let mut req = DesignRequest::benchmark(Basis::RampedSinusoid, Method::L1);
+        let before = req.clone();
+        let out = resolve_segment_modes(
+            &mut req,
+            &RobotParams::default(),
+            &ControllerParams::default(),
+        )
+        .unwrap();
+        assert!(out.is_none());
+        assert_eq!(req, before);
+    }
+
+    #[test]
+    fn a_request_the_robot_cannot_read_names_its_field() {
+        let (robot, controller) = (RobotParams::default(), ControllerParams::default());
+        let mut one_joint = DesignRequest {
+            displacement: vec![1.2],
+            ..versine_l1()
+        };
+        let e = resolve_segment_modes(&mut one_joint, &robot, &controller).unwrap_err();
+        assert_eq!(e.field(), Some("displacement"), "{e}");
+        let mut other_ratio = DesignRequest {
+            gear_ratio: 4.0,
+            ..versine_l1()
+        };
+        let e = resolve_segment_modes(&mut other_ratio, &robot, &controller).unwrap_err();
+        assert_eq!(e.field(), Some("gear_ratio"), "{e}");
+        assert!(e.to_string().contains("robot.gear_ratio = 5"), "{e}");
+        // Unresolved, the shaping core refuses it by name.
+        let e = versine_l1().validate().unwrap_err();
+        assert_eq!(e.field(), Some("modes"), "{e}");
+    }
+}
