@@ -28,7 +28,7 @@ use thiserror::Error;
 use crate::optimize::OptimizeRequest;
 use crate::robot::{ControllerParams, SimulationParams};
 use crate::robustness::RobustnessRequest;
-use crate::shaping::{Basis, DesignRequest, Method, SensitivityRequest, SpectrumRequest};
+use crate::shaping::{Basis, DesignRequest, Method, Modes, SensitivityRequest, SpectrumRequest};
 use crate::study::SweepRequest;
 
 /// The most a single request may cost; `Default` is what the server runs with.
@@ -131,7 +131,12 @@ fn segments(d: &DesignRequest) -> f64 {
 /// The fit work of one design: zero for the closed forms and comparators.
 pub fn fit_work(d: &DesignRequest) -> f64 {
     if matches!(d.method, Method::ConstrainedL2 | Method::L1) {
-        d.grid_points as f64 * d.harmonics as f64 * segments(d)
+        // Modes "robot" solve the design up to this many times (docs/method.md §4.4).
+        let designs = match d.modes {
+            Modes::FromRobot(_) => crate::robot::SEGMENT_MODES_MAX_ITERATIONS as f64,
+            _ => 1.0,
+        };
+        d.grid_points as f64 * d.harmonics as f64 * segments(d) * designs
     } else {
         0.0
     }
@@ -165,9 +170,10 @@ impl Budget {
             self.fit_work,
             &path(parent, "grid_points"),
             format!(
-                "{} × {} × segments",
+                "{} × {} × segments (× {} designs with modes \"robot\")",
                 path(parent, "grid_points"),
-                path(parent, "harmonics")
+                path(parent, "harmonics"),
+                crate::robot::SEGMENT_MODES_MAX_ITERATIONS
             ),
             "fit work (grid × harmonics)",
         )

@@ -617,7 +617,11 @@ pub fn run_range(
         .par_iter()
         .enumerate()
         .map(|(index, design)| {
-            shaping::motor_trajectory(design)
+            // Modes "robot" are the nominal robot's (docs/method.md §4.4).
+            let mut design = design.clone();
+            robot::resolve_segment_modes(&mut design, &req.robot, &req.controller)
+                .map_err(|e| robot_error(index, e.within("design")))?;
+            shaping::motor_trajectory(&design)
                 .map_err(|error| RobustnessError::Design { index, error })
         })
         .collect::<Result<_, _>>()?;

@@ -17,7 +17,9 @@ use thiserror::Error;
 use crate::limits::{FieldError, FieldLimit};
 use crate::progress::Progress;
 use crate::robot::{self, ControllerParams, RobotError, RobotParams, SimulationParams};
-use crate::shaping::{self, DesignRequest, Method, MotorTrajectory, ShapingError, SweepPoint};
+use crate::shaping::{
+    self, DesignRequest, Method, Modes, MotorTrajectory, ShapingError, SweepPoint,
+};
 
 /// The largest number of ρ values in one sweep.
 pub const MAX_POINTS: usize = 500;
@@ -301,6 +303,19 @@ impl SweepRequest {
         }
         .check_field(self.rho_max)?;
         limits::POINTS.check_count_field(self.points)?;
+        if let Modes::FromRobot(_) = self.design.modes {
+            // Each ρ's command moves through its own configurations, so one list of modes
+            // would not be "the robot's" for every point; per point it costs the sweep its
+            // warm start. Refused, with the way to do it.
+            return Err(SweepError::Field(FieldError::Rule {
+                field: "design.modes".into(),
+                message: "expected listed modes for a sweep: modes \"robot\" depend on each \
+                          ρ's command (docs/method.md §4.4); design at one ρ with modes \
+                          \"robot\" (POST /api/design) and sweep the modes of its \
+                          segment_modes; got \"robot\""
+                    .into(),
+            }));
+        }
         let methods = self.methods();
         limits::METHODS.check_count_field(methods.len())?;
         for (i, m) in methods.iter().enumerate() {

@@ -24,7 +24,7 @@ use cmdshape::robot::{self, SimulationRequest};
 use cmdshape::robustness::{self, RobustnessRequest};
 use cmdshape::server::AppError;
 use cmdshape::server::extract::parse_json;
-use cmdshape::shaping::{self, DesignRequest};
+use cmdshape::shaping::DesignRequest;
 use serde_json::{Map, Value};
 
 #[derive(clap::Args)]
@@ -181,7 +181,7 @@ fn run_request(mut object: Map<String, Value>) -> Result<(&'static str, String),
         "design" => {
             let req: DesignRequest = parse_json(bytes.as_bytes()).map_err(|e| e.within(kind))?;
             req.validate().map_err(|e| AppError::from(e).within(kind))?;
-            text(&shaping::design(&req).map_err(|e| AppError::from(e).within(kind))?)?
+            text(&robot::design_answer(&req).map_err(|e| AppError::from(e).within(kind))?)?
         }
         "simulate" => {
             let req: SimulationRequest =

@@ -5,7 +5,10 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::ValueEnum;
-use cmdshape::shaping::{Basis, DesignRequest, Method, Modes, QpSolver, defaults, design, limits};
+use cmdshape::robot;
+use cmdshape::shaping::{
+    Basis, DesignRequest, Method, Modes, ModesSource, QpSolver, defaults, limits,
+};
 
 #[derive(Clone, Copy, ValueEnum)]
 pub enum Format {
@@ -38,6 +41,10 @@ pub struct DesignFlags {
     pub move_time: f64,
     #[arg(long, help = limits::MODE.help(&format!("Mode frequencies to suppress (comma-separated, {} of them), each", limits::MODES.range())), value_delimiter = ',', default_values_t = [3.79, 15.3], allow_negative_numbers = true)]
     pub modes: Vec<f64>,
+    /// Fill the modes from the default robot at each segment's configuration along the move
+    /// instead of --modes (`"modes": "robot"`, docs/method.md §4.4).
+    #[arg(long, conflicts_with = "modes")]
+    pub modes_from_robot: bool,
     #[arg(long, help = limits::WINDOW.help("Window half-width as a fraction of each mode"), default_value_t = defaults::window(), allow_negative_numbers = true)]
     pub window: f64,
     #[arg(long, help = limits::WINDOW_POINTS.help("Penalised frequencies per window"), default_value_t = defaults::window_points())]
@@ -100,7 +107,11 @@ impl DesignFlags {
             harmonics: self.harmonics,
             rho: self.rho,
             move_time: self.move_time,
-            modes: Modes::Shared(self.modes.clone()),
+            modes: if self.modes_from_robot {
+                Modes::FromRobot(ModesSource::Robot)
+            } else {
+                Modes::Shared(self.modes.clone())
+            },
             window: self.window,
             window_points: self.window_points,
             grid_points: self.grid_points,
@@ -126,7 +137,7 @@ pub fn run(args: Args) -> ExitCode {
         }),
         None => Ok(args.design.request()),
     };
-    let result = request.and_then(|req| design(&req).map_err(|e| e.to_string()));
+    let result = request.and_then(|req| robot::design_answer(&req).map_err(|e| e.to_string()));
     match result {
         Ok(result) => {
             let text = match args.format {

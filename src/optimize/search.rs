@@ -9,9 +9,10 @@ use rayon::prelude::*;
 use super::{Objective, OptimizeError, OptimizeRequest, OptimizeResult, RobustMetrics, Stop};
 use crate::progress::Progress;
 use crate::robot::{
-    ControllerParams, Friction, Metrics, RobotParams, SimulationParams, simulate_trajectory_with,
+    self, ControllerParams, Friction, Metrics, RobotError, RobotParams, SimulationParams,
+    simulate_trajectory_with,
 };
-use crate::shaping::{self, DesignRequest, MotorTrajectory};
+use crate::shaping::{self, DesignRequest, Modes, MotorTrajectory};
 
 /// Forward-difference step of the Jacobian, relative to the largest coefficient.
 const FD_STEP: f64 = 1e-5;
@@ -76,6 +77,23 @@ pub fn optimize(
 ) -> Result<OptimizeResult, OptimizeError> {
     let started = Instant::now();
     req.validate()?;
+    // Modes "robot" are filled once, on the nominal robot, for the start (docs/method.md
+    // §4.4); the result's `request` lists them.
+    let resolved;
+    let req = if let Modes::FromRobot(_) = req.design.modes {
+        let mut r = req.clone();
+        robot::resolve_segment_modes(&mut r.design, &r.robot, &r.controller).map_err(
+            |e| match e.within("design") {
+                RobotError::Field(f) => OptimizeError::Field(f),
+                RobotError::Shaping(s) => OptimizeError::Shaping(s),
+                e => OptimizeError::Robot(e),
+            },
+        )?;
+        resolved = r;
+        &resolved
+    } else {
+        req
+    };
     progress.add_total(req.max_iterations as u64 + 1);
     let start_design = shaping::design(&req.design)?;
     let template = req.design.clone();

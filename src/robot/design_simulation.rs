@@ -9,11 +9,13 @@ use serde::{Deserialize, Serialize};
 
 use crate::limits::{FieldError, OutOfRange};
 use crate::progress::Progress;
-use crate::shaping::{DesignCache, DesignRequest, DesignResult, Output, ShapingError};
+use crate::shaping::{self, DesignCache, DesignRequest, DesignResult, Output, ShapingError};
+use crate::table::{Table, TableError, Tabular};
 
 use super::error::RobotError;
 use super::metrics::Metrics;
 use super::params::{ControllerParams, RobotParams, SimulationParams};
+use super::segment_modes::{ResolvedModes, resolve_segment_modes};
 use super::simulate::{SimulationOutput, SimulationRequest, SimulationResult, SimulationSeries};
 
 /// A peak acceleration above this multiple of the bang-bang's (G, thesis eq. 3.13–3.14) is
@@ -241,4 +243,47 @@ pub fn warnings(
         }
     }
     out
+}
+
+/// `POST /api/design`'s JSON answer (and `cmdshape design`'s, a batch's design line's): the
+/// design report, with modes `"robot"` what they resolved to, and with `output.simulation`
+/// its simulation on the robot.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct DesignAnswer {
+    #[serde(flatten)]
+    pub design: DesignResult,
+    /// With modes `"robot"`: each segment's configuration and modes, and the fixed point
+    /// that found them (docs/method.md §4.4).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub segment_modes: Option<ResolvedModes>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub simulation: Option<SimulatedDesign>,
+}
+
+impl Tabular for DesignAnswer {
+    fn name(&self) -> &'static str {
+        self.design.name()
+    }
+
+    /// The design's table (a CSV never carries a simulation: `output` is JSON only).
+    fn table(&self) -> Result<Table, TableError> {
+        self.design.table()
+    }
+}
+
+/// The design answer of `req` on the default robot, without a simulation: its modes
+/// `"robot"` filled (errors name the design's fields), then designed.
+pub fn design_answer(req: &DesignRequest) -> Result<DesignAnswer, RobotError> {
+    let mut req = req.clone();
+    let segment_modes = resolve_segment_modes(
+        &mut req,
+        &RobotParams::default(),
+        &ControllerParams::default(),
+    )?;
+    Ok(DesignAnswer {
+        design: shaping::design(&req)?,
+        segment_modes,
+        simulation: None,
+    })
 }

@@ -39,6 +39,15 @@ impl RobotError {
             _ => None,
         }
     }
+
+    /// The same error with its field named under `parent` (`modes` → `design.modes`).
+    pub fn within(self, parent: &str) -> Self {
+        match self {
+            RobotError::Field(e) => RobotError::Field(e.within(parent)),
+            RobotError::Shaping(e) => RobotError::Shaping(e.within(parent)),
+            e => e,
+        }
+    }
 }
 
 crate::limits::field_error_of!(RobotError);

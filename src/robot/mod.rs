@@ -30,8 +30,8 @@ mod simulate;
 mod trajectory;
 
 pub use design_simulation::{
-    DesignSimulation, PEAK_OVER_BANG_BANG_WARNING, SimulatedDesign, Warning, WarningKind,
-    design_simulated, warnings,
+    DesignAnswer, DesignSimulation, PEAK_OVER_BANG_BANG_WARNING, SimulatedDesign, Warning,
+    WarningKind, design_answer, design_simulated, warnings,
 };
 pub use error::RobotError;
 pub use metrics::{AccelerationSignal, Metrics, end_effector_acceleration, end_effector_position};

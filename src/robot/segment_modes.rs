@@ -1,5 +1,5 @@
 //! `"modes": "robot"`: a design's modes filled from the robot at each segment's configuration
-//! along the move (the thesis' future work, §5.2, and why the segmented versine exists;
+//! along the move (the thesis' future work, §5.3, and why the segmented versine exists;
 //! docs/method.md §4.4). The routes that take a design call [`resolve_segment_modes`] before
 //! they solve it, with their robot and controller (the defaults where a route has none).
 //!
@@ -131,8 +131,6 @@ pub fn resolve_segment_modes(
         modes.iter().map(|m| m.damped.to_vec()).collect(),
         per_segment,
     );
-    // The last modes' design is the one the route solves: check it as the route would.
-    req.validate()?;
     Ok(Some(ResolvedModes {
         segments: modes
             .into_iter()
@@ -258,8 +256,8 @@ mod tests {
         let e = resolve_segment_modes(&mut other_ratio, &robot, &controller).unwrap_err();
         assert_eq!(e.field(), Some("gear_ratio"), "{e}");
         assert!(e.to_string().contains("robot.gear_ratio = 5"), "{e}");
-        // Unresolved, the shaping core refuses it by name.
-        let e = versine_l1().validate().unwrap_err();
+        // Unresolved, the shaping core refuses to solve it, by name.
+        let e = shaping::motor_trajectory(&versine_l1()).unwrap_err();
         assert_eq!(e.field(), Some("modes"), "{e}");
     }
 }

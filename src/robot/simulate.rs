@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use crate::limits::FieldError;
 use crate::plant::RobotPlant;
 use crate::progress::Progress;
-use crate::shaping::{self, DesignRequest, MotorTrajectory, ShapingError};
+use crate::shaping::{self, DesignRequest, Modes, MotorTrajectory, ShapingError};
 
 use super::controller::{Controller, Desired};
 use super::error::RobotError;
@@ -18,6 +18,7 @@ use super::limits::FieldLimit;
 use super::metrics::{self, Accumulator, Metrics, Sample};
 use super::model::{Plant, State, StickSlip};
 use super::params::{ControllerParams, RobotParams, SimulationParams, defaults};
+use super::segment_modes::resolve_segment_modes;
 use super::sensors::Sensors;
 use super::trajectory;
 
@@ -269,6 +270,13 @@ impl SimulationRequest {
             Move::Trajectory(t) => Ok(Cow::Borrowed(t)),
             Move::Design(design) => {
                 self.check_design(design)?;
+                if let Modes::FromRobot(_) = design.modes {
+                    // Filled from this request's robot (docs/method.md §4.4).
+                    let mut design = design.clone();
+                    resolve_segment_modes(&mut design, &self.robot, &self.controller)
+                        .map_err(|e| e.within("design"))?;
+                    return Ok(Cow::Owned(shaping::motor_trajectory(&design)?));
+                }
                 Ok(Cow::Owned(shaping::motor_trajectory(design)?))
             }
         }

@@ -7,7 +7,6 @@ use std::sync::Arc;
 use axum::extract::State;
 use axum::http::HeaderMap;
 use axum::response::Response;
-use serde::Serialize;
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
@@ -16,12 +15,10 @@ use super::error::AppError;
 use super::extract::{ApiJson, ApiQuery, WithOutput};
 use super::openapi::ComputeErrors;
 use super::{AppState, Lane};
-use crate::robot::{self, SimulatedDesign};
+use crate::robot::{self, ControllerParams, DesignAnswer, ResolvedModes, RobotParams};
 use crate::shaping::{
-    DesignRequest, DesignResult, Method, Output, Sensitivity, SensitivityRequest, Spectrum,
-    SpectrumRequest,
+    DesignRequest, Method, Output, Sensitivity, SensitivityRequest, Spectrum, SpectrumRequest,
 };
-use crate::table::{Table, TableError, Tabular};
 
 pub fn routes() -> OpenApiRouter<AppState> {
     OpenApiRouter::new()
@@ -33,6 +30,19 @@ pub fn routes() -> OpenApiRouter<AppState> {
 /// Validate a design request nested under `parent`, so the error names `parent.field`.
 pub fn validate_design(d: &DesignRequest, parent: &str) -> Result<(), AppError> {
     d.validate().map_err(|e| AppError::from(e).within(parent))
+}
+
+/// Fill a design's modes `"robot"` from the robot at each segment's configuration
+/// (docs/method.md §4.4), errors named under `parent`. It solves up to
+/// [`robot::SEGMENT_MODES_MAX_ITERATIONS`] designs: call it on the blocking pool, with a
+/// robot and controller already checked.
+pub fn resolve_modes(
+    d: &mut DesignRequest,
+    parent: &str,
+    robot: &RobotParams,
+    controller: &ControllerParams,
+) -> Result<Option<ResolvedModes>, AppError> {
+    robot::resolve_segment_modes(d, robot, controller).map_err(|e| AppError::from(e).within(parent))
 }
 
 /// Design a command (any method, comparators included); with `output.simulation`, the
@@ -48,7 +58,7 @@ async fn design(
     State(state): State<AppState>,
     ApiQuery(query): ApiQuery<FormatQuery>,
     headers: HeaderMap,
-    WithOutput(req, output, simulation): WithOutput<DesignRequest>,
+    WithOutput(mut req, output, simulation): WithOutput<DesignRequest>,
 ) -> Result<Response, AppError> {
     let how = negotiate(&query, &headers);
     validate_design(&req, "")?;
@@ -58,8 +68,21 @@ async fn design(
         let designs = Arc::clone(&state.designs);
         return state
             .compute(design_lane(&req), move |progress| {
-                let result = designs.design_watched(&req, &output, progress)?;
-                respond(result, how)
+                let segment_modes = resolve_modes(
+                    &mut req,
+                    "",
+                    &RobotParams::default(),
+                    &ControllerParams::default(),
+                )?;
+                let design = designs.design_watched(&req, &output, progress)?;
+                respond(
+                    DesignAnswer {
+                        design,
+                        segment_modes,
+                        simulation: None,
+                    },
+                    how,
+                )
             })
             .await;
     };
@@ -75,38 +98,19 @@ async fn design(
     // comparators never wait behind it.
     state
         .compute(Lane::Heavy, move |progress| {
+            let segment_modes = resolve_modes(&mut req, "", &sim.robot, &sim.controller)?;
             let (design, simulation) =
                 robot::design_simulated(&designs, &req, &output, &sim, progress)?;
             respond(
                 DesignAnswer {
                     design,
+                    segment_modes,
                     simulation: Some(simulation),
                 },
                 how,
             )
         })
         .await
-}
-
-/// `POST /api/design`'s JSON answer: the design report, and with `output.simulation` its
-/// simulation on the robot.
-#[derive(Debug, Serialize, utoipa::ToSchema)]
-pub struct DesignAnswer {
-    #[serde(flatten)]
-    pub design: DesignResult,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub simulation: Option<SimulatedDesign>,
-}
-
-impl Tabular for DesignAnswer {
-    fn name(&self) -> &'static str {
-        self.design.name()
-    }
-
-    /// The design's table (a CSV never carries a simulation: `output` is JSON only).
-    fn table(&self) -> Result<Table, TableError> {
-        self.design.table()
-    }
 }
 
 /// A design's `output` before any work: in range, within the budget, and only for JSON (a
@@ -161,7 +165,7 @@ async fn spectrum(
     State(state): State<AppState>,
     ApiQuery(query): ApiQuery<FormatQuery>,
     headers: HeaderMap,
-    ApiJson(req): ApiJson<SpectrumRequest>,
+    ApiJson(mut req): ApiJson<SpectrumRequest>,
 ) -> Result<Response, AppError> {
     let how = negotiate(&query, &headers);
     csv_is_whole(how.format, req.output.is_whole())?;
@@ -176,6 +180,14 @@ async fn spectrum(
     let designs = Arc::clone(&state.designs);
     state
         .compute(lane, move |progress| {
+            if let Some(d) = &mut req.design {
+                resolve_modes(
+                    d,
+                    "design",
+                    &RobotParams::default(),
+                    &ControllerParams::default(),
+                )?;
+            }
             let result = designs.spectrum_with(&req, progress)?;
             respond(result, how)
         })
@@ -193,7 +205,7 @@ async fn sensitivity(
     State(state): State<AppState>,
     ApiQuery(query): ApiQuery<FormatQuery>,
     headers: HeaderMap,
-    ApiJson(req): ApiJson<SensitivityRequest>,
+    ApiJson(mut req): ApiJson<SensitivityRequest>,
 ) -> Result<Response, AppError> {
     let how = negotiate(&query, &headers);
     csv_is_whole(how.format, req.output.is_whole())?;
@@ -202,6 +214,12 @@ async fn sensitivity(
     let designs = Arc::clone(&state.designs);
     state
         .compute(design_lane(&req.design), move |progress| {
+            resolve_modes(
+                &mut req.design,
+                "design",
+                &RobotParams::default(),
+                &ControllerParams::default(),
+            )?;
             let result = designs.sensitivity_watched(&req, progress)?;
             respond(result, how)
         })

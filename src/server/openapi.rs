@@ -464,7 +464,8 @@ fn apply_at(schemas: &mut Value, root: &str, l: &FieldLimit) -> Result<(), Strin
         let Some(forms) = schemas[&list]["oneOf"].as_array_mut() else {
             return miss();
         };
-        for form in forms {
+        // `"robot"` (a $ref to ModesSource) lists nothing to bound.
+        for form in forms.iter_mut().filter(|f| f["type"] == "array") {
             // One list per segment: the lists inside.
             let list = if form["items"]["type"] == "array" {
                 &mut form["items"]

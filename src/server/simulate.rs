@@ -20,6 +20,7 @@ use super::{AppState, Lane};
 use crate::modal;
 use crate::plant::Simulation;
 use crate::robot::{self, RobotError};
+use crate::shaping::Modes;
 
 pub fn routes() -> OpenApiRouter<AppState> {
     OpenApiRouter::new().routes(routes!(start_simulation))
@@ -66,6 +67,15 @@ async fn start_simulation(
             let lane = match &req.design {
                 Some(d) => {
                     super::design::validate_design(d, "design")?;
+                    if let Modes::FromRobot(_) = d.modes {
+                        return Err(AppError::invalid(
+                            "invalid_parameter",
+                            "design.modes",
+                            "expected listed modes for a modal plant: modes \"robot\" are \
+                             the robot's, and a modal plant's modes are its plant.modes (list \
+                             them as the design's modes); got \"robot\"",
+                        ));
+                    }
                     state.config.budget.check_design(d, "design")?;
                     super::design::design_lane(d)
                 }

@@ -161,13 +161,39 @@ crate::named::named_enum! {
 /// Mode frequencies (rad/s): one list for every segment, or (versine) one list per segment,
 /// or `"robot"`: filled from the robot at each segment's configuration along the move
 /// (docs/method.md §4.4) by `robot::resolve_segment_modes` before the design.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(untagged)]
 pub enum Modes {
     Shared(Vec<f64>),
     PerSegment(Vec<Vec<f64>>),
     FromRobot(ModesSource),
+}
+
+/// Read as the untagged forms are, with an error that names all three (serde's own says
+/// only that no variant matched).
+impl<'de> Deserialize<'de> for Modes {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Form {
+            Shared(Vec<f64>),
+            PerSegment(Vec<Vec<f64>>),
+            FromRobot(ModesSource),
+        }
+        Ok(
+            match Form::deserialize(d).map_err(|_| {
+                serde::de::Error::custom(
+                    "expected a list of mode frequencies (rad/s), one such list per versine \
+                 segment, or \"robot\"",
+                )
+            })? {
+                Form::Shared(m) => Modes::Shared(m),
+                Form::PerSegment(l) => Modes::PerSegment(l),
+                Form::FromRobot(s) => Modes::FromRobot(s),
+            },
+        )
+    }
 }
 
 crate::named::named_enum! {
@@ -677,6 +703,8 @@ impl DesignRequest {
     }
 
     /// Check every field against its documented range (docs/method.md §2; the limits above).
+    /// Modes `"robot"` pass here, as a request's check comes before the route fills them
+    /// (docs/method.md §4.4); a solve takes a [`Valid`] request, whose check refuses them.
     pub fn validate(&self) -> Result<(), ShapingError> {
         use limits::*;
         HARMONICS.check_count("harmonics", self.harmonics)?;
@@ -727,15 +755,7 @@ impl DesignRequest {
                     check_modes(&format!("modes[{s}]"), m)?;
                 }
             }
-            Modes::FromRobot(_) => {
-                return Err(ShapingError::Field(FieldError::Rule {
-                    field: "modes".into(),
-                    message: "expected listed modes here: modes \"robot\" are filled from \
-                              the robot by the routes that take a design (POST /api/design, \
-                              /api/simulate, …) before it is solved; got \"robot\""
-                        .into(),
-                }));
-            }
+            Modes::FromRobot(_) => {}
         }
         JOINTS.check_count("displacement", self.displacement.len())?;
         for (i, &d) in self.displacement.iter().enumerate() {
@@ -827,9 +847,22 @@ impl DesignRequest {
     }
 }
 
+/// A request ready to solve: every field checked, and its modes listed (modes `"robot"` are
+/// filled by `robot::resolve_segment_modes` first).
 impl Validate for DesignRequest {
     type Error = ShapingError;
     fn validate(&self) -> Result<(), ShapingError> {
-        DesignRequest::validate(self)
+        DesignRequest::validate(self)?;
+        if let Modes::FromRobot(_) = self.modes {
+            return Err(ShapingError::Field(FieldError::Rule {
+                field: "modes".into(),
+                message: "expected listed modes here: modes \"robot\" are filled from the \
+                          robot's configuration along the move by the routes that take a \
+                          design and a robot (docs/method.md §4.4), and this one cannot; got \
+                          \"robot\""
+                    .into(),
+            }));
+        }
+        Ok(())
     }
 }

@@ -21,4 +21,5 @@ mod output;
 mod pages;
 mod robot;
 mod robustness;
+mod segment_modes;
 mod tcp;

@@ -1,0 +1,157 @@
+//! `"modes": "robot"` (docs/method.md §4.4): a design's modes filled from the robot at each
+//! segment's configuration. Each route that takes a design gives exactly what the same design
+//! with the resolved modes listed gives; each segment's modes are `GET /api/modes`'s at its
+//! reported θ2 (an independent path); the routes that cannot take them say so by field.
+
+use std::time::Duration;
+
+use axum::http::StatusCode;
+use serde_json::{Value, json};
+
+use super::common::*;
+
+fn versine(modes: Value) -> Value {
+    json!({"basis": "versine", "method": "l1", "rho": 0.5, "segments": 2, "modes": modes})
+}
+
+/// The answer's `segment_modes` and the per-segment lists they resolved to.
+async fn resolved(app: &axum::Router) -> (Value, Value) {
+    let r = post(app, "/api/design", &versine(json!("robot"))).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+    let v = r.json();
+    let segments = v["segment_modes"]["segments"].as_array().unwrap().clone();
+    let lists: Vec<Value> = segments.iter().map(|s| s["modes"].clone()).collect();
+    (v, json!(lists))
+}
+
+async fn simulated_metrics(app: &axum::Router, design: Value) -> Value {
+    let body = json!({"design": design, "output": {"series": []}});
+    let id = start_job(app, "/api/simulate", &body).await;
+    let views = wait_job(app, &id, Duration::from_secs(60)).await;
+    let last = views.last().unwrap();
+    assert_eq!(last["status"], "done", "{last}");
+    get(app, &format!("/api/jobs/{id}/result")).await.json()["metrics"].clone()
+}
+
+#[tokio::test]
+async fn robot_modes_are_the_robots_at_each_segments_configuration() {
+    let (app, _) = app();
+    let (v, lists) = resolved(&app).await;
+    let sm = &v["segment_modes"];
+    assert_eq!(sm["converged"], true, "{sm}");
+    assert!(sm["iterations"].as_u64().unwrap() >= 2, "{sm}");
+    assert!(sm["theta2_change"].as_f64().unwrap() <= 1e-6, "{sm}");
+    let segments = sm["segments"].as_array().unwrap();
+    assert_eq!(segments.len(), 2);
+    for (s, seg) in segments.iter().enumerate() {
+        assert_eq!(seg["segment"], s);
+        assert_eq!(seg["time"], json!(0.5 + s as f64));
+        let theta2 = seg["theta2"].as_f64().unwrap();
+        let modes = get(&app, &format!("/api/modes?theta2={theta2:?}"))
+            .await
+            .json();
+        assert_eq!(seg["modes"], modes["damped"], "segment {s}");
+        assert_eq!(seg["damping_ratio"], modes["damping_ratio"], "segment {s}");
+        // The design's windows are those modes', segment by segment.
+        let windows: Vec<&Value> = v["windows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|w| w["segment"] == s)
+            .map(|w| &w["mode"])
+            .collect();
+        assert_eq!(json!(windows), seg["modes"], "segment {s}");
+    }
+    // Link 2 moves 0 → 1.2 rad: the two halves are at different configurations.
+    assert!(segments[0]["theta2"].as_f64().unwrap() < 0.6);
+    assert!(segments[1]["theta2"].as_f64().unwrap() > 0.6);
+    assert_ne!(segments[0]["modes"], segments[1]["modes"]);
+    // "robot" is exactly the listed modes it resolved to.
+    let listed = post(&app, "/api/design", &versine(lists)).await;
+    assert_eq!(listed.status, StatusCode::OK, "{}", listed.text());
+    let mut robot = v.clone();
+    robot.as_object_mut().unwrap().remove("segment_modes");
+    assert_eq!(without_timing(robot), without_timing(listed.json()));
+}
+
+#[tokio::test]
+async fn every_route_that_takes_a_design_fills_them_alike() {
+    let (app, _) = app();
+    let (_, lists) = resolved(&app).await;
+    for route in ["/api/spectrum", "/api/sensitivity"] {
+        let robot = post(&app, route, &json!({"design": versine(json!("robot"))})).await;
+        let listed = post(&app, route, &json!({"design": versine(lists.clone())})).await;
+        assert_eq!(robot.status, StatusCode::OK, "{route}: {}", robot.text());
+        assert_eq!(robot.json(), listed.json(), "{route}");
+    }
+    // The simulation job, and the design's own simulation, on the same (default) robot.
+    let job = simulated_metrics(&app, versine(json!("robot"))).await;
+    assert_eq!(job, simulated_metrics(&app, versine(lists.clone())).await);
+    let mut with_sim = versine(json!("robot"));
+    with_sim["output"] = json!({"simulation": {}});
+    let answer = post(&app, "/api/design", &with_sim).await.json();
+    assert_eq!(answer["simulation"]["metrics"], job);
+    assert_eq!(
+        answer["segment_modes"]["segments"][1]["modes"], lists[1],
+        "the design's simulation resolves on its own (default) robot"
+    );
+    // Another robot has other modes: the simulation's robot is the one they come from.
+    let stiffer = json!({"design": versine(json!("robot")), "robot": {"k5": 3.4},
+                         "output": {"series": []}});
+    let id = start_job(&app, "/api/simulate", &stiffer).await;
+    let last = wait_job(&app, &id, Duration::from_secs(60))
+        .await
+        .pop()
+        .unwrap();
+    assert_eq!(last["status"], "done", "{last}");
+    let stiff = get(&app, &format!("/api/jobs/{id}/result")).await.json()["metrics"].clone();
+    assert_ne!(stiff, job);
+}
+
+#[tokio::test]
+async fn a_route_that_cannot_take_robot_modes_names_the_field() {
+    let (app, _) = app();
+    let cases = [
+        // A sweep: each ρ's command has its own configurations.
+        (
+            "/api/sweep",
+            json!({"design": versine(json!("robot"))}),
+            "design.modes",
+        ),
+        // A modal plant has no robot to read.
+        (
+            "/api/simulate",
+            json!({"plant": {"kind": "modal", "modes": [3.0], "damping": [0.01]},
+                   "design": versine(json!("robot"))}),
+            "design.modes",
+        ),
+        // The robot reads link 2 through its own belt ratio.
+        (
+            "/api/spectrum",
+            json!({"design": {"basis": "versine", "method": "l1", "modes": "robot",
+                              "gear_ratio": 4.0}}),
+            "design.gear_ratio",
+        ),
+        (
+            "/api/design",
+            json!({"basis": "versine", "method": "l1", "modes": "robot",
+                   "displacement": [1.2]}),
+            "displacement",
+        ),
+        // Neither a list nor "robot".
+        ("/api/design", versine(json!("robots")), "modes"),
+    ];
+    for (route, body, field) in cases {
+        let r = post(&app, route, &body).await;
+        assert_eq!(
+            r.status,
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "{route}: {}",
+            r.text()
+        );
+        let (_, f) = r.error();
+        assert_eq!(f.as_deref(), Some(field), "{route}: {}", r.text());
+    }
+    let r = post(&app, "/api/design", &versine(json!("robots"))).await;
+    assert!(r.text().contains(r#"or \"robot\""#), "{}", r.text());
+}
