@@ -2641,3 +2641,76 @@ fn optimise_on_the_robot_draws_the_result_and_uses_it_as_design() {
         .collect();
     assert!(severe.is_empty(), "browser console errors: {severe:?}");
 }
+
+/// "modes per segment from the robot": the request carries `"modes": "robot"`, the hint
+/// shows what each segment resolved to (the REST answer's `segment_modes`), the spectrum
+/// labels each segment's windows, the URL keeps the choice, and a sweep runs on the
+/// resolved lists.
+#[test]
+fn modes_per_segment_from_the_robot() {
+    let dir = out_dir().join("segment-modes");
+    let _ = fs::remove_dir_all(&dir);
+    fs::create_dir_all(&dir).unwrap();
+    let Some((server, mut run)) = start_run("Segment modes", &dir) else {
+        return;
+    };
+    run.d
+        .goto(&format!("{}?basis=versine&method=l1&rho=0.5", server.url))
+        .expect("open the page");
+    run.wait(
+        "the page",
+        "return !!(window.cmdshape && window.cmdshape.ready)",
+        60,
+    );
+    assert_eq!(run.text("#modes-robot-hint"), "");
+    run.click("#modes_robot");
+    let mut r = run
+        .http
+        .post(format!("{}api/design", run.base))
+        .header("Content-Type", "application/json")
+        .send(json!({"basis": "versine", "method": "l1", "rho": 0.5, "modes": "robot"}).to_string())
+        .unwrap();
+    assert_eq!(r.status(), 200);
+    let want: Value = serde_json::from_str(&r.body_mut().read_to_string().unwrap()).unwrap();
+    let theta2 = want["segment_modes"]["segments"][1]["theta2"]
+        .as_f64()
+        .unwrap();
+    let hint = run.wait(
+        "the segments' modes beside the field",
+        "const t = document.getElementById('modes-robot-hint').textContent;
+         return t.includes('segment 2') ? t : false",
+        30,
+    );
+    let hint = hint.as_str().unwrap().to_string();
+    assert!(
+        // θ2 ∈ [0.1, 1): the page's 3 significant digits are 3 decimals, trailing zeros off.
+        hint.contains(&format!(
+            "θ2 {} rad",
+            format!("{theta2:.3}").parse::<f64>().unwrap()
+        )),
+        "{hint} against θ2 {theta2}"
+    );
+    assert!(hint.contains("designs to the fixed point"), "{hint}");
+    assert!(
+        run.js("return document.getElementById('modes').disabled")
+            .as_bool()
+            .unwrap()
+    );
+    assert!(
+        run.js("return location.search")
+            .as_str()
+            .unwrap()
+            .contains("modes_robot=1")
+    );
+    run.screenshot("segment-modes");
+    // The sweep takes the resolved lists (the server refuses "robot" in a sweep).
+    run.click("#run-sweep");
+    let status = run.wait(
+        "the sweep's job finished",
+        "const li = document.querySelector('#jobs li.job');
+         return li && li.dataset.status && li.dataset.status !== 'running' ? li.dataset.status : false",
+        60,
+    );
+    assert_eq!(status, "done", "{:?}", run.jobs());
+    assert_eq!(run.text("#err-modes"), "");
+}

@@ -17,6 +17,7 @@ const rhoToSlider = (r) => Math.max(-5, Math.min(3, Math.log10(r)));
 function updateEnabled() {
   const fit = FIT_METHODS.includes(state.method);
   $("segments").disabled = state.basis !== "versine";
+  $("modes").disabled = state.modes_robot;
   for (const id of ["rho-slider", "rho", "rho-zero", "harmonics"]) $(id).disabled = !fit;
   $("rho-slider").disabled = !fit || state.rho === 0;
   $("max_accel").disabled = !CAPPED_METHODS.includes(state.method);

@@ -114,7 +114,9 @@ const designChannel = channel(
     else if (bangBang.moveTime === s.move_time && bangBang.span === spectrumSpan(s.modes)) sp.bangBangDb = bangBang.db;
     const extra = optimisedLines(s);
     plots.profile.draw({ current: cur, overlays: ov, extra, yaxis: s.yaxis, moveTime: s.move_time, seq, rho: s.rho });
-    plots.spectrum.draw({ current: sp, windows: sp.windows, seq, rho: s.rho, hzFirst: hzFirst(s), extra: extra.filter((e) => e.spectrum) });
+    // Modes per segment from the robot: the design's windows, each with its segment.
+    const windows = cur.segment_modes ? cur.windows : sp.windows;
+    plots.spectrum.draw({ current: sp, windows, seq, rho: s.rho, hzFirst: hzFirst(s), extra: extra.filter((e) => e.spectrum) });
     phases.setData = performance.now();
     // uPlot paints a setData in a microtask it queues then: this one, queued after both, runs
     // once both canvases hold the step, and the other panels follow in the same frame.

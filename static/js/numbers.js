@@ -4,12 +4,25 @@
 
 import { setHtml, setText } from "./dom.js";
 import { fmt, fmtList, settling } from "./format.js";
-import { fullReq, keyOf, server, simOf, state } from "./page.js";
+import { fullReq, keyOf, resolved, server, simOf, state } from "./page.js";
 import { CAPPED_METHODS, bangBangAcceleration } from "./state.js";
 
 const $ = (id) => document.getElementById(id);
 
+/** With modes "robot": each segment's configuration and the modes it took (docs/method.md §4.4). */
+function showSegmentModes(d) {
+  const sm = d.segment_modes;
+  resolved.modes = sm ? (sm.segments.length > 1 ? sm.segments.map((g) => g.modes) : sm.segments[0].modes) : null;
+  if (!sm) return setText($("modes-robot-hint"), "");
+  const rows = sm.segments.map(
+    (g) => `${sm.segments.length > 1 ? `segment ${g.segment + 1}` : "the move"} at θ2 ${fmt(g.theta2, 3)} rad: ${fmtList(g.modes, 4)} rad/s`,
+  );
+  const fixed = sm.converged ? `${sm.iterations} designs to the fixed point` : `not converged after ${sm.iterations} designs (θ2 still moved ${fmt(sm.theta2_change, 2)} rad)`;
+  setText($("modes-robot-hint"), `${rows.join(" · ")} (${fixed})`);
+}
+
 export function showNumbers(d) {
+  showSegmentModes(d);
   setText($("n-gamma"), fmt(d.gamma, 5));
   setText($("n-scale"), fmt(d.scale, 5));
   setText($("n-peak"), fmtList(d.peak_acceleration, 4));

@@ -19,6 +19,8 @@ export const sims = new Map();
 export const liveSims = new Map();
 /** A design's simulation: the Simulate job's (every control sample), else the live one. */
 export const simOf = (key) => sims.get(key) ?? liveSims.get(key);
+/** The modes the current design's `"robot"` resolved to (lists per segment, or one list), or null. */
+export const resolved = { modes: null };
 
 export function init(parts) {
   ({ state, plots, jobs } = parts);

@@ -306,6 +306,25 @@ function vband(u, lo, hi, color) {
   ctx.restore();
 }
 
+/** Window fill and mode line per versine segment (modes per segment from the robot). */
+const SEGMENT_BANDS = [
+  ["rgba(255, 179, 0, 0.22)", "rgba(230, 126, 0, 0.6)"],
+  ["rgba(30, 136, 229, 0.18)", "rgba(21, 101, 192, 0.65)"],
+  ["rgba(67, 160, 71, 0.18)", "rgba(46, 125, 50, 0.65)"],
+  ["rgba(142, 36, 170, 0.16)", "rgba(106, 27, 154, 0.65)"],
+];
+
+/** A label near the top of the plot at x = `val`, on text row `row` (a window's segment). */
+function topLabel(u, val, text, color, row = 0) {
+  const ctx = u.ctx;
+  ctx.save();
+  ctx.fillStyle = color;
+  ctx.font = `${Math.round(10 * devicePixelRatio)}px sans-serif`;
+  ctx.textAlign = "center";
+  ctx.fillText(text, u.valToPos(val, "x", true), u.bbox.top + (12 + 11 * row) * devicePixelRatio);
+  ctx.restore();
+}
+
 function hband(u, scale, lo, hi, color) {
   const y0 = u.valToPos(hi, scale, true);
   const y1 = u.valToPos(lo, scale, true);
@@ -502,9 +521,13 @@ export function createPlots(el, callbacks) {
           hooks: {
             drawClear: [
               (u) => {
+                // Windows carry their segment when each segment has its own modes.
+                const perSegment = (spectrum.extra.windows ?? []).some((w) => w.segment > 0);
                 for (const w of spectrum.extra.windows ?? []) {
-                  vband(u, w.low, w.high, "rgba(255, 179, 0, 0.22)");
-                  vline(u, w.mode, "rgba(230, 126, 0, 0.6)", 1, dotted);
+                  const [fill, line] = SEGMENT_BANDS[(w.segment ?? 0) % SEGMENT_BANDS.length];
+                  vband(u, w.low, w.high, fill);
+                  vline(u, w.mode, line, 1, dotted);
+                  if (perSegment) topLabel(u, w.mode, `S${w.segment + 1}`, line, w.segment);
                 }
               },
             ],

@@ -42,6 +42,9 @@ export const FIELDS = {
     design: true,
     check: (v) => listCheck("modes", v, "mode frequencies in rad/s, comma-separated"),
   },
+  // `"modes": "robot"`: each segment's modes filled from the robot at its configuration
+  // (docs/method.md §4.4); the answer's `segment_modes` says what they resolved to.
+  modes_robot: { def: false, parse: (s) => s === true || s === "1" || s === "true", fmt: (v) => (v ? "1" : "0"), design: true },
   window: { def: 0.1, parse: num, design: true, check: (v) => limitCheck("window", v) },
   segments: { def: 2, parse: num, design: true, check: (v) => limitCheck("segments", v) ?? (v % 2 === 0 ? null : "an even integer") },
   displacement: {
@@ -282,7 +285,7 @@ export function designRequest(s, { method, sampleRate, noRho = false, gearRatio 
     method: m,
     harmonics: s.harmonics,
     move_time: s.move_time,
-    modes: s.modes,
+    modes: s.modes_robot ? "robot" : s.modes,
     window: s.window,
     segments: s.segments,
     displacement: s.displacement,

@@ -7,7 +7,7 @@ import * as adapt from "./adapt.js";
 import * as api from "./api.js";
 import { fillControls } from "./controls.js";
 import { clearErrors, showError } from "./errors.js";
-import { check, fullReq, jobs, keyOf, liveReq, onChange, plots, server, set, state } from "./page.js";
+import { check, fullReq, jobs, keyOf, liveReq, onChange, plots, resolved, server, set, state } from "./page.js";
 import { METHOD_LABELS } from "./plots.js";
 import { FIT_METHODS, designRequest, sweepTarget } from "./state.js";
 
@@ -41,6 +41,12 @@ function runSweep() {
     simulate: s.sweep_simulate,
     target: sweepTarget(s),
   };
+  if (body.design.modes === "robot") {
+    // A sweep takes listed modes (each ρ's command has its own configurations): it sweeps
+    // the ones the current design's resolved to.
+    if (!resolved.modes) return showError("input", { message: "wait for the design with modes from the robot: the sweep takes the modes it resolved to", field: "modes" }, "modes");
+    body.design.modes = resolved.modes;
+  }
   const h = jobs.run(`ρ sweep ${methods.map((m) => METHOD_LABELS[m]).join(", ")}`, () => api.startSweep(body));
   h.promise.then(
     (r) => {
