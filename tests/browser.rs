@@ -614,6 +614,62 @@ fn workbench_end_to_end_in_headless_chromium() {
     println!("robot at ρ = 1e3: {robot}");
     run.screenshot("robot-rho-1e3");
 
+    // ---- the same 20 changes with the robot's live simulation off: what the second request
+    // costs the step, measured in the same run.
+    run.click("#robot_live");
+    run.wait(
+        "the robot's figures marked off",
+        "return (document.getElementById('robot-figures').dataset.stale || '').includes('live simulation off')",
+        10,
+    );
+    let mut alone = Vec::new();
+    for (i, v) in timed_slider_positions().into_iter().enumerate() {
+        let r = run
+            .d
+            .exec_async(
+                "const v = arguments[0], done = arguments[arguments.length - 1];
+                 const s = document.getElementById('rho-slider');
+                 s.value = String(v);
+                 const want = +(10 ** Number(s.value)).toPrecision(3);
+                 let t0, robot = false;
+                 const onRobot = () => { robot = true; };
+                 window.addEventListener('cmdshape:robot', onRobot);
+                 const on = (e) => {
+                   if (e.detail.rho !== want) return;
+                   window.removeEventListener('cmdshape:step', on);
+                   const drawn = e.detail.at - t0;
+                   // a frame later: no robot answer came (none was asked)
+                   requestAnimationFrame(() => setTimeout(() => {
+                     window.removeEventListener('cmdshape:robot', onRobot);
+                     done({ drawn, robot });
+                   }, 50));
+                 };
+                 window.addEventListener('cmdshape:step', on);
+                 t0 = performance.now();
+                 s.dispatchEvent(new Event('input', { bubbles: true }));
+                 setTimeout(() => done({ timeout: true }), 15000);",
+                json!([v]),
+            )
+            .expect("slider timing script, robot off");
+        assert!(
+            r.get("timeout").is_none(),
+            "no redraw after change {i}, robot off: {r}"
+        );
+        assert_eq!(
+            r["robot"], false,
+            "change {i}: no robot request while live is off"
+        );
+        alone.push(r["drawn"].as_f64().unwrap());
+    }
+    let mut alone_sorted = alone.clone();
+    let alone_median = median(&mut alone_sorted);
+    let alone_max = alone_sorted.last().copied().unwrap();
+    println!(
+        "slider step, robot off: median {alone_median:.1} ms, max {alone_max:.1} ms \
+         (robot on: {slider_median:.1} / {slider_max:.1})"
+    );
+    run.click("#robot_live");
+
     // ---- zoom the spectrum (a box: x and y) onto the first window, move ρ: the zoom stays
     let over = run.d.find("#plot-spectrum .u-over").unwrap();
     let before = run.draws("spectrum");
@@ -1444,6 +1500,10 @@ fn workbench_end_to_end_in_headless_chromium() {
             "phases_ms": {
                 "what": PHASES.iter().copied().collect::<BTreeMap<_, _>>(),
                 "median": phase_median, "max": phase_max,
+            },
+            "without_robot": {
+                "what": "the same changes with the robot's live simulation off (#robot_live)",
+                "median": alone_median, "max": alone_max, "all": alone,
             },
         },
         "step_to_robot_figures_ms": {

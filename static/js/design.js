@@ -130,7 +130,7 @@ const designChannel = channel(
       showSensitivity(cur.sensitivity, s);
       if (designValid(state)) setStatus(`design ${fmt(cur.solver?.time_ms, 3)} ms · round trip ${fmt(ms, 3)} ms`);
       phases.panels = performance.now();
-      followRobot(s, seq);
+      if (s.robot_live) followRobot(s, seq);
     });
   },
   (e, s) => {

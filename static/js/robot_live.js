@@ -118,7 +118,15 @@ export function follow(s, seq) {
 /** `redraw`: the simulation panel's redraw of what is current (simulation.js `afterSim`). */
 export function bind(redraw) {
   afterSim = redraw;
+  if (!state.robot_live) $("robot-figures").dataset.stale = "not current: live simulation off (tick live, or Simulate)";
   onChange((c) => {
+    if (c.has("robot_live")) {
+      if (state.robot_live && !c.bad) follow(state, window.cmdshape.step?.seq ?? 0);
+      else if (!state.robot_live) {
+        clearTimeout(timer);
+        $("robot-figures").dataset.stale = "not current: live simulation off (tick live, or Simulate)";
+      }
+    }
     if (c.bad) {
       clearTimeout(timer);
       $("robot-figures").dataset.stale = "not current: fix the marked field";

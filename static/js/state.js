@@ -91,6 +91,8 @@ export const FIELDS = {
   sweep_target: { def: "none", parse: (s) => (SWEEP_TARGETS.includes(s) ? s : "none") },
   sweep_target_value: { def: 5, parse: num },
   sim_view: { def: "all", parse: String, check: (v) => (["all", "residual"].includes(v) ? null : "all or residual") },
+  // The robot in the slider loop (robot_live.js): on by default, off for a slow machine.
+  robot_live: { def: true, parse: (s) => s === true || s === "1" || s === "true", fmt: (v) => (v ? "1" : "0") },
   sim_log: { def: false, parse: (s) => s === true || s === "1" || s === "true", fmt: (v) => (v ? "1" : "0") },
   sens_mode: { def: 0, parse: num, check: (v) => (Number.isInteger(v) && v >= 0 ? null : "an index ≥ 0") },
   sens_zeta: { def: 0, parse: num, check: (v) => (Number.isInteger(v) && v >= 0 ? null : "an index ≥ 0") },
