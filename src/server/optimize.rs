@@ -10,7 +10,7 @@ use utoipa_axum::routes;
 use super::AppState;
 use super::error::AppError;
 use super::extract::ApiJson;
-use super::jobs::{JobKind, JobView, accepted};
+use super::jobs::{JobKind, JobView, start};
 use super::openapi::SubmitErrors;
 use crate::optimize::{self, OptimizeError, OptimizeRequest};
 
@@ -46,8 +46,7 @@ async fn start_optimize(
     req.validate()?;
     state.config.budget.check_design(&req.design, "design")?;
     state.config.budget.check_optimize(&req)?;
-    let id = state.jobs.submit(JobKind::Optimize, move |progress| {
+    start(&state.jobs, JobKind::Optimize, move |progress| {
         Ok(optimize::optimize(&req, progress)?)
-    })?;
-    accepted(&state.jobs, &id)
+    })
 }

@@ -13,7 +13,7 @@ use utoipa_axum::routes;
 use super::AppState;
 use super::error::AppError;
 use super::extract::ApiJson;
-use super::jobs::{JobKind, JobView, accepted};
+use super::jobs::{JobKind, JobView, start};
 use super::openapi::SubmitErrors;
 use crate::robustness::{self, RobustnessError, RobustnessRequest};
 
@@ -54,8 +54,7 @@ async fn start_robustness(
         .config
         .budget
         .check_robustness(&req, req.samples as u64)?;
-    let id = state.jobs.submit(JobKind::Robustness, move |progress| {
+    start(&state.jobs, JobKind::Robustness, move |progress| {
         Ok(robustness::run(&req, progress)?)
-    })?;
-    accepted(&state.jobs, &id)
+    })
 }

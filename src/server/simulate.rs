@@ -14,7 +14,7 @@ use utoipa_axum::routes;
 
 use super::error::AppError;
 use super::extract::{ApiJson, path_error};
-use super::jobs::{JobKind, JobView, Shaped, accepted};
+use super::jobs::{JobKind, JobView, Shaped, start};
 use super::openapi::SubmitErrors;
 use super::{AppState, Lane};
 use crate::modal;
@@ -78,8 +78,7 @@ async fn start_simulation(
                     Ok(Shaped { whole, view })
                 })
                 .await?;
-            let id = state.jobs.submit(JobKind::Simulate, move |_| Ok(result))?;
-            return accepted(&state.jobs, &id);
+            return start(&state.jobs, JobKind::Simulate, move |_| Ok(result));
         }
         Simulation::Robot(req) => *req,
     };
@@ -102,10 +101,9 @@ async fn start_simulation(
             })
             .await?;
     }
-    let id = state.jobs.submit(JobKind::Simulate, move |progress| {
+    start(&state.jobs, JobKind::Simulate, move |progress| {
         let whole = robot::simulate_with(&req, progress)?;
         let view = (!req.output.is_whole()).then(|| whole.shaped(&req.output));
         Ok(Shaped { whole, view })
-    })?;
-    accepted(&state.jobs, &id)
+    })
 }

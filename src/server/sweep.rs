@@ -9,7 +9,7 @@ use utoipa_axum::routes;
 use super::AppState;
 use super::error::AppError;
 use super::extract::ApiJson;
-use super::jobs::{JobKind, JobView, accepted};
+use super::jobs::{JobKind, JobView, start};
 use super::openapi::SubmitErrors;
 use crate::study::{self, SweepError, SweepRequest};
 
@@ -42,8 +42,7 @@ async fn start_sweep(
     req.validate()?;
     state.config.budget.check_sweep(&req)?;
     // The study reports into the job's progress and stops on its cancel.
-    let id = state.jobs.submit(JobKind::Sweep, move |progress| {
+    start(&state.jobs, JobKind::Sweep, move |progress| {
         Ok(study::run(&req, progress)?)
-    })?;
-    accepted(&state.jobs, &id)
+    })
 }

@@ -309,7 +309,9 @@ async fn a_panicking_job_fails_and_the_server_keeps_going() {
     let (app, state) = app();
     let id = state
         .jobs
-        .submit::<SweepResult, _>(JobKind::Sweep, |_| panic!("deliberate job panic"))
+        .submit::<SweepResult, cmdshape::server::AppError, _>(JobKind::Sweep, |_| {
+            panic!("deliberate job panic")
+        })
         .unwrap();
     let seen = wait_job(&app, &id, Duration::from_secs(10)).await;
     let last = seen.last().unwrap();
