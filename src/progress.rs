@@ -8,7 +8,9 @@
 //! the work [`advance`](Progress::advance)s `done` as it goes, so [`Progress::fraction`]
 //! only rises. Work checks [`Progress::is_cancelled`] between steps and stops with its own
 //! `Cancelled` error, never a partial result. The flag is plain atomics: nothing here knows
-//! of threads, tokio or HTTP.
+//! of threads, tokio or HTTP. Whoever must hear of each change rather than look
+//! ([`Progress::observed`]: the server's jobs, which push it to their event streams) gives a
+//! callback, called on the working thread.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -20,15 +22,49 @@ pub struct Progress {
     counts: Arc<Counts>,
 }
 
-#[derive(Debug, Default)]
+#[derive(Default)]
 struct Counts {
     done: AtomicU64,
     total: AtomicU64,
+    /// Called with the new fraction after each change of `done` or `total`.
+    observer: Option<Observer>,
+}
+
+type Observer = Box<dyn Fn(f64) + Send + Sync>;
+
+impl std::fmt::Debug for Counts {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Counts")
+            .field("done", &self.done)
+            .field("total", &self.total)
+            .field("observed", &self.observer.is_some())
+            .finish()
+    }
 }
 
 impl Progress {
     pub fn new() -> Self {
         Progress::default()
+    }
+
+    /// A progress that calls `on_change` with the new [`fraction`](Progress::fraction)
+    /// after each [`advance`](Progress::advance) and [`add_total`](Progress::add_total), on
+    /// the thread that made it (keep it short: it runs inside the work's loop). Its
+    /// [`part`](Progress::part)s count apart and are not observed.
+    pub fn observed(on_change: impl Fn(f64) + Send + Sync + 'static) -> Self {
+        Progress {
+            cancelled: Arc::default(),
+            counts: Arc::new(Counts {
+                observer: Some(Box::new(on_change)),
+                ..Counts::default()
+            }),
+        }
+    }
+
+    fn changed(&self) {
+        if let Some(on_change) = &self.counts.observer {
+            on_change(self.fraction());
+        }
     }
 
     /// Ask the work to stop: it returns `Cancelled` at its next check.
@@ -43,11 +79,13 @@ impl Progress {
     /// The work grew by `units` (said once, by whoever knows its size, before it starts).
     pub fn add_total(&self, units: u64) {
         self.counts.total.fetch_add(units, Ordering::Relaxed);
+        self.changed();
     }
 
     /// `units` more of the work are done.
     pub fn advance(&self, units: u64) {
         self.counts.done.fetch_add(units, Ordering::Relaxed);
+        self.changed();
     }
 
     /// Units done so far.
@@ -81,6 +119,8 @@ impl Progress {
 
 #[cfg(test)]
 mod tests {
+    use std::sync::Arc;
+
     use super::Progress;
 
     #[test]
@@ -103,5 +143,24 @@ mod tests {
         // Past the total (a caller that counted short) still reads as whole, never more.
         p.advance(10);
         assert_eq!(p.fraction(), 1.0);
+    }
+
+    #[test]
+    fn an_observed_progress_hears_each_change_and_its_parts_are_silent() {
+        use std::sync::Mutex;
+        let heard = Arc::new(Mutex::new(Vec::new()));
+        let log = Arc::clone(&heard);
+        let p = Progress::observed(move |f| log.lock().unwrap().push(f));
+        p.add_total(4);
+        p.advance(1);
+        p.advance(3);
+        let part = p.part();
+        part.add_total(2);
+        part.advance(1);
+        p.clone().advance(1);
+        assert_eq!(*heard.lock().unwrap(), [0.0, 0.25, 1.0, 1.0]);
+        // The observer sees the same fraction a reader would.
+        assert_eq!(p.fraction(), 1.0);
+        assert_eq!(part.fraction(), 0.5);
     }
 }

@@ -18,6 +18,7 @@ use axum::response::{IntoResponse, Response};
 use futures_util::stream;
 use serde::Serialize;
 use serde_json::value::RawValue;
+use tokio::sync::watch;
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
@@ -32,7 +33,8 @@ use crate::table::Tabular;
 pub mod registry;
 
 pub use registry::{
-    JobError, JobFailure, JobInfo, JobKind, JobLimits, JobStatus, Jobs, Shaped, StoredResult,
+    JobError, JobFailure, JobInfo, JobKind, JobLimits, JobState, JobStatus, Jobs, Shaped,
+    StoredResult,
 };
 
 impl From<JobError> for AppError {
@@ -236,25 +238,26 @@ async fn job_result(
     }
 }
 
-/// How often the SSE stream looks at the job.
-const EVENT_POLL: Duration = Duration::from_millis(100);
-
 /// `GET /api/jobs/{id}/events`: one `message` event (data: the job's view without result)
-/// whenever its status or progress changes, polled every 100 ms; the stream ends after the
-/// event with a finished status. A client's `EventSource` should close on that event, or it
-/// will reconnect and get the final event again.
+/// whenever its status or progress changes, pushed from the job's watch channel (progress in
+/// steps of 1/200, [`registry::PROGRESS_STEPS`]); the stream ends after the event with a
+/// finished status. A client's `EventSource` should close on that event, or it will
+/// reconnect and get the final event again.
 #[utoipa::path(get, path = "/api/jobs/{id}/events", tag = "jobs", params(("id" = String, Path)),
-    responses((status = OK, description = "server-sent events: one unnamed event per change of status or progress, whose data is a Job (without result), polled every 100 ms; the stream ends after a finished status",
+    responses((status = OK, description = "server-sent events: one unnamed event per change of status or progress (in steps of 1/200 of the work), whose data is a Job (without result), pushed as the job changes; the stream ends after a finished status",
         content_type = "text/event-stream", body = String), JobErrors))]
 async fn job_events(
     State(state): State<AppState>,
     ApiPath(id): ApiPath<String>,
 ) -> Result<impl IntoResponse, AppError> {
     // Fail with a plain 404 before the stream starts if the job is unknown.
-    state.jobs.info(&id, false)?;
+    let mut changes = state.jobs.watch(&id)?;
+    // The first event is the job as it is now.
+    changes.mark_changed();
     struct S {
         jobs: Jobs,
         id: String,
+        changes: watch::Receiver<JobState>,
         last: Option<(JobStatus, f64)>,
         seq: u64,
         done: bool,
@@ -262,6 +265,7 @@ async fn job_events(
     let init = S {
         jobs: state.jobs.clone(),
         id,
+        changes,
         last: None,
         seq: 0,
         done: false,
@@ -271,6 +275,8 @@ async fn job_events(
             return None;
         }
         loop {
+            // Closed once the job is evicted: the look below then says so.
+            let open = s.changes.changed().await.is_ok();
             match snapshot(&s.jobs, &s.id) {
                 Err(e) => {
                     s.done = true;
@@ -290,7 +296,9 @@ async fn job_events(
                     }
                 }
             }
-            tokio::time::sleep(EVENT_POLL).await;
+            if !open {
+                return None;
+            }
         }
     });
     Ok(Sse::new(events).keep_alive(KeepAlive::new().interval(Duration::from_secs(15))))

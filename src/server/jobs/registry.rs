@@ -11,18 +11,23 @@
 //! [`JobLimits::max_finished_bytes`] of results, the oldest evicted first; asking for an
 //! evicted job is [`JobError::Evicted`]. Time is tokio's clock, so tests run it paused.
 //!
+//! Each job holds a `tokio::sync::watch` of its [`JobState`] (status and progress), sent on
+//! every change of status and, while it runs, on every [`PROGRESS_STEPS`]th of its work
+//! ([`Jobs::watch`]): the event stream of a job is pushed from it, not polled.
+//!
 //! Main types: [`Jobs`], [`JobLimits`], [`JobError`] (one variant per refusal, each mapped
-//! to its status and code by the HTTP layer), [`JobInfo`] (what a view shows),
+//! to its status and code by the HTTP layer), [`JobState`] (what the watch channel carries),
+//! [`JobInfo`] (what a view shows),
 //! [`StoredResult`] (a finished job's JSON and table).
 
 use std::collections::{HashMap, VecDeque};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, Weak};
 use std::time::Duration;
 
 use serde::Serialize;
 use serde_json::value::RawValue;
-use tokio::sync::{OwnedSemaphorePermit, Semaphore};
+use tokio::sync::{OwnedSemaphorePermit, Semaphore, watch};
 use tokio::time::Instant;
 
 use crate::progress::Progress;
@@ -237,6 +242,29 @@ impl StoredResult {
     }
 }
 
+/// Progress is sent to a job's watch in steps of 1/`PROGRESS_STEPS` of the whole (and at its
+/// end): at most this many progress events per job, however many units its work counts.
+pub const PROGRESS_STEPS: f64 = 200.0;
+
+/// Where a job is and how far it came: the value of its watch channel.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JobState {
+    pub status: JobStatus,
+    /// Fraction done in [0, 1], as [`JobInfo::progress`] when it was sent.
+    pub progress: f64,
+}
+
+/// The new state when the running work reached `fraction`, if it crossed a step.
+fn advanced(state: &mut JobState, fraction: f64) -> bool {
+    let step = |f: f64| (f * PROGRESS_STEPS).floor();
+    if state.status == JobStatus::Running && step(fraction) > step(state.progress) {
+        state.progress = fraction;
+        true
+    } else {
+        false
+    }
+}
+
 /// What a job's view shows, taken at one instant.
 #[derive(Clone)]
 pub struct JobInfo {
@@ -265,9 +293,18 @@ struct Entry {
     progress: Progress,
     output: Option<Arc<StoredResult>>,
     error: Option<ErrorBody>,
+    /// Its state, sent on each change; dropped with the entry when it is evicted.
+    state: Arc<watch::Sender<JobState>>,
 }
 
 impl Entry {
+    /// Set the status, and send it with the progress now.
+    fn set(&mut self, status: JobStatus) {
+        self.status = status;
+        let progress = self.progress();
+        self.state.send_replace(JobState { status, progress });
+    }
+
     fn progress(&self) -> f64 {
         if self.status == JobStatus::Done {
             1.0
@@ -433,7 +470,18 @@ impl Jobs {
         E: From<TableError> + Into<JobFailure> + 'static,
         F: FnOnce(&Progress) -> Result<T, E> + Send + 'static,
     {
-        let progress = Progress::new();
+        let state = Arc::new(watch::Sender::new(JobState {
+            status: JobStatus::Queued,
+            progress: 0.0,
+        }));
+        let progress = {
+            let state: Weak<watch::Sender<JobState>> = Arc::downgrade(&state);
+            Progress::observed(move |fraction| {
+                if let Some(state) = state.upgrade() {
+                    state.send_if_modified(|s| advanced(s, fraction));
+                }
+            })
+        };
         let n = {
             let mut inner = self.current();
             if inner.closed {
@@ -458,6 +506,7 @@ impl Jobs {
                     progress: progress.clone(),
                     output: None,
                     error: None,
+                    state,
                 },
             );
             n
@@ -516,8 +565,8 @@ impl Jobs {
         let mut inner = self.lock();
         match inner.entries.get_mut(&n) {
             Some(e) if e.status == JobStatus::Queued => {
-                e.status = JobStatus::Running;
                 e.started = Some(Instant::now());
+                e.set(JobStatus::Running);
                 true
             }
             _ => false,
@@ -536,17 +585,17 @@ impl Jobs {
         e.finished = Some(now);
         match outcome {
             Outcome::Done(out) => {
-                e.status = JobStatus::Done;
                 let bytes = out.json.get().len();
                 e.output = Some(Arc::new(out));
+                e.set(JobStatus::Done);
                 inner.finished_bytes += bytes;
             }
             Outcome::Failed(failure) => {
                 if let Some(detail) = &failure.internal {
                     tracing::error!(job = n, "job failed: {detail}");
                 }
-                e.status = JobStatus::Failed;
                 e.error = Some(failure.body);
+                e.set(JobStatus::Failed);
             }
         }
         inner.finished.push_back(n);
@@ -562,7 +611,7 @@ impl Jobs {
         if let Some(e) = inner.entries.get_mut(&n) {
             if !e.status.is_finished() {
                 e.progress.cancel();
-                e.status = JobStatus::Cancelled;
+                e.set(JobStatus::Cancelled);
                 e.finished = Some(Instant::now());
                 newly = true;
             }
@@ -582,7 +631,7 @@ impl Jobs {
         for (&n, e) in inner.entries.iter_mut() {
             if !e.status.is_finished() {
                 e.progress.cancel();
-                e.status = JobStatus::Cancelled;
+                e.set(JobStatus::Cancelled);
                 e.finished = Some(now);
                 newly.push(n);
             }
@@ -613,6 +662,16 @@ impl Jobs {
         let inner = self.current();
         let n = self.parse_id(id, &inner)?;
         Ok(self.info_of(&inner, n, with_result))
+    }
+
+    /// A receiver of the job's [`JobState`], marked as seen: it wakes on each change of
+    /// status and on each [`PROGRESS_STEPS`]th of the work while it runs; a reader slower
+    /// than the changes sees the latest. Once the job is evicted its sender is gone (the
+    /// receiver's `changed` fails).
+    pub fn watch(&self, id: &str) -> Result<watch::Receiver<JobState>, JobError> {
+        let inner = self.current();
+        let n = self.parse_id(id, &inner)?;
+        Ok(inner.entries[&n].state.subscribe())
     }
 
     /// A finished job's result, or why it has none.
