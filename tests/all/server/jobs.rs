@@ -200,11 +200,12 @@ async fn a_full_queue_gives_429_with_retry_after() {
     assert_eq!(seen.last().unwrap()["status"], "done");
 }
 
-#[tokio::test]
+/// On the paused clock: the finished job's age passes only when the test advances it.
+#[tokio::test(start_paused = true)]
 async fn finished_jobs_are_evicted_by_count_and_by_age() {
     let (app, _) = app_with_jobs(JobLimits {
         max_finished: 1,
-        finished_ttl: Duration::from_millis(300),
+        finished_ttl: Duration::from_secs(60),
         ..JobLimits::default()
     });
     let first = start_job(&app, "/api/sweep", &quick_sweep()).await;
@@ -228,7 +229,12 @@ async fn finished_jobs_are_evicted_by_count_and_by_age() {
         StatusCode::OK
     );
     // And none is kept past its time.
-    tokio::time::sleep(Duration::from_millis(400)).await;
+    tokio::time::advance(Duration::from_secs(59)).await;
+    assert_eq!(
+        get(&app, &format!("/api/jobs/{second}")).await.status,
+        StatusCode::OK
+    );
+    tokio::time::advance(Duration::from_secs(1)).await;
     let r = get(&app, &format!("/api/jobs/{second}")).await;
     assert_eq!(r.status, StatusCode::NOT_FOUND);
     assert_eq!(r.error().0, "job_evicted");

@@ -19,6 +19,7 @@ mod jobs;
 mod openapi;
 mod output;
 mod pages;
+mod registry;
 mod robot;
 mod robustness;
 mod tcp;
