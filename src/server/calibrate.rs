@@ -11,9 +11,9 @@ use utoipa_axum::routes;
 
 use super::download::{FormatQuery, negotiate, respond};
 use super::error::AppError;
+use super::error::ComputeErrors;
 use super::extract::{ApiJson, ApiQuery};
 use super::identify::IDENTIFY_BODY_LIMIT_BYTES;
-use super::openapi::ComputeErrors;
 use super::{AppState, Lane};
 use crate::calibrate::{CalibrateError, CalibrateRequest, CalibrateResult, Calibration};
 

@@ -13,8 +13,8 @@ use utoipa_axum::routes;
 
 use super::download::{Format, FormatQuery, negotiate, respond};
 use super::error::AppError;
+use super::error::ComputeErrors;
 use super::extract::{ApiJson, ApiQuery, WithOutput};
-use super::openapi::ComputeErrors;
 use super::{AppState, Lane};
 use crate::robot::{self, SimulatedDesign};
 use crate::shaping::{

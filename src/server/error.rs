@@ -6,13 +6,22 @@
 //! (429 with `Retry-After`), and internal failures (500). Internal details never reach the
 //! client: they ride along in a response extension and are logged once, by
 //! [`log_internal_errors`].
+//!
+//! The error responses each kind of operation documents in its `#[utoipa::path]`
+//! ([`ComputeErrors`], [`SubmitErrors`], [`JobErrors`], …) are here too, beside the envelope
+//! they carry ([`Error`]).
 
 use axum::Json;
 use axum::extract::Request;
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
+use std::collections::BTreeMap;
+
 use serde::Serialize;
+use utoipa::IntoResponses;
+use utoipa::openapi::RefOr;
+use utoipa::openapi::response::{Response as ApiResponse, ResponseBuilder};
 
 use crate::limits::OutOfRange;
 use crate::shaping::ShapingError;
@@ -227,4 +236,97 @@ pub fn panic_response(err: Box<dyn std::any::Any + Send + 'static>) -> Response 
     );
     e.internal = Some(format!("handler panicked: {detail}"));
     e.into_response()
+}
+
+/// The error envelope every 4xx and 5xx response carries.
+#[derive(Serialize, utoipa::ToSchema)]
+pub struct Error {
+    pub error: ErrorBody,
+}
+
+/// The error responses of an operation, as the `*Errors` types below give them to
+/// `#[utoipa::path(responses(...))]`: each status with what it means, all with the
+/// [`Error`] envelope.
+fn errors(codes: &[u16]) -> BTreeMap<String, RefOr<ApiResponse>> {
+    codes
+        .iter()
+        .map(|&c| {
+            let description = match c {
+                400 => "malformed JSON, or not the expected shape",
+                403 => {
+                    "a Host or Origin the server does not answer (host_not_allowed, origin_not_allowed)"
+                }
+                404 => "no such job (job_not_found), or evicted (job_evicted); not_found elsewhere",
+                408 => "the body did not arrive within the body read timeout (body_timeout)",
+                409 => "the job has no result (job_not_finished, job_failed, job_cancelled)",
+                413 => "body over the limit (1 MiB; 16 MiB for /api/identify)",
+                415 => "not application/json (a missing Content-Type included)",
+                422 => {
+                    "a field out of range, unknown, missing or of the wrong type (field names it), or the request over the budget (over_budget)"
+                }
+                429 => "the job queue is full; see Retry-After",
+                500 => "internal error or panic (logged on the server)",
+                503 => "the computation passed the request timeout and was stopped (request_timeout), or the server is shutting down and takes no job (shutting_down)",
+                _ => "error",
+            };
+            let response = ResponseBuilder::new()
+                .description(description)
+                .content(
+                    "application/json",
+                    utoipa::openapi::ContentBuilder::new()
+                        .schema(Some(utoipa::openapi::Ref::from_schema_name("Error")))
+                        .build(),
+                )
+                .build();
+            (c.to_string(), RefOr::T(response))
+        })
+        .collect()
+}
+
+/// The errors of a synchronous computation (`POST /api/design` and its kind).
+pub struct ComputeErrors;
+impl IntoResponses for ComputeErrors {
+    fn responses() -> BTreeMap<String, RefOr<ApiResponse>> {
+        errors(&[400, 403, 408, 413, 415, 422, 500, 503])
+    }
+}
+
+/// The errors of a job's submission.
+pub struct SubmitErrors;
+impl IntoResponses for SubmitErrors {
+    fn responses() -> BTreeMap<String, RefOr<ApiResponse>> {
+        errors(&[400, 403, 408, 413, 415, 422, 429, 500, 503])
+    }
+}
+
+/// The errors of a job's URLs: no such job.
+pub struct JobErrors;
+impl IntoResponses for JobErrors {
+    fn responses() -> BTreeMap<String, RefOr<ApiResponse>> {
+        errors(&[403, 404])
+    }
+}
+
+/// The errors of a job's result: no such job, or no result.
+pub struct ResultErrors;
+impl IntoResponses for ResultErrors {
+    fn responses() -> BTreeMap<String, RefOr<ApiResponse>> {
+        errors(&[403, 404, 409, 422])
+    }
+}
+
+/// The errors of a GET with query parameters.
+pub struct QueryErrors;
+impl IntoResponses for QueryErrors {
+    fn responses() -> BTreeMap<String, RefOr<ApiResponse>> {
+        errors(&[403, 422, 500, 503])
+    }
+}
+
+/// The errors of a GET of a file: no such file.
+pub struct FileErrors;
+impl IntoResponses for FileErrors {
+    fn responses() -> BTreeMap<String, RefOr<ApiResponse>> {
+        errors(&[400, 403, 404])
+    }
 }

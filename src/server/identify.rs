@@ -18,8 +18,8 @@ use utoipa_axum::routes;
 
 use super::download::{Format, FormatQuery, negotiate, respond};
 use super::error::AppError;
+use super::error::ComputeErrors;
 use super::extract::{ApiJson, ApiQuery};
-use super::openapi::ComputeErrors;
 use super::{AppState, Lane};
 use crate::identify::{
     self, Detrend, FreeDecayMode, FreeDecayOptions, IdentifyError, IdentifyRequest, IdentifyResult,

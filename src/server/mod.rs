@@ -12,7 +12,8 @@
 //! - `robustness`: `POST /api/robustness` (a job)
 //! - [`jobs`]: `GET|DELETE /api/jobs/{id}`, `/api/jobs/{id}/events`, `/api/jobs/{id}/result`
 //! - `reference`: `GET /api/modes`, `GET /api/defaults`
-//! - [`openapi`]: `GET /api/openapi.json`
+//! - `routes`: every route above in one `OpenApiRouter`, and `GET /api/openapi.json`, the
+//!   document of exactly those routes, finished by [`openapi`] (the limits tables applied)
 //! - `pages`: `GET /`, `/static/`, `GET /healthz`
 //!
 //! Every error is the envelope of [`error`]; every JSON body goes through the extractors of
@@ -53,6 +54,7 @@ mod optimize;
 mod pages;
 pub mod reference;
 mod robustness;
+mod routes;
 mod simulate;
 mod sweep;
 
@@ -277,7 +279,7 @@ impl Default for AppState {
 /// The whole application.
 pub fn router(state: AppState) -> Router {
     // The routes the OpenAPI document lists, and only those.
-    let (routes, _) = openapi::api().split_for_parts();
+    let (routes, _) = routes::api().split_for_parts();
     with_layers(routes, &state).with_state(state)
 }
 

@@ -1,236 +1,89 @@
-//! The OpenAPI 3.1 document of the API, `GET /api/openapi.json`, derived rather than
-//! written: the paths from the router itself ([`api`] registers every route through its
-//! `#[utoipa::path]`, so a route is served only if it is documented), the schemas from the
+//! The OpenAPI document's finishing: what the derive cannot know, applied to the document
+//! the route registry (`routes.rs`) derives and hands it. The schemas come from the
 //! request and response types (`utoipa::ToSchema`, derived in the core behind the `openapi`
 //! feature), and the bounds from the limits tables (`shaping::limits` for the design,
-//! spectrum and sensitivity requests, `study::limits`, `robot::limits`, and the modes query's):
-//! `finish` writes each descriptor's range, integer type, default, unit and reason onto its
-//! field, keyed by the field's path, so the document states exactly what validation enforces
-//! and no bound is written twice. Request schemas are closed (`additionalProperties: false`,
-//! as the types deny unknown fields).
+//! spectrum and sensitivity requests, `study::limits`, `robot::limits`, and the modes
+//! query's): [`finish`] writes each descriptor's range, integer type, default, unit and reason
+//! onto its field, keyed by the field's path, so the document states exactly what validation
+//! enforces and no bound is written twice. Request schemas are closed
+//! (`additionalProperties: false`, as the types deny unknown fields).
 //!
-//! A new field of a request type is documented by its derive; a new numeric field gets its
-//! bounds by joining the limits table; a new route by its `#[utoipa::path]` and one
-//! `routes!` line in its module. `tests/all/server/openapi.rs` sends a request to every path of
-//! the document and validates each answer against the schema documented for its status.
+//! A limit whose path names no field of the document, or a patch whose place the document
+//! does not have, is a miss [`finish`] returns (and `document` refuses), never skipped. A new
+//! numeric field of a request gets its bounds by joining the limits table.
+//! `tests/all/server/openapi.rs` sends a request to every path of the document and validates
+//! each answer against the schema documented for its status.
+//!
+//! This module imports no route module: the routes import their error responses from
+//! [`super::error`], and only [`super::routes`] imports this one.
 
-use std::collections::BTreeMap;
-use std::sync::LazyLock;
-
-use axum::response::Response;
-use serde::Serialize;
 use serde_json::{Value, json};
-use utoipa::openapi::RefOr;
-use utoipa::openapi::response::{Response as ApiResponse, ResponseBuilder};
-use utoipa::{IntoResponses, OpenApi, ToSchema};
-use utoipa_axum::router::OpenApiRouter;
-use utoipa_axum::routes;
 
-use super::AppState;
-use super::download::{Format, json_response};
-use super::error::{AppError, ErrorBody};
 use super::reference::query_limits;
 use crate::limits::{FieldKind, FieldLimit};
-use crate::modal::ModalSimulationResult;
 use crate::robot::limits as robot_limits;
-use crate::robot::{DesignSimulation, LinkModes, ModeTable, SimulationResult};
-use crate::robustness::RobustnessResult;
-use crate::shaping::Output;
 use crate::shaping::limits;
-use crate::study::SweepResult;
-
-#[derive(OpenApi)]
-#[openapi(
-    info(
-        title = "cmdshape",
-        description = "Command shaping workbench: design shaped acceleration commands, their spectra and sensitivity, simulate the flexible-joint robot, sweep ρ, identify modes from a measured record. Errors are {\"error\": {\"code\", \"message\", \"field\"}}; simulations and sweeps are background jobs."
-    ),
-    components(schemas(Error, ErrorBody, Format, Output, DesignSimulation))
-)]
-struct ApiDoc;
-
-/// Every route of the server, each with its operation: [`super::router`] serves exactly
-/// these, and [`document`] documents exactly these.
-pub fn api() -> OpenApiRouter<AppState> {
-    OpenApiRouter::with_openapi(ApiDoc::openapi())
-        .merge(super::design::routes())
-        .merge(super::jobs::routes())
-        .merge(super::simulate::routes())
-        .merge(super::identify::routes())
-        .merge(super::calibrate::routes())
-        .merge(super::sweep::routes())
-        .merge(super::optimize::routes())
-        .merge(super::robustness::routes())
-        .merge(super::reference::routes())
-        .merge(super::pages::routes())
-        .routes(routes!(openapi))
-}
-
-/// This document.
-#[utoipa::path(get, path = "/api/openapi.json", tag = "reference",
-    responses((status = OK, description = "OpenAPI 3.1, JSON Schema 2020-12", body = Object)))]
-async fn openapi() -> Result<Response, AppError> {
-    json_response(axum::http::StatusCode::OK, document())
-}
-
-/// The whole document, built once.
-pub fn document() -> &'static Value {
-    static DOCUMENT: LazyLock<Value> = LazyLock::new(|| {
-        let (_, api) = api().split_for_parts();
-        let mut doc = serde_json::to_value(api).unwrap_or_else(|e| {
-            json!({ "openapi": "3.1.0", "info": { "title": "cmdshape", "description": e.to_string() } })
-        });
-        let misses = finish(&mut doc);
-        // A limit that names no field would be missing from the schema silently.
-        assert!(misses.is_empty(), "OpenAPI limits: {misses:?}");
-        doc
-    });
-    &DOCUMENT
-}
-
-/// A finished job's result: a simulation's (the robot's or a modal plant's) or a sweep's.
-#[derive(Serialize, ToSchema)]
-#[serde(untagged)]
-pub enum JobResult {
-    Simulation(Box<SimulationResult>),
-    ModalSimulation(Box<ModalSimulationResult>),
-    Sweep(Box<SweepResult>),
-    Optimize(Box<crate::optimize::OptimizeResult>),
-    Robustness(Box<RobustnessResult>),
-}
-
-/// What `GET /api/modes` answers: one θ2's modes, or a table.
-#[derive(Serialize, ToSchema)]
-#[serde(untagged)]
-pub enum ModesAnswer {
-    One(LinkModes),
-    Table(ModeTable),
-}
-
-/// The error envelope every 4xx and 5xx response carries.
-#[derive(Serialize, ToSchema)]
-pub struct Error {
-    pub error: ErrorBody,
-}
-
-/// The error responses of an operation, as the `*Errors` types below give them to
-/// `#[utoipa::path(responses(...))]`: each status with what it means, all with the
-/// [`Error`] envelope.
-fn errors(codes: &[u16]) -> BTreeMap<String, RefOr<ApiResponse>> {
-    codes
-        .iter()
-        .map(|&c| {
-            let description = match c {
-                400 => "malformed JSON, or not the expected shape",
-                403 => {
-                    "a Host or Origin the server does not answer (host_not_allowed, origin_not_allowed)"
-                }
-                404 => "no such job (job_not_found), or evicted (job_evicted); not_found elsewhere",
-                408 => "the body did not arrive within the body read timeout (body_timeout)",
-                409 => "the job has no result (job_not_finished, job_failed, job_cancelled)",
-                413 => "body over the limit (1 MiB; 16 MiB for /api/identify)",
-                415 => "not application/json (a missing Content-Type included)",
-                422 => {
-                    "a field out of range, unknown, missing or of the wrong type (field names it), or the request over the budget (over_budget)"
-                }
-                429 => "the job queue is full; see Retry-After",
-                500 => "internal error or panic (logged on the server)",
-                503 => "the computation passed the request timeout and was stopped (request_timeout), or the server is shutting down and takes no job (shutting_down)",
-                _ => "error",
-            };
-            let response = ResponseBuilder::new()
-                .description(description)
-                .content(
-                    "application/json",
-                    utoipa::openapi::ContentBuilder::new()
-                        .schema(Some(utoipa::openapi::Ref::from_schema_name("Error")))
-                        .build(),
-                )
-                .build();
-            (c.to_string(), RefOr::T(response))
-        })
-        .collect()
-}
-
-/// The errors of a synchronous computation (`POST /api/design` and its kind).
-pub struct ComputeErrors;
-impl IntoResponses for ComputeErrors {
-    fn responses() -> BTreeMap<String, RefOr<ApiResponse>> {
-        errors(&[400, 403, 408, 413, 415, 422, 500, 503])
-    }
-}
-
-/// The errors of a job's submission.
-pub struct SubmitErrors;
-impl IntoResponses for SubmitErrors {
-    fn responses() -> BTreeMap<String, RefOr<ApiResponse>> {
-        errors(&[400, 403, 408, 413, 415, 422, 429, 500, 503])
-    }
-}
-
-/// The errors of a job's URLs: no such job.
-pub struct JobErrors;
-impl IntoResponses for JobErrors {
-    fn responses() -> BTreeMap<String, RefOr<ApiResponse>> {
-        errors(&[403, 404])
-    }
-}
-
-/// The errors of a job's result: no such job, or no result.
-pub struct ResultErrors;
-impl IntoResponses for ResultErrors {
-    fn responses() -> BTreeMap<String, RefOr<ApiResponse>> {
-        errors(&[403, 404, 409, 422])
-    }
-}
-
-/// The errors of a GET with query parameters.
-pub struct QueryErrors;
-impl IntoResponses for QueryErrors {
-    fn responses() -> BTreeMap<String, RefOr<ApiResponse>> {
-        errors(&[403, 422, 500, 503])
-    }
-}
-
-/// The errors of a GET of a file: no such file.
-pub struct FileErrors;
-impl IntoResponses for FileErrors {
-    fn responses() -> BTreeMap<String, RefOr<ApiResponse>> {
-        errors(&[400, 403, 404])
-    }
-}
 
 /// What the derive cannot know, applied to the derived document: the limits tables, the
 /// relations between fields, axum's catch-all path syntax, and the JSON Schema dialect.
 ///
-/// Returns the limits that named no field (none, or the document is wrong: a test reads it).
-fn finish(doc: &mut Value) -> Vec<String> {
+/// Returns the misses: each limit that named no field, and each patch whose place the
+/// document lacks (none, or the document is wrong: `document` refuses it, and a test reads
+/// it).
+pub fn finish(doc: &mut Value) -> Vec<String> {
     let mut misses = Vec::new();
     doc["jsonSchemaDialect"] = json!("https://json-schema.org/draft/2020-12/schema");
-    doc["info"]["version"] = json!(super::VERSION);
+    doc["info"]["version"] = json!(super::pages::VERSION);
     // axum's catch-all `{*path}` is the template `{path}` in OpenAPI.
-    if let Some(paths) = doc["paths"].as_object_mut() {
-        let renamed: Vec<(String, Value)> = std::mem::take(paths)
-            .into_iter()
-            .map(|(k, v)| (k.replace("{*", "{"), v))
-            .collect();
-        paths.extend(renamed);
+    match place(doc, &["paths"]).map(Value::as_object_mut) {
+        Ok(Some(paths)) => {
+            let renamed: Vec<(String, Value)> = std::mem::take(paths)
+                .into_iter()
+                .map(|(k, v)| (k.replace("{*", "{"), v))
+                .collect();
+            paths.extend(renamed);
+        }
+        Ok(None) => misses.push("the document's paths are not an object".into()),
+        Err(m) => misses.push(m),
     }
     // The SSE data is a Job.
-    let events = &mut doc["paths"]["/api/jobs/{id}/events"]["get"]["responses"]["200"]["content"]["text/event-stream"];
-    events["x-event-data"] = json!({ "$ref": "#/components/schemas/Job" });
-    events["schema"]["description"] = json!("lines `data: {Job}` separated by blank lines");
-    modes_query_limits(&mut doc["paths"]["/api/modes"]["get"]["parameters"]);
+    let events = [
+        "paths",
+        "/api/jobs/{id}/events",
+        "get",
+        "responses",
+        "200",
+        "content",
+        "text/event-stream",
+    ];
+    match place(doc, &events) {
+        Ok(events) => {
+            events["x-event-data"] = json!({ "$ref": "#/components/schemas/Job" });
+            events["schema"]["description"] = json!("lines `data: {Job}` separated by blank lines");
+        }
+        Err(m) => misses.push(m),
+    }
+    misses.extend(
+        place(doc, &["paths", "/api/modes", "get", "parameters"])
+            .and_then(modes_query_limits)
+            .err(),
+    );
 
-    let schemas = &mut doc["components"]["schemas"];
+    let schemas = match place(doc, &["components", "schemas"]) {
+        Ok(schemas) => schemas,
+        Err(m) => return vec![m],
+    };
     // A posted PSD and a modal plant's trajectory have bounds of their own, but their types
     // are shared (an identification's PSD, the robot's trajectory): each gets its own copy.
-    own_copy(schemas, "ScoreRequest", "psd", "ScorePsd");
-    own_copy(
-        schemas,
-        "ModalSimulationRequest",
-        "trajectory",
-        "ModalTrajectory",
+    misses.extend(own_copy(schemas, "ScoreRequest", "psd", "ScorePsd").err());
+    misses.extend(
+        own_copy(
+            schemas,
+            "ModalSimulationRequest",
+            "trajectory",
+            "ModalTrajectory",
+        )
+        .err(),
     );
     for (root, table) in [
         ("Output", &limits::OUTPUT[..]),
@@ -260,22 +113,26 @@ fn finish(doc: &mut Value) -> Vec<String> {
             }
         }
     }
-    closed_targets(schemas);
+    misses.extend(closed_targets(schemas).err());
     // The robot table's lists are pairs, one element per motor.
     for section in ["RobotParams", "ControllerParams", "SimulationParams"] {
-        if let Some(props) = schemas[section]["properties"].as_object_mut() {
-            for (name, field) in props.iter_mut() {
-                let pair = robot_limits::FIELDS
-                    .iter()
-                    .any(|l| l.field.ends_with(&format!(".{name}[]")));
-                if pair {
-                    field["minItems"] = json!(2);
-                    field["maxItems"] = json!(2);
+        match place(schemas, &[section, "properties"]).map(Value::as_object_mut) {
+            Ok(Some(props)) => {
+                for (name, field) in props.iter_mut() {
+                    let pair = robot_limits::FIELDS
+                        .iter()
+                        .any(|l| l.field.ends_with(&format!(".{name}[]")));
+                    if pair {
+                        field["minItems"] = json!(2);
+                        field["maxItems"] = json!(2);
+                    }
                 }
             }
+            Ok(None) => misses.push(format!("{section}'s properties are not an object")),
+            Err(m) => misses.push(m),
         }
     }
-    design_relations(schemas);
+    misses.extend(design_relations(schemas).err());
     // As many accelerations as times.
     let accelerations = FieldLimit {
         field: "profile.a",
@@ -287,12 +144,27 @@ fn finish(doc: &mut Value) -> Vec<String> {
     misses.extend(apply_at(schemas, "SpectrumRequest", &limits::MODE).err());
     misses.extend(apply_at(schemas, "SpectrumRequest", &limits::WINDOW).err());
     // Exactly one of design and profile.
-    schemas["SpectrumRequest"]["oneOf"] =
-        json!([{ "required": ["design"] }, { "required": ["profile"] }]);
-    robustness_relations(schemas);
+    match place(schemas, &["SpectrumRequest"]) {
+        Ok(request) => {
+            request["oneOf"] = json!([{ "required": ["design"] }, { "required": ["profile"] }]);
+        }
+        Err(m) => misses.push(m),
+    }
+    misses.extend(robustness_relations(schemas).err());
     // Last: the routes' bodies copy requests with their limits applied.
-    design_route_request(doc);
+    misses.extend(design_route_request(doc).err());
     misses
+}
+
+/// The value at `keys` (object members, each of which must exist), or the miss that says
+/// which is not there: a patch never writes where the derived document has nothing.
+fn place<'a>(mut v: &'a mut Value, keys: &[&str]) -> Result<&'a mut Value, String> {
+    for (i, key) in keys.iter().enumerate() {
+        v = v
+            .get_mut(*key)
+            .ok_or_else(|| format!("the document has no `{}`", keys[..=i].join("/")))?;
+    }
+    Ok(v)
 }
 
 /// The limits of a table that a root's schema holds elsewhere: the spectrum options' table
@@ -305,9 +177,9 @@ fn elsewhere(root: &str, l: &FieldLimit) -> bool {
 
 /// A study's `uncertainty` is a map from robot field to its distribution: its size and
 /// names bound as an object's, and the spread's range by distribution (one form each).
-fn robustness_relations(schemas: &mut Value) {
+fn robustness_relations(schemas: &mut Value) -> Result<(), String> {
     use crate::robustness::{UncertainField, limits::*};
-    let map = &mut schemas["RobustnessRequest"]["properties"]["uncertainty"];
+    let map = place(schemas, &["RobustnessRequest", "properties", "uncertainty"])?;
     if let Some(m) = map.as_object_mut() {
         m.remove("minItems");
         m.remove("maxItems");
@@ -329,15 +201,15 @@ fn robustness_relations(schemas: &mut Value) {
         json!({ "properties": { "distribution": { "const": distribution }, "spread": spread } })
     })
     .collect();
-    schemas["Uncertainty"]["oneOf"] = json!(forms);
+    place(schemas, &["Uncertainty"])?["oneOf"] = json!(forms);
+    Ok(())
 }
 
 /// Point the field `field` of the component `root` at a copy, named `copy`, of the
 /// component it refers to, so limits applied through it stay its own.
-fn own_copy(schemas: &mut Value, root: &str, field: &str, copy: &str) {
-    let Some(shared) = schemas[root]["properties"].get(field).and_then(referenced) else {
-        return;
-    };
+fn own_copy(schemas: &mut Value, root: &str, field: &str, copy: &str) -> Result<(), String> {
+    let shared = referenced(place(schemas, &[root, "properties", field])?)
+        .ok_or_else(|| format!("{root}.{field} refers to no component"))?;
     schemas[copy] = schemas[&shared].clone();
     let old = json!(format!("#/components/schemas/{shared}"));
     let new = json!(format!("#/components/schemas/{copy}"));
@@ -349,56 +221,70 @@ fn own_copy(schemas: &mut Value, root: &str, field: &str, copy: &str) {
             form["$ref"] = new.clone();
         }
     }
+    Ok(())
 }
 
 /// A sweep's `target`: each kind closed (the enum denies unknown fields) with the bounds of
 /// its `value` from `study::limits::TARGET`.
-fn closed_targets(schemas: &mut Value) {
-    let Some(kinds) = schemas["Target"]["oneOf"].as_array_mut() else {
-        return;
-    };
+fn closed_targets(schemas: &mut Value) -> Result<(), String> {
+    let kinds = place(schemas, &["Target", "oneOf"])?
+        .as_array_mut()
+        .ok_or("Target's oneOf is not a list")?;
     for kind in kinds {
         kind["additionalProperties"] = json!(false);
         let name = kind["properties"]["kind"]["enum"][0]
             .as_str()
-            .unwrap_or_default();
+            .unwrap_or_default()
+            .to_string();
         if let Some((_, l)) = crate::study::limits::TARGET
             .iter()
             .find(|(k, _)| *k == name)
         {
-            apply_limit(&mut kind["properties"]["value"], l);
+            let value = place(kind, &["properties", "value"])
+                .map_err(|m| format!("target kind `{name}`: {m}"))?;
+            apply_limit(value, l);
         }
     }
+    Ok(())
 }
 
 /// `POST /api/design` takes a design request and, beside its fields, an `output` (what the
 /// JSON answer carries): `DesignRequest` is closed, so the route's body is its own schema,
 /// the request's properties and `output`.
-fn design_route_request(doc: &mut Value) {
-    let schemas = &mut doc["components"]["schemas"];
+fn design_route_request(doc: &mut Value) -> Result<(), String> {
+    let schemas = place(doc, &["components", "schemas"])?;
     // `output.simulation` is the robot's (the shaping core's `Output` knows no robot).
-    schemas["Output"]["properties"]["simulation"] = json!({
+    place(schemas, &["Output", "properties"])?["simulation"] = json!({
         "$ref": "#/components/schemas/DesignSimulation",
         "description": "simulate the move of the same solve on the robot (as POST /api/simulate, synchronously, within the budget's design_simulation_steps): the answer gains `simulation` (metrics, warnings, and the series asked for); JSON only",
     });
-    let mut route = schemas["DesignRequest"].clone();
+    let mut route = place(schemas, &["DesignRequest"])?.clone();
     route["properties"]["output"] = json!({ "$ref": "#/components/schemas/Output" });
     route["description"] = json!(
         "A design request, and optionally `output`: what the JSON answer carries (a CSV is always the whole table)"
     );
     schemas["DesignRouteRequest"] = route;
-    let body = &mut doc["paths"]["/api/design"]["post"]["requestBody"]["content"]["application/json"]
-        ["schema"];
-    *body = json!({ "$ref": "#/components/schemas/DesignRouteRequest" });
+    let body = [
+        "paths",
+        "/api/design",
+        "post",
+        "requestBody",
+        "content",
+        "application/json",
+        "schema",
+    ];
+    *place(doc, &body)? = json!({ "$ref": "#/components/schemas/DesignRouteRequest" });
+    Ok(())
 }
 
 /// The `GET /api/modes` query: angles and rows from `query_limits`, the gains from the
 /// controller's limits.
-fn modes_query_limits(parameters: &mut Value) {
-    let Some(parameters) = parameters.as_array_mut() else {
-        return;
-    };
-    for p in parameters {
+fn modes_query_limits(parameters: &mut Value) -> Result<(), String> {
+    let parameters = parameters
+        .as_array_mut()
+        .ok_or("the /api/modes parameters are not a list")?;
+    let mut found = 0;
+    for p in parameters.iter_mut() {
         let limit = match p["name"].as_str() {
             Some("from" | "to") => query_limits::THETA2,
             Some("points") => query_limits::POINTS,
@@ -412,6 +298,14 @@ fn modes_query_limits(parameters: &mut Value) {
             s.remove("description");
         }
         p["description"] = json!(format!("{what} {}", describe(&limit)).trim().to_string());
+        found += 1;
+    }
+    if found == 5 {
+        Ok(())
+    } else {
+        Err(format!(
+            "{found} of the 5 bounded /api/modes parameters (from, to, points, kp, kv) found"
+        ))
     }
 }
 
@@ -461,7 +355,7 @@ fn apply_at(schemas: &mut Value, root: &str, l: &FieldLimit) -> Result<(), Strin
         return miss();
     };
     if let Some(list) = referenced(field).filter(|r| r == "Modes") {
-        let Some(forms) = schemas[&list]["oneOf"].as_array_mut() else {
+        let Some(forms) = place(schemas, &[&list, "oneOf"])?.as_array_mut() else {
             return miss();
         };
         for form in forms {
@@ -471,19 +365,20 @@ fn apply_at(schemas: &mut Value, root: &str, l: &FieldLimit) -> Result<(), Strin
             } else {
                 form
             };
-            apply_to(list, l, depth);
+            apply_to(list, l, depth)?;
         }
         return Ok(());
     }
-    apply_to(&mut schemas[&component]["properties"][name], l, depth);
-    Ok(())
+    apply_to(place(schemas, &[&component, "properties", name])?, l, depth)
 }
 
 /// A list's elements (`depth` levels down), a list's length (unit `items`), a pair's
 /// elements, or a scalar.
-fn apply_to(field: &mut Value, l: &FieldLimit, depth: usize) {
+fn apply_to(field: &mut Value, l: &FieldLimit, depth: usize) -> Result<(), String> {
     if depth > 0 {
-        apply_to(&mut field["items"], l, depth - 1);
+        let items = place(field, &["items"])
+            .map_err(|_| format!("the limit of `{}` names a list that is not one", l.field))?;
+        return apply_to(items, l, depth - 1);
     } else if l.kind == FieldKind::Count {
         field["minItems"] = json!(l.min as u64);
         field["maxItems"] = json!(l.max as u64);
@@ -491,30 +386,33 @@ fn apply_to(field: &mut Value, l: &FieldLimit, depth: usize) {
     } else {
         apply_limit(field, l);
     }
+    Ok(())
 }
 
 /// Relations between the design request's fields, stated where JSON Schema can (segments
 /// even, per-segment lists as many as segments at most) and described where it cannot
 /// compare fields (grid_points ≥ 8 × harmonics, sample_rate × move_time ≤ 1.2e6).
-fn design_relations(schemas: &mut Value) {
+fn design_relations(schemas: &mut Value) -> Result<(), String> {
     use limits::*;
-    let props = &mut schemas["DesignRequest"]["properties"];
-    props["grid_points"]["description"] = json!(format!(
+    let props = place(schemas, &["DesignRequest", "properties"])?;
+    place(props, &["grid_points"])?["description"] = json!(format!(
         "{} (and at least {GRID_POINTS_PER_HARMONIC} × harmonics)",
         describe(&GRID_POINTS)
     ));
-    props["segments"]["multipleOf"] = json!(2);
-    props["sample_rate"]["description"] = json!(format!(
+    place(props, &["segments"])?["multipleOf"] = json!(2);
+    place(props, &["sample_rate"])?["description"] = json!(format!(
         "{} (and sample_rate × move_time ≤ {SAMPLES_MAX})",
         describe(&SAMPLE_RATE)
     ));
-    if let Some(forms) = schemas["Modes"]["oneOf"].as_array_mut() {
-        for form in forms.iter_mut().filter(|f| f["items"]["type"] == "array") {
-            form["minItems"] = json!(SEGMENTS.min as u64);
-            form["maxItems"] = json!(SEGMENTS.max as u64);
-            form["description"] = json!("one list per segment (versine fits)");
-        }
+    let forms = place(schemas, &["Modes", "oneOf"])?
+        .as_array_mut()
+        .ok_or("Modes' oneOf is not a list")?;
+    for form in forms.iter_mut().filter(|f| f["items"]["type"] == "array") {
+        form["minItems"] = json!(SEGMENTS.min as u64);
+        form["maxItems"] = json!(SEGMENTS.max as u64);
+        form["description"] = json!("one list per segment (versine fits)");
     }
+    Ok(())
 }
 
 /// The JSON Schema keywords of one field's limits: type, bounds, default, and a
@@ -576,4 +474,87 @@ fn describe(l: &FieldLimit) -> String {
         .map(|d| format!(", default {d}"))
         .unwrap_or_default();
     format!("{}{unit}{default}: {}", l.range(), l.reason)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn schemas() -> Value {
+        json!({
+            "Request": { "properties": {
+                "rate": { "type": "number" },
+                "list": { "type": "array", "items": { "type": "number" } },
+                "inner": { "$ref": "#/components/schemas/Inner" },
+            } },
+            "Inner": { "properties": { "gain": { "type": "number" } } },
+        })
+    }
+
+    #[test]
+    fn a_limit_that_names_no_field_is_a_miss_and_writes_nothing() {
+        let mut s = schemas();
+        let before = s.clone();
+        for (field, miss) in [
+            ("nope", "the limit of `nope` names no field of Request"),
+            (
+                "inner.nope",
+                "the limit of `inner.nope` names no field of Request",
+            ),
+            (
+                "nope.gain",
+                "the limit of `nope.gain` names no field of Request",
+            ),
+            (
+                "rate[]",
+                "the limit of `rate[]` names a list that is not one",
+            ),
+        ] {
+            let l = FieldLimit {
+                field,
+                ..limits::SAMPLE_RATE
+            };
+            assert_eq!(apply_at(&mut s, "Request", &l), Err(miss.to_string()));
+            assert_eq!(s, before, "{field}: a miss changed the schemas");
+        }
+        // What resolves is written: through a reference, and to a list's elements.
+        for field in ["inner.gain", "list[]", "rate"] {
+            let l = FieldLimit {
+                field,
+                ..limits::SAMPLE_RATE
+            };
+            assert_eq!(apply_at(&mut s, "Request", &l), Ok(()), "{field}");
+        }
+        let max = json!(limits::SAMPLE_RATE.max);
+        assert_eq!(s["Inner"]["properties"]["gain"]["maximum"], max);
+        assert_eq!(s["Request"]["properties"]["list"]["items"]["maximum"], max);
+        assert_eq!(s["Request"]["properties"]["rate"]["maximum"], max);
+    }
+
+    #[test]
+    fn a_patch_whose_place_is_missing_is_a_miss_and_creates_nothing() {
+        let mut s = schemas();
+        assert_eq!(
+            place(&mut s, &["Request", "properties", "gone"]).err(),
+            Some("the document has no `Request/properties/gone`".to_string())
+        );
+        assert_eq!(s, schemas());
+        // A document without any of the places `finish` patches: each is named, none made.
+        let mut doc = json!({ "paths": {}, "components": { "schemas": {} } });
+        let misses = finish(&mut doc);
+        for expected in [
+            "the document has no `paths//api/jobs/{id}/events`",
+            "the document has no `paths//api/modes`",
+            "the document has no `ScoreRequest`",
+            "the document has no `Target`",
+            "the document has no `DesignRequest`",
+        ] {
+            assert!(
+                misses.iter().any(|m| m == expected),
+                "{expected}: {misses:?}"
+            );
+        }
+        assert_eq!(doc["paths"], json!({}));
+        assert_eq!(doc["components"]["schemas"], json!({}));
+    }
 }

@@ -9,9 +9,9 @@ use utoipa_axum::routes;
 
 use super::AppState;
 use super::error::AppError;
+use super::error::SubmitErrors;
 use super::extract::ApiJson;
 use super::jobs::{JobKind, JobView, start};
-use super::openapi::SubmitErrors;
 use crate::optimize::{self, OptimizeError, OptimizeRequest};
 
 pub fn routes() -> OpenApiRouter<AppState> {

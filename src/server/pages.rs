@@ -21,8 +21,8 @@ use utoipa_axum::routes;
 use super::AppState;
 use super::download::json_response;
 use super::error::AppError;
+use super::error::FileErrors;
 use super::extract::ApiPath;
-use super::openapi::FileErrors;
 
 /// The crate version, shown on the page and by `/healthz`.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -13,11 +13,10 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
 use super::download::{Format, FormatQuery, json_response, negotiate, respond};
-use super::error::AppError;
+use super::error::{AppError, QueryErrors};
 use super::extract::ApiQuery;
 use super::guard::{Access, HttpLimits};
 use super::jobs::JobLimits;
-use super::openapi::{ModesAnswer, QueryErrors};
 use super::{AppState, Lane};
 use crate::budget::Budget;
 use crate::limits::FieldLimit;
@@ -81,6 +80,14 @@ struct ModesQuery {
     /// Kv of both motors.
     kv: Option<f64>,
     format: Option<Format>,
+}
+
+/// What `GET /api/modes` answers: one θ2's modes, or a table.
+#[derive(Serialize, utoipa::ToSchema)]
+#[serde(untagged)]
+pub enum ModesAnswer {
+    One(crate::robot::LinkModes),
+    Table(ModeTable),
 }
 
 /// The robot's link modes at θ2, or a table over θ2 (thesis Fig. 2.4).

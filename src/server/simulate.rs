@@ -13,9 +13,9 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
 use super::error::AppError;
+use super::error::SubmitErrors;
 use super::extract::{ApiJson, path_error};
 use super::jobs::{JobKind, JobView, Shaped, start};
-use super::openapi::SubmitErrors;
 use super::{AppState, Lane};
 use crate::modal;
 use crate::plant::Simulation;

@@ -8,9 +8,9 @@ use utoipa_axum::routes;
 
 use super::AppState;
 use super::error::AppError;
+use super::error::SubmitErrors;
 use super::extract::ApiJson;
 use super::jobs::{JobKind, JobView, start};
-use super::openapi::SubmitErrors;
 use crate::study::{self, SweepError, SweepRequest};
 
 pub fn routes() -> OpenApiRouter<AppState> {

@@ -24,10 +24,13 @@ use utoipa_axum::routes;
 
 use super::AppState;
 use super::download::{FormatQuery, json_bytes, negotiate, raw_response};
-use super::error::{AppError, ErrorBody};
+use super::error::{AppError, ErrorBody, JobErrors, ResultErrors};
 use super::extract::{ApiPath, ApiQuery};
-use super::openapi::{JobErrors, JobResult, ResultErrors};
+use crate::modal::ModalSimulationResult;
 use crate::progress::Progress;
+use crate::robot::SimulationResult;
+use crate::robustness::RobustnessResult;
+use crate::study::SweepResult;
 use crate::table::Tabular;
 
 pub mod registry;
@@ -71,6 +74,17 @@ impl From<AppError> for JobFailure {
             internal: e.internal,
         }
     }
+}
+
+/// A finished job's result: a simulation's (the robot's or a modal plant's) or a sweep's.
+#[derive(Serialize, utoipa::ToSchema)]
+#[serde(untagged)]
+pub enum JobResult {
+    Simulation(Box<SimulationResult>),
+    ModalSimulation(Box<ModalSimulationResult>),
+    Sweep(Box<SweepResult>),
+    Optimize(Box<crate::optimize::OptimizeResult>),
+    Robustness(Box<RobustnessResult>),
 }
 
 /// What `GET /api/jobs/{id}` returns (the result only when done).
