@@ -22,4 +22,5 @@ mod pages;
 mod registry;
 mod robot;
 mod robustness;
+mod segment_modes;
 mod tcp;
