@@ -9,9 +9,9 @@ use utoipa_axum::routes;
 
 use super::AppState;
 use super::error::AppError;
+use super::error::SubmitErrors;
 use super::extract::ApiJson;
-use super::jobs::{JobKind, JobView, accepted};
-use super::openapi::SubmitErrors;
+use super::jobs::{JobKind, JobView, start};
 use crate::optimize::{self, OptimizeError, OptimizeRequest};
 
 pub fn routes() -> OpenApiRouter<AppState> {
@@ -46,8 +46,7 @@ async fn start_optimize(
     req.validate()?;
     state.config.budget.check_design(&req.design, "design")?;
     state.config.budget.check_optimize(&req)?;
-    let id = state.jobs.submit(JobKind::Optimize, move |progress| {
+    start(&state.jobs, JobKind::Optimize, move |progress| {
         Ok(optimize::optimize(&req, progress)?)
-    })?;
-    accepted(&state.jobs, &id)
+    })
 }

@@ -12,9 +12,9 @@ use utoipa_axum::routes;
 
 use super::AppState;
 use super::error::AppError;
+use super::error::SubmitErrors;
 use super::extract::ApiJson;
-use super::jobs::{JobKind, JobView, accepted};
-use super::openapi::SubmitErrors;
+use super::jobs::{JobKind, JobView, start};
 use crate::robustness::{self, RobustnessError, RobustnessRequest};
 
 pub fn routes() -> OpenApiRouter<AppState> {
@@ -54,8 +54,7 @@ async fn start_robustness(
         .config
         .budget
         .check_robustness(&req, req.samples as u64)?;
-    let id = state.jobs.submit(JobKind::Robustness, move |progress| {
+    start(&state.jobs, JobKind::Robustness, move |progress| {
         Ok(robustness::run(&req, progress)?)
-    })?;
-    accepted(&state.jobs, &id)
+    })
 }

@@ -13,9 +13,9 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
 use super::error::AppError;
+use super::error::SubmitErrors;
 use super::extract::{ApiJson, path_error};
-use super::jobs::{JobKind, JobView, Shaped, accepted};
-use super::openapi::SubmitErrors;
+use super::jobs::{JobKind, JobView, Shaped, start};
 use super::{AppState, Lane};
 use crate::modal;
 use crate::plant::Simulation;
@@ -88,8 +88,7 @@ async fn start_simulation(
                     Ok(Shaped { whole, view })
                 })
                 .await?;
-            let id = state.jobs.submit(JobKind::Simulate, move |_| Ok(result))?;
-            return accepted(&state.jobs, &id);
+            return start(&state.jobs, JobKind::Simulate, move |_| Ok(result));
         }
         Simulation::Robot(req) => *req,
     };
@@ -112,10 +111,9 @@ async fn start_simulation(
             })
             .await?;
     }
-    let id = state.jobs.submit(JobKind::Simulate, move |progress| {
+    start(&state.jobs, JobKind::Simulate, move |progress| {
         let whole = robot::simulate_with(&req, progress)?;
         let view = (!req.output.is_whole()).then(|| whole.shaped(&req.output));
         Ok(Shaped { whole, view })
-    })?;
-    accepted(&state.jobs, &id)
+    })
 }

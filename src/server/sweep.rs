@@ -8,9 +8,9 @@ use utoipa_axum::routes;
 
 use super::AppState;
 use super::error::AppError;
+use super::error::SubmitErrors;
 use super::extract::ApiJson;
-use super::jobs::{JobKind, JobView, accepted};
-use super::openapi::SubmitErrors;
+use super::jobs::{JobKind, JobView, start};
 use crate::study::{self, SweepError, SweepRequest};
 
 pub fn routes() -> OpenApiRouter<AppState> {
@@ -42,8 +42,7 @@ async fn start_sweep(
     req.validate()?;
     state.config.budget.check_sweep(&req)?;
     // The study reports into the job's progress and stops on its cancel.
-    let id = state.jobs.submit(JobKind::Sweep, move |progress| {
+    start(&state.jobs, JobKind::Sweep, move |progress| {
         Ok(study::run(&req, progress)?)
-    })?;
-    accepted(&state.jobs, &id)
+    })
 }
