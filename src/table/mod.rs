@@ -4,9 +4,9 @@
 //!
 //! A CSV file has one header row whose column names carry their unit (`time_s`,
 //! `motor1_acceleration_rad_s2`), numbers in the shortest form that reads back to the same
-//! `f64` (ryu), text quoted as RFC 4180 asks where needed, and no NaN: a non-finite number
-//! anywhere, in a table or in a JSON value, is a [`TableError::NonFinite`] that names where,
-//! never a silent `null` or `NaN` cell.
+//! `f64` (ryu), text quoted as RFC 4180 asks where needed (the `csv` crate's writer), and no
+//! NaN: a non-finite number anywhere, in a table or in a JSON value, is a
+//! [`TableError::NonFinite`] that names where, never a silent `null` or `NaN` cell.
 
 use std::io;
 
@@ -127,33 +127,30 @@ impl Table {
         Ok(())
     }
 
-    /// Write the table as CSV, header row first. [`Table::check`] it first: an unchecked
-    /// table with a short column panics, one with a NaN writes it.
+    /// Write the table as CSV (the `csv` crate: `\n` after each row, a field quoted only
+    /// where RFC 4180 needs it), header row first, numbers in ryu's shortest form.
+    /// [`Table::check`] it first: an unchecked table with a short column panics, one with a
+    /// NaN writes it.
     pub fn write_csv(&self, out: &mut impl io::Write) -> io::Result<()> {
-        let header: Vec<String> = self.header.iter().map(|h| quote(h)).collect();
-        writeln!(out, "{}", header.join(","))?;
+        let mut w = csv::Writer::from_writer(out);
+        w.write_record(&self.header).map_err(into_io)?;
         let mut buf = ryu::Buffer::new();
-        let mut line = String::new();
         for r in 0..self.rows() {
-            line.clear();
-            for (i, c) in self.columns.iter().enumerate() {
-                if i > 0 {
-                    line.push(',');
-                }
-                match c {
-                    Column::Num(v) => line.push_str(buf.format_finite(v[r])),
-                    Column::OptNum(v) => {
-                        if let Some(x) = v[r] {
-                            line.push_str(buf.format_finite(x));
-                        }
-                    }
-                    Column::Text(v) => line.push_str(&quote(&v[r])),
-                }
+            for c in &self.columns {
+                let cell: &[u8] = match c {
+                    Column::Num(v) => buf.format_finite(v[r]).as_bytes(),
+                    Column::OptNum(v) => match v[r] {
+                        Some(x) => buf.format_finite(x).as_bytes(),
+                        None => b"",
+                    },
+                    Column::Text(v) => v[r].as_bytes(),
+                };
+                w.write_field(cell).map_err(into_io)?;
             }
-            line.push('\n');
-            out.write_all(line.as_bytes())?;
+            w.write_record(std::iter::empty::<&[u8]>())
+                .map_err(into_io)?;
         }
-        Ok(())
+        w.flush()
     }
 
     /// The CSV text of the table, checked.
@@ -165,12 +162,11 @@ impl Table {
     }
 }
 
-/// RFC 4180 quoting where needed.
-fn quote(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
+/// The I/O error inside a CSV error as it was (a client that left stays a `BrokenPipe`).
+fn into_io(e: csv::Error) -> io::Error {
+    match e.into_kind() {
+        csv::ErrorKind::Io(e) => e,
+        other => io::Error::other(format!("{other:?}")),
     }
 }
 
@@ -215,6 +211,50 @@ mod tests {
             .parse()
             .unwrap();
         assert_eq!(back, 1e-300);
+    }
+
+    #[test]
+    fn reads_back_through_a_csv_reader_cell_for_cell() {
+        let names = vec![
+            "plain".to_string(),
+            "a,b".into(),
+            "say \"hi\"".into(),
+            "two\nlines".into(),
+            "cr\rlf".into(),
+            String::new(),
+        ];
+        let xs = vec![
+            0.1,
+            -1e-300,
+            1.7976931348623157e308,
+            5e-324,
+            -0.0,
+            123456.789,
+        ];
+        let opt = vec![Some(2.5), None, Some(-3.0), None, Some(1e21), Some(0.0)];
+        let mut t = Table::new()
+            .text("label", names.clone())
+            .num("x_s", xs.clone());
+        t.push("y, m", Column::OptNum(opt.clone()));
+        let text = t.to_csv().unwrap();
+        let mut reader = csv::Reader::from_reader(text.as_slice());
+        assert_eq!(reader.headers().unwrap(), vec!["label", "x_s", "y, m"]);
+        let rows: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
+        assert_eq!(rows.len(), names.len());
+        for (r, row) in rows.iter().enumerate() {
+            assert_eq!(row[0], names[r]);
+            let x: f64 = row[1].parse().unwrap();
+            assert_eq!(x.to_bits(), xs[r].to_bits(), "row {r}");
+            let y = (!row[2].is_empty()).then(|| row[2].parse::<f64>().unwrap());
+            assert_eq!(y, opt[r], "row {r}");
+        }
+        // A row of one empty cell is written `""`, so that a reader does not skip it as a
+        // blank line.
+        let mut one = Table::new();
+        one.push("y", Column::OptNum(vec![None, Some(1.0)]));
+        assert_eq!(one.to_csv().unwrap(), b"y\n\"\"\n1.0\n");
+        let mut reader = csv::Reader::from_reader(&b"y\n\"\"\n1.0\n"[..]);
+        assert_eq!(reader.records().count(), 2);
     }
 
     #[test]
