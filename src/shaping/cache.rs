@@ -4,10 +4,17 @@
 //! always solve afresh; the methods here look the design up first. A hit is marked
 //! `solver.cached = true`, and its `solver.time_ms` is the time of the look-up, not of the
 //! solve that filled the entry.
+//!
+//! The entries are the least recently used (`lru`), keyed by a 64-bit hash of the request's
+//! JSON; a hit is taken only if the stored request equals the asked one, so a collision of
+//! two hashes costs a solve, never a wrong design.
 
-use std::collections::VecDeque;
+use std::hash::{DefaultHasher, Hash, Hasher};
+use std::num::NonZeroUsize;
 use std::sync::Mutex;
 use std::time::Instant;
+
+use lru::LruCache;
 
 use super::command::Shape;
 use super::design::{Solved, solve_with};
@@ -18,19 +25,19 @@ use super::{
 use crate::limits::Valid;
 use crate::progress::Progress;
 
-/// The last `capacity` designs, keyed by their request without the sampling rate (which
-/// changes no solve).
+/// The `capacity` most recently used designs, keyed by their request without the sampling
+/// rate (which changes no solve).
 #[derive(Debug)]
 pub struct DesignCache {
-    capacity: usize,
-    entries: Mutex<VecDeque<(String, Solved)>>,
+    entries: Mutex<LruCache<u64, (DesignRequest, Solved)>>,
 }
 
 impl DesignCache {
+    /// A cache of `capacity` designs (at least one).
     pub fn new(capacity: usize) -> Self {
+        let capacity = NonZeroUsize::new(capacity).unwrap_or(NonZeroUsize::MIN);
         DesignCache {
-            capacity: capacity.max(1),
-            entries: Mutex::new(VecDeque::with_capacity(capacity)),
+            entries: Mutex::new(LruCache::new(capacity)),
         }
     }
 
@@ -44,13 +51,13 @@ impl DesignCache {
         let start = Instant::now();
         let mut key_req = (*req).clone();
         key_req.sample_rate = 0.0;
-        let key = serde_json::to_string(&key_req).expect("a design request serialises");
+        let key = key_of(&key_req);
         let hit = self
             .entries
             .lock()
             .unwrap_or_else(|e| e.into_inner())
-            .iter()
-            .find(|(k, _)| *k == key)
+            .get(&key)
+            .filter(|(stored, _)| *stored == key_req)
             .map(|(_, s)| s.clone());
         if let Some(mut hit) = hit {
             hit.report.cached = true;
@@ -58,11 +65,10 @@ impl DesignCache {
             return Ok(hit);
         }
         let solved = solve_with(req, &[], progress)?;
-        let mut guard = self.entries.lock().unwrap_or_else(|e| e.into_inner());
-        if guard.len() == self.capacity {
-            guard.pop_front();
-        }
-        guard.push_back((key, solved.clone()));
+        self.entries
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .put(key, (key_req, solved.clone()));
         Ok(solved)
     }
 
@@ -138,6 +144,14 @@ impl DesignCache {
     }
 }
 
+/// The 64-bit hash of a request's JSON text (its fields in declaration order).
+fn key_of(req: &DesignRequest) -> u64 {
+    let text = serde_json::to_string(req).expect("a design request serialises");
+    let mut h = DefaultHasher::new();
+    text.hash(&mut h);
+    h.finish()
+}
+
 /// Solve a request, through `cache` when there is one.
 pub(crate) fn solve_in(
     req: Valid<&DesignRequest>,
@@ -172,5 +186,44 @@ impl Source<'_> {
             Source::Cache(c) => Ok(c.solve(req, progress)?.shape),
             Source::Solved(shape) => Ok((*shape).clone()),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shaping::{Basis, Method};
+
+    #[test]
+    fn a_hash_hit_for_another_request_is_solved_afresh() {
+        let cache = DesignCache::new(4);
+        let a = DesignRequest::benchmark(Basis::RampedSinusoid, Method::L1);
+        let mut b = a.clone();
+        b.rho = 0.05;
+        let progress = Progress::new();
+        let solved_a = cache.solve(Valid::new(&a).unwrap(), &progress).unwrap();
+        // Plant `a`'s design under `b`'s key, as a collision of the two hashes would (the
+        // keys are of the requests without their sampling rate).
+        let [mut key_a, mut key_b] = [a.clone(), b.clone()];
+        key_a.sample_rate = 0.0;
+        key_b.sample_rate = 0.0;
+        cache
+            .entries
+            .lock()
+            .unwrap()
+            .put(key_of(&key_b), (key_a, solved_a.clone()));
+        let got = cache.solve(Valid::new(&b).unwrap(), &progress).unwrap();
+        assert!(!got.report.cached);
+        let fresh = solve_with(Valid::new(&b).unwrap(), &[], &progress).unwrap();
+        assert_eq!(got.objective, fresh.objective);
+        assert_ne!(got.objective, solved_a.objective);
+        // The fresh solve took the slot: `b` now hits.
+        assert!(
+            cache
+                .solve(Valid::new(&b).unwrap(), &progress)
+                .unwrap()
+                .report
+                .cached
+        );
     }
 }

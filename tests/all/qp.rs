@@ -246,6 +246,29 @@ fn a_cached_design_is_marked_and_equals_a_fresh_solve() {
 }
 
 #[test]
+fn the_cache_keeps_its_capacity_and_evicts_the_least_recently_used() {
+    let cache = DesignCache::new(2);
+    let [a, b, c] = [0.01, 0.02, 0.03].map(|rho| req(Basis::RampedSinusoid, Method::L1, rho));
+    assert!(!cache.design(&a).unwrap().solver.cached);
+    assert!(!cache.design(&b).unwrap().solver.cached);
+    // Using `a` makes `b` the least recently used: `c` takes its place.
+    assert!(cache.design(&a).unwrap().solver.cached);
+    assert!(!cache.design(&c).unwrap().solver.cached);
+    assert!(cache.design(&a).unwrap().solver.cached);
+    assert!(cache.design(&c).unwrap().solver.cached);
+    // `b` was evicted: solved afresh (evicting `a`, now the least recently used).
+    assert!(!cache.design(&b).unwrap().solver.cached);
+    assert!(cache.design(&c).unwrap().solver.cached);
+    assert!(!cache.design(&a).unwrap().solver.cached);
+    // A capacity of zero holds one design.
+    let one = DesignCache::new(0);
+    assert!(!one.design(&a).unwrap().solver.cached);
+    assert!(one.design(&a).unwrap().solver.cached);
+    assert!(!one.design(&b).unwrap().solver.cached);
+    assert!(!one.design(&a).unwrap().solver.cached);
+}
+
+#[test]
 fn l1_past_its_largest_rho_is_refused_up_front_and_below_it_solves() {
     use cmdshape::limits::{FieldError, OutOfRange};
     use cmdshape::shaping::limits::L1_RHO_MAX;
