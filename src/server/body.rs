@@ -11,10 +11,10 @@
 //!   (503 `body_memory_full`, with `Retry-After`), so uploads held open cannot pin more
 //!   memory than that between them.
 //!
-//! tower-http's `RequestBodyTimeoutLayer` was the first choice, but its timeout is per
-//! frame and restarts with each one (a byte every 29 s passes a 30 s timeout for ever), and
-//! it counts no memory: hence this wrapper. The extractors map its failures through
-//! [`rejection`], whatever type of body they were reading.
+//! The deadline is tower-http's [`DeadlineBody`] (one timer for the whole body; its
+//! `TimeoutBody` restarts with each frame, so a byte every 29 s would pass a 30 s timeout for
+//! ever); the memory count is this wrapper's, as tower-http has none. The extractors map
+//! both failures through [`rejection`], whatever type of body they were reading.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -25,6 +25,7 @@ use axum::http::{Extensions, StatusCode};
 use axum::middleware::Next;
 use axum::response::Response;
 use futures_util::StreamExt;
+use tower_http::timeout::{DeadlineBody, TimeoutError};
 
 use super::AppState;
 use super::error::AppError;
@@ -65,13 +66,13 @@ impl Drop for Release {
 /// Middleware: the deadline and the memory count of the module docs on every body.
 pub async fn limit_bodies(State(state): State<AppState>, req: Request, next: Next) -> Response {
     let limits = state.config.http;
-    let deadline = tokio::time::Instant::now() + limits.body_read_timeout;
     let watch = Arc::new(BodyWatch::default());
     let release = Release {
         memory: Arc::clone(&state.body_memory),
         watch: Arc::clone(&watch),
     };
     let (mut parts, body) = req.into_parts();
+    let body = Body::new(DeadlineBody::new(limits.body_read_timeout, body));
     parts.extensions.insert(Arc::clone(&watch));
     let memory = Arc::clone(&state.body_memory);
     let cap = limits.max_body_memory_bytes;
@@ -81,14 +82,14 @@ pub async fn limit_bodies(State(state): State<AppState>, req: Request, next: Nex
             if done {
                 return None;
             }
-            let next = match tokio::time::timeout_at(deadline, inner.next()).await {
-                Err(_) => {
+            let next = match inner.next().await {
+                None => None,
+                Some(Err(e)) if is_deadline(&e) => {
                     watch.timed_out.store(true, Ordering::Relaxed);
                     Some(Err(BodyFailure::Timeout))
                 }
-                Ok(None) => None,
-                Ok(Some(Err(e))) => Some(Err(BodyFailure::Read(e))),
-                Ok(Some(Ok(chunk))) => Some(count(&memory, &watch, cap, chunk)),
+                Some(Err(e)) => Some(Err(BodyFailure::Read(e))),
+                Some(Ok(chunk)) => Some(count(&memory, &watch, cap, chunk)),
             };
             let failed = matches!(next, Some(Err(_)));
             next.map(|item| (item, (inner, watch, memory, failed)))
@@ -98,6 +99,11 @@ pub async fn limit_bodies(State(state): State<AppState>, req: Request, next: Nex
     let res = next.run(req).await;
     drop(release);
     res
+}
+
+/// Whether a body failed because its [`DeadlineBody`] ran out.
+fn is_deadline(e: &axum::Error) -> bool {
+    std::error::Error::source(e).is_some_and(|s| s.is::<TimeoutError>())
 }
 
 /// Count `chunk` against the cap, or refuse it.
