@@ -4,6 +4,11 @@
 //! failure into a missing number. [`first_non_finite`] walks the value with a serializer that
 //! writes nothing and reports the path of the first non-finite float, so a response is
 //! either all finite numbers or a 500 that says where it went wrong.
+//!
+//! Why a serializer of its own: serde_json's `Formatter` is never handed a non-finite float
+//! (its serializer writes `null` first), and `serde_path_to_error` (whose path format this
+//! follows) does not track a path through `Some`, a newtype struct or a newtype variant, so
+//! `solver.kkt.stationarity` would be reported as `solver.kkt`.
 
 use std::fmt;
 
@@ -328,5 +333,37 @@ mod tests {
             Some("inner[1].values[2]")
         );
         assert_eq!(first_non_finite(&f64::INFINITY).as_deref(), Some("."));
+    }
+
+    #[derive(Serialize)]
+    struct Newtype(Inner);
+
+    #[derive(Serialize)]
+    enum Kind {
+        Shared(Vec<f64>),
+        Pair { a: f64, b: Option<Newtype> },
+    }
+
+    #[test]
+    fn the_path_goes_through_options_newtypes_variants_and_maps() {
+        let kkt = Some(Newtype(Inner {
+            values: vec![0.0, f64::NEG_INFINITY],
+        }));
+        assert_eq!(first_non_finite(&kkt).as_deref(), Some("values[1]"));
+        let shared = vec![Kind::Shared(vec![1.0]), Kind::Shared(vec![2.0, f64::NAN])];
+        assert_eq!(first_non_finite(&shared).as_deref(), Some("[1].Shared[1]"));
+        let pair = Kind::Pair {
+            a: 1.0,
+            b: Some(Newtype(Inner {
+                values: vec![f32::NAN as f64],
+            })),
+        };
+        assert_eq!(first_non_finite(&pair).as_deref(), Some("b.values[0]"));
+        let map = std::collections::BTreeMap::from([("x", 1.0), ("y", f64::INFINITY)]);
+        assert_eq!(first_non_finite(&map).as_deref(), Some("y"));
+        let by_number = std::collections::BTreeMap::from([(1, f64::NAN)]);
+        assert_eq!(first_non_finite(&by_number).as_deref(), Some("<key>"));
+        assert_eq!(first_non_finite(&[f32::INFINITY]).as_deref(), Some("[0]"));
+        assert_eq!(first_non_finite(&Some(f64::MAX)), None);
     }
 }
