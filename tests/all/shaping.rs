@@ -2,13 +2,17 @@
 //! feasibility and optimality of the QPs, the thesis' central claim, comparators,
 //! trajectories, spectra, sensitivity, sweeps, and every kind of bad input.
 
+use cmdshape::limits::FieldError;
 use cmdshape::progress::Progress;
+use cmdshape::shaping::limits::DESIGN as DESIGN_LIMITS;
 use cmdshape::shaping::{
     Basis, DesignRequest, DesignResult, Method, Modes, QpSolver, SampledProfile,
     SensitivityRequest, ShapingError, SolverStatus, SpectrumRequest, basis, design, log_space,
     sensitivity, spectrum, sweep,
 };
 use nalgebra::Complex;
+use proptest::prelude::*;
+use std::sync::OnceLock;
 
 fn req(basis: Basis, method: Method, rho: f64) -> DesignRequest {
     let mut r = DesignRequest::benchmark(basis, method);
@@ -235,41 +239,98 @@ fn constrained_fits_are_feasible_on_fine_grids() {
     }
 }
 
+/// The benchmark's L1 optimum at ρ = 0, 0.01 and 1 with its objective recomputed
+/// independently, solved once for the properties below.
+fn l1_optima() -> &'static [(DesignRequest, DesignResult, f64)] {
+    static OPTIMA: OnceLock<Vec<(DesignRequest, DesignResult, f64)>> = OnceLock::new();
+    OPTIMA.get_or_init(|| {
+        [0.0, 0.01, 1.0]
+            .into_iter()
+            .map(|rho| {
+                let r = rs(Method::L1, rho);
+                let d = design(&r).unwrap();
+                let j0 = l1_objective(&r, &d.coefficients[0], &d.alphas);
+                (r, d, j0)
+            })
+            .collect()
+    })
+}
+
 #[test]
-fn qp_optima_cannot_be_improved_by_feasible_perturbations() {
-    let mut seed = 12345_u64;
-    let mut rand = move || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
-    for rho in [0.0, 0.01, 1.0] {
-        let r = rs(Method::L1, rho);
-        let d = design(&r).unwrap();
-        let b = &d.coefficients[0];
-        let j0 = l1_objective(&r, b, &d.alphas);
+fn qp_optima_report_the_objective_of_their_coefficients() {
+    for (r, d, j0) in l1_optima() {
+        let reported = d.objective.unwrap();
         assert!(
-            (j0 - d.objective.unwrap()).abs() < 1e-9,
-            "reported objective {j0}"
+            (j0 - reported).abs() < 1e-9,
+            "ρ={}: {j0} against {reported}",
+            r.rho
         );
-        for _ in 0..12 {
-            let eps = 1e-3 * b.iter().map(|x| x.abs()).fold(0.0, f64::max);
-            let mut p: Vec<f64> = b.iter().map(|x| x + eps * rand()).collect();
-            // Make it feasible: shrink until the grid peak is 1.
-            let tmp = DesignResult {
-                coefficients: vec![p.clone()],
-                ..d.clone()
-            };
-            let peak = grid_peak(&tmp, r.grid_points);
-            if peak > 1.0 {
-                p.iter_mut().for_each(|x| *x /= peak);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// No feasible point near an L1 optimum is better: the coefficients moved by up to 1e-3
+    /// of the largest along a random direction, then scaled back onto the box |f| ≤ 1.
+    #[test]
+    fn qp_optima_cannot_be_improved_by_feasible_perturbations(
+        k in 0..3usize,
+        direction in proptest::collection::vec(-0.5..0.5f64, 60),
+    ) {
+        let (r, d, j0) = &l1_optima()[k];
+        let b = &d.coefficients[0];
+        prop_assert!(direction.len() >= b.len());
+        let eps = 1e-3 * b.iter().map(|x| x.abs()).fold(0.0, f64::max);
+        let mut p: Vec<f64> = b.iter().zip(&direction).map(|(x, u)| x + eps * u).collect();
+        let tmp = DesignResult {
+            coefficients: vec![p.clone()],
+            ..d.clone()
+        };
+        let peak = grid_peak(&tmp, r.grid_points);
+        if peak > 1.0 {
+            p.iter_mut().for_each(|x| *x /= peak);
+        }
+        let j = l1_objective(r, &p, &d.alphas);
+        prop_assert!(j >= j0 - 1e-9, "ρ={}: perturbation lowered the objective {j} < {j0}", r.rho);
+    }
+
+    /// Every scalar field of a design request, set outside the range its limits table
+    /// publishes (`GET /api/defaults`), is refused naming the field and that range.
+    #[test]
+    fn a_design_field_outside_its_published_range_is_refused_naming_it(
+        which in 0..DESIGN_LIMITS.len(),
+        above in any::<bool>(),
+        by in 1e-9..1.0f64,
+        steps in 1..1000u32,
+    ) {
+        let limit = &DESIGN_LIMITS[which];
+        let mut body = serde_json::to_value(rs(Method::ClosedForm, 0.01)).unwrap();
+        let Some(slot) = body.get_mut(limit.field).filter(|v| v.is_number()) else {
+            return Ok(());
+        };
+        let value = if limit.kind.is_integer() {
+            let steps = f64::from(steps);
+            let v = if above { limit.max + steps } else { limit.min - steps };
+            if v < 0.0 {
+                return Ok(()); // not a count at all: serde refuses it before the range check
             }
-            let j = l1_objective(&r, &p, &d.alphas);
-            assert!(
-                j >= j0 - 1e-9,
-                "ρ={rho}: perturbation lowered the objective {j} < {j0}"
-            );
+            serde_json::json!(v as u64)
+        } else if above {
+            serde_json::json!(limit.max + by * limit.max.abs().max(1.0))
+        } else if limit.min_exclusive && steps % 2 == 0 {
+            serde_json::json!(limit.min)
+        } else {
+            serde_json::json!(limit.min - by * limit.min.abs().max(1.0))
+        };
+        *slot = value.clone();
+        let req: DesignRequest = serde_json::from_value(body).unwrap();
+        match design(&req) {
+            Err(ShapingError::Field(FieldError::OutOfRange(e))) => {
+                prop_assert_eq!(&e.field, limit.field);
+                prop_assert_eq!(e.expected, limit.expected());
+            }
+            other => prop_assert!(false, "{} = {value}: {other:?}", limit.field),
         }
     }
 }
