@@ -1234,9 +1234,22 @@ fn linear_residual(design: &DesignRequest, omega: f64) -> f64 {
     re.hypot(im) / d / omega
 }
 
+/// Where `got` is not the figure docs/validation.md prints as `printed` (`0.211`, `1.21e-2`):
+/// farther than half a unit of its last printed digit, so the docs' tables cannot drift from
+/// the code.
+fn not_as_printed(what: &str, got: f64, printed: &str) -> Option<String> {
+    let (mantissa, exponent) = printed.split_once('e').unwrap_or((printed, "0"));
+    let decimals = mantissa.split_once('.').map_or(0, |(_, f)| f.len()) as i32;
+    let exponent: i32 = exponent.parse().unwrap();
+    let half = 0.5 * 10f64.powi(exponent - decimals);
+    let want: f64 = printed.parse().unwrap();
+    ((got - want).abs() > half * (1.0 + 1e-9))
+        .then(|| format!("{what}: simulated {got}, docs/validation.md prints {printed}"))
+}
+
 /// docs/validation.md: the thesis' experiments (Table 4.2, §4.4; Fig. 4.3) simulated with the
 /// defaults, printed as the docs' tables (`cargo test --test all robot::thesis_experiments --
-/// --nocapture`), and the orderings the docs claim.
+/// --nocapture`), each figure asserted as the docs print it, and the orderings the docs claim.
 #[test]
 fn thesis_experiments() {
     let robot = RobotParams::default();
@@ -1306,8 +1319,58 @@ fn thesis_experiments() {
          | design | rho | Gamma | peak accel (rad/s^2) | a_rv (m/s^2) | delta_xy (m) | t_s (s) | peak torque (N m) | saturated (s) | |A|/w at {:.2} / {:.2} rad/s (end config) | at 3.79 / 15.3 (design) | thesis a_rv | thesis delta | thesis t_s | thesis peak |",
         end[0], end[1]
     );
+    // docs/validation.md §3, row by row: ρ, Γ, peak accel, a_rv, Δxy, t_s ("-": not settled
+    // in the window), peak torque, |A|/ω at the end configuration's and at the design modes.
+    let printed: [[&str; 11]; 10] = [
+        [
+            "1.5", "3.549", "75.59", "0.211", "0.0078", "0.564", "0.163", "1.21e-2", "2.3e-5",
+            "8.2e-3", "6.7e-4",
+        ],
+        [
+            "4.02", "3.480", "72.67", "0.417", "0.0202", "1.670", "0.214", "6.67e-3", "8.8e-5",
+            "7.1e-3", "1.0e-3",
+        ],
+        [
+            "16", "4.996", "149.76", "0.390", "0.0186", "1.675", "0.269", "7.23e-3", "1.5e-4",
+            "6.2e-3", "1.0e-3",
+        ],
+        [
+            "61.5", "5.050", "153.05", "0.509", "0.0232", "1.677", "0.344", "5.85e-3", "1.6e-4",
+            "9.2e-3", "5.3e-4",
+        ],
+        [
+            "56", "5.696", "194.63", "0.428", "0.0221", "1.667", "0.331", "6.34e-3", "1.8e-4",
+            "8.4e-3", "1.0e-3",
+        ],
+        [
+            "2.54", "3.400", "69.37", "0.379", "0.0177", "1.673", "0.201", "7.27e-3", "6.6e-5",
+            "5.7e-3", "9.6e-4",
+        ],
+        [
+            "900", "11.519", "796.14", "0.522", "0.0220", "1.658", "1.159", "5.88e-3", "1.7e-4",
+            "9.2e-3", "7.5e-4",
+        ],
+        [
+            "29.9", "4.340", "113.04", "0.491", "0.0229", "1.670", "0.264", "5.89e-3", "1.6e-4",
+            "9.1e-3", "7.6e-4",
+        ],
+        [
+            "-", "1", "6.00", "2.531", "0.1793", "-", "0.243", "2.15e-1", "8.1e-3", "2.5e-1",
+            "1.6e-2",
+        ],
+        [
+            "-", "1.443", "8.66", "2.851", "0.2169", "-", "0.280", "2.68e-1", "5.6e-3", "3.1e-1",
+            "8.9e-4",
+        ],
+    ];
+    let mut off = Vec::new();
+    let mut as_printed = |what: &str, got: f64, printed: &str| {
+        off.extend(not_as_printed(what, got, printed));
+    };
+    as_printed("end configuration, first mode", end[0], "3.96");
+    as_printed("end configuration, second mode", end[1], "13.92");
     let mut sim = Vec::new();
-    for (label, design, thesis) in &rows {
+    for ((label, design, thesis), printed) in rows.iter().zip(&printed) {
         let summary = cmdshape::shaping::summarize(design).unwrap();
         let r = simulate(&SimulationRequest::from_design(design.clone())).unwrap();
         let m = r.metrics;
@@ -1344,6 +1407,35 @@ fn thesis_experiments() {
             thesis[2],
             thesis[3],
         );
+        let figures = [
+            design.rho,
+            summary.gamma,
+            peak_accel,
+            m.a_rv,
+            m.delta_xy,
+            m.settling_time,
+            m.peak_torque[0].max(m.peak_torque[1]),
+            lin_end[0],
+            lin_end[1],
+            lin_design[0],
+            lin_design[1],
+        ];
+        for (k, (&got, want)) in figures.iter().zip(printed).enumerate() {
+            match (k, *want) {
+                (0, "-") => {}
+                (5, "-") => assert!(!m.settled, "{label} settled at {}", m.settling_time),
+                _ => as_printed(&format!("Table 4.2 {label}, column {k}"), got, want),
+            }
+        }
+        assert_eq!(m.saturated_time, [0.0, 0.0], "{label}");
+        // The closed forms' peak accelerations are the thesis' to its last digit.
+        if design.method == Method::ClosedForm {
+            let unit = if thesis[3] < 100.0 { 0.01 } else { 0.1 };
+            assert!(
+                (peak_accel - thesis[3]).abs() <= unit,
+                "{label}: {peak_accel}"
+            );
+        }
         sim.push((label.clone(), summary.gamma, m, lin_end));
     }
 
@@ -1391,7 +1483,31 @@ fn thesis_experiments() {
             out[1].settling_time,
             out[1].saturated_time[0].max(out[1].saturated_time[1]),
         );
-        fig.push((rho, out));
+        fig.push((rho, gamma, out));
+    }
+    // docs/validation.md §5: Γ, then a_rv, t_s and saturated time for no_coulomb and mismatch.
+    let printed_fig: [[&str; 7]; 6] = [
+        ["1.78", "0.538", "3.009", "0", "0.538", "3.009", "0"],
+        ["3.21", "0.286", "1.393", "0", "0.289", "1.395", "0"],
+        ["4.78", "0.351", "0.920", "0", "0.345", "0.920", "0"],
+        ["6.25", "0.506", "1.669", "0", "0.505", "1.667", "0"],
+        ["11.95", "0.520", "1.662", "0", "0.515", "1.660", "0"],
+        [
+            "29.38", "24.94", "2.724", "0.416", "25.05", "2.739", "0.422",
+        ],
+    ];
+    for ((rho, gamma, out), printed) in fig.iter().zip(&printed_fig) {
+        as_printed(&format!("Fig. 4.3 ρ {rho}, Γ"), *gamma, printed[0]);
+        for (model, m) in out.iter().enumerate() {
+            let what = format!("Fig. 4.3 ρ {rho} model {model}");
+            let saturated = m.saturated_time[0].max(m.saturated_time[1]);
+            as_printed(&what, m.a_rv, printed[1 + 3 * model]);
+            as_printed(&what, m.settling_time, printed[2 + 3 * model]);
+            match printed[3 + 3 * model] {
+                "0" => assert_eq!(saturated, 0.0, "{what}"),
+                p => as_printed(&what, saturated, p),
+            }
+        }
     }
 
     // The ranking in the linear regime: the same designs on a 1 % move (0.012 rad, where
@@ -1417,6 +1533,19 @@ fn thesis_experiments() {
         println!("| {label} | {small:.5} | {full:.4} | {:.0} |", full / small);
         linear.push((small, full));
     }
+    // docs/validation.md §4: a_rv of the 1 % move and of the full move.
+    let printed_linear = [
+        ["0.00451", "0.3141"],
+        ["0.00121", "1.0424"],
+        ["0.00143", "0.9294"],
+        ["0.00104", "0.8731"],
+    ];
+    for ((small, full), printed) in linear.iter().zip(&printed_linear) {
+        as_printed("linear regime, 1 % move", *small, printed[0]);
+        as_printed("linear regime, full move", *full, printed[1]);
+    }
+
+    assert!(off.is_empty(), "{off:#?}");
 
     let a_rv = |label: &str| sim.iter().find(|r| r.0 == label).unwrap().2.a_rv;
     let delta = |label: &str| sim.iter().find(|r| r.0 == label).unwrap().2.delta_xy;
@@ -1437,16 +1566,16 @@ fn thesis_experiments() {
     assert!(linear[1].1 > 2.0 * linear[0].1, "{linear:?}");
     // Fig. 4.3: t_s improves with ρ at first; saturation at ρ = 1e4 ruins both metrics; but
     // between, a_rv rises with ρ (the thesis found it falling until saturation).
-    for (_, out) in &fig {
+    for (_, _, out) in &fig {
         assert!(out.iter().all(|m| m.a_rv.is_finite()));
     }
-    let no_coulomb = |i: usize| &fig[i].1[0];
+    let no_coulomb = |i: usize| &fig[i].2[0];
     assert!(no_coulomb(2).settling_time < no_coulomb(1).settling_time);
     assert!(no_coulomb(1).settling_time < no_coulomb(0).settling_time);
     assert!(no_coulomb(1).a_rv < no_coulomb(4).a_rv);
     assert_eq!(no_coulomb(4).saturated_time, [0.0, 0.0]);
     for model in 0..2 {
-        let (below, saturated) = (&fig[4].1[model], &fig[5].1[model]);
+        let (below, saturated) = (&fig[4].2[model], &fig[5].2[model]);
         assert!(saturated.saturated_time.iter().any(|&t| t > 0.0));
         assert!(saturated.a_rv > 10.0 * below.a_rv);
     }
