@@ -186,14 +186,17 @@ pub struct ModalSimulationParams {
     #[serde(default = "default_duration")]
     pub duration: f64,
     /// Which joint of the design (or motor of the trajectory) drives the plant; default 0.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::integral::deserialize")]
     pub axis: usize,
     /// |y| the response must stay within to count as settled, in the command's
     /// acceleration units; default 1 % of the command's peak |a|.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub settling_tolerance: Option<f64>,
     /// Keep every `decimation`-th sample in the series ([`limits::DECIMATION`]).
-    #[serde(default = "default_decimation")]
+    #[serde(
+        default = "default_decimation",
+        deserialize_with = "crate::integral::deserialize"
+    )]
     pub decimation: usize,
 }
 
@@ -259,7 +262,11 @@ pub struct ModalSimulationOutput {
     pub series: Option<Vec<ModalSeriesName>>,
     /// At most this many samples of each series, 2..=20001, evenly spaced over the kept ones
     /// with both ends (`shaping::thinned`); absent: every kept sample.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::integral::option"
+    )]
     pub points: Option<usize>,
 }
 

@@ -309,10 +309,13 @@ pub struct RobustnessRequest {
     #[cfg_attr(feature = "openapi", schema(value_type = BTreeMap<String, Uncertainty>))]
     pub uncertainty: Uncertainties,
     /// Monte-Carlo draws, 1..=10⁶.
-    #[serde(default = "defaults::samples")]
+    #[serde(
+        default = "defaults::samples",
+        deserialize_with = "crate::integral::deserialize"
+    )]
     pub samples: usize,
     /// Seed of the draws, 0..=2⁵³ − 1.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::integral::deserialize")]
     pub seed: u64,
     /// Return the per-sample table (`rows`) too.
     #[serde(default)]

@@ -134,7 +134,10 @@ pub struct SweepRequest {
     #[serde(default = "defaults::rho_max")]
     pub rho_max: f64,
     /// Log-spaced ρ values from rho_min to rho_max, 1..=500 (1: rho_min alone).
-    #[serde(default = "defaults::points")]
+    #[serde(
+        default = "defaults::points",
+        deserialize_with = "crate::integral::deserialize"
+    )]
     pub points: usize,
     /// Methods to sweep, 1..=8 distinct (default: the design's own).
     #[serde(default)]

@@ -76,7 +76,7 @@ pub struct FreeDecayOptions {
     pub start: Option<f64>,
     /// Most poles fitted (conjugate pairs count twice); default 2·peaks.max_modes + 4
     /// ([`limits::FREE_DECAY_ORDER`]). The fit keeps as many as stand above the noise.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::integral::option")]
     pub order: Option<usize>,
 }
 

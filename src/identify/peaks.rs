@@ -38,7 +38,7 @@ pub struct PeakOptions {
     #[serde(default)]
     pub threshold: Option<f64>,
     /// Most modes per channel ([`limits::MAX_MODES_PER_CHANNEL`]).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::integral::option")]
     pub max_modes: Option<usize>,
     /// Lowest frequency searched (Hz); default two bins above DC.
     #[serde(default)]

@@ -52,7 +52,7 @@ pub struct WelchOptions {
     /// Segment length n (samples), at most the record. Default: the power of two nearest
     /// one second of samples, halved until the record holds at least 4 segments (range:
     /// [`limits::SEGMENT`]).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::integral::option")]
     pub segment: Option<usize>,
     /// Overlap of consecutive segments, a fraction of the segment ([`limits::OVERLAP`]).
     #[serde(default)]

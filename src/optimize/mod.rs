@@ -69,7 +69,10 @@ pub struct OptimizeRequest {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub robust: Option<Robust>,
     /// Levenberg–Marquardt iterations, 1..=100.
-    #[serde(default = "defaults::max_iterations")]
+    #[serde(
+        default = "defaults::max_iterations",
+        deserialize_with = "crate::integral::deserialize"
+    )]
     pub max_iterations: usize,
 }
 

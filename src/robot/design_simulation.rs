@@ -44,7 +44,11 @@ pub struct DesignSimulation {
     pub series: Vec<SimulationSeries>,
     /// At most this many samples of each series, 2..=20001, as a simulation's
     /// `output.points`; absent: every kept sample.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::integral::option"
+    )]
     pub points: Option<usize>,
 }
 

@@ -139,6 +139,7 @@ pub struct ControllerParams {
     /// Quantize the four encoder readings to `encoder_counts` per revolution.
     pub quantization: bool,
     /// Encoder resolution (counts per revolution).
+    #[serde(deserialize_with = "crate::integral::deserialize")]
     pub encoder_counts: u32,
     /// Velocity feedback: `filtered` (hardware), `difference` or `exact`.
     pub velocity: VelocityEstimate,
@@ -148,6 +149,7 @@ pub struct ControllerParams {
     /// torque limit.
     pub dac: bool,
     /// DAC resolution (bits).
+    #[serde(deserialize_with = "crate::integral::deserialize")]
     pub dac_bits: u32,
     /// Clip the torque command at the motor limits.
     pub saturation: bool,
@@ -162,6 +164,7 @@ pub struct SimulationParams {
     /// the desired motion rests at its final position.
     pub duration: f64,
     /// Keep every `decimation`-th control sample in the time series (the metrics use all).
+    #[serde(deserialize_with = "crate::integral::deserialize")]
     pub decimation: u32,
     /// Largest RK4 step (s); each control period is split into ⌈period / step⌉ equal steps.
     pub step: f64,

@@ -78,7 +78,11 @@ pub struct SimulationOutput {
     pub series: Option<Vec<SimulationSeries>>,
     /// At most this many samples of each series, 2..=20001, evenly spaced over the kept ones
     /// with both ends (`shaping::thinned`); absent: every kept sample.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::integral::option"
+    )]
     pub points: Option<usize>,
 }
 

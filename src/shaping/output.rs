@@ -18,7 +18,11 @@ pub struct Output {
     /// The profile f* evaluated exactly at this many evenly spaced times over the move,
     /// t_k = k T / (N − 1), both ends included, 2..=20001: a curve to draw, independent of
     /// `sample_rate`. Absent: the profile at `sample_rate`, on the trajectory's times.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::integral::option"
+    )]
     pub profile_points: Option<usize>,
     /// Include the motor trajectories at `sample_rate` (default true); false leaves the
     /// member out of the report.
@@ -162,7 +166,10 @@ pub struct SpectrumOptions {
     #[serde(default = "spectrum::default_omega_max")]
     pub omega_max: f64,
     /// Frequencies from 0 to `omega_max`, 16..=20001.
-    #[serde(default = "spectrum::default_points")]
+    #[serde(
+        default = "spectrum::default_points",
+        deserialize_with = "crate::integral::deserialize"
+    )]
     pub points: usize,
     /// The series the spectrum carries, as [`SpectrumOutput::series`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -181,7 +188,10 @@ pub struct SensitivityOptions {
     #[serde(default = "sensitivity::default_ratio_max")]
     pub ratio_max: f64,
     /// Ratios in the range, 2..=2001.
-    #[serde(default = "sensitivity::default_points")]
+    #[serde(
+        default = "sensitivity::default_points",
+        deserialize_with = "crate::integral::deserialize"
+    )]
     pub points: usize,
     /// Damping ratios of the mode, each in [0, 0.9], 1..=8 of them.
     #[serde(default = "sensitivity::default_damping")]

@@ -214,7 +214,10 @@ pub struct DesignRequest {
     pub basis: Basis,
     pub method: Method,
     /// Number of harmonics L, 1..=60.
-    #[serde(default = "defaults::harmonics")]
+    #[serde(
+        default = "defaults::harmonics",
+        deserialize_with = "crate::integral::deserialize"
+    )]
     pub harmonics: usize,
     /// Weighting factor ρ of the frequency penalty, 0..=1e9.
     #[serde(default = "defaults::rho")]
@@ -229,13 +232,22 @@ pub struct DesignRequest {
     #[serde(default = "defaults::window")]
     pub window: f64,
     /// Penalised frequencies per window, 1..=101.
-    #[serde(default = "defaults::window_points")]
+    #[serde(
+        default = "defaults::window_points",
+        deserialize_with = "crate::integral::deserialize"
+    )]
     pub window_points: usize,
     /// Grid points N (per segment), 8L..=20000.
-    #[serde(default = "defaults::grid_points")]
+    #[serde(
+        default = "defaults::grid_points",
+        deserialize_with = "crate::integral::deserialize"
+    )]
     pub grid_points: usize,
     /// Versine segments n_seg, even, 2..=16.
-    #[serde(default = "defaults::segments")]
+    #[serde(
+        default = "defaults::segments",
+        deserialize_with = "crate::integral::deserialize"
+    )]
     pub segments: usize,
     /// Link displacement of each joint (rad); motor displacement = gear_ratio × this.
     #[serde(default = "defaults::displacement")]

@@ -24,7 +24,10 @@ pub struct SensitivityRequest {
     #[serde(default = "default_ratio_max")]
     pub ratio_max: f64,
     /// Ratios in the range, 2..=2001.
-    #[serde(default = "default_points")]
+    #[serde(
+        default = "default_points",
+        deserialize_with = "crate::integral::deserialize"
+    )]
     pub points: usize,
     /// Damping ratios of the mode, each in [0, 0.9], 1..=8 of them.
     #[serde(default = "default_damping")]

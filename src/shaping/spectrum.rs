@@ -37,7 +37,10 @@ pub struct SpectrumRequest {
     #[serde(default = "default_omega_max")]
     pub omega_max: f64,
     /// Frequencies from 0 to `omega_max`, 16..=20001.
-    #[serde(default = "default_points")]
+    #[serde(
+        default = "default_points",
+        deserialize_with = "crate::integral::deserialize"
+    )]
     pub points: usize,
     /// Windows for a sampled profile (rad/s; a design uses its own): default the benchmark's.
     #[serde(default)]
