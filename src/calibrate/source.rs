@@ -52,11 +52,7 @@ pub struct CalibratePsd {
     /// A raw record's sample rate N/(t_last − t_first) and Welch segment (samples).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sample_rate: Option<f64>,
-    #[serde(
-        default,
-        skip_serializing_if = "Option::is_none",
-        deserialize_with = "crate::integral::option"
-    )]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub segment: Option<usize>,
 }
 

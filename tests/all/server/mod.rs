@@ -15,6 +15,7 @@ mod errors;
 mod fuzz;
 mod guard;
 mod identify;
+mod integral;
 mod jobs;
 mod openapi;
 mod output;
