@@ -346,3 +346,17 @@ async fn a_seed_written_as_a_float_is_exact_up_to_its_limit() {
     );
     assert!(r.text().contains("0..=9007199254740991"), "{}", r.text());
 }
+
+/// A query string is text, not JSON: an integer parameter is written in digits.
+#[tokio::test]
+async fn an_integer_query_parameter_is_written_in_digits() {
+    let (app, _) = app();
+    let r = get(&app, "/api/modes?from=0&to=1&points=5").await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+    let r = get(&app, "/api/modes?from=0&to=1&points=5.0").await;
+    assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY, "{}", r.text());
+    assert_eq!(
+        r.error(),
+        ("invalid_parameter".to_string(), Some("points".to_string()))
+    );
+}
