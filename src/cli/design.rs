@@ -130,11 +130,19 @@ impl DesignFlags {
     }
 }
 
+/// A design request from JSON, an error naming the field at fault as the server's envelope
+/// names it (`harmonics: invalid type: …`).
+fn parse_request(text: &str) -> Result<DesignRequest, String> {
+    let mut de = serde_json::Deserializer::from_str(text);
+    let request = serde_path_to_error::deserialize(&mut de)
+        .map_err(|e| format!("design request: {}: {}", e.path(), e.inner()))?;
+    de.end().map_err(|e| format!("design request: {e}"))?;
+    Ok(request)
+}
+
 pub fn run(args: Args) -> ExitCode {
     let request = match &args.request {
-        Some(path) => read_input(path).and_then(|text| {
-            serde_json::from_str(&text).map_err(|e| format!("design request: {e}"))
-        }),
+        Some(path) => read_input(path).and_then(|text| parse_request(&text)),
         None => Ok(args.design.request()),
     };
     let result = request.and_then(|req| robot::design_answer(&req).map_err(|e| e.to_string()));

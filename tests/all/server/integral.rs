@@ -360,3 +360,59 @@ async fn an_integer_query_parameter_is_written_in_digits() {
         ("invalid_parameter".to_string(), Some("points".to_string()))
     );
 }
+
+/// `cmdshape design --request -` reads the same request type, so `12.0` is 12 there too.
+#[cfg(feature = "cli")]
+#[test]
+fn the_cli_reads_an_integral_number_as_the_integer() {
+    use std::io::Write;
+    use std::process::{Command, Stdio};
+    let run = |body: &str| {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_cmdshape"))
+            .args(["design", "--request", "-"])
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        child
+            .stdin
+            .take()
+            .unwrap()
+            .write_all(body.as_bytes())
+            .unwrap();
+        child.wait_with_output().unwrap()
+    };
+    let body = |h: &str| {
+        format!(
+            "{{\"basis\": \"ramped_sinusoid\", \"method\": \"closed_form\", \"harmonics\": {h}}}"
+        )
+    };
+    let answer = |h: &str| {
+        let out = run(&body(h));
+        assert!(
+            out.status.success(),
+            "{h}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        timeless(v)
+    };
+    // 12, not the default 20: one α per harmonic.
+    let plain = answer("12");
+    assert_eq!(
+        plain["alphas"].as_array().map(Vec::len),
+        Some(12),
+        "{plain}"
+    );
+    assert_eq!(answer("12.0"), plain);
+    assert_eq!(answer("1.2e1"), plain);
+    let out = run(&body("12.5"));
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("design request: harmonics: invalid type")
+            && err.contains("an integer in 0..="),
+        "{err}"
+    );
+}
