@@ -12,7 +12,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::shaping::{self, Basis, DesignRequest, Modes};
+use crate::shaping::{self, Basis, DesignRequest, Method, Modes};
 
 use super::error::RobotError;
 use super::modes::{move_modes, segment_mid_times};
@@ -59,8 +59,9 @@ pub struct ResolvedModes {
 }
 
 /// Fill `req.modes` from the robot if they are `"robot"` (and say how), else leave the
-/// request as it is and return `None`. The versine fits get one list per segment; the
-/// ramped sinusoid and the comparators, one list at the move's mid-time. Errors name the
+/// request as it is and return `None`. The versine fits (and given versine coefficients) get
+/// one list per segment; the ramped sinusoid and the comparators, one list at the move's
+/// mid-time. Errors name the
 /// design's fields (`modes`, `displacement`) or the robot's.
 pub fn resolve_segment_modes(
     req: &mut DesignRequest,
@@ -89,7 +90,8 @@ pub fn resolve_segment_modes(
             ),
         ));
     }
-    let per_segment = req.basis == Basis::Versine && req.method.is_fit();
+    let per_segment =
+        req.basis == Basis::Versine && (req.method.is_fit() || req.method == Method::Given);
     let segments = if per_segment { req.segments } else { 1 };
     let times = segment_mid_times(req.move_time, segments);
     // The bang-bang move's configurations start the fixed point (thesis eq. 3.13).
@@ -162,7 +164,7 @@ fn set_modes(req: &mut DesignRequest, lists: Vec<Vec<f64>>, per_segment: bool) {
 mod tests {
     use super::*;
     use crate::robot::{link_modes, move_modes};
-    use crate::shaping::{Method, ModesSource};
+    use crate::shaping::ModesSource;
 
     fn versine_l1() -> DesignRequest {
         DesignRequest {

@@ -736,11 +736,14 @@ impl DesignRequest {
         match &self.modes {
             Modes::Shared(m) => check_modes("modes", m)?,
             Modes::PerSegment(lists) => {
-                if self.basis != Basis::Versine || !self.method.is_fit() {
+                if self.basis != Basis::Versine
+                    || !(self.method.is_fit() || self.method == Method::Given)
+                {
                     return Err(ShapingError::Field(FieldError::Rule {
                         field: "modes".into(),
                         message: "expected a single list of modes: per-segment lists are for \
-                                  versine fits; got one list per segment"
+                                  versine fits (and their given coefficients); got one list per \
+                                  segment"
                             .into(),
                     }));
                 }

@@ -155,3 +155,30 @@ async fn a_route_that_cannot_take_robot_modes_names_the_field() {
     let r = post(&app, "/api/design", &versine(json!("robots"))).await;
     assert!(r.text().contains(r#"or \"robot\""#), "{}", r.text());
 }
+
+/// An optimisation starts from the modes its nominal robot resolves, and its reproducing
+/// `request` lists them (a versine's `given` coefficients keep one list per segment).
+#[tokio::test]
+async fn an_optimisation_starts_from_the_resolved_modes_and_lists_them() {
+    let (app, _) = app();
+    let (_, lists) = resolved(&app).await;
+    let body = json!({"design": versine(json!("robot")), "max_iterations": 1});
+    let id = start_job(&app, "/api/optimize", &body).await;
+    let last = wait_job(&app, &id, Duration::from_secs(120))
+        .await
+        .pop()
+        .unwrap();
+    assert_eq!(last["status"], "done", "{last}");
+    let result = &last["result"];
+    assert_eq!(result["request"]["modes"], lists);
+    assert_eq!(result["request"]["method"], "given");
+    let start = simulated_metrics(&app, versine(lists.clone())).await;
+    assert_eq!(result["start_metrics"]["a_rv"], start["a_rv"]);
+    // The reproducing request is accepted as it is and designs the optimised command.
+    let again = post(&app, "/api/design", &result["request"]).await;
+    assert_eq!(again.status, StatusCode::OK, "{}", again.text());
+    assert_eq!(
+        again.json()["coefficients"],
+        result["design"]["coefficients"]
+    );
+}
