@@ -133,7 +133,7 @@ pub fn fit_work(d: &DesignRequest) -> f64 {
     if matches!(d.method, Method::ConstrainedL2 | Method::L1) {
         // Modes "robot" solve the design up to this many times (docs/method.md §4.4).
         let designs = match d.modes {
-            Modes::FromRobot(_) => crate::robot::SEGMENT_MODES_MAX_ITERATIONS as f64,
+            Modes::FromRobot(_) => crate::robot::SEGMENT_MODES_MAX_DESIGNS as f64,
             _ => 1.0,
         };
         d.grid_points as f64 * d.harmonics as f64 * segments(d) * designs
@@ -173,7 +173,7 @@ impl Budget {
                 "{} × {} × segments (× {} designs with modes \"robot\")",
                 path(parent, "grid_points"),
                 path(parent, "harmonics"),
-                crate::robot::SEGMENT_MODES_MAX_ITERATIONS
+                crate::robot::SEGMENT_MODES_MAX_DESIGNS
             ),
             "fit work (grid × harmonics)",
         )

@@ -45,7 +45,7 @@ pub use params::{
     SimulationParams, VelocityEstimate, chosen_defaults, defaults,
 };
 pub use segment_modes::{
-    MAX_ITERATIONS as SEGMENT_MODES_MAX_ITERATIONS, ResolvedModes, SegmentModes, THETA2_TOLERANCE,
+    MAX_DESIGNS as SEGMENT_MODES_MAX_DESIGNS, ResolvedModes, SegmentModes, THETA2_TOLERANCE,
     resolve_segment_modes,
 };
 pub use simulate::{

@@ -21,9 +21,11 @@ use super::params::{ControllerParams, RobotParams};
 /// The fixed point stops once no segment's θ2 moves by more than this between two designs
 /// (rad): the link modes change by about 0.1 % per 0.01 rad of θ2 (thesis Fig. 2.4).
 pub const THETA2_TOLERANCE: f64 = 1e-6;
-/// The most designs the fixed point solves; the budgets count a design with `"modes":
-/// "robot"` as this many.
+/// The most designs the fixed point solves.
 pub const MAX_ITERATIONS: usize = 8;
+/// The most designs a request with `"modes": "robot"` costs: the fixed point's and the one
+/// the route then solves with the modes it found (what the budgets count it as).
+pub const MAX_DESIGNS: usize = MAX_ITERATIONS + 1;
 
 /// One segment's configuration and the modes the design took there.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -61,8 +63,7 @@ pub struct ResolvedModes {
 /// Fill `req.modes` from the robot if they are `"robot"` (and say how), else leave the
 /// request as it is and return `None`. The versine fits (and given versine coefficients) get
 /// one list per segment; the ramped sinusoid and the comparators, one list at the move's
-/// mid-time. Errors name the
-/// design's fields (`modes`, `displacement`) or the robot's.
+/// mid-time. Errors name the design's fields (`modes`, `displacement`) or the robot's.
 pub fn resolve_segment_modes(
     req: &mut DesignRequest,
     robot: &RobotParams,

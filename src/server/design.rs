@@ -33,9 +33,9 @@ pub fn validate_design(d: &DesignRequest, parent: &str) -> Result<(), AppError> 
 }
 
 /// Fill a design's modes `"robot"` from the robot at each segment's configuration
-/// (docs/method.md §4.4), errors named under `parent`. It solves up to
-/// [`robot::SEGMENT_MODES_MAX_ITERATIONS`] designs: call it on the blocking pool, with a
-/// robot and controller already checked.
+/// (docs/method.md §4.4), errors named under `parent`. With the design the route then
+/// solves, that is up to [`robot::SEGMENT_MODES_MAX_DESIGNS`] designs: call it on the
+/// blocking pool, with a robot and controller already checked.
 pub fn resolve_modes(
     d: &mut DesignRequest,
     parent: &str,

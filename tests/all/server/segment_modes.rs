@@ -182,3 +182,35 @@ async fn an_optimisation_starts_from_the_resolved_modes_and_lists_them() {
         result["design"]["coefficients"]
     );
 }
+
+/// The fit budget counts modes "robot" as the fixed point's designs and the answered one: a
+/// design inside the budget once is refused, by its grid, when it must be solved 9 times.
+#[tokio::test]
+async fn the_budget_counts_every_design_of_the_fixed_point() {
+    use cmdshape::budget::Budget;
+    use cmdshape::server::Config;
+    // The l1 benchmark versine: 2000 × 20 × 2 segments = 8e4 of fit work per design.
+    let work = 2000.0 * 20.0 * 2.0;
+    let (app, _) = app_with(Config {
+        budget: Budget {
+            fit_work: 2.0 * work,
+            ..Budget::default()
+        },
+        ..Config::default()
+    });
+    let listed = post(&app, "/api/design", &versine(json!([3.79, 15.3]))).await;
+    assert_eq!(listed.status, StatusCode::OK, "{}", listed.text());
+    let robot = post(&app, "/api/design", &versine(json!("robot"))).await;
+    assert_eq!(
+        robot.status,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "{}",
+        robot.text()
+    );
+    let (code, field) = robot.error();
+    assert_eq!(
+        (code.as_str(), field.as_deref()),
+        ("over_budget", Some("grid_points"))
+    );
+    assert!(robot.text().contains("9 designs"), "{}", robot.text());
+}
