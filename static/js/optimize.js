@@ -40,12 +40,14 @@ function patchOf(req) {
     basis: req.basis,
     harmonics: req.harmonics,
     move_time: req.move_time,
-    modes: req.modes,
     window: req.window,
     segments: req.segments,
     displacement: req.displacement,
   };
   if (typeof req.rho === "number") p.rho = req.rho;
+  // One list per segment came from modes "robot" (its box stays ticked, and fills them
+  // again): the modes field takes one flat list only.
+  if (!Array.isArray(req.modes?.[0])) p.modes = req.modes;
   return p;
 }
 
