@@ -132,6 +132,32 @@ impl Run {
         );
     }
 
+    /// Waits for the layout to settle after a resize: every canvas (the charts follow their
+    /// width from a ResizeObserver, in the frame of the change) and the viewport the same
+    /// over 5 animation frames in a row.
+    fn wait_layout_settled(&self, what: &str) {
+        let settled = self
+            .d
+            .exec_async(
+                "const done = arguments[arguments.length - 1];
+                 const snap = () => JSON.stringify([innerWidth, innerHeight,
+                   ...[...document.querySelectorAll('canvas')].map((c) => {
+                     const b = c.getBoundingClientRect(); return [b.width, b.height, b.top]; })]);
+                 let last = null, same = 0;
+                 const tick = () => {
+                   const s = snap();
+                   same = s === last ? same + 1 : 0;
+                   last = s;
+                   if (same >= 5) done(true); else requestAnimationFrame(tick);
+                 };
+                 requestAnimationFrame(tick);
+                 setTimeout(() => done(false), 10000);",
+                json!([]),
+            )
+            .expect("layout script");
+        assert_eq!(settled, json!(true), "the layout to settle: {what}");
+    }
+
     /// A checksum of the pixels of the first canvas in `#id` (of its PNG data URL).
     fn canvas_hash(&self, id: &str) -> u64 {
         self.js(&format!(
@@ -1228,8 +1254,16 @@ fn workbench_end_to_end_in_headless_chromium() {
     );
     let sweeps = "return [...document.querySelectorAll('#jobs li.job .jlabel')].filter(l => l.textContent.startsWith('ρ sweep')).length";
     let n_sweeps = run.js(sweeps);
+    // The click is seen to be handled, not waited out: the refusal it writes beside the
+    // field comes back after the field's text is cleared (a job's row would be added in the
+    // same handler, before it).
+    run.js("document.getElementById('err-sweep_min').textContent = ''; return 0");
     run.click("#run-sweep");
-    sleep(Duration::from_millis(200));
+    run.wait(
+        "Run sweep's refusal beside ρ min",
+        "return document.getElementById('err-sweep_min').textContent.includes('(0, 1e9]')",
+        10,
+    );
     assert_eq!(run.js(sweeps), n_sweeps, "no sweep started with ρ min = 0");
     println!("sweep_min = 0: {msg}");
     run.screenshot("bad-sweep-min");
@@ -1300,7 +1334,7 @@ fn workbench_end_to_end_in_headless_chromium() {
                                              return w.scrollWidth > w.clientWidth + 1; })() }";
     run.d.set_window_size(1024, 768).unwrap();
     run.js("window.scrollTo(0, 0); return 0");
-    sleep(Duration::from_millis(600)); // the charts follow their new widths
+    run.wait_layout_settled("1024×768");
     let lap = run.js(rects);
     let (w, h) = (lap["w"].as_f64().unwrap(), lap["h"].as_f64().unwrap());
     for el in ["slider", "profile", "spectrum"] {
@@ -1330,7 +1364,7 @@ fn workbench_end_to_end_in_headless_chromium() {
         "at 1024 px the comparison table fits its card: {lap}"
     );
     run.d.set_window_size(1366, 900).unwrap();
-    sleep(Duration::from_millis(600));
+    run.wait_layout_settled("1366×900");
     let wide = run.js(rects);
     assert_eq!(
         wide["overflow"],
@@ -1340,7 +1374,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     // ---- a phone, 400 px: the charts follow the ρ control; the table says it scrolls
     run.d.set_window_size(400, 900).unwrap();
     run.js("window.scrollTo(0, 0); return 0");
-    sleep(Duration::from_millis(600));
+    run.wait_layout_settled("400×900");
     let phone = run.js(rects);
     let gap =
         phone["profile"]["top"].as_f64().unwrap() - phone["slider"]["bottom"].as_f64().unwrap();
