@@ -12,7 +12,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::shaping::{self, Basis, DesignRequest, Modes};
+use crate::shaping::{self, Basis, DesignRequest, Method, Modes};
 
 use super::error::RobotError;
 use super::modes::{move_modes, segment_mid_times};
@@ -21,9 +21,11 @@ use super::params::{ControllerParams, RobotParams};
 /// The fixed point stops once no segment's θ2 moves by more than this between two designs
 /// (rad): the link modes change by about 0.1 % per 0.01 rad of θ2 (thesis Fig. 2.4).
 pub const THETA2_TOLERANCE: f64 = 1e-6;
-/// The most designs the fixed point solves; the budgets count a design with `"modes":
-/// "robot"` as this many.
+/// The most designs the fixed point solves.
 pub const MAX_ITERATIONS: usize = 8;
+/// The most designs a request with `"modes": "robot"` costs: the fixed point's and the one
+/// the route then solves with the modes it found (what the budgets count it as).
+pub const MAX_DESIGNS: usize = MAX_ITERATIONS + 1;
 
 /// One segment's configuration and the modes the design took there.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -59,9 +61,9 @@ pub struct ResolvedModes {
 }
 
 /// Fill `req.modes` from the robot if they are `"robot"` (and say how), else leave the
-/// request as it is and return `None`. The versine fits get one list per segment; the
-/// ramped sinusoid and the comparators, one list at the move's mid-time. Errors name the
-/// design's fields (`modes`, `displacement`) or the robot's.
+/// request as it is and return `None`. The versine fits (and given versine coefficients) get
+/// one list per segment; the ramped sinusoid and the comparators, one list at the move's
+/// mid-time. Errors name the design's fields (`modes`, `displacement`) or the robot's.
 pub fn resolve_segment_modes(
     req: &mut DesignRequest,
     robot: &RobotParams,
@@ -89,7 +91,8 @@ pub fn resolve_segment_modes(
             ),
         ));
     }
-    let per_segment = req.basis == Basis::Versine && req.method.is_fit();
+    let per_segment =
+        req.basis == Basis::Versine && (req.method.is_fit() || req.method == Method::Given);
     let segments = if per_segment { req.segments } else { 1 };
     let times = segment_mid_times(req.move_time, segments);
     // The bang-bang move's configurations start the fixed point (thesis eq. 3.13).
@@ -162,7 +165,7 @@ fn set_modes(req: &mut DesignRequest, lists: Vec<Vec<f64>>, per_segment: bool) {
 mod tests {
     use super::*;
     use crate::robot::{link_modes, move_modes};
-    use crate::shaping::{Method, ModesSource};
+    use crate::shaping::ModesSource;
 
     fn versine_l1() -> DesignRequest {
         DesignRequest {
