@@ -27,8 +27,6 @@ fn lean_design() -> Value {
     })
 }
 
-const DESIGN_FIELDS: [&str; 4] = ["harmonics", "window_points", "grid_points", "segments"];
-
 /// A 5 Hz free decay at 200 Hz, with every integer option of identification.
 fn record() -> Value {
     let t: Vec<f64> = (0..2000).map(|k| f64::from(k) / 200.0).collect();
