@@ -1,5 +1,5 @@
-//! Integer request fields read from any integral JSON number (docs/api.md, "Request
-//! format").
+//! Integer request fields read from any integral JSON number (docs/api.md, "The API at
+//! a glance").
 //!
 //! JSON Schema's `integer` is a number with a zero fractional part, so `20`, `20.0` and
 //! `2e1` are all the integer 20, and the OpenAPI document declares the request's integer

@@ -1,4 +1,4 @@
-//! Integer fields take any integral JSON number (docs/api.md, "Request format"): on every
+//! Integer fields take any integral JSON number (docs/api.md, "The API at a glance"): on every
 //! route, each integer field written `132.0` gives exactly the answer of `132`, and `132.5`,
 //! `-1` and `1e30` are 422 naming the field and the range. (`POST /api/calibrate` has no
 //! integer field of its own: its `record` refuses `welch`, `peaks` and `free_decay`.)
