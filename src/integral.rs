@@ -6,7 +6,7 @@
 //! fields `integer`. serde reads a `usize` from `20` only; every integer field of every
 //! request therefore reads through [`deserialize`] (or [`option`] for an optional one):
 //!
-//! ```ignore
+//! ```text
 //! #[serde(default = "defaults::harmonics", deserialize_with = "crate::integral::deserialize")]
 //! pub harmonics: usize,
 //! ```
