@@ -159,6 +159,14 @@ pub async fn start_job(app: &Router, uri: &str, body: &Value) -> String {
     id
 }
 
+/// Run a job at `uri` to its end (at most `limit`), expecting `done`: its last view.
+pub async fn finished_job(app: &Router, uri: &str, body: &Value, limit: Duration) -> Value {
+    let id = start_job(app, uri, body).await;
+    let last = wait_job(app, &id, limit).await.pop().unwrap();
+    assert_eq!(last["status"], "done", "{last}");
+    last
+}
+
 /// A small CSV reader (the server's CSV has no quoted numbers): header and rows of cells.
 pub fn parse_csv(text: &str) -> (Vec<String>, Vec<Vec<String>>) {
     let mut lines = text.lines();

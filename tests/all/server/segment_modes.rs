@@ -26,10 +26,13 @@ async fn resolved(app: &axum::Router) -> (Value, Value) {
 
 async fn simulated_metrics(app: &axum::Router, design: Value) -> Value {
     let body = json!({"design": design, "output": {"series": []}});
-    let id = start_job(app, "/api/simulate", &body).await;
-    let views = wait_job(app, &id, Duration::from_secs(60)).await;
-    let last = views.last().unwrap();
-    assert_eq!(last["status"], "done", "{last}");
+    result_metrics(app, &body).await
+}
+
+/// The metrics of a finished simulation job's result download.
+async fn result_metrics(app: &axum::Router, body: &Value) -> Value {
+    let last = finished_job(app, "/api/simulate", body, Duration::from_secs(60)).await;
+    let id = last["id"].as_str().unwrap();
     get(app, &format!("/api/jobs/{id}/result")).await.json()["metrics"].clone()
 }
 
@@ -98,14 +101,7 @@ async fn every_route_that_takes_a_design_fills_them_alike() {
     // Another robot has other modes: the simulation's robot is the one they come from.
     let stiffer = json!({"design": versine(json!("robot")), "robot": {"k5": 3.4},
                          "output": {"series": []}});
-    let id = start_job(&app, "/api/simulate", &stiffer).await;
-    let last = wait_job(&app, &id, Duration::from_secs(60))
-        .await
-        .pop()
-        .unwrap();
-    assert_eq!(last["status"], "done", "{last}");
-    let stiff = get(&app, &format!("/api/jobs/{id}/result")).await.json()["metrics"].clone();
-    assert_ne!(stiff, job);
+    assert_ne!(result_metrics(&app, &stiffer).await, job);
 }
 
 #[tokio::test]
@@ -163,12 +159,7 @@ async fn an_optimisation_starts_from_the_resolved_modes_and_lists_them() {
     let (app, _) = app();
     let (_, lists) = resolved(&app).await;
     let body = json!({"design": versine(json!("robot")), "max_iterations": 1});
-    let id = start_job(&app, "/api/optimize", &body).await;
-    let last = wait_job(&app, &id, Duration::from_secs(120))
-        .await
-        .pop()
-        .unwrap();
-    assert_eq!(last["status"], "done", "{last}");
+    let last = finished_job(&app, "/api/optimize", &body, Duration::from_secs(120)).await;
     let result = &last["result"];
     assert_eq!(result["request"]["modes"], lists);
     assert_eq!(result["request"]["method"], "given");
