@@ -111,7 +111,7 @@ export function bind() {
     if (!c.designChanged || c.bad) return;
     clearTimeout(timer);
     timer = setTimeout(() => designValid(state) && refreshDesigns(state), DESIGNS_AFTER_MS);
-  });
+  }, { deferLive: true });
 }
 
 /** The other design methods at the state's ρ (numbers only), then the table. */

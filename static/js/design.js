@@ -12,7 +12,7 @@ import { clearErrors, setStatus, showError } from "./errors.js";
 import { fmt, hz } from "./format.js";
 import { showNumbers } from "./numbers.js";
 import { optimisedLines } from "./optimize.js";
-import { designValid, hzFirst, liveReq, onChange, plots, state } from "./page.js";
+import { designValid, flushDeferred, hzFirst, liveReq, onChange, plots, state } from "./page.js";
 import { channel, designCached } from "./requests.js";
 import { showSensitivity, sensitivityFailed } from "./sensitivity.js";
 import { follow as followRobot } from "./robot_live.js";
@@ -29,9 +29,10 @@ export const liveOutput = (s, extra = {}) => ({ profile_points: PROFILE_POINTS, 
 /**
  * Tells listeners (the browser test's timing) that both charts of a step are drawn. The step's
  * record, `window.cmdshape.step`, holds the `performance.now()` of each of its stages
- * (`phases`: the request's `sent`, `head`, `body`, `parsed` of api.js, then `applied`, the
- * charts' `setData`, `drawn` and — once the other panels followed in the same task —
- * `panels`) and the solve's `solveMs`, so a reader can see where a step's time went.
+ * (`phases`: the request's `sent`, `head`, `body`, `parsed` of api.js or live.js — with
+ * `via` "socket" and the route's `serverMs` over the live channel — then `applied`, the
+ * charts' `setData`, `drawn` and, once the other panels followed in the same task, `panels`)
+ * and the solve's `solveMs`, so a reader can see where a step's time went.
  */
 function stepDrawn(meta) {
   const at = performance.now();
@@ -129,8 +130,10 @@ const designChannel = channel(
       stale.drawn("spectrum", s);
       showSensitivity(cur.sensitivity, s);
       if (designValid(state)) setStatus(`design ${fmt(cur.solver?.time_ms, 3)} ms · round trip ${fmt(ms, 3)} ms`);
-      phases.panels = performance.now();
       if (s.robot_live) followRobot(s, seq);
+      // the panels that do not draw the step hear of it now, in the frame that draws it
+      flushDeferred();
+      phases.panels = performance.now();
     });
   },
   (e, s) => {
@@ -140,6 +143,7 @@ const designChannel = channel(
     stale.failed("design", s, e);
     stale.failed("spectrum", s, e);
     sensitivityFailed(e, s);
+    flushDeferred();
   },
 );
 

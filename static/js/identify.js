@@ -258,6 +258,6 @@ export function bind() {
   });
   onChange((c) => {
     if (c.designChanged && !c.bad && !c.live) score();
-  });
+  }, { deferLive: true });
 }
 

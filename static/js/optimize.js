@@ -195,5 +195,5 @@ export function bind(defaults) {
   });
   onChange((c) => {
     if (c.designChanged) line();
-  });
+  }, { deferLive: true });
 }

@@ -67,14 +67,43 @@ const CHECK_DEPENDS = {
   rho: ["method"],
 };
 
-const listeners = [];
+const listeners = []; // {fn, deferLive}
 
 /**
  * `fn(change)` after every change of the state, in the order subscribed. `change`:
  * {changed: [field], has(...fields), errs, designChanged, bad (a design field fails), live}.
+ * `deferLive`: a live change (ρ while the slider moves) reaches `fn` only once its step is
+ * drawn ({@link flushDeferred}), merged with the live changes before it, so a panel that does not
+ * draw the step keeps the main thread free for the step's answer (docs/page.md, the slider).
  */
-export function onChange(fn) {
-  listeners.push(fn);
+export function onChange(fn, { deferLive = false } = {}) {
+  listeners.push({ fn, deferLive });
+}
+
+/** How long a deferred live change waits at most for its step (a failed or dropped one). */
+const DEFER_MAX_MS = 250;
+let deferred = null; // {changed, designChanged}: live changes not yet told to deferLive listeners
+let deferTimer = null;
+
+function changeOf(changed, errs, designChanged, live) {
+  return {
+    changed,
+    has: (...ks) => ks.some((k) => changed.includes(k)),
+    errs,
+    designChanged,
+    bad: DESIGN_KEYS.concat("max_accel").some((k) => errs[k]),
+    live,
+  };
+}
+
+/** Tells the `deferLive` listeners the live changes since they last heard (design.js calls it once a step is drawn). */
+export function flushDeferred() {
+  clearTimeout(deferTimer);
+  if (!deferred) return;
+  const { changed, designChanged } = deferred;
+  deferred = null;
+  const change = changeOf(changed, check(state), designChanged, true);
+  for (const l of listeners) if (l.deferLive) l.fn(change);
 }
 
 /** Applies a change to the state, then tells the panels what it invalidates. */
@@ -84,18 +113,22 @@ export function set(patch, { live = false } = {}) {
   writeUrl(state);
   const changed = Object.keys(patch).filter((k) => keyOf(prev[k]) !== keyOf(state[k]));
   if (!changed.length) return;
+  // a deliberate change: the panels first hear the live ones before it, in order
+  if (!live) flushDeferred();
   const errs = check(state);
   for (const [k, m] of Object.entries(errs)) {
     if (changed.includes(k) || CHECK_DEPENDS[k]?.some((d) => changed.includes(d))) showError("input", { message: m, field: k }, k);
   }
   clearInputErrors(errs);
-  const change = {
-    changed,
-    has: (...ks) => ks.some((k) => changed.includes(k)),
-    errs,
-    designChanged: changed.some((k) => DESIGN_KEYS.includes(k) || k === "max_accel"),
-    bad: DESIGN_KEYS.concat("max_accel").some((k) => errs[k]),
-    live,
-  };
-  for (const fn of listeners) fn(change);
+  const designChanged = changed.some((k) => DESIGN_KEYS.includes(k) || k === "max_accel");
+  const change = changeOf(changed, errs, designChanged, live);
+  if (live) {
+    deferred = {
+      changed: [...new Set([...(deferred?.changed ?? []), ...changed])],
+      designChanged: designChanged || !!deferred?.designChanged,
+    };
+    clearTimeout(deferTimer);
+    deferTimer = setTimeout(flushDeferred, DEFER_MAX_MS);
+  }
+  for (const l of listeners) if (!live || !l.deferLive) l.fn(change);
 }

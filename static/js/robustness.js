@@ -337,5 +337,5 @@ export function bind(defaults) {
   onChange((c) => {
     if (c.designChanged) markStale();
     check();
-  });
+  }, { deferLive: true });
 }

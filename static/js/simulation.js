@@ -211,5 +211,5 @@ export function bind() {
     if (c.has("sim_log")) afterSim({ force: true });
     else if (c.has("sim_view")) applyView();
     if (c.has("sim_log") || c.has("sim_view")) drawModal();
-  });
+  }, { deferLive: true });
 }

@@ -96,5 +96,5 @@ export function update() {
 }
 
 export function bind() {
-  onChange(() => update());
+  onChange(() => update(), { deferLive: true });
 }

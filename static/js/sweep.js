@@ -120,5 +120,5 @@ export function bind() {
     if (c.has("rho")) plots.sweep.mark(state.rho);
     if (c.has("sweep_y", "sweep_view")) drawSweep();
     if (c.designChanged) sweepNote();
-  });
+  }, { deferLive: true });
 }
