@@ -353,57 +353,40 @@ fn start_run(test: &str, dir: &Path) -> Option<(Server, Run)> {
 }
 
 /// Where one slider step's time went (ms), from the timing script's `stages` (the page's
-/// `window.cmdshape.step` phases, from the input event) and `resource` (its request's
-/// Resource Timing and Server-Timing). The first seven add up to the step's time.
+/// `window.cmdshape.step` phases, from the input event) and the live channel's answer (its
+/// `server_ms`, the route's time in the server). The first seven add up to the step's time.
 #[rustfmt::skip]
-const PHASES: [(&str, &str); 19] = [
-    ("input_to_request", "input event → fetch called (the page's handlers)"),
-    ("request_to_head", "fetch called → the response's head in the page"),
-    ("body", "head → the whole body read (res.text())"),
-    ("parse", "JSON.parse of the body"),
+const PHASES: [(&str, &str); 11] = [
+    ("input_to_request", "input event → the request sent (the page's handlers)"),
+    ("request_to_answer", "sent → the answer's message in the page (live channel, static/js/live.js)"),
+    ("parse", "JSON.parse of the message"),
     ("to_apply", "parsed → the step's drawing begins (promises)"),
     ("set_data", "the charts' data built, uPlot setData called"),
     ("paint", "uPlot's paint of both charts → the cmdshape:step mark"),
-    ("other_panels", "after the mark, same task: numbers, comparison, sensitivity"),
+    ("other_panels", "after the mark, same task: numbers, comparison, sensitivity, the deferred panels"),
     ("to_next_frame", "the other panels done → the next animation frame"),
-    ("server_app", "Server-Timing app: request head in → response head out"),
+    ("server_app", "the route's time in the server (the answer's server_ms, its Server-Timing app)"),
     ("server_solve", "solver.time_ms of the answer"),
-    ("server_check", "Server-Timing check: the finite-number check"),
-    ("server_write", "Server-Timing write: the JSON text"),
-    ("outside_server", "request_to_head − server_app"),
-    ("network_queue", "fetch called → Resource Timing requestStart"),
-    ("network_wait", "requestStart → responseStart, less server_app"),
-    ("head_to_page", "Resource Timing responseStart → the head in the page"),
-    ("resource_transfer", "Resource Timing responseStart → responseEnd"),
-    ("response_kb", "Resource Timing encodedBodySize, kB"),
+    ("outside_server", "request_to_answer − server_app: the browser, the socket, the loopback"),
 ];
 
 /// [`PHASES`] of one step, by name.
 fn step_phases(r: &Value) -> BTreeMap<&'static str, f64> {
     let st = |k: &str| r["stages"][k].as_f64().unwrap_or(f64::NAN);
-    let res = |k: &str| r["resource"][k].as_f64().unwrap_or(f64::NAN);
-    let server = |k: &str| r["resource"]["server"][k].as_f64().unwrap_or(f64::NAN);
     let frame = r["frame"].as_f64().unwrap_or(f64::NAN);
+    let server = r["serverMs"].as_f64().unwrap_or(f64::NAN);
     let values = [
         st("sent"),
         st("head") - st("sent"),
-        st("body") - st("head"),
-        st("parsed") - st("body"),
+        st("parsed") - st("head"),
         st("applied") - st("parsed"),
         st("setData") - st("applied"),
         st("drawn") - st("setData"),
         st("panels") - st("drawn"),
         frame - st("panels"),
-        server("app"),
+        server,
         r["solveMs"].as_f64().unwrap_or(f64::NAN),
-        server("check"),
-        server("write"),
-        st("head") - st("sent") - server("app"),
-        res("request") - st("sent"),
-        res("head") - res("request") - server("app"),
-        st("head") - res("head"),
-        res("end") - res("head"),
-        res("bytes") / 1e3,
+        st("head") - st("sent") - server,
     ];
     PHASES.iter().map(|(k, _)| *k).zip(values).collect()
 }
@@ -523,23 +506,17 @@ fn workbench_end_to_end_in_headless_chromium() {
                    const roundTrip = e.detail.roundTrip;
                    requestAnimationFrame(() => {
                      const frame = performance.now() - t0;
-                     // the step's stages (static/js/design.js), from the input event, and
-                     // its request's Resource Timing with the server's Server-Timing
+                     // the step's stages (static/js/design.js), from the input event, how its
+                     // request went (`via`: the live channel's socket, or a POST) and the
+                     // route's time in the server
                      const step = window.cmdshape.step;
-                     const stages = Object.fromEntries(Object.entries(step.phases).map(([k, v]) => [k, v - t0]));
-                     const fetches = performance.getEntriesByType('resource')
-                       .filter((r) => r.name.endsWith('/api/design') && r.startTime >= step.phases.sent - 1);
-                     fetches.sort((a, b) => a.startTime - b.startTime);
-                     const r = fetches[0];
-                     const resource = r && { start: r.startTime - t0, request: r.requestStart - t0,
-                       head: r.responseStart - t0, end: r.responseEnd - t0, bytes: r.encodedBodySize,
-                       server: Object.fromEntries(r.serverTiming.map((m) => [m.name, m.duration])) };
-                     payload = { drawn, frame, rho: want, charts, roundTrip, stages, resource, solveMs: step.solveMs, seq: e.detail.seq };
+                     const { via, serverMs, ...times } = step.phases;
+                     const stages = Object.fromEntries(Object.entries(times).map(([k, v]) => [k, v - t0]));
+                     payload = { drawn, frame, rho: want, charts, roundTrip, stages, via, serverMs, solveMs: step.solveMs, seq: e.detail.seq };
                      finish();
                    });
                  };
                  window.addEventListener('cmdshape:step', on);
-                 performance.clearResourceTimings();
                  t0 = performance.now();
                  s.dispatchEvent(new Event('input', { bubbles: true }));
                  setTimeout(() => { if (!payload || !robot) { fin = true; done({ timeout: true, step: !!payload, robot: !!robot }); } }, 15000);",
@@ -573,10 +550,10 @@ fn workbench_end_to_end_in_headless_chromium() {
             r["stages"]
         );
         assert!(
-            r["resource"]["server"]["app"].is_number()
-                && r["resource"]["server"]["write"].is_number(),
-            "change {i}: the design's Resource Timing carries the server's Server-Timing: {}",
-            r["resource"]
+            r["via"] == "socket" && r["serverMs"].is_number(),
+            "change {i}: the step went over the live channel, with the route's time in the server: via {}, server_ms {}",
+            r["via"],
+            r["serverMs"]
         );
         phases.push(step_phases(&r));
         timed_rhos.push(r["rho"].as_f64().unwrap());

@@ -37,7 +37,8 @@ pub struct ErrorBody {
     /// unknown_parameter, missing_parameter, invalid_path, invalid_csv, infeasible,
     /// solver_failed, unusable_design, diverged, modes_failed, cancelled, not_found,
     /// job_not_found, job_evicted, method_not_allowed, job_not_finished, job_failed,
-    /// job_cancelled, job_panicked, queue_full, panic, internal, non_finite_result.
+    /// job_cancelled, job_panicked, queue_full, panic, internal, non_finite_result,
+    /// not_a_websocket, too_many_live_sockets, invalid_live_message.
     #[schema(value_type = String)]
     pub code: &'static str,
     /// What was wrong and what is accepted.
@@ -252,7 +253,7 @@ fn errors(codes: &[u16]) -> BTreeMap<String, RefOr<ApiResponse>> {
         .iter()
         .map(|&c| {
             let description = match c {
-                400 => "malformed JSON, or not the expected shape",
+                400 => "malformed JSON, or not the expected shape (on GET /api/live: not a WebSocket upgrade, not_a_websocket)",
                 403 => {
                     "a Host or Origin the server does not answer (host_not_allowed, origin_not_allowed)"
                 }
@@ -266,7 +267,7 @@ fn errors(codes: &[u16]) -> BTreeMap<String, RefOr<ApiResponse>> {
                 }
                 429 => "the job queue is full; see Retry-After",
                 500 => "internal error or panic (logged on the server)",
-                503 => "the computation passed the request timeout and was stopped (request_timeout), or the server is shutting down and takes no job (shutting_down)",
+                503 => "the computation passed the request timeout and was stopped (request_timeout), the server is shutting down and takes no job (shutting_down), or the live sockets are all taken (too_many_live_sockets, Retry-After)",
                 _ => "error",
             };
             let response = ResponseBuilder::new()
@@ -320,6 +321,14 @@ pub struct QueryErrors;
 impl IntoResponses for QueryErrors {
     fn responses() -> BTreeMap<String, RefOr<ApiResponse>> {
         errors(&[403, 422, 500, 503])
+    }
+}
+
+/// The errors of the live channel's upgrade (`GET /api/live`).
+pub struct LiveErrors;
+impl IntoResponses for LiveErrors {
+    fn responses() -> BTreeMap<String, RefOr<ApiResponse>> {
+        errors(&[400, 403, 503])
     }
 }
 

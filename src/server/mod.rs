@@ -49,6 +49,7 @@ pub mod extract;
 pub mod guard;
 pub mod identify;
 pub mod jobs;
+mod live;
 pub mod openapi;
 mod optimize;
 mod pages;
@@ -61,6 +62,7 @@ mod sweep;
 pub use error::{AppError, ErrorBody};
 pub use guard::{Access, HttpLimits};
 pub use jobs::{JobKind, JobLimits, JobStatus, Jobs};
+pub use live::{LIVE_IDLE, LIVE_PATHS, MAX_LIVE_MESSAGE_BYTES, MAX_LIVE_SOCKETS};
 pub use pages::{IndexPage, STATIC, VERSION};
 
 /// The largest request body accepted (1 MiB); a larger one is a 413.
@@ -124,6 +126,8 @@ pub struct AppState {
     body_memory: Arc<body::BodyMemory>,
     /// `true` once a shutdown signal arrived; the accept loop waits on it.
     shutting_down: Arc<tokio::sync::watch::Sender<bool>>,
+    /// The live channel's open sockets, at most [`live::MAX_LIVE_SOCKETS`].
+    live_sockets: Arc<Semaphore>,
 }
 
 /// Cancels the computation's progress when dropped: the handler's future is dropped when its
@@ -165,6 +169,7 @@ impl AppState {
             body_memory: Arc::default(),
             config: Arc::new(config),
             shutting_down: Arc::new(tokio::sync::watch::Sender::new(false)),
+            live_sockets: Arc::new(Semaphore::new(live::MAX_LIVE_SOCKETS)),
         }
     }
 
@@ -280,7 +285,9 @@ impl Default for AppState {
 pub fn router(state: AppState) -> Router {
     // The routes the OpenAPI document lists, and only those.
     let (routes, _) = routes::api().split_for_parts();
-    with_layers(routes, &state).with_state(state)
+    // The live channel answers each message through the same routes and layers.
+    let answering = with_layers(routes.clone(), &state).with_state(state.clone());
+    with_layers(routes.layer(live::answering(answering)), &state).with_state(state)
 }
 
 /// The layers every route gets (public so tests can wrap a route of their own, such as one
@@ -341,7 +348,6 @@ async fn method_not_allowed(method: axum::http::Method, uri: axum::http::Uri) ->
 /// [`HttpLimits::send_timeout`] closes the connection.
 pub async fn serve(addr: SocketAddr, state: AppState) -> std::io::Result<Shutdown> {
     use hyper_util::rt::{TokioIo, TokioTimer};
-    use hyper_util::server::graceful::GracefulShutdown;
     use hyper_util::service::TowerToHyperService;
 
     let listener = tokio::net::TcpListener::bind(addr).await?;
@@ -357,7 +363,9 @@ pub async fn serve(addr: SocketAddr, state: AppState) -> std::io::Result<Shutdow
     let limits = state.config.http;
     let service = TowerToHyperService::new(router(state.clone()));
     let connections = Arc::new(Semaphore::new(limits.max_connections.max(1)));
-    let graceful = GracefulShutdown::new();
+    // The connections being served: on shutdown each finishes its request in flight and
+    // closes (the live channel's sockets, once upgraded, close on the signal themselves).
+    let mut open = tokio::task::JoinSet::new();
     let mut http = hyper::server::conn::http1::Builder::new();
     http.timer(TokioTimer::new())
         .header_read_timeout(limits.header_read_timeout)
@@ -396,21 +404,32 @@ pub async fn serve(addr: SocketAddr, state: AppState) -> std::io::Result<Shutdow
             tracing::debug!(%peer, "TCP_NODELAY not set: {e}");
         }
         let stream = SendTimeout::new(stream, limits.send_timeout);
-        let conn = http.serve_connection(TokioIo::new(stream), service.clone());
-        let conn = graceful.watch(conn);
-        tokio::spawn(async move {
-            if let Err(e) = conn.await {
+        let conn = http
+            .serve_connection(TokioIo::new(stream), service.clone())
+            .with_upgrades();
+        let ending = state.clone();
+        open.spawn(async move {
+            let mut conn = std::pin::pin!(conn);
+            let ended = tokio::select! {
+                r = conn.as_mut() => r,
+                () = ending.shutdown_begun() => {
+                    conn.as_mut().graceful_shutdown();
+                    conn.await
+                }
+            };
+            if let Err(e) = ended {
                 tracing::debug!(%peer, "connection ended: {e}");
             }
             drop(permit);
         });
+        while open.try_join_next().is_some() {}
     }
     drop(listener);
     signal.abort();
     // The grace period starts with the signal: the responses in flight finish, and the
     // cancelled jobs' work returns at its next look at its progress.
     let drained = async {
-        graceful.shutdown().await;
+        while open.join_next().await.is_some() {}
         state.jobs.idle().await;
     };
     tokio::select! {

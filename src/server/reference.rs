@@ -288,6 +288,7 @@ pub struct ServerLimits {
     pub http: HttpLimits,
     pub budget: Budget,
     pub access: Access,
+    pub live: super::live::LiveLimits,
 }
 
 /// The benchmark request, the defaults with their reasons, and every limit.
@@ -375,6 +376,7 @@ async fn defaults(State(state): State<AppState>) -> Result<Response, AppError> {
             jobs: c.jobs,
             http: c.http,
             budget: c.budget,
+            live: super::live::LiveLimits::default(),
             access: c.access.clone(),
         },
     };

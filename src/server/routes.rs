@@ -44,6 +44,7 @@ pub fn api() -> OpenApiRouter<AppState> {
         .merge(super::optimize::routes())
         .merge(super::robustness::routes())
         .merge(super::reference::routes())
+        .merge(super::live::routes())
         .merge(super::pages::routes())
         .routes(routes!(openapi))
 }

@@ -1,6 +1,9 @@
 // The REST API of cmdshape's server, as the page uses it: a fetch wrapper that turns the
 // error envelope {"error": {"code", "message", "field"}} into an ApiError, one function per
-// endpoint, and downloads. Nothing here knows about the page's controls.
+// endpoint, and downloads. Nothing here knows about the page's controls. The live routes
+// (design, sensitivity) go over the live channel (live.js) while it is open.
+
+import * as live from "./live.js";
 
 /** An error the server (or the network) reported, with the request field at fault. */
 export class ApiError extends Error {
@@ -67,11 +70,28 @@ export async function api(path, opts = {}) {
   return value;
 }
 
+/** The error of a non-2xx answer's envelope. */
+function apiError(status, envelope) {
+  const err = envelope?.error ?? {};
+  return new ApiError(status, err.code || `http_${status}`, err.message || `HTTP ${status}`, err.field || null);
+}
+
+/**
+ * POST `body` to live route `path` (JSON in, JSON out, as `api`): over the live channel when
+ * it is open (`timing.via` = "socket"), else — or if it closes before answering — as a POST.
+ */
+async function livePost(path, body, signal, timing = {}) {
+  const post = () => api(path, { method: "POST", body, signal, timing });
+  const sent = live.send(path, body, { signal, timing, retry: () => post().then((b) => ({ status: 200, body: b })) });
+  if (!sent) return post();
+  const { status, body: answer } = await sent;
+  if (status < 200 || status >= 300) throw apiError(status, answer);
+  return answer;
+}
+
 export const defaults = (signal) => api("/api/defaults", { signal });
-export const design = (request, signal, timing) =>
-  api("/api/design", { method: "POST", body: request, signal, timing });
-export const sensitivity = (body, signal) =>
-  api("/api/sensitivity", { method: "POST", body, signal });
+export const design = (request, signal, timing) => livePost("/api/design", request, signal, timing);
+export const sensitivity = (body, signal) => livePost("/api/sensitivity", body, signal);
 export const modes = (theta2List, signal) =>
   api(`/api/modes?theta2=${theta2List.map((v) => +v.toFixed(4)).join(",")}`, {
     signal,

@@ -12,6 +12,7 @@ import * as downloads from "./downloads.js";
 import { showError } from "./errors.js";
 import * as identify from "./identify.js";
 import { Jobs } from "./jobs.js";
+import * as live from "./live.js";
 import * as modes from "./modes.js";
 import * as optimize from "./optimize.js";
 import * as robotLive from "./robot_live.js";
@@ -45,6 +46,7 @@ function urlNotice(ignored) {
 }
 
 async function main() {
+  live.connect(); // open while the defaults load: the first step goes over it
   let defaults = null;
   try {
     defaults = await api.defaults();

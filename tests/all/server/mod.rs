@@ -17,6 +17,7 @@ mod guard;
 mod identify;
 mod integral;
 mod jobs;
+mod live;
 mod openapi;
 mod output;
 mod pages;

@@ -490,6 +490,9 @@ async fn every_operation_answers_as_documented() {
         &delete(&app, "/api/jobs/nope").await,
     );
 
+    // the live channel's upgrade: its 101 and messages are tests/all/server/live.rs's
+    hit("get", "/api/live", &get(&app, "/api/live").await);
+
     assert_eq!(covered, d.operations(), "operations without a case here");
 }
 
