@@ -106,9 +106,10 @@ pub fn run(args: Args) -> ExitCode {
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("json"));
     let mut request = if is_json {
-        match serde_json::from_str::<CalibrateRequest>(&text) {
+        match super::design::parse_json::<CalibrateRequest>(&args.file.display().to_string(), &text)
+        {
             Ok(r) => r,
-            Err(e) => return fail(&format!("{}: {e}", args.file.display())),
+            Err(e) => return fail(&e),
         }
     } else {
         csv_request(text)

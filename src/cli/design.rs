@@ -130,14 +130,22 @@ impl DesignFlags {
     }
 }
 
-/// A design request from JSON, an error naming the field at fault as the server's envelope
-/// names it (`harmonics: invalid type: …`).
-fn parse_request(text: &str) -> Result<DesignRequest, String> {
+/// A request of type `T` from JSON text; an error names `what` and the field at fault as the
+/// server's envelope names it (`design request: harmonics: invalid type: …`).
+pub fn parse_json<T: serde::de::DeserializeOwned>(what: &str, text: &str) -> Result<T, String> {
     let mut de = serde_json::Deserializer::from_str(text);
-    let request = serde_path_to_error::deserialize(&mut de)
-        .map_err(|e| format!("design request: {}: {}", e.path(), e.inner()))?;
-    de.end().map_err(|e| format!("design request: {e}"))?;
-    Ok(request)
+    let value =
+        serde_path_to_error::deserialize(&mut de).map_err(|e| match e.path().to_string() {
+            p if p == "." => format!("{what}: {}", e.inner()),
+            p => format!("{what}: {p}: {}", e.inner()),
+        })?;
+    de.end().map_err(|e| format!("{what}: {e}"))?;
+    Ok(value)
+}
+
+/// A design request from JSON (see [`parse_json`]).
+fn parse_request(text: &str) -> Result<DesignRequest, String> {
+    parse_json("design request", text)
 }
 
 pub fn run(args: Args) -> ExitCode {

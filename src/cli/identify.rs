@@ -92,10 +92,11 @@ pub fn run(args: Args) -> ExitCode {
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("json"));
     let request = if is_json {
-        match serde_json::from_str::<IdentifyRequest>(&text) {
+        match super::design::parse_json::<IdentifyRequest>(&args.file.display().to_string(), &text)
+        {
             Ok(r) => r,
             Err(e) => {
-                eprintln!("cmdshape identify: {}: {e}", args.file.display());
+                eprintln!("cmdshape identify: {e}");
                 return ExitCode::FAILURE;
             }
         }

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use cmdshape::optimize::{Objective, OptimizeRequest, limits, optimize};
 use cmdshape::progress::Progress;
 
-use super::design::read_input;
+use super::design::{parse_json, read_input};
 
 /// What to print.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -54,8 +54,9 @@ pub fn run(args: Args) -> ExitCode {
 
 fn execute(args: &Args) -> Result<String, String> {
     let request = match &args.request {
-        Some(path) => serde_json::from_str::<OptimizeRequest>(&read_input(path)?)
-            .map_err(|e| format!("{}: {e}", path.display()))?,
+        Some(path) => {
+            parse_json::<OptimizeRequest>(&path.display().to_string(), &read_input(path)?)?
+        }
         None => OptimizeRequest {
             design: args.design.request(),
             objective: args.objective,

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use cmdshape::progress::Progress;
 use cmdshape::robustness::{self, RobustnessRequest};
 
-use super::design::read_input;
+use super::design::{parse_json, read_input};
 use super::simulate::Format;
 
 #[derive(clap::Args)]
@@ -35,8 +35,7 @@ pub fn run(args: Args) -> ExitCode {
 
 fn execute(args: &Args) -> Result<String, String> {
     let text = read_input(&args.request)?;
-    let request: RobustnessRequest =
-        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", args.request.display()))?;
+    let request: RobustnessRequest = parse_json(&args.request.display().to_string(), &text)?;
     let result = robustness::run(&request, &Progress::new()).map_err(|e| match e.field() {
         Some(f) => format!("{f}: {e}"),
         None => e.to_string(),

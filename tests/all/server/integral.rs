@@ -414,3 +414,64 @@ fn the_cli_reads_an_integral_number_as_the_integer() {
         "{err}"
     );
 }
+
+/// Every `--request` of the CLI names the field at fault as the server does (it printed
+/// serde's message alone for optimize, robustness, calibrate and identify).
+#[cfg(feature = "cli")]
+#[test]
+fn every_cli_request_error_names_the_field() {
+    use std::io::Write;
+    use std::process::{Command, Stdio};
+    let dir = std::env::temp_dir().join(format!("cmdshape-cli-fields-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (args, body, want) in [
+        (
+            vec!["optimize", "--request", "-"],
+            r#"{"design": {"basis": "ramped_sinusoid", "method": "l1", "harmonics": 12.5}}"#,
+            "design.harmonics: ",
+        ),
+        (
+            vec!["robustness", "--request", "-"],
+            r#"{"designs": [{"basis": "ramped_sinusoid", "method": "l1"}], "samples": 2.5}"#,
+            "samples: ",
+        ),
+        (
+            vec!["design", "--request", "-"],
+            r#"{"basis": "ramped_sinusoid", "method": "l1", "harmonics": 12.5}"#,
+            "design request: harmonics: ",
+        ),
+    ] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_cmdshape"))
+            .args(&args)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        child
+            .stdin
+            .take()
+            .unwrap()
+            .write_all(body.as_bytes())
+            .unwrap();
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} accepted {body}");
+        assert!(err.contains(want), "{args:?}: {err}");
+    }
+    for (cmd, body, want) in [
+        ("calibrate", r#"{"psd": {"freq": [1, 2]}}"#, "psd.freq: "),
+        ("identify", r#"{"t": [0, 1], "a": "x"}"#, "a: "),
+    ] {
+        let file = dir.join(format!("{cmd}.json"));
+        std::fs::write(&file, body).unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_cmdshape"))
+            .args([cmd, file.to_str().unwrap()])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{cmd} accepted {body}");
+        assert!(err.contains(want), "{cmd}: {err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
