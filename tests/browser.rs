@@ -2676,6 +2676,17 @@ fn optimise_on_the_robot_draws_the_result_and_uses_it_as_design() {
         }
     };
     numbers_of_the_command(&run);
+    // the command is the design now: its start is drawn beside it on the profile, the
+    // spectrum and the |a| chart
+    run.wait(
+        "the start beside the optimised command",
+        "const has = (id, l) => [...document.querySelectorAll(`#${id} .u-legend .u-label`)].some(x => x.textContent.startsWith(l));
+         return ['plot-profile', 'plot-spectrum'].every(id => has(id, 'start: '))
+             && has('plot-sim-ee', '|a| start: ')
+             && !['plot-profile', 'plot-spectrum'].some(id => has(id, 'optimised on the robot'))",
+        30,
+    );
+    run.screenshot("start-beside-the-command");
     // the page's own live simulation of the command (a separate request) agrees with the job's
     run.wait(
         "the robot's figures of the command",

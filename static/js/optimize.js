@@ -4,13 +4,14 @@
 // Δxy, the iterations and the time; the optimised command is drawn beside the current one on
 // the profile and spectrum charts and has a row in the comparison table, greyed once the
 // design is neither its start nor the command itself. "Use as design" puts the result's
-// `request` (`"method": "given"` and its `coefficients`) into the state, so the URL holds it.
+// `request` (`"method": "given"` and its `coefficients`) into the state, so the URL holds it;
+// the start is then drawn beside the command on the profile, spectrum and |a| charts.
 
 import * as adapt from "./adapt.js";
 import * as api from "./api.js";
 import { renderCompare } from "./comparison.js";
 import { fillControls } from "./controls.js";
-import { redrawDesign, spectrumSpan } from "./design.js";
+import { PROFILE_POINTS, redrawDesign, spectrumSpan } from "./design.js";
 import { setText } from "./dom.js";
 import { clearErrors, showError } from "./errors.js";
 import { fmt } from "./format.js";
@@ -26,7 +27,11 @@ const $ = (id) => document.getElementById(id);
 /** `max_iterations`' descriptor (GET /api/defaults, `optimize_limits`), until it answers this. */
 let iterationsLimit = { field: "max_iterations", min: 1, max: 100, integer: true, default: 25 };
 
-/** {raw, id, request, state, startKey, resultKey, patch, what, spectrum}: the shown result. */
+/**
+ * {raw, id, request, state, startKey, resultKey, patch, what, spectrum, sim, start}: the shown
+ * result; `start` is its start's {profile, acceleration, spectrum, sim}, drawn beside the
+ * command once it is the design.
+ */
 let shown = null;
 
 /** The optimisation shown, or null. */
@@ -59,12 +64,20 @@ export function optimisationStale(s = state) {
   return "of an earlier design: optimise again";
 }
 
+/** The start's label and colour (dark brown, apart from every method's), drawn beside the command once it is the design. */
+const startLine = () => ({ label: `start: ${shown.what}`, color: "#5d4037", dash: [4, 3] });
+
 /**
  * The optimised command as extra lines of the profile and spectrum charts (plots.js), grey
- * and dashed once of an earlier design; none while the current design is the command itself.
+ * and dashed once of an earlier design; while the current design is the command itself, its
+ * start instead.
  */
 export function optimisedLines(s) {
-  if (!shown || keyOf(fullReq(s)) === shown.resultKey) return [];
+  if (!shown) return [];
+  if (keyOf(fullReq(s)) === shown.resultKey) {
+    const st = shown.start;
+    return st ? [{ ...startLine(), profile: st.profile, acceleration: st.acceleration, spectrum: st.spectrum }] : [];
+  }
   const old = optimisationStale(s);
   const d = shown.raw.design;
   return [
@@ -79,9 +92,13 @@ export function optimisedLines(s) {
   ];
 }
 
-/** The optimised command's |a| (its live simulation) as an extra line of the |a| chart. */
+/** The optimised command's |a| (its live simulation) as an extra line of the |a| chart; its start's while the command is the design. */
 export function optimisedSimLines(s) {
-  if (!shown?.sim || keyOf(fullReq(s)) === shown.resultKey) return [];
+  if (shown && keyOf(fullReq(s)) === shown.resultKey) {
+    const sim = shown.start?.sim;
+    return sim ? [{ ...startLine(), label: `|a| ${startLine().label}`, t: sim.t, ee: sim.ee }] : [];
+  }
+  if (!shown?.sim) return [];
   const old = optimisationStale(s);
   return [
     {
@@ -137,12 +154,24 @@ async function show(r, id, body, s, what) {
   }
   renderCompare();
   // the optimised command's spectrum on the chart's grid (its design report carries none),
-  // and its simulation on the robot the |a| chart shows (robot_live.js's request)
+  // and its simulation on the robot the |a| chart shows (robot_live.js's request); the
+  // start's profile, acceleration, spectrum and simulation likewise, for once the command is
+  // the design
+  const spectrum = { omega_max: spectrumSpan(s.modes), series: ["omega", "magnitude_db"] };
   try {
-    const d = await designCached(r.request, { ...robotOutput(), spectrum: { omega_max: spectrumSpan(s.modes), series: ["omega", "magnitude_db"] } });
+    const [d, st] = await Promise.all([
+      designCached(r.request, { ...robotOutput(), spectrum }),
+      designCached(body.design, { ...robotOutput(), profile_points: PROFILE_POINTS, trajectory: true, spectrum }),
+    ]);
     if (shown === mine) {
       mine.spectrum = adapt.spectrum(d.spectrum);
       mine.sim = adapt.simulation(d.simulation);
+      mine.start = {
+        profile: st.profile,
+        acceleration: { t: st.trajectory.t, a: st.trajectory.acceleration[0] },
+        spectrum: adapt.spectrum(st.spectrum),
+        sim: adapt.simulation(st.simulation),
+      };
     }
   } catch (e) {
     showError("optimize", e, "optimize");
