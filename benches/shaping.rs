@@ -24,8 +24,8 @@ use std::time::Instant;
 
 use cmdshape::progress::Progress;
 use cmdshape::shaping::{
-    Basis, DesignCache, DesignRequest, Method, Modes, Output, QpSolver, design_with, log_space,
-    summarize, sweep,
+    Basis, DesignCache, DesignRequest, Designer, Method, Modes, Output, QpSolver, Solver,
+    log_space, summarize, sweep,
 };
 
 fn ms(f: impl FnOnce()) -> f64 {
@@ -188,7 +188,7 @@ fn sweeps() {
     let cache = DesignCache::new(8);
     let r = DesignRequest::benchmark(Basis::RampedSinusoid, Method::L1);
     let hit = median_ms(50, || {
-        cache.summarize(&r).unwrap();
+        cache.summarize(&r, &Progress::new()).unwrap();
     });
     println!("   a repeated request answered by a DesignCache: {hit:.3} ms");
 }
@@ -206,7 +206,8 @@ fn count_page() {
         for rho in log_space(1e-4, 1e3, 20) {
             let mut r = DesignRequest::benchmark(Basis::RampedSinusoid, Method::L1);
             r.rho = rho;
-            let body = serde_json::to_vec(&design_with(&r, &output).unwrap()).unwrap();
+            let body =
+                serde_json::to_vec(&Solver.design(&r, &output, &Progress::new()).unwrap()).unwrap();
             std::hint::black_box(body);
         }
     }

@@ -26,7 +26,7 @@ use crate::progress::Progress;
 use crate::robot::{
     self, ControllerParams, Metrics, RobotError, RobotParams, SimulationParams, SimulationRequest,
 };
-use crate::shaping::{self, DesignRequest, Method, MotorTrajectory, ShapingError};
+use crate::shaping::{DesignRequest, Designer, Method, MotorTrajectory, ShapingError, Solver};
 use crate::table::{Column, Table, TableError, Tabular};
 
 /// The limits of a robustness request's own fields (the designs take the design request's,
@@ -622,9 +622,16 @@ pub fn run_range(
         .map(|(index, design)| {
             // Modes "robot" are the nominal robot's (docs/method.md §4.4).
             let mut design = design.clone();
-            robot::resolve_segment_modes(&mut design, &req.robot, &req.controller)
-                .map_err(|e| robot_error(index, e.within("design")))?;
-            shaping::motor_trajectory(&design)
+            robot::resolve_segment_modes(
+                &mut design,
+                &req.robot,
+                &req.controller,
+                &Solver,
+                progress,
+            )
+            .map_err(|e| robot_error(index, e.within("design")))?;
+            Solver
+                .trajectory(&design, progress)
                 .map_err(|error| RobustnessError::Design { index, error })
         })
         .collect::<Result<_, _>>()?;

@@ -12,7 +12,7 @@ use crate::robot::{
     self, ControllerParams, Friction, Metrics, RobotError, RobotParams, SimulationParams,
     simulate_trajectory_with,
 };
-use crate::shaping::{self, DesignRequest, Modes, MotorTrajectory};
+use crate::shaping::{self, DesignRequest, Modes, MotorTrajectory, Solver};
 
 /// Forward-difference step of the Jacobian, relative to the largest coefficient.
 const FD_STEP: f64 = 1e-5;
@@ -82,13 +82,12 @@ pub fn optimize(
     let resolved;
     let req = if let Modes::FromRobot(_) = req.design.modes {
         let mut r = req.clone();
-        robot::resolve_segment_modes(&mut r.design, &r.robot, &r.controller).map_err(
-            |e| match e.within("design") {
+        robot::resolve_segment_modes(&mut r.design, &r.robot, &r.controller, &Solver, progress)
+            .map_err(|e| match e.within("design") {
                 RobotError::Field(f) => OptimizeError::Field(f),
                 RobotError::Shaping(s) => OptimizeError::Shaping(s),
                 e => OptimizeError::Robot(e),
-            },
-        )?;
+            })?;
         resolved = r;
         &resolved
     } else {

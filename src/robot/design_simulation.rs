@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::limits::{FieldError, OutOfRange};
 use crate::progress::Progress;
-use crate::shaping::{self, DesignCache, DesignRequest, DesignResult, Output, ShapingError};
+use crate::shaping::{self, DesignRequest, DesignResult, Designer, Output, ShapingError, Solver};
 use crate::table::{Table, TableError, Tabular};
 
 use super::error::RobotError;
@@ -145,20 +145,25 @@ fn renamed(e: FieldError) -> FieldError {
     }
 }
 
-/// Design `design` (through `cache`), as `output` asks, and simulate the move of the same
+/// Design `design` (by `designer`), as `output` asks, and simulate the move of the same
 /// solve, sampled at the controller's rate, under `sim`: the answer of `POST /api/design`
 /// with `output.simulation`. Its metrics are those `POST /api/simulate` gives the same
 /// design request at the controller's sample rate.
 pub fn design_simulated(
-    cache: &DesignCache,
+    designer: &dyn Designer,
     design: &DesignRequest,
     output: &Output,
     sim: &DesignSimulation,
     progress: &Progress,
 ) -> Result<(DesignResult, SimulatedDesign), RobotError> {
     sim.check(design)?;
-    let (result, trajectory) =
-        cache.design_and_trajectory(design, output, sim.controller.sample_rate)?;
+    let (result, trajectory) = shaping::design_and_trajectory(
+        designer,
+        design,
+        output,
+        sim.controller.sample_rate,
+        progress,
+    )?;
     let whole = super::simulate::simulate_trajectory_with(
         &trajectory,
         &sim.robot,
@@ -284,6 +289,8 @@ pub fn design_answer(req: &DesignRequest) -> Result<DesignAnswer, RobotError> {
         &mut req,
         &RobotParams::default(),
         &ControllerParams::default(),
+        &Solver,
+        &Progress::new(),
     )?;
     Ok(DesignAnswer {
         design: shaping::design(&req)?,

@@ -1,7 +1,8 @@
 //! `"modes": "robot"`: a design's modes filled from the robot at each segment's configuration
 //! along the move (the thesis' future work, §5.3, and why the segmented versine exists;
 //! docs/method.md §4.4). The routes that take a design call [`resolve_segment_modes`] before
-//! they solve it, with their robot and controller (the defaults where a route has none).
+//! they solve it, with their robot and controller (the defaults where a route has none) and
+//! their designer (the server's cache, so a repeated request solves none of them again).
 //!
 //! Each segment's configuration is θ2 = θ4,d(t_s) / r at its mid-time t_s, the links at rest
 //! on the desired motor 2, and its modes are the robot's two link modes there (eq. 2.41).
@@ -12,7 +13,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::shaping::{self, Basis, DesignRequest, Method, Modes};
+use crate::progress::Progress;
+use crate::shaping::{Basis, DesignRequest, Designer, Method, Modes};
 
 use super::error::RobotError;
 use super::modes::{move_modes, segment_mid_times};
@@ -63,11 +65,14 @@ pub struct ResolvedModes {
 /// Fill `req.modes` from the robot if they are `"robot"` (and say how), else leave the
 /// request as it is and return `None`. The versine fits (and given versine coefficients) get
 /// one list per segment; the ramped sinusoid and the comparators, one list at the move's
-/// mid-time. Errors name the design's fields (`modes`, `displacement`) or the robot's.
+/// mid-time. Errors name the design's fields (`modes`, `displacement`) or the robot's. The
+/// fixed point's designs are `designer`'s, and stop with a cancel of `progress`.
 pub fn resolve_segment_modes(
     req: &mut DesignRequest,
     robot: &RobotParams,
     controller: &ControllerParams,
+    designer: &dyn Designer,
+    progress: &Progress,
 ) -> Result<Option<ResolvedModes>, RobotError> {
     if !matches!(req.modes, Modes::FromRobot(_)) {
         return Ok(None);
@@ -118,7 +123,7 @@ pub fn resolve_segment_modes(
             modes.iter().map(|m| m.damped.to_vec()).collect(),
             per_segment,
         );
-        let trajectory = shaping::motor_trajectory(req)?;
+        let trajectory = designer.trajectory(req, progress)?;
         let along = move_modes(robot, controller, &trajectory, &times)?;
         change = along
             .iter()
@@ -165,7 +170,7 @@ fn set_modes(req: &mut DesignRequest, lists: Vec<Vec<f64>>, per_segment: bool) {
 mod tests {
     use super::*;
     use crate::robot::{link_modes, move_modes};
-    use crate::shaping::ModesSource;
+    use crate::shaping::{self, ModesSource, Solver};
 
     fn versine_l1() -> DesignRequest {
         DesignRequest {
@@ -185,9 +190,10 @@ mod tests {
     fn each_segment_takes_the_modes_of_its_own_configuration() {
         let (robot, controller) = (RobotParams::default(), ControllerParams::default());
         let mut req = versine_l1();
-        let resolved = resolve_segment_modes(&mut req, &robot, &controller)
-            .unwrap()
-            .unwrap();
+        let resolved =
+            resolve_segment_modes(&mut req, &robot, &controller, &Solver, &Progress::new())
+                .unwrap()
+                .unwrap();
         assert!(resolved.converged, "{resolved:?}");
         assert_eq!(resolved.segments.len(), 2);
         let Modes::PerSegment(lists) = &req.modes else {
@@ -218,9 +224,10 @@ mod tests {
             modes: Modes::FromRobot(ModesSource::Robot),
             ..DesignRequest::benchmark(Basis::RampedSinusoid, Method::L1)
         };
-        let resolved = resolve_segment_modes(&mut req, &robot, &controller)
-            .unwrap()
-            .unwrap();
+        let resolved =
+            resolve_segment_modes(&mut req, &robot, &controller, &Solver, &Progress::new())
+                .unwrap()
+                .unwrap();
         assert_eq!(resolved.segments.len(), 1);
         assert_eq!(resolved.segments[0].time, req.move_time / 2.0);
         assert_eq!(
@@ -237,6 +244,8 @@ mod tests {
             &mut req,
             &RobotParams::default(),
             &ControllerParams::default(),
+            &Solver,
+            &Progress::new(),
         )
         .unwrap();
         assert!(out.is_none());
@@ -250,13 +259,27 @@ mod tests {
             displacement: vec![1.2],
             ..versine_l1()
         };
-        let e = resolve_segment_modes(&mut one_joint, &robot, &controller).unwrap_err();
+        let e = resolve_segment_modes(
+            &mut one_joint,
+            &robot,
+            &controller,
+            &Solver,
+            &Progress::new(),
+        )
+        .unwrap_err();
         assert_eq!(e.field(), Some("displacement"), "{e}");
         let mut other_ratio = DesignRequest {
             gear_ratio: 4.0,
             ..versine_l1()
         };
-        let e = resolve_segment_modes(&mut other_ratio, &robot, &controller).unwrap_err();
+        let e = resolve_segment_modes(
+            &mut other_ratio,
+            &robot,
+            &controller,
+            &Solver,
+            &Progress::new(),
+        )
+        .unwrap_err();
         assert_eq!(e.field(), Some("gear_ratio"), "{e}");
         assert!(e.to_string().contains("robot.gear_ratio = 5"), "{e}");
         // Unresolved, the shaping core refuses to solve it, by name.

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use crate::limits::FieldError;
 use crate::plant::RobotPlant;
 use crate::progress::Progress;
-use crate::shaping::{self, DesignRequest, Modes, MotorTrajectory, ShapingError};
+use crate::shaping::{self, DesignRequest, Modes, MotorTrajectory, ShapingError, Solver};
 
 use super::controller::{Controller, Desired};
 use super::error::RobotError;
@@ -277,8 +277,14 @@ impl SimulationRequest {
                 if let Modes::FromRobot(_) = design.modes {
                     // Filled from this request's robot (docs/method.md §4.4).
                     let mut design = design.clone();
-                    resolve_segment_modes(&mut design, &self.robot, &self.controller)
-                        .map_err(|e| e.within("design"))?;
+                    resolve_segment_modes(
+                        &mut design,
+                        &self.robot,
+                        &self.controller,
+                        &Solver,
+                        &Progress::new(),
+                    )
+                    .map_err(|e| e.within("design"))?;
                     return Ok(Cow::Owned(shaping::motor_trajectory(&design)?));
                 }
                 Ok(Cow::Owned(shaping::motor_trajectory(design)?))

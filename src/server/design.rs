@@ -15,9 +15,11 @@ use super::error::AppError;
 use super::error::ComputeErrors;
 use super::extract::{ApiJson, ApiQuery, WithOutput};
 use super::{AppState, Lane};
+use crate::progress::Progress;
 use crate::robot::{self, ControllerParams, DesignAnswer, ResolvedModes, RobotParams};
 use crate::shaping::{
-    DesignRequest, Method, Output, Sensitivity, SensitivityRequest, Spectrum, SpectrumRequest,
+    DesignCache, DesignRequest, Designer, Method, Output, Sensitivity, SensitivityRequest,
+    Spectrum, SpectrumRequest,
 };
 
 pub fn routes() -> OpenApiRouter<AppState> {
@@ -33,16 +35,20 @@ pub fn validate_design(d: &DesignRequest, parent: &str) -> Result<(), AppError> 
 }
 
 /// Fill a design's modes `"robot"` from the robot at each segment's configuration
-/// (docs/method.md §4.4), errors named under `parent`. With the design the route then
-/// solves, that is up to [`robot::SEGMENT_MODES_MAX_DESIGNS`] designs: call it on the
+/// (docs/method.md §4.4), errors named under `parent`, its designs through the server's
+/// cache `designs` (a repeated request solves none of them again). With the design the route
+/// then solves, that is up to [`robot::SEGMENT_MODES_MAX_DESIGNS`] designs: call it on the
 /// blocking pool, with a robot and controller already checked.
 pub fn resolve_modes(
     d: &mut DesignRequest,
     parent: &str,
     robot: &RobotParams,
     controller: &ControllerParams,
+    designs: &DesignCache,
+    progress: &Progress,
 ) -> Result<Option<ResolvedModes>, AppError> {
-    robot::resolve_segment_modes(d, robot, controller).map_err(|e| AppError::from(e).within(parent))
+    robot::resolve_segment_modes(d, robot, controller, designs, progress)
+        .map_err(|e| AppError::from(e).within(parent))
 }
 
 /// Design a command (any method, comparators included); with `output.simulation`, the
@@ -73,8 +79,10 @@ async fn design(
                     "",
                     &RobotParams::default(),
                     &ControllerParams::default(),
+                    &designs,
+                    progress,
                 )?;
-                let design = designs.design_watched(&req, &output, progress)?;
+                let design = designs.design(&req, &output, progress)?;
                 respond(
                     DesignAnswer {
                         design,
@@ -98,9 +106,16 @@ async fn design(
     // comparators never wait behind it.
     state
         .compute(Lane::Heavy, move |progress| {
-            let segment_modes = resolve_modes(&mut req, "", &sim.robot, &sim.controller)?;
+            let segment_modes = resolve_modes(
+                &mut req,
+                "",
+                &sim.robot,
+                &sim.controller,
+                &designs,
+                progress,
+            )?;
             let (design, simulation) =
-                robot::design_simulated(&designs, &req, &output, &sim, progress)?;
+                robot::design_simulated(&*designs, &req, &output, &sim, progress)?;
             respond(
                 DesignAnswer {
                     design,
@@ -186,9 +201,11 @@ async fn spectrum(
                     "design",
                     &RobotParams::default(),
                     &ControllerParams::default(),
+                    &designs,
+                    progress,
                 )?;
             }
-            let result = designs.spectrum_with(&req, progress)?;
+            let result = designs.spectrum(&req, progress)?;
             respond(result, how)
         })
         .await
@@ -219,8 +236,10 @@ async fn sensitivity(
                 "design",
                 &RobotParams::default(),
                 &ControllerParams::default(),
+                &designs,
+                progress,
             )?;
-            let result = designs.sensitivity_watched(&req, progress)?;
+            let result = designs.sensitivity(&req, progress)?;
             respond(result, how)
         })
         .await

@@ -1,9 +1,8 @@
-//! A cache of recent designs that its caller owns (the server keeps one in its state): the
-//! page asks for a design, its spectrum and its sensitivity on every slider step, and they
-//! share one solve. The core's free functions ([`super::design`], [`super::spectrum`], …)
-//! always solve afresh; the methods here look the design up first. A hit is marked
-//! `solver.cached = true`, and its `solver.time_ms` is the time of the look-up, not of the
-//! solve that filled the entry.
+//! A cache of recent designs that its caller owns (the server keeps one in its state), as a
+//! decorator of any [`Designer`]: the page asks for a design, its spectrum and its
+//! sensitivity on every slider step, and they share one solve; with `"modes": "robot"` the
+//! fixed point's designs are looked up too. A hit is marked `solver.cached = true`, and its
+//! `solver.time_ms` is the time of the look-up, not of the solve that filled the entry.
 //!
 //! The entries are the least recently used (`lru`), keyed by a 64-bit hash of the request's
 //! JSON; a hit is taken only if the stored request equals the asked one, so a collision of
@@ -16,34 +15,47 @@ use std::time::Instant;
 
 use lru::LruCache;
 
-use super::command::Shape;
-use super::design::{Solved, solve_with};
-use super::{
-    DesignRequest, DesignResult, MotorTrajectory, Output, Sensitivity, SensitivityRequest,
-    ShapingError, Spectrum, SpectrumRequest, SweepMetrics,
-};
+use super::design::Solved;
+use super::designer::{Designer, Solver};
+use super::{DesignRequest, ShapingError};
 use crate::limits::Valid;
 use crate::progress::Progress;
 
-/// The `capacity` most recently used designs, keyed by their request without the sampling
-/// rate (which changes no solve).
+/// The `capacity` most recently used designs of the designer it wraps (the plain [`Solver`]
+/// unless told), keyed by their request without the sampling rate (which changes no solve).
 #[derive(Debug)]
-pub struct DesignCache {
+pub struct DesignCache<D = Solver> {
+    inner: D,
     entries: Mutex<LruCache<u64, (DesignRequest, Solved)>>,
 }
 
 impl DesignCache {
-    /// A cache of `capacity` designs (at least one).
+    /// A cache of `capacity` designs (at least one) of the plain [`Solver`].
     pub fn new(capacity: usize) -> Self {
+        DesignCache::wrapping(Solver, capacity)
+    }
+}
+
+impl<D: Designer> DesignCache<D> {
+    /// A cache of `capacity` designs (at least one) of `inner`.
+    pub fn wrapping(inner: D, capacity: usize) -> Self {
         let capacity = NonZeroUsize::new(capacity).unwrap_or(NonZeroUsize::MIN);
         DesignCache {
+            inner,
             entries: Mutex::new(LruCache::new(capacity)),
         }
     }
 
-    /// The solved design of a request: from the cache, or solved and stored; a solve stops
-    /// with [`ShapingError::Cancelled`] soon after `progress` is cancelled.
-    pub(crate) fn solve(
+    /// The designer it wraps.
+    pub fn inner(&self) -> &D {
+        &self.inner
+    }
+}
+
+impl<D: Designer> Designer for DesignCache<D> {
+    /// The solved design of a request: from the cache, or solved by the wrapped designer and
+    /// stored.
+    fn solve(
         &self,
         req: Valid<&DesignRequest>,
         progress: &Progress,
@@ -64,83 +76,12 @@ impl DesignCache {
             hit.report.time_ms = start.elapsed().as_secs_f64() * 1e3;
             return Ok(hit);
         }
-        let solved = solve_with(req, &[], progress)?;
+        let solved = self.inner.solve(req, progress)?;
         self.entries
             .lock()
             .unwrap_or_else(|e| e.into_inner())
             .put(key, (key_req, solved.clone()));
         Ok(solved)
-    }
-
-    /// [`super::design`], through the cache.
-    pub fn design(&self, req: &DesignRequest) -> Result<DesignResult, ShapingError> {
-        super::report::design_in(req, &Output::default(), Some(self), &Progress::new())
-    }
-
-    /// [`super::design_with`], through the cache.
-    pub fn design_with(
-        &self,
-        req: &DesignRequest,
-        output: &Output,
-    ) -> Result<DesignResult, ShapingError> {
-        super::report::design_in(req, output, Some(self), &Progress::new())
-    }
-
-    /// [`DesignCache::design_with`], stopping with [`ShapingError::Cancelled`] soon after
-    /// `progress` is cancelled (its QP polls it each iteration): the server's designs stop
-    /// with their client and their timeout.
-    pub fn design_watched(
-        &self,
-        req: &DesignRequest,
-        output: &Output,
-        progress: &Progress,
-    ) -> Result<DesignResult, ShapingError> {
-        super::report::design_in(req, output, Some(self), progress)
-    }
-
-    /// [`DesignCache::design_with`], and the motor trajectories of the same solve at `rate`
-    /// (samples/s), for a simulation of the answer.
-    pub fn design_and_trajectory(
-        &self,
-        req: &DesignRequest,
-        output: &Output,
-        rate: f64,
-    ) -> Result<(DesignResult, MotorTrajectory), ShapingError> {
-        super::report::design_and_trajectory_in(req, output, Some(self), rate)
-    }
-
-    /// [`super::spectrum`], through the cache.
-    pub fn spectrum(&self, req: &SpectrumRequest) -> Result<Spectrum, ShapingError> {
-        self.spectrum_with(req, &Progress::new())
-    }
-
-    /// [`super::spectrum_with`] (stopping when `progress` is cancelled), through the cache.
-    pub fn spectrum_with(
-        &self,
-        req: &SpectrumRequest,
-        progress: &Progress,
-    ) -> Result<Spectrum, ShapingError> {
-        super::spectrum::spectrum_in(req, Source::Cache(self), progress)
-    }
-
-    /// [`super::sensitivity`], through the cache.
-    pub fn sensitivity(&self, req: &SensitivityRequest) -> Result<Sensitivity, ShapingError> {
-        self.sensitivity_watched(req, &Progress::new())
-    }
-
-    /// [`DesignCache::sensitivity`], stopping with [`ShapingError::Cancelled`] soon after
-    /// `progress` is cancelled (in the design's solve or between curves).
-    pub fn sensitivity_watched(
-        &self,
-        req: &SensitivityRequest,
-        progress: &Progress,
-    ) -> Result<Sensitivity, ShapingError> {
-        super::sensitivity::sensitivity_in(req, Source::Cache(self), progress)
-    }
-
-    /// [`super::summarize`], through the cache.
-    pub fn summarize(&self, req: &DesignRequest) -> Result<SweepMetrics, ShapingError> {
-        super::sweep::summarize_in(req, Some(self))
     }
 }
 
@@ -152,46 +93,10 @@ fn key_of(req: &DesignRequest) -> u64 {
     h.finish()
 }
 
-/// Solve a request, through `cache` when there is one.
-pub(crate) fn solve_in(
-    req: Valid<&DesignRequest>,
-    cache: Option<&DesignCache>,
-    progress: &Progress,
-) -> Result<Solved, ShapingError> {
-    match cache {
-        Some(c) => c.solve(req, progress),
-        None => solve_with(req, &[], progress),
-    }
-}
-
-/// Where a spectrum or a sensitivity gets its design's shape.
-pub(crate) enum Source<'a> {
-    /// Solved afresh.
-    Fresh,
-    /// Looked up in a cache first.
-    Cache(&'a DesignCache),
-    /// Already solved for the same request (a design report's `output`).
-    Solved(&'a Shape),
-}
-
-impl Source<'_> {
-    /// The shape of the design `req`.
-    pub(crate) fn shape(
-        &self,
-        req: Valid<&DesignRequest>,
-        progress: &Progress,
-    ) -> Result<Shape, ShapingError> {
-        match self {
-            Source::Fresh => Ok(solve_with(req, &[], progress)?.shape),
-            Source::Cache(c) => Ok(c.solve(req, progress)?.shape),
-            Source::Solved(shape) => Ok((*shape).clone()),
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::shaping::design::solve_with;
     use crate::shaping::{Basis, Method};
 
     #[test]

@@ -247,21 +247,29 @@ fn finish(
     }
 }
 
-/// A solved design: the command and the numbers only a fit knows.
+/// A solved design: the command and the numbers only a fit knows. Opaque: what a
+/// [`super::Designer`] gives and the operations on a design read.
 #[derive(Debug, Clone)]
-pub(crate) struct Solved {
-    pub shape: Shape,
-    pub normalisation: f64,
+pub struct Solved {
+    pub(crate) shape: Shape,
+    pub(crate) normalisation: f64,
     /// max |g| (units of θ̈_BB): the true peak acceleration factor.
-    pub peak: f64,
-    pub max_abs_profile: f64,
-    pub fit_l2: f64,
-    pub fit_l1: f64,
-    pub objective: Option<f64>,
-    pub report: SolverReport,
+    pub(crate) peak: f64,
+    pub(crate) max_abs_profile: f64,
+    pub(crate) fit_l2: f64,
+    pub(crate) fit_l1: f64,
+    pub(crate) objective: Option<f64>,
+    pub(crate) report: SolverReport,
     /// The active set and optimum of each distinct segment problem (to seed a
     /// neighbouring ρ).
-    pub warm: Vec<WarmStart>,
+    pub(crate) warm: Vec<WarmStart>,
+}
+
+impl Solved {
+    /// The solver's report of this design (`solver` in its answer).
+    pub fn report(&self) -> &SolverReport {
+        &self.report
+    }
 }
 
 /// Solve a request (thesis eq. 3.27–3.29), warm-started from `seed` (a neighbouring ρ's),

@@ -4,9 +4,11 @@
 
 use std::collections::HashMap;
 
-use super::cache::{DesignCache, Source, solve_in};
 use super::command::Shape;
 use super::design::{Solved, window_frequencies};
+use super::designer::{Designer, Solver};
+use super::sensitivity::sensitivity_of;
+use super::spectrum::spectrum_of;
 use super::{
     Basis, DesignRequest, DesignResult, MotorTrajectory, Output, Profile, ShapingError, Window,
 };
@@ -179,65 +181,34 @@ fn profile_at(req: &DesignRequest, shape: &Shape, n: usize) -> Profile {
     Profile { t, f }
 }
 
-/// Design a command and report everything docs/method.md §2.8 lists: the entry point of the core.
-/// Always solves afresh; [`DesignCache::design`] looks the design up first.
+/// Design a command and report everything docs/method.md §2.8 lists: the entry point of the
+/// core, solved afresh by the plain [`Solver`] with the default `output`
+/// ([`Designer::design`] with any designer and output).
 pub fn design(req: &DesignRequest) -> Result<DesignResult, ShapingError> {
-    design_in(req, &Output::default(), None, &Progress::new())
+    Solver.design(req, &Output::default(), &Progress::new())
 }
 
-/// [`design`], reporting what `output` asks: the profile at `output.profile_points`, the
-/// trajectories or not, and the design's spectrum and sensitivity, all of one solve.
-pub fn design_with(req: &DesignRequest, output: &Output) -> Result<DesignResult, ShapingError> {
-    design_in(req, output, None, &Progress::new())
-}
-
-pub(crate) fn design_in(
+/// The report of one solve by `designer`, and the solved command.
+pub(crate) fn design_and_shape<D: Designer + ?Sized>(
+    designer: &D,
     req: &DesignRequest,
     output: &Output,
-    cache: Option<&DesignCache>,
-    progress: &Progress,
-) -> Result<DesignResult, ShapingError> {
-    Ok(design_and_shape_in(req, output, cache, progress)?.0)
-}
-
-/// [`design_in`], and the motor trajectories of the same solve sampled at `rate`
-/// (samples/s): the move a simulation of the answer drives (docs/api.md, *A design with its
-/// simulation*).
-pub(crate) fn design_and_trajectory_in(
-    req: &DesignRequest,
-    output: &Output,
-    cache: Option<&DesignCache>,
-    rate: f64,
-) -> Result<(DesignResult, MotorTrajectory), ShapingError> {
-    let (result, shape) = design_and_shape_in(req, output, cache, &Progress::new())?;
-    let at_rate = DesignRequest {
-        sample_rate: rate,
-        ..req.clone()
-    };
-    Ok((result, trajectory(&at_rate, &shape).1))
-}
-
-/// The report of one solve, and the solved command.
-fn design_and_shape_in(
-    req: &DesignRequest,
-    output: &Output,
-    cache: Option<&DesignCache>,
     progress: &Progress,
 ) -> Result<(DesignResult, Shape), ShapingError> {
     let valid = Valid::new(req)?;
     output.validate()?;
-    let solved = solve_in(valid, cache, progress)?;
-    let source = || Source::Solved(&solved.shape);
+    let solved = designer.solve(valid, progress)?;
+    let shape = || Ok(solved.shape.clone());
     let spectrum = match &output.spectrum {
         Some(o) => Some(
-            super::spectrum::spectrum_in(&o.request(req), source(), progress)
+            spectrum_of(&o.request(req), |_| shape(), progress)
                 .map_err(|e| e.within("output.spectrum"))?,
         ),
         None => None,
     };
     let sensitivity = match &output.sensitivity {
         Some(o) => Some(
-            super::sensitivity::sensitivity_in(&o.request(req), source(), progress)
+            sensitivity_of(&o.request(req), |_| shape(), progress)
                 .map_err(|e| e.within("output.sensitivity"))?,
         ),
         None => None,
@@ -247,6 +218,24 @@ fn design_and_shape_in(
     r.spectrum = spectrum;
     r.sensitivity = sensitivity;
     Ok((r, shape))
+}
+
+/// The report of one solve by `designer`, and the motor trajectories of the same solve
+/// sampled at `rate` (samples/s): the move a simulation of the answer drives (docs/api.md,
+/// *A design with its simulation*).
+pub(crate) fn design_and_trajectory(
+    designer: &dyn Designer,
+    req: &DesignRequest,
+    output: &Output,
+    rate: f64,
+    progress: &Progress,
+) -> Result<(DesignResult, MotorTrajectory), ShapingError> {
+    let (result, shape) = design_and_shape(designer, req, output, progress)?;
+    let at_rate = DesignRequest {
+        sample_rate: rate,
+        ..req.clone()
+    };
+    Ok((result, trajectory(&at_rate, &shape).1))
 }
 
 /// The peak acceleration factor max|g| (units of θ̈_BB) and the motor trajectories of the
@@ -266,10 +255,10 @@ pub(crate) fn given_peak(req: &DesignRequest, coefficients: &[f64]) -> Result<f6
     Ok(super::design::given(req, coefficients, std::time::Instant::now())?.peak)
 }
 
-/// The desired motor trajectories of the move the request designs.
+/// The desired motor trajectories of the move the request designs, solved afresh
+/// ([`Designer::trajectory`] with any designer).
 pub fn motor_trajectory(req: &DesignRequest) -> Result<MotorTrajectory, ShapingError> {
-    let solved = solve_in(Valid::new(req)?, None, &Progress::new())?;
-    Ok(trajectory(req, &solved.shape).1)
+    Solver.trajectory(req, &Progress::new())
 }
 
 pub(crate) fn result(req: &DesignRequest, solved: Solved, output: &Output) -> DesignResult {

@@ -4,7 +4,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::cache::Source;
+use super::command::Shape;
+use super::designer::{Designer, Solver};
 use super::output::{SensitivityOutput, SensitivitySeries, check_series, selects};
 use super::{DesignRequest, ShapingError, limits};
 use crate::limits::Valid;
@@ -145,16 +146,18 @@ fn band(ratio: &[f64], amp: &[f64], tol: f64) -> Option<Band> {
     })
 }
 
-/// The sensitivity curves of a design or comparator, one per (mode, damping).
+/// The sensitivity curves of a design or comparator, one per (mode, damping), its design
+/// solved afresh ([`Designer::sensitivity`] with any designer).
 pub fn sensitivity(req: &SensitivityRequest) -> Result<Sensitivity, ShapingError> {
-    sensitivity_in(req, Source::Fresh, &Progress::new())
+    Solver.sensitivity(req, &Progress::new())
 }
 
-/// [`sensitivity`] from `source`, stopping with [`ShapingError::Cancelled`] soon after
-/// `progress` is cancelled: in the design's solve, or between curves.
-pub(crate) fn sensitivity_in(
+/// The sensitivity of `req`, its design's shape from `shape_of` (called once, with the
+/// checked design), stopping with [`ShapingError::Cancelled`] soon after `progress` is
+/// cancelled: in the design's solve, or between curves.
+pub(crate) fn sensitivity_of(
     req: &SensitivityRequest,
-    source: Source<'_>,
+    shape_of: impl FnOnce(Valid<&DesignRequest>) -> Result<Shape, ShapingError>,
     progress: &Progress,
 ) -> Result<Sensitivity, ShapingError> {
     let d = Valid::new(&req.design)?;
@@ -197,7 +200,7 @@ pub(crate) fn sensitivity_in(
     limits::TOLERANCE.check("tolerance", req.tolerance)?;
     let series = &req.output.series;
     check_series("output.series", series)?;
-    let shape = source.shape(d, progress)?;
+    let shape = shape_of(d)?;
     let ratio: Vec<f64> = (0..req.points)
         .map(|k| {
             req.ratio_min + (req.ratio_max - req.ratio_min) * k as f64 / (req.points - 1) as f64

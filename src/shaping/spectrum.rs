@@ -4,9 +4,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::cache::Source;
 use super::command::Shape;
 use super::design::window_frequencies;
+use super::designer::{Designer, Solver};
 use super::output::{SpectrumOutput, SpectrumSeries, check_series, selects};
 use super::report::db;
 use super::{DesignRequest, ShapingError, defaults, limits};
@@ -177,22 +177,19 @@ fn check_profile(p: &SampledProfile) -> Result<(), ShapingError> {
     Ok(())
 }
 
-/// The spectrum of a design or of a sampled profile (docs/method.md §3).
+/// The spectrum of a design or of a sampled profile (docs/method.md §3), its design solved
+/// afresh ([`Designer::spectrum`] with any designer).
 pub fn spectrum(req: &SpectrumRequest) -> Result<Spectrum, ShapingError> {
-    spectrum_in(req, Source::Fresh, &Progress::new())
+    Solver.spectrum(req, &Progress::new())
 }
 
-/// [`spectrum`], stopping with [`ShapingError::Cancelled`] soon after `progress` is
-/// cancelled: it is checked before each frequency, so a long posted profile stops within one
-/// transform of it.
-pub fn spectrum_with(req: &SpectrumRequest, progress: &Progress) -> Result<Spectrum, ShapingError> {
-    spectrum_in(req, Source::Fresh, progress)
-}
-
-/// [`spectrum_with`], the design's shape from `source`.
-pub(crate) fn spectrum_in(
+/// The spectrum of `req`, its design's shape from `shape_of` (called once, with the checked
+/// design, only for a design's spectrum), stopping with [`ShapingError::Cancelled`] soon
+/// after `progress` is cancelled: it is checked before each frequency, so a long posted
+/// profile stops within one transform of it.
+pub(crate) fn spectrum_of(
     req: &SpectrumRequest,
-    source: Source<'_>,
+    shape_of: impl FnOnce(Valid<&DesignRequest>) -> Result<Shape, ShapingError>,
     progress: &Progress,
 ) -> Result<Spectrum, ShapingError> {
     let go_on = || {
@@ -231,7 +228,7 @@ pub(crate) fn spectrum_in(
                     "no value with a design (it uses design.modes and design.window)",
                 ));
             }
-            let shape = source.shape(Valid::new(d)?, progress)?;
+            let shape = shape_of(Valid::new(d)?)?;
             let t = d.move_time;
             let bb = Shape::bang_bang();
             (

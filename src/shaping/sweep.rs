@@ -5,8 +5,8 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::cache::{DesignCache, solve_in};
 use super::design::solve_with;
+use super::designer::{Designer, Solver};
 use super::report::{attenuation, bang_bang_acceleration, trajectory};
 use super::{DesignRequest, MotorTrajectory, ShapingError, SolverReport};
 use crate::limits::Valid;
@@ -35,20 +35,14 @@ pub struct SweepPoint {
     pub error: Option<String>,
 }
 
-/// The numbers of one design without its sampled profile and trajectories: what a sweep
-/// reports per point, and the cheapest way to evaluate a design.
+/// The numbers of one design without its sampled profile and trajectories, solved afresh
+/// ([`Designer::summarize`] with any designer).
 pub fn summarize(req: &DesignRequest) -> Result<SweepMetrics, ShapingError> {
-    summarize_in(req, None)
+    Solver.summarize(req, &Progress::new())
 }
 
-pub(crate) fn summarize_in(
-    req: &DesignRequest,
-    cache: Option<&DesignCache>,
-) -> Result<SweepMetrics, ShapingError> {
-    Ok(metrics(req, solve_in(Valid::new(req)?, cache, &Progress::new())?).0)
-}
-
-fn metrics(
+/// The sweep metrics of a solved design, and its warm start for a neighbouring ρ.
+pub(crate) fn metrics(
     req: &DesignRequest,
     s: super::design::Solved,
 ) -> (SweepMetrics, Vec<super::qp::WarmStart>) {

@@ -4,8 +4,8 @@
 
 use cmdshape::progress::Progress;
 use cmdshape::shaping::{
-    Algorithm, Basis, DesignCache, DesignRequest, DesignResult, Method, Modes, QpSolver,
-    ShapingError, SolverStatus, design, log_space, summarize, sweep,
+    Algorithm, Basis, DesignCache, DesignRequest, DesignResult, Designer, Method, Modes, Output,
+    QpSolver, ShapingError, Solved, Solver, SolverStatus, design, log_space, summarize, sweep,
 };
 
 fn req(basis: Basis, method: Method, rho: f64) -> DesignRequest {
@@ -216,13 +216,23 @@ fn the_largest_versine_l1_request_solves() {
     assert!((d.gamma - 1.720).abs() < 5e-4, "Γ {}", d.gamma);
 }
 
+/// Whether the cache answers `r`'s design from an entry.
+fn cached(cache: &DesignCache<impl Designer>, r: &DesignRequest) -> bool {
+    let d = cache.design(r, &Output::default(), &Progress::new());
+    d.unwrap().solver.cached
+}
+
 #[test]
 fn a_cached_design_is_marked_and_equals_a_fresh_solve() {
     let cache = DesignCache::new(4);
     let r = req(Basis::RampedSinusoid, Method::L1, 0.0321);
-    let first = cache.design(&r).unwrap();
+    let first = cache
+        .design(&r, &Output::default(), &Progress::new())
+        .unwrap();
     assert!(!first.solver.cached);
-    let hit = cache.design(&r).unwrap();
+    let hit = cache
+        .design(&r, &Output::default(), &Progress::new())
+        .unwrap();
     assert!(hit.solver.cached);
     let fresh = design(&r).unwrap();
     assert!(!fresh.solver.cached);
@@ -236,36 +246,93 @@ fn a_cached_design_is_marked_and_equals_a_fresh_solve() {
         ..serde_json::from_str::<cmdshape::shaping::SpectrumRequest>("{}").unwrap()
     };
     assert_eq!(
-        cache.spectrum(&s).unwrap(),
+        cache.spectrum(&s, &Progress::new()).unwrap(),
         cmdshape::shaping::spectrum(&s).unwrap()
     );
     // A request that differs only in its sampling rate shares the solve.
     let mut r2 = r.clone();
     r2.sample_rate = 500.0;
-    assert!(cache.design(&r2).unwrap().solver.cached);
+    assert!(cached(&cache, &r2));
+}
+
+/// A designer that counts the solves it is asked for, over the plain solver.
+#[derive(Default)]
+struct Counting(std::sync::atomic::AtomicUsize);
+
+impl Designer for Counting {
+    fn solve(
+        &self,
+        req: cmdshape::limits::Valid<&DesignRequest>,
+        progress: &Progress,
+    ) -> Result<Solved, ShapingError> {
+        self.0.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        Solver.solve(req, progress)
+    }
+}
+
+/// The cache is a decorator of any designer: every operation of one design (its report,
+/// spectrum, sensitivity, trajectories and sweep metrics) asks the wrapped designer once, and
+/// each answers as the plain solver's.
+#[test]
+fn the_cache_asks_the_designer_it_wraps_once_per_design() {
+    let cache = DesignCache::wrapping(Counting::default(), 4);
+    let solves = || cache_inner_count(&cache);
+    let r = req(Basis::Versine, Method::L1, 0.05);
+    let p = Progress::new();
+    let d = cache.design(&r, &Output::default(), &p).unwrap();
+    assert_eq!(solves(), 1);
+    let s: cmdshape::shaping::SpectrumRequest =
+        serde_json::from_value(serde_json::json!({"design": r})).unwrap();
+    assert_eq!(
+        cache.spectrum(&s, &p).unwrap(),
+        cmdshape::shaping::spectrum(&s).unwrap()
+    );
+    let k: cmdshape::shaping::SensitivityRequest =
+        serde_json::from_value(serde_json::json!({"design": r})).unwrap();
+    assert_eq!(
+        cache.sensitivity(&k, &p).unwrap(),
+        cmdshape::shaping::sensitivity(&k).unwrap()
+    );
+    assert_eq!(
+        cache.trajectory(&r, &p).unwrap(),
+        cmdshape::shaping::motor_trajectory(&r).unwrap()
+    );
+    let m = cache.summarize(&r, &p).unwrap();
+    assert!(m.solver.cached);
+    assert_eq!(m.gamma, summarize(&r).unwrap().gamma);
+    assert_eq!(m.objective, d.objective);
+    assert_eq!(solves(), 1, "every operation after the first is a hit");
+    let mut other = r.clone();
+    other.rho = 0.5;
+    assert!(!cache.summarize(&other, &p).unwrap().solver.cached);
+    assert_eq!(solves(), 2);
+}
+
+fn cache_inner_count(cache: &DesignCache<Counting>) -> usize {
+    cache.inner().0.load(std::sync::atomic::Ordering::Relaxed)
 }
 
 #[test]
 fn the_cache_keeps_its_capacity_and_evicts_the_least_recently_used() {
     let cache = DesignCache::new(2);
     let [a, b, c] = [0.01, 0.02, 0.03].map(|rho| req(Basis::RampedSinusoid, Method::L1, rho));
-    assert!(!cache.design(&a).unwrap().solver.cached);
-    assert!(!cache.design(&b).unwrap().solver.cached);
+    assert!(!cached(&cache, &a));
+    assert!(!cached(&cache, &b));
     // Using `a` makes `b` the least recently used: `c` takes its place.
-    assert!(cache.design(&a).unwrap().solver.cached);
-    assert!(!cache.design(&c).unwrap().solver.cached);
-    assert!(cache.design(&a).unwrap().solver.cached);
-    assert!(cache.design(&c).unwrap().solver.cached);
+    assert!(cached(&cache, &a));
+    assert!(!cached(&cache, &c));
+    assert!(cached(&cache, &a));
+    assert!(cached(&cache, &c));
     // `b` was evicted: solved afresh (evicting `a`, now the least recently used).
-    assert!(!cache.design(&b).unwrap().solver.cached);
-    assert!(cache.design(&c).unwrap().solver.cached);
-    assert!(!cache.design(&a).unwrap().solver.cached);
+    assert!(!cached(&cache, &b));
+    assert!(cached(&cache, &c));
+    assert!(!cached(&cache, &a));
     // A capacity of zero holds one design.
     let one = DesignCache::new(0);
-    assert!(!one.design(&a).unwrap().solver.cached);
-    assert!(one.design(&a).unwrap().solver.cached);
-    assert!(!one.design(&b).unwrap().solver.cached);
-    assert!(!one.design(&a).unwrap().solver.cached);
+    assert!(!cached(&one, &a));
+    assert!(cached(&one, &a));
+    assert!(!cached(&one, &b));
+    assert!(!cached(&one, &a));
 }
 
 #[test]

@@ -3,9 +3,14 @@
 //! with the resolved modes listed gives; each segment's modes are `GET /api/modes`'s at its
 //! reported θ2 (an independent path); the routes that cannot take them say so by field.
 
+use std::sync::Mutex;
 use std::time::Duration;
 
 use axum::http::StatusCode;
+use cmdshape::limits::Valid;
+use cmdshape::progress::Progress;
+use cmdshape::robot::{self, ControllerParams, RobotParams};
+use cmdshape::shaping::{DesignCache, DesignRequest, Designer, ShapingError, Solved};
 use serde_json::{Value, json};
 
 use super::common::*;
@@ -75,6 +80,49 @@ async fn robot_modes_are_the_robots_at_each_segments_configuration() {
     let mut robot = v.clone();
     robot.as_object_mut().unwrap().remove("segment_modes");
     assert_eq!(without_timing(robot), without_timing(listed.json()));
+}
+
+/// A designer over the server's cache that records, solve by solve, whether it was a hit.
+struct Recording<'a>(&'a DesignCache, Mutex<Vec<bool>>);
+
+impl Designer for Recording<'_> {
+    fn solve(
+        &self,
+        req: Valid<&DesignRequest>,
+        progress: &Progress,
+    ) -> Result<Solved, ShapingError> {
+        let solved = self.0.solve(req, progress)?;
+        self.1.lock().unwrap().push(solved.report().cached);
+        Ok(solved)
+    }
+}
+
+/// The fixed point's designs go through the server's cache: after one request, every design
+/// the fixed point solves for it is a hit, and a second identical request is answered from
+/// the cache with the same answer.
+#[tokio::test]
+async fn a_repeated_robot_modes_request_is_all_cache_hits() {
+    let (app, state) = app();
+    let (first, _) = resolved(&app).await;
+    assert_eq!(first["solver"]["cached"], false, "{first}");
+    let mut req: DesignRequest = serde_json::from_value(versine(json!("robot"))).unwrap();
+    let recording = Recording(&state.designs, Mutex::new(Vec::new()));
+    let again = robot::resolve_segment_modes(
+        &mut req,
+        &RobotParams::default(),
+        &ControllerParams::default(),
+        &recording,
+        &Progress::new(),
+    )
+    .unwrap()
+    .unwrap();
+    let hits = recording.1.into_inner().unwrap();
+    assert_eq!(hits.len(), again.iterations);
+    assert!(hits.iter().all(|&h| h), "{hits:?}");
+    assert_eq!(json!(again), first["segment_modes"]);
+    let (second, _) = resolved(&app).await;
+    assert_eq!(second["solver"]["cached"], true, "{second}");
+    assert_eq!(without_timing(second), without_timing(first));
 }
 
 #[tokio::test]
