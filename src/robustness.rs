@@ -21,12 +21,13 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::limits::FieldError;
+use crate::limits::{FieldError, OutOfRange};
 use crate::progress::Progress;
 use crate::robot::{
     self, ControllerParams, Metrics, RobotError, RobotParams, SimulationParams, SimulationRequest,
 };
 use crate::shaping::{DesignRequest, Designer, Method, MotorTrajectory, ShapingError, Solver};
+use crate::study::StudyError;
 use crate::table::{Column, Table, TableError, Tabular};
 
 /// The limits of a robustness request's own fields (the designs take the design request's,
@@ -329,13 +330,14 @@ pub mod defaults {
     }
 }
 
-/// Everything that stops a study.
+/// Everything that stops a study: what stops any study's run ([`StudyError`]: a field out
+/// of range, a cancel), or a design that fails, named by its place in `designs`.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum RobustnessError {
     /// A request field out of range (`field` is a path such as `samples`,
-    /// `uncertainty.k5.spread` or `designs[1].rho`).
+    /// `uncertainty.k5.spread` or `designs[1].rho`), or the caller's cancel.
     #[error(transparent)]
-    Field(#[from] FieldError),
+    Study(#[from] StudyError),
     /// A design failed (constraints that cannot all hold, a solver failure); `index` is its
     /// place in `designs`.
     #[error("designs[{index}]: {error}")]
@@ -344,18 +346,30 @@ pub enum RobustnessError {
     /// the nominal robot itself: a study needs the nominal answer to compare against).
     #[error("designs[{index}] on the nominal robot: {error}")]
     Robot { index: usize, error: RobotError },
-    /// The caller cancelled the study.
-    #[error("cancelled")]
-    Cancelled,
 }
 
-crate::limits::field_error_of!(RobustnessError);
+impl From<FieldError> for RobustnessError {
+    fn from(e: FieldError) -> Self {
+        StudyError::Field(e).into()
+    }
+}
+
+impl From<OutOfRange> for RobustnessError {
+    fn from(e: OutOfRange) -> Self {
+        StudyError::from(e).into()
+    }
+}
 
 impl RobustnessError {
+    /// A value out of range of the study's own field `field`.
+    fn invalid(field: &str, value: impl std::fmt::Display, expected: impl Into<String>) -> Self {
+        StudyError::invalid(field, value, expected).into()
+    }
+
     /// The request field at fault, if the error is about one.
     pub fn field(&self) -> Option<String> {
         match self {
-            RobustnessError::Field(e) => Some(e.field().to_string()),
+            RobustnessError::Study(e) => e.field().map(str::to_string),
             RobustnessError::Design { index, error } => {
                 error.field().map(|f| format!("designs[{index}].{f}"))
             }
@@ -365,7 +379,6 @@ impl RobustnessError {
                 }
                 f => f.to_string(),
             }),
-            RobustnessError::Cancelled => None,
         }
     }
 }
@@ -391,9 +404,7 @@ impl RobustnessRequest {
         }
         for (index, d) in self.designs.iter().enumerate() {
             d.validate().map_err(|e| match e {
-                ShapingError::Field(f) => {
-                    RobustnessError::Field(f.within(&format!("designs[{index}]")))
-                }
+                ShapingError::Field(f) => f.within(&format!("designs[{index}]")).into(),
                 error => RobustnessError::Design { index, error },
             })?;
             self.simulation_request(d)
@@ -428,7 +439,7 @@ fn robot_error(index: usize, error: RobotError) -> RobustnessError {
     match error {
         RobotError::Field(f) if f.field().starts_with("design.") => {
             let rest = f.field()["design.".len()..].to_string();
-            RobustnessError::Field(match f {
+            RobustnessError::from(match f {
                 FieldError::OutOfRange(mut e) => {
                     e.field = format!("designs[{index}].{rest}");
                     FieldError::OutOfRange(e)
@@ -439,8 +450,8 @@ fn robot_error(index: usize, error: RobotError) -> RobustnessError {
                 },
             })
         }
-        RobotError::Field(f) => RobustnessError::Field(f),
-        RobotError::Cancelled { .. } => RobustnessError::Cancelled,
+        RobotError::Field(f) => f.into(),
+        RobotError::Cancelled { .. } => StudyError::Cancelled.into(),
         error => RobustnessError::Robot { index, error },
     }
 }
@@ -632,7 +643,10 @@ pub fn run_range(
             .map_err(|e| robot_error(index, e.within("design")))?;
             Solver
                 .trajectory(&design, progress)
-                .map_err(|error| RobustnessError::Design { index, error })
+                .map_err(|error| match error {
+                    ShapingError::Cancelled => StudyError::Cancelled.into(),
+                    error => RobustnessError::Design { index, error },
+                })
         })
         .collect::<Result<_, _>>()?;
     // The nominal robot: a failure here is the study's.
@@ -679,7 +693,7 @@ pub fn run_range(
         })
         .collect();
     if progress.is_cancelled() || cells.iter().any(Option::is_none) {
-        return Err(RobustnessError::Cancelled);
+        return Err(StudyError::Cancelled.into());
     }
     let mut rows = SampleRows::default();
     let mut drawn: Vec<Vec<f64>> = vec![Vec::with_capacity(cells.len()); req.uncertainty.len()];

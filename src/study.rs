@@ -174,37 +174,68 @@ pub mod defaults {
     }
 }
 
-/// Everything that stops a sweep.
+/// What stops a study's run (a sweep, an optimisation; a robustness study's, with the design
+/// it is about): a field out of range, a cancel, the shaping core or the robot failing.
 #[derive(Debug, Clone, PartialEq, Error)]
-pub enum SweepError {
-    /// A request field out of range (`field` is a path such as `design.rho` or `points`).
+pub enum StudyError {
+    /// A request field out of range (`field` is a path such as `design.rho`, `points`,
+    /// `max_iterations` or `robust.robots[1].k5`).
     #[error(transparent)]
     Field(#[from] FieldError),
-    /// The caller cancelled the sweep.
+    /// The caller cancelled the run.
     #[error("cancelled")]
     Cancelled,
-    /// The shaping core failed for the whole sweep (not one point).
+    /// The shaping core failed for the whole run (not one point of a sweep): the start
+    /// design or a candidate of an optimisation.
     #[error(transparent)]
     Shaping(ShapingError),
     /// The robot, controller or simulation settings cannot be simulated with this design
     /// ([`robot::SimulationRequest::check`]; `field` is a path such as `robot.p1`,
-    /// `simulation.duration` or `design.gear_ratio`).
+    /// `simulation.duration` or `design.gear_ratio`), or a simulation failed.
     #[error(transparent)]
     Robot(RobotError),
 }
 
-crate::limits::field_error_of!(SweepError);
+crate::limits::field_error_of!(StudyError);
 
-impl SweepError {
+impl StudyError {
+    /// The request field at fault, if the error is about one.
     pub fn field(&self) -> Option<&str> {
         match self {
-            SweepError::Field(e) => Some(e.field()),
-            SweepError::Shaping(e) => e.field(),
-            SweepError::Robot(e) => e.field(),
-            SweepError::Cancelled => None,
+            StudyError::Field(e) => Some(e.field()),
+            StudyError::Shaping(e) => e.field(),
+            StudyError::Robot(e) => e.field(),
+            StudyError::Cancelled => None,
         }
     }
 }
+
+/// A robot error, its cancel a cancel and its field error a field error of the run.
+impl From<RobotError> for StudyError {
+    fn from(e: RobotError) -> Self {
+        match e {
+            RobotError::Cancelled { .. } | RobotError::Shaping(ShapingError::Cancelled) => {
+                StudyError::Cancelled
+            }
+            RobotError::Field(f) => StudyError::Field(f),
+            e => StudyError::Robot(e),
+        }
+    }
+}
+
+/// A shaping error, its cancel a cancel and its field error a field error of the run.
+impl From<ShapingError> for StudyError {
+    fn from(e: ShapingError) -> Self {
+        match e {
+            ShapingError::Cancelled => StudyError::Cancelled,
+            ShapingError::Field(f) => StudyError::Field(f),
+            e => StudyError::Shaping(e),
+        }
+    }
+}
+
+/// Everything that stops a sweep.
+pub type SweepError = StudyError;
 
 /// The swept numbers of one method, columnar: element k of each column is at `rho[k]` of the
 /// result. A point whose design failed has `null` in its number columns and its reason in

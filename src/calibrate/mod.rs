@@ -101,52 +101,53 @@ pub struct CalibrateRequest {
     pub printer_move: Option<PrinterMove>,
 }
 
-/// A shaper's name: a classic one, or the custom shaper fitted to the spectrum.
+/// A shaper's name: a classic one (its firmware name, [`ClassicShaper`]), or the custom
+/// shaper fitted to the spectrum (`custom`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub enum ShaperName {
-    #[serde(rename = "zv")]
-    Zv,
-    #[serde(rename = "mzv")]
-    Mzv,
-    #[serde(rename = "zvd")]
-    Zvd,
-    #[serde(rename = "ei")]
-    Ei,
-    #[serde(rename = "2hump_ei")]
-    TwoHumpEi,
-    #[serde(rename = "3hump_ei")]
-    ThreeHumpEi,
     #[serde(rename = "custom")]
     Custom,
+    #[serde(untagged)]
+    Classic(ClassicShaper),
 }
 
 impl From<ClassicShaper> for ShaperName {
     fn from(s: ClassicShaper) -> Self {
-        match s {
-            ClassicShaper::Zv => ShaperName::Zv,
-            ClassicShaper::Mzv => ShaperName::Mzv,
-            ClassicShaper::Zvd => ShaperName::Zvd,
-            ClassicShaper::Ei => ShaperName::Ei,
-            ClassicShaper::TwoHumpEi => ShaperName::TwoHumpEi,
-            ClassicShaper::ThreeHumpEi => ShaperName::ThreeHumpEi,
-        }
+        ShaperName::Classic(s)
     }
 }
 
 impl ShaperName {
+    /// The name on the wire and in the firmware's config.
     pub fn as_str(self) -> &'static str {
         match self {
-            ShaperName::Zv => "zv",
-            ShaperName::Mzv => "mzv",
-            ShaperName::Zvd => "zvd",
-            ShaperName::Ei => "ei",
-            ShaperName::TwoHumpEi => "2hump_ei",
-            ShaperName::ThreeHumpEi => "3hump_ei",
+            ShaperName::Classic(s) => s.name(),
             ShaperName::Custom => "custom",
         }
     }
 }
+
+/// The schema of a shaper's name: a string, one of the classic names or `custom`.
+#[cfg(feature = "openapi")]
+impl utoipa::PartialSchema for ShaperName {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        use utoipa::openapi::schema::{ObjectBuilder, Type};
+        let names = ClassicShaper::ALL
+            .iter()
+            .map(|s| s.name())
+            .chain([ShaperName::Custom.as_str()]);
+        ObjectBuilder::new()
+            .schema_type(Type::String)
+            .enum_values(Some(names))
+            .description(Some(
+                "a classic shaper's name, or `custom` for the shaper fitted to the spectrum",
+            ))
+            .into()
+    }
+}
+
+#[cfg(feature = "openapi")]
+impl utoipa::ToSchema for ShaperName {}
 
 /// A shaper's response over the PSD's bins: V(f), the largest vibration ratio over the
 /// test damping ratios.

@@ -18,22 +18,19 @@ pub const MAX_ACCEL_CEILING: f64 = 1e7;
 /// The EI family's tolerated vibration V (5 %).
 const EI_TOLERANCE: f64 = 0.05;
 
-/// A classic shaper, by the name printer firmware gives it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
-pub enum ClassicShaper {
-    #[serde(rename = "zv")]
-    Zv,
-    #[serde(rename = "mzv")]
-    Mzv,
-    #[serde(rename = "zvd")]
-    Zvd,
-    #[serde(rename = "ei")]
-    Ei,
-    #[serde(rename = "2hump_ei")]
-    TwoHumpEi,
-    #[serde(rename = "3hump_ei")]
-    ThreeHumpEi,
+crate::named::named_enum! {
+    /// A classic shaper, by the name printer firmware gives it (`name()`: the name firmware
+    /// takes, `shaper_type_x = mzv`).
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+    #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+    pub enum ClassicShaper {
+        Zv = "zv",
+        Mzv = "mzv",
+        Zvd = "zvd",
+        Ei = "ei",
+        TwoHumpEi = "2hump_ei",
+        ThreeHumpEi = "3hump_ei",
+    }
 }
 
 /// The shapers fitted when `shapers` is absent, in the order they are compared (ZVD only
@@ -124,18 +121,6 @@ impl ClassicShaper {
             ClassicShaper::Zvd | ClassicShaper::Ei => 29.0,
             ClassicShaper::TwoHumpEi => 39.0,
             ClassicShaper::ThreeHumpEi => 48.0,
-        }
-    }
-
-    /// The name firmware takes (`shaper_type_x = mzv`).
-    pub fn name(self) -> &'static str {
-        match self {
-            ClassicShaper::Zv => "zv",
-            ClassicShaper::Mzv => "mzv",
-            ClassicShaper::Zvd => "zvd",
-            ClassicShaper::Ei => "ei",
-            ClassicShaper::TwoHumpEi => "2hump_ei",
-            ClassicShaper::ThreeHumpEi => "3hump_ei",
         }
     }
 

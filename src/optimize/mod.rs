@@ -14,11 +14,11 @@
 mod search;
 
 use serde::{Deserialize, Serialize};
-use thiserror::Error;
 
 use crate::limits::FieldError;
-use crate::robot::{self, ControllerParams, Metrics, RobotError, RobotParams, SimulationParams};
-use crate::shaping::{DesignRequest, DesignResult, Method, ShapingError};
+use crate::robot::{self, ControllerParams, Metrics, RobotParams, SimulationParams};
+use crate::shaping::{DesignRequest, DesignResult, Method};
+use crate::study::StudyError;
 
 pub use search::optimize;
 
@@ -167,56 +167,7 @@ pub enum Stop {
 }
 
 /// Everything that stops an optimisation.
-#[derive(Debug, Clone, PartialEq, Error)]
-pub enum OptimizeError {
-    /// A request field out of range (`field` is a path: `max_iterations`, `design.rho`,
-    /// `robust.robots[1].k5`).
-    #[error(transparent)]
-    Field(#[from] FieldError),
-    #[error("cancelled")]
-    Cancelled,
-    /// The shaping core could not design the start or a candidate.
-    #[error(transparent)]
-    Shaping(ShapingError),
-    /// A simulation failed (a candidate that diverges, or settings that cannot simulate).
-    #[error(transparent)]
-    Robot(RobotError),
-}
-
-crate::limits::field_error_of!(OptimizeError);
-
-impl OptimizeError {
-    pub fn field(&self) -> Option<&str> {
-        match self {
-            OptimizeError::Field(e) => Some(e.field()),
-            OptimizeError::Shaping(e) => e.field(),
-            OptimizeError::Robot(e) => e.field(),
-            OptimizeError::Cancelled => None,
-        }
-    }
-}
-
-impl From<RobotError> for OptimizeError {
-    fn from(e: RobotError) -> Self {
-        match e {
-            RobotError::Cancelled { .. } | RobotError::Shaping(ShapingError::Cancelled) => {
-                OptimizeError::Cancelled
-            }
-            RobotError::Field(f) => OptimizeError::Field(f),
-            e => OptimizeError::Robot(e),
-        }
-    }
-}
-
-impl From<ShapingError> for OptimizeError {
-    fn from(e: ShapingError) -> Self {
-        match e {
-            ShapingError::Cancelled => OptimizeError::Cancelled,
-            ShapingError::Field(f) => OptimizeError::Field(f),
-            e => OptimizeError::Shaping(e),
-        }
-    }
-}
+pub type OptimizeError = StudyError;
 
 impl Default for OptimizeRequest {
     fn default() -> Self {

@@ -2,7 +2,6 @@
 //! ([`crate::optimize`]) as a background job; 202 with the job.
 
 use axum::extract::State;
-use axum::http::StatusCode;
 use axum::response::Response;
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
@@ -12,25 +11,10 @@ use super::error::AppError;
 use super::error::SubmitErrors;
 use super::extract::ApiJson;
 use super::jobs::{JobKind, JobView, start};
-use crate::optimize::{self, OptimizeError, OptimizeRequest};
+use crate::optimize::{self, OptimizeRequest};
 
 pub fn routes() -> OpenApiRouter<AppState> {
     OpenApiRouter::new().routes(routes!(start_optimize))
-}
-
-impl From<OptimizeError> for AppError {
-    fn from(e: OptimizeError) -> Self {
-        match e {
-            OptimizeError::Field(f) => {
-                AppError::invalid("invalid_parameter", f.field().to_string(), f.to_string())
-            }
-            OptimizeError::Cancelled => {
-                AppError::new(StatusCode::CONFLICT, "cancelled", "cancelled")
-            }
-            OptimizeError::Shaping(s) => AppError::from(s).within("design"),
-            OptimizeError::Robot(r) => AppError::from(r),
-        }
-    }
 }
 
 /// Start an optimisation job: the start design's coefficients optimised against the

@@ -5,7 +5,6 @@
 //! fraction of a millisecond of CPU.
 
 use axum::extract::State;
-use axum::http::StatusCode;
 use axum::response::Response;
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
@@ -27,12 +26,9 @@ impl From<RobustnessError> for AppError {
         let message = e.to_string();
         // A design's or a simulation's own error, its message and field saying which design.
         let mut error = match e {
-            RobustnessError::Field(_) => {
-                AppError::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid_parameter", "")
-            }
+            RobustnessError::Study(e) => AppError::from(e),
             RobustnessError::Design { error, .. } => AppError::from(error),
             RobustnessError::Robot { error, .. } => AppError::from(error),
-            RobustnessError::Cancelled => AppError::new(StatusCode::CONFLICT, "cancelled", ""),
         };
         error.body.message = message;
         error.body.field = field;

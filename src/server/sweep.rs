@@ -11,21 +11,23 @@ use super::error::AppError;
 use super::error::SubmitErrors;
 use super::extract::ApiJson;
 use super::jobs::{JobKind, JobView, start};
-use crate::study::{self, SweepError, SweepRequest};
+use crate::study::{self, StudyError, SweepRequest};
 
 pub fn routes() -> OpenApiRouter<AppState> {
     OpenApiRouter::new().routes(routes!(start_sweep))
 }
 
-impl From<SweepError> for AppError {
-    fn from(e: SweepError) -> Self {
+/// A study's run error (a sweep's, an optimisation's): a field a 422 naming it, a cancel a
+/// 409, a shaping error's fields under `design`.
+impl From<StudyError> for AppError {
+    fn from(e: StudyError) -> Self {
         match e {
-            SweepError::Field(f) => {
+            StudyError::Field(f) => {
                 AppError::invalid("invalid_parameter", f.field().to_string(), f.to_string())
             }
-            SweepError::Cancelled => AppError::new(StatusCode::CONFLICT, "cancelled", "cancelled"),
-            SweepError::Shaping(s) => AppError::from(s).within("design"),
-            SweepError::Robot(r) => AppError::from(r),
+            StudyError::Cancelled => AppError::new(StatusCode::CONFLICT, "cancelled", "cancelled"),
+            StudyError::Shaping(s) => AppError::from(s).within("design"),
+            StudyError::Robot(r) => AppError::from(r),
         }
     }
 }

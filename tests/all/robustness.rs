@@ -268,7 +268,10 @@ fn a_cancelled_study_returns_cancelled() {
     let p = Progress::new();
     p.cancel();
     let e = robustness::run(&study(4), &p).unwrap_err();
-    assert_eq!(e, robustness::RobustnessError::Cancelled);
+    assert_eq!(
+        e,
+        robustness::RobustnessError::Study(cmdshape::study::StudyError::Cancelled)
+    );
 }
 
 /// The cmdshape binary built with these tests.
