@@ -7,7 +7,7 @@ import { showError } from "./errors.js";
 import { fmt, settling } from "./format.js";
 import { optimisationStale, shownOptimisation } from "./optimize.js";
 import { comparatorReq, designValid, fullReq, keyOf, liveReq, onChange, server, simOf, state } from "./page.js";
-import { COLORS, METHOD_LABELS } from "./plots.js";
+import { COLORS, METHOD_LABELS } from "./plots/index.js";
 import { designCached } from "./requests.js";
 import { p95For } from "./robustness.js";
 import { comparatorUnavailable } from "./state.js";

@@ -12,7 +12,7 @@ import { fillControls } from "./controls.js";
 import { clearErrors, showError } from "./errors.js";
 import { fmt } from "./format.js";
 import { designValid, fullReq, modesFromRecord, onChange, set, state } from "./page.js";
-import { METHOD_LABELS } from "./plots.js";
+import { METHOD_LABELS } from "./plots/index.js";
 
 const $ = (id) => document.getElementById(id);
 /** The score's methods beyond the page's own (the classic set of docs/identify.md §5). */

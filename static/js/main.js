@@ -17,7 +17,7 @@ import * as optimize from "./optimize.js";
 import * as robotLive from "./robot_live.js";
 import * as robustness from "./robustness.js";
 import { check, designValid, init, state } from "./page.js";
-import { createPlots } from "./plots.js";
+import { createPlots } from "./plots/index.js";
 import * as sensitivity from "./sensitivity.js";
 import * as simulation from "./simulation.js";
 import * as stale from "./stale.js";

@@ -15,7 +15,7 @@ import { setText } from "./dom.js";
 import { clearErrors, showError } from "./errors.js";
 import { fmt } from "./format.js";
 import { check, fullReq, jobs, keyOf, onChange, set, state } from "./page.js";
-import { COLORS, METHOD_LABELS } from "./plots.js";
+import { COLORS, METHOD_LABELS } from "./plots/index.js";
 import { designCached } from "./requests.js";
 import { robotOutput } from "./robot_live.js";
 import { afterSim } from "./simulation.js";
@@ -60,7 +60,7 @@ export function optimisationStale(s = state) {
 }
 
 /**
- * The optimised command as extra lines of the profile and spectrum charts (plots.js), grey
+ * The optimised command as extra lines of the profile and spectrum charts (plots/), grey
  * and dashed once of an earlier design; none while the current design is the command itself.
  */
 export function optimisedLines(s) {

@@ -10,7 +10,7 @@ import * as adapt from "./adapt.js";
 import { setText } from "./dom.js";
 import { fmt } from "./format.js";
 import { fullReq, keyOf, liveReq, liveSims, onChange, server, state } from "./page.js";
-import { METHOD_LABELS } from "./plots.js";
+import { METHOD_LABELS } from "./plots/index.js";
 import { channel, designCached } from "./requests.js";
 import { FIT_METHODS, comparatorUnavailable } from "./state.js";
 

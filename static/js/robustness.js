@@ -10,7 +10,7 @@ import * as api from "./api.js";
 import { fmt } from "./format.js";
 import { COMPARATORS, DESIGNS, renderCompare } from "./comparison.js";
 import { designValid, fullReq, jobs, keyOf, onChange, state } from "./page.js";
-import { COLORS, METHOD_LABELS } from "./plots.js";
+import { COLORS, METHOD_LABELS } from "./plots/index.js";
 import { comparatorUnavailable, rangeText, within } from "./state.js";
 
 const $ = (id) => document.getElementById(id);

@@ -6,7 +6,7 @@ import * as adapt from "./adapt.js";
 import { clearErrors, showError } from "./errors.js";
 import { fmt } from "./format.js";
 import { comparatorReq, hzFirst, keyOf, onChange, plots, state } from "./page.js";
-import { COLORS, METHOD_LABELS } from "./plots.js";
+import { COLORS, METHOD_LABELS } from "./plots/index.js";
 import { channel, sensitivityCached } from "./requests.js";
 import { sensitivityOptions } from "./design.js";
 import * as stale from "./stale.js";

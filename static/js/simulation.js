@@ -15,7 +15,7 @@ import { identifiedPlant } from "./identify.js";
 import { showSimNumbers } from "./numbers.js";
 import { optimisedSimLines } from "./optimize.js";
 import { fullReq, jobs, keyOf, onChange, plots, server, set, simOf, sims, state } from "./page.js";
-import { METHOD_LABELS } from "./plots.js";
+import { METHOD_LABELS } from "./plots/index.js";
 import { FIT_METHODS, comparatorUnavailable } from "./state.js";
 
 const $ = (id) => document.getElementById(id);

@@ -6,7 +6,7 @@ export const FIT_METHODS = ["closed_form", "constrained_l2", "l1"];
 /** `given`: explicit coefficients (the `coefficients` field), as Optimise on the robot leaves them. */
 export const METHODS = [...FIT_METHODS, "bang_bang", "polynomial", "zv", "zvd", "ei", "given"];
 export const BASES = ["ramped_sinusoid", "versine"];
-/** What the sweep chart can plot on its y axis (plots.js `SWEEP_METRICS`). */
+/** What the sweep chart can plot on its y axis (plots/sweep.js `SWEEP_METRICS`). */
 const SWEEP_Y = ["gamma", "peak", "db", "rdb", "a_rv", "delta_xy", "settling_time"];
 
 const num = (s) => {

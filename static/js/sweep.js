@@ -8,7 +8,7 @@ import * as api from "./api.js";
 import { fillControls } from "./controls.js";
 import { clearErrors, showError } from "./errors.js";
 import { check, fullReq, jobs, keyOf, liveReq, onChange, plots, resolved, server, set, state } from "./page.js";
-import { METHOD_LABELS } from "./plots.js";
+import { METHOD_LABELS } from "./plots/index.js";
 import { FIT_METHODS, designRequest, sweepTarget } from "./state.js";
 
 const $ = (id) => document.getElementById(id);
