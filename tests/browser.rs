@@ -740,10 +740,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     );
 
     // ---- typing "2e9" into ρ designs nothing on the way (not ρ = 2) and says why
-    run.js(
-        "window.__rhos = []; window.addEventListener('cmdshape:draw', (e) => {
-           if (e.detail.name === 'profile') window.__rhos.push(e.detail.rho); }); return 0",
-    );
+    run.js("window.cmdshape.changes = []; return 0");
     let rho_typed_over = run.js("return window.cmdshape.state().rho");
     run.type_into("rho", "2e9");
     // while typing (and then for the invalid value) the drawn design is not current
@@ -757,13 +754,23 @@ fn workbench_end_to_end_in_headless_chromium() {
         "return document.getElementById('err-rho').textContent",
         10,
     );
-    sleep(Duration::from_millis(600));
-    let rhos = run.js("return window.__rhos");
-    assert!(
-        !rhos.as_array().unwrap().contains(&json!(2.0)),
-        "no design of ρ = 2 while typing 2e9: {rhos}"
+    // The page records every change it tells the panels (the only place a design is asked
+    // for): once it has told them of ρ = 2e9, refused as invalid, every ρ it took on the way
+    // is in the record.
+    let rhos = run.wait(
+        "the page to tell its panels of ρ = 2e9, refused",
+        "const c = window.cmdshape.changes.filter((c) => c.changed.includes('rho'));
+         return c.some((c) => c.values.rho === 2e9 && c.bad) ? c.map((c) => [c.values.rho, c.bad]) : null",
+        10,
     );
-    println!("rho = 2e9: {msg}; profiles drawn meanwhile at ρ = {rhos}");
+    assert!(
+        rhos.as_array()
+            .unwrap()
+            .iter()
+            .all(|c| c[0].as_f64() == Some(2e9) && c[1] == json!(true)),
+        "ρ took no value on the way to 2e9, so no design of ρ = 2 was asked for: {rhos}"
+    );
+    println!("rho = 2e9: {msg}; the changes of ρ told to the panels: {rhos}");
     run.type_into("rho", &rho_typed_over.to_string());
     run.wait(
         "the ρ error to clear",

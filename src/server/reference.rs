@@ -206,6 +206,9 @@ async fn modes(
 pub struct Defaults {
     pub design: DesignRequest,
     pub design_limits: DesignLimits,
+    /// Every design method, in the order of the API's list, with its family and, for an
+    /// input shaper, its duration (what a page needs to know before it asks).
+    pub methods: Vec<MethodEntry>,
     pub output_limits: OutputLimits,
     pub robot: RobotParams,
     pub controller: ControllerParams,
@@ -238,6 +241,56 @@ pub struct Defaults {
     /// `robust.robots` sections `robot_limits`; docs/optimize.md).
     pub optimize_limits: LimitsTable,
     pub server: ServerLimits,
+}
+
+/// One design method of `GET /api/defaults`' `methods`.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct MethodEntry {
+    pub name: Method,
+    pub family: MethodFamily,
+    /// For an input shaper: how long it lasts and which fields it reads; `null` otherwise.
+    #[schema(required = true)]
+    pub shaper: Option<ShaperEntry>,
+}
+
+crate::named::named_enum! {
+    /// What a method is (docs/method.md §2, §5): fitted to the bang-bang, a comparator, or
+    /// explicit coefficients.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, utoipa::ToSchema)]
+    pub enum MethodFamily {
+        Fitted = "fitted",
+        Comparator = "comparator",
+        Given = "given",
+    }
+}
+
+/// An input shaper's rules, for a client that checks a request before it sends it.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct ShaperEntry {
+    /// Its duration for one mode in damped periods 2π/(ω√(1−ζ²)); convolved over the
+    /// distinct modes the durations add up, and a sum ≥ `move_time` is refused (422 on
+    /// `move_time`).
+    pub periods: f64,
+    /// Whether it reads `ei_tolerance` (every shaper reads `damping`).
+    pub uses_ei_tolerance: bool,
+}
+
+impl MethodEntry {
+    fn of(m: Method) -> Self {
+        use crate::shaping::MethodKind;
+        MethodEntry {
+            name: m,
+            family: match m.kind() {
+                MethodKind::Fitted(_) => MethodFamily::Fitted,
+                MethodKind::Comparator(_) => MethodFamily::Comparator,
+                MethodKind::Given => MethodFamily::Given,
+            },
+            shaper: m.shaper().map(|s| ShaperEntry {
+                periods: s.periods(),
+                uses_ei_tolerance: s.uses_ei_tolerance(),
+            }),
+        }
+    }
 }
 
 /// One limits table: a descriptor per field, paths relative to the request.
@@ -303,6 +356,7 @@ async fn defaults(State(state): State<AppState>) -> Result<Response, AppError> {
             samples_max: limits::SAMPLES_MAX,
             l1_rho_max: limits::L1_RHO_MAX,
         },
+        methods: Method::ALL.iter().map(|&m| MethodEntry::of(m)).collect(),
         output_limits: OutputLimits {
             fields: &limits::OUTPUT,
             simulation: &robot::limits::OUTPUT,

@@ -94,6 +94,25 @@ pub enum Shaper {
 }
 
 impl Shaper {
+    /// The shaper's duration for one mode, in damped periods T_d = 2π/(ω√(1−ζ²)): its last
+    /// impulse's time over T_d (docs/method.md §5; [`super::shaper`]). Convolved over the
+    /// distinct modes, the durations add up, and a sum ≥ the move time is refused.
+    pub const fn periods(self) -> f64 {
+        match self {
+            Shaper::Zv => 0.5,
+            Shaper::Mzv => 0.75,
+            Shaper::Zvd | Shaper::Ei => 1.0,
+            Shaper::TwoHumpEi => 1.5,
+            Shaper::ThreeHumpEi => 2.0,
+        }
+    }
+
+    /// True for the shapers whose impulses depend on the tolerance V (`ei_tolerance`): EI and
+    /// the hump EIs.
+    pub const fn uses_ei_tolerance(self) -> bool {
+        matches!(self, Shaper::Ei | Shaper::TwoHumpEi | Shaper::ThreeHumpEi)
+    }
+
     /// Impulses of the shaper for one mode.
     pub const fn impulses(self) -> usize {
         match self {

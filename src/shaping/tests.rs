@@ -366,3 +366,36 @@ fn numbers_in_messages_are_short_and_exact() {
         "rho = 1e300 is out of range: expected a number in [0, 1e9]"
     );
 }
+
+/// Each shaper's duration in damped periods is its impulse train's last time over T_d, and
+/// only the EI family's trains change with the tolerance V.
+#[test]
+fn a_shapers_periods_are_its_last_impulse_over_the_damped_period() {
+    use super::{Shaper, shaper};
+    for kind in [
+        Shaper::Zv,
+        Shaper::Zvd,
+        Shaper::Ei,
+        Shaper::Mzv,
+        Shaper::TwoHumpEi,
+        Shaper::ThreeHumpEi,
+    ] {
+        for (omega, zeta) in [(3.79, 0.0), (15.3, 0.05), (250.0, 0.2)] {
+            let td = TAU / (omega * (1.0f64 - zeta * zeta).sqrt());
+            let train = shaper(kind, omega, zeta, 0.05);
+            let last = train.iter().map(|x| x.0).fold(0.0, f64::max);
+            assert!(
+                (last - kind.periods() * td).abs() <= 1e-12 * td,
+                "{kind:?} at ω {omega}, ζ {zeta}: {last} vs {}",
+                kind.periods() * td
+            );
+            assert_eq!(train.len(), kind.impulses(), "{kind:?}");
+            let other_v = shaper(kind, omega, zeta, 0.1);
+            assert_eq!(
+                train != other_v,
+                kind.uses_ei_tolerance(),
+                "{kind:?} at ζ {zeta}"
+            );
+        }
+    }
+}

@@ -5,10 +5,9 @@ import { setText } from "./dom.js";
 import { hz, fmt } from "./format.js";
 import { onChange, set, state } from "./page.js";
 import * as stale from "./stale.js";
-import { CAPPED_METHODS, FIELDS, FIT_METHODS } from "./state.js";
+import { CAPPED_METHODS, FIELDS, FIT_METHODS, isShaper, usesEiTolerance } from "./state.js";
 
 const $ = (id) => document.getElementById(id);
-const SHAPERS = ["zv", "zvd", "ei"];
 const TYPING_PAUSE_MS = 400;
 
 const sliderToRho = (v) => +(10 ** Number(v)).toPrecision(3);
@@ -21,8 +20,8 @@ function updateEnabled() {
   for (const id of ["rho-slider", "rho", "rho-zero", "harmonics"]) $(id).disabled = !fit;
   $("rho-slider").disabled = !fit || state.rho === 0;
   $("max_accel").disabled = !CAPPED_METHODS.includes(state.method);
-  $("damping").disabled = !SHAPERS.includes(state.method);
-  $("ei_tolerance").disabled = state.method !== "ei";
+  $("damping").disabled = !isShaper(state.method);
+  $("ei_tolerance").disabled = !usesEiTolerance(state.method);
   $("given-note").hidden = state.method !== "given";
   setText($("modes-hz"), state.modes.every(Number.isFinite) ? `= ${state.modes.map(hz).join(", ")} Hz` : "");
 }

@@ -77,6 +77,22 @@ export function onChange(fn) {
   listeners.push(fn);
 }
 
+/** Changes kept in `window.cmdshape.changes`. */
+const CHANGES_KEPT = 100;
+
+/**
+ * Records a change told to the panels, newest last (`window.cmdshape.changes`: its fields,
+ * their new values, and `bad` when a design field is invalid): a design is only ever asked
+ * for by a panel told of a change, so a reader (the browser test) sees from this record what
+ * the page asked for, or refused to, without waiting to see that nothing happened.
+ */
+function record(change) {
+  const w = (window.cmdshape ??= { draws: {} });
+  const changes = (w.changes ??= []);
+  changes.push({ changed: change.changed, values: Object.fromEntries(change.changed.map((k) => [k, state[k]])), bad: change.bad });
+  if (changes.length > CHANGES_KEPT) changes.shift();
+}
+
 /** Applies a change to the state, then tells the panels what it invalidates. */
 export function set(patch, { live = false } = {}) {
   const prev = state;
@@ -97,5 +113,6 @@ export function set(patch, { live = false } = {}) {
     bad: DESIGN_KEYS.concat("max_accel").some((k) => errs[k]),
     live,
   };
+  record(change);
   for (const fn of listeners) fn(change);
 }

@@ -3,8 +3,17 @@
 // checks the page makes before it asks the server, and the requests built from it.
 
 export const FIT_METHODS = ["closed_form", "constrained_l2", "l1"];
-/** `given`: explicit coefficients (the `coefficients` field), as Optimise on the robot leaves them. */
-export const METHODS = [...FIT_METHODS, "bang_bang", "polynomial", "zv", "zvd", "ei", "given"];
+/**
+ * Every method the server takes (GET /api/defaults, `methods`; these until it answers).
+ * `given`: explicit coefficients (the `coefficients` field), as Optimise on the robot leaves them.
+ */
+export let METHODS = [...FIT_METHODS, "bang_bang", "polynomial", "zv", "zvd", "ei", "given"];
+/** The input shapers' rules by method (GET /api/defaults, `methods[].shaper`): `periods`, `uses_ei_tolerance`. */
+const SHAPERS = new Map();
+/** True for an input shaper (it reads `damping`). */
+export const isShaper = (m) => SHAPERS.has(m);
+/** True for a shaper that reads `ei_tolerance` (EI and the hump EIs). */
+export const usesEiTolerance = (m) => !!SHAPERS.get(m)?.uses_ei_tolerance;
 export const BASES = ["ramped_sinusoid", "versine"];
 /** What the sweep chart can plot on its y axis (plots/sweep.js `SWEEP_METRICS`). */
 const SWEEP_Y = ["gamma", "peak", "db", "rdb", "a_rv", "delta_xy", "settling_time"];
@@ -81,9 +90,18 @@ export const FIELDS = {
   },
   yaxis: { def: "f", parse: String, check: (v) => (v === "a" || v === "f" ? null : "f or a") },
   // The server log-spaces ρ from rho_min, so it must be above 0 (src/sweep.rs, rho_min).
-  sweep_min: { def: 1e-4, parse: num, check: (v) => (Number.isFinite(v) && v > 0 && v <= 1e9 ? null : "ρ min in (0, 1e9]: above 0, since ρ is log-spaced") },
-  sweep_max: { def: 100, parse: num, check: (v) => (Number.isFinite(v) && v > 0 && v <= 1e9 ? null : "ρ max in (0, 1e9]") },
-  sweep_points: { def: 40, parse: num, check: (v) => (Number.isInteger(v) && v >= 2 && v <= 500 ? null : "an integer in 2–500") },
+  // Their ranges are the sweep request's (GET /api/defaults, `sweep_limits.fields`); the chart
+  // draws a curve, so at least 2 points.
+  sweep_min: { def: 1e-4, parse: num, check: (v) => sweepCheck("rho_min", v, "ρ min", ": above 0, since ρ is log-spaced") },
+  sweep_max: { def: 100, parse: num, check: (v) => sweepCheck("rho_max", v, "ρ max") },
+  sweep_points: {
+    def: 40,
+    parse: num,
+    check: (v) => {
+      const max = SWEEP_LIMITS.get("points")?.max ?? Infinity;
+      return Number.isInteger(v) && v >= 2 && v <= max ? null : `an integer in 2–${max}`;
+    },
+  },
   sweep_simulate: { def: false, parse: (s) => s === true || s === "1" || s === "true", fmt: (v) => (v ? "1" : "0") },
   sweep_y: { def: "gamma", parse: String, check: (v) => (SWEEP_Y.includes(v) ? null : `one of ${SWEEP_Y.join(", ")}`) },
   sweep_view: { def: "rho", parse: String, check: (v) => (["rho", "pareto"].includes(v) ? null : "rho or pareto") },
@@ -123,6 +141,18 @@ function limitCheck(field, v) {
   return `${l.integer ? "an integer" : "a number"} in ${rangeText(l)}${l.unit ? ` ${l.unit}` : ""}`;
 }
 
+/** The sweep request's descriptors by field (GET /api/defaults, `sweep_limits.fields`). */
+const SWEEP_LIMITS = new Map();
+
+/** null if `v` is in the range of the sweep's field `field`, else `what` in that range. */
+function sweepCheck(field, v, what, why = "") {
+  const l = SWEEP_LIMITS.get(field);
+  if (!l) return Number.isFinite(v) ? null : what;
+  if (within(l, v)) return null;
+  const range = l.integer ? `${l.min}–${l.max}` : `${l.min_exclusive ? "(" : "["}${compact(l.min)}, ${compact(l.max)}]`;
+  return `${what} in ${range}${why}`;
+}
+
 /** A list field: its length by `field`'s descriptor, each element by `field[]`'s. */
 function listCheck(field, v, what) {
   const n = LIMITS.get(field);
@@ -145,6 +175,10 @@ const compact = (n) => (Math.abs(n) >= 1e5 ? n.toExponential().replace("e+", "e"
  */
 export function applyLimits(serverDefaults) {
   for (const l of serverDefaults?.design_limits?.fields ?? []) LIMITS.set(l.field, l);
+  for (const l of serverDefaults?.sweep_limits?.fields ?? []) SWEEP_LIMITS.set(l.field, l);
+  const methods = serverDefaults?.methods ?? [];
+  if (methods.length) METHODS = methods.map((m) => m.name);
+  for (const m of methods) if (m.shaper) SHAPERS.set(m.name, m.shaper);
   l1RhoMax = serverDefaults?.design_limits?.l1_rho_max ?? l1RhoMax;
   for (const el of document.querySelectorAll("[data-l1-rho-max]")) el.textContent = compact(l1RhoMax);
   // A label shows the plain span (`0–600`, or `1–8` items); the check's message is exact.
@@ -293,7 +327,7 @@ export function designRequest(s, { method, sampleRate, noRho = false, gearRatio 
     displacement: s.displacement,
   };
   if (!noRho) req.rho = s.rho;
-  if (["zv", "zvd", "ei"].includes(m)) {
+  if (isShaper(m)) {
     req.damping = s.damping;
     req.ei_tolerance = s.ei_tolerance;
   }
@@ -313,10 +347,9 @@ export function liveSampleRate(moveTime) {
 
 /**
  * How long the input shaper `method` lasts for the state's modes (s), or 0 for any other
- * method. It mirrors the server (docs/method.md §5; src/shaping/design.rs `shaper`, whose last
- * impulse is at half a damped period 2π/(ω√(1−ζ²)) for ZV and a whole one for ZVD and EI, and
- * `comparator`, which convolves one shaper per distinct mode, so the durations add up and a
- * duration ≥ move_time is refused with a 422 on `move_time`).
+ * method: by the server's rule (GET /api/defaults, `methods[].shaper.periods`, docs/api.md):
+ * `periods` damped periods 2π/(ω√(1−ζ²)) per distinct mode, the durations added up, and a
+ * duration ≥ move_time refused with a 422 on `move_time`.
  *
  * The page needs the copy: it asks for every comparator on every design change, and a
  * refused request, even one whose error is caught, is logged by the browser as a console
@@ -324,7 +357,7 @@ export function liveSampleRate(moveTime) {
  */
 export function shaperDuration(s, method) {
   const z = s.damping;
-  const per = { zv: 0.5, zvd: 1, ei: 1 }[method];
+  const per = SHAPERS.get(method)?.periods;
   if (!per) return 0;
   return [...new Set(s.modes)].reduce((sum, w) => sum + (per * TAU) / (w * Math.sqrt(1 - z * z)), 0);
 }

@@ -519,3 +519,62 @@ async fn the_output_limits_are_in_the_defaults() {
     );
     assert_eq!(fields[0]["integer"], json!(true));
 }
+
+/// `GET /api/defaults`' `methods` are the methods the API takes, each in its family, and a
+/// shaper's published duration is the one the server refuses a move by: modes 3.79 and
+/// 15.3 rad/s, ζ = 0.05, a move just shorter than the summed durations is a 422 on
+/// `move_time`, one just longer is designed.
+#[tokio::test]
+async fn the_methods_and_shaper_durations_are_in_the_defaults() {
+    let (app, _) = app();
+    let v = get(&app, "/api/defaults").await.json();
+    let methods = v["methods"].as_array().unwrap();
+    let names: Vec<&str> = methods
+        .iter()
+        .map(|m| m["name"].as_str().unwrap())
+        .collect();
+    let api: Vec<&str> = cmdshape::shaping::Method::ALL
+        .iter()
+        .map(|m| m.name())
+        .collect();
+    assert_eq!(names, api);
+    for n in ["mzv", "2hump_ei", "3hump_ei"] {
+        assert!(names.contains(&n), "{n} in {names:?}");
+    }
+    let family = |n: &str| methods.iter().find(|m| m["name"] == n).unwrap()["family"].clone();
+    assert_eq!(family("l1"), json!("fitted"));
+    assert_eq!(family("bang_bang"), json!("comparator"));
+    assert_eq!(family("given"), json!("given"));
+    let (modes, zeta) = ([3.79, 15.3], 0.05);
+    let mut shapers = 0;
+    for m in methods {
+        let name = m["name"].as_str().unwrap();
+        let Some(periods) = m["shaper"]["periods"].as_f64() else {
+            assert!(m["shaper"].is_null(), "{m}");
+            continue;
+        };
+        shapers += 1;
+        assert_eq!(
+            m["shaper"]["uses_ei_tolerance"],
+            json!(name.ends_with("ei")),
+            "{m}"
+        );
+        let duration: f64 = modes
+            .iter()
+            .map(|w| periods * std::f64::consts::TAU / (w * (1.0f64 - zeta * zeta).sqrt()))
+            .sum();
+        let at = |move_time: f64| {
+            let mut body = design(name);
+            body["modes"] = json!(modes);
+            body["damping"] = json!(zeta);
+            body["move_time"] = json!(move_time);
+            body
+        };
+        let short = post(&app, "/api/design", &at(duration * 0.999)).await;
+        assert_eq!(short.status, StatusCode::UNPROCESSABLE_ENTITY, "{name}");
+        assert_eq!(short.json()["error"]["field"], json!("move_time"), "{name}");
+        let long = post(&app, "/api/design", &at(duration * 1.01)).await;
+        assert_eq!(long.status, StatusCode::OK, "{name}: {}", long.text());
+    }
+    assert_eq!(shapers, 6);
+}
