@@ -756,7 +756,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     );
     // The page records every change it tells the panels (the only place a design is asked
     // for): once it has told them of ρ = 2e9, refused as invalid, every ρ it took on the way
-    // is in the record.
+    // is in the record (the cleared field's NaN among them), and each was refused.
     let rhos = run.wait(
         "the page to tell its panels of ρ = 2e9, refused",
         "const c = window.cmdshape.changes.filter((c) => c.changed.includes('rho'));
@@ -767,8 +767,8 @@ fn workbench_end_to_end_in_headless_chromium() {
         rhos.as_array()
             .unwrap()
             .iter()
-            .all(|c| c[0].as_f64() == Some(2e9) && c[1] == json!(true)),
-        "ρ took no value on the way to 2e9, so no design of ρ = 2 was asked for: {rhos}"
+            .all(|c| c[1] == json!(true) && c[0].as_f64() != Some(2.0)),
+        "every ρ on the way to 2e9 was refused, so no design of ρ = 2 was asked for: {rhos}"
     );
     println!("rho = 2e9: {msg}; the changes of ρ told to the panels: {rhos}");
     run.type_into("rho", &rho_typed_over.to_string());
