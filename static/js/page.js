@@ -106,6 +106,22 @@ export function flushDeferred() {
   for (const l of listeners) if (l.deferLive) l.fn(change);
 }
 
+/** Changes kept in `window.cmdshape.changes`. */
+const CHANGES_KEPT = 100;
+
+/**
+ * Records a change told to the panels, newest last (`window.cmdshape.changes`: its fields,
+ * their new values, and `bad` when a design field is invalid): a design is only ever asked
+ * for by a panel told of a change, so a reader (the browser test) sees from this record what
+ * the page asked for, or refused to, without waiting to see that nothing happened.
+ */
+function record(change) {
+  const w = (window.cmdshape ??= { draws: {} });
+  const changes = (w.changes ??= []);
+  changes.push({ changed: change.changed, values: Object.fromEntries(change.changed.map((k) => [k, state[k]])), bad: change.bad });
+  if (changes.length > CHANGES_KEPT) changes.shift();
+}
+
 /** Applies a change to the state, then tells the panels what it invalidates. */
 export function set(patch, { live = false } = {}) {
   const prev = state;
@@ -122,6 +138,7 @@ export function set(patch, { live = false } = {}) {
   clearInputErrors(errs);
   const designChanged = changed.some((k) => DESIGN_KEYS.includes(k) || k === "max_accel");
   const change = changeOf(changed, errs, designChanged, live);
+  record(change);
   if (live) {
     deferred = {
       changed: [...new Set([...(deferred?.changed ?? []), ...changed])],
