@@ -453,3 +453,77 @@ async fn results_are_served_from_the_stored_job_and_csv_readers_are_capped() {
     assert_eq!(r.body, first);
     assert!(r.text().starts_with("method,rho,"), "{}", r.text());
 }
+
+/// Issue 20.1 over a real socket: 256 partial identify uploads kept `/healthz` from
+/// answering for a minute. Uploads that stall (`text/csv` and multipart) are held only
+/// until the body timeout, and `/healthz` answers while they are held.
+#[tokio::test]
+async fn stalled_uploads_are_cut_at_the_body_timeout_and_healthz_answers_meanwhile() {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let mut config = with_body_limits(Duration::from_secs(3), 128 << 20);
+    config.http.max_connections = 8;
+    let state = cmdshape::server::AppState::new(config);
+    let server = tokio::spawn(cmdshape::server::serve(
+        "127.0.0.1:0".parse().unwrap(),
+        state.clone(),
+    ));
+    until("the server is bound", || state.bound().is_some()).await;
+    let addr = state.bound().unwrap();
+    let sent = b"t,a\n0,1\n0.001,2\n";
+    let mut uploads = Vec::new();
+    for k in 0..6 {
+        let (mime, first): (&str, Vec<u8>) = if k % 2 == 0 {
+            ("text/csv", sent.to_vec())
+        } else {
+            (
+                "multipart/form-data; boundary=XyZ",
+                [
+                    &b"--XyZ\r\nContent-Disposition: form-data; name=\"file\"\r\n\r\n"[..],
+                    sent,
+                ]
+                .concat(),
+            )
+        };
+        let mut s = tokio::net::TcpStream::connect(addr).await.unwrap();
+        let head = format!(
+            "POST /api/identify HTTP/1.1\r\nHost: {addr}\r\nContent-Type: {mime}\r\nContent-Length: 1000000\r\n\r\n"
+        );
+        s.write_all(head.as_bytes()).await.unwrap();
+        s.write_all(&first).await.unwrap();
+        uploads.push((s, first.len()));
+    }
+    let held: usize = uploads.iter().map(|(_, n)| n).sum();
+    until("every upload is being read", || {
+        state.body_bytes_held() == held
+    })
+    .await;
+    // Six uploads held open: a health check is answered, and they are still held after it.
+    let mut h = tokio::net::TcpStream::connect(addr).await.unwrap();
+    h.write_all(
+        format!("GET /healthz HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n").as_bytes(),
+    )
+    .await
+    .unwrap();
+    let mut answer = String::new();
+    h.read_to_string(&mut answer).await.unwrap();
+    assert!(answer.starts_with("HTTP/1.1 200"), "{answer}");
+    assert_eq!(
+        state.body_bytes_held(),
+        held,
+        "an upload ended before /healthz answered"
+    );
+    // Each is then cut at the body timeout, in the envelope, and its bytes are given back.
+    for (mut s, _) in uploads {
+        let mut text = String::new();
+        let mut buf = [0u8; 4096];
+        while !text.contains("}}") {
+            let n = s.read(&mut buf).await.unwrap();
+            assert!(n > 0, "closed without an answer: {text}");
+            text.push_str(&String::from_utf8_lossy(&buf[..n]));
+        }
+        assert!(text.starts_with("HTTP/1.1 408"), "{text}");
+        assert!(text.contains("\"code\":\"body_timeout\""), "{text}");
+    }
+    until("the bytes are given back", || state.body_bytes_held() == 0).await;
+    server.abort();
+}
