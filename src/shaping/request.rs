@@ -414,10 +414,12 @@ pub mod limits {
     pub const MODE: FieldLimit = number(
         "modes[]",
         "rad/s",
-        (0.0, OPEN),
+        (1e-3, CLOSED),
         1e6,
         None,
-        "a natural frequency; default [3.79, 15.3], the benchmark robot's",
+        "a natural frequency, from 1e-3 rad/s (a period of 100 min, ten times the longest \
+         move; far below it a sensitivity's residual 4 / (T ω_d) overflows); default [3.79, \
+         15.3], the benchmark robot's",
     );
     pub const WINDOW: FieldLimit = number(
         "window",
@@ -606,15 +608,16 @@ pub mod limits {
     pub const RATIO_MIN: FieldLimit = number(
         "ratio_min",
         "",
-        (0.0, OPEN),
+        (1e-3, CLOSED),
         10.0,
         Some(0.5),
-        "lowest ω / ω_design, below ratio_max",
+        "lowest ω / ω_design, below ratio_max; from 1e-3, where the residual 4 / (T ω_d) of \
+         the slowest mode and shortest move stays finite",
     );
     pub const RATIO_MAX: FieldLimit = number(
         "ratio_max",
         "",
-        (0.0, OPEN),
+        (1e-3, OPEN),
         10.0,
         Some(1.5),
         "highest ω / ω_design, above ratio_min",

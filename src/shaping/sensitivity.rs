@@ -158,20 +158,17 @@ pub(crate) fn sensitivity_in(
     progress: &Progress,
 ) -> Result<Sensitivity, ShapingError> {
     let d = Valid::new(&req.design)?;
-    let ok = limits::RATIO_MIN.check("ratio_min", req.ratio_min).is_ok()
+    let min_ok = limits::RATIO_MIN.check("ratio_min", req.ratio_min).is_ok();
+    let ok = min_ok
         && limits::RATIO_MAX.check("ratio_max", req.ratio_max).is_ok()
         && req.ratio_min < req.ratio_max;
     if !ok {
-        let field = if req.ratio_min > 0.0 && req.ratio_min.is_finite() {
-            "ratio_max"
-        } else {
-            "ratio_min"
-        };
+        let field = if min_ok { "ratio_max" } else { "ratio_min" };
         return Err(ShapingError::invalid(
             field,
             format!("[{}, {}]", req.ratio_min, req.ratio_max),
             format!(
-                "{} < ratio_min < ratio_max ≤ {}",
+                "{} ≤ ratio_min < ratio_max ≤ {}",
                 limits::RATIO_MIN.min,
                 limits::RATIO_MAX.max
             ),

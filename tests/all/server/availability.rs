@@ -527,3 +527,152 @@ async fn stalled_uploads_are_cut_at_the_body_timeout_and_healthz_answers_meanwhi
     until("the bytes are given back", || state.body_bytes_held() == 0).await;
     server.abort();
 }
+
+/// Every number of an answer, wherever it sits, is finite (the server refuses to send a
+/// non-finite one, so this holds of any 200; it says which value would not).
+fn all_finite(v: &serde_json::Value, at: &str) {
+    match v {
+        serde_json::Value::Number(n) => {
+            assert!(n.as_f64().is_some_and(f64::is_finite), "{at} = {n}")
+        }
+        serde_json::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .for_each(|(i, x)| all_finite(x, &format!("{at}[{i}]"))),
+        serde_json::Value::Object(o) => o
+            .iter()
+            .for_each(|(k, x)| all_finite(x, &format!("{at}.{k}"))),
+        _ => {}
+    }
+}
+
+/// Issue 20.5: `move_time` 1e-246 on a versine bang-bang, and modes of 5e-324 and
+/// 2.2e-313 rad/s on a sensitivity, were schema-valid and answered 500
+/// `non_finite_result`. Each numeric field's floor is where the numbers stay finite: at the
+/// floor every route answers with finite numbers, below it a 422 names the field and the
+/// range the limits table gives.
+#[tokio::test]
+async fn every_route_answers_finite_at_the_floors_and_refuses_below_them() {
+    use cmdshape::shaping::limits;
+    let (app, _) = app();
+    let versine_bb = |extra: serde_json::Value| {
+        let mut d = json!({"basis": "versine", "method": "bang_bang"});
+        d.as_object_mut()
+            .unwrap()
+            .extend(extra.as_object().unwrap().clone());
+        d
+    };
+    let slow_mode = json!({"basis": "ramped_sinusoid", "method": "closed_form", "modes": [limits::MODE.min], "move_time": limits::MOVE_TIME.min});
+    let l1_short =
+        json!({"basis": "ramped_sinusoid", "method": "l1", "move_time": limits::MOVE_TIME.min});
+    let floors = [
+        (
+            "/api/design",
+            versine_bb(json!({"move_time": limits::MOVE_TIME.min})),
+        ),
+        ("/api/design", slow_mode.clone()),
+        ("/api/design", l1_short.clone()),
+        (
+            "/api/sensitivity",
+            json!({"design": slow_mode, "ratio_min": limits::RATIO_MIN.min, "damping": [0.0, limits::DAMPING_RATIO.max]}),
+        ),
+        (
+            "/api/sensitivity",
+            json!({"design": l1_short, "ratio_min": limits::RATIO_MIN.min}),
+        ),
+        (
+            "/api/sensitivity",
+            json!({"design": versine_bb(json!({"move_time": limits::MOVE_TIME.min}))}),
+        ),
+        (
+            "/api/spectrum",
+            json!({"design": versine_bb(json!({"move_time": limits::MOVE_TIME.min}))}),
+        ),
+        (
+            "/api/spectrum",
+            json!({"profile": {"t": [0, 1e-3], "a": [1, -1]}, "modes": [limits::MODE.min]}),
+        ),
+    ];
+    for (uri, body) in &floors {
+        let r = crate::server::common::post(&app, uri, body).await;
+        assert_eq!(r.status, StatusCode::OK, "{uri} {body}: {}", r.text());
+        all_finite(&r.json(), uri);
+    }
+    // A sweep of a design at the floor ends done, not failed.
+    let sweep = json!({"design": versine_bb(json!({"move_time": limits::MOVE_TIME.min})), "methods": ["bang_bang", "closed_form", "l1"], "points": 2});
+    let done =
+        crate::server::common::finished_job(&app, "/api/sweep", &sweep, Duration::from_secs(60))
+            .await;
+    all_finite(&done["result"], "sweep");
+
+    let below = [
+        (
+            "/api/design",
+            versine_bb(json!({"move_time": 1e-246})),
+            "move_time",
+            limits::MOVE_TIME.range(),
+        ),
+        (
+            "/api/sensitivity",
+            json!({"design": {"basis": "ramped_sinusoid", "method": "l1", "modes": [5e-324]}}),
+            "design.modes[0]",
+            limits::MODE.range(),
+        ),
+        (
+            "/api/sensitivity",
+            json!({"design": {"basis": "ramped_sinusoid", "method": "closed_form", "modes": [2.2e-313]}}),
+            "design.modes[0]",
+            limits::MODE.range(),
+        ),
+        (
+            "/api/sensitivity",
+            json!({"design": crate::server::common::design("closed_form"), "ratio_min": 5e-324}),
+            "ratio_min",
+            format!("{} ≤ ratio_min", limits::RATIO_MIN.min),
+        ),
+        (
+            "/api/spectrum",
+            json!({"profile": {"t": [0, 1e-3], "a": [1, -1]}, "modes": [1e-300]}),
+            "modes[0]",
+            limits::MODE.range(),
+        ),
+        (
+            "/api/sweep",
+            json!({"design": versine_bb(json!({"move_time": 1e-246})), "points": 2}),
+            "design.move_time",
+            limits::MOVE_TIME.range(),
+        ),
+    ];
+    for (uri, body, field, range) in below {
+        let r = crate::server::common::post(&app, uri, &body).await;
+        assert_eq!(
+            r.status,
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "{uri} {body}: {}",
+            r.text()
+        );
+        assert_eq!(
+            r.error().1.as_deref(),
+            Some(field),
+            "{uri} {body}: {}",
+            r.text()
+        );
+        let message = r.json()["error"]["message"].as_str().unwrap().to_string();
+        assert!(message.contains(&range), "{uri}: {message} lacks {range}");
+    }
+    // The floors are what the schema and the defaults say.
+    let defaults = crate::server::common::get(&app, "/api/defaults")
+        .await
+        .json();
+    let design_limits = defaults["design_limits"]["fields"].as_array().unwrap();
+    let of = |name: &str| {
+        design_limits
+            .iter()
+            .find(|f| f["field"] == name)
+            .unwrap_or_else(|| panic!("{name} not in design_limits"))
+            .clone()
+    };
+    assert_eq!(of("move_time")["min"], limits::MOVE_TIME.min);
+    assert_eq!(of("modes[]")["min"], limits::MODE.min);
+    assert_eq!(of("modes[]")["min_exclusive"], false);
+}
