@@ -63,8 +63,21 @@ impl Drop for Release {
     }
 }
 
-/// Middleware: the deadline and the memory count of the module docs on every body.
+tokio::task_local! {
+    /// When the request being handled arrived: the body deadline and the request timeout
+    /// of [`AppState::compute`](super::AppState::compute) both count from it.
+    static ARRIVED: tokio::time::Instant;
+}
+
+/// When the request this task is handling arrived (set by [`limit_bodies`]), if it is one.
+pub(crate) fn arrival() -> Option<tokio::time::Instant> {
+    ARRIVED.try_with(|at| *at).ok()
+}
+
+/// Middleware: the deadline and the memory count of the module docs on every body, and the
+/// request's arrival ([`arrival`]) for the handler.
 pub async fn limit_bodies(State(state): State<AppState>, req: Request, next: Next) -> Response {
+    let arrived = tokio::time::Instant::now();
     let limits = state.config.http;
     let watch = Arc::new(BodyWatch::default());
     let release = Release {
@@ -96,7 +109,7 @@ pub async fn limit_bodies(State(state): State<AppState>, req: Request, next: Nex
         },
     );
     let req = Request::from_parts(parts, Body::from_stream(chunks));
-    let res = next.run(req).await;
+    let res = ARRIVED.scope(arrived, next.run(req)).await;
     drop(release);
     res
 }

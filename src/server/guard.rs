@@ -65,8 +65,9 @@ pub struct HttpLimits {
     #[serde(rename = "body_read_timeout_s", serialize_with = "secs")]
     #[schema(value_type = f64)]
     pub body_read_timeout: Duration,
-    /// Longest a synchronous computation (design, spectrum, sensitivity, modes) may run
-    /// (s); past it the work is stopped and the request is a 503 `request_timeout`.
+    /// Longest a synchronous computation (design, spectrum, sensitivity, modes) may take
+    /// (s), counted from the request's arrival (its body and the wait for a slot
+    /// included); past it the work is stopped and the request is a 503 `request_timeout`.
     #[serde(rename = "request_timeout_s", serialize_with = "secs")]
     #[schema(value_type = f64)]
     pub request_timeout: Duration,

@@ -169,8 +169,10 @@ impl AppState {
     }
 
     /// Run CPU-bound work on the blocking pool, at most `max_concurrent_compute` at once in
-    /// its lane. The request timeout runs from this call, the wait for a slot included: a
-    /// request that waited it out is a 503 `request_timeout` without running. The work gets
+    /// its lane. The request timeout runs from the request's arrival ([`body::arrival`];
+    /// from this call outside a request), its body and the wait for a slot included: a
+    /// request that used it up before a slot came free is a 503 `request_timeout` without
+    /// running. The work gets
     /// a [`Progress`], cancelled when the client goes away or the timeout passes (then the
     /// answer is the same 503); the solvers poll it and stop, and give the slot back. A
     /// panic in it becomes a 500, not a crash.
@@ -180,7 +182,7 @@ impl AppState {
         F: FnOnce(&Progress) -> Result<T, AppError> + Send + 'static,
     {
         let limit = self.config.http.request_timeout;
-        let deadline = tokio::time::Instant::now() + limit;
+        let deadline = body::arrival().unwrap_or_else(tokio::time::Instant::now) + limit;
         let progress = Progress::new();
         let _cancel_on_drop = CancelOnDrop(progress.clone());
         let slots = match lane {
@@ -189,21 +191,25 @@ impl AppState {
         };
         // The permit moves into the blocking task: work that has not seen the cancel flag
         // yet keeps its slot until it ends.
-        let permit = match tokio::time::timeout_at(deadline, Arc::clone(slots).acquire_owned())
-            .await
-        {
-            Ok(p) => p.map_err(|_| AppError::internal("compute semaphore closed"))?,
-            Err(_) => {
-                return Err(AppError::new(
-                    StatusCode::SERVICE_UNAVAILABLE,
-                    "request_timeout",
-                    format!(
-                        "no computing slot came free within the request timeout of {} s (--request-timeout): the server is busy; retry later",
-                        limit.as_secs_f64()
-                    ),
-                ));
-            }
+        let late = || {
+            AppError::new(
+                StatusCode::SERVICE_UNAVAILABLE,
+                "request_timeout",
+                format!(
+                    "no computing slot came free within the request timeout of {} s (--request-timeout), counted from the request's arrival: the server is busy or the body was slow; retry later",
+                    limit.as_secs_f64()
+                ),
+            )
         };
+        let permit = tokio::time::timeout_at(deadline, Arc::clone(slots).acquire_owned())
+            .await
+            .map_err(|_| late())?
+            .map_err(|_| AppError::internal("compute semaphore closed"))?;
+        // A free slot is taken at once even past the deadline: a request whose body used
+        // the whole timeout does not start.
+        if tokio::time::Instant::now() >= deadline {
+            return Err(late());
+        }
         let running = Running::new(&self.running);
         let task = tokio::task::spawn_blocking(move || {
             let _permit = permit;

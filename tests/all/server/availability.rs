@@ -676,3 +676,75 @@ async fn every_route_answers_finite_at_the_floors_and_refuses_below_them() {
     assert_eq!(of("modes[]")["min"], limits::MODE.min);
     assert_eq!(of("modes[]")["min_exclusive"], false);
 }
+
+/// Issue 20.4: the request timeout runs from the request's arrival, not from when its
+/// computation asked for a slot: a body that took longer than the timeout to arrive leaves
+/// nothing of it, and even a closed-form design (milliseconds) is a 503 without running.
+#[tokio::test(start_paused = true)]
+async fn the_request_timeout_counts_from_arrival_the_body_included() {
+    let (app, state) = app_with(Config {
+        http: HttpLimits {
+            request_timeout: Duration::from_secs(2),
+            ..HttpLimits::default()
+        },
+        ..Config::default()
+    });
+    let body = crate::server::common::design("closed_form").to_string();
+    let slow_body = |gap: Duration| {
+        let (head, tail) = body.split_at(5);
+        let (head, tail) = (head.as_bytes().to_vec(), tail.as_bytes().to_vec());
+        let parts = futures_util::stream::iter([(head, Duration::ZERO), (tail, gap)]).then(
+            |(bytes, gap)| async move {
+                tokio::time::sleep(gap).await;
+                Ok::<_, std::io::Error>(bytes)
+            },
+        );
+        Body::from_stream(parts)
+    };
+    // The body arrives within the timeout: the design is answered.
+    let r = send(
+        &app,
+        post_body(
+            "/api/design",
+            "application/json",
+            slow_body(Duration::from_secs(1)),
+        ),
+    )
+    .await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+    // It takes 3 s to arrive, past the 2 s timeout: a 503 the moment it is read, and the
+    // design never ran.
+    let start = tokio::time::Instant::now();
+    let r = send(
+        &app,
+        post_body(
+            "/api/design",
+            "application/json",
+            slow_body(Duration::from_secs(3)),
+        ),
+    )
+    .await;
+    assert_eq!(r.status, StatusCode::SERVICE_UNAVAILABLE, "{}", r.text());
+    assert_eq!(r.error().0, "request_timeout");
+    assert!(
+        r.json()["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("counted from the request's arrival"),
+        "{}",
+        r.text()
+    );
+    assert_eq!(start.elapsed(), Duration::from_secs(3));
+    assert_eq!(state.computations_running(), 0);
+}
+
+/// Issue 20.4: a 3 s request timeout answered at 24.3 s with CPU until 33 s. A design that
+/// runs past its timeout is answered 503 and its solver, seeing the cancel, stops.
+#[tokio::test]
+async fn a_design_past_its_request_timeout_is_a_503_and_its_solver_stops() {
+    let (app, state) = app_with(one_slot(Duration::from_millis(300)));
+    let r = crate::server::common::post(&app, "/api/design", &slow_design()).await;
+    assert_eq!(r.status, StatusCode::SERVICE_UNAVAILABLE, "{}", r.text());
+    assert_eq!(r.error().0, "request_timeout");
+    until("the solve stops", || state.computations_running() == 0).await;
+}
