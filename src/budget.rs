@@ -8,18 +8,21 @@
 //!   `samples × (3 + 3 × joints)` (t, f and t of the trajectory, and each motor's
 //!   acceleration, velocity and position), with `samples = sample_rate × move_time + 1`.
 //! - **fit work**: `grid_points × harmonics × segments` per constrained fit (the QP's
-//!   matrices and each cutting-plane round scale with it), times `points × fitted methods`
-//!   in a sweep. The field limits bound one design to 20000 × 60 × 16; the budget binds
-//!   sweeps.
+//!   matrices and each cutting-plane round scale with it), times the solver's factor
+//!   ([`solver_factor`]: clarabel costs far more than the active set), times `points ×
+//!   fitted methods` in a sweep. One synchronous design has a budget of its own
+//!   ([`Budget::design_fit_work`]), a sweep's whole budget is [`Budget::fit_work`].
 //! - **spectrum work**: terms summed, `samples × frequencies` for a posted profile (each
 //!   |A(ω)| sums over every sample) and `harmonics × segments × frequencies` for a design,
-//!   where frequencies are `points + windows × (window_points + 201)`.
+//!   where frequencies are `points + windows × (window_points + 201)`; a sensitivity's
+//!   `harmonics × segments × modes × damping × points` (one transform per curve point).
 //! - **simulation steps**: RK4 steps, `duration × controller rate × substeps`, times
 //!   `points × methods` in a simulated sweep and `(samples + 1) × designs` in a robustness
 //!   study.
 //!
 //! [`Budget::check_design`] and its siblings answer with an [`OverBudget`] that names the
-//! fields, the cost and the budget. Pure: the server holds a [`Budget`] and maps the error
+//! fields, the cost and the budget. [`Budget::is_light`] says from the same counts whether a
+//! synchronous request is cheap enough for the server's cheap lane. Pure: the server holds a [`Budget`] and maps the error
 //! to a 422.
 
 use serde::Serialize;
@@ -28,7 +31,9 @@ use thiserror::Error;
 use crate::optimize::OptimizeRequest;
 use crate::robot::{ControllerParams, SimulationParams};
 use crate::robustness::RobustnessRequest;
-use crate::shaping::{Basis, DesignRequest, Method, Modes, SensitivityRequest, SpectrumRequest};
+use crate::shaping::{
+    Basis, DesignRequest, Method, Modes, QpSolver, SensitivityRequest, SpectrumRequest,
+};
 use crate::study::SweepRequest;
 
 /// The most a single request may cost; `Default` is what the server runs with.
@@ -37,15 +42,24 @@ use crate::study::SweepRequest;
 pub struct Budget {
     /// Numbers in one response (8 bytes each in memory, about 20 as JSON text).
     pub response_values: f64,
-    /// grid_points × harmonics × segments, summed over every constrained fit of a request.
+    /// grid_points × harmonics × segments × the solver's factor, summed over every
+    /// constrained fit of a request (a sweep's points and methods).
     pub fit_work: f64,
-    /// Samples (or harmonics) × frequencies of one spectrum.
+    /// The same for one synchronous design (`POST /api/design`, and the design of a
+    /// spectrum, sensitivity, score or simulation): a few seconds at most.
+    pub design_fit_work: f64,
+    /// Samples (or harmonics) × frequencies of one spectrum; harmonics × segments × curve
+    /// points of a sensitivity.
     pub spectrum_work: f64,
     /// RK4 steps of every simulation of a request.
     pub simulation_steps: f64,
     /// RK4 steps of a design's own simulation (`POST /api/design`'s `output.simulation`),
     /// answered synchronously rather than as a job.
     pub design_simulation_steps: f64,
+    /// A synchronous request whose fit work, sampling and transform terms are each at most
+    /// this runs in the cheap lane (never behind expensive work); past it, the expensive
+    /// lane.
+    pub light_work: f64,
 }
 
 impl Default for Budget {
@@ -53,8 +67,12 @@ impl Default for Budget {
         Budget {
             // 32 MB of f64: a 2-joint design of 440 000 samples (220 s at 2 kHz).
             response_values: 4.0e6,
-            // A 500-point sweep of three fits at 20000 × 60 × 2: 3.6e9.
+            // A 500-point sweep of three active-set fits at 20000 × 60 × 2: 3.6e9 (about
+            // 2 min of CPU at the measured 3.6e-8 s per unit).
             fit_work: 4.0e9,
+            // About 4 s: the active set's largest design (20000 × 60 × 16 = 1.9e7) fits,
+            // clarabel on the whole 20000 × 60 grid (2.9e8, 10 s) does not.
+            design_fit_work: 1.0e8,
             // A few seconds on one core.
             spectrum_work: 1.0e7,
             // 40 benchmark simulations (6 s at 2 kHz, 2 substeps) per point of a
@@ -63,6 +81,9 @@ impl Default for Budget {
             // 10 benchmark simulations (24 000 steps each): a few tenths of a second, so a
             // design's answer never waits long for its robot figures.
             design_simulation_steps: 2.4e5,
+            // Tens of milliseconds: the benchmark's l1 design (fit 4e4, sampling 8e4) and
+            // its sensitivity (2.4e4) are light, clarabel fits and long spectra are not.
+            light_work: 1.0e6,
         }
     }
 }
@@ -128,6 +149,21 @@ fn segments(d: &DesignRequest) -> f64 {
     }
 }
 
+/// How many times the active set's cost one fit costs with `d`'s solver, per unit of
+/// `grid_points × harmonics × segments`, as measured on the benchmark (docs/api.md, *The
+/// budget*): clarabel by cutting planes about 10×; clarabel on the whole grid grows with
+/// the QP, `grid_points × harmonics / 5000` (64× at 8000 × 40: 0.91 s against 0.015 s;
+/// 240× at 20000 × 60: 10.2 s against 43 ms), at least 10×. An `l1` design at ρ = 0 goes
+/// to clarabel whatever the solver.
+pub fn solver_factor(d: &DesignRequest) -> f64 {
+    let clarabel = d.solver == QpSolver::Clarabel || (d.method == Method::L1 && d.rho == 0.0);
+    match (clarabel, d.cutting_planes) {
+        (false, _) => 1.0,
+        (true, true) => 10.0,
+        (true, false) => (d.grid_points as f64 * d.harmonics as f64 / 5000.0).max(10.0),
+    }
+}
+
 /// The fit work of one design: zero for the closed forms and comparators.
 pub fn fit_work(d: &DesignRequest) -> f64 {
     if matches!(d.method, Method::ConstrainedL2 | Method::L1) {
@@ -136,10 +172,47 @@ pub fn fit_work(d: &DesignRequest) -> f64 {
             Modes::FromRobot(_) => crate::robot::SEGMENT_MODES_MAX_DESIGNS as f64,
             _ => 1.0,
         };
-        d.grid_points as f64 * d.harmonics as f64 * segments(d) * designs
+        d.grid_points as f64 * d.harmonics as f64 * segments(d) * designs * solver_factor(d)
     } else {
         0.0
     }
+}
+
+/// What one design costs besides its fit: sampling its profile, `samples × harmonics ×
+/// segments` terms.
+fn sampling_work(d: &DesignRequest) -> f64 {
+    design_samples(d) * d.harmonics as f64 * segments(d)
+}
+
+/// Transform terms of a spectrum ([`Budget::check_spectrum`]), with the field most to
+/// blame and the product in field names; None without exactly one of design and profile.
+fn spectrum_terms(r: &SpectrumRequest) -> Option<(f64, &'static str, &'static str)> {
+    let (terms, field, name, windows, window_points) = match (&r.design, &r.profile) {
+        (Some(d), None) => (
+            d.harmonics as f64 * segments(d),
+            "design.harmonics",
+            "design.harmonics × segments",
+            d.all_modes().len() as f64,
+            d.window_points as f64,
+        ),
+        (None, Some(p)) => (
+            p.t.len() as f64,
+            "profile.t",
+            "profile samples",
+            r.modes.as_ref().map_or(2, Vec::len) as f64,
+            crate::shaping::defaults::window_points() as f64,
+        ),
+        _ => return None,
+    };
+    let frequencies = r.points as f64 + windows * (window_points + 201.0);
+    Some((terms * frequencies, field, name))
+}
+
+/// Transform terms of a sensitivity: one transform of `harmonics × segments` terms per
+/// point of each (mode, damping) curve.
+pub fn sensitivity_work(r: &SensitivityRequest) -> f64 {
+    let curves = r.design.all_modes().len() as f64 * r.damping.len() as f64;
+    r.design.harmonics as f64 * segments(&r.design) * curves * r.points as f64
 }
 
 /// RK4 steps of one simulation, as `robot::simulate` will take them.
@@ -167,16 +240,42 @@ impl Budget {
         )?;
         check(
             fit_work(d),
-            self.fit_work,
+            self.design_fit_work.min(self.fit_work),
             &path(parent, "grid_points"),
             format!(
-                "{} × {} × segments (× {} designs with modes \"robot\")",
+                "{} × {} × segments × the solver's factor ({} for {}; × {} designs with modes \"robot\")",
                 path(parent, "grid_points"),
                 path(parent, "harmonics"),
+                solver_factor(d),
+                path(parent, "solver"),
                 crate::robot::SEGMENT_MODES_MAX_DESIGNS
             ),
-            "fit work (grid × harmonics)",
+            "fit work (grid × harmonics; a larger fit is a sweep job's, or the active_set solver's)",
         )
+    }
+
+    /// True when work of these counts (fit work, sampling and transform terms) is cheap
+    /// enough for the cheap lane: each at most [`Budget::light_work`].
+    pub fn is_light(&self, works: &[f64]) -> bool {
+        works.iter().all(|&w| w <= self.light_work)
+    }
+
+    /// The counts [`Budget::is_light`] weighs for a design: its fit and its sampling.
+    pub fn design_works(d: &DesignRequest) -> [f64; 2] {
+        [fit_work(d), sampling_work(d)]
+    }
+
+    /// The counts [`Budget::is_light`] weighs for a spectrum: its design's and its terms.
+    pub fn spectrum_works(r: &SpectrumRequest) -> [f64; 3] {
+        let [fit, sampling] = r.design.as_ref().map_or([0.0; 2], Budget::design_works);
+        let terms = spectrum_terms(r).map_or(f64::INFINITY, |(t, _, _)| t);
+        [fit, sampling, terms]
+    }
+
+    /// The counts [`Budget::is_light`] weighs for a sensitivity: its design's and its terms.
+    pub fn sensitivity_works(r: &SensitivityRequest) -> [f64; 3] {
+        let [fit, sampling] = Budget::design_works(&r.design);
+        [fit, sampling, sensitivity_work(r)]
     }
 
     /// A calibration (docs/calibrate.md): impulse trains scored × PSD bins × test damping
@@ -205,30 +304,15 @@ impl Budget {
 
     /// A spectrum request: its design's own cost, and the transforms of the spectrum.
     pub fn check_spectrum(&self, r: &SpectrumRequest) -> Result<(), OverBudget> {
-        let (terms, field, name, windows, window_points) = match (&r.design, &r.profile) {
-            (Some(d), _) => {
-                self.check_design(d, "design")?;
-                (
-                    d.harmonics as f64 * segments(d),
-                    "design.harmonics",
-                    "design.harmonics × segments",
-                    d.all_modes().len() as f64,
-                    d.window_points as f64,
-                )
-            }
-            (None, Some(p)) => (
-                p.t.len() as f64,
-                "profile.t",
-                "profile samples",
-                r.modes.as_ref().map_or(2, Vec::len) as f64,
-                crate::shaping::defaults::window_points() as f64,
-            ),
-            // Neither or both: the core's own check says so.
-            (None, None) => return Ok(()),
+        if let Some(d) = &r.design {
+            self.check_design(d, "design")?;
+        }
+        // Neither or both: the core's own check says so.
+        let Some((terms, field, name)) = spectrum_terms(r) else {
+            return Ok(());
         };
-        let frequencies = r.points as f64 + windows * (window_points + 201.0);
         check(
-            terms * frequencies,
+            terms,
             self.spectrum_work,
             field,
             format!("{name} × (points + windows × (window_points + 201))"),
@@ -243,9 +327,17 @@ impl Budget {
         )
     }
 
-    /// A sensitivity request: its design, and its curves.
+    /// A sensitivity request: its design, its transforms (against the spectrum budget:
+    /// the same kind of work, issue 20's 8.5 s sensitivity had none), and its curves.
     pub fn check_sensitivity(&self, r: &SensitivityRequest) -> Result<(), OverBudget> {
         self.check_design(&r.design, "design")?;
+        check(
+            sensitivity_work(r),
+            self.spectrum_work,
+            "points",
+            "design.harmonics × segments × modes × damping × points".into(),
+            "sensitivity work (transform terms)",
+        )?;
         let curves = r.design.all_modes().len() as f64 * r.damping.len() as f64;
         check(
             2.0 * curves * r.points as f64,
@@ -309,7 +401,10 @@ impl Budget {
             points * fits * one_fit,
             self.fit_work,
             "points",
-            "points × fitted methods × design.grid_points × design.harmonics × segments".into(),
+            format!(
+                "points × fitted methods × design.grid_points × design.harmonics × segments × the solver's factor ({})",
+                solver_factor(&r.design)
+            ),
             "fit work (grid × harmonics)",
         )?;
         if r.simulate {

@@ -15,9 +15,10 @@ use super::error::AppError;
 use super::error::ComputeErrors;
 use super::extract::{ApiJson, ApiQuery, WithOutput};
 use super::{AppState, Lane};
+use crate::budget::Budget;
 use crate::robot::{self, ControllerParams, DesignAnswer, ResolvedModes, RobotParams};
 use crate::shaping::{
-    DesignRequest, Method, Output, Sensitivity, SensitivityRequest, Spectrum, SpectrumRequest,
+    DesignRequest, Output, Sensitivity, SensitivityRequest, Spectrum, SpectrumRequest,
 };
 
 pub fn routes() -> OpenApiRouter<AppState> {
@@ -65,9 +66,10 @@ async fn design(
     state.config.budget.check_design(&req, "")?;
     let Some(sim) = simulation else {
         check_output(&state, &req, &output, how.format)?;
+        let lane = output_lane(&state.config.budget, &req, &output);
         let designs = Arc::clone(&state.designs);
         return state
-            .compute(design_lane(&req), move |progress| {
+            .compute(lane, move |progress| {
                 let segment_modes = resolve_modes(
                     &mut req,
                     "",
@@ -173,10 +175,7 @@ async fn spectrum(
         validate_design(d, "design")?;
     }
     state.config.budget.check_spectrum(&req)?;
-    let lane = match &req.design {
-        Some(d) => design_lane(d),
-        None => Lane::Heavy,
-    };
+    let lane = lane(&state.config.budget, &Budget::spectrum_works(&req));
     let designs = Arc::clone(&state.designs);
     state
         .compute(lane, move |progress| {
@@ -211,9 +210,10 @@ async fn sensitivity(
     csv_is_whole(how.format, req.output.is_whole())?;
     validate_design(&req.design, "design")?;
     state.config.budget.check_sensitivity(&req)?;
+    let lane = lane(&state.config.budget, &Budget::sensitivity_works(&req));
     let designs = Arc::clone(&state.designs);
     state
-        .compute(design_lane(&req.design), move |progress| {
+        .compute(lane, move |progress| {
             resolve_modes(
                 &mut req.design,
                 "design",
@@ -226,12 +226,30 @@ async fn sensitivity(
         .await
 }
 
-/// The constrained fits solve QPs (up to seconds); closed forms and comparators take
-/// milliseconds and never wait behind them.
-pub fn design_lane(d: &DesignRequest) -> Lane {
-    if matches!(d.method, Method::ConstrainedL2 | Method::L1) {
-        Lane::Heavy
-    } else {
+/// The lane of work of these counts ([`Budget::is_light`]): cheap work (closed forms,
+/// comparators, the page's own small `l1` fits and their sensitivities) never waits behind
+/// expensive work (clarabel fits, big grids, long spectra).
+pub fn lane(budget: &Budget, works: &[f64]) -> Lane {
+    if budget.is_light(works) {
         Lane::Light
+    } else {
+        Lane::Heavy
     }
+}
+
+/// The lane of a design by its own cost.
+pub fn design_lane(budget: &Budget, d: &DesignRequest) -> Lane {
+    lane(budget, &Budget::design_works(d))
+}
+
+/// The lane of a design with what its `output` asks for (its spectrum, its sensitivity).
+fn output_lane(budget: &Budget, d: &DesignRequest, output: &Output) -> Lane {
+    let mut works = Budget::design_works(d).to_vec();
+    if let Some(o) = &output.spectrum {
+        works.extend(Budget::spectrum_works(&o.request(d)));
+    }
+    if let Some(o) = &output.sensitivity {
+        works.extend(Budget::sensitivity_works(&o.request(d)));
+    }
+    lane(budget, &works)
 }

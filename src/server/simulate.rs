@@ -77,7 +77,7 @@ async fn start_simulation(
                         ));
                     }
                     state.config.budget.check_design(d, "design")?;
-                    super::design::design_lane(d)
+                    super::design::design_lane(&state.config.budget, d)
                 }
                 None => Lane::Light,
             };
@@ -101,7 +101,11 @@ async fn start_simulation(
     req.check()?;
     // Design the move now (milliseconds): a design that fails is a 422 too, before any job
     // exists, and the job only simulates.
-    if let Some(lane) = req.design.as_ref().map(super::design::design_lane) {
+    if let Some(lane) = req
+        .design
+        .as_ref()
+        .map(|d| super::design::design_lane(&state.config.budget, d))
+    {
         req = state
             .compute(lane, move |_| {
                 let trajectory = req.motor_trajectory()?.into_owned();

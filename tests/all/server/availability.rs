@@ -302,6 +302,7 @@ fn one_slot(request_timeout: Duration) -> Config {
         max_concurrent_compute: 1,
         budget: cmdshape::budget::Budget {
             fit_work: 1e15,
+            design_fit_work: 1e15,
             spectrum_work: 1e15,
             ..cmdshape::budget::Budget::default()
         },
@@ -747,4 +748,124 @@ async fn a_design_past_its_request_timeout_is_a_503_and_its_solver_stops() {
     assert_eq!(r.status, StatusCode::SERVICE_UNAVAILABLE, "{}", r.text());
     assert_eq!(r.error().0, "request_timeout");
     until("the solve stops", || state.computations_running() == 0).await;
+}
+
+/// Issue 20.3: lanes by cost. With the only expensive slot held, the page's own requests (a
+/// benchmark `l1` design and its sensitivity, cheap by their counts) are answered, while a
+/// clarabel fit on the whole grid and a sensitivity of many curve points — expensive by
+/// theirs, whatever their method — wait for it (and pass the request timeout).
+#[tokio::test]
+async fn requests_take_the_lane_their_cost_says() {
+    let (app, state) = app_with(one_slot(Duration::from_millis(500)));
+    let (release, held) = std::sync::mpsc::channel::<()>();
+    let holder = {
+        let state = state.clone();
+        tokio::spawn(async move {
+            state
+                .compute(Lane::Heavy, move |_| {
+                    let _ = held.recv();
+                    Ok(())
+                })
+                .await
+        })
+    };
+    until("the slot is taken", || state.computations_running() == 1).await;
+    let benchmark_l1 = crate::server::common::design("l1");
+    let cheap = [
+        ("/api/design", benchmark_l1.clone()),
+        ("/api/sensitivity", json!({ "design": benchmark_l1 })),
+    ];
+    for (uri, body) in &cheap {
+        let r = crate::server::common::post(&app, uri, body).await;
+        assert_eq!(r.status, StatusCode::OK, "{uri}: {}", r.text());
+    }
+    let many_points = json!({
+        "design": {"basis": "versine", "method": "closed_form", "segments": 16, "harmonics": 60},
+        "points": 2001,
+        "damping": [0.0, 0.05, 0.1],
+    });
+    let expensive = [
+        ("/api/design", slow_design()),
+        ("/api/sensitivity", many_points),
+    ];
+    for (uri, body) in &expensive {
+        let r = crate::server::common::post(&app, uri, body).await;
+        assert_eq!(
+            r.status,
+            StatusCode::SERVICE_UNAVAILABLE,
+            "{uri}: {}",
+            r.text()
+        );
+        assert!(
+            r.json()["error"]["message"]
+                .as_str()
+                .unwrap()
+                .contains("no computing slot came free"),
+            "{uri}: {}",
+            r.text()
+        );
+    }
+    release.send(()).unwrap();
+    let _ = holder.await.unwrap();
+}
+
+/// Issue 20.3: the fit budget counts the solver (the same fit took 43 ms with the active
+/// set and 10.2 s with clarabel on the whole grid), a sweep counts its points times that,
+/// and a sensitivity has a compute budget (8.5 s, about 12× the spectrum budget, had none).
+#[tokio::test]
+async fn budgets_follow_the_solver_the_points_and_the_curves() {
+    use cmdshape::budget::{Budget, fit_work, solver_factor};
+    use cmdshape::shaping::DesignRequest;
+    let (app, _) = app();
+    let budget = Budget::default();
+    let big = |solver: &str, cutting_planes: bool| {
+        json!({"basis": "ramped_sinusoid", "method": "l1", "solver": solver,
+               "cutting_planes": cutting_planes, "grid_points": 20000, "harmonics": 60})
+    };
+    // The same grid: the active set's fit is in the design budget, clarabel's whole-grid
+    // one is 240 times the work and is not.
+    let active: DesignRequest = serde_json::from_value(big("active_set", true)).unwrap();
+    let whole: DesignRequest = serde_json::from_value(big("clarabel", false)).unwrap();
+    assert_eq!(solver_factor(&active), 1.0);
+    assert_eq!(solver_factor(&whole), 240.0);
+    assert_eq!(fit_work(&whole), 240.0 * fit_work(&active));
+    assert!(fit_work(&active) <= budget.design_fit_work);
+    assert!(fit_work(&whole) > budget.design_fit_work);
+    let r = crate::server::common::post(&app, "/api/design", &big("clarabel", false)).await;
+    assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY, "{}", r.text());
+    assert_eq!(
+        r.error(),
+        ("over_budget".to_string(), Some("grid_points".to_string()))
+    );
+    // A sweep: 208 points of the same clarabel fit (the issue's 18 min) is over the sweep
+    // budget; the active set's is within it.
+    for (solver, cutting_planes, ok) in [("active_set", true, true), ("clarabel", false, false)] {
+        let sweep = json!({"design": big(solver, cutting_planes), "points": 208});
+        let r = crate::server::common::post(&app, "/api/sweep", &sweep).await;
+        if ok {
+            assert_eq!(r.status, StatusCode::ACCEPTED, "{}", r.text());
+            let id = r.json()["id"].as_str().unwrap().to_string();
+            let d = crate::server::common::delete(&app, &format!("/api/jobs/{id}")).await;
+            assert!(d.status.is_success(), "{}", d.text());
+        } else {
+            assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY, "{}", r.text());
+            assert_eq!(
+                r.error(),
+                ("over_budget".to_string(), Some("points".to_string()))
+            );
+        }
+    }
+    // A sensitivity of 16 segments × 60 harmonics × 2 modes × 8 dampings × 2001 points.
+    let sensitivity = json!({
+        "design": {"basis": "versine", "method": "closed_form", "segments": 16, "harmonics": 60},
+        "points": 2001,
+        "damping": [0.0, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5],
+    });
+    let r = crate::server::common::post(&app, "/api/sensitivity", &sensitivity).await;
+    assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY, "{}", r.text());
+    assert_eq!(
+        r.error(),
+        ("over_budget".to_string(), Some("points".to_string()))
+    );
+    assert!(r.text().contains("sensitivity work"), "{}", r.text());
 }

@@ -146,6 +146,7 @@ async fn fuzzed_requests_never_5xx_and_the_schema_agrees_with_the_server() {
             spectrum_work: 2e6,
             simulation_steps: 1e5,
             design_simulation_steps: 1e5,
+            ..Budget::default()
         },
         ..Config::default()
     });
