@@ -44,8 +44,9 @@ pub struct JobLimits {
     pub max_running: usize,
     /// Finished jobs kept; past this the oldest is evicted.
     pub max_finished: usize,
-    /// Bytes of finished results kept (their JSON); past this the oldest is evicted. A
-    /// single result larger than this is still kept until the next one finishes.
+    /// Bytes finished results hold (each its JSON text and the typed value its CSV is made
+    /// from, 8 bytes a number: [`StoredResult::held_bytes`]); past this the oldest is
+    /// evicted. A single result larger than this is still kept until the next one finishes.
     pub max_finished_bytes: usize,
     /// How long a finished job is kept (s).
     #[serde(rename = "finished_ttl_s", serialize_with = "secs")]
@@ -208,6 +209,7 @@ pub struct StoredResult {
     json: Box<RawValue>,
     table: TableOf,
     name: &'static str,
+    held: usize,
 }
 
 type TableOf = Box<dyn Fn() -> Result<Table, TableError> + Send + Sync>;
@@ -219,11 +221,21 @@ impl StoredResult {
             .map_err(|e| TableError::Io(std::io::Error::other(e)))?;
         let name = value.name();
         let value = Arc::new(value);
+        let held = json.get().len() + 8 * numbers_in(json.get());
         Ok(StoredResult {
             json,
             table: Box::new(move || value.table()),
             name,
+            held,
         })
+    }
+
+    /// What the result holds in memory, as the results cap counts it: its JSON text, and
+    /// the typed value kept for CSV readers at 8 bytes for each number of the JSON (a
+    /// result is columns of doubles; issue 20.8: counting the JSON alone let a 256 MiB cap
+    /// hold 800 MB).
+    pub fn held_bytes(&self) -> usize {
+        self.held
     }
 
     /// The result's JSON text.
@@ -240,6 +252,29 @@ impl StoredResult {
     pub fn table(&self) -> Result<Table, TableError> {
         (self.table)()
     }
+}
+
+/// Numbers in a JSON text: tokens that start with a digit or `-` outside strings.
+fn numbers_in(json: &str) -> usize {
+    let (mut count, mut in_string, mut escaped, mut in_number) = (0, false, false, false);
+    for b in json.bytes() {
+        if in_string {
+            match (escaped, b) {
+                (true, _) => escaped = false,
+                (false, b'\\') => escaped = true,
+                (false, b'"') => in_string = false,
+                _ => {}
+            }
+            continue;
+        }
+        let number_byte = b.is_ascii_digit() || matches!(b, b'-' | b'+' | b'.' | b'e' | b'E');
+        if number_byte && !in_number && (b.is_ascii_digit() || b == b'-') {
+            count += 1;
+        }
+        in_number = number_byte;
+        in_string = b == b'"';
+    }
+    count
 }
 
 /// Progress is sent to a job's watch in steps of 1/`PROGRESS_STEPS` of the whole (and at its
@@ -427,7 +462,7 @@ impl Jobs {
             if expired || inner.finished.len() > self.limits.max_finished || over_bytes {
                 inner.finished.pop_front();
                 if let Some(e) = inner.entries.remove(&n) {
-                    inner.finished_bytes -= e.output.map_or(0, |o| o.json.get().len());
+                    inner.finished_bytes -= e.output.map_or(0, |o| o.held_bytes());
                 }
             } else {
                 break;
@@ -585,7 +620,7 @@ impl Jobs {
         e.finished = Some(now);
         match outcome {
             Outcome::Done(out) => {
-                let bytes = out.json.get().len();
+                let bytes = out.held_bytes();
                 e.output = Some(Arc::new(out));
                 e.set(JobStatus::Done);
                 inner.finished_bytes += bytes;
@@ -717,5 +752,17 @@ impl std::fmt::Debug for Jobs {
         f.debug_struct("Jobs")
             .field("limits", &self.limits)
             .finish()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::numbers_in;
+
+    #[test]
+    fn numbers_are_counted_outside_strings_once_each() {
+        assert_eq!(numbers_in(r#"{"t":[0,1.5e-3,-2,1E+9],"n":7}"#), 5);
+        assert_eq!(numbers_in(r#"{"name":"l1 rho 0.5, \"2\" x-3","v":[]}"#), 0);
+        assert_eq!(numbers_in(r#"[true,null,-0.0,"\\",12]"#), 2);
     }
 }

@@ -869,3 +869,32 @@ async fn budgets_follow_the_solver_the_points_and_the_curves() {
     );
     assert!(r.text().contains("sensitivity work"), "{}", r.text());
 }
+
+/// Issue 20.8: the results cap counted a job's JSON only, so a 256 MiB cap held 800 MB
+/// (the typed value a CSV is made from was kept beside it). Two results whose JSON alone
+/// fits the cap but whose JSON and numbers do not: the older is evicted.
+#[tokio::test]
+async fn the_results_cap_counts_the_typed_value_beside_the_json() {
+    use crate::server::common::{finished_job, get};
+    let body = json!({ "design": crate::server::common::design("closed_form"), "points": 3 });
+    // The size of one result, from a server without a tight cap.
+    let (app, _) = app();
+    let done = finished_job(&app, "/api/sweep", &body, Duration::from_secs(60)).await;
+    let id = done["id"].as_str().unwrap();
+    let text = get(&app, &format!("/api/jobs/{id}/result")).await.text();
+    let numbers = text
+        .split(|c: char| !(c.is_ascii_digit() || "-+.eE".contains(c)))
+        .filter(|t| t.starts_with(|c: char| c.is_ascii_digit() || c == '-'))
+        .count();
+    assert!(numbers > 10, "{text}");
+    // Twice the JSON fits this cap; twice JSON plus 8 bytes a number does not.
+    let cap = 2 * text.len() + 8 * numbers;
+    let mut config = Config::default();
+    config.jobs.max_finished_bytes = cap;
+    let (app, _) = app_with(config);
+    let first = finished_job(&app, "/api/sweep", &body, Duration::from_secs(60)).await;
+    let _second = finished_job(&app, "/api/sweep", &body, Duration::from_secs(60)).await;
+    let r = get(&app, first["url"].as_str().unwrap()).await;
+    assert_eq!(r.status, StatusCode::NOT_FOUND, "{}", r.text());
+    assert_eq!(r.error().0, "job_evicted");
+}
