@@ -70,10 +70,10 @@ pub const BODY_LIMIT_BYTES: usize = 1 << 20;
 #[derive(Debug, Clone)]
 pub struct Config {
     pub jobs: JobLimits,
-    /// Expensive synchronous computations (constrained fits, spectra of long profiles)
-    /// running at once on the blocking pool; more wait for a slot. Cheap ones (closed
-    /// forms, comparators, modes) have a lane of their own of the same size and never wait
-    /// behind them.
+    /// Expensive synchronous computations (by their cost, [`Budget::is_light`]: clarabel
+    /// fits, large grids, long spectra and sensitivities) running at once on the blocking
+    /// pool; more wait for a slot. Cheap ones (closed forms, comparators, modes, the page's
+    /// small fits) have a lane of their own of the same size and never wait behind them.
     pub max_concurrent_compute: usize,
     /// Extra Host names and Origins the server answers ([`guard`]).
     pub access: Access,
@@ -100,9 +100,10 @@ impl Default for Config {
 /// expensive work.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Lane {
-    /// Closed forms, comparators, link modes: milliseconds.
+    /// Work within [`Budget::light_work`]: closed forms, comparators, link modes, small
+    /// fits; milliseconds.
     Light,
-    /// QP fits and spectra of long posted profiles: up to the request timeout.
+    /// Work past it (clarabel fits, large grids, long spectra): up to the request timeout.
     Heavy,
 }
 
