@@ -262,6 +262,7 @@ async fn a_quick_message_is_not_held_behind_a_slow_one_and_closing_stops_the_slo
     let config = Config {
         budget: cmdshape::budget::Budget {
             fit_work: 1e15,
+            design_fit_work: 1e15,
             ..cmdshape::budget::Budget::default()
         },
         ..Config::default()
