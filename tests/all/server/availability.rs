@@ -302,6 +302,7 @@ fn one_slot(request_timeout: Duration) -> Config {
         max_concurrent_compute: 1,
         budget: cmdshape::budget::Budget {
             fit_work: 1e15,
+            design_fit_work: 1e15,
             spectrum_work: 1e15,
             ..cmdshape::budget::Budget::default()
         },
@@ -452,4 +453,448 @@ async fn results_are_served_from_the_stored_job_and_csv_readers_are_capped() {
     assert_eq!(r.status, StatusCode::OK, "{}", r.text());
     assert_eq!(r.body, first);
     assert!(r.text().starts_with("method,rho,"), "{}", r.text());
+}
+
+/// Issue 20.1 over a real socket: 256 partial identify uploads kept `/healthz` from
+/// answering for a minute. Uploads that stall (`text/csv` and multipart) are held only
+/// until the body timeout, and `/healthz` answers while they are held.
+#[tokio::test]
+async fn stalled_uploads_are_cut_at_the_body_timeout_and_healthz_answers_meanwhile() {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let mut config = with_body_limits(Duration::from_secs(3), 128 << 20);
+    config.http.max_connections = 8;
+    let state = cmdshape::server::AppState::new(config);
+    let server = tokio::spawn(cmdshape::server::serve(
+        "127.0.0.1:0".parse().unwrap(),
+        state.clone(),
+    ));
+    until("the server is bound", || state.bound().is_some()).await;
+    let addr = state.bound().unwrap();
+    let sent = b"t,a\n0,1\n0.001,2\n";
+    let mut uploads = Vec::new();
+    for k in 0..6 {
+        let (mime, first): (&str, Vec<u8>) = if k % 2 == 0 {
+            ("text/csv", sent.to_vec())
+        } else {
+            (
+                "multipart/form-data; boundary=XyZ",
+                [
+                    &b"--XyZ\r\nContent-Disposition: form-data; name=\"file\"\r\n\r\n"[..],
+                    sent,
+                ]
+                .concat(),
+            )
+        };
+        let mut s = tokio::net::TcpStream::connect(addr).await.unwrap();
+        let head = format!(
+            "POST /api/identify HTTP/1.1\r\nHost: {addr}\r\nContent-Type: {mime}\r\nContent-Length: 1000000\r\n\r\n"
+        );
+        s.write_all(head.as_bytes()).await.unwrap();
+        s.write_all(&first).await.unwrap();
+        uploads.push((s, first.len()));
+    }
+    let held: usize = uploads.iter().map(|(_, n)| n).sum();
+    until("every upload is being read", || {
+        state.body_bytes_held() == held
+    })
+    .await;
+    // Six uploads held open: a health check is answered, and they are still held after it.
+    let mut h = tokio::net::TcpStream::connect(addr).await.unwrap();
+    h.write_all(
+        format!("GET /healthz HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n").as_bytes(),
+    )
+    .await
+    .unwrap();
+    let mut answer = String::new();
+    h.read_to_string(&mut answer).await.unwrap();
+    assert!(answer.starts_with("HTTP/1.1 200"), "{answer}");
+    assert_eq!(
+        state.body_bytes_held(),
+        held,
+        "an upload ended before /healthz answered"
+    );
+    // Each is then cut at the body timeout, in the envelope, and its bytes are given back.
+    for (mut s, _) in uploads {
+        let mut text = String::new();
+        let mut buf = [0u8; 4096];
+        while !text.contains("}}") {
+            let n = s.read(&mut buf).await.unwrap();
+            assert!(n > 0, "closed without an answer: {text}");
+            text.push_str(&String::from_utf8_lossy(&buf[..n]));
+        }
+        assert!(text.starts_with("HTTP/1.1 408"), "{text}");
+        assert!(text.contains("\"code\":\"body_timeout\""), "{text}");
+    }
+    until("the bytes are given back", || state.body_bytes_held() == 0).await;
+    server.abort();
+}
+
+/// Every number of an answer, wherever it sits, is finite (the server refuses to send a
+/// non-finite one, so this holds of any 200; it says which value would not).
+fn all_finite(v: &serde_json::Value, at: &str) {
+    match v {
+        serde_json::Value::Number(n) => {
+            assert!(n.as_f64().is_some_and(f64::is_finite), "{at} = {n}")
+        }
+        serde_json::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .for_each(|(i, x)| all_finite(x, &format!("{at}[{i}]"))),
+        serde_json::Value::Object(o) => o
+            .iter()
+            .for_each(|(k, x)| all_finite(x, &format!("{at}.{k}"))),
+        _ => {}
+    }
+}
+
+/// Issue 20.5: `move_time` 1e-246 on a versine bang-bang, and modes of 5e-324 and
+/// 2.2e-313 rad/s on a sensitivity, were schema-valid and answered 500
+/// `non_finite_result`. Each numeric field's floor is where the numbers stay finite: at the
+/// floor every route answers with finite numbers, below it a 422 names the field and the
+/// range the limits table gives.
+#[tokio::test]
+async fn every_route_answers_finite_at_the_floors_and_refuses_below_them() {
+    use cmdshape::shaping::limits;
+    let (app, _) = app();
+    let versine_bb = |extra: serde_json::Value| {
+        let mut d = json!({"basis": "versine", "method": "bang_bang"});
+        d.as_object_mut()
+            .unwrap()
+            .extend(extra.as_object().unwrap().clone());
+        d
+    };
+    let slow_mode = json!({"basis": "ramped_sinusoid", "method": "closed_form", "modes": [limits::MODE.min], "move_time": limits::MOVE_TIME.min});
+    let l1_short =
+        json!({"basis": "ramped_sinusoid", "method": "l1", "move_time": limits::MOVE_TIME.min});
+    let floors = [
+        (
+            "/api/design",
+            versine_bb(json!({"move_time": limits::MOVE_TIME.min})),
+        ),
+        ("/api/design", slow_mode.clone()),
+        ("/api/design", l1_short.clone()),
+        (
+            "/api/sensitivity",
+            json!({"design": slow_mode, "ratio_min": limits::RATIO_MIN.min, "damping": [0.0, limits::DAMPING_RATIO.max]}),
+        ),
+        (
+            "/api/sensitivity",
+            json!({"design": l1_short, "ratio_min": limits::RATIO_MIN.min}),
+        ),
+        (
+            "/api/sensitivity",
+            json!({"design": versine_bb(json!({"move_time": limits::MOVE_TIME.min}))}),
+        ),
+        (
+            "/api/spectrum",
+            json!({"design": versine_bb(json!({"move_time": limits::MOVE_TIME.min}))}),
+        ),
+        (
+            "/api/spectrum",
+            json!({"profile": {"t": [0, 1e-3], "a": [1, -1]}, "modes": [limits::MODE.min]}),
+        ),
+    ];
+    for (uri, body) in &floors {
+        let r = crate::server::common::post(&app, uri, body).await;
+        assert_eq!(r.status, StatusCode::OK, "{uri} {body}: {}", r.text());
+        all_finite(&r.json(), uri);
+    }
+    // A sweep of a design at the floor ends done, not failed.
+    let sweep = json!({"design": versine_bb(json!({"move_time": limits::MOVE_TIME.min})), "methods": ["bang_bang", "closed_form", "l1"], "points": 2});
+    let done =
+        crate::server::common::finished_job(&app, "/api/sweep", &sweep, Duration::from_secs(60))
+            .await;
+    all_finite(&done["result"], "sweep");
+
+    let below = [
+        (
+            "/api/design",
+            versine_bb(json!({"move_time": 1e-246})),
+            "move_time",
+            limits::MOVE_TIME.range(),
+        ),
+        (
+            "/api/sensitivity",
+            json!({"design": {"basis": "ramped_sinusoid", "method": "l1", "modes": [5e-324]}}),
+            "design.modes[0]",
+            limits::MODE.range(),
+        ),
+        (
+            "/api/sensitivity",
+            json!({"design": {"basis": "ramped_sinusoid", "method": "closed_form", "modes": [2.2e-313]}}),
+            "design.modes[0]",
+            limits::MODE.range(),
+        ),
+        (
+            "/api/sensitivity",
+            json!({"design": crate::server::common::design("closed_form"), "ratio_min": 5e-324}),
+            "ratio_min",
+            format!("{} ≤ ratio_min", limits::RATIO_MIN.min),
+        ),
+        (
+            "/api/spectrum",
+            json!({"profile": {"t": [0, 1e-3], "a": [1, -1]}, "modes": [1e-300]}),
+            "modes[0]",
+            limits::MODE.range(),
+        ),
+        (
+            "/api/sweep",
+            json!({"design": versine_bb(json!({"move_time": 1e-246})), "points": 2}),
+            "design.move_time",
+            limits::MOVE_TIME.range(),
+        ),
+    ];
+    for (uri, body, field, range) in below {
+        let r = crate::server::common::post(&app, uri, &body).await;
+        assert_eq!(
+            r.status,
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "{uri} {body}: {}",
+            r.text()
+        );
+        assert_eq!(
+            r.error().1.as_deref(),
+            Some(field),
+            "{uri} {body}: {}",
+            r.text()
+        );
+        let message = r.json()["error"]["message"].as_str().unwrap().to_string();
+        assert!(message.contains(&range), "{uri}: {message} lacks {range}");
+    }
+    // The floors are what the schema and the defaults say.
+    let defaults = crate::server::common::get(&app, "/api/defaults")
+        .await
+        .json();
+    let design_limits = defaults["design_limits"]["fields"].as_array().unwrap();
+    let of = |name: &str| {
+        design_limits
+            .iter()
+            .find(|f| f["field"] == name)
+            .unwrap_or_else(|| panic!("{name} not in design_limits"))
+            .clone()
+    };
+    assert_eq!(of("move_time")["min"], limits::MOVE_TIME.min);
+    assert_eq!(of("modes[]")["min"], limits::MODE.min);
+    assert_eq!(of("modes[]")["min_exclusive"], false);
+}
+
+/// Issue 20.4: the request timeout runs from the request's arrival, not from when its
+/// computation asked for a slot: a body that took longer than the timeout to arrive leaves
+/// nothing of it, and even a closed-form design (milliseconds) is a 503 without running.
+#[tokio::test(start_paused = true)]
+async fn the_request_timeout_counts_from_arrival_the_body_included() {
+    let (app, state) = app_with(Config {
+        http: HttpLimits {
+            request_timeout: Duration::from_secs(2),
+            ..HttpLimits::default()
+        },
+        ..Config::default()
+    });
+    let body = crate::server::common::design("closed_form").to_string();
+    let slow_body = |gap: Duration| {
+        let (head, tail) = body.split_at(5);
+        let (head, tail) = (head.as_bytes().to_vec(), tail.as_bytes().to_vec());
+        let parts = futures_util::stream::iter([(head, Duration::ZERO), (tail, gap)]).then(
+            |(bytes, gap)| async move {
+                tokio::time::sleep(gap).await;
+                Ok::<_, std::io::Error>(bytes)
+            },
+        );
+        Body::from_stream(parts)
+    };
+    // The body arrives within the timeout: the design is answered.
+    let r = send(
+        &app,
+        post_body(
+            "/api/design",
+            "application/json",
+            slow_body(Duration::from_secs(1)),
+        ),
+    )
+    .await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+    // It takes 3 s to arrive, past the 2 s timeout: a 503 the moment it is read, and the
+    // design never ran.
+    let start = tokio::time::Instant::now();
+    let r = send(
+        &app,
+        post_body(
+            "/api/design",
+            "application/json",
+            slow_body(Duration::from_secs(3)),
+        ),
+    )
+    .await;
+    assert_eq!(r.status, StatusCode::SERVICE_UNAVAILABLE, "{}", r.text());
+    assert_eq!(r.error().0, "request_timeout");
+    assert!(
+        r.json()["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("counted from the request's arrival"),
+        "{}",
+        r.text()
+    );
+    assert_eq!(start.elapsed(), Duration::from_secs(3));
+    assert_eq!(state.computations_running(), 0);
+}
+
+/// Issue 20.4: a 3 s request timeout answered at 24.3 s with CPU until 33 s. A design that
+/// runs past its timeout is answered 503 and its solver, seeing the cancel, stops.
+#[tokio::test]
+async fn a_design_past_its_request_timeout_is_a_503_and_its_solver_stops() {
+    let (app, state) = app_with(one_slot(Duration::from_millis(300)));
+    let r = crate::server::common::post(&app, "/api/design", &slow_design()).await;
+    assert_eq!(r.status, StatusCode::SERVICE_UNAVAILABLE, "{}", r.text());
+    assert_eq!(r.error().0, "request_timeout");
+    until("the solve stops", || state.computations_running() == 0).await;
+}
+
+/// Issue 20.3: lanes by cost. With the only expensive slot held, the page's own requests (a
+/// benchmark `l1` design and its sensitivity, cheap by their counts) are answered, while a
+/// clarabel fit on the whole grid and a sensitivity of many curve points — expensive by
+/// theirs, whatever their method — wait for it (and pass the request timeout).
+#[tokio::test]
+async fn requests_take_the_lane_their_cost_says() {
+    let (app, state) = app_with(one_slot(Duration::from_millis(500)));
+    let (release, held) = std::sync::mpsc::channel::<()>();
+    let holder = {
+        let state = state.clone();
+        tokio::spawn(async move {
+            state
+                .compute(Lane::Heavy, move |_| {
+                    let _ = held.recv();
+                    Ok(())
+                })
+                .await
+        })
+    };
+    until("the slot is taken", || state.computations_running() == 1).await;
+    let benchmark_l1 = crate::server::common::design("l1");
+    let cheap = [
+        ("/api/design", benchmark_l1.clone()),
+        ("/api/sensitivity", json!({ "design": benchmark_l1 })),
+    ];
+    for (uri, body) in &cheap {
+        let r = crate::server::common::post(&app, uri, body).await;
+        assert_eq!(r.status, StatusCode::OK, "{uri}: {}", r.text());
+    }
+    let many_points = json!({
+        "design": {"basis": "versine", "method": "closed_form", "segments": 16, "harmonics": 60},
+        "points": 2001,
+        "damping": [0.0, 0.05, 0.1],
+    });
+    let expensive = [
+        ("/api/design", slow_design()),
+        ("/api/sensitivity", many_points),
+    ];
+    for (uri, body) in &expensive {
+        let r = crate::server::common::post(&app, uri, body).await;
+        assert_eq!(
+            r.status,
+            StatusCode::SERVICE_UNAVAILABLE,
+            "{uri}: {}",
+            r.text()
+        );
+        assert!(
+            r.json()["error"]["message"]
+                .as_str()
+                .unwrap()
+                .contains("no computing slot came free"),
+            "{uri}: {}",
+            r.text()
+        );
+    }
+    release.send(()).unwrap();
+    let _ = holder.await.unwrap();
+}
+
+/// Issue 20.3: the fit budget counts the solver (the same fit took 43 ms with the active
+/// set and 10.2 s with clarabel on the whole grid), a sweep counts its points times that,
+/// and a sensitivity has a compute budget (8.5 s, about 12× the spectrum budget, had none).
+#[tokio::test]
+async fn budgets_follow_the_solver_the_points_and_the_curves() {
+    use cmdshape::budget::{Budget, fit_work, solver_factor};
+    use cmdshape::shaping::DesignRequest;
+    let (app, _) = app();
+    let budget = Budget::default();
+    let big = |solver: &str, cutting_planes: bool| {
+        json!({"basis": "ramped_sinusoid", "method": "l1", "solver": solver,
+               "cutting_planes": cutting_planes, "grid_points": 20000, "harmonics": 60})
+    };
+    // The same grid: the active set's fit is in the design budget, clarabel's whole-grid
+    // one is 240 times the work and is not.
+    let active: DesignRequest = serde_json::from_value(big("active_set", true)).unwrap();
+    let whole: DesignRequest = serde_json::from_value(big("clarabel", false)).unwrap();
+    assert_eq!(solver_factor(&active), 1.0);
+    assert_eq!(solver_factor(&whole), 240.0);
+    assert_eq!(fit_work(&whole), 240.0 * fit_work(&active));
+    assert!(fit_work(&active) <= budget.design_fit_work);
+    assert!(fit_work(&whole) > budget.design_fit_work);
+    let r = crate::server::common::post(&app, "/api/design", &big("clarabel", false)).await;
+    assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY, "{}", r.text());
+    assert_eq!(
+        r.error(),
+        ("over_budget".to_string(), Some("grid_points".to_string()))
+    );
+    // A sweep: 208 points of the same clarabel fit (the issue's 18 min) is over the sweep
+    // budget; the active set's is within it.
+    for (solver, cutting_planes, ok) in [("active_set", true, true), ("clarabel", false, false)] {
+        let sweep = json!({"design": big(solver, cutting_planes), "points": 208});
+        let r = crate::server::common::post(&app, "/api/sweep", &sweep).await;
+        if ok {
+            assert_eq!(r.status, StatusCode::ACCEPTED, "{}", r.text());
+            let id = r.json()["id"].as_str().unwrap().to_string();
+            let d = crate::server::common::delete(&app, &format!("/api/jobs/{id}")).await;
+            assert!(d.status.is_success(), "{}", d.text());
+        } else {
+            assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY, "{}", r.text());
+            assert_eq!(
+                r.error(),
+                ("over_budget".to_string(), Some("points".to_string()))
+            );
+        }
+    }
+    // A sensitivity of 16 segments × 60 harmonics × 2 modes × 8 dampings × 2001 points.
+    let sensitivity = json!({
+        "design": {"basis": "versine", "method": "closed_form", "segments": 16, "harmonics": 60},
+        "points": 2001,
+        "damping": [0.0, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5],
+    });
+    let r = crate::server::common::post(&app, "/api/sensitivity", &sensitivity).await;
+    assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY, "{}", r.text());
+    assert_eq!(
+        r.error(),
+        ("over_budget".to_string(), Some("points".to_string()))
+    );
+    assert!(r.text().contains("sensitivity work"), "{}", r.text());
+}
+
+/// Issue 20.8: the results cap counted a job's JSON only, so a 256 MiB cap held 800 MB
+/// (the typed value a CSV is made from was kept beside it). Two results whose JSON alone
+/// fits the cap but whose JSON and numbers do not: the older is evicted.
+#[tokio::test]
+async fn the_results_cap_counts_the_typed_value_beside_the_json() {
+    use crate::server::common::{finished_job, get};
+    let body = json!({ "design": crate::server::common::design("closed_form"), "points": 3 });
+    // The size of one result, from a server without a tight cap.
+    let (app, _) = app();
+    let done = finished_job(&app, "/api/sweep", &body, Duration::from_secs(60)).await;
+    let id = done["id"].as_str().unwrap();
+    let text = get(&app, &format!("/api/jobs/{id}/result")).await.text();
+    let numbers = text
+        .split(|c: char| !(c.is_ascii_digit() || "-+.eE".contains(c)))
+        .filter(|t| t.starts_with(|c: char| c.is_ascii_digit() || c == '-'))
+        .count();
+    assert!(numbers > 10, "{text}");
+    // Twice the JSON fits this cap; twice JSON plus 8 bytes a number does not.
+    let cap = 2 * text.len() + 8 * numbers;
+    let mut config = Config::default();
+    config.jobs.max_finished_bytes = cap;
+    let (app, _) = app_with(config);
+    let first = finished_job(&app, "/api/sweep", &body, Duration::from_secs(60)).await;
+    let _second = finished_job(&app, "/api/sweep", &body, Duration::from_secs(60)).await;
+    let r = get(&app, first["url"].as_str().unwrap()).await;
+    assert_eq!(r.status, StatusCode::NOT_FOUND, "{}", r.text());
+    assert_eq!(r.error().0, "job_evicted");
 }
