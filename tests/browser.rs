@@ -447,8 +447,13 @@ fn workbench_end_to_end_in_headless_chromium() {
         &format!("return document.getElementById('n-gamma').textContent !== '{gamma0}'"),
         30,
     );
-    let rho_now = run.js("return Number(document.getElementById('rho').value)");
-    sleep(Duration::from_millis(300));
+    // every key press's step drawn: the profile's last drawing is of the field's ρ
+    let rho_now = run.wait(
+        "the profile drawn at the slider's last ρ",
+        "const r = Number(document.getElementById('rho').value);
+         return window.cmdshape.draws.profile.rho === r ? r : null",
+        30,
+    );
     let hash1 = run.canvas_hash("plot-profile");
     assert_ne!(
         hash0, hash1,
