@@ -2,7 +2,8 @@
 // from the URL's query string (so a design can be bookmarked, shared and reloaded), the
 // checks the page makes before it asks the server, and the requests built from it.
 
-export const FIT_METHODS = ["closed_form", "constrained_l2", "l1"];
+/** The fitted designs (GET /api/defaults, `methods[].family` "fitted"; these until it answers). */
+export let FIT_METHODS = ["closed_form", "constrained_l2", "l1"];
 /**
  * Every method the server takes (GET /api/defaults, `methods`; these until it answers).
  * `given`: explicit coefficients (the `coefficients` field), as Optimise on the robot leaves them.
@@ -177,7 +178,10 @@ export function applyLimits(serverDefaults) {
   for (const l of serverDefaults?.design_limits?.fields ?? []) LIMITS.set(l.field, l);
   for (const l of serverDefaults?.sweep_limits?.fields ?? []) SWEEP_LIMITS.set(l.field, l);
   const methods = serverDefaults?.methods ?? [];
-  if (methods.length) METHODS = methods.map((m) => m.name);
+  if (methods.length) {
+    METHODS = methods.map((m) => m.name);
+    FIT_METHODS = methods.filter((m) => m.family === "fitted").map((m) => m.name);
+  }
   for (const m of methods) if (m.shaper) SHAPERS.set(m.name, m.shaper);
   l1RhoMax = serverDefaults?.design_limits?.l1_rho_max ?? l1RhoMax;
   for (const el of document.querySelectorAll("[data-l1-rho-max]")) el.textContent = compact(l1RhoMax);
