@@ -17,3 +17,24 @@ mod shaping;
 mod shaping_reference;
 mod standalone;
 mod types;
+
+/// `cmdshape ARGS` with `body` on its standard input.
+#[cfg(feature = "cli")]
+pub fn cli_with_stdin(args: &[&str], body: &str) -> std::process::Output {
+    use std::io::Write;
+    use std::process::{Command, Stdio};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_cmdshape"))
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(body.as_bytes())
+        .unwrap();
+    child.wait_with_output().unwrap()
+}

@@ -192,24 +192,8 @@ fn the_plant_picks_the_simulation() {
 #[cfg(feature = "cli")]
 #[test]
 fn the_cli_simulates_the_plant_a_request_names() {
-    use std::io::Write;
-    use std::process::{Command, Stdio};
-    let run = |body: Value| {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_cmdshape"))
-            .args(["simulate", "--request", "-"])
-            .stdin(Stdio::piped())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        child
-            .stdin
-            .take()
-            .unwrap()
-            .write_all(body.to_string().as_bytes())
-            .unwrap();
-        child.wait_with_output().unwrap()
-    };
+    let run =
+        |body: Value| crate::cli_with_stdin(&["simulate", "--request", "-"], &body.to_string());
     let design = json!({ "basis": "ramped_sinusoid", "method": "zv", "sample_rate": 200.0 });
     let out = run(json!({
         "design": design,

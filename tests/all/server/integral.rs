@@ -363,7 +363,7 @@ async fn an_integer_query_parameter_is_written_in_digits() {
 #[cfg(feature = "cli")]
 #[test]
 fn the_cli_reads_an_integral_number_as_the_integer() {
-    let run = |body: &str| cli_with_stdin(&["design", "--request", "-"], body);
+    let run = |body: &str| crate::cli_with_stdin(&["design", "--request", "-"], body);
     let body = |h: &str| {
         format!(
             "{{\"basis\": \"ramped_sinusoid\", \"method\": \"closed_form\", \"harmonics\": {h}}}"
@@ -398,27 +398,6 @@ fn the_cli_reads_an_integral_number_as_the_integer() {
     );
 }
 
-/// `cmdshape ARGS` with `body` on its standard input.
-#[cfg(feature = "cli")]
-fn cli_with_stdin(args: &[&str], body: &str) -> std::process::Output {
-    use std::io::Write;
-    use std::process::{Command, Stdio};
-    let mut child = Command::new(env!("CARGO_BIN_EXE_cmdshape"))
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(body.as_bytes())
-        .unwrap();
-    child.wait_with_output().unwrap()
-}
-
 /// Every `--request` of the CLI names the field at fault as the server does (it printed
 /// serde's message alone for optimize, robustness, calibrate and identify).
 #[cfg(feature = "cli")]
@@ -444,7 +423,7 @@ fn every_cli_request_error_names_the_field() {
             "design request: harmonics: ",
         ),
     ] {
-        let out = cli_with_stdin(&args, body);
+        let out = crate::cli_with_stdin(&args, body);
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success(), "{args:?} accepted {body}");
         assert!(err.contains(want), "{args:?}: {err}");
