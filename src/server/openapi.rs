@@ -22,7 +22,7 @@ use serde_json::{Value, json};
 use super::reference::query_limits;
 use crate::limits::{FieldKind, FieldLimit};
 use crate::robot::limits as robot_limits;
-use crate::shaping::limits;
+use crate::shaping::{Basis, Method, limits};
 
 /// What the derive cannot know, applied to the derived document: the limits tables, the
 /// relations between fields, axum's catch-all path syntax, and the JSON Schema dialect.
@@ -133,6 +133,7 @@ pub fn finish(doc: &mut Value) -> Vec<String> {
         }
     }
     misses.extend(design_relations(schemas).err());
+    misses.extend(design_rules(schemas).err());
     // As many accelerations as times.
     let accelerations = FieldLimit {
         field: "profile.a",
@@ -143,14 +144,10 @@ pub fn finish(doc: &mut Value) -> Vec<String> {
     misses.extend(apply_at(schemas, "SpectrumRequest", &limits::MODES).err());
     misses.extend(apply_at(schemas, "SpectrumRequest", &limits::MODE).err());
     misses.extend(apply_at(schemas, "SpectrumRequest", &limits::WINDOW).err());
-    // Exactly one of design and profile.
-    match place(schemas, &["SpectrumRequest"]) {
-        Ok(request) => {
-            request["oneOf"] = json!([{ "required": ["design"] }, { "required": ["profile"] }]);
-        }
-        Err(m) => misses.push(m),
-    }
     misses.extend(robustness_relations(schemas).err());
+    misses.extend(one_of_rules(schemas).err());
+    misses.extend(sweep_rules(schemas).err());
+    misses.extend(record_examples(schemas).err());
     // Last: the routes' bodies copy requests with their limits applied.
     misses.extend(design_route_request(doc).err());
     misses
@@ -412,6 +409,346 @@ fn design_relations(schemas: &mut Value) -> Result<(), String> {
         form["minItems"] = json!(SEGMENTS.min as u64);
         form["maxItems"] = json!(SEGMENTS.max as u64);
         form["description"] = json!("one list per segment (versine fits)");
+    }
+    Ok(())
+}
+
+/// `{"type": "null"}`: a member absent or null.
+fn absent() -> Value {
+    json!({ "type": "null" })
+}
+
+/// A member present and not null.
+fn given() -> Value {
+    json!({ "not": { "type": "null" } })
+}
+
+/// Exactly one of `groups` given (each group's members all given, the others' absent or
+/// null): the `oneOf` of a request that names one of two or three sources.
+fn exactly_one(groups: &[&[&str]]) -> Value {
+    let every: Vec<&str> = groups.iter().flat_map(|g| g.iter().copied()).collect();
+    let forms: Vec<Value> = groups
+        .iter()
+        .map(|group| {
+            let props: serde_json::Map<String, Value> = every
+                .iter()
+                .map(|f| {
+                    let v = if group.contains(f) { given() } else { absent() };
+                    (f.to_string(), v)
+                })
+                .collect();
+            json!({ "required": group, "properties": props })
+        })
+        .collect();
+    json!(forms)
+}
+
+/// The names of `methods` as a JSON Schema condition on `method`.
+fn method_in(methods: &[Method]) -> Value {
+    let names: Vec<&str> = methods.iter().map(|m| m.name()).collect();
+    json!({ "properties": { "method": { "enum": names } } })
+}
+
+/// The design request's rules between fields, as `if`/`then` clauses of its `allOf`
+/// (`DesignRequest::validate` and the shaper's design in `shaping::design`):
+/// - `max_scale` and `max_window_magnitude` only with `constrained_l2` or `l1`;
+/// - `coefficients` with `given` and only with it; `l1` takes ρ ≤ `L1_RHO_MAX`;
+/// - per-segment mode lists only for versine fits (and `given`), one per segment;
+/// - grid_points ≥ 8 × harmonics, stated for each value of `harmonics` (a comparison of
+///   two bounded integers is a list of cases);
+/// - sample_rate × move_time ≤ `SAMPLES_MAX` and a shaper's move time longer than its
+///   duration: comparisons of real numbers, stated as steps the rule implies (sample_rate
+///   at least r: move_time at most `SAMPLES_MAX`/r; every mode at most ω: the move longer
+///   than the shaper's periods × 2π/ω), so the schema never refuses what the server takes
+///   and refuses most of what it does not; the exact rule is in the field's description;
+/// - a shaper's impulses, (impulses per mode)^modes, at most `MAX_IMPULSES`.
+fn design_rules(schemas: &mut Value) -> Result<(), String> {
+    use crate::shaping::{MAX_IMPULSES, MethodKind, Shaper, defaults, limits::*};
+    let fits = [Method::ClosedForm, Method::ConstrainedL2, Method::L1];
+    let mut rules = vec![
+        json!({
+            "if": method_in(&[Method::ConstrainedL2, Method::L1]),
+            "else": { "properties": { "max_scale": absent(), "max_window_magnitude": absent() } },
+        }),
+        json!({
+            "if": method_in(&[Method::Given]),
+            "then": { "required": ["coefficients"], "properties": { "coefficients": given() } },
+            "else": { "properties": { "coefficients": absent() } },
+        }),
+        json!({
+            "if": method_in(&[Method::L1]),
+            "then": { "properties": { "rho": { "maximum": L1_RHO_MAX } } },
+        }),
+    ];
+    let per_segment = json!({ "type": "array", "items": { "type": "array" } });
+    let mut versine_fits = method_in(&[fits[0], fits[1], fits[2], Method::Given]);
+    versine_fits["properties"]["basis"] = json!({ "const": Basis::Versine.name() });
+    rules.push(json!({
+        "if": versine_fits,
+        "else": { "properties": { "modes": { "not": per_segment } } },
+    }));
+    let default_segments = SEGMENTS.required_default() as u64;
+    for s in (SEGMENTS.min as u64..=SEGMENTS.max as u64).step_by(2) {
+        let mut given_as =
+            json!({ "required": ["segments"], "properties": { "segments": { "const": s } } });
+        if s == default_segments {
+            given_as = json!({ "anyOf": [given_as, { "not": { "required": ["segments"] } }] });
+        }
+        rules.push(json!({
+            "if": given_as,
+            "then": { "properties": { "modes": {
+                "if": per_segment, "then": { "minItems": s, "maxItems": s },
+            } } },
+        }));
+    }
+    let per_harmonic = GRID_POINTS_PER_HARMONIC as u64;
+    for h in HARMONICS.min as u64 + 1..=HARMONICS.max as u64 {
+        rules.push(json!({
+            "if": { "required": ["harmonics"], "properties": { "harmonics": { "minimum": h } } },
+            "then": { "properties": { "grid_points": { "minimum": per_harmonic * h } } },
+        }));
+    }
+    rules.push(json!({
+        "if": { "not": { "required": ["harmonics"] } },
+        "then": { "properties": { "grid_points": {
+            "minimum": per_harmonic * defaults::harmonics() as u64,
+        } } },
+    }));
+    let mut rate = SAMPLE_RATE.min;
+    while rate <= SAMPLE_RATE.max {
+        rules.push(json!({
+            "if": { "required": ["sample_rate"], "properties": { "sample_rate": { "minimum": rate } } },
+            "then": { "properties": { "move_time": { "maximum": SAMPLES_MAX / rate } } },
+        }));
+        rate *= 2.0;
+    }
+    rules.push(json!({
+        "if": { "not": { "required": ["sample_rate"] } },
+        "then": { "properties": { "move_time": {
+            "maximum": (SAMPLES_MAX / defaults::sample_rate()).min(MOVE_TIME.max),
+        } } },
+    }));
+    for &m in Method::ALL {
+        let MethodKind::Comparator(crate::shaping::Comparator::Shaper(s)) = m.kind() else {
+            continue;
+        };
+        let s: Shaper = s;
+        let per_mode = s.impulses() as f64;
+        let max_modes = (MAX_IMPULSES as f64).ln() / per_mode.ln();
+        rules.push(json!({
+            "if": method_in(&[m]),
+            "then": { "properties": { "modes": { "maxItems": (max_modes + 1e-9).floor() as u64 } } },
+        }));
+        // The durations add up over the modes; ζ = 0 gives the shortest.
+        let period = |w: f64| s.periods() * std::f64::consts::TAU / w;
+        let default: f64 = defaults::mode_list().into_iter().map(period).sum();
+        rules.push(json!({
+            "if": { "allOf": [method_in(&[m]), { "not": { "required": ["modes"] } }] },
+            "then": { "properties": { "move_time": { "exclusiveMinimum": default } } },
+        }));
+        let mut w = 1e-3;
+        while w <= MODE.max {
+            for step in [1.0, 2.0, 5.0] {
+                let all_below = json!({
+                    "required": ["modes"],
+                    "properties": { "modes": {
+                        "type": "array", "items": { "type": "number", "maximum": w * step },
+                    } },
+                });
+                rules.push(json!({
+                    "if": { "allOf": [method_in(&[m]), all_below] },
+                    "then": { "properties": { "move_time": { "exclusiveMinimum": period(w * step) } } },
+                }));
+            }
+            w *= 10.0;
+        }
+    }
+    // Modes "robot" read link 2's configuration: two joints.
+    rules.push(json!({
+        "if": { "required": ["modes"], "properties": { "modes": { "$ref": "#/components/schemas/ModesSource" } } },
+        "then": { "properties": { "displacement": { "minItems": 2, "maxItems": 2 } } },
+    }));
+    let request = place(schemas, &["DesignRequest"])?;
+    request["allOf"] = json!(rules);
+    let props = place(request, &["properties"])?;
+    place(props, &["move_time"])?["description"] = json!(format!(
+        "{} (an impulse shaper's move longer than the shaper: its periods × 2π/ω_d summed over the modes)",
+        describe(&MOVE_TIME)
+    ));
+    Ok(())
+}
+
+/// The requests that take one source of several: exactly one given (absent or null
+/// otherwise); a spectrum's `modes` and `window` only with a profile; a modal plant's design
+/// lists its modes; an optimisation starts from a fit or given coefficients.
+fn one_of_rules(schemas: &mut Value) -> Result<(), String> {
+    use crate::modal::limits::MODES;
+    let mut spectrum = exactly_one(&[&["design"], &["profile"]]);
+    spectrum[0]["properties"]["modes"] = absent();
+    spectrum[0]["properties"]["window"] = absent();
+    place(schemas, &["SpectrumRequest"])?["oneOf"] = spectrum;
+    for (root, groups) in [
+        ("SimulationRequest", &[&["design"][..], &["trajectory"]][..]),
+        ("ModalSimulationRequest", &[&["design"], &["trajectory"]]),
+        ("IdentifyRequest", &[&["t", "a"], &["csv"]]),
+        ("CalibrateRequest", &[&["psd_csv"], &["record"], &["psd"]]),
+        ("ScoreRequest", &[&["psd"], &["identify"], &["psd_csv"]]),
+    ] {
+        place(schemas, &[root])?["oneOf"] = exactly_one(groups);
+    }
+    // A modal plant's damping and gains: one per mode.
+    let per_mode: Vec<Value> = (MODES.min as u64..=MODES.max as u64)
+        .map(|n| {
+            let n_items = json!({ "type": "array", "minItems": n, "maxItems": n });
+            json!({
+                "if": { "properties": { "modes": n_items } },
+                "then": { "properties": {
+                    "damping": n_items,
+                    "gains": { "if": { "type": "array" }, "then": n_items },
+                } },
+            })
+        })
+        .collect();
+    place(schemas, &["ModalPlant"])?["allOf"] = json!(per_mode);
+    let listed = json!({ "modes": { "not": { "$ref": "#/components/schemas/ModesSource" } } });
+    let modal = place(
+        schemas,
+        &["ModalSimulationRequest", "properties", "design", "oneOf"],
+    )?
+    .as_array_mut()
+    .ok_or("ModalSimulationRequest.design's oneOf is not a list")?;
+    for form in modal.iter_mut().filter(|f| f.get("$ref").is_some()) {
+        form["properties"] = listed.clone();
+    }
+    let start = [
+        Method::ClosedForm,
+        Method::ConstrainedL2,
+        Method::L1,
+        Method::Given,
+    ];
+    place(schemas, &["OptimizeRequest", "properties", "design"])?["properties"] =
+        method_in(&start)["properties"].clone();
+    let fitted = method_in(&start[..3])["properties"]["method"].clone();
+    let moved = place(schemas, &["PrinterMove", "properties", "methods"])?;
+    moved["items"] = fitted;
+    moved["uniqueItems"] = json!(true);
+    let calibrate = place(schemas, &["CalibrateRequest", "properties"])?;
+    place(calibrate, &["shapers"])?["uniqueItems"] = json!(true);
+    // A calibration computes its PSD as the printer does.
+    let record = place(calibrate, &["record", "oneOf"])?
+        .as_array_mut()
+        .ok_or("CalibrateRequest.record's oneOf is not a list")?;
+    for form in record.iter_mut().filter(|f| f.get("$ref").is_some()) {
+        form["properties"] =
+            json!({ "peaks": absent(), "welch": absent(), "free_decay": absent() });
+    }
+    Ok(())
+}
+
+/// A sweep's rules: listed modes, distinct methods, and rho_min ≤ rho_max (exact where one
+/// is absent and the other is compared with its default; in steps of 1, 2, 5 per decade
+/// otherwise: rho_min at least x means rho_max at least x).
+fn sweep_rules(schemas: &mut Value) -> Result<(), String> {
+    use crate::study::{defaults, limits::*};
+    let sweep = place(schemas, &["SweepRequest"])?;
+    sweep["properties"]["design"]["properties"] =
+        json!({ "modes": { "not": { "$ref": "#/components/schemas/ModesSource" } } });
+    place(sweep, &["properties", "methods"])?["uniqueItems"] = json!(true);
+    let mut rules = vec![
+        json!({
+            "if": { "not": { "required": ["rho_max"] } },
+            "then": { "properties": { "rho_min": { "maximum": defaults::rho_max() } } },
+        }),
+        json!({
+            "if": { "not": { "required": ["rho_min"] } },
+            "then": { "properties": { "rho_max": { "minimum": defaults::rho_min() } } },
+        }),
+    ];
+    let mut x = 1e-9;
+    while x <= RHO_MAX_FIELD.max {
+        for step in [1.0, 2.0, 5.0] {
+            rules.push(json!({
+                "if": { "required": ["rho_min"], "properties": { "rho_min": { "minimum": x * step } } },
+                "then": { "properties": { "rho_max": { "minimum": x * step } } },
+            }));
+        }
+        x *= 10.0;
+    }
+    sweep["allOf"] = json!(rules);
+    Ok(())
+}
+
+/// Examples of the records no schema can describe whole (times strictly increasing, columns
+/// as long as the times): a decaying 25 Hz ring sampled at 400 Hz for 0.64 s, as an
+/// identification's `t`, `a` and `csv`, a spectrum's profile (a bang-bang), a PSD and its
+/// CSV, and a trajectory. A generator that takes a field's example where it has one sends
+/// records the server reads.
+fn record_examples(schemas: &mut Value) -> Result<(), String> {
+    let n = 256;
+    let t: Vec<f64> = (0..n).map(|k| k as f64 / 400.0).collect();
+    let ring: Vec<f64> = t
+        .iter()
+        .map(|&x| {
+            let a = (-2.0 * x).exp() * (std::f64::consts::TAU * 25.0 * x).sin();
+            (a * 1e4).round() / 1e4
+        })
+        .collect();
+    let csv: String = std::iter::once("t,a\n".to_string())
+        .chain(t.iter().zip(&ring).map(|(x, a)| format!("{x},{a}\n")))
+        .collect();
+    let record = place(schemas, &["IdentifyRequest", "properties"])?;
+    place(record, &["t"])?["examples"] = json!([t]);
+    place(record, &["a"])?["examples"] = json!([[ring]]);
+    place(record, &["csv"])?["examples"] = json!([csv]);
+    // Column names are the record's: the example's.
+    place(record, &["time_column"])?["examples"] = json!(["t"]);
+    place(record, &["columns"])?["examples"] = json!([["a"]]);
+    place(record, &["names"])?["examples"] = json!([["x"]]);
+    // A bang-bang of 0.1 s at 100 Hz.
+    let profile_t: Vec<f64> = (0..=10).map(|k| k as f64 / 100.0).collect();
+    let profile_a: Vec<f64> = (0..=10)
+        .map(|k| match k.cmp(&5) {
+            std::cmp::Ordering::Less => 1.0,
+            std::cmp::Ordering::Equal => 0.0,
+            std::cmp::Ordering::Greater => -1.0,
+        })
+        .collect();
+    let profile = place(schemas, &["SampledProfile", "properties"])?;
+    place(profile, &["t"])?["examples"] = json!([profile_t]);
+    place(profile, &["a"])?["examples"] = json!([profile_a]);
+    // A resonance at 40 Hz, bins of 5 Hz to 200 Hz.
+    let f: Vec<f64> = (0..=40).map(|k| 5.0 * k as f64).collect();
+    let power: Vec<f64> = f
+        .iter()
+        .map(|&x| ((1.0 / (1.0 + ((x - 40.0) / 5.0).powi(2))) * 1e4).round() / 1e4)
+        .collect();
+    let psd_csv: String = std::iter::once("freq,psd_x,psd_y,psd_z,psd_xyz\n".to_string())
+        .chain(
+            f.iter()
+                .zip(&power)
+                .map(|(x, p)| format!("{x},{p},{p},{p},{}\n", 3.0 * p)),
+        )
+        .collect();
+    for psd in ["Psd", "ScorePsd"] {
+        let props = place(schemas, &[psd, "properties"])?;
+        place(props, &["frequency_hz"])?["examples"] = json!([f]);
+        place(props, &["power"])?["examples"] = json!([power]);
+    }
+    for root in ["CalibrateRequest", "ScoreRequest"] {
+        place(schemas, &[root, "properties", "psd_csv"])?["examples"] = json!([psd_csv]);
+        if root == "ScoreRequest" {
+            place(schemas, &[root, "properties", "psd_column"])?["examples"] = json!(["psd_xyz"]);
+        }
+    }
+    // A motor trajectory: rest for 0.1 s at 1 kHz, both motors.
+    let traj_t: Vec<f64> = (0..=100).map(|k| k as f64 / 1000.0).collect();
+    let zeros = json!([[vec![0.0; 101], vec![0.0; 101]]]);
+    for trajectory in ["MotorTrajectory", "ModalTrajectory"] {
+        let props = place(schemas, &[trajectory, "properties"])?;
+        place(props, &["t"])?["examples"] = json!([traj_t]);
+        for column in ["acceleration", "velocity", "position"] {
+            place(props, &[column])?["examples"] = zeros.clone();
+        }
     }
     Ok(())
 }

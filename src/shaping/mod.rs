@@ -25,7 +25,7 @@ mod sweep;
 mod trajectory;
 
 pub use cache::DesignCache;
-pub(crate) use design::normalised_given;
+pub(crate) use design::{MAX_IMPULSES, normalised_given};
 pub use design::{Solved, shaper};
 pub use designer::{Designer, Solver};
 pub use error::ShapingError;

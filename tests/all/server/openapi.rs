@@ -612,7 +612,11 @@ fn field_schema<'a>(schemas: &'a Value, root: &str, path: &str) -> Option<&'a Va
         loop {
             if let Some(r) = v["$ref"].as_str() {
                 v = &schemas[r.trim_start_matches("#/components/schemas/")];
-            } else if let Some(forms) = v["oneOf"].as_array() {
+            } else if let Some(forms) = v["oneOf"]
+                .as_array()
+                .filter(|_| v.get("properties").is_none())
+            {
+                // An object's own `oneOf` (which members are given) is not a form of it.
                 match forms.iter().find(|f| f["type"] != "null") {
                     Some(f) => v = f,
                     None => return v,
