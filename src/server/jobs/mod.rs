@@ -60,8 +60,10 @@ impl From<JobError> for AppError {
                 AppError::new(StatusCode::CONFLICT, "job_cancelled", message)
             }
             JobError::MissingOutput { .. } => AppError::internal(message),
-            JobError::ResultsBusy { .. } => {
-                AppError::new(StatusCode::SERVICE_UNAVAILABLE, "results_busy", message)
+            JobError::ResultsBusy { retry_after_s, .. } => {
+                let mut e = AppError::new(StatusCode::SERVICE_UNAVAILABLE, "results_busy", message);
+                e.retry_after = Some(retry_after_s);
+                e
             }
         }
     }
@@ -220,10 +222,11 @@ async fn job_result(
         }
         super::download::Format::Csv => {
             // A CSV reader holds its own table while it reads: at most
-            // `max_csv_readers` at once, the rest wait (503 past the request timeout).
+            // `max_csv_readers` at once holding at most `max_csv_bytes`, the rest wait
+            // (503 past the request timeout).
             let permit = state
                 .jobs
-                .csv_slot(state.config.http.request_timeout)
+                .csv_slot(state.config.http.request_timeout, out.table_bytes())
                 .await?;
             let out2 = out.clone();
             let table = tokio::task::spawn_blocking(move || {

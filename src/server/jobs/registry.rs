@@ -58,6 +58,12 @@ pub struct JobLimits {
     /// while its client reads); more wait, and past the request timeout are a 503
     /// `results_busy`. JSON downloads share the stored result and are not counted.
     pub max_csv_readers: usize,
+    /// Bytes the CSV downloads being written hold at once, over all connections: each
+    /// counts its result's typed value ([`StoredResult::table_bytes`], 8 bytes a number;
+    /// one larger than the cap counts as the whole cap, so it is written alone). A reader
+    /// past the cap waits like one past `max_csv_readers` (503 `results_busy` with
+    /// `Retry-After` past the request timeout). At most 4 GiB.
+    pub max_csv_bytes: usize,
 }
 
 fn secs<S: serde::Serializer>(d: &Duration, s: S) -> Result<S::Ok, S::Error> {
@@ -74,6 +80,7 @@ impl Default for JobLimits {
             finished_ttl: Duration::from_secs(15 * 60),
             retry_after_s: 2,
             max_csv_readers: 4,
+            max_csv_bytes: 128 << 20,
         }
     }
 }
@@ -164,11 +171,18 @@ pub enum JobError {
     /// A done job without its result: a defect of the registry (500 `internal`).
     #[error("done job `{id}` without output")]
     MissingOutput { id: String },
-    /// Every CSV slot stayed taken for `waited_s` (503 `results_busy`).
+    /// Every CSV slot, or the CSV bytes in flight, stayed taken for `waited_s` (503
+    /// `results_busy`, `Retry-After: retry_after_s`).
     #[error(
-        "{readers} CSV downloads are being written; none ended within {waited_s} s: retry later"
+        "CSV downloads are being written (at most {readers} at once, holding at most {max_bytes} bytes); this one ({bytes} bytes) found no room within {waited_s} s: retry later"
     )]
-    ResultsBusy { readers: usize, waited_s: f64 },
+    ResultsBusy {
+        readers: usize,
+        max_bytes: usize,
+        bytes: usize,
+        waited_s: f64,
+        retry_after_s: u64,
+    },
 }
 
 /// Why a job's work failed: the error its view shows, and what only the log may read.
@@ -210,6 +224,7 @@ pub struct StoredResult {
     table: TableOf,
     name: &'static str,
     held: usize,
+    table_bytes: usize,
 }
 
 type TableOf = Box<dyn Fn() -> Result<Table, TableError> + Send + Sync>;
@@ -221,12 +236,14 @@ impl StoredResult {
             .map_err(|e| TableError::Io(std::io::Error::other(e)))?;
         let name = value.name();
         let value = Arc::new(value);
-        let held = json.get().len() + 8 * numbers_in(json.get());
+        let table_bytes = 8 * numbers_in(json.get());
+        let held = json.get().len() + table_bytes;
         Ok(StoredResult {
             json,
             table: Box::new(move || value.table()),
             name,
             held,
+            table_bytes,
         })
     }
 
@@ -236,6 +253,12 @@ impl StoredResult {
     /// hold 800 MB).
     pub fn held_bytes(&self) -> usize {
         self.held
+    }
+
+    /// What a CSV reader of it holds while it reads, as the CSV bytes cap counts it: the
+    /// typed value's numbers, 8 bytes each ([`JobLimits::max_csv_bytes`]).
+    pub fn table_bytes(&self) -> usize {
+        self.table_bytes
     }
 
     /// The result's JSON text.
@@ -379,6 +402,8 @@ pub struct Jobs {
     working: Arc<AtomicUsize>,
     /// Slots of CSV downloads being written ([`JobLimits::max_csv_readers`]).
     csv_readers: Arc<Semaphore>,
+    /// Bytes of CSV downloads being written, one permit a byte ([`JobLimits::max_csv_bytes`]).
+    csv_bytes: Arc<Semaphore>,
 }
 
 impl Jobs {
@@ -404,6 +429,9 @@ impl Jobs {
             })),
             running: Arc::new(Semaphore::new(limits.max_running.max(1))),
             csv_readers: Arc::new(Semaphore::new(limits.max_csv_readers.max(1))),
+            csv_bytes: Arc::new(Semaphore::new(
+                csv_byte_permits(limits.max_csv_bytes) as usize
+            )),
             working: Arc::new(AtomicUsize::new(0)),
         }
     }
@@ -732,19 +760,49 @@ impl Jobs {
         }
     }
 
-    /// A slot to write a result's CSV in ([`JobLimits::max_csv_readers`]), held until it is
-    /// dropped; waits at most `wait` for one.
-    pub async fn csv_slot(&self, wait: Duration) -> Result<OwnedSemaphorePermit, JobError> {
+    /// A slot to write a CSV of `bytes` in ([`JobLimits::max_csv_readers`]) and its bytes
+    /// ([`JobLimits::max_csv_bytes`]), held until it is dropped; waits at most `wait` for
+    /// both.
+    pub async fn csv_slot(&self, wait: Duration, bytes: usize) -> Result<CsvSlot, JobError> {
         let busy = || JobError::ResultsBusy {
             readers: self.limits.max_csv_readers,
+            max_bytes: self.limits.max_csv_bytes,
+            bytes,
             waited_s: wait.as_secs_f64(),
+            retry_after_s: self.limits.retry_after_s,
         };
-        tokio::time::timeout(wait, self.csv_readers.clone().acquire_owned())
+        let cap = csv_byte_permits(self.limits.max_csv_bytes);
+        let wanted = u32::try_from(bytes).unwrap_or(u32::MAX).clamp(1, cap);
+        let both = async {
+            let reader = self.csv_readers.clone().acquire_owned().await?;
+            let bytes = self.csv_bytes.clone().acquire_many_owned(wanted).await?;
+            Ok::<_, tokio::sync::AcquireError>(CsvSlot {
+                _reader: reader,
+                _bytes: bytes,
+            })
+        };
+        tokio::time::timeout(wait, both)
             .await
             .map_err(|_| busy())?
-            // The semaphore is never closed.
+            // The semaphores are never closed.
             .map_err(|_| busy())
     }
+
+    /// The CSV bytes held by the downloads being written now.
+    pub fn csv_bytes_in_flight(&self) -> usize {
+        csv_byte_permits(self.limits.max_csv_bytes) as usize - self.csv_bytes.available_permits()
+    }
+}
+
+/// A CSV download's place: its reader slot and its bytes, given back when dropped.
+pub struct CsvSlot {
+    _reader: OwnedSemaphorePermit,
+    _bytes: OwnedSemaphorePermit,
+}
+
+/// The CSV bytes cap as permits: one a byte, at least 1, at most `u32::MAX` (4 GiB).
+fn csv_byte_permits(max: usize) -> u32 {
+    u32::try_from(max).unwrap_or(u32::MAX).max(1)
 }
 
 impl std::fmt::Debug for Jobs {

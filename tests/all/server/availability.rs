@@ -455,6 +455,75 @@ async fn results_are_served_from_the_stored_job_and_csv_readers_are_capped() {
     assert!(r.text().starts_with("method,rho,"), "{}", r.text());
 }
 
+/// Issue 20.2's last part: CSV readers were capped by count alone, so a few readers of
+/// large results held their tables whatever their size. The bytes the CSV downloads being
+/// written hold, over all connections, are capped too (`max_csv_bytes`): each reader counts
+/// its result's numbers at 8 bytes; readers that fit are written side by side, one past the
+/// cap waits and past the request timeout is a 503 `results_busy` with `Retry-After`, and
+/// the bytes are given back when a reader ends.
+#[tokio::test]
+async fn csv_bytes_in_flight_are_capped_over_all_readers() {
+    fn numbers(v: &serde_json::Value) -> usize {
+        match v {
+            serde_json::Value::Number(_) => 1,
+            serde_json::Value::Array(xs) => xs.iter().map(numbers).sum(),
+            serde_json::Value::Object(m) => m.values().map(numbers).sum(),
+            _ => 0,
+        }
+    }
+    let body = json!({ "design": crate::server::common::design("closed_form"), "points": 2 });
+    // The table bytes of this result, counted from its JSON.
+    let bytes = {
+        let (app, _) = app();
+        let id = crate::server::common::start_job(&app, "/api/sweep", &body).await;
+        crate::server::common::wait_job(&app, &id, Duration::from_secs(60)).await;
+        let r = crate::server::common::get(&app, &format!("/api/jobs/{id}/result")).await;
+        8 * numbers(&r.json())
+    };
+    assert!(bytes > 100, "{bytes}");
+    let mut config = one_slot(Duration::from_secs(1));
+    config.jobs.max_csv_readers = 8;
+    // Room for two readers of the result, not three.
+    config.jobs.max_csv_bytes = 2 * bytes + bytes / 2;
+    let (app, state) = app_with(config);
+    let id = crate::server::common::start_job(&app, "/api/sweep", &body).await;
+    crate::server::common::wait_job(&app, &id, Duration::from_secs(60)).await;
+    let csv = format!("/api/jobs/{id}/result?format=csv");
+    let hold = || {
+        let mut r = Request::get(&csv).body(Body::empty()).unwrap();
+        crate::server::common::with_host(&mut r);
+        app.clone().oneshot(r)
+    };
+    // Two readers that do not read are written side by side, holding their bytes …
+    let first = hold().await.unwrap();
+    let second = hold().await.unwrap();
+    assert_eq!(first.status(), StatusCode::OK);
+    assert_eq!(second.status(), StatusCode::OK);
+    assert_eq!(state.jobs.csv_bytes_in_flight(), 2 * bytes);
+    // … so a third, within the reader count, has no room for its bytes and is told when to
+    // come back …
+    let r = crate::server::common::get(&app, &csv).await;
+    assert_eq!(r.status, StatusCode::SERVICE_UNAVAILABLE, "{}", r.text());
+    assert_eq!(r.headers[header::RETRY_AFTER], "2");
+    assert_eq!(r.error(), ("results_busy".to_string(), None));
+    assert!(
+        r.text().contains(&format!("({bytes} bytes)")),
+        "{}",
+        r.text()
+    );
+    // … and once one is read to its end its bytes are free again.
+    let text = http_body_util::BodyExt::collect(first.into_body())
+        .await
+        .unwrap()
+        .to_bytes();
+    assert_eq!(state.jobs.csv_bytes_in_flight(), bytes);
+    let r = crate::server::common::get(&app, &csv).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+    assert_eq!(r.body, text);
+    drop(second);
+    assert_eq!(state.jobs.csv_bytes_in_flight(), 0);
+}
+
 /// Issue 20.1 over a real socket: 256 partial identify uploads kept `/healthz` from
 /// answering for a minute. Uploads that stall (`text/csv` and multipart) are held only
 /// until the body timeout, and `/healthz` answers while they are held.
