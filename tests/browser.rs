@@ -21,6 +21,7 @@ mod browser {
 use std::collections::{BTreeMap, BTreeSet};
 use std::fs;
 use std::path::{Path, PathBuf};
+use std::sync::{PoisonError, RwLock, RwLockReadGuard, RwLockWriteGuard};
 use std::thread::sleep;
 use std::time::{Duration, Instant};
 
@@ -74,15 +75,30 @@ fn median(xs: &mut [f64]) -> f64 {
     }
 }
 
+/// The machine, as the browser scenarios share it. The test harness runs them on parallel
+/// threads (one per core); each holds a read guard while it runs, and the slider's timing
+/// takes the write guard ([`Run::alone`]): it waits for the scenarios running to end and keeps
+/// new ones from starting, so its figures are of this page and its server, not of another
+/// scenario's optimisation or study computing on the same two cores.
+static MACHINE: RwLock<()> = RwLock::new(());
+
 struct Run {
     d: Driver,
     dir: PathBuf,
     shot: usize,
     http: ureq::Agent,
     base: String,
+    /// This scenario's share of [`MACHINE`] (None once it took the machine alone).
+    shared: Option<RwLockReadGuard<'static, ()>>,
 }
 
 impl Run {
+    /// The machine alone, for a timing: this scenario's share given up, the others waited for.
+    fn alone(&mut self) -> RwLockWriteGuard<'static, ()> {
+        self.shared = None;
+        MACHINE.write().unwrap_or_else(PoisonError::into_inner)
+    }
+
     fn screenshot(&mut self, name: &str) {
         self.shot += 1;
         let p = self.dir.join(format!("{:02}-{name}.png", self.shot));
@@ -348,6 +364,7 @@ fn start_run(test: &str, dir: &Path) -> Option<(Server, Run)> {
         shot: 0,
         http,
         base: server.url.clone(),
+        shared: Some(MACHINE.read().unwrap_or_else(PoisonError::into_inner)),
     };
     Some((server, run))
 }
@@ -467,6 +484,8 @@ fn workbench_end_to_end_in_headless_chromium() {
     // ---- slider change → redrawn profile and spectrum, 20 changes over ρ = 1e-4..1e3.
     // "Redrawn" is the page's `cmdshape:step` mark (static/js/design.js): set once the
     // profile's and the spectrum's uPlot setData of that step's one response have run.
+    // Timed with the machine to this scenario alone (MACHINE), until the robot-off changes end.
+    let alone_on_machine = run.alone();
     let mut times = Vec::new();
     let mut frames = Vec::new();
     let mut timed_rhos = Vec::new();
@@ -669,6 +688,7 @@ fn workbench_end_to_end_in_headless_chromium() {
         );
         alone.push(r["drawn"].as_f64().unwrap());
     }
+    drop(alone_on_machine);
     let mut alone_sorted = alone.clone();
     let alone_median = median(&mut alone_sorted);
     let alone_max = alone_sorted.last().copied().unwrap();
@@ -1626,6 +1646,7 @@ fn a_page_of_another_origin_cannot_drive_the_server() {
         );
         return;
     }
+    let _shared = MACHINE.read().unwrap_or_else(PoisonError::into_inner);
     let dir = out_dir().join("cross-origin");
     let _ = fs::remove_dir_all(&dir);
     fs::create_dir_all(&dir).unwrap();

@@ -248,6 +248,9 @@ pub struct Defaults {
 pub struct MethodEntry {
     pub name: Method,
     pub family: MethodFamily,
+    /// Whether it takes the hard caps `max_scale` and `max_window_magnitude` (a cap on any
+    /// other method is a 422 on the cap's field).
+    pub takes_caps: bool,
     /// For an input shaper: how long it lasts and which fields it reads; `null` otherwise.
     #[schema(required = true)]
     pub shaper: Option<ShaperEntry>,
@@ -285,6 +288,7 @@ impl MethodEntry {
                 MethodKind::Comparator(_) => MethodFamily::Comparator,
                 MethodKind::Given => MethodFamily::Given,
             },
+            takes_caps: m.takes_caps(),
             shaper: m.shaper().map(|s| ShaperEntry {
                 periods: s.periods(),
                 uses_ei_tolerance: s.uses_ei_tolerance(),
@@ -324,6 +328,10 @@ pub struct DesignLimits {
 pub struct OutputLimits {
     pub fields: &'static [FieldLimit],
     pub simulation: &'static [FieldLimit],
+    /// The largest ζ·ω·T a sensitivity curve may reach at its top ratio (damping × mode ×
+    /// `ratio_max` × move time; docs/method.md §5): a damping past it is a 422 on its
+    /// `damping[i]`, so a client leaves that damping out instead.
+    pub sensitivity_max_decay_exponent: f64,
 }
 
 /// The robot, controller and simulation limits table.
@@ -361,6 +369,7 @@ async fn defaults(State(state): State<AppState>) -> Result<Response, AppError> {
         output_limits: OutputLimits {
             fields: &limits::OUTPUT,
             simulation: &robot::limits::OUTPUT,
+            sensitivity_max_decay_exponent: crate::shaping::MAX_DECAY_EXPONENT,
         },
         robot: RobotParams::default(),
         controller: ControllerParams::default(),

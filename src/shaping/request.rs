@@ -149,6 +149,12 @@ impl Method {
         matches!(self.kind(), MethodKind::Fitted(_))
     }
 
+    /// True for the fits that take the hard caps `max_scale` and `max_window_magnitude`
+    /// (constrained L2 and L1, thesis §3.3–3.4); a cap on any other method is refused.
+    pub const fn takes_caps(self) -> bool {
+        matches!(self, Method::ConstrainedL2 | Method::L1)
+    }
+
     /// The impulse shaper, for the shaper comparators.
     pub const fn shaper(self) -> Option<Shaper> {
         match self.kind() {
@@ -806,7 +812,7 @@ impl DesignRequest {
             MAX_WINDOW_MAGNITUDE.check("max_window_magnitude", e)?;
         }
         if (self.max_scale.is_some() || self.max_window_magnitude.is_some())
-            && !matches!(self.method, Method::ConstrainedL2 | Method::L1)
+            && !self.method.takes_caps()
         {
             let field = if self.max_scale.is_some() {
                 "max_scale"

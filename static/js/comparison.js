@@ -1,6 +1,6 @@
 // The comparison table: the current design against the other design methods at the same ρ
-// (closed-form L2, constrained L2, L1), the bang-bang, the polynomial and the input shapers
-// on the same move, with their simulated metrics once simulated. A shaper longer than the
+// (closed-form L2, constrained L2, L1), the bang-bang, the polynomial and every input shaper
+// the server has (GET /api/defaults `methods`) on the same move, with their simulated metrics once simulated. A shaper longer than the
 // move is shown as n/a with the reason, without asking the server.
 
 import { showError } from "./errors.js";
@@ -10,11 +10,10 @@ import { comparatorReq, designValid, fullReq, keyOf, liveReq, onChange, server, 
 import { COLORS, METHOD_LABELS } from "./plots/index.js";
 import { designCached } from "./requests.js";
 import { p95For } from "./robustness.js";
-import { comparatorUnavailable } from "./state.js";
+import { COMPARATOR_METHODS, FIT_METHODS, comparatorUnavailable } from "./state.js";
 
-export const COMPARATORS = ["bang_bang", "polynomial", "zv", "zvd", "ei"];
-/** The design methods, each beside the current one at the same ρ. */
-export const DESIGNS = ["closed_form", "constrained_l2", "l1"];
+/** The table's methods after the current one: the fits (each at the same ρ), the comparators. */
+export const comparedMethods = (current) => [...FIT_METHODS, ...COMPARATOR_METHODS].filter((m) => m !== current);
 /** The other designs follow a ρ drag once it pauses this long (they are not in its step). */
 const DESIGNS_AFTER_MS = 150;
 
@@ -39,7 +38,7 @@ function rowFor(method) {
 export function renderCompare() {
   // the optimised command (Optimise on the robot) beside the current design, until the next one
   const opt = shownOptimisation();
-  const order = [state.method, ...(opt ? ["optimised"] : []), ...[...DESIGNS, ...COMPARATORS].filter((m) => m !== state.method)];
+  const order = [state.method, ...(opt ? ["optimised"] : []), ...comparedMethods(state.method)];
   const tbody = $("compare").tBodies[0];
   for (const [m, row] of compareRows) if (!order.includes(m)) (row.tr.remove(), compareRows.delete(m));
   order.forEach((m, i) => {
@@ -117,7 +116,7 @@ export function bind() {
 /** The other design methods at the state's ρ (numbers only), then the table. */
 export async function refreshDesigns(s) {
   await Promise.all(
-    DESIGNS.filter((m) => m !== s.method).map(async (m) => {
+    FIT_METHODS.filter((m) => m !== s.method).map(async (m) => {
       try {
         rowFor(m).result = await designCached(liveReq(s, m), { profile_points: 2, trajectory: false });
       } catch (e) {
@@ -135,7 +134,7 @@ export function updateCompareCurrent(d, s) {
 
 export async function refreshComparators(s) {
   await Promise.all(
-    COMPARATORS.filter((m) => m !== s.method).map(async (m) => {
+    COMPARATOR_METHODS.filter((m) => m !== s.method).map(async (m) => {
       const why = comparatorUnavailable(s, m);
       if (why) {
         rowFor(m).result = { unavailable: why };

@@ -1,9 +1,10 @@
-// The live design: the profile and spectrum charts, the numbers and the sensitivity of the
-// current design, redrawn on every change of a design field (live while ρ moves) from ONE
-// request per step — POST /api/design with an `output` asking for the profile at the points
-// a chart draws, no trajectory (unless the chart shows the motor acceleration), and the
-// design's spectrum (the series the chart draws) and sensitivity of the same solve — and the
-// comparators asked for after.
+// The live design: the profile and spectrum charts and the numbers of the current design,
+// redrawn on every change of a design field (live while ρ moves) from ONE request per step —
+// POST /api/design with an `output` asking for the profile at the points a chart draws, no
+// trajectory (unless the chart shows the motor acceleration), and the design's spectrum (the
+// series the chart draws that change with ρ) — then, once the step is drawn, the design's
+// sensitivity (sensitivity.js) and its robot (robot_live.js) as latest-wins follow-ups, and
+// the comparators.
 
 import * as adapt from "./adapt.js";
 import { refreshComparators, updateCompareCurrent } from "./comparison.js";
@@ -14,7 +15,7 @@ import { showNumbers } from "./numbers.js";
 import { optimisedLines } from "./optimize.js";
 import { designValid, flushDeferred, hzFirst, liveReq, onChange, plots, state } from "./page.js";
 import { channel, designCached } from "./requests.js";
-import { showSensitivity, sensitivityFailed } from "./sensitivity.js";
+import { follow as followSensitivity, sensitivityFailed } from "./sensitivity.js";
 import { follow as followRobot } from "./robot_live.js";
 import * as stale from "./stale.js";
 
@@ -43,35 +44,32 @@ function stepDrawn(meta) {
   window.dispatchEvent(new CustomEvent("cmdshape:step", { detail: { ...meta, at } }));
 }
 
-/**
- * The sensitivity the panel offers: ω/ω_design up to RATIO_MAX, these damping ratios. A
- * damping whose decay over the move, ζ·ω·T at the top ratio, passes the server's bound
- * (src/shaping/sensitivity.rs `MAX_DECAY_EXPONENT`) is not asked for, and the panel says so:
- * a long move never fails the design over a curve the user did not ask for.
- */
-const RATIO_MAX = 1.5;
-const SENS_DAMPING = [0, 0.05, 0.1];
-const MAX_DECAY_EXPONENT = 600;
-
-/** The `output.sensitivity` of state `s`, and the damping ratios left out ({options, dropped}). */
-export function sensitivityOptions(s) {
-  const top = Math.max(...s.modes) * RATIO_MAX;
-  const keep = (z) => z * top * s.move_time <= MAX_DECAY_EXPONENT;
-  return {
-    options: { ratio_max: RATIO_MAX, damping: SENS_DAMPING.filter(keep) },
-    dropped: SENS_DAMPING.filter((z) => !keep(z)),
-  };
-}
-
 /** The spectrum's series the chart draws (adapt.js `spectrum`), not its linear magnitudes. */
 const SPECTRUM_SERIES = ["omega", "magnitude_db", "bang_bang_db"];
 
 /**
- * The bang-bang's spectrum on the default grid depends on the move time alone: it is asked
- * for with the first step at a move time and kept, not sent with every step (24 of a step's
- * 111 kB while ρ moves).
+ * The series that do not change with ρ, by what they depend on: the grid ω on the span alone
+ * (0..omega_max at the default points), the bang-bang's dB on the span and the move time. Each
+ * is asked for with the first step of its key and kept, not sent with every step (the two are
+ * 50 of the 110 kB of an answer that carries them).
  */
-let bangBang = { moveTime: null, span: null, db: null };
+const KEPT_KEY = {
+  omega: (s) => `${spectrumSpan(s.modes)}`,
+  bang_bang_db: (s) => `${spectrumSpan(s.modes)}|${s.move_time}`,
+};
+const kept = { omega: { key: null, values: null }, bang_bang_db: { key: null, values: null } };
+
+/** The series step `s` asks for: those the chart draws, less those kept for its key. */
+const stepSeries = (s) => SPECTRUM_SERIES.filter((k) => !(k in kept) || kept[k].key !== KEPT_KEY[k](s));
+
+/** Keeps the kept series `spectrum` carries, and fills in those it does not (from `kept`). */
+function withKept(spectrum, s) {
+  for (const [k, v] of Object.entries(kept)) {
+    if (spectrum[k]) kept[k] = { key: KEPT_KEY[k](s), values: spectrum[k] };
+    else if (v.key === KEPT_KEY[k](s)) spectrum[k] = v.values;
+  }
+  return spectrum;
+}
 
 /**
  * The spectrum's highest ω (rad/s): the server's default 60 (the thesis robot's modes), or
@@ -93,11 +91,7 @@ const designChannel = channel(
       designCached(
         liveReq(s, s.method),
         liveOutput(s, {
-          spectrum: {
-            omega_max: spectrumSpan(s.modes),
-            series: bangBang.moveTime === s.move_time && bangBang.span === spectrumSpan(s.modes) ? SPECTRUM_SERIES.filter((k) => k !== "bang_bang_db") : SPECTRUM_SERIES,
-          },
-          sensitivity: sensitivityOptions(s).options,
+          spectrum: { omega_max: spectrumSpan(s.modes), series: stepSeries(s) },
         }),
         signal,
         timing,
@@ -110,9 +104,7 @@ const designChannel = channel(
     const phases = { ...timing, applied: performance.now() };
     clearErrors("design");
     clearErrors("spectrum");
-    const sp = adapt.spectrum(cur.spectrum);
-    if (sp.bangBangDb) bangBang = { moveTime: s.move_time, span: spectrumSpan(s.modes), db: sp.bangBangDb };
-    else if (bangBang.moveTime === s.move_time && bangBang.span === spectrumSpan(s.modes)) sp.bangBangDb = bangBang.db;
+    const sp = adapt.spectrum(withKept(cur.spectrum, s));
     const extra = optimisedLines(s);
     plots.profile.draw({ current: cur, overlays: ov, extra, yaxis: s.yaxis, moveTime: s.move_time, seq, rho: s.rho });
     // Modes per segment from the robot: the design's windows, each with its segment.
@@ -128,9 +120,9 @@ const designChannel = channel(
       updateCompareCurrent(cur, s);
       stale.drawn("design", s);
       stale.drawn("spectrum", s);
-      showSensitivity(cur.sensitivity, s);
-      if (designValid(state)) setStatus(`design ${fmt(cur.solver?.time_ms, 3)} ms · round trip ${fmt(ms, 3)} ms`);
+      followSensitivity(s);
       if (s.robot_live) followRobot(s, seq);
+      if (designValid(state)) setStatus(`design ${fmt(cur.solver?.time_ms, 3)} ms · round trip ${fmt(ms, 3)} ms`);
       // the panels that do not draw the step hear of it now, in the frame that draws it
       flushDeferred();
       phases.panels = performance.now();

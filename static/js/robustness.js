@@ -8,7 +8,7 @@
 import uPlot from "uplot";
 import * as api from "./api.js";
 import { fmt } from "./format.js";
-import { COMPARATORS, DESIGNS, renderCompare } from "./comparison.js";
+import { comparedMethods, renderCompare } from "./comparison.js";
 import { designValid, fullReq, jobs, keyOf, onChange, state } from "./page.js";
 import { COLORS, METHOD_LABELS } from "./plots/index.js";
 import { comparatorUnavailable, rangeText, within } from "./state.js";
@@ -141,7 +141,7 @@ function check() {
 }
 
 /** The commands of the comparison table that can be designed for this move. */
-const methodsOf = (s) => [s.method, ...[...DESIGNS, ...COMPARATORS].filter((m) => m !== s.method)].filter((m) => !comparatorUnavailable(s, m));
+const methodsOf = (s) => [s.method, ...comparedMethods(s.method)].filter((m) => !comparatorUnavailable(s, m));
 
 function requestOf(s) {
   const uncertainty = {};

@@ -1,23 +1,41 @@
 // The sensitivity panel: the residual vibration against ω/ω_design of the current design
-// (from the design's own answer, design.js) beside the ZV, ZVD and EI shapers (asked once per
-// move and modes: they do not change with ρ), for the chosen mode and damping.
+// (asked once its step is drawn, `follow`) beside every input shaper the server has (ZV, ZVD,
+// EI, MZV, the hump EIs: GET /api/defaults `methods`; asked once per move and modes, they do
+// not change with ρ), for the chosen mode and damping.
 
 import * as adapt from "./adapt.js";
 import { clearErrors, showError } from "./errors.js";
 import { fmt } from "./format.js";
-import { comparatorReq, hzFirst, keyOf, onChange, plots, state } from "./page.js";
+import { comparatorReq, hzFirst, keyOf, liveReq, onChange, plots, state } from "./page.js";
 import { COLORS, METHOD_LABELS } from "./plots/index.js";
 import { channel, sensitivityCached } from "./requests.js";
-import { sensitivityOptions } from "./design.js";
 import * as stale from "./stale.js";
-import { comparatorUnavailable } from "./state.js";
+import { MAX_DECAY_EXPONENT, SHAPER_METHODS, comparatorUnavailable } from "./state.js";
 
 const $ = (id) => document.getElementById(id);
-const SHAPERS = ["zv", "zvd", "ei"];
+
+/**
+ * The sensitivity the panel offers: ω/ω_design up to RATIO_MAX, these damping ratios. A
+ * damping whose decay over the move, ζ·ω·T at the top ratio, passes the server's bound
+ * (GET /api/defaults `output_limits.sensitivity_max_decay_exponent`) is not asked for, and the
+ * panel says so: a long move never fails over a curve the user did not ask for.
+ */
+const RATIO_MAX = 1.5;
+const SENS_DAMPING = [0, 0.05, 0.1];
+
+/** The sensitivity request's options for state `s`, and the damping ratios left out ({options, dropped}). */
+function sensitivityOptions(s) {
+  const top = Math.max(...s.modes) * RATIO_MAX;
+  const keep = (z) => z * top * s.move_time <= MAX_DECAY_EXPONENT;
+  return {
+    options: { ratio_max: RATIO_MAX, damping: SENS_DAMPING.filter(keep) },
+    dropped: SENS_DAMPING.filter((z) => !keep(z)),
+  };
+}
 
 const shaperChannel = channel(
   async ({ s }) =>
-    Promise.all(SHAPERS.map((m) => (comparatorUnavailable(s, m) ? null : sensitivityCached(comparatorReq(s, m), undefined, sensitivityOptions(s).options).then(adapt.sensitivity)))),
+    Promise.all(SHAPER_METHODS.map((m) => (comparatorUnavailable(s, m) ? null : sensitivityCached(comparatorReq(s, m), undefined, sensitivityOptions(s).options).then(adapt.sensitivity)))),
   (shapers, { s, current }) => {
     clearErrors("sensitivity");
     last = { s, current, shapers };
@@ -47,6 +65,24 @@ export function showSensitivity(sens, s) {
   shaperChannel.push({ s, current });
 }
 
+/**
+ * The current design's sensitivity, asked once its step is drawn (design.js), newest wins: the
+ * curves are a third of what a step's answer would carry, and the step draws without them.
+ */
+const currentChannel = channel(
+  ({ s }, signal) => sensitivityCached(liveReq(s, s.method), signal, sensitivityOptions(s).options),
+  (sens, { s }) => showSensitivity(sens, s),
+  (e, { s }) => {
+    showError("sensitivity", e, "method");
+    stale.failed("sensitivity", s, e);
+  },
+);
+
+/** Asks for the sensitivity of state `s`'s design (after its step is drawn). */
+export function follow(s) {
+  currentChannel.push({ s });
+}
+
 /** The design of `s` failed: the sensitivity shown is not of it. */
 export function sensitivityFailed(e, s) {
   stale.failed("sensitivity", s, e);
@@ -74,12 +110,12 @@ function drawSensitivity(results, s) {
     r.curves.find((c) => c.mode === mode && c.damping === zeta) ??
     r.curves.find((c) => c.damping === zeta) ??
     r.curves[0];
-  const labels = [`${METHOD_LABELS[s.method]} (current)`, "ZV", "ZVD", "EI"];
-  const colors = [COLORS.current, COLORS.zv, COLORS.zvd, COLORS.ei];
+  const labels = [`${METHOD_LABELS[s.method]} (current)`, ...SHAPER_METHODS.map((m) => METHOD_LABELS[m])];
+  const colors = [COLORS.current, ...SHAPER_METHODS.map((m) => COLORS[m])];
   const missing = results.map((r, i) => (r ? null : labels[i])).filter(Boolean);
   const { dropped } = sensitivityOptions(s);
   const notes = [missing.length ? `${missing.join(", ")}: longer than the move, not shown` : "shaded: under the tolerance"];
-  if (dropped.length) notes.push(`ζ = ${dropped.join(", ")} left out: at T = ${s.move_time} s its decay ζ·ω·T passes 600 (a longer move needs less damping to be drawn)`);
+  if (dropped.length) notes.push(`ζ = ${dropped.join(", ")} left out: at T = ${s.move_time} s its decay ζ·ω·T passes ${MAX_DECAY_EXPONENT} (a longer move needs less damping to be drawn)`);
   $("sens-note").textContent = notes.join("; ");
   const curves = results
     .map((r, i) => {

@@ -6,7 +6,7 @@
 
 import * as adapt from "./adapt.js";
 import * as api from "./api.js";
-import { COMPARATORS, DESIGNS, renderCompare } from "./comparison.js";
+import { comparedMethods, renderCompare } from "./comparison.js";
 import { fillControls } from "./controls.js";
 import { setText } from "./dom.js";
 import { clearErrors, showError } from "./errors.js";
@@ -191,7 +191,7 @@ function applyView() {
 
 export function bind() {
   $("run-sim").addEventListener("click", () => ($("plant").value === "modal" ? simulateModal() : simulate([state.method, "bang_bang"])));
-  $("run-sim-all").addEventListener("click", () => simulate([state.method, ...DESIGNS.filter((m) => m !== state.method), ...COMPARATORS]));
+  $("run-sim-all").addEventListener("click", () => simulate([state.method, ...comparedMethods(state.method)]));
   // resetting the |a| chart's zoom leaves the residual view
   plots.charts.simEe.onReset = () => {
     if (state.sim_view !== "residual") return;

@@ -9,6 +9,14 @@ export let FIT_METHODS = ["closed_form", "constrained_l2", "l1"];
  * `given`: explicit coefficients (the `coefficients` field), as Optimise on the robot leaves them.
  */
 export let METHODS = [...FIT_METHODS, "bang_bang", "polynomial", "zv", "zvd", "ei", "given"];
+/** The methods the peak-acceleration cap applies to (the server's max_scale; GET /api/defaults, `methods[].takes_caps`). */
+export let CAPPED_METHODS = ["constrained_l2", "l1"];
+/** The comparators (GET /api/defaults, `methods[].family` "comparator"): the comparison table's rows after the fits. */
+export let COMPARATOR_METHODS = ["bang_bang", "polynomial", "zv", "zvd", "ei"];
+/** The input shapers, beside the current design on the sensitivity chart (GET /api/defaults, `methods[].shaper`). */
+export let SHAPER_METHODS = ["zv", "zvd", "ei"];
+/** The largest ζ·ω·T a sensitivity curve may reach (GET /api/defaults, `output_limits.sensitivity_max_decay_exponent`). */
+export let MAX_DECAY_EXPONENT = 600;
 /** The input shapers' rules by method (GET /api/defaults, `methods[].shaper`): `periods`, `uses_ei_tolerance`. */
 const SHAPERS = new Map();
 /** True for an input shaper (it reads `damping`). */
@@ -181,8 +189,12 @@ export function applyLimits(serverDefaults) {
   if (methods.length) {
     METHODS = methods.map((m) => m.name);
     FIT_METHODS = methods.filter((m) => m.family === "fitted").map((m) => m.name);
+    CAPPED_METHODS = methods.filter((m) => m.takes_caps).map((m) => m.name);
+    COMPARATOR_METHODS = methods.filter((m) => m.family === "comparator").map((m) => m.name);
+    SHAPER_METHODS = methods.filter((m) => m.shaper).map((m) => m.name);
   }
   for (const m of methods) if (m.shaper) SHAPERS.set(m.name, m.shaper);
+  MAX_DECAY_EXPONENT = serverDefaults?.output_limits?.sensitivity_max_decay_exponent ?? MAX_DECAY_EXPONENT;
   l1RhoMax = serverDefaults?.design_limits?.l1_rho_max ?? l1RhoMax;
   for (const el of document.querySelectorAll("[data-l1-rho-max]")) el.textContent = compact(l1RhoMax);
   // A label shows the plain span (`0–600`, or `1–8` items); the check's message is exact.
@@ -250,8 +262,6 @@ export function toQuery(s) {
   return q.toString();
 }
 
-/** The methods the peak-acceleration cap applies to (the server's max_scale). */
-export const CAPPED_METHODS = ["constrained_l2", "l1"];
 
 /**
  * Field name → message for every field whose value fails its check, its own or one across

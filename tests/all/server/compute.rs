@@ -577,4 +577,58 @@ async fn the_methods_and_shaper_durations_are_in_the_defaults() {
         assert_eq!(long.status, StatusCode::OK, "{name}: {}", long.text());
     }
     assert_eq!(shapers, 6);
+    // `takes_caps` says which methods the server lets take a cap: each is asked with one.
+    let mut capped = Vec::new();
+    for m in methods {
+        let name = m["name"].as_str().unwrap();
+        let mut body = design(name);
+        if name == "given" {
+            body["coefficients"] = json!(vec![0.05; 20]);
+        }
+        body["max_scale"] = json!(3.0);
+        let r = post(&app, "/api/design", &body).await;
+        if m["takes_caps"] == json!(true) {
+            assert_eq!(r.status, StatusCode::OK, "{name} takes a cap: {}", r.text());
+            capped.push(name);
+        } else {
+            assert_eq!(m["takes_caps"], json!(false), "{m}");
+            assert_eq!(
+                r.status,
+                StatusCode::UNPROCESSABLE_ENTITY,
+                "{name}: {}",
+                r.text()
+            );
+            assert_eq!(r.json()["error"]["field"], json!("max_scale"), "{name}");
+        }
+    }
+    assert_eq!(capped, ["constrained_l2", "l1"]);
+}
+
+/// `output_limits.sensitivity_max_decay_exponent` is the server's bound: a damping whose
+/// ζ·ω·T at the top ratio is just under it is drawn, one just over it is a 422 on that damping.
+#[tokio::test]
+async fn the_sensitivity_decay_bound_is_in_the_defaults() {
+    let (app, _) = app();
+    let v = get(&app, "/api/defaults").await.json();
+    let bound = v["output_limits"]["sensitivity_max_decay_exponent"]
+        .as_f64()
+        .unwrap();
+    assert_eq!(bound, cmdshape::shaping::MAX_DECAY_EXPONENT);
+    let (top_mode, ratio_max, move_time) = (15.3, 1.5, 40.0);
+    let at = |zeta: f64| {
+        let mut d = design("l1");
+        d["move_time"] = json!(move_time);
+        json!({"design": d, "ratio_max": ratio_max, "damping": [0.0, zeta]})
+    };
+    let edge = bound / (top_mode * ratio_max * move_time);
+    let under = post(&app, "/api/sensitivity", &at(edge * 0.999)).await;
+    assert_eq!(under.status, StatusCode::OK, "{}", under.text());
+    let over = post(&app, "/api/sensitivity", &at(edge * 1.001)).await;
+    assert_eq!(
+        over.status,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "{}",
+        over.text()
+    );
+    assert_eq!(over.json()["error"]["field"], json!("damping[1]"));
 }
