@@ -486,6 +486,15 @@ fn workbench_end_to_end_in_headless_chromium() {
     // profile's and the spectrum's uPlot setData of that step's one response have run.
     // Timed with the machine to this scenario alone (MACHINE), until the robot-off changes end.
     let alone_on_machine = run.alone();
+    // The |a| chart's drawings, by ρ: a live robot's charts are drawn once the page is idle
+    // (or 50 ms after its figures are shown: static/js/simulation.js `whenIdle`), or not at all
+    // when a newer step's came first.
+    run.js(
+        "window.eeDraws = []; window.addEventListener('cmdshape:draw', (e) => {
+           if (e.detail.name === 'simEe') window.eeDraws.push({ rho: e.detail.rho, at: e.detail.at });
+         }); return 0",
+    );
+    let mut steps_at = Vec::new();
     let mut times = Vec::new();
     let mut frames = Vec::new();
     let mut timed_rhos = Vec::new();
@@ -510,7 +519,7 @@ fn workbench_end_to_end_in_headless_chromium() {
                    if (!payload || !robot) return;
                    window.removeEventListener('cmdshape:robot', onRobot);
                    done({ ...payload, robot: robot.at - stepAt, robotFromInput: robot.at - t0,
-                          robotSimMs: robot.simMs, robotSeq: robot.seq });
+                          robotSimMs: robot.simMs, robotSeq: robot.seq, stepAt, robotAt: robot.at });
                  };
                  const onRobot = (e) => {
                    if (e.detail.rho !== want || robot) return;
@@ -586,7 +595,25 @@ fn workbench_end_to_end_in_headless_chromium() {
         frames.push(r["frame"].as_f64().unwrap());
         robot_times.push(r["robot"].as_f64().unwrap());
         robot_sim_ms.push(r["robotSimMs"].as_f64().unwrap());
+        steps_at.push((
+            r["rho"].as_f64().unwrap(),
+            r["stepAt"].as_f64().unwrap(),
+            r["robotAt"].as_f64().unwrap(),
+        ));
     }
+    // each step's |a| chart: its first drawing at its ρ after its figures (a later step's
+    // ρ never equals it: the 20 positions are distinct)
+    let ee_draws = run.js("return window.eeDraws");
+    let chart_times: Vec<f64> = steps_at
+        .iter()
+        .filter_map(|&(rho, step_at, robot_at)| {
+            ee_draws.as_array().unwrap().iter().find_map(|d| {
+                let at = d["at"].as_f64()?;
+                (d["rho"].as_f64() == Some(rho) && at >= robot_at).then_some(at - step_at)
+            })
+        })
+        .collect();
+    let charts_skipped = steps_at.len() - chart_times.len();
     assert!(
         timed_rhos.first() == Some(&1e-4) && timed_rhos.last() == Some(&1e3),
         "the timed changes span ρ = 1e-4..1e3: {timed_rhos:?}"
@@ -1512,12 +1539,23 @@ fn workbench_end_to_end_in_headless_chromium() {
             .collect::<Vec<_>>()
     );
     println!(
-        "STEP → ROBOT FIGURES (a_rv, Δxy, t_s, |a| chart; the second request): median {robot_median:.1} ms, max {robot_max:.1} ms after the step's mark (the simulation itself: median {robot_sim_median:.1} ms); ρ → ms: {:?}",
+        "STEP → ROBOT FIGURES (a_rv, Δxy, t_s; the second request): median {robot_median:.1} ms, max {robot_max:.1} ms after the step's mark (the simulation itself: median {robot_sim_median:.1} ms); ρ → ms: {:?}",
         timed_rhos
             .iter()
             .zip(&robot_times)
             .map(|(r, t)| (*r, (t * 10.0).round() / 10.0))
             .collect::<Vec<_>>()
+    );
+    let mut chart_sorted = chart_times.clone();
+    let chart_median = if chart_sorted.is_empty() {
+        f64::NAN
+    } else {
+        median(&mut chart_sorted)
+    };
+    let chart_max = chart_sorted.last().copied().unwrap_or(f64::NAN);
+    println!(
+        "STEP → ROBOT |a| CHART drawn: median {chart_median:.1} ms, max {chart_max:.1} ms after the step's mark ({charts_skipped} of {} steps' charts skipped for a newer step's)",
+        steps_at.len()
     );
     println!(
         "  where a step's time went, median (max) ms: {}",
@@ -1552,10 +1590,18 @@ fn workbench_end_to_end_in_headless_chromium() {
         "step_to_robot_figures_ms": {
             "what": "the cmdshape:step mark → the cmdshape:robot event of the same step: its \
                      POST /api/design with output.simulation answered and the robot's figures \
-                     and simulation charts drawn",
+                     shown in the numbers (its simulation charts follow once the page is idle: \
+                     step_to_robot_chart_ms)",
             "median": robot_median, "max": robot_max,
             "simulation_median_ms": robot_sim_median,
             "all": robot_times, "simulation_ms": robot_sim_ms,
+        },
+        "step_to_robot_chart_ms": {
+            "what": "the cmdshape:step mark → the |a| chart's first drawing of the same step's \
+                     simulation, for the steps whose chart was drawn before a newer step's \
+                     answer replaced it (`skipped`: the others)",
+            "median": chart_median, "max": chart_max, "all": chart_times,
+            "skipped": charts_skipped,
         },
         "page_load_ms": { "all_first_charts": nav["charts"], "dom_content_loaded": nav["dcl"],
                           "load_event": nav["load"], "first_profile": nav["profile"],

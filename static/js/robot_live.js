@@ -75,7 +75,8 @@ const robotChannel = channel(
     liveSims.set(keyOf(fullReq(s, s.method)), adapted(cur, s, s.method));
     if (bb) liveSims.set(keyOf(fullReq(s, "bang_bang")), adapted(bb, s, "bang_bang"));
     while (liveSims.size > 64) liveSims.delete(liveSims.keys().next().value);
-    afterSim();
+    // the figures now, the charts once the page is idle (simulation.js `afterSim`)
+    afterSim({ chartsWhenIdle: true });
     showWarnings(s);
     $("robot-figures").removeAttribute("data-stale");
     robotShown({ seq, rho: s.rho, solveMs: cur.solver?.time_ms ?? null, simMs: cur.simulation.integrator.time_ms });

@@ -134,31 +134,74 @@ function drawModal() {
   });
 }
 
+/** The simulation charts of what is current (its bang-bang beside it), unless they show it already. */
+function drawSims(force) {
+  const cur = simOf(keyOf(fullReq(state)));
+  const bb = simOf(keyOf(fullReq(state, "bang_bang")));
+  if (!cur || !(force || cur !== simShown?.sim || bb !== simShown?.bb)) return;
+  plots.sim.draw({
+    sim: cur,
+    bangBang: bb && bb !== cur ? bb : null,
+    torqueLimits: server.torqueLimits,
+    tolerance: cur.metrics.tolerance ?? server.tolerance,
+    moveTime: cur.commandEnd ?? state.move_time,
+    settlingTime: cur.metrics.settling_time,
+    settled: cur.metrics.settled,
+    bbSettlingTime: bb?.metrics.settling_time,
+    bbSettled: bb?.metrics.settled,
+    log: state.sim_log,
+    extra: optimisedSimLines(state),
+  });
+  simShown = { sim: cur, bb: bb && bb !== cur ? bb : null };
+  applyView();
+  offerDownloads();
+}
+
+/** The simulation downloads, offered for what the charts show when it is a job's. */
+function offerDownloads() {
+  // The live simulation is thinned for the charts: the downloads are a Simulate job's table.
+  const job = (simShown && !simShown.sim.live) || (!!modalShown && ($("plant").value === "modal" || !simShown));
+  for (const id of ["dl-sim-csv", "dl-sim-json"]) {
+    $(id).disabled = !job;
+    $(id).title = job ? "" : "press Simulate: the download is the 2 kHz table of a simulation job";
+  }
+}
+
+let idleDraw = null;
+
+/** The longest the live robot's charts wait for the page to be idle (ms). */
+const CHARTS_WAIT_MS = 50;
+
+/**
+ * Runs `draw` once the page is idle, or after CHARTS_WAIT_MS at the latest
+ * (`requestIdleCallback`; the newest `draw` wins): the live robot's figures, in the numbers,
+ * are shown at once, and its charts wait for the slider's next step and input instead of
+ * holding them up.
+ */
+function whenIdle(draw) {
+  const first = idleDraw === null;
+  idleDraw = draw;
+  if (!first) return;
+  const run = () => {
+    const d = idleDraw;
+    idleDraw = null;
+    d();
+  };
+  if (globalThis.requestIdleCallback) requestIdleCallback(run, { timeout: CHARTS_WAIT_MS });
+  else setTimeout(run, 0);
+}
+
 /**
  * Draws the current design's simulation if there is one (the Simulate job's, else the live
- * one of robot_live.js), else marks the shown one stale.
+ * one of robot_live.js), else marks the shown one stale; `chartsWhenIdle`: its numbers now,
+ * its charts once the page is idle (`whenIdle`).
  */
-export function afterSim({ force = false } = {}) {
+export function afterSim({ force = false, chartsWhenIdle = false } = {}) {
   const cur = simOf(keyOf(fullReq(state)));
   const bb = simOf(keyOf(fullReq(state, "bang_bang")));
   const note = $("sim-note");
-  if (cur && (force || cur !== simShown?.sim || bb !== simShown?.bb)) {
-    plots.sim.draw({
-      sim: cur,
-      bangBang: bb && bb !== cur ? bb : null,
-      torqueLimits: server.torqueLimits,
-      tolerance: cur.metrics.tolerance ?? server.tolerance,
-      moveTime: cur.commandEnd ?? state.move_time,
-      settlingTime: cur.metrics.settling_time,
-      settled: cur.metrics.settled,
-      bbSettlingTime: bb?.metrics.settling_time,
-      bbSettled: bb?.metrics.settled,
-      log: state.sim_log,
-      extra: optimisedSimLines(state),
-    });
-    simShown = { sim: cur, bb: bb && bb !== cur ? bb : null };
-    applyView();
-  }
+  if (chartsWhenIdle) whenIdle(() => drawSims(force));
+  else drawSims(force);
   if (cur) {
     const ts = cur.metrics.settled === false ? settling(cur.metrics, cur.tEnd) : "dashed: command end + t_s";
     const bw = cur.metrics.bandwidth;
@@ -169,12 +212,7 @@ export function afterSim({ force = false } = {}) {
     setText(note, `showing ${simShown.sim.what}; press Simulate for the current design`);
     note.classList.add("stale");
   }
-  // The live simulation is thinned for the charts: the downloads are a Simulate job's table.
-  const job = (simShown && !simShown.sim.live) || (!!modalShown && ($("plant").value === "modal" || !simShown));
-  for (const id of ["dl-sim-csv", "dl-sim-json"]) {
-    $(id).disabled = !job;
-    $(id).title = job ? "" : "press Simulate: the download is the 2 kHz table of a simulation job";
-  }
+  offerDownloads();
   showSimNumbers();
   renderCompare();
 }
@@ -200,7 +238,8 @@ export function bind() {
   };
   onChange((c) => {
     if (c.designChanged) {
-      afterSim();
+      // while ρ moves, the charts wait for the slider's input (`whenIdle`)
+      afterSim({ chartsWhenIdle: c.live });
       // the modal metrics are of the design simulated, no longer the current one
       if (!$("sim-modal").hidden && !$("sim-modal").classList.contains("stale")) {
         $("sim-modal").classList.add("stale");

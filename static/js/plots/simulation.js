@@ -184,6 +184,8 @@ export function simulationCharts(mk) {
             },
           }),
         eeData,
+        // the ρ of a live simulation (robot_live.js), for a reader timing the chart
+        { rho: s.live ? s.state.rho : null },
       );
       simEe.residual = () => residualZoom(eeData, moveTime, tolerance, log);
     },
