@@ -307,3 +307,32 @@ async fn a_quick_message_is_not_held_behind_a_slow_one_and_closing_stops_the_slo
     }
     panic!("the slow design ran on after its socket closed");
 }
+
+/// A socket that sends nothing for `LIVE_IDLE` is closed, 1000 "idle" (tokio's paused clock:
+/// the two minutes pass at once, and the close comes neither early nor late).
+#[tokio::test(start_paused = true)]
+async fn a_socket_idle_for_live_idle_is_closed() {
+    let (state, _server) = serving(Config::default()).await;
+    let mut socket = open(&state, None).await.unwrap();
+    let opened = tokio::time::Instant::now();
+    let closed = tokio::time::timeout(2 * cmdshape::server::LIVE_IDLE, async {
+        loop {
+            match socket.next().await {
+                Some(Ok(Message::Close(Some(frame)))) => break frame,
+                Some(Ok(Message::Ping(_) | Message::Pong(_))) => continue,
+                other => panic!("expected the server's close: {other:?}"),
+            }
+        }
+    })
+    .await
+    .expect("closed within twice the idle limit");
+    let idle = opened.elapsed();
+    assert_eq!(closed.code, CloseCode::Normal);
+    assert_eq!(closed.reason.as_str(), "idle");
+    assert!(
+        idle >= cmdshape::server::LIVE_IDLE
+            && idle < cmdshape::server::LIVE_IDLE + Duration::from_secs(1),
+        "closed after {idle:?}, the limit {:?}",
+        cmdshape::server::LIVE_IDLE
+    );
+}
