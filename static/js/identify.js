@@ -15,8 +15,6 @@ import { designValid, fullReq, modesFromRecord, onChange, set, state } from "./p
 import { METHOD_LABELS } from "./plots/index.js";
 
 const $ = (id) => document.getElementById(id);
-/** The score's methods beyond the page's own (the classic set of docs/identify.md §5). */
-const LABELS = { ...METHOD_LABELS, mzv: "MZV", "2hump_ei": "2-hump EI", "3hump_ei": "3-hump EI" };
 const CHANNEL_COLORS = ["#1565c0", "#c62828", "#2e7d32", "#6a1b9a", "#e65100", "#00838f", "#8d6e63", "#ad1457"];
 
 let request = null; // the identify request of the shown result
@@ -225,16 +223,16 @@ function renderScore(r) {
   const rows = r.rows.map((row) => {
     const tr = document.createElement("tr");
     if (row.method === rec) tr.className = "current";
-    cell(tr, `${LABELS[row.method] ?? row.method}${row.method === rec ? " ★ recommended" : ""}`);
+    cell(tr, `${METHOD_LABELS[row.method] ?? row.method}${row.method === rec ? " ★ recommended" : ""}`);
     cell(tr, fmt(row.remaining_vibration_percent));
     cell(tr, fmt(row.duration));
     cell(tr, fmt(row.peak_acceleration));
     return tr;
   });
   $("score").querySelector("tbody").replaceChildren(...rows);
-  const skipped = (r.skipped ?? []).map((x) => LABELS[x.method] ?? x.method);
+  const skipped = (r.skipped ?? []).map((x) => METHOD_LABELS[x.method] ?? x.method);
   $("score-note").textContent =
-    `${rec ? `recommended: ${LABELS[rec] ?? rec}` : "no command within the caps"}${skipped.length ? `; not designable for this move: ${skipped.join(", ")}` : ""}`;
+    `${rec ? `recommended: ${METHOD_LABELS[rec] ?? rec}` : "no command within the caps"}${skipped.length ? `; not designable for this move: ${skipped.join(", ")}` : ""}`;
 }
 
 export function bind() {
