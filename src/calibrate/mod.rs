@@ -33,6 +33,7 @@ pub use error::CalibrateError;
 pub use fit::{Candidate, Scorer, ShaperFit, choose, fit_shaper, scan_frequencies};
 pub use moves::{
     FITTED_DURATION_ESTIMATE, MoveCommand, MoveRow, Moves, PrinterMove, Scoring, SkippedCommand,
+    bang_bang_envelope, peak_of_steps, step_residual,
 };
 pub use shapers::{
     ClassicShaper, DEFAULT_SHAPERS, Impulses, MAX_ACCEL_CEILING, MAX_ACCEL_SMOOTHING, SCAN_MAX_HZ,

@@ -385,7 +385,7 @@ fn spectrum_modes(psd: &Psd) -> Vec<f64> {
 
 /// The residual after steps `(τ_k, h_k)` of acceleration summing to zero, at the last
 /// step: |Σ h_k e^{p(τ_k − E)}| / (ω ω_d), p = ζω + iω_d.
-fn step_residual(steps: &[(f64, f64)], omega: f64, zeta: f64) -> f64 {
+pub fn step_residual(steps: &[(f64, f64)], omega: f64, zeta: f64) -> f64 {
     let wd = omega * (1.0 - zeta * zeta).sqrt();
     let p = C64::new(zeta * omega, wd);
     let end = steps.iter().map(|s| s.0).fold(f64::MIN, f64::max);
@@ -394,7 +394,7 @@ fn step_residual(steps: &[(f64, f64)], omega: f64, zeta: f64) -> f64 {
 }
 
 /// The largest |acceleration| of a sum of steps: the running sum after each time.
-fn peak_of_steps(steps: &[(f64, f64)]) -> f64 {
+pub fn peak_of_steps(steps: &[(f64, f64)]) -> f64 {
     let mut sorted = steps.to_vec();
     sorted.sort_by(|x, y| x.0.total_cmp(&y.0));
     let mut level = 0.0_f64;
@@ -413,48 +413,7 @@ fn peak_of_steps(steps: &[(f64, f64)]) -> f64 {
 
 /// The unshaped bang-bang's residual envelope at acceleration a over T_bb:
 /// (a/(ω ω_d))(1 + e^{−ζωT_bb/2})².
-fn bang_bang_envelope(a: f64, t_bb: f64, omega: f64, zeta: f64) -> f64 {
+pub fn bang_bang_envelope(a: f64, t_bb: f64, omega: f64, zeta: f64) -> f64 {
     let wd = omega * (1.0 - zeta * zeta).sqrt();
     a / (omega * wd) * (1.0 + (-zeta * omega * t_bb / 2.0).exp()).powi(2)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The exact residual of the bang-bang's steps equals the sampled bang-bang's through the
-    /// zero-order-hold integral, and reaches the envelope where the three steps align.
-    #[test]
-    fn step_residual_is_the_sampled_residual() {
-        let (a, t_bb) = (3000.0, 0.1);
-        let steps = [(0.0, a), (t_bb / 2.0, -2.0 * a), (t_bb, a)];
-        let n = 20_000;
-        let t: Vec<f64> = (0..=n).map(|k| t_bb * k as f64 / n as f64).collect();
-        let accel: Vec<f64> = t
-            .iter()
-            .map(|&x| if x < t_bb / 2.0 { a } else { -a })
-            .collect();
-        for (w, z) in [(2.0 * PI * 37.0, 0.1), (2.0 * PI * 81.3, 0.05)] {
-            let exact = step_residual(&steps, w, z);
-            let sampled = identify::move_residual(&t, &accel, w, z);
-            assert!((exact / sampled - 1.0).abs() < 1e-3, "{exact} {sampled}");
-            assert!(exact <= bang_bang_envelope(a, t_bb, w, z) * (1.0 + 1e-12));
-        }
-        // ωT_bb/2 = π (2k+1): the steps add in phase, up to damping.
-        let w = 2.0 * PI / t_bb;
-        let ratio = step_residual(&steps, w, 0.0) / bang_bang_envelope(a, t_bb, w, 0.0);
-        assert!((ratio - 1.0).abs() < 1e-12, "{ratio}");
-    }
-
-    #[test]
-    fn peak_of_overlapping_steps() {
-        // Two half bang-bangs 10 ms apart: the plateau is a once both are on.
-        let a = 100.0;
-        let half = |t0: f64| [(t0, a / 2.0), (t0 + 0.05, -a), (t0 + 0.1, a / 2.0)];
-        let steps: Vec<(f64, f64)> = half(0.0).into_iter().chain(half(0.01)).collect();
-        assert_eq!(peak_of_steps(&steps), a);
-        // Past the half-duration, the plateaus no longer overlap: the peak is a / 2.
-        let steps: Vec<(f64, f64)> = half(0.0).into_iter().chain(half(0.07)).collect();
-        assert_eq!(peak_of_steps(&steps), a / 2.0);
-    }
 }

@@ -15,7 +15,7 @@
 //! - `pencil`: the matrix-pencil free-decay fit.
 //! - `score`: remaining vibration on a PSD, the classic shapers' vibration ratio.
 
-mod decay;
+pub mod decay;
 mod error;
 pub mod limits;
 mod peaks;
@@ -657,7 +657,7 @@ fn decay_modes(
 
 /// Every channel's non-harmonic modes, strongest first, dropping any within 2 % of one
 /// already kept; at most 8, then sorted by frequency.
-fn merged_modes(channels: &[ChannelResult]) -> (Vec<f64>, Vec<f64>) {
+pub fn merged_modes(channels: &[ChannelResult]) -> (Vec<f64>, Vec<f64>) {
     let mut all: Vec<&Mode> = channels
         .iter()
         .flat_map(|c| c.modes.iter())
@@ -679,48 +679,4 @@ fn merged_modes(channels: &[ChannelResult]) -> (Vec<f64>, Vec<f64>) {
         kept.iter().map(|m| m.omega).collect(),
         kept.iter().map(|m| m.damping_ratio).collect(),
     )
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn mode(f: f64, amplitude: f64, low_quality: bool) -> Mode {
-        Mode {
-            omega: 2.0 * PI * f,
-            frequency_hz: f,
-            damping_ratio: 0.02,
-            amplitude,
-            quality: if low_quality { 0.1 } else { 0.9 },
-            damping_method: DampingMethod::HalfPower,
-            harmonic_of: None,
-            low_quality,
-        }
-    }
-
-    #[test]
-    fn low_quality_modes_stay_out_of_the_merged_list() {
-        let channel = |modes| ChannelResult {
-            name: "x".into(),
-            sample_rate: 100.0,
-            psd: Psd {
-                frequency_hz: vec![0.0, 1.0],
-                power: vec![0.0, 1.0],
-            },
-            modes,
-            free_decay: ChannelDecay {
-                fitted: false,
-                verdict: DecayVerdict::Off,
-                windows: Vec::new(),
-            },
-        };
-        let (modes, damping) = merged_modes(&[
-            channel(vec![mode(10.0, 1.0, false), mode(31.0, 0.9, true)]),
-            channel(vec![mode(10.1, 0.5, false), mode(20.0, 0.2, false)]),
-        ]);
-        let hz: Vec<f64> = modes.iter().map(|w| w / (2.0 * PI)).collect();
-        assert_eq!(hz.len(), 2, "{hz:?}");
-        assert!((hz[0] - 10.0).abs() < 1e-12 && (hz[1] - 20.0).abs() < 1e-12);
-        assert_eq!(damping, vec![0.02, 0.02]);
-    }
 }

@@ -25,7 +25,7 @@ mod model;
 mod modes;
 mod params;
 mod segment_modes;
-mod sensors;
+pub mod sensors;
 mod simulate;
 mod trajectory;
 
@@ -35,7 +35,7 @@ pub use design_simulation::{
 };
 pub use error::RobotError;
 pub use metrics::{AccelerationSignal, Metrics, end_effector_acceleration, end_effector_position};
-pub use model::{Plant, State, StickSlip};
+pub use model::{Plant, State, StickSlip, smooth_sign};
 pub use modes::{
     LinkModes, ModeTable, MoveModes, link_modes, mode_table, move_modes, segment_mid_times,
     state_matrix,

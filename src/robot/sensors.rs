@@ -69,12 +69,13 @@ impl Biquad {
 /// from the real axis: Q = 1/(2 cos(π/8)) and 1/(2 cos(3π/8))), designed for the sample
 /// rate by the bilinear transform. Starts at rest (zero input history).
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Butterworth4 {
+pub struct Butterworth4 {
     sections: [Biquad; 2],
 }
 
 impl Butterworth4 {
-    pub(crate) fn new(cutoff_hz: f64, sample_rate: f64) -> Self {
+    /// The filter of `cutoff_hz` at `sample_rate` (Hz), at rest.
+    pub fn new(cutoff_hz: f64, sample_rate: f64) -> Self {
         let q = |k: f64| 1.0 / (2.0 * (PI * (2.0 * k + 1.0) / 8.0).cos());
         Butterworth4 {
             sections: [
@@ -85,7 +86,8 @@ impl Butterworth4 {
     }
 
     #[inline]
-    pub(crate) fn process(&mut self, x: f64) -> f64 {
+    /// The filtered sample of `x`, the next input.
+    pub fn process(&mut self, x: f64) -> f64 {
         let y = self.sections[0].process(x);
         self.sections[1].process(y)
     }
@@ -116,7 +118,7 @@ const PAD_CUTOFF_PERIODS: f64 = 4.0;
 /// stretch x̂₀ is the end value to the quadratic's error (~1e-3 of a 2.7 Hz mode at 20 Hz).
 ///
 /// A stretch of fewer than 3 samples (too short for the quadratic) is left as it is.
-pub(crate) fn zero_phase_low_pass(x: &mut [f64], cutoff_hz: f64, sample_rate: f64) {
+pub fn zero_phase_low_pass(x: &mut [f64], cutoff_hz: f64, sample_rate: f64) {
     let n = x.len();
     if n < 3 {
         return;
@@ -144,7 +146,7 @@ pub(crate) fn zero_phase_low_pass(x: &mut [f64], cutoff_hz: f64, sample_rate: f6
 
 /// The value at k = 0 of the least-squares quadratic through the samples y_k, k = 0, 1, …
 /// (at least 3): the normal equations in u = k / n, solved by Cramer's rule.
-fn end_value(y: impl ExactSizeIterator<Item = f64>) -> f64 {
+pub fn end_value(y: impl ExactSizeIterator<Item = f64>) -> f64 {
     let n = y.len() as f64;
     let (mut s, mut t) = ([0.0; 5], [0.0; 3]);
     for (k, v) in y.enumerate() {
@@ -221,91 +223,5 @@ impl Sensors {
         }
         self.previous = angle;
         (angle, velocity)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Forward–backward filtering has zero phase and the squared magnitude: a sinusoid
-    /// comes out unshifted, scaled by |H(f)|², and a constant passes exactly.
-    #[test]
-    fn zero_phase_filter_neither_delays_nor_distorts() {
-        let (fs, fc) = (2000.0, 20.0);
-        for f in [2.0, 10.0, 20.0] {
-            let n = 8000;
-            let mut x: Vec<f64> = (0..n)
-                .map(|k| (2.0 * PI * f * k as f64 / fs).sin())
-                .collect();
-            zero_phase_low_pass(&mut x, fc, fs);
-            let g = gain(fc, fs, f).powi(2);
-            // Away from the ends (the padding is an approximation), sample by sample.
-            for (k, y) in x.iter().enumerate().take(n - 1000).skip(1000) {
-                let expected = g * (2.0 * PI * f * k as f64 / fs).sin();
-                assert!(
-                    (y - expected).abs() < 1e-6,
-                    "f {f}: {y} vs {expected} at {k}"
-                );
-            }
-        }
-        let mut c = vec![0.37; 500];
-        zero_phase_low_pass(&mut c, fc, fs);
-        assert!(c.iter().all(|v| (v - 0.37).abs() < 1e-12));
-        // A step at the middle is smoothed symmetrically: the half-way point stays there.
-        let mut step: Vec<f64> = (0..2001)
-            .map(|k| if k < 1000 { 0.0 } else { 1.0 })
-            .collect();
-        zero_phase_low_pass(&mut step, fc, fs);
-        assert!(
-            (step[1000] + step[999] - 1.0).abs() < 0.05,
-            "{} {}",
-            step[999],
-            step[1000]
-        );
-        assert!(
-            step[700].abs() < 1e-3 && (step[1300] - 1.0).abs() < 1e-3,
-            "{} {}",
-            step[700],
-            step[1300]
-        );
-        // The ends: a smooth stretch keeps its end values, whatever lies beyond them.
-        let ring = |k: usize| 0.3 * (16.7 * k as f64 / fs + 0.4).cos();
-        let mut x: Vec<f64> = (0..3000).map(ring).collect();
-        zero_phase_low_pass(&mut x, fc, fs);
-        assert!((x[0] - ring(0)).abs() < 1e-3, "{} vs {}", x[0], ring(0));
-        assert!((x[2999] - ring(2999)).abs() < 1e-3);
-    }
-
-    #[test]
-    fn end_value_is_exact_for_a_quadratic() {
-        let q = |k: usize| 0.7 - 0.02 * k as f64 + 3e-4 * (k * k) as f64;
-        assert!((end_value((0..50).map(q)) - 0.7).abs() < 1e-12);
-        assert!((end_value([1.0, 1.0, 1.0].into_iter()) - 1.0).abs() < 1e-12);
-    }
-
-    /// Magnitude of the filter's response at `f` Hz, from its impulse response.
-    fn gain(cutoff: f64, fs: f64, f: f64) -> f64 {
-        let mut filter = Butterworth4::new(cutoff, fs);
-        let (mut re, mut im) = (0.0, 0.0);
-        for n in 0..20000 {
-            let h = filter.process(if n == 0 { 1.0 } else { 0.0 });
-            let phase = 2.0 * PI * f * n as f64 / fs;
-            re += h * phase.cos();
-            im -= h * phase.sin();
-        }
-        re.hypot(im)
-    }
-
-    #[test]
-    fn butterworth_has_unit_dc_gain_and_minus_3_db_at_cutoff() {
-        assert!((gain(60.0, 2000.0, 0.0) - 1.0).abs() < 1e-9);
-        assert!((gain(60.0, 2000.0, 60.0) - std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-9);
-        // 4th order: −80 dB/decade; the bilinear map makes it steeper still near Nyquist.
-        assert!(gain(60.0, 2000.0, 600.0) < 1.1e-4);
-        // Maximally flat: at half the cut-off the gain is 1/√(1 + (f/fc)^8) (prewarped).
-        let w = (PI * 30.0 / 2000.0).tan() / (PI * 60.0 / 2000.0).tan();
-        let expected = 1.0 / (1.0 + w.powi(8)).sqrt();
-        assert!((gain(60.0, 2000.0, 30.0) - expected).abs() < 1e-9);
     }
 }

@@ -220,7 +220,7 @@ fn host_header(req: &Request) -> Option<String> {
 }
 
 /// `host` without its port, lower case: `[::1]:8080` → `[::1]`, `Example:80` → `example`.
-fn hostname(host: &str) -> String {
+pub fn hostname(host: &str) -> String {
     let host = host.trim().to_ascii_lowercase();
     if host.starts_with('[') {
         match host.find(']') {
@@ -265,7 +265,7 @@ fn host_allowed(state: &AppState, host: &str) -> bool {
 }
 
 /// The server's own origin is `http(s)://` followed by the Host the request was sent to.
-fn origin_allowed(access: &Access, origin: &str, host: Option<&str>) -> bool {
+pub fn origin_allowed(access: &Access, origin: &str, host: Option<&str>) -> bool {
     if access
         .allow_origins
         .iter()
@@ -326,35 +326,4 @@ fn set_security_headers(h: &mut HeaderMap) {
         header::CONTENT_SECURITY_POLICY,
         content_security_policy().clone(),
     );
-}
-
-#[cfg(test)]
-mod tests {
-    use super::{Access, hostname, origin_allowed};
-
-    #[test]
-    fn hostnames_lose_their_port_only() {
-        assert_eq!(hostname("LocalHost:8080"), "localhost");
-        assert_eq!(hostname("[::1]:8080"), "[::1]");
-        assert_eq!(hostname("[::1]"), "[::1]");
-        assert_eq!(hostname("127.0.0.1"), "127.0.0.1");
-        assert_eq!(hostname("evil.example:x"), "evil.example:x");
-    }
-
-    #[test]
-    fn only_the_own_origin_or_an_allowed_one_passes() {
-        let none = Access::default();
-        let host = Some("127.0.0.1:8080");
-        assert!(origin_allowed(&none, "http://127.0.0.1:8080", host));
-        assert!(!origin_allowed(&none, "http://127.0.0.1:8081", host));
-        assert!(!origin_allowed(&none, "https://evil.example", host));
-        assert!(!origin_allowed(&none, "null", host));
-        assert!(!origin_allowed(&none, "http://127.0.0.1:8080", None));
-        let some = Access {
-            allow_origins: vec!["https://app.example".into()],
-            ..Access::default()
-        };
-        assert!(origin_allowed(&some, "https://app.example", host));
-        assert!(!origin_allowed(&some, "https://evil.example", host));
-    }
 }

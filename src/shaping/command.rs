@@ -12,14 +12,16 @@ type C64 = Complex<f64>;
 
 /// One versine segment: its coefficients B*_{s,·}, its scale Γ_V,s and its sign.
 #[derive(Debug, Clone, PartialEq)]
-pub(crate) struct VersineSegment {
+pub struct VersineSegment {
     pub coefficients: Vec<f64>,
     pub gamma: f64,
     pub sign: f64,
 }
 
+/// A designed command: the fitted bases' coefficients, an impulse train convolved with a
+/// bang-bang, or the quintic.
 #[derive(Debug, Clone, PartialEq)]
-pub(crate) enum Shape {
+pub enum Shape {
     /// f* = Σ B*_l Φ_l, g = G f* with G = Γ².
     RampedSinusoid {
         coefficients: Vec<f64>,

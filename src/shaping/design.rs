@@ -270,16 +270,16 @@ impl Solved {
     pub fn report(&self) -> &SolverReport {
         &self.report
     }
-}
 
-/// Solve a request (thesis eq. 3.27–3.29), warm-started from `seed` (a neighbouring ρ's),
-/// not to be cancelled: the tests' plain solve.
-#[cfg(test)]
-pub(crate) fn solve(
-    req: Valid<&DesignRequest>,
-    seed: &[WarmStart],
-) -> Result<Solved, ShapingError> {
-    solve_with(req, seed, &Progress::new())
+    /// The command (its basis' coefficients, or a comparator's impulses).
+    pub fn shape(&self) -> &Shape {
+        &self.shape
+    }
+
+    /// The fit's optimal objective (thesis eq. 3.27–3.29); `None` where nothing was fitted.
+    pub fn objective(&self) -> Option<f64> {
+        self.objective
+    }
 }
 
 /// Solve a validated request, warm-started from `seed` (a neighbouring ρ's), its QPs

@@ -12,10 +12,10 @@ mod command;
 mod design;
 mod designer;
 mod error;
-mod grid;
+pub mod grid;
 mod output;
-mod qp;
-mod quadrature;
+pub mod qp;
+pub mod quadrature;
 mod report;
 mod request;
 mod result;
@@ -25,6 +25,7 @@ mod sweep;
 mod trajectory;
 
 pub use cache::DesignCache;
+pub use command::{Shape, VersineSegment};
 pub(crate) use design::normalised_given;
 pub use design::{Solved, shaper};
 pub use designer::{Designer, Solver};
@@ -52,6 +53,3 @@ pub use spectrum::{
 };
 pub use sweep::{SweepMetrics, SweepPoint, log_space, summarize, sweep, sweep_then};
 pub use trajectory::MotorTrajectory;
-
-#[cfg(test)]
-mod tests;

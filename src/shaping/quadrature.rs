@@ -9,10 +9,10 @@ use nalgebra::Complex;
 type C64 = Complex<f64>;
 
 /// Points of the rule used on every panel.
-pub(crate) const ORDER: usize = 16;
+pub const ORDER: usize = 16;
 
 /// Nodes on [−1, 1] and weights of the `ORDER`-point Gauss–Legendre rule (Newton on P_n).
-pub(crate) fn gauss_legendre() -> &'static [(f64, f64)] {
+pub fn gauss_legendre() -> &'static [(f64, f64)] {
     static RULE: OnceLock<Vec<(f64, f64)>> = OnceLock::new();
     RULE.get_or_init(|| {
         let n = ORDER;
@@ -41,7 +41,7 @@ pub(crate) fn gauss_legendre() -> &'static [(f64, f64)] {
 }
 
 /// Quadrature nodes and weights on [a, b] split into `panels` equal panels.
-pub(crate) fn panel_nodes(a: f64, b: f64, panels: usize) -> Vec<(f64, f64)> {
+pub fn panel_nodes(a: f64, b: f64, panels: usize) -> Vec<(f64, f64)> {
     let rule = gauss_legendre();
     let h = (b - a) / panels as f64;
     let mut out = Vec::with_capacity(panels * ORDER);
@@ -56,7 +56,7 @@ pub(crate) fn panel_nodes(a: f64, b: f64, panels: usize) -> Vec<(f64, f64)> {
 
 /// Nodes over [0, 1] with panels split at every breakpoint (where the integrand may jump),
 /// `panels` panels per piece.
-pub(crate) fn nodes_with_breaks(breaks: &[f64], panels: usize) -> Vec<(f64, f64)> {
+pub fn nodes_with_breaks(breaks: &[f64], panels: usize) -> Vec<(f64, f64)> {
     let mut cuts = vec![0.0];
     cuts.extend(breaks.iter().copied().filter(|&b| b > 0.0 && b < 1.0));
     cuts.push(1.0);
@@ -69,7 +69,7 @@ pub(crate) fn nodes_with_breaks(breaks: &[f64], panels: usize) -> Vec<(f64, f64)
 
 /// ∫₀¹ g(τ) e^{−iWτ} dτ by Gauss–Legendre panels split at `breaks` — the numerical
 /// transform used to check every closed form. Enough panels for |W| up to ~40 per panel.
-pub(crate) fn transform(g: impl Fn(f64) -> f64, breaks: &[f64], w: C64) -> C64 {
+pub fn transform(g: impl Fn(f64) -> f64, breaks: &[f64], w: C64) -> C64 {
     let pieces = breaks.len() + 1;
     let panels = ((w.norm() / 4.0).ceil() as usize).max(8) * 2 / pieces.max(1) + 8;
     nodes_with_breaks(breaks, panels)

@@ -3,6 +3,8 @@
 //! MZV against its least-squares definition, smoothing by its formula, the custom shaper's
 //! guarantee, the three sources and every kind of bad input.
 
+mod moves;
+
 use std::f64::consts::PI;
 
 use cmdshape::calibrate::{

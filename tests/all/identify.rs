@@ -3,6 +3,13 @@
 //! randomly driven plant for the half-power damping, cmdshape's own robot simulation, and
 //! the analytic residual of an undamped mode.
 
+mod decay;
+mod merge;
+mod peaks;
+mod pencil;
+mod psd;
+mod record;
+
 use std::f64::consts::PI;
 
 use cmdshape::identify::{

@@ -5,9 +5,13 @@
 //! The browser test (`tests/browser.rs`) stays its own binary so its page timings are not
 //! taken while this binary's tests load the machine.
 
+mod budget;
 mod calibrate;
 mod identify;
+mod integral;
+mod modal;
 mod optimize;
+mod progress;
 mod qp;
 mod robot;
 mod robustness;
@@ -16,6 +20,7 @@ mod server;
 mod shaping;
 mod shaping_reference;
 mod standalone;
+mod table;
 mod types;
 
 /// `cmdshape ARGS` with `body` on its standard input.

@@ -2,6 +2,9 @@
 //! reference and benchmark cases, feasibility and KKT optimality, infeasible caps answered as such,
 //! warm starts along ρ giving the cold answers, and the design cache against fresh solves.
 
+mod active_set;
+mod cancel;
+
 use cmdshape::progress::Progress;
 use cmdshape::shaping::{
     Algorithm, Basis, DesignCache, DesignRequest, DesignResult, Designer, Method, Modes, Output,

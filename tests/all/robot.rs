@@ -1,6 +1,11 @@
 //! The robot (docs/method.md §4): energy, modes against the independent reference, the closed
 //! loop's free oscillation, tracking (eq. 2.34), the benchmark move, and bad parameters.
 
+mod limits;
+mod model;
+mod segment_modes;
+mod sensors;
+
 use cmdshape::progress::Progress;
 use cmdshape::robot::{
     AccelerationSignal, ControllerModel, ControllerParams, Friction, Plant, PlantModel, RobotError,

@@ -4,6 +4,8 @@
 //! every bad field named; `cmdshape batch` answering every line; the Dask driver on a
 //! 2-worker LocalCluster equal to the single process bit for bit.
 
+mod draws;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};

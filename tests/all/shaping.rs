@@ -2,6 +2,10 @@
 //! feasibility and optimality of the QPs, the thesis' central claim, comparators,
 //! trajectories, spectra, sensitivity, sweeps, and every kind of bad input.
 
+mod cache;
+mod closed_forms;
+mod grid;
+
 use cmdshape::limits::FieldError;
 use cmdshape::progress::Progress;
 use cmdshape::shaping::limits::DESIGN as DESIGN_LIMITS;

@@ -255,7 +255,7 @@ impl StoredResult {
 }
 
 /// Numbers in a JSON text: tokens that start with a digit or `-` outside strings.
-fn numbers_in(json: &str) -> usize {
+pub fn numbers_in(json: &str) -> usize {
     let (mut count, mut in_string, mut escaped, mut in_number) = (0, false, false, false);
     for b in json.bytes() {
         if in_string {
@@ -752,17 +752,5 @@ impl std::fmt::Debug for Jobs {
         f.debug_struct("Jobs")
             .field("limits", &self.limits)
             .finish()
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::numbers_in;
-
-    #[test]
-    fn numbers_are_counted_outside_strings_once_each() {
-        assert_eq!(numbers_in(r#"{"t":[0,1.5e-3,-2,1E+9],"n":7}"#), 5);
-        assert_eq!(numbers_in(r#"{"name":"l1 rho 0.5, \"2\" x-3","v":[]}"#), 0);
-        assert_eq!(numbers_in(r#"[true,null,-0.0,"\\",12]"#), 2);
     }
 }

@@ -43,7 +43,7 @@ use crate::progress::Progress;
 /// One block of two-sided rows sharing their bounds: `rows` is row-major, n per row;
 /// `matrix` holds the same rows column-major, for the products A x of the scan (borrowed
 /// when the caller keeps them, as the grid does for its box rows).
-pub(crate) struct RowBlock<'a> {
+pub struct RowBlock<'a> {
     pub rows: &'a [f64],
     pub matrix: Cow<'a, DMatrix<f64>>,
     /// Every `COARSE`-th row, for a block of more than `COARSE_MIN_ROWS` rows.
@@ -58,7 +58,7 @@ pub(crate) struct RowBlock<'a> {
 /// The column-major copies of a block's rows the scan reads: all of them, and every
 /// `COARSE`-th for a block of more than `COARSE_MIN_ROWS` rows.
 #[derive(Debug)]
-pub(crate) struct ScanMatrices {
+pub struct ScanMatrices {
     matrix: DMatrix<f64>,
     coarse: Option<DMatrix<f64>>,
 }
@@ -82,7 +82,7 @@ impl ScanMatrices {
     }
 
     /// The numbers held.
-    pub fn len(&self) -> usize {
+    pub(crate) fn len(&self) -> usize {
         self.matrix.len() + self.coarse.as_ref().map_or(0, |c| c.len())
     }
 }
@@ -140,13 +140,13 @@ impl<'a> RowBlock<'a> {
 /// A one-sided constraint: the lower (cᵀx ≥ l) or upper (cᵀx ≤ u) bound of row `row`, rows
 /// numbered across the blocks in order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub(crate) struct Bound {
+pub struct Bound {
     pub row: usize,
     pub upper: bool,
 }
 
 /// The end of a solve.
-pub(crate) enum Outcome {
+pub enum Outcome {
     /// Optimal: x, the active constraints with their multipliers (≥ 0), iterations.
     Optimal {
         x: Vec<f64>,
@@ -163,7 +163,7 @@ pub(crate) enum Outcome {
 }
 
 /// A violation this far past a bound (relative to max(|bound|, 1)) counts.
-pub(crate) const FEASIBILITY_TOL: f64 = 1e-10;
+pub const FEASIBILITY_TOL: f64 = 1e-10;
 /// n_p counts as in the span of the active normals when the part of it outside, in the
 /// metric of G⁻¹, is below this fraction of the whole (squared).
 const DEPENDENCE_TOL: f64 = 1e-20;
@@ -186,7 +186,7 @@ const MAX_POLISH_ROUNDS: usize = 4;
 
 /// c = a/r, s = b/r with r = √(a² + b²), scaled by max(|a|, |b|) so that neither squares
 /// overflow nor underflow: [c s; −s c][a; b] = [r; 0].
-fn givens(a: f64, b: f64) -> (f64, f64, f64) {
+pub fn givens(a: f64, b: f64) -> (f64, f64, f64) {
     let m = a.abs().max(b.abs());
     if m == 0.0 {
         return (1.0, 0.0, 0.0);
@@ -197,7 +197,7 @@ fn givens(a: f64, b: f64) -> (f64, f64, f64) {
 }
 
 /// xᵀy, in four independent sums (the products pipeline and vectorise).
-pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
+pub fn dot(x: &[f64], y: &[f64]) -> f64 {
     let mut acc = [0.0; 4];
     let (xc, yc) = (x.chunks_exact(4), y.chunks_exact(4));
     let tail: f64 = xc
@@ -224,7 +224,7 @@ fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
 /// out ← M x for a column-major M with `out.len()` rows, four columns a pass (each out_j
 /// loaded and stored once per four products, the inner loop down contiguous columns: it
 /// vectorises).
-pub(crate) fn mat_vec(m: &[f64], x: &[f64], out: &mut [f64]) {
+pub fn mat_vec(m: &[f64], x: &[f64], out: &mut [f64]) {
     let n = out.len();
     out.fill(0.0);
     if n == 0 {
@@ -294,7 +294,7 @@ impl Worst {
 /// The solver: the problem and the factors of the current active set. The factors and
 /// work vectors are plain column-major slices: at n ≈ 20 the iterations are a few hundred
 /// flops each, and generic matrix iterators would cost more than the arithmetic.
-pub(crate) struct Solver<'a> {
+pub struct Solver<'a> {
     n: usize,
     a: Vec<f64>,
     blocks: &'a [RowBlock<'a>],
@@ -711,76 +711,5 @@ impl<'a> Solver<'a> {
             }
         }
         None
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use nalgebra::{DMatrix, DVector};
-
-    use super::{Outcome, RowBlock, Solver, dot, givens};
-    use crate::progress::Progress;
-
-    #[test]
-    fn the_solver_polls_the_cancel_at_every_iteration() {
-        // minimise ½‖x‖² − (3, 4)·x subject to x₁ + x₂ ≤ 1: x = (0, 1) (the unconstrained
-        // (3, 4) projected onto the line), multiplier 3.
-        let rows = [1.0, 1.0];
-        let blocks = [RowBlock::new(&rows, 2, None, Some(1.0))];
-        let factor = DMatrix::identity(2, 2);
-        let a = DVector::from_vec(vec![-3.0, -4.0]);
-        let mut solver = Solver::new(&factor, &blocks).unwrap();
-        match solver.solve(&a, 100, &Progress::new()) {
-            Outcome::Optimal { x, active, .. } => {
-                assert!(
-                    (x[0] - 0.0).abs() < 1e-14 && (x[1] - 1.0).abs() < 1e-14,
-                    "{x:?}"
-                );
-                assert_eq!(active.len(), 1);
-                assert!((active[0].1 - 3.0).abs() < 1e-14);
-            }
-            _ => panic!("the QP has an optimum"),
-        }
-        // The same problem with the cancel set: the first iteration (adding the violated
-        // row) is not taken.
-        let cancelled = Progress::new();
-        cancelled.cancel();
-        let mut solver = Solver::new(&factor, &blocks).unwrap();
-        assert!(matches!(
-            solver.solve(&a, 100, &cancelled),
-            Outcome::Cancelled
-        ));
-    }
-
-    #[test]
-    fn givens_zeroes_the_second_entry_without_overflow_or_underflow() {
-        for (a, b) in [
-            (3.0, 4.0),
-            (-3.0, 4.0),
-            (0.0, -2.0),
-            (1e200, 1e200),
-            (1e-200, -3e-200),
-            (5.0, 0.0),
-        ] {
-            let (c, s, r) = givens(a, b);
-            assert!((c * c + s * s - 1.0).abs() < 1e-15, "{a} {b}");
-            assert!((c * a + s * b - r).abs() <= 1e-15 * r, "{a} {b}");
-            assert!((-s * a + c * b).abs() <= 1e-15 * r, "{a} {b}");
-            assert!(r.is_finite() && r >= 0.0, "{a} {b}: r = {r}");
-        }
-        assert_eq!(givens(0.0, 0.0), (1.0, 0.0, 0.0));
-    }
-
-    #[test]
-    fn the_four_sum_dot_is_the_plain_one_at_every_length() {
-        for n in 0..11 {
-            let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
-            let y: Vec<f64> = (0..n).map(|i| 1.0 + i as f64).collect();
-            let plain: f64 = x.iter().zip(&y).map(|(a, b)| a * b).sum();
-            assert!(
-                (dot(&x, &y) - plain).abs() <= 1e-14 * (1.0 + plain.abs()),
-                "n = {n}"
-            );
-        }
     }
 }

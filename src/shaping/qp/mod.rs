@@ -31,7 +31,7 @@
 //! Both report the same KKT residuals of the unregularised problem ([`Qp::kkt`]).
 #![allow(non_snake_case)]
 
-pub(crate) mod active_set;
+pub mod active_set;
 mod clarabel;
 
 use nalgebra::{DMatrix, DVector};
@@ -504,45 +504,5 @@ impl Qp<'_> {
                 "the proximal-point iterations did not settle in {MAX_PROX_ROUNDS} rounds"
             ),
         })
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use crate::limits::Valid;
-    use crate::progress::Progress;
-    use crate::shaping::design::{solve, solve_with};
-    use crate::shaping::{Basis, DesignRequest, Method, QpSolver, ShapingError};
-
-    #[test]
-    fn a_cancelled_solve_stops_and_an_uncancelled_one_is_unchanged() {
-        for (solver, cutting_planes) in [
-            (QpSolver::ActiveSet, true),
-            (QpSolver::Clarabel, true),
-            (QpSolver::Clarabel, false),
-        ] {
-            for basis in [Basis::RampedSinusoid, Basis::Versine] {
-                for method in [Method::L1, Method::ConstrainedL2] {
-                    let mut r = DesignRequest::benchmark(basis, method);
-                    r.rho = 0.01;
-                    r.solver = solver;
-                    r.cutting_planes = cutting_planes;
-                    r.max_scale = Some(1e6); // a QP for constrained_l2 too
-                    let ctx = format!("{solver:?} {cutting_planes} {basis:?} {method:?}");
-                    let progress = Progress::new();
-                    let valid = Valid::new(&r).expect(&ctx);
-                    let polled = solve_with(valid, &[], &progress).expect(&ctx);
-                    let plain = solve(valid, &[]).expect(&ctx);
-                    assert_eq!(polled.shape, plain.shape, "{ctx}");
-                    assert_eq!(polled.report.iterations, plain.report.iterations, "{ctx}");
-                    progress.cancel();
-                    let err = solve_with(valid, &[], &progress).err();
-                    assert!(
-                        matches!(err, Some(ShapingError::Cancelled)),
-                        "{ctx}: {err:?}"
-                    );
-                }
-            }
-        }
     }
 }

@@ -3,10 +3,9 @@
 
 use std::f64::consts::TAU;
 
-use super::basis::*;
-use super::command::{Shape, VersineSegment};
-use super::quadrature::{nodes_with_breaks, transform};
-use super::spectrum::sampled_transform;
+use cmdshape::shaping::basis::*;
+use cmdshape::shaping::quadrature::{nodes_with_breaks, transform};
+use cmdshape::shaping::{Shape, VersineSegment, sampled_transform};
 
 type C64 = nalgebra::Complex<f64>;
 
@@ -316,10 +315,10 @@ fn fast_sampling_matches_direct_evaluation() {
 /// request field.
 #[test]
 fn limits_table_defaults_are_the_request_defaults() {
-    let parsed: super::DesignRequest =
+    let parsed: cmdshape::shaping::DesignRequest =
         serde_json::from_str(r#"{"basis": "ramped_sinusoid", "method": "l1"}"#).unwrap();
     let request = serde_json::to_value(&parsed).unwrap();
-    for l in super::limits::DESIGN {
+    for l in cmdshape::shaping::limits::DESIGN {
         let name = l.field.trim_end_matches("[]");
         let value = request
             .get(name)
@@ -340,7 +339,7 @@ fn limits_table_defaults_are_the_request_defaults() {
 /// Numbers in messages: short, exact, and in exponent form only far from 1.
 #[test]
 fn numbers_in_messages_are_short_and_exact() {
-    use crate::limits::Number;
+    use cmdshape::limits::Number;
     for (x, text) in [
         (0.0, "0"),
         (0.5, "0.5"),
@@ -357,7 +356,7 @@ fn numbers_in_messages_are_short_and_exact() {
             assert_eq!(Number(x).to_string().parse::<f64>().unwrap(), x);
         }
     }
-    let e = super::limits::RHO
+    let e = cmdshape::shaping::limits::RHO
         .check("rho", 1e300)
         .unwrap_err()
         .to_string();
@@ -371,7 +370,7 @@ fn numbers_in_messages_are_short_and_exact() {
 /// only the EI family's trains change with the tolerance V.
 #[test]
 fn a_shapers_periods_are_its_last_impulse_over_the_damped_period() {
-    use super::{Shaper, shaper};
+    use cmdshape::shaping::{Shaper, shaper};
     for kind in [
         Shaper::Zv,
         Shaper::Zvd,
