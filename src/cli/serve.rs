@@ -201,15 +201,22 @@ pub fn run(args: Args) -> ExitCode {
 }
 
 /// Logs to stderr (coloured only on a terminal); `RUST_LOG` overrides the default (`info`
-/// for cmdshape and requests).
+/// for cmdshape and requests) with `target=level` directives and a bare default level,
+/// comma-separated (tracing-subscriber's `Targets`, docs/api.md; one that does not parse
+/// leaves the default).
 fn init_tracing() {
-    use tracing_subscriber::EnvFilter;
-    let filter = EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| EnvFilter::new("cmdshape=info,tower_http=info,warn"));
     use std::io::IsTerminal;
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
+    use tracing_subscriber::filter::Targets;
+    use tracing_subscriber::prelude::*;
+    const DEFAULT: &str = "cmdshape=info,tower_http=info,warn";
+    let filter = std::env::var("RUST_LOG")
+        .ok()
+        .and_then(|v| v.parse::<Targets>().ok())
+        .unwrap_or_else(|| DEFAULT.parse().expect("the default filter parses"));
+    let fmt = tracing_subscriber::fmt::layer()
         .with_ansi(std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none())
-        .with_writer(std::io::stderr)
+        .with_writer(std::io::stderr);
+    let _ = tracing_subscriber::registry()
+        .with(fmt.with_filter(filter))
         .try_init();
 }
