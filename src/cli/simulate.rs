@@ -105,16 +105,6 @@ fn print_result<V: serde::Serialize>(
     writeln!(out).map_err(|e| e.to_string())
 }
 
-const TRAJECTORY_COLUMNS: [&str; 7] = [
-    "t",
-    "acceleration_1",
-    "acceleration_2",
-    "velocity_1",
-    "velocity_2",
-    "position_1",
-    "position_2",
-];
-
 /// A trajectory from JSON (text starting with `{`) or from CSV with named columns.
 fn parse_trajectory(path: &Path) -> Result<MotorTrajectory, String> {
     let text = read_input(path)?;
@@ -122,99 +112,5 @@ fn parse_trajectory(path: &Path) -> Result<MotorTrajectory, String> {
         return serde_json::from_str(&text)
             .map_err(|e| format!("{}:{}: {e}", path.display(), e.line()));
     }
-    trajectory_from_csv(&text).map_err(|e| format!("{}:{e}", path.display()))
-}
-
-/// A trajectory from CSV: a header row naming [`TRAJECTORY_COLUMNS`] (in any order, other
-/// columns ignored), then one row per sample; RFC 4180 quoting, blank lines skipped. An
-/// error starts with the line it is on and names the column.
-fn trajectory_from_csv(text: &str) -> Result<MotorTrajectory, String> {
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_reader(text.as_bytes());
-    let line = |p: Option<&csv::Position>| p.map_or(1, csv::Position::line);
-    let names = reader
-        .headers()
-        .map_err(|e| format!("{}: not valid CSV: {e}", line(e.position())))?
-        .clone();
-    if names.iter().all(str::is_empty) {
-        return Err("1: empty file: the header needs ".to_string() + &TRAJECTORY_COLUMNS.join(","));
-    }
-    let index: Vec<usize> = TRAJECTORY_COLUMNS
-        .iter()
-        .map(|c| {
-            names.iter().position(|n| n == *c).ok_or_else(|| {
-                format!(
-                    "{}: no column {c}: the header needs {}",
-                    line(names.position()),
-                    TRAJECTORY_COLUMNS.join(",")
-                )
-            })
-        })
-        .collect::<Result<_, _>>()?;
-    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); TRAJECTORY_COLUMNS.len()];
-    for record in reader.records() {
-        // A row with another number of cells than the header is an error of the reader
-        // (`UnequalLengths`), with its line.
-        let record = record.map_err(|e| format!("{}: {e}", line(e.position())))?;
-        let at = line(record.position());
-        for ((column, &i), name) in columns.iter_mut().zip(&index).zip(TRAJECTORY_COLUMNS) {
-            let cell = &record[i];
-            let value: f64 = cell
-                .parse()
-                .map_err(|_| format!("{at}: column {name}: {cell:?} is not a number"))?;
-            column.push(value);
-        }
-    }
-    let mut columns = columns.into_iter();
-    let mut next = || columns.next().unwrap_or_default();
-    let t = next();
-    let (a1, a2, v1, v2, p1, p2) = (next(), next(), next(), next(), next(), next());
-    Ok(MotorTrajectory {
-        t,
-        acceleration: vec![a1, a2],
-        velocity: vec![v1, v2],
-        position: vec![p1, p2],
-    })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::trajectory_from_csv;
-
-    const HEADER: &str =
-        "t,acceleration_1,acceleration_2,velocity_1,velocity_2,position_1,position_2";
-
-    #[test]
-    fn reads_named_columns_in_any_order_with_quoting() {
-        let text = "\"position_2\",note,t,acceleration_1,acceleration_2,velocity_1,velocity_2,position_1\n\
-                    0.5,\"a, quoted \"\"note\"\"\",0,1,2,3,4,5\n\
-                    \n\
-                    0.75,plain,0.001,-1,-2,-3,-4,-5e-3\n";
-        let t = trajectory_from_csv(text).unwrap();
-        assert_eq!(t.t, [0.0, 0.001]);
-        assert_eq!(t.acceleration, [vec![1.0, -1.0], vec![2.0, -2.0]]);
-        assert_eq!(t.velocity, [vec![3.0, -3.0], vec![4.0, -4.0]]);
-        assert_eq!(t.position, [vec![5.0, -5e-3], vec![0.5, 0.75]]);
-    }
-
-    #[test]
-    fn errors_name_the_line_and_the_column() {
-        let missing = trajectory_from_csv("t,acceleration_1\n0,1\n").unwrap_err();
-        assert!(
-            missing.starts_with("1: no column acceleration_2"),
-            "{missing}"
-        );
-        let bad = format!("{HEADER}\n0,0,0,0,0,0,0\n0.001,0,x1,0,0,0,0\n");
-        let e = trajectory_from_csv(&bad).unwrap_err();
-        assert_eq!(e, "3: column acceleration_2: \"x1\" is not a number");
-        let short = format!("{HEADER}\n0,0,0,0,0,0,0\n0.001,0,0\n");
-        let e = trajectory_from_csv(&short).unwrap_err();
-        assert!(
-            e.starts_with("3: ") && e.contains('3') && e.contains('7'),
-            "{e}"
-        );
-        let e = trajectory_from_csv("").unwrap_err();
-        assert!(e.starts_with("1: empty file"), "{e}");
-    }
+    MotorTrajectory::from_csv(&text).map_err(|e| format!("{}:{e}", path.display()))
 }

@@ -52,4 +52,4 @@ pub use spectrum::{
     SpectrumRequest, SpectrumWindow, sampled_transform, spectrum,
 };
 pub use sweep::{SweepMetrics, SweepPoint, log_space, summarize, sweep, sweep_then};
-pub use trajectory::MotorTrajectory;
+pub use trajectory::{MotorTrajectory, TRAJECTORY_COLUMNS};

@@ -5,6 +5,7 @@
 mod cache;
 mod closed_forms;
 mod grid;
+mod trajectory_csv;
 
 use cmdshape::limits::FieldError;
 use cmdshape::progress::Progress;
