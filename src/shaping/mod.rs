@@ -12,10 +12,10 @@ mod command;
 mod design;
 mod designer;
 mod error;
-mod grid;
+pub mod grid;
 mod output;
-mod qp;
-mod quadrature;
+pub mod qp;
+pub mod quadrature;
 mod report;
 mod request;
 mod result;
@@ -25,6 +25,7 @@ mod sweep;
 mod trajectory;
 
 pub use cache::DesignCache;
+pub use command::{Shape, VersineSegment};
 pub(crate) use design::{MAX_IMPULSES, normalised_given};
 pub use design::{Solved, shaper};
 pub use designer::{Designer, Solver};
@@ -51,7 +52,4 @@ pub use spectrum::{
     SpectrumRequest, SpectrumWindow, sampled_transform, spectrum,
 };
 pub use sweep::{SweepMetrics, SweepPoint, log_space, summarize, sweep, sweep_then};
-pub use trajectory::MotorTrajectory;
-
-#[cfg(test)]
-mod tests;
+pub use trajectory::{MotorTrajectory, TRAJECTORY_COLUMNS};
