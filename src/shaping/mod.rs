@@ -26,8 +26,8 @@ mod trajectory;
 
 pub use cache::DesignCache;
 pub use command::{Shape, VersineSegment};
-pub(crate) use design::{MAX_IMPULSES, normalised_given};
-pub use design::{Solved, shaper};
+pub(crate) use design::normalised_given;
+pub use design::{MAX_IMPULSES, Solved, shaper};
 pub use designer::{Designer, Solver};
 pub use error::ShapingError;
 pub use output::{
