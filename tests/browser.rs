@@ -339,6 +339,8 @@ fn browser_programs(test: &str) -> Option<(PathBuf, PathBuf)> {
 /// browser test is skipped. The server lives as long as the first of the pair.
 fn start_run(test: &str, dir: &Path) -> Option<(Server, Run)> {
     let (chromium, chromedriver) = browser_programs(test)?;
+    // the share of the machine first: no server or browser starts while a timing runs
+    let shared = MACHINE.read().unwrap_or_else(PoisonError::into_inner);
     let downloads = dir.join("downloads");
     let profile = dir.join("profile");
     let _ = fs::remove_dir_all(&downloads);
@@ -364,7 +366,7 @@ fn start_run(test: &str, dir: &Path) -> Option<(Server, Run)> {
         shot: 0,
         http,
         base: server.url.clone(),
-        shared: Some(MACHINE.read().unwrap_or_else(PoisonError::into_inner)),
+        shared: Some(shared),
     };
     Some((server, run))
 }
@@ -380,7 +382,7 @@ const PHASES: [(&str, &str); 11] = [
     ("to_apply", "parsed → the step's drawing begins (promises)"),
     ("set_data", "the charts' data built, uPlot setData called"),
     ("paint", "uPlot's paint of both charts → the cmdshape:step mark"),
-    ("other_panels", "after the mark, same task: numbers, comparison, sensitivity, the deferred panels"),
+    ("other_panels", "after the mark, same task: numbers, comparison, the follow-up requests, the deferred panels"),
     ("to_next_frame", "the other panels done → the next animation frame"),
     ("server_app", "the route's time in the server (the answer's server_ms, its Server-Timing app)"),
     ("server_solve", "solver.time_ms of the answer"),

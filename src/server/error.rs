@@ -267,7 +267,7 @@ fn errors(codes: &[u16]) -> BTreeMap<String, RefOr<ApiResponse>> {
                 }
                 429 => "the job queue is full; see Retry-After",
                 500 => "internal error or panic (logged on the server)",
-                503 => "the computation passed the request timeout and was stopped (request_timeout), the server is shutting down and takes no job (shutting_down), or the live sockets are all taken (too_many_live_sockets, Retry-After)",
+                503 => "the computation passed the request timeout and was stopped (request_timeout), the server is shutting down and takes no job (shutting_down), the live sockets are all taken (too_many_live_sockets, Retry-After), or result downloads are at their cap (results_busy, Retry-After)",
                 _ => "error",
             };
             let response = ResponseBuilder::new()

@@ -535,8 +535,9 @@ fn design_rules(schemas: &mut Value) -> Result<(), String> {
         let s: Shaper = s;
         let per_mode = s.impulses() as f64;
         let max_modes = (MAX_IMPULSES as f64).ln() / per_mode.ln();
+        // the server counts distinct modes: the count holds for a list without repeats
         rules.push(json!({
-            "if": method_in(&[m]),
+            "if": { "allOf": [method_in(&[m]), { "properties": { "modes": { "uniqueItems": true } } }] },
             "then": { "properties": { "modes": { "maxItems": (max_modes + 1e-9).floor() as u64 } } },
         }));
         // The durations add up over the modes; ζ = 0 gives the shortest.

@@ -276,6 +276,9 @@ pub struct ShaperEntry {
     pub periods: f64,
     /// Whether it reads `ei_tolerance` (every shaper reads `damping`).
     pub uses_ei_tolerance: bool,
+    /// Its impulses for one mode; convolved over the distinct modes they multiply, and a
+    /// product over `design_limits.shaper_impulses_max` is refused (422 on `modes`).
+    pub impulses: usize,
 }
 
 impl MethodEntry {
@@ -292,6 +295,7 @@ impl MethodEntry {
             shaper: m.shaper().map(|s| ShaperEntry {
                 periods: s.periods(),
                 uses_ei_tolerance: s.uses_ei_tolerance(),
+                impulses: s.impulses(),
             }),
         }
     }
@@ -320,6 +324,9 @@ pub struct DesignLimits {
     pub samples_max: f64,
     /// ρ ≤ this for method `l1` (the `rho` field's range is every method's).
     pub l1_rho_max: f64,
+    /// An input shaper's impulses over its distinct modes, `shaper.impulses`^modes, at most
+    /// this (past it a 422 on `modes`).
+    pub shaper_impulses_max: usize,
 }
 
 /// The limits of a request's `output`: a design's (`fields`, paths within `output`) and a
@@ -364,6 +371,7 @@ async fn defaults(State(state): State<AppState>) -> Result<Response, AppError> {
             grid_points_per_harmonic_min: limits::GRID_POINTS_PER_HARMONIC,
             samples_max: limits::SAMPLES_MAX,
             l1_rho_max: limits::L1_RHO_MAX,
+            shaper_impulses_max: crate::shaping::MAX_IMPULSES,
         },
         methods: Method::ALL.iter().map(|&m| MethodEntry::of(m)).collect(),
         output_limits: OutputLimits {

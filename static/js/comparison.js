@@ -1,7 +1,8 @@
 // The comparison table: the current design against the other design methods at the same ρ
 // (closed-form L2, constrained L2, L1), the bang-bang, the polynomial and every input shaper
-// the server has (GET /api/defaults `methods`) on the same move, with their simulated metrics once simulated. A shaper longer than the
-// move is shown as n/a with the reason, without asking the server.
+// the server has (GET /api/defaults `methods`) on the same move, with their simulated
+// metrics once simulated. A shaper longer than the move, or with more impulses than the
+// server takes, is shown as n/a with the reason, without asking the server.
 
 import { showError } from "./errors.js";
 import { fmt, settling } from "./format.js";

@@ -51,7 +51,7 @@ const SPECTRUM_SERIES = ["omega", "magnitude_db", "bang_bang_db"];
  * The series that do not change with ρ, by what they depend on: the grid ω on the span alone
  * (0..omega_max at the default points), the bang-bang's dB on the span and the move time. Each
  * is asked for with the first step of its key and kept, not sent with every step (the two are
- * 50 of the 110 kB of an answer that carries them).
+ * 30 of the 111 kB of an answer that carries them with the sensitivity).
  */
 const KEPT_KEY = {
   omega: (s) => `${spectrumSpan(s.modes)}`,

@@ -33,9 +33,16 @@ function sensitivityOptions(s) {
   };
 }
 
+// one shaper the server refuses leaves that shaper out, not the chart
 const shaperChannel = channel(
   async ({ s }) =>
-    Promise.all(SHAPER_METHODS.map((m) => (comparatorUnavailable(s, m) ? null : sensitivityCached(comparatorReq(s, m), undefined, sensitivityOptions(s).options).then(adapt.sensitivity)))),
+    Promise.all(
+      SHAPER_METHODS.map((m) =>
+        comparatorUnavailable(s, m)
+          ? null
+          : sensitivityCached(comparatorReq(s, m), undefined, sensitivityOptions(s).options).then(adapt.sensitivity, () => null),
+      ),
+    ),
   (shapers, { s, current }) => {
     clearErrors("sensitivity");
     last = { s, current, shapers };
@@ -51,10 +58,11 @@ const shaperChannel = channel(
 let last = null; // what the chart shows: {s, current, shapers}
 
 /**
- * Draws `sens`, the sensitivity of the state `s`'s design (its `output.sensitivity`), beside
- * the shapers': at once when theirs are known for this move, else once they arrive.
+ * Draws `sens`, the sensitivity of the state `s`'s design (POST /api/sensitivity), beside the
+ * shapers': at once when theirs are known for this move, else once they arrive.
  */
-export function showSensitivity(sens, s) {
+function showSensitivity(sens, s) {
+  clearErrors("sensitivity");
   const current = adapt.sensitivity(sens);
   if (last && keyOf(comparatorReq(last.s, "zv")) === keyOf(comparatorReq(s, "zv"))) {
     last = { ...last, s, current };
@@ -112,9 +120,10 @@ function drawSensitivity(results, s) {
     r.curves[0];
   const labels = [`${METHOD_LABELS[s.method]} (current)`, ...SHAPER_METHODS.map((m) => METHOD_LABELS[m])];
   const colors = [COLORS.current, ...SHAPER_METHODS.map((m) => COLORS[m])];
-  const missing = results.map((r, i) => (r ? null : labels[i])).filter(Boolean);
+  const missing = results.map((r, i) => (r ? null : [labels[i], i ? comparatorUnavailable(s, SHAPER_METHODS[i - 1]) : null])).filter(Boolean);
   const { dropped } = sensitivityOptions(s);
-  const notes = [missing.length ? `${missing.join(", ")}: longer than the move, not shown` : "shaded: under the tolerance"];
+  // each shaper left out with the page's reason, or the server's refusal
+  const notes = [missing.length ? `not shown: ${missing.map(([l, why]) => `${l} (${why ?? "refused by the server"})`).join("; ")}` : "shaded: under the tolerance"];
   if (dropped.length) notes.push(`ζ = ${dropped.join(", ")} left out: at T = ${s.move_time} s its decay ζ·ω·T passes ${MAX_DECAY_EXPONENT} (a longer move needs less damping to be drawn)`);
   $("sens-note").textContent = notes.join("; ");
   const curves = results

@@ -137,11 +137,12 @@ function drawModal() {
 /** The simulation charts of what is current (its bang-bang beside it), unless they show it already. */
 function drawSims(force) {
   const cur = simOf(keyOf(fullReq(state)));
-  const bb = simOf(keyOf(fullReq(state, "bang_bang")));
-  if (!cur || !(force || cur !== simShown?.sim || bb !== simShown?.bb)) return;
+  const found = simOf(keyOf(fullReq(state, "bang_bang")));
+  const bb = found && found !== cur ? found : null;
+  if (!cur || !(force || cur !== simShown?.sim || bb !== simShown.bb)) return;
   plots.sim.draw({
     sim: cur,
-    bangBang: bb && bb !== cur ? bb : null,
+    bangBang: bb,
     torqueLimits: server.torqueLimits,
     tolerance: cur.metrics.tolerance ?? server.tolerance,
     moveTime: cur.commandEnd ?? state.move_time,
@@ -152,7 +153,7 @@ function drawSims(force) {
     log: state.sim_log,
     extra: optimisedSimLines(state),
   });
-  simShown = { sim: cur, bb: bb && bb !== cur ? bb : null };
+  simShown = { sim: cur, bb };
   applyView();
   offerDownloads();
 }

@@ -17,7 +17,9 @@ export let COMPARATOR_METHODS = ["bang_bang", "polynomial", "zv", "zvd", "ei"];
 export let SHAPER_METHODS = ["zv", "zvd", "ei"];
 /** The largest ζ·ω·T a sensitivity curve may reach (GET /api/defaults, `output_limits.sensitivity_max_decay_exponent`). */
 export let MAX_DECAY_EXPONENT = 600;
-/** The input shapers' rules by method (GET /api/defaults, `methods[].shaper`): `periods`, `uses_ei_tolerance`. */
+/** A shaper's impulses over its distinct modes at most (GET /api/defaults, `design_limits.shaper_impulses_max`). */
+let shaperImpulsesMax = 729;
+/** The input shapers' rules by method (GET /api/defaults, `methods[].shaper`): `periods`, `uses_ei_tolerance`, `impulses`. */
 const SHAPERS = new Map();
 /** True for an input shaper (it reads `damping`). */
 export const isShaper = (m) => SHAPERS.has(m);
@@ -195,6 +197,7 @@ export function applyLimits(serverDefaults) {
   }
   for (const m of methods) if (m.shaper) SHAPERS.set(m.name, m.shaper);
   MAX_DECAY_EXPONENT = serverDefaults?.output_limits?.sensitivity_max_decay_exponent ?? MAX_DECAY_EXPONENT;
+  shaperImpulsesMax = serverDefaults?.design_limits?.shaper_impulses_max ?? shaperImpulsesMax;
   l1RhoMax = serverDefaults?.design_limits?.l1_rho_max ?? l1RhoMax;
   for (const el of document.querySelectorAll("[data-l1-rho-max]")) el.textContent = compact(l1RhoMax);
   // A label shows the plain span (`0–600`, or `1–8` items); the check's message is exact.
@@ -261,7 +264,6 @@ export function toQuery(s) {
   }
   return q.toString();
 }
-
 
 /**
  * Field name → message for every field whose value fails its check, its own or one across
@@ -380,9 +382,18 @@ const TAU = 2 * Math.PI;
 
 /** Null if comparator `method` can run on the state's move, else the reason it cannot. */
 export function comparatorUnavailable(s, method) {
+  const name = SHAPER_NAMES[method] ?? method;
   const d = shaperDuration(s, method);
   if (d > 0 && d >= s.move_time) {
-    return `the ${method.toUpperCase()} shaper lasts ${d.toFixed(3)} s for these modes, longer than the move (T = ${s.move_time} s)`;
+    return `the ${name} shaper lasts ${d.toFixed(3)} s for these modes, longer than the move (T = ${s.move_time} s)`;
+  }
+  const per = SHAPERS.get(method)?.impulses;
+  const modes = new Set(s.modes).size;
+  if (per && per ** modes > shaperImpulsesMax) {
+    return `the ${name} shaper convolved over ${modes} modes has ${per}^${modes} impulses, over the server's ${shaperImpulsesMax}`;
   }
   return null;
 }
+
+/** The shapers' names in the page's messages. */
+const SHAPER_NAMES = { zv: "ZV", zvd: "ZVD", ei: "EI", mzv: "MZV", "2hump_ei": "2-hump EI", "3hump_ei": "3-hump EI" };

@@ -602,6 +602,42 @@ async fn the_methods_and_shaper_durations_are_in_the_defaults() {
         }
     }
     assert_eq!(capped, ["constrained_l2", "l1"]);
+    // `shaper.impulses` and `design_limits.shaper_impulses_max`: the most distinct modes a
+    // shaper takes is the largest n with impulses^n within the cap; one more is a 422 on modes.
+    let cap = v["design_limits"]["shaper_impulses_max"].as_u64().unwrap();
+    assert_eq!(cap as usize, cmdshape::shaping::MAX_IMPULSES);
+    for m in methods.iter().filter(|m| m["shaper"].is_object()) {
+        let name = m["name"].as_str().unwrap();
+        let per = m["shaper"]["impulses"].as_u64().unwrap();
+        assert!((2..=5).contains(&per), "{m}");
+        let most = (1..=8u32)
+            .take_while(|&n| per.pow(n) <= cap)
+            .last()
+            .unwrap();
+        let with = |n: u32| {
+            let mut body = design(name);
+            body["modes"] = json!((1..=n).map(|k| 10.0 * k as f64).collect::<Vec<_>>());
+            body["move_time"] = json!(10.0);
+            body
+        };
+        let r = post(&app, "/api/design", &with(most)).await;
+        assert_eq!(
+            r.status,
+            StatusCode::OK,
+            "{name} over {most} modes: {}",
+            r.text()
+        );
+        if most < 8 {
+            let r = post(&app, "/api/design", &with(most + 1)).await;
+            assert_eq!(
+                r.status,
+                StatusCode::UNPROCESSABLE_ENTITY,
+                "{name}: {}",
+                r.text()
+            );
+            assert_eq!(r.json()["error"]["field"], json!("modes"), "{name}");
+        }
+    }
 }
 
 /// `output_limits.sensitivity_max_decay_exponent` is the server's bound: a damping whose
