@@ -6,9 +6,8 @@
 
 mod draws;
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Command;
 
 use cmdshape::progress::Progress;
 use cmdshape::robot::{SimulationParams, SimulationRequest, simulate};
@@ -282,19 +281,7 @@ fn cmdshape() -> &'static str {
 }
 
 fn batch(input: &str) -> Vec<Value> {
-    let mut child = Command::new(cmdshape())
-        .arg("batch")
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(input.as_bytes())
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
+    let out = crate::cli_with_stdin(&["batch"], input);
     assert!(out.status.success());
     String::from_utf8(out.stdout)
         .unwrap()

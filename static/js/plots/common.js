@@ -270,37 +270,33 @@ export function baseOpts(xLabel, yLabel, extra = {}) {
   };
 }
 
-/** Vertical line at x value `v` on `u`'s x scale. */
-export function vline(u, v, color, width = 1.5, dash = []) {
-  if (v === null || v === undefined || !Number.isFinite(v)) return;
-  const x = u.valToPos(v, "x", true);
-  if (x < u.bbox.left - 1 || x > u.bbox.left + u.bbox.width + 1) return;
+/** A straight line on `u`'s canvas from (x0, y0) to (x1, y1), canvas pixels. */
+function segment(u, [x0, y0], [x1, y1], color, width, dash) {
   const ctx = u.ctx;
   ctx.save();
   ctx.strokeStyle = color;
   ctx.lineWidth = width * devicePixelRatio;
   ctx.setLineDash(dash.map((d) => d * devicePixelRatio));
   ctx.beginPath();
-  ctx.moveTo(x, u.bbox.top);
-  ctx.lineTo(x, u.bbox.top + u.bbox.height);
+  ctx.moveTo(x0, y0);
+  ctx.lineTo(x1, y1);
   ctx.stroke();
   ctx.restore();
+}
+
+/** Vertical line at x value `v` on `u`'s x scale. */
+export function vline(u, v, color, width = 1.5, dash = []) {
+  if (v === null || v === undefined || !Number.isFinite(v)) return;
+  const x = u.valToPos(v, "x", true);
+  if (x < u.bbox.left - 1 || x > u.bbox.left + u.bbox.width + 1) return;
+  segment(u, [x, u.bbox.top], [x, u.bbox.top + u.bbox.height], color, width, dash);
 }
 
 /** Horizontal line at y value `v` on `scale`. */
 export function hline(u, scale, v, color, width = 1, dash = []) {
   const y = u.valToPos(v, scale, true);
   if (y < u.bbox.top || y > u.bbox.top + u.bbox.height) return;
-  const ctx = u.ctx;
-  ctx.save();
-  ctx.strokeStyle = color;
-  ctx.lineWidth = width * devicePixelRatio;
-  ctx.setLineDash(dash.map((d) => d * devicePixelRatio));
-  ctx.beginPath();
-  ctx.moveTo(u.bbox.left, y);
-  ctx.lineTo(u.bbox.left + u.bbox.width, y);
-  ctx.stroke();
-  ctx.restore();
+  segment(u, [u.bbox.left, y], [u.bbox.left + u.bbox.width, y], color, width, dash);
 }
 
 export function vband(u, lo, hi, color) {
