@@ -123,7 +123,7 @@ function drawSensitivity(results, s) {
   const missing = results.map((r, i) => (r ? null : [labels[i], i ? comparatorUnavailable(s, SHAPER_METHODS[i - 1]) : null])).filter(Boolean);
   const { dropped } = sensitivityOptions(s);
   // each shaper left out with the page's reason, or the server's refusal
-  const notes = [missing.length ? `not shown: ${missing.map(([l, why]) => `${l} (${why ?? "refused by the server"})`).join("; ")}` : "shaded: under the tolerance"];
+  const notes = [missing.length ? `not shown: ${missing.map(([l, why]) => why ?? `${l} (refused by the server)`).join("; ")}` : "shaded: under the tolerance"];
   if (dropped.length) notes.push(`ζ = ${dropped.join(", ")} left out: at T = ${s.move_time} s its decay ζ·ω·T passes ${MAX_DECAY_EXPONENT} (a longer move needs less damping to be drawn)`);
   $("sens-note").textContent = notes.join("; ");
   const curves = results
