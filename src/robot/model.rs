@@ -10,6 +10,8 @@
 //! smoothing constant: [`StickSlip`] holds which coordinates stick) or the smoothed sign
 //! v / √(v² + v_s²).
 
+use std::cell::Cell;
+
 use nalgebra::{Matrix4, Vector4};
 
 use super::params::{Friction, RobotParams};
@@ -70,6 +72,8 @@ pub struct Plant {
     m14: f64,
     m33: f64,
     m44: f64,
+    /// m14² / m44, the motor 2 term of link 1's Schur complement.
+    m14_schur: f64,
     c1: f64,
     c2: f64,
     c3: f64,
@@ -82,6 +86,11 @@ pub struct Plant {
     r: f64,
     friction: Friction,
     v_s: f64,
+    /// The last θ2 whose sine and cosine were computed, and them: an RK4 step evaluates the
+    /// forces at its start state up to three times (the breakaway check, the sample, k1), and
+    /// the stop's M at the state the next step starts from, so each distinct θ2 is computed
+    /// once (the same bits give the same values).
+    trig: Cell<[f64; 3]>,
 }
 
 impl Plant {
@@ -99,6 +108,7 @@ impl Plant {
             m14: robot.m14(),
             m33: robot.m33(),
             m44: robot.m44(),
+            m14_schur: robot.m14() * robot.m14() / robot.m44(),
             c1: robot.c1,
             c2: robot.c2,
             c3: robot.c3,
@@ -111,7 +121,20 @@ impl Plant {
             r: robot.gear_ratio,
             friction: robot.friction,
             v_s: robot.coulomb_velocity_scale,
+            trig: Cell::new([f64::NAN; 3]),
         }
+    }
+
+    /// (sin θ2, cos θ2), from the last computed when θ2 is the same value.
+    #[inline]
+    fn sin_cos(&self, theta2: f64) -> (f64, f64) {
+        let [last, s, c] = self.trig.get();
+        if last.to_bits() == theta2.to_bits() {
+            return (s, c);
+        }
+        let (s, c) = theta2.sin_cos();
+        self.trig.set([theta2, s, c]);
+        (s, c)
     }
 
     /// M(θ2), docs/method.md §4 (thesis eq. 2.2–2.11).
@@ -187,7 +210,7 @@ impl Plant {
     fn forces(&self, x: &State, torque: [f64; 2]) -> ([f64; 4], f64, f64) {
         let [q1, q2, q3, q4, w1, w2, w3, w4] = *x;
         let r = self.r;
-        let (s, c) = q2.sin_cos();
+        let (s, c) = self.sin_cos(q2);
         let m11 = self.p1 + self.p2 + 2.0 * self.p3 * c;
         let m12 = self.p2 + self.p3 * c;
         // V (thesis eq. 2.12).
@@ -211,7 +234,7 @@ impl Plant {
     fn solve(&self, f: [f64; 4], m11: f64, m12: f64) -> [f64; 4] {
         let [f1, f2, f3, f4] = f;
         let a1 = (f1 - m12 * f2 / self.p2 - self.m14 * f4 / self.m44)
-            / (m11 - m12 * m12 / self.p2 - self.m14 * self.m14 / self.m44);
+            / (m11 - m12 * m12 / self.p2 - self.m14_schur);
         [
             a1,
             (f2 - m12 * a1) / self.p2,
@@ -262,7 +285,7 @@ impl Plant {
             }
             if !stuck[3] {
                 num -= self.m14 * f[3] / self.m44;
-                den -= self.m14 * self.m14 / self.m44;
+                den -= self.m14_schur;
             }
             a[0] = num / den;
         }
@@ -328,9 +351,42 @@ impl Plant {
         }
     }
 
+    /// [`Plant::rk4_step`] from a state whose breakaway is done and whose θ̈ under `torque`
+    /// is `a` (the simulation's control sample has both): the step without evaluating them
+    /// again.
+    #[inline]
+    pub(crate) fn rk4_step_from(
+        &self,
+        x: &mut State,
+        stick_slip: &mut StickSlip,
+        torque: [f64; 2],
+        h: f64,
+        a: [f64; 4],
+    ) {
+        let k1 = [x[4], x[5], x[6], x[7], a[0], a[1], a[2], a[3]];
+        self.integrate_from(x, stick_slip, torque, h, k1);
+        if self.friction == Friction::Karnopp {
+            self.stop(x, stick_slip);
+        }
+    }
+
     /// The RK4 step itself, with the stuck set of `stick_slip` held.
     #[inline]
     pub fn integrate(&self, x: &mut State, stick_slip: &StickSlip, torque: [f64; 2], h: f64) {
+        let k1 = self.derivative(x, stick_slip, torque);
+        self.integrate_from(x, stick_slip, torque, h, k1);
+    }
+
+    /// [`Plant::integrate`] with its first stage `k1` = ẋ at `x` given.
+    #[inline]
+    fn integrate_from(
+        &self,
+        x: &mut State,
+        stick_slip: &StickSlip,
+        torque: [f64; 2],
+        h: f64,
+        k1: State,
+    ) {
         let add = |x: &State, k: &State, f: f64| -> State {
             let mut y = *x;
             for i in 0..8 {
@@ -339,7 +395,6 @@ impl Plant {
             y
         };
         let s = stick_slip;
-        let k1 = self.derivative(x, s, torque);
         let k2 = self.derivative(&add(x, &k1, 0.5 * h), s, torque);
         let k3 = self.derivative(&add(x, &k2, 0.5 * h), s, torque);
         let k4 = self.derivative(&add(x, &k3, h), s, torque);
@@ -360,8 +415,8 @@ impl Plant {
     /// the projection is repeated on the larger set (projections onto nested sets compose to
     /// the last). Returns the kinetic energy removed (J, 0 when nothing stops).
     pub fn stop(&self, x: &mut State, stick_slip: &mut StickSlip) -> f64 {
-        let before = self.kinetic_energy(x);
-        let mut stopped = false;
+        // The kinetic energy before the first projection, if there is one.
+        let mut before = None;
         for _ in 0..4 {
             let mut new = false;
             for i in 0..4 {
@@ -376,7 +431,7 @@ impl Plant {
             if !new {
                 break;
             }
-            stopped = true;
+            before.get_or_insert_with(|| self.kinetic_energy(x));
             let w = [x[4], x[5], x[6], x[7]];
             let (m11, m12) = self.coupled_inertia(x[1]);
             let momentum = [
@@ -393,17 +448,13 @@ impl Plant {
                 stick_slip.direction[i] = sign(x[4 + i]);
             }
         }
-        if stopped {
-            before - self.kinetic_energy(x)
-        } else {
-            0.0
-        }
+        before.map_or(0.0, |e| e - self.kinetic_energy(x))
     }
 
     /// m11, m12 of M(θ2) (thesis eq. 2.2–2.11).
     #[inline]
     fn coupled_inertia(&self, theta2: f64) -> (f64, f64) {
-        let c = theta2.cos();
+        let (_, c) = self.sin_cos(theta2);
         (self.p1 + self.p2 + 2.0 * self.p3 * c, self.p2 + self.p3 * c)
     }
 

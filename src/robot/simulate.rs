@@ -560,7 +560,9 @@ fn run(
         if k == periods {
             break;
         }
-        for _ in 0..substeps {
+        // The first step starts from this sample's state: its breakaway and θ̈ are done.
+        plant.rk4_step_from(&mut x, &mut stick_slip, command.applied, h, a);
+        for _ in 1..substeps {
             plant.rk4_step(&mut x, &mut stick_slip, command.applied, h);
         }
         check_state(&x, t + period)?;

@@ -146,3 +146,30 @@ fn structured_solve_matches_lu() {
         }
     }
 }
+
+/// θ̈ is a function of the state alone: a plant that evaluated other configurations before
+/// (its last θ2's sine and cosine are kept for the next evaluation) gives, bit for bit, what a
+/// new plant gives, whichever θ2 it saw last — the same one, a nearby one, or none — and M
+/// follows the same θ2.
+#[test]
+fn acceleration_depends_on_the_state_only() {
+    let robot = RobotParams::default();
+    let used = Plant::new(&robot);
+    let states: [State; 4] = [
+        [0.1, 0.7, 0.5, 3.5, 0.2, -0.4, 1.0, -2.0],
+        [0.1, 0.7 + 1e-12, 0.5, 3.5, 0.2, -0.4, 1.0, -2.0],
+        [0.3, -1.2, 1.5, -6.0, 0.0, 0.3, 0.0, 1.5],
+        [0.1, 0.7, 0.5, 3.5, 0.2, -0.4, 1.0, -2.0],
+    ];
+    for (k, x) in states.iter().chain(states.iter().rev()).enumerate() {
+        let s = StickSlip::new(x);
+        let torque = [0.4, -0.25];
+        let fresh = Plant::new(&robot);
+        let (got, want) = (
+            used.acceleration(x, &s, torque),
+            fresh.acceleration(x, &s, torque),
+        );
+        assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "state {k}");
+        assert_eq!(used.kinetic_energy(x), fresh.kinetic_energy(x), "state {k}");
+    }
+}
