@@ -5,11 +5,15 @@
 //! design change, so the figures it tunes by are the robot's (thesis eq. 4.9–4.11), not only
 //! the spectrum's.
 
+use std::sync::Arc;
+
 use serde::{Deserialize, Serialize};
 
 use crate::limits::{FieldError, OutOfRange};
 use crate::progress::Progress;
-use crate::shaping::{self, DesignRequest, DesignResult, Designer, Output, ShapingError, Solver};
+use crate::shaping::{
+    self, DesignRequest, DesignResult, Designer, Output, Recent, ShapingError, Solver,
+};
 use crate::table::{Table, TableError, Tabular};
 
 use super::error::RobotError;
@@ -85,6 +89,38 @@ pub struct SimulatedDesign {
     pub result: SimulationResult,
     /// Empty when nothing applies.
     pub warnings: Vec<Warning>,
+    /// `true` when the simulation is the one a recent request of the same design and
+    /// sections ran ([`SimulationCache`]; its `integrator.time_ms` is that run's): the page
+    /// asks for a step's figures, then for the same simulation's series.
+    pub cached: bool,
+}
+
+/// What the simulation of a design depends on: the design (its own sampling rate aside: the
+/// move is sampled at the controller's) and the three sections.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+struct SimulationKey {
+    design: DesignRequest,
+    robot: RobotParams,
+    controller: ControllerParams,
+    simulation: SimulationParams,
+}
+
+/// Simulations of designs kept whole, at most this many samples each (the largest
+/// `output.points`: a chart's series, not a long record's).
+pub const SIMULATION_CACHE_MAX_SAMPLES: usize = 20_001;
+
+/// The `capacity` most recently used whole simulations of designs (each at most
+/// [`SIMULATION_CACHE_MAX_SAMPLES`] samples, ≈ 2 MB), which [`design_simulated`] looks up
+/// before it simulates: a request that asks again for the same design on the same robot,
+/// controller and simulation settings — other series, other points — simulates nothing.
+#[derive(Debug)]
+pub struct SimulationCache(Recent<SimulationKey, Arc<SimulationResult>>);
+
+impl SimulationCache {
+    /// Room for `capacity` simulations (at least one).
+    pub fn new(capacity: usize) -> Self {
+        SimulationCache(Recent::with_hasher(capacity, Default::default()))
+    }
 }
 
 impl DesignSimulation {
@@ -146,32 +182,54 @@ fn renamed(e: FieldError) -> FieldError {
 }
 
 /// Design `design` (by `designer`), as `output` asks, and simulate the move of the same
-/// solve, sampled at the controller's rate, under `sim`: the answer of `POST /api/design`
-/// with `output.simulation`. Its metrics are those `POST /api/simulate` gives the same
-/// design request at the controller's sample rate.
+/// solve, sampled at the controller's rate, under `sim` (or take that simulation from
+/// `simulations`, where a recent request ran it): the answer of `POST /api/design` with
+/// `output.simulation`. Its metrics are those `POST /api/simulate` gives the same design
+/// request at the controller's sample rate.
 pub fn design_simulated(
     designer: &dyn Designer,
+    simulations: &SimulationCache,
     design: &DesignRequest,
     output: &Output,
     sim: &DesignSimulation,
     progress: &Progress,
 ) -> Result<(DesignResult, SimulatedDesign), RobotError> {
     sim.check(design)?;
-    let (result, trajectory) = shaping::design_and_trajectory(
-        designer,
-        design,
-        output,
-        sim.controller.sample_rate,
-        progress,
-    )?;
-    let whole = super::simulate::simulate_trajectory_with(
-        &trajectory,
-        &sim.robot,
-        &sim.controller,
-        &sim.simulation,
-        progress,
-    )
-    .map_err(at_route)?;
+    let key = SimulationKey {
+        design: DesignRequest {
+            sample_rate: 0.0,
+            ..design.clone()
+        },
+        robot: sim.robot.clone(),
+        controller: sim.controller.clone(),
+        simulation: sim.simulation.clone(),
+    };
+    let (result, whole, cached) = match simulations.0.get(&key) {
+        Some(whole) => (designer.design(design, output, progress)?, whole, true),
+        None => {
+            let (result, trajectory) = shaping::design_and_trajectory(
+                designer,
+                design,
+                output,
+                sim.controller.sample_rate,
+                progress,
+            )?;
+            let whole = Arc::new(
+                super::simulate::simulate_trajectory_with(
+                    &trajectory,
+                    &sim.robot,
+                    &sim.controller,
+                    &sim.simulation,
+                    progress,
+                )
+                .map_err(at_route)?,
+            );
+            if whole.series.t.len() <= SIMULATION_CACHE_MAX_SAMPLES {
+                simulations.0.put(key, Arc::clone(&whole));
+            }
+            (result, whole, false)
+        }
+    };
     let t_sim = whole.series.t.last().copied().unwrap_or(whole.command_end);
     let shaped = whole.shaped(&sim.request(design).output);
     let warnings = warnings(design, &result, &shaped.metrics, t_sim, &sim.robot);
@@ -180,6 +238,7 @@ pub fn design_simulated(
         SimulatedDesign {
             result: shaped,
             warnings,
+            cached,
         },
     ))
 }

@@ -30,8 +30,9 @@ mod simulate;
 mod trajectory;
 
 pub use design_simulation::{
-    DesignAnswer, DesignSimulation, PEAK_OVER_BANG_BANG_WARNING, SimulatedDesign, Warning,
-    WarningKind, design_answer, design_simulated, warnings,
+    DesignAnswer, DesignSimulation, PEAK_OVER_BANG_BANG_WARNING, SIMULATION_CACHE_MAX_SAMPLES,
+    SimulatedDesign, SimulationCache, Warning, WarningKind, design_answer, design_simulated,
+    warnings,
 };
 pub use error::RobotError;
 pub use metrics::{AccelerationSignal, Metrics, end_effector_acceleration, end_effector_position};

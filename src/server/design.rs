@@ -104,6 +104,7 @@ async fn design(
         .budget
         .check_design_simulation(&sim.controller, &sim.simulation)?;
     let designs = Arc::clone(&state.designs);
+    let simulations = Arc::clone(&state.simulations);
     // A simulation takes tens of milliseconds: the heavy lane, so closed forms and
     // comparators never wait behind it.
     state
@@ -117,7 +118,7 @@ async fn design(
                 progress,
             )?;
             let (design, simulation) =
-                robot::design_simulated(&*designs, &req, &output, &sim, progress)?;
+                robot::design_simulated(&*designs, &simulations, &req, &output, &sim, progress)?;
             respond(
                 DesignAnswer {
                     design,

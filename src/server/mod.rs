@@ -38,6 +38,7 @@ use tracing::Level;
 
 use crate::budget::Budget;
 use crate::progress::Progress;
+use crate::robot::SimulationCache;
 use crate::shaping::DesignCache;
 
 pub mod body;
@@ -111,6 +112,9 @@ pub enum Lane {
 
 /// Designs the server's cache holds.
 const DESIGN_CACHE_CAPACITY: usize = 64;
+/// Simulations of designs the server's cache holds (each at most
+/// [`crate::robot::SIMULATION_CACHE_MAX_SAMPLES`] samples, ≈ 2 MB).
+const SIMULATION_CACHE_CAPACITY: usize = 8;
 
 /// The shared state of every handler. Cheap to clone.
 #[derive(Debug, Clone)]
@@ -123,6 +127,9 @@ pub struct AppState {
     bound: Arc<OnceLock<SocketAddr>>,
     /// Recent designs: the page's design, spectrum and sensitivity of one step share a solve.
     pub designs: Arc<DesignCache>,
+    /// Recent simulations of designs: the page's robot figures of a step, then the series of
+    /// the same simulation for its charts.
+    pub simulations: Arc<SimulationCache>,
     /// Request body bytes received and not yet answered, over all connections ([`body`]).
     body_memory: Arc<body::BodyMemory>,
     /// `true` once a shutdown signal arrived; the accept loop waits on it.
@@ -167,6 +174,7 @@ impl AppState {
             running: Arc::new(AtomicUsize::new(0)),
             bound: Arc::new(OnceLock::new()),
             designs: Arc::new(DesignCache::new(DESIGN_CACHE_CAPACITY)),
+            simulations: Arc::new(SimulationCache::new(SIMULATION_CACHE_CAPACITY)),
             body_memory: Arc::default(),
             config: Arc::new(config),
             shutting_down: Arc::new(tokio::sync::watch::Sender::new(false)),

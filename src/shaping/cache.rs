@@ -4,9 +4,11 @@
 //! fixed point's designs are looked up too. A hit is marked `solver.cached = true`, and its
 //! `solver.time_ms` is the time of the look-up, not of the solve that filled the entry.
 //!
-//! The entries are the least recently used (`lru`), keyed by a 64-bit hash of the request's
-//! JSON (std's `DefaultHasher` unless told); a hit is taken only if the stored request equals
-//! the asked one, so a collision of two hashes costs a solve, never a wrong design.
+//! The entries are the least recently used ([`Recent`], on `lru`), keyed by a 64-bit hash of
+//! the request's JSON (std's `DefaultHasher` unless told); a hit is taken only if the stored
+//! request equals the asked one, so a collision of two hashes costs a solve, never a wrong
+//! design. The robot's simulations of designs are kept the same way
+//! (`robot::SimulationCache`).
 
 use std::hash::{BuildHasher, BuildHasherDefault, DefaultHasher};
 use std::num::NonZeroUsize;
@@ -14,6 +16,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use lru::LruCache;
+use serde::Serialize;
 
 use super::design::Solved;
 use super::designer::{Designer, Solver};
@@ -21,14 +24,57 @@ use super::{DesignRequest, ShapingError};
 use crate::limits::Valid;
 use crate::progress::Progress;
 
+/// The `capacity` most recently used values, each under its key, looked up by `S`'s 64-bit
+/// hash of the key's JSON: a hit only where the stored key equals the asked one.
+#[derive(Debug)]
+pub struct Recent<K, V, S = BuildHasherDefault<DefaultHasher>> {
+    hasher: S,
+    entries: Mutex<LruCache<u64, (K, V)>>,
+}
+
+impl<K: Serialize + PartialEq, V: Clone, S: BuildHasher> Recent<K, V, S> {
+    /// Room for `capacity` values (at least one), keys hashed by `hasher`.
+    pub fn with_hasher(capacity: usize, hasher: S) -> Self {
+        let capacity = NonZeroUsize::new(capacity).unwrap_or(NonZeroUsize::MIN);
+        Recent {
+            hasher,
+            entries: Mutex::new(LruCache::new(capacity)),
+        }
+    }
+
+    /// The value stored under `key`, now the most recently used.
+    pub fn get(&self, key: &K) -> Option<V> {
+        let hash = self.hash(key);
+        self.lock()
+            .get(&hash)
+            .filter(|(stored, _)| stored == key)
+            .map(|(_, v)| v.clone())
+    }
+
+    /// Stores `value` under `key`, dropping the least recently used value if full.
+    pub fn put(&self, key: K, value: V) {
+        let hash = self.hash(&key);
+        self.lock().put(hash, (key, value));
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, LruCache<u64, (K, V)>> {
+        self.entries.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// `hasher`'s 64-bit hash of the key's JSON text (its fields in declaration order).
+    fn hash(&self, key: &K) -> u64 {
+        let text = serde_json::to_string(key).expect("a cache key serialises");
+        self.hasher.hash_one(&text)
+    }
+}
+
 /// The `capacity` most recently used designs of the designer it wraps (the plain [`Solver`]
 /// unless told), keyed by `S`'s hash of their request without the sampling rate (which changes
 /// no solve).
 #[derive(Debug)]
 pub struct DesignCache<D = Solver, S = BuildHasherDefault<DefaultHasher>> {
     inner: D,
-    hasher: S,
-    entries: Mutex<LruCache<u64, (DesignRequest, Solved)>>,
+    entries: Recent<DesignRequest, Solved, S>,
 }
 
 impl DesignCache {
@@ -49,11 +95,9 @@ impl<D: Designer, S: BuildHasher> DesignCache<D, S> {
     /// A cache of `capacity` designs (at least one) of `inner`, each keyed by `hasher`'s
     /// 64-bit hash of its request's JSON.
     pub fn with_hasher(inner: D, capacity: usize, hasher: S) -> Self {
-        let capacity = NonZeroUsize::new(capacity).unwrap_or(NonZeroUsize::MIN);
         DesignCache {
             inner,
-            hasher,
-            entries: Mutex::new(LruCache::new(capacity)),
+            entries: Recent::with_hasher(capacity, hasher),
         }
     }
 
@@ -74,30 +118,13 @@ impl<D: Designer, S: BuildHasher + Sync> Designer for DesignCache<D, S> {
         let start = Instant::now();
         let mut key_req = (*req).clone();
         key_req.sample_rate = 0.0;
-        let key = key_of(&self.hasher, &key_req);
-        let hit = self
-            .entries
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .get(&key)
-            .filter(|(stored, _)| *stored == key_req)
-            .map(|(_, s)| s.clone());
-        if let Some(mut hit) = hit {
+        if let Some(mut hit) = self.entries.get(&key_req) {
             hit.report.cached = true;
             hit.report.time_ms = start.elapsed().as_secs_f64() * 1e3;
             return Ok(hit);
         }
         let solved = self.inner.solve(req, progress)?;
-        self.entries
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .put(key, (key_req, solved.clone()));
+        self.entries.put(key_req, solved.clone());
         Ok(solved)
     }
-}
-
-/// `hasher`'s 64-bit hash of a request's JSON text (its fields in declaration order).
-fn key_of(hasher: &impl BuildHasher, req: &DesignRequest) -> u64 {
-    let text = serde_json::to_string(req).expect("a design request serialises");
-    hasher.hash_one(&text)
 }

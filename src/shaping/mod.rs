@@ -24,7 +24,7 @@ mod spectrum;
 mod sweep;
 mod trajectory;
 
-pub use cache::DesignCache;
+pub use cache::{DesignCache, Recent};
 pub use command::{Shape, VersineSegment};
 pub(crate) use design::normalised_given;
 pub use design::{MAX_IMPULSES, Solved, shaper};

@@ -2,9 +2,9 @@
 // redrawn on every change of a design field (live while ρ moves) from ONE request per step —
 // POST /api/design with an `output` asking for the profile at the points a chart draws, no
 // trajectory (unless the chart shows the motor acceleration), and the design's spectrum (the
-// series the chart draws that change with ρ) — then, once the step is drawn, the design's
-// sensitivity (sensitivity.js) and its robot (robot_live.js) as latest-wins follow-ups, and
-// the comparators.
+// series the chart draws that change with ρ) — then, once the step is drawn, its robot
+// (robot_live.js) and the design's sensitivity (sensitivity.js) as latest-wins follow-ups,
+// and the comparators.
 
 import * as adapt from "./adapt.js";
 import { refreshComparators, updateCompareCurrent } from "./comparison.js";
@@ -115,14 +115,15 @@ const designChannel = channel(
     // once both canvases hold the step, and the other panels follow in the same frame.
     queueMicrotask(() => {
       stepDrawn({ seq, rho: s.rho, roundTrip: ms, solveMs: cur.solver?.time_ms ?? null, phases });
+      // the robot's simulation first: its figures wait for it, the panels below for nothing
+      if (s.robot_live) followRobot(s, seq);
       showNumbers(cur);
       showTroughs(sp);
       updateCompareCurrent(cur, s);
       stale.drawn("design", s);
       stale.drawn("spectrum", s);
-      followSensitivity(s);
-      if (s.robot_live) followRobot(s, seq);
       if (designValid(state)) setStatus(`design ${fmt(cur.solver?.time_ms, 3)} ms · round trip ${fmt(ms, 3)} ms`);
+      followSensitivity(s);
       // the panels that do not draw the step hear of it now, in the frame that draws it
       flushDeferred();
       phases.panels = performance.now();

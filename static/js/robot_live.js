@@ -1,10 +1,11 @@
-// The robot in the slider loop: after each design step is drawn, a second, latest-wins
-// request — POST /api/design with `output.simulation` (docs/api.md, *A design with its
-// simulation*) — simulates the same design on the default robot, and the numbers panel's
-// robot figures (a_rv, Δxy, t_s), its warnings and the simulation charts follow. The bang-
-// bang's simulation does not change with ρ and is asked once per move. These results are
-// thinned for the charts (SERIES_POINTS samples): Simulate still runs the 2 kHz job whose
-// table the downloads carry.
+// The robot in the slider loop: as each design step arrives, a second, latest-wins request —
+// POST /api/design with `output.simulation` (docs/api.md, *A design with its simulation*) —
+// simulates the same design on the default robot and brings the numbers panel's robot
+// figures (a_rv, Δxy, t_s) and its warnings, without the series: a third asks for the same
+// simulation's series, which the server keeps (`simulation.cached`), and the simulation
+// charts follow once the page is idle. The bang-bang's simulation does not change with ρ and
+// is asked once per move, series and all. The series are thinned for the charts
+// (SERIES_POINTS samples): Simulate still runs the 2 kHz job whose table the downloads carry.
 
 import * as adapt from "./adapt.js";
 import { setText } from "./dom.js";
@@ -27,23 +28,29 @@ const SERIES = [
   "end_effector_acceleration",
   "end_effector_acceleration_exact",
 ];
+/** The figures' request: the metrics, and of the series only t's two ends (T_sim). */
+const FIGURES = { series: ["t"], points: 2 };
 /** After this long without the robot's answer, its figures are marked as updating. */
 const UPDATING_AFTER_MS = 300;
 
-/** The `output` of a robot request: no profile to speak of, the simulation's series. */
-export const robotOutput = () => ({
+/** The `output` of a robot request: no profile to speak of, the simulation's `series` at `points`. */
+export const robotOutput = ({ series, points } = { series: SERIES, points: SERIES_POINTS }) => ({
   profile_points: 2,
   trajectory: false,
-  simulation: { robot: server.robot, controller: server.controller, simulation: server.simulation, series: SERIES, points: SERIES_POINTS },
+  simulation: { robot: server.robot, controller: server.controller, simulation: server.simulation, series, points },
 });
 
 let afterSim = () => {};
 let timer = null;
 
-/** The live result of `answer` (a design answer with its simulation) for method `m`. */
-function adapted(answer, s, m) {
+/**
+ * The live result of `answer` (a design answer with its simulation) for method `m`;
+ * `figuresOnly`: its metrics without the charts' series (simulation.js draws none of it).
+ */
+function adapted(answer, s, m, figuresOnly = false) {
   const a = adapt.simulation(answer.simulation);
   a.live = true;
+  a.figuresOnly = figuresOnly;
   a.method = m;
   a.state = s;
   a.warnings = answer.simulation.warnings;
@@ -65,31 +72,51 @@ const robotChannel = channel(
   async ({ s }, signal) => {
     const bbUnavailable = comparatorUnavailable(s, "bang_bang");
     const [cur, bb] = await Promise.all([
-      designCached(liveReq(s, s.method), robotOutput(), signal),
+      designCached(liveReq(s, s.method), robotOutput(figuresOnly(s) ? FIGURES : undefined), signal),
       s.method === "bang_bang" || bbUnavailable ? null : designCached(liveReq(s, "bang_bang"), robotOutput(), signal),
     ]);
     return { cur, bb };
   },
   ({ cur, bb }, { s, seq }) => {
     clearTimeout(timer);
-    liveSims.set(keyOf(fullReq(s, s.method)), adapted(cur, s, s.method));
+    const key = keyOf(fullReq(s, s.method));
+    // a live result with its series, of an earlier step of the same design, stays
+    if (!liveSims.get(key)?.series.motor_torque) liveSims.set(key, adapted(cur, s, s.method, figuresOnly(s)));
     if (bb) liveSims.set(keyOf(fullReq(s, "bang_bang")), adapted(bb, s, "bang_bang"));
     while (liveSims.size > 64) liveSims.delete(liveSims.keys().next().value);
-    // the figures now, the charts once the page is idle (simulation.js `afterSim`)
+    // the figures now; the series of the same simulation next, for the charts
     afterSim({ chartsWhenIdle: true });
+    if (liveSims.get(key).figuresOnly) seriesChannel.push({ s });
     showWarnings(s);
     $("robot-figures").removeAttribute("data-stale");
     robotShown({ seq, rho: s.rho, solveMs: cur.solver?.time_ms ?? null, simMs: cur.simulation.integrator.time_ms });
   },
-  (e, { s }) => {
-    clearTimeout(timer);
-    const el = $("robot-warnings");
-    el.replaceChildren(`The robot's simulation failed: ${e.message}`);
-    el.dataset.failed = keyOf(fullReq(s, s.method));
-    el.hidden = false;
-    $("robot-figures").dataset.stale = `not current: ${e.message}`;
-  },
+  (e, { s }) => failed(e, s),
 );
+
+/** Whether the robot's first answer to state `s` is its figures only: the bang-bang, once a move, comes whole. */
+const figuresOnly = (s) => s.method !== "bang_bang";
+
+/** The series of a step's simulation (the server's cached run of the figures' request). */
+const seriesChannel = channel(
+  ({ s }, signal) => designCached(liveReq(s, s.method), robotOutput(), signal),
+  (cur, { s }) => {
+    liveSims.set(keyOf(fullReq(s, s.method)), adapted(cur, s, s.method));
+    // the charts once the page is idle (simulation.js `afterSim`)
+    afterSim({ chartsWhenIdle: true });
+  },
+  (e, { s }) => failed(e, s),
+);
+
+/** The robot's figures or series of state `s` failed: said beside the figures. */
+function failed(e, s) {
+  clearTimeout(timer);
+  const el = $("robot-warnings");
+  el.replaceChildren(`The robot's simulation failed: ${e.message}`);
+  el.dataset.failed = keyOf(fullReq(s, s.method));
+  el.hidden = false;
+  $("robot-figures").dataset.stale = `not current: ${e.message}`;
+}
 
 /** The warnings of the current design's live simulation, beside the numbers. */
 export function showWarnings(s = state) {

@@ -139,7 +139,8 @@ function drawSims(force) {
   const cur = simOf(keyOf(fullReq(state)));
   const found = simOf(keyOf(fullReq(state, "bang_bang")));
   const bb = found && found !== cur ? found : null;
-  if (!cur || !(force || cur !== simShown?.sim || bb !== simShown.bb)) return;
+  // a live result's figures come before its series (robot_live.js): the charts wait for them
+  if (!cur || cur.figuresOnly || !(force || cur !== simShown?.sim || bb !== simShown.bb)) return;
   plots.sim.draw({
     sim: cur,
     bangBang: bb,
@@ -203,7 +204,9 @@ export function afterSim({ force = false, chartsWhenIdle = false } = {}) {
   const note = $("sim-note");
   if (chartsWhenIdle) whenIdle(() => drawSims(force));
   else drawSims(force);
-  if (cur) {
+  if (cur?.figuresOnly) {
+    // the note follows the charts, which wait for the series
+  } else if (cur) {
     const ts = cur.metrics.settled === false ? settling(cur.metrics, cur.tEnd) : "dashed: command end + t_s";
     const bw = cur.metrics.bandwidth;
     const reads = bw ? `a_rv and t_s read the bold |a|, low-passed at ${bw} Hz; the thin grey one is unfiltered` : "a_rv and t_s read the bold |a|";

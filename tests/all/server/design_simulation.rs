@@ -141,6 +141,96 @@ async fn the_series_asked_are_the_jobs_series_thinned() {
     assert_eq!(s["t"].as_array().unwrap().len(), 500);
 }
 
+/// The page asks for a step's robot figures, then for the same simulation's series: the
+/// second answer is the server's kept run (`cached`), metrics and `integrator` the first's,
+/// its series what a server that never ran it gives. Another robot, other simulation
+/// settings or another design simulate afresh, and a run longer than the kept size is never
+/// kept.
+#[tokio::test]
+async fn a_repeated_design_simulation_is_the_servers_kept_run() {
+    let (fresh_app, _) = app();
+    let (app, _) = app();
+    let mut d = design("l1");
+    d["rho"] = json!(0.7);
+    let figures = json!({ "series": ["t"], "points": 2 });
+    let charts =
+        json!({ "series": ["t", "motor_torque", "end_effector_acceleration"], "points": 300 });
+    let first = post(
+        &app,
+        "/api/design",
+        &with_simulation(d.clone(), figures.clone()),
+    )
+    .await;
+    assert_eq!(first.status, StatusCode::OK, "{}", first.text());
+    let first = first.json();
+    assert_eq!(first["simulation"]["cached"], false);
+    let again = post(
+        &app,
+        "/api/design",
+        &with_simulation(d.clone(), charts.clone()),
+    )
+    .await
+    .json();
+    assert_eq!(again["simulation"]["cached"], true);
+    for k in ["metrics", "integrator", "command_end", "warnings"] {
+        assert_eq!(again["simulation"][k], first["simulation"][k], "{k}");
+    }
+    let fresh = post(
+        &fresh_app,
+        "/api/design",
+        &with_simulation(d.clone(), charts.clone()),
+    )
+    .await
+    .json();
+    assert_eq!(fresh["simulation"]["cached"], false);
+    assert_eq!(again["simulation"]["series"], fresh["simulation"]["series"]);
+    assert_eq!(
+        again["simulation"]["metrics"],
+        fresh["simulation"]["metrics"]
+    );
+    assert_eq!(
+        again["simulation"]["series"]["t"].as_array().unwrap().len(),
+        300
+    );
+    // What the simulation depends on, each changed alone: simulated again.
+    let mut other_design = d.clone();
+    other_design["rho"] = json!(0.71);
+    let changed = [
+        (other_design, figures.clone()),
+        (
+            d.clone(),
+            json!({ "series": ["t"], "points": 2, "robot": { "k5": 3.1 } }),
+        ),
+        (
+            d.clone(),
+            json!({ "series": ["t"], "points": 2, "controller": { "kp": [2000.0, 2000.0] } }),
+        ),
+        (
+            d.clone(),
+            json!({ "series": ["t"], "points": 2, "simulation": { "duration": 5.0 } }),
+        ),
+    ];
+    for (i, (design, sim)) in changed.into_iter().enumerate() {
+        let r = post(&app, "/api/design", &with_simulation(design, sim)).await;
+        assert_eq!(r.status, StatusCode::OK, "change {i}: {}", r.text());
+        assert_eq!(r.json()["simulation"]["cached"], false, "change {i}");
+    }
+    // 8 s at every control sample: 16001 samples are kept, 24001 (12 s) are not.
+    for (duration, kept) in [(8.0, true), (12.0, false)] {
+        let sim = json!({ "series": ["t"], "points": 2, "simulation": { "duration": duration, "decimation": 1 } });
+        post(
+            &app,
+            "/api/design",
+            &with_simulation(d.clone(), sim.clone()),
+        )
+        .await;
+        let r = post(&app, "/api/design", &with_simulation(d.clone(), sim))
+            .await
+            .json();
+        assert_eq!(r["simulation"]["cached"], kept, "{duration} s");
+    }
+}
+
 #[tokio::test]
 async fn bad_simulation_input_names_its_field() {
     let (app, _) = app();
