@@ -1,7 +1,9 @@
 //! The OpenAPI document: its routes are the router's, every operation is exercised, and every
 //! real answer (status, media type, body) is one the document states for that operation.
 
-use std::collections::BTreeSet;
+use std::cell::RefCell;
+use std::collections::{BTreeSet, HashMap};
+use std::rc::Rc;
 use std::time::Duration;
 
 use axum::body::Body;
@@ -12,13 +14,19 @@ use crate::server::common::*;
 
 struct Doc {
     doc: Value,
+    /// Each schema's validator by the schema's text: compiling one resolves the whole
+    /// document's components, the same work for every answer checked against that schema.
+    validators: RefCell<HashMap<String, Rc<jsonschema::Validator>>>,
 }
 
 impl Doc {
     async fn load(app: &axum::Router) -> Self {
         let r = get(app, "/api/openapi.json").await;
         assert_eq!(r.status, StatusCode::OK);
-        Doc { doc: r.json() }
+        Doc {
+            doc: r.json(),
+            validators: RefCell::default(),
+        }
     }
 
     /// Every operation of the document, as (method, path template).
@@ -34,13 +42,21 @@ impl Doc {
         out
     }
 
-    fn validator(&self, schema: &Value) -> jsonschema::Validator {
+    fn validator(&self, schema: &Value) -> Rc<jsonschema::Validator> {
+        let key = schema.to_string();
+        if let Some(v) = self.validators.borrow().get(&key) {
+            return Rc::clone(v);
+        }
         let root = json!({
             "$schema": "https://json-schema.org/draft/2020-12/schema",
             "allOf": [schema],
             "components": self.doc["components"],
         });
-        jsonschema::validator_for(&root).unwrap_or_else(|e| panic!("schema {schema}: {e}"))
+        let v = Rc::new(
+            jsonschema::validator_for(&root).unwrap_or_else(|e| panic!("schema {schema}: {e}")),
+        );
+        self.validators.borrow_mut().insert(key, Rc::clone(&v));
+        v
     }
 
     fn errors(&self, schema: &Value, instance: &Value) -> Vec<String> {
