@@ -92,12 +92,13 @@ pub struct SimulatedDesign {
     /// `true` when the simulation is the one a recent request of the same design and
     /// sections ran ([`SimulationCache`]; its `integrator.time_ms` is that run's): the page
     /// asks for a step's figures, then for the same simulation's series.
+    #[serde(default)]
     pub cached: bool,
 }
 
 /// What the simulation of a design depends on: the design (its own sampling rate aside: the
 /// move is sampled at the controller's) and the three sections.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, PartialEq, Serialize)]
 struct SimulationKey {
     design: DesignRequest,
     robot: RobotParams,
@@ -107,7 +108,7 @@ struct SimulationKey {
 
 /// Simulations of designs kept whole, at most this many samples each (the largest
 /// `output.points`: a chart's series, not a long record's).
-pub const SIMULATION_CACHE_MAX_SAMPLES: usize = 20_001;
+pub const SIMULATION_CACHE_MAX_SAMPLES: usize = super::limits::OUTPUT_POINTS.max as usize;
 
 /// The `capacity` most recently used whole simulations of designs (each at most
 /// [`SIMULATION_CACHE_MAX_SAMPLES`] samples, ≈ 2 MB), which [`design_simulated`] looks up

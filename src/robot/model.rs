@@ -86,10 +86,10 @@ pub struct Plant {
     r: f64,
     friction: Friction,
     v_s: f64,
-    /// The last θ2 whose sine and cosine were computed, and them: an RK4 step evaluates the
-    /// forces at its start state up to three times (the breakaway check, the sample, k1), and
-    /// the stop's M at the state the next step starts from, so each distinct θ2 is computed
-    /// once (the same bits give the same values).
+    /// The last θ2 whose sine and cosine were computed, and them: the forces are evaluated at
+    /// an RK4 step's start state by the breakaway check and by k1 (at a control sample, by the
+    /// sample's θ̈, which is the first step's k1), and the stop's M at the state the next step
+    /// starts from, so each distinct θ2 is computed once (the same bits give the same values).
     trig: Cell<[f64; 3]>,
 }
 

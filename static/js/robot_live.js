@@ -1,4 +1,4 @@
-// The robot in the slider loop: as each design step arrives, a second, latest-wins request —
+// The robot in the slider loop: once each design step is drawn, a second, latest-wins request —
 // POST /api/design with `output.simulation` (docs/api.md, *A design with its simulation*) —
 // simulates the same design on the default robot and brings the numbers panel's robot
 // figures (a_rv, Δxy, t_s) and its warnings, without the series: a third asks for the same
@@ -81,18 +81,26 @@ const robotChannel = channel(
     clearTimeout(timer);
     const key = keyOf(fullReq(s, s.method));
     // a live result with its series, of an earlier step of the same design, stays
-    if (!liveSims.get(key)?.series.motor_torque) liveSims.set(key, adapted(cur, s, s.method, figuresOnly(s)));
-    if (bb) liveSims.set(keyOf(fullReq(s, "bang_bang")), adapted(bb, s, "bang_bang"));
-    while (liveSims.size > 64) liveSims.delete(liveSims.keys().next().value);
+    const had = liveSims.get(key);
+    const live = had && !had.figuresOnly ? had : adapted(cur, s, s.method, figuresOnly(s));
+    if (bb) remember(keyOf(fullReq(s, "bang_bang")), adapted(bb, s, "bang_bang"));
+    remember(key, live);
     // the figures now; the series of the same simulation next, for the charts
     afterSim({ chartsWhenIdle: true });
-    if (liveSims.get(key).figuresOnly) seriesChannel.push({ s });
+    if (live.figuresOnly) seriesChannel.push({ s });
     showWarnings(s);
     $("robot-figures").removeAttribute("data-stale");
     robotShown({ seq, rho: s.rho, solveMs: cur.solver?.time_ms ?? null, simMs: cur.simulation.integrator.time_ms });
   },
   (e, { s }) => failed(e, s),
 );
+
+/** Keeps the live result `a` under `key` as the newest, the oldest beyond 64 dropped. */
+function remember(key, a) {
+  liveSims.delete(key);
+  liveSims.set(key, a);
+  while (liveSims.size > 64) liveSims.delete(liveSims.keys().next().value);
+}
 
 /** Whether the robot's first answer to state `s` is its figures only: the bang-bang, once a move, comes whole. */
 const figuresOnly = (s) => s.method !== "bang_bang";
@@ -101,14 +109,20 @@ const figuresOnly = (s) => s.method !== "bang_bang";
 const seriesChannel = channel(
   ({ s }, signal) => designCached(liveReq(s, s.method), robotOutput(), signal),
   (cur, { s }) => {
-    liveSims.set(keyOf(fullReq(s, s.method)), adapted(cur, s, s.method));
+    remember(keyOf(fullReq(s, s.method)), adapted(cur, s, s.method));
     // the charts once the page is idle (simulation.js `afterSim`)
     afterSim({ chartsWhenIdle: true });
   },
-  (e, { s }) => failed(e, s),
+  (e, { s }) => {
+    // the figures are shown and right; the charts, of another result, say so
+    if (keyOf(fullReq(s, s.method)) !== keyOf(fullReq(state, state.method))) return;
+    const note = $("sim-note");
+    setText(note, `the charts are not of the current design: its series did not come (${e.message})`);
+    note.classList.add("stale");
+  },
 );
 
-/** The robot's figures or series of state `s` failed: said beside the figures. */
+/** The robot's figures of state `s` failed: said beside the figures. */
 function failed(e, s) {
   clearTimeout(timer);
   const el = $("robot-warnings");

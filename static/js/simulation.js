@@ -204,9 +204,9 @@ export function afterSim({ force = false, chartsWhenIdle = false } = {}) {
   const note = $("sim-note");
   if (chartsWhenIdle) whenIdle(() => drawSims(force));
   else drawSims(force);
-  if (cur?.figuresOnly) {
-    // the note follows the charts, which wait for the series
-  } else if (cur) {
+  if (cur?.figuresOnly && state.robot_live) {
+    // the note follows the charts, which wait for the series (robot_live.js)
+  } else if (cur && !cur.figuresOnly) {
     const ts = cur.metrics.settled === false ? settling(cur.metrics, cur.tEnd) : "dashed: command end + t_s";
     const bw = cur.metrics.bandwidth;
     const reads = bw ? `a_rv and t_s read the bold |a|, low-passed at ${bw} Hz; the thin grey one is unfiltered` : "a_rv and t_s read the bold |a|";
