@@ -147,6 +147,10 @@ pub fn finish(doc: &mut Value) -> Vec<String> {
     misses.extend(robustness_relations(schemas).err());
     misses.extend(one_of_rules(schemas).err());
     misses.extend(sweep_rules(schemas).err());
+    misses.extend(robot_rules(schemas).err());
+    misses.extend(modal_rules(schemas).err());
+    misses.extend(sensitivity_rules(schemas).err());
+    misses.extend(distinct_series(schemas).err());
     misses.extend(record_examples(schemas).err());
     // Last: the routes' bodies copy requests with their limits applied.
     misses.extend(design_route_request(doc).err());
@@ -257,6 +261,16 @@ fn design_route_request(doc: &mut Value) -> Result<(), String> {
     });
     let mut route = place(schemas, &["DesignRequest"])?.clone();
     route["properties"]["output"] = json!({ "$ref": "#/components/schemas/Output" });
+    // A design simulated on the robot moves its two joints.
+    route["allOf"]
+        .as_array_mut()
+        .ok_or("DesignRequest's allOf is not a list")?
+        .push(json!({
+            "if": { "required": ["output"], "properties": { "output": {
+                "required": ["simulation"], "properties": { "simulation": given() },
+            } } },
+            "then": { "properties": { "displacement": { "minItems": 2, "maxItems": 2 } } },
+        }));
     route["description"] = json!(
         "A design request, and optionally `output`: what the JSON answer carries (a CSV is always the whole table)"
     );
@@ -418,6 +432,12 @@ fn absent() -> Value {
     json!({ "type": "null" })
 }
 
+/// Modes `"robot"`, as a condition: the value itself, not a `$ref` to `ModesSource`
+/// (schemathesis cannot negate a reference in its canonical form).
+fn robot_modes() -> Value {
+    json!({ "const": crate::shaping::ModesSource::Robot.name() })
+}
+
 /// A member present and not null.
 fn given() -> Value {
     json!({ "not": { "type": "null" } })
@@ -449,131 +469,106 @@ fn method_in(methods: &[Method]) -> Value {
     json!({ "properties": { "method": { "enum": names } } })
 }
 
-/// The design request's rules between fields, as `if`/`then` clauses of its `allOf`
-/// (`DesignRequest::validate` and the shaper's design in `shaping::design`):
-/// - `max_scale` and `max_window_magnitude` only with `constrained_l2` or `l1`;
-/// - `coefficients` with `given` and only with it; `l1` takes ρ ≤ `L1_RHO_MAX`;
-/// - per-segment mode lists only for versine fits (and `given`), one per segment;
-/// - grid_points ≥ 8 × harmonics, stated for each value of `harmonics` (a comparison of
-///   two bounded integers is a list of cases);
-/// - sample_rate × move_time ≤ `SAMPLES_MAX` and a shaper's move time longer than its
-///   duration: comparisons of real numbers, stated as steps the rule implies (sample_rate
-///   at least r: move_time at most `SAMPLES_MAX`/r; every mode at most ω: the move longer
-///   than the shaper's periods × 2π/ω), so the schema never refuses what the server takes
-///   and refuses most of what it does not; the exact rule is in the field's description;
-/// - a shaper's impulses, (impulses per mode)^modes, at most `MAX_IMPULSES`.
+/// The design request's rules between fields, in its `allOf` (`DesignRequest::validate` and
+/// the shaper's design in `shaping::design`), kept to a few cases so that a generator
+/// working from the schema's disjunctive form (schemathesis, via jsonschema_rs's canonical
+/// form, which gives up past about a hundred cases per object) can follow them:
+/// - one `oneOf` branch per `method`: `max_scale` and `max_window_magnitude` only with
+///   `constrained_l2` or `l1`; `coefficients` with `given` and only with it; `l1` at ρ ≤
+///   `L1_RHO_MAX`; per-segment mode lists only for versine fits (and `given`); a shaper's
+///   impulses, (impulses per mode)^modes, at most `MAX_IMPULSES`, and its move longer than
+///   it with the default modes (so `move_time` given where the default is too short);
+/// - `given`'s coefficients at least `harmonics` (the default's, when it is absent);
+/// - grid_points ≥ 8 × harmonics and sample_rate × move_time ≤ `SAMPLES_MAX` as a few steps
+///   the rule implies (harmonics at least h: grid_points at least 8h; sample_rate at least
+///   r: move_time at most `SAMPLES_MAX`/r), so the schema never refuses what the server
+///   takes; the exact rule is in the field's description;
+/// - modes `"robot"` read link 2's configuration: two joints.
 fn design_rules(schemas: &mut Value) -> Result<(), String> {
-    use crate::shaping::{MAX_IMPULSES, MethodKind, Shaper, defaults, limits::*};
-    let fits = [Method::ClosedForm, Method::ConstrainedL2, Method::L1];
-    let mut rules = vec![
-        json!({
-            "if": method_in(&[Method::ConstrainedL2, Method::L1]),
-            "else": { "properties": { "max_scale": absent(), "max_window_magnitude": absent() } },
-        }),
-        json!({
-            "if": method_in(&[Method::Given]),
-            "then": { "required": ["coefficients"], "properties": { "coefficients": given() } },
-            "else": { "properties": { "coefficients": absent() } },
-        }),
-        json!({
-            "if": method_in(&[Method::L1]),
-            "then": { "properties": { "rho": { "maximum": L1_RHO_MAX } } },
-        }),
-    ];
+    use crate::shaping::{MAX_IMPULSES, MethodKind, defaults, limits::*};
     let per_segment = json!({ "type": "array", "items": { "type": "array" } });
-    let mut versine_fits = method_in(&[fits[0], fits[1], fits[2], Method::Given]);
-    versine_fits["properties"]["basis"] = json!({ "const": Basis::Versine.name() });
-    rules.push(json!({
-        "if": versine_fits,
-        "else": { "properties": { "modes": { "not": per_segment } } },
-    }));
-    let default_segments = SEGMENTS.required_default() as u64;
-    for s in (SEGMENTS.min as u64..=SEGMENTS.max as u64).step_by(2) {
-        let mut given_as =
-            json!({ "required": ["segments"], "properties": { "segments": { "const": s } } });
-        if s == default_segments {
-            given_as = json!({ "anyOf": [given_as, { "not": { "required": ["segments"] } }] });
-        }
-        rules.push(json!({
-            "if": given_as,
-            "then": { "properties": { "modes": {
-                "if": per_segment, "then": { "minItems": s, "maxItems": s },
-            } } },
-        }));
-    }
-    let per_harmonic = GRID_POINTS_PER_HARMONIC as u64;
-    for h in HARMONICS.min as u64 + 1..=HARMONICS.max as u64 {
-        rules.push(json!({
-            "if": { "required": ["harmonics"], "properties": { "harmonics": { "minimum": h } } },
-            "then": { "properties": { "grid_points": { "minimum": per_harmonic * h } } },
-        }));
-    }
-    rules.push(json!({
-        "if": { "not": { "required": ["harmonics"] } },
-        "then": { "properties": { "grid_points": {
-            "minimum": per_harmonic * defaults::harmonics() as u64,
-        } } },
-    }));
-    let mut rate = SAMPLE_RATE.min;
-    while rate <= SAMPLE_RATE.max {
-        rules.push(json!({
-            "if": { "required": ["sample_rate"], "properties": { "sample_rate": { "minimum": rate } } },
-            "then": { "properties": { "move_time": { "maximum": SAMPLES_MAX / rate } } },
-        }));
-        rate *= 2.0;
-    }
-    rules.push(json!({
-        "if": { "not": { "required": ["sample_rate"] } },
-        "then": { "properties": { "move_time": {
-            "maximum": (SAMPLES_MAX / defaults::sample_rate()).min(MOVE_TIME.max),
-        } } },
-    }));
+    let mut branches = Vec::new();
     for &m in Method::ALL {
-        let MethodKind::Comparator(crate::shaping::Comparator::Shaper(s)) = m.kind() else {
-            continue;
-        };
-        let s: Shaper = s;
-        let per_mode = s.impulses() as f64;
-        let max_modes = (MAX_IMPULSES as f64).ln() / per_mode.ln();
-        // the server counts distinct modes: the count holds for a list without repeats
-        rules.push(json!({
-            "if": { "allOf": [method_in(&[m]), { "properties": { "modes": { "uniqueItems": true } } }] },
-            "then": { "properties": { "modes": { "maxItems": (max_modes + 1e-9).floor() as u64 } } },
-        }));
-        // The durations add up over the modes; ζ = 0 gives the shortest.
-        let period = |w: f64| s.periods() * std::f64::consts::TAU / w;
-        let default: f64 = defaults::mode_list().into_iter().map(period).sum();
-        rules.push(json!({
-            "if": { "allOf": [method_in(&[m]), { "not": { "required": ["modes"] } }] },
-            "then": { "properties": { "move_time": { "exclusiveMinimum": default } } },
-        }));
-        let mut w = 1e-3;
-        while w <= MODE.max {
-            for step in [1.0, 2.0, 5.0] {
-                let all_below = json!({
-                    "required": ["modes"],
-                    "properties": { "modes": {
-                        "type": "array", "items": { "type": "number", "maximum": w * step },
-                    } },
-                });
-                rules.push(json!({
-                    "if": { "allOf": [method_in(&[m]), all_below] },
-                    "then": { "properties": { "move_time": { "exclusiveMinimum": period(w * step) } } },
-                }));
-            }
-            w *= 10.0;
+        let mut props = json!({ "method": { "const": m.name() } });
+        let mut required = vec!["method"];
+        if !matches!(m, Method::ConstrainedL2 | Method::L1) {
+            props["max_scale"] = absent();
+            props["max_window_magnitude"] = absent();
         }
+        if m == Method::Given {
+            props["coefficients"] = given();
+            required.push("coefficients");
+        } else {
+            props["coefficients"] = absent();
+        }
+        if m == Method::L1 {
+            props["rho"] = json!({ "maximum": L1_RHO_MAX });
+        }
+        let mut branch = json!({ "required": required });
+        if m.is_fit() || m == Method::Given {
+            let versine = json!({ "required": ["basis"], "properties": { "basis": { "const": Basis::Versine.name() } } });
+            branch["anyOf"] =
+                json!([versine, { "properties": { "modes": { "not": per_segment } } }]);
+        } else {
+            props["modes"] = json!({ "not": per_segment });
+        }
+        if let MethodKind::Comparator(crate::shaping::Comparator::Shaper(s)) = m.kind() {
+            let per_mode = s.impulses() as f64;
+            let max_modes = ((MAX_IMPULSES as f64).ln() / per_mode.ln() + 1e-9).floor() as u64;
+            // The server counts distinct modes: the count holds for a list without repeats.
+            props["modes"]["if"] = json!({ "type": "array", "uniqueItems": true });
+            props["modes"]["then"] = json!({ "maxItems": max_modes });
+            // The durations add up over the default modes; ζ = 0 gives the shortest.
+            let shortest: f64 = defaults::mode_list()
+                .into_iter()
+                .map(|w| s.periods() * std::f64::consts::TAU / w)
+                .sum();
+            let mut longer =
+                json!({ "properties": { "move_time": { "exclusiveMinimum": shortest } } });
+            if shortest >= defaults::move_time() {
+                longer["required"] = json!(["move_time"]);
+            }
+            branch["anyOf"] = json!([{ "required": ["modes"] }, longer]);
+        }
+        if m == Method::Given {
+            // At least `harmonics` of them (exactly, or segments × harmonics for the versine).
+            branch["if"] = json!({ "not": { "required": ["harmonics"] } });
+            branch["then"] = json!({ "properties": { "coefficients": {
+                "minItems": defaults::harmonics(),
+            } } });
+        }
+        branch["properties"] = props;
+        branches.push(branch);
     }
+    let mut rules = vec![json!({ "oneOf": branches })];
+    let per_harmonic = GRID_POINTS_PER_HARMONIC as u64;
+    let default_harmonics = defaults::harmonics() as u64;
+    // At least the default (or absent): at least 8 × the default; then steps.
+    rules.push(json!({
+        "if": { "properties": { "harmonics": { "minimum": default_harmonics } } },
+        "then": { "properties": { "grid_points": { "minimum": per_harmonic * default_harmonics } } },
+    }));
+    let most = HARMONICS.max as u64;
+    rules.push(json!({
+        "if": { "required": ["harmonics"], "properties": { "harmonics": { "minimum": most } } },
+        "then": { "properties": { "grid_points": { "minimum": per_harmonic * most } } },
+    }));
+    // Past the default rate, where the cap first binds below MOVE_TIME.max.
+    let rate = 2.0 * defaults::sample_rate();
+    rules.push(json!({
+        "if": { "required": ["sample_rate"], "properties": { "sample_rate": { "minimum": rate } } },
+        "then": { "properties": { "move_time": { "maximum": SAMPLES_MAX / rate } } },
+    }));
     // Modes "robot" read link 2's configuration: two joints.
     rules.push(json!({
-        "if": { "required": ["modes"], "properties": { "modes": { "$ref": "#/components/schemas/ModesSource" } } },
+        "if": { "required": ["modes"], "properties": { "modes": robot_modes() } },
         "then": { "properties": { "displacement": { "minItems": 2, "maxItems": 2 } } },
     }));
     let request = place(schemas, &["DesignRequest"])?;
     request["allOf"] = json!(rules);
     let props = place(request, &["properties"])?;
     place(props, &["move_time"])?["description"] = json!(format!(
-        "{} (an impulse shaper's move longer than the shaper: its periods × 2π/ω_d summed over the modes)",
+        "{} (an impulse shaper's move longer than the shaper: its periods × 2π/ω_d summed over the modes, ω_d = ω √(1 − ζ²))",
         describe(&MOVE_TIME)
     ));
     Ok(())
@@ -611,7 +606,7 @@ fn one_of_rules(schemas: &mut Value) -> Result<(), String> {
         })
         .collect();
     place(schemas, &["ModalPlant"])?["allOf"] = json!(per_mode);
-    let listed = json!({ "modes": { "not": { "$ref": "#/components/schemas/ModesSource" } } });
+    let listed = json!({ "modes": { "not": robot_modes() } });
     let modal = place(
         schemas,
         &["ModalSimulationRequest", "properties", "design", "oneOf"],
@@ -646,14 +641,14 @@ fn one_of_rules(schemas: &mut Value) -> Result<(), String> {
     Ok(())
 }
 
-/// A sweep's rules: listed modes, distinct methods, and rho_min ≤ rho_max (exact where one
-/// is absent and the other is compared with its default; in steps of 1, 2, 5 per decade
-/// otherwise: rho_min at least x means rho_max at least x).
+/// A sweep's rules: listed modes, distinct methods, coefficients when it sweeps `given` (and
+/// only then), `simulate` for the least residual vibration, and
+/// rho_min ≤ rho_max (exact where one is absent and the other is compared with its
+/// default; at 1e-2 and 1e2 otherwise: rho_min at least x means rho_max at least x).
 fn sweep_rules(schemas: &mut Value) -> Result<(), String> {
-    use crate::study::{defaults, limits::*};
+    use crate::study::defaults;
     let sweep = place(schemas, &["SweepRequest"])?;
-    sweep["properties"]["design"]["properties"] =
-        json!({ "modes": { "not": { "$ref": "#/components/schemas/ModesSource" } } });
+    sweep["properties"]["design"]["properties"] = json!({ "modes": { "not": robot_modes() } });
     place(sweep, &["properties", "methods"])?["uniqueItems"] = json!(true);
     let mut rules = vec![
         json!({
@@ -665,16 +660,29 @@ fn sweep_rules(schemas: &mut Value) -> Result<(), String> {
             "then": { "properties": { "rho_max": { "minimum": defaults::rho_min() } } },
         }),
     ];
-    let mut x = 1e-9;
-    while x <= RHO_MAX_FIELD.max {
-        for step in [1.0, 2.0, 5.0] {
-            rules.push(json!({
-                "if": { "required": ["rho_min"], "properties": { "rho_min": { "minimum": x * step } } },
-                "then": { "properties": { "rho_max": { "minimum": x * step } } },
-            }));
-        }
-        x *= 10.0;
+    // Two steps about the defaults: the generator's case budget (see `design_rules`).
+    for x in [1e-2, 1e2] {
+        rules.push(json!({
+            "if": { "required": ["rho_min"], "properties": { "rho_min": { "minimum": x } } },
+            "then": { "properties": { "rho_max": { "minimum": x } } },
+        }));
     }
+    // A sweep over `given` sweeps the design's coefficients; one over other methods has none.
+    rules.push(json!({
+        "if": { "required": ["methods"], "properties": { "methods": { "type": "array" } } },
+        "then": {
+            "if": { "properties": { "methods": { "contains": { "const": Method::Given.name() } } } },
+            "then": { "properties": { "design": { "required": ["coefficients"] } } },
+            "else": { "properties": { "design": { "properties": { "coefficients": absent() } } } },
+        },
+    }));
+    // The residual vibration is simulated.
+    rules.push(json!({
+        "if": { "required": ["target"], "properties": { "target": {
+            "required": ["kind"], "properties": { "kind": { "const": "least_residual_vibration" } },
+        } } },
+        "then": { "required": ["simulate"], "properties": { "simulate": { "const": true } } },
+    }));
     sweep["allOf"] = json!(rules);
     Ok(())
 }
@@ -741,17 +749,290 @@ fn record_examples(schemas: &mut Value) -> Result<(), String> {
             place(schemas, &[root, "properties", "psd_column"])?["examples"] = json!(["psd_xyz"]);
         }
     }
-    // A motor trajectory: rest for 0.1 s at 1 kHz, both motors.
+    // A motor trajectory: rest for 0.1 s at 1 kHz, both motors; a modal plant's, a bang-bang
+    // of ±1 rad/s² over those 0.1 s (a command at rest has no default settling tolerance).
     let traj_t: Vec<f64> = (0..=100).map(|k| k as f64 / 1000.0).collect();
     let zeros = json!([[vec![0.0; 101], vec![0.0; 101]]]);
-    for trajectory in ["MotorTrajectory", "ModalTrajectory"] {
-        let props = place(schemas, &[trajectory, "properties"])?;
-        place(props, &["t"])?["examples"] = json!([traj_t]);
-        for column in ["acceleration", "velocity", "position"] {
-            place(props, &[column])?["examples"] = zeros.clone();
-        }
+    let props = place(schemas, &["MotorTrajectory", "properties"])?;
+    place(props, &["t"])?["examples"] = json!([traj_t]);
+    for column in ["acceleration", "velocity", "position"] {
+        place(props, &[column])?["examples"] = zeros.clone();
+    }
+    let half = 0.05;
+    let bang: Vec<[f64; 3]> = traj_t
+        .iter()
+        .map(|&t| {
+            let (a, v, p) = if t < half {
+                (1.0, t, t * t / 2.0)
+            } else {
+                let s = t - half;
+                (-1.0, half - s, half * half / 2.0 + half * s - s * s / 2.0)
+            };
+            // Rounded to 1e-9, so the example reads back as written.
+            let r = |x: f64| (x * 1e9).round() / 1e9;
+            [r(a), r(v), r(p)]
+        })
+        .collect();
+    let props = place(schemas, &["ModalTrajectory", "properties"])?;
+    place(props, &["t"])?["examples"] = json!([traj_t]);
+    for (i, column) in ["acceleration", "velocity", "position"]
+        .into_iter()
+        .enumerate()
+    {
+        let c: Vec<f64> = bang.iter().map(|x| x[i]).collect();
+        place(props, &[column])?["examples"] = json!([[c.clone(), c]]);
     }
     Ok(())
+}
+
+/// Every item of a mode list (one list, or one per segment) at most `w`.
+fn modes_at_most(w: f64) -> Value {
+    json!({ "items": { "maximum": w, "items": { "maximum": w } } })
+}
+
+/// `then` of a rule on the request's design (the field `design`, or every item of `designs`).
+fn on_designs(designs: &str, design: Value) -> Value {
+    if designs == "designs" {
+        json!({ "properties": { "designs": { "items": design } } })
+    } else {
+        json!({ "properties": { designs: design } })
+    }
+}
+
+/// The rules between the sections of the requests that simulate a design on the robot
+/// (`robot::simulate` and the parameters' `validate`), stated where JSON Schema can and as
+/// implied steps where they compare numbers:
+/// - the design moves the robot's two joints: `displacement` of 2; it is for the robot's
+///   `gear_ratio` (stated against the default, when the robot's is absent);
+/// - `controller.filter_cutoff_hz` and `simulation.accelerometer_bandwidth_hz` at most
+///   0.45 × `controller.sample_rate`, `simulation.step` at most 1 / `controller.sample_rate`:
+///   exact against the default rate when it is absent; the cut-off in steps otherwise
+///   (sample_rate at most r: the cut-off at most 0.45 r), the others described (the
+///   generator's case budget, see `design_rules`);
+/// - `simulation.duration` past the move's end (`move_time`): exact against the default
+///   duration when it is absent, and against the default move time when that is.
+fn robot_rules(schemas: &mut Value) -> Result<(), String> {
+    use robot_limits::{DURATION, FILTER_CUTOFF_HZ, SAMPLE_RATE};
+    let two_joints = json!({ "properties": { "displacement": { "minItems": 2, "maxItems": 2 } } });
+    let default_rate = SAMPLE_RATE.required_default();
+    let move_time = crate::shaping::defaults::move_time();
+    // The controller's own rule.
+    let mut controller = vec![json!({
+        "if": { "not": { "required": ["sample_rate"] } },
+        "then": { "properties": { "filter_cutoff_hz": { "maximum": 0.45 * default_rate } } },
+    })];
+    for rate in [100.0, default_rate, 1e4] {
+        controller.push(json!({
+            "if": { "required": ["sample_rate"], "properties": { "sample_rate": { "maximum": rate } } },
+            "then": { "properties": { "filter_cutoff_hz": { "maximum": 0.45 * rate } } },
+        }));
+    }
+    place(schemas, &["ControllerParams"])?["allOf"] = json!(controller);
+    let with_rate = |rate: Value| json!({ "properties": { "controller": rate } });
+    let sections = json!({
+        "if": with_rate(json!({ "not": { "required": ["sample_rate"] } })),
+        "then": { "properties": { "simulation": { "properties": {
+            "step": { "maximum": 1.0 / default_rate },
+            "accelerometer_bandwidth_hz": { "maximum": 0.45 * default_rate },
+        } } } },
+    });
+    for (root, designs) in [
+        ("SimulationRequest", "design"),
+        ("OptimizeRequest", "design"),
+        ("RobustnessRequest", "designs"),
+    ] {
+        let mut rules = vec![sections.clone()];
+        rules.push(json!({
+            "if": { "properties": { "simulation": { "not": { "required": ["duration"] } } } },
+            "then": on_designs(designs, json!({ "properties": {
+                "move_time": { "exclusiveMaximum": DURATION.required_default() },
+            } })),
+        }));
+        // The design is for the robot's belt ratio: the default's, when the robot's is.
+        rules.push(json!({
+            "if": { "properties": { "robot": { "not": { "required": ["gear_ratio"] } } } },
+            "then": on_designs(designs, json!({ "properties": {
+                "gear_ratio": { "const": robot_limits::GEAR_RATIO.required_default() },
+            } })),
+        }));
+        // An optimisation's design, when absent, is the benchmark's (the default move time).
+        let required = if root == "OptimizeRequest" {
+            json!(["simulation"])
+        } else {
+            json!(["simulation", designs])
+        };
+        rules.push(json!({
+            "if": {
+                "required": required,
+                "properties": {
+                    "simulation": { "required": ["duration"] },
+                    designs: if designs == "designs" {
+                        json!({ "contains": { "not": { "required": ["move_time"] } } })
+                    } else {
+                        json!({ "type": "object", "not": { "required": ["move_time"] } })
+                    },
+                },
+            },
+            "then": { "properties": { "simulation": { "properties": {
+                "duration": { "exclusiveMinimum": move_time },
+            } } } },
+        }));
+        let request = place(schemas, &[root])?;
+        request["allOf"] = json!(rules);
+        let field = place(request, &["properties", designs])?;
+        let design = if designs == "designs" {
+            place(field, &["items"])?
+        } else if let Some(forms) = field.get_mut("oneOf").and_then(Value::as_array_mut) {
+            forms
+                .iter_mut()
+                .find(|f| f.get("$ref").is_some())
+                .ok_or(format!("{root}.{designs} refers to no design"))?
+        } else {
+            field
+        };
+        let props = design
+            .as_object_mut()
+            .ok_or(format!("{root}.{designs} is not a schema"))?
+            .entry("properties")
+            .or_insert_with(|| json!({}));
+        props["displacement"] = two_joints["properties"]["displacement"].clone();
+    }
+    place(
+        schemas,
+        &["ControllerParams", "properties", "filter_cutoff_hz"],
+    )?["description"] = json!(format!(
+        "{} (and at most 0.45 × sample_rate)",
+        describe(&FILTER_CUTOFF_HZ)
+    ));
+    // A sweep that simulates, and a design answer that does.
+    place(schemas, &["SweepRequest", "allOf"])?
+        .as_array_mut()
+        .ok_or("SweepRequest's allOf is not a list")?
+        .push(json!({
+            "if": { "required": ["simulate"], "properties": { "simulate": { "const": true } } },
+            "then": { "properties": { "design": two_joints.clone() } },
+        }));
+    Ok(())
+}
+
+/// A modal plant's modes below the command's Nyquist frequency π × sample_rate (a design's;
+/// exact against the default rate when it is absent, steps otherwise: sample_rate at most r,
+/// every mode below π r), and the simulated time past the move (exact against the default
+/// move time when it is absent). A posted trajectory's rate and end are its own: described.
+fn modal_rules(schemas: &mut Value) -> Result<(), String> {
+    use crate::shaping::{defaults, limits::SAMPLE_RATE};
+    let pi = std::f64::consts::PI;
+    let below = |w: f64| json!({ "properties": { "plant": { "properties": { "modes": { "items": { "exclusiveMaximum": w } } } } } });
+    let design_without = |field: &str| json!({ "required": ["design"], "properties": { "design": { "type": "object", "not": { "required": [field] } } } });
+    let mut rules = vec![
+        json!({ "if": design_without("sample_rate"), "then": below(pi * defaults::sample_rate()) }),
+    ];
+    for rate in [1e4, SAMPLE_RATE.max] {
+        rules.push(json!({
+            "if": { "required": ["design"], "properties": { "design": {
+                "type": "object", "required": ["sample_rate"],
+                "properties": { "sample_rate": { "maximum": rate } },
+            } } },
+            "then": below(pi * rate),
+        }));
+    }
+    let mut short = design_without("move_time");
+    short["required"] = json!(["design", "simulation"]);
+    short["properties"]["simulation"] = json!({ "required": ["duration"] });
+    rules.push(json!({
+        "if": short,
+        "then": { "properties": { "simulation": { "properties": {
+            "duration": { "exclusiveMinimum": defaults::move_time() },
+        } } } },
+    }));
+    rules.push(json!({
+        "if": { "properties": { "simulation": { "not": { "required": ["duration"] } } } },
+        "then": { "properties": { "design": { "properties": {
+            "move_time": { "exclusiveMaximum": crate::modal::limits::DURATION.required_default() },
+        } } } },
+    }));
+    let request = place(schemas, &["ModalSimulationRequest"])?;
+    request["allOf"] = json!(rules);
+    // A plant below the Nyquist frequency of the trajectory examples (1 kHz) and of a design
+    // at the default rate: the relation to a posted trajectory's rate no schema states.
+    place(request, &["properties", "plant"])?["examples"] = json!([{
+        "kind": "modal", "modes": [25.0, 60.0], "damping": [0.02, 0.05],
+    }]);
+    Ok(())
+}
+
+/// A sensitivity's ζ·ω·T ≤ `MAX_DECAY_EXPONENT` (every damping, the top ratio, the fastest
+/// mode, the move time), stated for the default dampings and ratio_max: with the default
+/// move time every mode at most 600 / (ζ_max · ratio_max · T), and steps on a given move
+/// time (at least t: every mode at most 600 / (ζ_max · ratio_max · t)); and ratio_min <
+/// ratio_max, exact against the other's default when one is absent, a step at 1 otherwise.
+fn sensitivity_rules(schemas: &mut Value) -> Result<(), String> {
+    use crate::shaping::{MAX_DECAY_EXPONENT, SensitivityRequest, defaults};
+    let d: SensitivityRequest = serde_json::from_value(json!({
+        "design": { "basis": Basis::Versine.name(), "method": Method::L1.name() },
+    }))
+    .map_err(|e| format!("a sensitivity request of defaults: {e}"))?;
+    let zeta = d.damping.iter().copied().fold(0.0, f64::max);
+    let per_time = MAX_DECAY_EXPONENT / (zeta * d.ratio_max);
+    let mut design = vec![json!({
+        "if": { "not": { "required": ["move_time"] } },
+        "then": { "properties": { "modes": modes_at_most(per_time / defaults::move_time()) } },
+    })];
+    for t in [10.0, 100.0] {
+        design.push(json!({
+            "if": { "required": ["move_time"], "properties": { "move_time": { "minimum": t } } },
+            "then": { "properties": { "modes": modes_at_most(per_time / t) } },
+        }));
+    }
+    let request = place(schemas, &["SensitivityRequest"])?;
+    request["allOf"] = json!([
+        {
+            "if": { "not": { "anyOf": [{ "required": ["damping"] }, { "required": ["ratio_max"] }] } },
+            "then": { "properties": { "design": { "allOf": design } } },
+        },
+        // ratio_min < ratio_max: exact against the other's default, a step at 1 otherwise.
+        {
+            "if": { "not": { "required": ["ratio_min"] } },
+            "then": { "properties": { "ratio_max": { "exclusiveMinimum": d.ratio_min } } },
+        },
+        {
+            "if": { "not": { "required": ["ratio_max"] } },
+            "then": { "properties": { "ratio_min": { "exclusiveMaximum": d.ratio_max } } },
+        },
+        {
+            "if": { "required": ["ratio_min"], "properties": { "ratio_min": { "minimum": 1.0 } } },
+            "then": { "properties": { "ratio_max": { "exclusiveMinimum": 1.0 } } },
+        },
+    ]);
+    place(request, &["properties", "damping"])?["description"] = json!(format!(
+        "{} (and ζ·ω·T ≤ {MAX_DECAY_EXPONENT} for every ζ, with ω the fastest mode × ratio_max and T the move time)",
+        describe(&crate::shaping::limits::DAMPINGS)
+    ));
+    Ok(())
+}
+
+/// Each `series` selection names a series at most once.
+fn distinct_series(schemas: &mut Value) -> Result<(), String> {
+    let mut found = 0;
+    for name in [
+        "SpectrumOptions",
+        "SpectrumOutput",
+        "SensitivityOptions",
+        "SensitivityOutput",
+        "SimulationOutput",
+        "ModalSimulationOutput",
+        "DesignSimulation",
+    ] {
+        if let Ok(series) = place(schemas, &[name, "properties", "series"]) {
+            series["uniqueItems"] = json!(true);
+            found += 1;
+        }
+    }
+    if found >= 7 {
+        Ok(())
+    } else {
+        Err(format!("{found} of the 7 series selections found"))
+    }
 }
 
 /// The JSON Schema keywords of one field's limits: type, bounds, default, and a
