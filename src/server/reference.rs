@@ -327,6 +327,9 @@ pub struct DesignLimits {
     /// An input shaper's impulses over its distinct modes, `shaper.impulses`^modes, at most
     /// this (past it a 422 on `modes`).
     pub shaper_impulses_max: usize,
+    /// The least fraction of `move_time` an input shaper leaves to its bang-bang: a move
+    /// shorter than its duration / (1 − this) is a 422 on `move_time`.
+    pub shaper_min_base: f64,
 }
 
 /// The limits of a request's `output`: a design's (`fields`, paths within `output`) and a
@@ -372,6 +375,7 @@ async fn defaults(State(state): State<AppState>) -> Result<Response, AppError> {
             samples_max: limits::SAMPLES_MAX,
             l1_rho_max: limits::L1_RHO_MAX,
             shaper_impulses_max: crate::shaping::MAX_IMPULSES,
+            shaper_min_base: crate::shaping::SHAPER_MIN_BASE,
         },
         methods: Method::ALL.iter().map(|&m| MethodEntry::of(m)).collect(),
         output_limits: OutputLimits {

@@ -628,6 +628,11 @@ fn unit_sum(mut impulses: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
     impulses
 }
 
+/// The least fraction of the move an input shaper leaves to its bang-bang (docs/method.md
+/// §5): a shorter one would command an acceleration past any robot's (it grows as the inverse
+/// square of what is left).
+pub const SHAPER_MIN_BASE: f64 = 1e-9;
+
 /// Largest impulse train of a convolved shaper (ZV: 2ⁿ, ZVD, MZV and EI: 3ⁿ, 2-hump EI:
 /// 4ⁿ, 3-hump EI: 5ⁿ impulses for n modes): every sample of the command sums over it.
 pub const MAX_IMPULSES: usize = 729;
@@ -664,12 +669,17 @@ fn comparator(
                     .collect();
             }
             let duration = train.iter().map(|x| x.0).fold(0.0, f64::max);
-            if duration >= req.move_time {
+            // The bang-bang left after the shaper takes at least SHAPER_MIN_BASE of the move:
+            // its acceleration grows as the inverse square of what is left, and a move a few
+            // ulps past the shaper overflowed the fit error.
+            if duration >= req.move_time * (1.0 - SHAPER_MIN_BASE) {
                 return Err(ShapingError::invalid(
                     "move_time",
                     req.move_time,
                     format!(
-                        "more than the {:?} shaper's duration {duration:.4} s for modes {:?} (its bang-bang would have no time left)",
+                        "more than the {:?} shaper's duration {duration:.4} s for modes {:?}, by a \
+                         fraction {SHAPER_MIN_BASE:e} of the move at least (its bang-bang would have \
+                         no time left)",
                         req.method,
                         req.all_modes()
                     ),

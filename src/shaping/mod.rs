@@ -27,7 +27,7 @@ mod trajectory;
 pub use cache::{DesignCache, Recent};
 pub use command::{Shape, VersineSegment};
 pub(crate) use design::normalised_given;
-pub use design::{MAX_IMPULSES, Solved, shaper};
+pub use design::{MAX_IMPULSES, SHAPER_MIN_BASE, Solved, shaper};
 pub use designer::{Designer, Solver};
 pub use error::ShapingError;
 pub use output::{

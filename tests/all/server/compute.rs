@@ -573,6 +573,21 @@ async fn the_methods_and_shaper_durations_are_in_the_defaults() {
         let short = post(&app, "/api/design", &at(duration * 0.999)).await;
         assert_eq!(short.status, StatusCode::UNPROCESSABLE_ENTITY, "{name}");
         assert_eq!(short.json()["error"]["field"], json!("move_time"), "{name}");
+        // A hair past it (the fit error of a move a few ulps past overflowed once: a 500) is
+        // refused too, by the least fraction the shaper leaves to its bang-bang; ten times
+        // that fraction past it is a design.
+        let base = v["design_limits"]["shaper_min_base"].as_f64().unwrap();
+        assert_eq!(base, 1e-9);
+        let hair = post(&app, "/api/design", &at(duration * (1.0 + base / 1000.0))).await;
+        assert_eq!(
+            hair.status,
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "{name}: {}",
+            hair.text()
+        );
+        assert_eq!(hair.json()["error"]["field"], json!("move_time"), "{name}");
+        let past = post(&app, "/api/design", &at(duration * (1.0 + 10.0 * base))).await;
+        assert_eq!(past.status, StatusCode::OK, "{name}: {}", past.text());
         let long = post(&app, "/api/design", &at(duration * 1.01)).await;
         assert_eq!(long.status, StatusCode::OK, "{name}: {}", long.text());
     }
