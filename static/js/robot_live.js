@@ -95,23 +95,11 @@ const robotChannel = channel(
   (e, { s }) => failed(e, s),
 );
 
-let charted = null; // the newest live result with its series (`chartedBeside`)
-
 /** Keeps the live result `a` under `key` as the newest, the oldest beyond 64 dropped. */
 function remember(key, a) {
   liveSims.delete(key);
   liveSims.set(key, a);
   while (liveSims.size > 64) liveSims.delete(liveSims.keys().next().value);
-  if (!a.figuresOnly && a.method !== "bang_bang") charted = a;
-}
-
-/**
- * The newest live result with its series of a design that differs from state `s`'s in ρ
- * alone, or null: what the charts show while `s`'s own series are on their way.
- */
-export function chartedBeside(s) {
-  const move = (x) => keyOf({ ...fullReq(x, x.method), rho: 0 });
-  return charted && move(charted.state) === move(s) ? charted : null;
 }
 
 /** Whether the robot's first answer to state `s` is its figures only: the bang-bang, once a move, comes whole. */

@@ -14,7 +14,6 @@ import { fmt, settling } from "./format.js";
 import { identifiedPlant } from "./identify.js";
 import { showSimNumbers } from "./numbers.js";
 import { optimisedSimLines } from "./optimize.js";
-import { chartedBeside } from "./robot_live.js";
 import { fullReq, jobs, keyOf, onChange, plots, server, set, simOf, sims, state } from "./page.js";
 import { METHOD_LABELS } from "./plots/index.js";
 import { FIT_METHODS, comparatorUnavailable } from "./state.js";
@@ -135,23 +134,13 @@ function drawModal() {
   });
 }
 
-/**
- * The simulation the charts draw for the current design: its own, or — while ρ moves and the
- * live result's figures have come before its series (robot_live.js) — the newest live result
- * with series that differs from it in ρ alone (its note names its ρ), or null.
- */
-function charted() {
-  const found = simOf(keyOf(fullReq(state)));
-  if (!found?.figuresOnly) return found;
-  return state.robot_live ? chartedBeside(state) : null;
-}
-
 /** The simulation charts of what is current (its bang-bang beside it), unless they show it already. */
 function drawSims(force) {
-  const cur = charted();
+  const cur = simOf(keyOf(fullReq(state)));
   const found = simOf(keyOf(fullReq(state, "bang_bang")));
   const bb = found && found !== cur ? found : null;
-  if (!cur || !(force || cur !== simShown?.sim || bb !== simShown.bb)) return;
+  // a live result's figures come before its series (robot_live.js): the charts wait for them
+  if (!cur || cur.figuresOnly || !(force || cur !== simShown?.sim || bb !== simShown.bb)) return;
   plots.sim.draw({
     sim: cur,
     bangBang: bb,
@@ -210,12 +199,14 @@ function whenIdle(draw) {
  * its charts once the page is idle (`whenIdle`).
  */
 export function afterSim({ force = false, chartsWhenIdle = false } = {}) {
-  const cur = charted();
+  const cur = simOf(keyOf(fullReq(state)));
   const bb = simOf(keyOf(fullReq(state, "bang_bang")));
   const note = $("sim-note");
   if (chartsWhenIdle) whenIdle(() => drawSims(force));
   else drawSims(force);
-  if (cur) {
+  if (cur?.figuresOnly && state.robot_live) {
+    // the note follows the charts, which wait for the series (robot_live.js)
+  } else if (cur && !cur.figuresOnly) {
     const ts = cur.metrics.settled === false ? settling(cur.metrics, cur.tEnd) : "dashed: command end + t_s";
     const bw = cur.metrics.bandwidth;
     const reads = bw ? `a_rv and t_s read the bold |a|, low-passed at ${bw} Hz; the thin grey one is unfiltered` : "a_rv and t_s read the bold |a|";
