@@ -131,11 +131,16 @@ impl DesignSimulation {
             robot: self.robot.clone(),
             controller: self.controller.clone(),
             simulation: self.simulation.clone(),
-            output: SimulationOutput {
-                series: Some(self.series.clone()),
-                points: self.points,
-            },
+            output: self.output(),
             ..SimulationRequest::from_design(design.clone())
+        }
+    }
+
+    /// The series and points the answer carries, as a simulation's `output`.
+    fn output(&self) -> SimulationOutput {
+        SimulationOutput {
+            series: Some(self.series.clone()),
+            points: self.points,
         }
     }
 
@@ -232,7 +237,7 @@ pub fn design_simulated(
         }
     };
     let t_sim = whole.series.t.last().copied().unwrap_or(whole.command_end);
-    let shaped = whole.shaped(&sim.request(design).output);
+    let shaped = whole.shaped(&sim.output());
     let warnings = warnings(design, &result, &shaped.metrics, t_sim, &sim.robot);
     Ok((
         result,

@@ -204,15 +204,16 @@ export function afterSim({ force = false, chartsWhenIdle = false } = {}) {
   const note = $("sim-note");
   if (chartsWhenIdle) whenIdle(() => drawSims(force));
   else drawSims(force);
-  if (cur?.figuresOnly && state.robot_live) {
-    // the note follows the charts, which wait for the series (robot_live.js)
-  } else if (cur && !cur.figuresOnly) {
+  // a live result's figures come before its series (robot_live.js): the note, like the
+  // charts, waits for them
+  const waiting = cur?.figuresOnly && state.robot_live;
+  if (cur && !cur.figuresOnly) {
     const ts = cur.metrics.settled === false ? settling(cur.metrics, cur.tEnd) : "dashed: command end + t_s";
     const bw = cur.metrics.bandwidth;
     const reads = bw ? `a_rv and t_s read the bold |a|, low-passed at ${bw} Hz; the thin grey one is unfiltered` : "a_rv and t_s read the bold |a|";
     setText(note, `${cur.what}${bb && bb !== cur ? " vs bang-bang (grey)" : ""}; shaded: settling tolerance; ${ts}; ${reads}`);
     note.classList.remove("stale");
-  } else if (simShown) {
+  } else if (simShown && !waiting) {
     setText(note, `showing ${simShown.sim.what}; press Simulate for the current design`);
     note.classList.add("stale");
   }
