@@ -93,6 +93,15 @@ pub mod limits {
         "|y| the response must stay within to count as settled, in the command's \
          acceleration units; default 1 % of the command's peak |a|",
     );
+    pub const AXIS: FieldLimit = count(
+        "simulation.axis",
+        "",
+        0,
+        crate::shaping::limits::JOINTS.max as usize - 1,
+        Some(0.0),
+        "the joint of the design (below design.displacement's count, at most 8 joints) or \
+         the column of the trajectory (below its columns) that drives the plant",
+    );
     pub const TRAJECTORY_SAMPLES: FieldLimit = items(
         "trajectory.t",
         2,
@@ -118,13 +127,14 @@ pub mod limits {
     );
 
     /// Every limit of a modal simulation request's own fields.
-    pub const MODAL: [FieldLimit; 10] = [
+    pub const MODAL: [FieldLimit; 11] = [
         MODES,
         MODE,
         DAMPING,
         GAIN,
         DURATION,
         DECIMATION,
+        AXIS,
         SETTLING_TOLERANCE,
         TRAJECTORY_SAMPLES,
         TRAJECTORY_ACCELERATION,
@@ -185,7 +195,8 @@ pub struct ModalSimulationParams {
     /// Simulated time (s), past the command's end ([`limits::DURATION`]).
     #[serde(default = "default_duration")]
     pub duration: f64,
-    /// Which joint of the design (or motor of the trajectory) drives the plant; default 0.
+    /// Which joint of the design (or motor of the trajectory) drives the plant; default 0
+    /// ([`limits::AXIS`]).
     #[serde(default, deserialize_with = "crate::integral::deserialize")]
     pub axis: usize,
     /// |y| the response must stay within to count as settled, in the command's
@@ -482,6 +493,7 @@ pub fn simulate_modal(req: &ModalSimulationRequest) -> Result<ModalSimulationRes
     let sim = &req.simulation;
     limits::DURATION.check_field(sim.duration)?;
     limits::DECIMATION.check_count_field(sim.decimation)?;
+    limits::AXIS.check_count_field(sim.axis)?;
     req.output.validate()?;
     let (t, a, displacement) = match (&req.design, &req.trajectory) {
         (Some(d), None) => {

@@ -148,12 +148,18 @@ pub fn finish(doc: &mut Value) -> Vec<String> {
     misses.extend(one_of_rules(schemas).err());
     misses.extend(sweep_rules(schemas).err());
     misses.extend(robot_rules(schemas).err());
+    misses.extend(inertia_rules(schemas).err());
     misses.extend(modal_rules(schemas).err());
     misses.extend(sensitivity_rules(schemas).err());
     misses.extend(distinct_series(schemas).err());
     misses.extend(record_examples(schemas).err());
     // Last: the routes' bodies copy requests with their limits applied.
     misses.extend(design_route_request(doc).err());
+    misses.extend(
+        place(doc, &["components", "schemas"])
+            .and_then(default_robot_ratio)
+            .err(),
+    );
     misses
 }
 
@@ -523,6 +529,8 @@ fn design_rules(schemas: &mut Value) -> Result<(), String> {
                 .into_iter()
                 .map(|w| s.periods() * std::f64::consts::TAU / w)
                 .sum();
+            // ω_d = ω √(1 − ζ²) lengthens it: steps of ζ, each interval [z, next) stating the
+            // duration at z, which every ζ in it exceeds.
             let mut longer =
                 json!({ "properties": { "move_time": { "exclusiveMinimum": shortest } } });
             if shortest >= defaults::move_time() {
@@ -641,10 +649,15 @@ fn one_of_rules(schemas: &mut Value) -> Result<(), String> {
     Ok(())
 }
 
+/// The ρ at which a sweep's rho_min ≤ rho_max is stated in intervals (`sweep_rules`).
+const RHO_STEPS: [f64; 5] = [1e-2, 1e2, 1e4, 1e6, 1e8];
+
 /// A sweep's rules: listed modes, distinct methods, coefficients when it sweeps `given` (and
-/// only then), `simulate` for the least residual vibration, and
+/// only then), `simulate` for the least residual vibration, per-segment mode lists and caps
+/// only with methods that take them (the design is checked once per swept method), and
 /// rho_min ≤ rho_max (exact where one is absent and the other is compared with its
-/// default; at 1e-2 and 1e2 otherwise: rho_min at least x means rho_max at least x).
+/// default; in intervals of [`RHO_STEPS`] otherwise: rho_min in [x, next) means rho_max at
+/// least x).
 fn sweep_rules(schemas: &mut Value) -> Result<(), String> {
     use crate::study::defaults;
     let sweep = place(schemas, &["SweepRequest"])?;
@@ -660,13 +673,47 @@ fn sweep_rules(schemas: &mut Value) -> Result<(), String> {
             "then": { "properties": { "rho_max": { "minimum": defaults::rho_min() } } },
         }),
     ];
-    // Two steps about the defaults: the generator's case budget (see `design_rules`).
-    for x in [1e-2, 1e2] {
-        rules.push(json!({
-            "if": { "required": ["rho_min"], "properties": { "rho_min": { "minimum": x } } },
-            "then": { "properties": { "rho_max": { "minimum": x } } },
+    // Both given: intervals of rho_min, each stating rho_max at least the interval's start
+    // (one form each, no negation: the generator's case budget, see `design_rules`).
+    let mut intervals =
+        vec![json!({ "properties": { "rho_min": { "exclusiveMaximum": RHO_STEPS[0] } } })];
+    for (i, &x) in RHO_STEPS.iter().enumerate() {
+        let mut rho_min = json!({ "minimum": x });
+        if let Some(&next) = RHO_STEPS.get(i + 1) {
+            rho_min["exclusiveMaximum"] = json!(next);
+        }
+        intervals.push(json!({
+            "required": ["rho_min"],
+            "properties": { "rho_min": rho_min, "rho_max": { "minimum": x } },
         }));
     }
+    rules.push(json!({ "anyOf": intervals }));
+    // The design is checked once per swept method: per-segment mode lists need fits (or
+    // given coefficients), caps need constrained_l2 or l1.
+    let per_segment = json!({ "type": "array", "items": { "type": "array" } });
+    let fits = [
+        Method::ClosedForm,
+        Method::ConstrainedL2,
+        Method::L1,
+        Method::Given,
+    ];
+    rules.push(json!({
+        "if": { "required": ["design"], "properties": { "design": {
+            "required": ["modes"], "properties": { "modes": per_segment },
+        } } },
+        "then": { "properties": { "methods": { "items": method_in(&fits)["properties"]["method"] } } },
+    }));
+    let capped = Method::ALL
+        .iter()
+        .copied()
+        .filter(|m| m.takes_caps())
+        .collect::<Vec<_>>();
+    rules.push(json!({
+        "if": { "required": ["design"], "properties": { "design": {
+            "anyOf": [{ "required": ["max_scale"] }, { "required": ["max_window_magnitude"] }],
+        } } },
+        "then": { "properties": { "methods": { "items": method_in(&capped)["properties"]["method"] } } },
+    }));
     // A sweep over `given` sweeps the design's coefficients; one over other methods has none.
     rules.push(json!({
         "if": { "required": ["methods"], "properties": { "methods": { "type": "array" } } },
@@ -848,13 +895,33 @@ fn robot_rules(schemas: &mut Value) -> Result<(), String> {
                 "move_time": { "exclusiveMaximum": DURATION.required_default() },
             } })),
         }));
-        // The design is for the robot's belt ratio: the default's, when the robot's is.
+        // The design is for the robot's belt ratio: the default's, when the robot's is
+        // absent; and the robot's is the design's default, when the design's is absent (an
+        // optimisation without a design starts from the benchmark's).
+        let ratio = robot_limits::GEAR_RATIO.required_default();
         rules.push(json!({
             "if": { "properties": { "robot": { "not": { "required": ["gear_ratio"] } } } },
             "then": on_designs(designs, json!({ "properties": {
-                "gear_ratio": { "const": robot_limits::GEAR_RATIO.required_default() },
+                "gear_ratio": { "const": ratio },
             } })),
         }));
+        // Not for a robustness study's list of designs: that case outgrows the generator
+        // (see `design_rules`).
+        let design_without_ratio = match root {
+            "OptimizeRequest" => Some(
+                json!({ "properties": { designs: { "not": { "required": ["gear_ratio"] } } } }),
+            ),
+            "RobustnessRequest" => None,
+            _ => Some(
+                json!({ "required": [designs], "properties": { designs: { "type": "object", "not": { "required": ["gear_ratio"] } } } }),
+            ),
+        };
+        if let Some(condition) = design_without_ratio {
+            rules.push(json!({
+                "if": condition,
+                "then": { "properties": { "robot": { "properties": { "gear_ratio": { "const": ratio } } } } },
+            }));
+        }
         // An optimisation's design, when absent, is the benchmark's (the default move time).
         let required = if root == "OptimizeRequest" {
             json!(["simulation"])
@@ -904,14 +971,121 @@ fn robot_rules(schemas: &mut Value) -> Result<(), String> {
         "{} (and at most 0.45 × sample_rate)",
         describe(&FILTER_CUTOFF_HZ)
     ));
-    // A sweep that simulates, and a design answer that does.
+    // A sweep that simulates: two joints, and the belt ratio as above.
+    let ratio = robot_limits::GEAR_RATIO.required_default();
     place(schemas, &["SweepRequest", "allOf"])?
         .as_array_mut()
         .ok_or("SweepRequest's allOf is not a list")?
         .push(json!({
             "if": { "required": ["simulate"], "properties": { "simulate": { "const": true } } },
-            "then": { "properties": { "design": two_joints.clone() } },
+            "then": {
+                "properties": { "design": two_joints.clone() },
+                "allOf": [
+                    {
+                        "if": { "properties": { "robot": { "not": { "required": ["gear_ratio"] } } } },
+                        "then": { "properties": { "design": { "properties": { "gear_ratio": { "const": ratio } } } } },
+                    },
+                    {
+                        "if": { "properties": { "design": { "not": { "required": ["gear_ratio"] } } } },
+                        "then": { "properties": { "robot": { "properties": { "gear_ratio": { "const": ratio } } } } },
+                    },
+                ],
+            },
         }));
+    Ok(())
+}
+
+/// Modes `"robot"` of a design with no robot section read the default robot, whose belt
+/// ratio the design must have (`robot::resolve_segment_modes`), and whose modes an impulse
+/// shaper's move must outlast ([`robot_shaper_durations`]): the spectrum's, the
+/// sensitivity's and the score's design.
+fn default_robot_ratio(schemas: &mut Value) -> Result<(), String> {
+    let rule = json!({
+        "if": { "required": ["design"], "properties": { "design": {
+            "required": ["modes"], "properties": { "modes": robot_modes() },
+        } } },
+        "then": { "properties": { "design": { "properties": {
+            "gear_ratio": { "const": robot_limits::GEAR_RATIO.required_default() },
+        } } } },
+    });
+    let shapers = robot_shaper_durations()?;
+    for root in ["SpectrumRequest", "SensitivityRequest", "ScoreRequest"] {
+        let request = place(schemas, &[root])?;
+        place(request, &["properties", "design"])?;
+        let longer = json!({
+            "if": { "required": ["design"], "properties": { "design": {
+                "required": ["modes"], "properties": { "modes": robot_modes() },
+            } } },
+            "then": { "properties": { "design": shapers.clone() } },
+        });
+        match request.get_mut("allOf").and_then(Value::as_array_mut) {
+            Some(rules) => rules.extend([rule.clone(), longer]),
+            None => request["allOf"] = json!([rule, longer]),
+        }
+    }
+    Ok(())
+}
+
+/// An impulse shaper's move longer than the shaper on the default robot's modes `"robot"`
+/// (one list at the move's mid-time, `robot::resolve_segment_modes`): one form per shaper,
+/// `move_time` above its periods × 2π Σ 1/ω over the two modes, at the configuration θ2
+/// that makes the sum least (on a grid of θ2 over a period, less 1 % for the points between;
+/// ζ = 0, the shortest). The other methods: one form.
+fn robot_shaper_durations() -> Result<Value, String> {
+    use crate::robot::{ControllerParams, RobotParams, mode_table};
+    use crate::shaping::{Comparator, MethodKind};
+    let theta2: Vec<f64> = (0..=180)
+        .map(|k| k as f64 * std::f64::consts::PI / 90.0)
+        .collect();
+    let table = mode_table(
+        &RobotParams::default(),
+        &ControllerParams::default(),
+        &theta2,
+    )
+    .map_err(|e| format!("the default robot's modes: {e}"))?;
+    let least = table
+        .iter()
+        .map(|m| m.damped.iter().map(|w| 1.0 / w).sum::<f64>())
+        .fold(f64::INFINITY, f64::min)
+        * 0.99;
+    let mut others = Vec::new();
+    let mut forms = Vec::new();
+    for &m in Method::ALL {
+        let MethodKind::Comparator(Comparator::Shaper(s)) = m.kind() else {
+            others.push(m);
+            continue;
+        };
+        let at_least = s.periods() * std::f64::consts::TAU * least;
+        let mut form = json!({ "properties": {
+            "method": { "const": m.name() },
+            "move_time": { "exclusiveMinimum": at_least },
+        } });
+        if at_least >= crate::shaping::defaults::move_time() {
+            form["required"] = json!(["move_time"]);
+        }
+        forms.push(form);
+    }
+    forms.insert(0, method_in(&others));
+    Ok(json!({ "anyOf": forms }))
+}
+
+/// The robot's inertia matrix positive definite at every θ2 (`RobotParams::validate`: p1 p2
+/// − p3² > p2 m14²/m44, thesis eq. 2.8), a relation of six fields, stated as the bound on p3
+/// it implies (m14²/m44 ≥ 0, so p3² < p1 p2): with p1 and p2 absent, p3 below √ of their
+/// defaults' product; with p2 absent, below √(the table's largest p1 × p2's default). Two
+/// rules only: more outgrow the generator (see `design_rules`); the relation to a given p1
+/// and p2, and to j4, j6 and the belt ratio, is in p3's description.
+fn inertia_rules(schemas: &mut Value) -> Result<(), String> {
+    let d = crate::robot::RobotParams::default();
+    let absent = |fields: &[&str]| {
+        let any: Vec<Value> = fields.iter().map(|f| json!({ "required": [f] })).collect();
+        json!({ "not": { "anyOf": any } })
+    };
+    let below = |x: f64| json!({ "properties": { "p3": { "exclusiveMaximum": x } } });
+    place(schemas, &["RobotParams"])?["allOf"] = json!([
+        { "if": absent(&["p1", "p2"]), "then": below((d.p1 * d.p2).sqrt()) },
+        { "if": absent(&["p2"]), "then": below((robot_limits::P1.max * d.p2).sqrt()) },
+    ]);
     Ok(())
 }
 

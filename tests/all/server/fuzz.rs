@@ -358,6 +358,10 @@ async fn robot_limits_are_refused_by_the_server_exactly_where_the_schema_refuses
                     "the document accepts what the server refuses: {what}"
                 );
                 related += 1;
+            } else if RELATIONAL.contains(&field.as_str()) && !quoted {
+                // Refused by a relation the document states as bounds it implies (the
+                // inertia matrix's on p1, p2, p3, j4 and j6, the others at their defaults).
+                related += 1;
             } else {
                 assert_eq!(field, path, "{what}");
                 assert!(
@@ -593,9 +597,9 @@ impl Draw<'_> {
 
 /// Issue 20.6: a client that follows the OpenAPI document gets its requests accepted. For
 /// every POST route, requests drawn from its body schema ([`Draw`]) and valid against it
-/// are sent: none is a 5xx, every refusal is in the envelope, and at least 16 of 20 are
-/// accepted (2xx) — or, on the three routes still one short of that, at least their measured
-/// count (`SHORT_OF_80`, docs/api.md). `--nocapture` prints each route's refusals by code
+/// are sent ([`DRAWS`] per route): none is a 5xx, every refusal is in the envelope, and at
+/// least 80 % are accepted (2xx) — or, on the two routes still short of that, at least their
+/// measured count (`SHORT_OF_80`, docs/api.md). `--nocapture` prints each route's refusals by code
 /// and field, with the first message and request of each.
 #[tokio::test]
 async fn requests_drawn_from_the_schema_are_mostly_accepted_on_every_post_route() {
@@ -625,10 +629,10 @@ async fn requests_drawn_from_the_schema_are_mostly_accepted_on_every_post_route(
         .unwrap();
         let (mut sent, mut accepted, mut drawn) = (0, 0, 0);
         let mut refusals = std::collections::BTreeMap::<String, (usize, String)>::new();
-        while sent < 20 {
+        while sent < DRAWS {
             drawn += 1;
             assert!(
-                drawn < 300,
+                drawn < 15 * DRAWS,
                 "{path}: {sent} valid requests in {drawn} draws"
             );
             let body = draw.value(schema, 0, true);
@@ -671,21 +675,23 @@ async fn requests_drawn_from_the_schema_are_mostly_accepted_on_every_post_route(
         let floor = SHORT_OF_80
             .iter()
             .find(|(p, _)| *p == path)
-            .map_or(16, |(_, f)| *f);
+            .map_or(DRAWS * 4 / 5, |(_, f)| *f);
         assert!(
             accepted >= floor,
-            "{path}: under {floor} of 20 accepted\n{report}"
+            "{path}: under {floor} of {DRAWS} accepted\n{report}"
         );
     }
 }
 
-/// The routes still short of 16 of 20 (issue 20.6), with the accepted count this seed
-/// reaches (docs/api.md, *The schema and what the server accepts*): refusals by rules the
-/// schema does not state or states only in steps (an impulse shaper's duration with damping
-/// or listed modes, a design's gear ratio against the robot's, `given`'s coefficient count
-/// against harmonics, per-segment lists against segments, a ρ far past its useful range).
-const SHORT_OF_80: [(&str, usize); 3] = [
-    ("/api/design", 15),
-    ("/api/simulate", 15),
-    ("/api/sweep", 15),
-];
+/// Schema-valid requests sent per route: at 20 the accepted share moved by ±2 between seeds.
+const DRAWS: usize = 40;
+
+/// The routes still short of 80 % (issue 20.6), with the accepted count this seed reaches of
+/// [`DRAWS`] (docs/api.md, *The schema and what the server accepts*): refusals by rules the
+/// schema states only in part, so that schemathesis can still generate from it. The design:
+/// an impulse shaper's duration with listed low modes or modes `"robot"`, the response
+/// budget, the belt ratio of a simulation's robot, fits the solver finds infeasible or
+/// unusable (a cap of 1, ρ far past its useful range), `given`'s count against `harmonics`;
+/// the robustness study: `p3` against given inertias, the smoothed friction's RK4 step,
+/// per-segment lists against `segments`.
+const SHORT_OF_80: [(&str, usize); 2] = [("/api/design", 21), ("/api/robustness", 29)];
