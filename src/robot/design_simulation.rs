@@ -122,6 +122,28 @@ impl SimulationCache {
     pub fn new(capacity: usize) -> Self {
         SimulationCache(Recent::with_hasher(capacity, Default::default()))
     }
+
+    /// Whether the simulation of `design` under `sim` is kept: [`design_simulated`] would
+    /// then only design (or look up) the command and thin the kept series.
+    pub fn holds(&self, design: &DesignRequest, sim: &DesignSimulation) -> bool {
+        self.0.contains(&SimulationKey::new(design, sim))
+    }
+}
+
+impl SimulationKey {
+    /// The key of `design`'s simulation under `sim`, without the design's sampling rate (the
+    /// move is sampled at the controller's).
+    fn new(design: &DesignRequest, sim: &DesignSimulation) -> Self {
+        SimulationKey {
+            design: DesignRequest {
+                sample_rate: 0.0,
+                ..design.clone()
+            },
+            robot: sim.robot.clone(),
+            controller: sim.controller.clone(),
+            simulation: sim.simulation.clone(),
+        }
+    }
 }
 
 impl DesignSimulation {
@@ -201,15 +223,7 @@ pub fn design_simulated(
     progress: &Progress,
 ) -> Result<(DesignResult, SimulatedDesign), RobotError> {
     sim.check(design)?;
-    let key = SimulationKey {
-        design: DesignRequest {
-            sample_rate: 0.0,
-            ..design.clone()
-        },
-        robot: sim.robot.clone(),
-        controller: sim.controller.clone(),
-        simulation: sim.simulation.clone(),
-    };
+    let key = SimulationKey::new(design, sim);
     let (result, whole, cached) = match simulations.0.get(&key) {
         Some(whole) => (designer.design(design, output, progress)?, whole, true),
         None => {

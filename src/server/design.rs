@@ -106,9 +106,16 @@ async fn design(
     let designs = Arc::clone(&state.designs);
     let simulations = Arc::clone(&state.simulations);
     // A simulation takes tens of milliseconds: the heavy lane, so closed forms and
-    // comparators never wait behind it.
+    // comparators never wait behind it. A kept one costs only its design: the page's
+    // request for the series of the run its figures' request made does not queue behind
+    // the next step's simulation.
+    let lane = if simulations.holds(&req, &sim) {
+        output_lane(&state.config.budget, &req, &output)
+    } else {
+        Lane::Heavy
+    };
     state
-        .compute(Lane::Heavy, move |progress| {
+        .compute(lane, move |progress| {
             let segment_modes = resolve_modes(
                 &mut req,
                 "",

@@ -51,6 +51,14 @@ impl<K: Serialize + PartialEq, V: Clone, S: BuildHasher> Recent<K, V, S> {
             .map(|(_, v)| v.clone())
     }
 
+    /// Whether a value is stored under `key` (its place in the order unchanged).
+    pub fn contains(&self, key: &K) -> bool {
+        let hash = self.hash(key);
+        self.lock()
+            .peek(&hash)
+            .is_some_and(|(stored, _)| stored == key)
+    }
+
     /// Stores `value` under `key`, dropping the least recently used value if full.
     pub fn put(&self, key: K, value: V) {
         let hash = self.hash(&key);

@@ -820,12 +820,21 @@ async fn a_design_past_its_request_timeout_is_a_503_and_its_solver_stops() {
 }
 
 /// Issue 20.3: lanes by cost. With the only expensive slot held, the page's own requests (a
-/// benchmark `l1` design and its sensitivity, cheap by their counts) are answered, while a
-/// clarabel fit on the whole grid and a sensitivity of many curve points — expensive by
-/// theirs, whatever their method — wait for it (and pass the request timeout).
+/// benchmark `l1` design and its sensitivity, cheap by their counts, and the series of a
+/// simulation the server kept) are answered, while a clarabel fit on the whole grid, a
+/// sensitivity of many curve points — expensive by theirs, whatever their method — and a
+/// simulation not kept wait for it (and pass the request timeout).
 #[tokio::test]
 async fn requests_take_the_lane_their_cost_says() {
     let (app, state) = app_with(one_slot(Duration::from_millis(500)));
+    let simulated = |rho: f64, series: serde_json::Value| {
+        json!({"basis": "ramped_sinusoid", "method": "l1", "rho": rho,
+               "output": {"simulation": {"series": series, "points": 50}}})
+    };
+    // the page's figures' request: simulated (heavy), and kept
+    let r = crate::server::common::post(&app, "/api/design", &simulated(0.5, json!(["t"]))).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+    assert_eq!(r.json()["simulation"]["cached"], false);
     let (release, held) = std::sync::mpsc::channel::<()>();
     let holder = {
         let state = state.clone();
@@ -848,6 +857,17 @@ async fn requests_take_the_lane_their_cost_says() {
         let r = crate::server::common::post(&app, uri, body).await;
         assert_eq!(r.status, StatusCode::OK, "{uri}: {}", r.text());
     }
+    // its series: the kept run, in the light lane
+    let series = simulated(0.5, json!(["t", "end_effector_acceleration"]));
+    let r = crate::server::common::post(&app, "/api/design", &series).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+    assert_eq!(r.json()["simulation"]["cached"], true);
+    assert_eq!(
+        r.json()["simulation"]["series"]["end_effector_acceleration"]
+            .as_array()
+            .map(Vec::len),
+        Some(50)
+    );
     let many_points = json!({
         "design": {"basis": "versine", "method": "closed_form", "segments": 16, "harmonics": 60},
         "points": 2001,
@@ -856,6 +876,7 @@ async fn requests_take_the_lane_their_cost_says() {
     let expensive = [
         ("/api/design", slow_design()),
         ("/api/sensitivity", many_points),
+        ("/api/design", simulated(0.6, json!(["t"]))),
     ];
     for (uri, body) in &expensive {
         let r = crate::server::common::post(&app, uri, body).await;
