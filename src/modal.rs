@@ -240,14 +240,15 @@ pub struct ModalSimulationRequest {
     pub output: ModalSimulationOutput,
 }
 
-/// A series of a modal simulation's `series` (`ModalSeries`), by the name of its member.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
-#[serde(rename_all = "snake_case")]
-pub enum ModalSeriesName {
-    T,
-    CommandAcceleration,
-    Acceleration,
+crate::named::named_enum! {
+    /// A series of a modal simulation's `series` (`ModalSeries`), by the name of its member.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+    pub enum ModalSeriesName {
+        T = "t",
+        CommandAcceleration = "command_acceleration",
+        Acceleration = "acceleration",
+    }
 }
 
 /// What a modal simulation's JSON answer carries: as the robot's `SimulationOutput`, over

@@ -50,19 +50,20 @@ pub struct SimulationRequest {
     pub output: SimulationOutput,
 }
 
-/// A series of a simulation's `series` (`TimeSeries`), by the name of its member.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
-#[serde(rename_all = "snake_case")]
-pub enum SimulationSeries {
-    T,
-    MotorDesired,
-    MotorActual,
-    MotorTorque,
-    LinkAngle,
-    LinkAcceleration,
-    EndEffectorAcceleration,
-    EndEffectorAccelerationExact,
+crate::named::named_enum! {
+    /// A series of a simulation's `series` (`TimeSeries`), by the name of its member.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+    pub enum SimulationSeries {
+        T = "t",
+        MotorDesired = "motor_desired",
+        MotorActual = "motor_actual",
+        MotorTorque = "motor_torque",
+        LinkAngle = "link_angle",
+        LinkAcceleration = "link_acceleration",
+        EndEffectorAcceleration = "end_effector_acceleration",
+        EndEffectorAccelerationExact = "end_effector_acceleration_exact",
+    }
 }
 
 /// What a simulation's JSON answer carries (`POST /api/simulate`'s `output`): which series

@@ -10,7 +10,7 @@ use super::command::{Shape, VersineSegment};
 use super::grid::{Grid, grid};
 use super::qp::{Fit, Qp, WarmStart};
 use super::request::{Comparator, FitMethod, MethodKind, Shaper};
-use super::{Basis, DesignRequest, QpSolver, ShapingError, SolverReport, SolverStatus};
+use super::{Basis, DesignRequest, QpSolver, ShapingError, SolverReport, SolverStatus, SolverStop};
 use crate::limits::Valid;
 use crate::progress::Progress;
 
@@ -130,7 +130,7 @@ pub(crate) fn fit_segment(
     let closed_form = || -> Result<Vec<f64>, ShapingError> {
         let a = &g.gram + (hw.transpose() * &hw) * req.rho;
         let chol = a.cholesky().ok_or_else(|| ShapingError::SolverFailed {
-            status: "cholesky".into(),
+            status: SolverStop::Factor,
             reason: "the normal equations are not positive definite".into(),
         })?;
         Ok(chol.solve(&g.rhs).as_slice().to_vec())

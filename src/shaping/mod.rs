@@ -29,7 +29,7 @@ pub use command::{Shape, VersineSegment};
 pub(crate) use design::normalised_given;
 pub use design::{MAX_IMPULSES, SHAPER_MIN_BASE, Solved, shaper};
 pub use designer::{Designer, Solver};
-pub use error::ShapingError;
+pub use error::{ShapingError, SolverStop};
 pub use output::{
     Output, SensitivityOptions, SensitivityOutput, SensitivitySeries, SpectrumOptions,
     SpectrumOutput, SpectrumSeries, check_series, picked, selects, thinned,

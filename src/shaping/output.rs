@@ -52,25 +52,27 @@ impl Default for Output {
     }
 }
 
-/// A series of a spectrum (`Spectrum`), by the name of its member.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
-#[serde(rename_all = "snake_case")]
-pub enum SpectrumSeries {
-    Omega,
-    Magnitude,
-    MagnitudeDb,
-    BangBangMagnitude,
-    BangBangDb,
+crate::named::named_enum! {
+    /// A series of a spectrum (`Spectrum`), by the name of its member.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+    pub enum SpectrumSeries {
+        Omega = "omega",
+        Magnitude = "magnitude",
+        MagnitudeDb = "magnitude_db",
+        BangBangMagnitude = "bang_bang_magnitude",
+        BangBangDb = "bang_bang_db",
+    }
 }
 
-/// A series of each curve of a sensitivity (`SensitivityCurve`), by the name of its member.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
-#[serde(rename_all = "snake_case")]
-pub enum SensitivitySeries {
-    Ratio,
-    Amplitude,
+crate::named::named_enum! {
+    /// A series of each curve of a sensitivity (`SensitivityCurve`), by the name of its member.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+    pub enum SensitivitySeries {
+        Ratio = "ratio",
+        Amplitude = "amplitude",
+    }
 }
 
 /// What a spectrum's answer carries (`POST /api/spectrum`'s `output`).
@@ -101,7 +103,7 @@ pub fn selects<S: PartialEq>(series: &Option<Vec<S>>, s: &S) -> bool {
 }
 
 /// A selection names each series at most once; the error names `{field}[i]`, the repeat.
-pub fn check_series<S: PartialEq + Serialize>(
+pub fn check_series<S: PartialEq + std::fmt::Display>(
     field: &str,
     series: &Option<Vec<S>>,
 ) -> Result<(), ShapingError> {
@@ -110,10 +112,9 @@ pub fn check_series<S: PartialEq + Serialize>(
     };
     for (i, s) in list.iter().enumerate() {
         if list[..i].contains(s) {
-            let name = serde_json::to_value(s).unwrap_or_default();
             return Err(ShapingError::invalid(
                 format!("{field}[{i}]"),
-                format!("{name} again"),
+                format!("{s} again"),
                 "each series at most once",
             ));
         }

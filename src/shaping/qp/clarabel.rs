@@ -14,8 +14,8 @@ use clarabel::solver::{
 };
 
 use super::{Bound, Fit, Qp, QpSolution};
-use crate::shaping::ShapingError;
 use crate::shaping::result::{Algorithm, SolverStatus as Status};
+use crate::shaping::{ShapingError, SolverStop};
 
 const VIOLATION_TOL: f64 = 1e-9;
 /// A row whose multiplier is below this fraction of the largest one does not bind.
@@ -35,12 +35,12 @@ fn outcome(status: SolverStatus) -> Result<Status, ShapingError> {
         }
         SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
             Err(ShapingError::SolverFailed {
-                status: format!("{status:?}"),
+                status: SolverStop::Unbounded,
                 reason: "the problem is unbounded".into(),
             })
         }
         other => Err(ShapingError::SolverFailed {
-            status: format!("{other:?}"),
+            status: SolverStop::Clarabel(other),
             reason: "clarabel stopped before reaching its tolerance".into(),
         }),
     }
@@ -230,7 +230,7 @@ impl Qp<'_> {
         let (P, A) = (P.finish(), A.finish());
         let mut solver = DefaultSolver::new(&P, &q, &A, &b, &cones, settings).map_err(|e| {
             ShapingError::SolverFailed {
-                status: "setup".into(),
+                status: SolverStop::Setup,
                 reason: e.to_string(),
             }
         })?;
@@ -313,7 +313,7 @@ impl Qp<'_> {
                     let dense = self.both_sides(2);
                     if rows.len() >= dense.len() {
                         return Err(ShapingError::SolverFailed {
-                            status: format!("{status:?}"),
+                            status: SolverStop::Unbounded,
                             reason: "the problem is unbounded".into(),
                         });
                     }
@@ -357,7 +357,7 @@ impl Qp<'_> {
             rows = kept;
         }
         Err(ShapingError::SolverFailed {
-            status: "cutting_planes".into(),
+            status: SolverStop::CuttingPlanes,
             reason: format!("the box was still violated after {MAX_ROUNDS} rounds of cuts"),
         })
     }

@@ -37,9 +37,9 @@ mod clarabel;
 use nalgebra::{DMatrix, DVector};
 
 use self::active_set::{Bound, Outcome, RowBlock, Solver, dot};
-use super::ShapingError;
 use super::grid::Grid;
 use super::result::{Algorithm, KktResiduals, SolverStatus};
+use super::{ShapingError, SolverStop};
 use crate::progress::Progress;
 
 /// The fit term of the objective.
@@ -243,7 +243,7 @@ impl Qp<'_> {
     fn factor(&self, delta: f64) -> Result<(DMatrix<f64>, DMatrix<f64>), ShapingError> {
         let L = self.harmonics();
         let not_pd = || ShapingError::SolverFailed {
-            status: "factor".into(),
+            status: SolverStop::Factor,
             reason: "the Hessian of the QP is not positive definite".into(),
         };
         let lq = self.grid.gram.clone().cholesky().ok_or_else(not_pd)?.l();
@@ -432,7 +432,7 @@ impl Qp<'_> {
             let (factor, lq) = self.factor(delta)?;
             let mut solver =
                 Solver::new(&factor, &blocks).ok_or_else(|| ShapingError::SolverFailed {
-                    status: "factor".into(),
+                    status: SolverStop::Factor,
                     reason: "the Hessian factor is singular".into(),
                 })?;
             solver.warm_start(&active_seed);
@@ -458,7 +458,7 @@ impl Qp<'_> {
                 Outcome::Cancelled => return Err(ShapingError::Cancelled),
                 Outcome::IterationLimit { iterations } => {
                     return Err(ShapingError::SolverFailed {
-                        status: "iteration_limit".into(),
+                        status: SolverStop::IterationLimit,
                         reason: format!(
                             "the active-set method did not finish in {iterations} iterations"
                         ),
@@ -499,7 +499,7 @@ impl Qp<'_> {
             center = x;
         }
         Err(ShapingError::SolverFailed {
-            status: "proximal_rounds".into(),
+            status: SolverStop::ProximalRounds,
             reason: format!(
                 "the proximal-point iterations did not settle in {MAX_PROX_ROUNDS} rounds"
             ),
