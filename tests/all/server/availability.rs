@@ -316,9 +316,20 @@ fn one_slot(request_timeout: Duration) -> Config {
 
 /// Poll `f` until it holds (bounded: the test fails instead of hanging).
 async fn until(what: &str, f: impl Fn() -> bool) {
+    until_within(what, Duration::from_secs(120), f).await;
+}
+
+/// How soon a cancelled [`slow_design`] gives its slot back. Uncancelled, it solves for about
+/// 10 s on this 2-core machine (16 s on its slower hours); clarabel polls the cancel between
+/// its iterations, and the solve stopped 0.4 s after it. So a computation still running after
+/// this long ran on: its cancel did not reach the solver.
+const STOPS_WITHIN: Duration = Duration::from_secs(4);
+
+/// Poll `f` until it holds, failing after `limit`.
+async fn until_within(what: &str, limit: Duration, f: impl Fn() -> bool) {
     let start = std::time::Instant::now();
     while !f() {
-        assert!(start.elapsed() < Duration::from_secs(120), "never: {what}");
+        assert!(start.elapsed() < limit, "not within {limit:?}: {what}");
         tokio::time::sleep(Duration::from_millis(10)).await;
     }
 }
@@ -338,7 +349,10 @@ async fn a_design_and_a_sensitivity_stop_when_their_client_leaves() {
         };
         until("the solve runs", || state.computations_running() == 1).await;
         client.abort();
-        until("the solve stops", || state.computations_running() == 0).await;
+        until_within("the solve stops", STOPS_WITHIN, || {
+            state.computations_running() == 0
+        })
+        .await;
         assert!(client.await.is_err_and(|e| e.is_cancelled()), "{uri}");
     }
 }
@@ -413,7 +427,10 @@ async fn serve_says_when_the_shutdown_grace_ran_out_with_work_running() {
     );
     // The client leaves; its design stops.
     drop(stream);
-    until("the design stops", || state.computations_running() == 0).await;
+    until_within("the design stops", STOPS_WITHIN, || {
+        state.computations_running() == 0
+    })
+    .await;
 }
 
 /// Issue 20.2: each `GET /api/jobs/{id}/result` copied the whole result (100 readers of a
@@ -816,7 +833,10 @@ async fn a_design_past_its_request_timeout_is_a_503_and_its_solver_stops() {
     let r = crate::server::common::post(&app, "/api/design", &slow_design()).await;
     assert_eq!(r.status, StatusCode::SERVICE_UNAVAILABLE, "{}", r.text());
     assert_eq!(r.error().0, "request_timeout");
-    until("the solve stops", || state.computations_running() == 0).await;
+    until_within("the solve stops", STOPS_WITHIN, || {
+        state.computations_running() == 0
+    })
+    .await;
 }
 
 /// Issue 20.3: lanes by cost. With the only expensive slot held, the page's own requests (a
