@@ -23,6 +23,8 @@ use super::download::json_response;
 use super::error::AppError;
 use super::error::FileErrors;
 use super::extract::ApiPath;
+use super::reference::{MethodEntry, MethodFamily};
+use crate::shaping::Method;
 
 /// The crate version, shown on the page and by `/healthz`.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
@@ -34,11 +36,78 @@ pub static STATIC: Dir<'static> = include_dir!("$CARGO_MANIFEST_DIR/static");
 /// link them, and they must describe the binary that serves them.
 pub static DOCS: Dir<'static> = include_dir!("$CARGO_MANIFEST_DIR/docs");
 
-/// `templates/index.html`: the page may use only `{{ version }}`.
+/// `templates/index.html`: the version, and the method menu the server's methods make.
 #[derive(Template, WebTemplate)]
 #[template(path = "index.html")]
 pub struct IndexPage {
     pub version: &'static str,
+    /// Every method of the API (`GET /api/defaults`' `methods`), grouped by family: the page
+    /// reads its method lists from these options' data attributes.
+    pub method_menu: Vec<MenuGroup>,
+}
+
+/// A group of the page's method menu: the methods of one family.
+pub struct MenuGroup {
+    pub label: &'static str,
+    pub methods: Vec<MenuMethod>,
+}
+
+/// One option of the method menu: the method's entry of `GET /api/defaults`, and its label.
+pub struct MenuMethod {
+    pub entry: MethodEntry,
+    pub label: &'static str,
+}
+
+impl IndexPage {
+    pub fn new() -> Self {
+        let method_menu = [
+            (MethodFamily::Fitted, "Designs"),
+            (MethodFamily::Comparator, "Comparators"),
+            (MethodFamily::Given, "Explicit"),
+        ]
+        .into_iter()
+        .map(|(family, label)| MenuGroup {
+            label,
+            methods: Method::ALL
+                .iter()
+                .map(|&m| MethodEntry::of(m))
+                .filter(|e| e.family == family)
+                .map(|entry| MenuMethod {
+                    label: menu_label(entry.name),
+                    entry,
+                })
+                .collect(),
+        })
+        .collect();
+        IndexPage {
+            version: VERSION,
+            method_menu,
+        }
+    }
+}
+
+impl Default for IndexPage {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// The method menu's label of `m`.
+fn menu_label(m: Method) -> &'static str {
+    match m {
+        Method::ClosedForm => "closed-form L2",
+        Method::ConstrainedL2 => "constrained L2 (QP)",
+        Method::L1 => "L1 (QP)",
+        Method::BangBang => "bang-bang (unshaped)",
+        Method::Polynomial => "polynomial (quintic)",
+        Method::Zv => "ZV input shaper",
+        Method::Zvd => "ZVD input shaper",
+        Method::Ei => "EI input shaper",
+        Method::Mzv => "MZV input shaper",
+        Method::TwoHumpEi => "2-hump EI input shaper",
+        Method::ThreeHumpEi => "3-hump EI input shaper",
+        Method::Given => "given coefficients (from Optimise on the robot)",
+    }
 }
 
 pub fn routes() -> OpenApiRouter<AppState> {
@@ -53,7 +122,7 @@ pub fn routes() -> OpenApiRouter<AppState> {
 #[utoipa::path(get, path = "/", tag = "pages",
     responses((status = OK, description = "the page", content_type = "text/html", body = String)))]
 async fn index() -> IndexPage {
-    IndexPage { version: VERSION }
+    IndexPage::new()
 }
 
 /// A file of [`STATIC`], with its media type; anything else is a 404 in the envelope.
@@ -97,7 +166,7 @@ async fn doc(ApiPath(name): ApiPath<String>) -> Result<Response, AppError> {
 pub fn inline_script_hashes() -> &'static [String] {
     static HASHES: OnceLock<Vec<String>> = OnceLock::new();
     HASHES.get_or_init(|| {
-        let html = IndexPage { version: VERSION }.render().unwrap_or_default();
+        let html = IndexPage::new().render().unwrap_or_default();
         let mut out = Vec::new();
         let mut rest = html.as_str();
         while let Some(start) = rest.find("<script") {

@@ -282,7 +282,8 @@ pub struct ShaperEntry {
 }
 
 impl MethodEntry {
-    fn of(m: Method) -> Self {
+    /// `m`'s entry: its family, caps and shaper rules.
+    pub fn of(m: Method) -> Self {
         use crate::shaping::MethodKind;
         MethodEntry {
             name: m,

@@ -2,19 +2,31 @@
 // from the URL's query string (so a design can be bookmarked, shared and reloaded), the
 // checks the page makes before it asks the server, and the requests built from it.
 
-/** The fitted designs (GET /api/defaults, `methods[].family` "fitted"; these until it answers). */
-export let FIT_METHODS = ["closed_form", "constrained_l2", "l1"];
 /**
- * Every method the server takes (GET /api/defaults, `methods`; these until it answers).
- * `given`: explicit coefficients (the `coefficients` field), as Optimise on the robot leaves them.
+ * The method menu's options (templates/index.html, rendered from the server's methods, the
+ * same as GET /api/defaults' `methods`): each with its family, whether it takes the caps and
+ * whether it is an input shaper. The page's method lists start from them.
  */
-export let METHODS = [...FIT_METHODS, "bang_bang", "polynomial", "zv", "zvd", "ei", "given"];
-/** The methods the peak-acceleration cap applies to (the server's max_scale; GET /api/defaults, `methods[].takes_caps`). */
-export let CAPPED_METHODS = ["constrained_l2", "l1"];
-/** The comparators (GET /api/defaults, `methods[].family` "comparator"): the comparison table's rows after the fits. */
-export let COMPARATOR_METHODS = ["bang_bang", "polynomial", "zv", "zvd", "ei"];
-/** The input shapers, beside the current design on the sensitivity chart (GET /api/defaults, `methods[].shaper`). */
-export let SHAPER_METHODS = ["zv", "zvd", "ei"];
+const MENU = [...document.querySelectorAll("#method option")].map((o) => ({
+  name: o.value,
+  family: o.dataset.family,
+  takes_caps: "caps" in o.dataset,
+  shaper: "shaper" in o.dataset,
+}));
+const named = (f) => MENU.filter(f).map((m) => m.name);
+/**
+ * Every method the server takes. `given`: explicit coefficients (the `coefficients` field),
+ * as Optimise on the robot leaves them.
+ */
+export let METHODS = named(() => true);
+/** The fitted designs (`family` "fitted"). */
+export let FIT_METHODS = named((m) => m.family === "fitted");
+/** The methods the peak-acceleration cap applies to (the server's max_scale; `takes_caps`). */
+export let CAPPED_METHODS = named((m) => m.takes_caps);
+/** The comparators (`family` "comparator"): the comparison table's rows after the fits. */
+export let COMPARATOR_METHODS = named((m) => m.family === "comparator");
+/** The input shapers, beside the current design on the sensitivity chart (`shaper`). */
+export let SHAPER_METHODS = named((m) => m.shaper);
 /** The largest ζ·ω·T a sensitivity curve may reach (GET /api/defaults, `output_limits.sensitivity_max_decay_exponent`). */
 export let MAX_DECAY_EXPONENT = 600;
 /** A shaper's impulses over its distinct modes at most (GET /api/defaults, `design_limits.shaper_impulses_max`). */

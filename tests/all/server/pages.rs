@@ -19,6 +19,52 @@ async fn the_page_renders_with_the_version_and_loads_its_module() {
     assert!(html.contains("/static/js/main.js"), "{html}");
 }
 
+/// Issue 19.9: the page's method menu is the server's method list (it missed MZV and the
+/// hump EIs when it was written by hand): every method of `GET /api/defaults`, in its order,
+/// each with its family, caps and shaper flag, which the page's method lists read.
+#[tokio::test]
+async fn the_method_menu_is_the_servers_method_list() {
+    let (app, _) = app();
+    let html = get(&app, "/").await.text();
+    let select = &html[html.find(r#"<select id="method""#).unwrap()..];
+    let select = &select[..select.find("</select>").unwrap()];
+    let options: Vec<(String, String, bool, bool)> = select
+        .split("<option ")
+        .skip(1)
+        .map(|o| {
+            let tag = &o[..o.find('>').unwrap()];
+            let attr = |name: &str| {
+                let at = tag.find(&format!("{name}=\"")).unwrap() + name.len() + 2;
+                tag[at..at + tag[at..].find('"').unwrap()].to_string()
+            };
+            (
+                attr("value"),
+                attr("data-family"),
+                tag.contains(" data-caps"),
+                tag.contains(" data-shaper"),
+            )
+        })
+        .collect();
+    let defaults = get(&app, "/api/defaults").await.json();
+    let methods: Vec<(String, String, bool, bool)> = defaults["methods"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| {
+            (
+                m["name"].as_str().unwrap().to_string(),
+                m["family"].as_str().unwrap().to_string(),
+                m["takes_caps"].as_bool().unwrap(),
+                !m["shaper"].is_null(),
+            )
+        })
+        .collect();
+    assert_eq!(options, methods);
+    for m in ["mzv", "2hump_ei", "3hump_ei", "given"] {
+        assert!(options.iter().any(|o| o.0 == m), "{m} in the menu");
+    }
+}
+
 #[tokio::test]
 async fn static_files_are_the_ones_built_into_the_binary() {
     let (app, _) = app();
