@@ -232,6 +232,39 @@ async fn the_binary_serves_over_tcp_and_stops_on_sigterm() {
     );
 }
 
+/// Issue 20.8: the exit status says how the shutdown went. A request still in flight when
+/// the grace period ends (here a body that stops halfway) makes `cmdshape serve` exit with
+/// status 3 and say so; with nothing in flight it exits 0 (above).
+#[tokio::test]
+async fn the_exit_status_is_3_when_the_grace_period_ran_out_with_a_request_in_flight() {
+    use std::io::Write;
+    let server = Server::start(&["serve", "--port", "0", "--shutdown-grace", "0.2"], &[]);
+    let mut held = std::net::TcpStream::connect(server.addr).unwrap();
+    let head = format!(
+        "POST /api/design HTTP/1.1\r\nHost: {}\r\nContent-Type: application/json\r\nContent-Length: 100\r\n\r\n{{\"basis\":",
+        server.addr
+    );
+    held.write_all(head.as_bytes()).unwrap();
+    // answered on a second connection, so the first was accepted before it
+    let (status, _, _) = http(server.addr, "GET", "/healthz", vec![]).await.unwrap();
+    assert_eq!(status, StatusCode::OK);
+    let log = server.stderr.clone();
+    let status = server.terminate(Duration::from_secs(10));
+    assert_eq!(status.code(), Some(3), "exit status {status}");
+    // the reader thread drains what stderr held at the exit
+    let said = "stopped with work still running after the shutdown grace period";
+    let start = Instant::now();
+    while !log.lock().unwrap().contains(said) && start.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(
+        log.lock().unwrap().contains(said),
+        "{}",
+        log.lock().unwrap()
+    );
+    drop(held);
+}
+
 #[tokio::test]
 async fn serve_flags_choose_the_address_and_port() {
     let server = Server::start(&["serve", "--addr", "127.0.0.1", "--port", "0"], &[]);
