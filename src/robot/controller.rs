@@ -3,6 +3,7 @@
 
 use super::model::Plant;
 use super::params::{ControllerParams, RobotParams};
+use crate::limits::Valid;
 
 /// The desired motor motion at one control sample (rad, rad/s, rad/s²).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -36,7 +37,7 @@ pub(crate) struct Controller {
 }
 
 impl Controller {
-    pub(crate) fn new(robot: &RobotParams, params: &ControllerParams) -> Self {
+    pub(crate) fn new(robot: Valid<&RobotParams>, params: &ControllerParams) -> Self {
         let (viscous_factor, coulomb_factor) = params.model.factors();
         // A bipolar DAC of `bits` bits spans ±full scale = ±torque limit in 2^bits codes.
         let levels = 2f64.powi(params.dac_bits as i32 - 1);

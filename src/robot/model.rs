@@ -15,6 +15,7 @@ use std::cell::Cell;
 use nalgebra::{Matrix4, Vector4};
 
 use super::params::{Friction, RobotParams};
+use crate::limits::Valid;
 
 /// The state [θ1..θ4, θ̇1..θ̇4] (rad, rad/s).
 pub type State = [f64; 8];
@@ -96,7 +97,7 @@ pub struct Plant {
 impl Plant {
     /// The plant of `robot` (full or reduced per `robot.model`: the reduced model drops
     /// m14, c5 and c6, thesis §2.2.2).
-    pub fn new(robot: &RobotParams) -> Self {
+    pub fn new(robot: Valid<&RobotParams>) -> Self {
         let (c5, c6) = match robot.model {
             super::params::PlantModel::Full => (robot.c5, robot.c6),
             super::params::PlantModel::Reduced => (0.0, 0.0),

@@ -4,6 +4,7 @@
 use nalgebra::{Matrix4, SMatrix, Schur};
 use serde::{Deserialize, Serialize};
 
+use crate::limits::Valid;
 use crate::shaping::MotorTrajectory;
 
 use super::error::RobotError;
@@ -85,7 +86,7 @@ const SCHUR_MAX_ITERATIONS: usize = 10_000;
 /// `tests/data/reference_values.json`, which this matrix reproduces to 1e-12 (docs/method.md
 /// §4.2).
 pub fn state_matrix(
-    robot: &RobotParams,
+    robot: Valid<&RobotParams>,
     controller: &ControllerParams,
     theta2: f64,
 ) -> SMatrix<f64, 8, 8> {
@@ -124,13 +125,13 @@ pub fn link_modes(
     controller: &ControllerParams,
     theta2: f64,
 ) -> Result<LinkModes, RobotError> {
-    robot.validate()?;
+    let robot = Valid::new(robot)?;
     controller.validate()?;
     modes_at(robot, controller, theta2, "theta2")
 }
 
 fn modes_at(
-    robot: &RobotParams,
+    robot: Valid<&RobotParams>,
     controller: &ControllerParams,
     theta2: f64,
     field: &str,
@@ -175,7 +176,7 @@ pub fn mode_table(
     controller: &ControllerParams,
     theta2: &[f64],
 ) -> Result<Vec<LinkModes>, RobotError> {
-    robot.validate()?;
+    let robot = Valid::new(robot)?;
     controller.validate()?;
     theta2
         .iter()
@@ -200,7 +201,7 @@ pub fn move_modes(
     trajectory: &MotorTrajectory,
     times: &[f64],
 ) -> Result<Vec<MoveModes>, RobotError> {
-    robot.validate()?;
+    let robot = Valid::new(robot)?;
     controller.validate()?;
     trajectory::validate(trajectory, "trajectory")?;
     times

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::error::RobotError;
 use super::limits::FieldLimit;
+use crate::limits::Validate;
 
 /// Which equations of motion the plant integrates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -480,6 +481,15 @@ impl RobotParams {
             ));
         }
         Ok(())
+    }
+}
+
+/// Robot parameters a plant can be built from: every field in range, the inertia matrix
+/// positive definite at every θ2 ([`super::Plant::new`] takes only these).
+impl Validate for RobotParams {
+    type Error = RobotError;
+    fn validate(&self) -> Result<(), RobotError> {
+        RobotParams::validate(self)
     }
 }
 

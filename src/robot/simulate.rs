@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use crate::limits::FieldError;
+use crate::limits::{FieldError, Valid};
 use crate::plant::RobotPlant;
 use crate::progress::Progress;
 use crate::shaping::{self, DesignRequest, Modes, MotorTrajectory, ShapingError, Solver};
@@ -206,9 +206,10 @@ impl SimulationRequest {
         self.plan().map(drop)
     }
 
-    /// The checks of [`SimulationRequest::check`], and the timing they fix.
-    fn plan(&self) -> Result<Plan, RobotError> {
-        check_sections(&self.robot, &self.controller, &self.simulation)?;
+    /// The checks of [`SimulationRequest::check`], and the timing they fix, with the robot
+    /// they passed.
+    fn plan(&self) -> Result<(Plan, Valid<&RobotParams>), RobotError> {
+        let robot = check_sections(&self.robot, &self.controller, &self.simulation)?;
         self.output.validate()?;
         let command_end = match self.chosen_move()? {
             Move::Trajectory(t) => check_trajectory(t)?,
@@ -217,7 +218,8 @@ impl SimulationRequest {
                 shaping::trajectory_end(d)
             }
         };
-        Plan::new(command_end, &self.robot, &self.controller, &self.simulation)
+        let plan = Plan::new(command_end, robot, &self.controller, &self.simulation)?;
+        Ok((plan, robot))
     }
 
     /// Exactly one of `design` and `trajectory`.
@@ -314,11 +316,11 @@ pub fn simulate_with(
     progress: &Progress,
 ) -> Result<SimulationResult, RobotError> {
     let start = Instant::now();
-    let plan = request.plan()?;
+    let (plan, robot) = request.plan()?;
     let trajectory = request.motor_trajectory()?;
     run(
         &trajectory,
-        &request.robot,
+        robot,
         &request.controller,
         &request.simulation,
         &plan,
@@ -346,7 +348,7 @@ pub fn simulate_trajectory_with(
     progress: &Progress,
 ) -> Result<SimulationResult, RobotError> {
     let start = Instant::now();
-    check_sections(robot, controller, simulation)?;
+    let robot = check_sections(robot, controller, simulation)?;
     let command_end = check_trajectory(trajectory)?;
     let plan = Plan::new(command_end, robot, controller, simulation)?;
     run(
@@ -354,14 +356,16 @@ pub fn simulate_trajectory_with(
     )
 }
 
-fn check_sections(
-    robot: &RobotParams,
+/// The three sections' own checks; the robot they passed.
+fn check_sections<'a>(
+    robot: &'a RobotParams,
     controller: &ControllerParams,
     simulation: &SimulationParams,
-) -> Result<(), RobotError> {
-    robot.validate()?;
+) -> Result<Valid<&'a RobotParams>, RobotError> {
+    let robot = Valid::new(robot)?;
     controller.validate()?;
-    simulation.validate()
+    simulation.validate()?;
+    Ok(robot)
 }
 
 /// A posted trajectory's checks; its end time.
@@ -389,7 +393,7 @@ impl Plan {
     /// sections are already valid.
     fn new(
         command_end: f64,
-        robot: &RobotParams,
+        robot: Valid<&RobotParams>,
         controller: &ControllerParams,
         simulation: &SimulationParams,
     ) -> Result<Plan, RobotError> {
@@ -475,7 +479,7 @@ impl Plan {
 /// The simulation loop, on checked arguments and their plan.
 fn run(
     trajectory: &MotorTrajectory,
-    robot: &RobotParams,
+    robot: Valid<&RobotParams>,
     controller: &ControllerParams,
     simulation: &SimulationParams,
     plan: &Plan,

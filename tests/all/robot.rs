@@ -6,6 +6,7 @@ mod model;
 mod segment_modes;
 mod sensors;
 
+use cmdshape::limits::Valid;
 use cmdshape::progress::Progress;
 use cmdshape::robot::{
     AccelerationSignal, ControllerModel, ControllerParams, Friction, Plant, PlantModel, RobotError,
@@ -100,7 +101,7 @@ fn energy_is_conserved_without_friction_damping_and_torque() {
             model,
             ..frictionless(false)
         };
-        let plant = Plant::new(&robot);
+        let plant = Plant::new(Valid::new(&robot).unwrap());
         let coarse = energy_drift(&plant, 1e-2);
         let fine = energy_drift(&plant, 5e-3);
         let ratio = coarse / fine;
@@ -124,7 +125,7 @@ fn energy_is_conserved_without_friction_damping_and_torque() {
 /// E never rises by more than roundoff, and 5 s remove a good part of it.
 #[test]
 fn energy_never_increases_with_damping_and_friction() {
-    let plant = Plant::new(&frictionless(true));
+    let plant = Plant::new(Valid::new(&frictionless(true)).unwrap());
     let h = SimulationParams::default().step;
     let mut x = MOVING;
     let mut stick_slip = StickSlip::new(&x);

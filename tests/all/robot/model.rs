@@ -1,5 +1,6 @@
 //! The plant's structured solves against a general LU, and the Karnopp stop's energy.
 
+use cmdshape::limits::Valid;
 use cmdshape::robot::{Friction, Plant, PlantModel, RobotParams, State, StickSlip, smooth_sign};
 use nalgebra::Vector4;
 
@@ -7,7 +8,7 @@ use nalgebra::Vector4;
 /// replaced by a unit column (its unknown is the holding force), for all 16 stuck sets.
 #[test]
 fn stuck_solve_matches_lu() {
-    let plant = Plant::new(&RobotParams::default());
+    let plant = Plant::new(Valid::new(&RobotParams::default()).unwrap());
     let theta2: f64 = 1.1;
     let m = plant.mass_matrix(theta2);
     let (m11, m12) = (m[(0, 0)], m[(0, 1)]);
@@ -44,7 +45,7 @@ fn stuck_solve_matches_lu() {
 /// have added energy at some of these same events.
 #[test]
 fn a_stop_never_adds_energy() {
-    let plant = Plant::new(&RobotParams::default());
+    let plant = Plant::new(Valid::new(&RobotParams::default()).unwrap());
     let h = 2.5e-4;
     let mut x: State = [0.0; 8];
     let mut s = StickSlip::new(&x);
@@ -121,7 +122,7 @@ fn structured_solve_matches_lu() {
             friction: Friction::Smoothed,
             ..RobotParams::default()
         };
-        let plant = Plant::new(&robot);
+        let plant = Plant::new(Valid::new(&robot).unwrap());
         let x: State = [0.3, 1.1, 1.7, 5.2, 0.8, -1.3, 4.0, -6.0];
         let torque = [0.7, -0.4];
         let a = plant.acceleration(&x, &StickSlip::new(&x), torque);
@@ -154,7 +155,7 @@ fn structured_solve_matches_lu() {
 #[test]
 fn acceleration_depends_on_the_state_only() {
     let robot = RobotParams::default();
-    let used = Plant::new(&robot);
+    let used = Plant::new(Valid::new(&robot).unwrap());
     let states: [State; 4] = [
         [0.1, 0.7, 0.5, 3.5, 0.2, -0.4, 1.0, -2.0],
         [0.1, 0.7 + 1e-12, 0.5, 3.5, 0.2, -0.4, 1.0, -2.0],
@@ -164,7 +165,7 @@ fn acceleration_depends_on_the_state_only() {
     for (k, x) in states.iter().chain(states.iter().rev()).enumerate() {
         let s = StickSlip::new(x);
         let torque = [0.4, -0.25];
-        let fresh = Plant::new(&robot);
+        let fresh = Plant::new(Valid::new(&robot).unwrap());
         let (got, want) = (
             used.acceleration(x, &s, torque),
             fresh.acceleration(x, &s, torque),
@@ -172,4 +173,18 @@ fn acceleration_depends_on_the_state_only() {
         assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "state {k}");
         assert_eq!(used.kinetic_energy(x), fresh.kinetic_energy(x), "state {k}");
     }
+}
+
+/// Issue 19.3: a plant is built only from checked parameters ([`Valid`]): a robot whose
+/// inertia matrix is not positive definite at every θ2 (p3² ≥ p1 p2) never becomes one.
+#[test]
+fn a_plant_takes_only_checked_parameters() {
+    let robot = RobotParams::default();
+    assert!(Valid::new(&robot).is_ok());
+    let singular = RobotParams {
+        p3: (robot.p1 * robot.p2).sqrt(),
+        ..robot
+    };
+    let e = Valid::new(&singular).unwrap_err().to_string();
+    assert!(e.contains("p3") && e.contains("positive definite"), "{e}");
 }
