@@ -23,14 +23,12 @@
 use std::net::SocketAddr;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, OnceLock};
-use std::task::Poll;
 use std::time::Duration;
 
 use axum::Router;
 use axum::extract::DefaultBodyLimit;
 use axum::http::StatusCode;
 use axum::middleware;
-use tokio::io::{AsyncRead, AsyncWrite};
 use tokio::sync::Semaphore;
 use tower_http::catch_panic::CatchPanicLayer;
 use tower_http::trace::{DefaultMakeSpan, DefaultOnFailure, DefaultOnResponse, TraceLayer};
@@ -418,7 +416,12 @@ pub async fn serve(addr: SocketAddr, state: AppState) -> std::io::Result<Shutdow
         if let Err(e) = stream.set_nodelay(true) {
             tracing::debug!(%peer, "TCP_NODELAY not set: {e}");
         }
-        let stream = SendTimeout::new(stream, limits.send_timeout);
+        // A write that makes no progress for `send_timeout` fails: hyper then closes the
+        // connection, dropping the response, so a client that asks for a large result and
+        // does not read it frees its connection slot and the result's memory.
+        let mut stream = tokio_io_timeout::TimeoutStream::new(stream);
+        stream.set_write_timeout(Some(limits.send_timeout));
+        let stream = Box::pin(stream);
         let conn = http
             .serve_connection(TokioIo::new(stream), service.clone())
             .with_upgrades();
@@ -476,108 +479,6 @@ pub enum Shutdown {
 /// How long requests in flight and cancelled jobs have to end after a shutdown signal, by
 /// default ([`HttpLimits::shutdown_grace`]).
 pub const SHUTDOWN_GRACE: Duration = Duration::from_secs(10);
-
-/// A connection whose writes fail once one has made no progress for `limit`: hyper then
-/// closes the connection, dropping the response, so a client that asks for a large result
-/// and does not read it frees its connection slot and the result's memory.
-struct SendTimeout<S> {
-    inner: S,
-    limit: Duration,
-    /// Started when a write first waits on the client; cleared by any progress.
-    stalled: Option<std::pin::Pin<Box<tokio::time::Sleep>>>,
-}
-
-impl<S> SendTimeout<S> {
-    fn new(inner: S, limit: Duration) -> Self {
-        SendTimeout {
-            inner,
-            limit,
-            stalled: None,
-        }
-    }
-
-    /// What a write that is still waiting answers: wait on, or fail past the limit.
-    fn waiting<T>(&mut self, cx: &mut std::task::Context<'_>) -> Poll<std::io::Result<T>> {
-        let limit = self.limit;
-        let sleep = self
-            .stalled
-            .get_or_insert_with(|| Box::pin(tokio::time::sleep(limit)));
-        match sleep.as_mut().poll(cx) {
-            Poll::Ready(()) => Poll::Ready(Err(std::io::Error::new(
-                std::io::ErrorKind::TimedOut,
-                format!(
-                    "the client read nothing for {} s (--send-timeout)",
-                    limit.as_secs_f64()
-                ),
-            ))),
-            Poll::Pending => Poll::Pending,
-        }
-    }
-
-    fn progress<T>(
-        &mut self,
-        r: Poll<std::io::Result<T>>,
-        cx: &mut std::task::Context<'_>,
-    ) -> Poll<std::io::Result<T>> {
-        match r {
-            Poll::Ready(r) => {
-                self.stalled = None;
-                Poll::Ready(r)
-            }
-            Poll::Pending => self.waiting(cx),
-        }
-    }
-}
-
-impl<S: AsyncRead + Unpin> AsyncRead for SendTimeout<S> {
-    fn poll_read(
-        mut self: std::pin::Pin<&mut Self>,
-        cx: &mut std::task::Context<'_>,
-        buf: &mut tokio::io::ReadBuf<'_>,
-    ) -> Poll<std::io::Result<()>> {
-        std::pin::Pin::new(&mut self.inner).poll_read(cx, buf)
-    }
-}
-
-impl<S: AsyncWrite + Unpin> AsyncWrite for SendTimeout<S> {
-    fn poll_write(
-        mut self: std::pin::Pin<&mut Self>,
-        cx: &mut std::task::Context<'_>,
-        buf: &[u8],
-    ) -> Poll<std::io::Result<usize>> {
-        let r = std::pin::Pin::new(&mut self.inner).poll_write(cx, buf);
-        self.progress(r, cx)
-    }
-
-    fn poll_write_vectored(
-        mut self: std::pin::Pin<&mut Self>,
-        cx: &mut std::task::Context<'_>,
-        bufs: &[std::io::IoSlice<'_>],
-    ) -> Poll<std::io::Result<usize>> {
-        let r = std::pin::Pin::new(&mut self.inner).poll_write_vectored(cx, bufs);
-        self.progress(r, cx)
-    }
-
-    fn is_write_vectored(&self) -> bool {
-        self.inner.is_write_vectored()
-    }
-
-    fn poll_flush(
-        mut self: std::pin::Pin<&mut Self>,
-        cx: &mut std::task::Context<'_>,
-    ) -> Poll<std::io::Result<()>> {
-        let r = std::pin::Pin::new(&mut self.inner).poll_flush(cx);
-        self.progress(r, cx)
-    }
-
-    fn poll_shutdown(
-        mut self: std::pin::Pin<&mut Self>,
-        cx: &mut std::task::Context<'_>,
-    ) -> Poll<std::io::Result<()>> {
-        let r = std::pin::Pin::new(&mut self.inner).poll_shutdown(cx);
-        self.progress(r, cx)
-    }
-}
 
 /// Ctrl-C or (on Unix) SIGTERM.
 async fn shutdown_signal() {
