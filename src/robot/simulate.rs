@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use crate::limits::FieldError;
+use crate::limits::{FieldError, Valid};
 use crate::plant::RobotPlant;
 use crate::progress::Progress;
 use crate::shaping::{self, DesignRequest, Modes, MotorTrajectory, ShapingError, Solver};
@@ -50,19 +50,20 @@ pub struct SimulationRequest {
     pub output: SimulationOutput,
 }
 
-/// A series of a simulation's `series` (`TimeSeries`), by the name of its member.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
-#[serde(rename_all = "snake_case")]
-pub enum SimulationSeries {
-    T,
-    MotorDesired,
-    MotorActual,
-    MotorTorque,
-    LinkAngle,
-    LinkAcceleration,
-    EndEffectorAcceleration,
-    EndEffectorAccelerationExact,
+crate::named::named_enum! {
+    /// A series of a simulation's `series` (`TimeSeries`), by the name of its member.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+    pub enum SimulationSeries {
+        T = "t",
+        MotorDesired = "motor_desired",
+        MotorActual = "motor_actual",
+        MotorTorque = "motor_torque",
+        LinkAngle = "link_angle",
+        LinkAcceleration = "link_acceleration",
+        EndEffectorAcceleration = "end_effector_acceleration",
+        EndEffectorAccelerationExact = "end_effector_acceleration_exact",
+    }
 }
 
 /// What a simulation's JSON answer carries (`POST /api/simulate`'s `output`): which series
@@ -205,9 +206,10 @@ impl SimulationRequest {
         self.plan().map(drop)
     }
 
-    /// The checks of [`SimulationRequest::check`], and the timing they fix.
-    fn plan(&self) -> Result<Plan, RobotError> {
-        check_sections(&self.robot, &self.controller, &self.simulation)?;
+    /// The checks of [`SimulationRequest::check`], and the timing they fix, with the robot
+    /// they passed.
+    fn plan(&self) -> Result<(Plan, Valid<&RobotParams>), RobotError> {
+        let robot = check_sections(&self.robot, &self.controller, &self.simulation)?;
         self.output.validate()?;
         let command_end = match self.chosen_move()? {
             Move::Trajectory(t) => check_trajectory(t)?,
@@ -216,7 +218,8 @@ impl SimulationRequest {
                 shaping::trajectory_end(d)
             }
         };
-        Plan::new(command_end, &self.robot, &self.controller, &self.simulation)
+        let plan = Plan::new(command_end, robot, &self.controller, &self.simulation)?;
+        Ok((plan, robot))
     }
 
     /// Exactly one of `design` and `trajectory`.
@@ -313,11 +316,11 @@ pub fn simulate_with(
     progress: &Progress,
 ) -> Result<SimulationResult, RobotError> {
     let start = Instant::now();
-    let plan = request.plan()?;
+    let (plan, robot) = request.plan()?;
     let trajectory = request.motor_trajectory()?;
     run(
         &trajectory,
-        &request.robot,
+        robot,
         &request.controller,
         &request.simulation,
         &plan,
@@ -345,7 +348,7 @@ pub fn simulate_trajectory_with(
     progress: &Progress,
 ) -> Result<SimulationResult, RobotError> {
     let start = Instant::now();
-    check_sections(robot, controller, simulation)?;
+    let robot = check_sections(robot, controller, simulation)?;
     let command_end = check_trajectory(trajectory)?;
     let plan = Plan::new(command_end, robot, controller, simulation)?;
     run(
@@ -353,14 +356,16 @@ pub fn simulate_trajectory_with(
     )
 }
 
-fn check_sections(
-    robot: &RobotParams,
+/// The three sections' own checks; the robot they passed.
+fn check_sections<'a>(
+    robot: &'a RobotParams,
     controller: &ControllerParams,
     simulation: &SimulationParams,
-) -> Result<(), RobotError> {
-    robot.validate()?;
+) -> Result<Valid<&'a RobotParams>, RobotError> {
+    let robot = Valid::new(robot)?;
     controller.validate()?;
-    simulation.validate()
+    simulation.validate()?;
+    Ok(robot)
 }
 
 /// A posted trajectory's checks; its end time.
@@ -388,7 +393,7 @@ impl Plan {
     /// sections are already valid.
     fn new(
         command_end: f64,
-        robot: &RobotParams,
+        robot: Valid<&RobotParams>,
         controller: &ControllerParams,
         simulation: &SimulationParams,
     ) -> Result<Plan, RobotError> {
@@ -474,7 +479,7 @@ impl Plan {
 /// The simulation loop, on checked arguments and their plan.
 fn run(
     trajectory: &MotorTrajectory,
-    robot: &RobotParams,
+    robot: Valid<&RobotParams>,
     controller: &ControllerParams,
     simulation: &SimulationParams,
     plan: &Plan,
