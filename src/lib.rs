@@ -19,6 +19,8 @@
 //! - [`progress`]: the one progress and cancel type of every long computation and job.
 //! - [`budget`]: what a request will cost, from its fields, before any work.
 //! - [`table`]: every result as a table, written as CSV; the checked JSON writer.
+//! - [`json`]: the JSON text of the requests and results the CLI reads and writes, compiled
+//!   once, in the library.
 //! - [`integral`]: integer request fields read from any integral JSON number (`20.0`).
 //! - [`limits`]: every request field's range, the field errors, and [`limits::Valid`], the
 //!   checked request the computations take.
@@ -35,6 +37,7 @@ pub mod budget;
 pub mod calibrate;
 pub mod identify;
 pub mod integral;
+pub mod json;
 pub mod limits;
 pub mod modal;
 mod named;

@@ -18,12 +18,13 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::process::ExitCode;
 use std::sync::mpsc;
 
+use cmdshape::json::ToJson;
 use cmdshape::optimize::{OptimizeRequest, optimize};
 use cmdshape::progress::Progress;
 use cmdshape::robot::{self, SimulationRequest};
 use cmdshape::robustness::{self, RobustnessRequest};
 use cmdshape::server::AppError;
-use cmdshape::server::extract::parse_json;
+use cmdshape::server::extract::JsonBody;
 use cmdshape::shaping::DesignRequest;
 use serde_json::{Map, Value};
 
@@ -179,24 +180,22 @@ fn run_request(mut object: Map<String, Value>) -> Result<(&'static str, String),
     let bytes = payload.to_string();
     let json = match kind {
         "design" => {
-            let req: DesignRequest = parse_json(bytes.as_bytes()).map_err(|e| e.within(kind))?;
+            let req = DesignRequest::parse(bytes.as_bytes()).map_err(|e| e.within(kind))?;
             req.validate().map_err(|e| AppError::from(e).within(kind))?;
             text(&robot::design_answer(&req).map_err(|e| AppError::from(e).within(kind))?)?
         }
         "simulate" => {
-            let req: SimulationRequest =
-                parse_json(bytes.as_bytes()).map_err(|e| e.within(kind))?;
+            let req = SimulationRequest::parse(bytes.as_bytes()).map_err(|e| e.within(kind))?;
             let result = robot::simulate(&req).map_err(|e| AppError::from(e).within(kind))?;
             text(&result.shaped(&req.output))?
         }
         "optimize" => {
-            let req: OptimizeRequest = parse_json(bytes.as_bytes()).map_err(|e| e.within(kind))?;
+            let req = OptimizeRequest::parse(bytes.as_bytes()).map_err(|e| e.within(kind))?;
             req.validate().map_err(|e| AppError::from(e).within(kind))?;
             text(&optimize(&req, &Progress::new()).map_err(|e| AppError::from(e).within(kind))?)?
         }
         _ => {
-            let req: RobustnessRequest =
-                parse_json(bytes.as_bytes()).map_err(|e| e.within(kind))?;
+            let req = RobustnessRequest::parse(bytes.as_bytes()).map_err(|e| e.within(kind))?;
             let result = match samples {
                 None => robustness::run(&req, &Progress::new()),
                 Some(range) => {
@@ -233,7 +232,7 @@ fn shard(v: Value) -> Result<std::ops::Range<u64>, AppError> {
 }
 
 /// The answer's JSON, refused if it holds a non-finite number.
-fn text(result: &impl serde::Serialize) -> Result<String, AppError> {
+fn text(result: &dyn ToJson) -> Result<String, AppError> {
     super::json_text(result).map_err(|e| {
         AppError::new(
             axum::http::StatusCode::INTERNAL_SERVER_ERROR,

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::ValueEnum;
+use cmdshape::json::{FromJson, ToJson};
 use cmdshape::robot;
 use cmdshape::shaping::{
     Basis, DesignRequest, Method, Modes, ModesSource, QpSolver, defaults, limits,
@@ -130,17 +131,14 @@ impl DesignFlags {
     }
 }
 
-/// A request of type `T` from JSON text; an error names `what` and the field at fault as the
-/// server's envelope names it (`design request: harmonics: invalid type: …`).
-pub fn parse_json<T: serde::de::DeserializeOwned>(what: &str, text: &str) -> Result<T, String> {
-    let mut de = serde_json::Deserializer::from_str(text);
-    let value =
-        serde_path_to_error::deserialize(&mut de).map_err(|e| match e.path().to_string() {
-            p if p == "." => format!("{what}: {}", e.inner()),
-            p => format!("{what}: {p}: {}", e.inner()),
-        })?;
-    de.end().map_err(|e| format!("{what}: {e}"))?;
-    Ok(value)
+/// A request of type `T` from JSON text (read by the library, [`FromJson`]); an error names
+/// `what` and the field at fault as the server's envelope names it (`design request:
+/// harmonics: invalid type: …`).
+pub fn parse_json<T: FromJson>(what: &str, text: &str) -> Result<T, String> {
+    T::from_json(text).map_err(|e| match e.path().to_string() {
+        p if p == "." => format!("{what}: {}", e.inner()),
+        p => format!("{what}: {p}: {}", e.inner()),
+    })
 }
 
 /// A design request from JSON (see [`parse_json`]).
@@ -157,10 +155,11 @@ pub fn run(args: Args) -> ExitCode {
     match result {
         Ok(result) => {
             let text = match args.format {
-                Format::Json => match cmdshape::table::check_json(&result) {
-                    Ok(()) => {
-                        serde_json::to_string_pretty(&result).expect("a design result serialises")
-                            + "\n"
+                Format::Json => match result.to_json_pretty().map(String::from_utf8) {
+                    Ok(Ok(text)) => text + "\n",
+                    Ok(Err(e)) => {
+                        eprintln!("cmdshape design: {e}");
+                        return ExitCode::FAILURE;
                     }
                     Err(e) => {
                         eprintln!("cmdshape design: {e}");

@@ -4,6 +4,7 @@
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+use cmdshape::json::ToJson;
 
 mod batch;
 mod calibrate;
@@ -56,9 +57,10 @@ pub fn csv_text(result: &impl cmdshape::table::Tabular) -> Result<String, String
 }
 
 /// A result as JSON, refused (naming where) if it holds a NaN or an infinity, which
-/// serde_json would write as `null` (the API's check).
-pub fn json_text(result: &impl serde::Serialize) -> Result<String, String> {
-    let bytes = cmdshape::table::to_json(result).map_err(|e| e.to_string())?;
+/// serde_json would write as `null` (the API's check). The library writes it
+/// ([`cmdshape::json`]): no serde code of a result is compiled into the binary.
+pub fn json_text(result: &dyn ToJson) -> Result<String, String> {
+    let bytes = result.to_json().map_err(|e| e.to_string())?;
     String::from_utf8(bytes).map_err(|e| e.to_string())
 }
 

@@ -4,6 +4,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use cmdshape::json::{FromJson, ToJson};
 use cmdshape::modal::simulate_modal;
 use cmdshape::plant::Simulation;
 use cmdshape::robot::{SimulationRequest, simulate};
@@ -57,8 +58,8 @@ pub fn run(args: Args) -> ExitCode {
 fn execute(args: &Args) -> Result<(), String> {
     let request = match (&args.request, &args.trajectory) {
         (Some(path), _) => {
-            let body = serde_json::from_str(&read_input(path)?)
-                .map_err(|e| format!("{}: {e}", path.display()))?;
+            let body = serde_json::Value::from_json(&read_input(path)?)
+                .map_err(|e| format!("{}: {}", path.display(), e.inner()))?;
             Simulation::from_json(body).map_err(|e| format!("{}: {e}", path.display()))?
         }
         (None, Some(path)) => Simulation::Robot(Box::new(SimulationRequest::from_trajectory(
@@ -85,10 +86,10 @@ fn execute(args: &Args) -> Result<(), String> {
 }
 
 /// JSON: the answer `view` makes; CSV: the whole table, the metrics to stderr as JSON.
-fn print_result<V: serde::Serialize>(
+fn print_result<V: ToJson>(
     format: Format,
     result: &impl Tabular,
-    metrics: &impl serde::Serialize,
+    metrics: &dyn ToJson,
     view: impl FnOnce() -> V,
 ) -> Result<(), String> {
     let mut out = std::io::stdout().lock();
@@ -109,8 +110,8 @@ fn print_result<V: serde::Serialize>(
 fn parse_trajectory(path: &Path) -> Result<MotorTrajectory, String> {
     let text = read_input(path)?;
     if text.trim_start().starts_with('{') {
-        return serde_json::from_str(&text)
-            .map_err(|e| format!("{}:{}: {e}", path.display(), e.line()));
+        return MotorTrajectory::from_json(&text)
+            .map_err(|e| format!("{}:{}: {}", path.display(), e.inner().line(), e.inner()));
     }
     MotorTrajectory::from_csv(&text).map_err(|e| format!("{}:{e}", path.display()))
 }

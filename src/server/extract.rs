@@ -165,6 +165,31 @@ pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, AppError> {
     Ok(value)
 }
 
+/// A request read from a body by [`parse_json`], for the types `cmdshape batch` reads: each
+/// implemented here, so its serde code is compiled once, in the library (a call of the
+/// generic [`parse_json`] from the binary would compile it again there).
+pub trait JsonBody: Sized {
+    /// [`parse_json`] of `bytes`.
+    fn parse(bytes: &[u8]) -> Result<Self, AppError>;
+}
+
+macro_rules! json_body {
+    ($($t:ty),+ $(,)?) => {$(
+        impl JsonBody for $t {
+            fn parse(bytes: &[u8]) -> Result<Self, AppError> {
+                parse_json(bytes)
+            }
+        }
+    )+};
+}
+
+json_body!(
+    crate::shaping::DesignRequest,
+    crate::robot::SimulationRequest,
+    crate::optimize::OptimizeRequest,
+    crate::robustness::RobustnessRequest,
+);
+
 /// Walk the document once and refuse the first object that holds a key twice (422
 /// `duplicate_key`, `field` the key's path). Syntax errors are left to the parse proper.
 fn refuse_duplicate_keys(bytes: &[u8]) -> Result<(), AppError> {

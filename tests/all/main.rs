@@ -9,6 +9,7 @@ mod budget;
 mod calibrate;
 mod identify;
 mod integral;
+mod json;
 mod modal;
 mod optimize;
 mod progress;
