@@ -1,14 +1,18 @@
 //! The JSON text of the library's requests and results, through entry points that are not
-//! generic: [`FromJson`] reads a request, [`ToJson`] writes a result ([`crate::table::to_json`]'s
-//! check included). Each is implemented here, for the concrete types the CLI reads and
-//! writes, so serde's code for a type is compiled once, in the library: a generic helper
-//! (`parse_json::<T>`, `to_json::<T>`) called from the binary would compile it a second time
-//! there (it was over half of the binary's LLVM IR, README.md "Quick start").
+//! generic: [`FromJson`] reads a request, [`ToJson`] writes a result (refusing a non-finite
+//! number, as [`crate::table::to_json`] does). Each is implemented here, for the concrete
+//! types the CLI reads and writes, so serde's code for a type is compiled once, in the
+//! library: a generic helper (`parse_json::<T>`, `to_json::<T>`) called from the binary
+//! would compile it a second time there (it was over half of the binary's LLVM IR, README.md
+//! "Fresh start").
+
+use std::io;
 
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
-use crate::table::{TableError, check_json, to_json};
+use crate::robot::DesignAnswer;
+use crate::table::{TableError, check_json};
 
 /// A serde error with the path of the field at fault (`design.harmonics`).
 pub type PathError = serde_path_to_error::Error<serde_json::Error>;
@@ -21,14 +25,15 @@ pub trait FromJson: Sized {
 
 /// A result written as JSON, refused (naming where) if it holds a NaN or an infinity.
 pub trait ToJson {
-    /// Compact JSON, as [`crate::table::to_json`] writes it.
+    /// Compact JSON, checked and written as the server writes a response body
+    /// (`server::download::respond`), so the two share one compiled serialiser per type.
     fn to_json(&self) -> Result<Vec<u8>, TableError>;
-    /// Indented JSON, the same check first.
-    fn to_json_pretty(&self) -> Result<Vec<u8>, TableError>;
 }
 
+/// The request types are read as the server reads a body (`server::extract::parse_json`:
+/// a slice deserializer under `serde_path_to_error`), so the two share one compiled reader.
 fn read<T: DeserializeOwned>(text: &str) -> Result<T, PathError> {
-    let mut de = serde_json::Deserializer::from_str(text);
+    let mut de = serde_json::Deserializer::from_slice(text.as_bytes());
     let value = serde_path_to_error::deserialize(&mut de)?;
     de.end().map_err(|e| {
         serde_path_to_error::Error::new(serde_path_to_error::Track::new().path(), e)
@@ -36,9 +41,18 @@ fn read<T: DeserializeOwned>(text: &str) -> Result<T, PathError> {
     Ok(value)
 }
 
-fn pretty<T: Serialize + ?Sized>(value: &T) -> Result<Vec<u8>, TableError> {
+fn write<T: Serialize>(value: &T) -> Result<Vec<u8>, TableError> {
     check_json(value)?;
-    serde_json::to_vec_pretty(value).map_err(|e| TableError::Io(std::io::Error::other(e)))
+    let mut out = Vec::new();
+    let w: &mut dyn io::Write = &mut out;
+    serde_json::to_writer(w, value).map_err(|e| TableError::Io(io::Error::other(e)))?;
+    Ok(out)
+}
+
+/// `cmdshape design`'s indented JSON of a design's answer, the same check first.
+pub fn design_answer_pretty(answer: &DesignAnswer) -> Result<Vec<u8>, TableError> {
+    check_json(answer)?;
+    serde_json::to_vec_pretty(answer).map_err(|e| TableError::Io(io::Error::other(e)))
 }
 
 macro_rules! from_json {
@@ -55,10 +69,7 @@ macro_rules! to_json {
     ($($t:ty),+ $(,)?) => {$(
         impl ToJson for $t {
             fn to_json(&self) -> Result<Vec<u8>, TableError> {
-                to_json(self)
-            }
-            fn to_json_pretty(&self) -> Result<Vec<u8>, TableError> {
-                pretty(self)
+                write(self)
             }
         }
     )+};
@@ -75,7 +86,7 @@ from_json!(
 );
 
 to_json!(
-    crate::robot::DesignAnswer,
+    DesignAnswer,
     crate::robot::SimulationResult,
     crate::robot::Metrics,
     crate::modal::ModalSimulationResult,

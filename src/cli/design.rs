@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::ValueEnum;
-use cmdshape::json::{FromJson, ToJson};
+use cmdshape::json::{FromJson, design_answer_pretty};
 use cmdshape::robot;
 use cmdshape::shaping::{
     Basis, DesignRequest, Method, Modes, ModesSource, QpSolver, defaults, limits,
@@ -155,7 +155,7 @@ pub fn run(args: Args) -> ExitCode {
     match result {
         Ok(result) => {
             let text = match args.format {
-                Format::Json => match result.to_json_pretty().map(String::from_utf8) {
+                Format::Json => match design_answer_pretty(&result).map(String::from_utf8) {
                     Ok(Ok(text)) => text + "\n",
                     Ok(Err(e)) => {
                         eprintln!("cmdshape design: {e}");

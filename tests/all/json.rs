@@ -2,7 +2,7 @@
 //! exactly what serde_json does with the same types, name the field at fault, refuse
 //! trailing text, and refuse a non-finite number as `table::to_json` does.
 
-use cmdshape::json::{FromJson, ToJson};
+use cmdshape::json::{FromJson, ToJson, design_answer_pretty};
 use cmdshape::robot::{self, LinkModes};
 use cmdshape::shaping::DesignRequest;
 use cmdshape::table::{self, TableError};
@@ -48,7 +48,7 @@ fn a_result_writes_as_the_checked_writer_writes_it() {
     let answer = robot::design_answer(&DesignRequest::from_json(REQUEST).unwrap()).unwrap();
     let compact = answer.to_json().unwrap();
     assert_eq!(compact, table::to_json(&answer).unwrap());
-    let pretty = answer.to_json_pretty().unwrap();
+    let pretty = design_answer_pretty(&answer).unwrap();
     assert!(pretty.len() > compact.len() && pretty.contains(&b'\n'));
     assert_eq!(
         serde_json::from_slice::<Value>(&pretty).unwrap(),
@@ -57,7 +57,7 @@ fn a_result_writes_as_the_checked_writer_writes_it() {
 }
 
 #[test]
-fn a_non_finite_result_is_refused_at_its_path_compact_or_pretty() {
+fn a_non_finite_result_is_refused_at_its_path() {
     let modes = vec![
         LinkModes {
             theta2: 0.0,
@@ -73,11 +73,9 @@ fn a_non_finite_result_is_refused_at_its_path_compact_or_pretty() {
         },
     ];
     let rows: &[LinkModes] = &modes;
-    for written in [rows.to_json(), rows.to_json_pretty()] {
-        match written {
-            Err(TableError::NonFinite { path }) => assert_eq!(path, "[1].damped[1]"),
-            other => panic!("{other:?}"),
-        }
+    match rows.to_json() {
+        Err(TableError::NonFinite { path }) => assert_eq!(path, "[1].damped[1]"),
+        other => panic!("{other:?}"),
     }
     let finite: &[LinkModes] = &modes[..1];
     assert_eq!(
