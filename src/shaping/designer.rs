@@ -46,7 +46,7 @@ pub trait Designer: Sync {
         req: &SpectrumRequest,
         progress: &Progress,
     ) -> Result<Spectrum, ShapingError> {
-        spectrum_of(req, |d| Ok(self.solve(d, progress)?.shape), progress)
+        spectrum_of(req, &mut |d| Ok(self.solve(d, progress)?.shape), progress)
     }
 
     /// The sensitivity curves of a design or comparator, one per (mode, damping)
@@ -56,7 +56,7 @@ pub trait Designer: Sync {
         req: &SensitivityRequest,
         progress: &Progress,
     ) -> Result<Sensitivity, ShapingError> {
-        sensitivity_of(req, |d| Ok(self.solve(d, progress)?.shape), progress)
+        sensitivity_of(req, &mut |d| Ok(self.solve(d, progress)?.shape), progress)
     }
 
     /// The desired motor trajectories of the move the request designs (docs/method.md §1).

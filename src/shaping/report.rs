@@ -201,14 +201,14 @@ pub(crate) fn design_and_shape<D: Designer + ?Sized>(
     let shape = || Ok(solved.shape.clone());
     let spectrum = match &output.spectrum {
         Some(o) => Some(
-            spectrum_of(&o.request(req), |_| shape(), progress)
+            spectrum_of(&o.request(req), &mut |_| shape(), progress)
                 .map_err(|e| e.within("output.spectrum"))?,
         ),
         None => None,
     };
     let sensitivity = match &output.sensitivity {
         Some(o) => Some(
-            sensitivity_of(&o.request(req), |_| shape(), progress)
+            sensitivity_of(&o.request(req), &mut |_| shape(), progress)
                 .map_err(|e| e.within("output.sensitivity"))?,
         ),
         None => None,

@@ -154,10 +154,11 @@ pub fn sensitivity(req: &SensitivityRequest) -> Result<Sensitivity, ShapingError
 
 /// The sensitivity of `req`, its design's shape from `shape_of` (called once, with the
 /// checked design), stopping with [`ShapingError::Cancelled`] soon after `progress` is
-/// cancelled: in the design's solve, or between curves.
+/// cancelled: in the design's solve, or between curves. `shape_of` is a `dyn` closure: this
+/// is compiled once, not once per [`Designer`] in each crate that calls one.
 pub(crate) fn sensitivity_of(
     req: &SensitivityRequest,
-    shape_of: impl FnOnce(Valid<&DesignRequest>) -> Result<Shape, ShapingError>,
+    shape_of: &mut dyn FnMut(Valid<&DesignRequest>) -> Result<Shape, ShapingError>,
     progress: &Progress,
 ) -> Result<Sensitivity, ShapingError> {
     let d = Valid::new(&req.design)?;

@@ -186,10 +186,11 @@ pub fn spectrum(req: &SpectrumRequest) -> Result<Spectrum, ShapingError> {
 /// The spectrum of `req`, its design's shape from `shape_of` (called once, with the checked
 /// design, only for a design's spectrum), stopping with [`ShapingError::Cancelled`] soon
 /// after `progress` is cancelled: it is checked before each frequency, so a long posted
-/// profile stops within one transform of it.
+/// profile stops within one transform of it. `shape_of` is a `dyn` closure: this is compiled
+/// once, not once per [`super::Designer`] in each crate that calls one.
 pub(crate) fn spectrum_of(
     req: &SpectrumRequest,
-    shape_of: impl FnOnce(Valid<&DesignRequest>) -> Result<Shape, ShapingError>,
+    shape_of: &mut dyn FnMut(Valid<&DesignRequest>) -> Result<Shape, ShapingError>,
     progress: &Progress,
 ) -> Result<Spectrum, ShapingError> {
     let go_on = || {
