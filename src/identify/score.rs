@@ -283,17 +283,26 @@ fn bang_bang_envelope(displacement: f64, move_time: f64, omega: f64, zeta: f64) 
 }
 
 /// Remaining vibration (%) of the response `v` (V(f) per bin) on `power` (docs/method.md §7).
+/// Only ratios of power count, so the sums run over the power scaled to its largest bin:
+/// they stay finite whatever the units (bins up to f64::MAX summed to infinity, and the
+/// ratio to NaN).
 pub fn remaining_vibration(v: &[f64], power: &[f64]) -> f64 {
     let largest = power.iter().copied().fold(0.0, f64::max);
-    let threshold = largest / VIBRATION_REDUCTION;
-    let all: f64 = power.iter().map(|p| (p - threshold).max(0.0)).sum();
+    if largest <= 0.0 {
+        return 0.0;
+    }
+    let threshold = 1.0 / VIBRATION_REDUCTION;
+    let all: f64 = power
+        .iter()
+        .map(|p| (p / largest - threshold).max(0.0))
+        .sum();
     if all <= 0.0 {
         return 0.0;
     }
     let remaining: f64 = v
         .iter()
         .zip(power)
-        .map(|(v, p)| (v * p - threshold).max(0.0))
+        .map(|(v, p)| (v * (p / largest) - threshold).max(0.0))
         .sum();
     100.0 * remaining / all
 }

@@ -617,6 +617,29 @@ fn remaining_vibration_follows_klippers_threshold() {
     assert!((remaining_vibration(&[0.5; 5], &p) - 100.0 * 5.0 / 11.5).abs() < 1e-12);
 }
 
+/// Only ratios of power count: the remaining vibration of any PSD scaled by any factor is
+/// the same, up to the largest power a request may hold (f64::MAX in every bin summed to
+/// infinity, and `POST /api/score` answered a 500 `non_finite_result`).
+#[test]
+fn remaining_vibration_is_the_same_in_any_units() {
+    let p = [0.0, 1.0, 10.0, 0.4, 2.0];
+    let v = [0.9, 0.5, 0.3, 0.7, 0.05];
+    let at_one = remaining_vibration(&v, &p);
+    for scale in [1e-300, 1e-3, 7.0, 1e300, f64::MAX / 10.0] {
+        let scaled: Vec<f64> = p.iter().map(|x| x * scale).collect();
+        let r = remaining_vibration(&v, &scaled);
+        assert!(
+            (r - at_one).abs() < 1e-12 * at_one,
+            "× {scale:e}: {r} against {at_one}"
+        );
+    }
+    let flat = remaining_vibration(&v, &[f64::MAX; 5]);
+    assert!(
+        (flat - remaining_vibration(&v, &[1.0; 5])).abs() < 1e-12,
+        "{flat}"
+    );
+}
+
 fn peaky_psd(f0: f64, zeta: f64) -> Psd {
     let frequency_hz: Vec<f64> = (0..=1000).map(|k| k as f64 * 0.2).collect();
     let power = frequency_hz
