@@ -75,6 +75,42 @@ fn median(xs: &mut [f64]) -> f64 {
     }
 }
 
+/// The named sections of a long scenario, one after the other on the same page: each is
+/// printed when it ends with its time, and the one running when an assertion fails is named
+/// with the failure, so a failed run says where in the scenario it stopped.
+struct Section {
+    name: &'static str,
+    start: Instant,
+}
+
+impl Section {
+    fn first(name: &'static str) -> Section {
+        Section {
+            name,
+            start: Instant::now(),
+        }
+    }
+
+    /// Ends this section (its drop prints it), starts `name`.
+    fn next(&mut self, name: &'static str) {
+        *self = Section::first(name);
+    }
+}
+
+impl Drop for Section {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            eprintln!("section failed: {}", self.name);
+        } else {
+            println!(
+                "section passed in {:.1} s: {}",
+                self.start.elapsed().as_secs_f64(),
+                self.name
+            );
+        }
+    }
+}
+
 /// The machine, as the browser scenarios share it. The test harness runs them on parallel
 /// threads (one per core); each holds a read guard while it runs, and the slider's timing
 /// takes the write guard ([`Run::alone`]): it waits for the scenarios running to end and keeps
@@ -418,6 +454,9 @@ fn timed_slider_positions() -> Vec<f64> {
         .collect()
 }
 
+/// The workbench as an engineer uses it, on one page: 24 named [`Section`]s one after the
+/// other (each starts where the one before left the page), each waiting for conditions, not
+/// for fixed times.
 #[test]
 fn workbench_end_to_end_in_headless_chromium() {
     let dir = out_dir();
@@ -432,6 +471,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     let all_drawn = "const d = window.cmdshape && window.cmdshape.draws;
         return !!(d && d.profile && d.spectrum && d.sens && d.modes)";
 
+    let mut section = Section::first("load the page");
     // ---- load the page
     let t0 = Instant::now();
     run.d.goto(&server.url).expect("open the page");
@@ -454,6 +494,7 @@ fn workbench_end_to_end_in_headless_chromium() {
         json!("l1")
     );
 
+    section.next("move the ρ slider with the keyboard: Γ and the profile chart change");
     // ---- move the ρ slider with the keyboard: Γ and the profile chart change
     let hash0 = run.canvas_hash("plot-profile");
     let before = run.draws("profile");
@@ -483,6 +524,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     println!("rho slider: Γ {gamma0} → {gamma1} at ρ = {rho_now}");
     run.screenshot("rho-moved");
 
+    section.next("slider change → redrawn profile and spectrum, 20 changes over ρ = 1e-4..1e3");
     // ---- slider change → redrawn profile and spectrum, 20 changes over ρ = 1e-4..1e3.
     // "Redrawn" is the page's `cmdshape:step` mark (static/js/design.js): set once the
     // profile's and the spectrum's uPlot setData of that step's one response have run.
@@ -641,6 +683,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     let phase_median = phase_stat(median);
     let phase_max = phase_stat(|xs| xs.iter().copied().fold(f64::NAN, f64::max));
 
+    section.next("the robot at ρ = 1e3 (where the timing left it): its figures and its warnings");
     // ---- the robot at ρ = 1e3 (where the timing left it): its figures and its warnings
     let robot = run.wait(
         "the robot's warnings at ρ = 1e3",
@@ -670,6 +713,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     println!("robot at ρ = 1e3: {robot}");
     run.screenshot("robot-rho-1e3");
 
+    section.next("the same 20 changes with the robot's live simulation off");
     // ---- the same 20 changes with the robot's live simulation off: what the second request
     // costs the step, measured in the same run.
     run.click("#robot_live");
@@ -727,6 +771,8 @@ fn workbench_end_to_end_in_headless_chromium() {
     );
     run.click("#robot_live");
 
+    section
+        .next("zoom the spectrum (a box: x and y) onto the first window, move ρ: the zoom stays");
     // ---- zoom the spectrum (a box: x and y) onto the first window, move ρ: the zoom stays
     let over = run.d.find("#plot-spectrum .u-over").unwrap();
     let before = run.draws("spectrum");
@@ -770,6 +816,7 @@ fn workbench_end_to_end_in_headless_chromium() {
         "Reset zoom goes back to the whole range: {reset}"
     );
 
+    section.next("typing \"2e9\" into ρ designs nothing on the way (not ρ = 2) and says why");
     // ---- typing "2e9" into ρ designs nothing on the way (not ρ = 2) and says why
     run.js("window.cmdshape.changes = []; return 0");
     let rho_typed_over = run.js("return window.cmdshape.state().rho");
@@ -809,6 +856,7 @@ fn workbench_end_to_end_in_headless_chromium() {
         10,
     );
 
+    section.next("switch method and basis");
     // ---- switch method and basis
     let gamma_l1 = run.text("#n-gamma");
     let before = run.draws("profile");
@@ -850,6 +898,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     run.select("method", "l1");
     run.wait_redraw("profile", before);
 
+    section.next("simulate: progress, then the result charts");
     // ---- simulate: progress, then the result charts
     let before_ee = run.draws("simEe");
     run.click("#run-sim");
@@ -899,6 +948,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     println!("a_rv (bang-bang): {arv}");
     run.screenshot("simulated");
 
+    section.next("unsettled is a state: the bang-bang's t_s as the server's metrics say it");
     // ---- unsettled is a state: the bang-bang's t_s as the server's metrics say it
     let bb_job = sims
         .iter()
@@ -921,6 +971,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     }
     println!("t_s (bang-bang): {ts_text}");
 
+    section.next("the |a| chart's residual view: the window after the command, y fitted to it");
     // ---- the |a| chart's residual view: the window after the command, y fitted to it
     let whole = run.js("return window.cmdshape.draws.simEe.scales");
     run.select("sim_view", "residual");
@@ -960,6 +1011,7 @@ fn workbench_end_to_end_in_headless_chromium() {
         10,
     );
 
+    section.next("a long sweep, cancelled");
     // ---- a long sweep, cancelled
     run.type_into("sweep_points", "500");
     if run.js("return document.getElementById('sweep_simulate').checked") != json!(true) {
@@ -1000,6 +1052,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     );
     run.screenshot("sweep-cancelled");
 
+    section.next("a short sweep to completion; click the chart to jump to a ρ");
     // ---- a short sweep to completion; click the chart to jump to a ρ
     run.type_into("sweep_points", "30");
     run.click("#sweep_simulate");
@@ -1016,6 +1069,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     println!("sweep click: ρ {rho_before} → {rho_after}");
     run.screenshot("sweep-done");
 
+    section.next("downloads: each named for its design and carrying its provenance");
     // ---- downloads: each named for its design and carrying its provenance
     let state_now = run.js("return window.cmdshape.state()");
     let json_path = run.download("#dl-profile-json", "json");
@@ -1138,6 +1192,7 @@ fn workbench_end_to_end_in_headless_chromium() {
         "the profile chart saved as PNG"
     );
 
+    section.next("a simulated sweep: its a_rv drawn, every column on the chart, the Pareto view");
     // ---- a simulated sweep: its a_rv drawn, every column on the chart, the Pareto view
     run.type_into("sweep_points", "3");
     if run.js("return document.getElementById('sweep_simulate').checked") != json!(true) {
@@ -1228,6 +1283,8 @@ fn workbench_end_to_end_in_headless_chromium() {
     println!("simulated sweep CSV: {sr} rows, header {sh:?}");
     run.select("sweep_y", "gamma");
 
+    section
+        .next("a bad value: beside its control, the results marked stale, nothing asked, no job");
     // ---- a bad value: beside its control, the results marked stale, nothing asked, no job
     let draws_before = run.draws("profile");
     run.type_into("harmonics", "0");
@@ -1279,6 +1336,8 @@ fn workbench_end_to_end_in_headless_chromium() {
     );
     // (no 422 was asked for: the console check at the end would see it)
 
+    section
+        .next("ρ min = 0 is refused beside its field (the server log-spaces ρ from it), no sweep");
     // ---- ρ min = 0 is refused beside its field (the server log-spaces ρ from it), no sweep
     run.type_into("sweep_min", "0");
     let msg = run.wait(
@@ -1312,6 +1371,7 @@ fn workbench_end_to_end_in_headless_chromium() {
         10,
     );
 
+    section.next("a cap under the bang-bang acceleration (6 rad/s² here) is refused beside it");
     // ---- a cap under the bang-bang acceleration (6 rad/s² here) is refused beside it
     run.type_into("max_accel", "5");
     let msg = run.wait(
@@ -1339,6 +1399,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     );
     run.wait_redraw("profile", before);
 
+    section.next("modes taken from the robot at a chosen θ2");
     // ---- modes taken from the robot at a chosen θ2 (docs/method.md §4.2: 3.958 / 13.918 rad/s at
     // 1.2)
     let before = run.draws("profile");
@@ -1362,6 +1423,8 @@ fn workbench_end_to_end_in_headless_chromium() {
     run.wait_redraw("profile", before);
     println!("robot modes at θ2 = 1.2: {modes:?}");
 
+    section
+        .next("a laptop, 1024×768: the ρ slider, the profile and the spectrum all in view at once");
     // ---- a laptop, 1024×768: the ρ slider, the profile and the spectrum all in view at once
     let rects = "const v = (id) => { const b = document.getElementById(id).getBoundingClientRect();
                    return { top: b.top, bottom: b.bottom, left: b.left, right: b.right }; };
@@ -1409,6 +1472,7 @@ fn workbench_end_to_end_in_headless_chromium() {
         json!(false),
         "at 1366 px the comparison table fits its card: {wide}"
     );
+    section.next("a phone, 400 px: the charts follow the ρ control; the table says it scrolls");
     // ---- a phone, 400 px: the charts follow the ρ control; the table says it scrolls
     run.d.set_window_size(400, 900).unwrap();
     run.js("window.scrollTo(0, 0); return 0");
@@ -1458,6 +1522,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     run.d.set_window_size(1280, 2400).unwrap();
     println!("layout: 1024×768 {lap}; 400 px: profile {gap:.0} px below the ρ slider");
 
+    section.next("reload from the URL: the same design");
     // ---- reload from the URL: the same design
     run.wait(
         "the URL to hold the robot's modes",
@@ -1484,6 +1549,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     );
     run.screenshot("reloaded");
 
+    section.next("a link with bad values names each one it ignores, and loads the rest");
     // ---- a link with bad values names each one it ignores, and loads the rest
     run.d
         .goto(&format!("{}?harmonics=abc&rho=-4&move_time=3", server.url))
@@ -1508,6 +1574,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     println!("bad link: {notice}");
     run.screenshot("bad-link");
 
+    section.next("no errors in the browser console");
     // ---- no errors in the browser console
     let log = run.d.browser_log().expect("browser log");
     let errors: Vec<&Value> = log
