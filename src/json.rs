@@ -30,10 +30,11 @@ pub trait ToJson {
     fn to_json(&self) -> Result<Vec<u8>, TableError>;
 }
 
-/// The request types are read as the server reads a body (`server::extract::parse_json`:
-/// a slice deserializer under `serde_path_to_error`), so the two share one compiled reader.
-fn read<T: DeserializeOwned>(text: &str) -> Result<T, PathError> {
-    let mut de = serde_json::Deserializer::from_slice(text.as_bytes());
+/// The one reader of request bodies and texts (the server's `server::extract::parse_json`
+/// calls it too): a slice deserializer under `serde_path_to_error`, the whole input one
+/// value. An error after the value (trailing characters) has the empty path.
+pub(crate) fn read<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, PathError> {
+    let mut de = serde_json::Deserializer::from_slice(bytes);
     let value = serde_path_to_error::deserialize(&mut de)?;
     de.end().map_err(|e| {
         serde_path_to_error::Error::new(serde_path_to_error::Track::new().path(), e)
@@ -59,7 +60,7 @@ macro_rules! from_json {
     ($($t:ty),+ $(,)?) => {$(
         impl FromJson for $t {
             fn from_json(text: &str) -> Result<Self, PathError> {
-                read(text)
+                read(text.as_bytes())
             }
         }
     )+};

@@ -156,13 +156,10 @@ pub fn path_error(e: serde_path_to_error::Error<serde_json::Error>) -> AppError 
 /// here, before `T` is read.
 pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, AppError> {
     refuse_duplicate_keys(bytes)?;
-    let mut de = serde_json::Deserializer::from_slice(bytes);
-    let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+    crate::json::read(bytes).map_err(|e| {
         let path = e.path().to_string();
         json_error(&path, e.into_inner())
-    })?;
-    de.end().map_err(|e| json_error(".", e))?;
-    Ok(value)
+    })
 }
 
 /// A request read from a body by [`parse_json`], for the types `cmdshape batch` reads: each
