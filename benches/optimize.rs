@@ -8,6 +8,7 @@
 
 use std::time::Instant;
 
+use cmdshape::limits::Valid;
 use cmdshape::optimize::{OptimizeRequest, OptimizeResult, Robust, optimize};
 use cmdshape::progress::Progress;
 use cmdshape::robot::{RobotParams, SimulationRequest, simulate};
@@ -54,6 +55,7 @@ fn a_rv(design: &DesignRequest, section: &Map<String, Value>) -> f64 {
 
 fn run(req: &OptimizeRequest) -> (f64, OptimizeResult) {
     let t = Instant::now();
+    let req = Valid::new(req).expect("a valid request");
     let r = optimize(req, &Progress::new()).expect("the request optimises");
     (t.elapsed().as_secs_f64(), r)
 }

@@ -8,6 +8,7 @@
 
 use std::time::Instant;
 
+use cmdshape::limits::Valid;
 use cmdshape::progress::Progress;
 use cmdshape::robustness::{RobustnessRequest, run};
 use serde_json::json;
@@ -41,7 +42,7 @@ fn median_s(req: &RobustnessRequest, threads: usize) -> f64 {
     let mut times: Vec<f64> = (0..3)
         .map(|_| {
             let start = Instant::now();
-            pool.install(|| run(req, &Progress::new()))
+            pool.install(|| run(Valid::new(req).expect("a valid study"), &Progress::new()))
                 .expect("the bench's study runs");
             start.elapsed().as_secs_f64()
         })

@@ -30,8 +30,9 @@ impl FieldKind {
     }
 }
 
-/// A request whose fields were checked ([`Validate`]): only [`Valid::new`] makes one, so a
-/// computation that takes a `Valid` cannot be handed an unchecked request.
+/// A request whose fields were checked ([`Validate`]): only [`Valid::new`] (a borrowed
+/// request) and [`Valid::owned`] make one, so a computation that takes a `Valid` cannot be
+/// handed an unchecked request.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Valid<T>(T);
 
@@ -50,10 +51,23 @@ impl<'a, T: Validate> Valid<&'a T> {
     }
 }
 
-impl<T> std::ops::Deref for Valid<&T> {
+impl<T: Validate> Valid<T> {
+    /// `req`, once its checks pass, kept (e.g. checked when a job is submitted, run later).
+    pub fn owned(req: T) -> Result<Self, T::Error> {
+        req.validate()?;
+        Ok(Valid(req))
+    }
+
+    /// The checked request, borrowed.
+    pub fn as_ref(&self) -> Valid<&T> {
+        Valid(&self.0)
+    }
+}
+
+impl<T> std::ops::Deref for Valid<T> {
     type Target = T;
     fn deref(&self) -> &T {
-        self.0
+        &self.0
     }
 }
 

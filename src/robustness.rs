@@ -21,7 +21,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::limits::{FieldError, OutOfRange};
+use crate::limits::{FieldError, OutOfRange, Valid, Validate};
 use crate::progress::Progress;
 use crate::robot::{
     self, ControllerParams, Metrics, RobotError, RobotParams, SimulationParams, SimulationRequest,
@@ -384,10 +384,34 @@ impl RobustnessError {
 }
 
 impl RobustnessRequest {
+    fn simulation_request(&self, design: &DesignRequest) -> SimulationRequest {
+        SimulationRequest {
+            robot: self.robot.clone(),
+            controller: self.controller.clone(),
+            simulation: self.simulation.clone(),
+            ..SimulationRequest::from_design(design.clone())
+        }
+    }
+
+    /// The robot of sample k: every uncertain field drawn ([`draw`]), the rest nominal.
+    pub fn sample_robot(&self, k: u64) -> RobotParams {
+        let mut robot = self.robot.clone();
+        for (f, u) in self.uncertainty.iter() {
+            let nominal = *f.of(&mut robot);
+            *f.of(&mut robot) = nominal * draw(self.seed, k, *f, u);
+        }
+        robot
+    }
+}
+
+/// A study ready to run ([`run`] and [`run_range`] take only a `Valid` one).
+impl Validate for RobustnessRequest {
+    type Error = RobustnessError;
+
     /// Check every field: the study's own, each design (its fields under `designs[i]`) and
     /// every check its simulation on the nominal robot will make. A drawn robot is checked
     /// per sample: one out of range is a failed row, not a failed study.
-    pub fn validate(&self) -> Result<(), RobustnessError> {
+    fn validate(&self) -> Result<(), RobustnessError> {
         limits::DESIGNS.check_count_field(self.designs.len())?;
         limits::SAMPLES.check_count_field(self.samples)?;
         if self.seed > limits::SEED_MAX as u64 {
@@ -412,25 +436,6 @@ impl RobustnessRequest {
                 .map_err(|error| robot_error(index, error))?;
         }
         Ok(())
-    }
-
-    fn simulation_request(&self, design: &DesignRequest) -> SimulationRequest {
-        SimulationRequest {
-            robot: self.robot.clone(),
-            controller: self.controller.clone(),
-            simulation: self.simulation.clone(),
-            ..SimulationRequest::from_design(design.clone())
-        }
-    }
-
-    /// The robot of sample k: every uncertain field drawn ([`draw`]), the rest nominal.
-    pub fn sample_robot(&self, k: u64) -> RobotParams {
-        let mut robot = self.robot.clone();
-        for (f, u) in self.uncertainty.iter() {
-            let nominal = *f.of(&mut robot);
-            *f.of(&mut robot) = nominal * draw(self.seed, k, *f, u);
-        }
-        robot
     }
 }
 
@@ -603,7 +608,7 @@ pub const PERCENTILE: &str = "nearest rank: the ceil(p n / 100)-th smallest of t
 
 /// Run a whole study ([`run_range`] over [0, samples), the per-sample rows only if asked).
 pub fn run(
-    req: &RobustnessRequest,
+    req: Valid<&RobustnessRequest>,
     progress: &Progress,
 ) -> Result<RobustnessResult, RobustnessError> {
     let mut r = run_range(req, 0..req.samples as u64, progress)?;
@@ -618,11 +623,10 @@ pub fn run(
 /// every sample, the (sample, design) pairs in parallel over the cores. Its units in
 /// `progress` are the simulations, added to the total before the first.
 pub fn run_range(
-    req: &RobustnessRequest,
+    req: Valid<&RobustnessRequest>,
     range: Range<u64>,
     progress: &Progress,
 ) -> Result<RobustnessResult, RobustnessError> {
-    req.validate()?;
     check_range(&range, req.samples)?;
     let d = req.designs.len();
     progress.add_total((range.end - range.start + 1) * d as u64);
@@ -655,7 +659,7 @@ pub fn run_range(
         .enumerate()
         .map(|(index, t)| {
             let m =
-                simulate_one(req, t, &req.robot, progress).map_err(|e| robot_error(index, e))?;
+                simulate_one(*req, t, &req.robot, progress).map_err(|e| robot_error(index, e))?;
             progress.advance(1);
             Ok(m)
         })
@@ -683,7 +687,7 @@ pub fn run_range(
             let Draw { robot, ok, .. } = &robots[cell / d];
             let r = match ok {
                 Err(e) => Err(e.clone()),
-                Ok(()) => match simulate_one(req, &trajectories[cell % d], robot, progress) {
+                Ok(()) => match simulate_one(*req, &trajectories[cell % d], robot, progress) {
                     Err(RobotError::Cancelled { .. }) => return None,
                     r => r.map_err(|e| e.to_string()),
                 },
@@ -719,13 +723,13 @@ pub fn run_range(
         .collect();
     Ok(RobustnessResult {
         range: [range.start, range.end],
-        designs: summarize(req, &nominal, &rows),
+        designs: summarize(*req, &nominal, &rows),
         rows: Some(rows),
         provenance: Provenance {
             cmdshape_version: env!("CARGO_PKG_VERSION").to_string(),
             rng: RNG.to_string(),
             percentile: PERCENTILE.to_string(),
-            request: req.clone(),
+            request: (*req).clone(),
         },
     })
 }

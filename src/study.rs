@@ -14,7 +14,7 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::limits::{FieldError, FieldLimit};
+use crate::limits::{FieldError, FieldLimit, Valid, Validate};
 use crate::progress::Progress;
 use crate::robot::{self, ControllerParams, RobotError, RobotParams, SimulationParams};
 use crate::shaping::{
@@ -326,8 +326,33 @@ impl SweepRequest {
             .unwrap_or_else(|| vec![self.design.method])
     }
 
+    /// The simulation request of one point: `design` on the sweep's robot, controller and
+    /// simulation settings.
+    fn simulation_request(&self, design: DesignRequest) -> robot::SimulationRequest {
+        robot::SimulationRequest {
+            robot: self.robot.clone(),
+            controller: self.controller.clone(),
+            simulation: self.simulation.clone(),
+            ..robot::SimulationRequest::from_design(design)
+        }
+    }
+
+    /// The swept ρ values.
+    pub fn rhos(&self) -> Vec<f64> {
+        if self.points == 1 {
+            vec![self.rho_min]
+        } else {
+            shaping::log_space(self.rho_min, self.rho_max, self.points)
+        }
+    }
+}
+
+/// A sweep ready to run ([`run`] takes only a `Valid` one).
+impl Validate for SweepRequest {
+    type Error = SweepError;
+
     /// Check every field (the design once per method, since the caps depend on the method).
-    pub fn validate(&self) -> Result<(), SweepError> {
+    fn validate(&self) -> Result<(), SweepError> {
         limits::RHO_MIN.check_field(self.rho_min)?;
         // The table's range, from rho_min up.
         FieldLimit {
@@ -412,33 +437,12 @@ impl SweepRequest {
         }
         Ok(())
     }
-
-    /// The simulation request of one point: `design` on the sweep's robot, controller and
-    /// simulation settings.
-    fn simulation_request(&self, design: DesignRequest) -> robot::SimulationRequest {
-        robot::SimulationRequest {
-            robot: self.robot.clone(),
-            controller: self.controller.clone(),
-            simulation: self.simulation.clone(),
-            ..robot::SimulationRequest::from_design(design)
-        }
-    }
-
-    /// The swept ρ values.
-    pub fn rhos(&self) -> Vec<f64> {
-        if self.points == 1 {
-            vec![self.rho_min]
-        } else {
-            shaping::log_space(self.rho_min, self.rho_max, self.points)
-        }
-    }
 }
 
 /// Run a sweep, reporting into `progress` and stopping soon after `progress.cancel()`. Its
 /// units are the designs, and the simulations when simulating: it adds them all to the
 /// total before the first.
-pub fn run(req: &SweepRequest, progress: &Progress) -> Result<SweepResult, SweepError> {
-    req.validate()?;
+pub fn run(req: Valid<&SweepRequest>, progress: &Progress) -> Result<SweepResult, SweepError> {
     let rhos = req.rhos();
     let methods = req.methods();
     let designs: usize = methods
@@ -458,7 +462,7 @@ pub fn run(req: &SweepRequest, progress: &Progress) -> Result<SweepResult, Sweep
         // ρ does not enter a comparator: design (and simulate) it once, repeat it at every ρ.
         let designed = if m.is_fit() { &rhos[..] } else { &rhos[..1] };
         // Each point's simulation runs on its own design's trajectory, right after it.
-        let simulate = |trajectory: MotorTrajectory| simulate_point(req, &trajectory, progress);
+        let simulate = |trajectory: MotorTrajectory| simulate_point(*req, &trajectory, progress);
         let then: Option<&(dyn Fn(MotorTrajectory) -> Simulated + Sync)> =
             req.simulate.then_some(&simulate);
         let mut points =

@@ -19,6 +19,7 @@ use std::process::ExitCode;
 use std::sync::mpsc;
 
 use cmdshape::json::ToJson;
+use cmdshape::limits::Valid;
 use cmdshape::optimize::{OptimizeRequest, optimize};
 use cmdshape::progress::Progress;
 use cmdshape::robot::{self, SimulationRequest};
@@ -191,16 +192,17 @@ fn run_request(mut object: Map<String, Value>) -> Result<(&'static str, String),
         }
         "optimize" => {
             let req = OptimizeRequest::parse(bytes.as_bytes()).map_err(|e| e.within(kind))?;
-            req.validate().map_err(|e| AppError::from(e).within(kind))?;
-            text(&optimize(&req, &Progress::new()).map_err(|e| AppError::from(e).within(kind))?)?
+            let req = Valid::new(&req).map_err(|e| AppError::from(e).within(kind))?;
+            text(&optimize(req, &Progress::new()).map_err(|e| AppError::from(e).within(kind))?)?
         }
         _ => {
             let req = RobustnessRequest::parse(bytes.as_bytes()).map_err(|e| e.within(kind))?;
+            let req = Valid::new(&req).map_err(|e| within_study(AppError::from(e)))?;
             let result = match samples {
-                None => robustness::run(&req, &Progress::new()),
+                None => robustness::run(req, &Progress::new()),
                 Some(range) => {
                     let range = shard(range)?;
-                    robustness::run_range(&req, range, &Progress::new())
+                    robustness::run_range(req, range, &Progress::new())
                 }
             }
             .map_err(|e| within_study(AppError::from(e)))?;

@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use cmdshape::limits::Valid;
 use cmdshape::optimize::{Objective, OptimizeRequest, limits, optimize};
 use cmdshape::progress::Progress;
 
@@ -64,7 +65,8 @@ fn execute(args: &Args) -> Result<String, String> {
             ..OptimizeRequest::default()
         },
     };
-    let result = optimize(&request, &Progress::new()).map_err(|e| e.to_string())?;
+    let request = Valid::new(&request).map_err(|e| e.to_string())?;
+    let result = optimize(request, &Progress::new()).map_err(|e| e.to_string())?;
     match args.format {
         Format::Json => Ok(super::json_text(&result)? + "\n"),
         Format::Csv => {

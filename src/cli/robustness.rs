@@ -4,8 +4,9 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use cmdshape::limits::Valid;
 use cmdshape::progress::Progress;
-use cmdshape::robustness::{self, RobustnessRequest};
+use cmdshape::robustness::{self, RobustnessError, RobustnessRequest};
 
 use super::design::{parse_json, read_input};
 use super::simulate::Format;
@@ -36,10 +37,12 @@ pub fn run(args: Args) -> ExitCode {
 fn execute(args: &Args) -> Result<String, String> {
     let text = read_input(&args.request)?;
     let request: RobustnessRequest = parse_json(&args.request.display().to_string(), &text)?;
-    let result = robustness::run(&request, &Progress::new()).map_err(|e| match e.field() {
+    let named = |e: RobustnessError| match e.field() {
         Some(f) => format!("{f}: {e}"),
         None => e.to_string(),
-    })?;
+    };
+    let request = Valid::new(&request).map_err(named)?;
+    let result = robustness::run(request, &Progress::new()).map_err(named)?;
     Ok(match args.format {
         Format::Json => super::json_text(&result)? + "\n",
         Format::Csv => super::csv_text(&result)?,

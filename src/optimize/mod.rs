@@ -15,7 +15,7 @@ mod search;
 
 use serde::{Deserialize, Serialize};
 
-use crate::limits::FieldError;
+use crate::limits::{FieldError, Validate};
 use crate::robot::{self, ControllerParams, Metrics, RobotParams, SimulationParams};
 use crate::shaping::{DesignRequest, DesignResult, Method};
 use crate::study::StudyError;
@@ -184,29 +184,6 @@ impl Default for OptimizeRequest {
 }
 
 impl OptimizeRequest {
-    /// Every check before any work: the iteration count, the start design (a fitted method
-    /// or `given`), the robots of `robust` merged over `robot`, and every check the
-    /// simulations of the start will make ([`robot::SimulationRequest::check`]).
-    pub fn validate(&self) -> Result<(), OptimizeError> {
-        limits::MAX_ITERATIONS.check_count_field(self.max_iterations)?;
-        if !self.design.method.is_fit() && self.design.method != Method::Given {
-            return Err(OptimizeError::invalid(
-                "design.method",
-                self.design.method.name(),
-                "a fitted design (closed_form, constrained_l2, l1) or given coefficients: \
-                 the optimiser varies the basis coefficients",
-            ));
-        }
-        for robot in self.robots()? {
-            robot::SimulationRequest {
-                robot,
-                ..self.simulation_request()
-            }
-            .check()?;
-        }
-        Ok(())
-    }
-
     /// The RK4 steps of every simulation the optimisation may run: per iteration and robot,
     /// L + 1 (versine: segments × L + 1) simulations of the gradient model and one of the
     /// full model per damping factor tried; the start's and the two nominal ones at the end.
@@ -272,6 +249,34 @@ impl OptimizeRequest {
                 Ok(robot)
             })
             .collect()
+    }
+}
+
+/// An optimisation ready to run ([`optimize`] takes only a `Valid` one).
+impl Validate for OptimizeRequest {
+    type Error = OptimizeError;
+
+    /// Every check before any work: the iteration count, the start design (a fitted method
+    /// or `given`), the robots of `robust` merged over `robot`, and every check the
+    /// simulations of the start will make ([`robot::SimulationRequest::check`]).
+    fn validate(&self) -> Result<(), OptimizeError> {
+        limits::MAX_ITERATIONS.check_count_field(self.max_iterations)?;
+        if !self.design.method.is_fit() && self.design.method != Method::Given {
+            return Err(OptimizeError::invalid(
+                "design.method",
+                self.design.method.name(),
+                "a fitted design (closed_form, constrained_l2, l1) or given coefficients: \
+                 the optimiser varies the basis coefficients",
+            ));
+        }
+        for robot in self.robots()? {
+            robot::SimulationRequest {
+                robot,
+                ..self.simulation_request()
+            }
+            .check()?;
+        }
+        Ok(())
     }
 }
 

@@ -7,6 +7,7 @@ use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 
 use super::{Objective, OptimizeError, OptimizeRequest, OptimizeResult, RobustMetrics, Stop};
+use crate::limits::Valid;
 use crate::progress::Progress;
 use crate::robot::{
     self, ControllerParams, Friction, Metrics, RobotError, RobotParams, SimulationParams,
@@ -72,16 +73,15 @@ pub(super) fn candidates() -> f64 {
 /// reporting one unit per iteration into `progress`; a cancel stops it with
 /// [`OptimizeError::Cancelled`] within one simulation.
 pub fn optimize(
-    req: &OptimizeRequest,
+    req: Valid<&OptimizeRequest>,
     progress: &Progress,
 ) -> Result<OptimizeResult, OptimizeError> {
     let started = Instant::now();
-    req.validate()?;
     // Modes "robot" are filled once, on the nominal robot, for the start (docs/method.md
     // §4.4); the result's `request` lists them.
     let resolved;
     let req = if let Modes::FromRobot(_) = req.design.modes {
-        let mut r = req.clone();
+        let mut r = (*req).clone();
         robot::resolve_segment_modes(&mut r.design, &r.robot, &r.controller, &Solver, progress)
             .map_err(|e| match e.within("design") {
                 RobotError::Field(f) => OptimizeError::Field(f),
@@ -91,7 +91,7 @@ pub fn optimize(
         resolved = r;
         &resolved
     } else {
-        req
+        *req
     };
     progress.add_total(req.max_iterations as u64 + 1);
     let start_design = shaping::design(&req.design)?;

@@ -11,6 +11,7 @@ use super::error::AppError;
 use super::error::SubmitErrors;
 use super::extract::ApiJson;
 use super::jobs::{JobKind, JobView, start};
+use crate::limits::Valid;
 use crate::optimize::{self, OptimizeRequest};
 
 pub fn routes() -> OpenApiRouter<AppState> {
@@ -27,10 +28,10 @@ async fn start_optimize(
     ApiJson(req): ApiJson<OptimizeRequest>,
 ) -> Result<Response, AppError> {
     // Bad input is a 422 now, not a failed job later.
-    req.validate()?;
+    let req = Valid::owned(req)?;
     state.config.budget.check_design(&req.design, "design")?;
     state.config.budget.check_optimize(&req)?;
     start(&state.jobs, JobKind::Optimize, move |progress| {
-        Ok(optimize::optimize(&req, progress)?)
+        Ok(optimize::optimize(req.as_ref(), progress)?)
     })
 }

@@ -14,6 +14,7 @@ use super::error::AppError;
 use super::error::SubmitErrors;
 use super::extract::ApiJson;
 use super::jobs::{JobKind, JobView, start};
+use crate::limits::Valid;
 use crate::robustness::{self, RobustnessError, RobustnessRequest};
 
 pub fn routes() -> OpenApiRouter<AppState> {
@@ -45,12 +46,12 @@ async fn start_robustness(
     ApiJson(req): ApiJson<RobustnessRequest>,
 ) -> Result<Response, AppError> {
     // Bad input is a 422 now, not a failed job later.
-    req.validate()?;
+    let req = Valid::owned(req)?;
     state
         .config
         .budget
         .check_robustness(&req, req.samples as u64)?;
     start(&state.jobs, JobKind::Robustness, move |progress| {
-        Ok(robustness::run(&req, progress)?)
+        Ok(robustness::run(req.as_ref(), progress)?)
     })
 }

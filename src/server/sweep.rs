@@ -11,6 +11,7 @@ use super::error::AppError;
 use super::error::SubmitErrors;
 use super::extract::ApiJson;
 use super::jobs::{JobKind, JobView, start};
+use crate::limits::Valid;
 use crate::study::{self, StudyError, SweepRequest};
 
 pub fn routes() -> OpenApiRouter<AppState> {
@@ -41,10 +42,10 @@ async fn start_sweep(
     ApiJson(req): ApiJson<SweepRequest>,
 ) -> Result<Response, AppError> {
     // Bad input is a 422 now, not a failed job later.
-    req.validate()?;
+    let req = Valid::owned(req)?;
     state.config.budget.check_sweep(&req)?;
     // The study reports into the job's progress and stops on its cancel.
     start(&state.jobs, JobKind::Sweep, move |progress| {
-        Ok(study::run(&req, progress)?)
+        Ok(study::run(req.as_ref(), progress)?)
     })
 }

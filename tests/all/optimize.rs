@@ -4,6 +4,7 @@
 //! design and metrics, the robust objective is the mean it says, bad input names its field,
 //! and a cancel stops it.
 
+use cmdshape::limits::{Valid, Validate};
 use cmdshape::optimize::{Objective, OptimizeError, OptimizeRequest, Robust, optimize};
 use cmdshape::progress::Progress;
 use cmdshape::robot::{SimulationRequest, simulate};
@@ -85,7 +86,7 @@ fn given_checks_its_coefficients() {
 #[test]
 fn an_optimisation_descends_keeps_its_cap_and_reproduces() {
     let req = short(2);
-    let r = optimize(&req, &Progress::new()).unwrap();
+    let r = optimize(Valid::new(&req).unwrap(), &Progress::new()).unwrap();
     assert_eq!(r.history.len(), r.iterations + 1);
     assert_eq!(r.history[0], r.start_metrics.a_rv);
     for w in r.history.windows(2) {
@@ -151,7 +152,7 @@ fn the_robust_objective_is_the_mean_over_its_robots() {
         robust: Some(Robust { robots }),
         ..short(1)
     };
-    let r = optimize(&req, &Progress::new()).unwrap();
+    let r = optimize(Valid::new(&req).unwrap(), &Progress::new()).unwrap();
     let robust = r.robust.as_ref().unwrap();
     let mean =
         |m: &[cmdshape::robot::Metrics]| m.iter().map(|m| m.a_rv).sum::<f64>() / m.len() as f64;
@@ -225,7 +226,7 @@ fn a_cancel_stops_it() {
     let progress = Progress::new();
     progress.cancel();
     assert_eq!(
-        optimize(&short(3), &progress).unwrap_err(),
+        optimize(Valid::new(&short(3)).unwrap(), &progress).unwrap_err(),
         OptimizeError::Cancelled
     );
 }

@@ -1166,7 +1166,7 @@ fn a_simulated_sweep_simulates_each_design_it_made() {
     }))
     .unwrap();
     let progress = Progress::new();
-    let result = run(&request, &progress).unwrap();
+    let result = run(Valid::new(&request).unwrap(), &progress).unwrap();
     assert_eq!(progress.fraction(), 1.0);
     for m in &result.methods {
         let sim = m.simulated.as_ref().unwrap();

@@ -9,6 +9,7 @@ mod draws;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use cmdshape::limits::{Valid, Validate};
 use cmdshape::progress::Progress;
 use cmdshape::robot::{SimulationParams, SimulationRequest, simulate};
 use cmdshape::robustness::{
@@ -97,9 +98,9 @@ fn draws_follow_their_distributions() {
 #[test]
 fn shards_give_the_whole_studys_rows_and_summary_and_each_row_is_a_plain_simulation() {
     let req = study(6);
-    let whole = run_range(&req, 0..6, &Progress::new()).unwrap();
-    let a = run_range(&req, 0..2, &Progress::new()).unwrap();
-    let b = run_range(&req, 2..6, &Progress::new()).unwrap();
+    let whole = run_range(Valid::new(&req).unwrap(), 0..6, &Progress::new()).unwrap();
+    let a = run_range(Valid::new(&req).unwrap(), 0..2, &Progress::new()).unwrap();
+    let b = run_range(Valid::new(&req).unwrap(), 2..6, &Progress::new()).unwrap();
     let rows = whole.rows.as_ref().unwrap();
     let (ra, rb) = (a.rows.unwrap(), b.rows.unwrap());
     let joined: Vec<Option<f64>> = ra.a_rv.iter().chain(&rb.a_rv).copied().collect();
@@ -199,7 +200,7 @@ fn a_drawn_robot_out_of_range_is_a_failed_row_not_a_failed_study() {
         .find(|&k| draw(req.seed, k, UncertainField::D1, &u) < 0.0)
         .expect("a negative draw");
     req.samples = k as usize + 2;
-    let r = run_range(&req, k..k + 2, &Progress::new()).unwrap();
+    let r = run_range(Valid::new(&req).unwrap(), k..k + 2, &Progress::new()).unwrap();
     let rows = r.rows.unwrap();
     assert_eq!(rows.a_rv[0], None);
     let e = rows.error[0].as_deref().unwrap();
@@ -260,7 +261,7 @@ fn every_bad_field_is_named() {
         .to_string();
     assert!(e.contains("`q9`") && e.contains("k5"), "{e}");
     // A shard's range must lie within the study.
-    let e = run_range(&study(4), 2..5, &Progress::new()).unwrap_err();
+    let e = run_range(Valid::new(&study(4)).unwrap(), 2..5, &Progress::new()).unwrap_err();
     assert_eq!(e.field().as_deref(), Some("samples"));
 }
 
@@ -268,7 +269,7 @@ fn every_bad_field_is_named() {
 fn a_cancelled_study_returns_cancelled() {
     let p = Progress::new();
     p.cancel();
-    let e = robustness::run(&study(4), &p).unwrap_err();
+    let e = robustness::run(Valid::new(&study(4)).unwrap(), &p).unwrap_err();
     assert_eq!(
         e,
         robustness::RobustnessError::Study(cmdshape::study::StudyError::Cancelled)
@@ -333,7 +334,7 @@ fn batch_answers_every_line_by_id_and_goes_on_past_bad_ones() {
         (e["code"].as_str().unwrap().to_string(), e["field"].clone())
     };
     // The two shards' rows are the whole study's.
-    let whole = run_range(&study(4), 0..4, &Progress::new()).unwrap();
+    let whole = run_range(Valid::new(&study(4)).unwrap(), 0..4, &Progress::new()).unwrap();
     let mut a_rv: Vec<Value> = by(json!("a"))["study"]["rows"]["a_rv"]
         .as_array()
         .unwrap()
@@ -438,7 +439,7 @@ fn dask_on_a_two_worker_local_cluster_equals_the_single_process_answer() {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("study.json");
     std::fs::write(&path, serde_json::to_string(&req).unwrap()).unwrap();
-    let single = robustness::run(&req, &Progress::new()).unwrap();
+    let single = robustness::run(Valid::new(&req).unwrap(), &Progress::new()).unwrap();
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/robustness_dask.py");
     let out = Command::new("python3")
         .arg(&script)
