@@ -7,8 +7,10 @@
 
 use serde::{Serialize, Serializer};
 
-/// What a descriptor's bounds bound.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// What a descriptor's bounds bound; in the JSON, `kind` (`number`, `integer` or `count`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(rename_all = "snake_case")]
 pub enum FieldKind {
     /// A real number.
     Number,
@@ -24,10 +26,24 @@ impl FieldKind {
         !matches!(self, FieldKind::Number)
     }
 
-    /// A descriptor's JSON says `integer`: true for integers and counts.
-    fn serialize_integer<S: Serializer>(kind: &FieldKind, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_bool(kind.is_integer())
+    /// A descriptor's JSON says both its `kind` and (as it always has) `integer`: true for
+    /// integers and counts.
+    fn serialize<S: Serializer>(kind: &FieldKind, s: S) -> Result<S::Ok, S::Error> {
+        KindJson {
+            kind: *kind,
+            integer: kind.is_integer(),
+        }
+        .serialize(s)
     }
+}
+
+/// The JSON of a descriptor's [`FieldKind`], flattened into it.
+#[derive(Serialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+struct KindJson {
+    kind: FieldKind,
+    /// True for an integer or a count.
+    integer: bool,
 }
 
 /// A request whose fields were checked ([`Validate`]): only [`Valid::new`] (a borrowed
@@ -84,9 +100,10 @@ pub struct FieldLimit {
     pub max: f64,
     /// `min` itself is refused: the range is (min, max].
     pub min_exclusive: bool,
-    /// What the bounds bound; in the JSON, `integer` (true for an integer or a count).
-    #[serde(rename = "integer", serialize_with = "FieldKind::serialize_integer")]
-    #[cfg_attr(feature = "openapi", schema(value_type = bool))]
+    /// What the bounds bound; in the JSON, `kind` and `integer` (true for an integer or a
+    /// count).
+    #[serde(flatten, serialize_with = "FieldKind::serialize")]
+    #[cfg_attr(feature = "openapi", schema(inline, value_type = KindJson))]
     pub kind: FieldKind,
     /// The default, where it is one number.
     pub default: Option<f64>,

@@ -215,7 +215,7 @@ export function applyLimits(serverDefaults) {
   // A label shows the plain span (`0–600`, or `1–8` items); the check's message is exact.
   for (const el of document.querySelectorAll("[data-range]")) {
     const l = LIMITS.get(el.dataset.range);
-    if (l) el.textContent = `${compact(l.min)}–${compact(l.max)}${l.unit === "items" ? "," : ""}`;
+    if (l) el.textContent = `${compact(l.min)}–${compact(l.max)}${l.kind === "count" ? "," : ""}`;
   }
   for (const el of document.querySelectorAll("input[type=number][data-field]")) {
     const l = LIMITS.get(el.dataset.field);

@@ -133,10 +133,20 @@ fn field_kinds_come_from_the_table() {
     );
     let e = limits::HARMONICS.check_count("harmonics", 61).unwrap_err();
     assert_eq!(e.expected, "an integer in 1..=60");
-    // The JSON of a descriptor keeps its `integer` member.
-    let v = serde_json::to_value(limits::MODES).unwrap();
-    assert_eq!(v["integer"], true);
-    assert_eq!(serde_json::to_value(limits::RHO).unwrap()["integer"], false);
+    // The JSON of a descriptor says its kind, and keeps its `integer` member.
+    for (l, kind, integer) in [
+        (limits::MODES, "count", true),
+        (limits::HARMONICS, "integer", true),
+        (limits::RHO, "number", false),
+    ] {
+        let v = serde_json::to_value(l).unwrap();
+        assert_eq!(
+            (&v["kind"], &v["integer"]),
+            (&json!(kind), &json!(integer)),
+            "{}",
+            l.field
+        );
+    }
 }
 
 fn parse(body: Value) -> Result<Simulation, (String, String)> {

@@ -679,7 +679,8 @@ async fn the_document_states_every_published_limit() {
             let f = field_schema(schemas, root, path)
                 .unwrap_or_else(|| panic!("{table}: {path} is not in the schema {root}"));
             let at = format!("{table} {path}");
-            if l["unit"] == "items" {
+            if l["kind"] == "count" {
+                assert_eq!(l["unit"], "items", "{at}");
                 assert_eq!(f["minItems"].as_f64(), l["min"].as_f64(), "{at}");
                 assert_eq!(f["maxItems"].as_f64(), l["max"].as_f64(), "{at}");
             } else {
