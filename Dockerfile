@@ -35,11 +35,8 @@ USER cmdshape
 # Inside the container only: listen on every interface of the container's own network.
 # The health check asks for 127.0.0.1, which is always answered; a published port is
 # reached as localhost (other host names need CMDSHAPE_ALLOW_HOST).
-# Two malloc arenas: glibc's default (8 per core) kept 207 MB of a 453 MB burst after it,
-# two keep 74 MB (docs/api.md, "Memory after bursts").
 ENV CMDSHAPE_ADDR=0.0.0.0 \
     CMDSHAPE_PORT=8080 \
-    MALLOC_ARENA_MAX=2 \
     RUST_LOG=cmdshape=info,tower_http=info,warn
 EXPOSE 8080
 HEALTHCHECK --interval=30s --timeout=3s --start-period=5s --retries=3 \

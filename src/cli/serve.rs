@@ -171,6 +171,7 @@ pub const GRACE_EXPIRED: u8 = 3;
 
 pub fn run(args: Args) -> ExitCode {
     init_tracing();
+    memory::limit_arenas();
     let runtime = match tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
@@ -182,7 +183,9 @@ pub fn run(args: Args) -> ExitCode {
         }
     };
     let addr = SocketAddr::new(args.addr, args.port);
-    let result = runtime.block_on(server::serve(addr, AppState::new(args.config())));
+    let state = AppState::new(args.config());
+    runtime.spawn(memory::give_back(state.clone()));
+    let result = runtime.block_on(server::serve(addr, state));
     // Blocking work still running (a job that missed its cancel flag) gets a moment, no more.
     runtime.shutdown_timeout(std::time::Duration::from_secs(2));
     match result {
@@ -219,4 +222,63 @@ fn init_tracing() {
     let _ = tracing_subscriber::registry()
         .with(fmt.with_filter(filter))
         .try_init();
+}
+
+/// The process's heap after bursts (docs/api.md, *Memory after bursts*). glibc gives each
+/// thread that contends for the heap an arena of its own (up to 8 per core) and keeps what
+/// is freed in them: after bursts of jobs and large answers a server held about 130 MB that
+/// no request used.
+mod memory {
+    use std::time::Duration;
+
+    use cmdshape::server::AppState;
+
+    /// How often an idle server gives freed memory back.
+    const TRIM_EVERY: Duration = Duration::from_secs(2);
+
+    /// At most two arenas, unless `MALLOC_ARENA_MAX` says otherwise. Before the runtime
+    /// starts its threads.
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    #[expect(unsafe_code, reason = "glibc's mallopt, through libc")]
+    pub fn limit_arenas() {
+        if std::env::var_os("MALLOC_ARENA_MAX").is_none() {
+            // SAFETY: mallopt takes no pointer and sets one allocator parameter; glibc
+            // serialises it with the allocator's other calls.
+            unsafe {
+                libc::mallopt(libc::M_ARENA_MAX, 2);
+            }
+        }
+    }
+
+    /// Every [`TRIM_EVERY`], when nothing computes and no job runs, the free pages of every
+    /// arena back to the system (`malloc_trim`, which walks and locks each arena: never
+    /// under load).
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    pub async fn give_back(state: AppState) {
+        let mut tick = tokio::time::interval(TRIM_EVERY);
+        tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+        loop {
+            tick.tick().await;
+            if state.is_idle() {
+                let _ = tokio::task::spawn_blocking(trim).await;
+            }
+        }
+    }
+
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    #[expect(unsafe_code, reason = "glibc's malloc_trim, through libc")]
+    fn trim() {
+        // SAFETY: malloc_trim takes no pointer; glibc serialises it with the allocator's
+        // other calls.
+        unsafe {
+            libc::malloc_trim(0);
+        }
+    }
+
+    /// Other allocators give memory back themselves.
+    #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+    pub fn limit_arenas() {}
+
+    #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+    pub async fn give_back(_state: AppState) {}
 }

@@ -257,6 +257,11 @@ impl AppState {
         self.running.load(Ordering::Relaxed)
     }
 
+    /// No synchronous computation and no job's work running now.
+    pub fn is_idle(&self) -> bool {
+        self.computations_running() == 0 && self.jobs.working_count() == 0
+    }
+
     /// Request body bytes received and not yet answered, over all connections.
     pub fn body_bytes_held(&self) -> usize {
         self.body_memory.held()

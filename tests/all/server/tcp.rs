@@ -489,3 +489,90 @@ async fn a_client_that_does_not_read_its_response_is_cut_off() {
     }
     assert!(got < 30_000_000, "the whole response arrived: {got} bytes");
 }
+
+/// The resident memory of process `pid` (MB), from `/proc/PID/status`.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn rss_mb(pid: u32) -> f64 {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap();
+    let kb: f64 = status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .expect("VmRSS in /proc/PID/status");
+    kb / 1024.0
+}
+
+/// Issue 20.8: after a burst — 16 simulation jobs with large results, then 64 concurrent
+/// readers of them (JSON and CSV) and 8 designs of 4e5 samples — an idle server gives back
+/// what no request holds any more (docs/api.md, *Memory after bursts*). What it keeps on
+/// purpose (the 16 results, the cached designs) is about 26 MB. Without the arena cap and
+/// the idle trim (glibc's default, 16 arenas here) the same burst left it 40–121 MB above
+/// its start in three runs, so this bound catches that most of the time, not every time.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_idle_server_gives_back_the_memory_of_a_burst() {
+    let server = Server::start(&["serve", "--port", "0"], &[]);
+    let (addr, pid) = (server.addr, server.child.id());
+    let before = rss_mb(pid);
+    let design = json!({"basis": "ramped_sinusoid", "method": "l1", "move_time": 2.0});
+    let job = json!({"design": design, "simulation": {"duration": 20.0}}).to_string();
+    let mut ids = Vec::new();
+    for _ in 0..16 {
+        let (status, _, body) = http(addr, "POST", "/api/simulate", job.clone().into_bytes())
+            .await
+            .unwrap();
+        assert_eq!(status, StatusCode::ACCEPTED);
+        let v: Value = serde_json::from_slice(&body).unwrap();
+        ids.push(v["id"].as_str().unwrap().to_string());
+    }
+    let deadline = Instant::now() + Duration::from_secs(300);
+    for id in &ids {
+        loop {
+            let (_, _, body) = http(addr, "GET", &format!("/api/jobs/{id}"), vec![])
+                .await
+                .unwrap();
+            let v: Value = serde_json::from_slice(&body).unwrap();
+            if v["status"] == "done" {
+                break;
+            }
+            assert_ne!(v["status"], "failed", "{v}");
+            assert!(Instant::now() < deadline, "job {id} did not finish: {v}");
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+    }
+    let big = json!({"basis": "ramped_sinusoid", "method": "l1", "move_time": 20.0,
+        "sample_rate": 20000.0})
+    .to_string();
+    let mut burst = tokio::task::JoinSet::new();
+    for (n, id) in ids.iter().cycle().take(64).enumerate() {
+        let csv = if n % 2 == 1 { "?format=csv" } else { "" };
+        let path = format!("/api/jobs/{id}/result{csv}");
+        burst.spawn(async move { http(addr, "GET", &path, vec![]).await });
+    }
+    for _ in 0..8 {
+        let body = big.clone().into_bytes();
+        burst.spawn(async move { http(addr, "POST", "/api/design", body).await });
+    }
+    let mut answered = 0usize;
+    while let Some(r) = burst.join_next().await {
+        let (status, _, body) = r.unwrap().unwrap();
+        assert_eq!(status, StatusCode::OK, "{}", String::from_utf8_lossy(&body));
+        answered += body.len();
+    }
+    let after_burst = rss_mb(pid);
+    // The server trims every 2 s once idle: a few of its looks.
+    let limit = before + 64.0;
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let mut now = rss_mb(pid);
+    while now > limit && Instant::now() < deadline {
+        tokio::time::sleep(Duration::from_millis(200)).await;
+        now = rss_mb(pid);
+    }
+    assert!(
+        now <= limit,
+        "RSS {now:.0} MB 20 s after the burst (at its end {after_burst:.0} MB, before it \
+         {before:.0} MB, {} MB answered): more than 64 MB above the start",
+        answered / 1_000_000
+    );
+}
