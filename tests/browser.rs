@@ -257,6 +257,20 @@ impl Run {
         serde_json::from_str(&r.body_mut().read_to_string().unwrap()).expect("JSON")
     }
 
+    /// A scenario's last step: no errors (SEVERE entries) in the browser console since its
+    /// session began; every entry is printed.
+    fn assert_console_clean(&self) {
+        let log = self.d.browser_log().expect("browser log");
+        let errors: Vec<&Value> = log
+            .iter()
+            .filter(|e| e["level"].as_str() == Some("SEVERE"))
+            .collect();
+        for e in &log {
+            println!("console {}: {}", e["level"], e["message"]);
+        }
+        assert!(errors.is_empty(), "console errors: {errors:#?}");
+    }
+
     /// Clicks `button` and waits for a new finished download with extension `ext` (a new
     /// file, or one rewritten since the click); returns its path.
     fn download(&self, button: &str, ext: &str) -> PathBuf {
@@ -454,28 +468,49 @@ fn timed_slider_positions() -> Vec<f64> {
         .collect()
 }
 
-/// The workbench as an engineer uses it, on one page: 24 named [`Section`]s one after the
-/// other (each starts where the one before left the page), each waiting for conditions, not
-/// for fixed times.
+/// The page loaded: every first chart drawn.
+const ALL_DRAWN: &str = "const d = window.cmdshape && window.cmdshape.draws;
+    return !!(d && d.profile && d.spectrum && d.sens && d.modes)";
+
+/// `target/browser/<name>/`, emptied: a scenario's screenshots, server log, profile and
+/// downloads.
+fn scenario_dir(name: &str) -> PathBuf {
+    let dir = out_dir().join(name);
+    let _ = fs::remove_dir_all(&dir);
+    fs::create_dir_all(&dir).expect("the scenario's folder");
+    dir
+}
+
+/// A workbench scenario's start: its own server and Chromium ([`start_run`]) in
+/// `target/browser/<name>/`, and the page freshly loaded at `query` (the URL's `?…`, or "")
+/// with every first chart drawn; None when the browser tests are skipped.
+fn open_workbench(name: &str, query: &str) -> Option<(Server, Run)> {
+    let (server, run) = start_run(name, &scenario_dir(name))?;
+    run.d
+        .goto(&format!("{}{query}", server.url))
+        .expect("open the page");
+    run.wait("the first charts", ALL_DRAWN, 60);
+    Some((server, run))
+}
+
+/// The ρ slider, as an engineer moves it, and the robot's live figures that follow it: the
+/// page's first load (timed), the keyboard moving ρ (Γ and the profile chart change), then
+/// 20 changes over ρ = 1e-4..1e3 timed with the machine to this scenario alone
+/// ([`Run::alone`]): slider change → redrawn profile and spectrum, and the robot's figures
+/// after each step; the robot's figures and warnings at ρ = 1e3; the same 20 changes with the
+/// robot's live simulation off. The figures are printed and written to
+/// `target/browser/timings.json`.
 #[test]
-fn workbench_end_to_end_in_headless_chromium() {
-    let dir = out_dir();
-    for e in fs::read_dir(&dir).unwrap().flatten() {
-        if e.path().extension().and_then(|x| x.to_str()) == Some("png") {
-            let _ = fs::remove_file(e.path());
-        }
-    }
-    let Some((server, mut run)) = start_run("workbench", &dir) else {
+fn workbench_slider_redraws_the_design_and_the_robot_follows() {
+    let dir = scenario_dir("slider");
+    let Some((server, mut run)) = start_run("slider", &dir) else {
         return;
     };
-    let all_drawn = "const d = window.cmdshape && window.cmdshape.draws;
-        return !!(d && d.profile && d.spectrum && d.sens && d.modes)";
-
     let mut section = Section::first("load the page");
     // ---- load the page
     let t0 = Instant::now();
     run.d.goto(&server.url).expect("open the page");
-    run.wait("the first charts", all_drawn, 60);
+    run.wait("the first charts", ALL_DRAWN, 60);
     let wall_load = t0.elapsed().as_secs_f64() * 1e3;
     let nav = run.js(
         "const n = performance.getEntriesByType('navigation')[0]; const d = window.cmdshape.draws;
@@ -771,8 +806,118 @@ fn workbench_end_to_end_in_headless_chromium() {
     );
     run.click("#robot_live");
 
-    section
-        .next("zoom the spectrum (a box: x and y) onto the first window, move ρ: the zoom stays");
+    section.next("no errors in the browser console");
+    run.assert_console_clean();
+
+    println!(
+        "\nPAGE LOAD: {:.0} ms until every first chart was drawn (browser clock; DOMContentLoaded {:.0} ms, load event {:.0} ms, first profile {:.0} ms; wall clock incl. WebDriver {:.0} ms)",
+        nav["charts"].as_f64().unwrap(),
+        nav["dcl"].as_f64().unwrap(),
+        nav["load"].as_f64().unwrap(),
+        nav["profile"].as_f64().unwrap(),
+        wall_load
+    );
+    println!(
+        "SLIDER → REDRAWN PROFILE AND SPECTRUM ({} build): median {slider_median:.1} ms, max {slider_max:.1} ms over 20 changes, ρ = 1e-4..1e3 (to the next frame: median {frame_median:.1} ms; the request's round trip: median {round_trip_median:.1} ms); ρ → ms: {:?}",
+        if cfg!(debug_assertions) {
+            "debug"
+        } else {
+            "release"
+        },
+        timed_rhos
+            .iter()
+            .zip(&times)
+            .map(|(r, t)| (*r, (t * 10.0).round() / 10.0))
+            .collect::<Vec<_>>()
+    );
+    println!(
+        "STEP → ROBOT FIGURES (a_rv, Δxy, t_s; the second request): median {robot_median:.1} ms, max {robot_max:.1} ms after the step's mark (the simulation itself: median {robot_sim_median:.1} ms); ρ → ms: {:?}",
+        timed_rhos
+            .iter()
+            .zip(&robot_times)
+            .map(|(r, t)| (*r, (t * 10.0).round() / 10.0))
+            .collect::<Vec<_>>()
+    );
+    let mut chart_sorted = chart_times.clone();
+    let chart_median = if chart_sorted.is_empty() {
+        f64::NAN
+    } else {
+        median(&mut chart_sorted)
+    };
+    let chart_max = chart_sorted.last().copied().unwrap_or(f64::NAN);
+    println!(
+        "STEP → ROBOT |a| CHART drawn: median {chart_median:.1} ms, max {chart_max:.1} ms after the step's mark ({charts_skipped} of {} steps' charts skipped for a newer step's)",
+        steps_at.len()
+    );
+    println!(
+        "  where a step's time went, median (max) ms: {}",
+        PHASES
+            .iter()
+            .map(|(k, _)| format!("{k} {} ({})", phase_median[k], phase_max[k]))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    println!("screenshots: {}", dir.display());
+    let figures = json!({
+        "slider_to_redraw_ms": {
+            "what": "slider input event → the page's cmdshape:step mark, set after the uPlot \
+                     setData of the profile and the spectrum of that step's one response",
+            "median": slider_median, "max": slider_max,
+            "median_to_next_frame": frame_median,
+            "median_request_round_trip": round_trip_median,
+            "rho": timed_rhos, "all": times, "to_next_frame": frames,
+            "changes": timed_rhos.iter().zip(&times).zip(&frames).zip(&round_trips).zip(&phases)
+                .map(|((((r, t), f), q), p)| json!({"rho": r, "ms": t, "to_next_frame_ms": f,
+                                               "request_round_trip_ms": q, "phases_ms": p}))
+                .collect::<Vec<_>>(),
+            "phases_ms": {
+                "what": PHASES.iter().copied().collect::<BTreeMap<_, _>>(),
+                "median": phase_median, "max": phase_max,
+            },
+            "without_robot": {
+                "what": "the same changes with the robot's live simulation off (#robot_live)",
+                "median": alone_median, "max": alone_max, "all": alone,
+            },
+        },
+        "step_to_robot_figures_ms": {
+            "what": "the cmdshape:step mark → the cmdshape:robot event of the same step: its \
+                     POST /api/design with output.simulation answered and the robot's figures \
+                     shown in the numbers (its simulation charts follow once the page is idle: \
+                     step_to_robot_chart_ms)",
+            "median": robot_median, "max": robot_max,
+            "simulation_median_ms": robot_sim_median,
+            "all": robot_times, "simulation_ms": robot_sim_ms,
+        },
+        "step_to_robot_chart_ms": {
+            "what": "the cmdshape:step mark → the |a| chart's first drawing of the same step's \
+                     simulation, for the steps whose chart was drawn before a newer step's \
+                     answer replaced it (`skipped`: the others)",
+            "median": chart_median, "max": chart_max, "all": chart_times,
+            "skipped": charts_skipped,
+        },
+        "page_load_ms": { "all_first_charts": nav["charts"], "dom_content_loaded": nav["dcl"],
+                          "load_event": nav["load"], "first_profile": nav["profile"],
+                          "wall_clock_with_webdriver": wall_load },
+        "profile": if cfg!(debug_assertions) { "debug" } else { "release" },
+    });
+    fs::write(
+        out_dir().join("timings.json"),
+        serde_json::to_string_pretty(&figures).unwrap(),
+    )
+    .unwrap();
+}
+
+/// The spectrum's zoom and a typed ρ: a box drag zooms the spectrum onto the first window
+/// and the zoom survives a ρ change until Reset zoom; typing "2e9" into ρ designs nothing on
+/// the way (not ρ = 2) and says why beside the field.
+#[test]
+fn workbench_spectrum_zoom_and_a_typed_rho() {
+    let Some((_server, mut run)) = open_workbench("zoom-typed", "") else {
+        return;
+    };
+    let mut section = Section::first(
+        "zoom the spectrum (a box: x and y) onto the first window, move ρ: the zoom stays",
+    );
     // ---- zoom the spectrum (a box: x and y) onto the first window, move ρ: the zoom stays
     let over = run.d.find("#plot-spectrum .u-over").unwrap();
     let before = run.draws("spectrum");
@@ -788,7 +933,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     assert!(span(&zx) < 30.0, "zoomed in from 0–60 rad/s: {zx}");
     let before = run.draws("spectrum");
     let slider = run.d.find("#rho-slider").unwrap();
-    run.d.send_keys(&slider, "\u{E015}\u{E015}").unwrap(); // ArrowDown ×2 (the timing left ρ at the top)
+    run.d.send_keys(&slider, "\u{E015}\u{E015}").unwrap(); // ArrowDown ×2
     run.wait(
         "the spectrum of the new ρ",
         &format!(
@@ -856,7 +1001,20 @@ fn workbench_end_to_end_in_headless_chromium() {
         10,
     );
 
-    section.next("switch method and basis");
+    section.next("no errors in the browser console");
+    run.assert_console_clean();
+}
+
+/// Method, basis and Simulate: closed form and the versine change Γ (segments enabled for the
+/// versine); Simulate shows its jobs' progress, then a_rv and the result charts; the
+/// bang-bang's t_s is shown as the server's metrics say (unsettled is a state); the |a|
+/// chart's residual view and log axis.
+#[test]
+fn workbench_method_basis_and_simulate() {
+    let Some((_server, mut run)) = open_workbench("method-simulate", "") else {
+        return;
+    };
+    let mut section = Section::first("switch method and basis");
     // ---- switch method and basis
     let gamma_l1 = run.text("#n-gamma");
     let before = run.draws("profile");
@@ -1011,7 +1169,19 @@ fn workbench_end_to_end_in_headless_chromium() {
         10,
     );
 
-    section.next("a long sweep, cancelled");
+    section.next("no errors in the browser console");
+    run.assert_console_clean();
+}
+
+/// Sweeps: a long one cancelled (the server agrees), a short one run to completion and its
+/// chart clicked to set ρ, then a simulated one: its a_rv and both dB drawn, the Pareto view,
+/// the arrow keys on the chart, and its CSV's columns and `settled` states.
+#[test]
+fn workbench_sweeps_and_the_pareto_view() {
+    let Some((_server, mut run)) = open_workbench("sweeps", "") else {
+        return;
+    };
+    let mut section = Section::first("a long sweep, cancelled");
     // ---- a long sweep, cancelled
     run.type_into("sweep_points", "500");
     if run.js("return document.getElementById('sweep_simulate').checked") != json!(true) {
@@ -1068,129 +1238,6 @@ fn workbench_end_to_end_in_headless_chromium() {
     assert_ne!(rho_before, rho_after, "clicking the sweep chart set ρ");
     println!("sweep click: ρ {rho_before} → {rho_after}");
     run.screenshot("sweep-done");
-
-    section.next("downloads: each named for its design and carrying its provenance");
-    // ---- downloads: each named for its design and carrying its provenance
-    let state_now = run.js("return window.cmdshape.state()");
-    let json_path = run.download("#dl-profile-json", "json");
-    let prof: Value = serde_json::from_str(&fs::read_to_string(&json_path).unwrap()).unwrap();
-    let samples = prof["trajectory"]["t"]
-        .as_array()
-        .expect("trajectory.t")
-        .len();
-    let request = &prof["provenance"]["request"];
-    assert_eq!(
-        (&request["method"], &request["rho"], &request["harmonics"]),
-        (
-            &state_now["method"],
-            &state_now["rho"],
-            &state_now["harmonics"]
-        ),
-        "the profile JSON names the design it came from: {}",
-        prof["provenance"]
-    );
-    let name = |p: &Path| p.file_name().unwrap().to_string_lossy().into_owned();
-    let want = format!("cmdshape-profile-l1-rho{}", state_now["rho"]);
-    assert_eq!(name(&json_path), format!("{want}.json"));
-    let csv_path = run.download("#dl-profile-csv", "csv");
-    assert_eq!(name(&csv_path), format!("{want}.csv"));
-    let (header, rows) = check_csv(&csv_path, Some(samples));
-    let prov = provenance(&fs::read_to_string(&csv_path).unwrap());
-    let csv_request: Value = serde_json::from_str(&prov["request"]).expect("# request: JSON");
-    assert_eq!(
-        &csv_request, request,
-        "the profile CSV's # request is the design's"
-    );
-    assert!(
-        prov["page"].contains("rho="),
-        "the CSV names the page state: {prov:?}"
-    );
-    let mt = prof["move_time"].as_f64().unwrap_or(2.0);
-    assert!(
-        (samples as f64 - mt * 2000.0).abs() <= 1.0,
-        "profile download at the 2 kHz controller rate: {samples} samples for T = {mt} s"
-    );
-    println!(
-        "profile CSV {}: {rows} rows, header {header:?}, provenance {:?}",
-        csv_path.display(),
-        prov.keys().collect::<Vec<_>>()
-    );
-    let sweep_csv = run.download("#dl-sweep-csv", "csv");
-    let (sh, sr) = check_csv(&sweep_csv, None);
-    assert!(
-        sr == 30 || sr == 60,
-        "sweep CSV rows: 30 points × 1–2 methods, got {sr}"
-    );
-    assert!(
-        provenance(&fs::read_to_string(&sweep_csv).unwrap()).contains_key("request"),
-        "the sweep CSV carries its request"
-    );
-    println!("sweep CSV {}: {sr} rows, header {sh:?}", name(&sweep_csv));
-    // The sweep click moved ρ, and the live robot answer that followed is thinned for the
-    // charts: the simulation download is a Simulate job's 2 kHz table, so run one for the
-    // current design and wait for its downloads.
-    run.click("#run-sim");
-    run.wait(
-        "the simulation job's downloads",
-        "return !document.getElementById('dl-sim-csv').disabled",
-        120,
-    );
-    let sim_csv = run.download("#dl-sim-csv", "csv");
-    let (mh, mr) = check_csv(&sim_csv, None);
-    assert_eq!(
-        mh.first().map(String::as_str),
-        Some("time_s"),
-        "the time column is not t_s, the settling time: {mh:?}"
-    );
-    assert!(
-        mr.abs_diff(12_000) <= 1,
-        "simulation CSV at the 2 kHz control rate over 6 s: {mr} rows"
-    );
-    for col in [
-        "end_effector_acceleration_m_s2",
-        "end_effector_acceleration_exact_m_s2",
-        "bang_bang_end_effector_acceleration_m_s2",
-        "bang_bang_motor1_torque_nm",
-    ] {
-        assert!(
-            mh.iter().any(|h| h == col),
-            "simulation CSV column {col}: {mh:?}"
-        );
-    }
-    let prov = provenance(&fs::read_to_string(&sim_csv).unwrap());
-    for k in ["request", "robot", "controller", "simulation", "metrics"] {
-        assert!(
-            prov.contains_key(k),
-            "simulation CSV provenance has {k}: {:?}",
-            prov.keys()
-        );
-    }
-    println!(
-        "simulation CSV {}: {mr} rows, {} columns",
-        name(&sim_csv),
-        mh.len()
-    );
-    let sim_json = run.download("#dl-sim-json", "json");
-    let sim: Value = serde_json::from_str(&fs::read_to_string(&sim_json).unwrap()).unwrap();
-    let p = &sim["provenance"];
-    assert!(
-        p["controller"].is_object()
-            && p["robot"].is_object()
-            && p["request"]["design"]["method"] == json!("l1")
-            && p["simulation"]["decimation"] == json!(1),
-        "the simulation JSON names its design, robot, controller and settings: {p}"
-    );
-    assert_eq!(
-        sim["series"]["t"].as_array().unwrap().len(),
-        mr,
-        "the JSON and the CSV hold the same samples"
-    );
-    let png = run.download("#card-profile button.png", "png");
-    assert_eq!(
-        &fs::read(&png).unwrap()[..8],
-        b"\x89PNG\r\n\x1a\n",
-        "the profile chart saved as PNG"
-    );
 
     section.next("a simulated sweep: its a_rv drawn, every column on the chart, the Pareto view");
     // ---- a simulated sweep: its a_rv drawn, every column on the chart, the Pareto view
@@ -1283,8 +1330,174 @@ fn workbench_end_to_end_in_headless_chromium() {
     println!("simulated sweep CSV: {sr} rows, header {sh:?}");
     run.select("sweep_y", "gamma");
 
-    section
-        .next("a bad value: beside its control, the results marked stale, nothing asked, no job");
+    section.next("no errors in the browser console");
+    run.assert_console_clean();
+}
+
+/// Downloads, each named for its design and carrying its provenance: the profile's JSON and
+/// CSV (2 kHz), a 30-point sweep's CSV, a Simulate job's CSV and JSON (2 kHz, the bang-bang
+/// beside it) and the profile chart's PNG.
+#[test]
+fn workbench_downloads_carry_their_provenance() {
+    let Some((_server, run)) = open_workbench("downloads", "") else {
+        return;
+    };
+    let mut section = Section::first("a 30-point sweep (not simulated) to download");
+    // the sweep CSV's 30 points (× 1–2 methods), as a person would have run it
+    run.type_into("sweep_points", "30");
+    if run.js("return document.getElementById('sweep_simulate').checked") != json!(false) {
+        run.click("#sweep_simulate");
+    }
+    // the typed points are taken once the typing pauses (static/js/controls.js): Run sweep
+    // is disabled until then (its field was empty)
+    run.wait(
+        "the page to take 30 points",
+        "return window.cmdshape.state().sweep_points === 30
+            && !document.getElementById('run-sweep').disabled",
+        10,
+    );
+    let before = run.draws("sweep");
+    run.click("#run-sweep");
+    run.wait_redraw("sweep", before);
+
+    section.next("downloads: each named for its design and carrying its provenance");
+    // ---- downloads: each named for its design and carrying its provenance
+    let state_now = run.js("return window.cmdshape.state()");
+    let json_path = run.download("#dl-profile-json", "json");
+    let prof: Value = serde_json::from_str(&fs::read_to_string(&json_path).unwrap()).unwrap();
+    let samples = prof["trajectory"]["t"]
+        .as_array()
+        .expect("trajectory.t")
+        .len();
+    let request = &prof["provenance"]["request"];
+    assert_eq!(
+        (&request["method"], &request["rho"], &request["harmonics"]),
+        (
+            &state_now["method"],
+            &state_now["rho"],
+            &state_now["harmonics"]
+        ),
+        "the profile JSON names the design it came from: {}",
+        prof["provenance"]
+    );
+    let name = |p: &Path| p.file_name().unwrap().to_string_lossy().into_owned();
+    let want = format!("cmdshape-profile-l1-rho{}", state_now["rho"]);
+    assert_eq!(name(&json_path), format!("{want}.json"));
+    let csv_path = run.download("#dl-profile-csv", "csv");
+    assert_eq!(name(&csv_path), format!("{want}.csv"));
+    let (header, rows) = check_csv(&csv_path, Some(samples));
+    let prov = provenance(&fs::read_to_string(&csv_path).unwrap());
+    let csv_request: Value = serde_json::from_str(&prov["request"]).expect("# request: JSON");
+    assert_eq!(
+        &csv_request, request,
+        "the profile CSV's # request is the design's"
+    );
+    assert!(
+        prov["page"].contains("rho="),
+        "the CSV names the page state: {prov:?}"
+    );
+    let mt = prof["move_time"].as_f64().unwrap_or(2.0);
+    assert!(
+        (samples as f64 - mt * 2000.0).abs() <= 1.0,
+        "profile download at the 2 kHz controller rate: {samples} samples for T = {mt} s"
+    );
+    println!(
+        "profile CSV {}: {rows} rows, header {header:?}, provenance {:?}",
+        csv_path.display(),
+        prov.keys().collect::<Vec<_>>()
+    );
+    let sweep_csv = run.download("#dl-sweep-csv", "csv");
+    let (sh, sr) = check_csv(&sweep_csv, None);
+    assert!(
+        sr == 30 || sr == 60,
+        "sweep CSV rows: 30 points × 1–2 methods, got {sr}"
+    );
+    assert!(
+        provenance(&fs::read_to_string(&sweep_csv).unwrap()).contains_key("request"),
+        "the sweep CSV carries its request"
+    );
+    println!("sweep CSV {}: {sr} rows, header {sh:?}", name(&sweep_csv));
+    // The live robot's answer is thinned for the charts: the simulation download is a
+    // Simulate job's 2 kHz table, so run one for the current design and wait for its
+    // downloads.
+    run.click("#run-sim");
+    run.wait(
+        "the simulation job's downloads",
+        "return !document.getElementById('dl-sim-csv').disabled",
+        120,
+    );
+    let sim_csv = run.download("#dl-sim-csv", "csv");
+    let (mh, mr) = check_csv(&sim_csv, None);
+    assert_eq!(
+        mh.first().map(String::as_str),
+        Some("time_s"),
+        "the time column is not t_s, the settling time: {mh:?}"
+    );
+    assert!(
+        mr.abs_diff(12_000) <= 1,
+        "simulation CSV at the 2 kHz control rate over 6 s: {mr} rows"
+    );
+    for col in [
+        "end_effector_acceleration_m_s2",
+        "end_effector_acceleration_exact_m_s2",
+        "bang_bang_end_effector_acceleration_m_s2",
+        "bang_bang_motor1_torque_nm",
+    ] {
+        assert!(
+            mh.iter().any(|h| h == col),
+            "simulation CSV column {col}: {mh:?}"
+        );
+    }
+    let prov = provenance(&fs::read_to_string(&sim_csv).unwrap());
+    for k in ["request", "robot", "controller", "simulation", "metrics"] {
+        assert!(
+            prov.contains_key(k),
+            "simulation CSV provenance has {k}: {:?}",
+            prov.keys()
+        );
+    }
+    println!(
+        "simulation CSV {}: {mr} rows, {} columns",
+        name(&sim_csv),
+        mh.len()
+    );
+    let sim_json = run.download("#dl-sim-json", "json");
+    let sim: Value = serde_json::from_str(&fs::read_to_string(&sim_json).unwrap()).unwrap();
+    let p = &sim["provenance"];
+    assert!(
+        p["controller"].is_object()
+            && p["robot"].is_object()
+            && p["request"]["design"]["method"] == json!("l1")
+            && p["simulation"]["decimation"] == json!(1),
+        "the simulation JSON names its design, robot, controller and settings: {p}"
+    );
+    assert_eq!(
+        sim["series"]["t"].as_array().unwrap().len(),
+        mr,
+        "the JSON and the CSV hold the same samples"
+    );
+    let png = run.download("#card-profile button.png", "png");
+    assert_eq!(
+        &fs::read(&png).unwrap()[..8],
+        b"\x89PNG\r\n\x1a\n",
+        "the profile chart saved as PNG"
+    );
+
+    section.next("no errors in the browser console");
+    run.assert_console_clean();
+}
+
+/// Bad input refused beside its field: L = 0 marks every design panel stale with the reason,
+/// disables Simulate and Run sweep and designs nothing; ρ min = 0 starts no sweep; a cap under
+/// the bang-bang acceleration names the accepted range. Each clears when corrected.
+#[test]
+fn workbench_bad_values_are_refused_beside_their_fields() {
+    let Some((_server, mut run)) = open_workbench("bad-input", "") else {
+        return;
+    };
+    let mut section = Section::first(
+        "a bad value: beside its control, the results marked stale, nothing asked, no job",
+    );
     // ---- a bad value: beside its control, the results marked stale, nothing asked, no job
     let draws_before = run.draws("profile");
     run.type_into("harmonics", "0");
@@ -1399,29 +1612,28 @@ fn workbench_end_to_end_in_headless_chromium() {
     );
     run.wait_redraw("profile", before);
 
-    section.next("modes taken from the robot at a chosen θ2");
-    // ---- modes taken from the robot at a chosen θ2 (docs/method.md §4.2: 3.958 / 13.918 rad/s at
-    // 1.2)
-    let before = run.draws("profile");
-    run.type_into("theta2", "1.2");
-    run.click("#use-robot-modes");
-    let modes = run.wait(
-        "modes from the robot",
-        "const v = document.getElementById('modes').value; return v.startsWith('3.79,') ? null : v",
+    section.next("no errors in the browser console");
+    run.assert_console_clean();
+}
+
+/// The page at a laptop's 1024×768 (the ρ slider, the profile and the spectrum in view at
+/// once; the comparison fits its card, as at 1366 px) and at a phone's 400 px (the charts
+/// close under the ρ control, no sideways scroll, the controls folded, Simulate reachable).
+#[test]
+fn workbench_laptop_and_phone_layouts() {
+    let Some((_server, mut run)) = open_workbench("layouts", "") else {
+        return;
+    };
+    let mut section = Section::first("the comparison and the robot's figures shown");
+    // the layout is measured with every panel filled: the comparison's rows and the
+    // numbers' robot row (the live simulation's answer)
+    run.wait(
+        "the comparison's rows and the robot's figures",
+        "return document.querySelectorAll('#compare tbody tr').length >= 5
+            && !document.getElementById('robot-figures').dataset.stale
+            && document.getElementById('n-arv').textContent !== '–'",
         30,
     );
-    let modes: Vec<f64> = modes
-        .as_str()
-        .unwrap()
-        .split(',')
-        .map(|x| x.trim().parse().unwrap())
-        .collect();
-    assert!(
-        (modes[0] - 3.958).abs() < 0.01 && (modes[1] - 13.918).abs() < 0.01,
-        "robot modes at θ2 = 1.2: {modes:?}"
-    );
-    run.wait_redraw("profile", before);
-    println!("robot modes at θ2 = 1.2: {modes:?}");
 
     section
         .next("a laptop, 1024×768: the ρ slider, the profile and the spectrum all in view at once");
@@ -1472,6 +1684,7 @@ fn workbench_end_to_end_in_headless_chromium() {
         json!(false),
         "at 1366 px the comparison table fits its card: {wide}"
     );
+
     section.next("a phone, 400 px: the charts follow the ρ control; the table says it scrolls");
     // ---- a phone, 400 px: the charts follow the ρ control; the table says it scrolls
     run.d.set_window_size(400, 900).unwrap();
@@ -1522,6 +1735,41 @@ fn workbench_end_to_end_in_headless_chromium() {
     run.d.set_window_size(1280, 2400).unwrap();
     println!("layout: 1024×768 {lap}; 400 px: profile {gap:.0} px below the ρ slider");
 
+    section.next("no errors in the browser console");
+    run.assert_console_clean();
+}
+
+/// The state in the URL: modes taken from the robot at θ2 = 1.2, a reload from the URL showing
+/// the same design, and a link with bad values naming each one it ignores.
+#[test]
+fn workbench_robot_modes_and_reload_from_the_url() {
+    let Some((server, mut run)) = open_workbench("url", "") else {
+        return;
+    };
+    let mut section = Section::first("modes taken from the robot at a chosen θ2");
+    // ---- modes taken from the robot at a chosen θ2 (docs/method.md §4.2: 3.958 / 13.918 rad/s at
+    // 1.2)
+    let before = run.draws("profile");
+    run.type_into("theta2", "1.2");
+    run.click("#use-robot-modes");
+    let modes = run.wait(
+        "modes from the robot",
+        "const v = document.getElementById('modes').value; return v.startsWith('3.79,') ? null : v",
+        30,
+    );
+    let modes: Vec<f64> = modes
+        .as_str()
+        .unwrap()
+        .split(',')
+        .map(|x| x.trim().parse().unwrap())
+        .collect();
+    assert!(
+        (modes[0] - 3.958).abs() < 0.01 && (modes[1] - 13.918).abs() < 0.01,
+        "robot modes at θ2 = 1.2: {modes:?}"
+    );
+    run.wait_redraw("profile", before);
+    println!("robot modes at θ2 = 1.2: {modes:?}");
+
     section.next("reload from the URL: the same design");
     // ---- reload from the URL: the same design
     run.wait(
@@ -1537,7 +1785,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     );
     run.d.goto("about:blank").unwrap();
     run.d.goto(&url).unwrap();
-    run.wait("the reloaded page", all_drawn, 60);
+    run.wait("the reloaded page", ALL_DRAWN, 60);
     let state_after = run.js("return window.cmdshape.state()");
     let numbers_after = run.js(
         "return ['n-gamma','n-scale','n-peak','n-sdb','n-rdb','n-fit','n-max'].map(id => document.getElementById(id).textContent)",
@@ -1554,7 +1802,7 @@ fn workbench_end_to_end_in_headless_chromium() {
     run.d
         .goto(&format!("{}?harmonics=abc&rho=-4&move_time=3", server.url))
         .unwrap();
-    run.wait("the page of a bad link", all_drawn, 60);
+    run.wait("the page of a bad link", ALL_DRAWN, 60);
     let notice = run.wait(
         "the link notice",
         "const n = document.getElementById('url-notice'); return n.hidden ? null : n.textContent",
@@ -1575,115 +1823,8 @@ fn workbench_end_to_end_in_headless_chromium() {
     run.screenshot("bad-link");
 
     section.next("no errors in the browser console");
-    // ---- no errors in the browser console
-    let log = run.d.browser_log().expect("browser log");
-    let errors: Vec<&Value> = log
-        .iter()
-        .filter(|e| e["level"].as_str() == Some("SEVERE"))
-        .collect();
-    for e in &log {
-        println!("console {}: {}", e["level"], e["message"]);
-    }
-    assert!(errors.is_empty(), "console errors: {errors:#?}");
-
-    println!(
-        "\nPAGE LOAD: {:.0} ms until every first chart was drawn (browser clock; DOMContentLoaded {:.0} ms, load event {:.0} ms, first profile {:.0} ms; wall clock incl. WebDriver {:.0} ms)",
-        nav["charts"].as_f64().unwrap(),
-        nav["dcl"].as_f64().unwrap(),
-        nav["load"].as_f64().unwrap(),
-        nav["profile"].as_f64().unwrap(),
-        wall_load
-    );
-    println!(
-        "SLIDER → REDRAWN PROFILE AND SPECTRUM ({} build): median {slider_median:.1} ms, max {slider_max:.1} ms over 20 changes, ρ = 1e-4..1e3 (to the next frame: median {frame_median:.1} ms; the request's round trip: median {round_trip_median:.1} ms); ρ → ms: {:?}",
-        if cfg!(debug_assertions) {
-            "debug"
-        } else {
-            "release"
-        },
-        timed_rhos
-            .iter()
-            .zip(&times)
-            .map(|(r, t)| (*r, (t * 10.0).round() / 10.0))
-            .collect::<Vec<_>>()
-    );
-    println!(
-        "STEP → ROBOT FIGURES (a_rv, Δxy, t_s; the second request): median {robot_median:.1} ms, max {robot_max:.1} ms after the step's mark (the simulation itself: median {robot_sim_median:.1} ms); ρ → ms: {:?}",
-        timed_rhos
-            .iter()
-            .zip(&robot_times)
-            .map(|(r, t)| (*r, (t * 10.0).round() / 10.0))
-            .collect::<Vec<_>>()
-    );
-    let mut chart_sorted = chart_times.clone();
-    let chart_median = if chart_sorted.is_empty() {
-        f64::NAN
-    } else {
-        median(&mut chart_sorted)
-    };
-    let chart_max = chart_sorted.last().copied().unwrap_or(f64::NAN);
-    println!(
-        "STEP → ROBOT |a| CHART drawn: median {chart_median:.1} ms, max {chart_max:.1} ms after the step's mark ({charts_skipped} of {} steps' charts skipped for a newer step's)",
-        steps_at.len()
-    );
-    println!(
-        "  where a step's time went, median (max) ms: {}",
-        PHASES
-            .iter()
-            .map(|(k, _)| format!("{k} {} ({})", phase_median[k], phase_max[k]))
-            .collect::<Vec<_>>()
-            .join(", ")
-    );
-    println!("screenshots: {}", dir.display());
-    let figures = json!({
-        "slider_to_redraw_ms": {
-            "what": "slider input event → the page's cmdshape:step mark, set after the uPlot \
-                     setData of the profile and the spectrum of that step's one response",
-            "median": slider_median, "max": slider_max,
-            "median_to_next_frame": frame_median,
-            "median_request_round_trip": round_trip_median,
-            "rho": timed_rhos, "all": times, "to_next_frame": frames,
-            "changes": timed_rhos.iter().zip(&times).zip(&frames).zip(&round_trips).zip(&phases)
-                .map(|((((r, t), f), q), p)| json!({"rho": r, "ms": t, "to_next_frame_ms": f,
-                                               "request_round_trip_ms": q, "phases_ms": p}))
-                .collect::<Vec<_>>(),
-            "phases_ms": {
-                "what": PHASES.iter().copied().collect::<BTreeMap<_, _>>(),
-                "median": phase_median, "max": phase_max,
-            },
-            "without_robot": {
-                "what": "the same changes with the robot's live simulation off (#robot_live)",
-                "median": alone_median, "max": alone_max, "all": alone,
-            },
-        },
-        "step_to_robot_figures_ms": {
-            "what": "the cmdshape:step mark → the cmdshape:robot event of the same step: its \
-                     POST /api/design with output.simulation answered and the robot's figures \
-                     shown in the numbers (its simulation charts follow once the page is idle: \
-                     step_to_robot_chart_ms)",
-            "median": robot_median, "max": robot_max,
-            "simulation_median_ms": robot_sim_median,
-            "all": robot_times, "simulation_ms": robot_sim_ms,
-        },
-        "step_to_robot_chart_ms": {
-            "what": "the cmdshape:step mark → the |a| chart's first drawing of the same step's \
-                     simulation, for the steps whose chart was drawn before a newer step's \
-                     answer replaced it (`skipped`: the others)",
-            "median": chart_median, "max": chart_max, "all": chart_times,
-            "skipped": charts_skipped,
-        },
-        "page_load_ms": { "all_first_charts": nav["charts"], "dom_content_loaded": nav["dcl"],
-                          "load_event": nav["load"], "first_profile": nav["profile"],
-                          "wall_clock_with_webdriver": wall_load },
-        "profile": if cfg!(debug_assertions) { "debug" } else { "release" },
-    });
-    fs::write(
-        dir.join("timings.json"),
-        serde_json::to_string_pretty(&figures).unwrap(),
-    )
-    .unwrap();
+    run.assert_console_clean();
 }
-
 /// The copy under static/vendor/uplot is the version package.json pins, byte for byte as
 /// scripts/vendor-uplot recorded it (and as node_modules holds it, where installed).
 #[test]
