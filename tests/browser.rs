@@ -20,8 +20,10 @@ mod browser {
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::fs;
+use std::ops::Deref;
 use std::path::{Path, PathBuf};
-use std::sync::{PoisonError, RwLock, RwLockReadGuard, RwLockWriteGuard};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Mutex, PoisonError, RwLock, RwLockReadGuard, RwLockWriteGuard};
 use std::thread::sleep;
 use std::time::{Duration, Instant};
 
@@ -118,8 +120,79 @@ impl Drop for Section {
 /// scenario's optimisation or study computing on the same two cores.
 static MACHINE: RwLock<()> = RwLock::new(());
 
+/// Chromium sessions between tests: a test's session, once the test passed, waits here (on
+/// about:blank) for the next test, which is spared a Chromium start (≈ 2 s on this 2-core
+/// machine). At most one per test thread; a failed test's session is closed, not handed on.
+/// Those still here at the end die with the test process (tests/browser/webdriver.rs).
+static IDLE: Mutex<Vec<Driver>> = Mutex::new(Vec::new());
+
+/// The Chromium sessions started by this process, numbering their profiles.
+static STARTED: AtomicUsize = AtomicUsize::new(0);
+
+/// Which Chromium session a test runs in.
+#[derive(Clone, Copy, PartialEq)]
+enum Chromium {
+    /// One that ran another test, if one is idle: on about:blank, its window 1280 × 2400, its
+    /// console log read, its downloads sent to this test's folder.
+    Reused,
+    /// A new Chromium with a new profile, as a person's first visit (the timed scenario).
+    Fresh,
+}
+
+/// A test's Chromium session: back to [`IDLE`] when the test passed.
+struct Session(Option<Driver>);
+
+impl Deref for Session {
+    type Target = Driver;
+    fn deref(&self) -> &Driver {
+        self.0.as_ref().expect("a session until dropped")
+    }
+}
+
+impl Drop for Session {
+    fn drop(&mut self) {
+        let Some(d) = self.0.take() else { return };
+        // off the page, so it stops asking its server (which is going) while it waits
+        if !std::thread::panicking() && d.goto("about:blank").is_ok() {
+            IDLE.lock().unwrap_or_else(PoisonError::into_inner).push(d);
+        }
+    }
+}
+
+/// A session for a test whose downloads go to `downloads`: an idle one made as new (see
+/// [`Chromium::Reused`]) or a new Chromium, 1280 × 2400, its profile in
+/// `target/browser/sessions/N/`.
+fn session(chromium: &Path, chromedriver: &Path, downloads: &Path, which: Chromium) -> Session {
+    if which == Chromium::Reused {
+        let idle = IDLE.lock().unwrap_or_else(PoisonError::into_inner).pop();
+        if let Some(mut d) = idle {
+            let reset = d
+                .goto("about:blank")
+                .and_then(|()| d.set_window_size(1280, 2400))
+                .and_then(|()| d.set_download_dir(downloads))
+                .and_then(|()| d.browser_log());
+            if reset.is_ok() {
+                return Session(Some(d));
+            }
+        }
+    }
+    let n = STARTED.fetch_add(1, Ordering::Relaxed);
+    let profile = out_dir().join(format!("sessions/{n}"));
+    let _ = fs::remove_dir_all(&profile);
+    let d = Driver::start(Options {
+        chromium,
+        chromedriver,
+        user_data_dir: &profile,
+        download_dir: downloads,
+        width: 1280,
+        height: 2400,
+    })
+    .expect("start chromedriver and a Chromium session");
+    Session(Some(d))
+}
+
 struct Run {
-    d: Driver,
+    d: Session,
     dir: PathBuf,
     shot: usize,
     http: ureq::Agent,
@@ -384,28 +457,24 @@ fn browser_programs(test: &str) -> Option<(PathBuf, PathBuf)> {
     }
 }
 
-/// The real server (its log in `dir`) and a 1280 × 2400 Chromium session on it, its profile
-/// in `dir/profile` and its downloads in `dir/downloads` (both emptied first); None when the
-/// browser test is skipped. The server lives as long as the first of the pair.
+/// The real server (its log in `dir`) and a 1280 × 2400 Chromium session on it
+/// ([`session`]: one another test left, reused), its downloads in `dir/downloads` (emptied
+/// first); None when the browser test is skipped. The server lives as long as the first of
+/// the pair.
 fn start_run(test: &str, dir: &Path) -> Option<(Server, Run)> {
+    start_run_in(test, dir, Chromium::Reused)
+}
+
+/// [`start_run`] in the Chromium session `which`.
+fn start_run_in(test: &str, dir: &Path, which: Chromium) -> Option<(Server, Run)> {
     let (chromium, chromedriver) = browser_programs(test)?;
     // the share of the machine first: no server or browser starts while a timing runs
     let shared = MACHINE.read().unwrap_or_else(PoisonError::into_inner);
     let downloads = dir.join("downloads");
-    let profile = dir.join("profile");
     let _ = fs::remove_dir_all(&downloads);
-    let _ = fs::remove_dir_all(&profile);
     fs::create_dir_all(&downloads).unwrap();
     let server = Server::start(&dir.join("server.log"));
-    let d = Driver::start(Options {
-        chromium: &chromium,
-        chromedriver: &chromedriver,
-        user_data_dir: &profile,
-        download_dir: &downloads,
-        width: 1280,
-        height: 2400,
-    })
-    .expect("start chromedriver and a Chromium session");
+    let d = session(&chromium, &chromedriver, &downloads, which);
     let http: ureq::Agent = ureq::Agent::config_builder()
         .timeout_global(Some(SECS(60)))
         .build()
@@ -503,7 +572,7 @@ fn open_workbench(name: &str, query: &str) -> Option<(Server, Run)> {
 #[test]
 fn workbench_slider_redraws_the_design_and_the_robot_follows() {
     let dir = scenario_dir("slider");
-    let Some((server, mut run)) = start_run("slider", &dir) else {
+    let Some((server, mut run)) = start_run_in("slider", &dir, Chromium::Fresh) else {
         return;
     };
     let mut section = Section::first("load the page");

@@ -1,9 +1,16 @@
-//! A small W3C WebDriver client over chromedriver, enough for the workbench's end-to-end
-//! test: sessions, navigation, scripts, elements, clicks, keys, screenshots and the browser
+//! A small W3C WebDriver client over chromedriver, enough for the workbench's browser
+//! tests: sessions, navigation, scripts, elements, clicks, keys, screenshots and the browser
 //! log. Blocking HTTP with ureq; the JSON is built and read with serde_json.
+//!
+//! chromedriver runs in a process group of its own, with the Chromium it starts, and a
+//! watchdog (`sh`, in a group of its own too) reads a pipe from this process: when the pipe
+//! closes (the [`Driver`] dropped, or the test process gone, however it ended) it kills that
+//! group, so no chromedriver or Chromium outlives the tests, a session kept for the next test
+//! included.
 
 use std::fs;
 use std::net::TcpListener;
+use std::os::unix::process::CommandExt as _;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::thread::sleep;
@@ -44,6 +51,8 @@ pub struct Driver {
     base: String,
     session: String,
     child: Child,
+    /// Kills chromedriver's process group when its stdin closes.
+    watchdog: Child,
     pub download_dir: PathBuf,
 }
 
@@ -60,12 +69,30 @@ impl Driver {
     /// Starts chromedriver on a free port and opens a session in a fresh Chromium profile.
     pub fn start(opts: Options) -> Result<Driver> {
         let port = free_port();
-        let child = Command::new(opts.chromedriver)
+        let mut child = Command::new(opts.chromedriver)
             .arg(format!("--port={port}"))
             .stdout(Stdio::null())
             .stderr(Stdio::null())
+            .process_group(0)
             .spawn()
             .map_err(|e| format!("cannot start {}: {e}", opts.chromedriver.display()))?;
+        let watchdog = match Command::new("sh")
+            .args([
+                "-c",
+                "read _; kill -KILL -\"$0\" 2>/dev/null",
+                &child.id().to_string(),
+            ])
+            .stdin(Stdio::piped())
+            .process_group(0)
+            .spawn()
+        {
+            Ok(w) => w,
+            Err(e) => {
+                let _ = child.kill();
+                let _ = child.wait();
+                return Err(format!("cannot start chromedriver's watchdog (sh): {e}"));
+            }
+        };
         let agent: ureq::Agent = ureq::Agent::config_builder()
             .http_status_as_error(false)
             .timeout_global(Some(Duration::from_secs(120)))
@@ -77,6 +104,7 @@ impl Driver {
             base,
             session: String::new(),
             child,
+            watchdog,
             download_dir: opts.download_dir.to_path_buf(),
         };
         let t0 = Instant::now();
@@ -120,12 +148,18 @@ impl Driver {
             .as_str()
             .ok_or_else(|| format!("no session: {v}"))?
             .to_string();
-        // Allow downloads into our folder (headless Chromium honours this CDP command).
-        driver.cdp(
-            "Browser.setDownloadBehavior",
-            json!({ "behavior": "allow", "downloadPath": opts.download_dir }),
-        )?;
+        driver.set_download_dir(opts.download_dir)?;
         Ok(driver)
+    }
+
+    /// Downloads go to `dir` from now on (headless Chromium honours this CDP command).
+    pub fn set_download_dir(&mut self, dir: &Path) -> Result<()> {
+        self.cdp(
+            "Browser.setDownloadBehavior",
+            json!({ "behavior": "allow", "downloadPath": dir }),
+        )?;
+        self.download_dir = dir.to_path_buf();
+        Ok(())
     }
 
     fn raw(&self, method: &str, path: &str, body: Option<Value>) -> Result<Value> {
@@ -327,6 +361,9 @@ impl Drop for Driver {
         }
         let _ = self.child.kill();
         let _ = self.child.wait();
+        // what is left of the group (a Chromium the session did not close)
+        drop(self.watchdog.stdin.take());
+        let _ = self.watchdog.wait();
     }
 }
 
