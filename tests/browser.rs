@@ -1,13 +1,27 @@
 //! The browser workbench, end to end: real headless Chromium (Debian's `chromium`, driven
-//! over WebDriver by `chromedriver`) against the real server binary. Each step saves a
-//! screenshot under `target/browser/` for a person to look at, and the test prints two speed
-//! figures and writes them to `target/browser/timings.json`: slider change → redrawn profile
-//! and spectrum (median and max of 20 changes over ρ = 1e-4..1e3, issue 9) and page load.
-//! Neither is asserted (a shared machine is noisy); run it on a release build to measure.
+//! over WebDriver by `chromedriver`) against the real server binary, as scenarios an
+//! engineer would name, one test each (`workbench_*`: the slider and the robot's live
+//! figures; the spectrum's zoom and a typed ρ; method, basis and Simulate; sweeps and the
+//! Pareto view; downloads and their provenance; bad input refused beside its field; the
+//! laptop and phone layouts; the state in the URL), and the panels' own tests (Identify,
+//! Calibrate, Robustness, Optimise, modes per segment, a page of another origin).
 //!
-//! Without Chromium the test fails, so CI (`scripts/test`, which installs it) cannot pass
-//! silently; set `CMDSHAPE_SKIP_BROWSER=1` to skip it on a machine without a browser.
-//! `CMDSHAPE_TEST_URL=http://…/` runs it against a server already running.
+//! Each test starts its own server and a fresh page load, builds the state it needs through
+//! the page, waits for conditions (never for fixed times), names its steps ([`Section`]) and
+//! ends with the browser console free of errors. Its screenshots go to
+//! `target/browser/<scenario>/` for a person to look at. The tests run on parallel threads;
+//! a passed test's Chromium session is handed to the next ([`IDLE`]), and the slider's
+//! timing takes the machine alone ([`MACHINE`]).
+//!
+//! The slider scenario prints two speed figures and writes them to
+//! `target/browser/timings.json`: slider change → redrawn profile and spectrum (median and
+//! max of 20 changes over ρ = 1e-4..1e3, issue 9), the robot's figures after each step, and
+//! the page load of a new Chromium. None is asserted (a shared machine is noisy); run it on a
+//! release build to measure.
+//!
+//! Without Chromium the tests fail, so CI (`scripts/test`, which installs it) cannot pass
+//! silently; set `CMDSHAPE_SKIP_BROWSER=1` to skip them on a machine without a browser.
+//! `CMDSHAPE_TEST_URL=http://…/` runs them against a server already running.
 //!
 //! Also here: the vendored uPlot matches the version pinned in package.json.
 
@@ -77,9 +91,9 @@ fn median(xs: &mut [f64]) -> f64 {
     }
 }
 
-/// The named sections of a long scenario, one after the other on the same page: each is
-/// printed when it ends with its time, and the one running when an assertion fails is named
-/// with the failure, so a failed run says where in the scenario it stopped.
+/// The named steps of a scenario, one after the other on its page: each is printed when it
+/// ends with its time, and the one running when an assertion fails is named with the
+/// failure, so a failed run says where in the scenario it stopped.
 struct Section {
     name: &'static str,
     start: Instant,
