@@ -359,11 +359,12 @@ impl Drop for Driver {
         if !self.session.is_empty() {
             let _ = self.raw("DELETE", &format!("/session/{}", self.session), None);
         }
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-        // what is left of the group (a Chromium the session did not close)
+        // chromedriver's group, with any Chromium the session did not close, killed by the
+        // watchdog; chromedriver reaped after it, so the group's id is still its own
         drop(self.watchdog.stdin.take());
         let _ = self.watchdog.wait();
+        let _ = self.child.kill();
+        let _ = self.child.wait();
     }
 }
 
