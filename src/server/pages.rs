@@ -8,9 +8,8 @@
 use std::sync::OnceLock;
 
 use askama::Template;
-use askama_web::WebTemplate;
 use axum::http::{HeaderValue, StatusCode, header};
-use axum::response::{IntoResponse, Response};
+use axum::response::{Html, IntoResponse, Response};
 use base64::Engine;
 use include_dir::{Dir, include_dir};
 use serde::Serialize;
@@ -37,7 +36,7 @@ pub static STATIC: Dir<'static> = include_dir!("$CARGO_MANIFEST_DIR/static");
 pub static DOCS: Dir<'static> = include_dir!("$CARGO_MANIFEST_DIR/docs");
 
 /// `templates/index.html`: the version, and the method menu the server's methods make.
-#[derive(Template, WebTemplate)]
+#[derive(Template)]
 #[template(path = "index.html")]
 pub struct IndexPage {
     pub version: &'static str,
@@ -121,8 +120,18 @@ pub fn routes() -> OpenApiRouter<AppState> {
 /// The browser workbench.
 #[utoipa::path(get, path = "/", tag = "pages",
     responses((status = OK, description = "the page", content_type = "text/html", body = String)))]
-async fn index() -> IndexPage {
-    IndexPage::new()
+async fn index() -> Result<Html<&'static str>, AppError> {
+    page()
+        .as_deref()
+        .map(Html)
+        .map_err(|e| AppError::internal(format!("the page did not render: {e}")))
+}
+
+/// The page, rendered once: it is the same for every request of a binary (its version and
+/// the server's methods), and [`inline_script_hashes`] hashes exactly what `/` serves.
+fn page() -> &'static Result<String, String> {
+    static PAGE: OnceLock<Result<String, String>> = OnceLock::new();
+    PAGE.get_or_init(|| IndexPage::new().render().map_err(|e| e.to_string()))
 }
 
 /// A file of [`STATIC`], with its media type; anything else is a 404 in the envelope.
@@ -161,12 +170,15 @@ async fn doc(ApiPath(name): ApiPath<String>) -> Result<Response, AppError> {
     Ok(res)
 }
 
-/// The base64 SHA-256 of each inline `<script>` of the rendered page (its import map), for
-/// the Content-Security-Policy: the page runs no other inline script.
+/// The base64 SHA-256 of each inline `<script>` of the page `/` serves (its import map), for
+/// the Content-Security-Policy: the page runs no other inline script. None when the page did
+/// not render (then `/` is a 500 and there is no page to run).
 pub fn inline_script_hashes() -> &'static [String] {
     static HASHES: OnceLock<Vec<String>> = OnceLock::new();
     HASHES.get_or_init(|| {
-        let html = IndexPage::new().render().unwrap_or_default();
+        let Ok(html) = page() else {
+            return Vec::new();
+        };
         let mut out = Vec::new();
         let mut rest = html.as_str();
         while let Some(start) = rest.find("<script") {
