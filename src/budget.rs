@@ -282,11 +282,16 @@ impl Budget {
     /// ratios, each term a vibration ratio, against the spectrum budget (the same kind of
     /// work: complex exponentials summed). Known once the spectrum is read.
     pub fn check_calibration(&self, c: &crate::calibrate::Calibration) -> Result<(), OverBudget> {
+        let [evaluations, bins, ratios] = c.work_counts();
         check(
             c.work(),
             self.spectrum_work,
             "max_frequency_hz",
-            "scored shapers × PSD bins up to max_frequency_hz × test_damping_ratios".into(),
+            format!(
+                "{} shaper evaluations × {} PSD bins up to max_frequency_hz (a coarser PSD has \
+                 fewer) × {} test_damping_ratios",
+                evaluations, bins, ratios
+            ),
             "vibration-ratio terms",
         )?;
         check(

@@ -299,9 +299,17 @@ impl Calibration {
     /// Terms summed: evaluations × bins × test damping ratios (each term one complex
     /// exponential per impulse), for a budget.
     pub fn work(&self) -> f64 {
-        self.evaluations() as f64
-            * self.psd.frequency_hz.len() as f64
-            * self.test_damping_ratios.len() as f64
+        self.work_counts().iter().map(|&n| n as f64).product()
+    }
+
+    /// The counts whose product is [`Calibration::work`]: shaper evaluations, PSD bins up to
+    /// `max_frequency_hz`, test damping ratios.
+    pub fn work_counts(&self) -> [usize; 3] {
+        [
+            self.evaluations(),
+            self.psd.frequency_hz.len(),
+            self.test_damping_ratios.len(),
+        ]
     }
 
     /// Terms summed scoring the `move` (its fitted designs' residuals), for a budget.

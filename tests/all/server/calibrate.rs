@@ -139,6 +139,12 @@ async fn calibrate_refuses_bad_input_with_its_field() {
     .await;
     assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY, "{}", r.text());
     assert_eq!(r.error().1.as_deref(), Some("max_frequency_hz"));
+    // ... saying how many bins it counted, so a user knows a coarser PSD is the way.
+    let message = r.json()["error"]["message"].as_str().unwrap().to_string();
+    assert!(
+        message.contains(" × 20000 PSD bins up to max_frequency_hz (a coarser PSD has fewer)"),
+        "{message}"
+    );
     // A move whose fitted designs would be sampled past the budget names `move`.
     let r = post(
         &app,
