@@ -16,7 +16,7 @@ use nalgebra::{Matrix2, Matrix3, Vector2};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::limits::{FieldError, Number};
+use crate::limits::{FieldError, Number, Valid, Validate};
 use crate::shaping::{self, DesignRequest, MotorTrajectory, ShapingError};
 
 /// Most modes of a modal plant (as many as a design suppresses).
@@ -488,27 +488,105 @@ pub fn respond(
     (times, accel, y)
 }
 
+/// The move of a modal simulation: exactly one of `design` and `trajectory`.
+enum ModalMove<'a> {
+    Design(&'a DesignRequest),
+    Trajectory(&'a MotorTrajectory),
+}
+
+impl ModalSimulationRequest {
+    fn chosen_move(&self) -> Result<ModalMove<'_>, ModalError> {
+        match (&self.design, &self.trajectory) {
+            (Some(d), None) => Ok(ModalMove::Design(d)),
+            (None, Some(t)) => Ok(ModalMove::Trajectory(t)),
+            _ => Err(ModalError::Field(FieldError::Rule {
+                field: "design".into(),
+                message: crate::limits::one_of(
+                    &[
+                        ("design", "a design request"),
+                        ("trajectory", "a sampled trajectory"),
+                    ],
+                    if self.design.is_some() {
+                        &["design", "trajectory"]
+                    } else {
+                        &[]
+                    },
+                ),
+            })),
+        }
+    }
+
+    /// The command's sample times: the design's (`shaping::sample_times`, as its
+    /// trajectory is sampled) or the posted ones.
+    fn command_times(&self) -> Result<Vec<f64>, ModalError> {
+        Ok(match self.chosen_move()? {
+            ModalMove::Design(d) => shaping::sample_times(d.move_time, d.sample_rate),
+            ModalMove::Trajectory(t) => t.t.clone(),
+        })
+    }
+}
+
+/// The shortest step of the command's samples `t`: the plant's modes must stay below the
+/// Nyquist frequency it sets.
+fn shortest_step(t: &[f64]) -> f64 {
+    t.windows(2)
+        .map(|w| w[1] - w[0])
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// A modal simulation ready to run ([`simulate_modal`] takes only a `Valid` one): every
+/// check that needs no design solved (a failure of the design itself, or a default
+/// settling tolerance of a command at rest, is left to the run).
+impl Validate for ModalSimulationRequest {
+    type Error = ModalError;
+
+    fn validate(&self) -> Result<(), ModalError> {
+        let sim = &self.simulation;
+        limits::DURATION.check_field(sim.duration)?;
+        limits::DECIMATION.check_count_field(sim.decimation)?;
+        limits::AXIS.check_count_field(sim.axis)?;
+        self.output.validate()?;
+        match self.chosen_move()? {
+            ModalMove::Design(d) => {
+                d.validate()?;
+                if sim.axis >= d.displacement.len() {
+                    return Err(ModalError::invalid(
+                        "simulation.axis",
+                        sim.axis,
+                        format!(
+                            "a joint index below design.displacement's {}",
+                            d.displacement.len()
+                        ),
+                    ));
+                }
+            }
+            ModalMove::Trajectory(t) => check_trajectory(t, sim.axis)?,
+        }
+        let t = self.command_times()?;
+        let command_end = t[t.len() - 1];
+        if sim.duration <= command_end {
+            return Err(ModalError::invalid(
+                "simulation.duration",
+                sim.duration,
+                format!("more than the command's end, {command_end} s"),
+            ));
+        }
+        checked_plant(&self.plant, 1.0 / shortest_step(&t))?;
+        if let Some(tolerance) = sim.settling_tolerance {
+            limits::SETTLING_TOLERANCE.check_field(tolerance)?;
+        }
+        Ok(())
+    }
+}
+
 /// Simulate a move on a modal plant (docs/method.md §7).
-pub fn simulate_modal(req: &ModalSimulationRequest) -> Result<ModalSimulationResult, ModalError> {
+pub fn simulate_modal(
+    req: Valid<&ModalSimulationRequest>,
+) -> Result<ModalSimulationResult, ModalError> {
     let start = Instant::now();
     let sim = &req.simulation;
-    limits::DURATION.check_field(sim.duration)?;
-    limits::DECIMATION.check_count_field(sim.decimation)?;
-    limits::AXIS.check_count_field(sim.axis)?;
-    req.output.validate()?;
-    let (t, a, displacement) = match (&req.design, &req.trajectory) {
-        (Some(d), None) => {
-            d.validate()?;
-            if sim.axis >= d.displacement.len() {
-                return Err(ModalError::invalid(
-                    "simulation.axis",
-                    sim.axis,
-                    format!(
-                        "a joint index below design.displacement's {}",
-                        d.displacement.len()
-                    ),
-                ));
-            }
+    let (t, a, displacement) = match req.chosen_move()? {
+        ModalMove::Design(d) => {
             let traj = shaping::motor_trajectory(d)?;
             let a: Vec<f64> = traj.acceleration[sim.axis]
                 .iter()
@@ -516,8 +594,7 @@ pub fn simulate_modal(req: &ModalSimulationRequest) -> Result<ModalSimulationRes
                 .collect();
             (traj.t, a, d.displacement[sim.axis])
         }
-        (None, Some(traj)) => {
-            check_trajectory(traj, sim.axis)?;
+        ModalMove::Trajectory(traj) => {
             let p = &traj.position[sim.axis];
             (
                 traj.t.clone(),
@@ -525,43 +602,14 @@ pub fn simulate_modal(req: &ModalSimulationRequest) -> Result<ModalSimulationRes
                 p[p.len() - 1] - p[0],
             )
         }
-        _ => {
-            return Err(ModalError::Field(FieldError::Rule {
-                field: "design".into(),
-                message: crate::limits::one_of(
-                    &[
-                        ("design", "a design request"),
-                        ("trajectory", "a sampled trajectory"),
-                    ],
-                    if req.design.is_some() {
-                        &["design", "trajectory"]
-                    } else {
-                        &[]
-                    },
-                ),
-            }));
-        }
     };
     let n = t.len();
     let command_end = t[n - 1];
     let step = command_end / (n - 1) as f64;
-    if sim.duration <= command_end {
-        return Err(ModalError::invalid(
-            "simulation.duration",
-            sim.duration,
-            format!("more than the command's end, {command_end} s"),
-        ));
-    }
-    let min_step = t
-        .windows(2)
-        .map(|w| w[1] - w[0])
-        .fold(f64::INFINITY, f64::min);
-    let plant = checked_plant(&req.plant, 1.0 / min_step)?;
+    let plant = checked_plant(&req.plant, 1.0 / shortest_step(&t))?;
     let peak_acceleration = a.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     let tolerance = sim.settling_tolerance.unwrap_or(0.01 * peak_acceleration);
-    if sim.settling_tolerance.is_some() {
-        limits::SETTLING_TOLERANCE.check_field(tolerance)?;
-    } else if tolerance <= 0.0 {
+    if sim.settling_tolerance.is_none() && tolerance <= 0.0 {
         return Err(ModalError::invalid(
             limits::SETTLING_TOLERANCE.field,
             Number(tolerance),

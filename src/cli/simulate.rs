@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use cmdshape::json::{FromJson, ToJson};
+use cmdshape::limits::Valid;
 use cmdshape::modal::simulate_modal;
 use cmdshape::plant::Simulation;
 use cmdshape::robot::{SimulationRequest, simulate};
@@ -77,7 +78,8 @@ fn execute(args: &Args) -> Result<(), String> {
             })
         }
         Simulation::Modal(req) => {
-            let result = simulate_modal(req).map_err(|e| e.to_string())?;
+            let checked = Valid::new(&**req).map_err(|e| e.to_string())?;
+            let result = simulate_modal(checked).map_err(|e| e.to_string())?;
             print_result(args.format, &result, &result.metrics, || {
                 result.shaped(&req.output)
             })

@@ -17,6 +17,7 @@ use super::error::SubmitErrors;
 use super::extract::{ApiJson, path_error};
 use super::jobs::{JobKind, JobView, Shaped, start};
 use super::{AppState, Lane};
+use crate::limits::Valid;
 use crate::modal;
 use crate::plant::Simulation;
 use crate::robot::{self, RobotError};
@@ -81,9 +82,10 @@ async fn start_simulation(
                 }
                 None => Lane::Light,
             };
+            let req = Valid::owned(*req)?;
             let result = state
                 .compute(lane, move |_| {
-                    let whole = modal::simulate_modal(&req)?;
+                    let whole = modal::simulate_modal(req.as_ref())?;
                     let view = (!req.output.is_whole()).then(|| whole.shaped(&req.output));
                     Ok(Shaped { whole, view })
                 })

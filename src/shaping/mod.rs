@@ -36,7 +36,7 @@ pub use output::{
 };
 pub(crate) use report::design_and_trajectory;
 pub use report::{DB_FLOOR, db, design, motor_trajectory};
-pub(crate) use report::{given_move, given_peak, trajectory_end};
+pub(crate) use report::{given_move, given_peak, sample_times, trajectory_end};
 pub use request::{
     Basis, Comparator, DesignRequest, FitMethod, Method, MethodKind, Modes, ModesSource, QpSolver,
     Shaper, defaults, limits,

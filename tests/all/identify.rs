@@ -17,6 +17,7 @@ use cmdshape::identify::{
     PeakOptions, Psd, ScoreRequest, StartClock, WelchOptions, identify, parse_klipper_psd,
     remaining_vibration, score, shaper_vibration_ratio,
 };
+use cmdshape::limits::Valid;
 use cmdshape::modal::{
     ModalPlant, ModalSimulationParams, ModalSimulationRequest, PlantKind, discretise, respond,
     simulate_modal,
@@ -447,7 +448,7 @@ fn undamped_mode_residual_is_the_analytic_transform() {
             },
             output: Default::default(),
         };
-        let r = simulate_modal(&req).unwrap();
+        let r = simulate_modal(Valid::new(&req).unwrap()).unwrap();
         let traj = cmdshape::shaping::motor_trajectory(&design).unwrap();
         let h = traj.t[1] - traj.t[0];
         let a: Vec<f64> = traj.acceleration[0]
@@ -510,7 +511,8 @@ fn modal_responses_superpose_and_match_closed_form() {
 }
 
 /// A mode above the command's Nyquist frequency, a count mismatch and a bad damping are
-/// refused with their fields.
+/// refused with their fields, by the checks that make a `Valid` request (before any
+/// design is solved).
 #[test]
 fn modal_plant_checks_name_the_field() {
     let base = ModalSimulationRequest {
@@ -528,18 +530,18 @@ fn modal_plant_checks_name_the_field() {
         simulation: ModalSimulationParams::default(),
         output: Default::default(),
     };
-    let e = simulate_modal(&base).unwrap_err();
+    let e = Valid::new(&base).unwrap_err();
     assert_eq!(e.field().as_deref(), Some("plant.modes[1]"));
     assert!(e.to_string().contains("Nyquist"));
     let mut r = base.clone();
     r.plant.modes = vec![10.0];
     assert_eq!(
-        simulate_modal(&r).unwrap_err().field().as_deref(),
+        Valid::new(&r).unwrap_err().field().as_deref(),
         Some("plant.damping")
     );
     r.plant.damping = vec![1.5];
     assert_eq!(
-        simulate_modal(&r).unwrap_err().field().as_deref(),
+        Valid::new(&r).unwrap_err().field().as_deref(),
         Some("plant.damping[0]")
     );
 }
