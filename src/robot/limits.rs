@@ -6,8 +6,8 @@
 //!
 //! `field` is the path in a simulation request (`robot.p1`); a pair (`robot.torque_limit`)
 //! has one descriptor, `robot.torque_limit[]`, applied to each element. A bound that depends
-//! on another field (filter_cutoff_hz ≤ 0.45 × sample_rate, step ≤ 1 / sample_rate, the
-//! positive-definite inertia matrix on p3, duration past the move's end) stays a relational
+//! on another field (filter_cutoff_hz ≤ 0.45 × sample_rate, the RK4 step against the
+//! smoothed friction's rate and the step count, the positive-definite inertia matrix on p3, duration past the move's end) stays a relational
 //! check beside the table, stated in the reason; the table holds its absolute bound.
 
 pub use crate::limits::FieldLimit;
@@ -201,7 +201,7 @@ pub const SAMPLE_RATE: FieldLimit = number(
     (10.0, CLOSED),
     100_000.0,
     Some(2000.0),
-    "control rate, thesis §4.1; simulation.step must be at most 1 / sample_rate",
+    "control rate, thesis §4.1; a simulation.step longer than 1 / sample_rate is one RK4 step a period",
 );
 pub const KP: FieldLimit = number(
     "controller.kp[]",
@@ -266,7 +266,8 @@ pub const STEP: FieldLimit = number(
     (1e-7, CLOSED),
     1.0,
     Some(super::defaults::STEP),
-    "largest RK4 step; at most 1 / sample_rate and duration / 5e6 at least",
+    "largest RK4 step (one step a control period when longer than 1 / sample_rate); \
+     duration / 5e6 at least",
 );
 pub const SETTLING_TOLERANCE: FieldLimit = number(
     "simulation.settling_tolerance",

@@ -167,7 +167,8 @@ pub struct SimulationParams {
     /// Keep every `decimation`-th control sample in the time series (the metrics use all).
     #[serde(deserialize_with = "crate::integral::deserialize")]
     pub decimation: u32,
-    /// Largest RK4 step (s); each control period is split into ⌈period / step⌉ equal steps.
+    /// Largest RK4 step (s); each control period is split into ⌈period / step⌉ equal steps
+    /// (one step a period when `step` is longer than the period).
     pub step: f64,
     /// |a| (m/s²) below which the end effector counts as settled (docs/method.md §4.3).
     pub settling_tolerance: f64,

@@ -408,13 +408,6 @@ impl Plan {
                 ),
             ));
         }
-        if simulation.step > period {
-            return Err(RobotError::invalid(
-                "simulation.step",
-                simulation.step,
-                format!("at most the control period 1/sample_rate = {period} s"),
-            ));
-        }
         if let Some(f) = simulation.accelerometer_bandwidth_hz {
             // The table's range, its top lowered to 0.45 × the controller's rate.
             FieldLimit {
@@ -424,6 +417,7 @@ impl Plan {
             .check_field(f)?;
         }
         let periods = (simulation.duration * controller.sample_rate).round() as u64;
+        // A step past the control period is one step a period: `step` is the largest.
         let substeps = (period / simulation.step - 1e-9).ceil().max(1.0) as u32;
         let h = period / f64::from(substeps);
         let steps = periods as f64 * f64::from(substeps);

@@ -149,6 +149,9 @@ pub fn finish(doc: &mut Value) -> Vec<String> {
     misses.extend(sweep_rules(schemas).err());
     misses.extend(robot_rules(schemas).err());
     misses.extend(inertia_rules(schemas).err());
+    misses.extend(sweep_copies(schemas).err());
+    misses.extend(shaper_mode_floors(schemas).err());
+    misses.extend(inertia_bounds(schemas).err());
     misses.extend(modal_rules(schemas).err());
     misses.extend(sensitivity_rules(schemas).err());
     misses.extend(distinct_series(schemas).err());
@@ -879,7 +882,6 @@ fn robot_rules(schemas: &mut Value) -> Result<(), String> {
     let sections = json!({
         "if": with_rate(json!({ "not": { "required": ["sample_rate"] } })),
         "then": { "properties": { "simulation": { "properties": {
-            "step": { "maximum": 1.0 / default_rate },
             "accelerometer_bandwidth_hz": { "maximum": 0.45 * default_rate },
         } } } },
     });
@@ -1086,6 +1088,83 @@ fn inertia_rules(schemas: &mut Value) -> Result<(), String> {
         { "if": absent(&["p1", "p2"]), "then": below((d.p1 * d.p2).sqrt()) },
         { "if": absent(&["p2"]), "then": below((robot_limits::P1.max * d.p2).sqrt()) },
     ]);
+    Ok(())
+}
+
+/// The sweep's design and robot as they are before [`shaper_mode_floors`] and
+/// [`inertia_bounds`]: a sweep's schema outgrows the generator with either (its one
+/// `oneOf` of methods, its `if`/`then` on `methods`, `simulate` and ρ already multiply the
+/// cases; see `design_rules`), so it keeps the rules it had, which state less.
+fn sweep_copies(schemas: &mut Value) -> Result<(), String> {
+    own_copy(schemas, "SweepRequest", "design", "SweepDesignRequest")?;
+    own_copy(schemas, "SweepRequest", "robot", "SweepRobotParams")
+}
+
+/// An impulse shaper's listed modes against its move (`shaping::design`: the move longer
+/// than periods × 2π Σ 1/ω_d, ω_d ≤ ω): each mode's own term is shorter than the move, so
+/// every mode is above periods × 2π / T, with T the default move time when `move_time` is
+/// absent and at most `MOVE_TIME.max` (600 s) when it is given. Floors the check implies,
+/// one `anyOf` form each beside the default modes' form (an interval of `move_time` a form
+/// outgrew the generator on the design route); the sum over several modes is in
+/// `move_time`'s description.
+fn shaper_mode_floors(schemas: &mut Value) -> Result<(), String> {
+    use crate::shaping::{Comparator, MethodKind, defaults, limits::MOVE_TIME};
+    let branches = place(schemas, &["DesignRequest", "allOf"])?
+        .get_mut(0)
+        .and_then(|r| r.get_mut("oneOf"))
+        .and_then(Value::as_array_mut)
+        .ok_or("DesignRequest's allOf[0] is not the oneOf of methods")?;
+    let mut found = 0;
+    for branch in branches {
+        let name = branch["properties"]["method"]["const"].clone();
+        let Some(m) = Method::ALL.iter().find(|m| name == m.name()) else {
+            return Err(format!("a design branch of no method: {name}"));
+        };
+        let MethodKind::Comparator(Comparator::Shaper(s)) = m.kind() else {
+            continue;
+        };
+        let floor = |t: f64| json!({ "items": { "exclusiveMinimum": s.periods() * std::f64::consts::TAU / t } });
+        let listed = [
+            json!({ "required": ["modes"], "properties": {
+                "move_time": absent(), "modes": floor(defaults::move_time()),
+            } }),
+            json!({ "required": ["modes", "move_time"], "properties": {
+                "modes": floor(MOVE_TIME.max),
+            } }),
+        ];
+        let forms = branch["anyOf"]
+            .as_array_mut()
+            .ok_or(format!("the {name} branch has no anyOf"))?;
+        let at = forms
+            .iter()
+            .position(|f| *f == json!({ "required": ["modes"] }))
+            .ok_or(format!("the {name} branch has no form of listed modes"))?;
+        forms.splice(at..=at, listed);
+        found += 1;
+    }
+    let shapers = Method::ALL
+        .iter()
+        .filter(|m| matches!(m.kind(), MethodKind::Comparator(Comparator::Shaper(_))))
+        .count();
+    if found == shapers {
+        Ok(())
+    } else {
+        Err(format!("{found} of the {shapers} shaper branches found"))
+    }
+}
+
+/// [`inertia_rules`] with the third bound the relation implies: with p1 absent, p3 below
+/// √(p1's default × the table's largest p2). As `anyOf` forms (by which of p1 and p2 are
+/// given), no negation.
+fn inertia_bounds(schemas: &mut Value) -> Result<(), String> {
+    let d = crate::robot::RobotParams::default();
+    let below = |given: &[&str], x: f64| json!({ "required": given, "properties": { "p3": { "exclusiveMaximum": x } } });
+    place(schemas, &["RobotParams"])?["allOf"] = json!([{ "anyOf": [
+        below(&[], (d.p1 * d.p2).sqrt()),
+        below(&["p1"], (robot_limits::P1.max * d.p2).sqrt()),
+        below(&["p2"], (d.p1 * robot_limits::P2.max).sqrt()),
+        { "required": ["p1", "p2"] },
+    ] }]);
     Ok(())
 }
 

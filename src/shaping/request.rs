@@ -499,10 +499,12 @@ pub mod limits {
     pub const MAX_SCALE: FieldLimit = number(
         "max_scale",
         "",
-        (1.0, CLOSED),
+        (1.0, OPEN),
         1e6,
         None,
-        "hard cap on G = peak / bang-bang acceleration (constrained_l2, l1); none by default",
+        "hard cap on G = peak / bang-bang acceleration (constrained_l2, l1); none by default; \
+         more than 1: the bang-bang is the one move of its time with G = 1 (the least peak), \
+         which no sum of smooth harmonics is",
     );
     pub const MAX_WINDOW_MAGNITUDE: FieldLimit = number(
         "max_window_magnitude",

@@ -1586,3 +1586,35 @@ fn thesis_experiments() {
         assert!(saturated.a_rv > 10.0 * below.a_rv);
     }
 }
+
+/// `simulation.step` is the largest RK4 step: one longer than the control period is one step
+/// a period (⌈period / step⌉ = 1), the same simulation, bit for bit, as a step of exactly the
+/// period, and the integrator reports the period as the step it used (issue 20.6: refused
+/// before, though the split it names allows it).
+#[test]
+fn a_step_longer_than_the_control_period_is_one_step_a_period() {
+    let run = |step: f64| {
+        ideal_reduced(
+            bang_bang(1.0, 0.5, 2000.0),
+            SimulationParams {
+                duration: 1.0,
+                step,
+                ..SimulationParams::default()
+            },
+        )
+    };
+    let period = 1.0 / ControllerParams::ideal().sample_rate;
+    let exact = run(period);
+    for step in [2.0 * period, 1e-2, 1.0] {
+        let longer = run(step);
+        assert_eq!(longer.integrator.substeps, 1, "step {step}");
+        assert_eq!(longer.integrator.step, period, "step {step}");
+        assert_eq!(
+            serde_json::to_value(&longer.metrics).unwrap(),
+            serde_json::to_value(&exact.metrics).unwrap(),
+            "step {step}"
+        );
+    }
+    // A step of half the period is two a period: a different integration.
+    assert_eq!(run(period / 2.0).integrator.substeps, 2);
+}

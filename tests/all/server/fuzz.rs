@@ -218,8 +218,8 @@ async fn fuzzed_requests_never_5xx_and_the_schema_agrees_with_the_server() {
 
 /// The fields whose table range is not the whole story: a value inside it may still be
 /// refused by a relation to another field (p3 and the positive-definite inertia matrix,
-/// which p1, p2, j4, j6 and gear_ratio enter and p3 is named for; step ≤ 1 / sample_rate and
-/// the RK4 step cap; duration past the move's end). Such a refusal names one of these and
+/// which p1, p2, j4, j6 and gear_ratio enter and p3 is named for; the RK4 step against the
+/// smoothed friction and the step count; duration past the move's end). Such a refusal names one of these and
 /// does not quote the table's range.
 const RELATIONAL: [&str; 3] = ["robot.p3", "simulation.step", "simulation.duration"];
 
@@ -598,7 +598,7 @@ impl Draw<'_> {
 /// Issue 20.6: a client that follows the OpenAPI document gets its requests accepted. For
 /// every POST route, requests drawn from its body schema ([`Draw`]) and valid against it
 /// are sent ([`DRAWS`] per route): none is a 5xx, every refusal is in the envelope, and at
-/// least 80 % are accepted (2xx) — or, on the two routes still short of that, at least their
+/// least 80 % are accepted (2xx) — or, on the one route still short of that, at least its
 /// measured count (`SHORT_OF_80`, docs/api.md). `--nocapture` prints each route's refusals by code
 /// and field, with the first message and request of each.
 #[tokio::test]
@@ -686,12 +686,11 @@ async fn requests_drawn_from_the_schema_are_mostly_accepted_on_every_post_route(
 /// Schema-valid requests sent per route: at 20 the accepted share moved by ±2 between seeds.
 const DRAWS: usize = 40;
 
-/// The routes still short of 80 % (issue 20.6), with the accepted count this seed reaches of
+/// The route still short of 80 % (issue 20.6), with the accepted count this seed reaches of
 /// [`DRAWS`] (docs/api.md, *The schema and what the server accepts*): refusals by rules the
-/// schema states only in part, so that schemathesis can still generate from it. The design:
-/// an impulse shaper's duration with listed low modes or modes `"robot"`, the response
-/// budget, the belt ratio of a simulation's robot, fits the solver finds infeasible or
-/// unusable (a cap of 1, ρ far past its useful range), `given`'s count against `harmonics`;
-/// the robustness study: `p3` against given inertias, the smoothed friction's RK4 step,
-/// per-segment lists against `segments`.
-const SHORT_OF_80: [(&str, usize); 2] = [("/api/design", 21), ("/api/robustness", 29)];
+/// schema states only in part, so that schemathesis can still generate from it: an impulse
+/// shaper's duration with modes `"robot"` or several listed modes, the response budget, the
+/// belt ratio of the answer's simulation robot, fits the solver finds unusable (ρ far past
+/// its useful range), `given`'s count against `harmonics`, per-segment lists against
+/// `segments`.
+const SHORT_OF_80: [(&str, usize); 1] = [("/api/design", 25)];

@@ -219,10 +219,6 @@ async fn bad_combined_simulation_requests_are_refused_at_submit() {
             "simulation.duration",
         ),
         (
-            json!({ "design": d, "simulation": { "step": 1e-3 } }),
-            "simulation.step",
-        ),
-        (
             json!({ "design": d, "simulation": { "duration": 120.0, "step": 1e-6 } }),
             "simulation.step",
         ),
