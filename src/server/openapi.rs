@@ -280,6 +280,7 @@ fn design_route_request(doc: &mut Value) -> Result<(), String> {
             } } },
             "then": { "properties": { "displacement": { "minItems": 2, "maxItems": 2 } } },
         }));
+    route_robot_shapers(&mut route)?;
     route["description"] = json!(
         "A design request, and optionally `output`: what the JSON answer carries (a CSV is always the whole table)"
     );
@@ -295,6 +296,57 @@ fn design_route_request(doc: &mut Value) -> Result<(), String> {
     ];
     *place(doc, &body)? = json!({ "$ref": "#/components/schemas/DesignRouteRequest" });
     Ok(())
+}
+
+/// A design's modes `"robot"` on `POST /api/design` read the default robot, unless
+/// `output.simulation` names the robot (`server::design`): in each shaper's branch, the
+/// floors of listed modes ([`shaper_mode_floors`]) take lists only, and two forms join
+/// them: modes `"robot"` without `output.simulation`, the move longer than the shaper on the
+/// default robot's modes ([`robot_shaper_durations`]); and modes `"robot"` with it, free.
+fn route_robot_shapers(route: &mut Value) -> Result<(), String> {
+    let durations = robot_shaper_durations()?;
+    let branches = route["allOf"][0]["oneOf"]
+        .as_array_mut()
+        .ok_or("DesignRequest's allOf[0] is not the oneOf of methods")?;
+    let mut found = 0;
+    for longer in durations["anyOf"].as_array().into_iter().flatten().skip(1) {
+        let method = &longer["properties"]["method"]["const"];
+        let branch = branches
+            .iter_mut()
+            .find(|b| b["properties"]["method"]["const"] == *method)
+            .ok_or(format!("no design branch for {method}"))?;
+        let forms = branch["anyOf"]
+            .as_array_mut()
+            .ok_or(format!("the {method} branch has no anyOf"))?;
+        for form in forms.iter_mut() {
+            if let Some(modes) = form["properties"].get_mut("modes") {
+                modes["type"] = json!("array");
+            }
+        }
+        let mut required = vec![json!("modes")];
+        required.extend(longer["required"].as_array().cloned().unwrap_or_default());
+        forms.push(json!({
+            "required": required,
+            "properties": {
+                "modes": robot_modes(),
+                "move_time": longer["properties"]["move_time"],
+                "output": { "properties": { "simulation": absent() } },
+            },
+        }));
+        forms.push(json!({
+            "required": ["modes", "output"],
+            "properties": {
+                "modes": robot_modes(),
+                "output": { "required": ["simulation"], "properties": { "simulation": given() } },
+            },
+        }));
+        found += 1;
+    }
+    if found > 0 {
+        Ok(())
+    } else {
+        Err("no shaper's duration on the default robot".into())
+    }
 }
 
 /// The `GET /api/modes` query: angles and rows from `query_limits`, the gains from the
