@@ -319,7 +319,11 @@ fn route_robot_shapers(route: &mut Value) -> Result<(), String> {
             .as_array_mut()
             .ok_or(format!("the {method} branch has no anyOf"))?;
         for form in forms.iter_mut() {
-            if let Some(modes) = form["properties"].get_mut("modes") {
+            // The floors' forms (the default modes' form has `modes` absent).
+            if let Some(modes) = form["properties"]
+                .get_mut("modes")
+                .filter(|m| m.get("items").is_some())
+            {
                 modes["type"] = json!("array");
             }
         }
@@ -1156,7 +1160,8 @@ fn sweep_copies(schemas: &mut Value) -> Result<(), String> {
 /// than periods × 2π Σ 1/ω_d, ω_d ≤ ω): each mode's own term is shorter than the move, so
 /// every mode is above periods × 2π / T, with T the default move time when `move_time` is
 /// absent and at most `MOVE_TIME.max` (600 s) when it is given. Floors the check implies,
-/// one `anyOf` form each beside the default modes' form (an interval of `move_time` a form
+/// one `anyOf` form each beside the default modes' form (now for `modes` absent only; an
+/// interval of `move_time` a form
 /// outgrew the generator on the design route); the sum over several modes is in
 /// `move_time`'s description.
 fn shaper_mode_floors(schemas: &mut Value) -> Result<(), String> {
@@ -1192,6 +1197,12 @@ fn shaper_mode_floors(schemas: &mut Value) -> Result<(), String> {
             .position(|f| *f == json!({ "required": ["modes"] }))
             .ok_or(format!("the {name} branch has no form of listed modes"))?;
         forms.splice(at..=at, listed);
+        // The default modes' form is for the default modes: `modes` absent.
+        for form in forms.iter_mut() {
+            if form["properties"].get("modes").is_none() {
+                form["properties"]["modes"] = absent();
+            }
+        }
         found += 1;
     }
     let shapers = Method::ALL

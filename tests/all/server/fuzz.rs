@@ -693,4 +693,4 @@ const DRAWS: usize = 40;
 /// belt ratio of the answer's simulation robot, fits the solver finds unusable (ρ far past
 /// its useful range), `given`'s count against `harmonics`, per-segment lists against
 /// `segments`.
-const SHORT_OF_80: [(&str, usize); 1] = [("/api/design", 26)];
+const SHORT_OF_80: [(&str, usize); 1] = [("/api/design", 28)];
