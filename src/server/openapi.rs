@@ -911,9 +911,9 @@ fn on_designs(designs: &str, design: Value) -> Value {
 /// - the design moves the robot's two joints: `displacement` of 2; it is for the robot's
 ///   `gear_ratio` (stated against the default, when the robot's is absent);
 /// - `controller.filter_cutoff_hz` and `simulation.accelerometer_bandwidth_hz` at most
-///   0.45 × `controller.sample_rate`, `simulation.step` at most 1 / `controller.sample_rate`:
-///   exact against the default rate when it is absent; the cut-off in steps otherwise
-///   (sample_rate at most r: the cut-off at most 0.45 r), the others described (the
+///   0.45 × `controller.sample_rate`: exact against the default rate when it is absent; the
+///   cut-off in steps otherwise (sample_rate at most r: the cut-off at most 0.45 r), the
+///   bandwidth described (the
 ///   generator's case budget, see `design_rules`);
 /// - `simulation.duration` past the move's end (`move_time`): exact against the default
 ///   duration when it is absent, and against the default move time when that is.
@@ -1130,9 +1130,10 @@ fn robot_shaper_durations() -> Result<Value, String> {
 /// The robot's inertia matrix positive definite at every θ2 (`RobotParams::validate`: p1 p2
 /// − p3² > p2 m14²/m44, thesis eq. 2.8), a relation of six fields, stated as the bound on p3
 /// it implies (m14²/m44 ≥ 0, so p3² < p1 p2): with p1 and p2 absent, p3 below √ of their
-/// defaults' product; with p2 absent, below √(the table's largest p1 × p2's default). Two
-/// rules only: more outgrow the generator (see `design_rules`); the relation to a given p1
-/// and p2, and to j4, j6 and the belt ratio, is in p3's description.
+/// defaults' product; with p2 absent, below √(the table's largest p1 × p2's default). The
+/// sweep's robot keeps these two (`sweep_copies`); the others' gain a third
+/// ([`inertia_bounds`]); the relation to a given p1 and p2, and to j4, j6 and the belt
+/// ratio, is in p3's description.
 fn inertia_rules(schemas: &mut Value) -> Result<(), String> {
     let d = crate::robot::RobotParams::default();
     let absent = |fields: &[&str]| {

@@ -144,11 +144,17 @@ fn the_rho_zero_l1_lp_goes_to_clarabel() {
 #[test]
 fn infeasible_caps_are_answered_exactly() {
     // G ≥ 1 for every profile with |f*| ≤ 1, with equality for the bang-bang alone, which no
-    // finite sum of harmonics is: G ≤ 1 cannot hold.
+    // finite sum of harmonics is: G ≤ 1 cannot hold (so max_scale's range starts above 1),
+    // nor G ≤ 1.001 with 20 harmonics.
     for basis in [Basis::RampedSinusoid, Basis::Versine] {
         for method in [Method::L1, Method::ConstrainedL2] {
             let mut r = req(basis, method, 0.01);
             r.max_scale = Some(1.0);
+            match design(&r) {
+                Err(ShapingError::Field(e)) => assert_eq!(e.field(), "max_scale"),
+                other => panic!("{basis:?} {method:?}: max_scale 1 is out of range, got {other:?}"),
+            }
+            r.max_scale = Some(1.001);
             match design(&r) {
                 Err(ShapingError::Infeasible { reason }) => {
                     assert!(reason.contains("max_scale"), "{reason}");
@@ -160,7 +166,7 @@ fn infeasible_caps_are_answered_exactly() {
     }
     // A tiny window cap together with the scale cap.
     let mut r = req(Basis::RampedSinusoid, Method::L1, 0.01);
-    r.max_scale = Some(1.0);
+    r.max_scale = Some(1.001);
     r.max_window_magnitude = Some(1e-4);
     assert!(matches!(design(&r), Err(ShapingError::Infeasible { .. })));
 }

@@ -621,7 +621,8 @@ fn bad_parameters_are_clear_errors() {
         (|r| r.simulation.duration = 1000.0, "simulation.duration"),
         (|r| r.simulation.duration = 1.5, "simulation.duration"),
         (|r| r.simulation.duration = f64::NAN, "simulation.duration"),
-        (|r| r.simulation.step = 0.01, "simulation.step"),
+        // Past the table's 1 s (a step past the control period is one step a period).
+        (|r| r.simulation.step = 2.0, "simulation.step"),
         (|r| r.simulation.decimation = 0, "simulation.decimation"),
         (
             |r| r.simulation.settling_tolerance = 0.0,
@@ -703,7 +704,7 @@ fn check_rejects_what_simulate_rejects_for_a_design() {
             |r| r.design.as_mut().unwrap().move_time = 7.0,
             "simulation.duration",
         ),
-        (|r| r.simulation.step = 1e-3, "simulation.step"),
+        (|r| r.simulation.step = 2.0, "simulation.step"),
         (
             |r| {
                 r.simulation.duration = 120.0;

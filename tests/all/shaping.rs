@@ -755,7 +755,7 @@ fn hard_caps_hold_and_infeasible_caps_are_errors() {
     }
     // Both at once, impossibly tight: infeasible, said so.
     let mut r = rs(Method::L1, 0.0);
-    r.max_scale = Some(1.0);
+    r.max_scale = Some(1.001);
     r.max_window_magnitude = Some(1e-4);
     match design(&r) {
         Err(ShapingError::Infeasible { .. }) => {}
