@@ -149,6 +149,9 @@ pub fn finish(doc: &mut Value) -> Vec<String> {
     misses.extend(sweep_rules(schemas).err());
     misses.extend(robot_rules(schemas).err());
     misses.extend(inertia_rules(schemas).err());
+    misses.extend(sweep_copies(schemas).err());
+    misses.extend(shaper_mode_floors(schemas).err());
+    misses.extend(inertia_bounds(schemas).err());
     misses.extend(modal_rules(schemas).err());
     misses.extend(sensitivity_rules(schemas).err());
     misses.extend(distinct_series(schemas).err());
@@ -277,6 +280,7 @@ fn design_route_request(doc: &mut Value) -> Result<(), String> {
             } } },
             "then": { "properties": { "displacement": { "minItems": 2, "maxItems": 2 } } },
         }));
+    route_robot_shapers(&mut route)?;
     route["description"] = json!(
         "A design request, and optionally `output`: what the JSON answer carries (a CSV is always the whole table)"
     );
@@ -292,6 +296,61 @@ fn design_route_request(doc: &mut Value) -> Result<(), String> {
     ];
     *place(doc, &body)? = json!({ "$ref": "#/components/schemas/DesignRouteRequest" });
     Ok(())
+}
+
+/// A design's modes `"robot"` on `POST /api/design` read the default robot, unless
+/// `output.simulation` names the robot (`server::design`): in each shaper's branch, the
+/// floors of listed modes ([`shaper_mode_floors`]) take lists only, and two forms join
+/// them: modes `"robot"` without `output.simulation`, the move longer than the shaper on the
+/// default robot's modes ([`robot_shaper_durations`]); and modes `"robot"` with it, free.
+fn route_robot_shapers(route: &mut Value) -> Result<(), String> {
+    let durations = robot_shaper_durations()?;
+    let branches = route["allOf"][0]["oneOf"]
+        .as_array_mut()
+        .ok_or("DesignRequest's allOf[0] is not the oneOf of methods")?;
+    let mut found = 0;
+    for longer in durations["anyOf"].as_array().into_iter().flatten().skip(1) {
+        let method = &longer["properties"]["method"]["const"];
+        let branch = branches
+            .iter_mut()
+            .find(|b| b["properties"]["method"]["const"] == *method)
+            .ok_or(format!("no design branch for {method}"))?;
+        let forms = branch["anyOf"]
+            .as_array_mut()
+            .ok_or(format!("the {method} branch has no anyOf"))?;
+        for form in forms.iter_mut() {
+            // The floors' forms (the default modes' form has `modes` absent).
+            if let Some(modes) = form["properties"]
+                .get_mut("modes")
+                .filter(|m| m.get("items").is_some())
+            {
+                modes["type"] = json!("array");
+            }
+        }
+        let mut required = vec![json!("modes")];
+        required.extend(longer["required"].as_array().cloned().unwrap_or_default());
+        forms.push(json!({
+            "required": required,
+            "properties": {
+                "modes": robot_modes(),
+                "move_time": longer["properties"]["move_time"],
+                "output": { "properties": { "simulation": absent() } },
+            },
+        }));
+        forms.push(json!({
+            "required": ["modes", "output"],
+            "properties": {
+                "modes": robot_modes(),
+                "output": { "required": ["simulation"], "properties": { "simulation": given() } },
+            },
+        }));
+        found += 1;
+    }
+    if found > 0 {
+        Ok(())
+    } else {
+        Err("no shaper's duration on the default robot".into())
+    }
 }
 
 /// The `GET /api/modes` query: angles and rows from `query_limits`, the gains from the
@@ -852,9 +911,9 @@ fn on_designs(designs: &str, design: Value) -> Value {
 /// - the design moves the robot's two joints: `displacement` of 2; it is for the robot's
 ///   `gear_ratio` (stated against the default, when the robot's is absent);
 /// - `controller.filter_cutoff_hz` and `simulation.accelerometer_bandwidth_hz` at most
-///   0.45 × `controller.sample_rate`, `simulation.step` at most 1 / `controller.sample_rate`:
-///   exact against the default rate when it is absent; the cut-off in steps otherwise
-///   (sample_rate at most r: the cut-off at most 0.45 r), the others described (the
+///   0.45 × `controller.sample_rate`: exact against the default rate when it is absent; the
+///   cut-off in steps otherwise (sample_rate at most r: the cut-off at most 0.45 r), the
+///   bandwidth described (the
 ///   generator's case budget, see `design_rules`);
 /// - `simulation.duration` past the move's end (`move_time`): exact against the default
 ///   duration when it is absent, and against the default move time when that is.
@@ -879,7 +938,6 @@ fn robot_rules(schemas: &mut Value) -> Result<(), String> {
     let sections = json!({
         "if": with_rate(json!({ "not": { "required": ["sample_rate"] } })),
         "then": { "properties": { "simulation": { "properties": {
-            "step": { "maximum": 1.0 / default_rate },
             "accelerometer_bandwidth_hz": { "maximum": 0.45 * default_rate },
         } } } },
     });
@@ -1072,9 +1130,10 @@ fn robot_shaper_durations() -> Result<Value, String> {
 /// The robot's inertia matrix positive definite at every θ2 (`RobotParams::validate`: p1 p2
 /// − p3² > p2 m14²/m44, thesis eq. 2.8), a relation of six fields, stated as the bound on p3
 /// it implies (m14²/m44 ≥ 0, so p3² < p1 p2): with p1 and p2 absent, p3 below √ of their
-/// defaults' product; with p2 absent, below √(the table's largest p1 × p2's default). Two
-/// rules only: more outgrow the generator (see `design_rules`); the relation to a given p1
-/// and p2, and to j4, j6 and the belt ratio, is in p3's description.
+/// defaults' product; with p2 absent, below √(the table's largest p1 × p2's default). The
+/// sweep's robot keeps these two (`sweep_copies`); the others' gain a third
+/// ([`inertia_bounds`]); the relation to a given p1 and p2, and to j4, j6 and the belt
+/// ratio, is in p3's description.
 fn inertia_rules(schemas: &mut Value) -> Result<(), String> {
     let d = crate::robot::RobotParams::default();
     let absent = |fields: &[&str]| {
@@ -1086,6 +1145,90 @@ fn inertia_rules(schemas: &mut Value) -> Result<(), String> {
         { "if": absent(&["p1", "p2"]), "then": below((d.p1 * d.p2).sqrt()) },
         { "if": absent(&["p2"]), "then": below((robot_limits::P1.max * d.p2).sqrt()) },
     ]);
+    Ok(())
+}
+
+/// The sweep's design and robot as they are before [`shaper_mode_floors`] and
+/// [`inertia_bounds`]: a sweep's schema outgrows the generator with either (its one
+/// `oneOf` of methods, its `if`/`then` on `methods`, `simulate` and ρ already multiply the
+/// cases; see `design_rules`), so it keeps the rules it had, which state less.
+fn sweep_copies(schemas: &mut Value) -> Result<(), String> {
+    own_copy(schemas, "SweepRequest", "design", "SweepDesignRequest")?;
+    own_copy(schemas, "SweepRequest", "robot", "SweepRobotParams")
+}
+
+/// An impulse shaper's listed modes against its move (`shaping::design`: the move longer
+/// than periods × 2π Σ 1/ω_d, ω_d ≤ ω): each mode's own term is shorter than the move, so
+/// every mode is above periods × 2π / T, with T the default move time when `move_time` is
+/// absent and at most `MOVE_TIME.max` (600 s) when it is given. Floors the check implies,
+/// one `anyOf` form each beside the default modes' form (now for `modes` absent only; an
+/// interval of `move_time` a form
+/// outgrew the generator on the design route); the sum over several modes is in
+/// `move_time`'s description.
+fn shaper_mode_floors(schemas: &mut Value) -> Result<(), String> {
+    use crate::shaping::{Comparator, MethodKind, defaults, limits::MOVE_TIME};
+    let branches = place(schemas, &["DesignRequest", "allOf"])?
+        .get_mut(0)
+        .and_then(|r| r.get_mut("oneOf"))
+        .and_then(Value::as_array_mut)
+        .ok_or("DesignRequest's allOf[0] is not the oneOf of methods")?;
+    let mut found = 0;
+    for branch in branches {
+        let name = branch["properties"]["method"]["const"].clone();
+        let Some(m) = Method::ALL.iter().find(|m| name == m.name()) else {
+            return Err(format!("a design branch of no method: {name}"));
+        };
+        let MethodKind::Comparator(Comparator::Shaper(s)) = m.kind() else {
+            continue;
+        };
+        let floor = |t: f64| json!({ "items": { "exclusiveMinimum": s.periods() * std::f64::consts::TAU / t } });
+        let listed = [
+            json!({ "required": ["modes"], "properties": {
+                "move_time": absent(), "modes": floor(defaults::move_time()),
+            } }),
+            json!({ "required": ["modes", "move_time"], "properties": {
+                "modes": floor(MOVE_TIME.max),
+            } }),
+        ];
+        let forms = branch["anyOf"]
+            .as_array_mut()
+            .ok_or(format!("the {name} branch has no anyOf"))?;
+        let at = forms
+            .iter()
+            .position(|f| *f == json!({ "required": ["modes"] }))
+            .ok_or(format!("the {name} branch has no form of listed modes"))?;
+        forms.splice(at..=at, listed);
+        // The default modes' form is for the default modes: `modes` absent.
+        for form in forms.iter_mut() {
+            if form["properties"].get("modes").is_none() {
+                form["properties"]["modes"] = absent();
+            }
+        }
+        found += 1;
+    }
+    let shapers = Method::ALL
+        .iter()
+        .filter(|m| matches!(m.kind(), MethodKind::Comparator(Comparator::Shaper(_))))
+        .count();
+    if found == shapers {
+        Ok(())
+    } else {
+        Err(format!("{found} of the {shapers} shaper branches found"))
+    }
+}
+
+/// [`inertia_rules`] with the third bound the relation implies: with p1 absent, p3 below
+/// √(p1's default × the table's largest p2). As `anyOf` forms (by which of p1 and p2 are
+/// given), no negation.
+fn inertia_bounds(schemas: &mut Value) -> Result<(), String> {
+    let d = crate::robot::RobotParams::default();
+    let below = |given: &[&str], x: f64| json!({ "required": given, "properties": { "p3": { "exclusiveMaximum": x } } });
+    place(schemas, &["RobotParams"])?["allOf"] = json!([{ "anyOf": [
+        below(&[], (d.p1 * d.p2).sqrt()),
+        below(&["p1"], (robot_limits::P1.max * d.p2).sqrt()),
+        below(&["p2"], (d.p1 * robot_limits::P2.max).sqrt()),
+        { "required": ["p1", "p2"] },
+    ] }]);
     Ok(())
 }
 
