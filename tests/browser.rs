@@ -1571,8 +1571,8 @@ fn workbench_downloads_carry_their_provenance() {
 }
 
 /// Bad input refused beside its field: L = 0 marks every design panel stale with the reason,
-/// disables Simulate and Run sweep and designs nothing; ρ min = 0 starts no sweep; a cap under
-/// the bang-bang acceleration names the accepted range. Each clears when corrected.
+/// disables Simulate and Run sweep and designs nothing; ρ min = 0 starts no sweep; a cap at or
+/// under the bang-bang acceleration names the accepted range. Each clears when corrected.
 #[test]
 fn workbench_bad_values_are_refused_beside_their_fields() {
     let Some((_server, mut run)) = open_workbench("bad-input", "") else {
@@ -1667,18 +1667,23 @@ fn workbench_bad_values_are_refused_beside_their_fields() {
         10,
     );
 
-    section.next("a cap under the bang-bang acceleration (6 rad/s² here) is refused beside it");
-    // ---- a cap under the bang-bang acceleration (6 rad/s² here) is refused beside it
-    run.type_into("max_accel", "5");
-    let msg = run.wait(
-        "the cap error",
-        "return document.getElementById('err-max_accel').textContent",
-        10,
-    );
-    assert!(
-        msg.as_str().unwrap().contains("≥ 6 rad/s²"),
-        "a cap of 5 names the accepted range: {msg}"
-    );
+    section
+        .next("a cap at or under the bang-bang acceleration (6 rad/s² here) is refused beside it");
+    // ---- a cap at the bang-bang acceleration (max_scale 1, which no smooth command
+    // reaches), then under it, is refused beside it
+    for typed in ["6", "5"] {
+        run.type_into("max_accel", typed);
+        let msg = run.wait(
+            "the cap error",
+            "return document.getElementById('err-max_accel').textContent",
+            10,
+        );
+        assert!(
+            msg.as_str().unwrap().contains("above 6 rad/s²"),
+            "a cap of {typed} names the accepted range: {msg}"
+        );
+    }
+    let msg = run.js("return document.getElementById('err-max_accel').textContent");
     assert_eq!(
         run.js("return document.getElementById('max_accel').getAttribute('aria-invalid')"),
         json!("true")

@@ -315,10 +315,11 @@ export function check(s, { gearRatio = 5 } = {}) {
     if (why) errs.method = `${why}: a longer move or another method`;
   }
   // The cap becomes max_scale = cap / bang-bang acceleration, which the server takes in
-  // [1, 1e6]: a cap under the bang-bang's is refused here, not raised to it.
+  // (1, 1e6]: a cap at or under the bang-bang's (which no smooth command reaches) is refused
+  // here, not raised above it.
   if (!errs.max_accel && s.max_accel !== null && CAPPED_METHODS.includes(s.method) && !errs.displacement && !errs.move_time) {
     const bb = bangBangAcceleration(s, gearRatio);
-    if (s.max_accel < bb) errs.max_accel = `a cap ≥ ${roundUp(bb)} rad/s², the bang-bang acceleration (or empty for none)`;
+    if (s.max_accel <= bb) errs.max_accel = `a cap above ${roundUp(bb)} rad/s², the bang-bang acceleration, which no smooth command reaches (or empty for none)`;
   }
   return errs;
 }
@@ -359,7 +360,7 @@ export function designRequest(s, { method, sampleRate, noRho = false, gearRatio 
     req.damping = s.damping;
     req.ei_tolerance = s.ei_tolerance;
   }
-  // check() refuses a cap under the bang-bang acceleration, so max_scale ≥ 1 here.
+  // check() refuses a cap at or under the bang-bang acceleration, so max_scale > 1 here.
   if (s.max_accel !== null && CAPPED_METHODS.includes(m)) {
     req.max_scale = s.max_accel / bangBangAcceleration(s, gearRatio);
   }
