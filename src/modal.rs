@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::limits::{FieldError, Number, Valid, Validate};
+use crate::plant::Move;
 use crate::shaping::{self, DesignRequest, MotorTrajectory, ShapingError};
 
 /// Most modes of a modal plant (as many as a design suppresses).
@@ -488,40 +489,22 @@ pub fn respond(
     (times, accel, y)
 }
 
-/// The move of a modal simulation: exactly one of `design` and `trajectory`.
-enum ModalMove<'a> {
-    Design(&'a DesignRequest),
-    Trajectory(&'a MotorTrajectory),
-}
-
 impl ModalSimulationRequest {
-    fn chosen_move(&self) -> Result<ModalMove<'_>, ModalError> {
-        match (&self.design, &self.trajectory) {
-            (Some(d), None) => Ok(ModalMove::Design(d)),
-            (None, Some(t)) => Ok(ModalMove::Trajectory(t)),
-            _ => Err(ModalError::Field(FieldError::Rule {
-                field: "design".into(),
-                message: crate::limits::one_of(
-                    &[
-                        ("design", "a design request"),
-                        ("trajectory", "a sampled trajectory"),
-                    ],
-                    if self.design.is_some() {
-                        &["design", "trajectory"]
-                    } else {
-                        &[]
-                    },
-                ),
-            })),
-        }
+    fn chosen_move(&self) -> Result<Move<'_>, ModalError> {
+        Move::chosen(
+            self.design.as_ref(),
+            self.trajectory.as_ref(),
+            "a sampled trajectory",
+        )
+        .map_err(ModalError::Field)
     }
 
     /// The command's sample times: the design's (`shaping::sample_times`, as its
     /// trajectory is sampled) or the posted ones.
     fn command_times(&self) -> Result<Vec<f64>, ModalError> {
         Ok(match self.chosen_move()? {
-            ModalMove::Design(d) => shaping::sample_times(d.move_time, d.sample_rate),
-            ModalMove::Trajectory(t) => t.t.clone(),
+            Move::Design(d) => shaping::sample_times(d.move_time, d.sample_rate),
+            Move::Trajectory(t) => t.t.clone(),
         })
     }
 }
@@ -547,7 +530,7 @@ impl Validate for ModalSimulationRequest {
         limits::AXIS.check_count_field(sim.axis)?;
         self.output.validate()?;
         match self.chosen_move()? {
-            ModalMove::Design(d) => {
+            Move::Design(d) => {
                 d.validate()?;
                 if sim.axis >= d.displacement.len() {
                     return Err(ModalError::invalid(
@@ -560,7 +543,7 @@ impl Validate for ModalSimulationRequest {
                     ));
                 }
             }
-            ModalMove::Trajectory(t) => check_trajectory(t, sim.axis)?,
+            Move::Trajectory(t) => check_trajectory(t, sim.axis)?,
         }
         let t = self.command_times()?;
         let command_end = t[t.len() - 1];
@@ -586,7 +569,7 @@ pub fn simulate_modal(
     let start = Instant::now();
     let sim = &req.simulation;
     let (t, a, displacement) = match req.chosen_move()? {
-        ModalMove::Design(d) => {
+        Move::Design(d) => {
             let traj = shaping::motor_trajectory(d)?;
             let a: Vec<f64> = traj.acceleration[sim.axis]
                 .iter()
@@ -594,7 +577,7 @@ pub fn simulate_modal(
                 .collect();
             (traj.t, a, d.displacement[sim.axis])
         }
-        ModalMove::Trajectory(traj) => {
+        Move::Trajectory(traj) => {
             let p = &traj.position[sim.axis];
             (
                 traj.t.clone(),

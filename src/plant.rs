@@ -6,8 +6,46 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::limits::FieldError;
 use crate::modal::ModalSimulationRequest;
 use crate::robot::SimulationRequest;
+use crate::shaping::{DesignRequest, MotorTrajectory};
+
+/// The move a simulation drives its plant with: exactly one of its request's `design` and
+/// `trajectory`.
+pub(crate) enum Move<'a> {
+    Design(&'a DesignRequest),
+    Trajectory(&'a MotorTrajectory),
+}
+
+impl<'a> Move<'a> {
+    /// The one of `design` and `trajectory` given; `trajectory_is` names a trajectory in the
+    /// error when both or neither are.
+    pub(crate) fn chosen(
+        design: Option<&'a DesignRequest>,
+        trajectory: Option<&'a MotorTrajectory>,
+        trajectory_is: &str,
+    ) -> Result<Self, FieldError> {
+        match (design, trajectory) {
+            (Some(d), None) => Ok(Move::Design(d)),
+            (None, Some(t)) => Ok(Move::Trajectory(t)),
+            (given, _) => Err(FieldError::Rule {
+                field: "design".into(),
+                message: crate::limits::one_of(
+                    &[
+                        ("design", "a design request"),
+                        ("trajectory", trajectory_is),
+                    ],
+                    if given.is_some() {
+                        &["design", "trajectory"]
+                    } else {
+                        &[]
+                    },
+                ),
+            }),
+        }
+    }
+}
 
 crate::named::named_enum! {
     /// Which plant a simulation drives, `plant.kind` of a request.

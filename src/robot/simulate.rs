@@ -7,8 +7,8 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use crate::limits::{FieldError, Valid};
-use crate::plant::RobotPlant;
+use crate::limits::Valid;
+use crate::plant::{Move, RobotPlant};
 use crate::progress::Progress;
 use crate::shaping::{self, DesignRequest, Modes, MotorTrajectory, ShapingError, Solver};
 
@@ -224,24 +224,12 @@ impl SimulationRequest {
 
     /// Exactly one of `design` and `trajectory`.
     fn chosen_move(&self) -> Result<Move<'_>, RobotError> {
-        match (&self.design, &self.trajectory) {
-            (None, Some(t)) => Ok(Move::Trajectory(t)),
-            (Some(d), None) => Ok(Move::Design(d)),
-            (Some(_), Some(_)) | (None, None) => Err(RobotError::Field(FieldError::Rule {
-                field: "design".into(),
-                message: crate::limits::one_of(
-                    &[
-                        ("design", "a design request"),
-                        ("trajectory", "sampled motor trajectories"),
-                    ],
-                    if self.design.is_some() {
-                        &["design", "trajectory"]
-                    } else {
-                        &[]
-                    },
-                ),
-            })),
-        }
+        Move::chosen(
+            self.design.as_ref(),
+            self.trajectory.as_ref(),
+            "sampled motor trajectories",
+        )
+        .map_err(RobotError::Field)
     }
 
     /// A design must be valid and drive both joints through the robot's own belt ratio.
@@ -294,12 +282,6 @@ impl SimulationRequest {
             }
         }
     }
-}
-
-/// The move of a request.
-enum Move<'a> {
-    Trajectory(&'a MotorTrajectory),
-    Design(&'a DesignRequest),
 }
 
 /// Simulate a request (validates every field first, as [`SimulationRequest::check`]).
