@@ -112,7 +112,7 @@ pub struct FieldLimit {
 }
 
 impl FieldLimit {
-    /// `(0, 600]`, `[0, 1e9]` or `1..=60`.
+    /// `(0, 600]`, `[0, 1e6]` or `1..=60`.
     pub fn range(&self) -> String {
         if self.kind.is_integer() {
             format!("{}..={}", self.min, self.max)

@@ -127,10 +127,10 @@ pub enum Target {
 pub struct SweepRequest {
     /// The base design; its `rho` is replaced by each swept value.
     pub design: DesignRequest,
-    /// Smallest ρ, (0, 1e9].
+    /// Smallest ρ, (0, 1e6].
     #[serde(default = "defaults::rho_min")]
     pub rho_min: f64,
-    /// Largest ρ, [rho_min, 1e9].
+    /// Largest ρ, [rho_min, 1e6].
     #[serde(default = "defaults::rho_max")]
     pub rho_max: f64,
     /// Log-spaced ρ values from rho_min to rho_max, 1..=500 (1: rho_min alone).

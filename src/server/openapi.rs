@@ -539,8 +539,7 @@ fn method_in(methods: &[Method]) -> Value {
 /// working from the schema's disjunctive form (schemathesis, via jsonschema_rs's canonical
 /// form, which gives up past about a hundred cases per object) can follow them:
 /// - one `oneOf` branch per `method`: `max_scale` and `max_window_magnitude` only with
-///   `constrained_l2` or `l1`; `coefficients` with `given` and only with it; `l1` at ρ ≤
-///   `L1_RHO_MAX`; per-segment mode lists only for versine fits (and `given`); a shaper's
+///   `constrained_l2` or `l1`; `coefficients` with `given` and only with it; per-segment mode lists only for versine fits (and `given`); a shaper's
 ///   impulses, (impulses per mode)^modes, at most `MAX_IMPULSES`, and its move longer than
 ///   it with the default modes (so `move_time` given where the default is too short);
 /// - `given`'s coefficients at least `harmonics` (the default's, when it is absent);
@@ -565,9 +564,6 @@ fn design_rules(schemas: &mut Value) -> Result<(), String> {
             required.push("coefficients");
         } else {
             props["coefficients"] = absent();
-        }
-        if m == Method::L1 {
-            props["rho"] = json!({ "maximum": L1_RHO_MAX });
         }
         let mut branch = json!({ "required": required });
         if m.is_fit() || m == Method::Given {
@@ -709,7 +705,7 @@ fn one_of_rules(schemas: &mut Value) -> Result<(), String> {
 }
 
 /// The ρ at which a sweep's rho_min ≤ rho_max is stated in intervals (`sweep_rules`).
-const RHO_STEPS: [f64; 5] = [1e-2, 1e2, 1e4, 1e6, 1e8];
+const RHO_STEPS: [f64; 5] = [1e-2, 1.0, 1e2, 1e4, 1e6];
 
 /// A sweep's rules: listed modes, distinct methods, coefficients when it sweeps `given` (and
 /// only then), `simulate` for the least residual vibration, per-segment mode lists and caps

@@ -323,8 +323,6 @@ pub struct DesignLimits {
     pub grid_points_per_harmonic_min: usize,
     /// sample_rate × move_time ≤ this.
     pub samples_max: f64,
-    /// ρ ≤ this for method `l1` (the `rho` field's range is every method's).
-    pub l1_rho_max: f64,
     /// An input shaper's impulses over its distinct modes, `shaper.impulses`^modes, at most
     /// this (past it a 422 on `modes`).
     pub shaper_impulses_max: usize,
@@ -374,7 +372,6 @@ async fn defaults(State(state): State<AppState>) -> Result<Response, AppError> {
             fields: &limits::DESIGN,
             grid_points_per_harmonic_min: limits::GRID_POINTS_PER_HARMONIC,
             samples_max: limits::SAMPLES_MAX,
-            l1_rho_max: limits::L1_RHO_MAX,
             shaper_impulses_max: crate::shaping::MAX_IMPULSES,
             shaper_min_base: crate::shaping::SHAPER_MIN_BASE,
         },

@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::ShapingError;
-use crate::limits::{FieldError, Number, Validate};
+use crate::limits::{FieldError, Validate};
 
 crate::named::named_enum! {
     /// The basis whose harmonics build a shaped command (thesis eq. 3.9–3.12).
@@ -244,7 +244,7 @@ pub struct DesignRequest {
         deserialize_with = "crate::integral::deserialize"
     )]
     pub harmonics: usize,
-    /// Weighting factor ρ of the frequency penalty, 0..=1e9.
+    /// Weighting factor ρ of the frequency penalty, 0..=1e6 (docs/method.md §2.2).
     #[serde(default = "defaults::rho")]
     pub rho: f64,
     /// Duration of the whole move T (s), (0, 600]. A versine segment lasts T / segments.
@@ -412,12 +412,18 @@ pub mod limits {
         "rho",
         "",
         (0.0, CLOSED),
-        1e9,
+        // Past 1e6 the penalty outweighs the fit by more than 10⁶ and no fit is usable
+        // (docs/method.md §2.2): the ramped-sinusoid fits move backwards (Σ B* < 0: 60
+        // harmonics from 1e7, 20 from 1e8), the versine's Γ is in the hundreds at 1e6 and
+        // jumps without order past it (18 797 at 1e7, 3 693 at 1e9), and `l1`'s QP does not
+        // settle (the active set's proximal rounds run out, clarabel stops with stationarity
+        // residuals of 1e-3..0.7).
+        1e6,
         // The least simulated a_rv of an `l1` sweep of the benchmark (ρ 1e-3..10, 25 points,
         // every robot effect on; docs/validation.md): a_rv 0.11 m/s², settled 0.44 s after
         // the move. At the former 0.01 the move left 1.26 m/s², not settled by 6 s.
         Some(0.5),
-        "weighting factor; useful range about 1e-3..10; `l1` at most 1e6 (L1_RHO_MAX)",
+        "weighting factor; useful range about 1e-3..10; past 1e6 no fit is usable",
     );
     pub const MOVE_TIME: FieldLimit = number(
         "move_time",
@@ -710,12 +716,6 @@ pub mod limits {
     /// 600 s at 2 kHz: the longest move at the controller rate (sample_rate × move_time).
     pub const SAMPLES_MAX: f64 = 1_200_000.0;
     pub const RHO_MAX: f64 = RHO.max;
-    /// The largest ρ of an `l1` design. Past it the penalty outweighs the fit by more than
-    /// 10⁶ and neither QP solver settles on the benchmark: the active set's proximal
-    /// iterations do not converge in 200 rounds (versine from 1e7, RS at 1e9) and
-    /// clarabel stops with stationarity residuals of 1e-3..0.7; where they do agree the
-    /// designs move backwards (RS from 1e6) or have Γ > 1e5 (versine).
-    pub const L1_RHO_MAX: f64 = 1e6;
 }
 
 fn check_modes(field: &str, modes: &[f64]) -> Result<(), ShapingError> {
@@ -727,23 +727,6 @@ fn check_modes(field: &str, modes: &[f64]) -> Result<(), ShapingError> {
 }
 
 impl DesignRequest {
-    /// The range of ρ this request's method takes within [`limits::RHO`]: `l1` at most
-    /// [`limits::L1_RHO_MAX`].
-    pub(crate) fn check_method_rho(&self, rho: f64) -> Result<(), ShapingError> {
-        let max = limits::L1_RHO_MAX;
-        if self.method == Method::L1 && rho > max {
-            return Err(ShapingError::invalid(
-                "rho",
-                Number(rho),
-                format!(
-                    "a number in [0, {}] for method l1 (past it the penalty outweighs the fit by more than 1e6 and the QP does not settle; the designs there move backwards or have Γ > 1e5)",
-                    Number(max)
-                ),
-            ));
-        }
-        Ok(())
-    }
-
     /// Check every field against its documented range (docs/method.md §2; the limits above).
     /// Modes `"robot"` pass here, as a request's check comes before the route fills them
     /// (docs/method.md §4.4); a solve takes a [`Valid`] request, whose check refuses them.
@@ -751,7 +734,6 @@ impl DesignRequest {
         use limits::*;
         HARMONICS.check_count("harmonics", self.harmonics)?;
         RHO.check("rho", self.rho)?;
-        self.check_method_rho(self.rho)?;
         MOVE_TIME.check("move_time", self.move_time)?;
         WINDOW.check("window", self.window)?;
         WINDOW_POINTS.check_count("window_points", self.window_points)?;

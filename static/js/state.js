@@ -141,9 +141,6 @@ export const FIELDS = {
 
 /** The limits table's descriptors by field name (`modes[]`: each element of `modes`). */
 const LIMITS = new Map();
-/** ρ's top for method l1 (GET /api/defaults, `design_limits.l1_rho_max`); the field's own
- * range is every method's. */
-let l1RhoMax = 1e6;
 
 /** A descriptor's range as the page words it: `1–60`, `(0, 600]`, `[0, 0.9]`. */
 export function rangeText(l) {
@@ -210,8 +207,6 @@ export function applyLimits(serverDefaults) {
   for (const m of methods) if (m.shaper) SHAPERS.set(m.name, m.shaper);
   MAX_DECAY_EXPONENT = serverDefaults?.output_limits?.sensitivity_max_decay_exponent ?? MAX_DECAY_EXPONENT;
   shaperImpulsesMax = serverDefaults?.design_limits?.shaper_impulses_max ?? shaperImpulsesMax;
-  l1RhoMax = serverDefaults?.design_limits?.l1_rho_max ?? l1RhoMax;
-  for (const el of document.querySelectorAll("[data-l1-rho-max]")) el.textContent = compact(l1RhoMax);
   // A label shows the plain span (`0–600`, or `1–8` items); the check's message is exact.
   for (const el of document.querySelectorAll("[data-range]")) {
     const l = LIMITS.get(el.dataset.range);
@@ -307,8 +302,6 @@ export function check(s, { gearRatio = 5 } = {}) {
   if (!errs.method && !errs.coefficients && s.method === "given" && !s.coefficients.length) {
     errs.method = "given coefficients come from Optimise on the robot → Use as design: choose a design method";
   }
-  // L1 takes a smaller ρ than the other methods (the server's `l1_rho_max`).
-  if (!errs.rho && !errs.method && s.method === "l1" && s.rho > l1RhoMax) errs.rho = `at most ${l1RhoMax} for L1 (past it the QP does not settle): lower ρ, or another method`;
   // The server refuses a shaper that lasts longer than the move (a 422 on move_time).
   if (!errs.method && !errs.modes && !errs.move_time && !errs.damping) {
     const why = comparatorUnavailable(s, s.method);

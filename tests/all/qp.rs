@@ -345,47 +345,58 @@ fn the_cache_keeps_its_capacity_and_evicts_the_least_recently_used() {
 }
 
 #[test]
-fn l1_past_its_largest_rho_is_refused_up_front_and_below_it_solves() {
+fn rho_past_its_ceiling_is_refused_up_front_and_at_it_solves() {
     use cmdshape::limits::{FieldError, OutOfRange};
-    use cmdshape::shaping::limits::L1_RHO_MAX;
-    // Past L1_RHO_MAX neither solver settles (the active set's proximal rounds ran out at
-    // 1e9, clarabel stopped with stationarity 1e-3..0.7): refused, naming the field, the
-    // method and the range, for both bases and both solvers, in a design and in a sweep.
+    use cmdshape::shaping::limits::RHO_MAX;
+    // Past 1e6 no fit is usable (docs/method.md §2.2): refused, naming the field and the
+    // range, for every fit, both bases and both solvers, in a design and in a sweep.
+    assert_eq!(RHO_MAX, 1e6);
     for basis in [Basis::RampedSinusoid, Basis::Versine] {
-        for solver in [QpSolver::ActiveSet, QpSolver::Clarabel] {
-            for rho in [L1_RHO_MAX * (1.0 + 1e-12), 1e7, 1e9] {
-                let mut r = req(basis, Method::L1, rho);
-                r.solver = solver;
-                match design(&r) {
-                    Err(ShapingError::Field(FieldError::OutOfRange(OutOfRange {
-                        field,
-                        expected,
-                        ..
-                    }))) => {
-                        assert_eq!(field, "rho");
-                        assert!(
-                            expected.starts_with("a number in [0, 1000000] for method l1"),
-                            "{expected}"
-                        );
+        for method in [Method::ClosedForm, Method::ConstrainedL2, Method::L1] {
+            for solver in [QpSolver::ActiveSet, QpSolver::Clarabel] {
+                for rho in [RHO_MAX * (1.0 + 1e-12), 1e7, 1e9] {
+                    let mut r = req(basis, method, rho);
+                    r.solver = solver;
+                    match design(&r) {
+                        Err(ShapingError::Field(FieldError::OutOfRange(OutOfRange {
+                            field,
+                            expected,
+                            ..
+                        }))) => {
+                            assert_eq!(field, "rho");
+                            assert!(
+                                expected.starts_with("a number in [0, 1000000]"),
+                                "{expected}"
+                            );
+                        }
+                        other => panic!(
+                            "{basis:?} {method:?} {solver:?} ρ={rho}: {:?}",
+                            other.map(|d| d.gamma)
+                        ),
                     }
-                    other => panic!("{basis:?} {solver:?} ρ={rho}: {:?}", other.map(|d| d.gamma)),
                 }
             }
         }
     }
-    // At the limit the versine l1 solves, and agrees with clarabel.
-    let r = req(Basis::Versine, Method::L1, L1_RHO_MAX);
+    // At the ceiling the fits solve, and the active set agrees with clarabel.
+    let r = req(Basis::Versine, Method::L1, RHO_MAX);
     let a = design(&r).unwrap();
     let c = clarabel(&r);
     assert!(rel(a.objective.unwrap(), c.objective.unwrap()) < 1e-8);
-    // The other fits keep the whole range of rho.
-    let l2 = design(&req(Basis::Versine, Method::ConstrainedL2, 1e9)).unwrap();
-    assert!(l2.gamma.is_finite() && l2.gamma > 0.0);
-    // A sweep reports the refusal at its points past the limit; the others solve.
-    let rhos = [1.0, 1e9];
+    for method in [Method::ClosedForm, Method::ConstrainedL2] {
+        for basis in [Basis::RampedSinusoid, Basis::Versine] {
+            let d = design(&req(basis, method, RHO_MAX)).unwrap();
+            assert!(d.gamma.is_finite() && d.gamma > 0.0, "{basis:?} {method:?}");
+        }
+    }
+    // A sweep refuses a ρ past the ceiling up front, naming its index; under it, it solves.
     let base = req(Basis::Versine, Method::L1, 1.0);
-    let points = sweep(&base, &rhos, &Progress::new()).unwrap();
-    assert!(points[0].metrics.is_some());
-    let error = points[1].error.as_deref().unwrap();
-    assert!(error.contains("for method l1"), "{error}");
+    match sweep(&base, &[1.0, 1e9], &Progress::new()) {
+        Err(ShapingError::Field(FieldError::OutOfRange(OutOfRange { field, .. }))) => {
+            assert_eq!(field, "rho[1]")
+        }
+        other => panic!("{:?}", other.map(|p| p.len())),
+    }
+    let points = sweep(&base, &[1.0, RHO_MAX], &Progress::new()).unwrap();
+    assert!(points.iter().all(|p| p.metrics.is_some()));
 }

@@ -362,7 +362,7 @@ fn numbers_in_messages_are_short_and_exact() {
         .to_string();
     assert_eq!(
         e,
-        "rho = 1e300 is out of range: expected a number in [0, 1e9]"
+        "rho = 1e300 is out of range: expected a number in [0, 1000000]"
     );
 }
 
