@@ -76,14 +76,32 @@ macro_rules! to_json {
     )+};
 }
 
+/// [`FromJson`] of requests whose design(s) and robot share one belt ratio
+/// ([`crate::robot::OneMachine`]), as the text states it.
+macro_rules! machine_from_json {
+    ($($t:ty),+ $(,)?) => {$(
+        impl FromJson for $t {
+            fn from_json(text: &str) -> Result<Self, PathError> {
+                use crate::robot::{OneMachine, StatedRatios};
+                let mut req: $t = read(text.as_bytes())?;
+                req.share_belt_ratio(&StatedRatios::read(text.as_bytes()));
+                Ok(req)
+            }
+        }
+    )+};
+}
+
 from_json!(
     serde_json::Value,
     crate::shaping::DesignRequest,
     crate::shaping::MotorTrajectory,
-    crate::optimize::OptimizeRequest,
-    crate::robustness::RobustnessRequest,
     crate::calibrate::CalibrateRequest,
     crate::identify::IdentifyRequest,
+);
+
+machine_from_json!(
+    crate::optimize::OptimizeRequest,
+    crate::robustness::RobustnessRequest,
 );
 
 to_json!(

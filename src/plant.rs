@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::limits::FieldError;
 use crate::modal::ModalSimulationRequest;
-use crate::robot::SimulationRequest;
+use crate::robot::{OneMachine, SimulationRequest, StatedRatios};
 use crate::shaping::{DesignRequest, MotorTrajectory};
 
 /// The move a simulation drives its plant with: exactly one of its request's `design` and
@@ -105,14 +105,20 @@ struct Kind {
 
 impl Simulation {
     /// The request a parsed JSON body is: `plant.kind` (absent: the robot) picks the type,
-    /// whose derive then reads the body once. An error carries the path of the field at
-    /// fault (`plant.kind`, `plant.modes[0]`, `simulation.duration`).
+    /// whose derive then reads the body once; the robot's design and robot share one belt
+    /// ratio ([`OneMachine`]). An error carries the path of the field at fault
+    /// (`plant.kind`, `plant.modes[0]`, `simulation.duration`).
     pub fn from_json(
         body: serde_json::Value,
     ) -> Result<Simulation, serde_path_to_error::Error<serde_json::Error>> {
         let head: Head = serde_path_to_error::deserialize(&body)?;
         Ok(match head.plant.map_or(Plant::Robot, |p| p.kind) {
-            Plant::Robot => Simulation::Robot(Box::new(serde_path_to_error::deserialize(body)?)),
+            Plant::Robot => {
+                let stated = StatedRatios::of(&body);
+                let mut req: SimulationRequest = serde_path_to_error::deserialize(body)?;
+                req.share_belt_ratio(&stated);
+                Simulation::Robot(Box::new(req))
+            }
             Plant::Modal => Simulation::Modal(Box::new(serde_path_to_error::deserialize(body)?)),
         })
     }

@@ -944,3 +944,17 @@ impl Tabular for RobustnessResult {
         Ok(t)
     }
 }
+
+/// The nominal robot is every design's machine: a design that states no `gear_ratio` takes
+/// the robot's (its default included), and the robot never takes a design's, as several
+/// designs could state several.
+impl crate::robot::OneMachine for RobustnessRequest {
+    fn share_belt_ratio(&mut self, stated: &crate::robot::StatedRatios) {
+        let designs = self.designs.iter_mut().enumerate();
+        crate::robot::share_belt_ratio(
+            designs.map(|(i, d)| (d, stated.designs(i))),
+            &mut self.robot,
+            true,
+        );
+    }
+}

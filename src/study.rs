@@ -654,3 +654,13 @@ fn choose_best(r: &mut SweepResult) {
         None => r.best_reason = Some("no swept point meets the target".to_string()),
     }
 }
+
+impl crate::robot::OneMachine for SweepRequest {
+    fn share_belt_ratio(&mut self, stated: &crate::robot::StatedRatios) {
+        crate::robot::share_belt_ratio(
+            [(&mut self.design, stated.design())],
+            &mut self.robot,
+            stated.robot(),
+        );
+    }
+}

@@ -307,3 +307,13 @@ fn given_request(start: &DesignRequest, coefficients: &[f64]) -> DesignRequest {
         ..start.clone()
     }
 }
+
+impl robot::OneMachine for OptimizeRequest {
+    fn share_belt_ratio(&mut self, stated: &robot::StatedRatios) {
+        robot::share_belt_ratio(
+            [(&mut self.design, stated.design())],
+            &mut self.robot,
+            stated.robot(),
+        );
+    }
+}

@@ -8,7 +8,8 @@
 //! [`ControllerParams`] and [`SimulationParams`]; [`chosen_defaults`] lists the values the
 //! thesis does not give, with their reasons.
 //!
-//! - `params`: the three parameter sections and their checks; `limits`: their ranges.
+//! - `params`: the three parameter sections and their checks; `limits`: their ranges;
+//!   `belt_ratio`: one belt ratio for a request's design and robot.
 //! - `model`: M(θ) θ̈ + V + C θ̇ + K θ + D = T, full or reduced, and one RK4 step.
 //! - `sensors`, `controller`: encoders, velocity filter, computed torque, saturation, DAC.
 //! - `modes`: the linearised closed loop and its link modes; `segment_modes`: a design's
@@ -16,6 +17,7 @@
 //! - `metrics`: kinematics, a_rv, Δxy, t_s and the rest.
 //! - `simulate`: the loop that ties them together.
 
+mod belt_ratio;
 mod controller;
 mod design_simulation;
 mod error;
@@ -29,6 +31,7 @@ pub mod sensors;
 mod simulate;
 mod trajectory;
 
+pub use belt_ratio::{OneMachine, StatedRatios, share_belt_ratio};
 pub use design_simulation::{
     DesignAnswer, DesignSimulation, PEAK_OVER_BANG_BANG_WARNING, SIMULATION_CACHE_MAX_SAMPLES,
     SimulatedDesign, SimulationCache, Warning, WarningKind, design_answer, design_simulated,

@@ -65,7 +65,7 @@ async fn design(
     State(state): State<AppState>,
     ApiQuery(query): ApiQuery<FormatQuery>,
     headers: HeaderMap,
-    WithOutput(mut req, output, simulation): WithOutput<DesignRequest>,
+    WithOutput(mut req, output, simulation): WithOutput,
 ) -> Result<Response, AppError> {
     let how = negotiate(&query, &headers);
     validate_design(&req, "")?;

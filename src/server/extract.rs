@@ -17,8 +17,8 @@ use serde::de::DeserializeOwned;
 
 use super::AppState;
 use super::error::{AppError, join_field};
-use crate::robot::DesignSimulation;
-use crate::shaping::Output;
+use crate::robot::{DesignSimulation, OneMachine, StatedRatios, share_belt_ratio};
+use crate::shaping::{DesignRequest, Output};
 
 /// A JSON request body; rejections are [`AppError`]s.
 #[derive(Debug, Clone)]
@@ -33,31 +33,66 @@ where
     type Rejection = AppError;
 
     async fn from_request(req: Request, state: &S) -> Result<Self, Self::Rejection> {
-        check_json_content_type(req.headers())?;
-        let app = AppState::from_ref(state);
-        let watch = super::body::watch(req.extensions());
-        let bytes = Bytes::from_request(req, state).await.map_err(|rej| {
-            super::body::rejection(watch.as_deref(), &app, || {
-                if rej.status() == StatusCode::PAYLOAD_TOO_LARGE {
-                    AppError::new(
-                        StatusCode::PAYLOAD_TOO_LARGE,
-                        "payload_too_large",
-                        format!(
-                            "the request body is larger than the limit of {} bytes",
-                            super::BODY_LIMIT_BYTES
-                        ),
-                    )
-                } else {
-                    AppError::new(
-                        StatusCode::BAD_REQUEST,
-                        "body_read_failed",
-                        format!("the request body could not be read: {rej}"),
-                    )
-                }
-            })
-        })?;
-        parse_json(&bytes).map(ApiJson)
+        parse_json(&json_bytes(req, state).await?).map(ApiJson)
     }
+}
+
+/// A JSON request body whose design(s) and robot share one belt ratio
+/// ([`OneMachine`]: a side without `gear_ratio` takes the other's), read as [`ApiJson`].
+#[derive(Debug, Clone)]
+pub struct MachineJson<T>(pub T);
+
+impl<S, T> FromRequest<S> for MachineJson<T>
+where
+    S: Send + Sync,
+    AppState: FromRef<S>,
+    T: DeserializeOwned + OneMachine,
+{
+    type Rejection = AppError;
+
+    async fn from_request(req: Request, state: &S) -> Result<Self, Self::Rejection> {
+        parse_machine(&json_bytes(req, state).await?).map(MachineJson)
+    }
+}
+
+/// [`parse_json`], then the belt ratio shared as the bytes state it.
+fn parse_machine<T: DeserializeOwned + OneMachine>(bytes: &[u8]) -> Result<T, AppError> {
+    let mut req: T = parse_json(bytes)?;
+    req.share_belt_ratio(&StatedRatios::read(bytes));
+    Ok(req)
+}
+
+/// A JSON body's bytes: its Content-Type checked, read under the body limit, the body read
+/// timeout and the body memory cap.
+async fn json_bytes<S>(req: Request, state: &S) -> Result<Bytes, AppError>
+where
+    S: Send + Sync,
+    AppState: FromRef<S>,
+{
+    check_json_content_type(req.headers())?;
+    let app = AppState::from_ref(state);
+    let watch = super::body::watch(req.extensions());
+    let bytes = Bytes::from_request(req, state).await.map_err(|rej| {
+        super::body::rejection(watch.as_deref(), &app, || {
+            if rej.status() == StatusCode::PAYLOAD_TOO_LARGE {
+                AppError::new(
+                    StatusCode::PAYLOAD_TOO_LARGE,
+                    "payload_too_large",
+                    format!(
+                        "the request body is larger than the limit of {} bytes",
+                        super::BODY_LIMIT_BYTES
+                    ),
+                )
+            } else {
+                AppError::new(
+                    StatusCode::BAD_REQUEST,
+                    "body_read_failed",
+                    format!("the request body could not be read: {rej}"),
+                )
+            }
+        })
+    })?;
+    Ok(bytes)
 }
 
 fn check_json_content_type(headers: &axum::http::HeaderMap) -> Result<(), AppError> {
@@ -91,20 +126,17 @@ fn check_json_content_type(headers: &axum::http::HeaderMap) -> Result<(), AppErr
     }
 }
 
-/// A JSON request body with its `output` member taken apart: the route's request `T`, and
-/// what the response should carry ([`Output`]; its default when the body has none).
-/// `POST /api/design` reads its body this way; another route that returns a design report
-/// would take the same extractor, so `output` means the same on each. Errors in it name
-/// `output.…`. Its `simulation` member, the robot's ([`DesignSimulation`]), comes apart as
-/// the third.
+/// `POST /api/design`'s body with its `output` member taken apart: the design, what the
+/// response should carry ([`Output`]; its default when the body has none; errors in it name
+/// `output.…`), and its `simulation` member, the robot's ([`DesignSimulation`]), whose
+/// robot shares the design's belt ratio ([`share_belt_ratio`]).
 #[derive(Debug, Clone)]
-pub struct WithOutput<T>(pub T, pub Output, pub Option<DesignSimulation>);
+pub struct WithOutput(pub DesignRequest, pub Output, pub Option<DesignSimulation>);
 
-impl<S, T> FromRequest<S> for WithOutput<T>
+impl<S> FromRequest<S> for WithOutput
 where
     S: Send + Sync,
     AppState: FromRef<S>,
-    T: DeserializeOwned,
 {
     type Rejection = AppError;
 
@@ -112,7 +144,7 @@ where
         let ApiJson(mut body) = ApiJson::<serde_json::Value>::from_request(req, state).await?;
         let Some(object) = body.as_object_mut() else {
             // Not an object: the request's own parse says what is wrong, as for ApiJson.
-            return Err(parse_json::<T>(body.to_string().as_bytes())
+            return Err(parse_json::<DesignRequest>(body.to_string().as_bytes())
                 .err()
                 .unwrap_or_else(|| AppError::malformed("the body must be a JSON object")));
         };
@@ -126,11 +158,21 @@ where
             Some(v) => from_value(v, "output")?,
             None => Output::default(),
         };
-        let simulation = match simulation {
+        // The design and the simulation's robot share one belt ratio (the body is the design).
+        let design_states = object.contains_key("gear_ratio");
+        let robot_states = simulation
+            .as_ref()
+            .and_then(|s| s.get("robot"))
+            .is_some_and(|r| r.get("gear_ratio").is_some());
+        let mut simulation: Option<DesignSimulation> = match simulation {
             Some(v) => Some(from_value(v, "output.simulation")?),
             None => None,
         };
-        Ok(WithOutput(from_value(body, "")?, output, simulation))
+        let mut design: DesignRequest = from_value(body, "")?;
+        if let Some(s) = &mut simulation {
+            share_belt_ratio([(&mut design, design_states)], &mut s.robot, robot_states);
+        }
+        Ok(WithOutput(design, output, simulation))
     }
 }
 
@@ -180,8 +222,20 @@ macro_rules! json_body {
     )+};
 }
 
-json_body!(
-    crate::shaping::DesignRequest,
+json_body!(crate::shaping::DesignRequest);
+
+/// [`JsonBody`] of requests whose design(s) and robot share one belt ratio ([`OneMachine`]).
+macro_rules! machine_body {
+    ($($t:ty),+ $(,)?) => {$(
+        impl JsonBody for $t {
+            fn parse(bytes: &[u8]) -> Result<Self, AppError> {
+                parse_machine(bytes)
+            }
+        }
+    )+};
+}
+
+machine_body!(
     crate::robot::SimulationRequest,
     crate::optimize::OptimizeRequest,
     crate::robustness::RobustnessRequest,

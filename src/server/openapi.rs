@@ -905,7 +905,8 @@ fn on_designs(designs: &str, design: Value) -> Value {
 /// (`robot::simulate` and the parameters' `validate`), stated where JSON Schema can and as
 /// implied steps where they compare numbers:
 /// - the design moves the robot's two joints: `displacement` of 2; it is for the robot's
-///   `gear_ratio` (stated against the default, when the robot's is absent);
+///   belt ratio (one: a side without `gear_ratio` takes the other's, `robot::share_belt_ratio`,
+///   so nothing to state);
 /// - `controller.filter_cutoff_hz` and `simulation.accelerometer_bandwidth_hz` at most
 ///   0.45 × `controller.sample_rate`: exact against the default rate when it is absent; the
 ///   cut-off in steps otherwise (sample_rate at most r: the cut-off at most 0.45 r), the
@@ -949,31 +950,15 @@ fn robot_rules(schemas: &mut Value) -> Result<(), String> {
                 "move_time": { "exclusiveMaximum": DURATION.required_default() },
             } })),
         }));
-        // The design is for the robot's belt ratio: the default's, when the robot's is
-        // absent; and the robot's is the design's default, when the design's is absent (an
-        // optimisation without a design starts from the benchmark's).
-        let ratio = robot_limits::GEAR_RATIO.required_default();
-        rules.push(json!({
-            "if": { "properties": { "robot": { "not": { "required": ["gear_ratio"] } } } },
-            "then": on_designs(designs, json!({ "properties": {
-                "gear_ratio": { "const": ratio },
-            } })),
-        }));
-        // Not for a robustness study's list of designs: that case outgrows the generator
-        // (see `design_rules`).
-        let design_without_ratio = match root {
-            "OptimizeRequest" => Some(
-                json!({ "properties": { designs: { "not": { "required": ["gear_ratio"] } } } }),
-            ),
-            "RobustnessRequest" => None,
-            _ => Some(
-                json!({ "required": [designs], "properties": { designs: { "type": "object", "not": { "required": ["gear_ratio"] } } } }),
-            ),
-        };
-        if let Some(condition) = design_without_ratio {
+        // A robustness study's nominal robot is every design's machine: without its own
+        // `gear_ratio`, the default's is each design's (`RobustnessRequest`'s `OneMachine`).
+        if root == "RobustnessRequest" {
+            let ratio = robot_limits::GEAR_RATIO.required_default();
             rules.push(json!({
-                "if": condition,
-                "then": { "properties": { "robot": { "properties": { "gear_ratio": { "const": ratio } } } } },
+                "if": { "properties": { "robot": { "not": { "required": ["gear_ratio"] } } } },
+                "then": on_designs(designs, json!({ "properties": {
+                    "gear_ratio": { "const": ratio },
+                } })),
             }));
         }
         // An optimisation's design, when absent, is the benchmark's (the default move time).
@@ -1025,8 +1010,8 @@ fn robot_rules(schemas: &mut Value) -> Result<(), String> {
         "{} (and at most 0.45 × sample_rate)",
         describe(&FILTER_CUTOFF_HZ)
     ));
-    // A sweep that simulates: two joints, and the belt ratio as above.
-    let ratio = robot_limits::GEAR_RATIO.required_default();
+    // A sweep that simulates: two joints (one belt ratio, the design's or the robot's,
+    // whichever is stated: `robot::share_belt_ratio`).
     place(schemas, &["SweepRequest", "allOf"])?
         .as_array_mut()
         .ok_or("SweepRequest's allOf is not a list")?
@@ -1034,16 +1019,6 @@ fn robot_rules(schemas: &mut Value) -> Result<(), String> {
             "if": { "required": ["simulate"], "properties": { "simulate": { "const": true } } },
             "then": {
                 "properties": { "design": two_joints.clone() },
-                "allOf": [
-                    {
-                        "if": { "properties": { "robot": { "not": { "required": ["gear_ratio"] } } } },
-                        "then": { "properties": { "design": { "properties": { "gear_ratio": { "const": ratio } } } } },
-                    },
-                    {
-                        "if": { "properties": { "design": { "not": { "required": ["gear_ratio"] } } } },
-                        "then": { "properties": { "robot": { "properties": { "gear_ratio": { "const": ratio } } } } },
-                    },
-                ],
             },
         }));
     Ok(())

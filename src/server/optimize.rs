@@ -9,7 +9,7 @@ use utoipa_axum::routes;
 use super::AppState;
 use super::error::AppError;
 use super::error::SubmitErrors;
-use super::extract::ApiJson;
+use super::extract::MachineJson;
 use super::jobs::{JobKind, JobView, start};
 use crate::limits::Valid;
 use crate::optimize::{self, OptimizeRequest};
@@ -25,7 +25,7 @@ pub fn routes() -> OpenApiRouter<AppState> {
         headers(("Location" = String, description = "the job's URL"))), SubmitErrors))]
 async fn start_optimize(
     State(state): State<AppState>,
-    ApiJson(req): ApiJson<OptimizeRequest>,
+    MachineJson(req): MachineJson<OptimizeRequest>,
 ) -> Result<Response, AppError> {
     // Bad input is a 422 now, not a failed job later.
     let req = Valid::owned(req)?;

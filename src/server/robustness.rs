@@ -12,7 +12,7 @@ use utoipa_axum::routes;
 use super::AppState;
 use super::error::AppError;
 use super::error::SubmitErrors;
-use super::extract::ApiJson;
+use super::extract::MachineJson;
 use super::jobs::{JobKind, JobView, start};
 use crate::limits::Valid;
 use crate::robustness::{self, RobustnessError, RobustnessRequest};
@@ -43,7 +43,7 @@ impl From<RobustnessError> for AppError {
         headers(("Location" = String, description = "the job's URL"))), SubmitErrors))]
 async fn start_robustness(
     State(state): State<AppState>,
-    ApiJson(req): ApiJson<RobustnessRequest>,
+    MachineJson(req): MachineJson<RobustnessRequest>,
 ) -> Result<Response, AppError> {
     // Bad input is a 422 now, not a failed job later.
     let req = Valid::owned(req)?;

@@ -9,7 +9,7 @@ use utoipa_axum::routes;
 use super::AppState;
 use super::error::AppError;
 use super::error::SubmitErrors;
-use super::extract::ApiJson;
+use super::extract::MachineJson;
 use super::jobs::{JobKind, JobView, start};
 use crate::limits::Valid;
 use crate::study::{self, StudyError, SweepRequest};
@@ -39,7 +39,7 @@ impl From<StudyError> for AppError {
         headers(("Location" = String, description = "the job's URL"))), SubmitErrors))]
 async fn start_sweep(
     State(state): State<AppState>,
-    ApiJson(req): ApiJson<SweepRequest>,
+    MachineJson(req): MachineJson<SweepRequest>,
 ) -> Result<Response, AppError> {
     // Bad input is a 422 now, not a failed job later.
     let req = Valid::owned(req)?;

@@ -802,11 +802,13 @@ fn a_bad_move_names_its_field() {
         assert_eq!(field(m.clone()).as_deref(), Some(want), "{m:?}");
     }
     // A move the fitted designs cannot make in range is skipped with its reason, never an
-    // error of the whole calibration.
+    // error of the whole calibration: at ρ = 1e6 against a 1 Hz mode, a 50 mm move's fits
+    // move backwards (Σ B* < 0).
     let r = calibrate(&with_move(
         name,
         PrinterMove {
-            rho: Some(1e8),
+            rho: Some(1e6),
+            modes_hz: Some(vec![1.0]),
             ..printer_move(50.0, 5000.0)
         },
     ))

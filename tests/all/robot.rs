@@ -1,6 +1,7 @@
 //! The robot (docs/method.md §4): energy, modes against the independent reference, the closed
 //! loop's free oscillation, tracking (eq. 2.34), the benchmark move, and bad parameters.
 
+mod belt_ratio;
 mod limits;
 mod model;
 mod segment_modes;

@@ -274,10 +274,12 @@ async fn bad_simulation_input_names_its_field() {
         );
         assert_eq!(r.error().1.as_deref(), Some(field), "{sim}: {}", r.text());
     }
-    // The design's own field, at the top of the body.
+    // The design's own field, at the top of the body, against a robot that states another
+    // belt ratio.
     let mut d = design("l1");
     d["gear_ratio"] = json!(4);
-    let r = post(&app, "/api/design", &with_simulation(d, json!({}))).await;
+    let sim = json!({ "robot": { "gear_ratio": 5 } });
+    let r = post(&app, "/api/design", &with_simulation(d, sim)).await;
     assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY);
     assert_eq!(r.error().1.as_deref(), Some("gear_ratio"));
     // A CSV is the whole table: no simulation in it.
@@ -306,4 +308,60 @@ async fn the_schema_and_the_defaults_carry_the_design_simulation() {
     assert!(s["DesignAnswer"].is_object());
     let d = get(&app, "/api/defaults").await.json();
     assert_eq!(d["server"]["budget"]["design_simulation_steps"], 2.4e5);
+}
+
+/// One belt ratio (docs/api.md *One belt ratio*): a design answer's simulation robot that
+/// leaves `gear_ratio` out takes the design's, and a design that leaves it out takes the
+/// robot's. Either answer is the one with the ratio stated on both sides, and differs from
+/// the default ratio's.
+#[tokio::test]
+async fn the_belt_ratio_stated_on_one_side_is_the_other_sides() {
+    let (app, _) = app();
+    let answer = |design_ratio: Option<f64>, robot_ratio: Option<f64>| {
+        let mut d = design("l1");
+        let mut robot = json!({});
+        if let Some(r) = design_ratio {
+            d["gear_ratio"] = json!(r);
+        }
+        if let Some(r) = robot_ratio {
+            robot["gear_ratio"] = json!(r);
+        }
+        with_simulation(d, json!({ "robot": robot }))
+    };
+    let both = post(&app, "/api/design", &answer(Some(4.0), Some(4.0))).await;
+    assert_eq!(both.status, StatusCode::OK, "{}", both.text());
+    let both = both.json();
+    for (design_ratio, robot_ratio) in [(Some(4.0), None), (None, Some(4.0))] {
+        let r = post(&app, "/api/design", &answer(design_ratio, robot_ratio)).await;
+        assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+        let r = r.json();
+        assert_eq!(
+            r["simulation"]["metrics"], both["simulation"]["metrics"],
+            "{design_ratio:?} {robot_ratio:?}"
+        );
+    }
+    let default = post(&app, "/api/design", &answer(None, None)).await.json();
+    assert_ne!(
+        default["simulation"]["metrics"], both["simulation"]["metrics"],
+        "a ratio of 4 moves the motors otherwise than the default 5"
+    );
+    // The same on POST /api/simulate, whose design and robot are sections side by side.
+    let mut metrics = Vec::new();
+    for (design_ratio, robot_ratio) in
+        [(Some(4.0), Some(4.0)), (Some(4.0), None), (None, Some(4.0))]
+    {
+        let mut body = json!({ "design": design("l1"), "robot": {}, "output": { "series": [] } });
+        if let Some(r) = design_ratio {
+            body["design"]["gear_ratio"] = json!(r);
+        }
+        if let Some(r) = robot_ratio {
+            body["robot"]["gear_ratio"] = json!(r);
+        }
+        let id = start_job(&app, "/api/simulate", &body).await;
+        let views = wait_job(&app, &id, Duration::from_secs(60)).await;
+        assert_eq!(views.last().unwrap()["status"], "done", "{body}");
+        metrics.push(get(&app, &format!("/api/jobs/{id}/result")).await.json()["metrics"].clone());
+    }
+    assert_eq!(metrics[0], both["simulation"]["metrics"]);
+    assert!(metrics.iter().all(|m| *m == metrics[0]), "{metrics:?}");
 }

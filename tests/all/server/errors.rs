@@ -434,7 +434,7 @@ fn bad_inputs() -> Vec<Case> {
         ),
         case(
             "/api/sweep",
-            json!({"design": d(json!({"gear_ratio": 4.0})), "simulate": true}),
+            json!({"design": d(json!({"gear_ratio": 4.0})), "robot": {"gear_ratio": 5.0}, "simulate": true}),
             422,
             "invalid_parameter",
             Some("design.gear_ratio"),

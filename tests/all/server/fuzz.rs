@@ -598,9 +598,8 @@ impl Draw<'_> {
 /// Issue 20.6: a client that follows the OpenAPI document gets its requests accepted. For
 /// every POST route, requests drawn from its body schema ([`Draw`]) and valid against it
 /// are sent ([`DRAWS`] per route): none is a 5xx, every refusal is in the envelope, and at
-/// least 80 % are accepted (2xx) — or, on the one route still short of that, at least its
-/// measured count (`SHORT_OF_80`, docs/api.md). `--nocapture` prints each route's refusals by code
-/// and field, with the first message and request of each.
+/// least 80 % are accepted (2xx). `--nocapture` prints each route's refusals by code and
+/// field, with the first message and request of each.
 #[tokio::test]
 async fn requests_drawn_from_the_schema_are_mostly_accepted_on_every_post_route() {
     let (app, _) = app();
@@ -672,10 +671,7 @@ async fn requests_drawn_from_the_schema_are_mostly_accepted_on_every_post_route(
     for line in report.lines() {
         let (path, rest) = line.split_once(": ").unwrap();
         let accepted: usize = rest.split('/').next().unwrap().parse().unwrap();
-        let floor = SHORT_OF_80
-            .iter()
-            .find(|(p, _)| *p == path)
-            .map_or(DRAWS * 4 / 5, |(_, f)| *f);
+        let floor = DRAWS * 4 / 5;
         assert!(
             accepted >= floor,
             "{path}: under {floor} of {DRAWS} accepted\n{report}"
@@ -685,12 +681,3 @@ async fn requests_drawn_from_the_schema_are_mostly_accepted_on_every_post_route(
 
 /// Schema-valid requests sent per route: at 20 the accepted share moved by ±2 between seeds.
 const DRAWS: usize = 40;
-
-/// The route still short of 80 % (issue 20.6), with the accepted count this seed reaches of
-/// [`DRAWS`] (docs/api.md, *The schema and what the server accepts*): refusals by rules the
-/// schema states only in part, so that schemathesis can still generate from it: an impulse
-/// shaper's duration with modes `"robot"` or several listed modes, the response budget, the
-/// belt ratio of the answer's simulation robot, fits the solver finds unusable (ρ far past
-/// its useful range), `given`'s count against `harmonics`, per-segment lists against
-/// `segments`.
-const SHORT_OF_80: [(&str, usize); 1] = [("/api/design", 28)];

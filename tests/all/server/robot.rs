@@ -158,7 +158,8 @@ async fn bad_simulation_requests() {
             Some("design.displacement"),
         ),
         (
-            json!({ "design": { "basis": "ramped_sinusoid", "method": "l1", "gear_ratio": 4.0 } }),
+            json!({ "design": { "basis": "ramped_sinusoid", "method": "l1", "gear_ratio": 4.0 },
+                    "robot": { "gear_ratio": 5.0 } }),
             422,
             "invalid_parameter",
             Some("design.gear_ratio"),
