@@ -176,7 +176,13 @@ impl Drop for Session {
 /// A session for a test whose downloads go to `downloads`: an idle one made as new (see
 /// [`Chromium::Reused`]) or a new Chromium, 1280 × 2400, its profile in
 /// `target/browser/sessions/N/`.
-fn session(chromium: &Path, chromedriver: &Path, downloads: &Path, which: Chromium) -> Session {
+/// Also says whether it is a new Chromium.
+fn session(
+    chromium: &Path,
+    chromedriver: &Path,
+    downloads: &Path,
+    which: Chromium,
+) -> (Session, bool) {
     if which == Chromium::Reused {
         let idle = IDLE.lock().unwrap_or_else(PoisonError::into_inner).pop();
         if let Some(mut d) = idle {
@@ -186,7 +192,7 @@ fn session(chromium: &Path, chromedriver: &Path, downloads: &Path, which: Chromi
                 .and_then(|()| d.set_download_dir(downloads))
                 .and_then(|()| d.browser_log());
             if reset.is_ok() {
-                return Session(Some(d));
+                return (Session(Some(d)), false);
             }
         }
     }
@@ -202,11 +208,12 @@ fn session(chromium: &Path, chromedriver: &Path, downloads: &Path, which: Chromi
         height: 2400,
     })
     .expect("start chromedriver and a Chromium session");
-    Session(Some(d))
+    (Session(Some(d)), true)
 }
 
 struct Run {
     d: Session,
+    cost: Cost,
     dir: PathBuf,
     shot: usize,
     http: ureq::Agent,
@@ -346,7 +353,8 @@ impl Run {
 
     /// A scenario's last step: no errors (SEVERE entries) in the browser console since its
     /// session began; every entry is printed.
-    fn assert_console_clean(&self) {
+    fn assert_console_clean(&mut self) {
+        let t0 = Instant::now();
         let log = self.d.browser_log().expect("browser log");
         let errors: Vec<&Value> = log
             .iter()
@@ -356,6 +364,15 @@ impl Run {
             println!("console {}: {}", e["level"], e["message"]);
         }
         assert!(errors.is_empty(), "console errors: {errors:#?}");
+        self.cost.console_s = Some(t0.elapsed().as_secs_f64());
+    }
+
+    /// Navigates to `url` and waits for `ready` (the page's first load: its [`Cost`]).
+    fn open(&mut self, url: &str, what: &str, ready: &str) {
+        let t0 = Instant::now();
+        self.d.goto(url).expect("open the page");
+        self.wait(what, ready, 60);
+        self.cost.page_s = Some(t0.elapsed().as_secs_f64());
     }
 
     /// Clicks `button` and waits for a new finished download with extension `ext` (a new
@@ -390,6 +407,38 @@ impl Run {
             );
             sleep(Duration::from_millis(50));
         }
+    }
+}
+
+/// Where a test's wall time went, printed as one `cost` line when it passed: the server's
+/// start, its Chromium session's (a new one or one reused), the page's first load to its
+/// first charts, the console check, and the scenario's own work (the rest).
+struct Cost {
+    test: String,
+    started: Instant,
+    server_s: f64,
+    session_s: f64,
+    session: &'static str,
+    page_s: Option<f64>,
+    console_s: Option<f64>,
+}
+
+impl Drop for Run {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            return;
+        }
+        let c = &self.cost;
+        let total = c.started.elapsed().as_secs_f64();
+        let (page, console) = (c.page_s.unwrap_or(0.0), c.console_s.unwrap_or(0.0));
+        println!(
+            "cost {}: total {total:.2} s = server {:.2} + chromium {:.2} ({}) + page {page:.2} + scenario {:.2} + console {console:.2}",
+            c.test,
+            c.server_s,
+            c.session_s,
+            c.session,
+            total - c.server_s - c.session_s - page - console,
+        );
     }
 }
 
@@ -487,14 +536,26 @@ fn start_run_in(test: &str, dir: &Path, which: Chromium) -> Option<(Server, Run)
     let downloads = dir.join("downloads");
     let _ = fs::remove_dir_all(&downloads);
     fs::create_dir_all(&downloads).unwrap();
+    let started = Instant::now();
     let server = Server::start(&dir.join("server.log"));
-    let d = session(&chromium, &chromedriver, &downloads, which);
+    let server_s = started.elapsed().as_secs_f64();
+    let (d, new) = session(&chromium, &chromedriver, &downloads, which);
+    let session_s = started.elapsed().as_secs_f64() - server_s;
     let http: ureq::Agent = ureq::Agent::config_builder()
         .timeout_global(Some(SECS(60)))
         .build()
         .into();
     let run = Run {
         d,
+        cost: Cost {
+            test: test.to_string(),
+            started,
+            server_s,
+            session_s,
+            session: if new { "new" } else { "reused" },
+            page_s: None,
+            console_s: None,
+        },
         dir: dir.to_path_buf(),
         shot: 0,
         http,
@@ -568,11 +629,12 @@ fn scenario_dir(name: &str) -> PathBuf {
 /// `target/browser/<name>/`, and the page freshly loaded at `query` (the URL's `?…`, or "")
 /// with every first chart drawn; None when the browser tests are skipped.
 fn open_workbench(name: &str, query: &str) -> Option<(Server, Run)> {
-    let (server, run) = start_run(name, &scenario_dir(name))?;
-    run.d
-        .goto(&format!("{}{query}", server.url))
-        .expect("open the page");
-    run.wait("the first charts", ALL_DRAWN, 60);
+    let (server, mut run) = start_run(name, &scenario_dir(name))?;
+    run.open(
+        &format!("{}{query}", server.url),
+        "the first charts",
+        ALL_DRAWN,
+    );
     Some((server, run))
 }
 
@@ -592,8 +654,7 @@ fn workbench_slider_redraws_the_design_and_the_robot_follows() {
     let mut section = Section::first("load the page");
     // ---- load the page
     let t0 = Instant::now();
-    run.d.goto(&server.url).expect("open the page");
-    run.wait("the first charts", ALL_DRAWN, 60);
+    run.open(&server.url, "the first charts", ALL_DRAWN);
     let wall_load = t0.elapsed().as_secs_f64() * 1e3;
     let nav = run.js(
         "const n = performance.getEntriesByType('navigation')[0]; const d = window.cmdshape.draws;
@@ -1422,7 +1483,7 @@ fn workbench_sweeps_and_the_pareto_view() {
 /// beside it) and the profile chart's PNG.
 #[test]
 fn workbench_downloads_carry_their_provenance() {
-    let Some((_server, run)) = open_workbench("downloads", "") else {
+    let Some((_server, mut run)) = open_workbench("downloads", "") else {
         return;
     };
     let mut section = Section::first("a 30-point sweep (not simulated) to download");
@@ -1981,22 +2042,21 @@ fn vendored_uplot_matches_package_json() {
 /// the server is answered 403 or 415, and the page reads nothing (issue 10, item 1).
 #[test]
 fn a_page_of_another_origin_cannot_drive_the_server() {
-    let Some((chromium, chromedriver)) = browser_programs("cross-origin") else {
+    if browser_programs("cross-origin").is_none() {
         return;
-    };
+    }
     if std::env::var_os("CMDSHAPE_TEST_URL").is_some() {
         eprintln!(
             "the cross-origin test reads its own server's log: skipped with CMDSHAPE_TEST_URL"
         );
         return;
     }
-    let _shared = MACHINE.read().unwrap_or_else(PoisonError::into_inner);
-    let dir = out_dir().join("cross-origin");
-    let _ = fs::remove_dir_all(&dir);
-    fs::create_dir_all(&dir).unwrap();
+    // Its own server (start_run), so the log holds only this test's requests.
+    let dir = scenario_dir("cross-origin");
     let log = dir.join("server.log");
-    // Its own server, so the log holds only this test's requests.
-    let server = Server::start(&log);
+    let Some((server, run)) = start_run("cross-origin", &dir) else {
+        return;
+    };
     let target = server.url.trim_end_matches('/').to_string();
 
     // The attacker's page, served on another port of this machine.
@@ -2022,17 +2082,8 @@ fn a_page_of_another_origin_cannot_drive_the_server() {
         }
     });
 
-    let downloads = dir.join("downloads");
-    fs::create_dir_all(&downloads).unwrap();
-    let d = Driver::start(Options {
-        chromium: &chromium,
-        chromedriver: &chromedriver,
-        user_data_dir: &dir.join("profile"),
-        download_dir: &downloads,
-        width: 1000,
-        height: 800,
-    })
-    .expect("start chromedriver and a Chromium session");
+    let d = &run.d;
+    d.set_window_size(1000, 800).unwrap();
     d.goto(&format!("http://localhost:{evil_port}/")).unwrap();
     let results = d
         .exec_async(
@@ -2063,7 +2114,8 @@ const attempt = async (name, f) => {
         )
         .expect("the attacker's script ran");
     let _ = d.screenshot(&dir.join("attacker.png"));
-    drop(d);
+    // the attacker's page closed (the beacon and the form already sent)
+    d.goto("about:blank").unwrap();
     eprintln!("cross-origin attempts: {results}");
     // The page could read nothing: the no-cors answers are opaque (or, with
     // Cross-Origin-Resource-Policy, withheld), the CORS ones and the frame blocked.
@@ -2163,11 +2215,10 @@ fn identify_panel_upload_use_modes_simulate_modal() {
     let Some((server, mut run)) = start_run("Identify", &dir) else {
         return;
     };
-    run.d.goto(&server.url).expect("open the page");
-    run.wait(
+    run.open(
+        &server.url,
         "the page",
         "return !!(window.cmdshape && window.cmdshape.ready)",
-        60,
     );
     assert_eq!(
         run.js("return document.getElementById('use-id-modes').disabled"),
@@ -2340,11 +2391,10 @@ fn identify_panel_proposes_a_move_time_and_the_modal_card_agrees() {
     let Some((server, mut run)) = start_run("Identify and the modal card", &dir) else {
         return;
     };
-    run.d.goto(&server.url).expect("open the page");
-    run.wait(
+    run.open(
+        &server.url,
         "the page",
         "return !!(window.cmdshape && window.cmdshape.ready)",
-        60,
     );
     let input = run.d.find("#id-file").unwrap();
     run.d
@@ -2487,11 +2537,10 @@ fn calibrate_panel_uploads_both_axes_and_builds_printer_cfg() {
     let Some((server, mut run)) = start_run("Calibrate", &dir) else {
         return;
     };
-    run.d.goto(&server.url).expect("open the page");
-    run.wait(
+    run.open(
+        &server.url,
         "the page",
         "return !!(window.cmdshape && window.cmdshape.ready)",
-        60,
     );
     let data = Path::new(ROOT).join("tests/data/klipper_synthetic");
     let files = [
@@ -2656,13 +2705,12 @@ fn robustness_panel_runs_a_study_and_fills_the_p95_column() {
     let Some((server, mut run)) = start_run("Robustness", &dir) else {
         return;
     };
-    run.d.goto(&server.url).expect("open the page");
-    run.wait(
+    run.open(
+        &server.url,
         "the page and its comparison",
         "return !!(window.cmdshape && window.cmdshape.ready)
             && document.querySelectorAll('#compare tbody td.p95').length >= 4
             && !!document.getElementById('rob-spread-k5')",
-        60,
     );
     let before = run.js(
         "return [...document.querySelectorAll('#compare tbody td.p95')].map(td => [td.textContent, td.title])",
@@ -2854,13 +2902,12 @@ fn optimise_on_the_robot_draws_the_result_and_uses_it_as_design() {
         return;
     };
     run.d.set_window_size(1366, 2400).unwrap();
-    run.d.goto(&server.url).expect("open the page");
-    run.wait(
+    run.open(
+        &server.url,
         "the page and its comparison",
         "return !!(window.cmdshape && window.cmdshape.ready)
             && document.querySelectorAll('#compare tbody tr').length >= 4
             && !document.getElementById('run-opt').disabled",
-        60,
     );
     // the iterations' range is the server's limits table's, refused beside the field
     let limit = run.api_get("/api/defaults")["optimize_limits"]["fields"]
@@ -3113,13 +3160,10 @@ fn modes_per_segment_from_the_robot() {
     let Some((server, mut run)) = start_run("Segment modes", &dir) else {
         return;
     };
-    run.d
-        .goto(&format!("{}?basis=versine&method=l1&rho=0.5", server.url))
-        .expect("open the page");
-    run.wait(
+    run.open(
+        &format!("{}?basis=versine&method=l1&rho=0.5", server.url),
         "the page",
         "return !!(window.cmdshape && window.cmdshape.ready)",
-        60,
     );
     assert_eq!(run.text("#modes-robot-hint"), "");
     run.click("#modes_robot");

@@ -331,28 +331,47 @@ impl Driver {
         Ok(v.as_array().cloned().unwrap_or_default())
     }
 
-    /// Polls `script` (returning a truthy value when done) until it is truthy or `timeout`.
+    /// Waits until `script` (a function body) returns a truthy value, or `timeout`: the page
+    /// itself runs it every 10 ms (an async script), so a wait costs one WebDriver call per
+    /// [`WAIT_CALL`] rather than one per poll, and takes no CPU from the page and the server
+    /// it waits for. A script that throws ends the wait with its error.
     pub fn wait_for(&self, what: &str, script: &str, timeout: Duration) -> Result<Value> {
         let t0 = Instant::now();
+        let waiter = format!(
+            "const budget = arguments[0], done = arguments[arguments.length - 1];
+             const cond = () => {{ {script}\n}};
+             const t0 = performance.now();
+             const tick = () => {{
+               let v;
+               try {{ v = cond(); }} catch (e) {{ done({{ error: String((e && e.stack) || e) }}); return; }}
+               if (v) done({{ value: v }});
+               else if (performance.now() - t0 >= budget) done({{ pending: true }});
+               else setTimeout(tick, 10);
+             }};
+             tick();"
+        );
         loop {
-            let v = self.exec(script, json!([]))?;
-            let done = match &v {
-                Value::Null => false,
-                Value::Bool(b) => *b,
-                Value::Number(n) => n.as_f64() != Some(0.0),
-                Value::String(s) => !s.is_empty(),
-                _ => true,
-            };
-            if done {
-                return Ok(v);
+            let left = timeout.saturating_sub(t0.elapsed());
+            let budget = left.min(WAIT_CALL).as_millis() as u64;
+            let mut v = self.exec_async(&waiter, json!([budget]))?;
+            if let Some(e) = v.get("error") {
+                return Err(format!(
+                    "waiting for {what}: the script threw {e}\n{script}"
+                ));
             }
-            if t0.elapsed() > timeout {
+            if v.get("pending").is_none() {
+                return Ok(v["value"].take());
+            }
+            if t0.elapsed() >= timeout {
                 return Err(format!("timed out after {timeout:?} waiting for {what}"));
             }
-            sleep(Duration::from_millis(25));
         }
     }
 }
+
+/// The longest one call of [`Driver::wait_for`] waits in the page, well inside the session's
+/// 60 s script timeout.
+const WAIT_CALL: Duration = Duration::from_secs(20);
 
 impl Drop for Driver {
     fn drop(&mut self) {
