@@ -43,7 +43,38 @@ pub struct IndexPage {
     /// Every method of the API (`GET /api/defaults`' `methods`), grouped by family: the page
     /// reads its method lists from these options' data attributes.
     pub method_menu: Vec<MenuGroup>,
+    /// Every ES module of the page ([`page_modules`]), preloaded from the page's head.
+    pub modules: Vec<&'static str>,
 }
+
+/// The page's ES modules, paths under `/static/`: every `.js` of `static/js/` and the
+/// vendored uPlot's module. The page's `<link rel="modulepreload">` of each lets the browser
+/// fetch and compile the whole graph at once instead of one import level after another
+/// (docs/page.md, *Loading*).
+pub fn page_modules() -> Vec<&'static str> {
+    fn walk(dir: &'static Dir<'static>, out: &mut Vec<&'static str>) {
+        for f in dir.files() {
+            if let Some(p) = f.path().to_str().filter(|p| p.ends_with(".js")) {
+                out.push(p);
+            }
+        }
+        for d in dir.dirs() {
+            walk(d, out);
+        }
+    }
+    let mut out = Vec::new();
+    if let Some(js) = STATIC.get_dir("js") {
+        walk(js, &mut out);
+    }
+    if STATIC.get_file(UPLOT_MODULE).is_some() {
+        out.push(UPLOT_MODULE);
+    }
+    out.sort_unstable();
+    out
+}
+
+/// The vendored uPlot's ES module (the page's import map names it `uplot`).
+const UPLOT_MODULE: &str = "vendor/uplot/uPlot.esm.js";
 
 /// A group of the page's method menu: the methods of one family.
 pub struct MenuGroup {
@@ -81,6 +112,7 @@ impl IndexPage {
         IndexPage {
             version: VERSION,
             method_menu,
+            modules: page_modules(),
         }
     }
 }

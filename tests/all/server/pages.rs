@@ -141,3 +141,60 @@ async fn healthz() {
     assert_eq!(r.json()["status"], "ok");
     assert_eq!(r.json()["version"], VERSION);
 }
+
+/// The page preloads its whole module graph at once (docs/page.md, *Loading*): one
+/// `<link rel="modulepreload">` per module that `main.js` imports, directly or not (found
+/// here by following the `from "…"` of the repository's files), the import map's uPlot
+/// included, and nothing else; each is served as JavaScript.
+#[tokio::test]
+async fn the_page_preloads_every_module_it_imports() {
+    use std::collections::BTreeSet;
+    use std::path::Path;
+    let (app, _) = app();
+    let html = get(&app, "/").await.text();
+    let preloaded: BTreeSet<String> = html
+        .split(r#"<link rel="modulepreload" href=""#)
+        .skip(1)
+        .map(|s| s[..s.find('"').unwrap()].to_string())
+        .collect();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("static");
+    let mut graph = BTreeSet::new();
+    let mut todo = vec!["/static/js/main.js".to_string()];
+    while let Some(url) = todo.pop() {
+        if !graph.insert(url.clone()) {
+            continue;
+        }
+        let text = std::fs::read_to_string(root.join(&url["/static/".len()..])).unwrap();
+        for spec in text.split(" from \"").skip(1) {
+            let spec = &spec[..spec.find('"').unwrap()];
+            let next = if spec == "uplot" {
+                "/static/vendor/uplot/uPlot.esm.js".to_string()
+            } else {
+                let dir = &url[..url.rfind('/').unwrap()];
+                let mut parts: Vec<&str> = dir.split('/').collect();
+                for seg in spec.split('/') {
+                    match seg {
+                        "." => {}
+                        ".." => {
+                            parts.pop();
+                        }
+                        s => parts.push(s),
+                    }
+                }
+                parts.join("/")
+            };
+            todo.push(next);
+        }
+    }
+    assert!(graph.len() > 30, "the module graph: {graph:?}");
+    assert_eq!(preloaded, graph, "the preloads are the module graph");
+    for url in &preloaded {
+        let r = get(&app, url).await;
+        assert_eq!(r.status, StatusCode::OK, "{url}");
+        assert!(
+            r.header(header::CONTENT_TYPE)
+                .is_some_and(|t| t.contains("javascript")),
+            "{url}"
+        );
+    }
+}
