@@ -6,12 +6,21 @@
 //! laptop and phone layouts; the state in the URL), and the panels' own tests (Identify,
 //! Calibrate, Robustness, Optimise, modes per segment, a page of another origin).
 //!
-//! Each test starts its own server and a fresh page load, builds the state it needs through
+//! Each test starts from a fresh page load, builds the state it needs through
 //! the page, waits for conditions (never for fixed times), names its steps ([`Section`]) and
 //! ends with the browser console free of errors. Its screenshots go to
 //! `target/browser/<scenario>/` for a person to look at. The tests run on parallel threads;
 //! a passed test's Chromium session is handed to the next ([`IDLE`]), and the slider's
 //! timing takes the machine alone ([`MACHINE`]).
+//!
+//! What the suite costs: each passed test prints a `cost` line ([`Cost`]: its server's start,
+//! its Chromium session's, the page's first load, its own work, the console check). On this
+//! 2-core machine a server starts in 0.01–0.1 s, a new Chromium in 3.4–5.3 s (a reused one
+//! 0.1–0.6 s), and a first load takes 1.5–2.9 s; the scenarios' own work is most of the rest,
+//! and while the slider's timing has the machine alone the other core waits (docs/page.md,
+//! *Testing it*, has the figures). So three Chromiums start in a run (one per test thread,
+//! and the slider's own), a wait runs its condition inside the page rather than one WebDriver
+//! call per poll ([`Driver::wait_for`]), and the page preloads its modules.
 //!
 //! The slider scenario prints two speed figures and writes them to
 //! `target/browser/timings.json`: slider change → redrawn profile and spectrum (median and
@@ -37,7 +46,7 @@ use std::fs;
 use std::ops::Deref;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Mutex, PoisonError, RwLock, RwLockReadGuard, RwLockWriteGuard};
+use std::sync::{LazyLock, Mutex, PoisonError, RwLock, RwLockReadGuard, RwLockWriteGuard};
 use std::thread::sleep;
 use std::time::{Duration, Instant};
 
@@ -520,16 +529,56 @@ fn browser_programs(test: &str) -> Option<(PathBuf, PathBuf)> {
     }
 }
 
-/// The real server (its log in `dir`) and a 1280 × 2400 Chromium session on it
-/// ([`session`]: one another test left, reused), its downloads in `dir/downloads` (emptied
-/// first); None when the browser test is skipped. The server lives as long as the first of
-/// the pair.
-fn start_run(test: &str, dir: &Path) -> Option<(Server, Run)> {
-    start_run_in(test, dir, Chromium::Reused)
+/// The server a test runs against.
+enum TestServer {
+    /// Its own, started for it and killed when it ends (its log in the test's folder).
+    Own(Server),
+    /// The one the scenarios share ([`SHARED`]).
+    Shared(&'static Server),
 }
 
-/// [`start_run`] in the Chromium session `which`.
-fn start_run_in(test: &str, dir: &Path, which: Chromium) -> Option<(Server, Run)> {
+impl Deref for TestServer {
+    type Target = Server;
+    fn deref(&self) -> &Server {
+        match self {
+            TestServer::Own(s) => s,
+            TestServer::Shared(s) => s,
+        }
+    }
+}
+
+/// The server of every test that needs nothing of its own (not the slider's timing, not the
+/// cross-origin test, which reads its log): started by the first, its log in
+/// `target/browser/shared-server.log`, killed with the test process (its watchdog,
+/// tests/browser/server.rs). A page load is a fresh navigation either way; what the tests
+/// share is the server's start and its warm caches (the default design, the OpenAPI
+/// document).
+static SHARED: LazyLock<Server> =
+    LazyLock::new(|| Server::start(&out_dir().join("shared-server.log")));
+
+/// The shared server ([`SHARED`]) and a 1280 × 2400 Chromium session on it ([`session`]:
+/// one another test left, reused), its downloads in `dir/downloads` (emptied first); None
+/// when the browser test is skipped.
+fn start_run(test: &str, dir: &Path) -> Option<(TestServer, Run)> {
+    start_run_on(test, dir, Chromium::Reused, Serve::Shared)
+}
+
+/// Which server [`start_run_on`] gives a test.
+#[derive(Clone, Copy, PartialEq)]
+enum Serve {
+    /// Its own, its log in `dir/server.log`.
+    Own,
+    Shared,
+}
+
+/// [`start_run`] in the Chromium session `which`, on the server `serve`. The server lives
+/// as long as the first of the pair.
+fn start_run_on(
+    test: &str,
+    dir: &Path,
+    which: Chromium,
+    serve: Serve,
+) -> Option<(TestServer, Run)> {
     let (chromium, chromedriver) = browser_programs(test)?;
     // the share of the machine first: no server or browser starts while a timing runs
     let shared = MACHINE.read().unwrap_or_else(PoisonError::into_inner);
@@ -537,7 +586,10 @@ fn start_run_in(test: &str, dir: &Path, which: Chromium) -> Option<(Server, Run)
     let _ = fs::remove_dir_all(&downloads);
     fs::create_dir_all(&downloads).unwrap();
     let started = Instant::now();
-    let server = Server::start(&dir.join("server.log"));
+    let server = match serve {
+        Serve::Own => TestServer::Own(Server::start(&dir.join("server.log"))),
+        Serve::Shared => TestServer::Shared(&SHARED),
+    };
     let server_s = started.elapsed().as_secs_f64();
     let (d, new) = session(&chromium, &chromedriver, &downloads, which);
     let session_s = started.elapsed().as_secs_f64() - server_s;
@@ -616,8 +668,8 @@ fn timed_slider_positions() -> Vec<f64> {
 const ALL_DRAWN: &str = "const d = window.cmdshape && window.cmdshape.draws;
     return !!(d && d.profile && d.spectrum && d.sens && d.modes)";
 
-/// `target/browser/<name>/`, emptied: a scenario's screenshots, server log, profile and
-/// downloads.
+/// `target/browser/<name>/`, emptied: a scenario's screenshots and downloads (and its
+/// server's log, if it has its own).
 fn scenario_dir(name: &str) -> PathBuf {
     let dir = out_dir().join(name);
     let _ = fs::remove_dir_all(&dir);
@@ -625,10 +677,10 @@ fn scenario_dir(name: &str) -> PathBuf {
     dir
 }
 
-/// A workbench scenario's start: its own server and Chromium ([`start_run`]) in
-/// `target/browser/<name>/`, and the page freshly loaded at `query` (the URL's `?…`, or "")
+/// A workbench scenario's start: the shared server and a Chromium ([`start_run`]), its
+/// folder `target/browser/<name>/`, and the page freshly loaded at `query` (the URL's `?…`, or "")
 /// with every first chart drawn; None when the browser tests are skipped.
-fn open_workbench(name: &str, query: &str) -> Option<(Server, Run)> {
+fn open_workbench(name: &str, query: &str) -> Option<(TestServer, Run)> {
     let (server, mut run) = start_run(name, &scenario_dir(name))?;
     run.open(
         &format!("{}{query}", server.url),
@@ -648,7 +700,7 @@ fn open_workbench(name: &str, query: &str) -> Option<(Server, Run)> {
 #[test]
 fn workbench_slider_redraws_the_design_and_the_robot_follows() {
     let dir = scenario_dir("slider");
-    let Some((server, mut run)) = start_run_in("slider", &dir, Chromium::Fresh) else {
+    let Some((server, mut run)) = start_run_on("slider", &dir, Chromium::Fresh, Serve::Own) else {
         return;
     };
     let mut section = Section::first("load the page");
@@ -2051,10 +2103,11 @@ fn a_page_of_another_origin_cannot_drive_the_server() {
         );
         return;
     }
-    // Its own server (start_run), so the log holds only this test's requests.
+    // Its own server, so the log holds only this test's requests.
     let dir = scenario_dir("cross-origin");
     let log = dir.join("server.log");
-    let Some((server, run)) = start_run("cross-origin", &dir) else {
+    let Some((server, run)) = start_run_on("cross-origin", &dir, Chromium::Reused, Serve::Own)
+    else {
         return;
     };
     let target = server.url.trim_end_matches('/').to_string();

@@ -1,4 +1,8 @@
 //! Starts the real `cmdshape serve --port 0` and reads the URL it prints.
+//!
+//! A watchdog (`sh`, reading a pipe from this process) kills the server when the pipe
+//! closes: when the [`Server`] is dropped, or when the test process ends however it ended,
+//! so the server the scenarios share (a static, never dropped) does not outlive the tests.
 
 use std::fs::File;
 use std::io::{BufRead, BufReader};
@@ -10,6 +14,8 @@ use std::time::Duration;
 
 pub struct Server {
     child: Option<Child>,
+    /// Kills the server when its stdin closes.
+    watchdog: Option<Child>,
     /// Base URL, ending in `/`.
     pub url: String,
 }
@@ -24,7 +30,11 @@ impl Server {
             } else {
                 format!("{url}/")
             };
-            return Server { child: None, url };
+            return Server {
+                child: None,
+                watchdog: None,
+                url,
+            };
         }
         let mut child = Command::new(env!("CARGO_BIN_EXE_cmdshape"))
             .args(["serve", "--addr", "127.0.0.1", "--port", "0"])
@@ -33,6 +43,15 @@ impl Server {
             .stderr(File::create(log).expect("server log file"))
             .spawn()
             .expect("start the cmdshape binary");
+        let watchdog = Command::new("sh")
+            .args([
+                "-c",
+                "read _; kill -KILL \"$0\" 2>/dev/null",
+                &child.id().to_string(),
+            ])
+            .stdin(Stdio::piped())
+            .spawn()
+            .expect("start the server's watchdog (sh)");
         let stdout = child.stdout.take().expect("server stdout");
         let (tx, rx) = mpsc::channel();
         thread::spawn(move || {
@@ -64,6 +83,7 @@ impl Server {
         };
         Server {
             child: Some(child),
+            watchdog: Some(watchdog),
             url,
         }
     }
@@ -71,6 +91,11 @@ impl Server {
 
 impl Drop for Server {
     fn drop(&mut self) {
+        // the watchdog first, so it never signals a reaped (and perhaps reused) process id
+        if let Some(w) = self.watchdog.as_mut() {
+            let _ = w.kill();
+            let _ = w.wait();
+        }
         if let Some(c) = self.child.as_mut() {
             let _ = c.kill();
             let _ = c.wait();
