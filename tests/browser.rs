@@ -1748,6 +1748,15 @@ fn workbench_bad_values_are_refused_beside_their_fields() {
     section
         .next("ρ min = 0 is refused beside its field (the server log-spaces ρ from it), no sweep");
     // ---- ρ min = 0 is refused beside its field (the server log-spaces ρ from it), no sweep
+    // (its range is the server's limits table's, as the page words it: "(0, 1e6]")
+    let rho_min_max = run.api_get("/api/defaults")["sweep_limits"]["fields"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|l| l["field"] == "rho_min")
+        .and_then(|l| l["max"].as_f64())
+        .expect("rho_min in sweep_limits");
+    let range = format!("(0, {rho_min_max:e}]");
     run.type_into("sweep_min", "0");
     let msg = run.wait(
         "the ρ min error",
@@ -1755,8 +1764,8 @@ fn workbench_bad_values_are_refused_beside_their_fields() {
         10,
     );
     assert!(
-        msg.as_str().unwrap().contains("(0, 1e9]"),
-        "ρ min = 0 names the accepted range: {msg}"
+        msg.as_str().unwrap().contains(&range),
+        "ρ min = 0 names the accepted range {range}: {msg}"
     );
     let sweeps = "return [...document.querySelectorAll('#jobs li.job .jlabel')].filter(l => l.textContent.startsWith('ρ sweep')).length";
     let n_sweeps = run.js(sweeps);
@@ -1767,7 +1776,7 @@ fn workbench_bad_values_are_refused_beside_their_fields() {
     run.click("#run-sweep");
     run.wait(
         "Run sweep's refusal beside ρ min",
-        "return document.getElementById('err-sweep_min').textContent.includes('(0, 1e9]')",
+        &format!("return document.getElementById('err-sweep_min').textContent.includes('{range}')"),
         10,
     );
     assert_eq!(run.js(sweeps), n_sweeps, "no sweep started with ρ min = 0");
