@@ -16,7 +16,7 @@
 //! What the suite costs: each passed test prints a `cost` line ([`Cost`]: its server's start,
 //! its Chromium session's, the page's first load, its own work, the console check). On this
 //! 2-core machine a server starts in 0.01–0.1 s, a new Chromium in 3.4–5.3 s (a reused one
-//! 0.1–0.6 s), and a first load takes 1.5–2.9 s; the scenarios' own work is most of the rest,
+//! 0.1–0.6 s), and a first load takes 1.2–2.9 s; the scenarios' own work is most of the rest,
 //! and while the slider's timing has the machine alone the other core waits (docs/page.md,
 //! *Testing it*, has the figures). So three Chromiums start in a run (one per test thread,
 //! and the slider's own), a wait runs its condition inside the page rather than one WebDriver
