@@ -6,12 +6,21 @@
 //! laptop and phone layouts; the state in the URL), and the panels' own tests (Identify,
 //! Calibrate, Robustness, Optimise, modes per segment, a page of another origin).
 //!
-//! Each test starts its own server and a fresh page load, builds the state it needs through
+//! Each test starts from a fresh page load, builds the state it needs through
 //! the page, waits for conditions (never for fixed times), names its steps ([`Section`]) and
 //! ends with the browser console free of errors. Its screenshots go to
 //! `target/browser/<scenario>/` for a person to look at. The tests run on parallel threads;
 //! a passed test's Chromium session is handed to the next ([`IDLE`]), and the slider's
 //! timing takes the machine alone ([`MACHINE`]).
+//!
+//! What the suite costs: each passed test prints a `cost` line ([`Cost`]: its server's start,
+//! its Chromium session's, the page's first load, its own work, the console check). On this
+//! 2-core machine a server starts in 0.01–0.1 s, a new Chromium in 3.4–5.3 s (a reused one
+//! 0.1–0.6 s), and a first load takes 1.2–2.9 s; the scenarios' own work is most of the rest,
+//! and while the slider's timing has the machine alone the other core waits (docs/page.md,
+//! *Testing it*, has the figures). So three Chromiums start in a run (one per test thread,
+//! and the slider's own), a wait runs its condition inside the page rather than one WebDriver
+//! call per poll ([`Driver::wait_for`]), and the page preloads its modules.
 //!
 //! The slider scenario prints two speed figures and writes them to
 //! `target/browser/timings.json`: slider change → redrawn profile and spectrum (median and
@@ -37,7 +46,7 @@ use std::fs;
 use std::ops::Deref;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Mutex, PoisonError, RwLock, RwLockReadGuard, RwLockWriteGuard};
+use std::sync::{LazyLock, Mutex, PoisonError, RwLock, RwLockReadGuard, RwLockWriteGuard};
 use std::thread::sleep;
 use std::time::{Duration, Instant};
 
@@ -176,7 +185,13 @@ impl Drop for Session {
 /// A session for a test whose downloads go to `downloads`: an idle one made as new (see
 /// [`Chromium::Reused`]) or a new Chromium, 1280 × 2400, its profile in
 /// `target/browser/sessions/N/`.
-fn session(chromium: &Path, chromedriver: &Path, downloads: &Path, which: Chromium) -> Session {
+/// Also says whether it is a new Chromium.
+fn session(
+    chromium: &Path,
+    chromedriver: &Path,
+    downloads: &Path,
+    which: Chromium,
+) -> (Session, bool) {
     if which == Chromium::Reused {
         let idle = IDLE.lock().unwrap_or_else(PoisonError::into_inner).pop();
         if let Some(mut d) = idle {
@@ -186,7 +201,7 @@ fn session(chromium: &Path, chromedriver: &Path, downloads: &Path, which: Chromi
                 .and_then(|()| d.set_download_dir(downloads))
                 .and_then(|()| d.browser_log());
             if reset.is_ok() {
-                return Session(Some(d));
+                return (Session(Some(d)), false);
             }
         }
     }
@@ -202,11 +217,12 @@ fn session(chromium: &Path, chromedriver: &Path, downloads: &Path, which: Chromi
         height: 2400,
     })
     .expect("start chromedriver and a Chromium session");
-    Session(Some(d))
+    (Session(Some(d)), true)
 }
 
 struct Run {
     d: Session,
+    cost: Cost,
     dir: PathBuf,
     shot: usize,
     http: ureq::Agent,
@@ -346,7 +362,8 @@ impl Run {
 
     /// A scenario's last step: no errors (SEVERE entries) in the browser console since its
     /// session began; every entry is printed.
-    fn assert_console_clean(&self) {
+    fn assert_console_clean(&mut self) {
+        let t0 = Instant::now();
         let log = self.d.browser_log().expect("browser log");
         let errors: Vec<&Value> = log
             .iter()
@@ -356,6 +373,15 @@ impl Run {
             println!("console {}: {}", e["level"], e["message"]);
         }
         assert!(errors.is_empty(), "console errors: {errors:#?}");
+        self.cost.console_s = Some(t0.elapsed().as_secs_f64());
+    }
+
+    /// Navigates to `url` and waits for `ready` (the page's first load: its [`Cost`]).
+    fn open(&mut self, url: &str, what: &str, ready: &str) {
+        let t0 = Instant::now();
+        self.d.goto(url).expect("open the page");
+        self.wait(what, ready, 60);
+        self.cost.page_s = Some(t0.elapsed().as_secs_f64());
     }
 
     /// Clicks `button` and waits for a new finished download with extension `ext` (a new
@@ -390,6 +416,38 @@ impl Run {
             );
             sleep(Duration::from_millis(50));
         }
+    }
+}
+
+/// Where a test's wall time went, printed as one `cost` line when it passed: the server's
+/// start, its Chromium session's (a new one or one reused), the page's first load to its
+/// first charts, the console check, and the scenario's own work (the rest).
+struct Cost {
+    test: String,
+    started: Instant,
+    server_s: f64,
+    session_s: f64,
+    session: &'static str,
+    page_s: Option<f64>,
+    console_s: Option<f64>,
+}
+
+impl Drop for Run {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            return;
+        }
+        let c = &self.cost;
+        let total = c.started.elapsed().as_secs_f64();
+        let (page, console) = (c.page_s.unwrap_or(0.0), c.console_s.unwrap_or(0.0));
+        println!(
+            "cost {}: total {total:.2} s = server {:.2} + chromium {:.2} ({}) + page {page:.2} + scenario {:.2} + console {console:.2}",
+            c.test,
+            c.server_s,
+            c.session_s,
+            c.session,
+            total - c.server_s - c.session_s - page - console,
+        );
     }
 }
 
@@ -471,30 +529,85 @@ fn browser_programs(test: &str) -> Option<(PathBuf, PathBuf)> {
     }
 }
 
-/// The real server (its log in `dir`) and a 1280 × 2400 Chromium session on it
-/// ([`session`]: one another test left, reused), its downloads in `dir/downloads` (emptied
-/// first); None when the browser test is skipped. The server lives as long as the first of
-/// the pair.
-fn start_run(test: &str, dir: &Path) -> Option<(Server, Run)> {
-    start_run_in(test, dir, Chromium::Reused)
+/// The server a test runs against.
+enum TestServer {
+    /// Its own, started for it and killed when it ends (its log in the test's folder).
+    Own(Server),
+    /// The one the scenarios share ([`SHARED`]).
+    Shared(&'static Server),
 }
 
-/// [`start_run`] in the Chromium session `which`.
-fn start_run_in(test: &str, dir: &Path, which: Chromium) -> Option<(Server, Run)> {
+impl Deref for TestServer {
+    type Target = Server;
+    fn deref(&self) -> &Server {
+        match self {
+            TestServer::Own(s) => s,
+            TestServer::Shared(s) => s,
+        }
+    }
+}
+
+/// The server of every test that needs nothing of its own (not the slider's timing, not the
+/// cross-origin test, which reads its log): started by the first, its log in
+/// `target/browser/shared-server.log`, killed with the test process (its watchdog,
+/// tests/browser/server.rs). A page load is a fresh navigation either way; what the tests
+/// share is the server's start and its warm caches (the default design, the OpenAPI
+/// document).
+static SHARED: LazyLock<Server> =
+    LazyLock::new(|| Server::start(&out_dir().join("shared-server.log")));
+
+/// The shared server ([`SHARED`]) and a 1280 × 2400 Chromium session on it ([`session`]:
+/// one another test left, reused), its downloads in `dir/downloads` (emptied first); None
+/// when the browser test is skipped.
+fn start_run(test: &str, dir: &Path) -> Option<(TestServer, Run)> {
+    start_run_on(test, dir, Chromium::Reused, Serve::Shared)
+}
+
+/// Which server [`start_run_on`] gives a test.
+#[derive(Clone, Copy, PartialEq)]
+enum Serve {
+    /// Its own, its log in `dir/server.log`.
+    Own,
+    Shared,
+}
+
+/// [`start_run`] in the Chromium session `which`, on the server `serve`. The server lives
+/// as long as the first of the pair.
+fn start_run_on(
+    test: &str,
+    dir: &Path,
+    which: Chromium,
+    serve: Serve,
+) -> Option<(TestServer, Run)> {
     let (chromium, chromedriver) = browser_programs(test)?;
     // the share of the machine first: no server or browser starts while a timing runs
     let shared = MACHINE.read().unwrap_or_else(PoisonError::into_inner);
     let downloads = dir.join("downloads");
     let _ = fs::remove_dir_all(&downloads);
     fs::create_dir_all(&downloads).unwrap();
-    let server = Server::start(&dir.join("server.log"));
-    let d = session(&chromium, &chromedriver, &downloads, which);
+    let started = Instant::now();
+    let server = match serve {
+        Serve::Own => TestServer::Own(Server::start(&dir.join("server.log"))),
+        Serve::Shared => TestServer::Shared(&SHARED),
+    };
+    let server_s = started.elapsed().as_secs_f64();
+    let (d, new) = session(&chromium, &chromedriver, &downloads, which);
+    let session_s = started.elapsed().as_secs_f64() - server_s;
     let http: ureq::Agent = ureq::Agent::config_builder()
         .timeout_global(Some(SECS(60)))
         .build()
         .into();
     let run = Run {
         d,
+        cost: Cost {
+            test: test.to_string(),
+            started,
+            server_s,
+            session_s,
+            session: if new { "new" } else { "reused" },
+            page_s: None,
+            console_s: None,
+        },
         dir: dir.to_path_buf(),
         shot: 0,
         http,
@@ -555,8 +668,8 @@ fn timed_slider_positions() -> Vec<f64> {
 const ALL_DRAWN: &str = "const d = window.cmdshape && window.cmdshape.draws;
     return !!(d && d.profile && d.spectrum && d.sens && d.modes)";
 
-/// `target/browser/<name>/`, emptied: a scenario's screenshots, server log, profile and
-/// downloads.
+/// `target/browser/<name>/`, emptied: a scenario's screenshots and downloads (and its
+/// server's log, if it has its own).
 fn scenario_dir(name: &str) -> PathBuf {
     let dir = out_dir().join(name);
     let _ = fs::remove_dir_all(&dir);
@@ -564,15 +677,16 @@ fn scenario_dir(name: &str) -> PathBuf {
     dir
 }
 
-/// A workbench scenario's start: its own server and Chromium ([`start_run`]) in
-/// `target/browser/<name>/`, and the page freshly loaded at `query` (the URL's `?…`, or "")
+/// A workbench scenario's start: the shared server and a Chromium ([`start_run`]), its
+/// folder `target/browser/<name>/`, and the page freshly loaded at `query` (the URL's `?…`, or "")
 /// with every first chart drawn; None when the browser tests are skipped.
-fn open_workbench(name: &str, query: &str) -> Option<(Server, Run)> {
-    let (server, run) = start_run(name, &scenario_dir(name))?;
-    run.d
-        .goto(&format!("{}{query}", server.url))
-        .expect("open the page");
-    run.wait("the first charts", ALL_DRAWN, 60);
+fn open_workbench(name: &str, query: &str) -> Option<(TestServer, Run)> {
+    let (server, mut run) = start_run(name, &scenario_dir(name))?;
+    run.open(
+        &format!("{}{query}", server.url),
+        "the first charts",
+        ALL_DRAWN,
+    );
     Some((server, run))
 }
 
@@ -586,14 +700,13 @@ fn open_workbench(name: &str, query: &str) -> Option<(Server, Run)> {
 #[test]
 fn workbench_slider_redraws_the_design_and_the_robot_follows() {
     let dir = scenario_dir("slider");
-    let Some((server, mut run)) = start_run_in("slider", &dir, Chromium::Fresh) else {
+    let Some((server, mut run)) = start_run_on("slider", &dir, Chromium::Fresh, Serve::Own) else {
         return;
     };
     let mut section = Section::first("load the page");
     // ---- load the page
     let t0 = Instant::now();
-    run.d.goto(&server.url).expect("open the page");
-    run.wait("the first charts", ALL_DRAWN, 60);
+    run.open(&server.url, "the first charts", ALL_DRAWN);
     let wall_load = t0.elapsed().as_secs_f64() * 1e3;
     let nav = run.js(
         "const n = performance.getEntriesByType('navigation')[0]; const d = window.cmdshape.draws;
@@ -1422,7 +1535,7 @@ fn workbench_sweeps_and_the_pareto_view() {
 /// beside it) and the profile chart's PNG.
 #[test]
 fn workbench_downloads_carry_their_provenance() {
-    let Some((_server, run)) = open_workbench("downloads", "") else {
+    let Some((_server, mut run)) = open_workbench("downloads", "") else {
         return;
     };
     let mut section = Section::first("a 30-point sweep (not simulated) to download");
@@ -1635,6 +1748,15 @@ fn workbench_bad_values_are_refused_beside_their_fields() {
     section
         .next("ρ min = 0 is refused beside its field (the server log-spaces ρ from it), no sweep");
     // ---- ρ min = 0 is refused beside its field (the server log-spaces ρ from it), no sweep
+    // (its range is the server's limits table's, as the page words it: "(0, 1e6]")
+    let rho_min_max = run.api_get("/api/defaults")["sweep_limits"]["fields"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|l| l["field"] == "rho_min")
+        .and_then(|l| l["max"].as_f64())
+        .expect("rho_min in sweep_limits");
+    let range = format!("(0, {rho_min_max:e}]");
     run.type_into("sweep_min", "0");
     let msg = run.wait(
         "the ρ min error",
@@ -1642,8 +1764,8 @@ fn workbench_bad_values_are_refused_beside_their_fields() {
         10,
     );
     assert!(
-        msg.as_str().unwrap().contains("(0, 1e9]"),
-        "ρ min = 0 names the accepted range: {msg}"
+        msg.as_str().unwrap().contains(&range),
+        "ρ min = 0 names the accepted range {range}: {msg}"
     );
     let sweeps = "return [...document.querySelectorAll('#jobs li.job .jlabel')].filter(l => l.textContent.startsWith('ρ sweep')).length";
     let n_sweeps = run.js(sweeps);
@@ -1654,7 +1776,7 @@ fn workbench_bad_values_are_refused_beside_their_fields() {
     run.click("#run-sweep");
     run.wait(
         "Run sweep's refusal beside ρ min",
-        "return document.getElementById('err-sweep_min').textContent.includes('(0, 1e9]')",
+        &format!("return document.getElementById('err-sweep_min').textContent.includes('{range}')"),
         10,
     );
     assert_eq!(run.js(sweeps), n_sweeps, "no sweep started with ρ min = 0");
@@ -1981,22 +2103,22 @@ fn vendored_uplot_matches_package_json() {
 /// the server is answered 403 or 415, and the page reads nothing (issue 10, item 1).
 #[test]
 fn a_page_of_another_origin_cannot_drive_the_server() {
-    let Some((chromium, chromedriver)) = browser_programs("cross-origin") else {
+    if browser_programs("cross-origin").is_none() {
         return;
-    };
+    }
     if std::env::var_os("CMDSHAPE_TEST_URL").is_some() {
         eprintln!(
             "the cross-origin test reads its own server's log: skipped with CMDSHAPE_TEST_URL"
         );
         return;
     }
-    let _shared = MACHINE.read().unwrap_or_else(PoisonError::into_inner);
-    let dir = out_dir().join("cross-origin");
-    let _ = fs::remove_dir_all(&dir);
-    fs::create_dir_all(&dir).unwrap();
-    let log = dir.join("server.log");
     // Its own server, so the log holds only this test's requests.
-    let server = Server::start(&log);
+    let dir = scenario_dir("cross-origin");
+    let log = dir.join("server.log");
+    let Some((server, run)) = start_run_on("cross-origin", &dir, Chromium::Reused, Serve::Own)
+    else {
+        return;
+    };
     let target = server.url.trim_end_matches('/').to_string();
 
     // The attacker's page, served on another port of this machine.
@@ -2022,17 +2144,8 @@ fn a_page_of_another_origin_cannot_drive_the_server() {
         }
     });
 
-    let downloads = dir.join("downloads");
-    fs::create_dir_all(&downloads).unwrap();
-    let d = Driver::start(Options {
-        chromium: &chromium,
-        chromedriver: &chromedriver,
-        user_data_dir: &dir.join("profile"),
-        download_dir: &downloads,
-        width: 1000,
-        height: 800,
-    })
-    .expect("start chromedriver and a Chromium session");
+    let d = &run.d;
+    d.set_window_size(1000, 800).unwrap();
     d.goto(&format!("http://localhost:{evil_port}/")).unwrap();
     let results = d
         .exec_async(
@@ -2063,7 +2176,8 @@ const attempt = async (name, f) => {
         )
         .expect("the attacker's script ran");
     let _ = d.screenshot(&dir.join("attacker.png"));
-    drop(d);
+    // the attacker's page closed (the beacon and the form already sent)
+    d.goto("about:blank").unwrap();
     eprintln!("cross-origin attempts: {results}");
     // The page could read nothing: the no-cors answers are opaque (or, with
     // Cross-Origin-Resource-Policy, withheld), the CORS ones and the frame blocked.
@@ -2163,11 +2277,10 @@ fn identify_panel_upload_use_modes_simulate_modal() {
     let Some((server, mut run)) = start_run("Identify", &dir) else {
         return;
     };
-    run.d.goto(&server.url).expect("open the page");
-    run.wait(
+    run.open(
+        &server.url,
         "the page",
         "return !!(window.cmdshape && window.cmdshape.ready)",
-        60,
     );
     assert_eq!(
         run.js("return document.getElementById('use-id-modes').disabled"),
@@ -2340,11 +2453,10 @@ fn identify_panel_proposes_a_move_time_and_the_modal_card_agrees() {
     let Some((server, mut run)) = start_run("Identify and the modal card", &dir) else {
         return;
     };
-    run.d.goto(&server.url).expect("open the page");
-    run.wait(
+    run.open(
+        &server.url,
         "the page",
         "return !!(window.cmdshape && window.cmdshape.ready)",
-        60,
     );
     let input = run.d.find("#id-file").unwrap();
     run.d
@@ -2487,11 +2599,10 @@ fn calibrate_panel_uploads_both_axes_and_builds_printer_cfg() {
     let Some((server, mut run)) = start_run("Calibrate", &dir) else {
         return;
     };
-    run.d.goto(&server.url).expect("open the page");
-    run.wait(
+    run.open(
+        &server.url,
         "the page",
         "return !!(window.cmdshape && window.cmdshape.ready)",
-        60,
     );
     let data = Path::new(ROOT).join("tests/data/klipper_synthetic");
     let files = [
@@ -2656,13 +2767,12 @@ fn robustness_panel_runs_a_study_and_fills_the_p95_column() {
     let Some((server, mut run)) = start_run("Robustness", &dir) else {
         return;
     };
-    run.d.goto(&server.url).expect("open the page");
-    run.wait(
+    run.open(
+        &server.url,
         "the page and its comparison",
         "return !!(window.cmdshape && window.cmdshape.ready)
             && document.querySelectorAll('#compare tbody td.p95').length >= 4
             && !!document.getElementById('rob-spread-k5')",
-        60,
     );
     let before = run.js(
         "return [...document.querySelectorAll('#compare tbody td.p95')].map(td => [td.textContent, td.title])",
@@ -2854,13 +2964,12 @@ fn optimise_on_the_robot_draws_the_result_and_uses_it_as_design() {
         return;
     };
     run.d.set_window_size(1366, 2400).unwrap();
-    run.d.goto(&server.url).expect("open the page");
-    run.wait(
+    run.open(
+        &server.url,
         "the page and its comparison",
         "return !!(window.cmdshape && window.cmdshape.ready)
             && document.querySelectorAll('#compare tbody tr').length >= 4
             && !document.getElementById('run-opt').disabled",
-        60,
     );
     // the iterations' range is the server's limits table's, refused beside the field
     let limit = run.api_get("/api/defaults")["optimize_limits"]["fields"]
@@ -3113,13 +3222,10 @@ fn modes_per_segment_from_the_robot() {
     let Some((server, mut run)) = start_run("Segment modes", &dir) else {
         return;
     };
-    run.d
-        .goto(&format!("{}?basis=versine&method=l1&rho=0.5", server.url))
-        .expect("open the page");
-    run.wait(
+    run.open(
+        &format!("{}?basis=versine&method=l1&rho=0.5", server.url),
         "the page",
         "return !!(window.cmdshape && window.cmdshape.ready)",
-        60,
     );
     assert_eq!(run.text("#modes-robot-hint"), "");
     run.click("#modes_robot");
