@@ -478,11 +478,13 @@ pub(crate) fn given(
     let (shape, peak) = match req.basis {
         Basis::RampedSinusoid => {
             let sum: f64 = coefficients.iter().zip(&g.alphas).map(|(b, a)| b / a).sum();
-            if sum <= 0.0 || !sum.is_finite() {
+            // A sum so small that G = 3 / Σ overflows has no finite command either.
+            if !(sum > 0.0 && (3.0 / sum).is_finite()) {
                 return Err(ShapingError::invalid(
                     "coefficients",
                     format!("Σ B*/α = {sum:.3e}"),
-                    "coefficients with Σ B*/α > 0 (a profile that moves forwards, thesis eq. 3.14)",
+                    "coefficients with Σ B*/α > 0 (a profile that moves forwards, thesis eq. 3.14), \
+                     at least 3 / f64::MAX ≈ 1.7e-308 so that G = 3 / Σ B*/α is finite",
                 ));
             }
             let scale = 3.0 / sum;
@@ -498,12 +500,14 @@ pub(crate) fn given(
             let mut peak = 0.0_f64;
             for (s, (b, p)) in lists.iter().zip(&peaks).enumerate() {
                 let sum: f64 = b.iter().sum();
-                if sum <= 0.0 || !sum.is_finite() {
+                // A sum so small that Γ_V = 1 / Σ overflows has no finite command either.
+                if !(sum > 0.0 && (1.0 / sum).is_finite()) {
                     return Err(ShapingError::invalid(
                         "coefficients",
                         format!("segment {s}: Σ B* = {sum:.3e}"),
                         "coefficients with Σ B* > 0 in every segment (a pulse that delivers \
-                         velocity, thesis eq. 3.16)",
+                         velocity, thesis eq. 3.16), at least 1 / f64::MAX ≈ 5.6e-309 so that \
+                         Γ_V = 1 / Σ B* is finite",
                     ));
                 }
                 peak = peak.max(p / sum);

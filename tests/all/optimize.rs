@@ -68,6 +68,19 @@ fn given_checks_its_coefficients() {
         ..base.clone()
     };
     assert_eq!(err(backwards), "coefficients");
+    // Σ so small that G = 3 / Σ B*/α (or Γ_V = 1 / Σ B*) overflows: refused, not a
+    // non-finite command; 1e-300 still gives a finite one.
+    let tiny = |basis, b: f64| DesignRequest {
+        harmonics: 1,
+        coefficients: Some(vec![b]),
+        ..DesignRequest::benchmark(basis, Method::Given)
+    };
+    for basis in [Basis::RampedSinusoid, Basis::Versine] {
+        assert_eq!(err(tiny(basis, 5e-324)), "coefficients", "{basis:?}");
+        assert_eq!(err(tiny(basis, 1e-309)), "coefficients", "{basis:?}");
+        let d = shaping::design(&tiny(basis, 1e-300)).unwrap();
+        assert!(d.scale.is_finite() && d.gamma.is_finite(), "{basis:?}");
+    }
     let huge = DesignRequest {
         coefficients: Some(vec![2e6; 20]),
         ..base.clone()
