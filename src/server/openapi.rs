@@ -912,7 +912,8 @@ fn on_designs(designs: &str, design: Value) -> Value {
 ///   `gear_ratio` (stated against the default, when the robot's is absent);
 /// - `controller.filter_cutoff_hz` and `simulation.accelerometer_bandwidth_hz` at most
 ///   0.45 × `controller.sample_rate`: exact against the default rate when it is absent; the
-///   cut-off in steps otherwise (sample_rate at most r: the cut-off at most 0.45 r), the
+///   cut-off given below the rate whose 0.45 is the default cut-off (60 / 0.45 Hz), and in
+///   steps otherwise (sample_rate at most r: the cut-off at most 0.45 r), the
 ///   bandwidth described (the
 ///   generator's case budget, see `design_rules`);
 /// - `simulation.duration` past the move's end (`move_time`): exact against the default
@@ -922,12 +923,20 @@ fn robot_rules(schemas: &mut Value) -> Result<(), String> {
     let two_joints = json!({ "properties": { "displacement": { "minItems": 2, "maxItems": 2 } } });
     let default_rate = SAMPLE_RATE.required_default();
     let move_time = crate::shaping::defaults::move_time();
-    // The controller's own rule.
-    let mut controller = vec![json!({
-        "if": { "not": { "required": ["sample_rate"] } },
-        "then": { "properties": { "filter_cutoff_hz": { "maximum": 0.45 * default_rate } } },
-    })];
-    for rate in [100.0, default_rate, 1e4] {
+    // The controller's own rule. Below the rate whose 0.45 is the default cut-off, the
+    // default is refused: the cut-off is given, at most that default; then steps.
+    let default_cutoff = FILTER_CUTOFF_HZ.required_default();
+    let mut controller = vec![
+        json!({
+            "if": { "not": { "required": ["sample_rate"] } },
+            "then": { "properties": { "filter_cutoff_hz": { "maximum": 0.45 * default_rate } } },
+        }),
+        json!({
+            "if": { "required": ["sample_rate"], "properties": { "sample_rate": { "exclusiveMaximum": default_cutoff / 0.45 } } },
+            "then": { "required": ["filter_cutoff_hz"], "properties": { "filter_cutoff_hz": { "maximum": default_cutoff } } },
+        }),
+    ];
+    for rate in [default_rate, 1e4] {
         controller.push(json!({
             "if": { "required": ["sample_rate"], "properties": { "sample_rate": { "maximum": rate } } },
             "then": { "properties": { "filter_cutoff_hz": { "maximum": 0.45 * rate } } },
