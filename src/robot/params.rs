@@ -111,7 +111,8 @@ pub struct RobotParams {
     pub d2: f64,
     pub d3: f64,
     pub d4: f64,
-    /// Belt ratio r; at rest θ_link = θ_motor / r.
+    /// Belt ratio r; at rest θ_link = θ_motor / r. Absent in a request with a design: the
+    /// design's (docs/api.md *One belt ratio*).
     pub gear_ratio: f64,
     /// Peak torque of motor 1 and motor 2 (N m), thesis §4.1; saturation and DAC full scale.
     pub torque_limit: [f64; 2],

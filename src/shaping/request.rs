@@ -277,10 +277,11 @@ pub struct DesignRequest {
     /// Link displacement of each joint (rad); motor displacement = gear_ratio × this.
     #[serde(default = "defaults::displacement")]
     pub displacement: Vec<f64>,
-    /// Belt ratio r between motor and link, (0, 1000].
+    /// Belt ratio r between motor and link, (0, 1000]; absent in a request with a robot:
+    /// the robot's (docs/api.md *One belt ratio*).
     #[serde(default = "defaults::gear_ratio")]
     pub gear_ratio: f64,
-    /// Optional hard cap on G (peak acceleration / bang-bang acceleration), ≥ 1.
+    /// Optional hard cap on G (peak acceleration / bang-bang acceleration), (1, 1e6].
     #[serde(default)]
     pub max_scale: Option<f64>,
     /// Optional hard cap ε on |F*(W_i)| at every penalised frequency, > 0.
