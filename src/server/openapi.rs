@@ -1019,8 +1019,11 @@ fn robot_rules(schemas: &mut Value) -> Result<(), String> {
         "{} (and at most 0.45 × sample_rate)",
         describe(&FILTER_CUTOFF_HZ)
     ));
-    // A sweep that simulates: two joints (one belt ratio, the design's or the robot's,
-    // whichever is stated: `robot::share_belt_ratio`).
+    // A sweep that simulates: two joints, and each side's belt ratio the default when the
+    // other's is absent. The server shares a ratio stated on one side
+    // (`robot::share_belt_ratio`), so these rules are stricter than it; without them
+    // schemathesis (4.32.5) cannot generate for the sweep at all (docs/api.md).
+    let ratio = robot_limits::GEAR_RATIO.required_default();
     place(schemas, &["SweepRequest", "allOf"])?
         .as_array_mut()
         .ok_or("SweepRequest's allOf is not a list")?
@@ -1028,6 +1031,16 @@ fn robot_rules(schemas: &mut Value) -> Result<(), String> {
             "if": { "required": ["simulate"], "properties": { "simulate": { "const": true } } },
             "then": {
                 "properties": { "design": two_joints.clone() },
+                "allOf": [
+                    {
+                        "if": { "properties": { "robot": { "not": { "required": ["gear_ratio"] } } } },
+                        "then": { "properties": { "design": { "properties": { "gear_ratio": { "const": ratio } } } } },
+                    },
+                    {
+                        "if": { "properties": { "design": { "not": { "required": ["gear_ratio"] } } } },
+                        "then": { "properties": { "robot": { "properties": { "gear_ratio": { "const": ratio } } } } },
+                    },
+                ],
             },
         }));
     Ok(())
