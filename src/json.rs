@@ -56,11 +56,21 @@ pub fn design_answer_pretty(answer: &DesignAnswer) -> Result<Vec<u8>, TableError
     serde_json::to_vec_pretty(answer).map_err(|e| TableError::Io(io::Error::other(e)))
 }
 
+/// [`read`], then the belt ratio shared as the text states it: for requests whose design(s)
+/// and robot are one machine ([`crate::robot::OneMachine`]).
+fn read_machine<T: DeserializeOwned + crate::robot::OneMachine>(
+    bytes: &[u8],
+) -> Result<T, PathError> {
+    let mut req: T = read(bytes)?;
+    req.share_belt_ratio(&crate::robot::StatedRatios::read(bytes));
+    Ok(req)
+}
+
 macro_rules! from_json {
-    ($($t:ty),+ $(,)?) => {$(
+    ($read:ident: $($t:ty),+ $(,)?) => {$(
         impl FromJson for $t {
             fn from_json(text: &str) -> Result<Self, PathError> {
-                read(text.as_bytes())
+                $read(text.as_bytes())
             }
         }
     )+};
@@ -76,31 +86,15 @@ macro_rules! to_json {
     )+};
 }
 
-/// [`FromJson`] of requests whose design(s) and robot share one belt ratio
-/// ([`crate::robot::OneMachine`]), as the text states it.
-macro_rules! machine_from_json {
-    ($($t:ty),+ $(,)?) => {$(
-        impl FromJson for $t {
-            fn from_json(text: &str) -> Result<Self, PathError> {
-                use crate::robot::{OneMachine, StatedRatios};
-                let mut req: $t = read(text.as_bytes())?;
-                req.share_belt_ratio(&StatedRatios::read(text.as_bytes()));
-                Ok(req)
-            }
-        }
-    )+};
-}
-
 from_json!(
-    serde_json::Value,
+    read: serde_json::Value,
     crate::shaping::DesignRequest,
     crate::shaping::MotorTrajectory,
     crate::calibrate::CalibrateRequest,
     crate::identify::IdentifyRequest,
 );
-
-machine_from_json!(
-    crate::optimize::OptimizeRequest,
+from_json!(
+    read_machine: crate::optimize::OptimizeRequest,
     crate::robustness::RobustnessRequest,
 );
 

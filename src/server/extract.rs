@@ -204,39 +204,28 @@ pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, AppError> {
     })
 }
 
-/// A request read from a body by [`parse_json`], for the types `cmdshape batch` reads: each
+/// A request read from a body by [`parse_json`] (or [`parse_machine`], for requests whose
+/// design(s) and robot share one belt ratio), for the types `cmdshape batch` reads: each
 /// implemented here, so its serde code is compiled once, in the library (a call of the
 /// generic [`parse_json`] from the binary would compile it again there).
 pub trait JsonBody: Sized {
-    /// [`parse_json`] of `bytes`.
+    /// The request of `bytes`.
     fn parse(bytes: &[u8]) -> Result<Self, AppError>;
 }
 
 macro_rules! json_body {
-    ($($t:ty),+ $(,)?) => {$(
+    ($parse:ident: $($t:ty),+ $(,)?) => {$(
         impl JsonBody for $t {
             fn parse(bytes: &[u8]) -> Result<Self, AppError> {
-                parse_json(bytes)
+                $parse(bytes)
             }
         }
     )+};
 }
 
-json_body!(crate::shaping::DesignRequest);
-
-/// [`JsonBody`] of requests whose design(s) and robot share one belt ratio ([`OneMachine`]).
-macro_rules! machine_body {
-    ($($t:ty),+ $(,)?) => {$(
-        impl JsonBody for $t {
-            fn parse(bytes: &[u8]) -> Result<Self, AppError> {
-                parse_machine(bytes)
-            }
-        }
-    )+};
-}
-
-machine_body!(
-    crate::robot::SimulationRequest,
+json_body!(parse_json: crate::shaping::DesignRequest);
+json_body!(
+    parse_machine: crate::robot::SimulationRequest,
     crate::optimize::OptimizeRequest,
     crate::robustness::RobustnessRequest,
 );
