@@ -56,7 +56,7 @@ use sha2::{Digest, Sha256};
 use browser::server::Server;
 use browser::webdriver::{Driver, Options};
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+use cmdshape_tests::ROOT;
 const SECS: fn(u64) -> Duration = Duration::from_secs;
 
 fn out_dir() -> PathBuf {

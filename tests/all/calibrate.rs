@@ -17,10 +17,12 @@ use cmdshape::identify::{
 use cmdshape::shaping::{Basis, DesignRequest, Method, Modes, motor_trajectory};
 use serde_json::Value;
 
-const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/klipper_synthetic/");
-
 fn file(name: &str) -> String {
-    std::fs::read_to_string(format!("{DATA}{name}")).unwrap()
+    std::fs::read_to_string(format!(
+        "{}/tests/data/klipper_synthetic/{name}",
+        cmdshape_tests::ROOT
+    ))
+    .unwrap()
 }
 
 fn csv_request(name: &str) -> CalibrateRequest {

@@ -29,7 +29,7 @@ mod types;
 pub fn cli_with_stdin(args: &[&str], body: &str) -> std::process::Output {
     use std::io::Write;
     use std::process::{Command, Stdio};
-    let mut child = Command::new(env!("CARGO_BIN_EXE_cmdshape"))
+    let mut child = Command::new(cmdshape_tests::binary())
         .args(args)
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())

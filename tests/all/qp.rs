@@ -60,10 +60,7 @@ fn assert_agrees_within(r: &DesignRequest, ctx: &str, gamma_tol: f64) -> DesignR
 }
 
 fn reference_gamma(method: &str, rho: f64) -> f64 {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/reference_values.json"
-    );
+    let path = format!("{}/tests/data/reference_values.json", cmdshape_tests::ROOT);
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(path).expect("reference values")).unwrap();
     v["designs_rs_L10"][method]

@@ -145,10 +145,7 @@ fn energy_never_increases_with_damping_and_friction() {
 }
 
 fn reference() -> serde_json::Value {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/reference_values.json"
-    );
+    let path = format!("{}/tests/data/reference_values.json", cmdshape_tests::ROOT);
     serde_json::from_str(&std::fs::read_to_string(path).expect("reference values")).unwrap()
 }
 

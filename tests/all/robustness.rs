@@ -276,11 +276,6 @@ fn a_cancelled_study_returns_cancelled() {
     );
 }
 
-/// The cmdshape binary built with these tests.
-fn cmdshape() -> &'static str {
-    env!("CARGO_BIN_EXE_cmdshape")
-}
-
 fn batch(input: &str) -> Vec<Value> {
     let out = crate::cli_with_stdin(&["batch"], input);
     assert!(out.status.success());
@@ -404,7 +399,8 @@ fn batch_answers_every_line_by_id_and_goes_on_past_bad_ones() {
 /// Dask installed (pinned) under the target directory, once: the directory to put on
 /// PYTHONPATH.
 fn dask_site() -> PathBuf {
-    let target = Path::new(cmdshape()).parent().unwrap().parent().unwrap();
+    let bin = cmdshape_tests::binary();
+    let target = bin.parent().unwrap().parent().unwrap();
     let site = target.join("python").join("site");
     if !site.join("distributed").is_dir() {
         let status = Command::new("python3")
@@ -440,12 +436,13 @@ fn dask_on_a_two_worker_local_cluster_equals_the_single_process_answer() {
     let path = dir.join("study.json");
     std::fs::write(&path, serde_json::to_string(&req).unwrap()).unwrap();
     let single = robustness::run(Valid::new(&req).unwrap(), &Progress::new()).unwrap();
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/robustness_dask.py");
+    let script = Path::new(cmdshape_tests::ROOT).join("scripts/robustness_dask.py");
     let out = Command::new("python3")
         .arg(&script)
         .arg("--request")
         .arg(&path)
-        .args(["--workers", "2", "--shards", "5", "--cmdshape", cmdshape()])
+        .args(["--workers", "2", "--shards", "5", "--cmdshape"])
+        .arg(cmdshape_tests::binary())
         .env("PYTHONPATH", &site)
         .current_dir(&dir)
         .output()

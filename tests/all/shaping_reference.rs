@@ -5,10 +5,7 @@ use cmdshape::shaping::{Basis, DesignRequest, Method, basis, design};
 use serde_json::Value;
 
 fn reference() -> Value {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/reference_values.json"
-    );
+    let path = format!("{}/tests/data/reference_values.json", cmdshape_tests::ROOT);
     serde_json::from_str(&std::fs::read_to_string(path).expect("reference values")).unwrap()
 }
 

@@ -8,7 +8,7 @@ use std::collections::BTreeSet;
 use std::fs;
 use std::path::{Path, PathBuf};
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+use cmdshape_tests::ROOT;
 
 /// What a reader who clones the project reads: the trees and files a citation can sit in.
 const SCANNED: [&str; 12] = [

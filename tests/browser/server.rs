@@ -36,7 +36,7 @@ impl Server {
                 url,
             };
         }
-        let mut child = Command::new(env!("CARGO_BIN_EXE_cmdshape"))
+        let mut child = Command::new(cmdshape_tests::binary())
             .args(["serve", "--addr", "127.0.0.1", "--port", "0"])
             .env("RUST_LOG", "info")
             .stdout(Stdio::piped())

@@ -7,9 +7,9 @@ use serde_json::json;
 use crate::server::common::{app, get, post};
 
 fn resonance_csv() -> String {
-    std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/klipper_synthetic/resonances_x_single_45hz.csv"
+    std::fs::read_to_string(format!(
+        "{}/tests/data/klipper_synthetic/resonances_x_single_45hz.csv",
+        cmdshape_tests::ROOT
     ))
     .unwrap()
 }

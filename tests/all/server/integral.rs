@@ -434,7 +434,7 @@ fn every_cli_request_error_names_the_field() {
     ] {
         let file = dir.join(format!("{cmd}.json"));
         std::fs::write(&file, body).unwrap();
-        let out = Command::new(env!("CARGO_BIN_EXE_cmdshape"))
+        let out = Command::new(cmdshape_tests::binary())
             .args([cmd, file.to_str().unwrap()])
             .output()
             .unwrap();

@@ -315,9 +315,9 @@ async fn every_operation_answers_as_documented() {
     hit("post", "/api/score", &r);
     // Shaper calibration on a resonance CSV (docs/calibrate.md); the custom row's null
     // frequency too.
-    let calibrate = json!({ "psd_csv": std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/klipper_synthetic/resonances_x_single_45hz.csv"
+    let calibrate = json!({ "psd_csv": std::fs::read_to_string(format!(
+        "{}/tests/data/klipper_synthetic/resonances_x_single_45hz.csv",
+        cmdshape_tests::ROOT
     ))
     .unwrap() });
     d.check("CalibrateRequest", &calibrate);

@@ -71,8 +71,7 @@ async fn static_files_are_the_ones_built_into_the_binary() {
     for path in ["js/main.js", "css/app.css", "vendor/uplot/uPlot.esm.js"] {
         let r = get(&app, &format!("/static/{path}")).await;
         assert_eq!(r.status, StatusCode::OK, "{path}");
-        let on_disk =
-            std::fs::read(format!("{}/static/{path}", env!("CARGO_MANIFEST_DIR"))).unwrap();
+        let on_disk = std::fs::read(format!("{}/static/{path}", cmdshape_tests::ROOT)).unwrap();
         assert_eq!(r.body.as_ref(), on_disk.as_slice(), "{path}");
     }
     assert!(
@@ -112,7 +111,7 @@ async fn the_docs_are_served_as_built_into_the_binary() {
             r.header(header::CONTENT_TYPE),
             Some("text/plain; charset=utf-8")
         );
-        let on_disk = std::fs::read(format!("{}/docs/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap();
+        let on_disk = std::fs::read(format!("{}/docs/{name}", cmdshape_tests::ROOT)).unwrap();
         assert_eq!(r.body.as_ref(), on_disk.as_slice(), "{name}");
     }
     // The page links the docs it is served with.
@@ -157,7 +156,7 @@ async fn the_page_preloads_every_module_it_imports() {
         .skip(1)
         .map(|s| s[..s.find('"').unwrap()].to_string())
         .collect();
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("static");
+    let root = Path::new(cmdshape_tests::ROOT).join("static");
     let mut graph = BTreeSet::new();
     let mut todo = vec!["/static/js/main.js".to_string()];
     while let Some(url) = todo.pop() {

@@ -29,7 +29,7 @@ impl Server {
 
     /// [`Server::start`] in the working directory `dir`.
     fn start_in(dir: Option<&std::path::Path>, args: &[&str], env: &[(&str, &str)]) -> Server {
-        let mut cmd = Command::new(env!("CARGO_BIN_EXE_cmdshape"));
+        let mut cmd = Command::new(cmdshape_tests::binary());
         if let Some(dir) = dir {
             cmd.current_dir(dir);
         }
@@ -276,7 +276,7 @@ async fn serve_flags_choose_the_address_and_port() {
 
 #[tokio::test]
 async fn the_python_script_of_the_docs_runs_against_a_live_server() {
-    let docs = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/api.md"))
+    let docs = std::fs::read_to_string(format!("{}/docs/api.md", cmdshape_tests::ROOT))
         .expect("docs/api.md");
     let start = docs.find("```python\n").expect("a python block") + "```python\n".len();
     let script = &docs[start..start + docs[start..].find("\n```").unwrap()];
@@ -335,7 +335,7 @@ async fn static_files_never_come_from_the_working_directory() {
         .await
         .unwrap();
     assert_eq!(status, StatusCode::OK);
-    let own = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/static/js/main.js")).unwrap();
+    let own = std::fs::read(format!("{}/static/js/main.js", cmdshape_tests::ROOT)).unwrap();
     assert_eq!(body.as_ref(), own.as_slice());
     // Issue 10, item 10, on a real socket: past the limits, the envelope, not hyper's bare
     // status.
