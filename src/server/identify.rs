@@ -3,7 +3,8 @@
 //! request on the blocking pool and downloadable as CSV.
 //!
 //! `/api/identify` takes a JSON [`IdentifyRequest`], a `text/csv` body (the record itself,
-//! its settings in the query string), or `multipart/form-data` with the CSV as the part
+//! its settings in the query string, which a JSON body may use too), or
+//! `multipart/form-data` with the CSV as the part
 //! named `file` (what a browser's file input sends), within [`IDENTIFY_BODY_LIMIT_BYTES`]:
 //! a Klipper resonance-test CSV at 3.2 kHz runs to several MiB, past the 1 MiB of the
 //! other routes.
@@ -68,8 +69,9 @@ impl From<ModalError> for AppError {
     }
 }
 
-/// The settings of a CSV upload (`text/csv` or multipart), in the query string; the names
-/// are those of [`IdentifyRequest`] with the nested sections flattened.
+/// A record's settings in the query string, for any body: the names are those of
+/// [`IdentifyRequest`] with the nested sections flattened. A `text/csv` or multipart body
+/// has no other place for them; a JSON body takes them beside its own (each in one place).
 #[derive(Debug, Clone, Default, Deserialize, utoipa::IntoParams)]
 #[serde(deny_unknown_fields)]
 #[into_params(parameter_in = Query)]
@@ -102,12 +104,7 @@ impl IdentifyQuery {
         IdentifyRequest {
             csv: Some(csv),
             time_column: self.time_column.clone(),
-            columns: self.columns.as_ref().map(|c| {
-                c.split(',')
-                    .map(|s| s.trim().to_string())
-                    .filter(|s| !s.is_empty())
-                    .collect()
-            }),
+            columns: self.columns.as_deref().map(split_columns),
             units: self.units,
             welch: WelchOptions {
                 segment: self.segment,
@@ -134,8 +131,10 @@ impl IdentifyQuery {
         }
     }
 
-    /// True when a setting other than `format` is given (only a CSV body may carry them).
-    fn has_settings(&self) -> bool {
+    /// The settings given (every one but `format`), each at its path in an
+    /// [`IdentifyRequest`]'s JSON (`segment` is `welch.segment`) and as its JSON value; a
+    /// number that is not finite has none (JSON has no NaN) and is refused on its name.
+    fn settings(&self) -> Result<Vec<(&'static str, serde_json::Value)>, AppError> {
         let IdentifyQuery {
             format: _,
             time_column,
@@ -154,22 +153,119 @@ impl IdentifyQuery {
             free_decay_start,
             free_decay_order,
         } = self;
-        time_column.is_some()
-            || columns.is_some()
-            || units.is_some()
-            || segment.is_some()
-            || overlap.is_some()
-            || window.is_some()
-            || detrend.is_some()
-            || threshold.is_some()
-            || max_modes.is_some()
-            || min_frequency_hz.is_some()
-            || max_frequency_hz.is_some()
-            || harmonic_tolerance.is_some()
-            || free_decay.is_some()
-            || free_decay_start.is_some()
-            || free_decay_order.is_some()
+        fn value<T: serde::Serialize>(v: &Option<T>) -> Option<serde_json::Value> {
+            v.as_ref()
+                .map(|v| serde_json::to_value(v).unwrap_or_default())
+        }
+        let given = [
+            ("time_column", "time_column", value(time_column)),
+            (
+                "columns",
+                "columns",
+                value(&columns.as_deref().map(split_columns)),
+            ),
+            ("units", "units", value(units)),
+            ("segment", "welch.segment", value(segment)),
+            ("overlap", "welch.overlap", value(overlap)),
+            ("window", "welch.window", value(window)),
+            ("detrend", "welch.detrend", value(detrend)),
+            ("threshold", "peaks.threshold", value(threshold)),
+            ("max_modes", "peaks.max_modes", value(max_modes)),
+            (
+                "min_frequency_hz",
+                "peaks.min_frequency_hz",
+                value(min_frequency_hz),
+            ),
+            (
+                "max_frequency_hz",
+                "peaks.max_frequency_hz",
+                value(max_frequency_hz),
+            ),
+            (
+                "harmonic_tolerance",
+                "peaks.harmonic_tolerance",
+                value(harmonic_tolerance),
+            ),
+            ("free_decay", "free_decay.mode", value(free_decay)),
+            (
+                "free_decay_start",
+                "free_decay.start",
+                value(free_decay_start),
+            ),
+            (
+                "free_decay_order",
+                "free_decay.order",
+                value(free_decay_order),
+            ),
+        ];
+        given
+            .into_iter()
+            .filter_map(|(name, path, v)| v.map(|v| (name, path, v)))
+            .map(|(name, path, v)| {
+                if v.is_null() {
+                    Err(AppError::invalid(
+                        "invalid_parameter",
+                        name,
+                        format!("{name} must be a finite number"),
+                    ))
+                } else {
+                    Ok((path, v))
+                }
+            })
+            .collect()
     }
+}
+
+/// `columns=accel_x, accel_y` as the list of names.
+fn split_columns(columns: &str) -> Vec<String> {
+    columns
+        .split(',')
+        .map(|s| s.trim().to_string())
+        .filter(|s| !s.is_empty())
+        .collect()
+}
+
+/// A JSON body with the query's `settings` added at their paths: a setting the body gives
+/// as well is refused (422 `duplicate_key` on the body's path), since which one was meant
+/// cannot be told.
+fn with_settings(
+    mut body: serde_json::Value,
+    settings: Vec<(&'static str, serde_json::Value)>,
+) -> Result<IdentifyRequest, AppError> {
+    for (path, v) in settings {
+        let mut at = &mut body;
+        let mut keys = path.split('.').peekable();
+        while let Some(key) = keys.next() {
+            let Some(object) = at.as_object_mut() else {
+                // A section that is not an object: the request's own reading refuses it.
+                break;
+            };
+            if keys.peek().is_none() {
+                if object.get(key).is_some_and(|b| !b.is_null()) {
+                    return Err(AppError::invalid(
+                        "duplicate_key",
+                        path,
+                        format!(
+                            "{path} is given twice, in the body and as `{}` in the query \
+                             string: give it once",
+                            path.rsplit('.').next().unwrap_or(path)
+                        ),
+                    ));
+                }
+                object.insert(key.to_string(), v);
+                break;
+            }
+            let section = object
+                .entry(key)
+                .or_insert_with(|| serde_json::Value::Object(Default::default()));
+            if section.is_null() {
+                *section = serde_json::Value::Object(Default::default());
+            }
+            at = section;
+        }
+    }
+    let bytes = serde_json::to_vec(&body).map_err(|e| AppError::internal(e.to_string()))?;
+    super::extract::parse_json(&bytes)
 }
 
 fn too_large() -> AppError {
@@ -212,8 +308,9 @@ fn utf8(bytes: &[u8]) -> Result<String, AppError> {
     })
 }
 
-/// Modes and damping of a measured record: JSON, text/csv (settings in the query) or
-/// multipart (part `file`), within 16 MiB.
+/// Modes and damping of a measured record: JSON, text/csv or multipart (part `file`),
+/// within 16 MiB; settings in the body (JSON) or the query string (any body, each setting
+/// in one of the two).
 #[utoipa::path(post, path = "/api/identify", tag = "identify", params(IdentifyQuery),
     request_body(description = "a JSON request, the CSV record itself, or a form whose part `file` is the CSV",
         content(
@@ -288,24 +385,25 @@ async fn identify_route(
         })?;
         query.request(csv)
     } else {
-        if query.has_settings() {
-            return Err(AppError::invalid(
-                "unknown_parameter",
-                "query",
-                "settings in the query string go with a text/csv or multipart body; a JSON \
-                 body carries them itself",
-            ));
+        let too_large = |e: AppError| {
+            if e.status == StatusCode::PAYLOAD_TOO_LARGE {
+                too_large()
+            } else {
+                e
+            }
+        };
+        let settings = query.settings()?;
+        if settings.is_empty() {
+            ApiJson::<IdentifyRequest>::from_request(req, &state)
+                .await
+                .map_err(too_large)?
+                .0
+        } else {
+            let ApiJson(body) = ApiJson::<serde_json::Value>::from_request(req, &state)
+                .await
+                .map_err(too_large)?;
+            with_settings(body, settings)?
         }
-        let ApiJson(r) = ApiJson::<IdentifyRequest>::from_request(req, &state)
-            .await
-            .map_err(|e| {
-                if e.status == StatusCode::PAYLOAD_TOO_LARGE {
-                    too_large()
-                } else {
-                    e
-                }
-            })?;
-        r
     };
     state
         .compute(Lane::Heavy, move |_| {

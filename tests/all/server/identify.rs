@@ -93,6 +93,82 @@ async fn identify_takes_json_csv_and_multipart_alike() {
     assert_eq!(from_json.status, StatusCode::OK);
     assert_eq!(from_json.json()["modes"], v["modes"]);
 
+    // The query's settings with a JSON body: added to the body's, each at its place.
+    let settings_in_query = post(&app, q, &json!({ "csv": csv })).await;
+    assert_eq!(
+        settings_in_query.status,
+        StatusCode::OK,
+        "{}",
+        settings_in_query.text()
+    );
+    assert_eq!(settings_in_query.json(), from_json.json());
+    let split = post(
+        &app,
+        "/api/identify?free_decay_start=0&segment=1024",
+        &json!({ "csv": csv, "columns": ["accel_x"], "welch": { "window": "hann" } }),
+    )
+    .await;
+    let whole = post(
+        &app,
+        "/api/identify",
+        &json!({
+            "csv": csv,
+            "columns": ["accel_x"],
+            "welch": { "window": "hann", "segment": 1024 },
+            "free_decay": { "start": 0 },
+        }),
+    )
+    .await;
+    assert_eq!(split.status, StatusCode::OK, "{}", split.text());
+    assert_eq!(split.json(), whole.json());
+    // Given in both places, or not finite: refused on the setting.
+    for (uri, body, code, field) in [
+        (
+            "/api/identify?columns=accel_y",
+            json!({ "csv": csv, "columns": ["accel_x"] }),
+            "duplicate_key",
+            "columns",
+        ),
+        (
+            "/api/identify?segment=512",
+            json!({ "csv": csv, "welch": { "segment": 1024 } }),
+            "duplicate_key",
+            "welch.segment",
+        ),
+        (
+            "/api/identify?overlap=NaN",
+            json!({ "csv": csv }),
+            "invalid_parameter",
+            "overlap",
+        ),
+        (
+            "/api/identify?segment=0",
+            json!({ "csv": csv }),
+            "invalid_parameter",
+            "welch.segment",
+        ),
+        (
+            "/api/identify?segment=512",
+            json!({ "csv": csv, "welch": 3 }),
+            "invalid_type",
+            "welch",
+        ),
+    ] {
+        let r = post(&app, uri, &body).await;
+        assert_eq!(
+            r.status,
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "{uri}: {}",
+            r.text()
+        );
+        assert_eq!(
+            r.error(),
+            (code.into(), Some(field.into())),
+            "{uri}: {}",
+            r.text()
+        );
+    }
+
     let boundary = "cmdshapeboundary";
     let body = format!(
         "--{boundary}\r\nContent-Disposition: form-data; name=\"file\"; filename=\"x.csv\"\r\n\
