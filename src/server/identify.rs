@@ -132,8 +132,8 @@ impl IdentifyQuery {
     }
 
     /// The settings given (every one but `format`), each at its path in an
-    /// [`IdentifyRequest`]'s JSON (`segment` is `welch.segment`) and as its JSON value; a
-    /// number that is not finite has none (JSON has no NaN) and is refused on its name.
+    /// [`IdentifyRequest`]'s JSON ([`SETTING_PATHS`]) and as its JSON value; a number that
+    /// is not finite has none (JSON has no NaN) and is refused on its name.
     fn settings(&self) -> Result<Vec<(&'static str, serde_json::Value)>, AppError> {
         let IdentifyQuery {
             format: _,
@@ -157,50 +157,27 @@ impl IdentifyQuery {
             v.as_ref()
                 .map(|v| serde_json::to_value(v).unwrap_or_default())
         }
-        let given = [
-            ("time_column", "time_column", value(time_column)),
-            (
-                "columns",
-                "columns",
-                value(&columns.as_deref().map(split_columns)),
-            ),
-            ("units", "units", value(units)),
-            ("segment", "welch.segment", value(segment)),
-            ("overlap", "welch.overlap", value(overlap)),
-            ("window", "welch.window", value(window)),
-            ("detrend", "welch.detrend", value(detrend)),
-            ("threshold", "peaks.threshold", value(threshold)),
-            ("max_modes", "peaks.max_modes", value(max_modes)),
-            (
-                "min_frequency_hz",
-                "peaks.min_frequency_hz",
-                value(min_frequency_hz),
-            ),
-            (
-                "max_frequency_hz",
-                "peaks.max_frequency_hz",
-                value(max_frequency_hz),
-            ),
-            (
-                "harmonic_tolerance",
-                "peaks.harmonic_tolerance",
-                value(harmonic_tolerance),
-            ),
-            ("free_decay", "free_decay.mode", value(free_decay)),
-            (
-                "free_decay_start",
-                "free_decay.start",
-                value(free_decay_start),
-            ),
-            (
-                "free_decay_order",
-                "free_decay.order",
-                value(free_decay_order),
-            ),
+        let values = [
+            value(time_column),
+            value(&columns.as_deref().map(split_columns)),
+            value(units),
+            value(segment),
+            value(overlap),
+            value(window),
+            value(detrend),
+            value(threshold),
+            value(max_modes),
+            value(min_frequency_hz),
+            value(max_frequency_hz),
+            value(harmonic_tolerance),
+            value(free_decay),
+            value(free_decay_start),
+            value(free_decay_order),
         ];
-        given
+        SETTING_PATHS
             .into_iter()
-            .filter_map(|(name, path, v)| v.map(|v| (name, path, v)))
+            .zip(values)
+            .filter_map(|((name, path), v)| v.map(|v| (name, path, v)))
             .map(|(name, path, v)| {
                 if v.is_null() {
                     Err(AppError::invalid(
@@ -216,6 +193,27 @@ impl IdentifyQuery {
     }
 }
 
+/// Each setting of [`IdentifyQuery`], in its order, with its path in an
+/// [`IdentifyRequest`]: where a JSON body takes it, and whose limit the query parameter has
+/// in the OpenAPI document.
+pub const SETTING_PATHS: [(&str, &str); 15] = [
+    ("time_column", "time_column"),
+    ("columns", "columns"),
+    ("units", "units"),
+    ("segment", "welch.segment"),
+    ("overlap", "welch.overlap"),
+    ("window", "welch.window"),
+    ("detrend", "welch.detrend"),
+    ("threshold", "peaks.threshold"),
+    ("max_modes", "peaks.max_modes"),
+    ("min_frequency_hz", "peaks.min_frequency_hz"),
+    ("max_frequency_hz", "peaks.max_frequency_hz"),
+    ("harmonic_tolerance", "peaks.harmonic_tolerance"),
+    ("free_decay", "free_decay.mode"),
+    ("free_decay_start", "free_decay.start"),
+    ("free_decay_order", "free_decay.order"),
+];
+
 /// `columns=accel_x, accel_y` as the list of names.
 fn split_columns(columns: &str) -> Vec<String> {
     columns
@@ -226,8 +224,8 @@ fn split_columns(columns: &str) -> Vec<String> {
 }
 
 /// A JSON body with the query's `settings` added at their paths: a setting the body gives
-/// as well is refused (422 `duplicate_key` on the body's path), since which one was meant
-/// cannot be told.
+/// as well with another value is refused (422 `duplicate_key` on the body's path), since
+/// which one was meant cannot be told.
 fn with_settings(
     mut body: serde_json::Value,
     settings: Vec<(&'static str, serde_json::Value)>,
@@ -241,13 +239,13 @@ fn with_settings(
                 break;
             };
             if keys.peek().is_none() {
-                if object.get(key).is_some_and(|b| !b.is_null()) {
+                if object.get(key).is_some_and(|b| !b.is_null() && *b != v) {
                     return Err(AppError::invalid(
                         "duplicate_key",
                         path,
                         format!(
-                            "{path} is given twice, in the body and as `{}` in the query \
-                             string: give it once",
+                            "{path} is given twice, with two values, in the body and as \
+                             `{}` in the query string: give it once",
                             path.rsplit('.').next().unwrap_or(path)
                         ),
                     ));

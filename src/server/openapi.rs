@@ -68,6 +68,11 @@ pub fn finish(doc: &mut Value) -> Vec<String> {
             .and_then(modes_query_limits)
             .err(),
     );
+    misses.extend(
+        place(doc, &["paths", "/api/identify", "post", "parameters"])
+            .and_then(identify_query_limits)
+            .err(),
+    );
 
     let schemas = match place(doc, &["components", "schemas"]) {
         Ok(schemas) => schemas,
@@ -383,6 +388,35 @@ fn modes_query_limits(parameters: &mut Value) -> Result<(), String> {
             "{found} of the 5 bounded /api/modes parameters (from, to, points, kp, kv) found"
         ))
     }
+}
+
+/// `POST /api/identify`'s query settings take the limits of the request fields they stand
+/// for (`segment` is `welch.segment`).
+fn identify_query_limits(parameters: &mut Value) -> Result<(), String> {
+    let parameters = parameters
+        .as_array_mut()
+        .ok_or("the /api/identify parameters are not a list")?;
+    let bounded = super::identify::SETTING_PATHS
+        .iter()
+        .filter_map(|(name, path)| {
+            let limit = crate::identify::limits::IDENTIFY
+                .iter()
+                .find(|l| l.field == *path)?;
+            Some((*name, limit))
+        });
+    for (name, limit) in bounded {
+        let p = parameters
+            .iter_mut()
+            .find(|p| p["name"] == name)
+            .ok_or_else(|| format!("no /api/identify parameter {name}"))?;
+        let what = p["description"].as_str().unwrap_or_default().to_string();
+        apply_limit(&mut p["schema"], limit);
+        if let Some(s) = p["schema"].as_object_mut() {
+            s.remove("description");
+        }
+        p["description"] = json!(format!("{what} {}", describe(limit)).trim().to_string());
+    }
+    Ok(())
 }
 
 /// The component a field's schema refers to: `$ref`, or the `$ref` of a nullable `oneOf`.

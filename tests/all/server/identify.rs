@@ -121,7 +121,15 @@ async fn identify_takes_json_csv_and_multipart_alike() {
     .await;
     assert_eq!(split.status, StatusCode::OK, "{}", split.text());
     assert_eq!(split.json(), whole.json());
-    // Given in both places, or not finite: refused on the setting.
+    // Given in both places with one value: taken.
+    let twice = post(
+        &app,
+        "/api/identify?columns=accel_x&free_decay_start=0",
+        &json!({ "csv": csv, "columns": ["accel_x"] }),
+    )
+    .await;
+    assert_eq!(twice.json(), from_json.json());
+    // Given in both places with two values, or not finite: refused on the setting.
     for (uri, body, code, field) in [
         (
             "/api/identify?columns=accel_y",

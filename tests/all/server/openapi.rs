@@ -612,6 +612,30 @@ async fn the_document_states_the_limits_of_spectrum_sweep_and_modes() {
         .unwrap();
     let points = params.iter().find(|p| p["name"] == "points").unwrap();
     assert_eq!(points["schema"]["maximum"], 1000);
+    // identify's query settings have the bounds of the request fields they stand for.
+    let params = d.doc["paths"]["/api/identify"]["post"]["parameters"]
+        .as_array()
+        .unwrap();
+    for (name, path) in [
+        ("segment", "welch.segment"),
+        ("overlap", "welch.overlap"),
+        ("threshold", "peaks.threshold"),
+        ("max_modes", "peaks.max_modes"),
+        ("min_frequency_hz", "peaks.min_frequency_hz"),
+        ("free_decay_start", "free_decay.start"),
+        ("free_decay_order", "free_decay.order"),
+    ] {
+        let query = &params.iter().find(|p| p["name"] == name).unwrap()["schema"];
+        let body = field_schema(&d.doc["components"]["schemas"], "IdentifyRequest", path).unwrap();
+        let bounds = ["minimum", "exclusiveMinimum", "maximum", "exclusiveMaximum"];
+        assert!(
+            bounds.iter().any(|b| !body[*b].is_null()),
+            "{path} has no bound: {body}"
+        );
+        for bound in bounds {
+            assert_eq!(query[bound], body[bound], "{name} against {path}: {bound}");
+        }
+    }
     // The SSE data is a Job.
     let events = &d.doc["paths"]["/api/jobs/{id}/events"]["get"]["responses"]["200"]["content"]["text/event-stream"];
     assert_eq!(events["x-event-data"]["$ref"], "#/components/schemas/Job");
