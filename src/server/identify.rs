@@ -4,10 +4,9 @@
 //!
 //! `/api/identify` takes a JSON [`IdentifyRequest`], a `text/csv` body (the record itself,
 //! its settings in the query string, which a JSON body may use too), or
-//! `multipart/form-data` with the CSV as the part
-//! named `file` (what a browser's file input sends), within [`IDENTIFY_BODY_LIMIT_BYTES`]:
-//! a Klipper resonance-test CSV at 3.2 kHz runs to several MiB, past the 1 MiB of the
-//! other routes.
+//! `multipart/form-data` with the CSV as the part named `file` (what a browser's file input
+//! sends), within [`IDENTIFY_BODY_LIMIT_BYTES`]: a Klipper resonance-test CSV at 3.2 kHz
+//! runs to several MiB, past the 1 MiB of the other routes.
 
 use axum::body::Bytes;
 use axum::extract::{DefaultBodyLimit, FromRequest, Multipart, Request, State};

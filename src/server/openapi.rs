@@ -373,12 +373,7 @@ fn modes_query_limits(parameters: &mut Value) -> Result<(), String> {
             Some("kv") => robot_limits::KV,
             _ => continue,
         };
-        let what = p["description"].as_str().unwrap_or_default().to_string();
-        apply_limit(&mut p["schema"], &limit);
-        if let Some(s) = p["schema"].as_object_mut() {
-            s.remove("description");
-        }
-        p["description"] = json!(format!("{what} {}", describe(&limit)).trim().to_string());
+        bound_parameter(p, &limit);
         found += 1;
     }
     if found == 5 {
@@ -409,14 +404,19 @@ fn identify_query_limits(parameters: &mut Value) -> Result<(), String> {
             .iter_mut()
             .find(|p| p["name"] == name)
             .ok_or_else(|| format!("no /api/identify parameter {name}"))?;
-        let what = p["description"].as_str().unwrap_or_default().to_string();
-        apply_limit(&mut p["schema"], limit);
-        if let Some(s) = p["schema"].as_object_mut() {
-            s.remove("description");
-        }
-        p["description"] = json!(format!("{what} {}", describe(limit)).trim().to_string());
+        bound_parameter(p, limit);
     }
     Ok(())
+}
+
+/// A query parameter's schema bounded by `limit`, and its description saying so.
+fn bound_parameter(p: &mut Value, limit: &FieldLimit) {
+    let what = p["description"].as_str().unwrap_or_default().to_string();
+    apply_limit(&mut p["schema"], limit);
+    if let Some(s) = p["schema"].as_object_mut() {
+        s.remove("description");
+    }
+    p["description"] = json!(format!("{what} {}", describe(limit)).trim().to_string());
 }
 
 /// The component a field's schema refers to: `$ref`, or the `$ref` of a nullable `oneOf`.
