@@ -370,6 +370,8 @@ pub async fn serve(addr: SocketAddr, state: AppState) -> std::io::Result<Shutdow
 
     let listener = tokio::net::TcpListener::bind(addr).await?;
     let local = listener.local_addr()?;
+    // Listened for before the address is printed: whoever reads it may signal at once.
+    let stop = shutdown_signal();
     let _ = state.bound.set(local);
     {
         use std::io::Write;
@@ -391,7 +393,7 @@ pub async fn serve(addr: SocketAddr, state: AppState) -> std::io::Result<Shutdow
         .max_headers(limits.max_headers * 2);
     let signal_state = state.clone();
     let signal = tokio::spawn(async move {
-        shutdown_signal().await;
+        stop.await;
         tracing::info!("shutdown signal: finishing requests in flight, cancelling jobs");
         signal_state.begin_shutdown();
     });
@@ -485,26 +487,34 @@ pub enum Shutdown {
 /// default ([`HttpLimits::shutdown_grace`]).
 pub const SHUTDOWN_GRACE: Duration = Duration::from_secs(10);
 
-/// Ctrl-C or (on Unix) SIGTERM.
-async fn shutdown_signal() {
-    let ctrl_c = async {
+/// Ctrl-C or (on Unix) SIGTERM, listened for from this call on: a signal that arrives
+/// before the returned future is first polled is kept, not fatal (its default action would
+/// end the process without the graceful shutdown).
+fn shutdown_signal() -> impl Future<Output = ()> {
+    #[cfg(unix)]
+    {
+        use tokio::signal::unix::{Signal, SignalKind, signal};
+        let term = signal(SignalKind::terminate()).ok();
+        let interrupt = signal(SignalKind::interrupt()).ok();
+        let recv = |s: Option<Signal>| async move {
+            match s {
+                Some(mut s) => {
+                    s.recv().await;
+                }
+                None => std::future::pending::<()>().await,
+            }
+        };
+        async move {
+            tokio::select! {
+                () = recv(term) => {},
+                () = recv(interrupt) => {},
+            }
+        }
+    }
+    #[cfg(not(unix))]
+    async {
         if tokio::signal::ctrl_c().await.is_err() {
             std::future::pending::<()>().await;
         }
-    };
-    #[cfg(unix)]
-    let term = async {
-        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-            Ok(mut s) => {
-                s.recv().await;
-            }
-            Err(_) => std::future::pending::<()>().await,
-        }
-    };
-    #[cfg(not(unix))]
-    let term = std::future::pending::<()>();
-    tokio::select! {
-        _ = ctrl_c => {},
-        _ = term => {},
     }
 }

@@ -265,13 +265,26 @@ async fn the_exit_status_is_3_when_the_grace_period_ran_out_with_a_request_in_fl
     drop(held);
 }
 
+/// A SIGTERM at once after the address line is a graceful shutdown (exit 0): the handlers
+/// are in place before the line is printed (they were installed after it, and such a
+/// signal killed the server by its default action, 40 times in 40).
+#[test]
+fn a_sigterm_right_after_the_address_line_stops_the_server_gracefully() {
+    for _ in 0..5 {
+        let server = Server::start(&["serve", "--port", "0"], &[]);
+        let status = server.terminate(Duration::from_secs(10));
+        assert!(status.success(), "exit status {status}");
+    }
+}
+
 #[tokio::test]
 async fn serve_flags_choose_the_address_and_port() {
     let server = Server::start(&["serve", "--addr", "127.0.0.1", "--port", "0"], &[]);
     let (status, _, body) = http(server.addr, "GET", "/", vec![]).await.unwrap();
     assert_eq!(status, StatusCode::OK);
     assert!(String::from_utf8_lossy(&body).contains("cmdshape"));
-    assert!(server.terminate(Duration::from_secs(10)).success());
+    let status = server.terminate(Duration::from_secs(10));
+    assert!(status.success(), "exit status {status}");
 }
 
 #[tokio::test]
