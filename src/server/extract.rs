@@ -204,6 +204,15 @@ pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, AppError> {
     })
 }
 
+/// [`parse_json`] for a body already read as a JSON value (its keys already checked), e.g.
+/// one a route has added to: the same codes and field paths.
+pub fn parse_value<T: DeserializeOwned>(value: serde_json::Value) -> Result<T, AppError> {
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let path = e.path().to_string();
+        json_error(&path, e.into_inner())
+    })
+}
+
 /// A request read from a body by [`parse_json`] (or [`parse_machine`], for requests whose
 /// design(s) and robot share one belt ratio), for the types `cmdshape batch` reads: each
 /// implemented here, so its serde code is compiled once, in the library (a call of the

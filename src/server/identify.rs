@@ -261,8 +261,7 @@ fn with_settings(
             at = section;
         }
     }
-    let bytes = serde_json::to_vec(&body).map_err(|e| AppError::internal(e.to_string()))?;
-    super::extract::parse_json(&bytes)
+    super::extract::parse_value(body)
 }
 
 fn too_large() -> AppError {
