@@ -60,6 +60,10 @@ pub struct Budget {
     /// this runs in the cheap lane (never behind expensive work); past it, the expensive
     /// lane.
     pub light_work: f64,
+    /// A job whose RK4 steps are at most this, and whose fit work is at most
+    /// [`Budget::light_work`], runs in the jobs' cheap lane (its own queue and run slots,
+    /// never behind long sweeps and studies); past either, the jobs' expensive lane.
+    pub light_job_steps: f64,
 }
 
 impl Default for Budget {
@@ -84,6 +88,8 @@ impl Default for Budget {
             // Tens of milliseconds: the benchmark's l1 design (fit 4e4, sampling 8e4) and
             // its sensitivity (2.4e4) are light, clarabel fits and long spectra are not.
             light_work: 1.0e6,
+            // 10 benchmark simulations, as a design's own: a few tenths of a second.
+            light_job_steps: 2.4e5,
         }
     }
 }
@@ -372,6 +378,16 @@ impl Budget {
         )
     }
 
+    /// An optimisation's fit work (its start design) and RK4 steps.
+    pub fn optimize_works(r: &OptimizeRequest) -> [f64; 2] {
+        [fit_work(&r.design), r.simulation_steps()]
+    }
+
+    /// A robot simulation job's work: its RK4 steps (its move is designed before the job).
+    pub fn simulation_works(r: &crate::robot::SimulationRequest) -> [f64; 2] {
+        [0.0, simulation_steps(&r.controller, &r.simulation)]
+    }
+
     /// A design's own simulation (`output.simulation` of `POST /api/design`): its RK4 steps;
     /// a longer one is a `POST /api/simulate` job.
     pub fn check_design_simulation(
@@ -392,6 +408,29 @@ impl Budget {
 
     /// A sweep: every fit and every simulation of it together.
     pub fn check_sweep(&self, r: &SweepRequest) -> Result<(), OverBudget> {
+        let [fit, steps] = Budget::sweep_works(r);
+        check(
+            fit,
+            self.fit_work,
+            "points",
+            format!(
+                "points × fitted methods × design.grid_points × design.harmonics × segments × the solver's factor ({})",
+                solver_factor(&r.design)
+            ),
+            "fit work (grid × harmonics)",
+        )?;
+        check(
+            steps,
+            self.simulation_steps,
+            "points",
+            "points × methods × simulation steps (simulation.duration × controller.sample_rate × substeps)".into(),
+            "RK4 steps",
+        )
+    }
+
+    /// A sweep's fit work (points × fitted methods × one fit) and RK4 steps (points ×
+    /// methods × one simulation's, when it simulates).
+    pub fn sweep_works(r: &SweepRequest) -> [f64; 2] {
         let methods: Vec<Method> = r.methods.clone().unwrap_or_else(|| vec![r.design.method]);
         let points = r.points as f64;
         let fits = methods
@@ -402,27 +441,18 @@ impl Budget {
             method: Method::L1,
             ..r.design.clone()
         });
-        check(
-            points * fits * one_fit,
-            self.fit_work,
-            "points",
-            format!(
-                "points × fitted methods × design.grid_points × design.harmonics × segments × the solver's factor ({})",
-                solver_factor(&r.design)
-            ),
-            "fit work (grid × harmonics)",
-        )?;
-        if r.simulate {
-            let steps = simulation_steps(&r.controller, &r.simulation);
-            check(
-                points * methods.len() as f64 * steps,
-                self.simulation_steps,
-                "points",
-                "points × methods × simulation steps (simulation.duration × controller.sample_rate × substeps)".into(),
-                "RK4 steps",
-            )?;
-        }
-        Ok(())
+        let steps = if r.simulate {
+            points * methods.len() as f64 * simulation_steps(&r.controller, &r.simulation)
+        } else {
+            0.0
+        };
+        [points * fits * one_fit, steps]
+    }
+
+    /// True when a job of this fit work and these RK4 steps is cheap enough for the jobs'
+    /// cheap lane: at most [`Budget::light_work`] and [`Budget::light_job_steps`].
+    pub fn is_light_job(&self, [fit, steps]: [f64; 2]) -> bool {
+        fit <= self.light_work && steps <= self.light_job_steps
     }
 }
 
@@ -433,13 +463,26 @@ impl Budget {
         for (i, d) in r.designs.iter().enumerate() {
             self.check_design(d, &format!("designs[{i}]"))?;
         }
-        let steps = simulation_steps(&r.controller, &r.simulation);
         check(
-            (samples as f64 + 1.0) * r.designs.len() as f64 * steps,
+            Budget::robustness_steps(r, samples),
             self.simulation_steps,
             "samples",
             "(samples + 1) × designs × simulation steps (simulation.duration × controller.sample_rate × substeps)".into(),
             "RK4 steps",
         )
+    }
+
+    /// A robustness study's RK4 steps over `samples`: (samples + 1 nominal) × designs ×
+    /// steps of one simulation.
+    fn robustness_steps(r: &RobustnessRequest, samples: u64) -> f64 {
+        (samples as f64 + 1.0)
+            * r.designs.len() as f64
+            * simulation_steps(&r.controller, &r.simulation)
+    }
+
+    /// A robustness study's fit work (each design fitted once) and RK4 steps.
+    pub fn robustness_works(r: &RobustnessRequest) -> [f64; 2] {
+        let fit = r.designs.iter().map(fit_work).sum();
+        [fit, Budget::robustness_steps(r, r.samples as u64)]
     }
 }

@@ -29,6 +29,7 @@ use axum::Router;
 use axum::extract::DefaultBodyLimit;
 use axum::http::StatusCode;
 use axum::middleware;
+use serde::Serialize;
 use tokio::sync::Semaphore;
 use tower_http::catch_panic::CatchPanicLayer;
 use tower_http::trace::{DefaultMakeSpan, DefaultOnFailure, DefaultOnResponse, TraceLayer};
@@ -97,15 +98,37 @@ impl Default for Config {
     }
 }
 
-/// Which slots a synchronous computation takes: cheap work never queues behind
+/// Which slots a synchronous computation or a job takes: cheap work never queues behind
 /// expensive work.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
 pub enum Lane {
-    /// Work within [`Budget::light_work`]: closed forms, comparators, link modes, small
-    /// fits; milliseconds.
+    /// Work within [`Budget::light_work`] (and a job's RK4 steps within
+    /// [`Budget::light_job_steps`]): closed forms, comparators, link modes, small fits, short
+    /// simulations; milliseconds to tenths of a second.
     Light,
-    /// Work past it (clarabel fits, large grids, long spectra): up to the request timeout.
+    /// Work past it (clarabel fits, large grids, long spectra, sweeps, studies): up to the
+    /// request timeout, or a job's minutes.
     Heavy,
+}
+
+impl Lane {
+    /// The lane of a job of this fit work and these RK4 steps: [`Budget::is_light_job`].
+    pub fn of_job(budget: &Budget, works: [f64; 2]) -> Lane {
+        if budget.is_light_job(works) {
+            Lane::Light
+        } else {
+            Lane::Heavy
+        }
+    }
+
+    /// Its serde name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Lane::Light => "light",
+            Lane::Heavy => "heavy",
+        }
+    }
 }
 
 /// Designs the server's cache holds.

@@ -6,11 +6,12 @@ use axum::response::Response;
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
-use super::AppState;
 use super::error::AppError;
 use super::error::SubmitErrors;
 use super::extract::MachineJson;
 use super::jobs::{JobKind, JobView, start};
+use super::{AppState, Lane};
+use crate::budget::Budget;
 use crate::limits::Valid;
 use crate::optimize::{self, OptimizeRequest};
 
@@ -31,7 +32,8 @@ async fn start_optimize(
     let req = Valid::owned(req)?;
     state.config.budget.check_design(&req.design, "design")?;
     state.config.budget.check_optimize(&req)?;
-    start(&state.jobs, JobKind::Optimize, move |progress| {
+    let lane = Lane::of_job(&state.config.budget, Budget::optimize_works(&req));
+    start(&state.jobs, JobKind::Optimize, lane, move |progress| {
         Ok(optimize::optimize(req.as_ref(), progress)?)
     })
 }

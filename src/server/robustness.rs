@@ -9,11 +9,12 @@ use axum::response::Response;
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
-use super::AppState;
 use super::error::AppError;
 use super::error::SubmitErrors;
 use super::extract::MachineJson;
 use super::jobs::{JobKind, JobView, start};
+use super::{AppState, Lane};
+use crate::budget::Budget;
 use crate::limits::Valid;
 use crate::robustness::{self, RobustnessError, RobustnessRequest};
 
@@ -51,7 +52,8 @@ async fn start_robustness(
         .config
         .budget
         .check_robustness(&req, req.samples as u64)?;
-    start(&state.jobs, JobKind::Robustness, move |progress| {
+    let lane = Lane::of_job(&state.config.budget, Budget::robustness_works(&req));
+    start(&state.jobs, JobKind::Robustness, lane, move |progress| {
         Ok(robustness::run(req.as_ref(), progress)?)
     })
 }

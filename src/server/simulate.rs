@@ -17,6 +17,7 @@ use super::error::SubmitErrors;
 use super::extract::{ApiJson, path_error};
 use super::jobs::{JobKind, JobView, Shaped, start};
 use super::{AppState, Lane};
+use crate::budget::Budget;
 use crate::limits::Valid;
 use crate::modal;
 use crate::plant::Simulation;
@@ -90,7 +91,10 @@ async fn start_simulation(
                     Ok(Shaped { whole, view })
                 })
                 .await?;
-            return start(&state.jobs, JobKind::Simulate, move |_| Ok(result));
+            // Its job only hands the result over: the cheap lane.
+            return start(&state.jobs, JobKind::Simulate, Lane::Light, move |_| {
+                Ok(result)
+            });
         }
         Simulation::Robot(req) => *req,
     };
@@ -117,7 +121,8 @@ async fn start_simulation(
             })
             .await?;
     }
-    start(&state.jobs, JobKind::Simulate, move |progress| {
+    let lane = Lane::of_job(&state.config.budget, Budget::simulation_works(&req));
+    start(&state.jobs, JobKind::Simulate, lane, move |progress| {
         let whole = robot::simulate_with(&req, progress)?;
         let view = (!req.output.is_whole()).then(|| whole.shaped(&req.output));
         Ok(Shaped { whole, view })

@@ -6,11 +6,12 @@ use axum::response::Response;
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
-use super::AppState;
 use super::error::AppError;
 use super::error::SubmitErrors;
 use super::extract::MachineJson;
 use super::jobs::{JobKind, JobView, start};
+use super::{AppState, Lane};
+use crate::budget::Budget;
 use crate::limits::Valid;
 use crate::study::{self, StudyError, SweepRequest};
 
@@ -45,7 +46,8 @@ async fn start_sweep(
     let req = Valid::owned(req)?;
     state.config.budget.check_sweep(&req)?;
     // The study reports into the job's progress and stops on its cancel.
-    start(&state.jobs, JobKind::Sweep, move |progress| {
+    let lane = Lane::of_job(&state.config.budget, Budget::sweep_works(&req));
+    start(&state.jobs, JobKind::Sweep, lane, move |progress| {
         Ok(study::run(req.as_ref(), progress)?)
     })
 }

@@ -22,10 +22,10 @@ use tokio::sync::watch;
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
-use super::AppState;
 use super::download::{FormatQuery, json_bytes, negotiate, raw_response};
 use super::error::{AppError, ErrorBody, JobErrors, ResultErrors};
 use super::extract::{ApiPath, ApiQuery};
+use super::{AppState, Lane};
 use crate::modal::ModalSimulationResult;
 use crate::progress::Progress;
 use crate::robot::SimulationResult;
@@ -95,6 +95,8 @@ pub enum JobResult {
 pub struct JobView<'a> {
     pub id: String,
     pub kind: JobKind,
+    /// Its queue and run slots, by its cost (`budget.light_job_steps`).
+    pub lane: Lane,
     pub status: JobStatus,
     /// Fraction done, [0, 1].
     #[schema(minimum = 0, maximum = 1)]
@@ -123,6 +125,7 @@ impl<'a> JobView<'a> {
             result_url: format!("/api/jobs/{id}/result"),
             id: id.clone(),
             kind: info.kind,
+            lane: info.lane,
             status: info.status,
             progress: info.progress,
             age_s: info.age.as_secs_f64(),
@@ -147,13 +150,14 @@ impl AsRef<[u8]> for StoredJson {
     }
 }
 
-/// Queue `work` as a job of `kind` and answer 202 with the job's view and `Location`.
-pub fn start<T, F>(jobs: &Jobs, kind: JobKind, work: F) -> Result<Response, AppError>
+/// Queue `work` as a job of `kind` in `lane` and answer 202 with the job's view and
+/// `Location`.
+pub fn start<T, F>(jobs: &Jobs, kind: JobKind, lane: Lane, work: F) -> Result<Response, AppError>
 where
     T: Tabular + Serialize + Send + Sync + 'static,
     F: FnOnce(&Progress) -> Result<T, AppError> + Send + 'static,
 {
-    let id = jobs.submit(kind, work)?;
+    let id = jobs.submit(kind, lane, work)?;
     let body = view_json(&jobs.info(&id, false)?)?;
     let mut res = raw_response(StatusCode::ACCEPTED, "application/json", body, None);
     if let Ok(v) = HeaderValue::from_str(&format!("/api/jobs/{id}")) {

@@ -1,9 +1,12 @@
 //! The job registry: the bounded queue, each job's state, and the store of finished results,
 //! apart from HTTP (the routes over it are in the parent module).
 //!
-//! [`Jobs`] holds at most [`JobLimits::max_pending`] jobs queued or running (one more is
-//! [`JobError::QueueFull`]), runs at most [`JobLimits::max_running`] at once, each on tokio's
-//! blocking pool (the work may use rayon inside), and gives each job's work its [`Progress`]:
+//! [`Jobs`] has two lanes ([`Lane`], chosen by the job's cost where it is submitted), each
+//! its own queue and run slots, so a short simulation never waits behind sweeps and studies.
+//! The expensive lane holds at most [`JobLimits::max_pending`] jobs queued or running (one
+//! more is [`JobError::QueueFull`]) and runs at most [`JobLimits::max_running`] at once; the
+//! cheap lane [`JobLimits::max_pending_light`] and [`JobLimits::max_running_light`]. Each job
+//! runs on tokio's blocking pool (the work may use rayon inside), and gets its [`Progress`]:
 //! the work reports there and checks the cancel flag between steps, so a cancel (or the
 //! server's shutdown) stops it promptly. A panic in the work ends the job as `failed`, never
 //! the server. Finished jobs (done, failed, cancelled) are kept for
@@ -31,6 +34,7 @@ use tokio::sync::{OwnedSemaphorePermit, Semaphore, watch};
 use tokio::time::Instant;
 
 use crate::progress::Progress;
+use crate::server::Lane;
 use crate::server::error::ErrorBody;
 use crate::table::{Table, TableError, Tabular, check_json};
 
@@ -38,10 +42,15 @@ use crate::table::{Table, TableError, Tabular, check_json};
 /// `GET /api/defaults`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct JobLimits {
-    /// Jobs queued or running at once; one more is refused with 429.
+    /// Jobs of the expensive lane queued or running at once; one more is refused with 429.
     pub max_pending: usize,
-    /// Jobs running at once (the rest wait in the queue).
+    /// Jobs of the expensive lane running at once (the rest wait in its queue).
     pub max_running: usize,
+    /// Jobs of the cheap lane (`budget.light_job_steps`) queued or running at once; one more
+    /// is refused with 429.
+    pub max_pending_light: usize,
+    /// Jobs of the cheap lane running at once.
+    pub max_running_light: usize,
     /// Finished jobs kept; past this the oldest is evicted.
     pub max_finished: usize,
     /// Bytes finished results hold (each its JSON text and the typed value its CSV is made
@@ -75,6 +84,8 @@ impl Default for JobLimits {
         JobLimits {
             max_pending: 16,
             max_running: 2,
+            max_pending_light: 16,
+            max_running_light: 2,
             max_finished: 64,
             max_finished_bytes: 256 << 20,
             finished_ttl: Duration::from_secs(15 * 60),
@@ -152,10 +163,14 @@ pub enum JobError {
     /// The registry was closed by [`Jobs::cancel_all`] (503 `shutting_down`).
     #[error("the server is shutting down and takes no new job")]
     ShuttingDown,
-    /// [`JobLimits::max_pending`] jobs are queued or running (429 `queue_full`, with
-    /// `Retry-After: retry_after_s`).
-    #[error("the job queue is full ({max_pending} jobs queued or running); retry later")]
+    /// The lane's [`JobLimits::max_pending`] (or [`JobLimits::max_pending_light`]) jobs are
+    /// queued or running (429 `queue_full`, with `Retry-After: retry_after_s`).
+    #[error(
+        "the job queue is full ({max_pending} {} jobs queued or running); retry later",
+        lane.name()
+    )]
     QueueFull {
+        lane: Lane,
         max_pending: usize,
         retry_after_s: u64,
     },
@@ -328,6 +343,7 @@ fn advanced(state: &mut JobState, fraction: f64) -> bool {
 pub struct JobInfo {
     pub id: String,
     pub kind: JobKind,
+    pub lane: Lane,
     pub status: JobStatus,
     /// Fraction done in [0, 1]: 1 once done, else as far as the work came (it stays there
     /// once cancelled or failed).
@@ -344,6 +360,7 @@ pub struct JobInfo {
 
 struct Entry {
     kind: JobKind,
+    lane: Lane,
     status: JobStatus,
     created: Instant,
     started: Option<Instant>,
@@ -397,7 +414,9 @@ pub struct Jobs {
     /// "evicted".
     tag: String,
     inner: Arc<Mutex<Inner>>,
+    /// Run slots of the expensive lane and of the cheap one.
     running: Arc<Semaphore>,
+    running_light: Arc<Semaphore>,
     /// Jobs whose work is on the blocking pool now.
     working: Arc<AtomicUsize>,
     /// Slots of CSV downloads being written ([`JobLimits::max_csv_readers`]).
@@ -428,6 +447,7 @@ impl Jobs {
                 closed: false,
             })),
             running: Arc::new(Semaphore::new(limits.max_running.max(1))),
+            running_light: Arc::new(Semaphore::new(limits.max_running_light.max(1))),
             csv_readers: Arc::new(Semaphore::new(limits.max_csv_readers.max(1))),
             csv_bytes: Arc::new(Semaphore::new(
                 csv_byte_permits(limits.max_csv_bytes) as usize
@@ -504,30 +524,46 @@ impl Jobs {
         self.working.load(Ordering::SeqCst)
     }
 
-    /// Wait until no job's work runs, holding every run slot so no queued job starts: after
-    /// [`Jobs::cancel_all`], at shutdown.
+    /// Wait until no job's work runs, holding every run slot of both lanes so no queued job
+    /// starts: after [`Jobs::cancel_all`], at shutdown.
     pub async fn idle(&self) {
-        let slots = u32::try_from(self.limits.max_running.max(1)).unwrap_or(u32::MAX);
-        let _all = self.running.acquire_many(slots).await;
+        let slots = |n: usize| u32::try_from(n.max(1)).unwrap_or(u32::MAX);
+        let _heavy = self
+            .running
+            .acquire_many(slots(self.limits.max_running))
+            .await;
+        let _light = self
+            .running_light
+            .acquire_many(slots(self.limits.max_running_light))
+            .await;
     }
 
-    /// Jobs queued or running now.
+    /// Jobs queued or running now, in both lanes.
     pub fn pending_count(&self) -> usize {
-        Self::pending(&self.lock())
+        let inner = self.lock();
+        Self::pending(&inner, Lane::Light) + Self::pending(&inner, Lane::Heavy)
     }
 
-    fn pending(inner: &Inner) -> usize {
+    fn pending(inner: &Inner, lane: Lane) -> usize {
         inner
             .entries
             .values()
-            .filter(|e| !e.status.is_finished())
+            .filter(|e| e.lane == lane && !e.status.is_finished())
             .count()
     }
 
-    /// Queue a job. `work` runs on the blocking pool when a run slot is free; it returns the
-    /// result or why it failed (the job's `error`; a result with a non-finite number fails
-    /// it with `E`'s error for that). Returns the job's id.
-    pub fn submit<T, E, F>(&self, kind: JobKind, work: F) -> Result<String, JobError>
+    /// The lane's most jobs queued or running, and its run slots.
+    fn lane(&self, lane: Lane) -> (usize, &Arc<Semaphore>) {
+        match lane {
+            Lane::Light => (self.limits.max_pending_light, &self.running_light),
+            Lane::Heavy => (self.limits.max_pending, &self.running),
+        }
+    }
+
+    /// Queue a job in `lane`. `work` runs on the blocking pool when a run slot of its lane is
+    /// free; it returns the result or why it failed (the job's `error`; a result with a
+    /// non-finite number fails it with `E`'s error for that). Returns the job's id.
+    pub fn submit<T, E, F>(&self, kind: JobKind, lane: Lane, work: F) -> Result<String, JobError>
     where
         T: Tabular + Serialize + Send + Sync + 'static,
         E: From<TableError> + Into<JobFailure> + 'static,
@@ -550,9 +586,11 @@ impl Jobs {
             if inner.closed {
                 return Err(JobError::ShuttingDown);
             }
-            if Self::pending(&inner) >= self.limits.max_pending {
+            let (max_pending, _) = self.lane(lane);
+            if Self::pending(&inner, lane) >= max_pending {
                 return Err(JobError::QueueFull {
-                    max_pending: self.limits.max_pending,
+                    lane,
+                    max_pending,
                     retry_after_s: self.limits.retry_after_s,
                 });
             }
@@ -562,6 +600,7 @@ impl Jobs {
                 n,
                 Entry {
                     kind,
+                    lane,
                     status: JobStatus::Queued,
                     created: Instant::now(),
                     started: None,
@@ -575,8 +614,9 @@ impl Jobs {
             n
         };
         let jobs = self.clone();
+        let slots = Arc::clone(self.lane(lane).1);
         tokio::spawn(async move {
-            let Ok(permit) = jobs.running.clone().acquire_owned().await else {
+            let Ok(permit) = slots.acquire_owned().await else {
                 return;
             };
             if !jobs.start(n) {
@@ -709,6 +749,7 @@ impl Jobs {
         JobInfo {
             id: self.id_of(n),
             kind: e.kind,
+            lane: e.lane,
             status: e.status,
             progress: e.progress(),
             age: now.duration_since(e.created),

@@ -4,7 +4,7 @@
 use std::time::{Duration, Instant};
 
 use axum::http::{StatusCode, header};
-use cmdshape::server::{JobKind, JobLimits};
+use cmdshape::server::{JobKind, JobLimits, Lane};
 use cmdshape::study::SweepResult;
 use http_body_util::BodyExt;
 use serde_json::{Value, json};
@@ -36,6 +36,18 @@ async fn wait_running(app: &axum::Router, id: &str) {
 
 fn quick_sweep() -> Value {
     json!({ "design": design("closed_form"), "points": 3 })
+}
+
+/// A sweep of a tenth of a second whose fit work (60 `l1` fits) puts it in the jobs'
+/// expensive lane.
+fn short_heavy_sweep() -> Value {
+    json!({ "design": design("l1"), "points": 60 })
+}
+
+/// The lane of a job's view.
+async fn lane_of(app: &axum::Router, id: &str) -> String {
+    let v = get(app, &format!("/api/jobs/{id}")).await.json();
+    v["lane"].as_str().unwrap().to_string()
 }
 
 #[tokio::test]
@@ -152,7 +164,8 @@ async fn cancel_stops_a_running_job_and_frees_its_slot() {
     assert_eq!(r.error().0, "job_cancelled");
     // With one run slot, the next job can only run once the cancelled one has really stopped
     // (how fast is a benchmark's business on a shared machine, not this test's).
-    let next = start_job(&app, "/api/sweep", &quick_sweep()).await;
+    let next = start_job(&app, "/api/sweep", &short_heavy_sweep()).await;
+    assert_eq!(lane_of(&app, &next).await, "heavy");
     let seen = wait_job(&app, &next, Duration::from_secs(30)).await;
     assert_eq!(seen.last().unwrap()["status"], "done");
     // The cancelled sweep stopped short of its end and stays where it stopped.
@@ -189,12 +202,33 @@ async fn a_full_queue_gives_429_with_retry_after() {
     assert_eq!(r.status, StatusCode::TOO_MANY_REQUESTS);
     assert_eq!(r.error(), ("queue_full".into(), None));
     assert_eq!(r.header(header::RETRY_AFTER), Some("3"));
+    assert_eq!(
+        r.json()["error"]["message"],
+        "the job queue is full (2 heavy jobs queued or running); retry later"
+    );
+    // Cheap jobs have a queue and run slots of their own: a short sweep and a short
+    // simulation run to their end while the expensive lane is full and its one slot busy.
+    for (uri, body) in [
+        ("/api/sweep", quick_sweep()),
+        ("/api/simulate", json!({ "design": design("l1") })),
+    ] {
+        let id = start_job(&app, uri, &body).await;
+        assert_eq!(lane_of(&app, &id).await, "light", "{uri}");
+        let seen = wait_job(&app, &id, Duration::from_secs(30)).await;
+        assert_eq!(seen.last().unwrap()["status"], "done", "{uri}");
+    }
+    assert_eq!(lane_of(&app, &a).await, "heavy");
+    assert_eq!(
+        get(&app, &format!("/api/jobs/{a}")).await.json()["status"],
+        "running"
+    );
     // A queued job cancelled frees its place at once.
     assert_eq!(
         delete(&app, &format!("/api/jobs/{b}")).await.json()["status"],
         "cancelled"
     );
-    let c = start_job(&app, "/api/sweep", &quick_sweep()).await;
+    let c = start_job(&app, "/api/sweep", &short_heavy_sweep()).await;
+    assert_eq!(lane_of(&app, &c).await, "heavy");
     delete(&app, &format!("/api/jobs/{a}")).await;
     let seen = wait_job(&app, &c, Duration::from_secs(30)).await;
     assert_eq!(seen.last().unwrap()["status"], "done");
@@ -315,7 +349,7 @@ async fn a_panicking_job_fails_and_the_server_keeps_going() {
     let (app, state) = app();
     let id = state
         .jobs
-        .submit::<SweepResult, cmdshape::server::AppError, _>(JobKind::Sweep, |_| {
+        .submit::<SweepResult, cmdshape::server::AppError, _>(JobKind::Sweep, Lane::Heavy, |_| {
             panic!("deliberate job panic")
         })
         .unwrap();

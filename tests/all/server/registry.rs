@@ -15,7 +15,7 @@ use axum::body::Body;
 use axum::http::{StatusCode, header};
 use cmdshape::progress::Progress;
 use cmdshape::server::jobs::{JobError, JobState};
-use cmdshape::server::{AppError, JobKind, JobLimits, JobStatus, Jobs};
+use cmdshape::server::{AppError, JobKind, JobLimits, JobStatus, Jobs, Lane};
 use cmdshape::table::{Table, TableError, Tabular};
 use http_body_util::BodyExt;
 use serde::Serialize;
@@ -44,9 +44,14 @@ impl Tabular for Steps {
 /// A job of `units` units whose work waits at the gate before each unit and once more
 /// before it returns; dropping the gate's sender lets it run to its end.
 fn gated(jobs: &Jobs, units: u64) -> (String, mpsc::Sender<()>) {
+    gated_in(jobs, Lane::Heavy, units)
+}
+
+/// The same in `lane`.
+fn gated_in(jobs: &Jobs, lane: Lane, units: u64) -> (String, mpsc::Sender<()>) {
     let (go, gate) = mpsc::channel::<()>();
     let id = jobs
-        .submit(JobKind::Sweep, move |p: &Progress| {
+        .submit(JobKind::Sweep, lane, move |p: &Progress| {
             p.add_total(units);
             for _ in 0..units {
                 let _ = gate.recv();
@@ -124,7 +129,7 @@ async fn the_watch_sees_a_failure_where_the_work_stopped() {
     let jobs = Jobs::new(JobLimits::default());
     let (go, gate) = mpsc::channel::<()>();
     let id = jobs
-        .submit(JobKind::Simulate, move |p: &Progress| {
+        .submit(JobKind::Simulate, Lane::Heavy, move |p: &Progress| {
             p.add_total(2);
             let _ = gate.recv();
             p.advance(1);
@@ -176,10 +181,12 @@ async fn the_watch_sees_a_failure_where_the_work_stopped() {
 async fn a_panic_or_a_non_finite_result_fails_the_job_not_the_registry() {
     let jobs = Jobs::new(JobLimits::default());
     let panics = jobs
-        .submit::<Steps, AppError, _>(JobKind::Sweep, |_| panic!("deliberate job panic"))
+        .submit::<Steps, AppError, _>(JobKind::Sweep, Lane::Heavy, |_| {
+            panic!("deliberate job panic")
+        })
         .unwrap();
     let nan = jobs
-        .submit(JobKind::Sweep, |_| {
+        .submit(JobKind::Sweep, Lane::Heavy, |_| {
             Ok::<_, AppError>(Steps {
                 steps: vec![1.0, f64::NAN],
             })
@@ -221,7 +228,7 @@ async fn a_full_queue_refuses_with_the_429_of_queue_full() {
     assert_eq!(jobs.info(&b, false).unwrap().status, JobStatus::Queued);
     assert_eq!(jobs.pending_count(), 2);
     let e = jobs
-        .submit(JobKind::Sweep, |_| {
+        .submit(JobKind::Sweep, Lane::Heavy, |_| {
             Ok::<_, AppError>(Steps { steps: vec![] })
         })
         .err()
@@ -229,6 +236,7 @@ async fn a_full_queue_refuses_with_the_429_of_queue_full() {
     assert_eq!(
         e,
         JobError::QueueFull {
+            lane: Lane::Heavy,
             max_pending: 2,
             retry_after_s: 3
         }
@@ -239,8 +247,25 @@ async fn a_full_queue_refuses_with_the_429_of_queue_full() {
     assert_eq!(e.retry_after, Some(3));
     assert_eq!(
         e.body.message,
-        "the job queue is full (2 jobs queued or running); retry later"
+        "the job queue is full (2 heavy jobs queued or running); retry later"
     );
+    // The cheap lane has its own queue and run slots: a light job is taken, and runs to its
+    // end while the expensive lane's one slot is still held by `a`.
+    let light = jobs
+        .submit(JobKind::Simulate, Lane::Light, |_| {
+            Ok::<_, AppError>(Steps { steps: vec![2.0] })
+        })
+        .unwrap();
+    let mut rx_light = jobs.watch(&light).unwrap();
+    assert_eq!(
+        until(&mut rx_light, |s| s.status.is_finished())
+            .await
+            .status,
+        JobStatus::Done
+    );
+    assert_eq!(jobs.info(&light, false).unwrap().lane, Lane::Light);
+    assert_eq!(jobs.info(&a, false).unwrap().status, JobStatus::Running);
+    assert_eq!(jobs.info(&a, false).unwrap().lane, Lane::Heavy);
     // A queued job cancelled frees its place at once.
     assert_eq!(jobs.cancel(&b).unwrap().status, JobStatus::Cancelled);
     let (c, go_c) = gated(&jobs, 1);
@@ -253,7 +278,7 @@ async fn a_full_queue_refuses_with_the_429_of_queue_full() {
     // Closed at shutdown: no job is taken.
     jobs.cancel_all();
     let e = jobs
-        .submit(JobKind::Sweep, |_| {
+        .submit(JobKind::Sweep, Lane::Heavy, |_| {
             Ok::<_, AppError>(Steps { steps: vec![] })
         })
         .err()
@@ -267,6 +292,73 @@ async fn a_full_queue_refuses_with_the_429_of_queue_full() {
 }
 
 #[tokio::test(start_paused = true)]
+async fn the_cheap_lane_has_a_queue_and_run_slots_of_its_own() {
+    let jobs = Jobs::new(JobLimits {
+        max_pending: 1,
+        max_running: 1,
+        max_pending_light: 2,
+        max_running_light: 1,
+        ..JobLimits::default()
+    });
+    let (heavy, go_heavy) = gated(&jobs, 1);
+    let (a, go_a) = gated_in(&jobs, Lane::Light, 1);
+    let (b, go_b) = gated_in(&jobs, Lane::Light, 1);
+    let mut rx_heavy = jobs.watch(&heavy).unwrap();
+    let mut rx_a = jobs.watch(&a).unwrap();
+    until(&mut rx_heavy, |s| s.status == JobStatus::Running).await;
+    until(&mut rx_a, |s| s.status == JobStatus::Running).await;
+    // One run slot in the cheap lane: the second light job waits for the first.
+    assert_eq!(jobs.info(&b, false).unwrap().status, JobStatus::Queued);
+    assert_eq!(jobs.pending_count(), 3);
+    let refused = |lane| {
+        jobs.submit(JobKind::Simulate, lane, |_| {
+            Ok::<_, AppError>(Steps { steps: vec![] })
+        })
+        .err()
+        .unwrap()
+    };
+    let e = refused(Lane::Light);
+    assert_eq!(
+        e,
+        JobError::QueueFull {
+            lane: Lane::Light,
+            max_pending: 2,
+            retry_after_s: 2
+        }
+    );
+    assert_eq!(
+        AppError::from(e).body.message,
+        "the job queue is full (2 light jobs queued or running); retry later"
+    );
+    assert!(matches!(
+        refused(Lane::Heavy),
+        JobError::QueueFull {
+            lane: Lane::Heavy,
+            max_pending: 1,
+            ..
+        }
+    ));
+    // The light jobs finish while the heavy one still holds its lane's slot.
+    drop((go_a, go_b));
+    let mut rx_b = jobs.watch(&b).unwrap();
+    assert_eq!(
+        until(&mut rx_b, |s| s.status.is_finished()).await.status,
+        JobStatus::Done
+    );
+    assert_eq!(jobs.info(&heavy, false).unwrap().status, JobStatus::Running);
+    drop(go_heavy);
+    assert_eq!(
+        until(&mut rx_heavy, |s| s.status.is_finished())
+            .await
+            .status,
+        JobStatus::Done
+    );
+    // Shutdown waits for both lanes' work.
+    jobs.idle().await;
+    assert_eq!(jobs.working_count(), 0);
+}
+
+#[tokio::test(start_paused = true)]
 async fn cancel_stops_a_running_job_and_frees_its_slot() {
     let jobs = Jobs::new(JobLimits {
         max_running: 1,
@@ -275,7 +367,7 @@ async fn cancel_stops_a_running_job_and_frees_its_slot() {
     let saw_cancel = Arc::new(AtomicBool::new(false));
     let saw = Arc::clone(&saw_cancel);
     let id = jobs
-        .submit(JobKind::Robustness, move |p: &Progress| {
+        .submit(JobKind::Robustness, Lane::Heavy, move |p: &Progress| {
             p.add_total(10);
             p.advance(1);
             // Work that runs until it is told to stop, then returns a result anyway: it
@@ -331,7 +423,7 @@ async fn a_job_cancelled_while_queued_never_runs() {
     let ran = Arc::new(AtomicBool::new(false));
     let flag = Arc::clone(&ran);
     let b = jobs
-        .submit(JobKind::Sweep, move |_| {
+        .submit(JobKind::Sweep, Lane::Heavy, move |_| {
             flag.store(true, Ordering::SeqCst);
             Ok::<_, AppError>(Steps { steps: vec![] })
         })

@@ -443,6 +443,9 @@ async fn defaults_give_the_benchmark_the_robot_and_the_limits() {
     );
     assert_eq!(v["server"]["body_limit_bytes"], 1 << 20);
     assert_eq!(v["server"]["jobs"]["max_pending"], 16);
+    assert_eq!(v["server"]["jobs"]["max_pending_light"], 16);
+    assert_eq!(v["server"]["jobs"]["max_running_light"], 2);
+    assert_eq!(v["server"]["budget"]["light_job_steps"], 2.4e5);
     assert_eq!(v["sweep"]["points_max"], 500);
     // The benchmark design request is accepted as it is.
     let r = post(&app, "/api/design", &v["design"]).await;
