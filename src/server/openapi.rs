@@ -507,7 +507,7 @@ fn design_relations(schemas: &mut Value) -> Result<(), String> {
     use limits::*;
     let props = place(schemas, &["DesignRequest", "properties"])?;
     place(props, &["grid_points"])?["description"] = json!(format!(
-        "{} (and at least {GRID_POINTS_PER_HARMONIC} × harmonics)",
+        "{} (and at least {GRID_POINTS_PER_HARMONIC} × harmonics, but for a comparator: bang_bang, polynomial, an impulse shaper)",
         describe(&GRID_POINTS)
     ));
     place(props, &["segments"])?["multipleOf"] = json!(2);
@@ -577,10 +577,10 @@ fn method_in(methods: &[Method]) -> Value {
 ///   impulses, (impulses per mode)^modes, at most `MAX_IMPULSES`, and its move longer than
 ///   it with the default modes (so `move_time` given where the default is too short);
 /// - `given`'s coefficients at least `harmonics` (the default's, when it is absent);
-/// - grid_points ≥ 8 × harmonics and sample_rate × move_time ≤ `SAMPLES_MAX` as a few steps
-///   the rule implies (harmonics at least h: grid_points at least 8h; sample_rate at least
-///   r: move_time at most `SAMPLES_MAX`/r), so the schema never refuses what the server
-///   takes; the exact rule is in the field's description;
+/// - grid_points ≥ 8 × harmonics (a comparator's method aside) and sample_rate × move_time ≤
+///   `SAMPLES_MAX` as a few steps the rule implies (harmonics at least h: grid_points at
+///   least 8h; sample_rate at least r: move_time at most `SAMPLES_MAX`/r), so the schema
+///   never refuses what the server takes; the exact rule is in the field's description;
 /// - modes `"robot"` read link 2's configuration: two joints.
 fn design_rules(schemas: &mut Value) -> Result<(), String> {
     use crate::shaping::{MAX_IMPULSES, MethodKind, defaults, limits::*};
@@ -640,14 +640,20 @@ fn design_rules(schemas: &mut Value) -> Result<(), String> {
     let mut rules = vec![json!({ "oneOf": branches })];
     let per_harmonic = GRID_POINTS_PER_HARMONIC as u64;
     let default_harmonics = defaults::harmonics() as u64;
+    // The comparators' grid is only their reported fit's: no floor by harmonics.
+    let harmonic = json!({ "not": { "enum": Method::ALL
+        .iter()
+        .filter(|m| m.is_comparator())
+        .map(|m| m.name())
+        .collect::<Vec<_>>() } });
     // At least the default (or absent): at least 8 × the default; then steps.
     rules.push(json!({
-        "if": { "properties": { "harmonics": { "minimum": default_harmonics } } },
+        "if": { "properties": { "harmonics": { "minimum": default_harmonics }, "method": harmonic } },
         "then": { "properties": { "grid_points": { "minimum": per_harmonic * default_harmonics } } },
     }));
     let most = HARMONICS.max as u64;
     rules.push(json!({
-        "if": { "required": ["harmonics"], "properties": { "harmonics": { "minimum": most } } },
+        "if": { "required": ["harmonics"], "properties": { "harmonics": { "minimum": most }, "method": harmonic } },
         "then": { "properties": { "grid_points": { "minimum": per_harmonic * most } } },
     }));
     // Past the default rate, where the cap first binds below MOVE_TIME.max.

@@ -149,6 +149,13 @@ impl Method {
         matches!(self.kind(), MethodKind::Fitted(_))
     }
 
+    /// True for the commands that are not sums of the basis' harmonics (the bang-bang, the
+    /// polynomial, the impulse shapers): `harmonics` does not shape them, and `grid_points`
+    /// only counts the points their fit to the bang-bang is reported on.
+    pub const fn is_comparator(self) -> bool {
+        matches!(self.kind(), MethodKind::Comparator(_))
+    }
+
     /// True for the fits that take the hard caps `max_scale` and `max_window_magnitude`
     /// (constrained L2 and L1, thesis §3.3–3.4); a cap on any other method is refused.
     pub const fn takes_caps(self) -> bool {
@@ -475,7 +482,8 @@ pub mod limits {
         8,
         20_000,
         Some(2000.0),
-        "N per segment, at least 8 × harmonics so the grid resolves every harmonic",
+        "N per segment, at least 8 × harmonics so the grid resolves every harmonic (a \
+         comparator's, the points its fit is reported on, only its range)",
     );
     pub const SEGMENTS: FieldLimit = count(
         "segments",
@@ -739,14 +747,19 @@ impl DesignRequest {
         WINDOW.check("window", self.window)?;
         WINDOW_POINTS.check_count("window_points", self.window_points)?;
         GRID_POINTS.check_count("grid_points", self.grid_points)?;
-        if self.grid_points < GRID_POINTS_PER_HARMONIC * self.harmonics {
+        // A comparator has no harmonics for the grid to resolve.
+        if !self.method.is_comparator()
+            && self.grid_points < GRID_POINTS_PER_HARMONIC * self.harmonics
+        {
             return Err(ShapingError::invalid(
                 "grid_points",
                 self.grid_points,
                 format!(
-                    "an integer in {}..={} (at least {GRID_POINTS_PER_HARMONIC} × harmonics)",
+                    "an integer in {}..={} (at least {GRID_POINTS_PER_HARMONIC} × harmonics for \
+                     method {})",
                     GRID_POINTS_PER_HARMONIC * self.harmonics,
-                    GRID_POINTS.max
+                    GRID_POINTS.max,
+                    self.method.name()
                 ),
             ));
         }

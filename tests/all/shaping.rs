@@ -121,6 +121,43 @@ fn grid_peak(d: &DesignResult, n: usize) -> f64 {
     over_grid(d, n, |f, _| f.abs())
 }
 
+/// `grid_points` ≥ 8 × harmonics holds for the commands made of harmonics; a comparator
+/// has none, and its grid only counts the points its fit is reported on.
+#[test]
+fn a_comparators_grid_needs_only_its_own_range() {
+    for method in [Method::Zv, Method::BangBang, Method::Polynomial] {
+        let r = DesignRequest {
+            grid_points: 8,
+            ..req(Basis::RampedSinusoid, method, 0.0)
+        };
+        assert!(r.harmonics * 8 > r.grid_points);
+        let d = design(&r).unwrap();
+        // Its fit to the bang-bang, reported on the 8 midpoints, against the default grid's.
+        let fine = design(&req(Basis::RampedSinusoid, method, 0.0)).unwrap();
+        assert!(d.fit_error_l1.is_finite() && fine.fit_error_l1.is_finite());
+        assert_eq!(
+            d.profile.f, fine.profile.f,
+            "{method:?}: the grid shapes nothing"
+        );
+        assert_eq!(d.gamma, fine.gamma, "{method:?}");
+    }
+    for method in [Method::ClosedForm, Method::ConstrainedL2, Method::L1] {
+        let r = DesignRequest {
+            grid_points: 159,
+            ..req(Basis::RampedSinusoid, method, 1e-3)
+        };
+        let e = design(&r).unwrap_err();
+        assert_eq!(e.field(), Some("grid_points"));
+        assert!(
+            e.to_string().contains(&format!(
+                "an integer in 160..=20000 (at least 8 × harmonics for method {})",
+                method.name()
+            )),
+            "{e}"
+        );
+    }
+}
+
 #[test]
 fn closed_form_shows_the_gibbs_overshoot_at_rho_zero() {
     for l in [10, 20] {

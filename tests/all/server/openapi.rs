@@ -527,6 +527,36 @@ async fn the_request_schemas_hold_the_defaults_and_refuse_what_the_server_refuse
         &json!({ "basis": "versine", "method": "l1", "colour": 1 }),
     );
     d.rejects("DesignRequest", &json!({ "method": "l1" }));
+    // grid_points ≥ 8 × harmonics, but for a comparator (no harmonics to resolve), as the
+    // server says.
+    for (method, harmonics, grid_points, ok) in [
+        ("l1", 20, 159, false),
+        ("l1", 20, 160, true),
+        ("closed_form", 60, 479, false),
+        ("given", 20, 100, false),
+        ("zv", 20, 8, true),
+        ("bang_bang", 60, 8, true),
+        ("polynomial", 60, 100, true),
+    ] {
+        let mut r = json!({ "basis": "ramped_sinusoid", "method": method,
+            "harmonics": harmonics, "grid_points": grid_points });
+        if method == "given" {
+            r["coefficients"] = json!(vec![1.0; harmonics]);
+        }
+        let answer = post(&app, "/api/design", &r).await;
+        assert_eq!(
+            answer.status == StatusCode::OK,
+            ok,
+            "{r}: {}",
+            answer.text()
+        );
+        if ok {
+            d.check("DesignRequest", &r);
+        } else {
+            assert_eq!(answer.error().1.as_deref(), Some("grid_points"), "{r}");
+            d.rejects("DesignRequest", &r);
+        }
+    }
     d.check(
         "SweepRequest",
         &json!({ "design": design("l1"), "points": 10, "target": { "kind": "max_gamma", "value": 2.0 } }),
