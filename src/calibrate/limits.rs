@@ -120,6 +120,14 @@ pub const MOVE_MODE: FieldLimit = number(
     "a mode within the scored spectrum (at most its top frequency)",
 );
 
+/// A posted `psd`'s limits, the score's ([`crate::identify::limits::BINS`] and its
+/// siblings): both read it with the same checks.
+pub const POSTED_PSD: [FieldLimit; 3] = [
+    crate::identify::limits::BINS,
+    crate::identify::limits::BIN_FREQUENCY_HZ,
+    crate::identify::limits::BIN_POWER,
+];
+
 /// Every limit of a calibration request's own fields.
 pub const CALIBRATE: [FieldLimit; 13] = [
     SHAPERS,

@@ -79,8 +79,11 @@ pub fn finish(doc: &mut Value) -> Vec<String> {
         Err(m) => return vec![m],
     };
     // A posted PSD and a modal plant's trajectory have bounds of their own, but their types
-    // are shared (an identification's PSD, the robot's trajectory): each gets its own copy.
-    misses.extend(own_copy(schemas, "ScoreRequest", "psd", "ScorePsd").err());
+    // are shared (an identification's PSD, the robot's trajectory): each gets its own copy,
+    // the PSD one for the score and the calibration, which read it alike.
+    for root in ["ScoreRequest", "CalibrateRequest"] {
+        misses.extend(own_copy(schemas, root, "psd", "PostedPsd").err());
+    }
     misses.extend(
         own_copy(
             schemas,
@@ -110,6 +113,10 @@ pub fn finish(doc: &mut Value) -> Vec<String> {
         ("IdentifyRequest", &crate::identify::limits::IDENTIFY[..]),
         ("ScoreRequest", &crate::identify::limits::SCORE[..]),
         ("CalibrateRequest", &crate::calibrate::limits::CALIBRATE[..]),
+        (
+            "CalibrateRequest",
+            &crate::calibrate::limits::POSTED_PSD[..],
+        ),
         ("ModalSimulationRequest", &crate::modal::limits::MODAL[..]),
     ] {
         for l in table.iter().filter(|l| !elsewhere(root, l)) {
@@ -138,6 +145,7 @@ pub fn finish(doc: &mut Value) -> Vec<String> {
         }
     }
     misses.extend(design_relations(schemas).err());
+    misses.extend(record_channels(schemas).err());
     misses.extend(design_rules(schemas).err());
     // As many accelerations as times.
     let accelerations = FieldLimit {
@@ -497,6 +505,15 @@ fn apply_to(field: &mut Value, l: &FieldLimit, depth: usize) -> Result<(), Strin
     } else {
         apply_limit(field, l);
     }
+    Ok(())
+}
+
+/// A JSON record's channels are each as long as `t`: within its count of samples.
+fn record_channels(schemas: &mut Value) -> Result<(), String> {
+    use crate::identify::limits::SAMPLES;
+    let channel = place(schemas, &["IdentifyRequest", "properties", "a", "items"])?;
+    channel["minItems"] = json!(SAMPLES.min as u64);
+    channel["maxItems"] = json!(SAMPLES.max as u64);
     Ok(())
 }
 
@@ -880,7 +897,7 @@ fn record_examples(schemas: &mut Value) -> Result<(), String> {
                 .map(|(x, p)| format!("{x},{p},{p},{p},{}\n", 3.0 * p)),
         )
         .collect();
-    for psd in ["Psd", "ScorePsd"] {
+    for psd in ["Psd", "PostedPsd"] {
         let props = place(schemas, &[psd, "properties"])?;
         place(props, &["frequency_hz"])?["examples"] = json!([f]);
         place(props, &["power"])?["examples"] = json!([power]);

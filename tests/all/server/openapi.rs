@@ -839,8 +839,29 @@ async fn the_document_states_every_published_limit() {
     // A posted PSD's bounds are its own: an identification's PSD (a response) is a `Psd`.
     assert!(schemas["Psd"]["properties"]["frequency_hz"]["maxItems"].is_null());
     assert_eq!(
-        schemas["ScorePsd"]["properties"]["frequency_hz"]["maxItems"],
+        schemas["PostedPsd"]["properties"]["frequency_hz"]["maxItems"],
         100_000
+    );
+    // The score and the calibration read a posted PSD alike, and refuse an empty one.
+    for root in ["ScoreRequest", "CalibrateRequest"] {
+        let psd = schemas[root]["properties"]["psd"].to_string();
+        assert!(
+            psd.contains("#/components/schemas/PostedPsd"),
+            "{root}: {psd}"
+        );
+    }
+    let empty = json!({ "psd": { "frequency_hz": [], "power": [] } });
+    d.rejects("CalibrateRequest", &empty);
+    let r = post(&app, "/api/calibrate", &empty).await;
+    assert_eq!(
+        (r.status, r.error().1.as_deref()),
+        (StatusCode::UNPROCESSABLE_ENTITY, Some("psd.frequency_hz"))
+    );
+    // A JSON record's channel has t's count of samples at least: an empty one is refused.
+    d.rejects("IdentifyRequest", &json!({ "t": [0.0, 1.0], "a": [[]] }));
+    d.check(
+        "IdentifyRequest",
+        &json!({ "t": [0.0, 1.0], "a": [[0.0, 1.0]] }),
     );
 }
 
