@@ -146,6 +146,7 @@ pub fn finish(doc: &mut Value) -> Vec<String> {
     }
     misses.extend(design_relations(schemas).err());
     misses.extend(record_channels(schemas).err());
+    misses.extend(partial_robots(schemas).err());
     misses.extend(design_rules(schemas).err());
     // As many accelerations as times.
     let accelerations = FieldLimit {
@@ -505,6 +506,25 @@ fn apply_to(field: &mut Value, l: &FieldLimit, depth: usize) -> Result<(), Strin
     } else {
         apply_limit(field, l);
     }
+    Ok(())
+}
+
+/// An optimisation's `robust.robots`: each a partial robot section merged over `robot`, so
+/// the robot's fields with their bounds and no other, without their defaults (an absent
+/// field is `robot`'s) or the rules between them (p3's bound holds for the merged robot).
+fn partial_robots(schemas: &mut Value) -> Result<(), String> {
+    let mut props = place(schemas, &["RobotParams", "properties"])?.clone();
+    for field in props
+        .as_object_mut()
+        .into_iter()
+        .flat_map(|p| p.values_mut())
+    {
+        if let Some(f) = field.as_object_mut() {
+            f.remove("default");
+        }
+    }
+    *place(schemas, &["Robust", "properties", "robots", "items"])? =
+        json!({ "type": "object", "additionalProperties": false, "properties": props });
     Ok(())
 }
 

@@ -857,6 +857,14 @@ async fn the_document_states_every_published_limit() {
         (r.status, r.error().1.as_deref()),
         (StatusCode::UNPROCESSABLE_ENTITY, Some("psd.frequency_hz"))
     );
+    // An optimisation's robust robots are partial robot sections: the robot's fields only.
+    let robust = |robot: Value| json!({ "design": design("l1"), "robust": { "robots": [robot] } });
+    d.check("OptimizeRequest", &robust(json!({ "k5": 2.56 })));
+    for robot in [json!({ "colour": 1 }), json!({ "k5": -1.0 })] {
+        d.rejects("OptimizeRequest", &robust(robot.clone()));
+        let r = post(&app, "/api/optimize", &robust(robot.clone())).await;
+        assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY, "{robot}");
+    }
     // A JSON record's channel has t's count of samples at least: an empty one is refused.
     d.rejects("IdentifyRequest", &json!({ "t": [0.0, 1.0], "a": [[]] }));
     d.check(
