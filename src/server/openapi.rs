@@ -145,7 +145,7 @@ pub fn finish(doc: &mut Value) -> Vec<String> {
         }
     }
     misses.extend(design_relations(schemas).err());
-    misses.extend(record_channels(schemas).err());
+    misses.extend(as_long_as(schemas).err());
     misses.extend(partial_robots(schemas).err());
     misses.extend(design_rules(schemas).err());
     // As many accelerations as times.
@@ -528,12 +528,21 @@ fn partial_robots(schemas: &mut Value) -> Result<(), String> {
     Ok(())
 }
 
-/// A JSON record's channels are each as long as `t`: within its count of samples.
-fn record_channels(schemas: &mut Value) -> Result<(), String> {
-    use crate::identify::limits::SAMPLES;
-    let channel = place(schemas, &["IdentifyRequest", "properties", "a", "items"])?;
-    channel["minItems"] = json!(SAMPLES.min as u64);
-    channel["maxItems"] = json!(SAMPLES.max as u64);
+/// Lists as long as another: a JSON record's channels as `t`, a posted PSD's `power` as
+/// its `frequency_hz`; each within the other's count.
+fn as_long_as(schemas: &mut Value) -> Result<(), String> {
+    use crate::identify::limits::{BINS, SAMPLES};
+    for (path, count) in [
+        (
+            &["IdentifyRequest", "properties", "a", "items"][..],
+            SAMPLES,
+        ),
+        (&["PostedPsd", "properties", "power"][..], BINS),
+    ] {
+        let list = place(schemas, path)?;
+        list["minItems"] = json!(count.min as u64);
+        list["maxItems"] = json!(count.max as u64);
+    }
     Ok(())
 }
 
@@ -614,10 +623,11 @@ fn method_in(methods: &[Method]) -> Value {
 ///   impulses, (impulses per mode)^modes, at most `MAX_IMPULSES`, and its move longer than
 ///   it with the default modes (so `move_time` given where the default is too short);
 /// - `given`'s coefficients at least `harmonics` (the default's, when it is absent);
-/// - grid_points ≥ 8 × harmonics (a comparator's method aside) and sample_rate × move_time ≤
-///   `SAMPLES_MAX` as a few steps the rule implies (harmonics at least h: grid_points at
-///   least 8h; sample_rate at least r: move_time at most `SAMPLES_MAX`/r), so the schema
-///   never refuses what the server takes; the exact rule is in the field's description;
+/// - grid_points ≥ 8 × harmonics and sample_rate × move_time ≤ `SAMPLES_MAX` as a few steps
+///   the rule implies (harmonics at least h: grid_points at least 8h; sample_rate at least
+///   r: move_time at most `SAMPLES_MAX`/r), so the schema never refuses what the server
+///   takes (but a comparator's grid, which the server does not hold to harmonics); the
+///   exact rule is in the field's description;
 /// - modes `"robot"` read link 2's configuration: two joints.
 fn design_rules(schemas: &mut Value) -> Result<(), String> {
     use crate::shaping::{MAX_IMPULSES, MethodKind, defaults, limits::*};
@@ -677,20 +687,17 @@ fn design_rules(schemas: &mut Value) -> Result<(), String> {
     let mut rules = vec![json!({ "oneOf": branches })];
     let per_harmonic = GRID_POINTS_PER_HARMONIC as u64;
     let default_harmonics = defaults::harmonics() as u64;
-    // The comparators' grid is only their reported fit's: no floor by harmonics.
-    let harmonic = json!({ "not": { "enum": Method::ALL
-        .iter()
-        .filter(|m| m.is_comparator())
-        .map(|m| m.name())
-        .collect::<Vec<_>>() } });
-    // At least the default (or absent): at least 8 × the default; then steps.
+    // At least the default (or absent): at least 8 × the default; then steps. Stricter than
+    // the server for the comparators, which need no floor by harmonics: with their methods
+    // left out of the `if`, schemathesis's canonical form gave up on the design, simulate
+    // and sweep routes (docs/api.md).
     rules.push(json!({
-        "if": { "properties": { "harmonics": { "minimum": default_harmonics }, "method": harmonic } },
+        "if": { "properties": { "harmonics": { "minimum": default_harmonics } } },
         "then": { "properties": { "grid_points": { "minimum": per_harmonic * default_harmonics } } },
     }));
     let most = HARMONICS.max as u64;
     rules.push(json!({
-        "if": { "required": ["harmonics"], "properties": { "harmonics": { "minimum": most }, "method": harmonic } },
+        "if": { "required": ["harmonics"], "properties": { "harmonics": { "minimum": most } } },
         "then": { "properties": { "grid_points": { "minimum": per_harmonic * most } } },
     }));
     // Past the default rate, where the cap first binds below MOVE_TIME.max.

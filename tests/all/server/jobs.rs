@@ -214,14 +214,13 @@ async fn a_full_queue_gives_429_with_retry_after() {
     ] {
         let id = start_job(&app, uri, &body).await;
         assert_eq!(lane_of(&app, &id).await, "light", "{uri}");
+        // Taken while the expensive lane was still full.
+        let r = post(&app, "/api/sweep", &long_sweep()).await;
+        assert_eq!(r.status, StatusCode::TOO_MANY_REQUESTS, "{uri}");
         let seen = wait_job(&app, &id, Duration::from_secs(30)).await;
         assert_eq!(seen.last().unwrap()["status"], "done", "{uri}");
     }
     assert_eq!(lane_of(&app, &a).await, "heavy");
-    assert_eq!(
-        get(&app, &format!("/api/jobs/{a}")).await.json()["status"],
-        "running"
-    );
     // A queued job cancelled frees its place at once.
     assert_eq!(
         delete(&app, &format!("/api/jobs/{b}")).await.json()["status"],

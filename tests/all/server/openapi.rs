@@ -527,14 +527,14 @@ async fn the_request_schemas_hold_the_defaults_and_refuse_what_the_server_refuse
         &json!({ "basis": "versine", "method": "l1", "colour": 1 }),
     );
     d.rejects("DesignRequest", &json!({ "method": "l1" }));
-    // grid_points ≥ 8 × harmonics, but for a comparator (no harmonics to resolve), as the
-    // server says.
+    // grid_points ≥ 8 × harmonics, but for a comparator (no harmonics to resolve).
     for (method, harmonics, grid_points, ok) in [
         ("l1", 20, 159, false),
         ("l1", 20, 160, true),
         ("closed_form", 60, 479, false),
         ("given", 20, 100, false),
         ("zv", 20, 8, true),
+        ("zv", 19, 8, true),
         ("bang_bang", 60, 8, true),
         ("polynomial", 60, 100, true),
     ] {
@@ -550,10 +550,14 @@ async fn the_request_schemas_hold_the_defaults_and_refuse_what_the_server_refuse
             "{r}: {}",
             answer.text()
         );
-        if ok {
+        if !ok {
+            assert_eq!(answer.error().1.as_deref(), Some("grid_points"), "{r}");
+            d.rejects("DesignRequest", &r);
+        } else if method == "l1" || harmonics < 20 {
             d.check("DesignRequest", &r);
         } else {
-            assert_eq!(answer.error().1.as_deref(), Some("grid_points"), "{r}");
+            // Stricter than the server for a comparator (docs/api.md): schemathesis could
+            // not generate for the design routes with comparators outside the steps.
             d.rejects("DesignRequest", &r);
         }
     }
@@ -867,6 +871,10 @@ async fn the_document_states_every_published_limit() {
     }
     // A JSON record's channel has t's count of samples at least: an empty one is refused.
     d.rejects("IdentifyRequest", &json!({ "t": [0.0, 1.0], "a": [[]] }));
+    d.rejects(
+        "CalibrateRequest",
+        &json!({ "psd": { "frequency_hz": [0.0, 1.0], "power": [] } }),
+    );
     d.check(
         "IdentifyRequest",
         &json!({ "t": [0.0, 1.0], "a": [[0.0, 1.0]] }),
