@@ -198,7 +198,7 @@ async fn spectrum(
         validate_design(d, "design")?;
     }
     state.config.budget.check_spectrum(&req)?;
-    let lane = lane(&state.config.budget, &Budget::spectrum_works(&req));
+    let lane = Lane::of(&state.config.budget, &Budget::spectrum_works(&req));
     let designs = Arc::clone(&state.designs);
     state
         .compute(lane, move |progress| {
@@ -235,7 +235,7 @@ async fn sensitivity(
     csv_is_whole(how.format, req.output.is_whole())?;
     validate_design(&req.design, "design")?;
     state.config.budget.check_sensitivity(&req)?;
-    let lane = lane(&state.config.budget, &Budget::sensitivity_works(&req));
+    let lane = Lane::of(&state.config.budget, &Budget::sensitivity_works(&req));
     let designs = Arc::clone(&state.designs);
     state
         .compute(lane, move |progress| {
@@ -253,20 +253,9 @@ async fn sensitivity(
         .await
 }
 
-/// The lane of work of these counts ([`Budget::is_light`]): cheap work (closed forms,
-/// comparators, the page's own small `l1` fits and their sensitivities) never waits behind
-/// expensive work (clarabel fits, big grids, long spectra).
-pub fn lane(budget: &Budget, works: &[f64]) -> Lane {
-    if budget.is_light(works) {
-        Lane::Light
-    } else {
-        Lane::Heavy
-    }
-}
-
 /// The lane of a design by its own cost.
 pub fn design_lane(budget: &Budget, d: &DesignRequest) -> Lane {
-    lane(budget, &Budget::design_works(d))
+    Lane::of(budget, &Budget::design_works(d))
 }
 
 /// The lane of a design with what its `output` asks for (its spectrum, its sensitivity).
@@ -278,5 +267,5 @@ fn output_lane(budget: &Budget, d: &DesignRequest, output: &Output) -> Lane {
     if let Some(o) = &output.sensitivity {
         works.extend(Budget::sensitivity_works(&o.request(d)));
     }
-    lane(budget, &works)
+    Lane::of(budget, &works)
 }

@@ -29,7 +29,6 @@ use axum::Router;
 use axum::extract::DefaultBodyLimit;
 use axum::http::StatusCode;
 use axum::middleware;
-use serde::Serialize;
 use tokio::sync::Semaphore;
 use tower_http::catch_panic::CatchPanicLayer;
 use tower_http::trace::{DefaultMakeSpan, DefaultOnFailure, DefaultOnResponse, TraceLayer};
@@ -98,36 +97,36 @@ impl Default for Config {
     }
 }
 
-/// Which slots a synchronous computation or a job takes: cheap work never queues behind
-/// expensive work.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum Lane {
-    /// Work within [`Budget::light_work`] (and a job's RK4 steps within
-    /// [`Budget::light_job_steps`]): closed forms, comparators, link modes, small fits, short
-    /// simulations; milliseconds to tenths of a second.
-    Light,
-    /// Work past it (clarabel fits, large grids, long spectra, sweeps, studies): up to the
-    /// request timeout, or a job's minutes.
-    Heavy,
+crate::named::named_enum! {
+    /// Which slots a synchronous computation or a job takes: cheap work never queues behind
+    /// expensive work.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, utoipa::ToSchema)]
+    pub enum Lane {
+        /// Work within [`Budget::light_work`] (and a job's RK4 steps within
+        /// [`Budget::light_job_steps`]): closed forms, comparators, link modes, small fits,
+        /// short simulations; milliseconds to tenths of a second.
+        Light = "light",
+        /// Work past it (clarabel fits, large grids, long spectra, sweeps, studies): up to
+        /// the request timeout, or a job's minutes.
+        Heavy = "heavy",
+    }
 }
 
 impl Lane {
-    /// The lane of a job of this fit work and these RK4 steps: [`Budget::is_light_job`].
-    pub fn of_job(budget: &Budget, works: [f64; 2]) -> Lane {
-        if budget.is_light_job(works) {
-            Lane::Light
-        } else {
-            Lane::Heavy
-        }
+    /// The lane of synchronous work of these counts ([`Budget::is_light`]): cheap work
+    /// (closed forms, comparators, the page's own small `l1` fits and their sensitivities)
+    /// never waits behind expensive work (clarabel fits, big grids, long spectra).
+    pub fn of(budget: &Budget, works: &[f64]) -> Lane {
+        Lane::light_if(budget.is_light(works))
     }
 
-    /// Its serde name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Lane::Light => "light",
-            Lane::Heavy => "heavy",
-        }
+    /// The lane of a job of this fit work and these RK4 steps ([`Budget::is_light_job`]).
+    pub fn of_job(budget: &Budget, works: [f64; 2]) -> Lane {
+        Lane::light_if(budget.is_light_job(works))
+    }
+
+    fn light_if(light: bool) -> Lane {
+        if light { Lane::Light } else { Lane::Heavy }
     }
 }
 

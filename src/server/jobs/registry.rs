@@ -165,10 +165,7 @@ pub enum JobError {
     ShuttingDown,
     /// The lane's [`JobLimits::max_pending`] (or [`JobLimits::max_pending_light`]) jobs are
     /// queued or running (429 `queue_full`, with `Retry-After: retry_after_s`).
-    #[error(
-        "the job queue is full ({max_pending} {} jobs queued or running); retry later",
-        lane.name()
-    )]
+    #[error("the job queue is full ({max_pending} {lane} jobs queued or running); retry later")]
     QueueFull {
         lane: Lane,
         max_pending: usize,
