@@ -27,8 +27,6 @@ type C64 = Complex<f64>;
 /// Samples per period of the highest frequency scored, for a fitted design's trajectory:
 /// the zero-order hold's gain there is sinc(π/20) = 0.996.
 const SAMPLES_PER_PERIOD: f64 = 20.0;
-/// Most samples of a fitted design's trajectory (the design layer's own bound).
-const SAMPLES_MAX: f64 = 1.2e6;
 /// The fitted designs' move time is refined until their peak is a to this relative error.
 const PEAK_TOLERANCE: f64 = 1e-6;
 /// Refinements of the move time at most.
@@ -221,11 +219,11 @@ impl Scoring {
     }
 
     /// Samples per second of a fitted design's trajectory for the spectrum's top frequency
-    /// and a move time.
-    fn sample_rate(top_hz: f64, move_time: f64) -> f64 {
+    /// (within the design's range: a minute's move at the highest rate is within the design
+    /// layer's samples).
+    fn sample_rate(top_hz: f64) -> f64 {
         (SAMPLES_PER_PERIOD * top_hz)
             .min(shaping::limits::SAMPLE_RATE.max)
-            .min(0.99 * SAMPLES_MAX / move_time)
             .max(shaping::limits::SAMPLE_RATE.min)
     }
 
@@ -234,7 +232,7 @@ impl Scoring {
     /// bang-bang's (the shapers' rows are a few steps each).
     pub fn work(&self, top_hz: f64, bins: usize, damping_ratios: usize) -> f64 {
         let move_time = FITTED_DURATION_ESTIMATE * self.bang_bang_duration();
-        let samples = move_time * Self::sample_rate(top_hz, move_time);
+        let samples = move_time * Self::sample_rate(top_hz);
         self.methods.len() as f64 * samples * bins as f64 * damping_ratios as f64
     }
 
@@ -345,7 +343,7 @@ impl Scoring {
                 modes: Modes::Shared(self.modes_hz.iter().map(|f| 2.0 * PI * f).collect()),
                 displacement: vec![1.0],
                 gear_ratio: 1.0,
-                sample_rate: Self::sample_rate(top_hz, move_time),
+                sample_rate: Self::sample_rate(top_hz),
                 ..DesignRequest::benchmark(Basis::RampedSinusoid, method)
             };
             let traj = shaping::motor_trajectory(&req).map_err(|e| e.to_string())?;

@@ -557,10 +557,6 @@ fn design_relations(schemas: &mut Value) -> Result<(), String> {
         describe(&GRID_POINTS)
     ));
     place(props, &["segments"])?["multipleOf"] = json!(2);
-    place(props, &["sample_rate"])?["description"] = json!(format!(
-        "{} (and sample_rate × move_time ≤ {SAMPLES_MAX})",
-        describe(&SAMPLE_RATE)
-    ));
     let forms = place(schemas, &["Modes", "oneOf"])?
         .as_array_mut()
         .ok_or("Modes' oneOf is not a list")?;
@@ -622,12 +618,12 @@ fn method_in(methods: &[Method]) -> Value {
 ///   `constrained_l2` or `l1`; `coefficients` with `given` and only with it; per-segment mode lists only for versine fits (and `given`); a shaper's
 ///   impulses, (impulses per mode)^modes, at most `MAX_IMPULSES`, and its move longer than
 ///   it with the default modes (so `move_time` given where the default is too short);
-/// - `given`'s coefficients at least `harmonics` (the default's, when it is absent);
-/// - grid_points ≥ 8 × harmonics and sample_rate × move_time ≤ `SAMPLES_MAX` as a few steps
-///   the rule implies (harmonics at least h: grid_points at least 8h; sample_rate at least
-///   r: move_time at most `SAMPLES_MAX`/r), so the schema never refuses what the server
-///   takes (but a comparator's grid, which the server does not hold to harmonics); the
-///   exact rule is in the field's description;
+/// - `given`'s coefficients at least `harmonics` (the default's, when it is absent), and
+///   not all zero;
+/// - grid_points ≥ 8 × harmonics as a few steps the rule implies (harmonics at least h:
+///   grid_points at least 8h), so the schema never refuses what the server takes (but a
+///   comparator's grid, which the server does not hold to harmonics); the exact rule is in
+///   the field's description;
 /// - modes `"robot"` read link 2's configuration: two joints.
 fn design_rules(schemas: &mut Value) -> Result<(), String> {
     use crate::shaping::{MAX_IMPULSES, MethodKind, defaults, limits::*};
@@ -641,7 +637,8 @@ fn design_rules(schemas: &mut Value) -> Result<(), String> {
             props["max_window_magnitude"] = absent();
         }
         if m == Method::Given {
-            props["coefficients"] = given();
+            // Not all zero (the schema's share of a sum that is not 0).
+            props["coefficients"] = json!({ "not": { "items": { "const": 0 } } });
             required.push("coefficients");
         } else {
             props["coefficients"] = absent();
@@ -699,12 +696,6 @@ fn design_rules(schemas: &mut Value) -> Result<(), String> {
     rules.push(json!({
         "if": { "required": ["harmonics"], "properties": { "harmonics": { "minimum": most } } },
         "then": { "properties": { "grid_points": { "minimum": per_harmonic * most } } },
-    }));
-    // Past the default rate, where the cap first binds below MOVE_TIME.max.
-    let rate = 2.0 * defaults::sample_rate();
-    rules.push(json!({
-        "if": { "required": ["sample_rate"], "properties": { "sample_rate": { "minimum": rate } } },
-        "then": { "properties": { "move_time": { "maximum": SAMPLES_MAX / rate } } },
     }));
     // Modes "robot" read link 2's configuration: two joints.
     rules.push(json!({
@@ -1237,7 +1228,7 @@ fn sweep_copies(schemas: &mut Value) -> Result<(), String> {
 /// An impulse shaper's listed modes against its move (`shaping::design`: the move longer
 /// than periods × 2π Σ 1/ω_d, ω_d ≤ ω): each mode's own term is shorter than the move, so
 /// every mode is above periods × 2π / T, with T the default move time when `move_time` is
-/// absent and at most `MOVE_TIME.max` (600 s) when it is given. Floors the check implies,
+/// absent and at most `MOVE_TIME.max` (60 s) when it is given. Floors the check implies,
 /// one `anyOf` form each beside the default modes' form (now for `modes` absent only; an
 /// interval of `move_time` a form
 /// outgrew the generator on the design route); the sum over several modes is in
@@ -1372,7 +1363,7 @@ fn sensitivity_rules(schemas: &mut Value) -> Result<(), String> {
         "if": { "not": { "required": ["move_time"] } },
         "then": { "properties": { "modes": modes_at_most(per_time / defaults::move_time()) } },
     })];
-    for t in [10.0, 100.0] {
+    for t in [10.0, 30.0] {
         design.push(json!({
             "if": { "required": ["move_time"], "properties": { "move_time": { "minimum": t } } },
             "then": { "properties": { "modes": modes_at_most(per_time / t) } },

@@ -433,7 +433,10 @@ pub(crate) fn solve_with(
 /// segment after segment (`segments × harmonics`). Taken as they are, without
 /// normalisation: G = 3 / Σ B*/α (thesis eq. 3.14, docs/optimize.md) for the ramped
 /// sinusoid, Γ_V,s = 1 / Σ_l B*_{s,l} (thesis eq. 3.16) per versine segment, so the move is
-/// rest to rest and travels the bang-bang distance for any coefficients that move forwards.
+/// rest to rest and travels the bang-bang distance for any coefficients whose sum is not 0.
+/// A list whose sum is negative is the same command as its negation (G or Γ_V takes the
+/// sign): it is taken negated, so that G and Γ_V are positive and the fit reported is the
+/// command's.
 pub(crate) fn given(
     req: &DesignRequest,
     coefficients: &[f64],
@@ -441,7 +444,7 @@ pub(crate) fn given(
 ) -> Result<Solved, ShapingError> {
     let l = req.harmonics;
     let n = req.segments;
-    let lists: Vec<&[f64]> = match req.basis {
+    let given: Vec<&[f64]> = match req.basis {
         Basis::RampedSinusoid if coefficients.len() == l => vec![coefficients],
         Basis::Versine if coefficients.len() == l => vec![coefficients; n],
         Basis::Versine if coefficients.len() == n * l => coefficients.chunks(l).collect(),
@@ -465,7 +468,21 @@ pub(crate) fn given(
         super::limits::COEFFICIENT.check(&format!("coefficients[{i}]"), b)?;
     }
     let g = grid(req.basis, l, req.grid_points);
-    let on_grid: Vec<OnGrid> = lists.iter().map(|b| OnGrid::new(&g, b.to_vec())).collect();
+    // Σ B*/α (the ramped sinusoid's G = 3 / Σ) or Σ B* (the versine's Γ_V = 1 / Σ).
+    let sum_of = |b: &[f64]| -> f64 {
+        match req.basis {
+            Basis::RampedSinusoid => b.iter().zip(&g.alphas).map(|(b, a)| b / a).sum(),
+            Basis::Versine => b.iter().sum(),
+        }
+    };
+    let lists: Vec<Vec<f64>> = given
+        .iter()
+        .map(|b| {
+            let sign = if sum_of(b) < 0.0 { -1.0 } else { 1.0 };
+            b.iter().map(|x| sign * x).collect()
+        })
+        .collect();
+    let on_grid: Vec<OnGrid> = lists.iter().map(|b| OnGrid::new(&g, b.clone())).collect();
     let peaks: Vec<f64> = on_grid
         .iter()
         .map(|p| g.continuous_peak(&p.b, &p.f))
@@ -477,19 +494,19 @@ pub(crate) fn given(
     let report = SolverReport::without_qp(SolverStatus::Given, start);
     let (shape, peak) = match req.basis {
         Basis::RampedSinusoid => {
-            let sum: f64 = coefficients.iter().zip(&g.alphas).map(|(b, a)| b / a).sum();
+            let sum = sum_of(&lists[0]);
             // A sum so small that G = 3 / Σ overflows has no finite command either.
             if !(sum > 0.0 && (3.0 / sum).is_finite()) {
                 return Err(ShapingError::invalid(
                     "coefficients",
-                    format!("Σ B*/α = {sum:.3e}"),
-                    "coefficients with Σ B*/α > 0 (a profile that moves forwards, thesis eq. 3.14), \
-                     at least 3 / f64::MAX ≈ 1.7e-308 so that G = 3 / Σ B*/α is finite",
+                    format!("Σ B*/α = {:.3e}", sum_of(given[0])),
+                    "coefficients with Σ B*/α ≠ 0 (a profile that moves, thesis eq. 3.14), \
+                     |Σ| at least 3 / f64::MAX ≈ 1.7e-308 so that G = 3 / Σ B*/α is finite",
                 ));
             }
             let scale = 3.0 / sum;
             let shape = Shape::RampedSinusoid {
-                coefficients: coefficients.to_vec(),
+                coefficients: lists[0].clone(),
                 alphas: g.alphas.clone(),
                 scale,
             };
@@ -499,20 +516,20 @@ pub(crate) fn given(
             let mut segments = Vec::with_capacity(n);
             let mut peak = 0.0_f64;
             for (s, (b, p)) in lists.iter().zip(&peaks).enumerate() {
-                let sum: f64 = b.iter().sum();
+                let sum = sum_of(b);
                 // A sum so small that Γ_V = 1 / Σ overflows has no finite command either.
                 if !(sum > 0.0 && (1.0 / sum).is_finite()) {
                     return Err(ShapingError::invalid(
                         "coefficients",
-                        format!("segment {s}: Σ B* = {sum:.3e}"),
-                        "coefficients with Σ B* > 0 in every segment (a pulse that delivers \
-                         velocity, thesis eq. 3.16), at least 1 / f64::MAX ≈ 5.6e-309 so that \
-                         Γ_V = 1 / Σ B* is finite",
+                        format!("segment {s}: Σ B* = {:.3e}", sum_of(given[s])),
+                        "coefficients with Σ B* ≠ 0 in every segment (a pulse that delivers \
+                         velocity, thesis eq. 3.16), |Σ| at least 1 / f64::MAX ≈ 5.6e-309 so \
+                         that Γ_V = 1 / Σ B* is finite",
                     ));
                 }
                 peak = peak.max(p / sum);
                 segments.push(VersineSegment {
-                    coefficients: b.to_vec(),
+                    coefficients: b.clone(),
                     gamma: 1.0 / sum,
                     sign: if s < n / 2 { 1.0 } else { -1.0 },
                 });

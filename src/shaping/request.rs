@@ -437,11 +437,11 @@ pub mod limits {
         "move_time",
         "s",
         (1e-3, CLOSED),
-        600.0,
+        60.0,
         Some(2.0),
         "T of the whole move, from 1 ms (a printer's shortest move is tens of ms; far below \
-         it the spectrum and sensitivity of the move overflow) to ten minutes (far past any \
-         robot move)",
+         it the spectrum and sensitivity of the move overflow) to a minute (past any robot or \
+         printer move; at the highest sample_rate, 1.2e6 samples)",
     );
     pub const MODES: FieldLimit = items(
         "modes",
@@ -533,9 +533,10 @@ pub mod limits {
         "sample_rate",
         "Hz",
         (10.0, CLOSED),
-        100_000.0,
+        20_000.0,
         Some(2000.0),
-        "of the sampled profile and trajectories; at most 1.2e6 samples per move",
+        "of the sampled profile and trajectories; 20 kHz is past a motion controller's \
+         command rate (the thesis' is 2 kHz)",
     );
     pub const DAMPING: FieldLimit = number(
         "damping",
@@ -722,8 +723,9 @@ pub mod limits {
 
     /// grid_points ≥ this × harmonics.
     pub const GRID_POINTS_PER_HARMONIC: usize = 8;
-    /// 600 s at 2 kHz: the longest move at the controller rate (sample_rate × move_time).
-    pub const SAMPLES_MAX: f64 = 1_200_000.0;
+    /// The most samples a move has: the longest move at the highest rate (sample_rate ×
+    /// move_time at both ranges' tops, a minute at 20 kHz).
+    pub const SAMPLES_MAX: f64 = SAMPLE_RATE.max * MOVE_TIME.max;
     pub const RHO_MAX: f64 = RHO.max;
 }
 
@@ -826,13 +828,6 @@ impl DesignRequest {
             }));
         }
         SAMPLE_RATE.check("sample_rate", self.sample_rate)?;
-        if self.sample_rate * self.move_time > SAMPLES_MAX {
-            return Err(ShapingError::invalid(
-                "sample_rate",
-                self.sample_rate,
-                format!("at most {SAMPLES_MAX} samples per move (sample_rate × move_time)"),
-            ));
-        }
         DAMPING.check("damping", self.damping)?;
         EI_TOLERANCE.check("ei_tolerance", self.ei_tolerance)?;
         match (&self.coefficients, self.method) {

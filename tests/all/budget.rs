@@ -13,8 +13,8 @@ fn the_benchmark_fits_and_the_issues_design_does_not() {
     b.check_design(&d, "").unwrap();
     // Issue 10, item 2: 1.2e6 samples × (3 + 24) columns.
     let big = DesignRequest {
-        move_time: 12.0,
-        sample_rate: 100_000.0,
+        move_time: 60.0,
+        sample_rate: 20_000.0,
         displacement: vec![1.2; 8],
         ..d
     };

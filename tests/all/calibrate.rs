@@ -710,7 +710,7 @@ fn every_command_is_scored_on_the_same_printer_move() {
             MoveCommand::Fitted(method) => {
                 assert!((row.peak_accel / a - 1.0).abs() < 1e-5, "{at}");
                 assert!(row.duration > t_bb, "{at}: {}", row.duration);
-                // The same design, sampled ten times finer.
+                // The same design, sampled five times finer.
                 let req = DesignRequest {
                     method,
                     rho: row.rho.unwrap(),
@@ -718,7 +718,7 @@ fn every_command_is_scored_on_the_same_printer_move() {
                     modes: Modes::Shared(m.modes_hz.iter().map(|f| 2.0 * PI * f).collect()),
                     displacement: vec![d],
                     gear_ratio: 1.0,
-                    sample_rate: 40_000.0,
+                    sample_rate: 20_000.0,
                     ..DesignRequest::benchmark(Basis::RampedSinusoid, method)
                 };
                 let traj = motor_trajectory(&req).unwrap();

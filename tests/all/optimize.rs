@@ -63,11 +63,35 @@ fn given_checks_its_coefficients() {
         ..base.clone()
     };
     assert_eq!(err(wrong), "coefficients");
-    let backwards = DesignRequest {
-        coefficients: Some(vec![-1.0; 20]),
+    let zero = DesignRequest {
+        coefficients: Some(vec![0.0; 20]),
         ..base.clone()
     };
-    assert_eq!(err(backwards), "coefficients");
+    assert_eq!(err(zero), "coefficients");
+    // (B, G) and (−B, −G) are one command: a list that sums negative is its negation, on
+    // both bases, one list or one per versine segment (each taken by its own sign).
+    let mixed: Vec<f64> = (0..20).map(|l| (l as f64 * 0.7).sin() + 0.3).collect();
+    for (basis, segments) in [(Basis::RampedSinusoid, 1), (Basis::Versine, 1), (Basis::Versine, 2)] {
+        let with = |b: Vec<f64>| DesignRequest {
+            coefficients: Some(b),
+            ..DesignRequest::benchmark(basis, Method::Given)
+        };
+        let forwards: Vec<f64> = mixed.iter().cycle().take(20 * segments).copied().collect();
+        // The first list negated, the second (if any) as it is.
+        let flipped: Vec<f64> = forwards
+            .iter()
+            .enumerate()
+            .map(|(i, x)| if i < 20 { -x } else { *x })
+            .collect();
+        let (a, b) = (shaping::design(&with(forwards)).unwrap(), shaping::design(&with(flipped)).unwrap());
+        assert!(a.scale > 0.0 && b.scale > 0.0, "{basis:?} {segments}");
+        assert_eq!(a.coefficients, b.coefficients, "{basis:?} {segments}");
+        let (pa, pb) = (&a.profile.f, &b.profile.f);
+        assert_eq!(pa.len(), pb.len());
+        for (x, y) in pa.iter().zip(pb) {
+            assert!((x - y).abs() <= 1e-12 * (1.0 + x.abs()), "{basis:?} {segments}: {x} against {y}");
+        }
+    }
     // Σ so small that G = 3 / Σ B*/α (or Γ_V = 1 / Σ B*) overflows: refused, not a
     // non-finite command; 1e-300 still gives a finite one.
     let tiny = |basis, b: f64| DesignRequest {

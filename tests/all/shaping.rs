@@ -641,7 +641,7 @@ fn sensitivity_is_finite_at_singular_modes_and_long_moves() {
     // Long moves with damping: e^{ζωT} alone would overflow past ζωT ≈ 709.
     for method in [Method::L1, Method::Polynomial] {
         let mut long = rs(method, 0.01);
-        long.move_time = 330.0;
+        long.move_time = 60.0;
         cases.push(long);
     }
     for d in cases {
@@ -650,8 +650,8 @@ fn sensitivity_is_finite_at_singular_modes_and_long_moves() {
             ratio_min: 0.5,
             ratio_max: 1.5,
             points: 21,
-            // ζ ω T up to 0.07 · 1.5 · 15.3 · 330 = 530, near the 600 the closed form allows.
-            damping: vec![0.0, 0.07],
+            // ζ ω T up to 0.385 · 1.5 · 15.3 · 60 = 530, near the 600 the closed form allows.
+            damping: vec![0.0, 0.385],
             tolerance: 0.01,
             output: Default::default(),
         })
@@ -673,13 +673,13 @@ fn sensitivity_is_finite_at_singular_modes_and_long_moves() {
     }
     // Beyond the exponent the closed form can carry, a clear error names the damping.
     let mut long = rs(Method::L1, 0.01);
-    long.move_time = 400.0;
+    long.move_time = 60.0;
     let e = sensitivity(&SensitivityRequest {
         design: long,
         ratio_min: 0.5,
         ratio_max: 1.5,
         points: 21,
-        damping: vec![0.0, 0.1],
+        damping: vec![0.0, 0.7],
         tolerance: 0.01,
         output: Default::default(),
     })
@@ -921,7 +921,8 @@ fn bad_inputs_name_the_field() {
             Box::new(|r| r.max_window_magnitude = Some(0.0)),
         ),
         ("sample_rate", Box::new(|r| r.sample_rate = 0.0)),
-        ("sample_rate", Box::new(|r| r.sample_rate = 1e5 + 1.0)),
+        ("sample_rate", Box::new(|r| r.sample_rate = 2e4 + 1.0)),
+        ("move_time", Box::new(|r| r.move_time = 60.0 + 1e-9)),
         ("damping", Box::new(|r| r.damping = 1.0)),
         ("ei_tolerance", Box::new(|r| r.ei_tolerance = 0.0)),
         (

@@ -13,7 +13,7 @@ use crate::server::common::*;
 
 /// The 110-byte request whose response was 604 MB.
 fn huge_design() -> Value {
-    json!({"basis": "ramped_sinusoid", "method": "l1", "move_time": 12, "sample_rate": 100000,
+    json!({"basis": "ramped_sinusoid", "method": "l1", "move_time": 60, "sample_rate": 20000,
            "displacement": [1.2, 1.2, 1.2, 1.2, 1.2, 1.2, 1.2, 1.2]})
 }
 
@@ -51,12 +51,12 @@ async fn a_design_whose_response_is_over_the_memory_budget_is_a_422() {
     for (uri, body) in [
         ("/api/spectrum", json!({"design": huge_design()})),
         ("/api/sensitivity", json!({"design": huge_design()})),
-        // The robot has two joints: 10 s at 100 kHz is 9e6 values.
+        // The robot has two joints: 40 s at 20 kHz is 7.2e6 values.
         (
             "/api/simulate",
-            json!({"design": {"basis": "ramped_sinusoid", "method": "l1", "move_time": 10,
-                              "sample_rate": 100000},
-                   "simulation": {"duration": 30}}),
+            json!({"design": {"basis": "ramped_sinusoid", "method": "l1", "move_time": 40,
+                              "sample_rate": 20000},
+                   "simulation": {"duration": 50}}),
         ),
     ] {
         let r = post(&app, uri, &body).await;
