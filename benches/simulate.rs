@@ -77,7 +77,7 @@ fn main() {
     println!("  duration_s  median_ms  ms_per_simulated_s");
     for duration in [3.0, 6.0, 12.0, 24.0, 48.0, 96.0] {
         let sim = SimulationParams {
-            duration,
+            duration: Some(duration),
             ..SimulationParams::default()
         };
         let (ms, _) = median_ms(10, &traj, &robot, &realistic, &sim);

@@ -221,10 +221,15 @@ pub fn sensitivity_work(r: &SensitivityRequest) -> f64 {
     r.design.harmonics as f64 * segments(&r.design) * curves * r.points as f64
 }
 
-/// RK4 steps of one simulation, as `robot::simulate` will take them.
-pub fn simulation_steps(controller: &ControllerParams, simulation: &SimulationParams) -> f64 {
+/// RK4 steps of one simulation of a move that ends at `command_end`, as `robot::simulate`
+/// will take them.
+pub fn simulation_steps(
+    controller: &ControllerParams,
+    simulation: &SimulationParams,
+    command_end: f64,
+) -> f64 {
     let period = 1.0 / controller.sample_rate;
-    let periods = (simulation.duration * controller.sample_rate).round();
+    let periods = (simulation.duration_for(command_end) * controller.sample_rate).round();
     let substeps = (period / simulation.step - 1e-9).ceil().max(1.0);
     periods * substeps
 }
@@ -385,18 +390,22 @@ impl Budget {
 
     /// A robot simulation job's work: its RK4 steps (its move is designed before the job).
     pub fn simulation_works(r: &crate::robot::SimulationRequest) -> [f64; 2] {
-        [0.0, simulation_steps(&r.controller, &r.simulation)]
+        [
+            0.0,
+            simulation_steps(&r.controller, &r.simulation, r.command_end()),
+        ]
     }
 
-    /// A design's own simulation (`output.simulation` of `POST /api/design`): its RK4 steps;
-    /// a longer one is a `POST /api/simulate` job.
+    /// A design's own simulation (`output.simulation` of `POST /api/design`, of a move that
+    /// ends at `command_end`): its RK4 steps; a longer one is a `POST /api/simulate` job.
     pub fn check_design_simulation(
         &self,
         controller: &ControllerParams,
         simulation: &SimulationParams,
+        command_end: f64,
     ) -> Result<(), OverBudget> {
         check(
-            simulation_steps(controller, simulation),
+            simulation_steps(controller, simulation, command_end),
             self.design_simulation_steps,
             "output.simulation.simulation.duration",
             "output.simulation: simulation.duration × controller.sample_rate × substeps (a \
@@ -442,7 +451,8 @@ impl Budget {
             ..r.design.clone()
         });
         let steps = if r.simulate {
-            points * methods.len() as f64 * simulation_steps(&r.controller, &r.simulation)
+            let end = crate::shaping::trajectory_end(&r.design);
+            points * methods.len() as f64 * simulation_steps(&r.controller, &r.simulation, end)
         } else {
             0.0
         };
@@ -472,12 +482,21 @@ impl Budget {
         )
     }
 
-    /// A robustness study's RK4 steps over `samples`: (samples + 1 nominal) × designs ×
-    /// steps of one simulation.
+    /// A robustness study's RK4 steps over `samples`: (samples + 1 nominal) × each design's
+    /// simulation steps.
     fn robustness_steps(r: &RobustnessRequest, samples: u64) -> f64 {
-        (samples as f64 + 1.0)
-            * r.designs.len() as f64
-            * simulation_steps(&r.controller, &r.simulation)
+        let designs: f64 = r
+            .designs
+            .iter()
+            .map(|d| {
+                simulation_steps(
+                    &r.controller,
+                    &r.simulation,
+                    crate::shaping::trajectory_end(d),
+                )
+            })
+            .sum();
+        (samples as f64 + 1.0) * designs
     }
 
     /// A robustness study's fit work (each design fitted once) and RK4 steps.

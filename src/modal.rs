@@ -74,8 +74,8 @@ pub mod limits {
         "s",
         (0.0, true),
         super::DURATION_MAX,
-        Some(6.0),
-        "simulated time, past the command's end",
+        None,
+        "simulated time, past the command's end; absent: the command's end + 4 s, at most 120 s",
     );
     pub const DECIMATION: FieldLimit = count(
         "simulation.decimation",
@@ -193,9 +193,11 @@ pub struct ModalPlant {
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ModalSimulationParams {
-    /// Simulated time (s), past the command's end ([`limits::DURATION`]).
-    #[serde(default = "default_duration")]
-    pub duration: f64,
+    /// Simulated time (s), past the command's end ([`limits::DURATION`]); absent (or null):
+    /// the command's end + 4 s, at most 120 s, as a robot simulation's
+    /// ([`crate::robot::SimulationParams::duration_for`]).
+    #[serde(default)]
+    pub duration: Option<f64>,
     /// Which joint of the design (or motor of the trajectory) drives the plant; default 0
     /// ([`limits::AXIS`]).
     #[serde(default, deserialize_with = "crate::integral::deserialize")]
@@ -212,18 +214,23 @@ pub struct ModalSimulationParams {
     pub decimation: usize,
 }
 
-fn default_duration() -> f64 {
-    const { limits::DURATION.required_default() }
-}
-
 fn default_decimation() -> usize {
     const { limits::DECIMATION.required_default() as usize }
+}
+
+impl ModalSimulationParams {
+    /// The simulated time of a command that ends at `command_end` (s): `duration`, or the
+    /// command's end + [`robot::defaults::SETTLE_TIME`] up to [`DURATION_MAX`].
+    pub fn duration_for(&self, command_end: f64) -> f64 {
+        self.duration
+            .unwrap_or((command_end + crate::robot::defaults::SETTLE_TIME).min(DURATION_MAX))
+    }
 }
 
 impl Default for ModalSimulationParams {
     fn default() -> Self {
         ModalSimulationParams {
-            duration: default_duration(),
+            duration: None,
             axis: 0,
             settling_tolerance: None,
             decimation: default_decimation(),
@@ -355,6 +362,7 @@ impl ModalSimulationResult {
         ModalSimulationResult {
             metrics: self.metrics.clone(),
             command_end: self.command_end,
+            duration: self.duration,
             series: ModalSeries {
                 t: one(&s.t, ModalSeriesName::T),
                 command_acceleration: one(
@@ -374,6 +382,9 @@ pub struct ModalSimulationResult {
     pub metrics: ModalMetrics,
     /// End of the command (s).
     pub command_end: f64,
+    /// Simulated time (s): `simulation.duration`, or its default past the command's end, to
+    /// the nearest step of the command.
+    pub duration: f64,
     pub series: ModalSeries,
     /// Wall time of the simulation (ms).
     pub time_ms: f64,
@@ -525,7 +536,9 @@ impl Validate for ModalSimulationRequest {
 
     fn validate(&self) -> Result<(), ModalError> {
         let sim = &self.simulation;
-        limits::DURATION.check_field(sim.duration)?;
+        if let Some(d) = sim.duration {
+            limits::DURATION.check_field(d)?;
+        }
         limits::DECIMATION.check_count_field(sim.decimation)?;
         limits::AXIS.check_count_field(sim.axis)?;
         self.output.validate()?;
@@ -547,11 +560,20 @@ impl Validate for ModalSimulationRequest {
         }
         let t = self.command_times()?;
         let command_end = t[t.len() - 1];
-        if sim.duration <= command_end {
+        let duration = sim.duration_for(command_end);
+        if duration <= command_end {
             return Err(ModalError::invalid(
                 "simulation.duration",
-                sim.duration,
-                format!("more than the command's end, {command_end} s"),
+                duration,
+                format!(
+                    "more than the command's end, {command_end} s{}",
+                    if sim.duration.is_none() {
+                        " (absent, it is the command's end + 4 s up to 120 s: this command is \
+                         too long to simulate)"
+                    } else {
+                        ""
+                    }
+                ),
             ));
         }
         checked_plant(&self.plant, 1.0 / shortest_step(&t))?;
@@ -599,14 +621,15 @@ pub fn simulate_modal(
             "a positive acceleration (a command at rest has no default tolerance)",
         ));
     }
-    let (times, accel, y) = respond(&plant, &t, &a, step, sim.duration);
+    let duration = sim.duration_for(command_end);
+    let (times, accel, y) = respond(&plant, &t, &a, step, duration);
     // The unshaped bang-bang of the same displacement and time, on the same samples.
     let level = 4.0 * displacement / (command_end * command_end);
     let bang: Vec<f64> = t
         .iter()
         .map(|&s| if s < command_end / 2.0 { level } else { -level })
         .collect();
-    let (_, _, y_bang) = respond(&plant, &t, &bang, step, sim.duration);
+    let (_, _, y_bang) = respond(&plant, &t, &bang, step, duration);
     let after = n - 1;
     let p2p = |y: &[f64]| {
         let (lo, hi) = y[after..]
@@ -642,6 +665,7 @@ pub fn simulate_modal(
             peak_acceleration,
         },
         command_end,
+        duration: times.last().copied().unwrap_or(command_end),
         series: ModalSeries {
             t: keep(&times),
             command_acceleration: keep(&accel),

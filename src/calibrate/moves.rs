@@ -222,9 +222,10 @@ impl Scoring {
     /// (within the design's range: a minute's move at the highest rate is within the design
     /// layer's samples).
     fn sample_rate(top_hz: f64) -> f64 {
-        (SAMPLES_PER_PERIOD * top_hz)
-            .min(shaping::limits::SAMPLE_RATE.max)
-            .max(shaping::limits::SAMPLE_RATE.min)
+        (SAMPLES_PER_PERIOD * top_hz).clamp(
+            shaping::limits::SAMPLE_RATE.min,
+            shaping::limits::SAMPLE_RATE.max,
+        )
     }
 
     /// Terms summed by [`Scoring::score`], for a budget: each fitted design's samples × bins

@@ -193,10 +193,12 @@ impl OptimizeRequest {
             crate::shaping::Basis::RampedSinusoid => self.design.harmonics,
             crate::shaping::Basis::Versine => self.design.harmonics * self.design.segments,
         } as f64;
-        let whole = crate::budget::simulation_steps(&self.controller, &self.simulation);
+        let end = crate::shaping::trajectory_end(&self.design);
+        let whole = crate::budget::simulation_steps(&self.controller, &self.simulation, end);
         let short = crate::budget::simulation_steps(
             &self.controller,
             &search::gradient_simulation(&self.simulation),
+            end,
         );
         let per_iteration = robots * ((coefficients + 1.0) * short + search::candidates() * whole);
         self.max_iterations as f64 * per_iteration + (robots + 2.0) * whole

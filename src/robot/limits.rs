@@ -249,8 +249,9 @@ pub const DURATION: FieldLimit = number(
     "s",
     (0.0, OPEN),
     super::defaults::DURATION_MAX,
-    Some(super::defaults::DURATION),
-    "simulated time; more than the trajectory's end, at most 20× the benchmark",
+    None,
+    "simulated time; more than the trajectory's end, at most 20× the benchmark; absent: the \
+     move's end + 4 s (the benchmark's 6 s), at most 120 s",
 );
 pub const DECIMATION: FieldLimit = count(
     "simulation.decimation",

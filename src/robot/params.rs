@@ -163,8 +163,10 @@ pub struct ControllerParams {
 #[serde(deny_unknown_fields, default)]
 pub struct SimulationParams {
     /// Simulated time from the start of the command (s); after the trajectory's last sample
-    /// the desired motion rests at its final position.
-    pub duration: f64,
+    /// the desired motion rests at its final position. Absent (or null): the move's end +
+    /// [`defaults::SETTLE_TIME`], at most [`defaults::DURATION_MAX`]
+    /// ([`SimulationParams::duration_for`]); the benchmark's 6 s for its 2 s move.
+    pub duration: Option<f64>,
     /// Keep every `decimation`-th control sample in the time series (the metrics use all).
     #[serde(deserialize_with = "crate::integral::deserialize")]
     pub decimation: u32,
@@ -221,8 +223,9 @@ pub mod defaults {
     pub const STEP: f64 = 2.5e-4;
     /// Decimation: 200 Hz output from the 2 kHz controller, 1201 points over 6 s.
     pub const DECIMATION: u32 = 10;
-    /// The benchmark's simulated time (docs/method.md §4.3).
-    pub const DURATION: f64 = 6.0;
+    /// Simulated time after the move's end when `simulation.duration` is absent: the
+    /// benchmark's 6 s for its 2 s move (docs/method.md §4.3), as long after any move.
+    pub const SETTLE_TIME: f64 = 4.0;
     /// Longest simulation (s): 20× the benchmark, about 0.1 s of CPU at the defaults.
     pub const DURATION_MAX: f64 = 120.0;
     /// Most RK4 steps in one simulation (≈ 1 s of CPU at ~0.2 µs a step).
@@ -286,7 +289,7 @@ impl Default for ControllerParams {
 impl Default for SimulationParams {
     fn default() -> Self {
         SimulationParams {
-            duration: defaults::DURATION,
+            duration: None,
             decimation: defaults::DECIMATION,
             step: defaults::STEP,
             settling_tolerance: defaults::SETTLING_TOLERANCE,
@@ -520,11 +523,21 @@ impl ControllerParams {
 }
 
 impl SimulationParams {
+    /// The simulated time of a move that ends at `command_end` (s): `duration`, or when it
+    /// is absent the move's end + [`defaults::SETTLE_TIME`], at most
+    /// [`defaults::DURATION_MAX`] (a move that ends past that has no simulation).
+    pub fn duration_for(&self, command_end: f64) -> f64 {
+        self.duration
+            .unwrap_or((command_end + defaults::SETTLE_TIME).min(defaults::DURATION_MAX))
+    }
+
     /// Check every field that does not depend on the trajectory or the controller rate
     /// against its range in [`limits`](super::limits).
     pub fn validate(&self) -> Result<(), RobotError> {
         use super::limits::*;
-        DURATION.check_field(self.duration)?;
+        if let Some(d) = self.duration {
+            DURATION.check_field(d)?;
+        }
         DECIMATION.check_count_field(self.decimation as usize)?;
         STEP.check_field(self.step)?;
         SETTLING_TOLERANCE.check_field(self.settling_tolerance)?;

@@ -148,6 +148,9 @@ pub struct IntegratorReport {
     pub substeps: u32,
     /// Control periods simulated.
     pub periods: u64,
+    /// Simulated time (s), periods × the control period: `simulation.duration`, or its
+    /// default past the move's end, to the nearest period.
+    pub duration: f64,
     /// Wall time of the simulation (ms).
     pub time_ms: f64,
 }
@@ -220,6 +223,16 @@ impl SimulationRequest {
         };
         let plan = Plan::new(command_end, robot, &self.controller, &self.simulation)?;
         Ok((plan, robot))
+    }
+
+    /// The move's end (s): a posted trajectory's last sample time, or that of the trajectory
+    /// the design makes. For a checked request, which has exactly one of them.
+    pub fn command_end(&self) -> f64 {
+        match (&self.trajectory, &self.design) {
+            (Some(t), _) => t.t.last().copied().unwrap_or(0.0),
+            (None, Some(d)) => shaping::trajectory_end(d),
+            (None, None) => 0.0,
+        }
     }
 
     /// Exactly one of `design` and `trajectory`.
@@ -380,13 +393,20 @@ impl Plan {
         simulation: &SimulationParams,
     ) -> Result<Plan, RobotError> {
         let period = 1.0 / controller.sample_rate;
-        if simulation.duration <= command_end {
+        let duration = simulation.duration_for(command_end);
+        if duration <= command_end {
             return Err(RobotError::invalid(
                 "simulation.duration",
-                simulation.duration,
+                duration,
                 format!(
-                    "more than the trajectory's end ({command_end} s) and at most {} s",
-                    defaults::DURATION_MAX
+                    "more than the trajectory's end ({command_end} s) and at most {} s{}",
+                    defaults::DURATION_MAX,
+                    if simulation.duration.is_none() {
+                        " (absent, it is the move's end + 4 s up to that: this move is too long \
+                         to simulate)"
+                    } else {
+                        ""
+                    }
                 ),
             ));
         }
@@ -398,7 +418,7 @@ impl Plan {
             }
             .check_field(f)?;
         }
-        let periods = (simulation.duration * controller.sample_rate).round() as u64;
+        let periods = (duration * controller.sample_rate).round() as u64;
         // A step past the control period is one step a period: `step` is the largest.
         let substeps = (period / simulation.step - 1e-9).ceil().max(1.0) as u32;
         let h = period / f64::from(substeps);
@@ -410,7 +430,7 @@ impl Plan {
                 format!(
                     "at least duration / {:e} = {} s (at most {:e} RK4 steps)",
                     defaults::STEPS_MAX,
-                    simulation.duration / defaults::STEPS_MAX,
+                    duration / defaults::STEPS_MAX,
                     defaults::STEPS_MAX
                 ),
             ));
@@ -577,6 +597,7 @@ fn run(
             step: h,
             substeps,
             periods,
+            duration: periods as f64 * period,
             time_ms: start.elapsed().as_secs_f64() * 1e3,
         },
         series,

@@ -99,10 +99,11 @@ async fn design(
     check_output(&state, &req, &output, how.format)?;
     csv_is_whole(how.format, false)?;
     sim.check(&req)?;
-    state
-        .config
-        .budget
-        .check_design_simulation(&sim.controller, &sim.simulation)?;
+    state.config.budget.check_design_simulation(
+        &sim.controller,
+        &sim.simulation,
+        crate::shaping::trajectory_end(&req),
+    )?;
     let designs = Arc::clone(&state.designs);
     let simulations = Arc::clone(&state.simulations);
     // A simulation takes tens of milliseconds: the heavy lane, so closed forms and

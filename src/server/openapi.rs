@@ -962,11 +962,6 @@ fn record_examples(schemas: &mut Value) -> Result<(), String> {
     Ok(())
 }
 
-/// Every item of a mode list (one list, or one per segment) at most `w`.
-fn modes_at_most(w: f64) -> Value {
-    json!({ "items": { "maximum": w, "items": { "maximum": w } } })
-}
-
 /// `then` of a rule on the request's design (the field `design`, or every item of `designs`).
 fn on_designs(designs: &str, design: Value) -> Value {
     if designs == "designs" {
@@ -989,9 +984,10 @@ fn on_designs(designs: &str, design: Value) -> Value {
 ///   bandwidth described (the
 ///   generator's case budget, see `design_rules`);
 /// - `simulation.duration` past the move's end (`move_time`): exact against the default
-///   duration when it is absent, and against the default move time when that is.
+///   move time when that is absent (an absent duration is past any move: its default is
+///   the move's end + 4 s).
 fn robot_rules(schemas: &mut Value) -> Result<(), String> {
-    use robot_limits::{DURATION, FILTER_CUTOFF_HZ, SAMPLE_RATE};
+    use robot_limits::{FILTER_CUTOFF_HZ, SAMPLE_RATE};
     let two_joints = json!({ "properties": { "displacement": { "minItems": 2, "maxItems": 2 } } });
     let default_rate = SAMPLE_RATE.required_default();
     let move_time = crate::shaping::defaults::move_time();
@@ -1028,12 +1024,6 @@ fn robot_rules(schemas: &mut Value) -> Result<(), String> {
         ("RobustnessRequest", "designs"),
     ] {
         let mut rules = vec![sections.clone()];
-        rules.push(json!({
-            "if": { "properties": { "simulation": { "not": { "required": ["duration"] } } } },
-            "then": on_designs(designs, json!({ "properties": {
-                "move_time": { "exclusiveMaximum": DURATION.required_default() },
-            } })),
-        }));
         // A robustness study's nominal robot is every design's machine: without its own
         // `gear_ratio`, the default's is each design's (`RobustnessRequest`'s `OneMachine`).
         if root == "RobustnessRequest" {
@@ -1330,12 +1320,6 @@ fn modal_rules(schemas: &mut Value) -> Result<(), String> {
             "duration": { "exclusiveMinimum": defaults::move_time() },
         } } } },
     }));
-    rules.push(json!({
-        "if": { "properties": { "simulation": { "not": { "required": ["duration"] } } } },
-        "then": { "properties": { "design": { "properties": {
-            "move_time": { "exclusiveMaximum": crate::modal::limits::DURATION.required_default() },
-        } } } },
-    }));
     let request = place(schemas, &["ModalSimulationRequest"])?;
     request["allOf"] = json!(rules);
     // A plant below the Nyquist frequency of the trajectory examples (1 kHz) and of a design
@@ -1346,35 +1330,16 @@ fn modal_rules(schemas: &mut Value) -> Result<(), String> {
     Ok(())
 }
 
-/// A sensitivity's ζ·ω·T ≤ `MAX_DECAY_EXPONENT` (every damping, the top ratio, the fastest
-/// mode, the move time), stated for the default dampings and ratio_max: with the default
-/// move time every mode at most 600 / (ζ_max · ratio_max · T), and steps on a given move
-/// time (at least t: every mode at most 600 / (ζ_max · ratio_max · t)); and ratio_min <
-/// ratio_max, exact against the other's default when one is absent, a step at 1 otherwise.
+/// A sensitivity's ratio_min < ratio_max, exact against the other's default when one is
+/// absent, a step at 1 otherwise.
 fn sensitivity_rules(schemas: &mut Value) -> Result<(), String> {
-    use crate::shaping::{MAX_DECAY_EXPONENT, SensitivityRequest, defaults};
+    use crate::shaping::SensitivityRequest;
     let d: SensitivityRequest = serde_json::from_value(json!({
         "design": { "basis": Basis::Versine.name(), "method": Method::L1.name() },
     }))
     .map_err(|e| format!("a sensitivity request of defaults: {e}"))?;
-    let zeta = d.damping.iter().copied().fold(0.0, f64::max);
-    let per_time = MAX_DECAY_EXPONENT / (zeta * d.ratio_max);
-    let mut design = vec![json!({
-        "if": { "not": { "required": ["move_time"] } },
-        "then": { "properties": { "modes": modes_at_most(per_time / defaults::move_time()) } },
-    })];
-    for t in [10.0, 30.0] {
-        design.push(json!({
-            "if": { "required": ["move_time"], "properties": { "move_time": { "minimum": t } } },
-            "then": { "properties": { "modes": modes_at_most(per_time / t) } },
-        }));
-    }
     let request = place(schemas, &["SensitivityRequest"])?;
     request["allOf"] = json!([
-        {
-            "if": { "not": { "anyOf": [{ "required": ["damping"] }, { "required": ["ratio_max"] }] } },
-            "then": { "properties": { "design": { "allOf": design } } },
-        },
         // ratio_min < ratio_max: exact against the other's default, a step at 1 otherwise.
         {
             "if": { "not": { "required": ["ratio_min"] } },
@@ -1389,10 +1354,6 @@ fn sensitivity_rules(schemas: &mut Value) -> Result<(), String> {
             "then": { "properties": { "ratio_max": { "exclusiveMinimum": 1.0 } } },
         },
     ]);
-    place(request, &["properties", "damping"])?["description"] = json!(format!(
-        "{} (and ζ·ω·T ≤ {MAX_DECAY_EXPONENT} for every ζ, with ω the fastest mode × ratio_max and T the move time)",
-        describe(&crate::shaping::limits::DAMPINGS)
-    ));
     Ok(())
 }
 

@@ -337,10 +337,6 @@ pub struct DesignLimits {
 pub struct OutputLimits {
     pub fields: &'static [FieldLimit],
     pub simulation: &'static [FieldLimit],
-    /// The largest ζ·ω·T a sensitivity curve may reach at its top ratio (damping × mode ×
-    /// `ratio_max` × move time; docs/method.md §5): a damping past it is a 422 on its
-    /// `damping[i]`, so a client leaves that damping out instead.
-    pub sensitivity_max_decay_exponent: f64,
 }
 
 /// The robot, controller and simulation limits table.
@@ -379,7 +375,6 @@ async fn defaults(State(state): State<AppState>) -> Result<Response, AppError> {
         output_limits: OutputLimits {
             fields: &limits::OUTPUT,
             simulation: &robot::limits::OUTPUT,
-            sensitivity_max_decay_exponent: crate::shaping::MAX_DECAY_EXPONENT,
         },
         robot: RobotParams::default(),
         controller: ControllerParams::default(),
@@ -390,6 +385,7 @@ async fn defaults(State(state): State<AppState>) -> Result<Response, AppError> {
         chosen_defaults: robot::chosen_defaults(),
         simulation_limits: json!({
             "duration_max_s": robot::defaults::DURATION_MAX,
+            "settle_time_s": robot::defaults::SETTLE_TIME,
             "steps_max": robot::defaults::STEPS_MAX,
             "output_points_max": robot::defaults::OUTPUT_POINTS_MAX,
             "trajectory_samples_max": robot::defaults::TRAJECTORY_SAMPLES_MAX,

@@ -131,33 +131,62 @@ fn n_over_w2<T: ComplexField<RealField = f64> + Copy>(w: T) -> T {
 /// W rather than once per harmonic (a spectrum or a sensitivity curve evaluates thousands).
 pub fn rs_gain_sum(alphas: &[f64], coefficients: &[f64], w: C64) -> C64 {
     if w.im == 0.0 {
-        C64::from(rs_gain_sum_of(alphas, coefficients, w.re))
+        C64::from(rs_gain_sum_of(
+            alphas,
+            coefficients,
+            w.re,
+            n_over_w2,
+            rs_gain_of,
+        ))
     } else {
-        rs_gain_sum_of(alphas, coefficients, w)
+        rs_gain_sum_of(alphas, coefficients, w, n_over_w2, rs_gain_of)
     }
 }
 
+/// [`rs_gain_sum`] × e^{−|Im W|/2}: N(W)'s sine and cosine without their growth off the real
+/// axis, so that it is finite however far from it W is (a sensitivity's heavily damped
+/// modes, `Shape::decayed_transform`).
+pub fn rs_gain_sum_decayed(alphas: &[f64], coefficients: &[f64], w: C64) -> C64 {
+    rs_gain_sum_of(alphas, coefficients, w, n_over_w2_decayed, |a, w| {
+        rs_gain_of(a, w) * (-0.5 * w.im.abs()).exp()
+    })
+}
+
+/// Σ_l b_l h_l(W), with N(W)/W² from `n` (shared by every harmonic) and h_l near its α_l
+/// from `near`.
 fn rs_gain_sum_of<T: ComplexField<RealField = f64> + Copy>(
     alphas: &[f64],
     coefficients: &[f64],
     w: T,
+    n: fn(T) -> T,
+    near: fn(f64, T) -> T,
 ) -> T {
     if w.real() < 0.0 {
-        return -rs_gain_sum_of(alphas, coefficients, -w); // h_l is odd
+        return -rs_gain_sum_of(alphas, coefficients, -w, n, near); // h_l is odd
     }
     let r = T::from_real;
     let mut shared = None;
     let mut sum = r(0.0);
     for (&a, &b) in alphas.iter().zip(coefficients) {
         let h = if (w - r(a)).modulus_squared() < 1e-4 {
-            rs_gain_of(a, w)
+            near(a, w)
         } else {
-            let n = *shared.get_or_insert_with(|| n_over_w2(w));
+            let n = *shared.get_or_insert_with(|| n(w));
             n * r(a) / (r(a * a) - w * w)
         };
         sum += h * r(b);
     }
     sum
+}
+
+/// [`n_over_w2`] × e^{−|Im W|/2}.
+fn n_over_w2_decayed(w: C64) -> C64 {
+    if w.norm_sqr() < 0.0025 {
+        n_over_w2(w) * (-0.5 * w.im.abs()).exp()
+    } else {
+        let (s, c) = sin_cos_decayed(w / 2.0);
+        (s * 2.0 - w * c) / (w * w)
+    }
 }
 
 /// Taylor coefficients N⁽ᵏ⁾(α)/k!, k = 1..=5, of N(W) = 2 sin(W/2) − W cos(W/2) about a
@@ -203,21 +232,46 @@ fn sinc<T: ComplexField<RealField = f64> + Copy>(z: T) -> T {
     }
 }
 
+/// sin z and cos z × e^{−|Im z|}: without their growth off the real axis, each a sum of
+/// exponentials whose real parts are at most 0, so neither overflows.
+fn sin_cos_decayed(z: C64) -> (C64, C64) {
+    let i = C64::i();
+    let y = z.im.abs();
+    let up = (i * z - y).exp();
+    let down = (-i * z - y).exp();
+    ((up - down) / (2.0 * i), (up + down) / 2.0)
+}
+
+/// [`sinc`] × e^{−|Im z|}.
+pub(crate) fn sinc_decayed(z: C64) -> C64 {
+    if z.norm_sqr() < 1e-6 {
+        sinc(z) * (-z.im.abs()).exp()
+    } else {
+        sin_cos_decayed(z).0 / z
+    }
+}
+
 /// The real gain r_l(W) with ∫₀¹ (1 − cos 2πlτ) e^{−iWτ} dτ = e^{−iW/2} r_l(W) (docs/method.md
 /// §1.2): r_l(W) = 2 sin(W/2)/W · a²/(a² − W²), a = 2πl. Near W = a, sin(W/2) = (−1)^l sin((W−a)/2)
 /// turns the removable singularity into a sinc. Thesis eq. 3.32 multiplies this by
 /// |sin(W/2)|, the transform of an accelerate + decelerate pair (docs/method.md §1.2).
 pub fn versine_gain(l: usize, w: C64) -> C64 {
     if w.im == 0.0 {
-        C64::from(versine_gain_of(l, w.re))
+        C64::from(versine_gain_of(l, w.re, sinc))
     } else {
-        versine_gain_of(l, w)
+        versine_gain_of(l, w, sinc)
     }
 }
 
-fn versine_gain_of<T: ComplexField<RealField = f64> + Copy>(l: usize, w: T) -> T {
+/// [`versine_gain`] × e^{−|Im W|/2}, finite however far from the real axis W is.
+pub fn versine_gain_decayed(l: usize, w: C64) -> C64 {
+    versine_gain_of(l, w, sinc_decayed)
+}
+
+/// r_l(W) with the sinc of a half-frequency (Im W / 2 off the real axis) from `sinc`.
+fn versine_gain_of<T: ComplexField<RealField = f64> + Copy>(l: usize, w: T, sinc: fn(T) -> T) -> T {
     if w.real() < 0.0 {
-        return versine_gain_of(l, -w); // r_l is even
+        return versine_gain_of(l, -w, sinc); // r_l is even
     }
     let r = T::from_real;
     let a = TAU * l as f64;

@@ -58,15 +58,19 @@ fn pulse_pair(s: f64) -> (f64, f64, f64) {
     }
 }
 
-/// ∫₀¹ u(τ) e^{−iWτ} dτ of the bang-bang: 4i sin²(W/4) e^{−iW/2} / W.
-fn bang_bang_transform(w: C64) -> C64 {
+/// ∫₀¹ u(τ) e^{−iWτ} dτ of the bang-bang: 4i sin²(W/4) e^{−iW/2} / W; `decayed`: × e^{−|Im W|},
+/// its sine and exponential without their growth off the real axis.
+fn bang_bang_transform(w: C64, decayed: bool) -> C64 {
     let q = w / 4.0;
-    let sinc = if q.norm() < 1e-4 {
+    let sinc = if decayed {
+        basis::sinc_decayed(q)
+    } else if q.norm() < 1e-4 {
         C64::from(1.0) - q * q / 6.0
     } else {
         q.sin() / q
     };
-    C64::i() * sinc * sinc * q * (-C64::i() * w / 2.0).exp()
+    let lost = if decayed { 0.5 * w.im.abs() } else { 0.0 };
+    C64::i() * sinc * sinc * q * (-C64::i() * w / 2.0 - lost).exp()
 }
 
 impl Shape {
@@ -409,19 +413,47 @@ impl Shape {
     /// ∫₀¹ g(τ) e^{−iWτ} dτ in closed form (docs/method.md §1.1, §1.2, §5); W may be complex.
     /// The unit-move acceleration's transform is A(ω) = (4/T) · this at W = ωT.
     pub fn transform(&self, w: C64) -> C64 {
+        self.transform_decayed_by(w, false)
+    }
+
+    /// e^{−Im W} ∫₀¹ g(τ) e^{−iWτ} dτ for W on or above the real axis: the transform with the
+    /// growth e^{Im W τ} of its kernel divided out, term by term, so that it stays finite however
+    /// far above the axis W is (each exponential it takes has a real part of at most 0). The
+    /// sensitivity's residual of a damped mode is this at W = (ω_d + iζω)T (docs/method.md §5).
+    pub fn decayed_transform(&self, w: C64) -> C64 {
+        debug_assert!(w.im >= 0.0, "{w}");
+        self.transform_decayed_by(w, true)
+    }
+
+    /// [`Shape::transform`], or with `decayed` [`Shape::decayed_transform`]: the gains' decayed
+    /// forms (each × e^{−|Im|/2} of its half-frequency) and the phases' exponents less
+    /// the rest of Im W.
+    fn transform_decayed_by(&self, w: C64, decayed: bool) -> C64 {
         let i = C64::i();
+        // What the result is divided by, e^{y}, and what each decayed gain already took.
+        let y = if decayed { w.im } else { 0.0 };
+        let taken = |v: C64| if decayed { 0.5 * v.im.abs() } else { 0.0 };
         match self {
             Shape::RampedSinusoid {
                 coefficients,
                 alphas,
                 scale,
             } => {
-                let sum = basis::rs_gain_sum(alphas, coefficients, w);
-                i * (-i * w / 2.0).exp() * sum * *scale
+                let sum = if decayed {
+                    basis::rs_gain_sum_decayed(alphas, coefficients, w)
+                } else {
+                    basis::rs_gain_sum(alphas, coefficients, w)
+                };
+                i * (-i * w / 2.0 - y + taken(w)).exp() * sum * *scale
             }
             Shape::Versine { segments } => {
                 let n = segments.len() as f64;
                 let wv = w / n;
+                let gain = if decayed {
+                    basis::versine_gain_decayed
+                } else {
+                    basis::versine_gain
+                };
                 segments
                     .iter()
                     .enumerate()
@@ -430,33 +462,36 @@ impl Shape {
                             .coefficients
                             .iter()
                             .enumerate()
-                            .map(|(l, &b)| basis::versine_gain(l + 1, wv) * b)
+                            .map(|(l, &b)| gain(l + 1, wv) * b)
                             .sum();
-                        (-i * w * (s as f64 / n) - i * wv / 2.0).exp()
+                        // Segment s reaches e^{y (s + 1)/n} ≤ e^{y}.
+                        (-i * w * (s as f64 / n) - i * wv / 2.0 - y + taken(wv)).exp()
                             * r
                             * (seg.sign * seg.gamma / n)
                     })
                     .sum()
             }
             Shape::Impulses { impulses, beta, .. } => {
+                // Each pulse ends by τ = 1: t0 + β ≤ 1, so e^{y (t0 + β)} ≤ e^{y}.
+                let pulse = w * *beta;
                 let train: C64 = impulses
                     .iter()
-                    .map(|&(t0, amp)| (-i * w * t0).exp() * amp)
+                    .map(|&(t0, amp)| (-i * w * t0 - y + 2.0 * taken(pulse)).exp() * amp)
                     .sum();
-                bang_bang_transform(w * *beta) * train / *beta
+                bang_bang_transform(pulse, decayed) * train / *beta
             }
             Shape::Polynomial => {
                 if w.norm() < 1.0 {
-                    super::quadrature::transform(|t| self.unit_motion(t).0, &[], w)
+                    super::quadrature::transform(|t| self.unit_motion(t).0, &[], w) * (-y).exp()
                 } else {
                     // Σ_k [p⁽ᵏ⁾(0) − p⁽ᵏ⁾(1) e^{−iW}] / (iW)^{k+1}
-                    let e = (-i * w).exp();
+                    let e = (-i * w - y).exp();
                     let iw = i * w;
                     let d = [(0.0, 0.0), (15.0, 15.0), (-90.0, 90.0), (180.0, 180.0)];
                     let mut pow = iw;
                     let mut sum = C64::from(0.0);
                     for (p0, p1) in d {
-                        sum += (C64::from(p0) - e * p1) / pow;
+                        sum += (p0 * (-y).exp() - e * p1) / pow;
                         pow *= iw;
                     }
                     sum

@@ -44,9 +44,7 @@ pub use request::{
 pub use result::{
     Algorithm, DesignResult, KktResiduals, Profile, SolverReport, SolverStatus, Window,
 };
-pub use sensitivity::{
-    Band, MAX_DECAY_EXPONENT, Sensitivity, SensitivityCurve, SensitivityRequest, sensitivity,
-};
+pub use sensitivity::{Band, Sensitivity, SensitivityCurve, SensitivityRequest, sensitivity};
 pub use spectrum::{
     PROFILE_ACCELERATION_MAX, PROFILE_STEP_MIN, PROFILE_TIME_MAX, SampledProfile, Spectrum,
     SpectrumRequest, SpectrumWindow, sampled_transform, spectrum,

@@ -92,14 +92,12 @@ pub struct Sensitivity {
     pub curves: Vec<SensitivityCurve>,
 }
 
-/// Largest ζ ω T the closed form evaluates: the transform at W = (ω_d + iζω)T grows like
-/// e^{ζωT} before the factor e^{−ζωT} brings it back, and e^{709} is f64's limit.
-pub const MAX_DECAY_EXPONENT: f64 = 600.0;
-
 /// Residual amplitude of x'' + 2ζωx' + ω²x = −a(t) after a unit move of duration T:
 /// (1/ω_d)|∫₀ᵀ a(t) e^{−ζω(T−t)} e^{iω_d t} dt| = (4/(T ω_d)) e^{−ζωT} |Ĝ((ω_d + iζω)T)|,
 /// the command's transform at a complex frequency (docs/method.md §5; a is real, so the conjugate
-/// frequency gives the same modulus, on the side where the closed forms are regularised).
+/// frequency gives the same modulus, on the side where the closed forms are regularised),
+/// e^{−ζωT} Ĝ taken together ([`Shape::decayed_transform`](super::command::Shape::decayed_transform))
+/// so that any ζωT is finite.
 pub(crate) fn residual_amplitude(
     shape: &super::command::Shape,
     move_time: f64,
@@ -108,7 +106,7 @@ pub(crate) fn residual_amplitude(
 ) -> f64 {
     let wd = omega * (1.0 - zeta * zeta).sqrt();
     let w = C64::new(wd, zeta * omega) * move_time;
-    4.0 / (move_time * wd) * (-zeta * omega * move_time).exp() * shape.transform(w).norm()
+    4.0 / (move_time * wd) * shape.decayed_transform(w).norm()
 }
 
 fn band(ratio: &[f64], amp: &[f64], tol: f64) -> Option<Band> {
@@ -181,19 +179,8 @@ pub(crate) fn sensitivity_of(
     limits::SENSITIVITY_POINTS.check("points", req.points as f64)?;
     limits::DAMPINGS.check_count("damping", req.damping.len())?;
     let modes = d.all_modes();
-    let top = modes.iter().copied().fold(0.0, f64::max) * req.ratio_max;
     for (i, &z) in req.damping.iter().enumerate() {
         limits::DAMPING_RATIO.check(&format!("damping[{i}]"), z)?;
-        if z * top * d.move_time > MAX_DECAY_EXPONENT {
-            return Err(ShapingError::invalid(
-                format!("damping[{i}]"),
-                z,
-                format!(
-                    "ζ·ω·T ≤ {MAX_DECAY_EXPONENT} (here ω·T reaches {:.0})",
-                    top * d.move_time
-                ),
-            ));
-        }
     }
     limits::TOLERANCE.check("tolerance", req.tolerance)?;
     let series = &req.output.series;

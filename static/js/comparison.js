@@ -7,7 +7,7 @@
 import { showError } from "./errors.js";
 import { fmt, settling } from "./format.js";
 import { optimisationStale, shownOptimisation } from "./optimize.js";
-import { comparatorReq, designValid, fullReq, keyOf, liveReq, onChange, server, simOf, state } from "./page.js";
+import { comparatorReq, designValid, fullReq, keyOf, liveReq, onChange, simOf, simulatedTime, state } from "./page.js";
 import { COLORS, METHOD_LABELS } from "./plots/index.js";
 import { designCached } from "./requests.js";
 import { p95For } from "./robustness.js";
@@ -48,8 +48,8 @@ export function renderCompare() {
     const optimised = m === "optimised";
     const r = optimised ? opt.raw.design : row.result && !row.result.unavailable ? row.result : null;
     const why = optimised ? null : row.result?.unavailable;
-    // the optimisation's own full-model simulation (its metrics), over the server's duration
-    const sim = optimised ? { metrics: opt.raw.metrics, tEnd: server.duration } : simOf(keyOf(fullReq(state, m)));
+    // the optimisation's own full-model simulation (its metrics), over the server's default duration
+    const sim = optimised ? { metrics: opt.raw.metrics, tEnd: simulatedTime(opt.raw.design.move_time) } : simOf(keyOf(fullReq(state, m)));
     const old = optimised ? optimisationStale() : null;
     const current = m === state.method;
     const cells = [

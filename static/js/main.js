@@ -60,7 +60,8 @@ async function main() {
         gearRatio: defaults.robot.gear_ratio,
         torqueLimits: defaults.robot.torque_limit,
         tolerance: defaults.simulation.settling_tolerance,
-        duration: defaults.simulation.duration,
+        settleTime: defaults.simulation_limits.settle_time_s,
+        durationMax: defaults.simulation_limits.duration_max_s,
         // for the provenance of downloads: what the server simulates with
         robot: defaults.robot,
         controller: defaults.controller,

@@ -9,7 +9,11 @@ import { FIELDS, check as checkFields, designRequest, liveSampleRate } from "./s
 
 export let state;
 /** The server's robot settings (GET /api/defaults), or these until it answers. */
-export let server = { gearRatio: 5, torqueLimits: [2.47, 1.35], duration: 6 };
+export let server = { gearRatio: 5, torqueLimits: [2.47, 1.35], settleTime: 4, durationMax: 120 };
+/** The time the server simulates a move of `moveTime` seconds for: the page gives no
+ * `simulation.duration`, so its default, the move's end + 4 s up to the longest
+ * (src/robot/params.rs `SimulationParams::duration_for`). */
+export const simulatedTime = (moveTime) => Math.min(moveTime + server.settleTime, server.durationMax);
 export let plots;
 export let jobs;
 

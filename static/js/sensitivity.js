@@ -10,28 +10,12 @@ import { comparatorReq, hzFirst, keyOf, liveReq, onChange, plots, state } from "
 import { COLORS, METHOD_LABELS } from "./plots/index.js";
 import { channel, sensitivityCached } from "./requests.js";
 import * as stale from "./stale.js";
-import { MAX_DECAY_EXPONENT, SHAPER_METHODS, comparatorUnavailable } from "./state.js";
+import { SHAPER_METHODS, comparatorUnavailable } from "./state.js";
 
 const $ = (id) => document.getElementById(id);
 
-/**
- * The sensitivity the panel offers: ω/ω_design up to RATIO_MAX, these damping ratios. A
- * damping whose decay over the move, ζ·ω·T at the top ratio, passes the server's bound
- * (GET /api/defaults `output_limits.sensitivity_max_decay_exponent`) is not asked for, and the
- * panel says so: a long move never fails over a curve the user did not ask for.
- */
-const RATIO_MAX = 1.5;
-const SENS_DAMPING = [0, 0.05, 0.1];
-
-/** The sensitivity request's options for state `s`, and the damping ratios left out ({options, dropped}). */
-function sensitivityOptions(s) {
-  const top = Math.max(...s.modes) * RATIO_MAX;
-  const keep = (z) => z * top * s.move_time <= MAX_DECAY_EXPONENT;
-  return {
-    options: { ratio_max: RATIO_MAX, damping: SENS_DAMPING.filter(keep) },
-    dropped: SENS_DAMPING.filter((z) => !keep(z)),
-  };
-}
+/** The sensitivity the panel offers: ω/ω_design up to 1.5, these damping ratios. */
+const SENS_OPTIONS = { ratio_max: 1.5, damping: [0, 0.05, 0.1] };
 
 // one shaper the server refuses leaves that shaper out, not the chart
 const shaperChannel = channel(
@@ -40,7 +24,7 @@ const shaperChannel = channel(
       SHAPER_METHODS.map((m) =>
         comparatorUnavailable(s, m)
           ? null
-          : sensitivityCached(comparatorReq(s, m), undefined, sensitivityOptions(s).options).then(adapt.sensitivity, () => null),
+          : sensitivityCached(comparatorReq(s, m), undefined, SENS_OPTIONS).then(adapt.sensitivity, () => null),
       ),
     ),
   (shapers, { s, current }) => {
@@ -78,7 +62,7 @@ function showSensitivity(sens, s) {
  * curves are a third of what a step's answer would carry, and the step draws without them.
  */
 const currentChannel = channel(
-  ({ s }, signal) => sensitivityCached(liveReq(s, s.method), signal, sensitivityOptions(s).options),
+  ({ s }, signal) => sensitivityCached(liveReq(s, s.method), signal, SENS_OPTIONS),
   (sens, { s }) => showSensitivity(sens, s),
   (e, { s }) => {
     showError("sensitivity", e, "method");
@@ -121,11 +105,8 @@ function drawSensitivity(results, s) {
   const labels = [`${METHOD_LABELS[s.method]} (current)`, ...SHAPER_METHODS.map((m) => METHOD_LABELS[m])];
   const colors = [COLORS.current, ...SHAPER_METHODS.map((m) => COLORS[m])];
   const missing = results.map((r, i) => (r ? null : [labels[i], i ? comparatorUnavailable(s, SHAPER_METHODS[i - 1]) : null])).filter(Boolean);
-  const { dropped } = sensitivityOptions(s);
   // each shaper left out with the page's reason, or the server's refusal
-  const notes = [missing.length ? `not shown: ${missing.map(([l, why]) => why ?? `${l} (refused by the server)`).join("; ")}` : "shaded: under the tolerance"];
-  if (dropped.length) notes.push(`ζ = ${dropped.join(", ")} left out: at T = ${s.move_time} s its decay ζ·ω·T passes ${MAX_DECAY_EXPONENT} (a longer move needs less damping to be drawn)`);
-  $("sens-note").textContent = notes.join("; ");
+  $("sens-note").textContent = missing.length ? `not shown: ${missing.map(([l, why]) => why ?? `${l} (refused by the server)`).join("; ")}` : "shaded: under the tolerance";
   const curves = results
     .map((r, i) => {
       if (!r) return null;

@@ -27,8 +27,6 @@ export let CAPPED_METHODS = named((m) => m.takes_caps);
 export let COMPARATOR_METHODS = named((m) => m.family === "comparator");
 /** The input shapers, beside the current design on the sensitivity chart (`shaper`). */
 export let SHAPER_METHODS = named((m) => m.shaper);
-/** The largest ζ·ω·T a sensitivity curve may reach (GET /api/defaults, `output_limits.sensitivity_max_decay_exponent`). */
-export let MAX_DECAY_EXPONENT = 600;
 /** A shaper's impulses over its distinct modes at most (GET /api/defaults, `design_limits.shaper_impulses_max`). */
 let shaperImpulsesMax = 729;
 /** The input shapers' rules by method (GET /api/defaults, `methods[].shaper`): `periods`, `uses_ei_tolerance`, `impulses`. */
@@ -205,7 +203,6 @@ export function applyLimits(serverDefaults) {
     SHAPER_METHODS = methods.filter((m) => m.shaper).map((m) => m.name);
   }
   for (const m of methods) if (m.shaper) SHAPERS.set(m.name, m.shaper);
-  MAX_DECAY_EXPONENT = serverDefaults?.output_limits?.sensitivity_max_decay_exponent ?? MAX_DECAY_EXPONENT;
   shaperImpulsesMax = serverDefaults?.design_limits?.shaper_impulses_max ?? shaperImpulsesMax;
   // A label shows the plain span (`0–600`, or `1–8` items); the check's message is exact.
   for (const el of document.querySelectorAll("[data-range]")) {

@@ -7,7 +7,7 @@ import * as adapt from "./adapt.js";
 import * as api from "./api.js";
 import { fillControls } from "./controls.js";
 import { clearErrors, showError } from "./errors.js";
-import { check, fullReq, jobs, keyOf, liveReq, onChange, plots, resolved, server, set, state } from "./page.js";
+import { check, fullReq, jobs, keyOf, liveReq, onChange, plots, resolved, set, simulatedTime, state } from "./page.js";
 import { METHOD_LABELS } from "./plots/index.js";
 import { FIT_METHODS, designRequest, sweepTarget } from "./state.js";
 
@@ -88,7 +88,7 @@ function sweepNote(y = state.sweep_y) {
   let text = stale ? `of another design (${lastSweep.what}): run it again` : lastSweep.what;
   if (y === "settling_time") {
     const unsettled = lastSweep.curves.methods.reduce((n, c) => n + (c.settled ?? []).filter((v) => v === false).length, 0);
-    if (unsettled) text += ` · ${unsettled} point${unsettled > 1 ? "s" : ""} not settled by T_sim = ${server.duration} s (not drawn)`;
+    if (unsettled) text += ` · ${unsettled} point${unsettled > 1 ? "s" : ""} not settled by T_sim = ${simulatedTime(lastSweep.state.move_time)} s (not drawn)`;
   }
   // The target's best point (src/sweep.rs `Best`), or why there is none.
   const { best, bestReason } = lastSweep.curves;

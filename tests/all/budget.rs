@@ -37,16 +37,35 @@ fn jobs_take_the_lane_their_cost_says() {
 
     let b = Budget::default();
     let l1 = DesignRequest::benchmark(Basis::RampedSinusoid, Method::L1);
-    // One benchmark simulation: 6 s at the controller's 2 kHz, 2 RK4 steps a period.
-    let one = simulation_steps(&ControllerParams::default(), &SimulationParams::default());
+    // One benchmark simulation: 6 s (its 2 s move + 4 s) at the controller's 2 kHz, 2 RK4
+    // steps a period.
+    let one = simulation_steps(
+        &ControllerParams::default(),
+        &SimulationParams::default(),
+        2.0,
+    );
     assert_eq!(one, 24_000.0);
     let simulation = SimulationRequest::from_design(l1.clone());
     assert_eq!(Budget::simulation_works(&simulation), [0.0, one]);
+    // Without a duration a 10 s move is simulated for 14 s; a given one is as given.
+    let ten = SimulationRequest::from_design(DesignRequest {
+        move_time: 10.0,
+        ..l1.clone()
+    });
+    assert_eq!(Budget::simulation_works(&ten), [0.0, 14.0 * 2000.0 * 2.0]);
+    let given = SimulationRequest {
+        simulation: SimulationParams {
+            duration: Some(12.0),
+            ..SimulationParams::default()
+        },
+        ..ten
+    };
+    assert_eq!(Budget::simulation_works(&given), [0.0, 12.0 * 2000.0 * 2.0]);
     assert!(b.is_light_job(Budget::simulation_works(&simulation)));
     // Ten of them are the cheap lane's most; a longer simulation is not cheap.
     let long = SimulationRequest {
         simulation: SimulationParams {
-            duration: 60.0 + 1e-3,
+            duration: Some(60.0 + 1e-3),
             ..SimulationParams::default()
         },
         ..simulation
@@ -98,4 +117,15 @@ fn jobs_take_the_lane_their_cost_says() {
         [fit_work(&l1), 5.0 * 2.0 * one]
     );
     assert!(b.is_light_job(Budget::robustness_works(&r)));
+    // Each design is simulated past its own move: 2 s + 4 s, and 8 s + 4 s.
+    let r: RobustnessRequest = serde_json::from_value(json!({
+        "designs": [closed_form, { "basis": "ramped_sinusoid", "method": "closed_form", "move_time": 8 }],
+        "uncertainty": { "k5": { "distribution": "normal", "spread": 0.1 } },
+        "samples": 4
+    }))
+    .unwrap();
+    assert_eq!(
+        Budget::robustness_works(&r),
+        [0.0, 5.0 * (one + 12.0 * 2000.0 * 2.0)]
+    );
 }

@@ -242,7 +242,7 @@ fn robot_ringing_after_a_bang_bang_is_its_first_link_mode() {
         robot: robot.clone(),
         controller: controller.clone(),
         simulation: SimulationParams {
-            duration: 8.0,
+            duration: Some(8.0),
             decimation: 1,
             ..SimulationParams::default()
         },
@@ -326,7 +326,7 @@ fn a_klipper_record_of_the_robot_ringing_finds_its_first_mode() {
         design: Some(design),
         robot: robot.clone(),
         simulation: SimulationParams {
-            duration: 6.0,
+            duration: Some(6.0),
             decimation: 10,
             ..SimulationParams::default()
         },
@@ -422,6 +422,39 @@ fn bad_records_name_the_field_or_line() {
 /// One undamped mode on the modal plant: after the command its relative displacement is
 /// a sinusoid of amplitude |A(ω)|/ω (docs/method.md §5), so the absolute acceleration's
 /// peak-to-peak is 2ω|A(ω)|, A the transform of the zero-order-held command.
+/// A modal simulation without `simulation.duration` runs to the command's end + 4 s.
+#[test]
+fn a_modal_simulation_without_a_duration_runs_four_seconds_past_the_move() {
+    for move_time in [2.0, 7.0] {
+        let req = ModalSimulationRequest {
+            design: Some(DesignRequest {
+                move_time,
+                ..DesignRequest::benchmark(Basis::RampedSinusoid, Method::BangBang)
+            }),
+            trajectory: None,
+            plant: ModalPlant {
+                kind: PlantKind::Modal,
+                modes: vec![20.0],
+                damping: vec![0.05],
+                gains: None,
+            },
+            simulation: ModalSimulationParams::default(),
+            output: Default::default(),
+        };
+        let r = simulate_modal(Valid::new(&req).unwrap()).unwrap();
+        assert!(
+            (r.command_end - move_time).abs() < 1e-12,
+            "{}",
+            r.command_end
+        );
+        assert!(
+            (r.duration - (move_time + 4.0)).abs() < 1e-9,
+            "{}",
+            r.duration
+        );
+    }
+}
+
 #[test]
 fn undamped_mode_residual_is_the_analytic_transform() {
     for (w, method) in [

@@ -71,7 +71,11 @@ fn given_checks_its_coefficients() {
     // (B, G) and (−B, −G) are one command: a list that sums negative is its negation, on
     // both bases, one list or one per versine segment (each taken by its own sign).
     let mixed: Vec<f64> = (0..20).map(|l| (l as f64 * 0.7).sin() + 0.3).collect();
-    for (basis, segments) in [(Basis::RampedSinusoid, 1), (Basis::Versine, 1), (Basis::Versine, 2)] {
+    for (basis, segments) in [
+        (Basis::RampedSinusoid, 1),
+        (Basis::Versine, 1),
+        (Basis::Versine, 2),
+    ] {
         let with = |b: Vec<f64>| DesignRequest {
             coefficients: Some(b),
             ..DesignRequest::benchmark(basis, Method::Given)
@@ -83,13 +87,19 @@ fn given_checks_its_coefficients() {
             .enumerate()
             .map(|(i, x)| if i < 20 { -x } else { *x })
             .collect();
-        let (a, b) = (shaping::design(&with(forwards)).unwrap(), shaping::design(&with(flipped)).unwrap());
+        let (a, b) = (
+            shaping::design(&with(forwards)).unwrap(),
+            shaping::design(&with(flipped)).unwrap(),
+        );
         assert!(a.scale > 0.0 && b.scale > 0.0, "{basis:?} {segments}");
         assert_eq!(a.coefficients, b.coefficients, "{basis:?} {segments}");
         let (pa, pb) = (&a.profile.f, &b.profile.f);
         assert_eq!(pa.len(), pb.len());
         for (x, y) in pa.iter().zip(pb) {
-            assert!((x - y).abs() <= 1e-12 * (1.0 + x.abs()), "{basis:?} {segments}: {x} against {y}");
+            assert!(
+                (x - y).abs() <= 1e-12 * (1.0 + x.abs()),
+                "{basis:?} {segments}: {x} against {y}"
+            );
         }
     }
     // Σ so small that G = 3 / Σ B*/α (or Γ_V = 1 / Σ B*) overflows: refused, not a
@@ -249,7 +259,7 @@ fn bad_input_names_its_field() {
     bad.design.rho = -1.0;
     check(bad, "design.rho");
     let mut bad = short(1);
-    bad.simulation.duration = 1.0;
+    bad.simulation.duration = Some(1.0);
     check(bad, "simulation.duration");
     // Unknown fields and objectives by their serde names.
     let parsed: OptimizeRequest =

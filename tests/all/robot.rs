@@ -303,7 +303,7 @@ fn free_oscillation_matches_eigenvalue_frequencies() {
         robot: robot.clone(),
         controller: controller.clone(),
         simulation: SimulationParams {
-            duration: 40.0,
+            duration: Some(40.0),
             initial_motor_position: Some([6.05, 5.95]),
             ..SimulationParams::default()
         },
@@ -359,7 +359,7 @@ fn tracking_error_obeys_eq_2_34() {
     let result = ideal_reduced(
         hold([0.0, 0.0], 0.5),
         SimulationParams {
-            duration: 0.6,
+            duration: Some(0.6),
             decimation: 1,
             initial_motor_position: Some([-e0[0], -e0[1]]),
             ..SimulationParams::default()
@@ -616,9 +616,15 @@ fn bad_parameters_are_clear_errors() {
             |r| r.controller.encoder_counts = 0,
             "controller.encoder_counts",
         ),
-        (|r| r.simulation.duration = 1000.0, "simulation.duration"),
-        (|r| r.simulation.duration = 1.5, "simulation.duration"),
-        (|r| r.simulation.duration = f64::NAN, "simulation.duration"),
+        (
+            |r| r.simulation.duration = Some(1000.0),
+            "simulation.duration",
+        ),
+        (|r| r.simulation.duration = Some(1.5), "simulation.duration"),
+        (
+            |r| r.simulation.duration = Some(f64::NAN),
+            "simulation.duration",
+        ),
         // Past the table's 1 s (a step past the control period is one step a period).
         (|r| r.simulation.step = 2.0, "simulation.step"),
         (|r| r.simulation.decimation = 0, "simulation.decimation"),
@@ -688,6 +694,35 @@ fn bad_parameters_are_clear_errors() {
     assert_eq!(e.field(), Some("theta2"));
 }
 
+/// Without `simulation.duration` a move is simulated to its end + 4 s: the benchmark's 6 s
+/// (the very run a given 6 s makes), and 11 s for a 7 s move.
+#[test]
+fn an_absent_duration_is_the_moves_end_and_four_seconds() {
+    let base = SimulationRequest::from_design(DesignRequest::benchmark(
+        Basis::RampedSinusoid,
+        Method::ClosedForm,
+    ));
+    assert_eq!(base.simulation.duration, None);
+    let absent = simulate(&base).unwrap();
+    let mut six = base.clone();
+    six.simulation.duration = Some(6.0);
+    let six = simulate(&six).unwrap();
+    assert_eq!(absent.integrator.duration, 6.0);
+    assert_eq!(absent.metrics, six.metrics);
+    assert_eq!(absent.series, six.series);
+    let mut long = base.clone();
+    long.design.as_mut().unwrap().move_time = 7.0;
+    let r = simulate(&long).unwrap();
+    assert_eq!(r.command_end, 7.0);
+    assert_eq!(r.integrator.periods, 22_000);
+    assert!(
+        (r.integrator.duration - 11.0).abs() < 1e-12,
+        "{}",
+        r.integrator.duration
+    );
+    assert!((r.series.t.last().unwrap() - 11.0).abs() < 1e-9);
+}
+
 /// `check` refuses exactly what `simulate` refuses, before designing: on a design request,
 /// the checks that need the move and the controller together (the move ends at
 /// `move_time`), and it accepts what `simulate` accepts.
@@ -696,16 +731,19 @@ fn check_rejects_what_simulate_rejects_for_a_design() {
     type Change = fn(&mut SimulationRequest);
     let cases: Vec<(Change, &str)> = vec![
         // The benchmark move lasts 2 s.
-        (|r| r.simulation.duration = 2.0, "simulation.duration"),
-        (|r| r.simulation.duration = 1.0, "simulation.duration"),
+        (|r| r.simulation.duration = Some(2.0), "simulation.duration"),
+        (|r| r.simulation.duration = Some(1.0), "simulation.duration"),
         (
-            |r| r.design.as_mut().unwrap().move_time = 7.0,
+            |r| {
+                r.design.as_mut().unwrap().move_time = 7.0;
+                r.simulation.duration = Some(6.0);
+            },
             "simulation.duration",
         ),
         (|r| r.simulation.step = 2.0, "simulation.step"),
         (
             |r| {
-                r.simulation.duration = 120.0;
+                r.simulation.duration = Some(120.0);
                 r.simulation.step = 1e-6;
             },
             "simulation.step",
@@ -719,7 +757,7 @@ fn check_rejects_what_simulate_rejects_for_a_design() {
         ),
         (
             |r| {
-                r.simulation.duration = 120.0;
+                r.simulation.duration = Some(120.0);
                 r.simulation.decimation = 1;
             },
             "simulation.decimation",
@@ -752,7 +790,7 @@ fn check_rejects_what_simulate_rejects_for_a_design() {
     assert_eq!(base.check(), Ok(()));
     assert!(simulate(&base).is_ok());
     let mut just = base.clone();
-    just.simulation.duration = 2.0 + 1e-3;
+    just.simulation.duration = Some(2.0 + 1e-3);
     assert_eq!(just.check(), Ok(()));
     assert!(simulate(&just).is_ok());
     let posted = SimulationRequest::from_trajectory(bang_bang(6.0, 2.0, 2000.0));
@@ -779,7 +817,7 @@ fn progress_counts_every_period() {
 #[test]
 fn a_cancel_stops_a_long_simulation_early() {
     let simulation = SimulationParams {
-        duration: 120.0,
+        duration: Some(120.0),
         ..SimulationParams::default()
     };
     let progress = Progress::new();
@@ -929,7 +967,7 @@ fn a_two_sample_residual_window_is_measured() {
     let design = DesignRequest::benchmark(Basis::RampedSinusoid, Method::L1);
     let run = |bandwidth: Option<f64>| {
         let mut request = SimulationRequest::from_design(design.clone());
-        request.simulation.duration = design.move_time + 1.0 / request.controller.sample_rate;
+        request.simulation.duration = Some(design.move_time + 1.0 / request.controller.sample_rate);
         request.simulation.decimation = 1;
         request.simulation.accelerometer_bandwidth_hz = bandwidth;
         simulate(&request).unwrap()
@@ -1596,7 +1634,7 @@ fn a_step_longer_than_the_control_period_is_one_step_a_period() {
         ideal_reduced(
             bang_bang(1.0, 0.5, 2000.0),
             SimulationParams {
-                duration: 1.0,
+                duration: Some(1.0),
                 step,
                 ..SimulationParams::default()
             },

@@ -428,7 +428,7 @@ fn dask_on_a_two_worker_local_cluster_equals_the_single_process_answer() {
     // One command and 3 s simulated keep 200 samples to a few seconds.
     req.designs.truncate(1);
     req.simulation = SimulationParams {
-        duration: 3.0,
+        duration: Some(3.0),
         ..req.simulation
     };
     let dir = std::env::temp_dir().join(format!("cmdshape-dask-{}", std::process::id()));

@@ -671,20 +671,50 @@ fn sensitivity_is_finite_at_singular_modes_and_long_moves() {
             );
         }
     }
-    // Beyond the exponent the closed form can carry, a clear error names the damping.
+    // Past e^{709} (ζ ω T up to 0.9 · 1.5 · 15.3 · 60 = 1240) the residual is the direct
+    // integral (1/ω_d)|∫₀ᵀ a(t) e^{−ζω(T−t)} e^{iω_d t} dt| of the sampled move, to the
+    // sampling's order.
     let mut long = rs(Method::L1, 0.01);
     long.move_time = 60.0;
-    let e = sensitivity(&SensitivityRequest {
-        design: long,
-        ratio_min: 0.5,
+    long.sample_rate = 20_000.0;
+    let s = sensitivity(&SensitivityRequest {
+        design: long.clone(),
+        ratio_min: 1.0,
         ratio_max: 1.5,
-        points: 21,
-        damping: vec![0.0, 0.7],
+        points: 2,
+        damping: vec![0.9],
         tolerance: 0.01,
         output: Default::default(),
     })
-    .unwrap_err();
-    assert_eq!(e.field(), Some("damping[1]"));
+    .unwrap();
+    let traj = cmdshape::shaping::motor_trajectory(&long).unwrap();
+    let d = long.displacement[0] * long.gear_ratio;
+    for c in &s.curves {
+        let (omega, zeta) = (c.mode * 1.5, c.damping);
+        let wd = omega * (1.0 - zeta * zeta).sqrt();
+        // The trapezoid rule on the samples.
+        let f: Vec<nalgebra::Complex<f64>> = traj
+            .t
+            .iter()
+            .zip(&traj.acceleration[0])
+            .map(|(&t, &a)| {
+                let kernel = (-zeta * omega * (long.move_time - t)).exp();
+                nalgebra::Complex::from_polar(a / d * kernel, wd * t)
+            })
+            .collect();
+        let integral: nalgebra::Complex<f64> = f
+            .windows(2)
+            .zip(traj.t.windows(2))
+            .map(|(f, t)| (f[0] + f[1]) * (0.5 * (t[1] - t[0])))
+            .sum();
+        let direct = integral.norm() / wd;
+        let closed = c.amplitude.as_ref().unwrap()[1];
+        assert!(
+            (closed - direct).abs() <= 2e-3 * direct + 1e-12,
+            "mode {}: {closed} against {direct}",
+            c.mode
+        );
+    }
 }
 
 #[test]

@@ -175,7 +175,7 @@ fn the_plant_picks_the_simulation() {
     match modal {
         Simulation::Modal(m) => {
             assert_eq!(m.plant.modes, [15.3]);
-            assert_eq!(m.simulation.duration, 3.0);
+            assert_eq!(m.simulation.duration, Some(3.0));
         }
         other => panic!("{other:?}"),
     }

@@ -655,31 +655,35 @@ async fn the_methods_and_shaper_durations_are_in_the_defaults() {
     }
 }
 
-/// `output_limits.sensitivity_max_decay_exponent` is the server's bound: a damping whose
-/// ζ·ω·T at the top ratio is just under it is drawn, one just over it is a 422 on that damping.
+/// Any damping of any move has a sensitivity: at ζ·ω·T = 0.9 · 15.3 · 1.5 · 60 ≈ 1240, far
+/// past e^{709}, every curve of the longest move answers, finite and non-negative (the
+/// closed form takes e^{−ζωT} with the transform, `Shape::decayed_transform`), and the
+/// defaults carry no bound on it.
 #[tokio::test]
-async fn the_sensitivity_decay_bound_is_in_the_defaults() {
+async fn a_heavily_damped_long_move_has_a_sensitivity() {
     let (app, _) = app();
     let v = get(&app, "/api/defaults").await.json();
-    let bound = v["output_limits"]["sensitivity_max_decay_exponent"]
-        .as_f64()
-        .unwrap();
-    assert_eq!(bound, cmdshape::shaping::MAX_DECAY_EXPONENT);
-    let (top_mode, ratio_max, move_time) = (15.3, 1.5, 40.0);
-    let at = |zeta: f64| {
-        let mut d = design("l1");
-        d["move_time"] = json!(move_time);
-        json!({"design": d, "ratio_max": ratio_max, "damping": [0.0, zeta]})
-    };
-    let edge = bound / (top_mode * ratio_max * move_time);
-    let under = post(&app, "/api/sensitivity", &at(edge * 0.999)).await;
-    assert_eq!(under.status, StatusCode::OK, "{}", under.text());
-    let over = post(&app, "/api/sensitivity", &at(edge * 1.001)).await;
     assert_eq!(
-        over.status,
-        StatusCode::UNPROCESSABLE_ENTITY,
-        "{}",
-        over.text()
+        v["output_limits"].get("sensitivity_max_decay_exponent"),
+        None
     );
-    assert_eq!(over.json()["error"]["field"], json!("damping[1]"));
+    for method in ["l1", "bang_bang", "zv", "polynomial"] {
+        let mut d = design(method);
+        d["move_time"] = json!(60.0);
+        let body = json!({"design": d, "ratio_max": 1.5, "damping": [0.0, 0.3, 0.9]});
+        let r = post(&app, "/api/sensitivity", &body).await;
+        assert_eq!(r.status, StatusCode::OK, "{method}: {}", r.text());
+        let curves = r.json()["curves"].as_array().unwrap().clone();
+        assert_eq!(curves.len(), 2 * 3, "{method}");
+        for c in &curves {
+            let amplitude = c["amplitude"].as_array().unwrap();
+            assert!(!amplitude.is_empty());
+            assert!(
+                amplitude
+                    .iter()
+                    .all(|a| a.as_f64().is_some_and(|a| a >= 0.0)),
+                "{method}: {c}"
+            );
+        }
+    }
 }

@@ -225,6 +225,47 @@ fn command_transforms_match_quadrature_including_complex_frequencies() {
     }
 }
 
+/// e^{−Im W} Ĝ(W) (`decayed_transform`, the sensitivity's damped residual) against
+/// quadrature of g(τ) e^{−y(1−τ)} e^{−i Re W τ}, the kernel's growth divided out before
+/// integrating, on pieces that double in width away from τ = 1 where e^{−y(1−τ)} lives; and
+/// against the plain transform × e^{−y} where that is finite. Far past e^{709} it is finite.
+#[test]
+fn decayed_transforms_match_quadrature_far_above_the_real_axis() {
+    for (name, shape) in shapes() {
+        for x in [0.0, 0.5, 7.58, 30.6, 95.0] {
+            for y in [0.0, 0.7, 40.0, 800.0, 5000.0] {
+                let w = C64::new(x, y);
+                let decayed = shape.decayed_transform(w);
+                let mut breaks = shape.breaks();
+                let mut s = 0.25 / y.max(1.0);
+                while s < 1.0 {
+                    breaks.push(1.0 - s);
+                    s *= 2.0;
+                }
+                let kernel = |t: f64| (-y * (1.0 - t)).exp();
+                let num = transform(
+                    |t| shape.unit_motion(t).0 * kernel(t),
+                    &breaks,
+                    C64::from(x),
+                );
+                // Roundoff is relative to ∫|g| e^{−y(1−τ)}, which can be far above |Ĝ|.
+                let size = integral(|t| shape.unit_motion(t).0.abs() * kernel(t), &breaks);
+                assert!(
+                    (decayed - num).norm() <= 1e-9 * size + 1e-300,
+                    "{name} W={w}: {decayed} vs {num} (size {size})"
+                );
+                if y < 700.0 {
+                    let plain = shape.transform(w) * (-y).exp();
+                    assert!(
+                        (decayed - plain).norm() <= 1e-9 * size + 1e-300,
+                        "{name} W={w}: {decayed} vs {plain}"
+                    );
+                }
+            }
+        }
+    }
+}
+
 #[test]
 fn command_integrals_are_exact_and_rest_to_rest() {
     for (name, shape) in shapes() {
