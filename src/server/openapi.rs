@@ -849,7 +849,9 @@ fn sweep_rules(schemas: &mut Value) -> Result<(), String> {
         "if": { "required": ["methods"], "properties": { "methods": { "type": "array" } } },
         "then": {
             "if": { "properties": { "methods": { "contains": { "const": Method::Given.name() } } } },
-            "then": { "properties": { "design": { "required": ["coefficients"] } } },
+            "then": { "properties": { "design": {
+                "required": ["coefficients"], "properties": { "coefficients": given() },
+            } } },
             "else": { "properties": { "design": { "properties": { "coefficients": absent() } } } },
         },
     }));
@@ -1012,18 +1014,51 @@ fn robot_rules(schemas: &mut Value) -> Result<(), String> {
     }
     place(schemas, &["ControllerParams"])?["allOf"] = json!(controller);
     let with_rate = |rate: Value| json!({ "properties": { "controller": rate } });
-    let sections = json!({
-        "if": with_rate(json!({ "not": { "required": ["sample_rate"] } })),
-        "then": { "properties": { "simulation": { "properties": {
-            "accelerometer_bandwidth_hz": { "maximum": 0.45 * default_rate },
-        } } } },
-    });
+    let rate_at_most = |rate: Value| {
+        let mut given = with_rate(
+            json!({ "required": ["sample_rate"], "properties": { "sample_rate": rate } }),
+        );
+        given["required"] = json!(["controller"]);
+        given
+    };
+    let bandwidth = |rule: Value| {
+        json!({ "properties": { "simulation": { "properties": {
+        "accelerometer_bandwidth_hz": rule,
+    } } } })
+    };
+    // The accelerometer's bandwidth against the controller's rate, as the cut-off's: exact
+    // when the rate is absent; below the rate whose 0.45 is the default bandwidth, the
+    // default is refused: the bandwidth given (or null), at most that default; then steps.
+    let default_bandwidth = robot_limits::ACCELEROMETER_BANDWIDTH_HZ.required_default();
+    let mut sections = vec![
+        json!({
+            "if": with_rate(json!({ "not": { "required": ["sample_rate"] } })),
+            "then": bandwidth(json!({ "maximum": 0.45 * default_rate })),
+        }),
+        json!({
+            "if": rate_at_most(json!({ "exclusiveMaximum": default_bandwidth / 0.45 })),
+            "then": {
+                "required": ["simulation"],
+                "properties": { "simulation": {
+                    "required": ["accelerometer_bandwidth_hz"],
+                    "properties": { "accelerometer_bandwidth_hz": { "maximum": default_bandwidth } },
+                } },
+            },
+        }),
+    ];
+    let slowest = SAMPLE_RATE.min;
+    for rate in [2.0 * slowest, slowest] {
+        sections.push(json!({
+            "if": rate_at_most(json!({ "maximum": rate })),
+            "then": bandwidth(json!({ "maximum": 0.45 * rate })),
+        }));
+    }
     for (root, designs) in [
         ("SimulationRequest", "design"),
         ("OptimizeRequest", "design"),
         ("RobustnessRequest", "designs"),
     ] {
-        let mut rules = vec![sections.clone()];
+        let mut rules = sections.clone();
         // A robustness study's nominal robot is every design's machine: without its own
         // `gear_ratio`, the default's is each design's (`RobustnessRequest`'s `OneMachine`).
         if root == "RobustnessRequest" {

@@ -583,6 +583,79 @@ async fn the_request_schemas_hold_the_defaults_and_refuse_what_the_server_refuse
     }
 }
 
+/// Rules between fields the schema states exactly where the server holds them: a slow
+/// controller's accelerometer bandwidth (the default 20 Hz needs 44.4 Hz), given
+/// coefficients that move (not all zero; a negative sum is the same command negated), and a
+/// sweep over `given` with its coefficients (null is none).
+#[tokio::test]
+async fn the_schema_and_the_server_agree_on_rules_between_fields() {
+    let (app, _) = app();
+    let d = Doc::load(&app).await;
+    let slow = |simulation: Value| {
+        let mut r = json!({ "design": design("closed_form"),
+            "controller": { "sample_rate": 10.0, "filter_cutoff_hz": 4.0 } });
+        if !simulation.is_null() {
+            r["simulation"] = simulation;
+        }
+        r
+    };
+    let given = |c: f64| json!({ "basis": "ramped_sinusoid", "method": "given", "coefficients": vec![c; 20] });
+    // The design's own method is l1 where its coefficients are null (as its branch allows).
+    let sweep = |coefficients: Value| {
+        let method = if coefficients.is_null() {
+            "l1"
+        } else {
+            "given"
+        };
+        json!({ "design": { "basis": "ramped_sinusoid", "method": method,
+        "coefficients": coefficients }, "methods": ["given"], "points": 3 })
+    };
+    for (uri, schema, body, ok) in [
+        (
+            "/api/simulate",
+            "SimulationRequest",
+            slow(Value::Null),
+            false,
+        ),
+        ("/api/simulate", "SimulationRequest", slow(json!({})), false),
+        (
+            "/api/simulate",
+            "SimulationRequest",
+            slow(json!({ "accelerometer_bandwidth_hz": 4.6 })),
+            false,
+        ),
+        (
+            "/api/simulate",
+            "SimulationRequest",
+            slow(json!({ "accelerometer_bandwidth_hz": 4.5 })),
+            true,
+        ),
+        (
+            "/api/simulate",
+            "SimulationRequest",
+            slow(json!({ "accelerometer_bandwidth_hz": null })),
+            true,
+        ),
+        ("/api/design", "DesignRequest", given(0.0), false),
+        ("/api/design", "DesignRequest", given(-1.0), true),
+        ("/api/sweep", "SweepRequest", sweep(Value::Null), false),
+        (
+            "/api/sweep",
+            "SweepRequest",
+            sweep(json!(vec![1.0; 20])),
+            true,
+        ),
+    ] {
+        let r = post(&app, uri, &body).await;
+        assert_eq!(r.status.is_success(), ok, "{uri} {body}: {}", r.text());
+        if ok {
+            d.check(schema, &body);
+        } else {
+            d.rejects(schema, &body);
+        }
+    }
+}
+
 /// Issue 10, item 9: the document states the limits a fuzzer's generated requests need.
 #[tokio::test]
 async fn the_document_states_the_limits_of_spectrum_sweep_and_modes() {
