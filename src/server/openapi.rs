@@ -146,6 +146,7 @@ pub fn finish(doc: &mut Value) -> Vec<String> {
     }
     misses.extend(design_relations(schemas).err());
     misses.extend(as_long_as(schemas).err());
+    misses.extend(strictly_increasing(schemas).err());
     misses.extend(partial_robots(schemas).err());
     misses.extend(design_rules(schemas).err());
     // As many accelerations as times.
@@ -546,9 +547,24 @@ fn as_long_as(schemas: &mut Value) -> Result<(), String> {
     Ok(())
 }
 
+/// Lists that strictly increase (a record's and a trajectory's times, a posted profile's, a
+/// posted PSD's bins): their items distinct, the share of the rule JSON Schema can state.
+fn strictly_increasing(schemas: &mut Value) -> Result<(), String> {
+    for (root, field) in [
+        ("IdentifyRequest", "t"),
+        ("PostedPsd", "frequency_hz"),
+        ("SampledProfile", "t"),
+        ("MotorTrajectory", "t"),
+        ("ModalTrajectory", "t"),
+    ] {
+        place(schemas, &[root, "properties", field])?["uniqueItems"] = json!(true);
+    }
+    Ok(())
+}
+
 /// Relations between the design request's fields, stated where JSON Schema can (segments
 /// even, per-segment lists as many as segments at most) and described where it cannot
-/// compare fields (grid_points ≥ 8 × harmonics, sample_rate × move_time ≤ 1.2e6).
+/// compare fields (grid_points ≥ 8 × harmonics).
 fn design_relations(schemas: &mut Value) -> Result<(), String> {
     use limits::*;
     let props = place(schemas, &["DesignRequest", "properties"])?;

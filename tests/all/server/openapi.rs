@@ -586,7 +586,7 @@ async fn the_request_schemas_hold_the_defaults_and_refuse_what_the_server_refuse
 /// Rules between fields the schema states exactly where the server holds them: a slow
 /// controller's accelerometer bandwidth (the default 20 Hz needs 44.4 Hz), given
 /// coefficients that move (not all zero; a negative sum is the same command negated), and a
-/// sweep over `given` with its coefficients (null is none).
+/// sweep over `given` with its coefficients (null is none); times and bins that repeat.
 #[tokio::test]
 async fn the_schema_and_the_server_agree_on_rules_between_fields() {
     let (app, _) = app();
@@ -644,6 +644,20 @@ async fn the_schema_and_the_server_agree_on_rules_between_fields() {
             "SweepRequest",
             sweep(json!(vec![1.0; 20])),
             true,
+        ),
+        // Times and bins that repeat do not increase (`uniqueItems`, the share of the rule a
+        // schema states).
+        (
+            "/api/identify",
+            "IdentifyRequest",
+            json!({ "t": [0.0, 0.0], "a": [[0.0, 1.0]] }),
+            false,
+        ),
+        (
+            "/api/calibrate",
+            "CalibrateRequest",
+            json!({ "psd": { "frequency_hz": [5.0, 5.0], "power": [1.0, 2.0] } }),
+            false,
         ),
     ] {
         let r = post(&app, uri, &body).await;
