@@ -162,7 +162,7 @@ fn bad_inputs() -> Vec<Case> {
         ),
         case(
             "/api/design",
-            d(json!({"move_time": 601.0})),
+            d(json!({"move_time": 60.5})),
             422,
             "invalid_parameter",
             Some("move_time"),

@@ -468,7 +468,7 @@ async fn a_client_that_does_not_read_its_response_is_cut_off() {
     );
     // 200 001 samples × 9 columns: about 30 MB of JSON, far more than the socket buffers.
     let body =
-        r#"{"basis":"ramped_sinusoid","method":"closed_form","move_time":2,"sample_rate":100000}"#;
+        r#"{"basis":"ramped_sinusoid","method":"closed_form","move_time":10,"sample_rate":20000}"#;
     let mut stalled = std::net::TcpStream::connect(server.addr).unwrap();
     write!(
         stalled,
