@@ -493,13 +493,26 @@ async fn a_client_that_does_not_read_its_response_is_cut_off() {
         .set_read_timeout(Some(Duration::from_secs(30)))
         .unwrap();
     let mut got = 0usize;
+    let mut head = Vec::new();
     let mut buf = vec![0u8; 1 << 16];
     loop {
         match stalled.read(&mut buf) {
             Ok(0) | Err(_) => break,
-            Ok(n) => got += n,
+            Ok(n) => {
+                if head.len() < 12 {
+                    head.extend_from_slice(&buf[..n.min(12 - head.len())]);
+                }
+                got += n;
+            }
         }
     }
+    // The start of the large answer, not a short refusal.
+    assert_eq!(
+        &head[..],
+        b"HTTP/1.1 200",
+        "{}",
+        String::from_utf8_lossy(&head)
+    );
     assert!(got < 30_000_000, "the whole response arrived: {got} bytes");
 }
 
