@@ -15,6 +15,12 @@
 //! the page's `output`: the profile at 801 points, the spectrum in dB, the sensitivity,
 //! written as JSON), two rounds over 20 ρ in 1e-4..1e3.
 //!
+//! `cargo bench --bench shaping -- sensitivity` times the sensitivity's kernel alone,
+//! e^{−ζωT} Ĝ((ω_d + iζω)T), as the page asks it per slider step (the benchmark's two modes ×
+//! ζ 0, 0.05, 0.1 × 201 ratios in 0.5..1.5), for `l1` designs at 20 ρ in 1e-4..1e3:
+//! `Shape::decayed_transform` against the product e^{−ζωT} · `Shape::transform` it replaced
+//! (finite only below ζωT ≈ 709), in the same run.
+//!
 //! Every design is `summarize` (the design's numbers without its sampled trajectory), so both
 //! solvers carry the same reporting work. `constrained_l2` gets a cap that cannot bind
 //! (`max_scale` 1e6), so it solves its QP at every ρ rather than returning the closed form
@@ -24,9 +30,11 @@ use std::time::Instant;
 
 use cmdshape::progress::Progress;
 use cmdshape::shaping::{
-    Basis, DesignCache, DesignRequest, Designer, Method, Modes, Output, QpSolver, Solver,
-    log_space, summarize, sweep,
+    Basis, DesignCache, DesignRequest, Designer, Method, Modes, Output, QpSolver, Shape, Solver,
+    VersineSegment, design, log_space, summarize, sweep,
 };
+
+type C64 = nalgebra::Complex<f64>;
 
 fn ms(f: impl FnOnce()) -> f64 {
     let s = Instant::now();
@@ -213,6 +221,73 @@ fn count_page() {
     }
 }
 
+/// The sensitivity's kernel, decayed against the product it replaced (module docs).
+fn sensitivity_kernel() {
+    println!("sensitivity kernel: decayed_transform vs e^(-zeta w T) * transform, same run");
+    println!("  basis            decayed median ms  product median ms  ratio median  ratio max");
+    for basis in [Basis::RampedSinusoid, Basis::Versine] {
+        let mut decayed = Vec::new();
+        let mut product = Vec::new();
+        let mut ratios = Vec::new();
+        for rho in log_space(1e-4, 1e3, 20) {
+            let mut r = DesignRequest::benchmark(basis, Method::L1);
+            r.rho = rho;
+            let d = design(&r).unwrap();
+            let shape = match basis {
+                Basis::RampedSinusoid => Shape::RampedSinusoid {
+                    coefficients: d.coefficients[0].clone(),
+                    alphas: d.alphas.clone(),
+                    scale: d.scale,
+                },
+                Basis::Versine => {
+                    let n = d.coefficients.len();
+                    Shape::Versine {
+                        segments: (0..n)
+                            .map(|s| VersineSegment {
+                                coefficients: d.coefficients[s].clone(),
+                                gamma: d.segment_gamma[s],
+                                sign: if s < n / 2 { 1.0 } else { -1.0 },
+                            })
+                            .collect(),
+                    }
+                }
+            };
+            let mut w = Vec::new();
+            for mode in r.all_modes() {
+                for zeta in [0.0, 0.05, 0.1] {
+                    for k in 0..201 {
+                        let omega = mode * (0.5 + k as f64 / 200.0);
+                        let wd = omega * (1.0_f64 - zeta * zeta).sqrt();
+                        w.push(C64::new(wd, zeta * omega) * r.move_time);
+                    }
+                }
+            }
+            let a = median_ms(20, || {
+                let s: f64 = w.iter().map(|&w| shape.decayed_transform(w).norm()).sum();
+                std::hint::black_box(s);
+            });
+            let b = median_ms(20, || {
+                let s: f64 = w
+                    .iter()
+                    .map(|&w| ((-w.im).exp() * shape.transform(w)).norm())
+                    .sum();
+                std::hint::black_box(s);
+            });
+            decayed.push(a);
+            product.push(b);
+            ratios.push(a / b);
+        }
+        println!(
+            "  {:15}  {:17.4}  {:17.4}  {:12.3}  {:9.3}",
+            format!("{basis:?}"),
+            median(&mut decayed),
+            median(&mut product),
+            median(&mut ratios.clone()),
+            max(&ratios)
+        );
+    }
+}
+
 /// The cold `l1` designs of part 1 alone (module docs).
 fn count(basis: Basis) {
     for _ in 0..3 {
@@ -226,6 +301,10 @@ fn count(basis: Basis) {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
+    if args.iter().any(|a| a == "sensitivity") {
+        sensitivity_kernel();
+        return;
+    }
     if let Some(k) = args.iter().position(|a| a == "count") {
         match args.get(k + 1).map(String::as_str) {
             Some("versine") => count(Basis::Versine),
