@@ -530,20 +530,34 @@ fn partial_robots(schemas: &mut Value) -> Result<(), String> {
 }
 
 /// Lists as long as another: a JSON record's channels as `t`, a posted PSD's `power` as
-/// its `frequency_hz`; each within the other's count.
+/// its `frequency_hz`; each within the other's count. A posted trajectory's times within
+/// their count (`robot::trajectory`), and a PSD's power not every bin zero (a spectrum
+/// with some power).
 fn as_long_as(schemas: &mut Value) -> Result<(), String> {
     use crate::identify::limits::{BINS, SAMPLES};
-    for (path, count) in [
+    for (path, min, max) in [
         (
             &["IdentifyRequest", "properties", "a", "items"][..],
-            SAMPLES,
+            SAMPLES.min as usize,
+            SAMPLES.max as usize,
         ),
-        (&["PostedPsd", "properties", "power"][..], BINS),
+        (
+            &["PostedPsd", "properties", "power"][..],
+            BINS.min as usize,
+            BINS.max as usize,
+        ),
+        (
+            &["MotorTrajectory", "properties", "t"][..],
+            2,
+            crate::robot::defaults::TRAJECTORY_SAMPLES_MAX,
+        ),
     ] {
         let list = place(schemas, path)?;
-        list["minItems"] = json!(count.min as u64);
-        list["maxItems"] = json!(count.max as u64);
+        list["minItems"] = json!(min);
+        list["maxItems"] = json!(max);
     }
+    place(schemas, &["PostedPsd", "properties", "power"])?["not"] =
+        json!({ "items": { "const": 0 } });
     Ok(())
 }
 

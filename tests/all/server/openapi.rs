@@ -586,7 +586,8 @@ async fn the_request_schemas_hold_the_defaults_and_refuse_what_the_server_refuse
 /// Rules between fields the schema states exactly where the server holds them: a slow
 /// controller's accelerometer bandwidth (the default 20 Hz needs 44.4 Hz), given
 /// coefficients that move (not all zero; a negative sum is the same command negated), and a
-/// sweep over `given` with its coefficients (null is none); times and bins that repeat.
+/// sweep over `given` with its coefficients (null is none); times and bins that repeat, a
+/// PSD of no power and a trajectory of no samples.
 #[tokio::test]
 async fn the_schema_and_the_server_agree_on_rules_between_fields() {
     let (app, _) = app();
@@ -657,6 +658,26 @@ async fn the_schema_and_the_server_agree_on_rules_between_fields() {
             "/api/calibrate",
             "CalibrateRequest",
             json!({ "psd": { "frequency_hz": [5.0, 5.0], "power": [1.0, 2.0] } }),
+            false,
+        ),
+        // A spectrum with no power (and the same bins with some), and a trajectory of no
+        // samples.
+        (
+            "/api/calibrate",
+            "CalibrateRequest",
+            json!({ "psd": { "frequency_hz": [5.0, 10.0], "power": [1.0, 2.0] } }),
+            true,
+        ),
+        (
+            "/api/calibrate",
+            "CalibrateRequest",
+            json!({ "psd": { "frequency_hz": [5.0, 10.0], "power": [0.0, 0.0] } }),
+            false,
+        ),
+        (
+            "/api/simulate",
+            "SimulationRequest",
+            json!({ "trajectory": { "t": [], "position": [[], []], "velocity": [[], []], "acceleration": [[], []] } }),
             false,
         ),
     ] {
