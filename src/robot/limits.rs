@@ -165,10 +165,11 @@ pub const D4: FieldLimit = number(
 pub const GEAR_RATIO: FieldLimit = number(
     "robot.gear_ratio",
     "",
-    (0.0, OPEN),
+    (1e-3, CLOSED),
     1000.0,
     Some(5.0),
-    "belt ratio r; at rest θ_link = θ_motor / r",
+    "belt ratio r; at rest θ_link = θ_motor / r; from 1/1000 to 1000 (far below, J5/r² and \
+     J6/r² overflow and the robot has no modes)",
 );
 pub const TORQUE_LIMIT: FieldLimit = number(
     "robot.torque_limit[]",

@@ -506,10 +506,10 @@ pub mod limits {
     pub const GEAR_RATIO: FieldLimit = number(
         "gear_ratio",
         "",
-        (0.0, OPEN),
+        (1e-3, CLOSED),
         1000.0,
         Some(5.0),
-        "belt ratio motor : link",
+        "belt ratio motor : link, from 1/1000 to 1000 (the robot's range)",
     );
     pub const MAX_SCALE: FieldLimit = number(
         "max_scale",

@@ -679,6 +679,13 @@ async fn every_route_answers_finite_at_the_floors_and_refuses_below_them() {
             "/api/spectrum",
             json!({"profile": {"t": [0, 1e-3], "a": [1, -1]}, "modes": [limits::MODE.min]}),
         ),
+        // The robot's modes and simulation at the belt ratio's floor (its motor inertias ×
+        // 1e6; the design's own simulation takes the design's belt ratio).
+        (
+            "/api/design",
+            json!({"basis": "versine", "method": "mzv", "modes": "robot", "gear_ratio": limits::GEAR_RATIO.min,
+                   "output": {"simulation": {"points": 2}}}),
+        ),
     ];
     for (uri, body) in &floors {
         let r = crate::server::common::post(&app, uri, body).await;
@@ -728,6 +735,14 @@ async fn every_route_answers_finite_at_the_floors_and_refuses_below_them() {
             json!({"design": versine_bb(json!({"move_time": 1e-246})), "points": 2}),
             "design.move_time",
             limits::MOVE_TIME.range(),
+        ),
+        // 5e-324 made J5/r² infinite: "the Schur iteration did not converge".
+        (
+            "/api/design",
+            json!({"basis": "versine", "method": "mzv", "modes": "robot", "gear_ratio": 5e-324,
+                   "output": {"simulation": {"points": 2}}}),
+            "gear_ratio",
+            limits::GEAR_RATIO.range(),
         ),
     ];
     for (uri, body, field, range) in below {
