@@ -28,10 +28,11 @@
 
 use std::time::Instant;
 
+use cmdshape::limits::Valid;
 use cmdshape::progress::Progress;
 use cmdshape::shaping::{
-    Basis, DesignCache, DesignRequest, Designer, Method, Modes, Output, QpSolver, Shape, Solver,
-    VersineSegment, design, log_space, summarize, sweep,
+    Basis, DesignCache, DesignRequest, Designer, Method, Modes, Output, QpSolver, Solver,
+    log_space, summarize, sweep,
 };
 
 type C64 = nalgebra::Complex<f64>;
@@ -232,26 +233,10 @@ fn sensitivity_kernel() {
         for rho in log_space(1e-4, 1e3, 20) {
             let mut r = DesignRequest::benchmark(basis, Method::L1);
             r.rho = rho;
-            let d = design(&r).unwrap();
-            let shape = match basis {
-                Basis::RampedSinusoid => Shape::RampedSinusoid {
-                    coefficients: d.coefficients[0].clone(),
-                    alphas: d.alphas.clone(),
-                    scale: d.scale,
-                },
-                Basis::Versine => {
-                    let n = d.coefficients.len();
-                    Shape::Versine {
-                        segments: (0..n)
-                            .map(|s| VersineSegment {
-                                coefficients: d.coefficients[s].clone(),
-                                gamma: d.segment_gamma[s],
-                                sign: if s < n / 2 { 1.0 } else { -1.0 },
-                            })
-                            .collect(),
-                    }
-                }
-            };
+            let solved = Solver
+                .solve(Valid::new(&r).unwrap(), &Progress::new())
+                .unwrap();
+            let shape = solved.shape();
             let mut w = Vec::new();
             for mode in r.all_modes() {
                 for zeta in [0.0, 0.05, 0.1] {

@@ -25,7 +25,7 @@ pub const MODES_MAX: usize = 8;
 /// Largest ω (rad/s), |gain| and simulated duration (s) accepted.
 pub const OMEGA_MAX: f64 = 1e6;
 pub const GAIN_MAX: f64 = 1e6;
-pub const DURATION_MAX: f64 = 120.0;
+pub const DURATION_MAX: f64 = crate::robot::defaults::DURATION_MAX;
 /// Damping ratios accepted: [0, 1) (an overdamped "mode" does not ring).
 pub const DAMPING_MAX: f64 = 0.999;
 
@@ -219,11 +219,11 @@ fn default_decimation() -> usize {
 }
 
 impl ModalSimulationParams {
-    /// The simulated time of a command that ends at `command_end` (s): `duration`, or the
-    /// command's end + [`robot::defaults::SETTLE_TIME`] up to [`DURATION_MAX`].
+    /// The simulated time of a command that ends at `command_end` (s): `duration`, or a
+    /// robot simulation's default ([`crate::robot::defaults::duration_after`]).
     pub fn duration_for(&self, command_end: f64) -> f64 {
         self.duration
-            .unwrap_or((command_end + crate::robot::defaults::SETTLE_TIME).min(DURATION_MAX))
+            .unwrap_or_else(|| crate::robot::defaults::duration_after(command_end))
     }
 }
 

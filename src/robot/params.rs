@@ -228,6 +228,13 @@ pub mod defaults {
     pub const SETTLE_TIME: f64 = 4.0;
     /// Longest simulation (s): 20× the benchmark, about 0.1 s of CPU at the defaults.
     pub const DURATION_MAX: f64 = 120.0;
+
+    /// The simulated time of a move that ends at `command_end` (s) when `simulation.duration`
+    /// is absent: its end + [`SETTLE_TIME`], at most [`DURATION_MAX`] (a move that ends past
+    /// that has no simulation). A robot's and a modal plant's simulation alike.
+    pub fn duration_after(command_end: f64) -> f64 {
+        (command_end + SETTLE_TIME).min(DURATION_MAX)
+    }
     /// Most RK4 steps in one simulation (≈ 1 s of CPU at ~0.2 µs a step).
     pub const STEPS_MAX: f64 = 5.0e6;
     /// Most points in the output time series (≈ 15 MB of JSON).
@@ -523,12 +530,11 @@ impl ControllerParams {
 }
 
 impl SimulationParams {
-    /// The simulated time of a move that ends at `command_end` (s): `duration`, or when it
-    /// is absent the move's end + [`defaults::SETTLE_TIME`], at most
-    /// [`defaults::DURATION_MAX`] (a move that ends past that has no simulation).
+    /// The simulated time of a move that ends at `command_end` (s): `duration`, or
+    /// [`defaults::duration_after`] when it is absent.
     pub fn duration_for(&self, command_end: f64) -> f64 {
         self.duration
-            .unwrap_or((command_end + defaults::SETTLE_TIME).min(defaults::DURATION_MAX))
+            .unwrap_or_else(|| defaults::duration_after(command_end))
     }
 
     /// Check every field that does not depend on the trajectory or the controller rate
